@@ -71,6 +71,11 @@ int rw_camera_ray(const rw_camera *c, double u, double v, double d[3]);
 int rw_camera_ground(const rw_camera *c, double u, double v, double hp, double *s, double *az_deg,
                      double *range);
 
+/* Ground sample distance at pixel (u, v): the ground distance (m) to the
+ * points of (u + 1, v) and (u, v + 1), the larger of the two (for an
+ * oblique camera, the along-look one). RW_ERANGE if any of them is sky. */
+int rw_camera_gsd(const rw_camera *c, double u, double v, double *gsd_m);
+
 /* A point at ENU offset e (metres, relative to the camera) -> pixel.
  * Returns RW_ERANGE if it is behind the camera. */
 int rw_camera_project(const rw_camera *c, const double e[3], double *u, double *v);

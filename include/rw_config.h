@@ -27,7 +27,9 @@ typedef struct {
     int flow_method;    /* RW_FLOW_* */
     double alpha;       /* Horn-Schunck smoothness weight, grey levels */
     int iterations;
-    int step;           /* flow between frame t and t - step */
+    int step;           /* flow between frame t and t - step; 0 = auto */
+    double step_speed_ms, step_target_px; /* auto step: current, its displacement */
+    int step_max;
     int presmooth;      /* 5x5 binomial pre-smoothing of the grey frames */
     int warm_start;
     double beta;        /* second-order (HOR) smoothness weight, grey levels */
@@ -52,6 +54,10 @@ typedef struct {
     double flow_memory_s; /* time constant of the flow average fused, 0 = none */
     double half_angle_deg;
     double window_s;    /* 0 = whole clip, else sliding window of T s */
+    /* [motion] */
+    int motion_compensate; /* remove the camera's global image motion */
+    int motion_radius_px;  /* search range between consecutive frames, working px */
+    int motion_reanchor_px; /* shift the likelihood to follow beyond this */
     /* [regions] */
     double threshold;
     int min_area_px;    /* at working resolution */
@@ -136,5 +142,12 @@ size_t rw_config_markdown(char *buf, size_t len);
 
 /* The effective values as a JSON object (no newline), for rips.json. */
 size_t rw_config_json(const rw_config *c, char *buf, size_t len);
+
+/* The automatic [flow] step (step = 0): the smallest step over which a
+ * current of step_speed_ms moves step_target_px working pixels, given the
+ * ground sample distance gsd_m (metres per working pixel, the coarser
+ * direction at the image centre; <= 0 = unknown: 2) and the frame rate;
+ * at most step_max. A step already set (> 0) is returned as it is. */
+int rw_config_auto_step(const rw_config *c, double gsd_m, double fps);
 
 #endif

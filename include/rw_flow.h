@@ -108,6 +108,13 @@ typedef struct {
     int prev_levels, prev_warps, prev_method;
     rw_hs_solver sol;
     int simd;                 /* use the AVX2 kernels (default: if present) */
+    /* Camera-motion pre-shift (set by the caller before rw_flow_compute;
+     * 0 = none): on the classic single-level path, frame 1 is read at
+     * (x + shift_x, y + shift_y), integer px, and the shift is added to the
+     * result, so a jittering camera leaves the solver only the sub-pixel
+     * rest and the scene's own motion. The pyramid paths warp and ignore it. */
+    int shift_x, shift_y;
+    uint16_t *s1shift;        /* frame 1 shifted (finest level) */
 } rw_flow;
 
 /* Lay out for w x h frames, up to `levels` pyramid levels, `slots` frames. */

@@ -61,6 +61,10 @@ int rw_fusion_hit(int32_t fx, int32_t fy, int32_t ox, int32_t oy, uint32_t c2_q1
  * likelihood is exact at once. RW_ERANGE outside that range or in clip
  * mode. */
 int rw_fusion_set_window(rw_fusion *f, int frames);
+/* Move everything accumulated so that pixel (x, y) holds what (x + sx,
+ * y + sy) held (0 where that is outside): the camera moved, the ground did
+ * not (rw_pipeline's re-anchoring). Rare: O(w h (window + 6)). */
+void rw_fusion_shift(rw_fusion *f, int sx, int sy);
 /* 8-bit likelihood at working resolution. */
 void rw_fusion_likelihood(const rw_fusion *f, uint8_t *out);
 

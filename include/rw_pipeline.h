@@ -24,6 +24,7 @@
 #include "rw_flow.h"
 #include "rw_lut.h"
 #include "rw_mask.h"
+#include "rw_motion.h"
 #include "rw_regions.h"
 #include "rw_shore.h"
 
@@ -34,7 +35,16 @@ typedef struct {
     int n_canny, used_fallback, side_used; /* last shoreline update */
     double sea_fraction, foam_fraction;    /* last frame */
     double hit_fraction;                   /* last fused frame, of the pixels */
+    /* camera motion ([motion] compensate) */
+    long motion_frames;     /* frames with an estimate */
+    long motion_land_frames; /* ... decided by the land in view (else all blocks) */
+    double cam_dx, cam_dy;  /* last frame-to-frame camera motion, px (working) */
+    double cam_max_step;    /* largest frame-to-frame motion seen, px */
+    double cam_path;        /* total path of the camera motion, px */
+    long reanchors;         /* times the likelihood was shifted to follow */
 } rw_pipeline_stats;
+
+#define RW_PIPE_MAX_RING 64 /* flow slots: step + 1 (step <= 60) */
 
 typedef struct rw_pipeline {
     rw_config cfg;
@@ -50,6 +60,17 @@ typedef struct rw_pipeline {
     rw_shore_params shore_p;
     rw_fusion fusion;
     rw_regions regions;
+    rw_motion motion;
+    rw_motion_params motion_p;
+    /* camera offset of the frame in each flow slot from the anchor frame,
+     * px: a ground point at anchor pixel q is at q + cam in that frame */
+    double cam_x[RW_PIPE_MAX_RING], cam_y[RW_PIPE_MAX_RING];
+    int anchor_sx, anchor_sy; /* round(cam) of the newest frame */
+    /* the fusion's inputs in anchor coordinates (when the camera moved) */
+    rw_qf_t *au, *av;
+    rw_q14_t *aox, *aoy;
+    uint8_t *avalid;
+    const rw_q14_t *fused_ox, *fused_oy; /* offshore vectors of the last fused frame (anchor) */
     int ring_len;       /* flow slots: step + 1 prepared frames */
     rw_qf_t *avg_u, *avg_v; /* flow average fused (Q10) */
     int32_t flow_gain_q8;   /* its gain per frame, 256 = none */
@@ -103,6 +124,15 @@ int rw_pipeline_update_regions(rw_pipeline *p);
 /* Compute likelihood (working and input resolution), regions and the
  * heatmap picture from the current state. */
 int rw_pipeline_finish(rw_pipeline *p);
+
+/* Pixel (x, y) of the likelihood (anchor coordinates) in the newest frame,
+ * as index into the working frame and the lookup table, or -1 outside it. */
+static inline long rw_pipeline_cur_index(const rw_pipeline *p, int x, int y)
+{
+    x += p->anchor_sx;
+    y += p->anchor_sy;
+    return (x < 0 || y < 0 || x >= p->w || y >= p->h) ? -1 : (long)y * p->w + x;
+}
 
 /* Region centroid etc. in input pixels: scale factors. */
 static inline double rw_pipeline_sx(const rw_pipeline *p) { return (double)p->in_w / p->w; }

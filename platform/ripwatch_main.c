@@ -344,6 +344,12 @@ static int cmd_replay(int argc, char **argv)
         return rc;
     }
     cfg.ground_mode = ground;
+    int auto_step = cfg.step == 0;
+    double gsd = 0;
+    if (ground && !o.lut_path)
+        rw_auto_step_for_camera(&cfg, &geo.in, &geo.pose, fps, &gsd);
+    else
+        cfg.step = rw_config_auto_step(&cfg, 0, fps);
     size_t need = rw_pipeline_need(&cfg, src->width, src->height, fps);
     void *block = need ? malloc(need) : NULL;
     if (!block) {
@@ -391,7 +397,7 @@ static int cmd_replay(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0};
+    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd};
     double t0 = now_s(), last = t0;
     static char read_err[1024];
     int per_frame_pose = geo.have_srt && geo.builder && !o.lut_path;

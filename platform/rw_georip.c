@@ -96,22 +96,25 @@ static int georegions(const rw_pipeline *p, rw_georegion *out, int outline)
         for (int y = rg->y0; y <= rg->y1; y++)
             for (int x = rg->x0; x <= rg->x1; x++) {
                 size_t i = (size_t)y * w + x;
-                if (i >= n || p->regions.label[i] != rg->label || l->cell[i] < 0)
+                /* the likelihood is in the anchor frame's pixels, the
+                 * table in the newest frame's (camera-motion compensation) */
+                long ic = rw_pipeline_cur_index(p, x, y);
+                if (i >= n || ic < 0 || p->regions.label[i] != rg->label || l->cell[ic] < 0)
                     continue;
-                const int32_t *J = l->jac + 4 * i;
+                const int32_t *J = l->jac + 4 * ic;
                 double area = fabs((double)J[0] * J[3] - (double)J[1] * J[2]) / 4294967296.0;
-                double gx = l->pos_x[i] / 256.0, gy = l->pos_y[i] / 256.0;
+                double gx = l->pos_x[ic] / 256.0, gy = l->pos_y[ic] / 256.0;
                 ax += area * gx;
                 ay += area * gy;
                 aw += area;
                 fx += p->fusion.mean_x[i];
                 fy += p->fusion.mean_y[i];
                 nv8 += p->fusion.n_valid[i];
-                if (p->fusion.n_valid[i] > 0 && p->gox) {
+                if (p->fusion.n_valid[i] > 0 && p->fused_ox) {
                     /* this pixel's mean current along its offshore direction */
                     double me = (double)p->fusion.mean_x[i] / p->fusion.n_valid[i];
                     double mn = (double)p->fusion.mean_y[i] / p->fusion.n_valid[i];
-                    off += area * (me * p->gox[i] + mn * p->goy[i]) / 16384.0;
+                    off += area * (me * p->fused_ox[i] + mn * p->fused_oy[i]) / 16384.0;
                     offw += area;
                 }
                 if (!outline)

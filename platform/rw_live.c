@@ -89,6 +89,8 @@ typedef struct {
     int fail_attempt;
     double next_open;
     char src_error[800]; /* the last source error, "" while it works */
+    int step_auto;  /* [flow] step 0: chosen from gsd_m */
+    double gsd_m;   /* working-pixel GSD at the image centre, 0 = unknown */
 } live;
 
 static void usage(FILE *f)
@@ -229,6 +231,12 @@ static int build_pipeline(live *L, const rw_config *cfg0, int w, int h, double f
             return rc;
     }
     cfg.ground_mode = ground;
+    L->step_auto = cfg.step == 0;
+    L->gsd_m = 0;
+    if (ground && !L->lut_path)
+        rw_auto_step_for_camera(&cfg, &in, &pose, fps, &L->gsd_m);
+    else
+        cfg.step = rw_config_auto_step(&cfg, 0, fps);
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     void *block = need ? malloc(need) : NULL;
     if (!block) {
@@ -328,7 +336,7 @@ static int snapshot(live *L, double t0)
 {
     rw_run_info ri = {L->source, L->frames, L->src != NULL || L->kind != SRC_CAMERA,
                       L->src_error[0] ? L->src_error : NULL, mono() - t0,
-                      L->p->lut ? L->pose_source : NULL, 0};
+                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m};
     /* rw_output_write prints its own line on failure; keep the log quiet
      * while the same failure repeats. */
     int rc = rw_output_write(L->out_dir, L->p, &ri);

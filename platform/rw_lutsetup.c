@@ -50,3 +50,20 @@ int rw_lut_setup_build(rw_pipeline *p, const rw_intrinsics *in, const rw_pose *p
         rw_lutbuild_free(b);
     return rc;
 }
+
+void rw_auto_step_for_camera(rw_config *cfg, const rw_intrinsics *in, const rw_pose *pose,
+                             double fps, double *gsd_m)
+{
+    rw_camera cam;
+    double g = 0;
+    int w, h;
+    rw_work_size(in->width, in->height, cfg->max_side, &w, &h);
+    if (rw_camera_init(&cam, in, pose) == RW_OK &&
+        rw_camera_gsd(&cam, in->cx, in->cy, &g) == RW_OK)
+        g *= (double)in->width / w; /* metres per working pixel */
+    else
+        g = 0;
+    if (gsd_m)
+        *gsd_m = g;
+    cfg->step = rw_config_auto_step(cfg, g, fps);
+}

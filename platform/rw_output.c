@@ -118,6 +118,15 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "right)\",\n");
     }
     fprintf(f, "  \"likelihood_frames\": %ld,\n", p->fusion.frames);
+    fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f},\n",
+            p->cfg.step, ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config",
+            ri->gsd_m);
+    fprintf(f, "  \"camera_motion\": {\"compensated\": %s, \"frames\": %ld, \"land_frames\": %ld, "
+               "\"max_step_px\": %.3f, \"path_px\": %.2f, \"offset_px\": [%d, %d], "
+               "\"reanchors\": %ld},\n",
+            p->cfg.motion_compensate ? "true" : "false", p->st.motion_frames,
+            p->st.motion_land_frames, p->st.cam_max_step, p->st.cam_path, p->anchor_sx,
+            p->anchor_sy, p->st.reanchors);
     fprintf(f, "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
                "\"land_side\": \"%s\"},\n",
             p->st.shore_updates, p->st.n_canny, p->st.used_fallback ? "true" : "false",

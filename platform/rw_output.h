@@ -14,6 +14,8 @@ typedef struct {
     double seconds;
     const char *pose_source; /* "config", "lookup table FILE", "flight log FILE" or NULL */
     long lut_rebuilds;
+    int step_auto;    /* [flow] step was 0: chosen from gsd_m */
+    double gsd_m;     /* metres per working pixel at the image centre, 0 = unknown */
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if

@@ -160,3 +160,24 @@ double rw_camera_dip_deg(const rw_camera *c)
 {
     return acos(c->R / (c->R + c->pose.height_m)) / DEG;
 }
+
+int rw_camera_gsd(const rw_camera *c, double u, double v, double *gsd_m)
+{
+    double s[3], az[3], rg;
+    const double du[3] = {0, 1, 0}, dv[3] = {0, 0, 1};
+    for (int k = 0; k < 3; k++) {
+        int rc = rw_camera_ground(c, u + du[k], v + dv[k], 0, &s[k], &az[k], &rg);
+        if (rc != RW_OK)
+            return rc;
+    }
+    double best = 0;
+    for (int k = 1; k < 3; k++) { /* local plane: east, north of the nadir */
+        double a0 = az[0] * 3.14159265358979323846 / 180, a1 = az[k] * 3.14159265358979323846 / 180;
+        double de = s[k] * sin(a1) - s[0] * sin(a0), dn = s[k] * cos(a1) - s[0] * cos(a0);
+        double d = sqrt(de * de + dn * dn);
+        if (d > best)
+            best = d;
+    }
+    *gsd_m = best;
+    return RW_OK;
+}

@@ -44,9 +44,17 @@ static const rw_key keys[] = {
      "8-bit image); larger = smoother flow."},
     {"flow", "iterations", K_INT, OFF(iterations), 30, 1, 2000, "", NULL,
      "Horn-Schunck Jacobi iterations per frame (with warm start, few are needed)."},
-    {"flow", "step", K_INT, OFF(step), 2, 1, 60, "frames", NULL,
+    {"flow", "step", K_INT, OFF(step), 0, 0, 60, "frames", NULL,
      "Flow is measured between frame t and frame t - step: rips move a fraction of a pixel per "
-     "frame, so a step above 1 lifts the motion above the noise."},
+     "frame, so a step above 1 lifts the motion above the noise. 0 = auto: with a camera pose, "
+     "the smallest step over which a current of step_speed_ms moves step_target_px at the "
+     "image centre (docs/motion.md); without one, 2."},
+    {"flow", "step_speed_ms", K_DBL, OFF(step_speed_ms), 0.5, 0.05, 10, "m/s", NULL,
+     "step = 0: the slowest current the step is chosen to show."},
+    {"flow", "step_target_px", K_DBL, OFF(step_target_px), 0.5, 0.05, 4, "px (working)", NULL,
+     "step = 0: how far that current should move over one step."},
+    {"flow", "step_max", K_INT, OFF(step_max), 30, 1, 60, "frames", NULL,
+     "step = 0: the longest step chosen (memory: one prepared frame per step)."},
     {"flow", "presmooth", K_INT, OFF(presmooth), 1, 0, 1, "0/1", NULL,
      "Smooth the grey frames with a 5x5 binomial filter before the derivatives."},
     {"flow", "warm_start", K_INT, OFF(warm_start), 1, 0, 1, "0/1", NULL,
@@ -113,6 +121,16 @@ static const rw_key keys[] = {
     {"fusion", "window_s", K_DBL, OFF(window_s), 0, 0, 3600, "s", NULL,
      "0: likelihood over the whole clip; otherwise over a sliding window of the last window_s "
      "seconds (fixed memory: one bit per pixel per frame of the window)."},
+    {"motion", "compensate", K_INT, OFF(motion_compensate), 1, 0, 1, "0/1", NULL,
+     "Remove the camera's own image motion (gimbal jitter, a hovering drone's drift or slow "
+     "yaw): one global translation per frame, estimated on the land in view, is taken out of "
+     "the flow, and the likelihood stays registered to the ground (docs/motion.md)."},
+    {"motion", "radius_px", K_INT, OFF(motion_radius_px), 24, 1, 64, "px (working)", NULL,
+     "Largest camera motion between two consecutive frames that is searched for."},
+    {"motion", "reanchor_px", K_INT, OFF(motion_reanchor_px), 48, 1, 4096, "px (working)", NULL,
+     "The likelihood is kept in the coordinates of the first frame (the heatmap's background "
+     "in replay); once the camera has moved further than this from it, the accumulated "
+     "likelihood is shifted to follow (nothing is reset)."},
     {"regions", "threshold", K_DBL, OFF(threshold), 0.5, 0, 1, "likelihood", NULL,
      "Rip regions are connected pixels with likelihood at least this. Flow in random "
      "directions scores about 1/3 (120 of 360 degrees), so useful thresholds lie above that."},
@@ -691,4 +709,19 @@ size_t rw_config_json(const rw_config *c, char *buf, size_t len)
     if (len)
         buf[b.n < len ? b.n : len - 1] = '\0';
     return b.n;
+}
+
+int rw_config_auto_step(const rw_config *c, double gsd_m, double fps)
+{
+    if (c->step > 0)
+        return c->step;
+    if (!(gsd_m > 0) || !(fps > 0))
+        return 2;
+    double per_frame = c->step_speed_ms / gsd_m / fps; /* px per frame */
+    double k = ceil(c->step_target_px / per_frame - 1e-9);
+    if (k < 1)
+        k = 1;
+    if (k > c->step_max)
+        k = c->step_max;
+    return (int)k;
 }

@@ -141,6 +141,7 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     f->grey = rw_arena_alloc(a, n);
     f->tmp = rw_arena_array(a, n, sizeof(uint16_t));
     f->s1w = rw_arena_array(a, n, sizeof(uint16_t));
+    f->s1shift = rw_arena_array(a, n, sizeof(uint16_t));
     f->oob = rw_arena_alloc(a, n);
     f->u0 = rw_arena_array(a, n, sizeof(int16_t));
     f->v0 = rw_arena_array(a, n, sizeof(int16_t));
@@ -288,10 +289,41 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
     return RW_OK;
 }
 
-static void finish(rw_flow *f, int slot0, int slot1, const rw_flow_params *p, int linear)
+/* out(x, y) = s(x + sx, y + sy), edges replicated. */
+static void shift_frame(const uint16_t *s, int w, int h, int sx, int sy, uint16_t *out)
+{
+    for (int y = 0; y < h; y++) {
+        const uint16_t *r = s + (size_t)rw_clampi(y + sy, 0, h - 1) * w;
+        uint16_t *o = out + (size_t)y * w;
+        int a = rw_clampi(-sx, 0, w), b = rw_clampi(w - sx, 0, w); /* x + sx inside for a <= x < b */
+        for (int x = 0; x < a; x++)
+            o[x] = r[0];
+        if (b > a)
+            memcpy(o + a, r + a + sx, (size_t)(b - a) * sizeof *o);
+        for (int x = b > a ? b : a; x < w; x++)
+            o[x] = r[w - 1];
+    }
+}
+
+/* The pre-shift back into the flow (Q10, saturated); pixels whose frame-1
+ * match was outside the frame get no confidence. */
+static void add_shift(rw_flow *f, int sx, int sy)
+{
+    int w = f->w, h = f->h;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            f->u[i] = rw_sat16(f->u[i] + sx * RW_QF_ONE);
+            f->v[i] = rw_sat16(f->v[i] + sy * RW_QF_ONE);
+            if (x + sx < 0 || x + sx >= w || y + sy < 0 || y + sy >= h)
+                f->conf[i] = 0;
+        }
+}
+
+static void finish(rw_flow *f, const uint16_t *S0, const uint16_t *S1, const rw_flow_params *p,
+                   int linear)
 {
     size_t n = (size_t)f->w * f->h;
-    const uint16_t *S0 = f->S[slot0 * f->nlev], *S1 = f->S[slot1 * f->nlev];
     memcpy(f->prev_u, f->u, n * sizeof *f->u);
     memcpy(f->prev_v, f->v, n * sizeof *f->v);
     f->have_prev = 1;
@@ -323,14 +355,22 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
         if (!p->warm || !f->have_prev || f->prev_method != p->method || f->prev_levels != 1 ||
             f->prev_warps != 1)
             rw_hs_state_zero(s);
-        rw_hs_level lv = {.s0 = f->S[slot0 * f->nlev], .s1 = f->S[slot1 * f->nlev],
-                          .alpha = p->alpha, .beta = p->method == RW_FM_HOR_HS ? p->beta : 0};
+        const uint16_t *S0 = f->S[slot0 * f->nlev], *S1 = f->S[slot1 * f->nlev];
+        int sx = f->shift_x, sy = f->shift_y;
+        if (sx || sy) {
+            shift_frame(S1, f->w, f->h, sx, sy, f->s1shift);
+            S1 = f->s1shift;
+        }
+        rw_hs_level lv = {.s0 = S0, .s1 = S1, .alpha = p->alpha,
+                          .beta = p->method == RW_FM_HOR_HS ? p->beta : 0};
         rc = rw_hs_set_level(s, &lv);
         if (rc != RW_OK)
             return rc;
         rw_hs_iterate(s, p->iterations);
         rw_hs_state_get(s, NULL, NULL, f->u, f->v);
-        finish(f, slot0, slot1, p, 1);
+        finish(f, S0, S1, p, 1);
+        if (sx || sy)
+            add_shift(f, sx, sy);
         return RW_OK;
     }
     int top = levels - 1;
@@ -353,7 +393,7 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
     }
     memcpy(f->u, f->u0, n * sizeof *f->u);
     memcpy(f->v, f->v0, n * sizeof *f->v);
-    finish(f, slot0, slot1, p, 0);
+    finish(f, f->S[slot0 * f->nlev], f->S[slot1 * f->nlev], p, 0);
     return RW_OK;
 }
 

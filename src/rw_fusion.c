@@ -131,6 +131,53 @@ void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q1
     }
 }
 
+/* In place a(x, y) = a(x + sx, y + sy), 0 from outside: visiting the
+ * pixels in the order that reads each source before it is overwritten. */
+static void shift32(void *arr, int w, int h, int sx, int sy)
+{
+    uint32_t *a = arr;
+    int fwd = sy > 0 || (sy == 0 && sx > 0);
+    for (int k = 0; k < h; k++) {
+        int y = fwd ? k : h - 1 - k;
+        for (int j = 0; j < w; j++) {
+            int x = fwd ? j : w - 1 - j;
+            int xs = x + sx, ys = y + sy;
+            a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
+        }
+    }
+}
+
+static void shift_bits(uint8_t *pl, int w, int h, int sx, int sy)
+{
+    int fwd = sy > 0 || (sy == 0 && sx > 0);
+    for (int k = 0; k < h; k++) {
+        int y = fwd ? k : h - 1 - k;
+        for (int j = 0; j < w; j++) {
+            int x = fwd ? j : w - 1 - j;
+            int xs = x + sx, ys = y + sy;
+            size_t i = (size_t)y * w + x, is = (size_t)ys * w + xs;
+            int b = !(xs < 0 || xs >= w || ys < 0 || ys >= h) && (pl[is >> 3] >> (is & 7) & 1);
+            pl[i >> 3] = (uint8_t)((pl[i >> 3] & ~(1u << (i & 7))) | ((unsigned)b << (i & 7)));
+        }
+    }
+}
+
+void rw_fusion_shift(rw_fusion *f, int sx, int sy)
+{
+    if (!sx && !sy)
+        return;
+    int w = f->w, h = f->h;
+    shift32(f->hits, w, h, sx, sy);
+    shift32(f->sum_x, w, h, sx, sy);
+    shift32(f->sum_y, w, h, sx, sy);
+    shift32(f->mean_x, w, h, sx, sy);
+    shift32(f->mean_y, w, h, sx, sy);
+    shift32(f->n_valid, w, h, sx, sy);
+    if (f->bits)
+        for (int k = 0; k < f->cap; k++)
+            shift_bits(f->bits + (size_t)k * f->plane_bytes, w, h, sx, sy);
+}
+
 int rw_fusion_set_window(rw_fusion *f, int frames)
 {
     if (f->cap <= 0 || frames < 1 || frames > f->cap)

@@ -26,6 +26,14 @@ static void layout(rw_pipeline *p, rw_arena *a)
     rw_shore_layout(&p->shore, a, w, h);
     rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
     rw_regions_layout(&p->regions, a, w, h, p->cfg.max_regions);
+    if (p->cfg.motion_compensate) {
+        rw_motion_layout(&p->motion, a, w, h, p->cfg.motion_radius_px);
+        p->au = rw_arena_array(a, n, sizeof *p->au);
+        p->av = rw_arena_array(a, n, sizeof *p->av);
+        p->aox = rw_arena_array(a, n, sizeof *p->aox);
+        p->aoy = rw_arena_array(a, n, sizeof *p->aoy);
+        p->avalid = rw_arena_alloc(a, n);
+    }
     p->ring_len = p->cfg.step + 1;
     p->avg_u = rw_arena_array(a, n, sizeof *p->avg_u);
     p->avg_v = rw_arena_array(a, n, sizeof *p->avg_v);
@@ -56,6 +64,7 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
 {
     memset(p, 0, sizeof *p);
     p->cfg = *c;
+    p->cfg.step = rw_config_auto_step(c, 0, fps); /* the platform resolves step 0 with a pose */
     p->in_w = in_w;
     p->in_h = in_h;
     p->fps = fps;
@@ -79,7 +88,8 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
                      int in_h, double fps)
 {
     *out = NULL;
-    if (in_w < 1 || in_h < 1 || in_w > 16384 || in_h > 16384 || fps <= 0)
+    if (in_w < 1 || in_h < 1 || in_w > 16384 || in_h > 16384 || fps <= 0 ||
+        c->step + 1 > RW_PIPE_MAX_RING || c->step < 0)
         return RW_EINVAL;
     rw_arena a;
     rw_arena_init(&a, mem, size);
@@ -97,6 +107,8 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
                         c->water_val_min, c->foam_sat_max, c->foam_val_min, c->sea_memory_s, fps);
     rw_flow_reset(&p->flow);
     rw_flow_params_from_config(c, &p->flow_p);
+    rw_motion_params_default(&p->motion_p);
+    p->motion_p.radius_px = c->motion_radius_px;
     if (rw_flow_params_check(&p->flow_p, NULL, 0) != RW_OK)
         return RW_EINVAL;
     p->shore_p.canny_low = c->canny_low;
@@ -107,8 +119,8 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     /* The noise floor is per frame; the flow spans `step` frames. On the
      * ground it is in m/s, the ground flow in metres per step. */
     rw_fusion_reset(&p->fusion, c->half_angle_deg,
-                    c->ground_mode ? c->speed_min_ms * c->step / fps : c->speed_min * c->step);
-    double fl = c->speed_min * c->step * RW_QF_ONE;
+                    c->ground_mode ? c->speed_min_ms * p->cfg.step / fps : c->speed_min * p->cfg.step);
+    double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
     double mem_frames = c->flow_memory_s * fps;
@@ -224,6 +236,110 @@ static int ground_frame(rw_pipeline *p, long flow_index)
     return RW_OK;
 }
 
+/* dst(x, y) = src(x + sx, y + sy), 0 from outside the frame. */
+static void gather16(int16_t *dst, const int16_t *src, int w, int h, int sx, int sy)
+{
+    for (int y = 0; y < h; y++) {
+        int16_t *o = dst + (size_t)y * w;
+        int ys = y + sy;
+        if (ys < 0 || ys >= h) {
+            memset(o, 0, (size_t)w * sizeof *o);
+            continue;
+        }
+        const int16_t *r = src + (size_t)ys * w;
+        int a = sx < 0 ? -sx : 0, b = sx > 0 ? w - sx : w;
+        if (a > w)
+            a = w;
+        if (b < a)
+            b = a;
+        memset(o, 0, (size_t)a * sizeof *o);
+        memcpy(o + a, r + a + sx, (size_t)(b - a) * sizeof *o);
+        memset(o + b, 0, (size_t)(w - b) * sizeof *o);
+    }
+}
+
+static void gather8(uint8_t *dst, const uint8_t *src, int w, int h, int sx, int sy)
+{
+    for (int y = 0; y < h; y++) {
+        uint8_t *o = dst + (size_t)y * w;
+        int ys = y + sy;
+        if (ys < 0 || ys >= h) {
+            memset(o, 0, (size_t)w);
+            continue;
+        }
+        const uint8_t *r = src + (size_t)ys * w;
+        int a = sx < 0 ? -sx : 0, b = sx > 0 ? w - sx : w;
+        if (a > w)
+            a = w;
+        if (b < a)
+            b = a;
+        memset(o, 0, (size_t)a);
+        memcpy(o + a, r + a + sx, (size_t)(b - a));
+        memset(o + b, 0, (size_t)(w - b));
+    }
+}
+
+/* In place a(x, y) = a(x + sx, y + sy), 0 from outside. */
+static void rw_shift16_inplace(int16_t *a, int w, int h, int sx, int sy)
+{
+    int fwd = sy > 0 || (sy == 0 && sx > 0);
+    for (int k = 0; k < h; k++) {
+        int y = fwd ? k : h - 1 - k;
+        for (int j = 0; j < w; j++) {
+            int x = fwd ? j : w - 1 - j;
+            int xs = x + sx, ys = y + sy;
+            a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
+        }
+    }
+}
+
+/* The camera's motion from the previous frame to frame t (slot), its
+ * offset from the anchor, and re-anchoring when it has gone too far. */
+static int track_camera(rw_pipeline *p, long t)
+{
+    int slot = (int)(t % p->ring_len);
+    if (t == 0) {
+        p->cam_x[slot] = p->cam_y[slot] = 0;
+        p->anchor_sx = p->anchor_sy = 0;
+        return RW_OK;
+    }
+    int prev = (int)((t - 1) % p->ring_len);
+    const uint16_t *S0 = p->flow.S[prev * p->flow.nlev], *S1 = p->flow.S[slot * p->flow.nlev];
+    int rc = rw_motion_estimate(&p->motion, S0, S1, p->mask.sea, &p->motion_p);
+    if (rc != RW_OK)
+        return rc;
+    rw_motion *m = &p->motion;
+    p->cam_x[slot] = p->cam_x[prev] + m->dx;
+    p->cam_y[slot] = p->cam_y[prev] + m->dy;
+    p->st.motion_frames++;
+    p->st.motion_land_frames += m->used_land;
+    p->st.cam_dx = m->dx;
+    p->st.cam_dy = m->dy;
+    double st = sqrt(m->dx * m->dx + m->dy * m->dy);
+    p->st.cam_path += st;
+    if (st > p->st.cam_max_step)
+        p->st.cam_max_step = st;
+    int sx = (int)lround(p->cam_x[slot]), sy = (int)lround(p->cam_y[slot]);
+    int lim = p->cfg.motion_reanchor_px;
+    if (sx > lim || sx < -lim || sy > lim || sy < -lim) {
+        /* The anchor follows the camera: what was accumulated at anchor
+         * pixel q + s is now at q. */
+        rw_fusion_shift(&p->fusion, sx, sy);
+        rw_shift16_inplace(p->avg_u, p->w, p->h, sx, sy);
+        rw_shift16_inplace(p->avg_v, p->w, p->h, sx, sy);
+        for (int k = 0; k < p->ring_len; k++) {
+            p->cam_x[k] -= sx;
+            p->cam_y[k] -= sy;
+        }
+        p->st.reanchors++;
+        sx = (int)lround(p->cam_x[slot]);
+        sy = (int)lround(p->cam_y[slot]);
+    }
+    p->anchor_sx = sx;
+    p->anchor_sy = sy;
+    return RW_OK;
+}
+
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
 {
     int rc = rw_convert_frame(&p->conv, f);
@@ -241,6 +357,12 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
                          p->flow_p.presmooth);
     if (rc != RW_OK)
         return rc;
+    int comp = p->cfg.motion_compensate;
+    if (comp) {
+        rc = track_camera(p, t);
+        if (rc != RW_OK)
+            return rc;
+    }
     p->st.frames++;
 
     int step = p->cfg.step;
@@ -248,11 +370,22 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         return RW_OK;
     if (!p->cfg.warm_start)
         rw_flow_reset(&p->flow);
-    rc = rw_flow_compute(&p->flow, (int)((t - step) % p->ring_len), (int)(t % p->ring_len),
-                         &p->flow_p);
+    int s0 = (int)((t - step) % p->ring_len), s1 = (int)(t % p->ring_len);
+    /* the camera's part of the flow over the step */
+    double cx = comp ? p->cam_x[s1] - p->cam_x[s0] : 0, cy = comp ? p->cam_y[s1] - p->cam_y[s0] : 0;
+    p->flow.shift_x = rw_clampi((int)lround(cx), -30, 30);
+    p->flow.shift_y = rw_clampi((int)lround(cy), -30, 30);
+    rc = rw_flow_compute(&p->flow, s0, s1, &p->flow_p);
     if (rc != RW_OK)
         return rc;
     p->st.flow_frames++;
+    if (comp) { /* what is left is the scene's own motion */
+        int32_t qx = (int32_t)lround(cx * RW_QF_ONE), qy = (int32_t)lround(cy * RW_QF_ONE);
+        for (size_t i = 0; i < n; i++) {
+            p->flow.u[i] = rw_sat16(p->flow.u[i] - qx);
+            p->flow.v[i] = rw_sat16(p->flow.v[i] - qy);
+        }
+    }
     /* Where the flow is meaningless (flat water, glare, unexplained
      * brightness change) the fusion does not count the pixel. */
     if (p->cfg.conf_min > 0) {
@@ -262,32 +395,67 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
                 p->mask.valid[i] = 0;
     }
 
+    const rw_qf_t *fu, *fv;
+    const rw_q14_t *ox, *oy;
+    const uint8_t *valid;
     if (p->lut) {
         rc = ground_frame(p, t - step);
         if (rc != RW_OK)
             return rc;
-        rw_fusion_add(&p->fusion, p->gu, p->gv, p->gox, p->goy, p->gvalid);
-        p->st.hit_fraction = (double)p->fusion.last_hits / n;
-        return RW_OK;
+        fu = p->gu;
+        fv = p->gv;
+        ox = p->gox;
+        oy = p->goy;
+        valid = p->gvalid;
+    } else {
+        if (!p->have_shore || (t - step) % p->cfg.shore_interval == 0) {
+            rc = rw_shore_update(&p->shore, p->mask.sea, &p->shore_p);
+            if (rc != RW_OK)
+                return rc;
+            p->have_shore = 1;
+            p->st.shore_updates++;
+            p->st.n_canny = p->shore.n_canny;
+            p->st.used_fallback = p->shore.used_fallback;
+            p->st.side_used = p->shore.side_used;
+        }
+        fu = p->flow.u;
+        fv = p->flow.v;
+        ox = p->shore.off_x;
+        oy = p->shore.off_y;
+        valid = p->mask.valid;
     }
-    if (!p->have_shore || (t - step) % p->cfg.shore_interval == 0) {
-        rc = rw_shore_update(&p->shore, p->mask.sea, &p->shore_p);
-        if (rc != RW_OK)
-            return rc;
-        p->have_shore = 1;
-        p->st.shore_updates++;
-        p->st.n_canny = p->shore.n_canny;
-        p->st.used_fallback = p->shore.used_fallback;
-        p->st.side_used = p->shore.side_used;
+    /* Into the anchor frame's coordinates: anchor pixel q is q + s now. */
+    int sx = p->anchor_sx, sy = p->anchor_sy;
+    if (comp && (sx || sy)) {
+        int w = p->w, h = p->h;
+        gather16(p->au, fu, w, h, sx, sy);
+        gather16(p->av, fv, w, h, sx, sy);
+        gather16(p->aox, ox, w, h, sx, sy);
+        gather16(p->aoy, oy, w, h, sx, sy);
+        gather8(p->avalid, valid, w, h, sx, sy);
+        fu = p->au;
+        fv = p->av;
+        ox = p->aox;
+        oy = p->aoy;
+        valid = p->avalid;
     }
     /* Exponential flow average, Q10, gain Q8, round half up; the first
      * flow frame starts it. |diff * gain| < 2^16 * 2^8. */
     int32_t g = p->st.flow_frames == 1 ? 256 : p->flow_gain_q8;
-    for (size_t i = 0; i < n; i++) {
-        p->avg_u[i] = rw_sat16(p->avg_u[i] + (((p->flow.u[i] - p->avg_u[i]) * g + 128) >> 8));
-        p->avg_v[i] = rw_sat16(p->avg_v[i] + (((p->flow.v[i] - p->avg_v[i]) * g + 128) >> 8));
+    if (g != 256) {
+        for (size_t i = 0; i < n; i++) {
+            p->avg_u[i] = rw_sat16(p->avg_u[i] + (((fu[i] - p->avg_u[i]) * g + 128) >> 8));
+            p->avg_v[i] = rw_sat16(p->avg_v[i] + (((fv[i] - p->avg_v[i]) * g + 128) >> 8));
+        }
+        fu = p->avg_u;
+        fv = p->avg_v;
+    } else if (p->flow_gain_q8 != 256) { /* the first frame of an average */
+        memcpy(p->avg_u, fu, n * sizeof *fu);
+        memcpy(p->avg_v, fv, n * sizeof *fv);
     }
-    rw_fusion_add(&p->fusion, p->avg_u, p->avg_v, p->shore.off_x, p->shore.off_y, p->mask.valid);
+    p->fused_ox = ox;
+    p->fused_oy = oy;
+    rw_fusion_add(&p->fusion, fu, fv, ox, oy, valid);
     p->st.hit_fraction = (double)p->fusion.last_hits / n;
     return RW_OK;
 }
@@ -309,9 +477,10 @@ int rw_pipeline_update_regions(rw_pipeline *p)
         for (int y = rg->y0; y <= rg->y1; y++)
             for (int x = rg->x0; x <= rg->x1; x++) {
                 size_t i = (size_t)y * p->w + x;
-                if (p->regions.label[i] != rg->label)
+                long ic = rw_pipeline_cur_index(p, x, y);
+                if (p->regions.label[i] != rg->label || ic < 0)
                     continue;
-                const int32_t *J = p->lut->jac + 4 * i;
+                const int32_t *J = p->lut->jac + 4 * ic;
                 area += fabs((double)J[0] * J[3] - (double)J[1] * J[2]);
             }
         if (area / 4294967296.0 >= p->cfg.min_area_m2)

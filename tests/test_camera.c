@@ -209,6 +209,21 @@ static void test_nadir_gsd(void **state)
     /* image top = north for yaw 0 looking down */
     assert_int_equal(rw_camera_ground(&c, in.cx, 0, 0, &s1, &az, &rg), RW_OK);
     assert_true(fabs(az) < 1e-6 || fabs(az - 360) < 1e-6);
+    /* rw_camera_gsd: h / f straight down; tilted 40 degrees off nadir the
+     * along-look distance is h / (f cos^2(40 deg)) (slant range h / cos,
+     * foreshortened by another cos), larger than the across-look one */
+    double g;
+    assert_int_equal(rw_camera_gsd(&c, in.cx, in.cy, &g), RW_OK);
+    assert_true(fabs(g - 0.2) < 1e-6);
+    rw_pose tilt = {45.0, 10.0, 100.0, 0, -50, 0};
+    assert_int_equal(rw_camera_init(&c, &in, &tilt), RW_OK);
+    assert_int_equal(rw_camera_gsd(&c, in.cx, in.cy, &g), RW_OK);
+    double c40 = cos(40 * M_PI / 180);
+    assert_true(fabs(g - 100.0 / (500.0 * c40 * c40)) < 1e-3);
+    /* a pixel of sky has none */
+    rw_pose level = {45.0, 10.0, 100.0, 0, 0, 0};
+    assert_int_equal(rw_camera_init(&c, &in, &level), RW_OK);
+    assert_int_not_equal(rw_camera_gsd(&c, in.cx, 10, &g), RW_OK);
 }
 
 static void test_bad_camera(void **state)

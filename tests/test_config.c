@@ -34,8 +34,18 @@ static void test_defaults_and_values(void **state)
     assert_true(c.window_s == 20);
     /* untouched keys keep their defaults */
     assert_int_equal(c.max_side, 480);
-    assert_int_equal(c.step, 2);
+    assert_int_equal(c.step, 0); /* auto */
     assert_true(c.threshold == 0.5);
+    /* the automatic step: ceil(target * gsd * fps / speed), 2 without a
+     * ground sample distance, a configured step kept, step_max the cap */
+    assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 4);  /* 0.149 px/frame */
+    assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 12);   /* 100 m up */
+    assert_int_equal(rw_config_auto_step(&c, 0.05, 15), 1);    /* low and slow: 0.67 px/frame */
+    assert_int_equal(rw_config_auto_step(&c, 0, 15), 2);
+    c.step_max = 8;
+    assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 8);
+    c.step = 3;
+    assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 3);
 }
 
 static void test_errors_name_file_and_line(void **state)

@@ -290,6 +290,56 @@ static void test_window_resize(void **state)
     free(b.mem);
 }
 
+/* Re-anchoring: after rw_fusion_shift(sx, sy) each pixel holds what
+ * (x + sx, y + sy) held (0 from outside), in the counts and in every bit
+ * plane, so a later window change recounts the shifted history exactly. */
+static void test_shift(void **state)
+{
+    (void)state;
+    enum { w = 11, h = 7, N = w * h, WIN = 6 };
+    const int shifts[][2] = {{3, -2}, {-4, 1}, {0, 5}, {-1, 0}, {12, 0}};
+    for (size_t sidx = 0; sidx < sizeof shifts / sizeof shifts[0]; sidx++) {
+        int sx = shifts[sidx][0], sy = shifts[sidx][1];
+        fbox b;
+        fmake(&b, w, h, WIN);
+        rw_q14_t ox[N] = {0}, oy[N];
+        rw_qf_t u[N] = {0}, v[N];
+        uint8_t valid[N];
+        int hist[WIN][N];
+        uint32_t seed = 99 + (uint32_t)sidx;
+        for (int i = 0; i < N; i++) {
+            oy[i] = -16384;
+            valid[i] = 1;
+        }
+        for (int k = 0; k < WIN; k++) {
+            for (int i = 0; i < N; i++) {
+                seed = seed * 1103515245u + 12345u;
+                hist[k][i] = (seed >> 16) % 3 != 0;
+                v[i] = (rw_qf_t)(hist[k][i] ? -500 : 500);
+            }
+            rw_fusion_add(&b.f, u, v, ox, oy, valid);
+        }
+        rw_fusion_shift(&b.f, sx, sy);
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                int xs = x + sx, ys = y + sy, in = xs >= 0 && xs < w && ys >= 0 && ys < h;
+                int expect = 0;
+                for (int k = 0; k < WIN; k++)
+                    expect += in ? hist[k][ys * w + xs] : 0;
+                assert_int_equal(b.f.hits[y * w + x], expect);
+            }
+        /* the last 2 frames only, recounted from the shifted planes */
+        assert_int_equal(rw_fusion_set_window(&b.f, 2), RW_OK);
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                int xs = x + sx, ys = y + sy, in = xs >= 0 && xs < w && ys >= 0 && ys < h;
+                int expect = in ? hist[WIN - 1][ys * w + xs] + hist[WIN - 2][ys * w + xs] : 0;
+                assert_int_equal(b.f.hits[y * w + x], expect);
+            }
+        free(b.mem);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -297,6 +347,7 @@ int main(void)
         cmocka_unit_test(test_clip_likelihood),
         cmocka_unit_test(test_window_forgets),
         cmocka_unit_test(test_window_resize),
+        cmocka_unit_test(test_shift),
         cmocka_unit_test(test_regions),
         cmocka_unit_test(test_masks),
     };

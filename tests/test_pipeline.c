@@ -111,7 +111,8 @@ static void test_offshore_band_is_found(void **state)
         scene(Y, U, V, W, H, k, 0.35);
         assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
     }
-    assert_int_equal(p->st.flow_frames, 40 - c.step);
+    assert_int_equal(p->cfg.step, 2); /* step 0 (auto) without a pose */
+    assert_int_equal(p->st.flow_frames, 40 - p->cfg.step);
     assert_int_equal(p->st.used_fallback, 0);
     assert_int_equal(p->st.side_used, RW_SIDE_BOTTOM);
     assert_int_equal(rw_pipeline_finish(p), RW_OK);

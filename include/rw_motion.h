@@ -1,0 +1,72 @@
+/* rw_motion.h - the camera's own motion between two frames: one global
+ * image translation (gimbal jitter, the slow yaw or drift of a hovering
+ * drone), estimated from the image so that land and the whole water surface
+ * stop looking as if they move.
+ *
+ * Convention as the flow's: frame 0 at (x, y) matches frame 1 at
+ * (x + dx, y + dy) for points that do not move on the ground.
+ *
+ * Method (docs/motion.md has the reasons and the measured accuracy):
+ *   1. a pyramid of both frames by 2x2 box averaging (levels 1 .. top);
+ *   2. on the top (coarsest) level, an exhaustive integer search of
+ *      +-radius pixels for the smallest mean absolute difference over the
+ *      "still" pixels (land, when enough of it is in view: 90 % of a block
+ *      not sea), refined to sub-pixel by a parabola through the neighbours;
+ *   3. on every level from the top down to the full frame, frame 1 shifted
+ *      by the estimate (bilinear, one set of weights for the whole image),
+ *      and per block of 16 x 16 pixels the Lucas-Kanade translation
+ *      increment from the integer sums of Ix^2, Ix Iy, Iy^2, Ix It, Iy It;
+ *      the estimate moves by the median of the increments over the
+ *      textured still blocks (water blocks move with the water: the median
+ *      ignores them as long as the still blocks are the majority of those
+ *      used; with too few land blocks, all blocks vote).
+ * The pixel loops are integer (Q8 frames, int64 sums); each block's 2x2
+ * solve and the median are in double, once per block (no division per
+ * pixel). Memory: two pyramids (1/3 frame each) and a shifted frame,
+ * laid out once.
+ */
+#ifndef RW_MOTION_H
+#define RW_MOTION_H
+
+#include <stdint.h>
+
+#include "rw_arena.h"
+
+#define RW_MOTION_MAX_LEVELS 4
+#define RW_MOTION_BLOCK 16
+
+typedef struct {
+    int radius_px;      /* search range at full resolution, px (1 .. 64) */
+    int min_land_blocks; /* fewer still blocks than this: every block votes */
+} rw_motion_params;
+
+typedef struct {
+    int w, h;
+    int top;                     /* coarsest level index (0 = full frame) */
+    int lw[RW_MOTION_MAX_LEVELS], lh[RW_MOTION_MAX_LEVELS];
+    uint16_t *p0[RW_MOTION_MAX_LEVELS], *p1[RW_MOTION_MAX_LEVELS]; /* [0]: the caller's */
+    uint16_t *shifted;           /* frame 1 shifted by the estimate (level size) */
+    uint8_t *still;              /* per block of the full frame: 1 = still (land) */
+    int bw, bh;                  /* blocks across and down (full frame) */
+    double *bdx, *bdy, *scratch; /* per-block increments */
+    /* result of the last call */
+    double dx, dy;               /* px, full resolution */
+    int blocks_used;             /* blocks that voted on the full frame */
+    int used_land;               /* 1: only still blocks voted */
+    double spread_px;            /* median absolute deviation of the votes */
+} rw_motion;
+
+void rw_motion_params_default(rw_motion_params *p);
+/* Lay out for w x h frames and a search range of radius_px. */
+void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px);
+/* Translation from f0 to f1 (w x h, Q8 grey as rw_flow's prepared frames).
+ * sea (w x h, nonzero = water; NULL = none known) marks the pixels that may
+ * move by themselves. Writes m->dx, m->dy and the quality fields. */
+int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, const uint8_t *sea,
+                       const rw_motion_params *p);
+/* f1 shifted by a constant sub-pixel (dx, dy): out(x, y) = f1(x + dx, y + dy)
+ * bilinear (weights Q8 from the fraction, rounded), edge pixels replicated.
+ * Exposed for tests. */
+void rw_motion_shift(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out);
+
+#endif

@@ -1,0 +1,333 @@
+/* rw_motion.c - global image translation between two frames (rw_motion.h). */
+#include "rw_motion.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "rw_error.h"
+
+#define STILL_SEA_MAX 0.10 /* a block with at most this share of sea is still */
+#define LK_TEX_MIN 0.5     /* block texture: smaller eigenvalue, (grey/px)^2 */
+
+void rw_motion_params_default(rw_motion_params *p)
+{
+    p->radius_px = 24;
+    p->min_land_blocks = 8;
+}
+
+static int top_for(int w, int h, int radius)
+{
+    int top = 0;
+    while (top + 1 < RW_MOTION_MAX_LEVELS && (radius >> top) > 3 && (w >> (top + 1)) >= 32 &&
+           (h >> (top + 1)) >= 24)
+        top++;
+    return top;
+}
+
+void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
+{
+    memset(m, 0, sizeof *m);
+    m->w = w;
+    m->h = h;
+    m->top = top_for(w, h, radius_px);
+    m->lw[0] = w;
+    m->lh[0] = h;
+    for (int l = 1; l <= m->top; l++) {
+        m->lw[l] = m->lw[l - 1] / 2;
+        m->lh[l] = m->lh[l - 1] / 2;
+        m->p0[l] = rw_arena_array(a, (size_t)m->lw[l] * m->lh[l], sizeof(uint16_t));
+        m->p1[l] = rw_arena_array(a, (size_t)m->lw[l] * m->lh[l], sizeof(uint16_t));
+    }
+    m->shifted = rw_arena_array(a, (size_t)w * h, sizeof(uint16_t));
+    m->bw = (w + RW_MOTION_BLOCK - 1) / RW_MOTION_BLOCK;
+    m->bh = (h + RW_MOTION_BLOCK - 1) / RW_MOTION_BLOCK;
+    size_t nb = (size_t)(m->bw > 0 ? m->bw : 1) * (m->bh > 0 ? m->bh : 1);
+    m->still = rw_arena_alloc(a, nb);
+    m->bdx = rw_arena_array(a, nb, sizeof(double));
+    m->bdy = rw_arena_array(a, nb, sizeof(double));
+    m->scratch = rw_arena_array(a, nb, sizeof(double));
+}
+
+/* 2x2 box average, rounded half up; odd last row/column dropped. */
+static void reduce(const uint16_t *s, int w, uint16_t *d, int dw, int dh)
+{
+    for (int y = 0; y < dh; y++) {
+        const uint16_t *a = s + (size_t)(2 * y) * w, *b = a + w;
+        uint16_t *o = d + (size_t)y * dw;
+        for (int x = 0; x < dw; x++)
+            o[x] = (uint16_t)(((uint32_t)a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) >> 2);
+    }
+}
+
+static inline int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+
+void rw_motion_shift(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out)
+{
+    double fxd = floor(dx), fyd = floor(dy);
+    int ix = (int)fxd, iy = (int)fyd;
+    int fx = (int)((dx - fxd) * 256.0 + 0.5), fy = (int)((dy - fyd) * 256.0 + 0.5);
+    if (fx == 256) {
+        ix++;
+        fx = 0;
+    }
+    if (fy == 256) {
+        iy++;
+        fy = 0;
+    }
+    /* weights Q16, sum 65536; value Q8 * Q16 < 2^32 */
+    uint32_t w00 = (uint32_t)(256 - fx) * (256 - fy), w10 = (uint32_t)fx * (256 - fy);
+    uint32_t w01 = (uint32_t)(256 - fx) * fy, w11 = (uint32_t)fx * fy;
+    for (int y = 0; y < h; y++) {
+        const uint16_t *r0 = f1 + (size_t)clampi(y + iy, 0, h - 1) * w;
+        const uint16_t *r1 = f1 + (size_t)clampi(y + iy + 1, 0, h - 1) * w;
+        uint16_t *o = out + (size_t)y * w;
+        for (int x = 0; x < w; x++) {
+            int x0 = clampi(x + ix, 0, w - 1), x1 = clampi(x + ix + 1, 0, w - 1);
+            uint64_t v = (uint64_t)w00 * r0[x0] + (uint64_t)w10 * r0[x1] + (uint64_t)w01 * r1[x0] +
+                         (uint64_t)w11 * r1[x1];
+            o[x] = (uint16_t)((v + 32768) >> 16);
+        }
+    }
+}
+
+/* k-th smallest of v[0..n-1] (v is reordered). */
+static double select_k(double *v, int n, int k)
+{
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double piv = v[(lo + hi) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] < piv)
+                i++;
+            while (v[j] > piv)
+                j--;
+            if (i <= j) {
+                double t = v[i];
+                v[i] = v[j];
+                v[j] = t;
+                i++;
+                j--;
+            }
+        }
+        if (k <= j)
+            hi = j;
+        else if (k >= i)
+            lo = i;
+        else
+            break;
+    }
+    return v[k];
+}
+
+static double median(const double *v, int n, double *scratch)
+{
+    memcpy(scratch, v, (size_t)n * sizeof *v);
+    if (n % 2)
+        return select_k(scratch, n, n / 2);
+    double a = select_k(scratch, n, n / 2 - 1);
+    double b = select_k(scratch, n, n / 2);
+    return 0.5 * (a + b);
+}
+
+/* Coarse search on level l: the integer shift of +-R with the smallest mean
+ * absolute difference over the used pixels, refined by parabolas. */
+static void coarse_search(const rw_motion *m, int l, int R, int land, double *gx, double *gy)
+{
+    int w = m->lw[l], h = m->lh[l];
+    const uint16_t *a = m->p0[l], *b = m->p1[l];
+    int64_t best = -1;
+    int bx = 0, by = 0;
+    int64_t cost[2 * 8 + 1][2 * 8 + 1];
+    if (R > 8)
+        R = 8;
+    if (land) { /* too few still pixels on this level: all of them */
+        long used = 0;
+        for (int y = R; y < h - R; y++)
+            for (int x = R; x < w - R; x++)
+                used += m->still[((y << l) / RW_MOTION_BLOCK) * m->bw + (x << l) / RW_MOTION_BLOCK];
+        if (used < 64)
+            land = 0;
+    }
+    for (int sy = -R; sy <= R; sy++)
+        for (int sx = -R; sx <= R; sx++) {
+            int64_t c = 0;
+            for (int y = R; y < h - R; y++) {
+                int by0 = (y << l) / RW_MOTION_BLOCK;
+                const uint16_t *ra = a + (size_t)y * w, *rb = b + (size_t)(y + sy) * w + sx;
+                for (int x = R; x < w - R; x++) {
+                    if (land) {
+                        int bx0 = (x << l) / RW_MOTION_BLOCK;
+                        if (!m->still[by0 * m->bw + bx0])
+                            continue;
+                    }
+                    int d = (int)ra[x] - (int)rb[x];
+                    c += d < 0 ? -d : d;
+                }
+            }
+            cost[sy + R][sx + R] = c;
+            if (best < 0 || c < best) {
+                best = c;
+                bx = sx;
+                by = sy;
+            }
+        }
+    double fx = bx, fy = by;
+    if (bx > -R && bx < R) {
+        double c0 = (double)cost[by + R][bx + R - 1], c1 = (double)best, c2 = (double)cost[by + R][bx + R + 1];
+        double den = c0 - 2 * c1 + c2;
+        if (den > 0)
+            fx += fmax(-0.5, fmin(0.5, 0.5 * (c0 - c2) / den));
+    }
+    if (by > -R && by < R) {
+        double c0 = (double)cost[by + R - 1][bx + R], c1 = (double)best, c2 = (double)cost[by + R + 1][bx + R];
+        double den = c0 - 2 * c1 + c2;
+        if (den > 0)
+            fy += fmax(-0.5, fmin(0.5, 0.5 * (c0 - c2) / den));
+    }
+    *gx = fx;
+    *gy = fy;
+}
+
+/* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
+ * increments, their median added. Returns the number of blocks that voted. */
+static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
+{
+    int w = m->lw[l], h = m->lh[l];
+    const uint16_t *a = m->p0[l];
+    uint16_t *s = m->shifted;
+    rw_motion_shift(m->p1[l], w, h, *gx, *gy, s);
+    int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
+    int nbx = (w + B - 1) / B, nby = (h + B - 1) / B;
+    int n = 0;
+    for (int by = 0; by < nby; by++)
+        for (int bx = 0; bx < nbx; bx++) {
+            /* the block, inside the 1-pixel border the differences need */
+            int x0 = bx * B, y0 = by * B, x1 = x0 + B, y1 = y0 + B;
+            if (land) { /* still: every full-frame block it covers is */
+                int still = 1;
+                int fx0 = (x0 << l) / RW_MOTION_BLOCK, fx1 = ((x1 << l) - 1) / RW_MOTION_BLOCK;
+                int fy0 = (y0 << l) / RW_MOTION_BLOCK, fy1 = ((y1 << l) - 1) / RW_MOTION_BLOCK;
+                if (fx1 >= m->bw)
+                    fx1 = m->bw - 1;
+                if (fy1 >= m->bh)
+                    fy1 = m->bh - 1;
+                for (int yy = fy0; yy <= fy1 && still; yy++)
+                    for (int xx = fx0; xx <= fx1 && still; xx++)
+                        still = m->still[yy * m->bw + xx];
+                if (!still)
+                    continue;
+            }
+            if (x0 < 1)
+                x0 = 1;
+            if (y0 < 1)
+                y0 = 1;
+            if (x1 > w - 1)
+                x1 = w - 1;
+            if (y1 > h - 1)
+                y1 = h - 1;
+            if ((x1 - x0) * (y1 - y0) * 2 < B * B)
+                continue;
+            /* g = 4 I' (the sum of both frames' central differences), t Q8:
+             * |g| < 2^19, g^2 < 2^38, a block's sums < 2^46 */
+            int64_t sxx = 0, sxy = 0, syy = 0, sxt = 0, syt = 0;
+            for (int y = y0; y < y1; y++) {
+                const uint16_t *ra = a + (size_t)y * w, *rs = s + (size_t)y * w;
+                for (int x = x0; x < x1; x++) {
+                    int64_t ix = (int64_t)ra[x + 1] - ra[x - 1] + rs[x + 1] - rs[x - 1];
+                    int64_t iy = (int64_t)ra[x + w] - ra[x - w] + rs[x + w] - rs[x - w];
+                    int64_t it = (int64_t)rs[x] - ra[x];
+                    sxx += ix * ix;
+                    sxy += ix * iy;
+                    syy += iy * iy;
+                    sxt += ix * it;
+                    syt += iy * it;
+                }
+            }
+            /* per block: texture test and the 2x2 solve (double, once) */
+            double A = (double)sxx, Bm = (double)sxy, C = (double)syy;
+            double tr = A + C, det = A * C - Bm * Bm;
+            double lmin = 0.5 * (tr - sqrt(fmax(0.0, tr * tr - 4 * det)));
+            double scale = 16.0 * 65536.0 * (x1 - x0) * (y1 - y0); /* -> (grey/px)^2 per pixel */
+            if (lmin / scale < LK_TEX_MIN || det <= 0)
+                continue;
+            double rx = -4.0 * (C * sxt - Bm * syt) / det;
+            double ry = -4.0 * (A * syt - Bm * sxt) / det;
+            if (fabs(rx) > 2.0 || fabs(ry) > 2.0)
+                continue;
+            m->bdx[n] = rx;
+            m->bdy[n] = ry;
+            n++;
+        }
+    if (n == 0)
+        return 0;
+    double mx = median(m->bdx, n, m->scratch), my = median(m->bdy, n, m->scratch);
+    *gx += mx;
+    *gy += my;
+    if (l == 0) {
+        for (int i = 0; i < n; i++)
+            m->scratch[i] = fmax(fabs(m->bdx[i] - mx), fabs(m->bdy[i] - my));
+        m->spread_px = select_k(m->scratch, n, n / 2);
+    }
+    return n;
+}
+
+int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, const uint8_t *sea,
+                       const rw_motion_params *p)
+{
+    if (!m->shifted || m->bw < 1 || m->bh < 1)
+        return RW_EINVAL;
+    m->dx = m->dy = 0;
+    m->blocks_used = 0;
+    m->used_land = 0;
+    m->spread_px = 0;
+    m->p0[0] = (uint16_t *)f0;
+    m->p1[0] = (uint16_t *)f1;
+    for (int l = 1; l <= m->top; l++) {
+        reduce(m->p0[l - 1], m->lw[l - 1], m->p0[l], m->lw[l], m->lh[l]);
+        reduce(m->p1[l - 1], m->lw[l - 1], m->p1[l], m->lw[l], m->lh[l]);
+    }
+    /* still blocks: at most STILL_SEA_MAX of their pixels are sea (the
+     * last row and column of blocks may be partial) */
+    int nstill = 0;
+    for (int by = 0; by < m->bh; by++)
+        for (int bx = 0; bx < m->bw; bx++) {
+            int cnt = 0;
+            int x0 = bx * RW_MOTION_BLOCK, y0 = by * RW_MOTION_BLOCK;
+            int x1 = x0 + RW_MOTION_BLOCK < m->w ? x0 + RW_MOTION_BLOCK : m->w;
+            int y1 = y0 + RW_MOTION_BLOCK < m->h ? y0 + RW_MOTION_BLOCK : m->h;
+            if (sea)
+                for (int y = y0; y < y1; y++) {
+                    const uint8_t *r = sea + (size_t)y * m->w;
+                    for (int x = x0; x < x1; x++)
+                        cnt += r[x] != 0;
+                }
+            int st = cnt <= (int)(STILL_SEA_MAX * (x1 - x0) * (y1 - y0));
+            m->still[by * m->bw + bx] = (uint8_t)st;
+            nstill += st;
+        }
+    int land = sea && nstill >= p->min_land_blocks;
+    int R = (p->radius_px + (1 << m->top) - 1) >> m->top;
+    double gx, gy;
+    coarse_search(m, m->top, R < 1 ? 1 : R, land, &gx, &gy);
+    int n = 0;
+    for (int l = m->top; l >= 0; l--) {
+        if (l < m->top) {
+            gx *= 2;
+            gy *= 2;
+        }
+        int passes = l == 0 ? 2 : 1;
+        for (int k = 0; k < passes; k++) {
+            n = lk_pass(m, l, land, &gx, &gy);
+            if (n == 0 && land && l == 0) { /* no textured still block at all */
+                land = 0;
+                n = lk_pass(m, l, 0, &gx, &gy);
+            }
+        }
+    }
+    m->dx = gx;
+    m->dy = gy;
+    m->blocks_used = n;
+    m->used_land = land;
+    return RW_OK;
+}
