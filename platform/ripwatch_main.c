@@ -346,7 +346,9 @@ static int cmd_replay(int argc, char **argv)
     cfg.ground_mode = ground;
     int auto_step = cfg.step == 0;
     double gsd = 0;
-    if (ground && !o.lut_path)
+    if (ground && o.lut_path)
+        rw_auto_step_for_lut_file(&cfg, o.lut_path, fps, &gsd);
+    else if (ground)
         rw_auto_step_for_camera(&cfg, &geo.in, &geo.pose, fps, &gsd);
     else
         cfg.step = rw_config_auto_step(&cfg, 0, fps);

@@ -233,7 +233,9 @@ static int build_pipeline(live *L, const rw_config *cfg0, int w, int h, double f
     cfg.ground_mode = ground;
     L->step_auto = cfg.step == 0;
     L->gsd_m = 0;
-    if (ground && !L->lut_path)
+    if (ground && L->lut_path)
+        rw_auto_step_for_lut_file(&cfg, L->lut_path, fps, &L->gsd_m);
+    else if (ground)
         rw_auto_step_for_camera(&cfg, &in, &pose, fps, &L->gsd_m);
     else
         cfg.step = rw_config_auto_step(&cfg, 0, fps);

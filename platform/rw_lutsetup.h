@@ -25,4 +25,9 @@ int rw_lut_setup_build(rw_pipeline *p, const rw_intrinsics *in, const rw_pose *p
 void rw_auto_step_for_camera(rw_config *cfg, const rw_intrinsics *in, const rw_pose *pose,
                              double fps, double *gsd_m);
 
+/* The same for a saved table (its header carries the camera and pose);
+ * an unreadable table leaves the step as without a pose (its load reports
+ * the error). */
+void rw_auto_step_for_lut_file(rw_config *cfg, const char *path, double fps, double *gsd_m);
+
 #endif

@@ -5,6 +5,8 @@
 
 For each clip (ripwatch-synth: one-rip, two-rips, no-rip, oblique, jitter)
 and each flow method (hs, lk, hor-hs, hor-lk) it runs `ripwatch replay`,
+then each field condition (the CONDITIONS scenes the synth tool knows)
+before and after each robustness measure (MEASURES),
 scores the likelihood with `ripwatch-eval` (pixel precision-recall against
 the clip's true rip mask, over its water) and writes
 
@@ -34,6 +36,16 @@ METHODS = [
     ("lk", "Lucas-Kanade", []),
     ("hor-hs", "HOR Horn-Schunck", ["flow.alpha=3", "flow.beta=4"]),
     ("hor-lk", "HOR Lucas-Kanade", ["flow.alpha=3", "flow.beta=4"]),
+]
+# Field conditions (docs/motion.md, issue 6): each clip under the measures
+# added one at a time; the first row is the paper's loop as it was.
+CONDITIONS = [("one-rip", 7), ("two-rips", 3), ("no-rip", 5), ("oblique", 11), ("jitter", 13),
+              ("drift", 17), ("high", 19), ("overcast", 23), ("jetty", 29), ("curved", 31)]
+MEASURES = [
+    ("before", "paper's loop: no camera-motion compensation, step 2",
+     ["motion.compensate=0", "flow.step=2"]),
+    ("+motion", "+ camera-motion compensation", ["motion.compensate=1", "flow.step=2"]),
+    ("+step", "+ automatic frame step (the defaults)", []),
 ]
 COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189)]
 
@@ -203,14 +215,41 @@ def main():
             print("%-9s %-7s auc %s flagged %.3f (%.1f s)" % (
                 clip, name, results[(clip, name)]["auc_pr"],
                 results[(clip, name)]["flagged_fraction_0.3"], seconds[(clip, name)]))
+    # Field conditions x measures (the scenes this ripwatch-synth knows).
+    helptext = run([os.path.join(B, "ripwatch-synth"), "--help"])
+    conds = [(c, sd) for c, sd in CONDITIONS if ("  %s " % c) in helptext]
+    cres = {}
+    for clip, seed in conds:
+        cdir = os.path.join(work, "cond-" + clip)
+        if not os.path.exists(os.path.join(cdir, "video.y4m")):
+            run([os.path.join(B, "ripwatch-synth"), "--scene", clip, "--seed", str(seed),
+                 "--out", cdir])
+        for key, _, sets in MEASURES:
+            odir = os.path.join(cdir, "out-" + key)
+            cmd = [os.path.join(B, "ripwatch"), "replay", os.path.join(cdir, "video.y4m"),
+                   "--out", odir, "--quiet"]
+            for st in sets:
+                cmd += ["--set", st]
+            run(cmd)
+            out = run([os.path.join(B, "ripwatch-eval"), "--likelihood",
+                       os.path.join(odir, "likelihood.pgm"), "--truth",
+                       os.path.join(cdir, "truth_rip.pgm"), "--water",
+                       os.path.join(cdir, "truth_water.pgm")])
+            r = json.loads(out)
+            with open(os.path.join(odir, "rips.json")) as f:
+                rj = json.load(f)
+            r["step"] = rj.get("flow_step", {}).get("frames")
+            cres[(clip, key)] = r
+            print("%-9s %-8s auc %s flagged %.3f step %s" % (clip, key, r["auc_pr"],
+                                                             r["flagged_fraction_0.3"], r["step"]))
     with_rip = [c for c, _ in CLIPS if results[(c, METHODS[0][0])]["positives"] > 0]
     draw_curves(curves, with_rip, os.path.join(a.out, "img", "pr-curves.png"))
-    write_md(os.path.join(a.out, "evaluation.md"), results, seconds)
+    write_md(os.path.join(a.out, "evaluation.md"), results, seconds, conds, cres)
     print("wrote %s and %s" % (os.path.join(a.out, "evaluation.md"),
                                os.path.join(a.out, "img", "pr-curves.png")))
 
 
-def write_md(path, res, sec):
+def write_md(path, res, sec, conds, cres):
     with_rip = [c for c, _ in CLIPS if res[(c, METHODS[0][0])]["positives"] > 0]
     no_rip = [c for c, _ in CLIPS if c not in with_rip]
     L = []
@@ -255,6 +294,28 @@ def write_md(path, res, sec):
     L.append("paper's (Lucas-Kanade far below Horn-Schunck, its window estimates on low-contrast")
     L.append("water are noisy in direction); docs/flow.md discusses what the high-order")
     L.append("regulariser does and does not buy on these clips.")
+    L.append("")
+    L.append("## Field conditions, before and after each measure")
+    L.append("")
+    L.append("Each condition clip (`ripwatch-synth --scene NAME`, seeds " +
+             ", ".join("%s %d" % cs for cs in conds) + ") replayed with the default")
+    L.append("Horn-Schunck and its flight log, first as the paper's loop was (no camera-motion")
+    L.append("compensation, step 2), then with the measures added one at a time (docs/motion.md).")
+    L.append("Cells: AUC for clips with a rip (higher is better); for clips without one, the")
+    L.append("fraction of water flagged at likelihood 0.3 (lower is better; the target for the")
+    L.append("oblique no-rip clip is below 0.02). The step column is the frame step used.")
+    L.append("")
+    L.append("| condition | " + " | ".join(m[1] for m in MEASURES) + " | step (last) |")
+    L.append("|" + " --- |" * (len(MEASURES) + 2))
+    for c, _ in conds:
+        cells = []
+        for key, _, _ in MEASURES:
+            r = cres[(c, key)]
+            if r["positives"] > 0 and r["auc_pr"] is not None:
+                cells.append("AUC %.3f" % r["auc_pr"])
+            else:
+                cells.append("flagged %.3f" % r["flagged_fraction_0.3"])
+        L.append("| %s | %s | %s |" % (c, " | ".join(cells), cres[(c, MEASURES[-1][0])]["step"]))
     L.append("")
     with open(path + ".tmp", "w") as f:
         f.write("\n".join(L))
