@@ -15,6 +15,8 @@
 
 /* the [flow] method; the numbers are rw_flow.h's RW_FM_* */
 enum { RW_FLOW_HS = 0, RW_FLOW_LK = 1, RW_FLOW_HOR_HS = 2, RW_FLOW_HOR_LK = 3 };
+/* the [mask] cue */
+enum { RW_CUE_AUTO = 0, RW_CUE_COLOUR = 1, RW_CUE_MOTION = 2 };
 enum { RW_PARITY_NONE = 0, RW_PARITY_EVEN = 1, RW_PARITY_ODD = 2 };
 enum { RW_CAPFMT_AUTO = 0, RW_CAPFMT_YUYV, RW_CAPFMT_NV12, RW_CAPFMT_GREY, RW_CAPFMT_MJPEG };
 
@@ -30,6 +32,8 @@ typedef struct {
     int step;           /* flow between frame t and t - step; 0 = auto */
     double step_speed_ms, step_target_px; /* auto step: current, its displacement */
     int step_max;
+    int texture_px;     /* structure-texture split: box radius, 0 = off */
+    double texture_contrast; /* mean |texture| the gain aims at, 0 = gain 1 */
     int presmooth;      /* 5x5 binomial pre-smoothing of the grey frames */
     int warm_start;
     double beta;        /* second-order (HOR) smoothness weight, grey levels */
@@ -45,13 +49,17 @@ typedef struct {
     double water_val_min;                /* 0..1 */
     double foam_sat_max, foam_val_min;   /* 0..1 */
     double sea_memory_s; /* time constant of the persistent sea mask */
+    int water_cue;       /* RW_CUE_* */
+    double activity_s;   /* time constant of the motion cue's activity */
     /* [shore] */
     int canny_low, canny_high;
     int land_side; /* RW_SIDE_* */
     int shore_interval; /* frames between shoreline updates */
+    double structure_m; /* narrower land is not coast (ground plane) */
+    int structure_px;   /* the same in the image plane */
     /* [fusion] */
     double speed_min;   /* px per frame: slower flow is noise */
-    double flow_memory_s; /* time constant of the flow average fused, 0 = none */
+    double flow_memory_s; /* time constant of the flow average fused, 0 = none, -1 = auto */
     double half_angle_deg;
     double window_s;    /* 0 = whole clip, else sliding window of T s */
     /* [motion] */
@@ -149,5 +157,10 @@ size_t rw_config_json(const rw_config *c, char *buf, size_t len);
  * direction at the image centre; <= 0 = unknown: 2) and the frame rate;
  * at most step_max. A step already set (> 0) is returned as it is. */
 int rw_config_auto_step(const rw_config *c, double gsd_m, double fps);
+/* The automatic flow memory (flow_memory_s = -1): when a current of
+ * step_speed_ms moves less than speed_min px per frame, gsd_m /
+ * step_speed_ms seconds (at most 2), else 0; 0 without a gsd. A memory
+ * already set (>= 0) is returned as it is. */
+double rw_config_auto_memory(const rw_config *c, double gsd_m, double fps);
 
 #endif

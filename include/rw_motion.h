@@ -17,9 +17,11 @@
  *      and per block of 16 x 16 pixels the Lucas-Kanade translation
  *      increment from the integer sums of Ix^2, Ix Iy, Iy^2, Ix It, Iy It;
  *      the estimate moves by the median of the increments over the
- *      textured still blocks (water blocks move with the water: the median
- *      ignores them as long as the still blocks are the majority of those
- *      used; with too few land blocks, all blocks vote).
+ *      textured still blocks. Water moves by itself, so with a sea mask
+ *      only still blocks vote, and fewer than min_land_blocks of them (in
+ *      view, or textured enough to vote on the full frame) give no
+ *      estimate at all: (0, 0), blocks_used 0. Without a mask every block
+ *      votes and the still part must be the majority.
  * The pixel loops are integer (Q8 frames, int64 sums); each block's 2x2
  * solve and the median are in double, once per block (no division per
  * pixel). Memory: two pyramids (1/3 frame each) and a shifted frame,
@@ -37,7 +39,7 @@
 
 typedef struct {
     int radius_px;      /* search range at full resolution, px (1 .. 64) */
-    int min_land_blocks; /* fewer still blocks than this: every block votes */
+    int min_land_blocks; /* fewer still blocks than this: no estimate */
 } rw_motion_params;
 
 typedef struct {

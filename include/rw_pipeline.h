@@ -17,6 +17,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "rw_activity.h"
 #include "rw_config.h"
 #include "rw_convert.h"
 #include "rw_frame.h"
@@ -27,12 +28,14 @@
 #include "rw_motion.h"
 #include "rw_regions.h"
 #include "rw_shore.h"
+#include "rw_texture.h"
 
 typedef struct {
     long frames;        /* frames pushed */
     long flow_frames;   /* frames that produced a flow field */
     long shore_updates;
     int n_canny, used_fallback, side_used; /* last shoreline update */
+    long structure_cells;   /* land left out of the coast at the last update */
     double sea_fraction, foam_fraction;    /* last frame */
     double hit_fraction;                   /* last fused frame, of the pixels */
     /* camera motion ([motion] compensate) */
@@ -42,6 +45,11 @@ typedef struct {
     double cam_max_step;    /* largest frame-to-frame motion seen, px */
     double cam_path;        /* total path of the camera motion, px */
     long reanchors;         /* times the likelihood was shifted to follow */
+    /* water and land ([mask] cue) */
+    int cue_motion;         /* the last frame's water came from the motion cue */
+    long cue_motion_frames; /* frames decided by it */
+    double cue_agreement;   /* IoU of the colour and motion water masks, last split */
+    double cue_separation;  /* the motion cue's Otsu separation, last split */
 } rw_pipeline_stats;
 
 #define RW_PIPE_MAX_RING 64 /* flow slots: step + 1 (step <= 60) */
@@ -60,6 +68,9 @@ typedef struct rw_pipeline {
     rw_shore_params shore_p;
     rw_fusion fusion;
     rw_regions regions;
+    rw_texture tex;        /* what the flow sees (cfg.texture_px > 0) */
+    rw_activity act;       /* the colour-free water cue (cfg.water_cue != colour) */
+    uint8_t *cue_sea;      /* its water in the newest frame's pixels (when it decided) */
     rw_motion motion;
     rw_motion_params motion_p;
     /* camera offset of the frame in each flow slot from the anchor frame,
@@ -84,7 +95,9 @@ typedef struct rw_pipeline {
     rw_lut *lut;           /* NULL until a table is set: image plane */
     long cap_cells;
     rw_shore gshore;       /* shoreline on the ground raster */
-    uint8_t *gsea;         /* raster sea mask */
+    uint8_t *gsea;         /* raster sea mask: 0 land, 1 sea, 2 not seen */
+    uint8_t *gcoast;       /* the same with structures taken out (rw_shore_coast) */
+    uint8_t *coast, *coast3; /* image plane: the same (cfg.structure_px > 0) */
     rw_qf_t *gu, *gv;      /* ground flow, Q10 m per flow step */
     rw_q14_t *gox, *goy;   /* offshore unit vector on the ground (east, north) */
     uint8_t *gvalid;

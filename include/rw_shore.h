@@ -74,6 +74,22 @@ void rw_shore_layout(rw_shore *s, rw_arena *a, int w, int h);
 void rw_shore_layout_cap(rw_shore *s, rw_arena *a, long cap_cells, int cap_side);
 int rw_shore_resize(rw_shore *s, int w, int h);
 
+/* Structures (jetties, groynes, piers, detached breakwaters, moored boats)
+ * are not coast for the offshore direction: from a mask with 0 = land,
+ * 1 = sea, 2 = not seen, write coast (w*h, 1 = sea for rw_shore_update, 0 =
+ * coast) where the coast is the land left by a morphological opening with
+ * a (2r+1)^2 square (land narrower than 2r+1 cells goes: a jetty, but not
+ * a beach; cells not seen count as land in the opening, so the edge of the
+ * view does not erode the beach), in the connected pieces that touch the
+ * view's edge or are at least a quarter of the largest piece (a detached
+ * breakwater goes, a headland stays). Land not kept counts as sea for the
+ * direction (it is still not water: the fusion's validity comes from the
+ * masks). Box counts exact in integers; the pieces by a breadth-first
+ * search; scratch from s (mag, stack, blur), so call it before
+ * rw_shore_update. *n_struct gets the land cells removed. r = 0 copies.
+ * coast must not be sea3. */
+int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long *n_struct);
+
 /* sea: w*h bytes, nonzero = sea (water or foam), 0 = land.
  * Returns 0, or RW_EINVAL for bad parameters. */
 int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p);

@@ -350,8 +350,10 @@ static int cmd_replay(int argc, char **argv)
         rw_auto_step_for_lut_file(&cfg, o.lut_path, fps, &gsd);
     else if (ground)
         rw_auto_step_for_camera(&cfg, &geo.in, &geo.pose, fps, &gsd);
-    else
+    else {
         cfg.step = rw_config_auto_step(&cfg, 0, fps);
+        cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
+    }
     size_t need = rw_pipeline_need(&cfg, src->width, src->height, fps);
     void *block = need ? malloc(need) : NULL;
     if (!block) {

@@ -237,8 +237,10 @@ static int build_pipeline(live *L, const rw_config *cfg0, int w, int h, double f
         rw_auto_step_for_lut_file(&cfg, L->lut_path, fps, &L->gsd_m);
     else if (ground)
         rw_auto_step_for_camera(&cfg, &in, &pose, fps, &L->gsd_m);
-    else
+    else {
         cfg.step = rw_config_auto_step(&cfg, 0, fps);
+        cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
+    }
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     void *block = need ? malloc(need) : NULL;
     if (!block) {

@@ -66,6 +66,7 @@ void rw_auto_step_for_camera(rw_config *cfg, const rw_intrinsics *in, const rw_p
     if (gsd_m)
         *gsd_m = g;
     cfg->step = rw_config_auto_step(cfg, g, fps);
+    cfg->flow_memory_s = rw_config_auto_memory(cfg, g, fps);
 }
 
 void rw_auto_step_for_lut_file(rw_config *cfg, const char *path, double fps, double *gsd_m)
@@ -78,12 +79,14 @@ void rw_auto_step_for_lut_file(rw_config *cfg, const char *path, double fps, dou
         *gsd_m = 0;
     if (rw_file_read_all(path, (size_t)1 << 31, &data, &len) != RW_OK) {
         cfg->step = rw_config_auto_step(cfg, 0, fps);
+        cfg->flow_memory_s = rw_config_auto_memory(cfg, 0, fps);
         return;
     }
     int rc = rw_lut_peek((const uint8_t *)data, len, &info, err, sizeof err);
     free(data);
     if (rc != RW_OK) {
         cfg->step = rw_config_auto_step(cfg, 0, fps);
+        cfg->flow_memory_s = rw_config_auto_memory(cfg, 0, fps);
         return;
     }
     rw_auto_step_for_camera(cfg, &info.in, &info.pose, fps, gsd_m);

@@ -19,9 +19,10 @@ int rw_lut_setup_file(rw_pipeline *p, const char *path, char *err, size_t errlen
 int rw_lut_setup_build(rw_pipeline *p, const rw_intrinsics *in, const rw_pose *pose,
                        rw_lutbuild **keep, char *err, size_t errlen);
 
-/* The [flow] step for a camera and pose when it is 0 (auto): the ground
- * sample distance at the image centre, per working pixel, into *gsd_m (0 if
- * the centre sees sky), and cfg->step set (rw_config_auto_step). */
+/* The [flow] step (when 0) and the flow memory (when -1) for a camera and
+ * pose: the ground sample distance at the image centre, per working pixel,
+ * into *gsd_m (0 if the centre sees sky), cfg->step and cfg->flow_memory_s
+ * set (rw_config_auto_step, rw_config_auto_memory). */
 void rw_auto_step_for_camera(rw_config *cfg, const rw_intrinsics *in, const rw_pose *pose,
                              double fps, double *gsd_m);
 

@@ -118,9 +118,16 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "right)\",\n");
     }
     fprintf(f, "  \"likelihood_frames\": %ld,\n", p->fusion.frames);
-    fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f},\n",
+    fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f, "
+               "\"flow_memory_s\": %.3f},\n",
             p->cfg.step, ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config",
-            ri->gsd_m);
+            ri->gsd_m, p->cfg.flow_memory_s);
+    static const char *const cue_names[] = {"auto", "colour", "motion"};
+    fprintf(f, "  \"water_cue\": {\"mode\": \"%s\", \"decided_last\": \"%s\", \"motion_frames\": %ld, "
+               "\"agreement\": %.3f, \"separation\": %.3f, \"sea_fraction\": %.3f},\n",
+            cue_names[p->cfg.water_cue < 0 || p->cfg.water_cue > 2 ? 0 : p->cfg.water_cue],
+            p->st.cue_motion ? "motion" : "colour", p->st.cue_motion_frames, p->st.cue_agreement,
+            p->st.cue_separation, p->st.sea_fraction);
     fprintf(f, "  \"camera_motion\": {\"compensated\": %s, \"frames\": %ld, \"land_frames\": %ld, "
                "\"max_step_px\": %.3f, \"path_px\": %.2f, \"offset_px\": [%d, %d], "
                "\"reanchors\": %ld},\n",
@@ -128,9 +135,9 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
             p->st.motion_land_frames, p->st.cam_max_step, p->st.cam_path, p->anchor_sx,
             p->anchor_sy, p->st.reanchors);
     fprintf(f, "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
-               "\"land_side\": \"%s\"},\n",
+               "\"land_side\": \"%s\", \"structure_cells\": %ld},\n",
             p->st.shore_updates, p->st.n_canny, p->st.used_fallback ? "true" : "false",
-            side_name(p->st.side_used));
+            side_name(p->st.side_used), p->st.structure_cells);
     json_geo_regions(f, p, g);
     fprintf(f, ",\n  \"parameters\": ");
     char cj[8192];

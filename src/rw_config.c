@@ -39,22 +39,33 @@ static const rw_key keys[] = {
      "Optical-flow method (docs/flow.md): hs = Horn-Schunck, lk = dense Lucas-Kanade, hor-hs "
      "and hor-lk = their variants with the paper's high-order (second-derivative) smoothness; "
      "all fixed point."},
-    {"flow", "alpha", K_DBL, OFF(alpha), 6, 0.1, 500, "grey levels", NULL,
+    {"flow", "alpha", K_DBL, OFF(alpha), 15, 0.1, 500, "grey levels", NULL,
      "Horn-Schunck smoothness weight (the alpha of alpha^2 |grad u|^2, in the units of the "
-     "8-bit image); larger = smoother flow."},
+     "8-bit image the flow sees: the texture frame when texture_px > 0); larger = smoother "
+     "flow. 15 suits the texture frame at texture_contrast 5 (docs/flow.md)."},
     {"flow", "iterations", K_INT, OFF(iterations), 30, 1, 2000, "", NULL,
      "Horn-Schunck Jacobi iterations per frame (with warm start, few are needed)."},
-    {"flow", "step", K_INT, OFF(step), 0, 0, 60, "frames", NULL,
+    {"flow", "step", K_INT, OFF(step), 2, 0, 60, "frames", NULL,
      "Flow is measured between frame t and frame t - step: rips move a fraction of a pixel per "
-     "frame, so a step above 1 lifts the motion above the noise. 0 = auto: with a camera pose, "
-     "the smallest step over which a current of step_speed_ms moves step_target_px at the "
-     "image centre (docs/motion.md); without one, 2."},
+     "frame, so a step above 1 lifts the motion above the noise; but swell crests then move "
+     "several pixels per step, past what the single-level solver follows. 0 = auto: with a "
+     "camera pose, the smallest step over which a current of step_speed_ms moves "
+     "step_target_px at the image centre; without one, 2 (docs/motion.md has the measured "
+     "trade-off)."},
     {"flow", "step_speed_ms", K_DBL, OFF(step_speed_ms), 0.5, 0.05, 10, "m/s", NULL,
-     "step = 0: the slowest current the step is chosen to show."},
+     "The slowest current the automatic step (step = 0) and flow memory (flow_memory_s = -1) "
+     "are chosen to show."},
     {"flow", "step_target_px", K_DBL, OFF(step_target_px), 0.5, 0.05, 4, "px (working)", NULL,
      "step = 0: how far that current should move over one step."},
     {"flow", "step_max", K_INT, OFF(step_max), 30, 1, 60, "frames", NULL,
      "step = 0: the longest step chosen (memory: one prepared frame per step)."},
+    {"flow", "texture_px", K_INT, OFF(texture_px), 2, 0, 16, "px (working)", NULL,
+     "The flow is computed on the frame minus its mean over a (2r+1)^2 box of this radius r: "
+     "the fine pattern that moves with the water stays, smooth shading (swell crests, clouds) "
+     "goes (docs/flow.md). 0 = on the grey frame itself."},
+    {"flow", "texture_contrast", K_DBL, OFF(texture_contrast), 5, 0, 100, "grey levels", NULL,
+     "texture_px > 0: the texture is scaled so its mean absolute value is this (followed over "
+     "about a second), so alpha means the same in sun and overcast; 0 = no scaling."},
     {"flow", "presmooth", K_INT, OFF(presmooth), 1, 0, 1, "0/1", NULL,
      "Smooth the grey frames with a 5x5 binomial filter before the derivatives."},
     {"flow", "warm_start", K_INT, OFF(warm_start), 1, 0, 1, "0/1", NULL,
@@ -98,6 +109,14 @@ static const rw_key keys[] = {
     {"mask", "sea_memory_s", K_DBL, OFF(sea_memory_s), 2, 0, 600, "s", NULL,
      "Time constant of the persistent sea mask (a pixel is sea when it was water or foam in most "
      "recent frames); 0 uses each frame alone."},
+    {"mask", "cue", K_ENUM, OFF(water_cue), RW_CUE_AUTO, 0, 0, "", "auto|colour|motion",
+     "What decides water and land. colour: the HSV thresholds above. motion: water is what "
+     "moves and flickers once the camera's motion is removed, land is still (works without "
+     "colour contrast: overcast, glare, dark sand). auto: colour, unless it disagrees with "
+     "the motion cue and the motion cue is clear (docs/masks.md); rips.json says which decided."},
+    {"mask", "activity_s", K_DBL, OFF(activity_s), 1.5, 0.1, 60, "s", NULL,
+     "Time constant of the per-pixel activity (aligned frame difference) behind the motion "
+     "cue; the cue is used after this long."},
     {"shore", "canny_low", K_INT, OFF(canny_low), 100, 0, 1530, "", NULL,
      "Canny low threshold on the Sobel |gx|+|gy| of the blurred 0/255 sea mask (a straight "
      "sea/land edge gives 636)."},
@@ -107,15 +126,24 @@ static const rw_key keys[] = {
      "auto|bottom|top|left|right",
      "Image edge on the land side, used where the shoreline is broken or leaves the frame; auto "
      "detects it from the land mask."},
+    {"shore", "structure_m", K_DBL, OFF(structure_m), 8, 0, 100, "m", NULL,
+     "With a camera pose: land narrower than this (a jetty, groyne or pier) and land not "
+     "connected to the coast (a detached breakwater, a boat) is not coast for the offshore "
+     "direction, so a rip running along a structure still points offshore (docs/masks.md). "
+     "0 = every land edge is coast, as the paper."},
+    {"shore", "structure_px", K_INT, OFF(structure_px), 0, 0, 33, "px (working)", NULL,
+     "The same in the image plane (no camera pose), in working pixels; 0 = off."},
     {"shore", "interval", K_INT, OFF(shore_interval), 15, 1, 100000, "frames", NULL,
      "Frames between shoreline and offshore-direction updates."},
     {"fusion", "speed_min", K_DBL, OFF(speed_min), 0.08, 0, 10, "px/frame", NULL,
      "Noise floor: flow slower than this (per frame, whatever the step) never counts as a "
      "hit."},
-    {"fusion", "flow_memory_s", K_DBL, OFF(flow_memory_s), 0, 0, 60, "s", NULL,
+    {"fusion", "flow_memory_s", K_DBL, OFF(flow_memory_s), -1, -1, 60, "s", NULL,
      "The fusion tests an exponential average of the flow with this time constant (steady "
      "currents survive it, wave-by-wave and noise motion averages out); 0 tests each frame's "
-     "flow as the paper does."},
+     "flow as the paper does. -1 = auto: with a camera pose, when a current of "
+     "flow.step_speed_ms moves less than speed_min per frame (a high or distant camera), the "
+     "time it takes that current to cross one pixel (at most 2 s), else 0 (docs/motion.md)."},
     {"fusion", "half_angle_deg", K_DBL, OFF(half_angle_deg), 60, 1, 89, "degrees", NULL,
      "A hit is flow within +- this angle of the offshore direction (paper: 60)."},
     {"fusion", "window_s", K_DBL, OFF(window_s), 0, 0, 3600, "s", NULL,
@@ -724,4 +752,17 @@ int rw_config_auto_step(const rw_config *c, double gsd_m, double fps)
     if (k > c->step_max)
         k = c->step_max;
     return (int)k;
+}
+
+double rw_config_auto_memory(const rw_config *c, double gsd_m, double fps)
+{
+    if (c->flow_memory_s >= 0)
+        return c->flow_memory_s;
+    if (!(gsd_m > 0) || !(fps > 0))
+        return 0;
+    double per_frame = c->step_speed_ms / gsd_m / fps; /* px per frame */
+    if (per_frame >= c->speed_min)
+        return 0;
+    double t = gsd_m / c->step_speed_ms; /* seconds to cross one pixel */
+    return t > 2 ? 2 : t;
 }

@@ -307,6 +307,9 @@ int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, con
             nstill += st;
         }
     int land = sea && nstill >= p->min_land_blocks;
+    if (sea && !land)
+        return RW_OK; /* too little land in view: no estimate (0, 0) rather
+                         than the water's motion */
     int R = (p->radius_px + (1 << m->top) - 1) >> m->top;
     double gx, gy;
     coarse_search(m, m->top, R < 1 ? 1 : R, land, &gx, &gy);
@@ -319,11 +322,12 @@ int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, con
         int passes = l == 0 ? 2 : 1;
         for (int k = 0; k < passes; k++) {
             n = lk_pass(m, l, land, &gx, &gy);
-            if (n == 0 && land && l == 0) { /* no textured still block at all */
-                land = 0;
-                n = lk_pass(m, l, 0, &gx, &gy);
-            }
         }
+    }
+    if (land && n < p->min_land_blocks) {
+        /* the land in view has too little texture to vote: no estimate */
+        m->spread_px = 0;
+        return RW_OK;
     }
     m->dx = gx;
     m->dy = gy;

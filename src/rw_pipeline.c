@@ -7,6 +7,12 @@
 #include "rw_error.h"
 #include "rw_heatmap.h"
 
+/* The motion cue replaces the colour one (cue = auto) when the two water
+ * masks overlap less than this (intersection over union) and the motion
+ * cue's split is at least this clear (Otsu separation). */
+#define RW_CUE_AGREE 0.5
+#define RW_CUE_ETA 0.6
+
 int rw_pipeline_window_frames(const rw_config *c, double fps)
 {
     if (c->window_s <= 0)
@@ -22,6 +28,12 @@ static void layout(rw_pipeline *p, rw_arena *a)
     size_t n = (size_t)w * h, nin = (size_t)p->in_w * p->in_h;
     rw_convert_layout(&p->conv, a, p->in_w, p->in_h, w, h);
     rw_mask_layout(&p->mask, a, w, h);
+    if (p->cfg.texture_px > 0)
+        rw_texture_layout(&p->tex, a, w, h);
+    if (p->cfg.water_cue != RW_CUE_COLOUR) {
+        rw_activity_layout(&p->act, a, w, h);
+        p->cue_sea = rw_arena_alloc(a, n);
+    }
     rw_flow_layout(&p->flow, a, w, h, p->cfg.levels, p->cfg.step + 1);
     rw_shore_layout(&p->shore, a, w, h);
     rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
@@ -48,11 +60,16 @@ static void layout(rw_pipeline *p, rw_arena *a)
         rw_lut_layout(&p->lut_slot[1], a, w, h, cap);
         rw_shore_layout_cap(&p->gshore, a, cap, side);
         p->gsea = rw_arena_alloc(a, (size_t)cap);
+        p->gcoast = rw_arena_alloc(a, (size_t)cap);
         p->gu = rw_arena_array(a, n, sizeof *p->gu);
         p->gv = rw_arena_array(a, n, sizeof *p->gv);
         p->gox = rw_arena_array(a, n, sizeof *p->gox);
         p->goy = rw_arena_array(a, n, sizeof *p->goy);
         p->gvalid = rw_arena_alloc(a, n);
+    }
+    if (!p->cfg.ground_mode && p->cfg.structure_px > 0) {
+        p->coast = rw_arena_alloc(a, n);
+        p->coast3 = rw_arena_alloc(a, n);
     }
     p->lik = rw_arena_alloc(a, n);
     p->lik_full = rw_arena_alloc(a, nin);
@@ -64,7 +81,9 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
 {
     memset(p, 0, sizeof *p);
     p->cfg = *c;
-    p->cfg.step = rw_config_auto_step(c, 0, fps); /* the platform resolves step 0 with a pose */
+    /* the platform resolves step 0 and memory -1 with a pose; here: none */
+    p->cfg.step = rw_config_auto_step(c, 0, fps);
+    p->cfg.flow_memory_s = rw_config_auto_memory(c, 0, fps);
     p->in_w = in_w;
     p->in_h = in_h;
     p->fps = fps;
@@ -107,6 +126,10 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
                         c->water_val_min, c->foam_sat_max, c->foam_val_min, c->sea_memory_s, fps);
     rw_flow_reset(&p->flow);
     rw_flow_params_from_config(c, &p->flow_p);
+    if (c->texture_px > 0)
+        rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);
+    if (c->water_cue != RW_CUE_COLOUR)
+        rw_activity_reset(&p->act, c->activity_s * fps);
     rw_motion_params_default(&p->motion_p);
     p->motion_p.radius_px = c->motion_radius_px;
     if (rw_flow_params_check(&p->flow_p, NULL, 0) != RW_OK)
@@ -123,7 +146,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
-    double mem_frames = c->flow_memory_s * fps;
+    double mem_frames = p->cfg.flow_memory_s * fps;
     p->flow_gain_q8 = mem_frames <= 1 ? 256 : (int32_t)(256.0 / mem_frames + 0.5);
     if (p->flow_gain_q8 < 1)
         p->flow_gain_q8 = 1;
@@ -169,10 +192,19 @@ static int ground_shore(rw_pipeline *p)
     /* Cells no pixel sees count as sea: they add no false shoreline next to
      * the sea, and land next to them is land on the footprint's edge. */
     for (size_t c = 0; c < nc; c++)
-        p->gsea[c] = l->cell_pix[c] < 0 ? 1 : p->mask.sea[l->cell_pix[c]];
+        p->gsea[c] = l->cell_pix[c] < 0 ? 2 : p->mask.sea[l->cell_pix[c]] != 0;
+    /* structures narrower than structure_m are not coast */
+    int r = 0;
+    if (p->cfg.structure_m > 0 && l->cell_m > 0) {
+        r = (int)ceil((p->cfg.structure_m / l->cell_m - 1) / 2);
+        r = r < 1 ? 1 : r > 16 ? 16 : r;
+    }
+    rc = rw_shore_coast(&p->gshore, p->gsea, r, p->gcoast, &p->st.structure_cells);
+    if (rc != RW_OK)
+        return rc;
     rw_shore_params sp = p->shore_p;
     sp.land_side = RW_SIDE_AUTO;
-    rc = rw_shore_update(&p->gshore, p->gsea, &sp);
+    rc = rw_shore_update(&p->gshore, p->gcoast, &sp);
     if (rc != RW_OK)
         return rc;
     int fallback = 0;
@@ -188,9 +220,9 @@ static int ground_shore(rw_pipeline *p)
             int x = pi % w, y = pi / w;
             if ((side == RW_SIDE_BOTTOM && y == h - 1) || (side == RW_SIDE_TOP && y == 0) ||
                 (side == RW_SIDE_LEFT && x == 0) || (side == RW_SIDE_RIGHT && x == w - 1))
-                p->gsea[c] = 0;
+                p->gcoast[c] = 0;
         }
-        rc = rw_shore_update(&p->gshore, p->gsea, &sp);
+        rc = rw_shore_update(&p->gshore, p->gcoast, &sp);
         if (rc != RW_OK)
             return rc;
         fallback = 1;
@@ -305,7 +337,9 @@ static int track_camera(rw_pipeline *p, long t)
     }
     int prev = (int)((t - 1) % p->ring_len);
     const uint16_t *S0 = p->flow.S[prev * p->flow.nlev], *S1 = p->flow.S[slot * p->flow.nlev];
-    int rc = rw_motion_estimate(&p->motion, S0, S1, p->mask.sea, &p->motion_p);
+    /* land is what the water cue of the last frame says */
+    int rc = rw_motion_estimate(&p->motion, S0, S1, p->st.cue_motion ? p->cue_sea : p->mask.sea,
+                                &p->motion_p);
     if (rc != RW_OK)
         return rc;
     rw_motion *m = &p->motion;
@@ -327,6 +361,8 @@ static int track_camera(rw_pipeline *p, long t)
         rw_fusion_shift(&p->fusion, sx, sy);
         rw_shift16_inplace(p->avg_u, p->w, p->h, sx, sy);
         rw_shift16_inplace(p->avg_v, p->w, p->h, sx, sy);
+        if (p->cfg.water_cue != RW_CUE_COLOUR)
+            rw_activity_shift(&p->act, sx, sy);
         for (int k = 0; k < p->ring_len; k++) {
             p->cam_x[k] -= sx;
             p->cam_y[k] -= sy;
@@ -338,6 +374,52 @@ static int track_camera(rw_pipeline *p, long t)
     p->anchor_sx = sx;
     p->anchor_sy = sy;
     return RW_OK;
+}
+
+/* The colour-free water cue: the temporal variance of the grey frames in
+ * the anchor's coordinates, and which cue decides water this frame. */
+static void water_cue(rw_pipeline *p, long t)
+{
+    if (p->cfg.water_cue == RW_CUE_COLOUR)
+        return;
+    int slot = (int)(t % p->ring_len);
+    double cx = p->cfg.motion_compensate ? p->cam_x[slot] : 0;
+    double cy = p->cfg.motion_compensate ? p->cam_y[slot] : 0;
+    rw_activity_update(&p->act, p->conv.gray, cx, cy);
+    p->st.cue_motion = 0;
+    if (p->act.frames < p->cfg.activity_s * p->fps)
+        return; /* not averaged long enough yet */
+    rw_activity_classify(&p->act);
+    /* into the newest frame's pixels: pixel x shows anchor pixel x - s */
+    gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
+    size_t n = (size_t)p->w * p->h;
+    long both = 0, either = 0, nm = 0;
+    for (size_t i = 0; i < n; i++) {
+        both += p->mask.sea[i] & p->cue_sea[i];
+        either += p->mask.sea[i] | p->cue_sea[i];
+        nm += p->cue_sea[i];
+    }
+    double agree = either > 0 ? (double)both / either : 1.0;
+    double fm = (double)nm / n;
+    p->st.cue_agreement = agree;
+    p->st.cue_separation = p->act.eta;
+    int use = p->cfg.water_cue == RW_CUE_MOTION ||
+              (agree < RW_CUE_AGREE && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
+    if (!use)
+        return;
+    long ns = 0, nv = 0;
+    for (size_t i = 0; i < n; i++) {
+        uint8_t sea = p->cue_sea[i];
+        p->mask.sea[i] = sea;
+        p->mask.valid[i] = (uint8_t)(sea && !p->mask.foam[i]);
+        ns += sea;
+        nv += p->mask.valid[i];
+    }
+    p->mask.n_sea = ns;
+    p->mask.n_valid = nv;
+    p->st.sea_fraction = (double)ns / n;
+    p->st.cue_motion = 1;
+    p->st.cue_motion_frames++;
 }
 
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
@@ -353,7 +435,12 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     /* Frame t is prepared (smoothed, its pyramid) once into slot t mod
      * ring_len. */
     long t = p->st.frames;
-    rc = rw_flow_prepare(&p->flow, (int)(t % p->ring_len), p->conv.gray, p->flow_p.levels,
+    const uint8_t *grey = p->conv.gray;
+    if (p->cfg.texture_px > 0) {
+        rw_texture_frame(&p->tex, grey);
+        grey = p->tex.out;
+    }
+    rc = rw_flow_prepare(&p->flow, (int)(t % p->ring_len), grey, p->flow_p.levels,
                          p->flow_p.presmooth);
     if (rc != RW_OK)
         return rc;
@@ -363,6 +450,7 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         if (rc != RW_OK)
             return rc;
     }
+    water_cue(p, t);
     p->st.frames++;
 
     int step = p->cfg.step;
@@ -409,7 +497,18 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         valid = p->gvalid;
     } else {
         if (!p->have_shore || (t - step) % p->cfg.shore_interval == 0) {
-            rc = rw_shore_update(&p->shore, p->mask.sea, &p->shore_p);
+            const uint8_t *coast = p->mask.sea;
+            if (p->coast) { /* structures are not coast (0/1 masks are 0 land / 1 sea) */
+                int r = (p->cfg.structure_px + 1) / 2;
+                for (size_t i = 0; i < n; i++)
+                    p->coast3[i] = p->mask.sea[i] != 0;
+                rc = rw_shore_coast(&p->shore, p->coast3, r > 16 ? 16 : r, p->coast,
+                                    &p->st.structure_cells);
+                if (rc != RW_OK)
+                    return rc;
+                coast = p->coast;
+            }
+            rc = rw_shore_update(&p->shore, coast, &p->shore_p);
             if (rc != RW_OK)
                 return rc;
             p->have_shore = 1;

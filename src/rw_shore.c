@@ -28,6 +28,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "rw_error.h"
 
@@ -519,5 +520,129 @@ int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p)
 
     /* 5: offshore unit vectors on sea pixels */
     shore_offshore(s, sea);
+    return RW_OK;
+}
+
+/* Per cell, over its (2r+1)^2 window clipped to the raster: out = 1 when
+ * all (want_all) or any of the window's cells are on. Exact counts: rows
+ * of horizontal counts (uint16, <= 33) in `rows`, then a running column
+ * sum (<= 33^2) compared with the clipped window's area. */
+static void box_any_all(const uint8_t *on, int w, int h, int r, uint16_t *rows, uint8_t *out,
+                        int want_all)
+{
+    /* rows: horizontal counts of the clipped window */
+    for (int y = 0; y < h; y++) {
+        const uint8_t *a = on + (size_t)y * w;
+        uint16_t *o = rows + (size_t)y * w;
+        int c = 0;
+        for (int x = 0; x <= r && x < w; x++)
+            c += a[x];
+        for (int x = 0; x < w; x++) {
+            o[x] = (uint16_t)c;
+            if (x + r + 1 < w)
+                c += a[x + r + 1];
+            if (x - r >= 0)
+                c -= a[x - r];
+        }
+    }
+    for (int x = 0; x < w; x++) {
+        int c = 0;
+        for (int y = 0; y <= r && y < h; y++)
+            c += rows[(size_t)y * w + x];
+        int wx = (x + r < w ? x + r : w - 1) - (x - r > 0 ? x - r : 0) + 1;
+        for (int y = 0; y < h; y++) {
+            int wy = (y + r < h ? y + r : h - 1) - (y - r > 0 ? y - r : 0) + 1;
+            out[(size_t)y * w + x] = (uint8_t)(want_all ? c == wx * wy : c > 0);
+            if (y + r + 1 < h)
+                c += rows[(size_t)(y + r + 1) * w + x];
+            if (y - r >= 0)
+                c -= rows[(size_t)(y - r) * w + x];
+        }
+    }
+}
+
+/* Breadth-first piece of `keep`-cells from i (mark 0 -> m), its size and
+ * whether it touches the view's edge; cells stay in q[0..size). */
+static long piece(const uint8_t *land, const uint8_t *sea3, uint8_t *mark, int32_t *q, int w, int h,
+                  size_t i, uint8_t m, int *touch)
+{
+    long head = 0, tail = 0;
+    q[tail++] = (int32_t)i;
+    mark[i] = m;
+    *touch = 0;
+    while (head < tail) {
+        int32_t c = q[head++];
+        int x = c % w, y = c / w;
+        if (x == 0 || y == 0 || x == w - 1 || y == h - 1)
+            *touch = 1;
+        const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+        for (int k = 0; k < 4; k++) {
+            if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h)
+                continue;
+            size_t j = (size_t)ny[k] * w + nx[k];
+            if (sea3[j] == 2)
+                *touch = 1;
+            if (!land[j] || mark[j])
+                continue;
+            mark[j] = m;
+            q[tail++] = (int32_t)j;
+        }
+    }
+    return tail;
+}
+
+int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long *n_struct)
+{
+    if (!s || !sea3 || !coast || s->w < 1 || s->h < 1 || !s->mag || !s->stack || !s->blur ||
+        !s->edge || r < 0 || r > 16)
+        return RW_EINVAL;
+    int w = s->w, h = s->h;
+    size_t n = (size_t)w * h;
+    long removed = 0;
+    if (r == 0) {
+        for (size_t i = 0; i < n; i++)
+            coast[i] = sea3[i] != 0;
+        if (n_struct)
+            *n_struct = 0;
+        return RW_OK;
+    }
+    /* opening of land-or-unseen: erode (all in the window), dilate (any) */
+    uint8_t *a = s->blur, *b = s->edge; /* scratch, rewritten by rw_shore_update */
+    for (size_t i = 0; i < n; i++)
+        a[i] = sea3[i] != 1;
+    box_any_all(a, w, h, r, s->mag, b, 1);
+    box_any_all(b, w, h, r, s->mag, a, 0);
+    /* the opened land proper (seen cells only) */
+    for (size_t i = 0; i < n; i++)
+        a[i] = (uint8_t)(a[i] && sea3[i] == 0);
+    /* pieces: the largest, then keep those touching the edge or >= 1/4 */
+    uint8_t *mark = coast; /* 0 unvisited, 1 first pass, 2 kept, 3 dropped */
+    memset(mark, 0, n);
+    long largest = 0;
+    int touch;
+    for (size_t i = 0; i < n; i++)
+        if (a[i] && !mark[i]) {
+            long sz = piece(a, sea3, mark, s->stack, w, h, i, 1, &touch);
+            if (sz > largest)
+                largest = sz;
+        }
+    memset(b, 0, n);
+    for (size_t i = 0; i < n; i++)
+        if (mark[i] == 1) {
+            /* second pass over the same piece: its mark becomes 2 or 3 */
+            long sz = piece(a, sea3, b, s->stack, w, h, i, 1, &touch);
+            uint8_t m = (touch || 4 * sz >= largest) ? 2 : 3;
+            for (long k = 0; k < sz; k++) {
+                mark[s->stack[k]] = m;
+                b[s->stack[k]] = 0;
+            }
+        }
+    for (size_t i = 0; i < n; i++) {
+        int land = sea3[i] == 0, kept = mark[i] == 2;
+        removed += land && !kept;
+        coast[i] = (uint8_t)!kept;
+    }
+    if (n_struct)
+        *n_struct = removed;
     return RW_OK;
 }

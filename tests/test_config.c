@@ -7,6 +7,7 @@
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <math.h>
 #include <string.h>
 
 #include "rw_config.h"
@@ -34,8 +35,16 @@ static void test_defaults_and_values(void **state)
     assert_true(c.window_s == 20);
     /* untouched keys keep their defaults */
     assert_int_equal(c.max_side, 480);
-    assert_int_equal(c.step, 0); /* auto */
+    assert_int_equal(c.step, 2);
+    assert_true(c.flow_memory_s == -1); /* auto */
     assert_true(c.threshold == 0.5);
+    /* the automatic flow memory: only when 0.5 m/s moves less than
+     * speed_min (0.08) px per frame, then the time to cross one pixel */
+    assert_true(rw_config_auto_memory(&c, 0.2232, 15) == 0);   /* 0.149 px/frame */
+    assert_true(fabs(rw_config_auto_memory(&c, 0.496, 30) - 0.992) < 1e-9); /* 0.034 px/frame */
+    assert_true(rw_config_auto_memory(&c, 5.0, 30) == 2);      /* capped */
+    assert_true(rw_config_auto_memory(&c, 0, 30) == 0);        /* no pose */
+    c.step = 0;
     /* the automatic step: ceil(target * gsd * fps / speed), 2 without a
      * ground sample distance, a configured step kept, step_max the cap */
     assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 4);  /* 0.149 px/frame */
@@ -98,7 +107,7 @@ static void test_markdown_and_json(void **state)
     char *md = malloc(n + 1);
     assert_int_equal(rw_config_markdown(md, n + 1), n);
     assert_int_equal(strlen(md), n);
-    assert_non_null(strstr(md, "| `alpha` | grey levels | 6 | a number from 0.1 to 500 |"));
+    assert_non_null(strstr(md, "| `alpha` | grey levels | 15 | a number from 0.1 to 500 |"));
     assert_non_null(strstr(md, "## [fusion]"));
     /* truncation is safe and still NUL-terminated */
     char small[32];
@@ -110,7 +119,7 @@ static void test_markdown_and_json(void **state)
     char js[4096];
     size_t jn = rw_config_json(&c, js, sizeof js);
     assert_true(jn < sizeof js);
-    assert_non_null(strstr(js, "\"flow\":{\"method\":\"hs\",\"alpha\":6,"));
+    assert_non_null(strstr(js, "\"flow\":{\"method\":\"hs\",\"alpha\":15,"));
     assert_non_null(strstr(js, "\"land_side\":\"auto\""));
 }
 

@@ -691,6 +691,60 @@ static void test_bad_params(void **state)
     assert_int_equal(rw_shore_update(&s, sea, &p), RW_EINVAL);
 }
 
+/* Structures: a beach along the bottom (12 rows), a jetty 3 px wide from
+ * it, a wide headland (30 px) from it, a detached breakwater (4 x 20) and a
+ * boat (3 x 3) in the water, and a strip of cells not seen on the right.
+ * With r = 2 (land narrower than 5 cells is not coast) the coast keeps the
+ * beach and the headland, drops the jetty, the breakwater and the boat, and
+ * the unseen strip does not eat into the beach; the offshore direction
+ * beside the jetty then points up (offshore from the beach), not sideways. */
+static void test_structures_not_coast(void **state)
+{
+    (void)state;
+    enum { w = 120, h = 80 };
+    shore_fixture f;
+    fixture_init(&f, w, h);
+    static uint8_t sea3[w * h], coast[w * h];
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            int land = y >= h - 12 ||                          /* beach */
+                       (x >= 30 && x < 33 && y >= 20) ||       /* jetty */
+                       (x >= 70 && x < 100 && y >= 45) ||      /* headland */
+                       (x >= 40 && x < 60 && y >= 8 && y < 12) || /* breakwater */
+                       (x >= 10 && x < 13 && y >= 30 && y < 33);  /* boat */
+            sea3[y * w + x] = x >= w - 6 ? 2 : land ? 0 : 1;
+        }
+    long removed = -1;
+    assert_int_equal(rw_shore_coast(&f.s, sea3, 2, coast, &removed), RW_OK);
+    assert_int_equal(coast[(h - 1) * w + 5], 0);    /* beach */
+    assert_int_equal(coast[(h - 12) * w + 110], 0); /* beach beside the unseen strip */
+    assert_int_equal(coast[50 * w + 85], 0);         /* headland */
+    assert_int_equal(coast[40 * w + 31], 1);         /* jetty: not coast */
+    assert_int_equal(coast[10 * w + 50], 1);         /* breakwater */
+    assert_int_equal(coast[31 * w + 11], 1);         /* boat */
+    assert_int_equal(coast[5 * w + 117], 1);         /* unseen: sea for the direction */
+    long expect = 3 * (h - 12 - 20) + 4 * 20 + 9;    /* jetty above the beach, breakwater, boat */
+    assert_true(removed >= expect && removed <= expect + 6); /* + the jetty's foot */
+    /* the direction beside the jetty, with and without the structure step */
+    rw_shore_params sp = {100, 300, RW_SIDE_AUTO};
+    assert_int_equal(rw_shore_update(&f.s, coast, &sp), RW_OK);
+    int i = 40 * w + 36;
+    printf("  beside the jetty: offshore (%d, %d) without structures\n", f.s.off_x[i], f.s.off_y[i]);
+    assert_true(f.s.off_y[i] < -15000); /* up, away from the beach */
+    for (size_t k = 0; k < (size_t)w * h; k++)
+        coast[k] = sea3[k] != 0;
+    assert_int_equal(rw_shore_update(&f.s, coast, &sp), RW_OK);
+    printf("  beside the jetty: offshore (%d, %d) with the jetty as coast\n", f.s.off_x[i], f.s.off_y[i]);
+    assert_true(f.s.off_x[i] > 15000); /* away from the jetty: sideways */
+    /* r = 0 keeps every land edge */
+    assert_int_equal(rw_shore_coast(&f.s, sea3, 0, coast, &removed), RW_OK);
+    assert_int_equal(coast[40 * w + 31], 0);
+    assert_int_equal(removed, 0);
+    assert_int_equal(rw_shore_coast(&f.s, sea3, 17, coast, &removed), RW_EINVAL);
+    fixture_check_guard(&f);
+    fixture_free(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -700,7 +754,7 @@ int main(void)
         cmocka_unit_test(test_curved_shore),    cmocka_unit_test(test_all_sea_fallback),
         cmocka_unit_test(test_side_detection),  cmocka_unit_test(test_canny_hysteresis),  cmocka_unit_test(test_corner_land),
         cmocka_unit_test(test_tiny_sizes),      cmocka_unit_test(test_arena_exact),
-        cmocka_unit_test(test_bad_params),
+        cmocka_unit_test(test_bad_params),      cmocka_unit_test(test_structures_not_coast),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
