@@ -59,7 +59,7 @@ TOOLS    := $(patsubst tools/%.c,$(B)/%,$(wildcard tools/*.c))
 UNIT_SRC := $(wildcard tests/test_*.c)
 TEST_HELPERS := $(filter-out $(UNIT_SRC),$(wildcard tests/*.c))
 # Standalone helper programs for the e2e tests (not linked into unit tests).
-SUPPORT := $(patsubst tests/support/%.c,$(B)/support/%,$(filter-out tests/support/malloc_count.c,$(wildcard tests/support/*.c)))
+SUPPORT := $(patsubst tests/support/%.c,$(B)/support/%,$(filter-out tests/support/malloc_count.c tests/support/fault_inject.c,$(wildcard tests/support/*.c)))
 
 CORE_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(CORE_SRC))
 PLAT_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(PLAT_C)) $(patsubst %.cpp,$(B)/obj/%.o,$(PLAT_CXX))
@@ -170,6 +170,7 @@ test: deps
 	$(MAKE) unit-san
 	$(MAKE) e2e
 	$(MAKE) docs-check
+	$(MAKE) valgrind-fast
 	@if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
 	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) cross-test; \
 	  else echo "cross-test skipped: aarch64-linux-gnu-gcc, qemu-aarch64 or arm64 cmocka missing (make deps)"; fi
@@ -258,6 +259,27 @@ cross-test: $(XUNITS)
 	  { echo "cross-test: $(firstword $(XUNITS)) is not an aarch64 ELF"; exit 1; }; \
 	for t in $(XUNITS); do echo "== $$t (aarch64, qemu)"; \
 	  RW_SHARED=../shared qemu-aarch64 -L /usr/aarch64-linux-gnu $$t; done
+
+# ---- faults, valgrind, soak (docs/reliability.md) ----
+# fault_inject.so: LD_PRELOAD fault injector for tests/e2e/faults.sh.
+# valgrind-fast (in make test): the replay path and the quick unit tests under
+# memcheck; valgrind: every unit test too. soak: SOAK_HOURS of frames at 30 fps.
+DEB_PKGS += valgrind strace
+VG := valgrind -q --leak-check=full --errors-for-leak-kinds=definite,indirect \
+	--error-exitcode=99 --suppressions=tests/valgrind.supp
+VG_SLOW := test_flow test_hs test_shore test_lutbuild test_live
+SOAK_HOURS ?= 24
+.PHONY: valgrind valgrind-fast soak
+e2e: $(B)/fault_inject.so
+$(B)/fault_inject.so: tests/support/fault_inject.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 -O2 -Wall -Wextra -Werror -fPIC -shared -o $@ $< -ldl
+valgrind-fast: $(PROGS) $(UNITS)
+	@VG="$(VG)" bash tests/valgrind.sh $(B) fast $(VG_SLOW)
+valgrind: $(PROGS) $(UNITS)
+	@VG="$(VG)" bash tests/valgrind.sh $(B) all
+soak: $(PROGS) $(SUPPORT)
+	bash tests/soak/soak.sh $(B) $(SOAK_HOURS)
 
 -include $(shell find $(B) -name '*.d' 2>/dev/null)
 -include $(shell find $(XB) -name '*.d' 2>/dev/null)

@@ -462,7 +462,11 @@ static int cmd_replay(int argc, char **argv)
     if (!o.quiet && ri.frames > 0)
         progress(src, ri.frames, t0, 1);
     rw_source_close(src);
-    int wrc = rw_output_write(o.out_dir, p, &ri);
+    char out_err[2048];
+    rw_file_remove_stale_tmp(o.out_dir);
+    int wrc = rw_output_write(o.out_dir, p, &ri, out_err, sizeof out_err);
+    if (wrc)
+        fail(wrc, "%s", out_err);
     char where[4400];
     if (p->lut)
         snprintf(where, sizeof where, "ground plane (pose from %s)", geo.pose_source);

@@ -15,6 +15,11 @@ int rw_file_read_all(const char *path, size_t max_bytes, char **data, size_t *le
 /* Write len bytes to path atomically. */
 int rw_file_write_atomic(const char *path, const void *data, size_t len);
 
+/* Remove the temporaries "NAME.tmp.PID" that rw_file_write_atomic left in
+ * dir when process PID was killed mid-write (a process that still runs
+ * keeps its own). Returns how many were removed. */
+int rw_file_remove_stale_tmp(const char *dir);
+
 /* Create a directory and its parents (mode 0755); existing is fine. */
 int rw_mkdir_p(const char *path);
 

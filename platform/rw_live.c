@@ -89,7 +89,17 @@ typedef struct {
     int fail_attempt;
     double next_open;
     char src_error[800]; /* the last source error, "" while it works */
+    /* processing time per frame since the last snapshot (status.json) */
+    double proc_wall_s, proc_cpu_s;
+    long proc_frames;
 } live;
+
+static double thread_cpu(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
 
 static void usage(FILE *f)
 {
@@ -316,11 +326,13 @@ static int write_status(const live *L, double uptime)
                      "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"error\": %s%s%s, "
                      "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
                      "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
-                     "\"regions\": %d}\n",
+                     "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f}\n",
                      RW_VERSION, L->source, state_text(L), L->src_error[0] ? "\"" : "",
                      L->src_error[0] ? esc : "null", L->src_error[0] ? "\"" : "", uptime, L->frames,
                      L->dropped_total, L->reconnects, L->snapshots + 1, L->p->cfg.window_s,
-                     L->p->window_frames, L->p->regions.n);
+                     L->p->window_frames, L->p->regions.n,
+                     L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
+                     L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0);
     return rw_file_write_atomic(path, buf, (size_t)n);
 }
 
@@ -329,17 +341,23 @@ static int snapshot(live *L, double t0)
     rw_run_info ri = {L->source, L->frames, L->src != NULL || L->kind != SRC_CAMERA,
                       L->src_error[0] ? L->src_error : NULL, mono() - t0,
                       L->p->lut ? L->pose_source : NULL, 0};
-    /* rw_output_write prints its own line on failure; keep the log quiet
-     * while the same failure repeats. */
-    int rc = rw_output_write(L->out_dir, L->p, &ri);
-    if (rc == 0)
-        rc = write_status(L, mono() - t0) == RW_OK ? 0 : 4;
+    /* One line per failure, and none more while the same fault repeats (a
+     * full disk fails every snapshot). */
+    char err[2048];
+    int rc = rw_output_write(L->out_dir, L->p, &ri, err, sizeof err);
+    if (rc == 0 && (rc = write_status(L, mono() - t0)) != RW_OK) {
+        snprintf(err, sizeof err, "%s/status.json: %s", L->out_dir, rw_strerror(rc));
+        rc = 4;
+    }
     if (rc) {
-        rw_log_limited(RW_LOG_ERROR, "snapshot", "%s: snapshot could not be written", L->out_dir);
+        rw_log_limited(RW_LOG_ERROR, "snapshot", "%s; snapshot not written (the previous one stays)",
+                       err);
         return rc;
     }
     rw_log_resolved("snapshot", "%s: snapshots written again", L->out_dir);
     L->snapshots++;
+    L->proc_wall_s = L->proc_cpu_s = 0;
+    L->proc_frames = 0;
     rw_log(RW_LOG_DEBUG, "snapshot %ld: %ld frames, %d regions", L->snapshots, L->frames,
            L->p->regions.n);
     rw_sd_notifyf("STATUS=%s %s: %ld frames, %ld dropped, %d rip region%s", state_text(L),
@@ -488,10 +506,13 @@ int rw_cmd_run(int argc, char **argv)
         return 2;
     }
     apply_names(&L);
-    if (rw_mkdir_p(L.out_dir) != RW_OK) {
-        rw_log(RW_LOG_ERROR, "%s: cannot create the output directory", L.out_dir);
+    if ((rc = rw_mkdir_p(L.out_dir)) != RW_OK) {
+        rw_log(RW_LOG_ERROR, "%s: cannot create the output directory: %s", L.out_dir,
+               rw_strerror(rc));
         return 4;
     }
+    /* temporaries left by a ripwatch that was killed while writing */
+    rw_file_remove_stale_tmp(L.out_dir);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -633,6 +654,7 @@ int rw_cmd_run(int argc, char **argv)
                            L.source, f.width, f.height, L.in_w, L.in_h);
             continue;
         }
+        double tw0 = mono(), tc0 = thread_cpu();
         if (mb)
             rw_modbus_feed_before_frame(mb, L.p); /* settings written over the link */
         rc = rw_pipeline_push(L.p, &f);
@@ -644,6 +666,9 @@ int rw_cmd_run(int argc, char **argv)
         L.frames++;
         if (mb)
             rw_modbus_feed_after_frame(mb, L.p);
+        L.proc_wall_s += mono() - tw0;
+        L.proc_cpu_s += thread_cpu() - tc0;
+        L.proc_frames++;
         if (need_bg) { /* the heatmap's background: the frame nearest the snapshot */
             rw_pipeline_set_background(L.p, &f);
             need_bg = 0;
@@ -663,12 +688,15 @@ int rw_cmd_run(int argc, char **argv)
         L.dropped_total += source_dropped(L.src) - L.dropped_prev;
         L.dropped_prev = source_dropped(L.src);
     }
-    if (L.frames > 0 && snapshot(&L, t0))
+    int last_ok = L.frames == 0 || snapshot(&L, t0) == 0;
+    if (!last_ok)
         status = 4;
-    rw_log(RW_LOG_INFO, "run: stopped%s after %ld frames (%ld dropped, %ld reconnects) in %.1f s; "
-                        "%d rip region%s; last snapshot in %s",
+    rw_log(last_ok ? RW_LOG_INFO : RW_LOG_ERROR,
+           "run: stopped%s after %ld frames (%ld dropped, %ld reconnects) in %.1f s; "
+           "%d rip region%s; %s %s",
            g_stop ? " by a signal" : "", L.frames, L.dropped_total, L.reconnects, mono() - t0,
-           L.p->regions.n, L.p->regions.n == 1 ? "" : "s", L.out_dir);
+           L.p->regions.n, L.p->regions.n == 1 ? "" : "s",
+           last_ok ? "last snapshot in" : "the last snapshot could NOT be written to", L.out_dir);
     if (mb) {
         rw_modbus_feed_final(mb, L.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
         rw_modbus_feed_stop(mb);

@@ -372,7 +372,7 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     *out = NULL;
     rw_modbus *m = calloc(1, sizeof *m);
     if (!m) {
-        snprintf(err, errlen, "out of memory");
+        snprintf(err, errlen, "modbus %s: out of memory", p->spec);
         return RW_ENOMEM;
     }
     pthread_mutex_init(&m->mu, NULL);
@@ -392,7 +392,12 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     }
     for (int i = 0; i < 3; i++) {
         m->buf[i] = malloc(sizeof *m->buf[i]);
-        if (!m->buf[i] || rw_regmap_init(m->buf[i], p->max_alerts, p->heat_w, p->heat_h) != RW_OK) {
+        if (!m->buf[i]) {
+            snprintf(err, errlen, "modbus %s: out of memory", p->spec);
+            rw_modbus_stop(m);
+            return RW_ENOMEM;
+        }
+        if (rw_regmap_init(m->buf[i], p->max_alerts, p->heat_w, p->heat_h) != RW_OK) {
             snprintf(err, errlen, "modbus: bad register map geometry (%d alerts, %dx%d grid)",
                      p->max_alerts, p->heat_w, p->heat_h);
             rw_modbus_stop(m);
@@ -528,7 +533,7 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
     const rw_config *c = &p->cfg;
     rw_modbus_feed *f = calloc(1, sizeof *f);
     if (!f) {
-        snprintf(err, errlen, "out of memory");
+        snprintf(err, errlen, "modbus %s: out of memory", spec);
         return RW_ENOMEM;
     }
     f->max_obs = c->max_regions;
@@ -545,7 +550,7 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
     f->geo = calloc((size_t)f->max_obs, sizeof *f->geo);
     f->list = calloc((size_t)f->max_alerts, sizeof *f->list);
     if (!f->alerts_mem || !f->snap || !f->grid || !f->obs || !f->geo || !f->list) {
-        snprintf(err, errlen, "out of memory");
+        snprintf(err, errlen, "modbus %s: out of memory", spec);
         rw_modbus_feed_stop(f);
         return RW_ENOMEM;
     }

@@ -14,17 +14,6 @@
 #include "rw_georip.h"
 #include "rw_pnm.h"
 
-static int out_fail(const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    fprintf(stderr, "ripwatch: ");
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
-    va_end(ap);
-    return 4;
-}
-
 /* JSON string with escapes. */
 static void json_str(FILE *f, const char *s)
 {
@@ -170,44 +159,81 @@ static int write_geojson(const char *path, const rw_pipeline *p, const rw_georeg
     return rc;
 }
 
-int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri)
+/* Failures while writing: the first one's line, then the names of the
+ * other files that were not written either. */
+typedef struct {
+    char *err;
+    size_t len;
+    int n;
+} out_errs;
+
+static void out_fail(out_errs *e, const char *file, const char *fmt, ...)
+{
+    if (e->n++ == 0) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(e->err, e->len, fmt, ap);
+        va_end(ap);
+        return;
+    }
+    size_t used = strlen(e->err);
+    if (used < e->len)
+        snprintf(e->err + used, e->len - used, "%s%s", e->n == 2 ? "; not written either: " : ", ",
+                 file);
+}
+
+int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char *err,
+                    size_t errlen)
 {
     char path[4096];
+    out_errs e = {err, errlen, 0};
+    err[0] = '\0';
     int rc = rw_mkdir_p(dir);
-    if (rc != RW_OK)
-        return out_fail("%s: cannot create output directory: %s", dir, rw_strerror(rc));
+    if (rc != RW_OK) {
+        out_fail(&e, dir, "%s: cannot create output directory: %s", dir, rw_strerror(rc));
+        return 4;
+    }
     rc = rw_pipeline_finish(p);
-    if (rc != RW_OK)
-        return out_fail("cannot compute outputs: %s", rw_strerror(rc));
+    if (rc != RW_OK) {
+        out_fail(&e, dir, "%s: cannot compute outputs: %s", dir, rw_strerror(rc));
+        return 4;
+    }
+    /* Each file on its own: one that fails (a full disk, a failed
+     * allocation) does not keep the others, above all rips.json, from being
+     * written; the previous version of a file that fails stays in place. */
     snprintf(path, sizeof path, "%s/likelihood.pgm", dir);
     rc = rw_pnm_write(path, p->lik_full, p->in_w, p->in_h, 1);
     if (rc != RW_OK)
-        return out_fail("%s: %s", path, rw_strerror(rc));
+        out_fail(&e, "likelihood.pgm", "%s: %s", path, rw_strerror(rc));
     uint8_t *png;
     size_t png_len;
     snprintf(path, sizeof path, "%s/heatmap.png", dir);
     rc = rw_cv_encode_png(p->heat_rgb, p->in_w, p->in_h, 3, &png, &png_len);
-    if (rc != RW_OK)
-        return out_fail("%s: cannot encode PNG: %s", path, rw_cv_last_error());
-    rc = rw_file_write_atomic(path, png, png_len);
-    free(png);
-    if (rc != RW_OK)
-        return out_fail("%s: %s", path, rw_strerror(rc));
+    if (rc != RW_OK) {
+        out_fail(&e, "heatmap.png", "%s: cannot encode PNG: %s", path, rw_cv_last_error());
+    } else {
+        rc = rw_file_write_atomic(path, png, png_len);
+        free(png);
+        if (rc != RW_OK)
+            out_fail(&e, "heatmap.png", "%s: %s", path, rw_strerror(rc));
+    }
     rw_georegion *g = NULL;
     if (p->lut) {
+        snprintf(path, sizeof path, "%s/rips.geojson", dir);
         g = calloc((size_t)(p->regions.n ? p->regions.n : 1), sizeof *g);
-        if (!g || rw_georegions(p, g) != RW_OK) {
+        rc = g ? rw_georegions(p, g) : RW_ENOMEM;
+        if (rc != RW_OK) {
+            /* rips.json still gets the regions, in pixels */
+            out_fail(&e, "rips.geojson", "%s: cannot compute the regions' ground positions: %s",
+                     path, rw_strerror(rc));
             if (g)
                 rw_georegions_free(g, p->regions.n);
             free(g);
-            return out_fail("cannot compute the regions' ground positions");
-        }
-        snprintf(path, sizeof path, "%s/rips.geojson", dir);
-        rc = write_geojson(path, p, g);
-        if (rc != RW_OK) {
-            rw_georegions_free(g, p->regions.n);
-            free(g);
-            return out_fail("%s: %s", path, rw_strerror(rc));
+            g = NULL;
+        } else {
+            rc = write_geojson(path, p, g);
+            if (rc != RW_OK)
+                out_fail(&e, "rips.geojson", "%s: %s", path, rw_strerror(rc));
         }
     }
     snprintf(path, sizeof path, "%s/rips.json", dir);
@@ -217,7 +243,6 @@ int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri)
         free(g);
     }
     if (rc != RW_OK)
-        return out_fail("%s: %s", path, rw_strerror(rc));
-    return 0;
+        out_fail(&e, "rips.json", "%s: %s", path, rw_strerror(rc));
+    return e.n ? 4 : 0;
 }
-

@@ -17,7 +17,11 @@ typedef struct {
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if
- * missing). Returns 0, or 4 after printing one line on stderr. */
-int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri);
+ * missing), each file atomically and each on its own (one that cannot be
+ * written keeps its previous version and does not stop the others).
+ * Returns 0, or 4 with one line in err naming the first file that failed and
+ * why, then the others that failed too. Prints nothing: the caller logs. */
+int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char *err,
+                    size_t errlen);
 
 #endif
