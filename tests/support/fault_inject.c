@@ -14,7 +14,7 @@
  *          malloc calloc realloc        (open covers open, open64, openat,
  *          openat64 and creat)
  *   ERRNO  a name (ENOSPC, EIO, ENOMEM, EACCES, EROFS, ENODEV, EDQUOT, ...)
- *          or a number
+ *          or a number; 0 with sleep= only slows the call down
  *   OPTIONs
  *     path=TEXT  only calls on a path containing TEXT: open, rename (either
  *                name), unlink, mkdir by their path; read, write, fsync,
@@ -30,6 +30,8 @@
  *                and returns that count (a short write, as a filling disk
  *                gives); the following ones fail with ERRNO
  *     req=NUM    ioctl: only this request number (decimal or 0x hex)
+ *     sleep=MS   the call first waits MS milliseconds (a slow disk or device);
+ *                with ERRNO 0 it then goes through, otherwise it fails
  *   RW_FAULT_LOG=FILE   one line per injected fault, e.g.
  *                "fault write(fd 5 /tmp/x/out/likelihood.pgm.tmp.42) = -1 ENOSPC",
  *                and at exit one line per rule: "rule 1 write: 7 matching calls, 1 failed"
@@ -61,6 +63,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
+#include <time.h>
 #include <unistd.h>
 
 extern void *__libc_malloc(size_t);
@@ -87,6 +90,7 @@ typedef struct {
     int from_main, shortio;
     int has_req;
     unsigned long req;
+    long sleep_ms;
     long seen, failed; /* atomic */
 } rule;
 
@@ -181,7 +185,7 @@ static void parse(void)
                         ru->err = errnos[i].value;
                 if (!ru->err)
                     ru->err = (int)strtol(f, NULL, 0);
-                if (ru->err <= 0)
+                if (ru->err < 0 || (ru->err == 0 && strcmp(f, "0")))
                     die_spec("unknown errno", spec);
             } else if (!strncmp(f, "path=", 5)) {
                 if (strlen(f + 5) >= sizeof ru->path)
@@ -202,6 +206,8 @@ static void parse(void)
                 ru->from_main = 1;
             } else if (!strcmp(f, "short")) {
                 ru->shortio = 1;
+            } else if (!strncmp(f, "sleep=", 6)) {
+                ru->sleep_ms = strtol(f + 6, NULL, 10);
             } else if (!strncmp(f, "req=", 4)) {
                 ru->has_req = 1;
                 ru->req = strtoul(f + 4, NULL, 0);
@@ -211,6 +217,8 @@ static void parse(void)
         }
         if (field < 2)
             die_spec("a rule needs CALL:ERRNO", spec);
+        if (ru->err == 0 && ru->sleep_ms <= 0)
+            die_spec("ERRNO 0 needs sleep=MS", spec);
         nrules++;
     }
     dl_iterate_phdr(find_main, NULL);
@@ -303,6 +311,13 @@ static rule *decide(int call, const char *path, const char *path2, size_t bytes,
         } else {
             __atomic_fetch_add(&r->failed, 1, __ATOMIC_RELAXED);
         }
+        if (r->sleep_ms > 0) {
+            struct timespec ts = {r->sleep_ms / 1000, (r->sleep_ms % 1000) * 1000000L};
+            while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+            }
+        }
+        if (r->err == 0)
+            return NULL; /* slowed down only */
         return r;
     }
     return NULL;
