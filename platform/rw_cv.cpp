@@ -548,6 +548,10 @@ struct rw_cv_writer {
     cv::VideoWriter vw;
     std::string path;
     int w, h;
+    /* the frame handed to FFmpeg, with slack after it: swscale's SIMD
+     * converters read up to 16 bytes past the last pixel (valgrind saw the
+     * over-read on an exact-size caller buffer) */
+    std::vector<uint8_t> padded;
 };
 
 int rw_cv_writer_open(rw_cv_writer **out, const char *path, int w, int h, double fps)
@@ -584,7 +588,10 @@ int rw_cv_writer_frame(rw_cv_writer *wr, const uint8_t *bgr)
     if (!wr || !bgr)
         return fail(RW_EINVAL, "video writer: bad arguments");
     try {
-        cv::Mat m(wr->h, wr->w, CV_8UC3, const_cast<uint8_t *>(bgr));
+        size_t n = (size_t)wr->w * (size_t)wr->h * 3;
+        wr->padded.resize(n + 64);
+        memcpy(wr->padded.data(), bgr, n);
+        cv::Mat m(wr->h, wr->w, CV_8UC3, wr->padded.data());
         wr->vw.write(m);
         return RW_OK;
     }

@@ -282,10 +282,15 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     }
     /* Exponential flow average, Q10, gain Q8, round half up; the first
      * flow frame starts it. |diff * gain| < 2^16 * 2^8. */
-    int32_t g = p->st.flow_frames == 1 ? 256 : p->flow_gain_q8;
-    for (size_t i = 0; i < n; i++) {
-        p->avg_u[i] = rw_sat16(p->avg_u[i] + (((p->flow.u[i] - p->avg_u[i]) * g + 128) >> 8));
-        p->avg_v[i] = rw_sat16(p->avg_v[i] + (((p->flow.v[i] - p->avg_v[i]) * g + 128) >> 8));
+    if (p->st.flow_frames == 1) { /* the average starts at the first flow (never reads itself) */
+        memcpy(p->avg_u, p->flow.u, n * sizeof *p->avg_u);
+        memcpy(p->avg_v, p->flow.v, n * sizeof *p->avg_v);
+    } else {
+        int32_t g = p->flow_gain_q8;
+        for (size_t i = 0; i < n; i++) {
+            p->avg_u[i] = rw_sat16(p->avg_u[i] + (((p->flow.u[i] - p->avg_u[i]) * g + 128) >> 8));
+            p->avg_v[i] = rw_sat16(p->avg_v[i] + (((p->flow.v[i] - p->avg_v[i]) * g + 128) >> 8));
+        }
     }
     rw_fusion_add(&p->fusion, p->avg_u, p->avg_v, p->shore.off_x, p->shore.off_y, p->mask.valid);
     p->st.hit_fraction = (double)p->fusion.last_hits / n;
