@@ -25,6 +25,7 @@
 #include "rw_sdnotify.h"
 #include "rw_source.h"
 #include "rw_v4l2.h"
+#include "rw_y4m.h"
 
 #define LIVE_DEFAULT_WINDOW_S 60.0
 
@@ -616,7 +617,8 @@ int rw_cmd_run(int argc, char **argv)
                 sleep_s(0.1);
             continue;
         }
-        if (L.kind == SRC_STDIN && !stdin_ready(200)) {
+        /* frames already in the reader's buffer are not waited for */
+        if (L.kind == SRC_STDIN && rw_y4m_buffered(L.src) == 0 && !stdin_ready(200)) {
             if (++stdin_quiet == 25) /* 5 s */
                 rw_log_limited(RW_LOG_WARN, "stdin", "<stdin>: no data for 5 s (writer stalled?)");
             continue;

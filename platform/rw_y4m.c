@@ -300,6 +300,14 @@ static int y4m_read(rw_source *src, rw_frame *out)
 
 static const rw_source_ops y4m_ops = {"y4m", y4m_read, y4m_close};
 
+size_t rw_y4m_buffered(const rw_source *src)
+{
+    if (!src || src->ops != &y4m_ops)
+        return 0;
+    const y4m_reader *r = src->impl;
+    return r->io_len - r->io_pos;
+}
+
 /* Parse the stream header parameters (line holds what follows the magic,
  * without the '\n'). */
 static int parse_params(const char *disp, char *line, long *w, long *h, double *fps,

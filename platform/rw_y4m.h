@@ -10,11 +10,20 @@
 #ifndef RW_Y4M_H
 #define RW_Y4M_H
 
+#include <stddef.h>
+
 #include "rw_frame.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* Bytes the Y4M reader src has read from its file but not yet delivered
+ * (0 for any other source): a reader that polls the descriptor before
+ * reading (ripwatch run on standard input) must not wait while frames sit
+ * here. */
+struct rw_source;
+size_t rw_y4m_buffered(const struct rw_source *src);
 
 typedef struct rw_y4m_writer rw_y4m_writer;
 

@@ -129,6 +129,7 @@ one_line() { # LOG PATTERN: exactly one line matches, and it names the thing
 CLIP="$T/c/video.y4m"
 POSE="$T/c/pose.ini"
 FRAME=$((6 + 480 * 270 * 3 / 2))
+mkfifo "$T/tiny.fifo"
 HDR=$(($(head -1 "$CLIP" | wc -c)))
 
 # ---- 1. The video: truncated mid-frame, a read error, wrong frame sizes ----
@@ -191,6 +192,22 @@ check "lookup table of another frame size: exit 1, one line naming the table and
 "$RW" run --source "$T/small/video.y4m" --lut "$T/c.lut" --out "$T/lutrun" 2>"$T/lutrun.log"
 check "... in live mode: status 2, the same line" \
     bash -c "[ $? -eq 2 ] && grep -q 'error: .*c.lut: table is for 480x270 frames, the video gives 320x180' '$T/lutrun.log'"
+
+# the stream's writer stalls (ffmpeg waiting on its camera): every frame it
+# sent is processed while it is silent, none held in ripwatch's read buffer
+"$B/ripwatch-synth" --scene one-rip --seed 7 --frames 20 --width 64 --height 36 --out "$T/tiny" >/dev/null
+"$B/support/y4mloop" "$T/tiny/video.y4m:30" --hold > "$T/tiny.fifo" 2>/dev/null &
+LOOPP=$!
+PIDS="$PIDS $LOOPP"
+"$RW" run --source - --out "$T/stallin" --set live.snapshot_s=0.2 < "$T/tiny.fifo" 2>"$T/stallin.log" &
+RUNP=$!
+sleep 1.5
+nst=$(json "$T/stallin/status.json" "d['frames']" 2>/dev/null)
+kill -TERM $LOOPP
+wait $RUNP
+rc=$?
+check "stream writer stalls after 30 small frames: all 30 processed while it is silent ($nst), status 0 at its end" \
+    bash -c "[ '$nst' = 30 ] && [ $rc -eq 0 ]"
 
 # an alert raised before the input fails is still served over Modbus
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')

@@ -10,10 +10,17 @@
  *       one accepted write, then wait until the status reports it applied.
  *   mbprobe --port SPEC --status
  *       print the status block as "key value" lines.
+ *   mbprobe --port SPEC --poll LOG
+ *       read the status block every 20 ms until SIGTERM/SIGINT (the soak
+ *       test's client); LOG gets "t_s frames active state" whenever frames
+ *       (every 1000th), active or state change; at the end prints "polls N",
+ *       "answered N", "unanswered N", "longest_gap_s X" and exits 1 if any
+ *       request went unanswered.
  * Prints "  ok: ..." / "  FAIL: ..." lines; exit status 1 if anything failed.
  */
 #define _DEFAULT_SOURCE
 #include <errno.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -271,8 +278,73 @@ static void print_status(void)
            s.state, s.frames, s.active, s.seq, s.heat_seq, s.settings_gen, l.bad, l.requests);
 }
 
+static volatile sig_atomic_t poll_stop;
+
+static void on_poll_stop(int sig)
+{
+    (void)sig;
+    poll_stop = 1;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static int poll_loop(const char *log_path)
+{
+    FILE *log = fopen(log_path, "w");
+    if (!log) {
+        fprintf(stderr, "mbprobe: %s: %s\n", log_path, strerror(errno));
+        return 1;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_poll_stop;
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGINT, &sa, NULL);
+    long polls = 0, answered = 0, unanswered = 0;
+    double t0 = now_s(), last_ok = t0, gap = 0;
+    unsigned last_frames = 0, last_active = 99999, last_state = 99999;
+    while (!poll_stop) {
+        uint16_t st[RW_IR_STATUS_LEN];
+        polls++;
+        if (modbus_read_input_registers(ctx, 0, RW_IR_STATUS_LEN, st) == RW_IR_STATUS_LEN &&
+            st[RW_IR_VERSION] == RW_REGMAP_VERSION) {
+            answered++;
+            double t = now_s();
+            if (t - last_ok > gap)
+                gap = t - last_ok;
+            last_ok = t;
+            unsigned fr = rw_regmap_u32(st + RW_IR_FRAMES), ac = st[RW_IR_ACTIVE], sta = st[RW_IR_STATE];
+            if (fr / 1000 != last_frames / 1000 || ac != last_active || sta != last_state) {
+                fprintf(log, "%.3f %u %u %u\n", t - t0, fr, ac, sta);
+                fflush(log);
+            }
+            last_frames = fr;
+            last_active = ac;
+            last_state = sta;
+        } else if (!poll_stop) {
+            unanswered++;
+            fprintf(log, "%.3f unanswered: %s\n", now_s() - t0, modbus_strerror(errno));
+            fflush(log);
+        }
+        msleep(20);
+    }
+    double t = now_s();
+    if (t - last_ok > gap)
+        gap = t - last_ok;
+    fclose(log);
+    printf("polls %ld\nanswered %ld\nunanswered %ld\nlongest_gap_s %.3f\nseconds %.1f\n", polls,
+           answered, unanswered, gap, t - t0);
+    return unanswered ? 1 : 0;
+}
+
 int main(int argc, char **argv)
 {
+    const char *poll_log = NULL;
     const char *mode = NULL, *wr = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--port") && i + 1 < argc)
@@ -281,6 +353,8 @@ int main(int argc, char **argv)
             slave = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--write") && i + 1 < argc)
             mode = "write", wr = argv[++i];
+        else if (!strcmp(argv[i], "--poll") && i + 1 < argc)
+            mode = "poll", poll_log = argv[++i];
         else if (!strcmp(argv[i], "--bad-traffic") || !strcmp(argv[i], "--status"))
             mode = argv[i] + 2;
         else {
@@ -290,7 +364,7 @@ int main(int argc, char **argv)
     }
     char err[256];
     if (!port || !mode) {
-        fprintf(stderr, "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status\n");
+        fprintf(stderr, "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | --poll LOG\n");
         return 2;
     }
     int t = rw_modbus_parse_spec(port, host, sizeof host, &tcp_port, err, sizeof err);
@@ -303,6 +377,12 @@ int main(int argc, char **argv)
     if (!ctx) {
         fprintf(stderr, "mbprobe: %s: cannot connect: %s\n", port, modbus_strerror(errno));
         return 1;
+    }
+    if (!strcmp(mode, "poll")) {
+        int prc = poll_loop(poll_log);
+        modbus_close(ctx);
+        modbus_free(ctx);
+        return prc;
     }
     if (!strcmp(mode, "bad-traffic"))
         bad_traffic();
