@@ -6,6 +6,8 @@
 #   make demo    make a synthetic clip, replay it, write demo/out/{likelihood.pgm,heatmap.png,rips.json}
 #   make bench   per-stage timings and Horn-Schunck vs OpenCV Farneback, side by side
 #   make evaluate  the paper's method comparison on synthetic clips (docs/evaluation.md)
+#   make valgrind  every unit test and the program's paths under memcheck (docs/reliability.md)
+#   make soak    24 h of frames through ripwatch run with a Modbus client (SOAK_HOURS=24)
 #   make install install the program, tools, systemd unit, example config and docs
 #                (PREFIX=/usr/local, DESTDIR for staging; docs/deploy.md)
 #   make CROSS=aarch64-linux-gnu-   the C-only part (core, Y4M and V4L2 sources, the
