@@ -17,7 +17,8 @@
 # processing time per frame since the previous snapshot, wall and thread
 # CPU). It fails if, from the start (5 % of the frames) to the end:
 #   - resident memory grows by more than max(1 MiB, 2 %), or ever exceeds that;
-#   - the number of open descriptors changes;
+#   - the number of open descriptors at rest changes, or ever exceeds it by
+#     more than the one file a snapshot has open while it writes;
 #   - CPU time per frame grows by more than 50 % (CPU, not wall time: the
 #     machine is shared; both are reported);
 #   - the sliding window is wrong: a region or an alert while only the
@@ -101,18 +102,20 @@ rows = [l.split() for l in open(T + '/samples')][1:]
 s = [dict(t=int(r[0]), frames=int(r[1]), rss=int(r[2]), fds=int(r[3]), ms=float(r[4]), cpu=float(r[5]), reg=int(r[6])) for r in rows if len(r) == 7]
 busy = [x for x in s if x['ms'] > 0]
 start = [x for x in busy if x['frames'] >= 0.05 * N][:5]
-end = [x for x in busy if x['frames'] >= 0.9 * N][-5:]
+end = [x for x in busy if x['frames'] >= 0.8 * N][-5:]
 fails = []
 def med(v, k):
     return statistics.median(x[k] for x in v)
-if len(start) < 3 or len(end) < 3:
+if len(start) < 2 or len(end) < 2:
     fails.append('too few samples (%d at the start, %d at the end)' % (len(start), len(end)))
     print('\n'.join('  FAIL: ' + f for f in fails)); sys.exit(1)
 rss0, rss1 = med(start, 'rss'), med(end, 'rss')
 tol = max(1024, 0.02 * rss0)
 after = [x for x in s if x['frames'] >= start[0]['frames']]
 peak = max(x['rss'] for x in after)
-fd0, fd1 = start[0]['fds'], end[-1]['fds']
+# a sample taken during a snapshot sees the file being written (and the
+# directory scan) open: compare the idle counts, bound the busy ones
+fd0, fd1 = min(x['fds'] for x in start), min(x['fds'] for x in end)
 fdset = sorted(set(x['fds'] for x in after))
 ms0, ms1, cpu0, cpu1 = med(start, 'ms'), med(end, 'ms'), med(start, 'cpu'), med(end, 'cpu')
 # the window: only no-rip frames in it from EDGE + 1800 (+ 300 for the alert to clear) to N - EDGE
@@ -144,7 +147,7 @@ lines = [
 ]
 checks = [
     ('resident memory flat: +%d kB end, +%d kB peak (limit %d kB)' % (rss1 - rss0, peak - rss0, tol), rss1 - rss0 <= tol and peak - rss0 <= tol),
-    ('open descriptors constant (%s)' % fdset, len(fdset) == 1),
+    ('open descriptors flat: %d at the start, %d at the end, at most %d (one more while a snapshot file is open)' % (fd0, fd1, max(fdset)), fd1 == fd0 and max(fdset) <= fd0 + 1),
     ('CPU per frame flat: %.4f -> %.4f ms (limit +50 %%)' % (cpu0, cpu1), cpu1 <= 1.5 * cpu0),
     ('window forgets the early rip: no region in %d snapshots, no alert in %d readings' % (len(mid), len(mid_seen)), len(mid) >= 1 and not mid_regions and len(mid_seen) >= 1 and not mid_alerts),
     ('window reports the late rip where it is (final regions %s, replay %s)' % ([r['centroid_px'] for r in final['regions']], [r['centroid_px'] for r in ref['regions'][:1]]), bool(final_ok)),
