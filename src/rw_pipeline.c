@@ -146,6 +146,8 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
+    memset(p->avg_u, 0, (size_t)p->w * p->h * sizeof *p->avg_u);
+    memset(p->avg_v, 0, (size_t)p->w * p->h * sizeof *p->avg_v);
     double mem_frames = p->cfg.flow_memory_s * fps;
     p->flow_gain_q8 = mem_frames <= 1 ? 256 : (int32_t)(256.0 / mem_frames + 0.5);
     if (p->flow_gain_q8 < 1)
