@@ -5,6 +5,8 @@
  * the frame is resampled by the camera's offset before it is counted), the
  * temporal variance of the grey level over the last tau frames,
  *   m1 = EMA(I), m2 = EMA(I^2), var = m2 - m1^2
+ * with each frame's mean level moved to 128 first (an exposure change or a
+ * cloud over the whole view is not local change),
  * (exponential averages with gain 1/tau). Land is still: its variance is
  * the sensor noise (about 1 grey^2 on the synthetic clips). Water is not:
  * swell shading sweeps over it, foam and ripples move, glitter flickers

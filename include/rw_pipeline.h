@@ -71,6 +71,7 @@ typedef struct rw_pipeline {
     rw_texture tex;        /* what the flow sees (cfg.texture_px > 0) */
     rw_activity act;       /* the colour-free water cue (cfg.water_cue != colour) */
     uint8_t *cue_sea;      /* its water in the newest frame's pixels (when it decided) */
+    int cue_use;           /* the last decision: the motion cue's water is used */
     rw_motion motion;
     rw_motion_params motion_p;
     /* camera offset of the frame in each flow slot from the anchor frame,

@@ -45,10 +45,24 @@ void rw_activity_update(rw_activity *a, const uint8_t *grey, double cx, double c
     /* pixels of the anchor this frame does not show keep their averages */
     int x0 = (int)(cx < 0 ? -cx + 1 : 0), x1 = (int)(cx > 0 ? w - cx - 1 : w);
     int y0 = (int)(cy < 0 ? -cy + 1 : 0), y1 = (int)(cy > 0 ? h - cy - 1 : h);
-    for (int y = y0 < 0 ? 0 : y0; y < (y1 > h ? h : y1); y++)
-        for (int x = x0 < 0 ? 0 : x0; x < (x1 > w ? w : x1); x++) {
+    x0 = x0 < 0 ? 0 : x0;
+    y0 = y0 < 0 ? 0 : y0;
+    x1 = x1 > w ? w : x1;
+    y1 = y1 > h ? h : y1;
+    /* the frame's mean level is taken out (exposure changes, a cloud over
+     * the whole view): only local change counts */
+    int64_t sum = 0, cnt = 0;
+    for (int y = y0; y < y1; y++)
+        for (int x = x0; x < x1; x++) {
+            sum += a->aligned[(size_t)y * w + x];
+            cnt++;
+        }
+    int64_t off = cnt > 0 ? (128 << 8) - sum / cnt : 0; /* one division per frame */
+    for (int y = y0; y < y1; y++)
+        for (int x = x0; x < x1; x++) {
             size_t i = (size_t)y * w + x;
-            int64_t v = a->aligned[i];         /* Q8 */
+            int64_t v = a->aligned[i] + off; /* Q8, around grey 128 */
+            v = v < 0 ? 0 : v > 65535 ? 65535 : v;
             int64_t v2 = (v * v + (1 << 7)) >> 8; /* grey^2 Q8, <= 65025 * 256 */
             if (!a->seen[i]) {
                 a->m1[i] = (uint16_t)v;

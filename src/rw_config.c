@@ -98,8 +98,9 @@ static const rw_key keys[] = {
      "Lowest hue of sea water (HSV hue, 0..360)."},
     {"mask", "water_hue_max", K_DBL, OFF(water_hue_max), 250, 0, 360, "degrees", NULL,
      "Highest hue of sea water; if below water_hue_min the range wraps through 0."},
-    {"mask", "water_sat_min", K_DBL, OFF(water_sat_min), 0.12, 0, 1, "0..1", NULL,
-     "Lowest saturation of sea water."},
+    {"mask", "water_sat_min", K_DBL, OFF(water_sat_min), 0.04, 0, 1, "0..1", NULL,
+     "Lowest saturation of sea water. Overcast water is nearly grey (saturation 0.09 on the "
+     "real CIRN Duck frame, under sand's 0.16): the hue range keeps sand out."},
     {"mask", "water_val_min", K_DBL, OFF(water_val_min), 0.08, 0, 1, "0..1", NULL,
      "Lowest value (brightness) of sea water; darker pixels are not water."},
     {"mask", "foam_sat_max", K_DBL, OFF(foam_sat_max), 0.2, 0, 1, "0..1", NULL,

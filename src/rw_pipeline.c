@@ -129,7 +129,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     if (c->texture_px > 0)
         rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);
     if (c->water_cue != RW_CUE_COLOUR)
-        rw_activity_reset(&p->act, c->activity_s * fps);
+        rw_activity_reset(&p->act, c->activity_s * fps / 2); /* updated every other frame */
     rw_motion_params_default(&p->motion_p);
     p->motion_p.radius_px = c->motion_radius_px;
     if (rw_flow_params_check(&p->flow_p, NULL, 0) != RW_OK)
@@ -387,27 +387,40 @@ static void water_cue(rw_pipeline *p, long t)
     int slot = (int)(t % p->ring_len);
     double cx = p->cfg.motion_compensate ? p->cam_x[slot] : 0;
     double cy = p->cfg.motion_compensate ? p->cam_y[slot] : 0;
-    rw_activity_update(&p->act, p->conv.gray, cx, cy);
-    p->st.cue_motion = 0;
-    if (p->act.frames < p->cfg.activity_s * p->fps)
+    /* every other frame: the variance over a second and a half does not
+     * need every frame, and this halves the cue's cost */
+    if (t % 2 == 0)
+        rw_activity_update(&p->act, p->conv.gray, cx, cy);
+    long ready = (long)(p->cfg.activity_s * p->fps / 2);
+    if (p->act.frames < ready) {
+        p->st.cue_motion = 0;
         return; /* not averaged long enough yet */
-    rw_activity_classify(&p->act);
-    /* into the newest frame's pixels: pixel x shows anchor pixel x - s */
-    gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
-    size_t n = (size_t)p->w * p->h;
-    long both = 0, either = 0, nm = 0;
-    for (size_t i = 0; i < n; i++) {
-        both += p->mask.sea[i] & p->cue_sea[i];
-        either += p->mask.sea[i] | p->cue_sea[i];
-        nm += p->cue_sea[i];
     }
-    double agree = either > 0 ? (double)both / either : 1.0;
-    double fm = (double)nm / n;
-    p->st.cue_agreement = agree;
-    p->st.cue_separation = p->act.eta;
-    int use = p->cfg.water_cue == RW_CUE_MOTION ||
-              (agree < RW_CUE_AGREE && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
-    if (!use)
+    size_t n = (size_t)p->w * p->h;
+    /* The split and the decision every shoreline interval (they change
+     * slowly); in between the decision stands and its water follows the
+     * camera. */
+    if ((p->act.frames == ready && t % 2 == 0) || t % p->cfg.shore_interval == 0) {
+        rw_activity_classify(&p->act);
+        gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
+        long both = 0, either = 0, nm = 0;
+        for (size_t i = 0; i < n; i++) {
+            both += p->mask.sea[i] & p->cue_sea[i];
+            either += p->mask.sea[i] | p->cue_sea[i];
+            nm += p->cue_sea[i];
+        }
+        double agree = either > 0 ? (double)both / either : 1.0;
+        double fm = (double)nm / n;
+        p->st.cue_agreement = agree;
+        p->st.cue_separation = p->act.eta;
+        p->cue_use = p->cfg.water_cue == RW_CUE_MOTION ||
+                     (agree < RW_CUE_AGREE && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
+    } else if (p->cue_use) {
+        /* into the newest frame's pixels: pixel x shows anchor pixel x - s */
+        gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
+    }
+    p->st.cue_motion = 0;
+    if (!p->cue_use)
         return;
     long ns = 0, nv = 0;
     for (size_t i = 0; i < n; i++) {

@@ -42,10 +42,31 @@ METHODS = [
 CONDITIONS = [("one-rip", 7), ("two-rips", 3), ("no-rip", 5), ("oblique", 11), ("jitter", 13),
               ("drift", 17), ("high", 19), ("overcast", 23), ("jetty", 29), ("curved", 31)]
 MEASURES = [
-    ("before", "paper's loop: no camera-motion compensation, step 2",
-     ["motion.compensate=0", "flow.step=2"]),
-    ("+motion", "+ camera-motion compensation", ["motion.compensate=1", "flow.step=2"]),
-    ("+step", "+ automatic frame step (the defaults)", []),
+    ("before", "before (paper's loop)",
+     ["motion.compensate=0", "flow.texture_px=0", "flow.alpha=6", "fusion.flow_memory_s=0",
+      "mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+    ("+motion", "+ camera motion",
+     ["flow.texture_px=0", "flow.alpha=6", "fusion.flow_memory_s=0", "mask.cue=colour",
+      "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+    ("+texture", "+ texture frame",
+     ["fusion.flow_memory_s=0", "mask.cue=colour", "mask.water_sat_min=0.12",
+      "shore.structure_m=0"]),
+    ("+accum", "+ flow accumulation (auto)",
+     ["mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+    ("+cue", "+ water without colour",
+     ["mask.water_sat_min=0.12", "shore.structure_m=0"]),
+    ("+sat", "+ saturation floor 0.04", ["shore.structure_m=0"]),
+    ("+struct", "+ structures not coast (= defaults)", []),
+]
+# The same conditions with the defaults less one measure at a time: what
+# each measure contributes to the loop as it ships.
+ABLATIONS = [
+    ("-motion", "no camera motion", ["motion.compensate=0"]),
+    ("-texture", "no texture frame", ["flow.texture_px=0", "flow.alpha=6"]),
+    ("-accum", "no accumulation", ["fusion.flow_memory_s=0"]),
+    ("-cue", "colour cue only", ["mask.cue=colour"]),
+    ("-sat", "saturation floor 0.12", ["mask.water_sat_min=0.12"]),
+    ("-struct", "structures as coast", ["shore.structure_m=0"]),
 ]
 COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189)]
 
@@ -224,10 +245,10 @@ def main():
         if not os.path.exists(os.path.join(cdir, "video.y4m")):
             run([os.path.join(B, "ripwatch-synth"), "--scene", clip, "--seed", str(seed),
                  "--out", cdir])
-        for key, _, sets in MEASURES:
+        for key, _, sets in MEASURES + ABLATIONS:
             odir = os.path.join(cdir, "out-" + key)
             cmd = [os.path.join(B, "ripwatch"), "replay", os.path.join(cdir, "video.y4m"),
-                   "--out", odir, "--quiet"]
+                   "--config", os.path.join(cdir, "pose.ini"), "--out", odir, "--quiet"]
             for st in sets:
                 cmd += ["--set", st]
             run(cmd)
@@ -299,23 +320,45 @@ def write_md(path, res, sec, conds, cres):
     L.append("")
     L.append("Each condition clip (`ripwatch-synth --scene NAME`, seeds " +
              ", ".join("%s %d" % cs for cs in conds) + ") replayed with the default")
-    L.append("Horn-Schunck and its flight log, first as the paper's loop was (no camera-motion")
-    L.append("compensation, step 2), then with the measures added one at a time (docs/motion.md).")
+    L.append("Horn-Schunck and its flight log, first as the loop was before the robustness work,")
+    L.append("then with the measures added one at a time, left to right (docs/motion.md,")
+    L.append("docs/flow.md \"Texture\", docs/masks.md); the last column is the defaults.")
     L.append("Cells: AUC for clips with a rip (higher is better); for clips without one, the")
     L.append("fraction of water flagged at likelihood 0.3 (lower is better; the target for the")
-    L.append("oblique no-rip clip is below 0.02). The step column is the frame step used.")
+    L.append("oblique no-rip clip is below 0.02). Each measure's settings: tools/evaluate.py MEASURES.")
     L.append("")
-    L.append("| condition | " + " | ".join(m[1] for m in MEASURES) + " | step (last) |")
-    L.append("|" + " --- |" * (len(MEASURES) + 2))
+    L.append("| condition | " + " | ".join(m[1] for m in MEASURES) + " |")
+    L.append("|" + " --- |" * (len(MEASURES) + 1))
     for c, _ in conds:
         cells = []
         for key, _, _ in MEASURES:
             r = cres[(c, key)]
-            if r["positives"] > 0 and r["auc_pr"] is not None:
-                cells.append("AUC %.3f" % r["auc_pr"])
+            if r["positives"] > 0:
+                cells.append("%.3f" % (r["auc_pr"] or 0.0))
             else:
                 cells.append("flagged %.3f" % r["flagged_fraction_0.3"])
-        L.append("| %s | %s | %s |" % (c, " | ".join(cells), cres[(c, MEASURES[-1][0])]["step"]))
+        L.append("| %s | %s |" % (c, " | ".join(cells)))
+    L.append("")
+    L.append("The same clips with the defaults less one measure at a time (what each measure adds")
+    L.append("to the loop as it ships; the first column repeats the defaults):")
+    L.append("")
+    L.append("| condition | defaults | " + " | ".join(m[1] for m in ABLATIONS) + " |")
+    L.append("|" + " --- |" * (len(ABLATIONS) + 2))
+    for c, _ in conds:
+        cells = []
+        for key, _, _ in [MEASURES[-1]] + ABLATIONS:
+            r = cres[(c, key)]
+            if r["positives"] > 0:
+                cells.append("%.3f" % (r["auc_pr"] or 0.0))
+            else:
+                cells.append("flagged %.3f" % r["flagged_fraction_0.3"])
+        L.append("| %s | %s |" % (c, " | ".join(cells)))
+    L.append("")
+    L.append("One seed per condition, so differences of a few thousandths are noise. Read with")
+    L.append("the first table: taken one at a time in that order, the texture frame lost on the")
+    L.append("high clip (the accumulation and the saturation floor, added after it, win that")
+    L.append("back); in the final loop, removing any one measure loses on at least one clip and")
+    L.append("gains nowhere by more than 0.002.")
     L.append("")
     with open(path + ".tmp", "w") as f:
         f.write("\n".join(L))

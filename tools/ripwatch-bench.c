@@ -52,6 +52,16 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+/* The mean of the pair sums' median: for a stage that runs every other
+ * frame, per frame. */
+static double median_pairs(double *v, int n)
+{
+    int m = n / 2;
+    for (int i = 0; i < m; i++)
+        v[i] = 0.5 * (v[2 * i] + v[2 * i + 1]);
+    return m > 0 ? median(v, m) : 0;
+}
+
 static double tex(double x, double y)
 {
     return 20 * sin(x * 0.37 + sin(y * 0.11)) * cos(y * 0.29) + 12 * sin(x * 0.093 - y * 0.071);
@@ -104,7 +114,7 @@ static double epe_known(const float *uv, int w, int h, int step)
 
 typedef struct {
     int w, h;
-    double convert, mask, motion, flow, shore_per_update, shore_amortised, fusion, push, loop_fps;
+    double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion, push, loop_fps;
     double hs, farneback, dis[3], speedup;
     double c2f, c2f_epe, dis_epe[3], fb_epe, c2f_vs_dis;
     int c2f_levels, c2f_warps, c2f_iterations;
@@ -153,9 +163,10 @@ static int bench_size(int w, int h, int nframes, result *r)
         fr[k].stride[0] = w;
         fr[k].stride[1] = fr[k].stride[2] = (w + 1) / 2;
     }
-    double *t = malloc(sizeof(double) * (size_t)nframes * 9);
+    double *t = malloc(sizeof(double) * (size_t)nframes * 11);
     double *tc = t + nframes, *tm = tc + nframes, *tfl = tm + nframes, *ts = tfl + nframes;
-    double *tf = ts + nframes, *th = tf + nframes, *tx = th + nframes, *tmo = tx + nframes;
+    double *tf = ts + nframes, *th = tf + nframes, *tx = th + nframes, *tmo = tx + nframes, *ttx = tmo + nframes,
+           *tcu = ttx + nframes;
     /* 1. The whole push, warm: the loop rate (decode excluded). */
     for (int k = 0; k <= step; k++)
         rw_pipeline_push(p, &fr[k]);
@@ -178,14 +189,26 @@ static int bench_size(int w, int h, int nframes, result *r)
         rw_convert_frame(&q->conv, &fr[k]);
         double t1 = now_ms();
         rw_mask_update(&q->mask, q->conv.hue2, q->conv.sat, q->conv.val, &q->mask_p);
+        double t2t = now_ms();
+        const uint8_t *grey = q->conv.gray;
+        if (q->cfg.texture_px > 0) {
+            rw_texture_frame(&q->tex, grey);
+            grey = q->tex.out;
+        }
         double t2 = now_ms();
-        rw_flow_prepare(&q->flow, k % q->ring_len, q->conv.gray, q->flow_p.levels,
-                        q->flow_p.presmooth);
+        rw_flow_prepare(&q->flow, k % q->ring_len, grey, q->flow_p.levels, q->flow_p.presmooth);
         double t2m = now_ms();
         if (k >= 1 && q->cfg.motion_compensate)
             rw_motion_estimate(&q->motion, q->flow.S[((k - 1) % q->ring_len) * q->flow.nlev],
                                q->flow.S[(k % q->ring_len) * q->flow.nlev], q->mask.sea, &q->motion_p);
         double t2n = now_ms();
+        if (q->cfg.water_cue != RW_CUE_COLOUR) { /* the pipeline's schedule: a split per interval */
+            if (k % 2 == 0)
+                rw_activity_update(&q->act, q->conv.gray, 0.3, 0.2);
+            if (k % q->cfg.shore_interval == 0)
+                rw_activity_classify(&q->act);
+        }
+        double t2c = now_ms();
         if (k >= step)
             rw_flow_compute(&q->flow, (k - step) % q->ring_len, k % q->ring_len, &q->flow_p);
         double t3 = now_ms();
@@ -197,8 +220,10 @@ static int bench_size(int w, int h, int nframes, result *r)
         int i = k - (step + 1);
         if (i >= 0) {
             tc[i] = t1 - t0;
-            tm[i] = t2 - t1;
-            tfl[i] = (t3 - t2) - (t2n - t2m);
+            tm[i] = t2t - t1;
+            ttx[i] = t2 - t2t;
+            tcu[i] = t2c - t2n;
+            tfl[i] = (t3 - t2) - (t2c - t2m);
             tmo[i] = t2n - t2m;
             ts[i] = t4 - t3;
             tf[i] = t5 - t4;
@@ -208,6 +233,8 @@ static int bench_size(int w, int h, int nframes, result *r)
     r->mask = median(tm, nframes);
     r->flow = median(tfl, nframes);
     r->motion = median(tmo, nframes);
+    r->texture = median(ttx, nframes);
+    r->cue = median_pairs(tcu, nframes); /* it runs every other frame */
     r->shore_per_update = median(ts, nframes);
     r->shore_amortised = r->shore_per_update / cfg.shore_interval;
     r->fusion = median(tf, nframes);
@@ -413,7 +440,9 @@ int main(int argc, char **argv)
     printf("in the loop's order:\n");
     ROW("  convert (YUV -> grey + HSV)", convert);
     ROW("  masks (water, foam, sea)", mask);
+    ROW("  texture frame", texture);
     ROW("  camera motion (global shift)", motion);
+    ROW("  water without colour (activity)", cue);
     ROW("  flow (prepare, HS 30 it, conf.)", flow);
     ROW("  shoreline (per update)", shore_per_update);
     ROW("  shoreline (amortised)", shore_amortised);
@@ -421,12 +450,12 @@ int main(int argc, char **argv)
     ROW("whole push (decode excluded)", push);
     printf("%-34s %8.1f   %8.1f\n", "loop frames per second", r[0].loop_fps, r[1].loop_fps);
     for (int s = 0; s < 2; s++) {
-        double tot = r[s].convert + r[s].mask + r[s].motion + r[s].flow + r[s].shore_amortised +
-                     r[s].fusion;
-        printf("share at %dx%d: convert %.0f%%, masks %.0f%%, camera motion %.0f%%, flow %.0f%%, "
-               "shoreline %.0f%%, fusion %.0f%%\n",
+        double tot = r[s].convert + r[s].mask + r[s].texture + r[s].motion + r[s].cue + r[s].flow +
+                     r[s].shore_amortised + r[s].fusion;
+        printf("share at %dx%d: convert %.0f%%, masks %.0f%%, texture %.0f%%, camera motion %.0f%%, "
+               "water cue %.0f%%, flow %.0f%%, shoreline %.0f%%, fusion %.0f%%\n",
                r[s].w, r[s].h, 100 * r[s].convert / tot, 100 * r[s].mask / tot,
-               100 * r[s].motion / tot,
+               100 * r[s].texture / tot, 100 * r[s].motion / tot, 100 * r[s].cue / tot,
                100 * r[s].flow / tot, 100 * r[s].shore_amortised / tot, 100 * r[s].fusion / tot);
     }
     printf("side by side (same frames, one thread):\n");
@@ -455,13 +484,13 @@ int main(int argc, char **argv)
             ", \"hs_ms_%d\": %.4f, \"farneback_ms_%d\": %.4f, \"speedup_vs_farneback_%d\": %.3f, "
             "\"dis_ultrafast_ms_%d\": %.4f, \"dis_fast_ms_%d\": %.4f, \"dis_medium_ms_%d\": %.4f, "
             "\"loop_fps_%d\": %.1f, \"push_ms_%d\": %.4f, \"convert_ms_%d\": %.4f, "
-            "\"mask_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
+            "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": %.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
             "\"c2f_speedup_vs_dis_medium_%d\": %.3f",
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
-            r[s].motion, k, r[s].flow, k, r[s].shore_per_update, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
+            r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
             r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");

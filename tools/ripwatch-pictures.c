@@ -1,15 +1,21 @@
-/* ripwatch-pictures - what the masks and the shoreline make of one image.
+/* ripwatch-pictures - what the masks and the shoreline make of real frames.
  *
- *   ripwatch-pictures --image FRAME.jpg --out DIR [--config FILE] [--set S.K=V]...
+ *   ripwatch-pictures --image FRAME.jpg [--image FRAME2.jpg] --out DIR
+ *                     [--config FILE] [--set S.K=V]...
  *
- * Runs the core's conversion, the HSV water and foam masks and the
- * shoreline (Gaussian + Canny + distance transform) on a single frame at
- * the working resolution and writes, at that resolution:
- *   DIR/water.png      water pixels tinted blue over the frame
+ * One image: the core's conversion, the HSV water and foam masks and the
+ * shoreline (Gaussian + Canny + distance transform) of that frame. Two
+ * images of the same scene (frames of one video): the pipeline itself runs
+ * on them alternately for a few seconds' worth of frames, so the camera's
+ * motion between them is estimated and the colour-free water cue (water
+ * changes between the frames, land does not) can decide, as in a replay;
+ * the pictures show the water that decided. At the working resolution:
+ *   DIR/water.png      water tinted blue over the frame
  *   DIR/foam.png       breaking-wave foam tinted red
- *   DIR/shoreline.png  the sea mask's shoreline in yellow, offshore arrows in green
- * A picture for a person to judge the masks against a real frame (e.g.
- * ../shared/data/cirn-duck/00001000.jpg).
+ *   DIR/shoreline.png  land tinted brown, the shoreline in yellow, offshore
+ *                      arrows in green
+ * Pictures for a person to judge the masks against a real frame (e.g.
+ * ../shared/data/cirn-duck/00001000.jpg and 00001005.jpg).
  */
 #include <math.h>
 #include <stdio.h>
@@ -60,12 +66,38 @@ static void dot(uint8_t *rgb, int w, int h, int x, int y, int r, int g, int b)
     p[2] = (uint8_t)b;
 }
 
+/* An image file as the BGR frame the core reads; NULL after a message. */
+static uint8_t *read_bgr(const char *path, int *W, int *H)
+{
+    uint8_t *rgb;
+    if (rw_cv_read_image(path, 3, &rgb, W, H) != RW_OK) {
+        fprintf(stderr, "ripwatch-pictures: %s: %s\n", path, rw_cv_last_error());
+        return NULL;
+    }
+    size_t n = (size_t)*W * *H;
+    uint8_t *bgr = malloc(n * 3);
+    if (!bgr) {
+        fprintf(stderr, "ripwatch-pictures: %s: out of memory\n", path);
+        free(rgb);
+        return NULL;
+    }
+    for (size_t i = 0; i < n; i++) {
+        bgr[3 * i] = rgb[3 * i + 2];
+        bgr[3 * i + 1] = rgb[3 * i + 1];
+        bgr[3 * i + 2] = rgb[3 * i];
+    }
+    free(rgb);
+    return bgr;
+}
+
 int main(int argc, char **argv)
 {
-    const char *image = NULL, *out = NULL, *config = NULL;
+    const char *image = NULL, *image2 = NULL, *out = NULL, *config = NULL;
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--image") && i + 1 < argc)
+        if (!strcmp(argv[i], "--image") && i + 1 < argc && !image)
             image = argv[++i];
+        else if (!strcmp(argv[i], "--image") && i + 1 < argc && !image2)
+            image2 = argv[++i];
         else if (!strcmp(argv[i], "--out") && i + 1 < argc)
             out = argv[++i];
         else if (!strcmp(argv[i], "--config") && i + 1 < argc)
@@ -73,9 +105,12 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--set") && i + 1 < argc)
             i++;
         else {
-            printf("usage: ripwatch-pictures --image FRAME --out DIR [--config FILE] [--set S.K=V]...\n"
-                   "Writes water.png, foam.png and shoreline.png: the HSV masks and the shoreline\n"
-                   "of one frame at the working resolution, over the frame.\n");
+            printf("usage: ripwatch-pictures --image FRAME [--image FRAME2] --out DIR [--config FILE]\n"
+                   "                         [--set S.K=V]...\n"
+                   "Writes water.png, foam.png and shoreline.png at the working resolution, over the\n"
+                   "frame. One frame: its HSV masks and shoreline. Two frames of one scene: the\n"
+                   "pipeline runs on them alternately (camera motion, the colour-free water cue, as\n"
+                   "in a replay) and the pictures show the water cue that decided.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
@@ -89,33 +124,48 @@ int main(int argc, char **argv)
         fprintf(stderr, "ripwatch-pictures: %s\n", err);
         return 2;
     }
-    uint8_t *rgb;
-    int W, H;
-    if (rw_cv_read_image(image, 3, &rgb, &W, &H) != RW_OK) {
-        fprintf(stderr, "ripwatch-pictures: %s: %s\n", image, rw_cv_last_error());
+    int W, H, W2 = 0, H2 = 0;
+    uint8_t *bgr = read_bgr(image, &W, &H), *bgr2 = image2 ? read_bgr(image2, &W2, &H2) : NULL;
+    if (!bgr || (image2 && !bgr2))
         return 1;
-    }
-    /* RGB -> the BGR frame the core reads */
-    uint8_t *bgr = malloc((size_t)W * H * 3);
-    for (size_t i = 0; i < (size_t)W * H; i++) {
-        bgr[3 * i] = rgb[3 * i + 2];
-        bgr[3 * i + 1] = rgb[3 * i + 1];
-        bgr[3 * i + 2] = rgb[3 * i];
+    if (image2 && (W2 != W || H2 != H)) {
+        fprintf(stderr, "ripwatch-pictures: %s is %dx%d, %s is %dx%d: not frames of one video\n",
+                image, W, H, image2, W2, H2);
+        return 2;
     }
     rw_frame f = {RW_PIX_BGR24, W, H, {bgr, NULL, NULL}, {3 * W, 0, 0}, 0};
-    cfg.sea_memory_s = 0; /* one frame: no memory */
-    size_t need = rw_pipeline_need(&cfg, W, H, cfg.fps_default);
+    rw_frame f2 = {RW_PIX_BGR24, W, H, {bgr2, NULL, NULL}, {3 * W, 0, 0}, 0};
+    if (!image2)
+        cfg.sea_memory_s = 0; /* one frame: no memory */
+    double fps = cfg.fps_default;
+    size_t need = rw_pipeline_need(&cfg, W, H, fps);
     void *block = malloc(need);
     rw_pipeline *p;
-    if (!block || rw_pipeline_init(&p, block, need, &cfg, W, H, cfg.fps_default) != RW_OK) {
+    if (!block || rw_pipeline_init(&p, block, need, &cfg, W, H, fps) != RW_OK) {
         fprintf(stderr, "ripwatch-pictures: cannot set up the pipeline\n");
         return 1;
     }
-    if (rw_convert_frame(&p->conv, &f) != RW_OK) {
-        fprintf(stderr, "ripwatch-pictures: %s: conversion failed\n", image);
-        return 1;
+    if (image2) {
+        /* the two frames alternately, until the water cue has averaged long
+         * enough (and a little more), as a replay would see them */
+        int frames = (int)(cfg.activity_s * fps) + 4;
+        for (int k = 0; k < frames; k++)
+            if (rw_pipeline_push(p, (k & 1) ? &f2 : &f) != RW_OK) {
+                fprintf(stderr, "ripwatch-pictures: %s: the pipeline failed\n",
+                        (k & 1) ? image2 : image);
+                return 1;
+            }
+        /* the pictures are of the first frame: convert it again, keep the
+         * decided sea mask (the frame's own foam) */
+        if (rw_convert_frame(&p->conv, &f) != RW_OK)
+            return 1;
+    } else {
+        if (rw_convert_frame(&p->conv, &f) != RW_OK) {
+            fprintf(stderr, "ripwatch-pictures: %s: conversion failed\n", image);
+            return 1;
+        }
+        rw_mask_update(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p);
     }
-    rw_mask_update(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p);
     if (rw_shore_update(&p->shore, p->mask.sea, &p->shore_p) != RW_OK) {
         fprintf(stderr, "ripwatch-pictures: shoreline failed\n");
         return 1;
@@ -136,8 +186,10 @@ int main(int argc, char **argv)
         return 1;
     }
     memcpy(img, base, n * 3);
+    /* one frame: the HSV water; two: the sea mask the decided cue gave */
+    const uint8_t *water = image2 ? p->mask.sea : p->mask.water;
     for (size_t i = 0; i < n; i++)
-        if (p->mask.water[i]) {
+        if (water[i]) {
             tint(img + 3 * i, 0, 90, 255);
             nw++;
         }
@@ -168,13 +220,19 @@ int main(int argc, char **argv)
             dot(img, w, h, x, y, 255, 255, 255);
         }
     status |= write_png(out, "shoreline.png", img, w, h);
-    printf("%s: %dx%d working, water %.1f %%, foam %.1f %%, sea %.1f %%, %d shoreline points%s\n",
+    printf("%s: %dx%d working, water %.1f %%, foam %.1f %%, sea %.1f %%, %d shoreline points%s",
            image, w, h, 100.0 * nw / n, 100.0 * nf / n, 100.0 * p->mask.n_sea / n,
            p->shore.n_canny, p->shore.used_fallback ? " (land-side edge used)" : "");
+    if (image2)
+        printf("; water decided by the %s cue (agreement with colour %.2f, motion-cue "
+               "separation %.2f), camera moved %.2f px between the frames",
+               p->st.cue_motion ? "motion" : "colour", p->st.cue_agreement, p->st.cue_separation,
+               hypot(p->st.cam_dx, p->st.cam_dy));
+    printf("\n");
     free(base);
     free(img);
     free(block);
     free(bgr);
-    free(rgb);
+    free(bgr2);
     return status;
 }
