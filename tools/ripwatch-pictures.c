@@ -146,15 +146,18 @@ int main(int argc, char **argv)
         return 1;
     }
     if (image2) {
-        /* the two frames alternately, until the water cue has averaged long
-         * enough (and a little more), as a replay would see them */
-        int frames = (int)(cfg.activity_s * fps) + 4;
-        for (int k = 0; k < frames; k++)
-            if (rw_pipeline_push(p, (k & 1) ? &f2 : &f) != RW_OK) {
+        /* the two frames in turn, each twice (the water cue samples every
+         * other frame), until the cue has averaged long enough (and a little
+         * more), as a replay would see them */
+        int frames = (int)(cfg.activity_s * fps) + 8;
+        for (int k = 0; k < frames; k++) {
+            int second = (k >> 1) & 1;
+            if (rw_pipeline_push(p, second ? &f2 : &f) != RW_OK) {
                 fprintf(stderr, "ripwatch-pictures: %s: the pipeline failed\n",
-                        (k & 1) ? image2 : image);
+                        second ? image2 : image);
                 return 1;
             }
+        }
         /* the pictures are of the first frame: convert it again, keep the
          * decided sea mask (the frame's own foam) */
         if (rw_convert_frame(&p->conv, &f) != RW_OK)
