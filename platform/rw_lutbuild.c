@@ -226,7 +226,6 @@ static void finish_jacobian(rw_lutbuild *b)
 {
     rw_lut *l = b->l;
     int w = b->w, h = b->h;
-    double gsd_sum = 0;
     long gsd_n = 0;
     /* log2-histogram of the ground sample distance for its median */
     long hist[256] = {0};
@@ -264,7 +263,6 @@ static void finish_jacobian(rw_lutbuild *b)
             if (gsd > 0) {
                 int bin = (int)floor(log2(gsd) * 16) + 128;
                 hist[bin < 0 ? 0 : (bin > 255 ? 255 : bin)]++;
-                gsd_sum += gsd;
                 gsd_n++;
             }
             double x = b->px[idx], y = b->py[idx];
