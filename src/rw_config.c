@@ -113,6 +113,9 @@ static const rw_key keys[] = {
     {"fusion", "window_s", K_DBL, OFF(window_s), 0, 0, 3600, "s", NULL,
      "0: likelihood over the whole clip; otherwise over a sliding window of the last window_s "
      "seconds (fixed memory: one bit per pixel per frame of the window)."},
+    {"fusion", "speed_min_ms", K_DBL, OFF(speed_min_ms), 0.08, 0, 20, "m/s", NULL,
+     "With a camera pose: the slowest ground current that counts; the image-plane floor "
+     "speed_min applies as well."},
     {"regions", "threshold", K_DBL, OFF(threshold), 0.5, 0, 1, "likelihood", NULL,
      "Rip regions are connected pixels with likelihood at least this. Flow in random "
      "directions scores about 1/3 (120 of 360 degrees), so useful thresholds lie above that."},
@@ -172,9 +175,6 @@ static const rw_key keys[] = {
     {"ground", "lut_rows_per_frame", K_INT, OFF(lut_rows_per_frame), 16, 1, 100000, "rows", NULL,
      "When the pose changes (flight log), the new lookup table is built this many rows per "
      "frame into a second table, then swapped in."},
-    {"fusion", "speed_min_ms", K_DBL, OFF(speed_min_ms), 0.08, 0, 20, "m/s", NULL,
-     "With a camera pose: the slowest ground current that counts; the image-plane floor "
-     "speed_min applies as well."},
     {"modbus", "device", K_STR, OFF(mb_device), 0, 1, sizeof(((rw_config *)0)->mb_device) - 1,
      "", "",
      "The link to the base station for ripwatch run when its command line gives no --modbus: a "
@@ -260,6 +260,11 @@ static void set_err(char *err, size_t errlen, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(err, errlen, fmt, ap);
     va_end(ap);
+    /* one line: a control byte quoted from the file (a lone CR, an escape)
+     * would break it or the terminal */
+    for (char *p = err; *p; p++)
+        if ((unsigned char)*p < 0x20 || *p == 0x7f)
+            *p = '?';
 }
 
 void rw_config_defaults(rw_config *c)
@@ -479,7 +484,13 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
             return rc;
         }
     }
-    return rw_config_validate(c, err, errlen) == RW_OK ? RW_OK : RW_ERANGE;
+    /* cross-key checks: no one line is to blame, the file is named */
+    char msg[256];
+    if (rw_config_validate(c, msg, sizeof msg) != RW_OK) {
+        set_err(err, errlen, "%s: %s", name, msg);
+        return RW_ERANGE;
+    }
+    return RW_OK;
 }
 
 int rw_config_set_arg(rw_config *c, const char *arg, char *err, size_t errlen)

@@ -62,9 +62,27 @@ static void test_errors_name_file_and_line(void **state)
     /* cross-key check */
     assert_int_equal(parse(&c, "[shore]\ncanny_low = 500\ncanny_high = 100\n", err), RW_ERANGE);
     assert_non_null(strstr(err, "canny_low"));
+    /* ... names the file, as every other message does (found by fuzz/fuzz_config.c) */
+    assert_string_equal(err, "t.conf: [shore] canny_low (500) must not exceed canny_high (100)");
     /* a NUL byte in the text */
     rw_config_defaults(&c);
     assert_int_equal(rw_config_parse(&c, "[flow]\nal\0pha = 1\n", 17, "t.conf", err, 256), RW_ESYNTAX);
+}
+
+/* Control bytes quoted from the file never break the one-line message (a
+ * lone CR did; found by fuzz/fuzz_config.c). */
+static void test_errors_stay_one_line(void **state)
+{
+    (void)state;
+    rw_config c;
+    char err[256];
+    assert_int_equal(parse(&c, "[came\ra= -80.03\n", err), RW_ESYNTAX);
+    assert_string_equal(err, "t.conf:1: malformed section header '[came?a= -80.03'");
+    assert_int_equal(parse(&c, "[flow]\nalpha = 1\r2\x1b[2J\n", err), RW_ERANGE);
+    assert_string_equal(err, "t.conf:2: [flow] alpha must be a number from 0.1 to 500, got '1?2?[2J'");
+    rw_config_defaults(&c);
+    assert_int_equal(rw_config_set_arg(&c, "flow.method=h\rs", err, sizeof err), RW_ERANGE);
+    assert_null(strchr(err, '\r'));
 }
 
 static void test_set_arg(void **state)
@@ -104,13 +122,54 @@ static void test_markdown_and_json(void **state)
     assert_non_null(strstr(js, "\"land_side\":\"auto\""));
 }
 
+/* Every section is one JSON object and one Markdown heading: a section split
+ * in the key table made rips.json carry "fusion" twice, and JSON readers
+ * keep only the last (found by fuzz/fuzz_config.c). */
+static void test_sections_once(void **state)
+{
+    (void)state;
+    rw_config c;
+    rw_config_defaults(&c);
+    char js[4096];
+    assert_true(rw_config_json(&c, js, sizeof js) < sizeof js);
+    size_t n = rw_config_markdown(NULL, 0);
+    char *md = malloc(n + 1);
+    rw_config_markdown(md, n + 1);
+    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "regions",
+                                           "output", "camera", "pose", "ground", "modbus",
+                                           "alerts", "live", "v4l2"};
+    int seen = 0;
+    for (size_t k = 0; k < sizeof sections / sizeof sections[0]; k++) {
+        char pat[64];
+        snprintf(pat, sizeof pat, "\"%s\":{", sections[k]);
+        const char *first = strstr(js, pat);
+        assert_non_null(first);
+        assert_null(strstr(first + 1, pat));
+        snprintf(pat, sizeof pat, "\n## [%s]\n", sections[k]);
+        first = strstr(md, pat);
+        assert_non_null(first);
+        assert_null(strstr(first + 1, pat));
+        seen++;
+    }
+    /* and no section is missing from the list above */
+    int objects = 0;
+    for (const char *q = js; (q = strstr(q, ":{")) != NULL; q++)
+        objects++;
+    assert_int_equal(objects, seen);
+    assert_non_null(strstr(js, "\"fusion\":{\"speed_min\":0.08,"));
+    assert_non_null(strstr(js, "\"speed_min_ms\":0.08}"));
+    free(md);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_defaults_and_values),
         cmocka_unit_test(test_errors_name_file_and_line),
+        cmocka_unit_test(test_errors_stay_one_line),
         cmocka_unit_test(test_set_arg),
         cmocka_unit_test(test_markdown_and_json),
+        cmocka_unit_test(test_sections_once),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
