@@ -25,21 +25,31 @@ int rw_pnm_write(const char *path, const uint8_t *pix, int w, int h, int ch)
     return rc;
 }
 
-/* Next header integer, skipping white space and '#' comments. */
+static int is_space(char c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r';
+}
+
+/* Next header integer after white space and '#' comments (at least one of
+ * them: "P55" is not P5 of width 5). */
 static int next_int(const char *d, size_t len, size_t *pos, long *out)
 {
     size_t p = *pos;
+    int sep = 0;
     for (;;) {
-        while (p < len && (d[p] == ' ' || d[p] == '\t' || d[p] == '\n' || d[p] == '\r'))
+        while (p < len && is_space(d[p])) {
             p++;
+            sep = 1;
+        }
         if (p < len && d[p] == '#') {
             while (p < len && d[p] != '\n')
                 p++;
+            sep = 1;
             continue;
         }
         break;
     }
-    if (p >= len || d[p] < '0' || d[p] > '9')
+    if (!sep || p >= len || d[p] < '0' || d[p] > '9')
         return -1;
     long v = 0;
     while (p < len && d[p] >= '0' && d[p] <= '9') {
@@ -83,6 +93,11 @@ int rw_pnm_read(const char *path, uint8_t **pix, int *w, int *h, int *ch, const 
         *why = "only maxval 255 is supported";
         free(d);
         return RW_EUNSUP;
+    }
+    if (p >= len || !is_space(d[p])) {
+        *why = "malformed header (no white space after maxval)";
+        free(d);
+        return RW_EFORMAT;
     }
     p++; /* the single white-space byte after maxval */
     size_t body = (size_t)W * (size_t)H * (size_t)c;

@@ -154,6 +154,37 @@ static void test_pnm_and_atomic(void **state)
     fputs("P5\n3 2\n65535\n", f);
     fclose(f);
     assert_int_equal(rw_pnm_read(path, &back, &w, &h, &ch, &why), RW_EUNSUP);
+    /* The header is Netpbm's: white space (or a comment) before each number
+     * and exactly one white-space byte after maxval; a NUL there was taken
+     * as the separator and "P53 2 255" as P5 of width 3 (found by
+     * fuzz/fuzz_pnm.c). */
+    static const struct {
+        const char *head;
+        size_t n;
+        int rc;
+    } hd[] = {
+        {"P5 3 2 255\0abcdef", 17, RW_EFORMAT},
+        {"P53 2 255\nabcdef", 16, RW_EFORMAT},
+        {"P5 3 2 255xabcdef", 17, RW_EFORMAT},
+        {"P5#c\n3 2#d\n255\nabcdef", 21, RW_OK},
+        {"P5 3 2 255\rabcdef", 17, RW_OK},
+    };
+    for (size_t k = 0; k < sizeof hd / sizeof hd[0]; k++) {
+        f = fopen(path, "wb");
+        fwrite(hd[k].head, 1, hd[k].n, f);
+        fclose(f);
+        back = NULL;
+        assert_int_equal(rw_pnm_read(path, &back, &w, &h, &ch, &why), hd[k].rc);
+        if (hd[k].rc == RW_OK) {
+            assert_int_equal(w * h, 6);
+            assert_memory_equal(back, "abcdef", 6);
+        } else {
+            assert_null(back);
+            assert_string_equal(why, k == 0 || k == 2 ? "malformed header (no white space after maxval)"
+                                                      : "malformed header");
+        }
+        free(back);
+    }
     snprintf(sub, sizeof sub, "%s/missing/x.pgm", dir);
     assert_int_equal(rw_pnm_write(sub, img, 3, 2, 1), RW_ERRNO(ENOENT));
     /* mkdir -p, and a file in the way */
