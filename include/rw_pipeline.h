@@ -90,7 +90,9 @@ int rw_pipeline_set_background(rw_pipeline *p, const rw_frame *f);
 
 /* Lookup-table slot k (0 or 1) laid out in the block (ground mode only;
  * NULL otherwise), and switching to it (takes effect at the next frame:
- * the shoreline is recomputed on its raster). */
+ * the shoreline is recomputed on its raster). RW_EINVAL when the table's
+ * raster does not fit the block: more than its cells, or a side longer
+ * than 8 x the longer working side (at most RW_SHORE_MAX_DIM). */
 rw_lut *rw_pipeline_lut_slot(rw_pipeline *p, int k);
 int rw_pipeline_use_lut(rw_pipeline *p, int k);
 

@@ -7,6 +7,16 @@
 #include "rw_error.h"
 #include "rw_file.h"
 
+/* Why rw_pipeline_use_lut refused slot 0. */
+static void raster_err(rw_pipeline *p, char *err, size_t errlen)
+{
+    const rw_lut *l = rw_pipeline_lut_slot(p, 0);
+    snprintf(err, errlen,
+             "the table's ground raster (%dx%d cells) does not fit this run's (%ld cells, at most "
+             "%d a side)",
+             l->gw, l->gh, p->cap_cells, p->gshore.cap_m);
+}
+
 int rw_lut_setup_file(rw_pipeline *p, const char *path, char *err, size_t errlen)
 {
     char *data;
@@ -28,7 +38,7 @@ int rw_lut_setup_file(rw_pipeline *p, const char *path, char *err, size_t errlen
                                 errlen);
     free(data);
     if (rc == RW_OK && (rc = rw_pipeline_use_lut(p, 0)) != RW_OK)
-        snprintf(err, errlen, "the table does not fit this run's ground raster");
+        raster_err(p, err, errlen);
     return rc;
 }
 
@@ -42,8 +52,8 @@ int rw_lut_setup_build(rw_pipeline *p, const rw_intrinsics *in, const rw_pose *p
         rc = rw_lutbuild_run(b, rw_pipeline_lut_slot(p, 0), in, pose, err, errlen);
     else
         snprintf(err, errlen, "%s", rw_strerror(rc));
-    if (rc == RW_OK)
-        rc = rw_pipeline_use_lut(p, 0);
+    if (rc == RW_OK && (rc = rw_pipeline_use_lut(p, 0)) != RW_OK)
+        raster_err(p, err, errlen);
     if (keep && rc == RW_OK)
         *keep = b;
     else

@@ -139,7 +139,10 @@ rw_lut *rw_pipeline_lut_slot(rw_pipeline *p, int k)
 int rw_pipeline_use_lut(rw_pipeline *p, int k)
 {
     rw_lut *l = rw_pipeline_lut_slot(p, k);
-    if (!l || l->gw < 1 || l->gh < 1 || (long)l->gw * l->gh > p->cap_cells)
+    /* the raster must fit the ground shoreline's buffers, in cells and in
+     * cells a side, or every later frame would fail */
+    if (!l || l->gw < 1 || l->gh < 1 || (long)l->gw * l->gh > p->cap_cells ||
+        l->gw > p->gshore.cap_m || l->gh > p->gshore.cap_m)
         return RW_EINVAL;
     p->lut = l;
     p->have_shore = 0;

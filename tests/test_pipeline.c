@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "rw_error.h"
+#include "rw_lutsetup.h"
 #include "rw_pipeline.h"
 
 #define GUARD 256
@@ -143,11 +144,82 @@ static void test_offshore_band_is_found(void **state)
     free(mem);
 }
 
+/* A lookup table whose ground raster is within the block's cells but longer
+ * a side than the ground shoreline's buffers was used, and then every flow
+ * frame failed with "value out of range" (found by fuzz/fuzz_lut.c): it is
+ * refused when it is set, from memory and from a file, with a message. */
+static void test_ground_raster_must_fit(void **state)
+{
+    (void)state;
+    int W = 32, H = 18;
+    rw_config c;
+    rw_config_defaults(&c);
+    c.ground_mode = 1;
+    c.max_side = 32;
+    c.step = 1;
+    size_t need = rw_pipeline_need(&c, W, H, 15);
+    void *mem = malloc(need);
+    rw_pipeline *p;
+    assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 15), RW_OK);
+    assert_int_equal(p->cap_cells, 2L * W * H);
+    assert_int_equal(p->gshore.cap_m, 8 * W);
+    rw_lut *l = rw_pipeline_lut_slot(p, 0);
+    l->in_w = W;
+    l->in_h = H;
+    l->cell_m = 2;
+    l->in = (rw_intrinsics){W, H, 30, 30, 15.5, 8.5, 0, 0, 0, 0, 0};
+    l->pose = (rw_pose){26.79, -80.03, 45, 90, -50, 0};
+    l->R = 6371000;
+    l->q0_lat = 26.79;
+    l->q0_lon = -80.03;
+    for (int i = 0; i < W * H; i++)
+        l->cell[i] = i % 3 == 0 ? -1 : i % 1152;
+    /* 1152 x 1: the block's 1152 cells, but 1152 > 256 a side */
+    l->gw = 1152;
+    l->gh = 1;
+    for (int k = 0; k < 1152; k++)
+        l->cell_pix[k] = k % W;
+    assert_int_equal(rw_pipeline_use_lut(p, 0), RW_EINVAL);
+    assert_null(p->lut);
+    size_t len = rw_lut_serialized_size(l);
+    uint8_t *buf = malloc(len);
+    assert_int_equal(rw_lut_serialize(l, buf, len), RW_OK);
+    char path[] = "/tmp/rw_pipeline_lut_XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "wb");
+    assert_int_equal(fwrite(buf, 1, len, f), len);
+    fclose(f);
+    char err[256] = "";
+    assert_int_equal(rw_lut_setup_file(p, path, err, sizeof err), RW_EINVAL);
+    assert_string_equal(err, "the table's ground raster (1152x1 cells) does not fit this run's "
+                             "(1152 cells, at most 256 a side)");
+    assert_null(p->lut);
+    remove(path);
+    /* the same cells as 48 x 24 fit, and frames go through */
+    l->gw = 48;
+    l->gh = 24;
+    assert_int_equal(rw_pipeline_use_lut(p, 0), RW_OK);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    rw_frame fr = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
+    for (int k = 0; k < 4; k++) {
+        scene(Y, U, V, W, H, k, 0.35);
+        assert_int_equal(rw_pipeline_push(p, &fr), RW_OK);
+    }
+    assert_int_equal(p->st.flow_frames, 3);
+    free(Y);
+    free(U);
+    free(V);
+    free(buf);
+    free(mem);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_block_is_exact_and_guarded),
         cmocka_unit_test(test_offshore_band_is_found),
+        cmocka_unit_test(test_ground_raster_must_fit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
