@@ -26,8 +26,13 @@
 
 #define RW_REGMAP_VERSION 1
 
-/* Modbus exception codes (the standard's numbers). */
+/* Modbus exception codes (the standard's numbers), and RW_MB_NO_REPLY: the
+ * frame is not a request (function codes 0x80..0xFF are those of exception
+ * answers) and gets no answer, since its exception answer, function +
+ * 0x80, does not fit a byte (libmodbus would send function - 0x80: the
+ * code of another, valid function). */
 enum {
+    RW_MB_NO_REPLY = -1,
     RW_MB_EX_NONE = 0,
     RW_MB_EX_ILLEGAL_FUNCTION = 1,
     RW_MB_EX_ILLEGAL_ADDRESS = 2,
@@ -208,11 +213,18 @@ typedef struct {
 } rw_regmap_settings;
 
 /* Validate one request PDU (function code and data, no address or CRC):
- * returns RW_MB_EX_NONE and fills req, or the exception code to answer.
+ * returns RW_MB_EX_NONE and fills req, the exception code to answer, or
+ * RW_MB_NO_REPLY (function code 0x80..0xFF: not answered).
  * max_alerts / gw / gh give the block sizes, lim the setting ranges.
  * Function 0x11 (report server id) is accepted (answered by the transport). */
 int rw_regmap_check(const uint8_t *pdu, int len, int max_alerts, int gw, int gh,
                     const rw_regmap_limits *lim, rw_regmap_req *req);
+
+/* Modbus TCP: 1 when a received ADU (adu[0..len), MBAP header first) is a
+ * Modbus frame: protocol id 0 (the standard's only value for Modbus).
+ * libmodbus does not look at it, and echoes it in the answer to a write of
+ * one register. */
+int rw_regmap_tcp_frame_ok(const uint8_t *adu, int len);
 
 /* Client side: decode what was read. */
 void rw_regmap_decode_alert(const uint16_t *regs, rw_regmap_alert *out);

@@ -153,6 +153,10 @@ static void handle(rw_modbus *m, const uint8_t *req, int len)
     rw_regmap_req r;
     int ex = rw_regmap_check(req + hl, plen, m->p.max_alerts, m->p.heat_w, m->p.heat_h,
                              &m->p.limits, &r);
+    if (ex == RW_MB_NO_REPLY) { /* not a request: a bad frame, not answered */
+        count_bad(m);
+        return;
+    }
     if (ex != RW_MB_EX_NONE) {
         if (!broadcast)
             modbus_reply_exception(m->ctx, req, (unsigned)ex);
@@ -329,7 +333,13 @@ static void tcp_loop(rw_modbus *m)
                 continue;
             modbus_set_socket(m->ctx, m->clients[k]);
             int rc = modbus_receive(m->ctx, req);
-            if (rc > 0) {
+            if (rc > 0 && !rw_regmap_tcp_frame_ok(req, rc)) {
+                /* not Modbus (protocol id other than 0): not answered
+                 * (libmodbus would echo the id in a write's answer), and
+                 * the connection goes */
+                count_bad(m);
+                tcp_drop(m, k);
+            } else if (rc > 0) {
                 handle(m, req, rc);
             } else if (rc < 0) {
                 /* closed by the peer, or a broken frame: the stream cannot be

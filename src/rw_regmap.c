@@ -247,6 +247,8 @@ int rw_regmap_check(const uint8_t *pdu, int len, int max_alerts, int gw, int gh,
         return RW_MB_EX_ILLEGAL_FUNCTION;
     int fc = pdu[0];
     req->fc = fc;
+    if (fc & 0x80)
+        return RW_MB_NO_REPLY;
     switch (fc) {
     case 0x03: /* read holding registers */
     case 0x04: /* read input registers */
@@ -296,6 +298,12 @@ int rw_regmap_check(const uint8_t *pdu, int len, int max_alerts, int gw, int gh,
     }
     req->write = 1;
     return RW_MB_EX_NONE;
+}
+
+int rw_regmap_tcp_frame_ok(const uint8_t *adu, int len)
+{
+    /* MBAP: transaction id, protocol id, length, unit id; then the PDU */
+    return len >= 8 && adu[2] == 0 && adu[3] == 0;
 }
 
 void rw_regmap_decode_alert(const uint16_t *r, rw_regmap_alert *a)

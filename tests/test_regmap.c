@@ -308,9 +308,18 @@ static void test_reads(void **state)
 static void test_functions(void **state)
 {
     (void)state;
-    int illegal[] = {0x01, 0x02, 0x05, 0x07, 0x0F, 0x16, 0x17, 0x2B, 0x41, 0x7F, 0x80, 0xFF};
+    int illegal[] = {0x00, 0x01, 0x02, 0x05, 0x07, 0x0F, 0x16, 0x17, 0x2B, 0x41, 0x7F};
     for (size_t k = 0; k < sizeof illegal / sizeof illegal[0]; k++)
         assert_int_equal(rd(illegal[k], 0, 1), RW_MB_EX_ILLEGAL_FUNCTION);
+    /* 0x80..0xFF are exception answers' codes: no answer (the exception
+     * answer fc + 0x80 would wrap to fc - 0x80, another function's code;
+     * found by fuzz/fuzz_modbus.c) */
+    for (int fc = 0x80; fc <= 0xFF; fc++) {
+        assert_int_equal(rd(fc, 0, 1), RW_MB_NO_REPLY);
+        uint8_t one = (uint8_t)fc;
+        rw_regmap_req r1;
+        assert_int_equal(chk(&one, 1, &r1), RW_MB_NO_REPLY);
+    }
     uint8_t id = 0x11;
     rw_regmap_req r;
     assert_int_equal(chk(&id, 1, &r), RW_MB_EX_NONE);
@@ -372,6 +381,26 @@ static void test_writes(void **state)
     assert_int_equal(wrn(0, 1, v, 2, 5, &r), RW_MB_EX_ILLEGAL_VALUE); /* truncated */
 }
 
+/* Modbus TCP: protocol id 0, or the frame is not Modbus's (libmodbus
+ * echoed protocol id 256 in the answer to a write; found by
+ * fuzz/fuzz_modbus.c). */
+static void test_tcp_frames(void **state)
+{
+    (void)state;
+    uint8_t f[12] = {0x12, 0x34, 0, 0, 0, 6, 0xFF, 0x06, 0, 0, 0, 32};
+    assert_true(rw_regmap_tcp_frame_ok(f, 12));
+    f[2] = 1;
+    assert_false(rw_regmap_tcp_frame_ok(f, 12));
+    f[2] = 0;
+    f[3] = 1;
+    assert_false(rw_regmap_tcp_frame_ok(f, 12));
+    f[3] = 0;
+    f[5] = 9; /* libmodbus frames by the function code; the length is not checked */
+    assert_true(rw_regmap_tcp_frame_ok(f, 12));
+    assert_true(rw_regmap_tcp_frame_ok(f, 8)); /* unit id and a function code */
+    assert_false(rw_regmap_tcp_frame_ok(f, 7));
+}
+
 /* Random PDUs never crash and never produce an accepted write outside the
  * settings or outside their ranges. */
 static void test_random_pdus(void **state)
@@ -389,7 +418,8 @@ static void test_random_pdus(void **state)
             p[0] = (uint8_t)(rnd() % 2 ? 0x10 : 0x06);
         rw_regmap_req r;
         int ex = rw_regmap_check(p, len, 8, 64, 36, &l, &r);
-        assert_true(ex >= 0 && ex <= 3);
+        assert_true(ex >= RW_MB_NO_REPLY && ex <= 3);
+        assert_true((ex == RW_MB_NO_REPLY) == (len > 0 && p[0] >= 0x80));
         if (ex == RW_MB_EX_NONE && r.write) {
             assert_true(r.addr >= 0 && r.addr + r.nb <= RW_HR_COUNT && r.nb >= 1);
             for (int i = 0; i < r.nb; i++)
@@ -405,6 +435,7 @@ int main(void)
         cmocka_unit_test(test_image_roundtrip), cmocka_unit_test(test_sequence_numbers),
         cmocka_unit_test(test_reads),           cmocka_unit_test(test_functions),
         cmocka_unit_test(test_writes),          cmocka_unit_test(test_random_pdus),
+        cmocka_unit_test(test_tcp_frames),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -98,6 +98,20 @@ static int raw_exception(const uint8_t *pdu, int len, int want)
     return rc > hl + 1 && rsp[hl] == (pdu[0] | 0x80) && rsp[hl + 1] == want;
 }
 
+/* A raw PDU that must get no answer at all (the response times out). */
+static int raw_no_answer(const uint8_t *pdu, int len)
+{
+    uint8_t req[MODBUS_MAX_ADU_LENGTH], rsp[MODBUS_MAX_ADU_LENGTH];
+    req[0] = (uint8_t)slave;
+    memcpy(req + 1, pdu, (size_t)len);
+    if (modbus_send_raw_request(ctx, req, len + 1) < 0)
+        return 0;
+    modbus_set_response_timeout(ctx, 0, 800000);
+    int rc = modbus_receive_confirmation(ctx, rsp);
+    modbus_set_response_timeout(ctx, 0, 700000);
+    return rc < 0 && errno == ETIMEDOUT;
+}
+
 static uint16_t crc16(const uint8_t *b, int n)
 {
     uint16_t c = 0xFFFF;
@@ -137,6 +151,9 @@ static void bad_traffic(void)
     check(modbus_write_bit(ctx, 0, 1) < 0 && errno == EMBXILFUN, "write coil -> ILLEGAL FUNCTION");
     uint8_t f41[] = {0x41};
     check(raw_exception(f41, 1, MODBUS_EXCEPTION_ILLEGAL_FUNCTION), "function 0x41 -> ILLEGAL FUNCTION");
+    uint8_t f83[] = {0x83}; /* an exception answer's code: its exception answer would not fit */
+    check(raw_no_answer(f83, 1), "function 0x83 -> no answer");
+    check(status_ok(NULL), "good request answered after function 0x83");
     uint16_t w[2] = {1, 2};
     check(modbus_write_and_read_registers(ctx, 0, 1, w, 0, 2, r) < 0 && errno == EMBXILFUN,
           "write-and-read (0x17) -> ILLEGAL FUNCTION");
