@@ -16,6 +16,8 @@
 #include "rw_geo.h"
 #include "rw_lut.h"
 #include "rw_lutbuild.h"
+#include "rw_lutsetup.h"
+#include "rw_pipeline.h"
 
 #define W 320
 #define H 180
@@ -227,6 +229,52 @@ static void test_no_ground(void **state)
     free(mem);
 }
 
+/* A table file whose raster is longer a side than this run's ground
+ * shoreline can take is refused by rw_lut_setup_file with a message naming
+ * both sizes (it loaded, then every flow frame failed; found by
+ * fuzz/fuzz_lut.c; the pipeline's side of it: tests/test_pipeline.c). */
+static void test_setup_file_raster_too_long(void **state)
+{
+    (void)state;
+    int tw = 32, th = 18;
+    rw_config c;
+    rw_config_defaults(&c);
+    c.ground_mode = 1;
+    c.max_side = 32;
+    size_t need = rw_pipeline_need(&c, tw, th, 15);
+    void *mem = malloc(need);
+    rw_pipeline *p;
+    assert_int_equal(rw_pipeline_init(&p, mem, need, &c, tw, th, 15), RW_OK);
+    rw_lut *l = rw_pipeline_lut_slot(p, 0);
+    l->in_w = tw;
+    l->in_h = th;
+    l->cell_m = 2;
+    l->in = (rw_intrinsics){tw, th, 30, 30, 15.5, 8.5, 0, 0, 0, 0, 0};
+    l->pose = (rw_pose){26.79, -80.03, 45, 90, -50, 0};
+    l->R = 6371000;
+    l->q0_lat = 26.79;
+    l->q0_lon = -80.03;
+    l->gw = 1152; /* the run's 1152 cells, but 256 a side at most */
+    l->gh = 1;
+    size_t len = rw_lut_serialized_size(l);
+    uint8_t *buf = malloc(len);
+    assert_int_equal(rw_lut_serialize(l, buf, len), RW_OK);
+    char path[] = "/tmp/rw_lutsetup_XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    FILE *f = fdopen(fd, "wb");
+    assert_int_equal(fwrite(buf, 1, len, f), len);
+    fclose(f);
+    char err[256] = "";
+    assert_int_equal(rw_lut_setup_file(p, path, err, sizeof err), RW_EINVAL);
+    assert_string_equal(err, "the table's ground raster (1152x1 cells) does not fit this run's "
+                             "(1152 cells, at most 256 a side)");
+    assert_null(p->lut);
+    remove(path);
+    free(buf);
+    free(mem);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -235,6 +283,7 @@ int main(void)
         cmocka_unit_test(test_raster_links),
         cmocka_unit_test(test_stepwise_equals_oneshot),
         cmocka_unit_test(test_no_ground),
+        cmocka_unit_test(test_setup_file_raster_too_long),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -12,7 +12,6 @@
 #include <string.h>
 
 #include "rw_error.h"
-#include "rw_lutsetup.h"
 #include "rw_pipeline.h"
 
 #define GUARD 256
@@ -147,7 +146,7 @@ static void test_offshore_band_is_found(void **state)
 /* A lookup table whose ground raster is within the block's cells but longer
  * a side than the ground shoreline's buffers was used, and then every flow
  * frame failed with "value out of range" (found by fuzz/fuzz_lut.c): it is
- * refused when it is set, from memory and from a file, with a message. */
+ * refused when it is set. */
 static void test_ground_raster_must_fit(void **state)
 {
     (void)state;
@@ -181,21 +180,7 @@ static void test_ground_raster_must_fit(void **state)
         l->cell_pix[k] = k % W;
     assert_int_equal(rw_pipeline_use_lut(p, 0), RW_EINVAL);
     assert_null(p->lut);
-    size_t len = rw_lut_serialized_size(l);
-    uint8_t *buf = malloc(len);
-    assert_int_equal(rw_lut_serialize(l, buf, len), RW_OK);
-    char path[] = "/tmp/rw_pipeline_lut_XXXXXX";
-    int fd = mkstemp(path);
-    assert_true(fd >= 0);
-    FILE *f = fdopen(fd, "wb");
-    assert_int_equal(fwrite(buf, 1, len, f), len);
-    fclose(f);
-    char err[256] = "";
-    assert_int_equal(rw_lut_setup_file(p, path, err, sizeof err), RW_EINVAL);
-    assert_string_equal(err, "the table's ground raster (1152x1 cells) does not fit this run's "
-                             "(1152 cells, at most 256 a side)");
-    assert_null(p->lut);
-    remove(path);
+    /* (the message of rw_lut_setup_file: tests/test_lutbuild.c) */
     /* the same cells as 48 x 24 fit, and frames go through */
     l->gw = 48;
     l->gh = 24;
@@ -210,7 +195,6 @@ static void test_ground_raster_must_fit(void **state)
     free(Y);
     free(U);
     free(V);
-    free(buf);
     free(mem);
 }
 
