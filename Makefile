@@ -43,12 +43,12 @@ CV_LIBS += $(LC_LIBS)
 CMOCKA  := -lcmocka
 SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 
-# Debian packages: build (OpenCV in the modules used only), tests (cmocka).
+# Debian packages: build (OpenCV in the modules used only), tests (cmocka), fuzzing (clang, libFuzzer).
 DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
 	libopencv-videoio-dev libopencv-video-dev python3 \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
-	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user
+	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
 
@@ -169,6 +169,8 @@ test: deps
 	$(MAKE) unit
 	$(MAKE) unit-san
 	$(MAKE) e2e
+	$(MAKE) fuzz-regress
+	$(MAKE) fuzz-ci
 	$(MAKE) docs-check
 	@if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
 	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) cross-test; \
@@ -261,3 +263,4 @@ cross-test: $(XUNITS)
 
 -include $(shell find $(B) -name '*.d' 2>/dev/null)
 -include $(shell find $(XB) -name '*.d' 2>/dev/null)
+include fuzz/fuzz.mk
