@@ -8,6 +8,8 @@
 #   make evaluate  the paper's method comparison on synthetic clips (docs/evaluation.md)
 #   make valgrind  every unit test and the program's paths under memcheck (docs/reliability.md)
 #   make soak    24 h of frames through ripwatch run with a Modbus client (SOAK_HOURS=24)
+#   make fuzz    every libFuzzer harness for FUZZ_SECONDS (docs/fuzzing.md); make fuzz-ci and
+#                make fuzz-regress are the short pass and the regression inputs of make test
 #   make install install the program, tools, systemd unit, example config and docs
 #                (PREFIX=/usr/local, DESTDIR for staging; docs/deploy.md)
 #   make CROSS=aarch64-linux-gnu-   the C-only part (core, Y4M and V4L2 sources, the

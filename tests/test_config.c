@@ -154,7 +154,7 @@ static void test_sections_once(void **state)
     size_t n = rw_config_markdown(NULL, 0);
     char *md = malloc(n + 1);
     rw_config_markdown(md, n + 1);
-    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "regions",
+    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "motion", "regions",
                                            "output", "camera", "pose", "ground", "modbus",
                                            "alerts", "live", "v4l2"};
     int seen = 0;
