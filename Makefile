@@ -79,6 +79,9 @@ PROGS := $(B)/ripwatch $(TOOLS)
 
 .PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check install cross cross-test
 .DEFAULT_GOAL := all
+# Keep the tools' and tests' objects (make would delete them as intermediates
+# and rebuild every tool on the next run).
+.SECONDARY:
 
 all: $(PROGS)
 
