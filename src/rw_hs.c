@@ -93,6 +93,13 @@ void rw_hs_state_zero(rw_hs_solver *s)
     size_t cells = (size_t)s->h * (size_t)s->stride; /* the current level */
     memset(s->st, 0, cells * sizeof *s->st);
     memset(s->st2, 0, cells * sizeof *s->st2);
+    /* The band too: its rows are written from pixel -1 to the end of the
+     * last 8-pixel block, but the vector kernel's right-neighbour load of
+     * that last block reads one pixel further, which nothing writes. The
+     * value only reaches padding pixels (x >= w; the halo then overwrites
+     * pixel w), so the flow never depended on it, but it was a read of
+     * uninitialised memory (valgrind) until it was zeroed here. */
+    memset(s->band, 0, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->stride * sizeof *s->band);
     s->phase = 0;
 }
 

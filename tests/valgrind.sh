@@ -11,20 +11,12 @@
 # --leak-check=full --errors-for-leak-kinds=definite,indirect
 # --error-exitcode=99 --suppressions=tests/valgrind.supp). Any memcheck
 # error or definite/indirect leak fails (status 99 from valgrind).
-#
-# test_flow and test_hs run with --undef-value-errors=no: memcheck reports
-# reads of uninitialised values inside the coarse-to-fine / HOR flow kernels
-# there (rw_flow.c warp_step, rw_hs.c state_get; not on the default
-# single-level path the program runs, which is checked in full below);
-# docs/reliability.md lists them as open. Leaks and invalid accesses are
-# still checked in those two.
 set -u
 B=${1:-build}
 MODE=${2:-fast}
 shift 2 || true
 SLOW=" $* "
 VG=${VG:-valgrind -q --leak-check=full --errors-for-leak-kinds=definite,indirect --error-exitcode=99 --suppressions=tests/valgrind.supp}
-UNDEF_OFF=" test_flow test_hs "
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 fails=0
@@ -49,13 +41,11 @@ run() { # NAME EXPECTED-STATUS CMD...   (EXPECTED any: any status but 99 or a si
 for t in "$B"/tests/test_*; do
     n=$(basename "$t")
     case "$SLOW" in *" $n "*) [ "$MODE" = fast ] && continue ;; esac
-    extra=""
-    case "$UNDEF_OFF" in *" $n "*) extra="--undef-value-errors=no" ;; esac
     # test_v4l2's live test counts frames within a run of fixed length,
     # which valgrind's slowness changes: only memcheck's verdict counts there
     want=0
     [ "$n" = test_v4l2 ] && want=any
-    run "$n$extra" $want env RW_SHARED=../shared $VG $extra "$t"
+    run "$n" $want env RW_SHARED=../shared $VG "$t"
 done
 
 "$B/ripwatch-synth" --scene one-rip --seed 7 --width 240 --height 136 --frames 30 --out "$T/c" >/dev/null
