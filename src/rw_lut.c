@@ -283,6 +283,12 @@ static int check_fields(const lut_header *hd, char *err, size_t errlen)
     for (size_t k = 0; k < sizeof d / sizeof d[0]; k++)
         if (!isfinite(d[k].v) || (d[k].positive && !(d[k].v > 0)))
             return fail(err, errlen, RW_EFORMAT, "bad %s in header: %g", d[k].name, d[k].v);
+    /* A ground raster cell between 0.1 mm and 100 km: anything else is not a
+     * table the builder wrote (it picks the median ground sample distance,
+     * 4 mm to 256 m, coarsened to fit) and would overflow the raster's sums. */
+    if (hd->cell_m < 1e-4 || hd->cell_m > 1e5)
+        return fail(err, errlen, RW_EFORMAT, "cell size %g m out of range 0.0001..100000",
+                    hd->cell_m);
     if (fabs(hd->pose.lat_deg) > 90 || fabs(hd->q0_lat) > 90)
         return fail(err, errlen, RW_EFORMAT, "latitude out of range in header (camera %g, q0 %g)",
                     hd->pose.lat_deg, hd->q0_lat);

@@ -201,8 +201,8 @@ static int ground_shore(rw_pipeline *p)
     /* structures narrower than structure_m are not coast */
     int r = 0;
     if (p->cfg.structure_m > 0 && l->cell_m > 0) {
-        r = (int)ceil((p->cfg.structure_m / l->cell_m - 1) / 2);
-        r = r < 1 ? 1 : r > 16 ? 16 : r;
+        double q = ceil((p->cfg.structure_m / l->cell_m - 1) / 2); /* clamped before the cast */
+        r = q < 1 ? 1 : q > 16 ? 16 : (int)q;
     }
     rc = rw_shore_coast(&p->gshore, p->gsea, r, p->gcoast, &p->st.structure_cells);
     if (rc != RW_OK)

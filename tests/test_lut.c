@@ -334,6 +334,13 @@ static void test_corruption_refused(void **state)
         buf[40 + k] = (uint8_t)(nan >> 8 * k);
     reseal(buf, len);
     expect_refused(buf, len, RW_EFORMAT, "cell size");
+    /* finite and positive but absurd (the fuzzer's 2e-274 m made the
+     * structure radius infinite): refused by range */
+    uint64_t tiny = 0x0720000000000000ull; /* about 2e-274 */
+    for (int k = 0; k < 8; k++)
+        buf[40 + k] = (uint8_t)(tiny >> 8 * k);
+    reseal(buf, len);
+    expect_refused(buf, len, RW_EFORMAT, "cell size");
     memcpy(buf + 40, saved, 8);
     reseal(buf, len);
     /* trailing data */
