@@ -109,10 +109,13 @@ $(B)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_) -MMD -MP -c $< -o $@
 
-# The optical-flow kernels are built at -O3 (the smoothing and plain-C loops
-# are only vectorised there); FLOW_OPT= keeps the global OPT for them.
+# The per-pixel kernels (optical flow, conversion, masks, texture, camera
+# motion, water cue, fusion, the pipeline's own steps) are built at -O3: their plain-C loops are only
+# vectorised there. FLOW_OPT= keeps the global OPT for them.
 FLOW_OPT ?= -O3
-$(B)/obj/src/rw_hs.o $(patsubst %.c,$(B)/obj/%.o,$(wildcard src/rw_flow*.c)): CFLAGS_ += $(FLOW_OPT)
+PIXEL_SRC := src/rw_hs.c $(wildcard src/rw_flow*.c) src/rw_convert.c src/rw_mask.c \
+  src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_pipeline.c
+$(patsubst %.c,$(B)/obj/%.o,$(PIXEL_SRC)): CFLAGS_ += $(FLOW_OPT)
 
 $(B)/obj/%.o: %.cpp
 	@mkdir -p $(dir $@)

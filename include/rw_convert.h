@@ -36,6 +36,8 @@ typedef struct {
     uint64_t *acc;      /* vertical accumulator, Q24, w entries */
     uint8_t *p0, *p1, *p2; /* resampled planes at working resolution */
     uint32_t recip[256];   /* Q16 reciprocal of 1..255 (recip[0] = 0) */
+    uint8_t *rr, *gg, *bb; /* one row of RGB, w entries (the HSV pass's scratch) */
+    int16_t *num;          /* one row of hue numerators, w entries */
     /* outputs, w*h each */
     uint8_t *gray, *hue2, *sat, *val; /* hue2 = hue/2, 0..179 as OpenCV */
 } rw_convert;
@@ -49,6 +51,10 @@ void rw_convert_layout(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, in
 void rw_convert_init(rw_convert *c);
 /* Returns RW_ESIZE when f is not in_w x in_h, RW_EINVAL for a bad format. */
 int rw_convert_frame(rw_convert *c, const rw_frame *f);
+/* One pixel's RGB -> HSV as rw_convert_frame computes it (hue in degrees/2,
+ * 0..179; s, v 0..255), with c->recip. Exposed for tests. */
+void rw_rgb_to_hsv(const uint32_t recip[256], int r, int g, int b, uint8_t *h2, uint8_t *s,
+                   uint8_t *v);
 
 /* Full-resolution RGB copy of a frame (for the heatmap background). */
 int rw_frame_to_rgb(const rw_frame *f, uint8_t *rgb);

@@ -48,8 +48,10 @@ void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h);
 void rw_texture_reset(rw_texture *t, int r, double contrast, double tau_frames);
 /* One frame: t->out = texture of g. */
 void rw_texture_frame(rw_texture *t, const uint8_t *g);
-/* The kernel (exposed for tests): out as above for the Q16 factor k;
- * returns the sum of |t| / (2r+1)^2 over the frame (grey levels). */
+/* The kernel (exposed for tests): out as above for the Q16 factor k
+ * (clamped to |k| <= 16 * 65536 / (2r+1)^2 + 1, a gain of 16, so the
+ * products fit int32); returns the sum of |t| / (2r+1)^2 over the frame
+ * (grey levels). w at most 4096. */
 uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
                            int32_t *col, uint8_t *out);
 

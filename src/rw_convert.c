@@ -49,6 +49,10 @@ void rw_convert_layout(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, in
     c->wcy = rw_arena_array(a, (size_t)h * max_taps(ch, h < ch ? h : ch), sizeof *c->wcy);
     c->row = rw_arena_array(a, (size_t)w, sizeof *c->row);
     c->acc = rw_arena_array(a, (size_t)w, sizeof *c->acc);
+    c->rr = rw_arena_alloc(a, (size_t)w);
+    c->gg = rw_arena_alloc(a, (size_t)w);
+    c->bb = rw_arena_alloc(a, (size_t)w);
+    c->num = rw_arena_array(a, (size_t)w, sizeof *c->num);
     size_t n = (size_t)w * h;
     c->p0 = rw_arena_alloc(a, n);
     c->p1 = rw_arena_alloc(a, n);
@@ -183,40 +187,103 @@ static inline void ycc_to_rgb(int Y, int cb, int cr, int full, int *r, int *g, i
     *b = rw_satu8_int(*b);
 }
 
-/* RGB -> HSV with the reciprocal table: hue in degrees/2 (0..179). */
-static inline void rgb_to_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2, uint8_t *s,
-                              uint8_t *v)
+/* RGB -> HSV with the reciprocal table: hue in degrees/2 (0..179).
+ * Branch-free (the sector of the hue is a select, not a jump: on real video
+ * which channel is largest changes from pixel to pixel and a branch there
+ * is mispredicted about half the time). With d = 0 the table gives 0, the
+ * sector is red's and the numerator 0, so the hue is 0 without a test.
+ * Hue: 30 * num / d in Q16, rounded half up (arithmetic shift, as every
+ * compiler ripwatch supports implements it for negative values); the same
+ * bits as the branching form it replaced (test_convert checks every RGB). */
+static RW_ALWAYS_INLINE void rgb_to_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2,
+                                        uint8_t *s, uint8_t *v)
 {
-    int mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
-    int mn = r < g ? (r < b ? r : b) : (g < b ? g : b);
+    int mx = r > g ? r : g;
+    mx = mx > b ? mx : b;
+    int mn = r < g ? r : g;
+    mn = mn < b ? mn : b;
     int d = mx - mn;
     *v = (uint8_t)mx;
     *s = (uint8_t)((255u * (uint32_t)d * recip[mx] + 32768u) >> 16);
-    if (d == 0) {
-        *h2 = 0;
-        return;
-    }
-    /* hue in half degrees over a sector of 60 degrees = 30 units */
-    int32_t sector;
-    int32_t num;
-    if (mx == r) {
-        sector = 0;
-        num = g - b;
-    } else if (mx == g) {
-        sector = 60;
-        num = b - r;
-    } else {
-        sector = 120;
-        num = r - g;
-    }
-    /* 30 * num / d in Q16, rounded half up (arithmetic shift, as every
-     * compiler ripwatch supports implements it for negative values). */
+    int is_r = mx == r, is_g = (mx == g) & !is_r;
+    int32_t num = is_r ? g - b : (is_g ? b - r : r - g);
+    int32_t sector = is_r ? 0 : (is_g ? 60 : 120);
     int32_t h = sector + ((30 * num * (int32_t)recip[d] + 32768) >> 16);
-    if (h < 0)
-        h += 180;
-    if (h >= 180)
-        h -= 180;
+    h += h < 0 ? 180 : 0;
+    h -= h >= 180 ? 180 : 0;
     *h2 = (uint8_t)h;
+}
+
+void rw_rgb_to_hsv(const uint32_t recip[256], int r, int g, int b, uint8_t *h2, uint8_t *s,
+                   uint8_t *v)
+{
+    rgb_to_hsv(recip, r, g, b, h2, s, v);
+}
+
+/* The HSV of one row in two passes, the same bits as rgb_to_hsv per pixel.
+ * Pass 1 (vectorised: selects and saturating arithmetic only, restrict
+ * buffers): v = max, d = max - min, the hue's sector (0, 60, 120 in half
+ * degrees, kept in h2) and numerator (num). Pass 2 (scalar: two lookups in
+ * the reciprocal table, which plain SSE2/NEON cannot gather): s and the hue,
+ * in place. */
+static RW_ALWAYS_INLINE void hsv_pass1(int n, const uint8_t *restrict r, const uint8_t *restrict g,
+                                       const uint8_t *restrict b, uint8_t *restrict h2,
+                                       uint8_t *restrict dd, uint8_t *restrict v,
+                                       int16_t *restrict num)
+{
+    for (int i = 0; i < n; i++) {
+        int R = r[i], G = g[i], B = b[i];
+        int mx = R > G ? R : G;
+        mx = mx > B ? mx : B;
+        int mn = R < G ? R : G;
+        mn = mn < B ? mn : B;
+        int is_r = mx == R, is_g = (mx == G) & !is_r;
+        num[i] = (int16_t)(is_r ? G - B : (is_g ? B - R : R - G));
+        h2[i] = (uint8_t)(is_r ? 0 : (is_g ? 60 : 120));
+        dd[i] = (uint8_t)(mx - mn);
+        v[i] = (uint8_t)mx;
+    }
+}
+
+static void hsv_pass2(int n, const uint32_t *restrict recip, const int16_t *restrict num,
+                      const uint8_t *restrict v, uint8_t *restrict h2, uint8_t *restrict s)
+{
+    for (int i = 0; i < n; i++) {
+        uint32_t d = s[i]; /* pass 1 left d here */
+        s[i] = (uint8_t)((255u * d * recip[v[i]] + 32768u) >> 16);
+        int32_t h = h2[i] + ((30 * num[i] * (int32_t)recip[d] + 32768) >> 16);
+        h += h < 0 ? 180 : 0;
+        h -= h >= 180 ? 180 : 0;
+        h2[i] = (uint8_t)h;
+    }
+}
+
+/* YCbCr rows to RGB rows (vectorised; full is a constant per instance). */
+static RW_ALWAYS_INLINE void ycc_rows(int n, const uint8_t *restrict Y, const uint8_t *restrict cb,
+                                      const uint8_t *restrict cr, int full, uint8_t *restrict r,
+                                      uint8_t *restrict g, uint8_t *restrict b)
+{
+    for (int i = 0; i < n; i++) {
+        int R, G, B;
+        ycc_to_rgb(Y[i], cb[i], cr[i], full, &R, &G, &B);
+        r[i] = (uint8_t)R;
+        g[i] = (uint8_t)G;
+        b[i] = (uint8_t)B;
+    }
+}
+
+static void hsv_rows(rw_convert *c, int full)
+{
+    int w = c->w;
+    for (int y = 0; y < c->h; y++) {
+        size_t o = (size_t)y * w;
+        if (full)
+            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 1, c->rr, c->gg, c->bb);
+        else
+            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 0, c->rr, c->gg, c->bb);
+        hsv_pass1(w, c->rr, c->gg, c->bb, c->hue2 + o, c->sat + o, c->val + o, c->num);
+        hsv_pass2(w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+    }
 }
 
 int rw_convert_frame(rw_convert *c, const rw_frame *f)
@@ -249,20 +316,19 @@ int rw_convert_frame(rw_convert *c, const rw_frame *f)
         resample(c, f->plane[0], f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p0);
         resample(c, f->plane[0] + 1, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p1);
         resample(c, f->plane[0] + 2, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p2);
-        for (size_t i = 0; i < n; i++) {
-            int r = c->p2[i], g = c->p1[i], b = c->p0[i];
-            c->gray[i] = (uint8_t)((77 * r + 150 * g + 29 * b + 128) >> 8);
-            rgb_to_hsv(c->recip, r, g, b, &c->hue2[i], &c->sat[i], &c->val[i]);
+        for (size_t i = 0; i < n; i++)
+            c->gray[i] = (uint8_t)((77 * c->p2[i] + 150 * c->p1[i] + 29 * c->p0[i] + 128) >> 8);
+        for (int y = 0; y < c->h; y++) {
+            size_t o = (size_t)y * c->w;
+            hsv_pass1(c->w, c->p2 + o, c->p1 + o, c->p0 + o, c->hue2 + o, c->sat + o, c->val + o,
+                      c->num);
+            hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
         }
         return RW_OK;
     default:
         return RW_EINVAL;
     }
-    for (size_t i = 0; i < n; i++) {
-        int r, g, b;
-        ycc_to_rgb(c->p0[i], c->p1[i], c->p2[i], full, &r, &g, &b);
-        rgb_to_hsv(c->recip, r, g, b, &c->hue2[i], &c->sat[i], &c->val[i]);
-    }
+    hsv_rows(c, full);
     return RW_OK;
 }
 

@@ -245,7 +245,7 @@ static int payload_sizes(long w, long h, long gw, long gh, size_t *npix, size_t 
  * loaded into: sizes, finite values, counts. */
 static int check_fields(const lut_header *hd, char *err, size_t errlen)
 {
-    size_t npix, ncell, bytes;
+    size_t npix = 0, ncell = 0, bytes = 0;
     if (payload_sizes(hd->w, hd->h, hd->gw, hd->gh, &npix, &ncell, &bytes) != 0)
         return fail(err, errlen, RW_EFORMAT,
                     "impossible sizes: working frame %" PRId32 "x%" PRId32 ", raster %" PRId32
@@ -347,7 +347,7 @@ static int parse_header(const uint8_t *buf, size_t len, lut_header *hd, char *er
 
 static void header_from_lut(const rw_lut *l, lut_header *hd)
 {
-    size_t npix, ncell, bytes = 0;
+    size_t npix = 0, ncell = 0, bytes = 0;
     memset(hd, 0, sizeof *hd);
     hd->version = RW_LUT_VERSION;
     hd->hdr_size = HDR_SIZE;
@@ -406,7 +406,7 @@ void rw_lut_layout(rw_lut *l, rw_arena *a, int w, int h, long cap_cells)
 
 size_t rw_lut_serialized_size(const rw_lut *l)
 {
-    size_t npix, ncell, bytes;
+    size_t npix = 0, ncell = 0, bytes = 0;
     if (!l || payload_sizes(l->w, l->h, l->gw, l->gh, &npix, &ncell, &bytes) != 0)
         return 0;
     return HDR_SIZE + bytes;
@@ -425,7 +425,7 @@ int rw_lut_serialize(const rw_lut *l, uint8_t *buf, size_t len)
         return RW_EINVAL;
     lut_header hd;
     header_from_lut(l, &hd);
-    size_t npix, ncell, bytes;
+    size_t npix = 0, ncell = 0, bytes = 0;
     if (check_fields(&hd, NULL, 0) != 0 || (long)hd.gw * hd.gh > l->cap_cells)
         return RW_EINVAL;
     (void)payload_sizes(l->w, l->h, l->gw, l->gh, &npix, &ncell, &bytes);
@@ -525,7 +525,7 @@ int rw_lut_deserialize(rw_lut *l, const uint8_t *buf, size_t len, char *err, siz
         return fail(err, errlen, RW_ESIZE,
                     "table is for a %" PRId32 "x%" PRId32 " working frame, this run uses %dx%d",
                     hd.w, hd.h, l->w, l->h);
-    size_t npix, ncell, bytes;
+    size_t npix = 0, ncell = 0, bytes = 0;
     (void)payload_sizes(hd.w, hd.h, hd.gw, hd.gh, &npix, &ncell, &bytes);
     if (l->cap_cells < 0 || (uint64_t)ncell > (uint64_t)l->cap_cells)
         return fail(err, errlen, RW_ESIZE,

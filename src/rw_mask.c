@@ -3,6 +3,8 @@
 
 #include <string.h>
 
+#include "rw_fixed.h"
+
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)
 {
     size_t n = (size_t)w * h;
@@ -49,34 +51,74 @@ void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_d
     p->gain_q8 = g < 1 ? 1 : g;
 }
 
-void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
-                    const rw_mask_params *p)
+/* One row. wrap (the hue range crosses 0) is a constant in each instance,
+ * every test is arithmetic, not a branch, and the nine buffers are restrict
+ * parameters, so the loop vectorises. The score moves towards 65280 (water
+ * or foam) or 0 by gain/256 of the difference, rounded: |diff * gain| <=
+ * 65280 * 256 < 2^31, and it stays in 0..65280 because gain <= 256. The
+ * counts are 32-bit (a row has < 2^31 pixels; 64-bit ones per pixel would
+ * keep the loop scalar). */
+static RW_ALWAYS_INLINE void
+mask_row(int n, const uint8_t *restrict hr, const uint8_t *restrict sr, const uint8_t *restrict vr,
+         uint16_t *restrict score, uint8_t *restrict sea_o, uint8_t *restrict water_o,
+         uint8_t *restrict foam_o, uint8_t *restrict valid_o, const rw_mask_params *restrict p,
+         int32_t gain, int wrap, uint32_t cnt[3])
 {
-    size_t n = (size_t)m->w * m->h;
-    int wrap = p->hue2_min > p->hue2_max;
-    long ns = 0, nf = 0, nv = 0;
-    int32_t gain = m->started ? p->gain_q8 : 256;
-    for (size_t i = 0; i < n; i++) {
-        uint8_t h = hue2[i], s = sat[i], v = val[i];
-        int hue_ok = wrap ? (h >= p->hue2_min || h <= p->hue2_max)
-                          : (h >= p->hue2_min && h <= p->hue2_max);
-        int water = hue_ok && s >= p->sat_min && v >= p->val_min;
-        int foam = s <= p->foam_sat_max && v >= p->foam_val_min;
-        int32_t target = (water || foam) ? 65280 : 0;
-        int32_t sc = m->score[i];
-        sc += ((target - sc) * gain + 128) >> 8; /* |diff * gain| <= 65280 * 256 */
-        m->score[i] = (uint16_t)(sc < 0 ? 0 : (sc > 65280 ? 65280 : sc));
-        uint8_t sea = m->score[i] >= 32640;
-        m->sea[i] = sea;
-        m->water[i] = (uint8_t)water;
-        m->foam[i] = (uint8_t)foam;
-        m->valid[i] = (uint8_t)(sea && water && !foam);
-        ns += sea;
-        nf += foam;
-        nv += m->valid[i];
+    const uint8_t hmin = p->hue2_min, hmax = p->hue2_max, smin = p->sat_min, vmin = p->val_min;
+    const uint8_t fsmax = p->foam_sat_max, fvmin = p->foam_val_min;
+    uint32_t rs = 0, rf = 0, rv = 0;
+    for (int i = 0; i < n; i++) {
+        uint8_t hu = hr[i], s = sr[i], v = vr[i];
+        int hue_ok = wrap ? ((hu >= hmin) | (hu <= hmax)) : ((hu >= hmin) & (hu <= hmax));
+        int water = hue_ok & (s >= smin) & (v >= vmin);
+        int foam = (s <= fsmax) & (v >= fvmin);
+        int32_t target = -(int32_t)(water | foam) & 65280;
+        int32_t sc = score[i];
+        sc += ((target - sc) * gain + 128) >> 8;
+        sc = sc < 0 ? 0 : (sc > 65280 ? 65280 : sc);
+        score[i] = (uint16_t)sc;
+        int sea = sc >= 32640;
+        int valid = sea & water & !foam;
+        sea_o[i] = (uint8_t)sea;
+        water_o[i] = (uint8_t)water;
+        foam_o[i] = (uint8_t)foam;
+        valid_o[i] = (uint8_t)valid;
+        rs += (uint32_t)sea;
+        rf += (uint32_t)foam;
+        rv += (uint32_t)valid;
     }
-    m->started = 1;
+    cnt[0] = rs;
+    cnt[1] = rf;
+    cnt[2] = rv;
+}
+
+static void mask_rows(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
+                      const rw_mask_params *p, int32_t gain, int wrap)
+{
+    const int w = m->w, h = m->h;
+    long ns = 0, nf = 0, nv = 0;
+    for (int y = 0; y < h; y++) {
+        size_t o = (size_t)y * w;
+        uint32_t c[3];
+        if (wrap)
+            mask_row(w, hue2 + o, sat + o, val + o, m->score + o, m->sea + o, m->water + o,
+                     m->foam + o, m->valid + o, p, gain, 1, c);
+        else
+            mask_row(w, hue2 + o, sat + o, val + o, m->score + o, m->sea + o, m->water + o,
+                     m->foam + o, m->valid + o, p, gain, 0, c);
+        ns += c[0];
+        nf += c[1];
+        nv += c[2];
+    }
     m->n_sea = ns;
     m->n_foam = nf;
     m->n_valid = nv;
+}
+
+void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
+                    const rw_mask_params *p)
+{
+    int32_t gain = m->started ? p->gain_q8 : 256;
+    mask_rows(m, hue2, sat, val, p, gain, p->hue2_min > p->hue2_max);
+    m->started = 1;
 }

@@ -69,6 +69,18 @@ void rw_motion_shift(const uint16_t *f1, int w, int h, double dx, double dy, uin
     shift_rows(f1, w, h, dx, dy, out, 0, h);
 }
 
+/* n output pixels from rows a, b whose taps are a[x], a[x + 1], b[x],
+ * b[x + 1] (all inside): restrict, so it vectorises. */
+static void bilinear_run(int n, const uint16_t *restrict a, const uint16_t *restrict b,
+                         uint32_t gx0, uint32_t gx1, uint32_t gy0, uint32_t gy1,
+                         uint16_t *restrict o)
+{
+    for (int x = 0; x < n; x++) {
+        uint32_t a0 = gx0 * a[x] + gx1 * a[x + 1], a1 = gx0 * b[x] + gx1 * b[x + 1];
+        o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
+    }
+}
+
 /* rw_motion_shift for the output rows ya <= y < yb only. */
 static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out,
                        int ya, int yb)
@@ -93,18 +105,31 @@ static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, u
         }
         return;
     }
-    /* weights Q16, sum 65536; value Q8 * Q16 < 2^32 */
-    uint32_t w00 = (uint32_t)(256 - fx) * (256 - fy), w10 = (uint32_t)fx * (256 - fy);
-    uint32_t w01 = (uint32_t)(256 - fx) * fy, w11 = (uint32_t)fx * fy;
+    /* Separable: a = (256 - fx) r(x0) + fx r(x1) along each row (Q8, < 2^24),
+     * then (256 - fy) a0 + fy a1 (Q16). In exact integers this is the
+     * bilinear sum with the weights (256 - fx)(256 - fy) ..., so no
+     * intermediate rounding; a uint16 value times 65536 plus the rounding
+     * half is at most 65535 * 65536 + 32768 < 2^32: uint32 never overflows.
+     * Columns whose two taps are inside the row (xa <= x < xb) take no clamp,
+     * so that loop vectorises; the others replicate the edge. */
+    const uint32_t gx0 = (uint32_t)(256 - fx), gx1 = (uint32_t)fx;
+    const uint32_t gy0 = (uint32_t)(256 - fy), gy1 = (uint32_t)fy;
+    int xa = clampi(-ix, 0, w), xb = clampi(w - 1 - ix, xa, w);
     for (int y = ya < 0 ? 0 : ya; y < (yb > h ? h : yb); y++) {
         const uint16_t *r0 = f1 + (size_t)clampi(y + iy, 0, h - 1) * w;
         const uint16_t *r1 = f1 + (size_t)clampi(y + iy + 1, 0, h - 1) * w;
         uint16_t *o = out + (size_t)y * w;
-        for (int x = 0; x < w; x++) {
+        for (int x = 0; x < xa; x++) {
             int x0 = clampi(x + ix, 0, w - 1), x1 = clampi(x + ix + 1, 0, w - 1);
-            uint64_t v = (uint64_t)w00 * r0[x0] + (uint64_t)w10 * r0[x1] + (uint64_t)w01 * r1[x0] +
-                         (uint64_t)w11 * r1[x1];
-            o[x] = (uint16_t)((v + 32768) >> 16);
+            uint32_t a0 = gx0 * r0[x0] + gx1 * r0[x1], a1 = gx0 * r1[x0] + gx1 * r1[x1];
+            o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
+        }
+        if (xb > xa)
+            bilinear_run(xb - xa, r0 + xa + ix, r1 + xa + ix, gx0, gx1, gy0, gy1, o + xa);
+        for (int x = xb; x < w; x++) {
+            int x0 = clampi(x + ix, 0, w - 1), x1 = clampi(x + ix + 1, 0, w - 1);
+            uint32_t a0 = gx0 * r0[x0] + gx1 * r0[x1], a1 = gx0 * r1[x0] + gx1 * r1[x1];
+            o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
         }
     }
 }

@@ -274,6 +274,29 @@ static int ground_frame(rw_pipeline *p, long flow_index)
 }
 
 /* dst(x, y) = src(x + sx, y + sy), 0 from outside the frame. */
+/* The frame loop's small per-pixel steps, with restrict buffers and local
+ * bounds so they vectorise (a store through uint8_t may alias anything, so
+ * written inline on the pipeline's fields they did not). */
+static void sub_sat16(int16_t *restrict a, size_t n, int32_t q)
+{
+    for (size_t i = 0; i < n; i++)
+        a[i] = rw_sat16(a[i] - q);
+}
+
+static void clear_below(uint8_t *restrict valid, const uint8_t *restrict conf, size_t n,
+                        uint8_t cmin)
+{
+    for (size_t i = 0; i < n; i++)
+        valid[i] = conf[i] < cmin ? 0 : valid[i];
+}
+
+/* avg += (x - avg) g / 256, rounded half up, saturated: |diff g| < 2^16 2^8. */
+static void ema16(int16_t *restrict avg, const int16_t *restrict x, size_t n, int32_t g)
+{
+    for (size_t i = 0; i < n; i++)
+        avg[i] = rw_sat16(avg[i] + (((x[i] - avg[i]) * g + 128) >> 8));
+}
+
 static void gather16(int16_t *dst, const int16_t *src, int w, int h, int sx, int sy)
 {
     for (int y = 0; y < h; y++) {
@@ -487,18 +510,14 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     p->st.flow_frames++;
     if (comp) { /* what is left is the scene's own motion */
         int32_t qx = (int32_t)lround(cx * RW_QF_ONE), qy = (int32_t)lround(cy * RW_QF_ONE);
-        for (size_t i = 0; i < n; i++) {
-            p->flow.u[i] = rw_sat16(p->flow.u[i] - qx);
-            p->flow.v[i] = rw_sat16(p->flow.v[i] - qy);
-        }
+        sub_sat16(p->flow.u, n, qx);
+        sub_sat16(p->flow.v, n, qy);
     }
     /* Where the flow is meaningless (flat water, glare, unexplained
      * brightness change) the fusion does not count the pixel. */
     if (p->cfg.conf_min > 0) {
         int cmin = (int)(p->cfg.conf_min * 255.0 + 0.5);
-        for (size_t i = 0; i < n; i++)
-            if (p->flow.conf[i] < cmin)
-                p->mask.valid[i] = 0;
+        clear_below(p->mask.valid, p->flow.conf, n, cmin > 255 ? 255 : (uint8_t)cmin);
     }
 
     const rw_qf_t *fu, *fv;
@@ -560,10 +579,8 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
      * flow frame starts it. |diff * gain| < 2^16 * 2^8. */
     int32_t g = p->st.flow_frames == 1 ? 256 : p->flow_gain_q8;
     if (g != 256) {
-        for (size_t i = 0; i < n; i++) {
-            p->avg_u[i] = rw_sat16(p->avg_u[i] + (((fu[i] - p->avg_u[i]) * g + 128) >> 8));
-            p->avg_v[i] = rw_sat16(p->avg_v[i] + (((fv[i] - p->avg_v[i]) * g + 128) >> 8));
-        }
+        ema16(p->avg_u, fu, n, g);
+        ema16(p->avg_v, fv, n, g);
         fu = p->avg_u;
         fv = p->avg_v;
     } else if (p->flow_gain_q8 != 256) { /* the first frame of an average */

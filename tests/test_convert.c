@@ -147,6 +147,12 @@ static void test_bgr_hsv_matches_reference(void **state)
         }
         int gray = (int)lround(0.299 * bgr[3 * i + 2] + 0.587 * bgr[3 * i + 1] + 0.114 * bgr[3 * i]);
         assert_true(abs(b.c.gray[i] - gray) <= 1);
+        /* the frame's two-pass rows give the per-pixel function's bits */
+        uint8_t h2, s8, v8;
+        rw_rgb_to_hsv(b.c.recip, bgr[3 * i + 2], bgr[3 * i + 1], bgr[3 * i], &h2, &s8, &v8);
+        assert_int_equal(b.c.hue2[i], h2);
+        assert_int_equal(b.c.sat[i], s8);
+        assert_int_equal(b.c.val[i], v8);
     }
     free(b.mem);
     free(bgr);
@@ -210,9 +216,62 @@ static void test_exact_block_size(void **state)
     free(b.mem);
 }
 
+/* The branch-free HSV against the branching form it replaced (copied here
+ * as the reference) on every one of the 2^24 RGB triples: the same bits. */
+static void ref_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2, uint8_t *s,
+                    uint8_t *v)
+{
+    int mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
+    int mn = r < g ? (r < b ? r : b) : (g < b ? g : b);
+    int d = mx - mn;
+    *v = (uint8_t)mx;
+    *s = (uint8_t)((255u * (uint32_t)d * recip[mx] + 32768u) >> 16);
+    if (d == 0) {
+        *h2 = 0;
+        return;
+    }
+    int32_t sector, num;
+    if (mx == r) {
+        sector = 0;
+        num = g - b;
+    } else if (mx == g) {
+        sector = 60;
+        num = b - r;
+    } else {
+        sector = 120;
+        num = r - g;
+    }
+    int32_t h = sector + ((30 * num * (int32_t)recip[d] + 32768) >> 16);
+    if (h < 0)
+        h += 180;
+    if (h >= 180)
+        h -= 180;
+    *h2 = (uint8_t)h;
+}
+
+static void test_hsv_every_rgb(void **state)
+{
+    (void)state;
+    uint32_t recip[256];
+    recip[0] = 0;
+    for (int i = 1; i < 256; i++)
+        recip[i] = (65536u + (uint32_t)i / 2) / (uint32_t)i;
+    long bad = 0;
+    for (int r = 0; r < 256; r++)
+        for (int g = 0; g < 256; g++)
+            for (int b = 0; b < 256; b++) {
+                uint8_t h1, s1, v1, h2, s2, v2;
+                rw_rgb_to_hsv(recip, r, g, b, &h1, &s1, &v1);
+                ref_hsv(recip, r, g, b, &h2, &s2, &v2);
+                bad += h1 != h2 || s1 != s2 || v1 != v2;
+            }
+    assert_int_equal(bad, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_hsv_every_rgb),
         cmocka_unit_test(test_work_size),
         cmocka_unit_test(test_area_gray_matches_reference),
         cmocka_unit_test(test_bgr_hsv_matches_reference),

@@ -82,6 +82,120 @@ static void fmake(fbox *b, int w, int h, int window)
     rw_fusion_reset(&b->f, 60, 0.01);
 }
 
+/* rw_fusion_add bit for bit against the per-pixel rules it implements
+ * (written here as they were before the loop was made branch-free): the
+ * hit test of rw_fusion_hit on valid pixels only, the decayed sums, the
+ * counts, the bit planes; window and clip mode, a pixel count that is not a
+ * multiple of 8, flows at the Q10 limits and sums driven into saturation. */
+typedef struct {
+    uint32_t *hits;
+    int32_t *sx, *sy, *mx, *my, *nv;
+    uint8_t *bits;
+    int plane, frames;
+} ref_state;
+
+static void ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u,
+                    const rw_qf_t *v, const rw_q14_t *ox, const rw_q14_t *oy,
+                    const uint8_t *valid)
+{
+    size_t pb = (n + 7) / 8;
+    uint8_t *plane = NULL;
+    if (f->window > 0) {
+        if (r->frames >= f->window) {
+            int old = r->plane - f->window;
+            if (old < 0)
+                old += f->cap;
+            for (size_t i = 0; i < n; i++)
+                if (r->bits[(size_t)old * pb + (i >> 3)] & (1u << (i & 7)))
+                    r->hits[i]--;
+        }
+        plane = r->bits + (size_t)r->plane * pb;
+        memset(plane, 0, pb);
+    }
+    int ds = f->decay_shift;
+#define SAT(a, b) ((int64_t)(a) + (b) > INT32_MAX ? INT32_MAX : (int64_t)(a) + (b) < INT32_MIN ? INT32_MIN : (int32_t)((a) + (b)))
+    for (size_t i = 0; i < n; i++) {
+        if (ds) {
+            r->sx[i] -= r->sx[i] >> ds;
+            r->sy[i] -= r->sy[i] >> ds;
+            r->mx[i] -= r->mx[i] >> ds;
+            r->my[i] -= r->my[i] >> ds;
+            r->nv[i] -= r->nv[i] >> ds;
+        }
+        if (!valid[i])
+            continue;
+        r->mx[i] = SAT(r->mx[i], u[i] >> 2);
+        r->my[i] = SAT(r->my[i], v[i] >> 2);
+        r->nv[i] = SAT(r->nv[i], 256);
+        if (!rw_fusion_hit(u[i], v[i], ox[i], oy[i], f->c2_q16, f->floor2_q20))
+            continue;
+        r->hits[i]++;
+        if (plane)
+            plane[i >> 3] |= (uint8_t)(1u << (i & 7));
+        r->sx[i] = SAT(r->sx[i], u[i] >> 2);
+        r->sy[i] = SAT(r->sy[i], v[i] >> 2);
+    }
+#undef SAT
+    if (f->window > 0) {
+        r->plane = r->plane + 1 == f->cap ? 0 : r->plane + 1;
+        if (r->frames < f->window)
+            r->frames++;
+    }
+}
+
+static void test_add_exact(void **state)
+{
+    (void)state;
+    enum { w = 13, h = 7, n = w * h }; /* 91 pixels: the last plane byte is partial */
+    const int windows[] = {0, 5};
+    uint32_t seed = 99;
+#define RND() (seed = seed * 1103515245u + 12345u, (int32_t)(seed >> 8))
+    for (int wi = 0; wi < 2; wi++) {
+        fbox b;
+        fmake(&b, w, h, windows[wi]);
+        ref_state r = {calloc(n, 4), calloc(n, 4), calloc(n, 4), calloc(n, 4),
+                       calloc(n, 4), calloc(n, 4), calloc((size_t)(windows[wi] + 1) * ((n + 7) / 8), 1), 0, 0};
+        rw_qf_t u[n], v[n];
+        rw_q14_t ox[n], oy[n];
+        uint8_t valid[n];
+        for (int fr = 0; fr < 40; fr++) {
+            for (int i = 0; i < n; i++) {
+                int big = fr >= 30 && i % 3 == 0; /* drive the clip-mode sums to saturation */
+                u[i] = (rw_qf_t)(big ? 32767 : i % 17 == 0 ? -32768 : RND() % 4000 - 2000);
+                v[i] = (rw_qf_t)(big ? 32767 : i % 19 == 0 ? 32767 : RND() % 4000 - 2000);
+                double a = (RND() % 6283) / 1000.0;
+                ox[i] = (rw_q14_t)lround(16384 * cos(a));
+                oy[i] = (rw_q14_t)lround(16384 * sin(a));
+                valid[i] = (uint8_t)(RND() % 5 != 0);
+            }
+            if (fr >= 30 && windows[wi] == 0) /* saturate: start the sums near the limit */
+                for (int i = 0; i < n; i += 3) {
+                    b.f.sum_x[i] = b.f.mean_x[i] = r.sx[i] = r.mx[i] = INT32_MAX - 1000;
+                    b.f.n_valid[i] = r.nv[i] = INT32_MAX - 100;
+                }
+            ref_add(&r, &b.f, n, u, v, ox, oy, valid);
+            rw_fusion_add(&b.f, u, v, ox, oy, valid);
+            assert_memory_equal(b.f.hits, r.hits, n * 4);
+            assert_memory_equal(b.f.sum_x, r.sx, n * 4);
+            assert_memory_equal(b.f.sum_y, r.sy, n * 4);
+            assert_memory_equal(b.f.mean_x, r.mx, n * 4);
+            assert_memory_equal(b.f.mean_y, r.my, n * 4);
+            assert_memory_equal(b.f.n_valid, r.nv, n * 4);
+            if (windows[wi])
+                assert_memory_equal(b.f.bits, r.bits, (size_t)windows[wi] * ((n + 7) / 8));
+        }
+        free(r.hits);
+        free(r.sx);
+        free(r.sy);
+        free(r.mx);
+        free(r.my);
+        free(r.nv);
+        free(r.bits);
+        free(b.mem);
+    }
+#undef RND
+}
+
 /* Pixel 0 always offshore, pixel 1 always onshore, pixel 2 offshore in one
  * frame of three, pixel 3 invalid. */
 static void test_clip_likelihood(void **state)
@@ -344,6 +458,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hit_matches_angle),
+        cmocka_unit_test(test_add_exact),
         cmocka_unit_test(test_clip_likelihood),
         cmocka_unit_test(test_window_forgets),
         cmocka_unit_test(test_window_resize),

@@ -164,6 +164,48 @@ static void test_shift_matches_bilinear(void **state)
     }
 }
 
+/* The resampler bit for bit against the plain formula (the four Q16
+ * weights, uint64, every tap clamped), including shifts that leave the
+ * frame and the largest uint16 values: its fast interior path and the
+ * uint32 arithmetic change nothing. */
+static void test_shift_exact(void **state)
+{
+    (void)state;
+    enum { w = 41, h = 19 };
+    uint16_t src[w * h], out[w * h];
+    for (int i = 0; i < w * h; i++)
+        src[i] = (uint16_t)(i % 5 == 0 ? 65535 : (i * 40503u) % 65536u);
+    const double d[][2] = {{0.5, 0.5},   {-0.25, 0.75}, {7.3, -2.6},  {-12.9, 5.01},
+                           {39.5, 0.2},  {-40.5, -0.3}, {45.25, 3.5}, {-60.75, -25.5},
+                           {0.999, 0.0}, {0.0, 0.37},   {1.0 / 512, -1.0 / 512}};
+    for (size_t k = 0; k < sizeof d / sizeof d[0]; k++) {
+        rw_motion_shift(src, w, h, d[k][0], d[k][1], out);
+        double fxd = floor(d[k][0]), fyd = floor(d[k][1]);
+        int ix = (int)fxd, iy = (int)fyd;
+        int fx = (int)((d[k][0] - fxd) * 256.0 + 0.5), fy = (int)((d[k][1] - fyd) * 256.0 + 0.5);
+        if (fx == 256) {
+            ix++;
+            fx = 0;
+        }
+        if (fy == 256) {
+            iy++;
+            fy = 0;
+        }
+        uint64_t w00 = (uint64_t)(256 - fx) * (256 - fy), w10 = (uint64_t)fx * (256 - fy);
+        uint64_t w01 = (uint64_t)(256 - fx) * fy, w11 = (uint64_t)fx * fy;
+#define CL(v, n) ((v) < 0 ? 0 : (v) >= (n) ? (n) - 1 : (v))
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                int x0 = CL(x + ix, w), x1 = CL(x + ix + 1, w);
+                int y0 = CL(y + iy, h), y1 = CL(y + iy + 1, h);
+                uint64_t v = w00 * src[y0 * w + x0] + w10 * src[y0 * w + x1] +
+                             w01 * src[y1 * w + x0] + w11 * src[y1 * w + x1];
+                assert_int_equal(out[y * w + x], (uint16_t)((v + 32768) >> 16));
+            }
+#undef CL
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -171,6 +213,7 @@ int main(void)
         cmocka_unit_test(test_no_mask_majority),
         cmocka_unit_test(test_mostly_sea_uses_land),
         cmocka_unit_test(test_shift_matches_bilinear),
+        cmocka_unit_test(test_shift_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -84,6 +84,51 @@ static void test_matches_reference(void **state)
     free(b.mem);
 }
 
+/* The kernel bit for bit against its plain integer definition (clamped
+ * taps, int64 products, 64-bit sums): the vectorised rows and the int32
+ * arithmetic change nothing, for every radius, gains up to the largest (16),
+ * negative factors, and frames narrower than the box. */
+static void test_exact_integers(void **state)
+{
+    (void)state;
+    const int sizes[][2] = {{53, 31}, {5, 40}, {1, 1}, {40, 3}};
+    uint32_t seed = 777;
+    for (int si = 0; si < 4; si++) {
+        int w = sizes[si][0], h = sizes[si][1];
+        uint8_t *g = malloc((size_t)w * h), *ref = malloc((size_t)w * h);
+        for (int i = 0; i < w * h; i++) {
+            seed = seed * 1103515245u + 12345u;
+            g[i] = (uint8_t)(i % 7 == 0 ? 255 : i % 11 == 0 ? 0 : seed >> 24);
+        }
+        tbox b;
+        tmake(&b, w, h);
+        for (int r = 1; r <= RW_TEXTURE_MAX_R; r++) {
+            int n = 2 * r + 1, area = n * n;
+            const int32_t ks[] = {(16 * 65536 + area / 2) / area + 1, 65536 / area, 1, 0, -700};
+            for (int kk = 0; kk < 5; kk++) {
+                uint64_t s = rw_texture_kernel(g, w, h, r, ks[kk], b.t.hsum, b.t.col, b.t.out);
+                uint64_t abs_sum = 0;
+                for (int y = 0; y < h; y++)
+                    for (int x = 0; x < w; x++) {
+                        int64_t box = 0;
+                        for (int dy = -r; dy <= r; dy++)
+                            for (int dx = -r; dx <= r; dx++)
+                                box += g[clampi(y + dy, 0, h - 1) * w + clampi(x + dx, 0, w - 1)];
+                        int64_t tv = (int64_t)g[y * w + x] * area - box;
+                        abs_sum += (uint64_t)(tv < 0 ? -tv : tv);
+                        int64_t v = 128 + ((tv * ks[kk] + (1 << 15)) >> 16);
+                        ref[y * w + x] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+                    }
+                assert_memory_equal(b.t.out, ref, (size_t)w * h);
+                assert_int_equal(s, abs_sum / (uint64_t)area);
+            }
+        }
+        free(b.mem);
+        free(g);
+        free(ref);
+    }
+}
+
 /* Smooth shading (a wide ramp plus a swell-like sine of 60 px) over a fine
  * pattern: the texture frame keeps the pattern and drops the shading, and
  * the gain brings the mean |texture| to the target whatever the contrast. */
@@ -134,6 +179,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_matches_reference),
+        cmocka_unit_test(test_exact_integers),
         cmocka_unit_test(test_shading_removed_contrast_steady),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
