@@ -36,6 +36,8 @@ typedef struct {
     uint8_t *seen;     /* 1 = the pixel has been in view */
     uint8_t *sea;      /* 1 = variable (water), after rw_activity_classify */
     int32_t gain_q16;  /* 65536 / tau */
+    int simd;          /* 1: the AVX2 build of the running means (set by the layout when
+                          the CPU has it; 0 = the baseline build, same bits) */
     long frames;       /* frames averaged */
     int thr_bin;       /* log2 bins above this are water */
     double eta;        /* separation of the last split */

@@ -37,6 +37,8 @@ typedef struct {
     uint8_t *foam;    /* 1 = foam this frame */
     uint8_t *water;   /* 1 = water this frame */
     long n_sea, n_foam, n_valid; /* counts of the last frame */
+    int simd;         /* 1: the AVX2 build of the kernel (set by the layout when the CPU
+                         has it; 0 = the baseline build, same bits) */
 } rw_mask;
 
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h);

@@ -40,6 +40,8 @@ typedef struct {
     double tau_frames;  /* averaging of the contrast estimate, frames */
     double mean_abs;    /* averaged mean |g - box mean| of the frames so far (0: none yet) */
     double gain;        /* gain used for the last frame */
+    int simd;           /* 1: the AVX2 build of the kernel (set by the layout when the CPU
+                           has it; 0 = the baseline build, same bits) */
 } rw_texture;
 
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h);
@@ -54,5 +56,9 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g);
  * (grey levels). w at most 4096. */
 uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
                            int32_t *col, uint8_t *out);
+/* The same with the build chosen: simd 1 = AVX2 where the CPU has it, 0 =
+ * the baseline (rw_texture_kernel picks AVX2 when it can). */
+uint64_t rw_texture_kernel_simd(const uint8_t *g, int w, int h, int r, int32_t k_q16,
+                                uint16_t *hsum, int32_t *col, uint8_t *out, int simd);
 
 #endif

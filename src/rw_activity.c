@@ -5,6 +5,7 @@
 
 #include "rw_fixed.h"
 #include "rw_motion.h"
+#include "rw_simd.h"
 
 void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)
 {
@@ -18,6 +19,7 @@ void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)
     a->aligned = rw_arena_array(ar, n, sizeof *a->aligned);
     a->seen = rw_arena_alloc(ar, n);
     a->sea = rw_arena_alloc(ar, n);
+    a->simd = rw_hs_have_simd();
 }
 
 void rw_activity_reset(rw_activity *a, double tau_frames)
@@ -34,6 +36,38 @@ void rw_activity_reset(rw_activity *a, double tau_frames)
     a->eta = 0;
     a->n_sea = 0;
 }
+
+/* The running means of a run of n pixels. v = aligned + off saturated to
+ * 0..65535 (Q8 grey around 128); v2 = v^2 / 256 rounded (at most 2^24: the
+ * square is below 2^32, uint32); m += (x - m) k / 65536 rounded, with the
+ * differences int32 (|v - m1| < 2^16, |v2 - m2| < 2^25) and the products
+ * int64 (k <= 2^16). A pixel seen for the first time takes the frame's
+ * values as they are. Branch-free selects and restrict buffers, so the loop
+ * vectorises (AVX2: 32 x 32 -> 64-bit multiplies). */
+static RW_ALWAYS_INLINE void avg_run_body(int n, const uint16_t *restrict aligned, int32_t off,
+                                       int32_t k, uint16_t *restrict m1, uint32_t *restrict m2,
+                                       uint8_t *restrict seen)
+{
+    for (int i = 0; i < n; i++) {
+        int32_t v = aligned[i] + off;
+        v = v < 0 ? 0 : v > 65535 ? 65535 : v;
+        uint32_t v2 = ((uint32_t)v * (uint32_t)v + (1u << 7)) >> 8;
+        int32_t a1 = m1[i], a2 = (int32_t)m2[i];
+        int32_t n1 = a1 + (int32_t)(((int64_t)(v - a1) * k + (1 << 15)) >> 16);
+        int32_t n2 = a2 + (int32_t)(((int64_t)((int32_t)v2 - a2) * k + (1 << 15)) >> 16);
+        n1 = n1 < 0 ? 0 : n1 > 65535 ? 65535 : n1;
+        n2 = n2 < 0 ? 0 : n2;
+        int s = seen[i] != 0;
+        m1[i] = (uint16_t)(s ? n1 : v);
+        m2[i] = s ? (uint32_t)n2 : v2;
+        seen[i] = 1;
+    }
+}
+
+RW_SIMD_PAIR(avg_run,
+             (int n, const uint16_t *restrict aligned, int32_t off, int32_t k,
+              uint16_t *restrict m1, uint32_t *restrict m2, uint8_t *restrict seen),
+             (n, aligned, off, k, m1, m2, seen))
 
 void rw_activity_update(rw_activity *a, const uint8_t *grey, double cx, double cy)
 {
@@ -57,25 +91,14 @@ void rw_activity_update(rw_activity *a, const uint8_t *grey, double cx, double c
             sum += a->aligned[(size_t)y * w + x];
             cnt++;
         }
-    int64_t off = cnt > 0 ? (128 << 8) - sum / cnt : 0; /* one division per frame */
-    for (int y = y0; y < y1; y++)
-        for (int x = x0; x < x1; x++) {
-            size_t i = (size_t)y * w + x;
-            int64_t v = a->aligned[i] + off; /* Q8, around grey 128 */
-            v = v < 0 ? 0 : v > 65535 ? 65535 : v;
-            int64_t v2 = (v * v + (1 << 7)) >> 8; /* grey^2 Q8, <= 65025 * 256 */
-            if (!a->seen[i]) {
-                a->m1[i] = (uint16_t)v;
-                a->m2[i] = (uint32_t)v2;
-                a->seen[i] = 1;
-                continue;
-            }
-            int64_t m1 = a->m1[i], m2 = a->m2[i];
-            m1 += ((v - m1) * a->gain_q16 + (1 << 15)) >> 16;
-            m2 += ((v2 - m2) * a->gain_q16 + (1 << 15)) >> 16;
-            a->m1[i] = (uint16_t)(m1 < 0 ? 0 : m1 > 65535 ? 65535 : m1);
-            a->m2[i] = (uint32_t)(m2 < 0 ? 0 : m2);
-        }
+    /* one division per frame; off is within -32767..32768 */
+    int64_t off = cnt > 0 ? (128 << 8) - sum / cnt : 0;
+    for (int y = y0; y < y1; y++) {
+        size_t o = (size_t)y * w + (size_t)x0;
+        RW_SIMD_CALL(a->simd, avg_run,
+                     (x1 - x0, a->aligned + o, (int32_t)off, a->gain_q16, a->m1 + o, a->m2 + o,
+                      a->seen + o));
+    }
     a->frames++;
 }
 

@@ -5,6 +5,7 @@
 
 #include "rw_error.h"
 #include "rw_fixed.h"
+#include "rw_simd.h"
 
 void rw_work_size(int in_w, int in_h, int max_side, int *w, int *h)
 {
@@ -106,6 +107,7 @@ void rw_convert_init(rw_convert *c)
     build_taps(c->ty, c->wy, c->h, c->in_h, c->in_h, 1);
     build_taps(c->tcx, c->wcx, c->w, c->in_w, cw, 2);
     build_taps(c->tcy, c->wcy, c->h, c->in_h, ch, 2);
+    c->simd = rw_hs_have_simd();
     c->recip[0] = 0;
     for (int i = 1; i < 256; i++)
         c->recip[i] = (65536u + (uint32_t)i / 2) / (uint32_t)i;
@@ -245,7 +247,7 @@ static RW_ALWAYS_INLINE void hsv_pass1(int n, const uint8_t *restrict r, const u
     }
 }
 
-static void hsv_pass2(int n, const uint32_t *restrict recip, const int16_t *restrict num,
+static RW_ALWAYS_INLINE void hsv_pass2(int n, const uint32_t *restrict recip, const int16_t *restrict num,
                       const uint8_t *restrict v, uint8_t *restrict h2, uint8_t *restrict s)
 {
     for (int i = 0; i < n; i++) {
@@ -272,7 +274,7 @@ static RW_ALWAYS_INLINE void ycc_rows(int n, const uint8_t *restrict Y, const ui
     }
 }
 
-static void hsv_rows(rw_convert *c, int full)
+static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full)
 {
     int w = c->w;
     for (int y = 0; y < c->h; y++) {
@@ -285,6 +287,21 @@ static void hsv_rows(rw_convert *c, int full)
         hsv_pass2(w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
     }
 }
+
+static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c)
+{
+    for (int y = 0; y < c->h; y++) {
+        size_t o = (size_t)y * c->w;
+        hsv_pass1(c->w, c->p2 + o, c->p1 + o, c->p0 + o, c->hue2 + o, c->sat + o, c->val + o,
+                  c->num);
+        hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+    }
+}
+
+/* The HSV rows compiled twice (rw_simd.h): AVX2's gathers vectorise pass
+ * 2's table lookups too; c->simd picks (the same bits: test_convert). */
+RW_SIMD_PAIR(hsv_rows, (rw_convert *c, int full), (c, full))
+RW_SIMD_PAIR(bgr_rows, (rw_convert *c), (c))
 
 int rw_convert_frame(rw_convert *c, const rw_frame *f)
 {
@@ -318,17 +335,12 @@ int rw_convert_frame(rw_convert *c, const rw_frame *f)
         resample(c, f->plane[0] + 2, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p2);
         for (size_t i = 0; i < n; i++)
             c->gray[i] = (uint8_t)((77 * c->p2[i] + 150 * c->p1[i] + 29 * c->p0[i] + 128) >> 8);
-        for (int y = 0; y < c->h; y++) {
-            size_t o = (size_t)y * c->w;
-            hsv_pass1(c->w, c->p2 + o, c->p1 + o, c->p0 + o, c->hue2 + o, c->sat + o, c->val + o,
-                      c->num);
-            hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
-        }
+        RW_SIMD_CALL(c->simd, bgr_rows, (c));
         return RW_OK;
     default:
         return RW_EINVAL;
     }
-    hsv_rows(c, full);
+    RW_SIMD_CALL(c->simd, hsv_rows, (c, full));
     return RW_OK;
 }
 

@@ -2,6 +2,7 @@
 #include "rw_fusion.h"
 
 #include "rw_error.h"
+#include "rw_simd.h"
 
 #include <math.h>
 #include <string.h>
@@ -30,6 +31,7 @@ void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames
     f->mean_y = rw_arena_array(a, n, sizeof *f->mean_y);
     f->n_valid = rw_arena_array(a, n, sizeof *f->n_valid);
     f->hitf = rw_arena_alloc(a, n);
+    f->simd = rw_hs_have_simd();
 }
 
 void rw_fusion_reset(rw_fusion *f, double half_angle_deg, double floor_px)
@@ -106,32 +108,44 @@ static void pack_bits(uint8_t *restrict plane, const uint8_t *restrict hitf, siz
     }
 }
 
+/* The window's decay of the five sums, every pixel: x -= x >> ds (arithmetic
+ * shift). A separate pass so it vectorises (it is most of the fusion's
+ * memory traffic); baseline and AVX2 builds, the same bits. */
+static RW_ALWAYS_INLINE void decay_body(size_t n, int32_t *restrict sx, int32_t *restrict sy,
+                                     int32_t *restrict mx, int32_t *restrict my,
+                                     int32_t *restrict nv, int ds)
+{
+    for (size_t i = 0; i < n; i++) {
+        sx[i] -= sx[i] >> ds;
+        sy[i] -= sy[i] >> ds;
+        mx[i] -= mx[i] >> ds;
+        my[i] -= my[i] >> ds;
+        nv[i] -= nv[i] >> ds;
+    }
+}
+
+RW_SIMD_PAIR(decay,
+             (size_t n, int32_t *restrict sx, int32_t *restrict sy, int32_t *restrict mx,
+              int32_t *restrict my, int32_t *restrict nv, int ds),
+             (n, sx, sy, mx, my, nv, ds))
+
 /* The frame's accumulation over n pixels: the per-pixel rules of
  * rw_fusion.h, with restrict buffers and the pixel's hit written to hitf
  * (0/1; the bit plane is packed from it afterwards) instead of or-ed into
  * the plane (a uint8 store that may alias every field made the compiler
- * reload them per pixel). ds (the window's decay) is a constant per
- * instance. The tests stay branches: a branch-free hit test measured slower
- * here (make bench: valid pixels come in runs, and the flow's direction is
- * spatially coherent). Returns the number of hits. */
-static RW_ALWAYS_INLINE long accumulate(size_t n, const rw_qf_t *restrict u,
-                                        const rw_qf_t *restrict v, const rw_q14_t *restrict ox,
-                                        const rw_q14_t *restrict oy,
-                                        const uint8_t *restrict valid, uint32_t *restrict hits,
-                                        int32_t *restrict sum_x, int32_t *restrict sum_y,
-                                        int32_t *restrict mean_x, int32_t *restrict mean_y,
-                                        int32_t *restrict n_valid, uint8_t *restrict hitf,
-                                        uint32_t c2_q16, int64_t floor2_q20, int ds)
+ * reload them per pixel); the decay is done before, by decay(). The tests
+ * stay branches: branch-free forms (vectorised on int64 lanes, or scalar)
+ * measured slower here (make bench: valid pixels come in runs, and the
+ * flow's direction is spatially coherent). Returns the number of hits. */
+static long accumulate(size_t n, const rw_qf_t *restrict u, const rw_qf_t *restrict v,
+                       const rw_q14_t *restrict ox, const rw_q14_t *restrict oy,
+                       const uint8_t *restrict valid, uint32_t *restrict hits,
+                       int32_t *restrict sum_x, int32_t *restrict sum_y, int32_t *restrict mean_x,
+                       int32_t *restrict mean_y, int32_t *restrict n_valid,
+                       uint8_t *restrict hitf, uint32_t c2_q16, int64_t floor2_q20)
 {
     long nh = 0;
     for (size_t i = 0; i < n; i++) {
-        if (ds) {
-            sum_x[i] -= sum_x[i] >> ds;
-            sum_y[i] -= sum_y[i] >> ds;
-            mean_x[i] -= mean_x[i] >> ds;
-            mean_y[i] -= mean_y[i] >> ds;
-            n_valid[i] -= n_valid[i] >> ds;
-        }
         if (!valid[i]) {
             hitf[i] = 0;
             continue;
@@ -170,14 +184,11 @@ void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q1
         }
         plane = f->bits + (size_t)f->plane * f->plane_bytes;
     }
-    long nh;
     if (f->decay_shift)
-        nh = accumulate(n, u, v, ox, oy, valid, f->hits, f->sum_x, f->sum_y, f->mean_x,
-                        f->mean_y, f->n_valid, f->hitf, f->c2_q16, f->floor2_q20,
-                        f->decay_shift);
-    else
-        nh = accumulate(n, u, v, ox, oy, valid, f->hits, f->sum_x, f->sum_y, f->mean_x,
-                        f->mean_y, f->n_valid, f->hitf, f->c2_q16, f->floor2_q20, 0);
+        RW_SIMD_CALL(f->simd, decay,
+                     (n, f->sum_x, f->sum_y, f->mean_x, f->mean_y, f->n_valid, f->decay_shift));
+    long nh = accumulate(n, u, v, ox, oy, valid, f->hits, f->sum_x, f->sum_y, f->mean_x,
+                         f->mean_y, f->n_valid, f->hitf, f->c2_q16, f->floor2_q20);
     if (plane)
         pack_bits(plane, f->hitf, n);
     f->last_hits = nh;

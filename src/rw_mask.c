@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "rw_fixed.h"
+#include "rw_simd.h"
 
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)
 {
@@ -15,6 +16,7 @@ void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)
     m->valid = rw_arena_alloc(a, n);
     m->foam = rw_arena_alloc(a, n);
     m->water = rw_arena_alloc(a, n);
+    m->simd = rw_hs_have_simd();
 }
 
 void rw_mask_reset(rw_mask *m)
@@ -92,8 +94,9 @@ mask_row(int n, const uint8_t *restrict hr, const uint8_t *restrict sr, const ui
     cnt[2] = rv;
 }
 
-static void mask_rows(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
-                      const rw_mask_params *p, int32_t gain, int wrap)
+static RW_ALWAYS_INLINE void mask_rows_body(rw_mask *m, const uint8_t *hue2, const uint8_t *sat,
+                                           const uint8_t *val, const rw_mask_params *p,
+                                           int32_t gain, int wrap)
 {
     const int w = m->w, h = m->h;
     long ns = 0, nf = 0, nv = 0;
@@ -115,10 +118,16 @@ static void mask_rows(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const
     m->n_valid = nv;
 }
 
+/* baseline and AVX2 builds (rw_simd.h); m->simd picks, the same bits */
+RW_SIMD_PAIR(mask_rows,
+             (rw_mask * m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
+              const rw_mask_params *p, int32_t gain, int wrap),
+             (m, hue2, sat, val, p, gain, wrap))
+
 void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
                     const rw_mask_params *p)
 {
     int32_t gain = m->started ? p->gain_q8 : 256;
-    mask_rows(m, hue2, sat, val, p, gain, p->hue2_min > p->hue2_max);
+    RW_SIMD_CALL(m->simd, mask_rows, (m, hue2, sat, val, p, gain, p->hue2_min > p->hue2_max));
     m->started = 1;
 }

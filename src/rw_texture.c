@@ -3,6 +3,8 @@
 
 #include <string.h>
 
+#include "rw_simd.h"
+
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
 {
     memset(t, 0, sizeof *t);
@@ -11,6 +13,7 @@ void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
     t->hsum = rw_arena_array(a, (size_t)w * h, sizeof *t->hsum);
     t->col = rw_arena_array(a, (size_t)w, sizeof *t->col);
     t->out = rw_arena_alloc(a, (size_t)w * h);
+    t->simd = rw_hs_have_simd();
 }
 
 void rw_texture_reset(rw_texture *t, int r, double contrast, double tau_frames)
@@ -74,8 +77,8 @@ static void col_update(int w, int32_t *restrict col, const uint16_t *restrict ad
         col[x] += (int32_t)add[x] - (int32_t)sub[x];
 }
 
-uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
-                           int32_t *col, uint8_t *out)
+static RW_ALWAYS_INLINE void kernel_body(const uint8_t *g, int w, int h, int r, int32_t k_q16,
+                                        uint16_t *hsum, int32_t *col, uint8_t *out, uint64_t *res)
 {
     const int n = 2 * r + 1, area = n * n;
     const int32_t kmax = (16 * 65536 + area / 2) / area + 1; /* once per frame */
@@ -98,7 +101,27 @@ uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16,
         col_update(w, col, hsum + (size_t)clampi(y + r + 1, 0, h - 1) * w,
                    hsum + (size_t)clampi(y - r, 0, h - 1) * w);
     }
-    return abs_sum / (uint64_t)area;
+    *res = abs_sum / (uint64_t)area;
+}
+
+/* baseline and AVX2 builds (rw_simd.h), the same bits (test_texture) */
+RW_SIMD_PAIR(kernel,
+             (const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum, int32_t *col,
+              uint8_t *out, uint64_t *res),
+             (g, w, h, r, k_q16, hsum, col, out, res))
+
+uint64_t rw_texture_kernel_simd(const uint8_t *g, int w, int h, int r, int32_t k_q16,
+                                uint16_t *hsum, int32_t *col, uint8_t *out, int simd)
+{
+    uint64_t res;
+    RW_SIMD_CALL(simd, kernel, (g, w, h, r, k_q16, hsum, col, out, &res));
+    return res;
+}
+
+uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
+                           int32_t *col, uint8_t *out)
+{
+    return rw_texture_kernel_simd(g, w, h, r, k_q16, hsum, col, out, rw_hs_have_simd());
 }
 
 void rw_texture_frame(rw_texture *t, const uint8_t *g)
@@ -110,7 +133,7 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g)
         gain = gain < 0.25 ? 0.25 : gain > 16 ? 16 : gain;
     }
     int32_t k = (int32_t)(gain * 65536.0 / (n * n) + 0.5);
-    uint64_t s = rw_texture_kernel(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out);
+    uint64_t s = rw_texture_kernel_simd(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out, t->simd);
     double m = (double)s / ((double)t->w * t->h);
     if (t->contrast > 0 && t->mean_abs <= 0) {
         /* the first frame: scale it by its own contrast, start the average */
@@ -118,7 +141,7 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g)
         gain = t->contrast / t->mean_abs;
         gain = gain < 0.25 ? 0.25 : gain > 16 ? 16 : gain;
         k = (int32_t)(gain * 65536.0 / (n * n) + 0.5);
-        rw_texture_kernel(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out);
+        rw_texture_kernel_simd(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out, t->simd);
     } else if (t->contrast > 0) {
         t->mean_abs += (m - t->mean_abs) / t->tau_frames;
         if (t->mean_abs < 0.05)

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "rw_activity.h"
+#include "rw_motion.h"
 #include "rw_arena.h"
 
 #ifndef M_PI
@@ -107,10 +108,82 @@ static void test_finds_water_on_a_moving_camera(void **state)
     free(mem);
 }
 
+/* The running means bit for bit against their int64 definition, in the
+ * baseline and the AVX2 builds: random frames (grey 0 and 255 among them),
+ * a camera offset that leaves part of the anchor unseen, a short and a long
+ * memory. */
+static void test_means_exact(void **state)
+{
+    (void)state;
+    enum { w = 45, h = 17, n = w * h };
+    const double taus[] = {1.0, 37.0};
+    for (int build = 0; build < 2; build++)
+        for (int ti = 0; ti < 2; ti++) {
+            rw_activity a;
+            rw_arena ar;
+            rw_arena_measure(&ar);
+            rw_activity_layout(&a, &ar, w, h);
+            void *mem = malloc(ar.used);
+            rw_arena_init(&ar, mem, ar.used);
+            rw_activity_layout(&a, &ar, w, h);
+            a.simd = build ? a.simd : 0;
+            rw_activity_reset(&a, taus[ti]);
+            static uint16_t m1[n];
+            static uint32_t m2[n];
+            static uint8_t seen[n], g[n];
+            memset(m1, 0, sizeof m1);
+            memset(m2, 0, sizeof m2);
+            memset(seen, 0, sizeof seen);
+            uint32_t seed = 5;
+            for (int k = 0; k < 12; k++) {
+                for (int i = 0; i < n; i++) {
+                    seed = seed * 1103515245u + 12345u;
+                    g[i] = (uint8_t)(i % 13 == 0 ? 255 : i % 17 == 0 ? 0 : seed >> 24);
+                }
+                double cx = k < 6 ? 2.5 : -1.25, cy = k < 6 ? 0.0 : 3.0;
+                rw_activity_update(&a, g, cx, cy);
+                /* the reference: the same shift, the frame's mean, the int64 rules */
+                static uint16_t in[n], al[n];
+                for (int i = 0; i < n; i++)
+                    in[i] = (uint16_t)(g[i] << 8);
+                rw_motion_shift(in, w, h, cx, cy, al);
+                int x0 = (int)(cx < 0 ? -cx + 1 : 0), x1 = (int)(cx > 0 ? w - cx - 1 : w);
+                int y0 = (int)(cy < 0 ? -cy + 1 : 0), y1 = (int)(cy > 0 ? h - cy - 1 : h);
+                int64_t sum = 0, cnt = 0;
+                for (int y = y0; y < y1; y++)
+                    for (int x = x0; x < x1; x++, cnt++)
+                        sum += al[y * w + x];
+                int64_t off = (128 << 8) - sum / cnt;
+                for (int y = y0; y < y1; y++)
+                    for (int x = x0; x < x1; x++) {
+                        int i = y * w + x;
+                        int64_t v = al[i] + off;
+                        v = v < 0 ? 0 : v > 65535 ? 65535 : v;
+                        int64_t v2 = (v * v + (1 << 7)) >> 8;
+                        if (!seen[i]) {
+                            m1[i] = (uint16_t)v;
+                            m2[i] = (uint32_t)v2;
+                            seen[i] = 1;
+                            continue;
+                        }
+                        int64_t q1 = m1[i] + (((v - m1[i]) * a.gain_q16 + (1 << 15)) >> 16);
+                        int64_t q2 = m2[i] + (((v2 - m2[i]) * a.gain_q16 + (1 << 15)) >> 16);
+                        m1[i] = (uint16_t)(q1 < 0 ? 0 : q1 > 65535 ? 65535 : q1);
+                        m2[i] = (uint32_t)(q2 < 0 ? 0 : q2);
+                    }
+                assert_memory_equal(a.m1, m1, sizeof m1);
+                assert_memory_equal(a.m2, m2, sizeof m2);
+                assert_memory_equal(a.seen, seen, sizeof seen);
+            }
+            free(mem);
+        }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_log2_bins),
+        cmocka_unit_test(test_means_exact),
         cmocka_unit_test(test_otsu_splits_two_modes),
         cmocka_unit_test(test_finds_water_on_a_moving_camera),
     };

@@ -158,6 +158,49 @@ static void test_bgr_hsv_matches_reference(void **state)
     free(bgr);
 }
 
+/* The baseline and the AVX2 builds of the HSV rows give the same bits on a
+ * random YUV 4:2:0 frame and a BGR one (odd widths: a vector tail). */
+static void test_builds_agree(void **state)
+{
+    (void)state;
+    int W = 77, H = 31;
+    uint8_t *yuv = malloc((size_t)W * H * 2), *bgr = malloc((size_t)W * H * 3);
+    uint32_t seed = 4242;
+    for (int i = 0; i < W * H * 2; i++) {
+        seed = seed * 1103515245u + 12345u;
+        yuv[i] = (uint8_t)(seed >> 24);
+    }
+    for (int i = 0; i < W * H * 3; i++) {
+        seed = seed * 1103515245u + 12345u;
+        bgr[i] = (uint8_t)(seed >> 24);
+    }
+    int cw = (W + 1) / 2;
+    rw_frame fy = {RW_PIX_YUV420, W, H, {yuv, yuv + W * H, yuv + W * H + cw * ((H + 1) / 2)},
+                   {W, cw, cw}, 0};
+    rw_frame fb = {RW_PIX_BGR24, W, H, {bgr, NULL, NULL}, {3 * W, 0, 0}, 0};
+    const rw_frame *fr[2] = {&fy, &fb};
+    for (int k = 0; k < 2; k++)
+        for (int full = 0; full < 2; full++) {
+            rw_frame f = *fr[k];
+            f.full_range = full;
+            box a, b;
+            make(&a, W, H, W, H);
+            make(&b, W, H, W, H);
+            a.c.simd = 0;
+            assert_int_equal(rw_convert_frame(&a.c, &f), RW_OK);
+            assert_int_equal(rw_convert_frame(&b.c, &f), RW_OK);
+            size_t n = (size_t)W * H;
+            assert_memory_equal(a.c.hue2, b.c.hue2, n);
+            assert_memory_equal(a.c.sat, b.c.sat, n);
+            assert_memory_equal(a.c.val, b.c.val, n);
+            assert_memory_equal(a.c.gray, b.c.gray, n);
+            free(a.mem);
+            free(b.mem);
+        }
+    free(yuv);
+    free(bgr);
+}
+
 /* Studio-range BT.601 colours of known RGB come back within 2 levels. */
 static void test_yuv420_colours(void **state)
 {
@@ -271,6 +314,7 @@ static void test_hsv_every_rgb(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_builds_agree),
         cmocka_unit_test(test_hsv_every_rgb),
         cmocka_unit_test(test_work_size),
         cmocka_unit_test(test_area_gray_matches_reference),

@@ -1,6 +1,7 @@
 /* test_mask.c - the HSV water/foam masks and the persistent sea score
  * against a plain per-pixel reference written from the rules in rw_mask.h
- * (the vectorised row kernel must give the same bits), for a hue range that
+ * (the vectorised row kernel, baseline and AVX2 builds, must give the same
+ * bits), for a hue range that
  * wraps and one that does not, the first frame (no memory) and later ones,
  * sizes that are not a multiple of the vector width; and what the score is
  * for: passing foam does not flip persistent sea. */
@@ -78,12 +79,13 @@ static void test_matches_reference(void **state)
     rw_mask_params_from(&ps[0], 150, 250, 0.04, 0.15, 0.25, 0.7, 2, 15); /* blue-green */
     rw_mask_params_from(&ps[1], 330, 40, 0.3, 0.2, 0.1, 0.9, 0.5, 30);   /* wraps through 0 */
     rw_mask_params_from(&ps[2], 0, 358, 0, 0, 1, 0, 0, 15);              /* everything, no memory */
-    for (int si = 0; si < 5; si++)
+    for (int si = 0; si < 10; si++)
         for (int pi = 0; pi < 3; pi++) {
-            int w = sizes[si][0], h = sizes[si][1];
+            int w = sizes[si % 5][0], h = sizes[si % 5][1];
             size_t n = (size_t)w * h;
             mask_box b;
             make(&b, w, h);
+            b.m.simd = si < 5 ? 0 : b.m.simd; /* the baseline build, then the CPU's */
             uint8_t *h2 = malloc(n), *s = malloc(n), *v = malloc(n);
             uint16_t *score = calloc(n, 2);
             uint8_t *sea = malloc(n), *water = malloc(n), *foam = malloc(n), *valid = malloc(n);

@@ -86,7 +86,7 @@ static void test_matches_reference(void **state)
 
 /* The kernel bit for bit against its plain integer definition (clamped
  * taps, int64 products, 64-bit sums): the vectorised rows and the int32
- * arithmetic change nothing, for every radius, gains up to the largest (16),
+ * arithmetic change nothing (the baseline and the AVX2 builds), for every radius, gains up to the largest (16),
  * negative factors, and frames narrower than the box. */
 static void test_exact_integers(void **state)
 {
@@ -106,7 +106,14 @@ static void test_exact_integers(void **state)
             int n = 2 * r + 1, area = n * n;
             const int32_t ks[] = {(16 * 65536 + area / 2) / area + 1, 65536 / area, 1, 0, -700};
             for (int kk = 0; kk < 5; kk++) {
+                uint64_t s0 = rw_texture_kernel_simd(g, w, h, r, ks[kk], b.t.hsum, b.t.col,
+                                                     b.t.out, 0); /* baseline build */
+                uint8_t *base_out = malloc((size_t)w * h);
+                memcpy(base_out, b.t.out, (size_t)w * h);
                 uint64_t s = rw_texture_kernel(g, w, h, r, ks[kk], b.t.hsum, b.t.col, b.t.out);
+                assert_memory_equal(b.t.out, base_out, (size_t)w * h);
+                assert_int_equal(s, s0);
+                free(base_out);
                 uint64_t abs_sum = 0;
                 for (int y = 0; y < h; y++)
                     for (int x = 0; x < w; x++) {

@@ -1,0 +1,41 @@
+/* rw_simd.h - one C kernel compiled twice: for the baseline (SSE2 on
+ * x86-64, NEON on AArch64: what the compiler vectorises at -O3 for any CPU
+ * of the architecture) and, on x86-64 with GCC or clang, for AVX2, picked
+ * at run time by a flag the module keeps (set from rw_hs_have_simd(), which
+ * asks the CPU; tests set it to 0 to check the baseline gives the same
+ * bits). Define RW_NO_SIMD to build the baseline only.
+ *
+ *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
+ *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and
+ *   RW_SIMD_CALL(simd, k, (names)) calls the AVX2 build when simd is set and
+ *   the CPU has AVX2, the baseline otherwise. */
+#ifndef RW_SIMD_H
+#define RW_SIMD_H
+
+#include "rw_fixed.h"
+#include "rw_hs.h" /* rw_hs_have_simd */
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
+#define RW_SIMD_X86 1
+#define RW_AVX2_FN __attribute__((target("avx2")))
+#define RW_SIMD_PAIR(name, params, args)                                                          \
+    static void name##_c params { name##_body args; }                                              \
+    RW_AVX2_FN static void name##_avx2 params { name##_body args; }
+#define RW_SIMD_CALL(simd, name, args)                                                            \
+    do {                                                                                           \
+        if ((simd) && rw_hs_have_simd())                                                           \
+            name##_avx2 args;                                                                      \
+        else                                                                                       \
+            name##_c args;                                                                         \
+    } while (0)
+#else
+#define RW_SIMD_X86 0
+#define RW_SIMD_PAIR(name, params, args) static void name##_c params { name##_body args; }
+#define RW_SIMD_CALL(simd, name, args)                                                            \
+    do {                                                                                           \
+        (void)(simd);                                                                              \
+        name##_c args;                                                                             \
+    } while (0)
+#endif
+
+#endif
