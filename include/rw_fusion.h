@@ -45,9 +45,6 @@ typedef struct {
     uint32_t c2_q16;
     int64_t floor2_q20;
     long last_hits;
-    uint8_t *hitf;    /* w*h: this frame's hits, 0/1 (scratch of rw_fusion_add) */
-    int simd;         /* 1: the AVX2 build of the decay (set by the layout when the CPU
-                         has it; 0 = the baseline build, same bits) */
 } rw_fusion;
 
 void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames);

@@ -2,7 +2,6 @@
 #include "rw_fusion.h"
 
 #include "rw_error.h"
-#include "rw_simd.h"
 
 #include <math.h>
 #include <string.h>
@@ -30,8 +29,6 @@ void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames
     f->mean_x = rw_arena_array(a, n, sizeof *f->mean_x);
     f->mean_y = rw_arena_array(a, n, sizeof *f->mean_y);
     f->n_valid = rw_arena_array(a, n, sizeof *f->n_valid);
-    f->hitf = rw_arena_alloc(a, n);
-    f->simd = rw_hs_have_simd();
 }
 
 void rw_fusion_reset(rw_fusion *f, double half_angle_deg, double floor_px)
@@ -78,95 +75,6 @@ static inline int32_t sat_add32(int32_t a, int32_t b)
     return rw_sat32(s);
 }
 
-/* hits -= the bits of an old plane (bit i & 7 of byte i >> 3 is pixel i). */
-static void forget(uint32_t *restrict hits, const uint8_t *restrict op, size_t n)
-{
-    size_t full = n / 8;
-    for (size_t j = 0; j < full; j++) {
-        uint32_t byte = op[j];
-        for (int k = 0; k < 8; k++)
-            hits[8 * j + (size_t)k] -= (byte >> k) & 1u;
-    }
-    for (size_t i = 8 * full; i < n; i++)
-        hits[i] -= (op[i >> 3] >> (i & 7)) & 1u;
-}
-
-/* The plane of this frame from the 0/1 hit flags (bits past n are 0). */
-static void pack_bits(uint8_t *restrict plane, const uint8_t *restrict hitf, size_t n)
-{
-    size_t full = n / 8;
-    for (size_t j = 0; j < full; j++) {
-        const uint8_t *q = hitf + 8 * j;
-        plane[j] = (uint8_t)(q[0] | q[1] << 1 | q[2] << 2 | q[3] << 3 | q[4] << 4 | q[5] << 5 |
-                             q[6] << 6 | q[7] << 7);
-    }
-    if (full * 8 < n) {
-        uint8_t last = 0;
-        for (size_t i = 8 * full; i < n; i++)
-            last |= (uint8_t)(hitf[i] << (i & 7));
-        plane[full] = last;
-    }
-}
-
-/* The window's decay of the five sums, every pixel: x -= x >> ds (arithmetic
- * shift). A separate pass so it vectorises (it is most of the fusion's
- * memory traffic); baseline and AVX2 builds, the same bits. */
-static RW_ALWAYS_INLINE void decay_body(size_t n, int32_t *restrict sx, int32_t *restrict sy,
-                                     int32_t *restrict mx, int32_t *restrict my,
-                                     int32_t *restrict nv, int ds)
-{
-    for (size_t i = 0; i < n; i++) {
-        sx[i] -= sx[i] >> ds;
-        sy[i] -= sy[i] >> ds;
-        mx[i] -= mx[i] >> ds;
-        my[i] -= my[i] >> ds;
-        nv[i] -= nv[i] >> ds;
-    }
-}
-
-RW_SIMD_PAIR(decay,
-             (size_t n, int32_t *restrict sx, int32_t *restrict sy, int32_t *restrict mx,
-              int32_t *restrict my, int32_t *restrict nv, int ds),
-             (n, sx, sy, mx, my, nv, ds))
-
-/* The frame's accumulation over n pixels: the per-pixel rules of
- * rw_fusion.h, with restrict buffers and the pixel's hit written to hitf
- * (0/1; the bit plane is packed from it afterwards) instead of or-ed into
- * the plane (a uint8 store that may alias every field made the compiler
- * reload them per pixel); the decay is done before, by decay(). The tests
- * stay branches: branch-free forms (vectorised on int64 lanes, or scalar)
- * measured slower here (make bench: valid pixels come in runs, and the
- * flow's direction is spatially coherent). Returns the number of hits. */
-static long accumulate(size_t n, const rw_qf_t *restrict u, const rw_qf_t *restrict v,
-                       const rw_q14_t *restrict ox, const rw_q14_t *restrict oy,
-                       const uint8_t *restrict valid, uint32_t *restrict hits,
-                       int32_t *restrict sum_x, int32_t *restrict sum_y, int32_t *restrict mean_x,
-                       int32_t *restrict mean_y, int32_t *restrict n_valid,
-                       uint8_t *restrict hitf, uint32_t c2_q16, int64_t floor2_q20)
-{
-    long nh = 0;
-    for (size_t i = 0; i < n; i++) {
-        if (!valid[i]) {
-            hitf[i] = 0;
-            continue;
-        }
-        int32_t fx = u[i], fy = v[i];
-        int32_t qx = fx >> 2, qy = fy >> 2;
-        mean_x[i] = sat_add32(mean_x[i], qx);
-        mean_y[i] = sat_add32(mean_y[i], qy);
-        n_valid[i] = sat_add32(n_valid[i], 256);
-        int hit = rw_fusion_hit(fx, fy, ox[i], oy[i], c2_q16, floor2_q20);
-        hitf[i] = (uint8_t)hit;
-        if (!hit)
-            continue;
-        hits[i]++;
-        sum_x[i] = sat_add32(sum_x[i], qx);
-        sum_y[i] = sat_add32(sum_y[i], qy);
-        nh++;
-    }
-    return nh;
-}
-
 void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
                    const rw_q14_t *oy, const uint8_t *valid)
 {
@@ -180,17 +88,38 @@ void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q1
             int old = f->plane - f->window;
             if (old < 0)
                 old += f->cap;
-            forget(f->hits, f->bits + (size_t)old * f->plane_bytes, n);
+            const uint8_t *op = f->bits + (size_t)old * f->plane_bytes;
+            for (size_t i = 0; i < n; i++)
+                if (op[i >> 3] & (1u << (i & 7)))
+                    f->hits[i]--;
         }
         plane = f->bits + (size_t)f->plane * f->plane_bytes;
+        memset(plane, 0, f->plane_bytes);
     }
-    if (f->decay_shift)
-        RW_SIMD_CALL(f->simd, decay,
-                     (n, f->sum_x, f->sum_y, f->mean_x, f->mean_y, f->n_valid, f->decay_shift));
-    long nh = accumulate(n, u, v, ox, oy, valid, f->hits, f->sum_x, f->sum_y, f->mean_x,
-                         f->mean_y, f->n_valid, f->hitf, f->c2_q16, f->floor2_q20);
-    if (plane)
-        pack_bits(plane, f->hitf, n);
+    long nh = 0;
+    int ds = f->decay_shift;
+    for (size_t i = 0; i < n; i++) {
+        if (ds) {
+            f->sum_x[i] -= f->sum_x[i] >> ds;
+            f->sum_y[i] -= f->sum_y[i] >> ds;
+            f->mean_x[i] -= f->mean_x[i] >> ds;
+            f->mean_y[i] -= f->mean_y[i] >> ds;
+            f->n_valid[i] -= f->n_valid[i] >> ds;
+        }
+        if (!valid[i])
+            continue;
+        f->mean_x[i] = sat_add32(f->mean_x[i], u[i] >> 2);
+        f->mean_y[i] = sat_add32(f->mean_y[i], v[i] >> 2);
+        f->n_valid[i] = sat_add32(f->n_valid[i], 256); /* Q8 count, so it can decay */
+        if (!rw_fusion_hit(u[i], v[i], ox[i], oy[i], f->c2_q16, f->floor2_q20))
+            continue;
+        f->hits[i]++;
+        nh++;
+        if (plane)
+            plane[i >> 3] |= (uint8_t)(1u << (i & 7));
+        f->sum_x[i] = sat_add32(f->sum_x[i], u[i] >> 2);
+        f->sum_y[i] = sat_add32(f->sum_y[i], v[i] >> 2);
+    }
     f->last_hits = nh;
     f->total++;
     if (f->window > 0) {

@@ -82,8 +82,8 @@ static void fmake(fbox *b, int w, int h, int window)
     rw_fusion_reset(&b->f, 60, 0.01);
 }
 
-/* rw_fusion_add bit for bit against the per-pixel rules it implements
- * (written here as they were before the loop was made branch-free): the
+/* rw_fusion_add bit for bit against the per-pixel rules of rw_fusion.h,
+ * written out plainly here (a guard for any rewrite of the loop): the
  * hit test of rw_fusion_hit on valid pixels only, the decayed sums, the
  * counts, the bit planes; window and clip mode, a pixel count that is not a
  * multiple of 8, flows at the Q10 limits and sums driven into saturation. */
@@ -150,12 +150,11 @@ static void test_add_exact(void **state)
     const int windows[] = {0, 5};
     uint32_t seed = 99;
 #define RND() (seed = seed * 1103515245u + 12345u, (int32_t)(seed >> 8))
-    for (int wi = 0; wi < 4; wi++) {
+    for (int wi = 0; wi < 2; wi++) {
         fbox b;
-        fmake(&b, w, h, windows[wi % 2]);
-        b.f.simd = wi < 2 ? 0 : b.f.simd; /* the baseline build, then the CPU's */
+        fmake(&b, w, h, windows[wi]);
         ref_state r = {calloc(n, 4), calloc(n, 4), calloc(n, 4), calloc(n, 4),
-                       calloc(n, 4), calloc(n, 4), calloc((size_t)(windows[wi % 2] + 1) * ((n + 7) / 8), 1), 0, 0};
+                       calloc(n, 4), calloc(n, 4), calloc((size_t)(windows[wi] + 1) * ((n + 7) / 8), 1), 0, 0};
         rw_qf_t u[n], v[n];
         rw_q14_t ox[n], oy[n];
         uint8_t valid[n];
@@ -169,7 +168,7 @@ static void test_add_exact(void **state)
                 oy[i] = (rw_q14_t)lround(16384 * sin(a));
                 valid[i] = (uint8_t)(RND() % 5 != 0);
             }
-            if (fr >= 30 && windows[wi % 2] == 0) /* saturate: start the sums near the limit */
+            if (fr >= 30 && windows[wi] == 0) /* saturate: start the sums near the limit */
                 for (int i = 0; i < n; i += 3) {
                     b.f.sum_x[i] = b.f.mean_x[i] = r.sx[i] = r.mx[i] = INT32_MAX - 1000;
                     b.f.n_valid[i] = r.nv[i] = INT32_MAX - 100;
@@ -182,8 +181,8 @@ static void test_add_exact(void **state)
             assert_memory_equal(b.f.mean_x, r.mx, n * 4);
             assert_memory_equal(b.f.mean_y, r.my, n * 4);
             assert_memory_equal(b.f.n_valid, r.nv, n * 4);
-            if (windows[wi % 2])
-                assert_memory_equal(b.f.bits, r.bits, (size_t)windows[wi % 2] * ((n + 7) / 8));
+            if (windows[wi])
+                assert_memory_equal(b.f.bits, r.bits, (size_t)windows[wi] * ((n + 7) / 8));
         }
         free(r.hits);
         free(r.sx);
