@@ -189,45 +189,19 @@ static inline void ycc_to_rgb(int Y, int cb, int cr, int full, int *r, int *g, i
     *b = rw_satu8_int(*b);
 }
 
-/* RGB -> HSV with the reciprocal table: hue in degrees/2 (0..179).
- * Branch-free (the sector of the hue is a select, not a jump: on real video
- * which channel is largest changes from pixel to pixel and a branch there
- * is mispredicted about half the time). With d = 0 the table gives 0, the
- * sector is red's and the numerator 0, so the hue is 0 without a test.
- * Hue: 30 * num / d in Q16, rounded half up (arithmetic shift, as every
- * compiler ripwatch supports implements it for negative values); the same
- * bits as the branching form it replaced (test_convert checks every RGB). */
-static RW_ALWAYS_INLINE void rgb_to_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2,
-                                        uint8_t *s, uint8_t *v)
-{
-    int mx = r > g ? r : g;
-    mx = mx > b ? mx : b;
-    int mn = r < g ? r : g;
-    mn = mn < b ? mn : b;
-    int d = mx - mn;
-    *v = (uint8_t)mx;
-    *s = (uint8_t)((255u * (uint32_t)d * recip[mx] + 32768u) >> 16);
-    int is_r = mx == r, is_g = (mx == g) & !is_r;
-    int32_t num = is_r ? g - b : (is_g ? b - r : r - g);
-    int32_t sector = is_r ? 0 : (is_g ? 60 : 120);
-    int32_t h = sector + ((30 * num * (int32_t)recip[d] + 32768) >> 16);
-    h += h < 0 ? 180 : 0;
-    h -= h >= 180 ? 180 : 0;
-    *h2 = (uint8_t)h;
-}
 
-void rw_rgb_to_hsv(const uint32_t recip[256], int r, int g, int b, uint8_t *h2, uint8_t *s,
-                   uint8_t *v)
-{
-    rgb_to_hsv(recip, r, g, b, h2, s, v);
-}
-
-/* The HSV of one row in two passes, the same bits as rgb_to_hsv per pixel.
- * Pass 1 (vectorised: selects and saturating arithmetic only, restrict
- * buffers): v = max, d = max - min, the hue's sector (0, 60, 120 in half
- * degrees, kept in h2) and numerator (num). Pass 2 (scalar: two lookups in
- * the reciprocal table, which plain SSE2/NEON cannot gather): s and the hue,
- * in place. */
+/* RGB -> HSV with the reciprocal table (hue in degrees/2, 0..179), one row
+ * in two passes. Pass 1 (vectorised: selects only, restrict buffers): v =
+ * max, d = max - min (kept in s), the hue's sector (0, 60, 120 half degrees,
+ * kept in h2) and numerator (num); the sector is a select, not a jump: on
+ * real video which channel is largest changes from pixel to pixel, and a
+ * branch there was mispredicted about half the time. Pass 2 (two lookups in
+ * the reciprocal table: gathers in the AVX2 build, scalar in the baseline):
+ * s = 255 d / max and the hue = sector + 30 num / d, each in Q16 rounded half
+ * up (arithmetic shift, as every compiler ripwatch supports implements it for
+ * negative values), in place. With d = 0 the table gives 0, the sector is
+ * red's and the numerator 0, so the hue is 0 without a test. The same bits as
+ * the per-pixel branching form it replaced (test_convert: every RGB). */
 static RW_ALWAYS_INLINE void hsv_pass1(int n, const uint8_t *restrict r, const uint8_t *restrict g,
                                        const uint8_t *restrict b, uint8_t *restrict h2,
                                        uint8_t *restrict dd, uint8_t *restrict v,
@@ -258,6 +232,16 @@ static RW_ALWAYS_INLINE void hsv_pass2(int n, const uint32_t *restrict recip, co
         h -= h >= 180 ? 180 : 0;
         h2[i] = (uint8_t)h;
     }
+}
+
+/* One pixel through the same two passes (for tests: every RGB triple). */
+void rw_rgb_to_hsv(const uint32_t recip[256], int r, int g, int b, uint8_t *h2, uint8_t *s,
+                   uint8_t *v)
+{
+    uint8_t R = (uint8_t)r, G = (uint8_t)g, B = (uint8_t)b;
+    int16_t num;
+    hsv_pass1(1, &R, &G, &B, h2, s, v, &num);
+    hsv_pass2(1, recip, &num, v, h2, s);
 }
 
 /* YCbCr rows to RGB rows (vectorised; full is a constant per instance). */
