@@ -81,6 +81,15 @@ static void bilinear_run(int n, const uint16_t *restrict a, const uint16_t *rest
     }
 }
 
+/* One output pixel whose taps xs, xs + 1 may leave the row (replicated). */
+static inline uint16_t bilinear_edge(const uint16_t *a, const uint16_t *b, int w, int xs,
+                                     uint32_t gx0, uint32_t gx1, uint32_t gy0, uint32_t gy1)
+{
+    int x0 = clampi(xs, 0, w - 1), x1 = clampi(xs + 1, 0, w - 1);
+    uint32_t a0 = gx0 * a[x0] + gx1 * a[x1], a1 = gx0 * b[x0] + gx1 * b[x1];
+    return (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
+}
+
 /* rw_motion_shift for the output rows ya <= y < yb only. */
 static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out,
                        int ya, int yb)
@@ -119,18 +128,12 @@ static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, u
         const uint16_t *r0 = f1 + (size_t)clampi(y + iy, 0, h - 1) * w;
         const uint16_t *r1 = f1 + (size_t)clampi(y + iy + 1, 0, h - 1) * w;
         uint16_t *o = out + (size_t)y * w;
-        for (int x = 0; x < xa; x++) {
-            int x0 = clampi(x + ix, 0, w - 1), x1 = clampi(x + ix + 1, 0, w - 1);
-            uint32_t a0 = gx0 * r0[x0] + gx1 * r0[x1], a1 = gx0 * r1[x0] + gx1 * r1[x1];
-            o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
-        }
+        for (int x = 0; x < xa; x++)
+            o[x] = bilinear_edge(r0, r1, w, x + ix, gx0, gx1, gy0, gy1);
         if (xb > xa)
             bilinear_run(xb - xa, r0 + xa + ix, r1 + xa + ix, gx0, gx1, gy0, gy1, o + xa);
-        for (int x = xb; x < w; x++) {
-            int x0 = clampi(x + ix, 0, w - 1), x1 = clampi(x + ix + 1, 0, w - 1);
-            uint32_t a0 = gx0 * r0[x0] + gx1 * r0[x1], a1 = gx0 * r1[x0] + gx1 * r1[x1];
-            o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
-        }
+        for (int x = xb; x < w; x++)
+            o[x] = bilinear_edge(r0, r1, w, x + ix, gx0, gx1, gy0, gy1);
     }
 }
 
