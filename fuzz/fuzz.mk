@@ -36,7 +36,7 @@ FZ_NEED_srt    := platform/rw_srt platform/rw_file
 FZ_NEED_y4m    := platform/rw_y4m platform/rw_source platform/rw_v4l2
 FZ_NEED_lut    := platform/rw_lutsetup platform/rw_lutbuild platform/rw_georip platform/rw_file \
 	platform/rw_geo
-FZ_NEED_modbus :=
+FZ_NEED_modbus := platform/rw_mbserve
 FZ_NEED_pnm    := platform/rw_pnm platform/rw_file
 FZ_LIBS_lut    := -lGeographicLib
 FZ_LIBS_modbus := -lmodbus

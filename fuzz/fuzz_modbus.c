@@ -4,11 +4,10 @@
  * the write into the holding registers and the answer libmodbus sends
  * (modbus_reply / modbus_reply_exception), read back from the other end.
  *
- * What happens between modbus_receive and the answer is handle() (and for
- * TCP the protocol-id check of tcp_loop()) of platform/rw_modbus.c, static
- * functions of the server thread; the few lines of them that frame the PDU
- * (header length, CRC bytes, broadcast) and pick the answer are repeated
- * here and must be kept the same.
+ * What happens between modbus_receive and the answer is the server's own
+ * rw_mbserve_one (platform/rw_mbserve.c: framing, rules, write, answer),
+ * linked here; only the protocol-id check of tcp_loop() in rw_modbus.c
+ * (rw_regmap_tcp_frame_ok, one call) is repeated.
  *
  * Input: one flags byte, then the bytes on the line (several requests may
  * follow one another; at most 8 are served).
@@ -43,6 +42,7 @@
 #include <modbus/modbus.h>
 
 #include "fuzz_common.h"
+#include "rw_mbserve.h"
 #include "rw_regmap.h"
 
 #define SLAVE 1
@@ -115,43 +115,33 @@ static const uint8_t *answer_pdu(const server *s, const uint8_t *req, const uint
     return ans + 1;
 }
 
-/* One request as modbus_receive returned it: handle() of rw_modbus.c, then
- * the checks on what was sent. */
+/* The server's input image, just before it answers (rw_mbserve_ctx). */
+static void refresh(void *arg)
+{
+    server *s = arg;
+    rw_regmap_build(s->snap, &s->link, s->ir, s->ir_count);
+    memcpy(s->map->tab_input_registers, s->ir, sizeof *s->ir * (size_t)s->ir_count);
+}
+
+/* One request as modbus_receive returned it: the server's own
+ * rw_mbserve_one, then the checks on what it did and sent. */
 static void serve(server *s, const uint8_t *req, int len)
 {
-    int hl = modbus_get_header_length(s->ctx);
-    int crc = s->tcp ? 0 : 2;
-    int plen = len - hl - crc;
-    int slave = hl >= 1 ? req[hl - 1] : 0;
-    int broadcast = !s->tcp && slave == MODBUS_BROADCAST_ADDRESS;
-    FUZZ_CHECK(plen >= 1, "libmodbus delivered a request without a function code");
     uint16_t before[RW_HR_COUNT];
     memcpy(before, s->map->tab_registers, sizeof before);
-
-    rw_regmap_req r;
-    int ex = rw_regmap_check(req + hl, plen, s->max_alerts, s->gw, s->gh, &s->lim, &r);
+    rw_mbserve_ctx c = {s->max_alerts, s->gw, s->gh, &s->lim, refresh, s};
+    rw_mbserve_result res;
+    rw_mbserve_one(s->ctx, s->tcp, s->map, req, len, &c, &res);
+    int hl = res.pdu_off, ex = res.ex, broadcast = res.broadcast;
+    rw_regmap_req r = res.r;
+    FUZZ_CHECK(res.pdu_len >= 1, "libmodbus delivered a request without a function code");
     FUZZ_CHECK(ex == RW_MB_NO_REPLY || ex == RW_MB_EX_NONE || ex == RW_MB_EX_ILLEGAL_FUNCTION ||
                    ex == RW_MB_EX_ILLEGAL_ADDRESS || ex == RW_MB_EX_ILLEGAL_VALUE,
                "exception code %d", ex);
     FUZZ_CHECK((ex == RW_MB_NO_REPLY) == ((req[hl] & 0x80) != 0), "function 0x%02x: %d", req[hl], ex);
-    if (ex == RW_MB_NO_REPLY) {
-        /* handle() counts a bad frame and does not answer */
-    } else if (ex != RW_MB_EX_NONE) {
-        if (!broadcast)
-            modbus_reply_exception(s->ctx, req, (unsigned)ex);
-    } else {
-        if (r.write) {
-            FUZZ_CHECK(r.nb >= 1 && r.addr >= 0 && r.addr + r.nb <= RW_HR_COUNT,
-                       "write of %d registers at %d accepted", r.nb, r.addr);
-            for (int i = 0; i < r.nb; i++)
-                s->map->tab_registers[r.addr + i] = r.values[i];
-        }
-        if (!broadcast) {
-            rw_regmap_build(s->snap, &s->link, s->ir, s->ir_count);
-            memcpy(s->map->tab_input_registers, s->ir, sizeof *s->ir * (size_t)s->ir_count);
-            modbus_reply(s->ctx, req, len, s->map);
-        }
-    }
+    if (ex == RW_MB_EX_NONE && r.write)
+        FUZZ_CHECK(r.nb >= 1 && r.addr >= 0 && r.addr + r.nb <= RW_HR_COUNT,
+                   "write of %d registers at %d accepted", r.nb, r.addr);
 
     uint8_t ans[600];
     int n = take_answer(s, ans, sizeof ans);

@@ -1,6 +1,7 @@
 /* rw_modbus.c - the Modbus RTU / TCP server thread (see rw_modbus.h). */
 #define _DEFAULT_SOURCE /* cfmakeraw-era termios names, MSG_NOSIGNAL */
 #include "rw_modbus.h"
+#include "rw_mbserve.h"
 
 #include <errno.h>
 #include <poll.h>
@@ -142,39 +143,29 @@ static void refresh_image(rw_modbus *m)
     rw_regmap_build(m->buf[m->front], &link, m->map->tab_input_registers, m->ir_count);
 }
 
-/* One received request (req[0..len), as libmodbus framed it). */
+static void refresh_cb(void *arg)
+{
+    refresh_image(arg);
+}
+
+/* One received request (req[0..len), as libmodbus framed it): served by
+ * rw_mbserve_one (framing, rules, answer), then a write handed over to the
+ * frame loop and the request counted. */
 static void handle(rw_modbus *m, const uint8_t *req, int len)
 {
-    int hl = modbus_get_header_length(m->ctx);
-    int crc = m->tcp ? 0 : 2;
-    int plen = len - hl - crc;
-    int slave = hl >= 1 ? req[hl - 1] : 0;
-    int broadcast = !m->tcp && slave == MODBUS_BROADCAST_ADDRESS;
-    rw_regmap_req r;
-    int ex = rw_regmap_check(req + hl, plen, m->p.max_alerts, m->p.heat_w, m->p.heat_h,
-                             &m->p.limits, &r);
-    if (ex == RW_MB_NO_REPLY) { /* not a request: a bad frame, not answered */
+    rw_mbserve_ctx c = {m->p.max_alerts, m->p.heat_w, m->p.heat_h, &m->p.limits, refresh_cb, m};
+    rw_mbserve_result res;
+    rw_mbserve_one(m->ctx, m->tcp, m->map, req, len, &c, &res);
+    if (res.ex == RW_MB_NO_REPLY) {
         count_bad(m);
         return;
     }
-    if (ex != RW_MB_EX_NONE) {
-        if (!broadcast)
-            modbus_reply_exception(m->ctx, req, (unsigned)ex);
-    } else {
-        if (r.write) {
-            /* validated whole: apply, then hand over to the frame loop */
-            for (int i = 0; i < r.nb; i++)
-                m->map->tab_registers[r.addr + i] = r.values[i];
-            pthread_mutex_lock(&m->mu);
-            for (int i = 0; i < RW_HR_COUNT; i++)
-                m->pending.v[i] = m->map->tab_registers[i];
-            m->pending_gen++;
-            pthread_mutex_unlock(&m->mu);
-        }
-        if (!broadcast) {
-            refresh_image(m);
-            modbus_reply(m->ctx, req, len, m->map);
-        }
+    if (res.ex == RW_MB_EX_NONE && res.r.write) {
+        pthread_mutex_lock(&m->mu);
+        for (int i = 0; i < RW_HR_COUNT; i++)
+            m->pending.v[i] = m->map->tab_registers[i];
+        m->pending_gen++;
+        pthread_mutex_unlock(&m->mu);
     }
     pthread_mutex_lock(&m->mu);
     m->link.requests++;
