@@ -372,16 +372,26 @@ done
 check "live mode with Modbus, first 14 allocations failed one at a time: no crash, an error line that says memory" [ $bad -eq 0 ]
 
 # ---- 4. SIGKILL in the middle of writing the snapshots -------------------
-# fsync is slowed to 60 ms on the output directory (a slow SD card), so most
-# kills land while a file is being written; every time, every output file
-# present must be complete and parseable.
+# fsync is slowed to 60 ms on the output directory (a slow SD card). Every
+# other kill waits until a temporary is there (a file being written: the
+# 60 ms leave time to see it), so at least half land mid-write whatever the
+# machine's load; the others come at a random moment. Every time, every
+# output file present must be complete and parseable.
 killbad=0
 midwrite=0
 for i in $(seq 1 16); do
+    rm -f "$T"/k/*.tmp.* # the last kill's temporaries: only this run's count (and are polled for)
     (python3 "$T/feed.py" 100 10 "$CLIP" |
         timeout 60 bash -c 'export RW_FAULT="fsync:0:path=/k/:sleep=60" LD_PRELOAD="$1"; exec "$2" run --source - --out "$3" --set live.snapshot_s=0.2 2>/dev/null' \
             _ "$FI" "$RW" "$T/k") 2>/dev/null &
-    sleep 0.$((RANDOM % 6 + 3))$((RANDOM % 10))
+    if [ $((i % 2)) -eq 1 ]; then
+        for _ in $(seq 1 500); do # up to about 5 s
+            ls "$T/k" 2>/dev/null | grep -q '\.tmp\.' && break
+            sleep 0.01
+        done
+    else
+        sleep 0.$((RANDOM % 6 + 3))$((RANDOM % 10))
+    fi
     pid=$(pgrep -f -n "^$RW run --source - --out $T/k")
     [ -n "$pid" ] && kill -KILL "$pid"
     wait
@@ -393,7 +403,7 @@ for i in $(seq 1 16); do
 done
 echo "  SIGKILL: 16 kills, $midwrite of them in the middle of a write (a temporary left behind)"
 check "SIGKILL mid-write, 16 times: every output present complete and parseable" [ $killbad -eq 0 ]
-check "SIGKILL: most kills really landed mid-write ($midwrite of 16)" [ $midwrite -ge 6 ]
+check "SIGKILL: at least half the kills really landed mid-write ($midwrite of 16)" [ $midwrite -ge 8 ]
 python3 "$T/feed.py" 200 1 "$CLIP" | "$RW" run --source - --out "$T/k" --set live.snapshot_s=0.2 2>/dev/null
 check "after the kills, the next start removes the dead writers' temporaries; outputs complete" \
     outputs_ok "$T/k" 480 270 40
@@ -410,10 +420,13 @@ if command -v socat >/dev/null; then
     python3 "$T/feed.py" 40 1 "$T/c2/video.y4m" > /dev/null # warm the page cache
     python3 "$T/feed.py" 40 1 "$T/c2/video.y4m" |
         timeout 60 "$RW" replay - --config "$T/c2/pose.ini" --no-srt --quiet --out "$T/stall/out" \
-        --modbus "$T/ttyA" --hold 3 2>"$T/stall.rw.log" &
+        --modbus "$T/ttyA" --hold 6 2>"$T/stall.rw.log" &
     RUNP=$!
     for _ in $(seq 100); do grep -q "connected: ripwatch" "$T/stall.base.log" && break; sleep 0.1; done
     sleep 0.5
+    # (--hold 6: ripwatch keeps serving 6 s after the clip, so on a loaded
+    # machine, where the clip may end inside the stall, the base station still
+    # has time to read the alerts once the link is back)
     kill -STOP $SOCAT # the radio link freezes ...
     sleep 3
     kill -CONT $SOCAT # ... and comes back
@@ -425,7 +438,7 @@ if command -v socat >/dev/null; then
     kill $SOCAT 2>/dev/null
     python3 "$T/feed.py" 1000 1 "$T/c2/video.y4m" |
         "$RW" replay - --config "$T/c2/pose.ini" --no-srt --quiet --out "$T/stall/ref" 2>/dev/null
-    grep -E "lost|restored" "$T/stall.base.log" | sed 's/^/    /'
+    grep -E "lost|restored|stopped" "$T/stall.base.log" | sed 's/^/    /'
     check "serial link stalls 3 s: the base station reports the loss and the return" \
         bash -c "grep -q 'link lost' '$T/stall.base.log' && grep -q 'link restored' '$T/stall.base.log'"
     check "serial link stall: the base station holds the alert afterwards" \
