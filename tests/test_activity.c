@@ -55,6 +55,19 @@ static void test_otsu_splits_two_modes(void **state)
     assert_true(eta == 0);
 }
 
+/* The cue laid out for w x h in a block of its own (returned, to free). */
+static void *make(rw_activity *a, int w, int h)
+{
+    rw_arena ar;
+    rw_arena_measure(&ar);
+    rw_activity_layout(a, &ar, w, h);
+    void *mem = malloc(ar.used);
+    rw_arena_init(&ar, mem, ar.used);
+    rw_activity_layout(a, &ar, w, h);
+    assert_false(ar.failed);
+    return mem;
+}
+
 /* 160x90: land (rows >= 60) a still texture with +-1 grey noise; water
  * (rows < 60) a texture under a moving swell shading. The camera drifts
  * 0.37 px right and 0.11 px down per frame; the cue is told the offsets.
@@ -64,12 +77,7 @@ static void test_finds_water_on_a_moving_camera(void **state)
     (void)state;
     enum { w = 160, h = 90, frames = 45 };
     rw_activity a;
-    rw_arena ar;
-    rw_arena_measure(&ar);
-    rw_activity_layout(&a, &ar, w, h);
-    void *mem = malloc(ar.used);
-    rw_arena_init(&ar, mem, ar.used);
-    rw_activity_layout(&a, &ar, w, h);
+    void *mem = make(&a, w, h);
     rw_activity_reset(&a, 22.5);
     static uint8_t g[w * h];
     uint32_t seed = 1;
@@ -120,12 +128,7 @@ static void test_means_exact(void **state)
     for (int build = 0; build < 2; build++)
         for (int ti = 0; ti < 2; ti++) {
             rw_activity a;
-            rw_arena ar;
-            rw_arena_measure(&ar);
-            rw_activity_layout(&a, &ar, w, h);
-            void *mem = malloc(ar.used);
-            rw_arena_init(&ar, mem, ar.used);
-            rw_activity_layout(&a, &ar, w, h);
+            void *mem = make(&a, w, h);
             a.simd = build ? a.simd : 0;
             rw_activity_reset(&a, taus[ti]);
             static uint16_t m1[n];
