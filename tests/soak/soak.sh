@@ -117,7 +117,14 @@ peak = max(x['rss'] for x in after)
 # directory scan) open: compare the idle counts, bound the busy ones
 fd0, fd1 = min(x['fds'] for x in start), min(x['fds'] for x in end)
 fdset = sorted(set(x['fds'] for x in after))
-ms0, ms1, cpu0, cpu1 = med(start, 'ms'), med(end, 'ms'), med(start, 'cpu'), med(end, 'cpu')
+ms0, ms1 = med(start, 'ms'), med(end, 'ms')
+# CPU per frame: the least over a fifth of the run at the start and at the
+# end. A shared machine only ever adds time (other work, a slower phase of a
+# virtual CPU, as seen for seconds at a time), so the minimum is the loop's
+# own cost; a real growth (work that grows with the frames seen) raises it.
+cstart = [x['cpu'] for x in busy if 0.05 * N <= x['frames'] <= 0.25 * N] or [x['cpu'] for x in start]
+cend = [x['cpu'] for x in busy if x['frames'] >= 0.8 * N] or [x['cpu'] for x in end]
+cpu0, cpu1 = min(cstart), min(cend)
 # the window: only no-rip frames in it from EDGE + 1800 (+ 300 for the alert to clear) to N - EDGE
 mid = [x for x in s if EDGE + 1800 + 300 <= x['frames'] <= N - EDGE]
 mid_regions = [x for x in mid if x['reg'] > 0]
@@ -139,7 +146,7 @@ lines = [
     'soak %s h: %d frames of 64x36 at 30 frames/s of stream, %d s wall (%.0f frames/s)' % (HOURS, N, wall, N / max(wall, 1)),
     'resident memory (VmRSS): %d kB at the start (%d frames), %d kB at the end (%d frames), peak %d kB after the start' % (rss0, start[0]['frames'], rss1, end[-1]['frames'], peak),
     'open descriptors: %d at the start, %d at the end (values seen: %s)' % (fd0, fd1, fdset),
-    'processing per frame: %.4f ms wall / %.4f ms CPU at the start, %.4f ms wall / %.4f ms CPU at the end' % (ms0, cpu0, ms1, cpu1),
+    'processing per frame: %.4f ms wall (median) / %.4f ms CPU (least) at the start, %.4f ms wall / %.4f ms CPU at the end' % (ms0, cpu0, ms1, cpu1),
     'window: %d snapshots with only no-rip frames in the window, %d of them with a region; final: %d region(s), likelihood over %d frames' % (len(mid), len(mid_regions), len(final['regions']), final['likelihood_frames']),
     'modbus client: %s polls, %s answered, %s unanswered, longest gap %s s; active alerts early %s, in the middle %s (of %d readings), at the end %s' % (
         pout.get('polls'), pout.get('answered'), pout.get('unanswered'), pout.get('longest_gap_s'),
