@@ -7,13 +7,15 @@
  *
  *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
  *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and
- *   RW_SIMD_CALL(simd, k, (names)) calls the AVX2 build when simd is set and
- *   the CPU has AVX2, the baseline otherwise. */
+ *   RW_SIMD_CALL(simd, k, (names)) calls the AVX2 build when simd is set
+ *   (which only rw_hs_have_simd() may set: the CPU has AVX2), the baseline
+ *   otherwise.
+ * rw_hs.c and rw_flow*.c use RW_SIMD_X86 and RW_AVX2_FN for their
+ * hand-written AVX2 kernels. */
 #ifndef RW_SIMD_H
 #define RW_SIMD_H
 
 #include "rw_fixed.h"
-#include "rw_hs.h" /* rw_hs_have_simd */
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
 #define RW_SIMD_X86 1
@@ -23,7 +25,7 @@
     RW_AVX2_FN static void name##_avx2 params { name##_body args; }
 #define RW_SIMD_CALL(simd, name, args)                                                            \
     do {                                                                                           \
-        if ((simd) && rw_hs_have_simd())                                                           \
+        if (simd)                                                                                  \
             name##_avx2 args;                                                                      \
         else                                                                                       \
             name##_c args;                                                                         \

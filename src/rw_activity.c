@@ -5,6 +5,7 @@
 
 #include "rw_fixed.h"
 #include "rw_motion.h"
+#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)

@@ -5,6 +5,7 @@
 
 #include "rw_error.h"
 #include "rw_fixed.h"
+#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_work_size(int in_w, int in_h, int max_side, int *w, int *h)
@@ -258,6 +259,14 @@ static RW_ALWAYS_INLINE void ycc_rows(int n, const uint8_t *restrict Y, const ui
     }
 }
 
+/* The HSV of output row o (offset) from RGB rows r, g, b. */
+static RW_ALWAYS_INLINE void hsv_row(rw_convert *c, size_t o, const uint8_t *r, const uint8_t *g,
+                                     const uint8_t *b)
+{
+    hsv_pass1(c->w, r, g, b, c->hue2 + o, c->sat + o, c->val + o, c->num);
+    hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+}
+
 static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full)
 {
     int w = c->w;
@@ -267,8 +276,7 @@ static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full)
             ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 1, c->rr, c->gg, c->bb);
         else
             ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 0, c->rr, c->gg, c->bb);
-        hsv_pass1(w, c->rr, c->gg, c->bb, c->hue2 + o, c->sat + o, c->val + o, c->num);
-        hsv_pass2(w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+        hsv_row(c, o, c->rr, c->gg, c->bb);
     }
 }
 
@@ -276,9 +284,7 @@ static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c)
 {
     for (int y = 0; y < c->h; y++) {
         size_t o = (size_t)y * c->w;
-        hsv_pass1(c->w, c->p2 + o, c->p1 + o, c->p0 + o, c->hue2 + o, c->sat + o, c->val + o,
-                  c->num);
-        hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+        hsv_row(c, o, c->p2 + o, c->p1 + o, c->p0 + o); /* p0 = B, p1 = G, p2 = R */
     }
 }
 

@@ -13,12 +13,7 @@
 #include "rw_fixed.h"
 #include "rw_flow.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
-#define LK_X86 1
-#define AVX2_FN __attribute__((target("avx2")))
-#else
-#define LK_X86 0
-#endif
+#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
 
 /* The five products of row y (clamped) into p[5][w]. */
 static RW_ALWAYS_INLINE void products_row(const uint16_t *s0, const uint16_t *s1, int w, int h,
@@ -87,8 +82,8 @@ static void tensor_c(const uint16_t *s0, const uint16_t *s1, int w, int h, int r
     tensor_body(s0, s1, w, h, r, np, out, col, rows);
 }
 
-#if LK_X86
-AVX2_FN static void tensor_avx2(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
+#if RW_SIMD_X86
+RW_AVX2_FN static void tensor_avx2(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
                                 int np, int32_t *const *out, int64_t *col, int32_t *rows)
 {
     tensor_body(s0, s1, w, h, r, np, out, col, rows);
@@ -98,7 +93,7 @@ AVX2_FN static void tensor_avx2(const uint16_t *s0, const uint16_t *s1, int w, i
 void rw_flow_tensor(const uint16_t *s0, const uint16_t *s1, int w, int h, int r, int np,
                     int32_t *const *out, int64_t *col, int32_t *rows, int simd)
 {
-#if LK_X86
+#if RW_SIMD_X86
     if (simd && rw_hs_have_simd()) {
         tensor_avx2(s0, s1, w, h, r, np, out, col, rows);
         return;
@@ -139,8 +134,8 @@ static void lk_c(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv
     lk_body(j, n, tau, du, dv, ok);
 }
 
-#if LK_X86
-AVX2_FN static void lk_avx2(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv,
+#if RW_SIMD_X86
+RW_AVX2_FN static void lk_avx2(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv,
                             uint8_t *ok)
 {
     lk_body(j, n, tau, du, dv, ok);
@@ -151,7 +146,7 @@ void rw_flow_lk_solve(int32_t *const *j, int n, double min_eig, int16_t *du, int
                       uint8_t *ok, int simd)
 {
     int64_t tau = (int64_t)(min_eig * 16384.0 + 0.5);
-#if LK_X86
+#if RW_SIMD_X86
     if (simd && rw_hs_have_simd()) {
         lk_avx2(j, n, tau, du, dv, ok);
         return;
@@ -196,8 +191,8 @@ static void pull_hs_c(const int16_t *u0, int w, int h, int16_t *lu)
     pull_hs_body(u0, w, h, lu);
 }
 
-#if LK_X86
-AVX2_FN static void pull_hs_avx2(const int16_t *u0, int w, int h, int16_t *lu)
+#if RW_SIMD_X86
+RW_AVX2_FN static void pull_hs_avx2(const int16_t *u0, int w, int h, int16_t *lu)
 {
     pull_hs_body(u0, w, h, lu);
 }
@@ -221,7 +216,7 @@ void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_
             }
         return;
     }
-#if LK_X86
+#if RW_SIMD_X86
     if (s->simd) {
         pull_hs_avx2(u0, w, h, lu);
         return;
@@ -312,8 +307,8 @@ static void conf_c(const uint16_t *s0, const uint16_t *s1, const uint16_t *res, 
     conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
 }
 
-#if LK_X86
-AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
+#if RW_SIMD_X86
+RW_AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                               const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
                               uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
 {
@@ -333,7 +328,7 @@ void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *
         rmax = 1;
     /* 256 / rmax in Q16, once (ares <= rmax, so ares rrec < 2^25) */
     uint32_t rrec = (uint32_t)((256.0 * 65536.0) / rmax + 0.5);
-#if LK_X86
+#if RW_SIMD_X86
     if (simd && rw_hs_have_simd()) {
         conf_avx2(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
         return;

@@ -6,12 +6,7 @@
 #include "rw_flow.h"
 #include "rw_fixed.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
-#define PYR_X86 1
-#define AVX2_FN __attribute__((target("avx2")))
-#else
-#define PYR_X86 0
-#endif
+#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
 
 void rw_flow_decimate(const uint16_t *s, int w, int h, uint8_t *dst)
 {
@@ -146,8 +141,8 @@ static void residual_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
     residual_body(s0, s1, u, v, w, h, linear, res, oob);
 }
 
-#if PYR_X86
-AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
+#if RW_SIMD_X86
+RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                   const int16_t *v, int w, int h, int linear, uint16_t *res,
                                   uint8_t *oob)
 {
@@ -161,8 +156,8 @@ static void warp_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, co
     warp_body(s0, s1, u0, v0, w, h, s1w, oob);
 }
 
-#if PYR_X86
-AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
+#if RW_SIMD_X86
+RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
                               const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
 {
     warp_body(s0, s1, u0, v0, w, h, s1w, oob);
@@ -177,7 +172,7 @@ static int have_avx2(void)
 void rw_flow_warp(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, const int16_t *v0,
                   int w, int h, uint16_t *s1w, uint8_t *oob, int simd)
 {
-#if PYR_X86
+#if RW_SIMD_X86
     if (simd && have_avx2()) {
         warp_avx2(s0, s1, u0, v0, w, h, s1w, oob);
         return;
@@ -209,7 +204,7 @@ static RW_ALWAYS_INLINE void upsample_row(const int16_t *ra, const int16_t *rb, 
 void rw_flow_residual(const uint16_t *s0, const uint16_t *s1, const int16_t *u, const int16_t *v,
                       int w, int h, int linear, uint16_t *res, uint8_t *oob, int simd)
 {
-#if PYR_X86
+#if RW_SIMD_X86
     if (simd && have_avx2()) {
         residual_avx2(s0, s1, u, v, w, h, linear, res, oob);
         return;
@@ -289,8 +284,8 @@ static void median_c(const int16_t *src, int16_t *dst, int w, int h)
     median_body(src, dst, w, h);
 }
 
-#if PYR_X86
-AVX2_FN static void median_avx2(const int16_t *src, int16_t *dst, int w, int h)
+#if RW_SIMD_X86
+RW_AVX2_FN static void median_avx2(const int16_t *src, int16_t *dst, int w, int h)
 {
     median_body(src, dst, w, h);
 }
@@ -298,7 +293,7 @@ AVX2_FN static void median_avx2(const int16_t *src, int16_t *dst, int w, int h)
 
 void rw_flow_median3(const int16_t *src, int16_t *dst, int w, int h, int simd)
 {
-#if PYR_X86
+#if RW_SIMD_X86
     if (simd && have_avx2()) {
         median_avx2(src, dst, w, h);
         return;

@@ -14,17 +14,14 @@
 
 #include "rw_error.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
-#define HS_X86 1
+#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#if RW_SIMD_X86
 #include <immintrin.h>
-#define AVX2_FN __attribute__((target("avx2")))
-#else
-#define HS_X86 0
 #endif
 
 int rw_hs_have_simd(void)
 {
-#if HS_X86
+#if RW_SIMD_X86
     return __builtin_cpu_supports("avx2") ? 1 : 0;
 #else
     return 0;
@@ -145,8 +142,8 @@ static void state_get_c(const int16_t *st, int stride, int w, int h, const rw_qf
     state_get_body(st, stride, w, h, u0, v0, u, v);
 }
 
-#if HS_X86
-AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int h,
+#if RW_SIMD_X86
+RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int h,
                                    const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v)
 {
     state_get_body(st, stride, w, h, u0, v0, u, v);
@@ -156,7 +153,7 @@ AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int h,
 void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,
                      rw_qf_t *v)
 {
-#if HS_X86
+#if RW_SIMD_X86
     if (s->simd) {
         state_get_avx2(s->st, s->stride, s->w, s->h, u0, v0, u, v);
         return;
@@ -211,8 +208,8 @@ static void smooth_c(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, in
     smooth_body(src, dst, tmp, w, h, presmooth);
 }
 
-#if HS_X86
-AVX2_FN static void smooth_avx2(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h,
+#if RW_SIMD_X86
+RW_AVX2_FN static void smooth_avx2(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h,
                                 int presmooth)
 {
     smooth_body(src, dst, tmp, w, h, presmooth);
@@ -222,7 +219,7 @@ AVX2_FN static void smooth_avx2(const uint8_t *src, uint16_t *dst, uint16_t *tmp
 void rw_hs_smooth(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h, int presmooth,
                   int simd)
 {
-#if HS_X86
+#if RW_SIMD_X86
     if (simd) {
         smooth_avx2(src, dst, tmp, w, h, presmooth);
         return;
@@ -384,9 +381,9 @@ static void coef_row_c(const coef_rows *r, int x0, int w, int bw, const coef_con
         blk_neutral(&blk[x >> 3], x & 7);
 }
 
-#if HS_X86
+#if RW_SIMD_X86
 /* (a * b) >> 32 per uint32 lane. */
-AVX2_FN static inline __m256i mulhi_u32(__m256i a, __m256i b)
+RW_AVX2_FN static inline __m256i mulhi_u32(__m256i a, __m256i b)
 {
     __m256i e = _mm256_mul_epu32(a, b);
     __m256i o = _mm256_mul_epu32(_mm256_srli_epi64(a, 32), _mm256_srli_epi64(b, 32));
@@ -395,14 +392,14 @@ AVX2_FN static inline __m256i mulhi_u32(__m256i a, __m256i b)
 
 /* (a * b + r) >> 47 per uint32 lane (64-bit products, result < 2^32);
  * bodd = b >> 32 per 64-bit lane, r a 64-bit constant. */
-AVX2_FN static inline __m256i gain_q15(__m256i a, __m256i b, __m256i bodd, __m256i r)
+RW_AVX2_FN static inline __m256i gain_q15(__m256i a, __m256i b, __m256i bodd, __m256i r)
 {
     __m256i e = _mm256_add_epi64(_mm256_mul_epu32(a, b), r);
     __m256i o = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), bodd), r);
     return _mm256_blend_epi32(_mm256_srli_epi64(e, 47), _mm256_srli_epi64(o, 15), 0xAA);
 }
 
-AVX2_FN static inline __m256i recip_q30_avx2(__m256i m)
+RW_AVX2_FN static inline __m256i recip_q30_avx2(__m256i m)
 {
     __m256i y = _mm256_sub_epi32(_mm256_set1_epi32((int)RECIP_C1),
                                  mulhi_u32(_mm256_set1_epi32((int)RECIP_C2), m));
@@ -421,7 +418,7 @@ AVX2_FN static inline __m256i recip_q30_avx2(__m256i m)
  * the leading bit of d >> 1 and, when its 24 leading bits are all ones,
  * clears every bit below them, so the conversion never rounds up to the
  * next power of two: exponent = floor(log2(d >> 1)) = 30 - clz(d). */
-AVX2_FN static inline __m256i clz_avx2(__m256i d)
+RW_AVX2_FN static inline __m256i clz_avx2(__m256i d)
 {
     __m256i x = _mm256_srli_epi32(d, 1);
     x = _mm256_andnot_si256(_mm256_srli_epi32(x, 24), x);
@@ -429,22 +426,22 @@ AVX2_FN static inline __m256i clz_avx2(__m256i d)
     return _mm256_sub_epi32(_mm256_set1_epi32(157), e);
 }
 
-AVX2_FN static inline __m256i ld_u16(const uint16_t *p)
+RW_AVX2_FN static inline __m256i ld_u16(const uint16_t *p)
 {
     return _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)p));
 }
 
-AVX2_FN static inline __m256i ld_i16(const int16_t *p)
+RW_AVX2_FN static inline __m256i ld_i16(const int16_t *p)
 {
     return _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)p));
 }
 
-AVX2_FN static inline __m256i clampv(__m256i x, int lo, int hi)
+RW_AVX2_FN static inline __m256i clampv(__m256i x, int lo, int hi)
 {
     return _mm256_min_epi32(_mm256_max_epi32(x, _mm256_set1_epi32(lo)), _mm256_set1_epi32(hi));
 }
 
-AVX2_FN static inline __m256i rshr_sh_v(__m256i x, int sh)
+RW_AVX2_FN static inline __m256i rshr_sh_v(__m256i x, int sh)
 {
     if (!sh)
         return x;
@@ -455,7 +452,7 @@ AVX2_FN static inline __m256i rshr_sh_v(__m256i x, int sh)
 #define ST(p, v) _mm256_store_si256((__m256i *)(p), v)
 
 /* Pass 1 over a row: Ix, Iy, P (after the alpha scaling) as int32 into t. */
-AVX2_FN static void coef_pass1_avx2(const coef_rows *r, int nb, const coef_consts *c, int32_t *t)
+RW_AVX2_FN static void coef_pass1_avx2(const coef_rows *r, int nb, const coef_consts *c, int32_t *t)
 {
     const __m256i two = _mm256_set1_epi32(2);
     int n8 = nb * 8;
@@ -477,7 +474,7 @@ AVX2_FN static void coef_pass1_avx2(const coef_rows *r, int nb, const coef_const
 
 /* Pass 1 with a base flow: also its pull Lu, Lv into t (rows 3, 4), P
  * linearised. */
-AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const coef_consts *c,
+RW_AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const coef_consts *c,
                                          int32_t *t)
 {
     const __m256i two = _mm256_set1_epi32(2), r12 = _mm256_set1_epi32(2048);
@@ -508,7 +505,7 @@ AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const coef_
 }
 
 /* Pass 2: D, its normalisation n and reciprocal y, into t (rows 5, 6). */
-AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c)
+RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c)
 {
     int n8 = nb * 8;
     const int32_t *tix = t, *tiy = t + n8;
@@ -526,7 +523,7 @@ AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c)
 }
 
 /* Pass 3: the gains and the constant terms, into the blocks. */
-AVX2_FN static void coef_pass3_avx2(const int32_t *t, int nb, int base, rw_hs_blk *blk)
+RW_AVX2_FN static void coef_pass3_avx2(const int32_t *t, int nb, int base, rw_hs_blk *blk)
 {
     int n8 = nb * 8;
     const int32_t *tix = t, *tiy = t + n8, *tp = t + 2 * n8, *tlu = t + 3 * n8, *tlv = t + 4 * n8;
@@ -586,7 +583,7 @@ AVX2_FN static void coef_pass3_avx2(const int32_t *t, int nb, int base, rw_hs_bl
 
 /* Full blocks of a row (the caller finishes the tail in C). Returns the
  * first pixel not done. */
-AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts *c, rw_hs_blk *blk,
+RW_AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts *c, rw_hs_blk *blk,
                                  int32_t *t)
 {
     int nb = w / 8;
@@ -716,8 +713,8 @@ static void tensor_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
     tensor_row_body(s, y, blk);
 }
 
-#if HS_X86
-AVX2_FN static void tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+#if RW_SIMD_X86
+RW_AVX2_FN static void tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
     tensor_row_body(s, y, blk);
 }
@@ -755,7 +752,7 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
     const rw_hs_level *lv = &s->lv;
     if (lv->jxx) {
-#if HS_X86
+#if RW_SIMD_X86
         if (s->simd) {
             tensor_row_avx2(s, y, blk);
             return;
@@ -786,7 +783,7 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
     r.lu = lv->lu ? lv->lu + (size_t)y * w : NULL;
     r.lv = lv->lu ? lv->lv + (size_t)y * w : NULL;
     int x0 = 0;
-#if HS_X86
+#if RW_SIMD_X86
     if (s->simd)
         x0 = coef_row_avx2(&r, w, &c, blk, s->t32);
 #endif
@@ -847,8 +844,8 @@ static RW_ALWAYS_INLINE void iter_row_c(const int16_t *up, const int16_t *mid, c
     }
 }
 
-#if HS_X86
-AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
+#if RW_SIMD_X86
+RW_AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
                                   const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q)
 {
     (void)w;
@@ -1004,7 +1001,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
             const rw_hs_blk *cb = s->coef + (size_t)cslot * bw;
             if (R == 2)
                 hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
-#if HS_X86
+#if RW_SIMD_X86
             else if (avx)
                 iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
 #endif
@@ -1025,13 +1022,13 @@ static void iterate_pass_hor_c(rw_hs_solver *s, const int16_t *in, int16_t *out,
     iterate_pass_body(s, in, out, T, 2, 0);
 }
 
-#if HS_X86
-AVX2_FN static void iterate_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+#if RW_SIMD_X86
+RW_AVX2_FN static void iterate_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
     iterate_pass_body(s, in, out, T, 1, 1);
 }
 
-AVX2_FN static void iterate_pass_hor_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+RW_AVX2_FN static void iterate_pass_hor_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
     iterate_pass_body(s, in, out, T, 2, 1);
 }
@@ -1042,14 +1039,14 @@ void rw_hs_iterate(rw_hs_solver *s, int iterations)
     while (iterations > 0) {
         int T = iterations < RW_HS_TMAX ? iterations : RW_HS_TMAX;
         if (s->radius == 2) {
-#if HS_X86
+#if RW_SIMD_X86
             if (s->simd)
                 iterate_pass_hor_avx2(s, s->st, s->st2, T);
             else
 #endif
                 iterate_pass_hor_c(s, s->st, s->st2, T);
         } else {
-#if HS_X86
+#if RW_SIMD_X86
             if (s->simd)
                 iterate_pass_avx2(s, s->st, s->st2, T);
             else

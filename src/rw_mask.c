@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-#include "rw_fixed.h"
+#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)

@@ -3,6 +3,7 @@
 
 #include <string.h>
 
+#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
