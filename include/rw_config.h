@@ -39,6 +39,7 @@ typedef struct {
     double beta;        /* second-order (HOR) smoothness weight, grey levels */
     int levels, warps;  /* pyramid levels, warps per level */
     int median;         /* 3x3 median of the flow after each warp */
+    double omega;       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
     int lk_radius;      /* Lucas-Kanade window radius, px */
     double lk_min_eig;  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
     double conf_min;    /* the fusion ignores flow with less confidence, 0..1 */

@@ -70,6 +70,8 @@ typedef struct {
     double conf_texture;  /* tau of the confidence, (grey/px)^2 */
     double conf_residual; /* residual at which the confidence is 0, grey */
     int warm;           /* start from the previous flow */
+    double omega;       /* hs: 0 = Jacobi iterations, 1 <= omega < 2 = red-black
+                           SOR with this over-relaxation (rw_hs.h) */
 } rw_flow_params;
 
 /* Built-in defaults (the tests' baseline); the program's come from the
@@ -77,7 +79,8 @@ typedef struct {
 void rw_flow_params_default(rw_flow_params *p);
 void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p);
 /* The two-frame (cold pair) preset of ripwatch-flow: Horn-Schunck on 5
- * levels, 3 warps of 80 iterations, alpha 14, 3x3 median, no presmoothing. */
+ * levels, 3 warps of 10 red-black SOR iterations (omega 1.9), alpha 14,
+ * 3x3 median, no presmoothing. */
 void rw_flow_params_pair(rw_flow_params *p);
 /* RW_OK or RW_EINVAL with err naming the parameter. */
 int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen);

@@ -73,6 +73,25 @@
  * exactly that of plain sweeps (Jacobi: every output reads only the
  * previous iterate).
  *
+ * SOR (omega > 0 in rw_hs_level): the pixels are split like a checkerboard
+ * into red ((x + y) even) and black; an iteration first moves every red
+ * pixel to its Jacobi value g computed from the black neighbours, over-
+ * relaxed, then every black pixel from the new red ones (Gauss-Seidel
+ * order), in place:
+ *   g   = (Ku - Xu + o_k) >> 17            (bit for bit the Jacobi value)
+ *   du' = clamp(g + ((sat16(g - du) W1 + 2^14) >> 15), +-RW_HS_STATE_MAX)
+ *   W1  = round((omega - 1) 2^15), so du' = du + omega (g - du), rounded
+ * (one pmulhrsw on x86). The same temporal blocking: iteration k works on
+ * red row step - 2 (k - 1) and black row step - 2 (k - 1) - 1, so a pass of
+ * T <= RW_HS_TMAX - 1 iterations needs 2 T coefficient rows and no band.
+ * Each half sweep computes the whole row (the other colour's results are
+ * dropped), so an SOR iteration costs about two Jacobi ones, but it
+ * converges in about the square root of their number: from a cold start on
+ * RubberWhale, 20 SOR iterations come nearer the converged solution than 80
+ * Jacobi ones (0.13 vs 0.29 px), 40 within 0.016 px (tests/test_hs.c); in
+ * the two-frame preset, 10 per warp give a lower Middlebury error than 80
+ * Jacobi ones (docs/flow.md).
+ *
  * HOR (beta > 0): the second-order smoothness of the paper's HOR variants,
  * a 13-point stencil solved by damped Jacobi; formats in rw_hs.c.
  *
@@ -127,6 +146,10 @@ typedef struct {
      * Ix^2, Ix Iy, Iy^2, Ix It, Iy It, Q14 ((grey/px)^2 2^14), w*h each;
      * NULL = the rank-1 Horn-Schunck data term from s0, s1. */
     const int32_t *jxx, *jxy, *jyy, *jxt, *jyt;
+    /* How to iterate: 0 = Jacobi (the default, and the only one for HOR);
+     * 1 <= omega < 2 = red-black successive over-relaxation (first-order
+     * smoothness with the Horn-Schunck data term only, see below). */
+    double omega;
 } rw_hs_level;
 
 /* The level solver. Sized once for cap_w x cap_h; runs on any smaller
@@ -148,6 +171,8 @@ typedef struct {
     int sh;
     int radius;        /* 1: HS (first order), 2: HOR (second order) */
     int32_t hor_a1, hor_a2, hor_a0; /* HOR target weights, Q20 */
+    int sor;           /* 1: red-black SOR instead of Jacobi */
+    int32_t sor_w1;    /* its omega - 1, Q15 (0 .. 32767) */
     int simd;          /* 1: AVX2 kernels when the CPU has them (default) */
 } rw_hs_solver;
 

@@ -81,6 +81,11 @@ static const rw_key keys[] = {
      "solved, this many times."},
     {"flow", "median", K_INT, OFF(median), 0, 0, 1, "0/1", NULL,
      "3x3 median filter of the flow after each warp (removes outliers at motion edges)."},
+    {"flow", "omega", K_DBL, OFF(omega), 0, 0, 1.99, "", NULL,
+     "hs: how the equations are iterated. 0 = Jacobi (every pixel from the previous "
+     "iterate; the streaming default). 1 .. 1.99 = red-black successive over-relaxation with "
+     "this factor: converges in far fewer iterations (a cold pair: 10 instead of 80 per "
+     "warp), so it suits several levels and warps; values between 0 and 1 are refused."},
     {"flow", "lk_radius", K_INT, OFF(lk_radius), 2, 1, 7, "px", NULL,
      "lk, hor-lk: the least-squares window is (2 r + 1)^2 pixels."},
     {"flow", "lk_min_eig", K_DBL, OFF(lk_min_eig), 1, 0, 10000, "(grey/px)^2", NULL,
@@ -631,6 +636,16 @@ int rw_config_validate(const rw_config *c, char *err, size_t errlen)
     if ((c->flow_method == RW_FLOW_HOR_HS || c->flow_method == RW_FLOW_HOR_LK) && !(c->beta > 0)) {
         set_err(err, errlen, "[flow] method %s needs beta > 0",
                 c->flow_method == RW_FLOW_HOR_HS ? "hor-hs" : "hor-lk");
+        return RW_ERANGE;
+    }
+    if (c->omega != 0 && c->omega < 1) {
+        set_err(err, errlen, "[flow] omega %g: 0 for Jacobi, or 1 .. 1.99 for SOR", c->omega);
+        return RW_ERANGE;
+    }
+    if (c->omega != 0 && c->flow_method != RW_FLOW_HS) {
+        set_err(err, errlen, "[flow] omega (SOR) applies to method hs only, not %s",
+                c->flow_method == RW_FLOW_LK ? "lk"
+                                             : (c->flow_method == RW_FLOW_HOR_HS ? "hor-hs" : "hor-lk"));
         return RW_ERANGE;
     }
     if (c->alpha * c->alpha + 1.25 * c->beta * c->beta > 500.0 * 500.0) {

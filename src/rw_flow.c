@@ -47,8 +47,11 @@ void rw_flow_params_pair(rw_flow_params *p)
     rw_flow_params_default(p);
     p->levels = 5;
     p->warps = 3;
-    p->iterations = 80;
+    p->iterations = 10;
+    p->omega = 1.9; /* red-black SOR: 10 iterations solve a warp better than
+                       80 Jacobi ones (docs/flow.md) */
     p->alpha = 14;
+    p->beta = 8; /* used by hor-hs and hor-lk only */
     p->median = 1;
     p->presmooth = 0;
     p->warm = 0;
@@ -70,6 +73,7 @@ void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p)
     p->conf_texture = c->conf_texture;
     p->conf_residual = c->conf_residual;
     p->warm = c->warm_start;
+    p->omega = c->omega;
 }
 
 static int bad(char *err, size_t errlen, const char *what)
@@ -91,6 +95,10 @@ int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen)
         return bad(err, errlen, "the hor-* methods need beta > 0");
     if (p->alpha * p->alpha + 1.25 * p->beta * p->beta > 500.0 * 500.0)
         return bad(err, errlen, "alpha^2 + 1.25 beta^2 must be at most 500^2");
+    if (!(p->omega == 0 || (p->omega >= 1 && p->omega < 2)))
+        return bad(err, errlen, "omega must be 0 (Jacobi) or in 1 .. 1.99 (SOR)");
+    if (p->omega != 0 && p->method != RW_FM_HS)
+        return bad(err, errlen, "omega (SOR iterations) applies to method hs only");
     if (p->iterations < 1 || p->iterations > 10000)
         return bad(err, errlen, "iterations must be in 1 .. 10000");
     if (p->levels < 1 || p->levels > RW_FLOW_MAX_LEVELS)
@@ -255,7 +263,7 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
     } else {
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, w, h);
-        rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha};
+        rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega};
         if (p->method == RW_FM_HOR_HS || p->method == RW_FM_HOR_LK)
             lv.beta = p->beta;
         if (p->method == RW_FM_HOR_LK) {
@@ -362,7 +370,8 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
             S1 = f->s1shift;
         }
         rw_hs_level lv = {.s0 = S0, .s1 = S1, .alpha = p->alpha,
-                          .beta = p->method == RW_FM_HOR_HS ? p->beta : 0};
+                          .beta = p->method == RW_FM_HOR_HS ? p->beta : 0,
+                          .omega = p->omega};
         rc = rw_hs_set_level(s, &lv);
         if (rc != RW_OK)
             return rc;

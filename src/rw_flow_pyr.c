@@ -7,6 +7,9 @@
 #include "rw_fixed.h"
 
 #include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#if RW_SIMD_X86
+#include <immintrin.h>
+#endif
 
 void rw_flow_decimate(const uint16_t *s, int w, int h, uint8_t *dst)
 {
@@ -22,14 +25,19 @@ void rw_flow_decimate(const uint16_t *s, int w, int h, uint8_t *dst)
 /* Cubic-convolution weights (Keys, a = -1/2) of taps -1, 0, 1, 2 for the
  * fraction f (Q10), in Q14, summing to exactly 2^14:
  *   w-1 = (-f^3 + 2f^2 - f)/2, w0 = (3f^3 - 5f^2 + 2)/2,
- *   w1 = (-3f^3 + 4f^2 + f)/2,  w2 = (f^3 - f^2)/2. */
+ *   w1 = (-3f^3 + 4f^2 + f)/2,  w2 = (f^3 - f^2)/2.
+ * In Q30 (f in Q10) the numerators factor so that they fit 32 bits:
+ *   -f^3 + 2^11 f^2 - 2^20 f = -f (2^10 - f)^2      (|.| < 2^30)
+ *   f^3 - 2^10 f^2 = f^2 (f - 2^10)                  (|.| < 2^30)
+ *   -3 f^3 + 2^12 f^2 + 2^20 f = f (2^20 + 2^12 f - 3 f^2), >= 0 and
+ *     below 2^31 - 2^16 for f <= 1023, so unsigned with the rounding;
+ * to Q14 with /2 folded in: (n + 2^16) >> 17, floor (arithmetic shift). */
 static inline void cubic_w(int32_t f, int32_t *w)
 {
-    int64_t f1 = f, f2 = f1 * f1, f3 = f2 * f1; /* Q10, Q20, Q30 */
-    /* to Q14: Q30 >> 16, Q20 >> 6, Q10 << 4 ; /2 folded in */
-    int32_t a = (int32_t)((-f3 + ((2 * f2) << 10) - (f1 << 20) + (1 << 16)) >> 17);
-    int32_t d = (int32_t)((f3 - (f2 << 10) + (1 << 16)) >> 17);
-    int32_t c = (int32_t)((-3 * f3 + ((4 * f2) << 10) + (f1 << 20) + (1 << 16)) >> 17);
+    int32_t g = 1024 - f;
+    int32_t a = (-f * (g * g) + 65536) >> 17;
+    int32_t d = ((f * f) * (f - 1024) + 65536) >> 17;
+    int32_t c = (int32_t)(((uint32_t)f * (uint32_t)(1048576 + 4096 * f - 3 * f * f) + 65536u) >> 17);
     w[0] = a;
     w[2] = c;
     w[3] = d;
@@ -37,40 +45,138 @@ static inline void cubic_w(int32_t f, int32_t *w)
 }
 
 /* Bicubic sample (cubic convolution, clamped taps), Q8 in and out: rows
- * first (Q8 x Q14 -> rounded to Q8), then the column; saturated to uint16. */
-static RW_ALWAYS_INLINE void warp_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
-                                    const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
+ * first (Q8 x Q14 -> rounded to Q8, |sum| < 65535 * 1.25 * 2^14 < 2^31),
+ * then the column; saturated to uint16. Where all 16 taps are inside
+ * (1 <= xi <= w - 3, 1 <= yi <= h - 3) they are read without clamping. */
+static RW_ALWAYS_INLINE void warp_px(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
+                                  const int16_t *v0, int w, int h, int x, int y, uint16_t *s1w,
+                                  uint8_t *oob)
 {
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
-    for (int y = 0; y < h; y++) {
-        for (int x = 0; x < w; x++) {
-            size_t i = (size_t)y * w + x;
-            int32_t sx = ((int32_t)x << 10) + u0[i], sy = ((int32_t)y << 10) + v0[i];
-            if (sx < 0 || sy < 0 || sx > xmax || sy > ymax) {
-                s1w[i] = s0[i];
-                oob[i] = 1;
-                continue;
-            }
-            int xi = sx >> 10, yi = sy >> 10;
-            int32_t wx[4], wy[4];
-            cubic_w(sx & 1023, wx);
-            cubic_w(sy & 1023, wy);
-            int xs[4];
-            for (int k = 0; k < 4; k++)
-                xs[k] = rw_clampi(xi - 1 + k, 0, w - 1);
-            int32_t acc = 0;
-            for (int j = 0; j < 4; j++) {
-                const uint16_t *r = s1 + (size_t)rw_clampi(yi - 1 + j, 0, h - 1) * w;
-                int32_t row = (r[xs[0]] * wx[0] + r[xs[1]] * wx[1] + r[xs[2]] * wx[2] +
-                               r[xs[3]] * wx[3] + 8192) >> 14;
-                acc += row * wy[j];
-            }
-            int32_t v = (acc + 8192) >> 14;
-            s1w[i] = (uint16_t)(v < 0 ? 0 : (v > 65535 ? 65535 : v));
-            oob[i] = 0;
+    size_t i = (size_t)y * w + x;
+    int32_t sx = ((int32_t)x << 10) + u0[i], sy = ((int32_t)y << 10) + v0[i];
+    if (sx < 0 || sy < 0 || sx > xmax || sy > ymax) {
+        s1w[i] = s0[i];
+        oob[i] = 1;
+        return;
+    }
+    int xi = sx >> 10, yi = sy >> 10;
+    int32_t wx[4], wy[4];
+    cubic_w(sx & 1023, wx);
+    cubic_w(sy & 1023, wy);
+    int32_t acc = 0;
+    if (xi >= 1 && xi <= w - 3 && yi >= 1 && yi <= h - 3) {
+        const uint16_t *r = s1 + (size_t)(yi - 1) * w + (xi - 1);
+        for (int j = 0; j < 4; j++, r += w) {
+            int32_t row = (r[0] * wx[0] + r[1] * wx[1] + r[2] * wx[2] + r[3] * wx[3] + 8192) >> 14;
+            acc += row * wy[j];
+        }
+    } else {
+        int xs[4];
+        for (int k = 0; k < 4; k++)
+            xs[k] = rw_clampi(xi - 1 + k, 0, w - 1);
+        for (int j = 0; j < 4; j++) {
+            const uint16_t *r = s1 + (size_t)rw_clampi(yi - 1 + j, 0, h - 1) * w;
+            int32_t row = (r[xs[0]] * wx[0] + r[xs[1]] * wx[1] + r[xs[2]] * wx[2] +
+                           r[xs[3]] * wx[3] + 8192) >> 14;
+            acc += row * wy[j];
         }
     }
+    int32_t v = (acc + 8192) >> 14;
+    s1w[i] = (uint16_t)(v < 0 ? 0 : (v > 65535 ? 65535 : v));
+    oob[i] = 0;
 }
+
+static void warp_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, const int16_t *v0,
+                   int w, int h, uint16_t *s1w, uint8_t *oob)
+{
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            warp_px(s0, s1, u0, v0, w, h, x, y, s1w, oob);
+}
+
+#if RW_SIMD_X86
+/* The cubic weights of cubic_w for 8 fractions (the same integer
+ * expressions: 32-bit products, arithmetic shifts; c unsigned). */
+RW_AVX2_FN static inline void cubic_w8(__m256i f, __m256i *w)
+{
+    const __m256i r = _mm256_set1_epi32(65536);
+    __m256i g = _mm256_sub_epi32(_mm256_set1_epi32(1024), f);
+    __m256i a = _mm256_srai_epi32(
+        _mm256_add_epi32(_mm256_sub_epi32(_mm256_setzero_si256(),
+                                          _mm256_mullo_epi32(f, _mm256_mullo_epi32(g, g))), r), 17);
+    __m256i ff = _mm256_mullo_epi32(f, f);
+    __m256i d = _mm256_srai_epi32(
+        _mm256_add_epi32(_mm256_mullo_epi32(ff, _mm256_sub_epi32(f, _mm256_set1_epi32(1024))), r), 17);
+    __m256i q = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(1048576), _mm256_slli_epi32(f, 12)),
+                                 _mm256_mullo_epi32(_mm256_set1_epi32(3), ff));
+    __m256i c = _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(f, q), r), 17);
+    w[0] = a;
+    w[2] = c;
+    w[3] = d;
+    w[1] = _mm256_sub_epi32(_mm256_sub_epi32(_mm256_sub_epi32(_mm256_set1_epi32(16384), a), c), d);
+}
+
+/* 8 pixels at a time where all 8 are inside with all taps unclamped: the
+ * taps by 32-bit gathers (two uint16 each), the same sums as warp_px in
+ * 32-bit lanes; every other block (and the row's tail) pixel by pixel. */
+RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
+                              const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
+{
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i one = _mm256_set1_epi32(1), lo16 = _mm256_set1_epi32(0xFFFF);
+    const __m256i xhi = _mm256_set1_epi32(w - 3), yhi = _mm256_set1_epi32(h - 3);
+    const __m256i wv = _mm256_set1_epi32(w), rnd = _mm256_set1_epi32(8192);
+    const int *base = (const int *)(const void *)s1;
+    for (int y = 0; y < h; y++) {
+        int x = 0;
+        for (; x + 8 <= w; x += 8) {
+            size_t i = (size_t)y * w + x;
+            __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
+                                          _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(u0 + i))));
+            __m256i sy = _mm256_add_epi32(_mm256_set1_epi32(y << 10),
+                                          _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(v0 + i))));
+            __m256i xi = _mm256_srai_epi32(sx, 10), yi = _mm256_srai_epi32(sy, 10);
+            /* inside with unclamped taps: 1 <= xi <= w - 3, 1 <= yi <= h - 3 (then
+             * sx, sy are inside the frame too) */
+            __m256i bad = _mm256_or_si256(
+                _mm256_or_si256(_mm256_cmpgt_epi32(one, xi), _mm256_cmpgt_epi32(xi, xhi)),
+                _mm256_or_si256(_mm256_cmpgt_epi32(one, yi), _mm256_cmpgt_epi32(yi, yhi)));
+            if (!_mm256_testz_si256(bad, bad)) {
+                for (int k = 0; k < 8; k++)
+                    warp_px(s0, s1, u0, v0, w, h, x + k, y, s1w, oob);
+                continue;
+            }
+            __m256i wx[4], wy[4];
+            cubic_w8(_mm256_and_si256(sx, _mm256_set1_epi32(1023)), wx);
+            cubic_w8(_mm256_and_si256(sy, _mm256_set1_epi32(1023)), wy);
+            /* index of tap (-1, -1) in uint16 units */
+            __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(yi, one), wv),
+                                           _mm256_sub_epi32(xi, one));
+            __m256i acc = _mm256_setzero_si256();
+            for (int j = 0; j < 4; j++) {
+                __m256i p01 = _mm256_i32gather_epi32(base, idx, 2);
+                __m256i p23 = _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2);
+                __m256i row = _mm256_add_epi32(
+                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(p01, lo16), wx[0]),
+                                     _mm256_mullo_epi32(_mm256_srli_epi32(p01, 16), wx[1])),
+                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(p23, lo16), wx[2]),
+                                     _mm256_mullo_epi32(_mm256_srli_epi32(p23, 16), wx[3])));
+                row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd), 14);
+                acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
+                idx = _mm256_add_epi32(idx, wv);
+            }
+            __m256i v = _mm256_srai_epi32(_mm256_add_epi32(acc, rnd), 14);
+            /* saturate to 0..65535 and narrow (packus works per 128-bit half) */
+            __m256i pk = _mm256_permute4x64_epi64(_mm256_packus_epi32(v, v), 0x08);
+            _mm_storeu_si128((__m128i *)(s1w + i), _mm256_castsi256_si128(pk));
+            memset(oob + i, 0, 8);
+        }
+        for (; x < w; x++)
+            warp_px(s0, s1, u0, v0, w, h, x, y, s1w, oob);
+    }
+}
+#endif
 
 /* |frame 1 at (x + u, y + v) - frame 0| for the confidence, Q8: bilinear
  * (warped paths), or linearised at the unwarped frame 1 (the classic
@@ -150,19 +256,7 @@ RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, con
 }
 #endif
 
-static void warp_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, const int16_t *v0,
-                   int w, int h, uint16_t *s1w, uint8_t *oob)
-{
-    warp_body(s0, s1, u0, v0, w, h, s1w, oob);
-}
-
 #if RW_SIMD_X86
-RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
-                              const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
-{
-    warp_body(s0, s1, u0, v0, w, h, s1w, oob);
-}
-
 static int have_avx2(void)
 {
     return __builtin_cpu_supports("avx2") ? 1 : 0;

@@ -737,6 +737,18 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
     s->a2 = c.a2;
     s->sh = c.sh;
     s->radius = lv->beta > 0 ? 2 : 1;
+    /* SOR: first order with the rank-1 data term only (the HOR stencil
+     * couples pixels of the same colour, and its bounds are the damped
+     * Jacobi's) */
+    s->sor = 0;
+    s->sor_w1 = 0;
+    if (lv->omega != 0) {
+        if (!(lv->omega >= 1 && lv->omega < 2) || lv->beta > 0 || lv->jxx)
+            return RW_EINVAL;
+        double w1 = floor((lv->omega - 1) * 32768.0 + 0.5);
+        s->sor = 1;
+        s->sor_w1 = (int32_t)(w1 > 32767 ? 32767 : w1);
+    }
     if (lv->beta > 0) {
         /* HOR target weights in Q20: a1 m - a2 S4(m) + a0 u, m = S4(u),
          * a1 = (alpha^2 + 2 beta^2) / 4c, a2 = beta^2 / 16c, a0 = 1 - 4 a1 + 16 a2. */
@@ -868,6 +880,77 @@ RW_AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, cons
         /* tu >> 17 in the low half, tv >> 17 in the high half */
         __m256i r = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
         _mm256_store_si256((__m256i *)(out + o), r);
+    }
+}
+#endif
+
+/* ---- red-black SOR (rw_hs.h) ------------------------------------------- */
+
+/* The pixels of row y of colour `colour` ((x + y) & 1 == colour) moved in
+ * place to du + omega (g - du), g their Jacobi value from the neighbours
+ * (which are all of the other colour, so the order within the row does not
+ * matter). */
+static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                       const rw_hs_blk *cb, int w, int y, int colour, int32_t q,
+                                       int32_t w1)
+{
+    for (int x = (y + colour) & 1; x < w; x += 2) {
+        int32_t dither = dither_at(x, y, q);
+        const rw_hs_blk *b = &cb[x >> 3];
+        int j = x & 7;
+        int32_t su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
+        int32_t sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) +
+                           sat16(up[2 * x + 1] + dn[2 * x + 1]));
+        int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
+        int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
+        int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
+        int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
+        int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
+        mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+        mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    }
+}
+
+#if RW_SIMD_X86
+/* The same 8 pixels at a time: the Jacobi value of every pixel of the
+ * block (iter_row_avx2), relaxed, and only the pixels of the colour stored
+ * (even or odd 32-bit lanes: x = 8b + j has the parity of j). The block's
+ * left and right neighbours are read after the previous block was stored,
+ * but a stored pixel is only ever the neighbour of a pixel of the other
+ * colour, whose result is not kept. */
+RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                 const rw_hs_blk *cb, int bw, int y, int colour, int32_t q,
+                                 int32_t w1)
+{
+    const __m256i d = _mm256_xor_si256(
+        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
+                         _mm256_set1_epi32(1024)),
+        _mm256_set1_epi32(q));
+    const __m256i wv = _mm256_set1_epi16((int16_t)w1);
+    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
+    int odd = (y + colour) & 1;
+    /* the left neighbours come from registers (the previous block as it was
+     * loaded): a load overlapping the block just stored would wait for the
+     * store (no store-to-load forwarding across it) */
+    __m256i prev = _mm256_load_si256((const __m256i *)(mid - 16));
+    for (int b = 0; b < bw; b++) {
+        int o = 16 * b;
+        __m256i old = _mm256_load_si256((const __m256i *)(mid + o));
+        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
+        prev = old;
+        __m256i s = _mm256_adds_epi16(
+            _mm256_adds_epi16(left, _mm256_loadu_si256((const __m256i *)(mid + o + 2))),
+            _mm256_adds_epi16(_mm256_load_si256((const __m256i *)(up + o)),
+                              _mm256_load_si256((const __m256i *)(dn + o))));
+        __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
+        __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
+        __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
+        __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
+        __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
+        __m256i r = _mm256_adds_epi16(g, _mm256_mulhrs_epi16(_mm256_subs_epi16(g, old), wv));
+        r = _mm256_max_epi16(_mm256_min_epi16(r, lim), nlim);
+        r = odd ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55);
+        _mm256_store_si256((__m256i *)(mid + o), r);
     }
 }
 #endif
@@ -1034,8 +1117,83 @@ RW_AVX2_FN static void iterate_pass_hor_avx2(rw_hs_solver *s, const int16_t *in,
 }
 #endif
 
+/* T <= RW_HS_TMAX - 1 fused red-black SOR iterations, in place on s->st:
+ * at each step, iteration k (in order) updates the red pixels of row
+ * r = step - 2 (k - 1), then the black pixels of row r - 1. Every value read
+ * is the one Gauss-Seidel order gives: red of row r needs black of rows
+ * r - 1 .. r + 1 from iteration k - 1 (row r + 1's was made by iteration
+ * k - 1 earlier in this step, row r - 1's is overwritten only after), black
+ * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
+ * in use is step - 2 T + 1: 2 T coefficient rows in the ring. */
+static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
+{
+    (void)avx;
+    int w = s->w, h = s->h, bw = s->bw;
+    const int ring = COEF_RING;
+    size_t st = (size_t)s->stride;
+    int16_t *base = s->st + 2 * RW_HS_PAD;
+    int32_t dith[RW_HS_TMAX];
+    for (int k = 1; k <= T; k++)
+        dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
+    for (int step = 0; step < h + 2 * T - 1; step++) {
+        int cs = step % ring;
+        if (step < h)
+            rw_hs_coef_row(s, step, s->coef + (size_t)cs * bw);
+        for (int k = 1; k <= T; k++) {
+            int r = step - 2 * (k - 1);
+            if (k > 1) {
+                cs -= 2;
+                cs += cs < 0 ? ring : 0;
+            }
+            if (r < 0)
+                break;
+            for (int c = 0; c < 2; c++) {
+                int rr = r - c; /* red row r, then black row r - 1 */
+                if (rr < 0 || rr >= h)
+                    continue;
+                int cr = cs - c;
+                cr += cr < 0 ? ring : 0;
+                int16_t *mid = base + (size_t)rr * st;
+                const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
+                const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
+                const rw_hs_blk *cb = s->coef + (size_t)cr * bw;
+#if RW_SIMD_X86
+                if (avx)
+                    sor_row_avx2(up, mid, dn, cb, bw, rr, c, dith[k - 1], s->sor_w1);
+                else
+#endif
+                    sor_row_c(up, mid, dn, cb, w, rr, c, dith[k - 1], s->sor_w1);
+                halo(mid, w);
+            }
+        }
+    }
+}
+
+static void sor_pass_c(rw_hs_solver *s, int T)
+{
+    sor_pass_body(s, T, 0);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN static void sor_pass_avx2(rw_hs_solver *s, int T)
+{
+    sor_pass_body(s, T, 1);
+}
+#endif
+
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
+    while (s->sor && iterations > 0) {
+        int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
+#if RW_SIMD_X86
+        if (s->simd)
+            sor_pass_avx2(s, T);
+        else
+#endif
+            sor_pass_c(s, T);
+        s->phase += (uint32_t)T;
+        iterations -= T;
+    }
     while (iterations > 0) {
         int T = iterations < RW_HS_TMAX ? iterations : RW_HS_TMAX;
         if (s->radius == 2) {

@@ -242,6 +242,9 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
                 if (p->method == RW_FM_HOR_LK) {
                     tensor(S[0][l], s1w, cw, ch, p->lk_radius, j);
                     tensor_level(j, lu, lv, cw, ch, p, du, dv);
+                } else if (p->omega > 0) {
+                    ref_hs_level_sor(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega,
+                                     p->iterations, du, dv);
                 } else {
                     ref_hs_level(S[0][l], s1w, lu, lv, cw, ch, p->alpha, beta, p->iterations, du,
                                  dv);

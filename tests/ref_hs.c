@@ -128,8 +128,44 @@ void ref_iterate(const double *gxx, const double *gxy, const double *gyy, const 
     free(tv);
 }
 
+void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
+                     const double *kv, int w, int h, double omega, int iterations, double *du,
+                     double *dv)
+{
+    const double lim = 16033.0 / 1024;
+    for (int k = 0; k < iterations; k++)
+        for (int c = 0; c < 2; c++)
+            for (int y = 0; y < h; y++)
+                for (int x = (y + c) & 1; x < w; x += 2) {
+                    size_t i = (size_t)y * w + x;
+                    double ub = sat_mean(du, w, h, x, y), vb = sat_mean(dv, w, h, x, y);
+                    double gu = (1 - gxx[i]) * ub - gxy[i] * vb + ku[i];
+                    double gv = -gxy[i] * ub + (1 - gyy[i]) * vb + kv[i];
+                    du[i] = cld(du[i] + omega * (gu - du[i]), lim);
+                    dv[i] = cld(dv[i] + omega * (gv - dv[i]), lim);
+                }
+}
+
+static void level_solve(const double *a, const double *b, const double *lup, const double *lvp,
+                        int w, int h, double alpha, double beta, double omega, int iterations,
+                        double *du, double *dv);
+
 void ref_hs_level(const double *a, const double *b, const double *lup, const double *lvp, int w,
                   int h, double alpha, double beta, int iterations, double *du, double *dv)
+{
+    level_solve(a, b, lup, lvp, w, h, alpha, beta, 0, iterations, du, dv);
+}
+
+void ref_hs_level_sor(const double *a, const double *b, const double *lup, const double *lvp,
+                      int w, int h, double alpha, double omega, int iterations, double *du,
+                      double *dv)
+{
+    level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, iterations, du, dv);
+}
+
+static void level_solve(const double *a, const double *b, const double *lup, const double *lvp,
+                        int w, int h, double alpha, double beta, double omega, int iterations,
+                        double *du, double *dv)
 {
     size_t n = (size_t)w * h;
     double *gxx = malloc(n * sizeof *gxx), *gxy = malloc(n * sizeof *gxy);
@@ -153,7 +189,10 @@ void ref_hs_level(const double *a, const double *b, const double *lup, const dou
             ku[i] = cld(lu - cld(ix * p / d, K_MAX), K_MAX);
             kv[i] = cld(lv - cld(iy * p / d, K_MAX), K_MAX);
         }
-    ref_iterate(gxx, gxy, gyy, ku, kv, w, h, alpha, beta, iterations, du, dv);
+    if (omega > 0)
+        ref_iterate_sor(gxx, gxy, gyy, ku, kv, w, h, omega, iterations, du, dv);
+    else
+        ref_iterate(gxx, gxy, gyy, ku, kv, w, h, alpha, beta, iterations, du, dv);
     free(gxx);
     free(gxy);
     free(gyy);

@@ -23,6 +23,18 @@ void ref_iterate(const double *gxx, const double *gxy, const double *gyy, const 
                  const double *kv, int w, int h, double alpha, double beta, int iterations,
                  double *du, double *dv);
 
+/* The same for first-order HS with red-black SOR (omega in [1, 2)): each
+ * iteration moves the red pixels ((x + y) even), then the black ones, to
+ * du + omega (g - du), g the Jacobi value from the current neighbours,
+ * clamped to +-16033/1024 px like the fixed point. */
+void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
+                     const double *kv, int w, int h, double omega, int iterations, double *du,
+                     double *dv);
+/* ref_hs_level with omega > 0: SOR iterations (beta must be 0). */
+void ref_hs_level_sor(const double *s0, const double *s1, const double *lu, const double *lv,
+                      int w, int h, double alpha, double omega, int iterations, double *du,
+                      double *dv);
+
 /* The smoothness pull of a base flow u0 (px): HS mean4(u0) - u0, HOR
  * target(u0) - u0, saturated as the fixed point's Q12 (+-32767/4096). */
 void ref_pull(const double *u0, int w, int h, double alpha, double beta, double *lu);

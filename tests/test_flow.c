@@ -87,8 +87,13 @@ static void test_methods_match_reference(void **state)
     int w = 200, h = 160;
     uint8_t *f0, *f1;
     load_crop("RubberWhale", 200, 120, w, h, &f0, &f1);
-    for (int m = 0; m < 4; m++) {
-        rw_flow_params p = params_for(m);
+    for (int m = 0; m < 5; m++) {
+        /* m = 4: hs with red-black SOR iterations (the two-frame preset's) */
+        rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
+        if (m == 4) {
+            p.omega = 1.9;
+            p.iterations = 10;
+        }
         flow_box b;
         flow_make(&b, w, h, p.levels, 2);
         assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
@@ -99,7 +104,7 @@ static void test_methods_match_reference(void **state)
         for (int i = 0; i < w * h; i++)
             mag += hypot(ru[i], rv[i]);
         printf("%-6s: mean |fixed - float| = %.5f px (max %.3f), mean |flow| %.3f px\n",
-               rw_flow_method_name(m), e, mx, mag / (w * h));
+               m < 4 ? rw_flow_method_name(m) : "hs-sor", e, mx, mag / (w * h));
         assert_true(e <= 0.005);
         assert_true(mag / (w * h) > 0.3); /* it is real flow, not zero */
         free(ru);
@@ -121,9 +126,11 @@ static void test_simd_equals_plain_c(void **state)
     int w = 123, h = 77; /* not a multiple of the 8-pixel block */
     uint8_t *f0, *f1;
     load_crop("Venus", 100, 90, w, h, &f0, &f1);
-    for (int m = 0; m < 4; m++) {
-        rw_flow_params p = params_for(m);
+    for (int m = 0; m < 5; m++) {
+        rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
         p.iterations = 12;
+        if (m == 4)
+            p.omega = 1.9; /* hs with SOR */
         flow_box a, b;
         flow_make(&a, w, h, p.levels, 2);
         flow_make(&b, w, h, p.levels, 2);
@@ -368,13 +375,53 @@ static void test_kernels(void **state)
         }
 }
 
+/* The bicubic warp's AVX2 path (8 pixels by gathers where all taps are
+ * inside, pixel by pixel elsewhere) gives the plain C's bits: random
+ * frames up to 65535 (the output saturates), flows from sub-pixel to
+ * beyond the frame, widths that leave a tail. */
+static void test_warp_simd_equals_plain_c(void **state)
+{
+    (void)state;
+    if (!rw_hs_have_simd()) {
+        printf("no AVX2 on this CPU: plain C only\n");
+        skip();
+    }
+    uint32_t seed = 7;
+    const int sizes[3][2] = {{61, 23}, {64, 40}, {9, 5}};
+    for (int k = 0; k < 3; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h;
+        uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *wa = malloc(n * 2), *wb = malloc(n * 2);
+        int16_t *u = malloc(n * 2), *v = malloc(n * 2);
+        uint8_t *oa = malloc(n), *ob = malloc(n);
+        for (int rep = 0; rep < 3; rep++) {
+            for (size_t i = 0; i < n; i++) {
+                seed = seed * 1664525u + 1013904223u;
+                s0[i] = (uint16_t)(seed >> 16);
+                seed = seed * 1664525u + 1013904223u;
+                s1[i] = (uint16_t)(rep == 2 ? ((seed >> 31) ? 65535 : 0) : seed >> 16);
+                seed = seed * 1664525u + 1013904223u;
+                int range = rep == 0 ? 2048 : 12 * 1024; /* +-1 px, +-6 px */
+                u[i] = (int16_t)((int)((seed >> 8) % (2 * range + 1)) - range);
+                seed = seed * 1664525u + 1013904223u;
+                v[i] = (int16_t)((int)((seed >> 8) % (2 * range + 1)) - range);
+            }
+            rw_flow_warp(s0, s1, u, v, w, h, wa, oa, 0);
+            rw_flow_warp(s0, s1, u, v, w, h, wb, ob, 1);
+            assert_memory_equal(wa, wb, n * 2);
+            assert_memory_equal(oa, ob, n);
+        }
+        free(s0), free(s1), free(wa), free(wb), free(u), free(v), free(oa), free(ob);
+    }
+}
+
 /* Accuracy on the three Middlebury sequences with the two-frame preset of
  * ripwatch-flow pinned as a regression bound (docs/flow.md has the table). */
 static void test_middlebury_accuracy(void **state)
 {
     (void)state;
     const char *seq[3] = {"RubberWhale", "Venus", "Dimetrodon"};
-    const double bound[3] = {0.21, 0.50, 0.24};
+    const double bound[3] = {0.19, 0.42, 0.21}; /* measured 0.181, 0.411, 0.202 */
     for (int k = 0; k < 3; k++) {
         char p0[512], p1[512], pf[512];
         snprintf(p0, sizeof p0, "%s/data/middlebury/%s/frame10.png", shared_dir(), seq[k]);
@@ -411,6 +458,7 @@ int main(void)
         cmocka_unit_test(test_lk_eigenvalue_test_and_confidence),
         cmocka_unit_test(test_streaming_equals_rw_hs),
         cmocka_unit_test(test_kernels),
+        cmocka_unit_test(test_warp_simd_equals_plain_c),
         cmocka_unit_test(test_middlebury_accuracy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

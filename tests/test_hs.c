@@ -13,9 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "ref_flow.h"
 #include "ref_hs.h"
 #include "rw_arena.h"
 #include "rw_cv.h"
+#include "rw_error.h"
 #include "rw_hs.h"
 
 static const char *shared_dir(void)
@@ -482,6 +484,138 @@ static void test_blocking_equals_sweeps(void **state)
     free(s1);
 }
 
+/* ---- red-black SOR ------------------------------------------------------ */
+
+/* One level with SOR on a solver: random or given frames, optional base
+ * flow pull and start state; the state after `iterations`, as Q10 planes. */
+static void sor_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const int16_t *lu,
+                    const int16_t *lv, const int16_t *su, const int16_t *sv, double alpha,
+                    double omega, int iterations, int simd, int one_by_one, rw_qf_t *u, rw_qf_t *v)
+{
+    sol_box b;
+    sol_make(&b, w, h);
+    b.s.simd = simd;
+    rw_hs_level lv0 = {.s0 = s0, .s1 = s1, .lu = lu, .lv = lv, .alpha = alpha, .omega = omega};
+    if (su)
+        rw_hs_state_set(&b.s, su, sv);
+    assert_int_equal(rw_hs_set_level(&b.s, &lv0), 0);
+    if (one_by_one)
+        for (int i = 0; i < iterations; i++)
+            rw_hs_iterate(&b.s, 1);
+    else
+        rw_hs_iterate(&b.s, iterations);
+    rw_hs_state_get(&b.s, NULL, NULL, u, v);
+    free(b.mem);
+}
+
+/* The AVX2 SOR kernel gives the plain C's bits, and fused iterations (the
+ * wavefront, across pass boundaries at RW_HS_TMAX - 1) give the bits of
+ * one sweep at a time: random frames, a base-flow pull, a start state with
+ * extreme values (the saturations), omega 1 (Gauss-Seidel) and 1.9. */
+static void test_sor_simd_and_blocking(void **state)
+{
+    (void)state;
+    int w = 45, h = 38; /* not a multiple of the block */
+    size_t n = (size_t)w * h;
+    uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2);
+    int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *su = malloc(n * 2), *sv = malloc(n * 2);
+    uint32_t seed = 5;
+    for (size_t i = 0; i < n; i++) {
+        s0[i] = (uint16_t)(lcg(&seed) % 65281);
+        s1[i] = (uint16_t)((s0[i] + lcg(&seed) % 6000) % 65281);
+        lu[i] = (int16_t)((int)(lcg(&seed) % 8001) - 4000);
+        lv[i] = (int16_t)((int)(lcg(&seed) % 8001) - 4000);
+        int e = (int)(lcg(&seed) % 16);
+        su[i] = (int16_t)(e == 0 ? 32767 : (e == 1 ? -32768 : (int)(lcg(&seed) % 4001) - 2000));
+        sv[i] = (int16_t)(e == 2 ? 32767 : (e == 3 ? -32768 : (int)(lcg(&seed) % 4001) - 2000));
+    }
+    rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
+    const int counts[] = {1, RW_HS_TMAX - 2, RW_HS_TMAX - 1, RW_HS_TMAX, 2 * RW_HS_TMAX + 5};
+    const double omegas[] = {1.0, 1.9};
+    int have = rw_hs_have_simd();
+    for (int k = 0; k < 5; k++)
+        for (int o = 0; o < 2; o++) {
+            const int16_t *pl = k % 2 ? lu : NULL, *pv = k % 2 ? lv : NULL;
+            sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 0, 0, au, av);
+            sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 0, 1, bu, bv);
+            assert_memory_equal(au, bu, n * 2);
+            assert_memory_equal(av, bv, n * 2);
+            if (have) {
+                sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 1, 0, bu, bv);
+                assert_memory_equal(au, bu, n * 2);
+                assert_memory_equal(av, bv, n * 2);
+                sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 1, 1, bu, bv);
+                assert_memory_equal(au, bu, n * 2);
+                assert_memory_equal(av, bv, n * 2);
+            }
+        }
+    if (!have)
+        printf("no AVX2 on this CPU: plain C only (fused = single sweeps checked)\n");
+    free(au), free(av), free(bu), free(bv);
+    free(s0), free(s1), free(lu), free(lv), free(su), free(sv);
+}
+
+/* RubberWhale: SOR in fixed point stays within 0.005 px of its double
+ * reference, and it is what it is for: from a cold start on the full
+ * frame, 20 SOR iterations (40 half sweeps) are nearer the converged
+ * solution than 80 Jacobi iterations. Refused: omega outside
+ * [1, 2), SOR with the HOR smoothness. */
+static void test_sor_reference_and_convergence(void **state)
+{
+    (void)state;
+    uint8_t *f0, *f1;
+    int w, h;
+    load_pair("RubberWhale", &f0, &f1, &w, &h);
+    size_t n = (size_t)w * h;
+    uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *tmp = malloc(n * 2);
+    rw_hs_smooth(f0, s0, tmp, w, h, 1, 0);
+    rw_hs_smooth(f1, s1, tmp, w, h, 1, 0);
+    double *a = malloc(n * sizeof *a), *b = malloc(n * sizeof *b);
+    ref_smooth(f0, a, w, h, 1);
+    ref_smooth(f1, b, w, h, 1);
+    double alpha = 6.0;
+    rw_qf_t *u = malloc(n * 2), *v = malloc(n * 2);
+    double *ru = calloc(n, sizeof *ru), *rv = calloc(n, sizeof *rv);
+    /* fixed vs float, 40 iterations */
+    sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, 40, rw_hs_have_simd(), 0, u, v);
+    ref_hs_level_sor(a, b, NULL, NULL, w, h, alpha, 1.9, 40, ru, rv);
+    double mx, e = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
+    printf("RubberWhale SOR 40 it: mean |fixed - float| = %.5f px (max %.4f)\n", e, mx);
+    assert_true(e <= 0.005);
+    /* the converged solution (float, 1000 SOR iterations) */
+    memset(ru, 0, n * sizeof *ru);
+    memset(rv, 0, n * sizeof *rv);
+    ref_hs_level_sor(a, b, NULL, NULL, w, h, alpha, 1.9, 1000, ru, rv);
+    sol_box jb;
+    sol_make(&jb, w, h);
+    rw_hs_level lj = {.s0 = s0, .s1 = s1, .alpha = alpha};
+    assert_int_equal(rw_hs_set_level(&jb.s, &lj), 0);
+    rw_hs_iterate(&jb.s, 80);
+    rw_hs_state_get(&jb.s, NULL, NULL, u, v);
+    double ej = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
+    double es[3];
+    const int sit[3] = {10, 20, 40};
+    for (int k = 0; k < 3; k++) {
+        sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, sit[k], rw_hs_have_simd(), 0,
+                u, v);
+        es[k] = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
+    }
+    printf("distance to the converged solution: Jacobi 80 it %.4f px, SOR 10 / 20 / 40 it "
+           "%.4f / %.4f / %.4f px\n", ej, es[0], es[1], es[2]);
+    assert_true(es[1] < ej);
+    /* refused */
+    rw_hs_level bad = {.s0 = s0, .s1 = s1, .alpha = alpha, .omega = 0.5};
+    assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
+    bad.omega = 2.0;
+    assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
+    bad.omega = 1.5;
+    bad.beta = 4;
+    assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
+    free(jb.mem);
+    free(u), free(v), free(ru), free(rv), free(a), free(b);
+    free(s0), free(s1), free(tmp), free(f0), free(f1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -493,6 +627,8 @@ int main(void)
         cmocka_unit_test(test_reciprocal),
         cmocka_unit_test(test_simd_equals_plain_c),
         cmocka_unit_test(test_blocking_equals_sweeps),
+        cmocka_unit_test(test_sor_simd_and_blocking),
+        cmocka_unit_test(test_sor_reference_and_convergence),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -42,7 +42,8 @@ static void usage(FILE *to)
             "\n"
             "options:\n"
             "  Without --config or --set the parameters are the two-frame preset: 5 pyramid\n"
-            "  levels, 3 warps of 80 iterations each, alpha 14, beta 8, 3x3 median, no\n"
+            "  levels, 3 warps of 10 red-black SOR iterations each (omega 1.9; the other\n"
+            "  methods: 80 Jacobi iterations), alpha 14, beta 8, 3x3 median, no\n"
             "  presmoothing, Lucas-Kanade window radius 2 and eigenvalue threshold 1.\n"
             "  --config FILE       take every [flow] key from an INI file instead (the\n"
             "                      configuration's defaults for the keys it does not set;\n"
@@ -50,6 +51,7 @@ static void usage(FILE *to)
             "  --set flow.KEY=V    likewise from the command line (repeatable)\n"
             "  --alpha A --beta B --iterations N --levels L --warps W --median 0|1\n"
             "  --presmooth 0|1 --lk-radius R --lk-min-eig E\n"
+            "  --omega W           hs: 0 = Jacobi iterations, 1 .. 1.99 = red-black SOR\n"
             "                      override one parameter (after --config/--set)\n"
             "  --truth GT.flo      print the mean end-point error against a Middlebury ground\n"
             "                      truth (entries with |u| or |v| > 1e9 are unknown, left out)\n"
@@ -149,8 +151,10 @@ int main(int argc, char **argv)
     /* shorthand options, applied after the configuration (if any) */
     static const char *const shortopts[] = {"--alpha",     "--beta",      "--iterations",
                                             "--levels",    "--warps",     "--median",
-                                            "--presmooth", "--lk-radius", "--lk-min-eig"};
-    const char *shortval[9] = {NULL};
+                                            "--presmooth", "--lk-radius", "--lk-min-eig",
+                                            "--omega"};
+    enum { NSHORT = (int)(sizeof shortopts / sizeof shortopts[0]) };
+    const char *shortval[NSHORT] = {NULL};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has = i + 1 < argc;
@@ -177,7 +181,7 @@ int main(int argc, char **argv)
             plain = 1;
         else if (a[0] == '-' && a[1] == '-') {
             int k = -1;
-            for (int s2 = 0; s2 < 9; s2++)
+            for (int s2 = 0; s2 < NSHORT; s2++)
                 if (!strcmp(a, shortopts[s2]))
                     k = s2;
             if (k < 0 || !has) {
@@ -208,7 +212,7 @@ int main(int argc, char **argv)
         rw_flow_params_from_config(&cfg, &p);
         p.warm = 0;
     }
-    for (int k = 0; k < 9; k++) {
+    for (int k = 0; k < NSHORT; k++) {
         if (!shortval[k])
             continue;
         char *end;
@@ -226,7 +230,8 @@ int main(int argc, char **argv)
         case 5: p.median = (int)v; break;
         case 6: p.presmooth = (int)v; break;
         case 7: p.lk_radius = (int)v; break;
-        default: p.lk_min_eig = v; break;
+        case 8: p.lk_min_eig = v; break;
+        default: p.omega = v; break;
         }
     }
     int cvm = -1;
@@ -239,6 +244,13 @@ int main(int argc, char **argv)
                 return 2;
             }
         }
+    }
+    /* the preset's SOR is for hs; the other methods iterate Jacobi, 80
+     * times, unless told otherwise (then the check below names a conflict) */
+    if (p.method != RW_FM_HS && !use_cfg && !shortval[NSHORT - 1]) {
+        p.omega = 0;
+        if (!shortval[2])
+            p.iterations = 80;
     }
     if (cvm < 0 && rw_flow_params_check(&p, err, sizeof err) != RW_OK) {
         fprintf(stderr, "%s: %s\n", prog, err);
