@@ -217,6 +217,7 @@ typedef struct {
     double alpha;   /* smoothness weight in grey levels, 0.1 .. 500 */
     int iterations; /* >= 1 */
     int presmooth;  /* 0/1 */
+    double omega;   /* 0 = Jacobi, 1 <= omega < 2 = red-black SOR */
 } rw_hs_params;
 
 typedef struct {

@@ -43,8 +43,9 @@ static const rw_key keys[] = {
      "Horn-Schunck smoothness weight (the alpha of alpha^2 |grad u|^2, in the units of the "
      "8-bit image the flow sees: the texture frame when texture_px > 0); larger = smoother "
      "flow. 15 suits the texture frame at texture_contrast 5 (docs/flow.md)."},
-    {"flow", "iterations", K_INT, OFF(iterations), 30, 1, 2000, "", NULL,
-     "Horn-Schunck Jacobi iterations per frame (with warm start, few are needed)."},
+    {"flow", "iterations", K_INT, OFF(iterations), 10, 1, 2000, "", NULL,
+     "Horn-Schunck iterations per frame (SOR or Jacobi, see omega; with warm start, few are "
+     "needed)."},
     {"flow", "step", K_INT, OFF(step), 2, 0, 60, "frames", NULL,
      "Flow is measured between frame t and frame t - step: rips move a fraction of a pixel per "
      "frame, so a step above 1 lifts the motion above the noise; but swell crests then move "
@@ -81,11 +82,12 @@ static const rw_key keys[] = {
      "solved, this many times."},
     {"flow", "median", K_INT, OFF(median), 0, 0, 1, "0/1", NULL,
      "3x3 median filter of the flow after each warp (removes outliers at motion edges)."},
-    {"flow", "omega", K_DBL, OFF(omega), 0, 0, 1.99, "", NULL,
-     "hs: how the equations are iterated. 0 = Jacobi (every pixel from the previous "
-     "iterate; the streaming default). 1 .. 1.99 = red-black successive over-relaxation with "
-     "this factor: converges in far fewer iterations (a cold pair: 10 instead of 80 per "
-     "warp), so it suits several levels and warps; values between 0 and 1 are refused."},
+    {"flow", "omega", K_DBL, OFF(omega), 1.9, 0, 1.99, "", NULL,
+     "hs: how the equations are iterated. 1 .. 1.99 = red-black successive over-relaxation "
+     "with this factor: converges in far fewer iterations than Jacobi (10 SOR iterations per "
+     "frame score better on every synthetic clip but two-rips than 30 Jacobi ones, "
+     "docs/flow.md); 0 = Jacobi (every pixel from the previous iterate; the paper's). Values "
+     "between 0 and 1 are refused. The other methods ignore it: they iterate Jacobi."},
     {"flow", "lk_radius", K_INT, OFF(lk_radius), 2, 1, 7, "px", NULL,
      "lk, hor-lk: the least-squares window is (2 r + 1)^2 pixels."},
     {"flow", "lk_min_eig", K_DBL, OFF(lk_min_eig), 1, 0, 10000, "(grey/px)^2", NULL,
@@ -640,12 +642,6 @@ int rw_config_validate(const rw_config *c, char *err, size_t errlen)
     }
     if (c->omega != 0 && c->omega < 1) {
         set_err(err, errlen, "[flow] omega %g: 0 for Jacobi, or 1 .. 1.99 for SOR", c->omega);
-        return RW_ERANGE;
-    }
-    if (c->omega != 0 && c->flow_method != RW_FLOW_HS) {
-        set_err(err, errlen, "[flow] omega (SOR) applies to method hs only, not %s",
-                c->flow_method == RW_FLOW_LK ? "lk"
-                                             : (c->flow_method == RW_FLOW_HOR_HS ? "hor-hs" : "hor-lk"));
         return RW_ERANGE;
     }
     if (c->alpha * c->alpha + 1.25 * c->beta * c->beta > 500.0 * 500.0) {

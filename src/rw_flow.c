@@ -73,7 +73,7 @@ void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p)
     p->conf_texture = c->conf_texture;
     p->conf_residual = c->conf_residual;
     p->warm = c->warm_start;
-    p->omega = c->omega;
+    p->omega = c->flow_method == RW_FM_HS ? c->omega : 0; /* SOR is for hs only */
 }
 
 static int bad(char *err, size_t errlen, const char *what)

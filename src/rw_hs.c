@@ -1249,7 +1249,7 @@ int rw_hs_flow(rw_hs *hs, const uint8_t *f0, const uint8_t *f1, const rw_hs_para
     int simd = hs->sol.simd;
     rw_hs_smooth(f0, hs->s0, hs->tmp, hs->w, hs->h, p->presmooth, simd);
     rw_hs_smooth(f1, hs->s1, hs->tmp, hs->w, hs->h, p->presmooth, simd);
-    rw_hs_level lv = {.s0 = hs->s0, .s1 = hs->s1, .alpha = p->alpha};
+    rw_hs_level lv = {.s0 = hs->s0, .s1 = hs->s1, .alpha = p->alpha, .omega = p->omega};
     int rc = rw_hs_set_level(&hs->sol, &lv);
     if (rc != RW_OK)
         return rc;

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "rw_config.h"
+#include "rw_flow.h"
 #include "rw_error.h"
 #include "rw_shore.h"
 
@@ -83,6 +84,16 @@ static void test_errors_name_file_and_line(void **state)
     assert_non_null(strstr(err, "canny_low"));
     /* ... names the file, as every other message does (found by fuzz/fuzz_config.c) */
     assert_string_equal(err, "t.conf: [shore] canny_low (500) must not exceed canny_high (100)");
+    /* omega: 0 (Jacobi) or 1 .. 1.99 (SOR); ignored by the methods that are not hs */
+    assert_int_equal(parse(&c, "[flow]\nomega = 0.5\n", err), RW_ERANGE);
+    assert_string_equal(err, "t.conf: [flow] omega 0.5: 0 for Jacobi, or 1 .. 1.99 for SOR");
+    assert_int_equal(parse(&c, "[flow]\nomega = 2\n", err), RW_ERANGE);
+    assert_int_equal(parse(&c, "[flow]\nmethod = lk\n", err), RW_OK);
+    assert_true(c.omega == 1.9);
+    rw_flow_params fp;
+    rw_flow_params_from_config(&c, &fp);
+    assert_true(fp.omega == 0);
+    assert_int_equal(rw_flow_params_check(&fp, err, sizeof err), RW_OK);
     /* a NUL byte in the text */
     rw_config_defaults(&c);
     assert_int_equal(rw_config_parse(&c, "[flow]\nal\0pha = 1\n", 17, "t.conf", err, 256), RW_ESYNTAX);

@@ -294,15 +294,24 @@ static void test_streaming_equals_rw_hs(void **state)
     rw_hs_reset(&hs);
     rw_flow_params p;
     rw_flow_params_default(&p);
-    rw_hs_params hp = {p.alpha, p.iterations, p.presmooth};
-    for (int k = 0; k < 4; k++) {
-        assert_int_equal(rw_flow_prepare(&b.f, k % 3, fr[k], 1, p.presmooth), 0);
-        if (k == 0)
-            continue;
-        assert_int_equal(rw_flow_compute(&b.f, (k - 1) % 3, k % 3, &p), 0);
-        assert_int_equal(rw_hs_flow(&hs, fr[k - 1], fr[k], &hp), 0);
-        assert_memory_equal(b.f.u, hs.u, sizeof *hs.u * w * h);
-        assert_memory_equal(b.f.v, hs.v, sizeof *hs.v * w * h);
+    /* Jacobi (the tests' baseline), then SOR (the configuration's default) */
+    for (int sor = 0; sor < 2; sor++) {
+        if (sor) {
+            p.omega = 1.9;
+            p.iterations = 10;
+            rw_flow_reset(&b.f);
+            rw_hs_reset(&hs);
+        }
+        rw_hs_params hp = {p.alpha, p.iterations, p.presmooth, p.omega};
+        for (int k = 0; k < 4; k++) {
+            assert_int_equal(rw_flow_prepare(&b.f, k % 3, fr[k], 1, p.presmooth), 0);
+            if (k == 0)
+                continue;
+            assert_int_equal(rw_flow_compute(&b.f, (k - 1) % 3, k % 3, &p), 0);
+            assert_int_equal(rw_hs_flow(&hs, fr[k - 1], fr[k], &hp), 0);
+            assert_memory_equal(b.f.u, hs.u, sizeof *hs.u * w * h);
+            assert_memory_equal(b.f.v, hs.v, sizeof *hs.v * w * h);
+        }
     }
     free(mem);
     free(b.mem);

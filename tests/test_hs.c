@@ -83,7 +83,7 @@ static void test_rubberwhale_matches_reference(void **state)
     load_pair("RubberWhale", &f0, &f1, &w, &h);
     hs_box b;
     hs_make(&b, w, h);
-    rw_hs_params p = {6.0, 30, 1};
+    rw_hs_params p = {6.0, 30, 1, 0};
     double *u = calloc((size_t)w * h, sizeof *u), *v = calloc((size_t)w * h, sizeof *v);
     assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &p), 0);
     ref_hs_flow(f0, f1, w, h, p.alpha, p.iterations, p.presmooth, u, v);
@@ -129,7 +129,7 @@ static void test_venus_no_presmooth_and_large_alpha(void **state)
     for (int k = 0; k < 3; k++) {
         hs_box b;
         hs_make(&b, w, h);
-        rw_hs_params p = {alphas[k], 40, k == 0 ? 0 : 1};
+        rw_hs_params p = {alphas[k], 40, k == 0 ? 0 : 1, 0};
         double *u = calloc((size_t)w * h, sizeof *u), *v = calloc((size_t)w * h, sizeof *v);
         assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &p), 0);
         ref_hs_flow(f0, f1, w, h, p.alpha, p.iterations, p.presmooth, u, v);
@@ -164,7 +164,7 @@ static void test_known_subpixel_translation(void **state)
         }
     hs_box b;
     hs_make(&b, w, h);
-    rw_hs_params p = {4.0, 300, 1};
+    rw_hs_params p = {4.0, 300, 1, 0};
     assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &p), 0);
     double su = 0, sv = 0;
     int cnt = 0;
@@ -211,7 +211,7 @@ static void test_extremes_saturate(void **state)
                 dv[i] = iv[i] / 1024.0;
             }
             rw_hs_state_set(&b.hs.sol, iu, iv);
-            rw_hs_params p = {alphas[k], 50, k};
+            rw_hs_params p = {alphas[k], 50, k, 0};
             assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &p), 0);
             for (int i = 0; i < w * h; i++) {
                 assert_true(b.hs.u[i] >= -RW_HS_STATE_MAX && b.hs.u[i] <= RW_HS_STATE_MAX);
@@ -231,7 +231,7 @@ static void test_extremes_saturate(void **state)
     }
     hs_box b;
     hs_make(&b, w, h);
-    rw_hs_params bad = {0.01, 10, 1};
+    rw_hs_params bad = {0.01, 10, 1, 0};
     assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &bad), -1);
     bad.alpha = 600;
     assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &bad), -1);
@@ -258,7 +258,7 @@ static void test_tiny_sizes(void **state)
         }
         hs_box b;
         hs_make(&b, w, h);
-        rw_hs_params p = {5.0, 20, 1};
+        rw_hs_params p = {5.0, 20, 1, 0};
         assert_int_equal(rw_hs_flow(&b.hs, f0, f1, &p), 0);
         double u[64] = {0}, v[64] = {0};
         ref_hs_flow(f0, f1, w, h, 5.0, 20, 1, u, v);

@@ -116,6 +116,9 @@ typedef struct {
     int w, h;
     double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion, push, loop_fps;
     double hs, farneback, dis[3], speedup;
+    double hs_def, speedup_def; /* the configuration's iterations (SOR by default) */
+    int def_iterations;
+    double def_omega;
     double c2f, c2f_epe, dis_epe[3], fb_epe, c2f_vs_dis;
     int c2f_levels, c2f_warps, c2f_iterations;
 } result;
@@ -249,7 +252,11 @@ static int bench_size(int w, int h, int nframes, result *r)
     rw_arena_init(&a, hmem, a.used);
     rw_hs_layout(&hs, &a, w, h);
     rw_hs_reset(&hs);
-    rw_hs_params hp = {cfg.alpha, cfg.iterations, cfg.presmooth};
+    /* the figure: 30 Jacobi iterations; then the configuration's */
+    rw_hs_params hp = {cfg.alpha, 30, cfg.presmooth, 0};
+    rw_hs_params hd = {cfg.alpha, cfg.iterations, cfg.presmooth, cfg.omega};
+    r->def_iterations = cfg.iterations;
+    r->def_omega = cfg.omega;
     uint8_t *grey = malloc(n * (size_t)nf);
     for (int k = 0; k < nf; k++)
         memcpy(grey + n * (size_t)k, fr[k].plane[0], n);
@@ -261,6 +268,14 @@ static int bench_size(int w, int h, int nframes, result *r)
         th[k] = now_ms() - t0;
     }
     r->hs = median(th, nframes);
+    rw_hs_reset(&hs);
+    for (int k = 0; k < nframes; k++) {
+        const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
+        double t0 = now_ms();
+        rw_hs_flow(&hs, a0, a1, &hd);
+        th[k] = now_ms() - t0;
+    }
+    r->hs_def = median(th, nframes);
     for (int k = 0; k < nframes; k++) {
         const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
         double t0 = now_ms();
@@ -280,6 +295,7 @@ static int bench_size(int w, int h, int nframes, result *r)
         r->dis_epe[d] = epe_known(flow, w, h, step);
     }
     r->speedup = r->farneback / r->hs;
+    r->speedup_def = r->farneback / r->hs_def;
     /* 4. Coarse to fine on a cold pair against DIS MEDIUM. */
     rw_flow_params cp;
     set_c2f(&cp);
@@ -443,7 +459,10 @@ int main(int argc, char **argv)
     ROW("  texture frame", texture);
     ROW("  camera motion (global shift)", motion);
     ROW("  water without colour (activity)", cue);
-    ROW("  flow (prepare, HS 30 it, conf.)", flow);
+    char flowlabel[64];
+    snprintf(flowlabel, sizeof flowlabel, "  flow (prepare, HS %d %s it, conf.)", r[0].def_iterations,
+             r[0].def_omega > 0 ? "SOR" : "Jacobi");
+    ROW(flowlabel, flow);
     ROW("  shoreline (per update)", shore_per_update);
     ROW("  shoreline (amortised)", shore_amortised);
     ROW("  fusion", fusion);
@@ -459,13 +478,18 @@ int main(int argc, char **argv)
                100 * r[s].flow / tot, 100 * r[s].shore_amortised / tot, 100 * r[s].fusion / tot);
     }
     printf("side by side (same frames, one thread):\n");
-    ROW("  Horn-Schunck 30 it, warm", hs);
+    ROW("  Horn-Schunck 30 Jacobi it, warm", hs);
+    snprintf(flowlabel, sizeof flowlabel, "  Horn-Schunck %d %s it (default)", r[0].def_iterations,
+             r[0].def_omega > 0 ? "SOR" : "Jacobi");
+    ROW(flowlabel, hs_def);
     ROW("  OpenCV Farneback", farneback);
     ROW("  OpenCV DIS ULTRAFAST", dis[0]);
     ROW("  OpenCV DIS FAST", dis[1]);
     ROW("  OpenCV DIS MEDIUM", dis[2]);
     printf("%-34s %8.2fx  %8.2fx\n", "Horn-Schunck speed vs Farneback", r[0].speedup,
            r[1].speedup);
+    printf("%-34s %8.2fx  %8.2fx\n", "  the default's vs Farneback", r[0].speedup_def,
+           r[1].speedup_def);
     printf("cold pair, coarse to fine (%d levels, %d warps, %d it) vs DIS MEDIUM:\n",
            r[0].c2f_levels, r[0].c2f_warps, r[0].c2f_iterations);
     ROW("  coarse-to-fine HS ms", c2f);
@@ -487,11 +511,13 @@ int main(int argc, char **argv)
             "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": %.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
-            "\"c2f_speedup_vs_dis_medium_%d\": %.3f",
+            "\"c2f_speedup_vs_dis_medium_%d\": %.3f, \"hs_default_ms_%d\": %.4f, "
+            "\"speedup_default_vs_farneback_%d\": %.3f",
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
             r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
-            r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis);
+            r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k,
+            r[s].speedup_def);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");
     int rc = rw_file_write_atomic(out, json, (size_t)n);
