@@ -1,6 +1,8 @@
 /* rw_pipeline.c - the core per-frame loop in one memory block. */
 #include "rw_pipeline.h"
 
+#include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
+
 #include <math.h>
 #include <string.h>
 
@@ -240,6 +242,34 @@ static int ground_shore(rw_pipeline *p)
     return RW_OK;
 }
 
+/* Ground flow per pixel: (gu, gv) = J (u, v), Q16 m/px times Q10 px = Q26 m
+ * -> Q10 m, rounded half up, saturated (int64 products: |J| < 2^31); valid
+ * where the pixel is valid, on the ground raster, and its image-plane flow
+ * reaches the noise floor (measurement noise is in pixels, whatever a pixel
+ * covers on the ground). restrict buffers: the compiler vectorises it. */
+static RW_ALWAYS_INLINE void ground_rows_body(const int32_t *restrict jac, const int16_t *restrict u,
+                                              const int16_t *restrict v,
+                                              const uint8_t *restrict valid,
+                                              const int32_t *restrict cell, int16_t *restrict gu,
+                                              int16_t *restrict gv, uint8_t *restrict gvalid,
+                                              size_t n, int64_t floor2)
+{
+    for (size_t i = 0; i < n; i++) {
+        const int32_t *J = jac + 4 * i;
+        int64_t ge = ((int64_t)J[0] * u[i] + (int64_t)J[1] * v[i] + (1 << 15)) >> 16;
+        int64_t gn = ((int64_t)J[2] * u[i] + (int64_t)J[3] * v[i] + (1 << 15)) >> 16;
+        gu[i] = (int16_t)(ge > INT16_MAX ? INT16_MAX : (ge < INT16_MIN ? INT16_MIN : ge));
+        gv[i] = (int16_t)(gn > INT16_MAX ? INT16_MAX : (gn < INT16_MIN ? INT16_MIN : gn));
+        int64_t ff = (int64_t)u[i] * u[i] + (int64_t)v[i] * v[i];
+        gvalid[i] = (uint8_t)((valid[i] != 0) & (cell[i] >= 0) & (ff >= floor2));
+    }
+}
+RW_SIMD_PAIR(ground_rows,
+             (const int32_t *restrict jac, const int16_t *restrict u, const int16_t *restrict v,
+              const uint8_t *restrict valid, const int32_t *restrict cell, int16_t *restrict gu,
+              int16_t *restrict gv, uint8_t *restrict gvalid, size_t n, int64_t floor2),
+             (jac, u, v, valid, cell, gu, gv, gvalid, n, floor2))
+
 /* Ground flow (J f), offshore vectors and validity per working pixel. */
 static int ground_frame(rw_pipeline *p, long flow_index)
 {
@@ -257,19 +287,9 @@ static int ground_frame(rw_pipeline *p, long flow_index)
             p->goy[i] = c < 0 ? 0 : (rw_q14_t)-p->gshore.off_y[c]; /* raster rows run south */
         }
     }
-    for (size_t i = 0; i < n; i++) {
-        const int32_t *J = l->jac + 4 * i;
-        int32_t u = p->flow.u[i], v = p->flow.v[i];
-        /* Q16 m/px * Q10 px = Q26 m -> Q10 m, rounded half up, saturated */
-        int64_t ge = ((int64_t)J[0] * u + (int64_t)J[1] * v + (1 << 15)) >> 16;
-        int64_t gn = ((int64_t)J[2] * u + (int64_t)J[3] * v + (1 << 15)) >> 16;
-        p->gu[i] = rw_sat16(rw_sat32(ge));
-        p->gv[i] = rw_sat16(rw_sat32(gn));
-        /* The image-plane noise floor still applies: measurement noise is
-         * in pixels, whatever a pixel covers on the ground. */
-        int64_t ff = (int64_t)u * u + (int64_t)v * v;
-        p->gvalid[i] = (uint8_t)(p->mask.valid[i] && l->cell[i] >= 0 && ff >= p->floor2_px);
-    }
+    RW_SIMD_CALL(p->flow.simd, ground_rows,
+                 (l->jac, p->flow.u, p->flow.v, p->mask.valid, l->cell, p->gu, p->gv, p->gvalid, n,
+                  p->floor2_px));
     return RW_OK;
 }
 

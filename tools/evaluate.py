@@ -34,29 +34,31 @@ CLIPS = [("one-rip", 7), ("two-rips", 3), ("no-rip", 5), ("oblique", 11), ("jitt
 METHODS = [
     ("hs", "Horn-Schunck", []),
     ("lk", "Lucas-Kanade", []),
-    ("hor-hs", "HOR Horn-Schunck", ["flow.alpha=3", "flow.beta=4"]),
-    ("hor-lk", "HOR Lucas-Kanade", ["flow.alpha=3", "flow.beta=4"]),
+    ("hor-hs", "HOR Horn-Schunck", ["flow.alpha=3", "flow.beta=4", "flow.iterations=30"]),
+    ("hor-lk", "HOR Lucas-Kanade", ["flow.alpha=3", "flow.beta=4", "flow.iterations=30"]),
 ]
 # Field conditions (docs/motion.md, issue 6): each clip under the measures
 # added one at a time; the first row is the paper's loop as it was.
 CONDITIONS = [("one-rip", 7), ("two-rips", 3), ("no-rip", 5), ("oblique", 11), ("jitter", 13),
               ("drift", 17), ("high", 19), ("overcast", 23), ("jetty", 29), ("curved", 31)]
+JACOBI = ["flow.omega=0", "flow.iterations=30"]  # the iterations before SOR
 MEASURES = [
     ("before", "before (paper's loop)",
      ["motion.compensate=0", "flow.texture_px=0", "flow.alpha=6", "fusion.flow_memory_s=0",
-      "mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+      "mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"] + JACOBI),
     ("+motion", "+ camera motion",
      ["flow.texture_px=0", "flow.alpha=6", "fusion.flow_memory_s=0", "mask.cue=colour",
-      "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+      "mask.water_sat_min=0.12", "shore.structure_m=0"] + JACOBI),
     ("+texture", "+ texture frame",
      ["fusion.flow_memory_s=0", "mask.cue=colour", "mask.water_sat_min=0.12",
-      "shore.structure_m=0"]),
+      "shore.structure_m=0"] + JACOBI),
     ("+accum", "+ flow accumulation (auto)",
-     ["mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"]),
+     ["mask.cue=colour", "mask.water_sat_min=0.12", "shore.structure_m=0"] + JACOBI),
     ("+cue", "+ water without colour",
-     ["mask.water_sat_min=0.12", "shore.structure_m=0"]),
-    ("+sat", "+ saturation floor 0.04", ["shore.structure_m=0"]),
-    ("+struct", "+ structures not coast (= defaults)", []),
+     ["mask.water_sat_min=0.12", "shore.structure_m=0"] + JACOBI),
+    ("+sat", "+ saturation floor 0.04", ["shore.structure_m=0"] + JACOBI),
+    ("+struct", "+ structures not coast", JACOBI),
+    ("+sor", "+ 10 SOR iterations (= defaults)", []),
 ]
 # The same conditions with the defaults less one measure at a time: what
 # each measure contributes to the loop as it ships.
@@ -67,6 +69,7 @@ ABLATIONS = [
     ("-cue", "colour cue only", ["mask.cue=colour"]),
     ("-sat", "saturation floor 0.12", ["mask.water_sat_min=0.12"]),
     ("-struct", "structures as coast", ["shore.structure_m=0"]),
+    ("-sor", "30 Jacobi iterations", JACOBI),
 ]
 COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189)]
 
@@ -287,7 +290,8 @@ def write_md(path, res, sec, conds, cres):
     L.append("")
     L.append("Settings: the configuration defaults (docs/config.md) with only the method changed,")
     L.append("except that the hor-* methods use alpha 3 and beta 4 (their smoothness is mostly")
-    L.append("second order, see docs/flow.md). Seeds: " +
+    L.append("second order, see docs/flow.md) and 30 iterations (they iterate damped Jacobi; the")
+    L.append("default 10 is for hs's SOR). Seeds: " +
              ", ".join("%s %d" % cs for cs in CLIPS) + ".")
     L.append("")
     head = ("| method | " + " | ".join("%s AUC" % c for c in with_rip) + " | " +
