@@ -40,6 +40,7 @@ typedef struct {
     int levels, warps;  /* pyramid levels, warps per level */
     int median;         /* 3x3 median of the flow after each warp */
     double omega;       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
+    double robust;      /* hs + SOR, warped levels: edge-stopping smoothness */
     int lk_radius;      /* Lucas-Kanade window radius, px */
     double lk_min_eig;  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
     double conf_min;    /* the fusion ignores flow with less confidence, 0..1 */

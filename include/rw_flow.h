@@ -72,6 +72,9 @@ typedef struct {
     int warm;           /* start from the previous flow */
     double omega;       /* hs: 0 = Jacobi iterations, 1 <= omega < 2 = red-black
                            SOR with this over-relaxation (rw_hs.h) */
+    double robust;      /* hs with SOR, warped levels: robust smoothness, edge
+                           weights eps / sqrt(d^2 + eps^2) from the base flow,
+                           eps = robust px per px; 0 = quadratic (plain HS) */
 } rw_flow_params;
 
 /* Built-in defaults (the tests' baseline); the program's come from the
@@ -79,8 +82,8 @@ typedef struct {
 void rw_flow_params_default(rw_flow_params *p);
 void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p);
 /* The two-frame (cold pair) preset of ripwatch-flow: Horn-Schunck on 5
- * levels, 3 warps of 10 red-black SOR iterations (omega 1.9), alpha 14,
- * 3x3 median, no presmoothing. */
+ * levels, 3 warps of 10 red-black SOR iterations (omega 1.9), robust
+ * smoothness 0.05, alpha 20, 3x3 median, no presmoothing. */
 void rw_flow_params_pair(rw_flow_params *p);
 /* RW_OK or RW_EINVAL with err naming the parameter. */
 int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen);
@@ -118,6 +121,7 @@ typedef struct {
      * rest and the scene's own motion. The pyramid paths warp and ignore it. */
     int shift_x, shift_y;
     uint16_t *s1shift;        /* frame 1 shifted (finest level) */
+    uint16_t *rlut;           /* robust smoothness: the weight table */
 } rw_flow;
 
 /* Lay out for w x h frames, up to `levels` pyramid levels, `slots` frames. */
@@ -158,6 +162,20 @@ void rw_flow_lk_solve(int32_t *const *j, int n, double min_eig, int16_t *du, int
 /* The smoothness pull of a base flow u0 for the solver's current level
  * (HS: sat(S4(u0) - 4 u0); HOR: its target minus u0), Q12. */
 void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_t *lu);
+/* The robust smoothness (rw_hs_level.wts, .fw) from a base flow (u0, v0),
+ * Q10: edge weights eps / sqrt(d^2 + eps^2) (eps in Q10 px, d the flow
+ * difference across the edge) from the table, at least its floor; per pixel its four
+ * neighbours' weights normalised to 4.0 in Q12 and fw = (sum) / 4 in Q15.
+ * raw: scratch of 2 w h uint16. */
+#define RW_FLOW_ROBUST_WMIN 2048 /* 1/16 in Q15 */
+#define RW_FLOW_RLUT 4096        /* the weight table: t = i / 16, i = 0 .. 4096 */
+/* The table: 1 / sqrt(1 + i / 16) in Q15, rounded, at least wmin (4097 entries). */
+void rw_flow_robust_table(uint16_t *lut, int32_t wmin);
+void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, int32_t eps,
+                            const uint16_t *lut, uint16_t *raw, int16_t *wts, uint16_t *fw);
+/* The weighted pull of a base flow (the HS pull with those weights), Q12. */
+void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu,
+                           int simd);
 /* |S1(x + u) - S0(x)| (Q8): bilinear, or with linear = 1 linearised at the
  * unwarped S1 (It + Ix u + Iy v); oob where x + u leaves the frame. */
 void rw_flow_residual(const uint16_t *s0, const uint16_t *s1, const int16_t *u, const int16_t *v,

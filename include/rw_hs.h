@@ -150,6 +150,16 @@ typedef struct {
      * 1 <= omega < 2 = red-black successive over-relaxation (first-order
      * smoothness with the Horn-Schunck data term only, see below). */
     double omega;
+    /* Robust (edge-stopping) smoothness, SOR only: per pixel the weights of
+     * its left, right, up and down neighbours, int16 Q12 summing to exactly
+     * 2^14 (4.0), interleaved (4 per pixel), and fw = W/4 in Q15 (W the sum of
+     * the raw edge weights, 1/16 .. 4), which scales alpha^2 at the pixel:
+     * the point solve of  (data)^2 + alpha^2/4 sum_e w_e (u - u_e)^2  is the
+     * Horn-Schunck one with alpha^2 W/4 and the weighted neighbour mean.
+     * NULL = uniform weights (plain Horn-Schunck). rw_flow_robust_weights
+     * makes them from a base flow; lu, lv must then be its weighted pull. */
+    const int16_t *wts;
+    const uint16_t *fw;
 } rw_hs_level;
 
 /* The level solver. Sized once for cap_w x cap_h; runs on any smaller
@@ -171,6 +181,7 @@ typedef struct {
     int sh;
     int radius;        /* 1: HS (first order), 2: HOR (second order) */
     int32_t hor_a1, hor_a2, hor_a0; /* HOR target weights, Q20 */
+    uint32_t *a2row;   /* scratch: a row of per-pixel alpha^2 (robust weights) */
     int sor;           /* 1: red-black SOR instead of Jacobi */
     int32_t sor_w1;    /* its omega - 1, Q15 (0 .. 32767) */
     int simd;          /* 1: AVX2 kernels when the CPU has them (default) */

@@ -88,6 +88,12 @@ static const rw_key keys[] = {
      "frame score better on every synthetic clip but two-rips than 30 Jacobi ones, "
      "docs/flow.md); 0 = Jacobi (every pixel from the previous iterate; the paper's). Values "
      "between 0 and 1 are refused. The other methods ignore it: they iterate Jacobi."},
+    {"flow", "robust", K_DBL, OFF(robust), 0, 0, 10, "px per px", NULL,
+     "hs with SOR, coarse to fine (levels > 1 or warps > 1): edge-stopping smoothness. Each "
+     "warp weighs the smoothness across an edge by eps / sqrt(d^2 + eps^2), d the current "
+     "flow's difference across it and eps this value (at least 1/16), so the flow is not "
+     "smoothed across motion boundaries (docs/flow.md). 0 = quadratic smoothness; the "
+     "single-level streaming loop ignores it."},
     {"flow", "lk_radius", K_INT, OFF(lk_radius), 2, 1, 7, "px", NULL,
      "lk, hor-lk: the least-squares window is (2 r + 1)^2 pixels."},
     {"flow", "lk_min_eig", K_DBL, OFF(lk_min_eig), 1, 0, 10000, "(grey/px)^2", NULL,

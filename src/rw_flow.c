@@ -50,7 +50,8 @@ void rw_flow_params_pair(rw_flow_params *p)
     p->iterations = 10;
     p->omega = 1.9; /* red-black SOR: 10 iterations solve a warp better than
                        80 Jacobi ones (docs/flow.md) */
-    p->alpha = 14;
+    p->robust = 0.05; /* edge-stopping smoothness: motion edges stay sharp */
+    p->alpha = 20;
     p->beta = 8; /* used by hor-hs and hor-lk only */
     p->median = 1;
     p->presmooth = 0;
@@ -74,6 +75,7 @@ void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p)
     p->conf_residual = c->conf_residual;
     p->warm = c->warm_start;
     p->omega = c->flow_method == RW_FM_HS ? c->omega : 0; /* SOR is for hs only */
+    p->robust = p->omega != 0 ? c->robust : 0;
 }
 
 static int bad(char *err, size_t errlen, const char *what)
@@ -99,6 +101,10 @@ int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen)
         return bad(err, errlen, "omega must be 0 (Jacobi) or in 1 .. 1.99 (SOR)");
     if (p->omega != 0 && p->method != RW_FM_HS)
         return bad(err, errlen, "omega (SOR iterations) applies to method hs only");
+    if (!(p->robust >= 0 && p->robust <= 10))
+        return bad(err, errlen, "robust must be in 0 .. 10");
+    if (p->robust > 0 && !(p->method == RW_FM_HS && p->omega != 0))
+        return bad(err, errlen, "robust (edge-stopping smoothness) needs method hs with SOR (omega)");
     if (p->iterations < 1 || p->iterations > 10000)
         return bad(err, errlen, "iterations must be in 1 .. 10000");
     if (p->levels < 1 || p->levels > RW_FLOW_MAX_LEVELS)
@@ -165,6 +171,9 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     f->conf = rw_arena_alloc(a, n);
     f->prev_u = rw_arena_array(a, n, sizeof(rw_qf_t));
     f->prev_v = rw_arena_array(a, n, sizeof(rw_qf_t));
+    f->rlut = rw_arena_array(a, RW_FLOW_RLUT + 1, sizeof(uint16_t));
+    if (f->rlut)
+        rw_flow_robust_table(f->rlut, RW_FLOW_ROBUST_WMIN);
     rw_hs_solver_layout(&f->sol, a, w, h);
     f->simd = rw_hs_have_simd();
     f->sol.simd = f->simd;
@@ -264,6 +273,17 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, w, h);
         rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega};
+        if (p->robust > 0 && p->method == RW_FM_HS) {
+            /* the weights in the tensor planes, which hs does not use:
+             * 4 int16 per pixel, fw, and the raw edge weights */
+            int16_t *wts = (int16_t *)(void *)f->jt;
+            uint16_t *fw = (uint16_t *)(void *)(f->jt + 2 * n);
+            uint16_t *raw = (uint16_t *)(void *)(f->jt + 3 * n);
+            int32_t eps = (int32_t)(p->robust * RW_QF_ONE + 0.5);
+            rw_flow_robust_weights(f->u0, f->v0, w, h, eps, f->rlut, raw, wts, fw);
+            lv.wts = wts;
+            lv.fw = fw;
+        }
         if (p->method == RW_FM_HOR_HS || p->method == RW_FM_HOR_LK)
             lv.beta = p->beta;
         if (p->method == RW_FM_HOR_LK) {
@@ -278,8 +298,13 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
         if (rc != RW_OK)
             return rc;
         /* the pull of the base flow needs the level's weights: set, then fill */
-        rw_flow_pull(f->u0, w, h, s, f->lu);
-        rw_flow_pull(f->v0, w, h, s, f->lv);
+        if (lv.wts) {
+            rw_flow_pull_weighted(f->u0, w, h, lv.wts, f->lu, f->simd);
+            rw_flow_pull_weighted(f->v0, w, h, lv.wts, f->lv, f->simd);
+        } else {
+            rw_flow_pull(f->u0, w, h, s, f->lu);
+            rw_flow_pull(f->v0, w, h, s, f->lv);
+        }
         s->lv.lu = f->lu;
         s->lv.lv = f->lv;
         rw_hs_state_zero(s);

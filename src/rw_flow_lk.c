@@ -13,6 +13,8 @@
 #include "rw_fixed.h"
 #include "rw_flow.h"
 
+#include <math.h>
+
 #include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
 
 /* The five products of row y (clamped) into p[5][w]. */
@@ -223,6 +225,123 @@ void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_
     }
 #endif
     pull_hs_c(u0, w, h, lu);
+}
+
+/* ---- robust smoothness weights (rw_hs.h, rw_hs_level.wts) -------------- */
+
+void rw_flow_robust_table(uint16_t *lut, int32_t wmin)
+{
+    for (int i = 0; i <= RW_FLOW_RLUT; i++) {
+        double v = floor(32768.0 / sqrt(1.0 + i / 16.0) + 0.5);
+        lut[i] = (uint16_t)(v < wmin ? wmin : v);
+    }
+}
+
+/* The weight of the edge between two pixels of the base flow (Q10): 1 /
+ * sqrt(1 + t), t = d^2 / eps^2 (d the flow difference across it) from the
+ * table in steps of 1/16 (rounded down), t >= 256 at its end (the floor). */
+static inline uint16_t edge_weight(int32_t du, int32_t dv, uint64_t lim, uint64_t inv,
+                                   const uint16_t *lut)
+{
+    uint64_t d2 = (uint64_t)((int64_t)du * du + (int64_t)dv * dv);
+    if (d2 >= lim)
+        return lut[RW_FLOW_RLUT];
+    return lut[(d2 * inv) >> 32]; /* d2 < 256 eps^2, inv = 2^36 / eps^2: < 2^44 */
+}
+
+void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, int32_t eps,
+                            const uint16_t *lut, uint16_t *raw, int16_t *wts, uint16_t *fw)
+{
+    uint64_t e = (uint64_t)(eps < 1 ? 1 : eps);
+    uint64_t lim = 256 * e * e;                   /* t = 256 */
+    uint64_t inv = ((uint64_t)1 << 36) / (e * e); /* 16 / eps^2 in Q32: once per call */
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            raw[2 * i] = x + 1 < w ? edge_weight(u0[i + 1] - u0[i], v0[i + 1] - v0[i], lim, inv, lut)
+                                   : 32768;
+            raw[2 * i + 1] = y + 1 < h ? edge_weight(u0[i + w] - u0[i], v0[i + w] - v0[i], lim, inv,
+                                                     lut)
+                                       : 32768;
+        }
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            uint64_t wl = x > 0 ? raw[2 * (i - 1)] : 32768, wr = raw[2 * i];
+            uint64_t wu = y > 0 ? raw[2 * (i - (size_t)w) + 1] : 32768, wd = raw[2 * i + 1];
+            uint32_t W = (uint32_t)(wl + wr + wu + wd); /* Q15, 4 wmin = 2^13 .. 2^17 */
+            /* 1/W without division: W = m 2^(e - 31), m in [2^31, 2^32), and
+             * r = rw_hs_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
+             * w r 2^14 / 2^(31 + e) = (w r) >> (17 + e) */
+            int e = 13 + (W >= 1u << 14) + (W >= 1u << 15) + (W >= 1u << 16) + (W >= 1u << 17);
+            uint64_t r = rw_hs_recip_q30(W << (31 - e));
+            int q = 17 + e;
+            uint64_t half = (uint64_t)1 << (q - 1);
+            int32_t k0 = (int32_t)((wl * r + half) >> q);
+            int32_t k1 = (int32_t)((wr * r + half) >> q);
+            int32_t k2 = (int32_t)((wu * r + half) >> q);
+            int16_t *k = wts + 4 * i;
+            k[0] = (int16_t)k0;
+            k[1] = (int16_t)k1;
+            k[2] = (int16_t)k2;
+            k[3] = (int16_t)(16384 - k0 - k1 - k2); /* the rest: they sum to 4.0 exactly */
+            fw[i] = (uint16_t)((W + 2) >> 2);
+        }
+}
+
+/* The weights are >= 0 and sum to 2^14, and |u0_q - u0| < 2^16, so the
+ * weighted sum stays below 2^30: 32-bit arithmetic. Rows clamped at the
+ * top and bottom, the row's ends handled apart, so the loop vectorises. */
+static inline int16_t pull_w_px(int32_t c, int32_t l, int32_t r, int32_t u, int32_t d,
+                                const int16_t *k)
+{
+    int32_t t = k[0] * (l - c) + k[1] * (r - c) + k[2] * (u - c) + k[3] * (d - c);
+    t = (t + 2048) >> 12;
+    return (int16_t)(t > 32767 ? 32767 : (t < -32767 ? -32767 : t));
+}
+
+static RW_ALWAYS_INLINE void pull_w_body(const int16_t *u0, int w, int h, const int16_t *wts,
+                                         int16_t *lu)
+{
+    for (int y = 0; y < h; y++) {
+        const int16_t *rc = u0 + (size_t)y * w;
+        const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
+        const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
+        const int16_t *k = wts + (size_t)y * w * 4;
+        int16_t *o = lu + (size_t)y * w;
+        for (int x = 1; x + 1 < w; x++)
+            o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
+        o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
+        if (w > 1)
+            o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1],
+                                 k + 4 * (w - 1));
+    }
+}
+
+static void pull_w_c(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu)
+{
+    pull_w_body(u0, w, h, wts, lu);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_t *wts,
+                                   int16_t *lu)
+{
+    pull_w_body(u0, w, h, wts, lu);
+}
+#endif
+
+void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu,
+                           int simd)
+{
+#if RW_SIMD_X86
+    if (simd) {
+        pull_w_avx2(u0, w, h, wts, lu);
+        return;
+    }
+#endif
+    (void)simd;
+    pull_w_c(u0, w, h, wts, lu);
 }
 
 /* ---- confidence --------------------------------------------------------- *

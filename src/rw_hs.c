@@ -63,6 +63,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     s->rows = rw_arena_array(a, 2 * (size_t)(blocks_of(w) * 8 + 2 * RW_HS_PAD), sizeof(int32_t));
     /* per-row intermediates of the three-pass AVX2 coefficient kernel */
     s->t32 = rw_arena_array(a, 7 * (size_t)blocks_of(w) * 8, sizeof(int32_t));
+    s->a2row = rw_arena_array(a, (size_t)blocks_of(w) * 8, sizeof(uint32_t));
     s->simd = rw_hs_have_simd();
     rw_hs_solver_resize(s, w, h);
 }
@@ -290,7 +291,7 @@ static inline int32_t rshr_sh(int32_t x, int sh)
 
 /* One pixel: derivatives already formed. Writes lane j of block b. */
 static inline void coef_pixel(int32_t ix, int32_t iy, int32_t it, int32_t lu, int32_t lv,
-                              const coef_consts *c, rw_hs_blk *b, int j)
+                              const coef_consts *c, uint32_t a2, rw_hs_blk *b, int j)
 {
     int32_t p = it;
     if (lu | lv)
@@ -300,7 +301,7 @@ static inline void coef_pixel(int32_t ix, int32_t iy, int32_t it, int32_t lu, in
     p = rshr_sh(p, c->sh);
     uint32_t ixx = (uint32_t)(ix * ix), iyy = (uint32_t)(iy * iy);
     int32_t ixy = ix * iy;
-    uint32_t d = c->a2 + ixx + iyy;
+    uint32_t d = a2 + ixx + iyy; /* a2 <= c->a2: the bounds above hold */
     int n = clz32(d);
     uint64_t y = rw_hs_recip_q30(d << n);
     /* Gxx, Gyy rounded up and |Gxy| down: the rank-1 matrix G = g g^T / D
@@ -358,6 +359,7 @@ typedef struct {
     const uint16_t *s0u, *s0d, *s1u, *s1d; /* rows y-1, y+1 (clamped) */
     const uint16_t *s0m, *s1m;             /* padded: index -1 .. w */
     const int16_t *lu, *lv;                /* pull of the base flow, Q12; NULL = 0 */
+    const uint32_t *a2;                    /* per-pixel alpha^2; NULL = constant */
 } coef_rows;
 
 /* Pixels [x0, w) of a row, plain C; lanes of the last block past w neutral. */
@@ -375,7 +377,7 @@ static void coef_row_c(const coef_rows *r, int x0, int w, int bw, const coef_con
             lu = r->lu[x];
             lv = r->lv[x];
         }
-        coef_pixel(ix, iy, it, lu, lv, c, &blk[x >> 3], x & 7);
+        coef_pixel(ix, iy, it, lu, lv, c, r->a2 ? r->a2[x] : c->a2, &blk[x >> 3], x & 7);
     }
     for (int x = w; x < bw * 8; x++)
         blk_neutral(&blk[x >> 3], x & 7);
@@ -505,14 +507,17 @@ RW_AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const co
 }
 
 /* Pass 2: D, its normalisation n and reciprocal y, into t (rows 5, 6). */
-RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c)
+RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c,
+                                    const uint32_t *a2px)
 {
     int n8 = nb * 8;
     const int32_t *tix = t, *tiy = t + n8;
     int32_t *tn = t + 5 * n8, *ty = t + 6 * n8;
-    const __m256i a2 = _mm256_set1_epi32((int)c->a2);
+    __m256i a2 = _mm256_set1_epi32((int)c->a2);
     for (int b = 0; b < nb; b++) {
         int x = 8 * b;
+        if (a2px)
+            a2 = _mm256_loadu_si256((const __m256i *)(a2px + x));
         __m256i ix = LD(tix + x), iy = LD(tiy + x);
         __m256i d = _mm256_add_epi32(a2, _mm256_add_epi32(_mm256_mullo_epi32(ix, ix),
                                                           _mm256_mullo_epi32(iy, iy)));
@@ -591,7 +596,7 @@ RW_AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts
         coef_pass1_base_avx2(r, nb, c, t);
     else
         coef_pass1_avx2(r, nb, c, t);
-    coef_pass2_avx2(t, nb, c);
+    coef_pass2_avx2(t, nb, c, r->a2);
     coef_pass3_avx2(t, nb, r->lu != NULL, blk);
     return nb * 8;
 }
@@ -742,6 +747,8 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
      * Jacobi's) */
     s->sor = 0;
     s->sor_w1 = 0;
+    if ((lv->wts != NULL) != (lv->fw != NULL) || (lv->wts && !(lv->omega != 0)))
+        return RW_EINVAL; /* the robust weights: both, and with SOR */
     if (lv->omega != 0) {
         if (!(lv->omega >= 1 && lv->omega < 2) || lv->beta > 0 || lv->jxx)
             return RW_EINVAL;
@@ -794,6 +801,14 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
     r.s1m = p1;
     r.lu = lv->lu ? lv->lu + (size_t)y * w : NULL;
     r.lv = lv->lu ? lv->lv + (size_t)y * w : NULL;
+    r.a2 = NULL;
+    if (lv->fw) {
+        /* alpha^2 W/4 (Q16 after the shift, times Q15, rounded): <= a2 */
+        const uint16_t *fw = lv->fw + (size_t)y * w;
+        for (int x = 0; x < w; x++)
+            s->a2row[x] = (uint32_t)(((uint64_t)s->a2 * fw[x] + 16384) >> 15);
+        r.a2 = s->a2row;
+    }
     int x0 = 0;
 #if RW_SIMD_X86
     if (s->simd)
@@ -911,6 +926,32 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
     }
 }
 
+/* The same with the robust weights (rw_hs.h): the neighbour sum is
+ * su = sat16((wl l + wr r + wu u + wd d + 2^11) >> 12) with Q12 weights
+ * summing to 4.0 (uniform weights give the plain sum exactly). */
+static RW_ALWAYS_INLINE void sor_row_w(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                       const rw_hs_blk *cb, const int16_t *wt, int w, int y,
+                                       int colour, int32_t q, int32_t w1)
+{
+    for (int x = (y + colour) & 1; x < w; x += 2) {
+        int32_t dither = dither_at(x, y, q);
+        const rw_hs_blk *b = &cb[x >> 3];
+        const int16_t *k = wt + 4 * x;
+        int j = x & 7;
+        int32_t su = sat16((k[0] * mid[2 * x - 2] + k[1] * mid[2 * x + 2] + k[2] * up[2 * x] +
+                            k[3] * dn[2 * x] + 2048) >> 12);
+        int32_t sv = sat16((k[0] * mid[2 * x - 1] + k[1] * mid[2 * x + 3] + k[2] * up[2 * x + 1] +
+                            k[3] * dn[2 * x + 1] + 2048) >> 12);
+        int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
+        int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
+        int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
+        int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
+        int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
+        mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+        mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    }
+}
+
 #if RW_SIMD_X86
 /* The same 8 pixels at a time: the Jacobi value of every pixel of the
  * block (iter_row_avx2), relaxed, and only the pixels of the colour stored
@@ -942,6 +983,57 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
             _mm256_adds_epi16(left, _mm256_loadu_si256((const __m256i *)(mid + o + 2))),
             _mm256_adds_epi16(_mm256_load_si256((const __m256i *)(up + o)),
                               _mm256_load_si256((const __m256i *)(dn + o))));
+        __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
+        __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
+        __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
+        __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
+        __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
+        __m256i r = _mm256_adds_epi16(g, _mm256_mulhrs_epi16(_mm256_subs_epi16(g, old), wv));
+        r = _mm256_max_epi16(_mm256_min_epi16(r, lim), nlim);
+        r = odd ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55);
+        _mm256_store_si256((__m256i *)(mid + o), r);
+    }
+}
+#endif
+
+#if RW_SIMD_X86
+/* sor_row_w for 8 pixels at a time: the weighted neighbour sums by pmaddwd
+ * of (left, right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd)
+ * weight pairs; the rest is sor_row_avx2. The weights of the last block are
+ * read past w (the array extends so far: rw_hs.h). */
+RW_AVX2_FN static void sor_row_w_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                   const rw_hs_blk *cb, const int16_t *wt, int bw, int y,
+                                   int colour, int32_t q, int32_t w1)
+{
+    const __m256i d = _mm256_xor_si256(
+        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
+                         _mm256_set1_epi32(1024)),
+        _mm256_set1_epi32(q));
+    const __m256i wv = _mm256_set1_epi16((int16_t)w1), r12 = _mm256_set1_epi32(2048);
+    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
+    int odd = (y + colour) & 1;
+    __m256i prev = _mm256_load_si256((const __m256i *)(mid - 16));
+    for (int b = 0; b < bw; b++) {
+        int o = 16 * b;
+        __m256i old = _mm256_load_si256((const __m256i *)(mid + o));
+        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
+        prev = old;
+        __m256i right = _mm256_loadu_si256((const __m256i *)(mid + o + 2));
+        __m256i upv = _mm256_load_si256((const __m256i *)(up + o));
+        __m256i dnv = _mm256_load_si256((const __m256i *)(dn + o));
+        /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
+        __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
+        __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
+        __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
+        __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
+        __m256i slo = _mm256_add_epi32(
+            _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
+            _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
+        __m256i shi = _mm256_add_epi32(
+            _mm256_madd_epi16(_mm256_unpackhi_epi16(left, right), _mm256_shuffle_epi32(whi, 0xA0)),
+            _mm256_madd_epi16(_mm256_unpackhi_epi16(upv, dnv), _mm256_shuffle_epi32(whi, 0xF5)));
+        __m256i s = _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(slo, r12), 12),
+                                       _mm256_srai_epi32(_mm256_add_epi32(shi, r12), 12));
         __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
         __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
         __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
@@ -1157,11 +1249,19 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
                 const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
                 const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
                 const rw_hs_blk *cb = s->coef + (size_t)cr * bw;
+                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
 #if RW_SIMD_X86
-                if (avx)
-                    sor_row_avx2(up, mid, dn, cb, bw, rr, c, dith[k - 1], s->sor_w1);
+                if (wt && avx)
+                    sor_row_w_avx2(up, mid, dn, cb, wt, bw, rr, c, dith[k - 1], s->sor_w1);
                 else
 #endif
+                if (wt)
+                    sor_row_w(up, mid, dn, cb, wt, w, rr, c, dith[k - 1], s->sor_w1);
+#if RW_SIMD_X86
+                else if (avx)
+                    sor_row_avx2(up, mid, dn, cb, bw, rr, c, dith[k - 1], s->sor_w1);
+#endif
+                else
                     sor_row_c(up, mid, dn, cb, w, rr, c, dith[k - 1], s->sor_w1);
                 halo(mid, w);
             }

@@ -128,9 +128,19 @@ void ref_iterate(const double *gxx, const double *gxy, const double *gyy, const 
     free(tv);
 }
 
-void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
-                     const double *kv, int w, int h, double omega, int iterations, double *du,
-                     double *dv)
+/* The weighted neighbour mean: sum_e k_e f_e / 4, the sum saturated at
+ * +-32767/1024 px like the fixed point's. */
+static double wmean(const double *f, const double *k, int w, int h, int x, int y)
+{
+    const double *kk = k + 4 * ((size_t)y * w + x);
+    double s = kk[0] * f[y * w + cl(x - 1, 0, w - 1)] + kk[1] * f[y * w + cl(x + 1, 0, w - 1)] +
+               kk[2] * f[cl(y - 1, 0, h - 1) * w + x] + kk[3] * f[cl(y + 1, 0, h - 1) * w + x];
+    return cld(s, SUM_MAX) / 4;
+}
+
+static void iterate_sor_w(const double *gxx, const double *gxy, const double *gyy,
+                          const double *ku, const double *kv, const double *kw, int w, int h,
+                          double omega, int iterations, double *du, double *dv)
 {
     const double lim = 16033.0 / 1024;
     for (int k = 0; k < iterations; k++)
@@ -138,7 +148,8 @@ void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, co
             for (int y = 0; y < h; y++)
                 for (int x = (y + c) & 1; x < w; x += 2) {
                     size_t i = (size_t)y * w + x;
-                    double ub = sat_mean(du, w, h, x, y), vb = sat_mean(dv, w, h, x, y);
+                    double ub = kw ? wmean(du, kw, w, h, x, y) : sat_mean(du, w, h, x, y);
+                    double vb = kw ? wmean(dv, kw, w, h, x, y) : sat_mean(dv, w, h, x, y);
                     double gu = (1 - gxx[i]) * ub - gxy[i] * vb + ku[i];
                     double gv = -gxy[i] * ub + (1 - gyy[i]) * vb + kv[i];
                     du[i] = cld(du[i] + omega * (gu - du[i]), lim);
@@ -146,26 +157,92 @@ void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, co
                 }
 }
 
+void ref_robust_weights(const double *u0, const double *v0, int w, int h, double eps, double *k,
+                        double *fw)
+{
+    size_t n = (size_t)w * h;
+    double *wr = malloc(n * sizeof *wr), *wd = malloc(n * sizeof *wd);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            for (int e = 0; e < 2; e++) {
+                double *o = e ? wd : wr;
+                size_t j = e ? i + (size_t)w : i + 1;
+                if (e ? y + 1 >= h : x + 1 >= w) {
+                    o[i] = 1;
+                    continue;
+                }
+                double a = u0[j] - u0[i], b = v0[j] - v0[i];
+                double t = (a * a + b * b) / (eps * eps);
+                double q = t >= 256 ? 256 : floor(16 * t) / 16;
+                double v = 1 / sqrt(1 + q);
+                o[i] = v < 1.0 / 16 ? 1.0 / 16 : v;
+            }
+        }
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            double l = x > 0 ? wr[i - 1] : 1, r = wr[i], u = y > 0 ? wd[i - (size_t)w] : 1, d = wd[i];
+            double W = l + r + u + d;
+            k[4 * i] = 4 * l / W;
+            k[4 * i + 1] = 4 * r / W;
+            k[4 * i + 2] = 4 * u / W;
+            k[4 * i + 3] = 4 * d / W;
+            fw[i] = W / 4;
+        }
+    free(wr);
+    free(wd);
+}
+
+void ref_pull_weighted(const double *u0, int w, int h, const double *k, double *lu)
+{
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            const double *kk = k + 4 * i;
+            double c = u0[i];
+            double s = kk[0] * (u0[y * w + cl(x - 1, 0, w - 1)] - c) +
+                       kk[1] * (u0[y * w + cl(x + 1, 0, w - 1)] - c) +
+                       kk[2] * (u0[cl(y - 1, 0, h - 1) * w + x] - c) +
+                       kk[3] * (u0[cl(y + 1, 0, h - 1) * w + x] - c);
+            lu[i] = cld(s / 4, L_MAX);
+        }
+}
+
+void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
+                     const double *kv, int w, int h, double omega, int iterations, double *du,
+                     double *dv)
+{
+    iterate_sor_w(gxx, gxy, gyy, ku, kv, NULL, w, h, omega, iterations, du, dv);
+}
+
 static void level_solve(const double *a, const double *b, const double *lup, const double *lvp,
-                        int w, int h, double alpha, double beta, double omega, int iterations,
-                        double *du, double *dv);
+                        int w, int h, double alpha, double beta, double omega, const double *kw,
+                        const double *fw, int iterations, double *du, double *dv);
 
 void ref_hs_level(const double *a, const double *b, const double *lup, const double *lvp, int w,
                   int h, double alpha, double beta, int iterations, double *du, double *dv)
 {
-    level_solve(a, b, lup, lvp, w, h, alpha, beta, 0, iterations, du, dv);
+    level_solve(a, b, lup, lvp, w, h, alpha, beta, 0, NULL, NULL, iterations, du, dv);
 }
 
 void ref_hs_level_sor(const double *a, const double *b, const double *lup, const double *lvp,
                       int w, int h, double alpha, double omega, int iterations, double *du,
                       double *dv)
 {
-    level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, iterations, du, dv);
+    level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, NULL, NULL, iterations, du, dv);
+}
+
+void ref_hs_level_sor_w(const double *a, const double *b, const double *lup, const double *lvp,
+                        int w, int h, double alpha, double omega, const double *k,
+                        const double *fw, int iterations, double *du, double *dv)
+{
+    level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, k, fw, iterations, du, dv);
 }
 
 static void level_solve(const double *a, const double *b, const double *lup, const double *lvp,
-                        int w, int h, double alpha, double beta, double omega, int iterations,
-                        double *du, double *dv)
+                        int w, int h, double alpha, double beta, double omega, const double *kw,
+                        const double *fw, int iterations, double *du, double *dv)
 {
     size_t n = (size_t)w * h;
     double *gxx = malloc(n * sizeof *gxx), *gxy = malloc(n * sizeof *gxy);
@@ -182,7 +259,7 @@ static void level_solve(const double *a, const double *b, const double *lup, con
             double lu = lup ? lup[i] : 0, lv = lup ? lvp[i] : 0, p = it;
             if (lu != 0 || lv != 0)
                 p = cld(it + ix * lu + iy * lv, P_MAX);
-            double d = a2 + ix * ix + iy * iy;
+            double d = (fw ? a2 * fw[i] : a2) + ix * ix + iy * iy;
             gxx[i] = ix * ix / d;
             gxy[i] = ix * iy / d;
             gyy[i] = iy * iy / d;
@@ -190,7 +267,7 @@ static void level_solve(const double *a, const double *b, const double *lup, con
             kv[i] = cld(lv - cld(iy * p / d, K_MAX), K_MAX);
         }
     if (omega > 0)
-        ref_iterate_sor(gxx, gxy, gyy, ku, kv, w, h, omega, iterations, du, dv);
+        iterate_sor_w(gxx, gxy, gyy, ku, kv, kw, w, h, omega, iterations, du, dv);
     else
         ref_iterate(gxx, gxy, gyy, ku, kv, w, h, alpha, beta, iterations, du, dv);
     free(gxx);

@@ -35,6 +35,19 @@ void ref_hs_level_sor(const double *s0, const double *s1, const double *lu, cons
                       int w, int h, double alpha, double omega, int iterations, double *du,
                       double *dv);
 
+/* The robust smoothness (rw_flow_robust_weights in real numbers, with the
+ * same quantised argument: w = 1 / sqrt(1 + floor(16 t) / 16), t = d^2 /
+ * eps^2, at least 1/16): per pixel 4 weights (l, r, u, d) summing to 4 and
+ * fw = (sum of the raw weights) / 4. */
+void ref_robust_weights(const double *u0, const double *v0, int w, int h, double eps, double *k,
+                        double *fw);
+/* The weighted pull: sum_e k_e (u0_e - u0) / 4, saturated like the fixed point. */
+void ref_pull_weighted(const double *u0, int w, int h, const double *k, double *lu);
+/* ref_hs_level_sor with those weights (k, fw; NULL = uniform). */
+void ref_hs_level_sor_w(const double *s0, const double *s1, const double *lu, const double *lv,
+                        int w, int h, double alpha, double omega, const double *k,
+                        const double *fw, int iterations, double *du, double *dv);
+
 /* The smoothness pull of a base flow u0 (px): HS mean4(u0) - u0, HOR
  * target(u0) - u0, saturated as the fixed point's Q12 (+-32767/4096). */
 void ref_pull(const double *u0, int w, int h, double alpha, double beta, double *lu);

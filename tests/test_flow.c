@@ -87,12 +87,17 @@ static void test_methods_match_reference(void **state)
     int w = 200, h = 160;
     uint8_t *f0, *f1;
     load_crop("RubberWhale", 200, 120, w, h, &f0, &f1);
-    for (int m = 0; m < 5; m++) {
-        /* m = 4: hs with red-black SOR iterations (the two-frame preset's) */
+    for (int m = 0; m < 6; m++) {
+        /* m = 4: hs with red-black SOR iterations; 5: and the robust
+         * smoothness (the two-frame preset's) */
         rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
-        if (m == 4) {
+        if (m >= 4) {
             p.omega = 1.9;
             p.iterations = 10;
+        }
+        if (m == 5) {
+            p.robust = 0.05;
+            p.alpha = 20;
         }
         flow_box b;
         flow_make(&b, w, h, p.levels, 2);
@@ -104,7 +109,8 @@ static void test_methods_match_reference(void **state)
         for (int i = 0; i < w * h; i++)
             mag += hypot(ru[i], rv[i]);
         printf("%-6s: mean |fixed - float| = %.5f px (max %.3f), mean |flow| %.3f px\n",
-               m < 4 ? rw_flow_method_name(m) : "hs-sor", e, mx, mag / (w * h));
+               m < 4 ? rw_flow_method_name(m) : (m == 4 ? "hs-sor" : "robust"), e, mx,
+               mag / (w * h));
         assert_true(e <= 0.005);
         assert_true(mag / (w * h) > 0.3); /* it is real flow, not zero */
         free(ru);
@@ -126,11 +132,13 @@ static void test_simd_equals_plain_c(void **state)
     int w = 123, h = 77; /* not a multiple of the 8-pixel block */
     uint8_t *f0, *f1;
     load_crop("Venus", 100, 90, w, h, &f0, &f1);
-    for (int m = 0; m < 5; m++) {
+    for (int m = 0; m < 6; m++) {
         rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
         p.iterations = 12;
-        if (m == 4)
+        if (m >= 4)
             p.omega = 1.9; /* hs with SOR */
+        if (m == 5)
+            p.robust = 0.05; /* and the robust smoothness */
         flow_box a, b;
         flow_make(&a, w, h, p.levels, 2);
         flow_make(&b, w, h, p.levels, 2);
@@ -384,6 +392,57 @@ static void test_kernels(void **state)
         }
 }
 
+/* The robust weights against their real-number definition (ref_hs.c), on
+ * a flow with a 2 px step: small across the step, 1 elsewhere; and the
+ * weighted pull with uniform weights is the plain one. */
+static void test_robust_weights(void **state)
+{
+    (void)state;
+    int w = 23, h = 9;
+    size_t n = (size_t)w * h;
+    int16_t *u = malloc(n * 2), *v = malloc(n * 2), *k = malloc(n * 8), *lu = malloc(n * 2);
+    uint16_t *fw = malloc(n * 2), *raw = malloc(n * 4), *lut = malloc((RW_FLOW_RLUT + 1) * 2);
+    double *du = malloc(n * 8), *dv = malloc(n * 8), *dk = malloc(n * 32), *dfw = malloc(n * 8);
+    for (size_t i = 0; i < n; i++) {
+        int x = (int)(i % (size_t)w), y = (int)(i / (size_t)w);
+        u[i] = (int16_t)(x < 11 ? 0 : 2048);
+        v[i] = (int16_t)(3 * y + x); /* a gentle ramp: weights just under 1 */
+        du[i] = u[i] / 1024.0;
+        dv[i] = v[i] / 1024.0;
+    }
+    rw_flow_robust_table(lut, RW_FLOW_ROBUST_WMIN);
+    assert_int_equal(lut[0], 32768);
+    assert_int_equal(lut[RW_FLOW_RLUT], RW_FLOW_ROBUST_WMIN);
+    rw_flow_robust_weights(u, v, w, h, 51, lut, raw, k, fw);
+    ref_robust_weights(du, dv, w, h, 51 / 1024.0, dk, dfw);
+    double worst = 0;
+    for (size_t i = 0; i < n; i++) {
+        assert_int_equal(k[4 * i] + k[4 * i + 1] + k[4 * i + 2] + k[4 * i + 3], 16384);
+        for (int e = 0; e < 4; e++)
+            worst = fmax(worst, fabs(k[4 * i + e] / 4096.0 - dk[4 * i + e]));
+        worst = fmax(worst, fabs(fw[i] / 32768.0 - dfw[i]));
+    }
+    printf("robust weights: worst |fixed - real| %.5f\n", worst);
+    assert_true(worst < 0.002);
+    /* pixel 10 of row 4: its right edge crosses the step (weight 1/16) */
+    size_t i = 4 * (size_t)w + 10;
+    assert_true(k[4 * i + 1] < 600 && k[4 * i] > 5000);
+    /* uniform weights: the plain pull */
+    for (size_t j = 0; j < 4 * n; j++)
+        k[j] = 4096;
+    rw_flow_pull_weighted(u, w, h, k, lu, 0);
+    int16_t *lx = malloc(n * 2);
+    rw_flow_pull_weighted(u, w, h, k, lx, rw_hs_have_simd());
+    assert_memory_equal(lu, lx, n * 2);
+    free(lx);
+    rw_hs_solver sol = {0};
+    int16_t *lp = malloc(n * 2);
+    rw_flow_pull(u, w, h, &sol, lp);
+    assert_memory_equal(lu, lp, n * 2);
+    free(u), free(v), free(k), free(lu), free(lp), free(fw), free(raw), free(lut);
+    free(du), free(dv), free(dk), free(dfw);
+}
+
 /* The bicubic warp's AVX2 path (8 pixels by gathers where all taps are
  * inside, pixel by pixel elsewhere) gives the plain C's bits: random
  * frames up to 65535 (the output saturates), flows from sub-pixel to
@@ -430,7 +489,7 @@ static void test_middlebury_accuracy(void **state)
 {
     (void)state;
     const char *seq[3] = {"RubberWhale", "Venus", "Dimetrodon"};
-    const double bound[3] = {0.19, 0.42, 0.21}; /* measured 0.181, 0.411, 0.202 */
+    const double bound[3] = {0.17, 0.39, 0.20}; /* measured 0.163, 0.383, 0.187 */
     for (int k = 0; k < 3; k++) {
         char p0[512], p1[512], pf[512];
         snprintf(p0, sizeof p0, "%s/data/middlebury/%s/frame10.png", shared_dir(), seq[k]);
@@ -468,6 +527,7 @@ int main(void)
         cmocka_unit_test(test_streaming_equals_rw_hs),
         cmocka_unit_test(test_kernels),
         cmocka_unit_test(test_warp_simd_equals_plain_c),
+        cmocka_unit_test(test_robust_weights),
         cmocka_unit_test(test_middlebury_accuracy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

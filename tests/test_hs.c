@@ -18,6 +18,7 @@
 #include "rw_arena.h"
 #include "rw_cv.h"
 #include "rw_error.h"
+#include "rw_flow.h"
 #include "rw_hs.h"
 
 static const char *shared_dir(void)
@@ -488,6 +489,9 @@ static void test_blocking_equals_sweeps(void **state)
 
 /* One level with SOR on a solver: random or given frames, optional base
  * flow pull and start state; the state after `iterations`, as Q10 planes. */
+static const int16_t *g_wts; /* robust weights for sor_run (NULL = none) */
+static const uint16_t *g_fw;
+
 static void sor_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const int16_t *lu,
                     const int16_t *lv, const int16_t *su, const int16_t *sv, double alpha,
                     double omega, int iterations, int simd, int one_by_one, rw_qf_t *u, rw_qf_t *v)
@@ -495,7 +499,8 @@ static void sor_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const 
     sol_box b;
     sol_make(&b, w, h);
     b.s.simd = simd;
-    rw_hs_level lv0 = {.s0 = s0, .s1 = s1, .lu = lu, .lv = lv, .alpha = alpha, .omega = omega};
+    rw_hs_level lv0 = {.s0 = s0, .s1 = s1, .lu = lu, .lv = lv, .alpha = alpha, .omega = omega,
+                       .wts = g_wts, .fw = g_fw};
     if (su)
         rw_hs_state_set(&b.s, su, sv);
     assert_int_equal(rw_hs_set_level(&b.s, &lv0), 0);
@@ -553,6 +558,121 @@ static void test_sor_simd_and_blocking(void **state)
         printf("no AVX2 on this CPU: plain C only (fused = single sweeps checked)\n");
     free(au), free(av), free(bu), free(bv);
     free(s0), free(s1), free(lu), free(lv), free(su), free(sv);
+}
+
+/* The robust (weighted) SOR: AVX2 = plain C and fused = single sweeps, bit
+ * for bit, with random weights; uniform weights (4 x 1.0, fw 1) give the
+ * unweighted SOR's bits; and against the double reference with the same
+ * weights (those of a flow with motion edges, rw_flow_robust_weights;
+ * RubberWhale, 40 iterations) within 0.005 px. */
+static void test_sor_weighted(void **state)
+{
+    (void)state;
+    int w = 45, h = 38;
+    size_t n = (size_t)w * h, np = n + 8; /* rows are read in blocks of 8 pixels */
+    uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *fw = malloc(np * 2), *fw1 = malloc(np * 2);
+    int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *su = malloc(n * 2), *sv = malloc(n * 2);
+    int16_t *k = malloc(np * 8), *k1 = malloc(np * 8);
+    uint32_t seed = 11;
+    for (size_t i = 0; i < n; i++) {
+        s0[i] = (uint16_t)(lcg(&seed) % 65281);
+        s1[i] = (uint16_t)((s0[i] + lcg(&seed) % 6000) % 65281);
+        lu[i] = (int16_t)((int)(lcg(&seed) % 4001) - 2000);
+        lv[i] = (int16_t)((int)(lcg(&seed) % 4001) - 2000);
+        su[i] = (int16_t)((int)(lcg(&seed) % 4001) - 2000);
+        sv[i] = (int16_t)((int)(lcg(&seed) % 4001) - 2000);
+    }
+    for (size_t i = 0; i < np; i++) {
+        int a = (int)(lcg(&seed) % 8000), b = (int)(lcg(&seed) % 4000), c = (int)(lcg(&seed) % 4000);
+        k[4 * i] = (int16_t)a;
+        k[4 * i + 1] = (int16_t)b;
+        k[4 * i + 2] = (int16_t)c;
+        k[4 * i + 3] = (int16_t)(16384 - a - b - c);
+        fw[i] = (uint16_t)(2048 + lcg(&seed) % 30721);
+        k1[4 * i] = k1[4 * i + 1] = k1[4 * i + 2] = k1[4 * i + 3] = 4096;
+        fw1[i] = 32768;
+    }
+    rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
+    const int counts[] = {1, RW_HS_TMAX - 1, 2 * RW_HS_TMAX + 5};
+    for (int c = 0; c < 3; c++) {
+        g_wts = k;
+        g_fw = fw;
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 0, au, av);
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 1, bu, bv);
+        assert_memory_equal(au, bu, n * 2);
+        assert_memory_equal(av, bv, n * 2);
+        if (rw_hs_have_simd()) {
+            sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 1, 0, bu, bv);
+            assert_memory_equal(au, bu, n * 2);
+            assert_memory_equal(av, bv, n * 2);
+        }
+        /* uniform weights = no weights */
+        g_wts = k1;
+        g_fw = fw1;
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_hs_have_simd(), 0, au, av);
+        g_wts = NULL;
+        g_fw = NULL;
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_hs_have_simd(), 0, bu, bv);
+        assert_memory_equal(au, bu, n * 2);
+        assert_memory_equal(av, bv, n * 2);
+    }
+    /* refused: weights without SOR, or one of the two arrays only */
+    sol_box jb;
+    sol_make(&jb, w, h);
+    rw_hs_level bad = {.s0 = s0, .s1 = s1, .alpha = 3.0, .wts = k, .fw = fw};
+    assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
+    bad.omega = 1.9;
+    bad.fw = NULL;
+    assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
+    free(jb.mem);
+    free(au), free(av), free(bu), free(bv);
+    free(s0), free(s1), free(fw), free(fw1), free(lu), free(lv), free(su), free(sv), free(k), free(k1);
+    /* against the double reference, same weights, on real frames */
+    uint8_t *f0, *f1;
+    load_pair("RubberWhale", &f0, &f1, &w, &h);
+    n = (size_t)w * h;
+    np = n + 8;
+    uint16_t *a0 = malloc(n * 2), *a1 = malloc(n * 2), *tmp = malloc(n * 2), *fwr = malloc(np * 2);
+    int16_t *kr = malloc(np * 8);
+    rw_hs_smooth(f0, a0, tmp, w, h, 1, 0);
+    rw_hs_smooth(f1, a1, tmp, w, h, 1, 0);
+    double *da = malloc(n * sizeof *da), *db = malloc(n * sizeof *db);
+    ref_smooth(f0, da, w, h, 1);
+    ref_smooth(f1, db, w, h, 1);
+    double *dk = malloc(4 * n * sizeof *dk), *dfw = malloc(n * sizeof *dfw);
+    /* the weights of a base flow with motion edges (a disc moving by 3 px on
+     * a background moving by a ramp), as rw_flow makes them */
+    int16_t *bu0 = malloc(n * 2), *bv0 = malloc(n * 2);
+    uint16_t *raw = malloc(n * 4), *lut = malloc((RW_FLOW_RLUT + 1) * 2);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            int in = (x - w / 2) * (x - w / 2) + (y - h / 2) * (y - h / 2) < (h / 3) * (h / 3);
+            bu0[y * w + x] = (int16_t)(in ? 3072 : 512 * x / w);
+            bv0[y * w + x] = (int16_t)(in ? -1024 : 0);
+        }
+    rw_flow_robust_table(lut, RW_FLOW_ROBUST_WMIN);
+    memset(kr, 0, np * 8);
+    memset(fwr, 0, np * 2);
+    rw_flow_robust_weights(bu0, bv0, w, h, 51, lut, raw, kr, fwr);
+    for (size_t i = 0; i < n; i++) {
+        for (int e = 0; e < 4; e++)
+            dk[4 * i + e] = kr[4 * i + e] / 4096.0;
+        dfw[i] = fwr[i] / 32768.0;
+    }
+    free(bu0), free(bv0), free(raw), free(lut);
+    rw_qf_t *u = malloc(n * 2), *v = malloc(n * 2);
+    double *ru = calloc(n, sizeof *ru), *rv = calloc(n, sizeof *rv);
+    g_wts = kr;
+    g_fw = fwr;
+    sor_run(w, h, a0, a1, NULL, NULL, NULL, NULL, 6.0, 1.9, 40, rw_hs_have_simd(), 0, u, v);
+    g_wts = NULL;
+    g_fw = NULL;
+    ref_hs_level_sor_w(da, db, NULL, NULL, w, h, 6.0, 1.9, dk, dfw, 40, ru, rv);
+    double mx, e = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
+    printf("RubberWhale weighted SOR 40 it: mean |fixed - float| = %.5f px (max %.4f)\n", e, mx);
+    assert_true(e <= 0.005);
+    free(u), free(v), free(ru), free(rv), free(dk), free(dfw), free(da), free(db);
+    free(a0), free(a1), free(tmp), free(fwr), free(kr), free(f0), free(f1);
 }
 
 /* RubberWhale: SOR in fixed point stays within 0.005 px of its double
@@ -629,6 +749,7 @@ int main(void)
         cmocka_unit_test(test_blocking_equals_sweeps),
         cmocka_unit_test(test_sor_simd_and_blocking),
         cmocka_unit_test(test_sor_reference_and_convergence),
+        cmocka_unit_test(test_sor_weighted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -42,8 +42,9 @@ static void usage(FILE *to)
             "\n"
             "options:\n"
             "  Without --config or --set the parameters are the two-frame preset: 5 pyramid\n"
-            "  levels, 3 warps of 10 red-black SOR iterations each (omega 1.9; the other\n"
-            "  methods: 80 Jacobi iterations), alpha 14, beta 8, 3x3 median, no\n"
+            "  levels, 3 warps of 10 red-black SOR iterations each (omega 1.9) with the\n"
+            "  robust smoothness 0.05 and alpha 20 (the other methods: 80 Jacobi\n"
+            "  iterations, quadratic smoothness, alpha 14), beta 8, 3x3 median, no\n"
             "  presmoothing, Lucas-Kanade window radius 2 and eigenvalue threshold 1.\n"
             "  --config FILE       take every [flow] key from an INI file instead (the\n"
             "                      configuration's defaults for the keys it does not set;\n"
@@ -52,6 +53,7 @@ static void usage(FILE *to)
             "  --alpha A --beta B --iterations N --levels L --warps W --median 0|1\n"
             "  --presmooth 0|1 --lk-radius R --lk-min-eig E\n"
             "  --omega W           hs: 0 = Jacobi iterations, 1 .. 1.99 = red-black SOR\n"
+            "  --robust E          hs with SOR: edge-stopping smoothness (0 = quadratic)\n"
             "                      override one parameter (after --config/--set)\n"
             "  --truth GT.flo      print the mean end-point error against a Middlebury ground\n"
             "                      truth (entries with |u| or |v| > 1e9 are unknown, left out)\n"
@@ -152,7 +154,7 @@ int main(int argc, char **argv)
     static const char *const shortopts[] = {"--alpha",     "--beta",      "--iterations",
                                             "--levels",    "--warps",     "--median",
                                             "--presmooth", "--lk-radius", "--lk-min-eig",
-                                            "--omega"};
+                                            "--omega",     "--robust"};
     enum { NSHORT = (int)(sizeof shortopts / sizeof shortopts[0]) };
     const char *shortval[NSHORT] = {NULL};
     for (int i = 1; i < argc; i++) {
@@ -231,7 +233,8 @@ int main(int argc, char **argv)
         case 6: p.presmooth = (int)v; break;
         case 7: p.lk_radius = (int)v; break;
         case 8: p.lk_min_eig = v; break;
-        default: p.omega = v; break;
+        case 9: p.omega = v; break;
+        default: p.robust = v; break;
         }
     }
     int cvm = -1;
@@ -247,10 +250,14 @@ int main(int argc, char **argv)
     }
     /* the preset's SOR is for hs; the other methods iterate Jacobi, 80
      * times, unless told otherwise (then the check below names a conflict) */
-    if (p.method != RW_FM_HS && !use_cfg && !shortval[NSHORT - 1]) {
+    if (p.method != RW_FM_HS && !use_cfg && !shortval[9]) {
+        if (!shortval[10])
+            p.robust = 0;
         p.omega = 0;
         if (!shortval[2])
             p.iterations = 80;
+        if (!shortval[0])
+            p.alpha = 14; /* the quadratic smoothness's */
     }
     if (cvm < 0 && rw_flow_params_check(&p, err, sizeof err) != RW_OK) {
         fprintf(stderr, "%s: %s\n", prog, err);
