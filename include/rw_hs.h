@@ -157,7 +157,9 @@ typedef struct {
      * the point solve of  (data)^2 + alpha^2/4 sum_e w_e (u - u_e)^2  is the
      * Horn-Schunck one with alpha^2 W/4 and the weighted neighbour mean.
      * NULL = uniform weights (plain Horn-Schunck). rw_flow_robust_weights
-     * makes them from a base flow; lu, lv must then be its weighted pull. */
+     * makes them from a base flow; lu, lv must then be its weighted pull.
+     * The AVX2 kernel reads each row's weights in blocks of 8 pixels: wts
+     * must be readable for 8 pixels (64 bytes) past the last row's end. */
     const int16_t *wts;
     const uint16_t *fw;
 } rw_hs_level;

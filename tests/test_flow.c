@@ -443,6 +443,37 @@ static void test_robust_weights(void **state)
     free(du), free(dv), free(dk), free(dfw);
 }
 
+/* The robust preset on tiny frames (1x1 to 9x5, so the 8-pixel blocks
+ * overhang the rows): runs, plain C = AVX2, finite (under ASan in unit-san). */
+static void test_robust_tiny(void **state)
+{
+    (void)state;
+    const int sizes[4][2] = {{1, 1}, {3, 2}, {9, 5}, {17, 3}};
+    for (int k = 0; k < 4; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        uint8_t *f0 = malloc((size_t)w * h), *f1 = malloc((size_t)w * h);
+        for (int i = 0; i < w * h; i++) {
+            f0[i] = (uint8_t)(40 + 37 * (i % 5) + 11 * (i / 3));
+            f1[i] = (uint8_t)(f0[i] + 3 * (i % 2));
+        }
+        rw_flow_params p;
+        rw_flow_params_pair(&p);
+        flow_box a, b;
+        flow_make(&a, w, h, p.levels, 2);
+        flow_make(&b, w, h, p.levels, 2);
+        a.f.simd = 0;
+        b.f.simd = rw_hs_have_simd();
+        assert_int_equal(rw_flow_pair(&a.f, f0, f1, &p), 0);
+        assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
+        assert_memory_equal(a.f.u, b.f.u, sizeof *a.f.u * w * h);
+        assert_memory_equal(a.f.v, b.f.v, sizeof *a.f.v * w * h);
+        free(a.mem);
+        free(b.mem);
+        free(f0);
+        free(f1);
+    }
+}
+
 /* The bicubic warp's AVX2 path (8 pixels by gathers where all taps are
  * inside, pixel by pixel elsewhere) gives the plain C's bits: random
  * frames up to 65535 (the output saturates), flows from sub-pixel to
@@ -528,6 +559,7 @@ int main(void)
         cmocka_unit_test(test_kernels),
         cmocka_unit_test(test_warp_simd_equals_plain_c),
         cmocka_unit_test(test_robust_weights),
+        cmocka_unit_test(test_robust_tiny),
         cmocka_unit_test(test_middlebury_accuracy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
