@@ -901,109 +901,65 @@ RW_AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, cons
 
 /* ---- red-black SOR (rw_hs.h) ------------------------------------------- */
 
+/* One pixel's SOR step from its neighbour sums (su, sv): g = the Jacobi
+ * value, then du + omega (g - du), clamped; in place. */
+static RW_ALWAYS_INLINE void sor_px(int16_t *mid, const rw_hs_blk *cb, int x, int y, int32_t su,
+                                    int32_t sv, int32_t q, int32_t w1)
+{
+    const rw_hs_blk *b = &cb[x >> 3];
+    int j = x & 7;
+    int32_t dither = dither_at(x, y, q);
+    int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
+    int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
+    int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
+    int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
+    int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
+    mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+}
+
 /* The pixels of row y of colour `colour` ((x + y) & 1 == colour) moved in
  * place to du + omega (g - du), g their Jacobi value from the neighbours
  * (which are all of the other colour, so the order within the row does not
- * matter). */
+ * matter). wt: the robust weights of the row (rw_hs.h), or NULL: then the
+ * neighbour sum is the plain one, sat16(sat16(l + r) + sat16(u + d)); with
+ * them sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing
+ * to 4.0 (uniform weights give the plain sum exactly). */
 static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                       const rw_hs_blk *cb, int w, int y, int colour, int32_t q,
-                                       int32_t w1)
-{
-    for (int x = (y + colour) & 1; x < w; x += 2) {
-        int32_t dither = dither_at(x, y, q);
-        const rw_hs_blk *b = &cb[x >> 3];
-        int j = x & 7;
-        int32_t su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
-        int32_t sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) +
-                           sat16(up[2 * x + 1] + dn[2 * x + 1]));
-        int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
-        int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
-        int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
-        int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
-        int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
-        mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
-        mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
-    }
-}
-
-/* The same with the robust weights (rw_hs.h): the neighbour sum is
- * su = sat16((wl l + wr r + wu u + wd d + 2^11) >> 12) with Q12 weights
- * summing to 4.0 (uniform weights give the plain sum exactly). */
-static RW_ALWAYS_INLINE void sor_row_w(const int16_t *up, int16_t *mid, const int16_t *dn,
                                        const rw_hs_blk *cb, const int16_t *wt, int w, int y,
                                        int colour, int32_t q, int32_t w1)
 {
     for (int x = (y + colour) & 1; x < w; x += 2) {
-        int32_t dither = dither_at(x, y, q);
-        const rw_hs_blk *b = &cb[x >> 3];
-        const int16_t *k = wt + 4 * x;
-        int j = x & 7;
-        int32_t su = sat16((k[0] * mid[2 * x - 2] + k[1] * mid[2 * x + 2] + k[2] * up[2 * x] +
-                            k[3] * dn[2 * x] + 2048) >> 12);
-        int32_t sv = sat16((k[0] * mid[2 * x - 1] + k[1] * mid[2 * x + 3] + k[2] * up[2 * x + 1] +
-                            k[3] * dn[2 * x + 1] + 2048) >> 12);
-        int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
-        int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
-        int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
-        int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
-        int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
-        mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
-        mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+        int32_t su, sv;
+        if (wt) {
+            const int16_t *k = wt + 4 * x;
+            su = sat16((k[0] * mid[2 * x - 2] + k[1] * mid[2 * x + 2] + k[2] * up[2 * x] +
+                        k[3] * dn[2 * x] + 2048) >> 12);
+            sv = sat16((k[0] * mid[2 * x - 1] + k[1] * mid[2 * x + 3] + k[2] * up[2 * x + 1] +
+                        k[3] * dn[2 * x + 1] + 2048) >> 12);
+        } else {
+            su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
+            sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) + sat16(up[2 * x + 1] + dn[2 * x + 1]));
+        }
+        sor_px(mid, cb, x, y, su, sv, q, w1);
     }
 }
 
 #if RW_SIMD_X86
 /* The same 8 pixels at a time: the Jacobi value of every pixel of the
- * block (iter_row_avx2), relaxed, and only the pixels of the colour stored
- * (even or odd 32-bit lanes: x = 8b + j has the parity of j). The block's
- * left and right neighbours are read after the previous block was stored,
- * but a stored pixel is only ever the neighbour of a pixel of the other
- * colour, whose result is not kept. */
+ * block (as iter_row_avx2), relaxed, and only the pixels of the colour
+ * stored (even or odd 32-bit lanes: x = 8b + j has the parity of j). The
+ * left neighbours come from registers (the previous block as it was
+ * loaded): a load overlapping the block just stored would wait for the
+ * store (no store-to-load forwarding across it); a stored pixel is only
+ * ever the neighbour of a pixel of the other colour, whose result is not
+ * kept. With the robust weights the neighbour sums are two pmaddwd of
+ * (left, right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd)
+ * weight pairs; the weights of the last block are read past w (the array
+ * extends so far: rw_hs.h). */
 RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                 const rw_hs_blk *cb, int bw, int y, int colour, int32_t q,
-                                 int32_t w1)
-{
-    const __m256i d = _mm256_xor_si256(
-        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
-                         _mm256_set1_epi32(1024)),
-        _mm256_set1_epi32(q));
-    const __m256i wv = _mm256_set1_epi16((int16_t)w1);
-    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
-    int odd = (y + colour) & 1;
-    /* the left neighbours come from registers (the previous block as it was
-     * loaded): a load overlapping the block just stored would wait for the
-     * store (no store-to-load forwarding across it) */
-    __m256i prev = _mm256_load_si256((const __m256i *)(mid - 16));
-    for (int b = 0; b < bw; b++) {
-        int o = 16 * b;
-        __m256i old = _mm256_load_si256((const __m256i *)(mid + o));
-        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
-        prev = old;
-        __m256i s = _mm256_adds_epi16(
-            _mm256_adds_epi16(left, _mm256_loadu_si256((const __m256i *)(mid + o + 2))),
-            _mm256_adds_epi16(_mm256_load_si256((const __m256i *)(up + o)),
-                              _mm256_load_si256((const __m256i *)(dn + o))));
-        __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
-        __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
-        __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
-        __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
-        __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
-        __m256i r = _mm256_adds_epi16(g, _mm256_mulhrs_epi16(_mm256_subs_epi16(g, old), wv));
-        r = _mm256_max_epi16(_mm256_min_epi16(r, lim), nlim);
-        r = odd ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55);
-        _mm256_store_si256((__m256i *)(mid + o), r);
-    }
-}
-#endif
-
-#if RW_SIMD_X86
-/* sor_row_w for 8 pixels at a time: the weighted neighbour sums by pmaddwd
- * of (left, right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd)
- * weight pairs; the rest is sor_row_avx2. The weights of the last block are
- * read past w (the array extends so far: rw_hs.h). */
-RW_AVX2_FN static void sor_row_w_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                   const rw_hs_blk *cb, const int16_t *wt, int bw, int y,
-                                   int colour, int32_t q, int32_t w1)
+                                 const rw_hs_blk *cb, const int16_t *wt, int bw, int y,
+                                 int colour, int32_t q, int32_t w1)
 {
     const __m256i d = _mm256_xor_si256(
         _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
@@ -1021,19 +977,24 @@ RW_AVX2_FN static void sor_row_w_avx2(const int16_t *up, int16_t *mid, const int
         __m256i right = _mm256_loadu_si256((const __m256i *)(mid + o + 2));
         __m256i upv = _mm256_load_si256((const __m256i *)(up + o));
         __m256i dnv = _mm256_load_si256((const __m256i *)(dn + o));
-        /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
-        __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
-        __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
-        __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
-        __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
-        __m256i slo = _mm256_add_epi32(
-            _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
-            _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
-        __m256i shi = _mm256_add_epi32(
-            _mm256_madd_epi16(_mm256_unpackhi_epi16(left, right), _mm256_shuffle_epi32(whi, 0xA0)),
-            _mm256_madd_epi16(_mm256_unpackhi_epi16(upv, dnv), _mm256_shuffle_epi32(whi, 0xF5)));
-        __m256i s = _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(slo, r12), 12),
-                                       _mm256_srai_epi32(_mm256_add_epi32(shi, r12), 12));
+        __m256i s;
+        if (wt) {
+            /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
+            __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
+            __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
+            __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
+            __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
+            __m256i slo = _mm256_add_epi32(
+                _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
+                _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
+            __m256i shi = _mm256_add_epi32(
+                _mm256_madd_epi16(_mm256_unpackhi_epi16(left, right), _mm256_shuffle_epi32(whi, 0xA0)),
+                _mm256_madd_epi16(_mm256_unpackhi_epi16(upv, dnv), _mm256_shuffle_epi32(whi, 0xF5)));
+            s = _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(slo, r12), 12),
+                                   _mm256_srai_epi32(_mm256_add_epi32(shi, r12), 12));
+        } else {
+            s = _mm256_adds_epi16(_mm256_adds_epi16(left, right), _mm256_adds_epi16(upv, dnv));
+        }
         __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
         __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
         __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
@@ -1251,18 +1212,11 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
                 const rw_hs_blk *cb = s->coef + (size_t)cr * bw;
                 const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
 #if RW_SIMD_X86
-                if (wt && avx)
-                    sor_row_w_avx2(up, mid, dn, cb, wt, bw, rr, c, dith[k - 1], s->sor_w1);
+                if (avx)
+                    sor_row_avx2(up, mid, dn, cb, wt, bw, rr, c, dith[k - 1], s->sor_w1);
                 else
 #endif
-                if (wt)
-                    sor_row_w(up, mid, dn, cb, wt, w, rr, c, dith[k - 1], s->sor_w1);
-#if RW_SIMD_X86
-                else if (avx)
-                    sor_row_avx2(up, mid, dn, cb, bw, rr, c, dith[k - 1], s->sor_w1);
-#endif
-                else
-                    sor_row_c(up, mid, dn, cb, w, rr, c, dith[k - 1], s->sor_w1);
+                    sor_row_c(up, mid, dn, cb, wt, w, rr, c, dith[k - 1], s->sor_w1);
                 halo(mid, w);
             }
         }

@@ -261,21 +261,16 @@ static int bench_size(int w, int h, int nframes, result *r)
     for (int k = 0; k < nf; k++)
         memcpy(grey + n * (size_t)k, fr[k].plane[0], n);
     float *flow = malloc(sizeof(float) * 2 * n);
-    for (int k = 0; k < nframes; k++) {
-        const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
-        double t0 = now_ms();
-        rw_hs_flow(&hs, a0, a1, &hp);
-        th[k] = now_ms() - t0;
+    for (int pass = 0; pass < 2; pass++) {
+        rw_hs_reset(&hs);
+        for (int k = 0; k < nframes; k++) {
+            const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
+            double t0 = now_ms();
+            rw_hs_flow(&hs, a0, a1, pass ? &hd : &hp);
+            th[k] = now_ms() - t0;
+        }
+        *(pass ? &r->hs_def : &r->hs) = median(th, nframes);
     }
-    r->hs = median(th, nframes);
-    rw_hs_reset(&hs);
-    for (int k = 0; k < nframes; k++) {
-        const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
-        double t0 = now_ms();
-        rw_hs_flow(&hs, a0, a1, &hd);
-        th[k] = now_ms() - t0;
-    }
-    r->hs_def = median(th, nframes);
     for (int k = 0; k < nframes; k++) {
         const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
         double t0 = now_ms();
