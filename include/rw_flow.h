@@ -81,10 +81,11 @@ typedef struct {
  * [flow] keys of the configuration (rw_config.c) through _from_config. */
 void rw_flow_params_default(rw_flow_params *p);
 void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p);
-/* The two-frame (cold pair) preset of ripwatch-flow: Horn-Schunck on 5
- * levels, 3 warps of 10 red-black SOR iterations (omega 1.9), robust
- * smoothness 0.05, alpha 20, 3x3 median, no presmoothing. */
-void rw_flow_params_pair(rw_flow_params *p);
+/* The two-frame (cold pair) preset of ripwatch-flow for a method: 5
+ * levels, 3 warps, 3x3 median, no presmoothing, beta 8; for hs 10 red-black
+ * SOR iterations (omega 1.9) with robust smoothness 0.05 and alpha 20, for
+ * the other methods 80 Jacobi iterations, quadratic smoothness, alpha 14. */
+void rw_flow_params_pair(rw_flow_params *p, int method);
 /* RW_OK or RW_EINVAL with err naming the parameter. */
 int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen);
 /* Method name ("hs", "lk", "hor-hs", "hor-lk") and back (-1 unknown). */

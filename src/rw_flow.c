@@ -42,20 +42,26 @@ void rw_flow_params_default(rw_flow_params *p)
     p->warm = 1;
 }
 
-void rw_flow_params_pair(rw_flow_params *p)
+void rw_flow_params_pair(rw_flow_params *p, int method)
 {
     rw_flow_params_default(p);
+    p->method = method;
     p->levels = 5;
     p->warps = 3;
-    p->iterations = 10;
-    p->omega = 1.9; /* red-black SOR: 10 iterations solve a warp better than
-                       80 Jacobi ones (docs/flow.md) */
-    p->robust = 0.05; /* edge-stopping smoothness: motion edges stay sharp */
-    p->alpha = 20;
     p->beta = 8; /* used by hor-hs and hor-lk only */
     p->median = 1;
     p->presmooth = 0;
     p->warm = 0;
+    if (method == RW_FM_HS) {
+        p->iterations = 10;
+        p->omega = 1.9;   /* red-black SOR: 10 iterations solve a warp better than
+                             80 Jacobi ones (docs/flow.md) */
+        p->robust = 0.05; /* edge-stopping smoothness: motion edges stay sharp */
+        p->alpha = 20;
+    } else {
+        p->iterations = 80; /* Jacobi (damped for HOR), quadratic smoothness */
+        p->alpha = 14;
+    }
 }
 
 void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p)
@@ -275,7 +281,7 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, w, h);
         rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega};
-        if (p->robust > 0 && p->method == RW_FM_HS) {
+        if (p->robust > 0) { /* hs with SOR: rw_flow_params_check */
             /* the weights in the tensor planes, which hs does not use:
              * 4 int16 per pixel, fw, and the raw edge weights */
             int16_t *wts = (int16_t *)(void *)f->jt;

@@ -209,13 +209,6 @@ void ref_pull_weighted(const double *u0, int w, int h, const double *k, double *
         }
 }
 
-void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
-                     const double *kv, int w, int h, double omega, int iterations, double *du,
-                     double *dv)
-{
-    iterate_sor_w(gxx, gxy, gyy, ku, kv, NULL, w, h, omega, iterations, du, dv);
-}
-
 static void level_solve(const double *a, const double *b, const double *lup, const double *lvp,
                         int w, int h, double alpha, double beta, double omega, const double *kw,
                         const double *fw, int iterations, double *du, double *dv);
@@ -224,13 +217,6 @@ void ref_hs_level(const double *a, const double *b, const double *lup, const dou
                   int h, double alpha, double beta, int iterations, double *du, double *dv)
 {
     level_solve(a, b, lup, lvp, w, h, alpha, beta, 0, NULL, NULL, iterations, du, dv);
-}
-
-void ref_hs_level_sor(const double *a, const double *b, const double *lup, const double *lvp,
-                      int w, int h, double alpha, double omega, int iterations, double *du,
-                      double *dv)
-{
-    level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, NULL, NULL, iterations, du, dv);
 }
 
 void ref_hs_level_sor_w(const double *a, const double *b, const double *lup, const double *lvp,

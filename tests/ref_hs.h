@@ -23,18 +23,6 @@ void ref_iterate(const double *gxx, const double *gxy, const double *gyy, const 
                  const double *kv, int w, int h, double alpha, double beta, int iterations,
                  double *du, double *dv);
 
-/* The same for first-order HS with red-black SOR (omega in [1, 2)): each
- * iteration moves the red pixels ((x + y) even), then the black ones, to
- * du + omega (g - du), g the Jacobi value from the current neighbours,
- * clamped to +-16033/1024 px like the fixed point. */
-void ref_iterate_sor(const double *gxx, const double *gxy, const double *gyy, const double *ku,
-                     const double *kv, int w, int h, double omega, int iterations, double *du,
-                     double *dv);
-/* ref_hs_level with omega > 0: SOR iterations (beta must be 0). */
-void ref_hs_level_sor(const double *s0, const double *s1, const double *lu, const double *lv,
-                      int w, int h, double alpha, double omega, int iterations, double *du,
-                      double *dv);
-
 /* The robust smoothness (rw_flow_robust_weights in real numbers, with the
  * same quantised argument: w = 1 / sqrt(1 + floor(16 t) / 16), t = d^2 /
  * eps^2, at least 1/16): per pixel 4 weights (l, r, u, d) summing to 4 and
@@ -43,7 +31,11 @@ void ref_robust_weights(const double *u0, const double *v0, int w, int h, double
                         double *fw);
 /* The weighted pull: sum_e k_e (u0_e - u0) / 4, saturated like the fixed point. */
 void ref_pull_weighted(const double *u0, int w, int h, const double *k, double *lu);
-/* ref_hs_level_sor with those weights (k, fw; NULL = uniform). */
+/* ref_hs_level for first-order HS with red-black SOR (omega in [1, 2)):
+ * each iteration moves the red pixels ((x + y) even), then the black ones,
+ * to du + omega (g - du), g the Jacobi value from the current neighbours,
+ * clamped to +-16033/1024 px like the fixed point; with the robust weights
+ * k, fw (NULL = uniform). */
 void ref_hs_level_sor_w(const double *s0, const double *s1, const double *lu, const double *lv,
                         int w, int h, double alpha, double omega, const double *k,
                         const double *fw, int iterations, double *du, double *dv);

@@ -121,6 +121,27 @@ static void test_methods_match_reference(void **state)
     free(f1);
 }
 
+/* A pair computed with the plain C kernels and with the AVX2 builds (where
+ * the CPU has them) gives the same flow bits, and with `conf` the same
+ * confidence. */
+static void assert_pair_simd_equal(const uint8_t *f0, const uint8_t *f1, int w, int h,
+                                   const rw_flow_params *p, int conf)
+{
+    flow_box a, b;
+    flow_make(&a, w, h, p->levels, 2);
+    flow_make(&b, w, h, p->levels, 2);
+    a.f.simd = 0;
+    b.f.simd = rw_hs_have_simd();
+    assert_int_equal(rw_flow_pair(&a.f, f0, f1, p), 0);
+    assert_int_equal(rw_flow_pair(&b.f, f0, f1, p), 0);
+    assert_memory_equal(a.f.u, b.f.u, sizeof *a.f.u * w * h);
+    assert_memory_equal(a.f.v, b.f.v, sizeof *a.f.v * w * h);
+    if (conf)
+        assert_memory_equal(a.f.conf, b.f.conf, (size_t)w * h);
+    free(a.mem);
+    free(b.mem);
+}
+
 /* The AVX2 builds give the same bits as the plain C for every method. */
 static void test_simd_equals_plain_c(void **state)
 {
@@ -139,18 +160,7 @@ static void test_simd_equals_plain_c(void **state)
             p.omega = 1.9; /* hs with SOR */
         if (m == 5)
             p.robust = 0.05; /* and the robust smoothness */
-        flow_box a, b;
-        flow_make(&a, w, h, p.levels, 2);
-        flow_make(&b, w, h, p.levels, 2);
-        a.f.simd = 0;
-        b.f.simd = 1;
-        assert_int_equal(rw_flow_pair(&a.f, f0, f1, &p), 0);
-        assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
-        assert_memory_equal(a.f.u, b.f.u, sizeof *a.f.u * w * h);
-        assert_memory_equal(a.f.v, b.f.v, sizeof *a.f.v * w * h);
-        assert_memory_equal(a.f.conf, b.f.conf, (size_t)w * h);
-        free(a.mem);
-        free(b.mem);
+        assert_pair_simd_equal(f0, f1, w, h, &p, 1);
     }
     free(f0);
     free(f1);
@@ -457,18 +467,8 @@ static void test_robust_tiny(void **state)
             f1[i] = (uint8_t)(f0[i] + 3 * (i % 2));
         }
         rw_flow_params p;
-        rw_flow_params_pair(&p);
-        flow_box a, b;
-        flow_make(&a, w, h, p.levels, 2);
-        flow_make(&b, w, h, p.levels, 2);
-        a.f.simd = 0;
-        b.f.simd = rw_hs_have_simd();
-        assert_int_equal(rw_flow_pair(&a.f, f0, f1, &p), 0);
-        assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
-        assert_memory_equal(a.f.u, b.f.u, sizeof *a.f.u * w * h);
-        assert_memory_equal(a.f.v, b.f.v, sizeof *a.f.v * w * h);
-        free(a.mem);
-        free(b.mem);
+        rw_flow_params_pair(&p, RW_FM_HS);
+        assert_pair_simd_equal(f0, f1, w, h, &p, 0);
         free(f0);
         free(f1);
     }
@@ -534,7 +534,7 @@ static void test_middlebury_accuracy(void **state)
         int gw, gh;
         assert_int_equal(ref_read_flo(pf, &gt, &gw, &gh), 0);
         rw_flow_params p;
-        rw_flow_params_pair(&p);
+        rw_flow_params_pair(&p, RW_FM_HS);
         flow_box b;
         flow_make(&b, w, h, p.levels, 2);
         assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);

@@ -443,6 +443,14 @@ static void test_simd_equals_plain_c(void **state)
     free(f1);
 }
 
+/* Two flows (u, v planes of n pixels) are the same bits. */
+static void assert_same(const rw_qf_t *au, const rw_qf_t *av, const rw_qf_t *bu, const rw_qf_t *bv,
+                        size_t n)
+{
+    assert_memory_equal(au, bu, n * sizeof *au);
+    assert_memory_equal(av, bv, n * sizeof *av);
+}
+
 /* Fused iterations (temporal blocking over row bands) equal single sweeps,
  * across pass boundaries (RW_HS_TMAX). */
 static void test_blocking_equals_sweeps(void **state)
@@ -472,8 +480,7 @@ static void test_blocking_equals_sweeps(void **state)
             rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
             rw_hs_state_get(&a.s, NULL, NULL, au, av);
             rw_hs_state_get(&b.s, NULL, NULL, bu, bv);
-            assert_memory_equal(au, bu, n * 2);
-            assert_memory_equal(av, bv, n * 2);
+            assert_same(au, av, bu, bv, n);
             free(au);
             free(av);
             free(bu);
@@ -543,15 +550,12 @@ static void test_sor_simd_and_blocking(void **state)
             const int16_t *pl = k % 2 ? lu : NULL, *pv = k % 2 ? lv : NULL;
             sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 0, 0, au, av);
             sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 0, 1, bu, bv);
-            assert_memory_equal(au, bu, n * 2);
-            assert_memory_equal(av, bv, n * 2);
+            assert_same(au, av, bu, bv, n);
             if (have) {
                 sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 1, 0, bu, bv);
-                assert_memory_equal(au, bu, n * 2);
-                assert_memory_equal(av, bv, n * 2);
+                assert_same(au, av, bu, bv, n);
                 sor_run(w, h, s0, s1, pl, pv, su, sv, 3.0, omegas[o], counts[k], 1, 1, bu, bv);
-                assert_memory_equal(au, bu, n * 2);
-                assert_memory_equal(av, bv, n * 2);
+                assert_same(au, av, bu, bv, n);
             }
         }
     if (!have)
@@ -599,12 +603,10 @@ static void test_sor_weighted(void **state)
         g_fw = fw;
         sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 0, au, av);
         sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 1, bu, bv);
-        assert_memory_equal(au, bu, n * 2);
-        assert_memory_equal(av, bv, n * 2);
+        assert_same(au, av, bu, bv, n);
         if (rw_hs_have_simd()) {
             sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 1, 0, bu, bv);
-            assert_memory_equal(au, bu, n * 2);
-            assert_memory_equal(av, bv, n * 2);
+            assert_same(au, av, bu, bv, n);
         }
         /* uniform weights = no weights */
         g_wts = k1;
@@ -613,8 +615,7 @@ static void test_sor_weighted(void **state)
         g_wts = NULL;
         g_fw = NULL;
         sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_hs_have_simd(), 0, bu, bv);
-        assert_memory_equal(au, bu, n * 2);
-        assert_memory_equal(av, bv, n * 2);
+        assert_same(au, av, bu, bv, n);
     }
     /* refused: weights without SOR, or one of the two arrays only */
     sol_box jb;
@@ -698,14 +699,14 @@ static void test_sor_reference_and_convergence(void **state)
     double *ru = calloc(n, sizeof *ru), *rv = calloc(n, sizeof *rv);
     /* fixed vs float, 40 iterations */
     sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, 40, rw_hs_have_simd(), 0, u, v);
-    ref_hs_level_sor(a, b, NULL, NULL, w, h, alpha, 1.9, 40, ru, rv);
+    ref_hs_level_sor_w(a, b, NULL, NULL, w, h, alpha, 1.9, NULL, NULL, 40, ru, rv);
     double mx, e = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
     printf("RubberWhale SOR 40 it: mean |fixed - float| = %.5f px (max %.4f)\n", e, mx);
     assert_true(e <= 0.005);
     /* the converged solution (float, 1000 SOR iterations) */
     memset(ru, 0, n * sizeof *ru);
     memset(rv, 0, n * sizeof *rv);
-    ref_hs_level_sor(a, b, NULL, NULL, w, h, alpha, 1.9, 1000, ru, rv);
+    ref_hs_level_sor_w(a, b, NULL, NULL, w, h, alpha, 1.9, NULL, NULL, 1000, ru, rv);
     sol_box jb;
     sol_make(&jb, w, h);
     rw_hs_level lj = {.s0 = s0, .s1 = s1, .alpha = alpha};

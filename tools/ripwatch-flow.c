@@ -149,7 +149,6 @@ int main(int argc, char **argv)
     char **sets = calloc((size_t)argc + 1, sizeof *sets);
     int nsets = 0;
     rw_flow_params p;
-    rw_flow_params_pair(&p);
     /* shorthand options, applied after the configuration (if any) */
     static const char *const shortopts[] = {"--alpha",     "--beta",      "--iterations",
                                             "--levels",    "--warps",     "--median",
@@ -205,14 +204,29 @@ int main(int argc, char **argv)
     if (repeat < 1)
         repeat = 1;
     char err[512];
+    int cvm = -1, fm = RW_FM_HS;
+    if (method) {
+        cvm = cv_method(method);
+        if (cvm < 0) {
+            fm = rw_flow_method_from_name(method);
+            if (fm < 0) {
+                fprintf(stderr, "%s: unknown method '%s' (try --help)\n", prog, method);
+                return 2;
+            }
+        }
+    }
     if (use_cfg) {
         rw_config cfg;
         if (rw_config_load(&cfg, cfgpath, nsets, sets, err, sizeof err) != RW_OK) {
             fprintf(stderr, "%s: %s\n", prog, err);
             return 2;
         }
+        if (method && cvm < 0)
+            cfg.flow_method = fm; /* --method wins; the [flow] keys apply to it */
         rw_flow_params_from_config(&cfg, &p);
         p.warm = 0;
+    } else {
+        rw_flow_params_pair(&p, fm);
     }
     for (int k = 0; k < NSHORT; k++) {
         if (!shortval[k])
@@ -236,28 +250,6 @@ int main(int argc, char **argv)
         case 9: p.omega = v; break;
         default: p.robust = v; break;
         }
-    }
-    int cvm = -1;
-    if (method) {
-        cvm = cv_method(method);
-        if (cvm < 0) {
-            p.method = rw_flow_method_from_name(method);
-            if (p.method < 0) {
-                fprintf(stderr, "%s: unknown method '%s' (try --help)\n", prog, method);
-                return 2;
-            }
-        }
-    }
-    /* the preset's SOR is for hs; the other methods iterate Jacobi, 80
-     * times, unless told otherwise (then the check below names a conflict) */
-    if (p.method != RW_FM_HS && !use_cfg && !shortval[9]) {
-        if (!shortval[10])
-            p.robust = 0;
-        p.omega = 0;
-        if (!shortval[2])
-            p.iterations = 80;
-        if (!shortval[0])
-            p.alpha = 14; /* the quadratic smoothness's */
     }
     if (cvm < 0 && rw_flow_params_check(&p, err, sizeof err) != RW_OK) {
         fprintf(stderr, "%s: %s\n", prog, err);
