@@ -45,6 +45,7 @@ typedef struct {
     uint32_t c2_q16;
     int64_t floor2_q20;
     long last_hits;
+    int simd;         /* the AVX2 build of the per-pixel run (same bits); reset sets it */
 } rw_fusion;
 
 void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames);

@@ -2,6 +2,8 @@
 #include "rw_fusion.h"
 
 #include "rw_error.h"
+#include "rw_hs.h"   /* rw_hs_have_simd */
+#include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
 
 #include <math.h>
 #include <string.h>
@@ -42,6 +44,7 @@ void rw_fusion_reset(rw_fusion *f, double half_angle_deg, double floor_px)
     memset(f->mean_x, 0, n * sizeof *f->mean_x);
     memset(f->mean_y, 0, n * sizeof *f->mean_y);
     memset(f->n_valid, 0, n * sizeof *f->n_valid);
+    f->simd = rw_hs_have_simd();
     f->plane = 0;
     f->frames = 0;
     f->total = 0;
@@ -69,56 +72,122 @@ int rw_fusion_hit(int32_t fx, int32_t fy, int32_t ox, int32_t oy, uint32_t c2_q1
     return dot * dot >= ((int64_t)c2_q16 * ff) << 12;
 }
 
-static inline int32_t sat_add32(int32_t a, int32_t b)
+/* a + b saturated to int32 without 64-bit lanes: the wrapped sum overflowed
+ * when it differs in sign from both a and b; then a's side's limit. */
+static RW_ALWAYS_INLINE int32_t sat_add32(int32_t a, int32_t b)
 {
-    int64_t s = (int64_t)a + b;
-    return rw_sat32(s);
+    int32_t r = (int32_t)((uint32_t)a + (uint32_t)b);
+    int32_t lim = (int32_t)((uint32_t)(a >> 31) ^ (uint32_t)INT32_MAX); /* a < 0: INT32_MIN */
+    return ((a ^ r) & (b ^ r)) < 0 ? lim : r;
 }
+
+/* One run of pixels (len <= RW_FUSION_RUN), branch-free so that it
+ * vectorises: forget the bits in `gone` (0/1 per pixel, or NULL), decay the
+ * sums by 2^-ds (ds 0: none), then on valid pixels add the flow to the mean
+ * sums and count, run rw_fusion_hit's test and on a hit add to the hit sums
+ * and the count. hit[i] gets the 0/1 result for the bit plane. The test in
+ * 32/64-bit unsigned lanes is rw_fusion_hit's exactly: |dot| <= 2^30 fits
+ * int32; ff <= 2^31 fits uint32; ff >= floor2 and ff != 0 is ff >= floor32
+ * = clamp(floor2, 1, 2^32 - 1) since ff < 2^32 - 1; dot^2 < 2^60 and
+ * (c2 ff) << 12 < 2^60 (c2 <= 2^16) are products of two uint32. */
+static RW_ALWAYS_INLINE void fuse_run_body(int len, const rw_qf_t *restrict u,
+                                           const rw_qf_t *restrict v, const rw_q14_t *restrict ox,
+                                           const rw_q14_t *restrict oy,
+                                           const uint8_t *restrict valid,
+                                           const uint8_t *restrict gone, uint32_t *restrict hits,
+                                           int32_t *restrict sx, int32_t *restrict sy,
+                                           int32_t *restrict mx, int32_t *restrict my,
+                                           int32_t *restrict nv, int ds, uint32_t c2,
+                                           uint32_t floor32, uint8_t *restrict hit)
+{
+    if (gone)
+        for (int i = 0; i < len; i++)
+            hits[i] -= gone[i];
+    if (ds)
+        for (int i = 0; i < len; i++) {
+            sx[i] -= sx[i] >> ds;
+            sy[i] -= sy[i] >> ds;
+            mx[i] -= mx[i] >> ds;
+            my[i] -= my[i] >> ds;
+            nv[i] -= nv[i] >> ds;
+        }
+    for (int i = 0; i < len; i++) {
+        int32_t fx = u[i], fy = v[i];
+        int32_t dot = fx * ox[i] + fy * oy[i];
+        uint32_t ff = (uint32_t)(fx * fx) + (uint32_t)(fy * fy);
+        uint32_t ad = (uint32_t)(dot > 0 ? dot : 0);
+        int ok = valid[i] != 0;
+        int h = ok & (dot > 0) & (ff >= floor32) &
+                ((uint64_t)ad * ad >= ((uint64_t)c2 * ff) << 12);
+        int32_t du = fx >> 2, dv = fy >> 2;
+        mx[i] = sat_add32(mx[i], ok ? du : 0);
+        my[i] = sat_add32(my[i], ok ? dv : 0);
+        nv[i] = sat_add32(nv[i], ok ? 256 : 0); /* Q8 count, so it can decay */
+        sx[i] = sat_add32(sx[i], h ? du : 0);
+        sy[i] = sat_add32(sy[i], h ? dv : 0);
+        hits[i] += (uint32_t)h;
+        hit[i] = (uint8_t)h;
+    }
+}
+
+RW_SIMD_PAIR(fuse_run,
+             (int len, const rw_qf_t *restrict u, const rw_qf_t *restrict v,
+              const rw_q14_t *restrict ox, const rw_q14_t *restrict oy,
+              const uint8_t *restrict valid, const uint8_t *restrict gone, uint32_t *restrict hits,
+              int32_t *restrict sx, int32_t *restrict sy, int32_t *restrict mx,
+              int32_t *restrict my, int32_t *restrict nv, int ds, uint32_t c2, uint32_t floor32,
+              uint8_t *restrict hit),
+             (len, u, v, ox, oy, valid, gone, hits, sx, sy, mx, my, nv, ds, c2, floor32, hit))
+
+enum { RW_FUSION_RUN = 256 }; /* pixels per run: a multiple of 8, so runs start on plane bytes */
 
 void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
                    const rw_q14_t *oy, const uint8_t *valid)
 {
     size_t n = (size_t)f->w * f->h;
     uint8_t *plane = NULL;
+    const uint8_t *op = NULL;
     if (f->window > 0) {
         /* The ring holds the last cap frames; the window counts the last
          * `window` (<= cap) of them. Forget the frame leaving the window,
-         * then reuse the oldest plane of the ring. */
+         * then reuse the oldest plane of the ring (which may be that frame's:
+         * each run reads its old bits before writing the new ones). */
         if (f->frames >= f->window) {
             int old = f->plane - f->window;
             if (old < 0)
                 old += f->cap;
-            const uint8_t *op = f->bits + (size_t)old * f->plane_bytes;
-            for (size_t i = 0; i < n; i++)
-                if (op[i >> 3] & (1u << (i & 7)))
-                    f->hits[i]--;
+            op = f->bits + (size_t)old * f->plane_bytes;
         }
         plane = f->bits + (size_t)f->plane * f->plane_bytes;
-        memset(plane, 0, f->plane_bytes);
     }
+    uint32_t floor32 = f->floor2_q20 < 1 ? 1u
+                       : f->floor2_q20 > (int64_t)UINT32_MAX ? UINT32_MAX
+                                                            : (uint32_t)f->floor2_q20;
     long nh = 0;
-    int ds = f->decay_shift;
-    for (size_t i = 0; i < n; i++) {
-        if (ds) {
-            f->sum_x[i] -= f->sum_x[i] >> ds;
-            f->sum_y[i] -= f->sum_y[i] >> ds;
-            f->mean_x[i] -= f->mean_x[i] >> ds;
-            f->mean_y[i] -= f->mean_y[i] >> ds;
-            f->n_valid[i] -= f->n_valid[i] >> ds;
+    uint8_t gone[RW_FUSION_RUN], hit[RW_FUSION_RUN];
+    for (size_t i0 = 0; i0 < n; i0 += RW_FUSION_RUN) {
+        int len = n - i0 < RW_FUSION_RUN ? (int)(n - i0) : RW_FUSION_RUN;
+        int nb = (len + 7) / 8;
+        size_t b0 = i0 / 8;
+        if (op)
+            for (int k = 0; k < nb; k++)
+                for (int j = 0; j < 8; j++)
+                    gone[8 * k + j] = (uint8_t)(op[b0 + k] >> j & 1);
+        RW_SIMD_CALL(f->simd, fuse_run,
+                     (len, u + i0, v + i0, ox + i0, oy + i0, valid + i0, op ? gone : NULL,
+                      f->hits + i0, f->sum_x + i0, f->sum_y + i0, f->mean_x + i0, f->mean_y + i0,
+                      f->n_valid + i0, f->decay_shift, f->c2_q16, floor32, hit));
+        for (int k = len; k < 8 * nb; k++)
+            hit[k] = 0;
+        for (int k = 0; k < nb; k++) {
+            unsigned byte = 0;
+            for (int j = 0; j < 8; j++) {
+                byte |= (unsigned)hit[8 * k + j] << j;
+                nh += hit[8 * k + j];
+            }
+            if (plane)
+                plane[b0 + k] = (uint8_t)byte;
         }
-        if (!valid[i])
-            continue;
-        f->mean_x[i] = sat_add32(f->mean_x[i], u[i] >> 2);
-        f->mean_y[i] = sat_add32(f->mean_y[i], v[i] >> 2);
-        f->n_valid[i] = sat_add32(f->n_valid[i], 256); /* Q8 count, so it can decay */
-        if (!rw_fusion_hit(u[i], v[i], ox[i], oy[i], f->c2_q16, f->floor2_q20))
-            continue;
-        f->hits[i]++;
-        nh++;
-        if (plane)
-            plane[i >> 3] |= (uint8_t)(1u << (i & 7));
-        f->sum_x[i] = sat_add32(f->sum_x[i], u[i] >> 2);
-        f->sum_y[i] = sat_add32(f->sum_y[i], v[i] >> 2);
     }
     f->last_hits = nh;
     f->total++;

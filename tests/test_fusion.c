@@ -94,7 +94,7 @@ typedef struct {
     int plane, frames;
 } ref_state;
 
-static void ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u,
+static long ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u,
                     const rw_qf_t *v, const rw_q14_t *ox, const rw_q14_t *oy,
                     const uint8_t *valid)
 {
@@ -113,6 +113,7 @@ static void ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u
         memset(plane, 0, pb);
     }
     int ds = f->decay_shift;
+    long nh = 0;
 #define SAT(a, b) ((int64_t)(a) + (b) > INT32_MAX ? INT32_MAX : (int64_t)(a) + (b) < INT32_MIN ? INT32_MIN : (int32_t)((a) + (b)))
     for (size_t i = 0; i < n; i++) {
         if (ds) {
@@ -130,6 +131,7 @@ static void ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u
         if (!rw_fusion_hit(u[i], v[i], ox[i], oy[i], f->c2_q16, f->floor2_q20))
             continue;
         r->hits[i]++;
+        nh++;
         if (plane)
             plane[i >> 3] |= (uint8_t)(1u << (i & 7));
         r->sx[i] = SAT(r->sx[i], u[i] >> 2);
@@ -141,28 +143,35 @@ static void ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u
         if (r->frames < f->window)
             r->frames++;
     }
+    return nh;
 }
 
 static void test_add_exact(void **state)
 {
     (void)state;
-    enum { w = 13, h = 7, n = w * h }; /* 91 pixels: the last plane byte is partial */
+    /* 91 pixels (the last plane byte is partial) and 1067 (runs of 256
+     * and a partial one); the AVX2 build and the baseline. */
+    const int sizes[2][2] = {{13, 7}, {97, 11}};
     const int windows[] = {0, 5};
     uint32_t seed = 99;
 #define RND() (seed = seed * 1103515245u + 12345u, (int32_t)(seed >> 8))
-    for (int wi = 0; wi < 2; wi++) {
+    for (int c = 0; c < 8; c++) {
+        int wi = c & 1, w = sizes[c >> 1 & 1][0], h = sizes[c >> 1 & 1][1], n = w * h;
         fbox b;
         fmake(&b, w, h, windows[wi]);
+        if (c >= 4)
+            b.f.simd = 0;
         ref_state r = {calloc(n, 4), calloc(n, 4), calloc(n, 4), calloc(n, 4),
                        calloc(n, 4), calloc(n, 4), calloc((size_t)(windows[wi] + 1) * ((n + 7) / 8), 1), 0, 0};
-        rw_qf_t u[n], v[n];
-        rw_q14_t ox[n], oy[n];
-        uint8_t valid[n];
+        rw_qf_t *u = malloc(n * sizeof *u), *v = malloc(n * sizeof *v);
+        rw_q14_t *ox = malloc(n * sizeof *ox), *oy = malloc(n * sizeof *oy);
+        uint8_t *valid = malloc(n);
         for (int fr = 0; fr < 40; fr++) {
             for (int i = 0; i < n; i++) {
-                int big = fr >= 30 && i % 3 == 0; /* drive the clip-mode sums to saturation */
-                u[i] = (rw_qf_t)(big ? 32767 : i % 17 == 0 ? -32768 : RND() % 4000 - 2000);
-                v[i] = (rw_qf_t)(big ? 32767 : i % 19 == 0 ? 32767 : RND() % 4000 - 2000);
+                /* drive the clip-mode sums to saturation, both ways */
+                int big = fr >= 30 && i % 3 == 0, neg = fr >= 30 && i % 3 == 1;
+                u[i] = (rw_qf_t)(big ? 32767 : neg || i % 17 == 0 ? -32768 : RND() % 4000 - 2000);
+                v[i] = (rw_qf_t)(big ? 32767 : neg ? -32768 : i % 19 == 0 ? 32767 : RND() % 4000 - 2000);
                 double a = (RND() % 6283) / 1000.0;
                 ox[i] = (rw_q14_t)lround(16384 * cos(a));
                 oy[i] = (rw_q14_t)lround(16384 * sin(a));
@@ -172,9 +181,12 @@ static void test_add_exact(void **state)
                 for (int i = 0; i < n; i += 3) {
                     b.f.sum_x[i] = b.f.mean_x[i] = r.sx[i] = r.mx[i] = INT32_MAX - 1000;
                     b.f.n_valid[i] = r.nv[i] = INT32_MAX - 100;
+                    if (i + 1 < n)
+                        b.f.sum_y[i + 1] = b.f.mean_y[i + 1] = r.sy[i + 1] = r.my[i + 1] = INT32_MIN + 1000;
                 }
-            ref_add(&r, &b.f, n, u, v, ox, oy, valid);
+            long nh = ref_add(&r, &b.f, n, u, v, ox, oy, valid);
             rw_fusion_add(&b.f, u, v, ox, oy, valid);
+            assert_int_equal(b.f.last_hits, nh);
             assert_memory_equal(b.f.hits, r.hits, n * 4);
             assert_memory_equal(b.f.sum_x, r.sx, n * 4);
             assert_memory_equal(b.f.sum_y, r.sy, n * 4);
@@ -192,6 +204,11 @@ static void test_add_exact(void **state)
         free(r.nv);
         free(r.bits);
         free(b.mem);
+        free(u);
+        free(v);
+        free(ox);
+        free(oy);
+        free(valid);
     }
 #undef RND
 }

@@ -331,6 +331,44 @@ static int bench_size(int w, int h, int nframes, result *r)
     return 0;
 }
 
+/* --loop N: only the whole push at 480x270 for N frames (for perf or
+ * callgrind on the loop itself). */
+static int loop_only(int nframes)
+{
+    int w = 480, h = 270;
+    rw_config cfg;
+    rw_config_defaults(&cfg);
+    cfg.max_side = w;
+    size_t need = rw_pipeline_need(&cfg, w, h, 15);
+    void *block = malloc(need);
+    rw_pipeline *p;
+    if (nframes < 1 || !block || rw_pipeline_init(&p, block, need, &cfg, w, h, 15) != RW_OK) {
+        fprintf(stderr, "ripwatch-bench: cannot set up the loop\n");
+        return 1;
+    }
+    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
+    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nframes);
+    rw_frame *fr = calloc((size_t)nframes, sizeof *fr);
+    if (!yuv || !fr)
+        return 1;
+    for (int k = 0; k < nframes; k++) {
+        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
+        make_frame(base, base + n, base + n + nc, w, h, k);
+        fr[k] = (rw_frame){.fmt = RW_PIX_YUV420, .width = w, .height = h,
+                           .plane = {base, base + n, base + n + nc},
+                           .stride = {w, (w + 1) / 2, (w + 1) / 2}};
+    }
+    double t0 = now_ms();
+    for (int k = 0; k < nframes; k++)
+        rw_pipeline_push(p, &fr[k]);
+    double t = now_ms() - t0;
+    printf("loop: %d frames in %.1f ms, %.1f frames/s\n", nframes, t, nframes / (t / 1e3));
+    free(fr);
+    free(yuv);
+    free(block);
+    return 0;
+}
+
 /* --kernel N: only the Horn-Schunck iterations at 480x270 (for callgrind). */
 static int kernel_only(int iterations)
 {
@@ -387,19 +425,21 @@ int main(int argc, char **argv)
             out = argv[++i];
         else if (!strcmp(argv[i], "--kernel") && i + 1 < argc)
             return kernel_only(atoi(argv[++i]));
+        else if (!strcmp(argv[i], "--loop") && i + 1 < argc)
+            return loop_only(atoi(argv[++i]));
         else if (!strcmp(argv[i], "--callgrind") && i + 2 < argc) {
             cg[0] = argv[++i];
             cg[1] = argv[++i];
         } else {
             printf("usage: ripwatch-bench [--frames N] [--out FILE.json]\n"
-                   "       ripwatch-bench --kernel ITERATIONS\n"
+                   "       ripwatch-bench --kernel ITERATIONS | --loop FRAMES\n"
                    "       ripwatch-bench --callgrind A.out B.out [--out FILE.json]\n"
                    "Per-stage ms per frame (median) at 480x270 and 960x540 in the loop's order and\n"
                    "their shares; Horn-Schunck (30 iterations, warm start, derivatives included)\n"
                    "against OpenCV Farneback and DIS on the same frames in the same run, single-\n"
                    "threaded; coarse-to-fine on a cold pair against DIS MEDIUM with both end-point\n"
                    "errors on the frames' known motion. --kernel runs only the iterations (for\n"
-                   "callgrind); --callgrind adds the instructions per pixel-iteration of two such\n"
+                   "callgrind), --loop only the whole push at 480x270 (for perf); --callgrind adds the instructions per pixel-iteration of two such\n"
                    "runs (2 and 32 iterations) to the JSON file.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
