@@ -56,6 +56,7 @@ typedef struct {
     int blocks_used;             /* blocks that voted on the full frame */
     int used_land;               /* 1: only still blocks voted */
     double spread_px;            /* median absolute deviation of the votes */
+    int simd;                    /* AVX2 build of the block sums (same bits); layout sets it */
 } rw_motion;
 
 void rw_motion_params_default(rw_motion_params *p);

@@ -126,22 +126,46 @@ static int single_taps(const rw_taps *t, const uint32_t *wts, int n)
     return 1;
 }
 
+/* o[x] = r[x / 2]: each input sample twice. */
+static void dup_run(int w, const uint8_t *restrict r, uint8_t *restrict o)
+{
+    int k = 0;
+    for (; 2 * k + 1 < w; k++) {
+        o[2 * k] = r[k];
+        o[2 * k + 1] = r[k];
+    }
+    if (2 * k < w)
+        o[2 * k] = r[k];
+}
+
 static void resample(const rw_convert *c, const uint8_t *src, int stride, int pitch,
                      const rw_taps *tx, const uint32_t *wx, const rw_taps *ty, const uint32_t *wy,
                      uint8_t *out)
 {
     int w = c->w;
     if (single_taps(tx, wx, w) && single_taps(ty, wy, c->h)) {
-        /* Same result as the weighted sums below (weights 65536), by copy. */
+        /* Same result as the weighted sums below (weights 65536), by copy:
+         * a row that takes the same input row as the one above is that row
+         * (4:2:0 chroma at the luma's size: every other row), and the
+         * common column patterns (identity, every input column twice) are
+         * loops without the tap table. */
+        int ident = pitch == 1, twice = pitch == 1;
+        for (int x = 0; x < w; x++) {
+            ident &= tx[x].start == x;
+            twice &= tx[x].start == x / 2;
+        }
         for (int y = 0; y < c->h; y++) {
             const uint8_t *r = src + (size_t)ty[y].start * stride;
             uint8_t *o = out + (size_t)y * w;
-            if (pitch == 1 && tx[0].start == 0 && tx[w - 1].start == w - 1) {
+            if (y > 0 && ty[y].start == ty[y - 1].start)
+                memcpy(o, o - w, (size_t)w);
+            else if (ident)
                 memcpy(o, r, (size_t)w);
-                continue;
-            }
-            for (int x = 0; x < w; x++)
-                o[x] = r[(size_t)tx[x].start * pitch];
+            else if (twice)
+                dup_run(w, r, o);
+            else
+                for (int x = 0; x < w; x++)
+                    o[x] = r[(size_t)tx[x].start * pitch];
         }
         return;
     }

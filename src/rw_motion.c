@@ -5,6 +5,8 @@
 #include <string.h>
 
 #include "rw_error.h"
+#include "rw_hs.h"   /* rw_hs_have_simd */
+#include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
 
 #define STILL_SEA_MAX 0.10 /* a block with at most this share of sea is still */
 #define LK_TEX_MIN 0.5     /* block texture: smaller eigenvalue, (grey/px)^2 */
@@ -29,6 +31,7 @@ void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
     memset(m, 0, sizeof *m);
     m->w = w;
     m->h = h;
+    m->simd = rw_hs_have_simd();
     m->top = top_for(w, h, radius_px);
     m->lw[0] = w;
     m->lh[0] = h;
@@ -62,24 +65,31 @@ static void reduce(const uint16_t *s, int w, uint16_t *d, int dw, int dh)
 static inline int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
 
 static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out,
-                       int ya, int yb);
+                       int ya, int yb, int simd);
 
 void rw_motion_shift(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out)
 {
-    shift_rows(f1, w, h, dx, dy, out, 0, h);
+    shift_rows(f1, w, h, dx, dy, out, 0, h, rw_hs_have_simd());
 }
 
 /* n output pixels from rows a, b whose taps are a[x], a[x + 1], b[x],
  * b[x + 1] (all inside): restrict, so it vectorises. */
-static void bilinear_run(int n, const uint16_t *restrict a, const uint16_t *restrict b,
-                         uint32_t gx0, uint32_t gx1, uint32_t gy0, uint32_t gy1,
-                         uint16_t *restrict o)
+static RW_ALWAYS_INLINE void bilinear_run_body(int n, const uint16_t *restrict a,
+                                               const uint16_t *restrict b, uint32_t gx0,
+                                               uint32_t gx1, uint32_t gy0, uint32_t gy1,
+                                               uint16_t *restrict o)
 {
     for (int x = 0; x < n; x++) {
         uint32_t a0 = gx0 * a[x] + gx1 * a[x + 1], a1 = gx0 * b[x] + gx1 * b[x + 1];
         o[x] = (uint16_t)((gy0 * a0 + gy1 * a1 + 32768u) >> 16);
     }
 }
+
+/* (the baseline has no 32-bit lane multiply before SSE4.1: an AVX2 build) */
+RW_SIMD_PAIR(bilinear_run,
+             (int n, const uint16_t *restrict a, const uint16_t *restrict b, uint32_t gx0,
+              uint32_t gx1, uint32_t gy0, uint32_t gy1, uint16_t *restrict o),
+             (n, a, b, gx0, gx1, gy0, gy1, o))
 
 /* One output pixel whose taps xs, xs + 1 may leave the row (replicated). */
 static inline uint16_t bilinear_edge(const uint16_t *a, const uint16_t *b, int w, int xs,
@@ -92,7 +102,7 @@ static inline uint16_t bilinear_edge(const uint16_t *a, const uint16_t *b, int w
 
 /* rw_motion_shift for the output rows ya <= y < yb only. */
 static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out,
-                       int ya, int yb)
+                       int ya, int yb, int simd)
 {
     double fxd = floor(dx), fyd = floor(dy);
     int ix = (int)fxd, iy = (int)fyd;
@@ -131,7 +141,8 @@ static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, u
         for (int x = 0; x < xa; x++)
             o[x] = bilinear_edge(r0, r1, w, x + ix, gx0, gx1, gy0, gy1);
         if (xb > xa)
-            bilinear_run(xb - xa, r0 + xa + ix, r1 + xa + ix, gx0, gx1, gy0, gy1, o + xa);
+            RW_SIMD_CALL(simd, bilinear_run,
+                         (xb - xa, r0 + xa + ix, r1 + xa + ix, gx0, gx1, gy0, gy1, o + xa));
         for (int x = xb; x < w; x++)
             o[x] = bilinear_edge(r0, r1, w, x + ix, gx0, gx1, gy0, gy1);
     }
@@ -236,6 +247,40 @@ static void coarse_search(const rw_motion *m, int l, int R, int land, double *gx
     *gy = fy;
 }
 
+/* The Lucas-Kanade sums of one block (x0 <= x < x1, y0 <= y < y1, inside the
+ * 1-pixel border): int32 terms, int64 products, so that the AVX2 build
+ * multiplies 4 lanes at once (vpmuldq; the baseline has no signed 32x32->64
+ * lane product before SSE4.1); the same bits either way. */
+static RW_ALWAYS_INLINE void block_sums_body(const uint16_t *restrict a,
+                                             const uint16_t *restrict s, int w, int x0, int x1,
+                                             int y0, int y1, int64_t *restrict sum)
+{
+    int64_t sxx = 0, sxy = 0, syy = 0, sxt = 0, syt = 0;
+    for (int y = y0; y < y1; y++) {
+        const uint16_t *ra = a + (size_t)y * w, *rs = s + (size_t)y * w;
+        for (int x = x0; x < x1; x++) {
+            int32_t ix = (int32_t)ra[x + 1] - ra[x - 1] + rs[x + 1] - rs[x - 1];
+            int32_t iy = (int32_t)ra[x + w] - ra[x - w] + rs[x + w] - rs[x - w];
+            int32_t it = (int32_t)rs[x] - ra[x];
+            sxx += (int64_t)ix * ix;
+            sxy += (int64_t)ix * iy;
+            syy += (int64_t)iy * iy;
+            sxt += (int64_t)ix * it;
+            syt += (int64_t)iy * it;
+        }
+    }
+    sum[0] = sxx;
+    sum[1] = sxy;
+    sum[2] = syy;
+    sum[3] = sxt;
+    sum[4] = syt;
+}
+
+RW_SIMD_PAIR(block_sums,
+             (const uint16_t *restrict a, const uint16_t *restrict s, int w, int x0, int x1, int y0,
+              int y1, int64_t *restrict sum),
+             (a, s, w, x0, x1, y0, y1, sum))
+
 /* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
  * increments, their median added. Returns the number of blocks that voted. */
 static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
@@ -259,7 +304,7 @@ static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
                     break;
                 }
     }
-    shift_rows(m->p1[l], w, h, *gx, *gy, s, ya, yb);
+    shift_rows(m->p1[l], w, h, *gx, *gy, s, ya, yb, m->simd);
     int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
     int nbx = (w + B - 1) / B, nby = (h + B - 1) / B;
     int n = 0;
@@ -293,20 +338,9 @@ static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
                 continue;
             /* g = 4 I' (the sum of both frames' central differences), t Q8:
              * |g| < 2^19, g^2 < 2^38, a block's sums < 2^46 */
-            int64_t sxx = 0, sxy = 0, syy = 0, sxt = 0, syt = 0;
-            for (int y = y0; y < y1; y++) {
-                const uint16_t *ra = a + (size_t)y * w, *rs = s + (size_t)y * w;
-                for (int x = x0; x < x1; x++) {
-                    int64_t ix = (int64_t)ra[x + 1] - ra[x - 1] + rs[x + 1] - rs[x - 1];
-                    int64_t iy = (int64_t)ra[x + w] - ra[x - w] + rs[x + w] - rs[x - w];
-                    int64_t it = (int64_t)rs[x] - ra[x];
-                    sxx += ix * ix;
-                    sxy += ix * iy;
-                    syy += iy * iy;
-                    sxt += ix * it;
-                    syt += iy * it;
-                }
-            }
+            int64_t sum[5];
+            RW_SIMD_CALL(m->simd, block_sums, (a, s, w, x0, x1, y0, y1, sum));
+            int64_t sxx = sum[0], sxy = sum[1], syy = sum[2], sxt = sum[3], syt = sum[4];
             /* per block: texture test and the 2x2 solve (double, once) */
             double A = (double)sxx, Bm = (double)sxy, C = (double)syy;
             double tr = A + C, det = A * C - Bm * Bm;

@@ -310,12 +310,18 @@ static void clear_below(uint8_t *restrict valid, const uint8_t *restrict conf, s
         valid[i] = conf[i] < cmin ? 0 : valid[i];
 }
 
-/* avg += (x - avg) g / 256, rounded half up, saturated: |diff g| < 2^16 2^8. */
-static void ema16(int16_t *restrict avg, const int16_t *restrict x, size_t n, int32_t g)
+/* avg += (x - avg) g / 256, rounded half up, saturated: |diff g| < 2^16 2^8.
+ * (32-bit lane products: the baseline has them only from SSE4.1, so an
+ * AVX2 build too.) */
+static RW_ALWAYS_INLINE void ema16_body(int16_t *restrict avg, const int16_t *restrict x, size_t n,
+                                        int32_t g)
 {
     for (size_t i = 0; i < n; i++)
         avg[i] = rw_sat16(avg[i] + (((x[i] - avg[i]) * g + 128) >> 8));
 }
+
+RW_SIMD_PAIR(ema16, (int16_t *restrict avg, const int16_t *restrict x, size_t n, int32_t g),
+             (avg, x, n, g))
 
 static void gather16(int16_t *dst, const int16_t *src, int w, int h, int sx, int sy)
 {
@@ -599,8 +605,8 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
      * flow frame starts it. |diff * gain| < 2^16 * 2^8. */
     int32_t g = p->st.flow_frames == 1 ? 256 : p->flow_gain_q8;
     if (g != 256) {
-        ema16(p->avg_u, fu, n, g);
-        ema16(p->avg_v, fv, n, g);
+        RW_SIMD_CALL(p->flow.simd, ema16, (p->avg_u, fu, n, g));
+        RW_SIMD_CALL(p->flow.simd, ema16, (p->avg_v, fv, n, g));
         fu = p->avg_u;
         fv = p->avg_v;
     } else if (p->flow_gain_q8 != 256) { /* the first frame of an average */

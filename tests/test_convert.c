@@ -194,6 +194,13 @@ static void test_builds_agree(void **state)
             assert_memory_equal(a.c.sat, b.c.sat, n);
             assert_memory_equal(a.c.val, b.c.val, n);
             assert_memory_equal(a.c.gray, b.c.gray, n);
+            if (k == 0) /* 4:2:0 chroma at the luma's size: each sample on 2 x 2 pixels */
+                for (int y = 0; y < H; y++)
+                    for (int x = 0; x < W; x++) {
+                        size_t c = (size_t)(y / 2) * cw + x / 2;
+                        assert_int_equal(b.c.p1[(size_t)y * W + x], fy.plane[1][c]);
+                        assert_int_equal(b.c.p2[(size_t)y * W + x], fy.plane[2][c]);
+                    }
             free(a.mem);
             free(b.mem);
         }

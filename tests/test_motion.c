@@ -103,6 +103,15 @@ static void test_recovers_camera_shift(void **state)
         assert_true(hypot(ex, ey) < 0.05);
         assert_int_equal(fx.m.used_land, 1);
         assert_true(fx.m.blocks_used >= 8);
+        /* the baseline build of the pixel kernels gives the same estimate,
+         * bit for bit (it is the same integer arithmetic) */
+        double dx = fx.m.dx, dy = fx.m.dy, sp = fx.m.spread_px;
+        int used = fx.m.blocks_used, simd = fx.m.simd;
+        fx.m.simd = 0;
+        assert_int_equal(rw_motion_estimate(&fx.m, fx.f0, fx.f1, fx.sea, &p), RW_OK);
+        assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
+        assert_int_equal(fx.m.blocks_used, used);
+        fx.m.simd = simd;
     }
     teardown_fx(&fx);
 }
