@@ -232,17 +232,21 @@ static RW_ALWAYS_INLINE void hsv_pass1(int n, const uint8_t *restrict r, const u
                                        uint8_t *restrict dd, uint8_t *restrict v,
                                        int16_t *restrict num)
 {
+    /* 8- and 16-bit variables, so that the vectoriser works in byte and
+     * 16-bit lanes (int would make it 32-bit: twice the instructions) */
     for (int i = 0; i < n; i++) {
-        int R = r[i], G = g[i], B = b[i];
-        int mx = R > G ? R : G;
+        uint8_t R = r[i], G = g[i], B = b[i];
+        uint8_t mx = R > G ? R : G;
         mx = mx > B ? mx : B;
-        int mn = R < G ? R : G;
+        uint8_t mn = R < G ? R : G;
         mn = mn < B ? mn : B;
-        int is_r = mx == R, is_g = (mx == G) & !is_r;
-        num[i] = (int16_t)(is_r ? G - B : (is_g ? B - R : R - G));
+        int16_t nr = (int16_t)((int16_t)G - (int16_t)B), ng = (int16_t)((int16_t)B - (int16_t)R),
+                nb = (int16_t)((int16_t)R - (int16_t)G);
+        uint8_t is_r = mx == R, is_g = mx == G;
+        num[i] = is_r ? nr : (is_g ? ng : nb);
         h2[i] = (uint8_t)(is_r ? 0 : (is_g ? 60 : 120));
         dd[i] = (uint8_t)(mx - mn);
-        v[i] = (uint8_t)mx;
+        v[i] = mx;
     }
 }
 
