@@ -957,6 +957,64 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
  * (left, right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd)
  * weight pairs; the weights of the last block are read past w (the array
  * extends so far: rw_hs.h). */
+/* The neighbour sums of block b (see sor_row_avx2). */
+RW_AVX2_FN static inline __m256i sor_sum_avx2(__m256i left, __m256i right, __m256i upv, __m256i dnv,
+                                              const int16_t *wt, int b)
+{
+    if (!wt)
+        return _mm256_adds_epi16(_mm256_adds_epi16(left, right), _mm256_adds_epi16(upv, dnv));
+    /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
+    const __m256i r12 = _mm256_set1_epi32(2048);
+    __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
+    __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
+    __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
+    __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
+    __m256i slo = _mm256_add_epi32(
+        _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
+        _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
+    __m256i shi = _mm256_add_epi32(
+        _mm256_madd_epi16(_mm256_unpackhi_epi16(left, right), _mm256_shuffle_epi32(whi, 0xA0)),
+        _mm256_madd_epi16(_mm256_unpackhi_epi16(upv, dnv), _mm256_shuffle_epi32(whi, 0xF5)));
+    return _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(slo, r12), 12),
+                              _mm256_srai_epi32(_mm256_add_epi32(shi, r12), 12));
+}
+
+/* The relaxed values of the pixels in s (neighbour sums), old (their
+ * values), with the coefficients cu, cv, ku, kv and dither d in the same
+ * 32-bit lanes. */
+RW_AVX2_FN static inline __m256i sor_relax_avx2(__m256i s, __m256i old, __m256i cu, __m256i cv,
+                                                __m256i ku, __m256i kv, __m256i d, __m256i wv)
+{
+    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
+    __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(ku, _mm256_madd_epi16(s, cu)), d);
+    __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(kv, _mm256_madd_epi16(s, cv)), d);
+    __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
+    __m256i r = _mm256_adds_epi16(g, _mm256_mulhrs_epi16(_mm256_subs_epi16(g, old), wv));
+    return _mm256_max_epi16(_mm256_min_epi16(r, lim), nlim);
+}
+
+#define SOR_LD(p) _mm256_load_si256((const __m256i *)(p))
+/* the 32-bit lanes of colour `odd` of a and b, packed: per 128-bit half
+ * (a_k, a_k+2, b_k, b_k+2), k = 0 (even) or 1 (odd) */
+#define SOR_PACK(a, b, odd)                                                                        \
+    ((odd) ? _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b),  \
+                                                   _MM_SHUFFLE(3, 1, 3, 1)))                       \
+           : _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b),  \
+                                                   _MM_SHUFFLE(2, 0, 2, 0))))
+
+/* The same 8 pixels at a time: only the pixels of the colour are computed,
+ * 8 of them from two blocks (x = 8b + j has the parity of j: the even or
+ * odd 32-bit lanes of both blocks, packed into one register with their
+ * coefficients and dither, relaxed, unpacked back), so no work is spent
+ * on the other colour; a last odd block alone. The left neighbours come
+ * from registers (the previous block as it was loaded): a load
+ * overlapping the block just stored would wait for the store (no
+ * store-to-load forwarding across it); a stored pixel is only ever the
+ * neighbour of a pixel of the other colour, whose result is not kept.
+ * With the robust weights the neighbour sums are two pmaddwd of (left,
+ * right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd) weight
+ * pairs; the weights of the last block are read past w (the array extends
+ * so far: rw_hs.h). */
 RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
                                  const rw_hs_blk *cb, const int16_t *wt, int bw, int y,
                                  int colour, int32_t q, int32_t w1)
@@ -965,47 +1023,69 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
         _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
                          _mm256_set1_epi32(1024)),
         _mm256_set1_epi32(q));
-    const __m256i wv = _mm256_set1_epi16((int16_t)w1), r12 = _mm256_set1_epi32(2048);
-    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
+    const __m256i wv = _mm256_set1_epi16((int16_t)w1);
     int odd = (y + colour) & 1;
-    __m256i prev = _mm256_load_si256((const __m256i *)(mid - 16));
-    for (int b = 0; b < bw; b++) {
+    const __m256i dp = SOR_PACK(d, d, odd);
+    __m256i prev = SOR_LD(mid - 16);
+    int b = 0;
+    for (; b + 1 < bw; b += 2) {
         int o = 16 * b;
-        __m256i old = _mm256_load_si256((const __m256i *)(mid + o));
-        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
-        prev = old;
-        __m256i right = _mm256_loadu_si256((const __m256i *)(mid + o + 2));
-        __m256i upv = _mm256_load_si256((const __m256i *)(up + o));
-        __m256i dnv = _mm256_load_si256((const __m256i *)(dn + o));
-        __m256i s;
-        if (wt) {
-            /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
-            __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
-            __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
-            __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
-            __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
-            __m256i slo = _mm256_add_epi32(
-                _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
-                _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
-            __m256i shi = _mm256_add_epi32(
-                _mm256_madd_epi16(_mm256_unpackhi_epi16(left, right), _mm256_shuffle_epi32(whi, 0xA0)),
-                _mm256_madd_epi16(_mm256_unpackhi_epi16(upv, dnv), _mm256_shuffle_epi32(whi, 0xF5)));
-            s = _mm256_packs_epi32(_mm256_srai_epi32(_mm256_add_epi32(slo, r12), 12),
-                                   _mm256_srai_epi32(_mm256_add_epi32(shi, r12), 12));
+        __m256i oa = SOR_LD(mid + o), ob = SOR_LD(mid + o + 16);
+        __m256i la = _mm256_alignr_epi8(oa, _mm256_permute2x128_si256(prev, oa, 0x21), 12);
+        __m256i lb = _mm256_alignr_epi8(ob, _mm256_permute2x128_si256(oa, ob, 0x21), 12);
+        prev = ob;
+        __m256i sa = sor_sum_avx2(la, _mm256_loadu_si256((const __m256i *)(mid + o + 2)),
+                                  SOR_LD(up + o), SOR_LD(dn + o), wt, b);
+        __m256i sb = sor_sum_avx2(lb, _mm256_loadu_si256((const __m256i *)(mid + o + 18)),
+                                  SOR_LD(up + o + 16), SOR_LD(dn + o + 16), wt, b + 1);
+        const rw_hs_blk *P = &cb[b + odd]; /* packed by sor_pack_row_avx2 */
+        __m256i r = sor_relax_avx2(SOR_PACK(sa, sb, odd), SOR_PACK(oa, ob, odd), SOR_LD(P->cu),
+                                   SOR_LD(P->cv), SOR_LD(P->ku), SOR_LD(P->kv), dp, wv);
+        /* back: unpacklo gives (a_k, a_k, a_k+2, a_k+2) per half, unpackhi b's */
+        __m256i ra = _mm256_unpacklo_epi32(r, r), rb = _mm256_unpackhi_epi32(r, r);
+        if (odd) {
+            ra = _mm256_blend_epi32(oa, ra, 0xAA);
+            rb = _mm256_blend_epi32(ob, rb, 0xAA);
         } else {
-            s = _mm256_adds_epi16(_mm256_adds_epi16(left, right), _mm256_adds_epi16(upv, dnv));
+            ra = _mm256_blend_epi32(oa, ra, 0x55);
+            rb = _mm256_blend_epi32(ob, rb, 0x55);
         }
-        __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
-        __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
-        __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
-        __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
-        __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
-        __m256i r = _mm256_adds_epi16(g, _mm256_mulhrs_epi16(_mm256_subs_epi16(g, old), wv));
-        r = _mm256_max_epi16(_mm256_min_epi16(r, lim), nlim);
+        _mm256_store_si256((__m256i *)(mid + o), ra);
+        _mm256_store_si256((__m256i *)(mid + o + 16), rb);
+    }
+    if (b < bw) {
+        int o = 16 * b;
+        __m256i old = SOR_LD(mid + o);
+        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
+        __m256i s = sor_sum_avx2(left, _mm256_loadu_si256((const __m256i *)(mid + o + 2)),
+                                 SOR_LD(up + o), SOR_LD(dn + o), wt, b);
+        __m256i r = sor_relax_avx2(s, old, SOR_LD(cb[b].cu), SOR_LD(cb[b].cv), SOR_LD(cb[b].ku),
+                                   SOR_LD(cb[b].kv), d, wv);
         r = odd ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55);
         _mm256_store_si256((__m256i *)(mid + o), r);
     }
 }
+
+/* A row of coefficients re-ordered for sor_row_avx2: in each pair of
+ * blocks (b, b + 1), block b gets the even pixels of both (SOR_PACK order)
+ * and block b + 1 the odd ones, so that a half-sweep loads only the
+ * coefficients of its colour; an odd last block stays as it is. */
+RW_AVX2_FN static void sor_pack_row_avx2(rw_hs_blk *cb, int bw)
+{
+    for (int b = 0; b + 1 < bw; b += 2) {
+        rw_hs_blk *A = &cb[b], *B = &cb[b + 1];
+        __m256i a[4] = {SOR_LD(A->cu), SOR_LD(A->cv), SOR_LD(A->ku), SOR_LD(A->kv)};
+        __m256i c[4] = {SOR_LD(B->cu), SOR_LD(B->cv), SOR_LD(B->ku), SOR_LD(B->kv)};
+        int16_t *pa[4] = {A->cu, A->cv, (int16_t *)A->ku, (int16_t *)A->kv};
+        int16_t *pb[4] = {B->cu, B->cv, (int16_t *)B->ku, (int16_t *)B->kv};
+        for (int k = 0; k < 4; k++) {
+            _mm256_store_si256((__m256i *)pa[k], SOR_PACK(a[k], c[k], 0));
+            _mm256_store_si256((__m256i *)pb[k], SOR_PACK(a[k], c[k], 1));
+        }
+    }
+}
+#undef SOR_LD
+#undef SOR_PACK
 #endif
 
 /* ---- HOR: second-order (Laplacian-squared) smoothness, radius 2 ---------
@@ -1190,8 +1270,13 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
     for (int step = 0; step < h + 2 * T - 1; step++) {
         int cs = step % ring;
-        if (step < h)
+        if (step < h) {
             rw_hs_coef_row(s, step, s->coef + (size_t)cs * bw);
+#if RW_SIMD_X86
+            if (avx)
+                sor_pack_row_avx2(s->coef + (size_t)cs * bw, bw);
+#endif
+        }
         for (int k = 1; k <= T; k++) {
             int r = step - 2 * (k - 1);
             if (k > 1) {

@@ -524,10 +524,8 @@ static void sor_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const 
  * wavefront, across pass boundaries at RW_HS_TMAX - 1) give the bits of
  * one sweep at a time: random frames, a base-flow pull, a start state with
  * extreme values (the saturations), omega 1 (Gauss-Seidel) and 1.9. */
-static void test_sor_simd_and_blocking(void **state)
+static void sor_simd_case(int w, int h)
 {
-    (void)state;
-    int w = 45, h = 38; /* not a multiple of the block */
     size_t n = (size_t)w * h;
     uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2);
     int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *su = malloc(n * 2), *sv = malloc(n * 2);
@@ -564,15 +562,22 @@ static void test_sor_simd_and_blocking(void **state)
     free(s0), free(s1), free(lu), free(lv), free(su), free(sv);
 }
 
+static void test_sor_simd_and_blocking(void **state)
+{
+    (void)state;
+    /* widths not a multiple of the block: 6 blocks of 8 (the AVX2 kernel's
+     * pairs) and 5 (a last block alone) */
+    sor_simd_case(45, 38);
+    sor_simd_case(37, 21);
+}
+
 /* The robust (weighted) SOR: AVX2 = plain C and fused = single sweeps, bit
  * for bit, with random weights; uniform weights (4 x 1.0, fw 1) give the
  * unweighted SOR's bits; and against the double reference with the same
  * weights (those of a flow with motion edges, rw_flow_robust_weights;
  * RubberWhale, 40 iterations) within 0.005 px. */
-static void test_sor_weighted(void **state)
+static void sor_weighted_case(int w, int h)
 {
-    (void)state;
-    int w = 45, h = 38;
     size_t n = (size_t)w * h, np = n + 8; /* rows are read in blocks of 8 pixels */
     uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *fw = malloc(np * 2), *fw1 = malloc(np * 2);
     int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *su = malloc(n * 2), *sv = malloc(n * 2);
@@ -628,6 +633,15 @@ static void test_sor_weighted(void **state)
     free(jb.mem);
     free(au), free(av), free(bu), free(bv);
     free(s0), free(s1), free(fw), free(fw1), free(lu), free(lv), free(su), free(sv), free(k), free(k1);
+}
+
+static void test_sor_weighted(void **state)
+{
+    (void)state;
+    sor_weighted_case(45, 38); /* 6 blocks of 8 */
+    sor_weighted_case(37, 21); /* 5: a last block alone */
+    int w, h;
+    size_t n, np;
     /* against the double reference, same weights, on real frames */
     uint8_t *f0, *f1;
     load_pair("RubberWhale", &f0, &f1, &w, &h);
