@@ -47,7 +47,7 @@ typedef struct {
     int top;                     /* coarsest level index (0 = full frame) */
     int lw[RW_MOTION_MAX_LEVELS], lh[RW_MOTION_MAX_LEVELS];
     uint16_t *p0[RW_MOTION_MAX_LEVELS], *p1[RW_MOTION_MAX_LEVELS]; /* [0]: the caller's */
-    uint16_t *shifted;           /* frame 1 shifted by the estimate (level size) */
+    uint16_t *shifted;           /* frame 1 shifted by the estimate (level size); scratch */
     uint8_t *still;              /* per block of the full frame: 1 = still (land) */
     int bw, bh;                  /* blocks across and down (full frame) */
     double *bdx, *bdy, *scratch; /* per-block increments */

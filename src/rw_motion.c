@@ -207,21 +207,28 @@ static void coarse_search(const rw_motion *m, int l, int R, int land, double *gx
         if (used < 64)
             land = 0;
     }
+    /* the pixels that count, as a 0 / 0xFFFF mask (in m->shifted, which
+     * only the Lucas-Kanade passes after this use), so that the sums below
+     * are branch-free and vectorise */
+    uint16_t *use = m->shifted;
+    for (int y = R; y < h - R; y++) {
+        int by0 = (y << l) / RW_MOTION_BLOCK;
+        for (int x = R; x < w - R; x++)
+            use[(size_t)y * w + x] =
+                !land || m->still[by0 * m->bw + (x << l) / RW_MOTION_BLOCK] ? 0xFFFFu : 0;
+    }
     for (int sy = -R; sy <= R; sy++)
         for (int sx = -R; sx <= R; sx++) {
             int64_t c = 0;
             for (int y = R; y < h - R; y++) {
-                int by0 = (y << l) / RW_MOTION_BLOCK;
                 const uint16_t *ra = a + (size_t)y * w, *rb = b + (size_t)(y + sy) * w + sx;
+                const uint16_t *mk = use + (size_t)y * w;
+                uint32_t cr = 0; /* a row: < 2^16 pixels of < 2^16 */
                 for (int x = R; x < w - R; x++) {
-                    if (land) {
-                        int bx0 = (x << l) / RW_MOTION_BLOCK;
-                        if (!m->still[by0 * m->bw + bx0])
-                            continue;
-                    }
-                    int d = (int)ra[x] - (int)rb[x];
-                    c += d < 0 ? -d : d;
+                    uint16_t d = (uint16_t)(ra[x] > rb[x] ? ra[x] - rb[x] : rb[x] - ra[x]);
+                    cr += (uint16_t)(d & mk[x]);
                 }
+                c += cr;
             }
             cost[sy + R][sx + R] = c;
             if (best < 0 || c < best) {
