@@ -153,18 +153,45 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
             /* index of tap (-1, -1) in uint16 units */
             __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(yi, one), wv),
                                            _mm256_sub_epi32(xi, one));
+            /* a row's 4 taps by two pmaddwd: the taps as int16 p - 2^15 (xor
+             * 0x8000) with the weight pairs (w0, w1), (w2, w3) (each fits
+             * int16: -1200 .. 16384); the weights sum to 2^14, so adding
+             * 2^15 2^14 = 2^29 gives warp_px's sum exactly (|.| < 2^31) */
+            __m256i w01 = _mm256_or_si256(_mm256_and_si256(wx[0], lo16), _mm256_slli_epi32(wx[1], 16));
+            __m256i w23 = _mm256_or_si256(_mm256_and_si256(wx[2], lo16), _mm256_slli_epi32(wx[3], 16));
+            const __m256i flip = _mm256_set1_epi32((int)0x80008000u);
+            const __m256i rnd29 = _mm256_set1_epi32((1 << 29) + 8192);
             __m256i acc = _mm256_setzero_si256();
-            for (int j = 0; j < 4; j++) {
-                __m256i p01 = _mm256_i32gather_epi32(base, idx, 2);
-                __m256i p23 = _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2);
-                __m256i row = _mm256_add_epi32(
-                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(p01, lo16), wx[0]),
-                                     _mm256_mullo_epi32(_mm256_srli_epi32(p01, 16), wx[1])),
-                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(p23, lo16), wx[2]),
-                                     _mm256_mullo_epi32(_mm256_srli_epi32(p23, 16), wx[3])));
-                row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd), 14);
-                acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
-                idx = _mm256_add_epi32(idx, wv);
+            /* Where the 8 pixels share the integer parts of (u, v) (a smooth
+             * flow: most blocks), their taps are consecutive: tap t of pixel
+             * k is r[k + t], so 4 unaligned loads per row and unpacks give
+             * the pairs, no gather (a gather costs about a cycle per
+             * element here). */
+            __m256i rel = _mm256_sub_epi32(idx, lane);
+            __m256i same = _mm256_cmpeq_epi32(rel, _mm256_permutevar8x32_epi32(rel, _mm256_setzero_si256()));
+            if (_mm256_movemask_epi8(same) == -1) {
+                const uint16_t *r = s1 + (size_t)_mm256_cvtsi256_si32(idx);
+                for (int j = 0; j < 4; j++, r += w) {
+                    __m128i q0 = _mm_loadu_si128((const __m128i *)r), q1 = _mm_loadu_si128((const __m128i *)(r + 1));
+                    __m128i q2 = _mm_loadu_si128((const __m128i *)(r + 2)), q3 = _mm_loadu_si128((const __m128i *)(r + 3));
+                    __m256i p01 = _mm256_xor_si256(
+                        _mm256_set_m128i(_mm_unpackhi_epi16(q0, q1), _mm_unpacklo_epi16(q0, q1)), flip);
+                    __m256i p23 = _mm256_xor_si256(
+                        _mm256_set_m128i(_mm_unpackhi_epi16(q2, q3), _mm_unpacklo_epi16(q2, q3)), flip);
+                    __m256i row = _mm256_add_epi32(_mm256_madd_epi16(p01, w01), _mm256_madd_epi16(p23, w23));
+                    row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd29), 14);
+                    acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
+                }
+            } else {
+                for (int j = 0; j < 4; j++) {
+                    __m256i p01 = _mm256_xor_si256(_mm256_i32gather_epi32(base, idx, 2), flip);
+                    __m256i p23 = _mm256_xor_si256(
+                        _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2), flip);
+                    __m256i row = _mm256_add_epi32(_mm256_madd_epi16(p01, w01), _mm256_madd_epi16(p23, w23));
+                    row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd29), 14);
+                    acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
+                    idx = _mm256_add_epi32(idx, wv);
+                }
             }
             __m256i v = _mm256_srai_epi32(_mm256_add_epi32(acc, rnd), 14);
             /* saturate to 0..65535 and narrow (packus works per 128-bit half) */

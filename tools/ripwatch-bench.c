@@ -129,7 +129,8 @@ static void set_c2f(rw_flow_params *p)
     rw_flow_params_default(p);
     p->levels = 4;
     p->warps = 2;
-    p->iterations = 20;
+    p->iterations = 5; /* red-black SOR: as accurate as 20 Jacobi iterations here, faster */
+    p->omega = 1.9;
     p->alpha = 14;
     p->median = 1;
     p->presmooth = 0;
@@ -439,8 +440,9 @@ int main(int argc, char **argv)
                    "against OpenCV Farneback and DIS on the same frames in the same run, single-\n"
                    "threaded; coarse-to-fine on a cold pair against DIS MEDIUM with both end-point\n"
                    "errors on the frames' known motion. --kernel runs only the iterations (for\n"
-                   "callgrind), --loop only the whole push at 480x270 (for perf); --callgrind adds the instructions per pixel-iteration of two such\n"
-                   "runs (2 and 32 iterations) to the JSON file.\n");
+                   "callgrind), --loop only the whole push at 480x270 for N frames (for perf);\n"
+                   "--callgrind adds the instructions per pixel-iteration of two --kernel runs\n"
+                   "(2 and 32 iterations) to the JSON file.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
@@ -525,7 +527,7 @@ int main(int argc, char **argv)
            r[1].speedup);
     printf("%-34s %8.2fx  %8.2fx\n", "  the default's vs Farneback", r[0].speedup_def,
            r[1].speedup_def);
-    printf("cold pair, coarse to fine (%d levels, %d warps, %d it) vs DIS MEDIUM:\n",
+    printf("cold pair, coarse to fine (%d levels, %d warps, %d SOR it) vs DIS MEDIUM:\n",
            r[0].c2f_levels, r[0].c2f_warps, r[0].c2f_iterations);
     ROW("  coarse-to-fine HS ms", c2f);
     ROW("  its end-point error, px", c2f_epe);
