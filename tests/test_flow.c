@@ -474,10 +474,11 @@ static void test_robust_tiny(void **state)
     }
 }
 
-/* The bicubic warp's AVX2 path (8 pixels by gathers where all taps are
- * inside, pixel by pixel elsewhere) gives the plain C's bits: random
- * frames up to 65535 (the output saturates), flows from sub-pixel to
- * beyond the frame, widths that leave a tail. */
+/* The bicubic warp's AVX2 path (8 pixels by loads where they share the
+ * integer displacement, by gathers where they do not, all taps inside;
+ * pixel by pixel elsewhere) gives the plain C's bits: random frames up to
+ * 65535 (the output saturates), random flows from sub-pixel to beyond the
+ * frame and smooth ones, widths that leave a tail. */
 static void test_warp_simd_equals_plain_c(void **state)
 {
     (void)state;
@@ -493,7 +494,7 @@ static void test_warp_simd_equals_plain_c(void **state)
         uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *wa = malloc(n * 2), *wb = malloc(n * 2);
         int16_t *u = malloc(n * 2), *v = malloc(n * 2);
         uint8_t *oa = malloc(n), *ob = malloc(n);
-        for (int rep = 0; rep < 3; rep++) {
+        for (int rep = 0; rep < 5; rep++) {
             for (size_t i = 0; i < n; i++) {
                 seed = seed * 1664525u + 1013904223u;
                 s0[i] = (uint16_t)(seed >> 16);
@@ -504,6 +505,13 @@ static void test_warp_simd_equals_plain_c(void **state)
                 u[i] = (int16_t)((int)((seed >> 8) % (2 * range + 1)) - range);
                 seed = seed * 1664525u + 1013904223u;
                 v[i] = (int16_t)((int)((seed >> 8) % (2 * range + 1)) - range);
+                if (rep >= 3) { /* smooth: most blocks of 8 share the integer parts
+                                   (the load path), fractions differ per pixel */
+                    int x = (int)(i % (size_t)w), y = (int)(i / (size_t)w);
+                    int base = rep == 3 ? 1024 + 300 : -2048 - 100;
+                    u[i] = (int16_t)(base + (x * 37 + y * 11) % 600);
+                    v[i] = (int16_t)(-base / 2 + (x * 13 + y * 29) % 500);
+                }
             }
             rw_flow_warp(s0, s1, u, v, w, h, wa, oa, 0);
             rw_flow_warp(s0, s1, u, v, w, h, wb, ob, 1);
