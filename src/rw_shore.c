@@ -222,14 +222,24 @@ static void shore_sobel(rw_shore *s)
         const uint8_t *rc = s->blur + (size_t)y * (size_t)w;
         const uint8_t *rd = s->blur + (size_t)shore_clampi(y + 1, 0, h - 1) * (size_t)w;
         size_t o = (size_t)y * (size_t)w;
+        int16_t *gxo = s->gx + o, *gyo = s->gy + o;
+        uint16_t *mo = s->mag + o;
         for (int x = 0; x < w; x++) {
+            if (x == 1 && w > 2) /* the interior, no clamps: it vectorises */
+                for (; x < w - 1; x++) {
+                    int gx = (ru[x + 1] + 2 * rc[x + 1] + rd[x + 1]) - (ru[x - 1] + 2 * rc[x - 1] + rd[x - 1]);
+                    int gy = (rd[x - 1] + 2 * rd[x] + rd[x + 1]) - (ru[x - 1] + 2 * ru[x] + ru[x + 1]);
+                    gxo[x] = (int16_t)gx;
+                    gyo[x] = (int16_t)gy;
+                    mo[x] = (uint16_t)((gx < 0 ? -gx : gx) + (gy < 0 ? -gy : gy));
+                }
             int xl = x > 0 ? x - 1 : 0;
             int xr = x + 1 < w ? x + 1 : w - 1;
             int gx = (ru[xr] + 2 * rc[xr] + rd[xr]) - (ru[xl] + 2 * rc[xl] + rd[xl]);
             int gy = (rd[xl] + 2 * rd[x] + rd[xr]) - (ru[xl] + 2 * ru[x] + ru[xr]);
-            s->gx[o + (size_t)x] = (int16_t)gx;
-            s->gy[o + (size_t)x] = (int16_t)gy;
-            s->mag[o + (size_t)x] = (uint16_t)((gx < 0 ? -gx : gx) + (gy < 0 ? -gy : gy));
+            gxo[x] = (int16_t)gx;
+            gyo[x] = (int16_t)gy;
+            mo[x] = (uint16_t)((gx < 0 ? -gx : gx) + (gy < 0 ? -gy : gy));
         }
     }
 }

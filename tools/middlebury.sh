@@ -26,7 +26,7 @@ echo "| --- | --- | --- | --- | --- | --- | --- |"
 row "hs (the two-frame preset: 3 warps of 10 SOR iterations, robust smoothness)"
 row "hs, the preset with quadratic smoothness (--robust 0 --alpha 14)" --robust 0 --alpha 14
 row "hs, ... and 80 Jacobi iterations (--omega 0 --iterations 80)" --robust 0 --alpha 14 --omega 0 --iterations 80
-row "hs, 4 levels x 2 warps x 20 Jacobi it (the bench's)" --levels 4 --warps 2 --iterations 20 --omega 0 --robust 0 --alpha 14
+row "hs, 4 levels x 2 warps x 5 SOR it (the bench's)" --levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14
 row "hs, single level, 30 Jacobi it (the old streaming default)" --levels 1 --warps 1 --iterations 30 --alpha 6 --median 0 --presmooth 1 --omega 0 --robust 0
 row "hor-hs (--alpha 5 --beta 12)" --method hor-hs --alpha 5 --beta 12
 row "lk (--lk-radius 3 --lk-min-eig 0.5)" --method lk --lk-radius 3 --lk-min-eig 0.5
