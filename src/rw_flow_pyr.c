@@ -117,6 +117,21 @@ RW_AVX2_FN static inline void cubic_w8(__m256i f, __m256i *w)
     w[1] = _mm256_sub_epi32(_mm256_sub_epi32(_mm256_sub_epi32(_mm256_set1_epi32(16384), a), c), d);
 }
 
+/* acc + wy times one row of 8 pixels' 4 taps, the taps as uint16 pairs
+ * (t0, t1) in p01 and (t2, t3) in p23 per 32-bit lane: two pmaddwd of the
+ * taps as int16 p - 2^15 (xor 0x8000) with the weight pairs w01, w23 (each
+ * weight fits int16: -1200 .. 16384); the weights sum to 2^14, so adding
+ * 2^15 2^14 = 2^29 gives warp_px's row sum exactly (|.| < 2^31). */
+RW_AVX2_FN static inline __m256i warp_row8(__m256i acc, __m256i p01, __m256i p23, __m256i w01,
+                                           __m256i w23, __m256i wy)
+{
+    const __m256i flip = _mm256_set1_epi32((int)0x80008000u);
+    __m256i row = _mm256_add_epi32(_mm256_madd_epi16(_mm256_xor_si256(p01, flip), w01),
+                                   _mm256_madd_epi16(_mm256_xor_si256(p23, flip), w23));
+    row = _mm256_srai_epi32(_mm256_add_epi32(row, _mm256_set1_epi32((1 << 29) + 8192)), 14);
+    return _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy));
+}
+
 /* 8 pixels at a time where all 8 are inside with all taps unclamped: the
  * taps by 32-bit gathers (two uint16 each), the same sums as warp_px in
  * 32-bit lanes; every other block (and the row's tail) pixel by pixel. */
@@ -153,14 +168,9 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
             /* index of tap (-1, -1) in uint16 units */
             __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(yi, one), wv),
                                            _mm256_sub_epi32(xi, one));
-            /* a row's 4 taps by two pmaddwd: the taps as int16 p - 2^15 (xor
-             * 0x8000) with the weight pairs (w0, w1), (w2, w3) (each fits
-             * int16: -1200 .. 16384); the weights sum to 2^14, so adding
-             * 2^15 2^14 = 2^29 gives warp_px's sum exactly (|.| < 2^31) */
+            /* the weight pairs (w0, w1), (w2, w3) of warp_row8 */
             __m256i w01 = _mm256_or_si256(_mm256_and_si256(wx[0], lo16), _mm256_slli_epi32(wx[1], 16));
             __m256i w23 = _mm256_or_si256(_mm256_and_si256(wx[2], lo16), _mm256_slli_epi32(wx[3], 16));
-            const __m256i flip = _mm256_set1_epi32((int)0x80008000u);
-            const __m256i rnd29 = _mm256_set1_epi32((1 << 29) + 8192);
             __m256i acc = _mm256_setzero_si256();
             /* Where the 8 pixels share the integer parts of (u, v) (a smooth
              * flow: most blocks), their taps are consecutive: tap t of pixel
@@ -174,22 +184,15 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
                 for (int j = 0; j < 4; j++, r += w) {
                     __m128i q0 = _mm_loadu_si128((const __m128i *)r), q1 = _mm_loadu_si128((const __m128i *)(r + 1));
                     __m128i q2 = _mm_loadu_si128((const __m128i *)(r + 2)), q3 = _mm_loadu_si128((const __m128i *)(r + 3));
-                    __m256i p01 = _mm256_xor_si256(
-                        _mm256_set_m128i(_mm_unpackhi_epi16(q0, q1), _mm_unpacklo_epi16(q0, q1)), flip);
-                    __m256i p23 = _mm256_xor_si256(
-                        _mm256_set_m128i(_mm_unpackhi_epi16(q2, q3), _mm_unpacklo_epi16(q2, q3)), flip);
-                    __m256i row = _mm256_add_epi32(_mm256_madd_epi16(p01, w01), _mm256_madd_epi16(p23, w23));
-                    row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd29), 14);
-                    acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
+                    acc = warp_row8(acc, _mm256_set_m128i(_mm_unpackhi_epi16(q0, q1), _mm_unpacklo_epi16(q0, q1)),
+                                    _mm256_set_m128i(_mm_unpackhi_epi16(q2, q3), _mm_unpacklo_epi16(q2, q3)),
+                                    w01, w23, wy[j]);
                 }
             } else {
                 for (int j = 0; j < 4; j++) {
-                    __m256i p01 = _mm256_xor_si256(_mm256_i32gather_epi32(base, idx, 2), flip);
-                    __m256i p23 = _mm256_xor_si256(
-                        _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2), flip);
-                    __m256i row = _mm256_add_epi32(_mm256_madd_epi16(p01, w01), _mm256_madd_epi16(p23, w23));
-                    row = _mm256_srai_epi32(_mm256_add_epi32(row, rnd29), 14);
-                    acc = _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy[j]));
+                    acc = warp_row8(acc, _mm256_i32gather_epi32(base, idx, 2),
+                                    _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2),
+                                    w01, w23, wy[j]);
                     idx = _mm256_add_epi32(idx, wv);
                 }
             }

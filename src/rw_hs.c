@@ -946,17 +946,6 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
 }
 
 #if RW_SIMD_X86
-/* The same 8 pixels at a time: the Jacobi value of every pixel of the
- * block (as iter_row_avx2), relaxed, and only the pixels of the colour
- * stored (even or odd 32-bit lanes: x = 8b + j has the parity of j). The
- * left neighbours come from registers (the previous block as it was
- * loaded): a load overlapping the block just stored would wait for the
- * store (no store-to-load forwarding across it); a stored pixel is only
- * ever the neighbour of a pixel of the other colour, whose result is not
- * kept. With the robust weights the neighbour sums are two pmaddwd of
- * (left, right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd)
- * weight pairs; the weights of the last block are read past w (the array
- * extends so far: rw_hs.h). */
 /* The neighbour sums of block b (see sor_row_avx2). */
 RW_AVX2_FN static inline __m256i sor_sum_avx2(__m256i left, __m256i right, __m256i upv, __m256i dnv,
                                               const int16_t *wt, int b)
@@ -994,6 +983,9 @@ RW_AVX2_FN static inline __m256i sor_relax_avx2(__m256i s, __m256i old, __m256i 
 }
 
 #define SOR_LD(p) _mm256_load_si256((const __m256i *)(p))
+/* old with its colour-`odd` 32-bit lanes (x = 8b + j has the parity of j)
+ * taken from r */
+#define SOR_KEEP(old, r, odd) ((odd) ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55))
 /* the 32-bit lanes of colour `odd` of a and b, packed: per 128-bit half
  * (a_k, a_k+2, b_k, b_k+2), k = 0 (even) or 1 (odd) */
 #define SOR_PACK(a, b, odd)                                                                        \
@@ -1042,16 +1034,8 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
         __m256i r = sor_relax_avx2(SOR_PACK(sa, sb, odd), SOR_PACK(oa, ob, odd), SOR_LD(P->cu),
                                    SOR_LD(P->cv), SOR_LD(P->ku), SOR_LD(P->kv), dp, wv);
         /* back: unpacklo gives (a_k, a_k, a_k+2, a_k+2) per half, unpackhi b's */
-        __m256i ra = _mm256_unpacklo_epi32(r, r), rb = _mm256_unpackhi_epi32(r, r);
-        if (odd) {
-            ra = _mm256_blend_epi32(oa, ra, 0xAA);
-            rb = _mm256_blend_epi32(ob, rb, 0xAA);
-        } else {
-            ra = _mm256_blend_epi32(oa, ra, 0x55);
-            rb = _mm256_blend_epi32(ob, rb, 0x55);
-        }
-        _mm256_store_si256((__m256i *)(mid + o), ra);
-        _mm256_store_si256((__m256i *)(mid + o + 16), rb);
+        _mm256_store_si256((__m256i *)(mid + o), SOR_KEEP(oa, _mm256_unpacklo_epi32(r, r), odd));
+        _mm256_store_si256((__m256i *)(mid + o + 16), SOR_KEEP(ob, _mm256_unpackhi_epi32(r, r), odd));
     }
     if (b < bw) {
         int o = 16 * b;
@@ -1061,8 +1045,7 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
                                  SOR_LD(up + o), SOR_LD(dn + o), wt, b);
         __m256i r = sor_relax_avx2(s, old, SOR_LD(cb[b].cu), SOR_LD(cb[b].cv), SOR_LD(cb[b].ku),
                                    SOR_LD(cb[b].kv), d, wv);
-        r = odd ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55);
-        _mm256_store_si256((__m256i *)(mid + o), r);
+        _mm256_store_si256((__m256i *)(mid + o), SOR_KEEP(old, r, odd));
     }
 }
 
@@ -1085,6 +1068,7 @@ RW_AVX2_FN static void sor_pack_row_avx2(rw_hs_blk *cb, int bw)
     }
 }
 #undef SOR_LD
+#undef SOR_KEEP
 #undef SOR_PACK
 #endif
 
