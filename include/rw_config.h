@@ -41,6 +41,9 @@ typedef struct {
     int median;         /* 3x3 median of the flow after each warp */
     double omega;       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
     double robust;      /* hs + SOR, warped levels: edge-stopping smoothness */
+    double gradient;    /* hs: gradient constancy weight (0 = off) */
+    double brightness;  /* hs with gradient: the brightness term's weight */
+    double gradient_zeta; /* hs with gradient: its normalisation, grey/px^2 */
     int lk_radius;      /* Lucas-Kanade window radius, px */
     double lk_min_eig;  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
     double conf_min;    /* the fusion ignores flow with less confidence, 0..1 */

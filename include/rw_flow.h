@@ -75,6 +75,10 @@ typedef struct {
     double robust;      /* hs with SOR, warped levels: robust smoothness, edge
                            weights eps / sqrt(d^2 + eps^2) from the base flow,
                            eps = robust px per px; 0 = quadratic (plain HS) */
+    double gradient;    /* hs: weight of gradient constancy in the data term
+                           (rw_hs_level.grad), 0 .. 100; 0 = brightness only */
+    double brightness;  /* ... and the brightness term's weight beside it, 0 .. 100 */
+    double gradient_zeta; /* its normalisation zeta, grey/px^2, 0.01 .. 1000 */
 } rw_flow_params;
 
 /* Built-in defaults (the tests' baseline); the program's come from the
@@ -82,9 +86,11 @@ typedef struct {
 void rw_flow_params_default(rw_flow_params *p);
 void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p);
 /* The two-frame (cold pair) preset of ripwatch-flow for a method: 5
- * levels, 3 warps, 3x3 median, no presmoothing, beta 8; for hs 10 red-black
- * SOR iterations (omega 1.9) with robust smoothness 0.05 and alpha 20, for
- * the other methods 80 Jacobi iterations, quadratic smoothness, alpha 14. */
+ * levels, 3x3 median, no presmoothing, beta 8; for hs 2 warps of 10
+ * red-black SOR iterations (omega 1.9) with robust smoothness 0.05, alpha
+ * 20 and gradient constancy (gradient 5, brightness 0.2, zeta 4), for the
+ * other methods 3 warps of 80 Jacobi iterations, quadratic smoothness,
+ * alpha 14. */
 void rw_flow_params_pair(rw_flow_params *p, int method);
 /* RW_OK or RW_EINVAL with err naming the parameter. */
 int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen);

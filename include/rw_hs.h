@@ -162,6 +162,15 @@ typedef struct {
      * must be readable for 8 pixels (64 bytes) past the last row's end. */
     const int16_t *wts;
     const uint16_t *fw;
+    /* Gradient constancy (first-order smoothness, any iteration): grad > 0
+     * (<= 100) makes the data term
+     *   bright (Ix du + Iy dv + It)^2 + grad n |H (du, dv) + (Ixt, Iyt)|^2
+     * with H the Hessian of the frames, (Ixt, Iyt) the gradient's change and
+     * n = zeta^2 / (Ixx^2 + 2 Ixy^2 + Iyy^2 + zeta^2) (grey/px^2): constancy of
+     * the gradient holds where the brightness changes (shading, glare), and n
+     * keeps strong second derivatives from outweighing everything else.
+     * bright 0 .. 100; grad = 0: the plain data term (bright unused). */
+    double bright, grad, zeta;
 } rw_hs_level;
 
 /* The level solver. Sized once for cap_w x cap_h; runs on any smaller
@@ -187,6 +196,9 @@ typedef struct {
     int sor;           /* 1: red-black SOR instead of Jacobi */
     int32_t sor_w1;    /* its omega - 1, Q15 (0 .. 32767) */
     int simd;          /* 1: AVX2 kernels when the CPU has them (default) */
+    int gc;            /* 1: gradient constancy (lv.grad > 0) */
+    int32_t gc_wb, gc_wg; /* its bright and grad, Q12 */
+    int64_t gc_z2;     /* its zeta^2, Q22 */
 } rw_hs_solver;
 
 

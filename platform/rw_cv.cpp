@@ -505,6 +505,10 @@ int rw_cv_dis(const uint8_t *prev, const uint8_t *next, int w, int h, int preset
         cv::Mat a(h, w, CV_8UC1, const_cast<uint8_t *>(prev));
         cv::Mat b(h, w, CV_8UC1, const_cast<uint8_t *>(next));
         cv::Mat dst(h, w, CV_32FC2, flow);
+        /* DIS reads a flow of the right size and type as its initial
+         * estimate: garbage in the caller's buffer made it read out of
+         * bounds (a malloc'd buffer crashed tests/test_flow.c), so zero it */
+        dst.setTo(cv::Scalar::all(0));
         cv::Mat f = dst;
         dis[preset]->calc(a, b, f);
         if (f.data != dst.data)

@@ -94,6 +94,18 @@ static const rw_key keys[] = {
      "flow's difference across it and eps this value (at least 1/16), so the flow is not "
      "smoothed across motion boundaries (docs/flow.md). 0 = quadratic smoothness; the "
      "single-level streaming loop ignores it."},
+    {"flow", "gradient", K_DBL, OFF(gradient), 0, 0, 100, "", NULL,
+     "hs: weight of gradient constancy in the data term, next to brightness constancy: the "
+     "frames' second derivatives must match too, which holds where the brightness changes "
+     "between frames (shading, glare), each pixel's term normalised by "
+     "gradient_zeta^2 / (|Hessian|^2 + gradient_zeta^2) (docs/flow.md). 0 = brightness "
+     "constancy only (the paper's Horn-Schunck). The other methods refuse it."},
+    {"flow", "brightness", K_DBL, OFF(brightness), 1, 0, 100, "", NULL,
+     "hs with gradient > 0: the weight of the brightness constancy term beside it (alpha "
+     "weighs the smoothness against both). Unused when gradient is 0."},
+    {"flow", "gradient_zeta", K_DBL, OFF(gradient_zeta), 4, 0.01, 1000, "grey/px^2", NULL,
+     "hs with gradient > 0: the normalisation of the gradient term; where the Hessian is "
+     "far above it, the term's weight falls as 1/|Hessian|^2."},
     {"flow", "lk_radius", K_INT, OFF(lk_radius), 2, 1, 7, "px", NULL,
      "lk, hor-lk: the least-squares window is (2 r + 1)^2 pixels."},
     {"flow", "lk_min_eig", K_DBL, OFF(lk_min_eig), 1, 0, 10000, "(grey/px)^2", NULL,

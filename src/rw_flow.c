@@ -40,6 +40,9 @@ void rw_flow_params_default(rw_flow_params *p)
     p->conf_texture = 4.0;
     p->conf_residual = 24.0;
     p->warm = 1;
+    p->gradient = 0;
+    p->brightness = 1;
+    p->gradient_zeta = 4;
 }
 
 void rw_flow_params_pair(rw_flow_params *p, int method)
@@ -58,6 +61,10 @@ void rw_flow_params_pair(rw_flow_params *p, int method)
                              80 Jacobi ones (docs/flow.md) */
         p->robust = 0.05; /* edge-stopping smoothness: motion edges stay sharp */
         p->alpha = 20;
+        p->gradient = 5;  /* gradient constancy beside brightness constancy */
+        p->brightness = 0.2;
+        p->gradient_zeta = 4;
+        p->warps = 2;     /* with it, 2 warps do as well as 3 did */
     } else {
         p->iterations = 80; /* Jacobi (damped for HOR), quadratic smoothness */
         p->alpha = 14;
@@ -82,6 +89,9 @@ void rw_flow_params_from_config(const rw_config *c, rw_flow_params *p)
     p->warm = c->warm_start;
     p->omega = c->flow_method == RW_FM_HS ? c->omega : 0; /* SOR is for hs only */
     p->robust = p->omega != 0 ? c->robust : 0;
+    p->gradient = c->flow_method == RW_FM_HS ? c->gradient : 0;
+    p->brightness = c->brightness;
+    p->gradient_zeta = c->gradient_zeta;
 }
 
 static int bad(char *err, size_t errlen, const char *what)
@@ -111,6 +121,12 @@ int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen)
         return bad(err, errlen, "robust must be in 0 .. 10");
     if (p->robust > 0 && !(p->method == RW_FM_HS && p->omega != 0))
         return bad(err, errlen, "robust (edge-stopping smoothness) needs method hs with SOR (omega)");
+    if (!(p->gradient >= 0 && p->gradient <= 100) || !(p->brightness >= 0 && p->brightness <= 100))
+        return bad(err, errlen, "gradient and brightness must be in 0 .. 100");
+    if (!(p->gradient_zeta >= 0.01 && p->gradient_zeta <= 1000))
+        return bad(err, errlen, "gradient_zeta must be in 0.01 .. 1000");
+    if (p->gradient > 0 && p->method != RW_FM_HS)
+        return bad(err, errlen, "gradient (gradient constancy) applies to method hs only");
     if (p->iterations < 1 || p->iterations > 10000)
         return bad(err, errlen, "iterations must be in 1 .. 10000");
     if (p->levels < 1 || p->levels > RW_FLOW_MAX_LEVELS)
@@ -280,7 +296,8 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
     } else {
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, w, h);
-        rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega};
+        rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega,
+                          .grad = p->gradient, .bright = p->brightness, .zeta = p->gradient_zeta};
         if (p->robust > 0) { /* hs with SOR: rw_flow_params_check */
             /* the weights in the tensor planes, which hs does not use:
              * 4 int16 per pixel, fw, and the raw edge weights */
@@ -404,7 +421,8 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
         }
         rw_hs_level lv = {.s0 = S0, .s1 = S1, .alpha = p->alpha,
                           .beta = p->method == RW_FM_HOR_HS ? p->beta : 0,
-                          .omega = p->omega};
+                          .omega = p->omega, .grad = p->gradient, .bright = p->brightness,
+                          .zeta = p->gradient_zeta};
         rc = rw_hs_set_level(s, &lv);
         if (rc != RW_OK)
             return rc;

@@ -604,17 +604,19 @@ RW_AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts
 #undef ST
 #endif
 
-/* ---- tensor (HOR-LK) coefficients --------------------------------------
+/* ---- tensor coefficients (HOR-LK's window, gradient constancy) ---------
  *
- * With the windowed tensor J (means over the window) and c = alpha_eff^2,
- * the point solve is (J + cI) du = c (ut + L) - J L - b, so
- *   du' = (I - M) ut + K,  M = (J + cI)^-1 J,  K = (I - M) L - (J + cI)^-1 b:
- *   M11 = (Jxx (Jyy + c) - Jxy^2) / det, M22 = (Jyy (Jxx + c) - Jxy^2) / det,
- *   M12 = c Jxy / det, det = (Jxx + c)(Jyy + c) - Jxy^2,
- * stored as the rank-1 case stores G (M11, M22 rounded up, |M12| down, so
- * that M stays positive semidefinite). All per pixel in int64 after a
- * shift that brings every entry below 2^30; the ratios are division-free
- * (normalised mantissas and rw_hs_recip_q30 with a third Newton step). */
+ * With a data tensor J (HOR-LK: means over the window; gradient constancy:
+ * the pixel's, below) and c = alpha_eff^2, the point solve is
+ * (J + cI) du = c (ut + L) - J L - b, so
+ *   du' = (I - M) ut + K,  M = (J + cI)^-1 J,  K = A L - (J + cI)^-1 b,
+ *   A = I - M = c (J + cI)^-1:  A11 = c (Jyy + c) / det, A22 = c (Jxx + c) / det,
+ *   A12 = -c Jxy / det, det = (Jxx + c)(Jyy + c) - Jxy^2.
+ * A is rounded down in Q30 and M = I - A stored as the rank-1 case stores G
+ * (M11, M22 rounded up, |M12| down, so that M stays positive semidefinite).
+ * All per pixel in int64 after a shift that brings every entry below 2^30;
+ * the ratios are division-free and share one reciprocal of det (normalised
+ * mantissas and rw_hs_recip_q30 with a third Newton step). */
 
 /* 32-bit mantissa m in [2^31, 2^32) and exponent e with x ~ m 2^(e - 31). */
 static inline uint32_t mant32(uint64_t x, int *e)
@@ -624,19 +626,28 @@ static inline uint32_t mant32(uint64_t x, int *e)
     return (uint32_t)((x << lz) >> 32);
 }
 
-/* n 2^q / d (n >= 0, d > 0), rounded down (mode 0), up (1) or to nearest
- * (2), saturated to lim. Relative error about 2^-30 before the rounding. */
-static inline uint64_t ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
+/* 1/d once (ratio_prep), then n 2^q / d for several n (ratio_of) */
+typedef struct {
+    uint64_t y; /* ~ 2^62 / md */
+    int ed;
+} ratio_den;
+
+static inline void ratio_prep(uint64_t d, ratio_den *r)
+{
+    uint64_t md = mant32(d, &r->ed);
+    uint64_t y = rw_hs_recip_q30((uint32_t)md);
+    uint64_t e1 = ((uint64_t)1 << 31) - ((md * y) >> 32); /* third Newton step */
+    r->y = (y * e1) >> 30;
+}
+
+static inline uint64_t ratio_of(const ratio_den *r, uint64_t n, int q, uint64_t lim, int mode)
 {
     if (n == 0)
         return 0;
-    int en, ed;
-    uint64_t mn = mant32(n, &en), md = mant32(d, &ed);
-    uint64_t y = rw_hs_recip_q30((uint32_t)md);
-    uint64_t e1 = ((uint64_t)1 << 31) - ((md * y) >> 32); /* third Newton step */
-    y = (y * e1) >> 30;
-    uint64_t p = mn * y; /* ~ (mn / md) 2^62, < 2^63 */
-    int sh = q + en - ed - 62;
+    int en;
+    uint64_t mn = mant32(n, &en);
+    uint64_t p = mn * r->y; /* ~ (mn / md) 2^62, < 2^63 */
+    int sh = q + en - r->ed - 62;
     if (sh >= 0) {
         if (sh >= 62 || p > (lim >> sh))
             return lim;
@@ -646,13 +657,74 @@ static inline uint64_t ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int 
     if (sh >= 63)
         return mode == 1 ? 1 : 0;
     uint64_t add = mode == 1 ? ((uint64_t)1 << sh) - 1 : (mode == 2 ? (uint64_t)1 << (sh - 1) : 0);
-    uint64_t r = (p + add) >> sh;
-    return r > lim ? lim : r;
+    uint64_t rr = (p + add) >> sh;
+    return rr > lim ? lim : rr;
+}
+
+/* n 2^q / d (n >= 0, d > 0), rounded down (mode 0), up (1) or to nearest
+ * (2), saturated to lim. Relative error about 2^-30 before the rounding. */
+static inline uint64_t ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
+{
+    if (n == 0)
+        return 0;
+    ratio_den r;
+    ratio_prep(d, &r);
+    return ratio_of(&r, n, q, lim, mode);
 }
 
 uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
 {
     return ratio64(n, d, q, lim, mode);
+}
+
+/* One pixel's coefficients from its tensor (J in Q14, b = (Jxt, Jyt) in
+ * Q14 grey^2/px), c = alpha_eff^2 in Q14 and the pull (lu, lv) Q12: lane j
+ * of block b. */
+static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, int64_t bx,
+                                       int64_t by, int64_t c, int64_t lu, int64_t lvv, rw_hs_blk *b,
+                                       int j)
+{
+    /* bring every entry below 2^30 */
+    int64_t big = jxx | jyy | (jxy < 0 ? -jxy : jxy) | c | (bx < 0 ? -bx : bx) |
+                  (by < 0 ? -by : by);
+    int sh = big >> 30 ? 64 - rw_clz64((uint64_t)big) - 30 : 0;
+    jxx >>= sh, jyy >>= sh, jxy >>= sh, c >>= sh, bx >>= sh, by >>= sh;
+    if (c < 1)
+        c = 1;
+    int64_t det = (jxx + c) * (jyy + c) - jxy * jxy; /* > 0: J >= 0, c > 0 */
+    /* A = c (J + cI)^-1 in Q30 (rounded down; A <= I as J >= 0) and
+     * M = I - A from it: M11, M22 rounded up, |M12| down, as stored */
+    ratio_den rd;
+    ratio_prep((uint64_t)det, &rd);
+    int64_t axy = jxy < 0 ? -jxy : jxy;
+    int64_t a11 = (int64_t)ratio_of(&rd, (uint64_t)(c * (jyy + c)), 30, (uint64_t)1 << 30, 0);
+    int64_t a22 = (int64_t)ratio_of(&rd, (uint64_t)(c * (jxx + c)), 30, (uint64_t)1 << 30, 0);
+    int64_t a12 = (int64_t)ratio_of(&rd, (uint64_t)(c * axy), 30, (uint64_t)1 << 30, 0);
+    int64_t m11 = 32768 - (a11 >> 15), m22 = 32768 - (a22 >> 15), m12 = a12 >> 15;
+    m11 = m11 > 32767 ? 32767 : m11;
+    m22 = m22 > 32767 ? 32767 : m22;
+    m12 = m12 > 16384 ? 16384 : m12;
+    if (jxy < 0)
+        m12 = -m12;
+    if (jxy > 0)
+        a12 = -a12;
+    int64_t klu = (a11 * lu + a12 * lvv) >> 15, klv = (a12 * lu + a22 * lvv) >> 15;
+    /* (J + cI)^-1 b in Q27 (b is in the units of J: px after the ratio) */
+    int64_t nu = (jyy + c) * bx - jxy * by, nv = (jxx + c) * by - jxy * bx;
+    int64_t ku = (int64_t)ratio_of(&rd, (uint64_t)(nu < 0 ? -nu : nu), 27, (uint64_t)RW_HS_K_MAX, 0);
+    int64_t kv = (int64_t)ratio_of(&rd, (uint64_t)(nv < 0 ? -nv : nv), 27, (uint64_t)RW_HS_K_MAX, 0);
+    if (nu < 0)
+        ku = -ku;
+    if (nv < 0)
+        kv = -kv;
+    ku = klu - ku;
+    kv = klv - kv;
+    b->cu[2 * j] = (int16_t)((int32_t)m11 - 32768);
+    b->cu[2 * j + 1] = (int16_t)m12;
+    b->cv[2 * j] = (int16_t)m12;
+    b->cv[2 * j + 1] = (int16_t)((int32_t)m22 - 32768);
+    b->ku[j] = (int32_t)(ku > RW_HS_K_MAX ? RW_HS_K_MAX : (ku < -RW_HS_K_MAX ? -RW_HS_K_MAX : ku));
+    b->kv[j] = (int32_t)(kv > RW_HS_K_MAX ? RW_HS_K_MAX : (kv < -RW_HS_K_MAX ? -RW_HS_K_MAX : kv));
 }
 
 static RW_ALWAYS_INLINE void tensor_row_body(const rw_hs_solver *s, int y, rw_hs_blk *blk)
@@ -663,55 +735,83 @@ static RW_ALWAYS_INLINE void tensor_row_body(const rw_hs_solver *s, int y, rw_hs
     /* c in Q14: alpha_eff^2 2^14 (s->a2 is Q16 after the shift sh) */
     const int64_t c0 = ((int64_t)s->a2 << (2 * s->sh)) >> 2;
     for (int x = 0; x < w; x++) {
-        int64_t jxx = lv->jxx[o + x], jxy = lv->jxy[o + x], jyy = lv->jyy[o + x];
-        int64_t bx = lv->jxt[o + x], by = lv->jyt[o + x], c = c0;
         int64_t lu = lv->lu ? lv->lu[o + x] : 0, lvv = lv->lu ? lv->lv[o + x] : 0;
-        /* bring every entry below 2^30 */
-        int64_t big = jxx | jyy | (jxy < 0 ? -jxy : jxy) | c | (bx < 0 ? -bx : bx) |
-                      (by < 0 ? -by : by);
-        int sh = big >> 30 ? 64 - rw_clz64((uint64_t)big) - 30 : 0;
-        jxx >>= sh, jyy >>= sh, jxy >>= sh, c >>= sh, bx >>= sh, by >>= sh;
-        if (c < 1)
-            c = 1;
-        int64_t det = (jxx + c) * (jyy + c) - jxy * jxy; /* > 0: J >= 0, c > 0 */
-        uint64_t m11 = ratio64((uint64_t)(jxx * (jyy + c) - jxy * jxy), (uint64_t)det, 15, 32767, 1);
-        uint64_t m22 = ratio64((uint64_t)(jyy * (jxx + c) - jxy * jxy), (uint64_t)det, 15, 32767, 1);
-        int64_t m12 = (int64_t)ratio64((uint64_t)(c * (jxy < 0 ? -jxy : jxy)), (uint64_t)det, 15,
-                                       16384, 0);
-        if (jxy < 0)
-            m12 = -m12;
-        /* (I - M) L: A = c (J + cI)^-1, Q30; L in Q12 -> Q27 is >> 15 */
-        int64_t a11 = (int64_t)ratio64((uint64_t)(c * (jyy + c)), (uint64_t)det, 30, (uint64_t)1 << 30, 0);
-        int64_t a22 = (int64_t)ratio64((uint64_t)(c * (jxx + c)), (uint64_t)det, 30, (uint64_t)1 << 30, 0);
-        int64_t a12 = (int64_t)ratio64((uint64_t)(c * (jxy < 0 ? -jxy : jxy)), (uint64_t)det, 30,
-                                       (uint64_t)1 << 30, 0);
-        if (jxy > 0)
-            a12 = -a12;
-        int64_t klu = (a11 * lu + a12 * lvv) >> 15, klv = (a12 * lu + a22 * lvv) >> 15;
-        /* (J + cI)^-1 b in Q27 (b is in the units of J: px after the ratio) */
-        int64_t nu = (jyy + c) * bx - jxy * by, nv = (jxx + c) * by - jxy * bx;
-        int64_t ku = (int64_t)ratio64((uint64_t)(nu < 0 ? -nu : nu), (uint64_t)det, 27,
-                                      (uint64_t)RW_HS_K_MAX, 0);
-        int64_t kv = (int64_t)ratio64((uint64_t)(nv < 0 ? -nv : nv), (uint64_t)det, 27,
-                                      (uint64_t)RW_HS_K_MAX, 0);
-        if (nu < 0)
-            ku = -ku;
-        if (nv < 0)
-            kv = -kv;
-        ku = klu - ku;
-        kv = klv - kv;
-        rw_hs_blk *b = &blk[x >> 3];
-        int j = x & 7;
-        b->cu[2 * j] = (int16_t)((int32_t)m11 - 32768);
-        b->cu[2 * j + 1] = (int16_t)m12;
-        b->cv[2 * j] = (int16_t)m12;
-        b->cv[2 * j + 1] = (int16_t)((int32_t)m22 - 32768);
-        b->ku[j] = (int32_t)(ku > RW_HS_K_MAX ? RW_HS_K_MAX : (ku < -RW_HS_K_MAX ? -RW_HS_K_MAX : ku));
-        b->kv[j] = (int32_t)(kv > RW_HS_K_MAX ? RW_HS_K_MAX : (kv < -RW_HS_K_MAX ? -RW_HS_K_MAX : kv));
+        tensor_px(lv->jxx[o + x], lv->jxy[o + x], lv->jyy[o + x], lv->jxt[o + x], lv->jyt[o + x],
+                  c0, lu, lvv, &blk[x >> 3], x & 7);
     }
     for (int x = w; x < s->bw * 8; x++)
         blk_neutral(&blk[x >> 3], x & 7);
 }
+
+/* ---- gradient constancy (rw_hs_level.grad) ------------------------------
+ *
+ * The data term of pixel (x, y), both frames' derivatives averaged as the
+ * Horn-Schunck one averages them (the Hessian H and the gradient's temporal
+ * difference (Ixt, Iyt) from central differences, frames clamped):
+ *   bright (g . d + It)^2 + grad n |H d + (Ixt, Iyt)|^2,
+ *   n = zeta^2 / (Ixx^2 + 2 Ixy^2 + Iyy^2 + zeta^2)
+ * (d the increment, g = (Ix, Iy)), i.e. the tensor
+ *   J = bright g g^T + grad n H^T H,  b = bright It g + grad n H^T (Ixt, Iyt),
+ * solved per pixel as the windowed tensor is (tensor_px). Formats: Ix, Iy,
+ * It as the Horn-Schunck kernel forms them (Q8: grey/px, grey); the Hessian
+ * and (Ixt, Iyt) exact in Q11 (2^11 per grey/px^2, |.| < 2^21), their
+ * products exact in int64 (< 2^43) and rounded to Q14; n in Q16 (ratio64);
+ * bright, grad in Q12 (s->gc_wb, s->gc_wg). Rounding each entry of J to
+ * nearest can leave it indefinite by at most 2 units of Q14: 2 is added to
+ * both diagonal entries (2^-13 (grey/px)^2, far below any real texture). */
+static RW_ALWAYS_INLINE int64_t rnd_shr(int64_t x, int sh)
+{
+    return (x + ((int64_t)1 << (sh - 1))) >> sh;
+}
+
+static RW_ALWAYS_INLINE void gc_row_body(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+{
+    const rw_hs_level *lv = &s->lv;
+    int w = s->w, h = s->h;
+    size_t o = (size_t)y * w;
+    const int64_t c0 = ((int64_t)s->a2 << (2 * s->sh)) >> 2;
+    const int64_t wb = s->gc_wb, wg = s->gc_wg, z2 = s->gc_z2;
+    int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
+    const uint16_t *a0 = lv->s0 + (size_t)yu * w, *a1 = lv->s0 + o, *a2 = lv->s0 + (size_t)yd * w;
+    const uint16_t *b0 = lv->s1 + (size_t)yu * w, *b1 = lv->s1 + o, *b2 = lv->s1 + (size_t)yd * w;
+    for (int x = 0; x < w; x++) {
+        int xl = x > 0 ? x - 1 : 0, xr = x < w - 1 ? x + 1 : w - 1;
+        int32_t dxa = a1[xr] - a1[xl], dxb = b1[xr] - b1[xl];
+        int32_t dya = a2[x] - a0[x], dyb = b2[x] - b0[x];
+        int64_t ix = (dxa + dxb + 2) >> 2, iy = (dya + dyb + 2) >> 2, it = b1[x] - a1[x];
+        int64_t hxx = 4 * ((int64_t)a1[xr] - 2 * a1[x] + a1[xl] + b1[xr] - 2 * b1[x] + b1[xl]);
+        int64_t hyy = 4 * ((int64_t)a2[x] - 2 * a1[x] + a0[x] + b2[x] - 2 * b1[x] + b0[x]);
+        int64_t hxy = (int64_t)a2[xr] - a2[xl] - a0[xr] + a0[xl] + b2[xr] - b2[xl] - b0[xr] + b0[xl];
+        int64_t xt = 4 * (int64_t)(dxb - dxa), yt = 4 * (int64_t)(dyb - dya);
+        /* n grad in Q16 (n <= 1, grad <= 100: < 2^23) */
+        uint64_t nz = rw_hs_ratio64((uint64_t)z2, (uint64_t)(hxx * hxx + 2 * hxy * hxy + hyy * hyy + z2),
+                                    16, 65536, 0);
+        int64_t wn = (int64_t)(nz * (uint64_t)wg) >> 12;
+        /* Q22 products -> Q14 (< 2^35), times wn (Q16) -> Q14 */
+        int64_t jxx = rnd_shr(rnd_shr(hxx * hxx + hxy * hxy, 8) * wn, 16) + rnd_shr(ix * ix * wb, 14) + 2;
+        int64_t jxy = rnd_shr(rnd_shr(hxx * hxy + hxy * hyy, 8) * wn, 16) + rnd_shr(ix * iy * wb, 14);
+        int64_t jyy = rnd_shr(rnd_shr(hxy * hxy + hyy * hyy, 8) * wn, 16) + rnd_shr(iy * iy * wb, 14) + 2;
+        int64_t bx = rnd_shr(rnd_shr(hxx * xt + hxy * yt, 8) * wn, 16) + rnd_shr(ix * it * wb, 14);
+        int64_t by = rnd_shr(rnd_shr(hxy * xt + hyy * yt, 8) * wn, 16) + rnd_shr(iy * it * wb, 14);
+        int64_t c = lv->fw ? (c0 * lv->fw[o + x] + 16384) >> 15 : c0;
+        int64_t lu = lv->lu ? lv->lu[o + x] : 0, lvv = lv->lu ? lv->lv[o + x] : 0;
+        tensor_px(jxx, jxy, jyy, bx, by, c, lu, lvv, &blk[x >> 3], x & 7);
+    }
+    for (int x = w; x < s->bw * 8; x++)
+        blk_neutral(&blk[x >> 3], x & 7);
+}
+
+static void gc_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+{
+    gc_row_body(s, y, blk);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN static void gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+{
+    gc_row_body(s, y, blk);
+}
+#endif
 
 static void tensor_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
@@ -741,6 +841,19 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
     s->lv = *lv;
     s->a2 = c.a2;
     s->sh = c.sh;
+    s->gc = 0;
+    if (lv->grad != 0) {
+        /* gradient constancy: the first-order smoothness, pixel data term */
+        if (!(lv->grad > 0 && lv->grad <= 100) || !(lv->bright >= 0 && lv->bright <= 100) ||
+            !(lv->zeta >= 0.01 && lv->zeta <= 1000) || lv->beta > 0 || lv->jxx)
+            return RW_EINVAL;
+        s->gc = 1;
+        s->gc_wb = (int32_t)floor(lv->bright * 4096.0 + 0.5);
+        s->gc_wg = (int32_t)floor(lv->grad * 4096.0 + 0.5);
+        s->gc_z2 = (int64_t)floor(lv->zeta * lv->zeta * 4194304.0 + 0.5);
+        if (s->gc_z2 < 1)
+            s->gc_z2 = 1;
+    }
     s->radius = lv->beta > 0 ? 2 : 1;
     /* SOR: first order with the rank-1 data term only (the HOR stencil
      * couples pixels of the same colour, and its bounds are the damped
@@ -770,6 +883,16 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
 void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
     const rw_hs_level *lv = &s->lv;
+    if (s->gc) {
+#if RW_SIMD_X86
+        if (s->simd) {
+            gc_row_avx2(s, y, blk);
+            return;
+        }
+#endif
+        gc_row_c(s, y, blk);
+        return;
+    }
     if (lv->jxx) {
 #if RW_SIMD_X86
         if (s->simd) {

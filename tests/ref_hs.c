@@ -263,6 +263,59 @@ static void level_solve(const double *a, const double *b, const double *lup, con
     free(kv);
 }
 
+void ref_hs_level_gc(const double *a, const double *b, const double *lup, const double *lvp,
+                     int w, int h, double alpha, double omega, const double *kw, const double *fw,
+                     double bright, double grad, double zeta, int iterations, double *du,
+                     double *dv)
+{
+    size_t n = (size_t)w * h;
+    double *m11 = malloc(n * 8), *m12 = malloc(n * 8), *m22 = malloc(n * 8);
+    double *ku = malloc(n * 8), *kv = malloc(n * 8);
+#define A(X, Y) a[(size_t)cl(Y, 0, h - 1) * w + cl(X, 0, w - 1)]
+#define B(X, Y) b[(size_t)cl(Y, 0, h - 1) * w + cl(X, 0, w - 1)]
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            double dxa = A(x + 1, y) - A(x - 1, y), dxb = B(x + 1, y) - B(x - 1, y);
+            double dya = A(x, y + 1) - A(x, y - 1), dyb = B(x, y + 1) - B(x, y - 1);
+            double ix = (dxa + dxb) / 4, iy = (dya + dyb) / 4, it = B(x, y) - A(x, y);
+            double hxx = (A(x + 1, y) - 2 * A(x, y) + A(x - 1, y) + B(x + 1, y) - 2 * B(x, y) +
+                          B(x - 1, y)) / 2;
+            double hyy = (A(x, y + 1) - 2 * A(x, y) + A(x, y - 1) + B(x, y + 1) - 2 * B(x, y) +
+                          B(x, y - 1)) / 2;
+            double hxy = (A(x + 1, y + 1) - A(x - 1, y + 1) - A(x + 1, y - 1) + A(x - 1, y - 1) +
+                          B(x + 1, y + 1) - B(x - 1, y + 1) - B(x + 1, y - 1) + B(x - 1, y - 1)) / 8;
+            double xt = (dxb - dxa) / 2, yt = (dyb - dya) / 2;
+            double nz = grad * zeta * zeta / (hxx * hxx + 2 * hxy * hxy + hyy * hyy + zeta * zeta);
+            double jxx = bright * ix * ix + nz * (hxx * hxx + hxy * hxy);
+            double jxy = bright * ix * iy + nz * (hxx * hxy + hxy * hyy);
+            double jyy = bright * iy * iy + nz * (hxy * hxy + hyy * hyy);
+            double bx = bright * ix * it + nz * (hxx * xt + hxy * yt);
+            double by = bright * iy * it + nz * (hxy * xt + hyy * yt);
+            double c = alpha * alpha * (fw ? fw[i] : 1);
+            double det = (jxx + c) * (jyy + c) - jxy * jxy;
+            m11[i] = (jxx * (jyy + c) - jxy * jxy) / det;
+            m22[i] = (jyy * (jxx + c) - jxy * jxy) / det;
+            m12[i] = c * jxy / det;
+            double lu = lup ? lup[i] : 0, lv = lup ? lvp[i] : 0;
+            double a11 = c * (jyy + c) / det, a22 = c * (jxx + c) / det, a12 = -c * jxy / det;
+            double bu = ((jyy + c) * bx - jxy * by) / det, bv = ((jxx + c) * by - jxy * bx) / det;
+            ku[i] = cld(a11 * lu + a12 * lv - cld(bu, K_MAX), K_MAX);
+            kv[i] = cld(a12 * lu + a22 * lv - cld(bv, K_MAX), K_MAX);
+        }
+#undef A
+#undef B
+    if (omega > 0)
+        iterate_sor_w(m11, m12, m22, ku, kv, kw, w, h, omega, iterations, du, dv);
+    else
+        ref_iterate(m11, m12, m22, ku, kv, w, h, alpha, 0, iterations, du, dv);
+    free(m11);
+    free(m12);
+    free(m22);
+    free(ku);
+    free(kv);
+}
+
 void ref_hs_flow(const uint8_t *f0, const uint8_t *f1, int w, int h, double alpha, int iterations,
                  int presmooth, double *u, double *v)
 {

@@ -40,6 +40,14 @@ void ref_hs_level_sor_w(const double *s0, const double *s1, const double *lu, co
                         int w, int h, double alpha, double omega, const double *k,
                         const double *fw, int iterations, double *du, double *dv);
 
+/* First-order HS with gradient constancy (rw_hs_level.grad): the data
+ * tensor bright g g^T + grad n H^T H (rw_hs.c, gc_row_body) solved per pixel,
+ * then SOR (omega > 0, weights k, fw as above) or Jacobi (omega = 0). */
+void ref_hs_level_gc(const double *s0, const double *s1, const double *lu, const double *lv,
+                     int w, int h, double alpha, double omega, const double *k, const double *fw,
+                     double bright, double grad, double zeta, int iterations, double *du,
+                     double *dv);
+
 /* The smoothness pull of a base flow u0 (px): HS mean4(u0) - u0, HOR
  * target(u0) - u0, saturated as the fixed point's Q12 (+-32767/4096). */
 void ref_pull(const double *u0, int w, int h, double alpha, double beta, double *lu);

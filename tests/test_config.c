@@ -94,6 +94,20 @@ static void test_errors_name_file_and_line(void **state)
     rw_flow_params_from_config(&c, &fp);
     assert_true(fp.omega == 0);
     assert_int_equal(rw_flow_params_check(&fp, err, sizeof err), RW_OK);
+    /* gradient constancy: hs only, 0 .. 100; from_config drops it for the
+     * other methods as it drops omega, rw_flow_params_check refuses it */
+    assert_int_equal(parse(&c, "[flow]\ngradient = 200\n", err), RW_ERANGE);
+    assert_int_equal(parse(&c, "[flow]\ngradient = 5\nbrightness = 0.2\ngradient_zeta = 3\n", err),
+                     RW_OK);
+    rw_flow_params_from_config(&c, &fp);
+    assert_true(fp.gradient == 5 && fp.brightness == 0.2 && fp.gradient_zeta == 3);
+    assert_int_equal(rw_flow_params_check(&fp, err, sizeof err), RW_OK);
+    assert_int_equal(parse(&c, "[flow]\nmethod = lk\ngradient = 5\n", err), RW_OK);
+    rw_flow_params_from_config(&c, &fp);
+    assert_true(fp.gradient == 0);
+    fp.gradient = 5;
+    assert_int_equal(rw_flow_params_check(&fp, err, sizeof err), RW_EINVAL);
+    assert_string_equal(err, "flow: gradient (gradient constancy) applies to method hs only");
     /* a NUL byte in the text */
     rw_config_defaults(&c);
     assert_int_equal(rw_config_parse(&c, "[flow]\nal\0pha = 1\n", 17, "t.conf", err, 256), RW_ESYNTAX);

@@ -87,17 +87,23 @@ static void test_methods_match_reference(void **state)
     int w = 200, h = 160;
     uint8_t *f0, *f1;
     load_crop("RubberWhale", 200, 120, w, h, &f0, &f1);
-    for (int m = 0; m < 6; m++) {
+    for (int m = 0; m < 8; m++) {
         /* m = 4: hs with red-black SOR iterations; 5: and the robust
-         * smoothness (the two-frame preset's) */
+         * smoothness; 6: and gradient constancy (the two-frame preset's);
+         * 7: gradient constancy with Jacobi iterations */
         rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
-        if (m >= 4) {
+        if (m >= 4 && m <= 6) {
             p.omega = 1.9;
             p.iterations = 10;
         }
-        if (m == 5) {
+        if (m == 5 || m == 6) {
             p.robust = 0.05;
             p.alpha = 20;
+        }
+        if (m >= 6) {
+            p.gradient = 5;
+            p.brightness = 0.2;
+            p.gradient_zeta = 4;
         }
         flow_box b;
         flow_make(&b, w, h, p.levels, 2);
@@ -109,7 +115,9 @@ static void test_methods_match_reference(void **state)
         for (int i = 0; i < w * h; i++)
             mag += hypot(ru[i], rv[i]);
         printf("%-6s: mean |fixed - float| = %.5f px (max %.3f), mean |flow| %.3f px\n",
-               m < 4 ? rw_flow_method_name(m) : (m == 4 ? "hs-sor" : "robust"), e, mx,
+               m < 4 ? rw_flow_method_name(m)
+                     : (m == 4 ? "hs-sor" : (m == 5 ? "robust" : (m == 6 ? "grad" : "grad-j"))),
+               e, mx,
                mag / (w * h));
         assert_true(e <= 0.005);
         assert_true(mag / (w * h) > 0.3); /* it is real flow, not zero */
@@ -153,13 +161,15 @@ static void test_simd_equals_plain_c(void **state)
     int w = 123, h = 77; /* not a multiple of the 8-pixel block */
     uint8_t *f0, *f1;
     load_crop("Venus", 100, 90, w, h, &f0, &f1);
-    for (int m = 0; m < 6; m++) {
+    for (int m = 0; m < 7; m++) {
         rw_flow_params p = params_for(m < 4 ? m : RW_FM_HS);
         p.iterations = 12;
         if (m >= 4)
             p.omega = 1.9; /* hs with SOR */
-        if (m == 5)
+        if (m >= 5)
             p.robust = 0.05; /* and the robust smoothness */
+        if (m == 6)
+            p.gradient = 5; /* and gradient constancy */
         assert_pair_simd_equal(f0, f1, w, h, &p, 1);
     }
     free(f0);
@@ -528,7 +538,9 @@ static void test_middlebury_accuracy(void **state)
 {
     (void)state;
     const char *seq[3] = {"RubberWhale", "Venus", "Dimetrodon"};
-    const double bound[3] = {0.17, 0.39, 0.20}; /* measured 0.163, 0.383, 0.187 */
+    /* issue 4's target: the default (the two-frame preset) no worse than
+     * OpenCV's DIS MEDIUM, computed here on the same frames; measured
+     * 0.137 / 0.380 / 0.134 against 0.219 / 0.399 / 0.151 */
     for (int k = 0; k < 3; k++) {
         char p0[512], p1[512], pf[512];
         snprintf(p0, sizeof p0, "%s/data/middlebury/%s/frame10.png", shared_dir(), seq[k]);
@@ -547,8 +559,21 @@ static void test_middlebury_accuracy(void **state)
         flow_make(&b, w, h, p.levels, 2);
         assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
         double e = ref_epe_q10(b.f.u, b.f.v, gt, w * h);
-        printf("%s: EPE %.3f px (bound %.2f)\n", seq[k], e, bound[k]);
-        assert_true(e <= bound[k]);
+        float *dis = malloc(sizeof *dis * 2 * (size_t)w * h);
+        rw_cv_set_threads(0); /* one thread, as ripwatch-flow runs it */
+        assert_int_equal(rw_cv_dis(f0, f1, w, h, 2, dis), 0);
+        double *du = malloc(sizeof *du * (size_t)w * h), *dv = malloc(sizeof *dv * (size_t)w * h);
+        for (int i = 0; i < w * h; i++) {
+            du[i] = dis[2 * i];
+            dv[i] = dis[2 * i + 1];
+        }
+        double ed = ref_epe_d(du, dv, gt, w * h);
+        printf("%s: EPE %.3f px, DIS MEDIUM %.3f px\n", seq[k], e, ed);
+        assert_true(e <= ed);
+        assert_true(ed > 0.1 && ed < 0.5); /* DIS is working: its known range */
+        free(dis);
+        free(du);
+        free(dv);
         free(b.mem);
         free(gt);
         free(f0);

@@ -42,9 +42,10 @@ static void usage(FILE *to)
             "\n"
             "options:\n"
             "  Without --config or --set the parameters are the two-frame preset: 5 pyramid\n"
-            "  levels, 3 warps of 10 red-black SOR iterations each (omega 1.9) with the\n"
-            "  robust smoothness 0.05 and alpha 20 (the other methods: 80 Jacobi\n"
-            "  iterations, quadratic smoothness, alpha 14), beta 8, 3x3 median, no\n"
+            "  levels; for hs 2 warps of 10 red-black SOR iterations each (omega 1.9) with\n"
+            "  the robust smoothness 0.05, alpha 20 and gradient constancy (gradient 5,\n"
+            "  brightness 0.2, zeta 4); the other methods 3 warps of 80 Jacobi\n"
+            "  iterations, quadratic smoothness, alpha 14; beta 8, 3x3 median, no\n"
             "  presmoothing, Lucas-Kanade window radius 2 and eigenvalue threshold 1.\n"
             "  --config FILE       take every [flow] key from an INI file instead (the\n"
             "                      configuration's defaults for the keys it does not set;\n"
@@ -55,6 +56,9 @@ static void usage(FILE *to)
             "                      override one parameter (after --config/--set)\n"
             "  --omega W           hs: 0 = Jacobi iterations, 1 .. 1.99 = red-black SOR\n"
             "  --robust E          hs with SOR: edge-stopping smoothness (0 = quadratic)\n"
+            "  --gradient G --brightness B --zeta Z\n"
+            "                      hs: data term B (brightness constancy) + G (gradient\n"
+            "                      constancy, normalised by zeta, grey/px^2); G 0 = off\n"
             "  --truth GT.flo      print the mean end-point error against a Middlebury ground\n"
             "                      truth (entries with |u| or |v| > 1e9 are unknown, left out)\n"
             "  --repeat N          run N times and report the fastest (timing)\n"
@@ -153,7 +157,8 @@ int main(int argc, char **argv)
     static const char *const shortopts[] = {"--alpha",     "--beta",      "--iterations",
                                             "--levels",    "--warps",     "--median",
                                             "--presmooth", "--lk-radius", "--lk-min-eig",
-                                            "--omega",     "--robust"};
+                                            "--omega",     "--robust",    "--gradient",
+                                            "--brightness", "--zeta"};
     enum { NSHORT = (int)(sizeof shortopts / sizeof shortopts[0]) };
     const char *shortval[NSHORT] = {NULL};
     for (int i = 1; i < argc; i++) {
@@ -248,7 +253,10 @@ int main(int argc, char **argv)
         case 7: p.lk_radius = (int)v; break;
         case 8: p.lk_min_eig = v; break;
         case 9: p.omega = v; break;
-        default: p.robust = v; break;
+        case 10: p.robust = v; break;
+        case 11: p.gradient = v; break;
+        case 12: p.brightness = v; break;
+        default: p.gradient_zeta = v; break;
         }
     }
     if (cvm < 0 && rw_flow_params_check(&p, err, sizeof err) != RW_OK) {
