@@ -231,6 +231,9 @@ void rw_hs_smooth(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h
  * m in [2^31, 2^32) -> y ~ 2^62 / m (Q30 of 1/(m 2^-32)), relative error
  * < 1.3e-5, y <= 2^31. */
 uint32_t rw_hs_recip_q30(uint32_t m);
+/* y[i] = rw_hs_recip_q30(m[i]) for n values, 8 at a time by AVX2 when simd
+ * (and the CPU has it): the same bits. */
+void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
 /* n 2^q / d without division (n >= 0, d > 0), rounded down (mode 0), up (1)
  * or to nearest (2), saturated to lim; relative error about 2^-30 before
  * the rounding. Shared by the tensor and Lucas-Kanade kernels. */

@@ -305,7 +305,8 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
             uint16_t *fw = (uint16_t *)(void *)(f->jt + 2 * n);
             uint16_t *raw = (uint16_t *)(void *)(f->jt + 3 * n);
             int32_t eps = (int32_t)(p->robust * RW_QF_ONE + 0.5);
-            rw_flow_robust_weights(f->u0, f->v0, w, h, eps, f->rlut, raw, wts, fw);
+            rw_flow_robust_weights(f->u0, f->v0, w, h, eps, f->rlut, raw, wts, fw,
+                                   (uint32_t *)(void *)f->jcol, f->simd);
             lv.wts = wts;
             lv.fw = fw;
         }

@@ -16,6 +16,9 @@
 #include <math.h>
 
 #include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#if RW_SIMD_X86
+#include <immintrin.h>
+#endif
 
 /* The five products of row y (clamped) into p[5][w]. */
 static RW_ALWAYS_INLINE void products_row(const uint16_t *s0, const uint16_t *s1, int w, int h,
@@ -249,44 +252,224 @@ static inline uint16_t edge_weight(int32_t du, int32_t dv, uint64_t lim, uint64_
     return lut[(d2 * inv) >> 32]; /* d2 < 256 eps^2, inv = 2^36 / eps^2: < 2^44 */
 }
 
+/* Pass 1, one row: the weights of the right (raw[2i]) and lower (raw[2i+1])
+ * edges of pixels [x0, w). */
+static void edge_row_c(const int16_t *u0, const int16_t *v0, int w, int last, int x0, uint64_t lim,
+                       uint64_t inv, const uint16_t *lut, uint16_t *raw)
+{
+    for (int x = x0; x < w; x++) {
+        raw[2 * x] = x + 1 < w ? edge_weight(u0[x + 1] - u0[x], v0[x + 1] - v0[x], lim, inv, lut)
+                               : 32768;
+        raw[2 * x + 1] = !last ? edge_weight(u0[x + w] - u0[x], v0[x + w] - v0[x], lim, inv, lut)
+                               : 32768;
+    }
+}
+
+#if RW_SIMD_X86
+/* edge_weight of 8 lanes (int32 differences): |du|, |dv| clamped to
+ * L = 16 eps first (beyond it d^2 >= 256 eps^2, the floor, either way), so
+ * d^2 < 2^25 is one pmaddwd of (du, dv) int16 pairs and the index
+ * (d^2 inv) >> 32 one 32 x 32 -> 64-bit product per lane (inv < 2^32 for
+ * eps >= 5): the same index and weight as edge_weight. */
+RW_AVX2_FN static inline __m256i edge_w8(__m256i du, __m256i dv, __m256i L, __m256i nL, __m256i lim1,
+                                        __m256i inv, __m256i wfloor, const uint16_t *lut)
+{
+    const __m256i m16 = _mm256_set1_epi32(0xFFFF);
+    du = _mm256_min_epi32(_mm256_max_epi32(du, nL), L);
+    dv = _mm256_min_epi32(_mm256_max_epi32(dv, nL), L);
+    __m256i pr = _mm256_or_si256(_mm256_and_si256(du, m16), _mm256_slli_epi32(dv, 16));
+    __m256i d2 = _mm256_madd_epi16(pr, pr);
+    __m256i fl = _mm256_cmpgt_epi32(d2, lim1);
+    __m256i pe = _mm256_srli_epi64(_mm256_mul_epu32(d2, inv), 32);
+    __m256i po = _mm256_mul_epu32(_mm256_srli_epi64(d2, 32), inv);
+    __m256i idx = _mm256_andnot_si256(fl, _mm256_blend_epi32(pe, po, 0xAA));
+    __m256i g = _mm256_and_si256(_mm256_i32gather_epi32((const int *)(const void *)lut, idx, 2), m16);
+    return _mm256_blendv_epi8(g, wfloor, fl);
+}
+
+RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w, int last, int32_t e,
+                                     uint64_t lim, uint64_t inv, const uint16_t *lut, uint16_t *raw)
+{
+    const __m256i L = _mm256_set1_epi32(16 * e), nL = _mm256_set1_epi32(-16 * e);
+    const __m256i lim1 = _mm256_set1_epi32((int32_t)lim - 1);
+    const __m256i vinv = _mm256_set1_epi64x((long long)inv);
+    const __m256i wfloor = _mm256_set1_epi32(lut[RW_FLOW_RLUT]), full = _mm256_set1_epi32(32768);
+#define LD16(p) _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
+    int x = 0;
+    for (; x + 8 < w; x += 8) {
+        __m256i a = LD16(u0 + x), b = LD16(v0 + x);
+        __m256i wh = edge_w8(_mm256_sub_epi32(LD16(u0 + x + 1), a), _mm256_sub_epi32(LD16(v0 + x + 1), b),
+                             L, nL, lim1, vinv, wfloor, lut);
+        __m256i wv = last ? full
+                          : edge_w8(_mm256_sub_epi32(LD16(u0 + x + w), a),
+                                    _mm256_sub_epi32(LD16(v0 + x + w), b), L, nL, lim1, vinv, wfloor, lut);
+        _mm256_storeu_si256((__m256i *)(void *)(raw + 2 * x), _mm256_or_si256(wh, _mm256_slli_epi32(wv, 16)));
+    }
+#undef LD16
+    edge_row_c(u0, v0, w, last, x, lim, inv, lut, raw);
+}
+#endif
+
+/* Pass 2, one row (y: its row of raw; up: the row above, NULL at the top):
+ * the normalised mantissa of W = wl + wr + wu + wd per pixel, then (after
+ * the reciprocals) the weights. 1/W without division: W = m 2^(e - 31), m in
+ * [2^31, 2^32), r = rw_hs_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
+ * w r 2^14 / 2^(31 + e) = (w r) >> (17 + e). */
+static RW_ALWAYS_INLINE uint32_t wsum(const uint16_t *raw, const uint16_t *up, int x)
+{
+    uint32_t wl = x > 0 ? raw[2 * x - 2] : 32768, wu = up ? up[2 * x + 1] : 32768;
+    return wl + raw[2 * x] + wu + raw[2 * x + 1]; /* Q15, 4 wmin = 2^13 .. 2^17 */
+}
+
+static RW_ALWAYS_INLINE int wexp(uint32_t W)
+{
+    return 13 + (W >= 1u << 14) + (W >= 1u << 15) + (W >= 1u << 16) + (W >= 1u << 17);
+}
+
+static RW_ALWAYS_INLINE void mant_row_body(const uint16_t *raw, const uint16_t *up, int x0,
+                                           int x1, uint32_t *m)
+{
+    for (int x = x0; x < x1; x++) {
+        uint32_t W = wsum(raw, up, x);
+        m[x] = W << (31 - wexp(W));
+    }
+}
+
+static RW_ALWAYS_INLINE void wts_row_body(const uint16_t *raw, const uint16_t *up, int x0, int x1,
+                                          const uint32_t *r, int16_t *wts, uint16_t *fw)
+{
+    for (int x = x0; x < x1; x++) {
+        uint32_t W = wsum(raw, up, x);
+        int q = 17 + wexp(W);
+        uint64_t half = (uint64_t)1 << (q - 1), rr = r[x];
+        uint32_t wl = x > 0 ? raw[2 * x - 2] : 32768, wu = up ? up[2 * x + 1] : 32768;
+        int32_t k0 = (int32_t)(((uint64_t)wl * rr + half) >> q);
+        int32_t k1 = (int32_t)(((uint64_t)raw[2 * x] * rr + half) >> q);
+        int32_t k2 = (int32_t)(((uint64_t)wu * rr + half) >> q);
+        int16_t *k = wts + 4 * x;
+        k[0] = (int16_t)k0;
+        k[1] = (int16_t)k1;
+        k[2] = (int16_t)k2;
+        k[3] = (int16_t)(16384 - k0 - k1 - k2); /* the rest: they sum to 4.0 exactly */
+        fw[x] = (uint16_t)((W + 2) >> 2);
+    }
+}
+
+static void mant_row_c(const uint16_t *raw, const uint16_t *up, int w, uint32_t *m)
+{
+    mant_row_body(raw, up, 0, w, m);
+}
+
+static void wts_row_c(const uint16_t *raw, const uint16_t *up, int w, const uint32_t *r,
+                      int16_t *wts, uint16_t *fw)
+{
+    wts_row_body(raw, up, 0, w, r, wts, fw);
+}
+
+#if RW_SIMD_X86
+/* W of pixels x .. x + 7 (1 <= x, x + 8 <= w) from the row's (wr, wd)
+ * pairs as uint32 lanes, and its exponent e (wexp). */
+RW_AVX2_FN static inline __m256i wsum8(const uint16_t *raw, const uint16_t *up, int x, __m256i *wl,
+                                      __m256i *wu, __m256i *cur)
+{
+    const __m256i m16 = _mm256_set1_epi32(0xFFFF);
+    *cur = _mm256_loadu_si256((const __m256i *)(const void *)(raw + 2 * x));
+    *wl = _mm256_and_si256(_mm256_loadu_si256((const __m256i *)(const void *)(raw + 2 * x - 2)), m16);
+    *wu = up ? _mm256_srli_epi32(_mm256_loadu_si256((const __m256i *)(const void *)(up + 2 * x)), 16)
+             : _mm256_set1_epi32(32768);
+    return _mm256_add_epi32(_mm256_add_epi32(*wl, _mm256_and_si256(*cur, m16)),
+                            _mm256_add_epi32(*wu, _mm256_srli_epi32(*cur, 16)));
+}
+
+RW_AVX2_FN static inline __m256i wexp8(__m256i W)
+{
+    __m256i c = _mm256_add_epi32(_mm256_cmpgt_epi32(W, _mm256_set1_epi32((1 << 14) - 1)),
+                                 _mm256_cmpgt_epi32(W, _mm256_set1_epi32((1 << 15) - 1)));
+    c = _mm256_add_epi32(c, _mm256_cmpgt_epi32(W, _mm256_set1_epi32((1 << 16) - 1)));
+    c = _mm256_add_epi32(c, _mm256_cmpgt_epi32(W, _mm256_set1_epi32((1 << 17) - 1)));
+    return _mm256_sub_epi32(_mm256_set1_epi32(13), c); /* the compares are -1 */
+}
+
+RW_AVX2_FN static void mant_row_avx2(const uint16_t *raw, const uint16_t *up, int w, uint32_t *m)
+{
+    int x = 1;
+    for (; x + 8 <= w; x += 8) {
+        __m256i wl, wu, cur, W = wsum8(raw, up, x, &wl, &wu, &cur);
+        __m256i sh = _mm256_sub_epi32(_mm256_set1_epi32(31), wexp8(W));
+        _mm256_storeu_si256((__m256i *)(void *)(m + x), _mm256_sllv_epi32(W, sh));
+    }
+    mant_row_body(raw, up, 0, 1, m);
+    mant_row_body(raw, up, x, w, m);
+}
+
+/* (a b + 2^(q - 1)) >> q per uint32 lane: 64-bit products (a < 2^16,
+ * b < 2^32), q per lane. */
+RW_AVX2_FN static inline __m256i mul_shr8(__m256i a, __m256i b, __m256i qe, __m256i qo, __m256i he,
+                                         __m256i ho)
+{
+    __m256i pe = _mm256_srlv_epi64(_mm256_add_epi64(_mm256_mul_epu32(a, b), he), qe);
+    __m256i po = _mm256_srlv_epi64(
+        _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), _mm256_srli_epi64(b, 32)), ho), qo);
+    return _mm256_blend_epi32(pe, _mm256_slli_epi64(po, 32), 0xAA);
+}
+
+RW_AVX2_FN static void wts_row_avx2(const uint16_t *raw, const uint16_t *up, int w, const uint32_t *r,
+                                    int16_t *wts, uint16_t *fw)
+{
+    const __m256i lo32 = _mm256_set1_epi64x(0xFFFFFFFFll), one = _mm256_set1_epi64x(1);
+    const __m256i m16 = _mm256_set1_epi32(0xFFFF);
+    int x = 1;
+    for (; x + 8 <= w; x += 8) {
+        __m256i wl, wu, cur, W = wsum8(raw, up, x, &wl, &wu, &cur);
+        __m256i q = _mm256_add_epi32(wexp8(W), _mm256_set1_epi32(17));
+        __m256i qe = _mm256_and_si256(q, lo32), qo = _mm256_srli_epi64(q, 32);
+        __m256i he = _mm256_sllv_epi64(one, _mm256_sub_epi64(qe, one));
+        __m256i ho = _mm256_sllv_epi64(one, _mm256_sub_epi64(qo, one));
+        __m256i rr = _mm256_loadu_si256((const __m256i *)(const void *)(r + x));
+        __m256i k0 = mul_shr8(wl, rr, qe, qo, he, ho);
+        __m256i k1 = mul_shr8(_mm256_and_si256(cur, m16), rr, qe, qo, he, ho);
+        __m256i k2 = mul_shr8(wu, rr, qe, qo, he, ho);
+        __m256i k3 = _mm256_sub_epi32(_mm256_set1_epi32(16384), _mm256_add_epi32(_mm256_add_epi32(k0, k1), k2));
+        __m256i a = _mm256_or_si256(k0, _mm256_slli_epi32(k1, 16));
+        __m256i b = _mm256_or_si256(_mm256_and_si256(k2, m16), _mm256_slli_epi32(k3, 16));
+        __m256i lo = _mm256_unpacklo_epi32(a, b), hi = _mm256_unpackhi_epi32(a, b);
+        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x), _mm256_permute2x128_si256(lo, hi, 0x20));
+        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x + 16), _mm256_permute2x128_si256(lo, hi, 0x31));
+        __m256i f = _mm256_srli_epi32(_mm256_add_epi32(W, _mm256_set1_epi32(2)), 2);
+        f = _mm256_permute4x64_epi64(_mm256_packus_epi32(f, f), 0x08);
+        _mm_storeu_si128((__m128i *)(void *)(fw + x), _mm256_castsi256_si128(f));
+    }
+    wts_row_body(raw, up, 0, 1, r, wts, fw);
+    wts_row_body(raw, up, x, w, r, wts, fw);
+}
+#endif
+
 void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, int32_t eps,
-                            const uint16_t *lut, uint16_t *raw, int16_t *wts, uint16_t *fw)
+                            const uint16_t *lut, uint16_t *raw, int16_t *wts, uint16_t *fw,
+                            uint32_t *scratch, int simd)
 {
     uint64_t e = (uint64_t)(eps < 1 ? 1 : eps);
     uint64_t lim = 256 * e * e;                   /* t = 256 */
     uint64_t inv = ((uint64_t)1 << 36) / (e * e); /* 16 / eps^2 in Q32: once per call */
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++) {
-            size_t i = (size_t)y * w + x;
-            raw[2 * i] = x + 1 < w ? edge_weight(u0[i + 1] - u0[i], v0[i + 1] - v0[i], lim, inv, lut)
-                                   : 32768;
-            raw[2 * i + 1] = y + 1 < h ? edge_weight(u0[i + w] - u0[i], v0[i + w] - v0[i], lim, inv,
-                                                     lut)
-                                       : 32768;
+    simd = simd && rw_hs_have_simd();
+    for (int y = 0; y < h; y++) {
+        size_t o = (size_t)y * w;
+#if RW_SIMD_X86
+        if (simd && e >= 5 && e <= 255) {
+            edge_row_avx2(u0 + o, v0 + o, w, y + 1 == h, (int32_t)e, lim, inv, lut, raw + 2 * o);
+            continue;
         }
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++) {
-            size_t i = (size_t)y * w + x;
-            uint64_t wl = x > 0 ? raw[2 * (i - 1)] : 32768, wr = raw[2 * i];
-            uint64_t wu = y > 0 ? raw[2 * (i - (size_t)w) + 1] : 32768, wd = raw[2 * i + 1];
-            uint32_t W = (uint32_t)(wl + wr + wu + wd); /* Q15, 4 wmin = 2^13 .. 2^17 */
-            /* 1/W without division: W = m 2^(e - 31), m in [2^31, 2^32), and
-             * r = rw_hs_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
-             * w r 2^14 / 2^(31 + e) = (w r) >> (17 + e) */
-            int e = 13 + (W >= 1u << 14) + (W >= 1u << 15) + (W >= 1u << 16) + (W >= 1u << 17);
-            uint64_t r = rw_hs_recip_q30(W << (31 - e));
-            int q = 17 + e;
-            uint64_t half = (uint64_t)1 << (q - 1);
-            int32_t k0 = (int32_t)((wl * r + half) >> q);
-            int32_t k1 = (int32_t)((wr * r + half) >> q);
-            int32_t k2 = (int32_t)((wu * r + half) >> q);
-            int16_t *k = wts + 4 * i;
-            k[0] = (int16_t)k0;
-            k[1] = (int16_t)k1;
-            k[2] = (int16_t)k2;
-            k[3] = (int16_t)(16384 - k0 - k1 - k2); /* the rest: they sum to 4.0 exactly */
-            fw[i] = (uint16_t)((W + 2) >> 2);
-        }
+#endif
+        edge_row_c(u0 + o, v0 + o, w, y + 1 == h, 0, lim, inv, lut, raw + 2 * o);
+    }
+    uint32_t *m = scratch, *r = scratch + w;
+    for (int y = 0; y < h; y++) {
+        size_t o = (size_t)y * w;
+        const uint16_t *rw = raw + 2 * o, *up = y > 0 ? raw + 2 * (o - (size_t)w) : NULL;
+        RW_SIMD_CALL(simd, mant_row, (rw, up, w, m));
+        rw_hs_recip_q30_row(m, r, w, simd);
+        RW_SIMD_CALL(simd, wts_row, (rw, up, w, r, wts + 4 * o, fw + o));
+    }
 }
 
 /* The weights are >= 0 and sum to 2^14, and |u0_q - u0| < 2^16, so the

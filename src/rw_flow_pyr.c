@@ -310,7 +310,20 @@ void rw_flow_warp(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, con
 static RW_ALWAYS_INLINE void upsample_row(const int16_t *ra, const int16_t *rb, int odd_y, int w,
                                        int16_t *o, int fw)
 {
-    for (int x = 0; x < fw; x++) {
+    /* pairs (2k, 2k + 1) whose taps k, k + 1 are inside: no clamps (the
+     * loop vectorises); the rest below, clamped */
+    int kin = (fw - 1) / 2 < w - 1 ? (fw - 1) / 2 : w - 1, k = 0;
+    if (!odd_y)
+        for (; k < kin; k++) {
+            o[2 * k] = rw_sat16(2 * ra[k]);
+            o[2 * k + 1] = rw_sat16(ra[k] + ra[k + 1]);
+        }
+    else
+        for (; k < kin; k++) {
+            o[2 * k] = rw_sat16(ra[k] + rb[k]);
+            o[2 * k + 1] = rw_sat16((ra[k] + ra[k + 1] + rb[k] + rb[k + 1] + 1) >> 1);
+        }
+    for (int x = 2 * (k > 0 ? k : 0); x < fw; x++) {
         int xa = x >> 1, xb = (x + 1) >> 1;
         if (xa > w - 1)
             xa = w - 1;

@@ -415,6 +415,16 @@ RW_AVX2_FN static inline __m256i recip_q30_avx2(__m256i m)
     return y;
 }
 
+RW_AVX2_FN static void recip_row_avx2(const uint32_t *m, uint32_t *y, int n)
+{
+    int i = 0;
+    for (; i + 8 <= n; i += 8)
+        _mm256_storeu_si256((__m256i *)(y + i),
+                            recip_q30_avx2(_mm256_loadu_si256((const __m256i *)(m + i))));
+    for (; i < n; i++)
+        y[i] = rw_hs_recip_q30(m[i]);
+}
+
 /* clz of 8 uint32 lanes >= 2: the exponent of an exact int -> float
  * conversion (no floating-point arithmetic). x' = (d >> 1) & ~(d >> 25) keeps
  * the leading bit of d >> 1 and, when its 24 leading bits are all ones,
@@ -1502,4 +1512,17 @@ int rw_hs_flow(rw_hs *hs, const uint8_t *f0, const uint8_t *f1, const rw_hs_para
     rw_hs_iterate(&hs->sol, p->iterations);
     rw_hs_state_get(&hs->sol, NULL, NULL, hs->u, hs->v);
     return RW_OK;
+}
+
+void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd)
+{
+#if RW_SIMD_X86
+    if (simd && rw_hs_have_simd()) {
+        recip_row_avx2(m, y, n);
+        return;
+    }
+#endif
+    (void)simd;
+    for (int i = 0; i < n; i++)
+        y[i] = rw_hs_recip_q30(m[i]);
 }

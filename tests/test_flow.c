@@ -433,7 +433,9 @@ static void test_robust_weights(void **state)
     rw_flow_robust_table(lut, RW_FLOW_ROBUST_WMIN);
     assert_int_equal(lut[0], 32768);
     assert_int_equal(lut[RW_FLOW_RLUT], RW_FLOW_ROBUST_WMIN);
-    rw_flow_robust_weights(u, v, w, h, 51, lut, raw, k, fw);
+    uint32_t *scr = malloc(sizeof *scr * 2 * (size_t)w);
+    rw_flow_robust_weights(u, v, w, h, 51, lut, raw, k, fw, scr, 0);
+    free(scr);
     ref_robust_weights(du, dv, w, h, 51 / 1024.0, dk, dfw);
     double worst = 0;
     for (size_t i = 0; i < n; i++) {
@@ -461,6 +463,51 @@ static void test_robust_weights(void **state)
     assert_memory_equal(lu, lp, n * 2);
     free(u), free(v), free(k), free(lu), free(lp), free(fw), free(raw), free(lut);
     free(du), free(dv), free(dk), free(dfw);
+}
+
+/* The robust weights' AVX2 build (edge weights 8 at a time with clamped
+ * differences and a gathered table, the reciprocals 8 at a time) gives the
+ * plain C's bits: random flows from smooth to wild (differences up to
+ * +-65535, far past the floor), eps from the scalar fallback (1 .. 4,
+ * 256 and more) through the vector range, widths that are not multiples
+ * of 8, a single row and a single column. */
+static void test_robust_weights_simd(void **state)
+{
+    (void)state;
+    if (!rw_hs_have_simd()) {
+        printf("no AVX2 on this CPU: plain C only\n");
+        skip();
+    }
+    const int sizes[5][2] = {{1, 1}, {37, 1}, {1, 9}, {61, 13}, {160, 33}};
+    const int32_t epss[6] = {1, 4, 5, 51, 255, 2000};
+    uint16_t *lut = malloc((RW_FLOW_RLUT + 1) * 2);
+    rw_flow_robust_table(lut, RW_FLOW_ROBUST_WMIN);
+    uint32_t seed = 12345;
+    for (int s = 0; s < 5; s++)
+        for (int ei = 0; ei < 6; ei++)
+            for (int kind = 0; kind < 3; kind++) {
+                int w = sizes[s][0], h = sizes[s][1];
+                size_t n = (size_t)w * h;
+                int16_t *u = malloc(n * 2), *v = malloc(n * 2);
+                for (size_t i = 0; i < n; i++) {
+                    seed = seed * 1664525u + 1013904223u;
+                    int r = (int)(seed >> 16) - 32768;
+                    int x = (int)(i % (size_t)w), y = (int)(i / (size_t)w);
+                    /* 0: smooth ramps, 1: small noise around them, 2: anything */
+                    int base = 40 * x - 25 * y;
+                    u[i] = (int16_t)(kind == 0 ? base : (kind == 1 ? base + r / 256 : r));
+                    v[i] = (int16_t)(kind == 0 ? -base / 2 : (kind == 1 ? r / 128 : (r * 7) % 32768));
+                }
+                int16_t *ka = malloc(n * 8), *kb = malloc(n * 8);
+                uint16_t *fa = malloc(n * 2), *fb = malloc(n * 2), *raw = malloc(n * 4);
+                uint32_t *scr = malloc(sizeof *scr * 2 * (size_t)w);
+                rw_flow_robust_weights(u, v, w, h, epss[ei], lut, raw, ka, fa, scr, 0);
+                rw_flow_robust_weights(u, v, w, h, epss[ei], lut, raw, kb, fb, scr, 1);
+                assert_memory_equal(ka, kb, n * 8);
+                assert_memory_equal(fa, fb, n * 2);
+                free(u), free(v), free(ka), free(kb), free(fa), free(fb), free(raw), free(scr);
+            }
+    free(lut);
 }
 
 /* The robust preset on tiny frames (1x1 to 9x5, so the 8-pixel blocks
@@ -593,6 +640,7 @@ int main(void)
         cmocka_unit_test(test_warp_simd_equals_plain_c),
         cmocka_unit_test(test_robust_weights),
         cmocka_unit_test(test_robust_tiny),
+        cmocka_unit_test(test_robust_weights_simd),
         cmocka_unit_test(test_middlebury_accuracy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -668,7 +668,9 @@ static void test_sor_weighted(void **state)
     rw_flow_robust_table(lut, RW_FLOW_ROBUST_WMIN);
     memset(kr, 0, np * 8);
     memset(fwr, 0, np * 2);
-    rw_flow_robust_weights(bu0, bv0, w, h, 51, lut, raw, kr, fwr);
+    uint32_t *scr = malloc(sizeof *scr * 2 * (size_t)w);
+    rw_flow_robust_weights(bu0, bv0, w, h, 51, lut, raw, kr, fwr, scr, 1);
+    free(scr);
     for (size_t i = 0; i < n; i++) {
         for (int e = 0; e < 4; e++)
             dk[4 * i + e] = kr[4 * i + e] / 4096.0;
