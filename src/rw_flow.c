@@ -241,15 +241,25 @@ int rw_flow_prepare(rw_flow *f, int slot, const uint8_t *grey, int levels, int p
     return RW_OK;
 }
 
+/* (u0, v0) := (u1, v1), the old planes becoming the scratch: the planes are
+ * the same size (the finest level's), so swapping replaces a copy. */
+static void swap_planes(rw_flow *f)
+{
+    int16_t *t = f->u0;
+    f->u0 = f->u1;
+    f->u1 = t;
+    t = f->v0;
+    f->v0 = f->v1;
+    f->v1 = t;
+}
+
 /* The flow of level l (u0, v0) doubled onto level l - 1, into u0, v0. */
 static void to_finer(rw_flow *f, int l)
 {
     int w = f->lw[l], h = f->lh[l], fw = f->lw[l - 1], fh = f->lh[l - 1];
     rw_flow_upsample(f->u0, w, h, f->u1, fw, fh);
     rw_flow_upsample(f->v0, w, h, f->v1, fw, fh);
-    size_t n = (size_t)fw * fh;
-    memcpy(f->u0, f->u1, n * sizeof *f->u0);
-    memcpy(f->v0, f->v1, n * sizeof *f->v0);
+    swap_planes(f);
 }
 
 /* The previous flow (finest level) scaled to level l: every 2^l-th pixel,
@@ -336,14 +346,12 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
         rw_hs_state_zero(s);
         rw_hs_iterate(s, p->iterations);
         rw_hs_state_get(s, f->u0, f->v0, f->u1, f->v1);
-        memcpy(f->u0, f->u1, n * sizeof *f->u0);
-        memcpy(f->v0, f->v1, n * sizeof *f->v0);
+        swap_planes(f);
     }
     if (p->median) {
         rw_flow_median3(f->u0, f->u1, w, h, f->simd);
         rw_flow_median3(f->v0, f->v1, w, h, f->simd);
-        memcpy(f->u0, f->u1, n * sizeof *f->u0);
-        memcpy(f->v0, f->v1, n * sizeof *f->v0);
+        swap_planes(f);
     }
     return RW_OK;
 }

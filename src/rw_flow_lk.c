@@ -507,10 +507,48 @@ static void pull_w_c(const int16_t *u0, int w, int h, const int16_t *wts, int16_
 }
 
 #if RW_SIMD_X86
+/* 8 pixels of pull_w_px: as the weights sum to 2^14 exactly,
+ * sum k (n - c) = sum k n - 2^14 c, and with the neighbours interleaved
+ * (l, r, u, d) per pixel as the weights are, sum k n is one pmaddwd and a
+ * horizontal add (|.| < 2^29, exact): the same value in int32. */
+RW_AVX2_FN static inline __m128i pull_w8(const int16_t *rc, const int16_t *ru, const int16_t *rd,
+                                         const int16_t *k)
+{
+#define L128(p) _mm_loadu_si128((const __m128i *)(const void *)(p))
+    __m128i l = L128(rc - 1), r = L128(rc + 1), u = L128(ru), d = L128(rd);
+    __m128i lr0 = _mm_unpacklo_epi16(l, r), lr1 = _mm_unpackhi_epi16(l, r);
+    __m128i ud0 = _mm_unpacklo_epi16(u, d), ud1 = _mm_unpackhi_epi16(u, d);
+    __m128i m0 = _mm_madd_epi16(_mm_unpacklo_epi32(lr0, ud0), L128(k));
+    __m128i m1 = _mm_madd_epi16(_mm_unpackhi_epi32(lr0, ud0), L128(k + 8));
+    __m128i m2 = _mm_madd_epi16(_mm_unpacklo_epi32(lr1, ud1), L128(k + 16));
+    __m128i m3 = _mm_madd_epi16(_mm_unpackhi_epi32(lr1, ud1), L128(k + 24));
+    __m256i sk = _mm256_set_m128i(_mm_hadd_epi32(m2, m3), _mm_hadd_epi32(m0, m1));
+    __m256i t = _mm256_sub_epi32(sk, _mm256_slli_epi32(_mm256_cvtepi16_epi32(L128(rc)), 14));
+    t = _mm256_srai_epi32(_mm256_add_epi32(t, _mm256_set1_epi32(2048)), 12);
+    t = _mm256_min_epi32(_mm256_max_epi32(t, _mm256_set1_epi32(-32767)), _mm256_set1_epi32(32767));
+    return _mm_packs_epi32(_mm256_castsi256_si128(t), _mm256_extracti128_si256(t, 1));
+#undef L128
+}
+
 RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_t *wts,
                                    int16_t *lu)
 {
-    pull_w_body(u0, w, h, wts, lu);
+    for (int y = 0; y < h; y++) {
+        const int16_t *rc = u0 + (size_t)y * w;
+        const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
+        const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
+        const int16_t *k = wts + (size_t)y * w * 4;
+        int16_t *o = lu + (size_t)y * w;
+        int x = 1;
+        for (; x + 9 <= w; x += 8)
+            _mm_storeu_si128((__m128i *)(void *)(o + x), pull_w8(rc + x, ru + x, rd + x, k + 4 * x));
+        for (; x + 1 < w; x++)
+            o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
+        o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
+        if (w > 1)
+            o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1],
+                                 k + 4 * (w - 1));
+    }
 }
 #endif
 

@@ -218,10 +218,72 @@ static RW_ALWAYS_INLINE uint16_t abs_res(int32_t r)
     return (uint16_t)(r > 65535 ? 65535 : r);
 }
 
+/* The bilinear residual of pixel x of a row (inside: sx, sy >= 0, sx <=
+ * xmax, sy <= ymax). */
+static RW_ALWAYS_INLINE uint16_t bilin_px(const uint16_t *s1, const uint16_t *a, const int16_t *ur,
+                                          const int16_t *vr, int w, int h, int x, int32_t sy0)
+{
+    int32_t sx = ((int32_t)x << 10) + ur[x], sy = sy0 + vr[x];
+    int xi = sx >> 10, yi = sy >> 10, fx = sx & 1023, fy = sy & 1023;
+    int xj = xi < w - 1 ? xi + 1 : xi, yj = yi < h - 1 ? yi + 1 : yi;
+    const uint16_t *ra = s1 + (size_t)yi * w, *rb = s1 + (size_t)yj * w;
+    int32_t p = (ra[xi] * (1024 - fx) + ra[xj] * fx + 512) >> 10;
+    int32_t q = (rb[xi] * (1024 - fx) + rb[xj] * fx + 512) >> 10;
+    return abs_res(((p * (1024 - fy) + q * fy + 512) >> 10) - a[x]);
+}
+
+#if RW_SIMD_X86
+/* bilin_px for blocks of 8 pixels of row y whose 4 taps are all inside
+ * (0 <= xi <= w - 2, 0 <= yi <= h - 2): the tap pairs (xi, xi + 1) of the
+ * two rows by 32-bit gathers, and (l (1024 - f) + r f + 512) >> 10 written
+ * as l + (((r - l) f + 512) >> 10), the same integer (l 1024 is a multiple
+ * of 1024); blocks with a tap outside pixel by pixel. Returns the pixels
+ * done (the rest, fewer than 8, are the caller's). */
+RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, const int16_t *ur,
+                                     const int16_t *vr, const uint8_t *ob, int w, int h, int y,
+                                     uint16_t *o)
+{
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), m16 = _mm256_set1_epi32(0xFFFF);
+    const __m256i f1023 = _mm256_set1_epi32(1023), half = _mm256_set1_epi32(512);
+    const __m256i xlim = _mm256_set1_epi32(w - 2), ylim = _mm256_set1_epi32(h - 2);
+    const __m256i vw = _mm256_set1_epi32(w), vy = _mm256_set1_epi32(y << 10);
+    int x = 0;
+    for (; x + 8 <= w; x += 8) {
+        __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
+                                      _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(ur + x))));
+        __m256i sy = _mm256_add_epi32(vy, _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(vr + x))));
+        __m256i xi = _mm256_srai_epi32(sx, 10), yi = _mm256_srai_epi32(sy, 10);
+        __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), sx),
+                                                      _mm256_cmpgt_epi32(_mm256_setzero_si256(), sy)),
+                                      _mm256_or_si256(_mm256_cmpgt_epi32(xi, xlim), _mm256_cmpgt_epi32(yi, ylim)));
+        if (!_mm256_testz_si256(bad, bad)) {
+            for (int k = x; k < x + 8; k++)
+                o[k] = ob[k] ? 0 : bilin_px(s1, a, ur, vr, w, h, k, y << 10);
+            continue;
+        }
+        __m256i fx = _mm256_and_si256(sx, f1023), fy = _mm256_and_si256(sy, f1023);
+        __m256i ia = _mm256_add_epi32(_mm256_mullo_epi32(yi, vw), xi);
+        __m256i ga = _mm256_i32gather_epi32((const int *)(const void *)s1, ia, 2);
+        __m256i gb = _mm256_i32gather_epi32((const int *)(const void *)s1, _mm256_add_epi32(ia, vw), 2);
+        __m256i la = _mm256_and_si256(ga, m16), ra = _mm256_srli_epi32(ga, 16);
+        __m256i lb = _mm256_and_si256(gb, m16), rb = _mm256_srli_epi32(gb, 16);
+        __m256i p = _mm256_add_epi32(la, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(ra, la), fx), half), 10));
+        __m256i q = _mm256_add_epi32(lb, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(rb, lb), fx), half), 10));
+        __m256i r = _mm256_add_epi32(p, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(q, p), fy), half), 10));
+        r = _mm256_abs_epi32(_mm256_sub_epi32(r, _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(a + x)))));
+        r = _mm256_min_epi32(r, m16);
+        _mm_storeu_si128((__m128i *)(void *)(o + x),
+                         _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
+    }
+    return x;
+}
+#endif
+
 static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                         const int16_t *v, int w, int h, int linear, uint16_t *res,
-                                        uint8_t *oob)
+                                        uint8_t *oob, int avx)
 {
+    (void)avx;
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
     for (int y = 0; y < h; y++) {
         const uint16_t *a = s0 + (size_t)y * w, *b = s1 + (size_t)y * w;
@@ -255,26 +317,20 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
             }
             continue;
         }
-        for (int x = 0; x < w; x++) {
-            if (ob[x]) {
-                o[x] = 0;
-                continue;
-            }
-            int32_t sx = ((int32_t)x << 10) + ur[x], sy = sy0 + vr[x];
-            int xi = sx >> 10, yi = sy >> 10, fx = sx & 1023, fy = sy & 1023;
-            int xj = xi < w - 1 ? xi + 1 : xi, yj = yi < h - 1 ? yi + 1 : yi;
-            const uint16_t *ra = s1 + (size_t)yi * w, *rb = s1 + (size_t)yj * w;
-            int32_t p = (ra[xi] * (1024 - fx) + ra[xj] * fx + 512) >> 10;
-            int32_t q = (rb[xi] * (1024 - fx) + rb[xj] * fx + 512) >> 10;
-            o[x] = abs_res(((p * (1024 - fy) + q * fy + 512) >> 10) - a[x]);
-        }
+        int x = 0;
+#if RW_SIMD_X86
+        if (avx)
+            x = bilin_run_avx2(s1, a, ur, vr, ob, w, h, y, o);
+#endif
+        for (; x < w; x++)
+            o[x] = ob[x] ? 0 : bilin_px(s1, a, ur, vr, w, h, x, sy0);
     }
 }
 
 static void residual_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u, const int16_t *v,
                        int w, int h, int linear, uint16_t *res, uint8_t *oob)
 {
-    residual_body(s0, s1, u, v, w, h, linear, res, oob);
+    residual_body(s0, s1, u, v, w, h, linear, res, oob, 0);
 }
 
 #if RW_SIMD_X86
@@ -282,7 +338,7 @@ RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, con
                                   const int16_t *v, int w, int h, int linear, uint16_t *res,
                                   uint8_t *oob)
 {
-    residual_body(s0, s1, u, v, w, h, linear, res, oob);
+    residual_body(s0, s1, u, v, w, h, linear, res, oob, 1);
 }
 #endif
 
@@ -351,12 +407,25 @@ void rw_flow_residual(const uint16_t *s0, const uint16_t *s1, const int16_t *u, 
     residual_c(s0, s1, u, v, w, h, linear, res, oob);
 }
 
-void rw_flow_upsample(const int16_t *u, int w, int h, int16_t *fu, int fw, int fh)
+static RW_ALWAYS_INLINE void upsample_body(const int16_t *u, int w, int h, int16_t *fu, int fw,
+                                           int fh)
 {
     for (int y = 0; y < fh; y++) {
         int ya = rw_clampi(y >> 1, 0, h - 1), yb = rw_clampi((y + 1) >> 1, 0, h - 1);
         upsample_row(u + (size_t)ya * w, u + (size_t)yb * w, y & 1, w, fu + (size_t)y * fw, fw);
     }
+}
+
+RW_SIMD_PAIR(upsample, (const int16_t *u, int w, int h, int16_t *fu, int fw, int fh),
+             (u, w, h, fu, fw, fh))
+
+void rw_flow_upsample(const int16_t *u, int w, int h, int16_t *fu, int fw, int fh)
+{
+#if RW_SIMD_X86
+    RW_SIMD_CALL(have_avx2(), upsample, (u, w, h, fu, fw, fh));
+#else
+    upsample_c(u, w, h, fu, fw, fh);
+#endif
 }
 
 #define SORT2(a, b)                                                                                \

@@ -466,8 +466,8 @@ static void test_robust_weights(void **state)
 }
 
 /* The robust weights' AVX2 build (edge weights 8 at a time with clamped
- * differences and a gathered table, the reciprocals 8 at a time) gives the
- * plain C's bits: random flows from smooth to wild (differences up to
+ * differences and a gathered table, the reciprocals 8 at a time) and the
+ * weighted pull's give the plain C's bits: random flows from smooth to wild (differences up to
  * +-65535, far past the floor), eps from the scalar fallback (1 .. 4,
  * 256 and more) through the vector range, widths that are not multiples
  * of 8, a single row and a single column. */
@@ -505,6 +505,13 @@ static void test_robust_weights_simd(void **state)
                 rw_flow_robust_weights(u, v, w, h, epss[ei], lut, raw, kb, fb, scr, 1);
                 assert_memory_equal(ka, kb, n * 8);
                 assert_memory_equal(fa, fb, n * 2);
+                /* and the weighted pull with these weights (AVX2: the
+                 * neighbours interleaved for pmaddwd) */
+                int16_t *la = malloc(n * 2), *lb = malloc(n * 2);
+                rw_flow_pull_weighted(u, w, h, ka, la, 0);
+                rw_flow_pull_weighted(u, w, h, ka, lb, 1);
+                assert_memory_equal(la, lb, n * 2);
+                free(la), free(lb);
                 free(u), free(v), free(ka), free(kb), free(fa), free(fb), free(raw), free(scr);
             }
     free(lut);
@@ -536,7 +543,7 @@ static void test_robust_tiny(void **state)
  * pixel by pixel elsewhere) gives the plain C's bits: random frames up to
  * 65535 (the output saturates), random flows from sub-pixel to beyond the
  * frame and smooth ones, widths that leave a tail. */
-static void test_warp_simd_equals_plain_c(void **state)
+static void test_warp_simd_equals_plain_c(void **state) /* and the residual */
 {
     (void)state;
     if (!rw_hs_have_simd()) {
@@ -574,6 +581,14 @@ static void test_warp_simd_equals_plain_c(void **state)
             rw_flow_warp(s0, s1, u, v, w, h, wb, ob, 1);
             assert_memory_equal(wa, wb, n * 2);
             assert_memory_equal(oa, ob, n);
+            /* the residual of the confidence, bilinear (its AVX2 gathers)
+             * and linearised, on the same frames and flows */
+            for (int linear = 0; linear < 2; linear++) {
+                rw_flow_residual(s0, s1, u, v, w, h, linear, wa, oa, 0);
+                rw_flow_residual(s0, s1, u, v, w, h, linear, wb, ob, 1);
+                assert_memory_equal(wa, wb, n * 2);
+                assert_memory_equal(oa, ob, n);
+            }
         }
         free(s0), free(s1), free(wa), free(wb), free(u), free(v), free(oa), free(ob);
     }

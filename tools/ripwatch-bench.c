@@ -131,7 +131,8 @@ static void set_c2f(rw_flow_params *p)
     p->warps = 2;
     p->iterations = 5; /* red-black SOR: as accurate as 20 Jacobi iterations here, faster */
     p->omega = 1.9;
-    p->alpha = 14;
+    p->robust = 0.01;  /* edge-stopping smoothness: the sand's zero flow stays out of */
+    p->alpha = 30;     /* the water, so alpha can smooth the water's noise (docs/flow.md) */
     p->median = 1;
     p->presmooth = 0;
     p->warm = 0;
