@@ -209,6 +209,10 @@ void rw_flow_reset(rw_flow *f)
     memset(f->u, 0, n * sizeof *f->u);
     memset(f->v, 0, n * sizeof *f->v);
     memset(f->conf, 0, n);
+    /* the AVX2 SOR reads a row's robust weights in blocks of 8 pixels, past
+     * the last row of a small level into bytes no level writes: defined,
+     * though those lanes are discarded (memcheck cannot tell) */
+    memset(f->jt, 0, (5 * n + 16) * sizeof *f->jt);
     f->have_prev = 0;
     rw_hs_solver_resize(&f->sol, f->w, f->h);
     rw_hs_state_zero(&f->sol);

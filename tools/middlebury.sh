@@ -28,7 +28,8 @@ row "hs, the preset with 3 warps (--warps 3)" --warps 3
 row "hs, the preset with brightness constancy only (--gradient 0 --warps 3)" --gradient 0 --warps 3
 row "hs, ... and quadratic smoothness (--robust 0 --alpha 14)" --gradient 0 --warps 3 --robust 0 --alpha 14
 row "hs, ... and 80 Jacobi iterations (--omega 0 --iterations 80)" --gradient 0 --warps 3 --robust 0 --alpha 14 --omega 0 --iterations 80
-row "hs, 4 levels x 2 warps x 5 SOR it (the bench's)" --levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14 --gradient 0
+row "hs, 4 levels x 2 warps x 5 SOR it, robust 0.01, alpha 30 (the bench's cold pair)" --levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0.01 --alpha 30 --gradient 0
+row "hs, the same with quadratic smoothness, alpha 14 (the bench's second row)" --levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14 --gradient 0
 row "hs, single level, 30 Jacobi it (the old streaming default)" --levels 1 --warps 1 --iterations 30 --alpha 6 --median 0 --presmooth 1 --omega 0 --robust 0 --gradient 0
 row "hor-hs (--alpha 5 --beta 12)" --method hor-hs --alpha 5 --beta 12
 row "lk (--lk-radius 3 --lk-min-eig 0.5)" --method lk --lk-radius 3 --lk-min-eig 0.5

@@ -120,6 +120,7 @@ typedef struct {
     int def_iterations;
     double def_omega;
     double c2f, c2f_epe, dis_epe[3], fb_epe, c2f_vs_dis;
+    double c2fq, c2fq_epe, c2fq_vs_dis; /* the same with quadratic smoothness */
     int c2f_levels, c2f_warps, c2f_iterations;
 } result;
 
@@ -305,20 +306,28 @@ static int bench_size(int w, int h, int nframes, result *r)
     void *fmem = malloc(a.used);
     rw_arena_init(&a, fmem, a.used);
     rw_flow_layout(&fl, &a, w, h, cp.levels, 2);
-    for (int k = 0; k < nframes; k++) {
-        const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
-        rw_flow_reset(&fl);
-        double t0 = now_ms();
-        rw_flow_pair(&fl, a0, a1, &cp);
-        tx[k] = now_ms() - t0;
+    for (int q = 0; q < 2; q++) {
+        if (q) { /* the quadratic smoothness: faster, but the sand's zero flow leaks into
+                    the water and a smaller alpha leaves more noise */
+            cp.robust = 0;
+            cp.alpha = 14;
+        }
+        for (int k = 0; k < nframes; k++) {
+            const uint8_t *a0 = grey + n * (size_t)(k + 1), *a1 = grey + n * (size_t)(k + 1 + step);
+            rw_flow_reset(&fl);
+            double t0 = now_ms();
+            rw_flow_pair(&fl, a0, a1, &cp);
+            tx[k] = now_ms() - t0;
+        }
+        for (size_t i = 0; i < n; i++) {
+            flow[2 * i] = fl.u[i] / 1024.0f;
+            flow[2 * i + 1] = fl.v[i] / 1024.0f;
+        }
+        *(q ? &r->c2fq : &r->c2f) = median(tx, nframes);
+        *(q ? &r->c2fq_epe : &r->c2f_epe) = epe_known(flow, w, h, step);
     }
-    r->c2f = median(tx, nframes);
-    for (size_t i = 0; i < n; i++) {
-        flow[2 * i] = fl.u[i] / 1024.0f;
-        flow[2 * i + 1] = fl.v[i] / 1024.0f;
-    }
-    r->c2f_epe = epe_known(flow, w, h, step);
     r->c2f_vs_dis = r->dis[2] / r->c2f;
+    r->c2fq_vs_dis = r->dis[2] / r->c2fq;
     r->w = w;
     r->h = h;
     free(t);
@@ -530,12 +539,16 @@ int main(int argc, char **argv)
            r[1].speedup_def);
     printf("cold pair, coarse to fine (%d levels, %d warps, %d SOR it) vs DIS MEDIUM:\n",
            r[0].c2f_levels, r[0].c2f_warps, r[0].c2f_iterations);
-    ROW("  coarse-to-fine HS ms", c2f);
+    ROW("  robust (eps 0.01, alpha 30) ms", c2f);
     ROW("  its end-point error, px", c2f_epe);
+    ROW("  quadratic (alpha 14) ms", c2fq);
+    ROW("  its end-point error, px", c2fq_epe);
     ROW("  DIS MEDIUM end-point error, px", dis_epe[2]);
     ROW("  Farneback end-point error, px", fb_epe);
-    printf("%-34s %8.2fx  %8.2fx\n", "coarse-to-fine speed vs DIS MEDIUM", r[0].c2f_vs_dis,
+    printf("%-34s %8.2fx  %8.2fx\n", "robust speed vs DIS MEDIUM", r[0].c2f_vs_dis,
            r[1].c2f_vs_dis);
+    printf("%-34s %8.2fx  %8.2fx\n", "quadratic speed vs DIS MEDIUM", r[0].c2fq_vs_dis,
+           r[1].c2fq_vs_dis);
     char json[4096];
     int n = 0;
     n += snprintf(json + n, sizeof json - (size_t)n, "{\"frames\": %d", frames);
@@ -550,12 +563,13 @@ int main(int argc, char **argv)
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
             "\"c2f_speedup_vs_dis_medium_%d\": %.3f, \"hs_default_ms_%d\": %.4f, "
-            "\"speedup_default_vs_farneback_%d\": %.3f",
+            "\"speedup_default_vs_farneback_%d\": %.3f, \"c2f_quadratic_ms_%d\": %.4f, "
+            "\"c2f_quadratic_epe_%d\": %.4f",
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
             r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
             r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k,
-            r[s].speedup_def);
+            r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");
     int rc = rw_file_write_atomic(out, json, (size_t)n);
