@@ -207,7 +207,8 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h);
 void rw_hs_solver_resize(rw_hs_solver *s, int w, int h);
 /* 1 if the AVX2 kernels can run here. */
 int rw_hs_have_simd(void);
-/* State := 0 (with the halo). */
+/* State := 0 (with the halo); with SOR set (rw_hs_set_level first) only the
+ * state it iterates in place, else also the Jacobi copy and band. */
 void rw_hs_state_zero(rw_hs_solver *s);
 /* State := (u, v) (Q10 planes, w*h). */
 void rw_hs_state_set(rw_hs_solver *s, const rw_qf_t *u, const rw_qf_t *v);

@@ -423,9 +423,8 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
          * is the flow and carries over (warm) from the previous call. */
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, f->w, f->h);
-        if (!p->warm || !f->have_prev || f->prev_method != p->method || f->prev_levels != 1 ||
-            f->prev_warps != 1)
-            rw_hs_state_zero(s);
+        int cold = !p->warm || !f->have_prev || f->prev_method != p->method ||
+                   f->prev_levels != 1 || f->prev_warps != 1;
         const uint16_t *S0 = f->S[slot0 * f->nlev], *S1 = f->S[slot1 * f->nlev];
         int sx = f->shift_x, sy = f->shift_y;
         if (sx || sy) {
@@ -439,6 +438,8 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
         rc = rw_hs_set_level(s, &lv);
         if (rc != RW_OK)
             return rc;
+        if (cold)
+            rw_hs_state_zero(s); /* after the level: what it clears depends on SOR */
         rw_hs_iterate(s, p->iterations);
         rw_hs_state_get(s, NULL, NULL, f->u, f->v);
         finish(f, S0, S1, p, 1);

@@ -90,6 +90,9 @@ void rw_hs_state_zero(rw_hs_solver *s)
 {
     size_t cells = (size_t)s->h * (size_t)s->stride; /* the current level */
     memset(s->st, 0, cells * sizeof *s->st);
+    s->phase = 0;
+    if (s->sor)
+        return; /* SOR works in place on st: neither st2 nor the band is read */
     memset(s->st2, 0, cells * sizeof *s->st2);
     /* The band too: its rows are written from pixel -1 to the end of the
      * last 8-pixel block, but the vector kernel's right-neighbour load of
@@ -98,7 +101,6 @@ void rw_hs_state_zero(rw_hs_solver *s)
      * pixel w), so the flow never depended on it, but it was a read of
      * uninitialised memory (valgrind) until it was zeroed here. */
     memset(s->band, 0, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->stride * sizeof *s->band);
-    s->phase = 0;
 }
 
 void rw_hs_state_set(rw_hs_solver *s, const rw_qf_t *u, const rw_qf_t *v)
