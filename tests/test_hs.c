@@ -753,6 +753,62 @@ static void test_sor_reference_and_convergence(void **state)
     free(s0), free(s1), free(tmp), free(f0), free(f1);
 }
 
+/* The state read back (AVX2: 16 pixels by shifts and packs, then a
+ * saturating add) gives the plain C's values: random states and base flows
+ * over the whole int16 range (the sum saturates), with and without a base
+ * flow, widths that are not multiples of 16. */
+static void test_state_get_simd(void **state)
+{
+    (void)state;
+    if (!rw_hs_have_simd()) {
+        printf("no AVX2 on this CPU: plain C only\n");
+        skip();
+    }
+    const int sizes[4][2] = {{1, 1}, {15, 3}, {16, 2}, {77, 9}};
+    uint32_t seed = 99;
+    for (int k = 0; k < 4; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h;
+        sol_box b;
+        sol_make(&b, w, h);
+        rw_qf_t *su = malloc(n * 2), *sv = malloc(n * 2), *u0 = malloc(n * 2), *v0 = malloc(n * 2);
+        for (size_t i = 0; i < n; i++) {
+            seed = seed * 1664525u + 1013904223u;
+            su[i] = (rw_qf_t)(seed >> 16);
+            seed = seed * 1664525u + 1013904223u;
+            sv[i] = (rw_qf_t)(seed >> 16);
+            seed = seed * 1664525u + 1013904223u;
+            u0[i] = (rw_qf_t)(seed >> 16);
+            seed = seed * 1664525u + 1013904223u;
+            v0[i] = (rw_qf_t)(seed >> 16);
+        }
+        rw_hs_state_set(&b.s, su, sv);
+        rw_qf_t *a[4], *c[4];
+        for (int j = 0; j < 4; j++) {
+            a[j] = malloc(n * 2);
+            c[j] = malloc(n * 2);
+        }
+        for (int base = 0; base < 2; base++) {
+            b.s.simd = 0;
+            rw_hs_state_get(&b.s, base ? u0 : NULL, base ? v0 : NULL, a[2 * base], a[2 * base + 1]);
+            b.s.simd = 1;
+            rw_hs_state_get(&b.s, base ? u0 : NULL, base ? v0 : NULL, c[2 * base], c[2 * base + 1]);
+        }
+        for (int j = 0; j < 4; j++)
+            assert_memory_equal(a[j], c[j], n * 2);
+        for (size_t i = 0; i < n; i++) { /* and the definition */
+            assert_int_equal(a[0][i], su[i]);
+            assert_int_equal(a[2][i], rw_sat16(u0[i] + su[i]));
+            assert_int_equal(a[3][i], rw_sat16(v0[i] + sv[i]));
+        }
+        for (int j = 0; j < 4; j++) {
+            free(a[j]);
+            free(c[j]);
+        }
+        free(su), free(sv), free(u0), free(v0), free(b.mem);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -767,6 +823,7 @@ int main(void)
         cmocka_unit_test(test_sor_simd_and_blocking),
         cmocka_unit_test(test_sor_reference_and_convergence),
         cmocka_unit_test(test_sor_weighted),
+        cmocka_unit_test(test_state_get_simd),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
