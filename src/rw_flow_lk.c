@@ -483,22 +483,28 @@ static inline int16_t pull_w_px(int32_t c, int32_t l, int32_t r, int32_t u, int3
     return (int16_t)(t > 32767 ? 32767 : (t < -32767 ? -32767 : t));
 }
 
+/* Row y of the weighted pull: pixels [x0, w - 1) of the interior and both
+ * ends (x0 >= 1). */
+static RW_ALWAYS_INLINE void pull_w_row(const int16_t *u0, int w, int h, const int16_t *wts,
+                                        int16_t *lu, int y, int x0)
+{
+    const int16_t *rc = u0 + (size_t)y * w;
+    const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
+    const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
+    const int16_t *k = wts + (size_t)y * w * 4;
+    int16_t *o = lu + (size_t)y * w;
+    for (int x = x0; x + 1 < w; x++)
+        o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
+    o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
+    if (w > 1)
+        o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1], k + 4 * (w - 1));
+}
+
 static RW_ALWAYS_INLINE void pull_w_body(const int16_t *u0, int w, int h, const int16_t *wts,
                                          int16_t *lu)
 {
-    for (int y = 0; y < h; y++) {
-        const int16_t *rc = u0 + (size_t)y * w;
-        const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
-        const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
-        const int16_t *k = wts + (size_t)y * w * 4;
-        int16_t *o = lu + (size_t)y * w;
-        for (int x = 1; x + 1 < w; x++)
-            o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
-        o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
-        if (w > 1)
-            o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1],
-                                 k + 4 * (w - 1));
-    }
+    for (int y = 0; y < h; y++)
+        pull_w_row(u0, w, h, wts, lu, y, 1);
 }
 
 static void pull_w_c(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu)
@@ -538,16 +544,11 @@ RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_
         const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
         const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
         const int16_t *k = wts + (size_t)y * w * 4;
-        int16_t *o = lu + (size_t)y * w;
         int x = 1;
         for (; x + 9 <= w; x += 8)
-            _mm_storeu_si128((__m128i *)(void *)(o + x), pull_w8(rc + x, ru + x, rd + x, k + 4 * x));
-        for (; x + 1 < w; x++)
-            o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
-        o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
-        if (w > 1)
-            o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1],
-                                 k + 4 * (w - 1));
+            _mm_storeu_si128((__m128i *)(void *)(lu + (size_t)y * w + x),
+                             pull_w8(rc + x, ru + x, rd + x, k + 4 * x));
+        pull_w_row(u0, w, h, wts, lu, y, x);
     }
 }
 #endif

@@ -797,7 +797,10 @@ static RW_ALWAYS_INLINE void tensor_row_body(const rw_hs_solver *s, int y, rw_hs
  * products exact in int64 (< 2^43) and rounded to Q14; n in Q16 (ratio64);
  * bright, grad in Q12 (s->gc_wb, s->gc_wg). Rounding each entry of J to
  * nearest can leave it indefinite by at most 2 units of Q14: 2 is added to
- * both diagonal entries (2^-13 (grey/px)^2, far below any real texture). */
+ * both diagonal entries (2^-13 (grey/px)^2, far below any real texture).
+ * M = (J + cI)^-1 J then has 0 <= M <= I, for which |1 - M11| + |M12| is at
+ * most 1.21: within the 1.25 the first-order kernels' bounds assume (the
+ * rank-1 G's maximum), so Jacobi and SOR run on it unchanged. */
 static RW_ALWAYS_INLINE int64_t rnd_shr(int64_t x, int sh)
 {
     return (x + ((int64_t)1 << (sh - 1))) >> sh;
@@ -840,17 +843,7 @@ static RW_ALWAYS_INLINE void gc_row_body(const rw_hs_solver *s, int y, rw_hs_blk
         blk_neutral(&blk[x >> 3], x & 7);
 }
 
-static void gc_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
-{
-    gc_row_body(s, y, blk);
-}
-
-#if RW_SIMD_X86
-RW_AVX2_FN static void gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
-{
-    gc_row_body(s, y, blk);
-}
-#endif
+RW_SIMD_PAIR(gc_row, (const rw_hs_solver *s, int y, rw_hs_blk *blk), (s, y, blk))
 
 static void tensor_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
@@ -866,8 +859,9 @@ RW_AVX2_FN static void tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *
 
 int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
 {
-    /* the tensor data term only with the HOR kernel (its int64 arithmetic;
-     * the AVX2 first-order kernel's bounds assume a rank-1 G) */
+    /* the windowed tensor data term only with the HOR kernel (the pixel
+     * tensor of gradient constancy runs with the first-order kernels: their
+     * bounds hold for any 0 <= M <= I, see gc_row_body) */
     if (!(lv->beta >= 0 && lv->beta <= 400) || (lv->jxx && !(lv->beta > 0)))
         return RW_EINVAL;
     /* The data term's point solve sees alpha_eff^2 = alpha^2 + 1.25 beta^2
@@ -923,13 +917,7 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
     const rw_hs_level *lv = &s->lv;
     if (s->gc) {
-#if RW_SIMD_X86
-        if (s->simd) {
-            gc_row_avx2(s, y, blk);
-            return;
-        }
-#endif
-        gc_row_c(s, y, blk);
+        RW_SIMD_CALL(s->simd, gc_row, (s, y, blk));
         return;
     }
     if (lv->jxx) {

@@ -242,7 +242,7 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
                 if (p->method == RW_FM_HOR_LK) {
                     tensor(S[0][l], s1w, cw, ch, p->lk_radius, j);
                     tensor_level(j, lu, lv, cw, ch, p, du, dv);
-                } else if (p->gradient > 0) {
+                } else if (p->gradient > 0 || p->omega > 0) {
                     double *kw = NULL, *fw = NULL;
                     if (p->robust > 0) {
                         kw = malloc(4 * cn * sizeof *kw);
@@ -251,22 +251,13 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
                         ref_pull_weighted(u0, cw, ch, kw, lu);
                         ref_pull_weighted(v0, cw, ch, kw, lv);
                     }
-                    ref_hs_level_gc(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw, fw,
-                                    p->brightness, p->gradient, p->gradient_zeta, p->iterations,
-                                    du, dv);
-                    free(kw);
-                    free(fw);
-                } else if (p->omega > 0) {
-                    double *kw = NULL, *fw = NULL;
-                    if (p->robust > 0) {
-                        kw = malloc(4 * cn * sizeof *kw);
-                        fw = malloc(cn * sizeof *fw);
-                        ref_robust_weights(u0, v0, cw, ch, p->robust, kw, fw);
-                        ref_pull_weighted(u0, cw, ch, kw, lu);
-                        ref_pull_weighted(v0, cw, ch, kw, lv);
-                    }
-                    ref_hs_level_sor_w(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw, fw,
-                                       p->iterations, du, dv);
+                    if (p->gradient > 0)
+                        ref_hs_level_gc(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw, fw,
+                                        p->brightness, p->gradient, p->gradient_zeta,
+                                        p->iterations, du, dv);
+                    else
+                        ref_hs_level_sor_w(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw,
+                                           fw, p->iterations, du, dv);
                     free(kw);
                     free(fw);
                 } else {
