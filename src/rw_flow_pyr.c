@@ -279,6 +279,58 @@ RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, cons
 }
 #endif
 
+#if RW_SIMD_X86
+/* The oob flags and the linearised residual of row y in blocks of 8 pixels
+ * (the same int32 expressions as residual_body: |Ix u + Iy v| < 2^31);
+ * returns the first pixel of the rest (the oob flags) and sets *lx to the
+ * first of the rest of the residual's interior [1, w - 1). */
+RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const uint16_t *au,
+                                   const uint16_t *ad, const uint16_t *bu, const uint16_t *bd,
+                                   const int16_t *ur, const int16_t *vr, int w, int y, int32_t xmax,
+                                   int32_t ymax, int linear, uint16_t *o, uint8_t *ob, int *lx)
+{
+#define U16(p) _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
+#define S16(p) _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), zero = _mm256_setzero_si256();
+    const __m256i vxmax = _mm256_set1_epi32(xmax), vymax = _mm256_set1_epi32(ymax);
+    const __m256i vy = _mm256_set1_epi32(y << 10);
+    int x = 0;
+    for (; x + 8 <= w; x += 8) {
+        __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
+                                      S16(ur + x));
+        __m256i sy = _mm256_add_epi32(vy, S16(vr + x));
+        __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(zero, sx), _mm256_cmpgt_epi32(zero, sy)),
+                                      _mm256_or_si256(_mm256_cmpgt_epi32(sx, vxmax), _mm256_cmpgt_epi32(sy, vymax)));
+        __m256i m8 = _mm256_packs_epi16(_mm256_packs_epi32(bad, bad), zero);
+        uint64_t f = (uint64_t)(uint32_t)_mm256_extract_epi32(m8, 0) |
+                     ((uint64_t)(uint32_t)_mm256_extract_epi32(m8, 4) << 32);
+        f &= 0x0101010101010101ull;
+        memcpy(ob + x, &f, 8);
+    }
+    int k = 1;
+    if (linear) {
+        const __m256i two = _mm256_set1_epi32(2), half = _mm256_set1_epi32(512);
+        const __m256i m16 = _mm256_set1_epi32(0xFFFF);
+        for (; k + 9 <= w; k += 8) {
+            __m256i ix = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(a + k + 1), U16(a + k - 1)),
+                                                                            _mm256_sub_epi32(U16(b + k + 1), U16(b + k - 1))), two), 2);
+            __m256i iy = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(ad + k), U16(au + k)),
+                                                                            _mm256_sub_epi32(U16(bd + k), U16(bu + k))), two), 2);
+            __m256i lin = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(ix, S16(ur + k)),
+                                                            _mm256_mullo_epi32(iy, S16(vr + k))), half);
+            __m256i r = _mm256_add_epi32(_mm256_sub_epi32(U16(b + k), U16(a + k)), _mm256_srai_epi32(lin, 10));
+            r = _mm256_min_epi32(_mm256_abs_epi32(r), m16);
+            _mm_storeu_si128((__m128i *)(void *)(o + k),
+                             _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
+        }
+    }
+    *lx = k;
+    return x;
+#undef U16
+#undef S16
+}
+#endif
+
 static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                         const int16_t *v, int w, int h, int linear, uint16_t *res,
                                         uint8_t *oob, int avx)
@@ -295,16 +347,22 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         uint16_t *o = res + (size_t)y * w;
         uint8_t *ob = oob + (size_t)y * w;
         int32_t sy0 = (int32_t)y << 10;
-        for (int x = 0; x < w; x++) {
+        int x0 = 0, lx = 1;
+#if RW_SIMD_X86
+        if (avx)
+            x0 = lin_run_avx2(a, b, au, ad, bu, bd, ur, vr, w, y, xmax, ymax, linear, o, ob, &lx);
+#endif
+        for (int x = x0; x < w; x++) {
             int32_t sx = ((int32_t)x << 10) + ur[x], sy = sy0 + vr[x];
             ob[x] = (uint8_t)(sx < 0 || sy < 0 || sx > xmax || sy > ymax);
         }
         if (linear) {
             /* It + Ix u + Iy v, the derivatives of rw_hs.h (Q8); the
-             * interior without clamps, so that it vectorises */
+             * interior without clamps, so that it vectorises (from lx: the
+             * AVX2 blocks did the pixels before it) */
             for (int x = 0; x < w; x++) {
                 if (x == 1 && w > 2) {
-                    for (; x < w - 1; x++) {
+                    for (x = lx; x < w - 1; x++) {
                         int32_t ix = (a[x + 1] - a[x - 1] + b[x + 1] - b[x - 1] + 2) >> 2;
                         int32_t iy = (ad[x] - au[x] + bd[x] - bu[x] + 2) >> 2;
                         o[x] = abs_res(b[x] - a[x] + ((ix * ur[x] + iy * vr[x] + 512) >> 10));
