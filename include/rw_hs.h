@@ -239,6 +239,10 @@ void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
  * or to nearest (2), saturated to lim; relative error about 2^-30 before
  * the rounding. Shared by the tensor and Lucas-Kanade kernels. */
 uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode);
+/* out[i] = rw_hs_ratio64(n[i], d[i], q, lim, mode) for cnt values (d > 0),
+ * the reciprocals 8 at a time by AVX2 when simd: the same bits. */
+void rw_hs_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim,
+                         int mode, uint64_t *out, int simd);
 
 /* ---- single-level streaming Horn-Schunck (the pipeline's rw_hs) ---- */
 

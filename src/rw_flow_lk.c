@@ -575,7 +575,8 @@ void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, 
 
 static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                                     const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
-                                    uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
+                                    uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts,
+                                    int simd)
 {
     const uint16_t glare = 250 * 256;
     int nb = (w + 3) / 4;
@@ -606,22 +607,29 @@ static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, c
                 col[2 * w + x] += gy * gy;
             }
         }
-        /* per block: t / (t + tau) = det / (det + tau tr), one ratio */
-        for (int b = 0; b < nb; b++) {
-            int64_t a = 0, bb = 0, c = 0;
-            int xe = 4 * b + 4 < w ? 4 * b + 4 : w;
-            for (int x = 4 * b; x < xe; x++) {
-                a += col[x];
-                bb += col[w + x];
-                c += col[2 * w + x];
+        /* per block: t / (t + tau) = det / (det + tau tr), one ratio; the
+         * ratios of up to 64 blocks at a time (their reciprocals by AVX2) */
+        for (int b0 = 0; b0 < nb; b0 += 64) {
+            uint64_t num[64], den[64], q[64];
+            int m = nb - b0 < 64 ? nb - b0 : 64;
+            for (int i = 0; i < m; i++) {
+                int b = b0 + i;
+                int64_t a = 0, bb = 0, c = 0;
+                int xe = 4 * b + 4 < w ? 4 * b + 4 : w;
+                for (int x = 4 * b; x < xe; x++) {
+                    a += col[x];
+                    bb += col[w + x];
+                    c += col[2 * w + x];
+                }
+                /* per-pixel mean of the 16, (grey/px)^2 2^14: Q14 sum >> 4 */
+                int64_t det = (a >> 4) * (c >> 4) - (bb >> 4) * (bb >> 4), tr = (a + c) >> 4;
+                int ok = det > 0 && tr > 0;
+                num[i] = ok ? (uint64_t)det : 0; /* 0: the score is 0 */
+                den[i] = ok ? (uint64_t)det + tau * (uint64_t)tr : 1;
             }
-            /* per-pixel mean of the 16, (grey/px)^2 2^14: Q14 sum >> 4 */
-            int64_t det = (a >> 4) * (c >> 4) - (bb >> 4) * (bb >> 4), tr = (a + c) >> 4;
-            ts[b] = 0;
-            if (det > 0 && tr > 0) {
-                uint64_t den = (uint64_t)det + tau * (uint64_t)tr;
-                ts[b] = (uint8_t)rw_hs_ratio64((uint64_t)det, den, 8, 255, 2);
-            }
+            rw_hs_ratio64_batch(num, den, m, 8, 255, 2, q, simd);
+            for (int i = 0; i < m; i++)
+                ts[b0 + i] = (uint8_t)q[i];
         }
         for (int x = 0; x < w; x++)
             tsx[x] = ts[x >> 2];
@@ -645,7 +653,7 @@ static void conf_c(const uint16_t *s0, const uint16_t *s1, const uint16_t *res, 
                    int w, int h, uint64_t tau, uint32_t rmax, uint32_t rrec, uint8_t *conf,
                    int32_t *col, uint8_t *ts)
 {
-    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
+    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 0);
 }
 
 #if RW_SIMD_X86
@@ -653,7 +661,7 @@ RW_AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const u
                               const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
                               uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
 {
-    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
+    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 1);
 }
 #endif
 

@@ -716,6 +716,26 @@ uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
     return ratio64(n, d, q, lim, mode);
 }
 
+void rw_hs_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim,
+                         int mode, uint64_t *out, int simd)
+{
+    enum { CHUNK = 64 };
+    uint32_t md[CHUNK], y[CHUNK];
+    int ed[CHUNK];
+    for (int i0 = 0; i0 < cnt; i0 += CHUNK) {
+        int m = cnt - i0 < CHUNK ? cnt - i0 : CHUNK;
+        for (int i = 0; i < m; i++)
+            md[i] = mant32(d[i0 + i], &ed[i]);
+        rw_hs_recip_q30_row(md, y, m, simd); /* ratio_prep's first two steps */
+        for (int i = 0; i < m; i++) {
+            uint64_t yy = y[i], mdd = md[i];
+            uint64_t e1 = ((uint64_t)1 << 31) - ((mdd * yy) >> 32); /* third Newton step */
+            ratio_den r = {(yy * e1) >> 30, ed[i]};
+            out[i0 + i] = ratio_of(&r, n[i0 + i], q, lim, mode);
+        }
+    }
+}
+
 /* One pixel's coefficients from its tensor (J in Q14, b = (Jxt, Jyt) in
  * Q14 grey^2/px), c = alpha_eff^2 in Q14 and the pull (lu, lv) Q12: lane j
  * of block b. */

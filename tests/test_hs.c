@@ -809,6 +809,35 @@ static void test_state_get_simd(void **state)
     }
 }
 
+/* The batched ratio (reciprocals 8 at a time) gives rw_hs_ratio64's values:
+ * random numerators and denominators over the whole 64-bit range, every
+ * rounding mode, counts around the batch's chunk of 64, both builds. */
+static void test_ratio_batch(void **state)
+{
+    (void)state;
+    enum { N = 131 };
+    uint64_t n[N], d[N], out[N];
+    uint64_t seed = 88172645463325252ull;
+    for (int rep = 0; rep < 20; rep++) {
+        for (int i = 0; i < N; i++) {
+            seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
+            int sh = (int)(seed % 64);
+            n[i] = rep % 4 == 0 && i % 5 == 0 ? 0 : (seed >> 3) >> sh;
+            seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
+            d[i] = ((seed >> 5) >> (seed % 60)) | 1;
+        }
+        int q = rep % 3 == 0 ? 8 : (rep % 3 == 1 ? 15 : 30);
+        uint64_t lim = rep % 2 ? 255 : (uint64_t)1 << 40;
+        for (int mode = 0; mode < 3; mode++)
+            for (int simd = 0; simd < 2; simd++) {
+                int cnt = 60 + rep * 3 > N ? N : 60 + rep * 3;
+                rw_hs_ratio64_batch(n, d, cnt, q, lim, mode, out, simd);
+                for (int i = 0; i < cnt; i++)
+                    assert_true(out[i] == rw_hs_ratio64(n[i], d[i], q, lim, mode));
+            }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -824,6 +853,7 @@ int main(void)
         cmocka_unit_test(test_sor_reference_and_convergence),
         cmocka_unit_test(test_sor_weighted),
         cmocka_unit_test(test_state_get_simd),
+        cmocka_unit_test(test_ratio_batch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
