@@ -188,6 +188,11 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     /* + 16: the robust weights (hs) live here and the AVX2 SOR reads a
      * row's weights in blocks of 8 pixels, up to 56 bytes past its end */
     f->jt = rw_arena_array(a, 5 * n + 16, sizeof(int32_t));
+    /* the AVX2 SOR reads a row's robust weights in blocks of 8 pixels, past
+     * the last row of a small level into bytes no level writes: defined once
+     * here, though those lanes are discarded (memcheck cannot tell) */
+    if (f->jt)
+        memset(f->jt, 0, (5 * n + 16) * sizeof *f->jt);
     f->jcol = rw_arena_array(a, 5 * (size_t)w, sizeof(int64_t));
     f->jrow = rw_arena_array(a, 10 * (size_t)w, sizeof(int32_t));
     f->u = rw_arena_array(a, n, sizeof(rw_qf_t));
@@ -209,10 +214,6 @@ void rw_flow_reset(rw_flow *f)
     memset(f->u, 0, n * sizeof *f->u);
     memset(f->v, 0, n * sizeof *f->v);
     memset(f->conf, 0, n);
-    /* the AVX2 SOR reads a row's robust weights in blocks of 8 pixels, past
-     * the last row of a small level into bytes no level writes: defined,
-     * though those lanes are discarded (memcheck cannot tell) */
-    memset(f->jt, 0, (5 * n + 16) * sizeof *f->jt);
     f->have_prev = 0;
     rw_hs_solver_resize(&f->sol, f->w, f->h);
     rw_hs_state_zero(&f->sol);

@@ -1,6 +1,9 @@
 /* rw_flow_lk.c - windowed structure tensor, dense Lucas-Kanade, the base
- * flow's smoothness pull, and the confidence of rw_flow.h. Plain C, loops
- * compiled for the baseline and (x86-64) for AVX2 from the same source.
+ * flow's smoothness pull, the robust smoothness weights and the confidence
+ * of rw_flow.h. Plain C, loops compiled for the baseline and (x86-64) for
+ * AVX2 from the same source; the robust edge and normalised weights and the
+ * weighted pull also have hand-written AVX2 rows giving the same bits
+ * (tests/test_flow.c compares them).
  *
  * Formats: S Q8 (uint16); Ix, Iy, It as the coefficient kernel forms them
  * (rw_hs.h), Q8 grey/px and Q8 grey; products (x + 2) >> 2 in Q14

@@ -1,6 +1,9 @@
-/* rw_flow_pyr.c - the pyramid, warping, flow resampling and median kernels
- * of rw_flow.h. Plain C; the loops are written once and compiled for the
- * baseline and, on x86-64, also for AVX2 (same source, same bits). */
+/* rw_flow_pyr.c - the pyramid, warping, flow resampling, residual and
+ * median kernels of rw_flow.h. Plain C; the loops are written once and
+ * compiled for the baseline and, on x86-64, also for AVX2 (same source, same
+ * bits); the bicubic warp and the residual's bilinear and linearised rows
+ * also have hand-written AVX2 blocks giving the same bits (tests/test_flow.c
+ * compares them). */
 #include <string.h>
 
 #include "rw_flow.h"
