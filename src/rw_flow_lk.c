@@ -318,10 +318,12 @@ RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w
  * the reciprocals) the weights. 1/W without division: W = m 2^(e - 31), m in
  * [2^31, 2^32), r = rw_hs_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
  * w r 2^14 / 2^(31 + e) = (w r) >> (17 + e). */
-static RW_ALWAYS_INLINE uint32_t wsum(const uint16_t *raw, const uint16_t *up, int x)
+static RW_ALWAYS_INLINE uint32_t wsum(const uint16_t *raw, const uint16_t *up, int x, uint32_t *wl,
+                                      uint32_t *wu)
 {
-    uint32_t wl = x > 0 ? raw[2 * x - 2] : 32768, wu = up ? up[2 * x + 1] : 32768;
-    return wl + raw[2 * x] + wu + raw[2 * x + 1]; /* Q15, 4 wmin = 2^13 .. 2^17 */
+    *wl = x > 0 ? raw[2 * x - 2] : 32768;
+    *wu = up ? up[2 * x + 1] : 32768;
+    return *wl + raw[2 * x] + *wu + raw[2 * x + 1]; /* Q15, 4 wmin = 2^13 .. 2^17 */
 }
 
 static RW_ALWAYS_INLINE int wexp(uint32_t W)
@@ -333,7 +335,7 @@ static RW_ALWAYS_INLINE void mant_row_body(const uint16_t *raw, const uint16_t *
                                            int x1, uint32_t *m)
 {
     for (int x = x0; x < x1; x++) {
-        uint32_t W = wsum(raw, up, x);
+        uint32_t wl, wu, W = wsum(raw, up, x, &wl, &wu);
         m[x] = W << (31 - wexp(W));
     }
 }
@@ -342,10 +344,9 @@ static RW_ALWAYS_INLINE void wts_row_body(const uint16_t *raw, const uint16_t *u
                                           const uint32_t *r, int16_t *wts, uint16_t *fw)
 {
     for (int x = x0; x < x1; x++) {
-        uint32_t W = wsum(raw, up, x);
+        uint32_t wl, wu, W = wsum(raw, up, x, &wl, &wu);
         int q = 17 + wexp(W);
         uint64_t half = (uint64_t)1 << (q - 1), rr = r[x];
-        uint32_t wl = x > 0 ? raw[2 * x - 2] : 32768, wu = up ? up[2 * x + 1] : 32768;
         int32_t k0 = (int32_t)(((uint64_t)wl * rr + half) >> q);
         int32_t k1 = (int32_t)(((uint64_t)raw[2 * x] * rr + half) >> q);
         int32_t k2 = (int32_t)(((uint64_t)wu * rr + half) >> q);

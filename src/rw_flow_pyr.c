@@ -135,6 +135,18 @@ RW_AVX2_FN static inline __m256i warp_row8(__m256i acc, __m256i p01, __m256i p23
     return _mm256_add_epi32(acc, _mm256_mullo_epi32(row, wy));
 }
 
+/* The sample positions (x + u, y + v) of pixels x .. x + 7 of row y, Q10,
+ * from the flow rows ur, vr (AVX2 kernels below). */
+RW_AVX2_FN static inline void pos8(int x, int y, const int16_t *ur, const int16_t *vr, __m256i *sx,
+                                   __m256i *sy)
+{
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    *sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
+                           _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(ur + x))));
+    *sy = _mm256_add_epi32(_mm256_set1_epi32(y << 10),
+                           _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(vr + x))));
+}
+
 /* 8 pixels at a time where all 8 are inside with all taps unclamped: the
  * taps by 32-bit gathers (two uint16 each), the same sums as warp_px in
  * 32-bit lanes; every other block (and the row's tail) pixel by pixel. */
@@ -150,10 +162,8 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
         int x = 0;
         for (; x + 8 <= w; x += 8) {
             size_t i = (size_t)y * w + x;
-            __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
-                                          _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(u0 + i))));
-            __m256i sy = _mm256_add_epi32(_mm256_set1_epi32(y << 10),
-                                          _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(v0 + i))));
+            __m256i sx, sy;
+            pos8(x, y, u0 + (size_t)y * w, v0 + (size_t)y * w, &sx, &sy);
             __m256i xi = _mm256_srai_epi32(sx, 10), yi = _mm256_srai_epi32(sy, 10);
             /* inside with unclamped taps: 1 <= xi <= w - 3, 1 <= yi <= h - 3 (then
              * sx, sy are inside the frame too) */
@@ -246,15 +256,14 @@ RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, cons
                                      const int16_t *vr, const uint8_t *ob, int w, int h, int y,
                                      uint16_t *o)
 {
-    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), m16 = _mm256_set1_epi32(0xFFFF);
+    const __m256i m16 = _mm256_set1_epi32(0xFFFF);
     const __m256i f1023 = _mm256_set1_epi32(1023), half = _mm256_set1_epi32(512);
     const __m256i xlim = _mm256_set1_epi32(w - 2), ylim = _mm256_set1_epi32(h - 2);
-    const __m256i vw = _mm256_set1_epi32(w), vy = _mm256_set1_epi32(y << 10);
+    const __m256i vw = _mm256_set1_epi32(w);
     int x = 0;
     for (; x + 8 <= w; x += 8) {
-        __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
-                                      _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(ur + x))));
-        __m256i sy = _mm256_add_epi32(vy, _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(vr + x))));
+        __m256i sx, sy;
+        pos8(x, y, ur, vr, &sx, &sy);
         __m256i xi = _mm256_srai_epi32(sx, 10), yi = _mm256_srai_epi32(sy, 10);
         __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), sx),
                                                       _mm256_cmpgt_epi32(_mm256_setzero_si256(), sy)),
@@ -283,25 +292,17 @@ RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, cons
 #endif
 
 #if RW_SIMD_X86
-/* The oob flags and the linearised residual of row y in blocks of 8 pixels
- * (the same int32 expressions as residual_body: |Ix u + Iy v| < 2^31);
- * returns the first pixel of the rest (the oob flags) and sets *lx to the
- * first of the rest of the residual's interior [1, w - 1). */
-RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const uint16_t *au,
-                                   const uint16_t *ad, const uint16_t *bu, const uint16_t *bd,
-                                   const int16_t *ur, const int16_t *vr, int w, int y, int32_t xmax,
-                                   int32_t ymax, int linear, uint16_t *o, uint8_t *ob, int *lx)
+/* The oob flags of row y for blocks of 8 pixels (residual_body's test);
+ * returns the first pixel of the rest. */
+RW_AVX2_FN static int oob_run_avx2(const int16_t *ur, const int16_t *vr, int w, int y, int32_t xmax,
+                                   int32_t ymax, uint8_t *ob)
 {
-#define U16(p) _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
-#define S16(p) _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
-    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), zero = _mm256_setzero_si256();
+    const __m256i zero = _mm256_setzero_si256();
     const __m256i vxmax = _mm256_set1_epi32(xmax), vymax = _mm256_set1_epi32(ymax);
-    const __m256i vy = _mm256_set1_epi32(y << 10);
     int x = 0;
     for (; x + 8 <= w; x += 8) {
-        __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
-                                      S16(ur + x));
-        __m256i sy = _mm256_add_epi32(vy, S16(vr + x));
+        __m256i sx, sy;
+        pos8(x, y, ur, vr, &sx, &sy);
         __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(zero, sx), _mm256_cmpgt_epi32(zero, sy)),
                                       _mm256_or_si256(_mm256_cmpgt_epi32(sx, vxmax), _mm256_cmpgt_epi32(sy, vymax)));
         __m256i m8 = _mm256_packs_epi16(_mm256_packs_epi32(bad, bad), zero);
@@ -310,25 +311,34 @@ RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const u
         f &= 0x0101010101010101ull;
         memcpy(ob + x, &f, 8);
     }
-    int k = 1;
-    if (linear) {
-        const __m256i two = _mm256_set1_epi32(2), half = _mm256_set1_epi32(512);
-        const __m256i m16 = _mm256_set1_epi32(0xFFFF);
-        for (; k + 9 <= w; k += 8) {
-            __m256i ix = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(a + k + 1), U16(a + k - 1)),
-                                                                            _mm256_sub_epi32(U16(b + k + 1), U16(b + k - 1))), two), 2);
-            __m256i iy = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(ad + k), U16(au + k)),
-                                                                            _mm256_sub_epi32(U16(bd + k), U16(bu + k))), two), 2);
-            __m256i lin = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(ix, S16(ur + k)),
-                                                            _mm256_mullo_epi32(iy, S16(vr + k))), half);
-            __m256i r = _mm256_add_epi32(_mm256_sub_epi32(U16(b + k), U16(a + k)), _mm256_srai_epi32(lin, 10));
-            r = _mm256_min_epi32(_mm256_abs_epi32(r), m16);
-            _mm_storeu_si128((__m128i *)(void *)(o + k),
-                             _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
-        }
-    }
-    *lx = k;
     return x;
+}
+
+/* The linearised residual of row y's interior in blocks of 8 pixels from
+ * x = 1 (the same int32 expressions as residual_body: |Ix u + Iy v| <
+ * 2^31); returns the first pixel of the rest. */
+RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const uint16_t *au,
+                                   const uint16_t *ad, const uint16_t *bu, const uint16_t *bd,
+                                   const int16_t *ur, const int16_t *vr, int w, uint16_t *o)
+{
+#define U16(p) _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
+#define S16(p) _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(p)))
+    const __m256i two = _mm256_set1_epi32(2), half = _mm256_set1_epi32(512);
+    const __m256i m16 = _mm256_set1_epi32(0xFFFF);
+    int k = 1;
+    for (; k + 9 <= w; k += 8) {
+        __m256i ix = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(a + k + 1), U16(a + k - 1)),
+                                                                        _mm256_sub_epi32(U16(b + k + 1), U16(b + k - 1))), two), 2);
+        __m256i iy = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(ad + k), U16(au + k)),
+                                                                        _mm256_sub_epi32(U16(bd + k), U16(bu + k))), two), 2);
+        __m256i lin = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(ix, S16(ur + k)),
+                                                        _mm256_mullo_epi32(iy, S16(vr + k))), half);
+        __m256i r = _mm256_add_epi32(_mm256_sub_epi32(U16(b + k), U16(a + k)), _mm256_srai_epi32(lin, 10));
+        r = _mm256_min_epi32(_mm256_abs_epi32(r), m16);
+        _mm_storeu_si128((__m128i *)(void *)(o + k),
+                         _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
+    }
+    return k;
 #undef U16
 #undef S16
 }
@@ -352,8 +362,11 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         int32_t sy0 = (int32_t)y << 10;
         int x0 = 0, lx = 1;
 #if RW_SIMD_X86
-        if (avx)
-            x0 = lin_run_avx2(a, b, au, ad, bu, bd, ur, vr, w, y, xmax, ymax, linear, o, ob, &lx);
+        if (avx) {
+            x0 = oob_run_avx2(ur, vr, w, y, xmax, ymax, ob);
+            if (linear)
+                lx = lin_run_avx2(a, b, au, ad, bu, bd, ur, vr, w, o);
+        }
 #endif
         for (int x = x0; x < w; x++) {
             int32_t sx = ((int32_t)x << 10) + ur[x], sy = sy0 + vr[x];
@@ -440,7 +453,7 @@ static RW_ALWAYS_INLINE void upsample_row(const int16_t *ra, const int16_t *rb, 
             o[2 * k] = rw_sat16(ra[k] + rb[k]);
             o[2 * k + 1] = rw_sat16((ra[k] + ra[k + 1] + rb[k] + rb[k + 1] + 1) >> 1);
         }
-    for (int x = 2 * (k > 0 ? k : 0); x < fw; x++) {
+    for (int x = 2 * k; x < fw; x++) {
         int xa = x >> 1, xb = (x + 1) >> 1;
         if (xa > w - 1)
             xa = w - 1;
