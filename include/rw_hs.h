@@ -84,9 +84,14 @@
  * (one pmulhrsw on x86). The same temporal blocking: iteration k works on
  * red row step - 2 (k - 1) and black row step - 2 (k - 1) - 1, so a pass of
  * T <= RW_HS_TMAX - 1 iterations needs 2 T coefficient rows and no band.
- * Each half sweep computes the whole row (the other colour's results are
- * dropped), so an SOR iteration costs about two Jacobi ones, but it
- * converges in about the square root of their number: from a cold start on
+ * For SOR the state has its own layout: each row holds its even pixels in
+ * one plane and its odd pixels in another (rw_hs_set_level moves the state
+ * between the layouts when the iteration changes, and rw_hs_state_set/get
+ * read and write either), so a colour's pixels of a row are one plane and
+ * their neighbours the other colour's planes: a half sweep computes only
+ * its colour, 8 pixels to a vector, and an SOR iteration costs about one
+ * Jacobi one (it cost two when each half sweep computed whole rows). It
+ * converges in about the square root of Jacobi's iterations: from a cold start on
  * RubberWhale, 20 SOR iterations come nearer the converged solution than 80
  * Jacobi ones (0.13 vs 0.29 px), 40 within 0.016 px (tests/test_hs.c); in
  * the two-frame preset, 10 per warp give a lower Middlebury error than 80
@@ -158,8 +163,8 @@ typedef struct {
      * Horn-Schunck one with alpha^2 W/4 and the weighted neighbour mean.
      * NULL = uniform weights (plain Horn-Schunck). rw_flow_robust_weights
      * makes them from a base flow; lu, lv must then be its weighted pull.
-     * The AVX2 kernel reads each row's weights in blocks of 8 pixels: wts
-     * must be readable for 8 pixels (64 bytes) past the last row's end. */
+     * The AVX2 kernel reads each row's weights in blocks of 16 pixels: wts
+     * must be readable for 15 pixels (120 bytes) past the last row's end. */
     const int16_t *wts;
     const uint16_t *fw;
     /* Gradient constancy (first-order smoothness, any iteration): grad > 0
@@ -179,9 +184,14 @@ typedef struct {
     int cap_w, cap_h, cap_stride;
     int w, h;
     int bw;            /* 8-pixel blocks per row */
-    int stride;        /* int16 per state row: 2 (bw*8 + 2 RW_HS_PAD) */
+    int stride;        /* int16 per state row (both layouts fit) */
+    int cpitch;        /* coefficient blocks per ring row: bw rounded up to even */
+    int obase;         /* SOR layout: the odd plane's offset from the even one, int16 */
+    int split;         /* 1: st is in the SOR layout (set by rw_hs_set_level) */
     int16_t *st, *st2; /* state (du, dv) interleaved, h rows; pixel x of row
-                          y at st[y*stride + 2*(RW_HS_PAD + x)] */
+                          y at st[y*stride + 2*(RW_HS_PAD + x)], or in the SOR
+                          layout (split) at 2*(RW_HS_PAD + x/2), plus obase
+                          for odd x */
     rw_hs_blk *coef;   /* ring of 2 (RW_HS_TMAX - 1) + 1 coefficient rows */
     int16_t *band;     /* (RW_HS_TMAX - 1) * 5 rows of stride */
     int32_t *rows;     /* scratch: padded copies of 4 input rows */

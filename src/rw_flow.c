@@ -185,14 +185,14 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     f->v1 = rw_arena_array(a, n, sizeof(int16_t));
     f->lu = rw_arena_array(a, n, sizeof(int16_t));
     f->lv = rw_arena_array(a, n, sizeof(int16_t));
-    /* + 16: the robust weights (hs) live here and the AVX2 SOR reads a
-     * row's weights in blocks of 8 pixels, up to 56 bytes past its end */
-    f->jt = rw_arena_array(a, 5 * n + 16, sizeof(int32_t));
-    /* the AVX2 SOR reads a row's robust weights in blocks of 8 pixels, past
+    /* + 32: the robust weights (hs) live here and the AVX2 SOR reads a
+     * row's weights in blocks of 16 pixels, up to 120 bytes past its end */
+    f->jt = rw_arena_array(a, 5 * n + 32, sizeof(int32_t));
+    /* the AVX2 SOR reads a row's robust weights in blocks of 16 pixels, past
      * the last row of a small level into bytes no level writes: defined once
      * here, though those lanes are discarded (memcheck cannot tell) */
     if (f->jt)
-        memset(f->jt, 0, (5 * n + 16) * sizeof *f->jt);
+        memset(f->jt, 0, (5 * n + 32) * sizeof *f->jt);
     f->jcol = rw_arena_array(a, 5 * (size_t)w, sizeof(int64_t));
     f->jrow = rw_arena_array(a, 10 * (size_t)w, sizeof(int32_t));
     f->u = rw_arena_array(a, n, sizeof(rw_qf_t));

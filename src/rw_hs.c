@@ -33,9 +33,23 @@ static int blocks_of(int w)
     return (w + 7) / 8;
 }
 
+/* Pixels per plane of the SOR layout (a multiple of 8, >= ceil(w / 2)). */
+static int half_of(int w)
+{
+    return 8 * ((blocks_of(w) + 1) / 2);
+}
+
+/* int16 per state row: the Jacobi layout needs bw*8 + 2 RW_HS_PAD pixels,
+ * SOR's two planes 2 half + 3 RW_HS_PAD (a pad before, between and after). */
 static int stride_of(int w)
 {
-    return 2 * (blocks_of(w) * 8 + 2 * RW_HS_PAD);
+    return 2 * (2 * half_of(w) + 3 * RW_HS_PAD);
+}
+
+/* Coefficient blocks per ring row: even, for SOR's pairs of blocks. */
+static int cpitch_of(int w)
+{
+    return (blocks_of(w) + 1) & ~1;
 }
 
 static inline int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
@@ -56,7 +70,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     size_t cells = (size_t)h * (size_t)s->cap_stride;
     s->st = rw_arena_array(a, cells, sizeof(int16_t));
     s->st2 = rw_arena_array(a, cells, sizeof(int16_t));
-    s->coef = rw_arena_array(a, (size_t)COEF_RING * (size_t)blocks_of(w), sizeof(rw_hs_blk));
+    s->coef = rw_arena_array(a, (size_t)COEF_RING * (size_t)cpitch_of(w), sizeof(rw_hs_blk));
     s->band = rw_arena_array(a, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride,
                              sizeof(int16_t));
     /* padded copies of the middle rows of S0, S1 (uint16) and u0, v0 (int16) */
@@ -65,6 +79,10 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     s->t32 = rw_arena_array(a, 7 * (size_t)blocks_of(w) * 8, sizeof(int32_t));
     s->a2row = rw_arena_array(a, (size_t)blocks_of(w) * 8, sizeof(uint32_t));
     s->simd = rw_hs_have_simd();
+    /* SOR's pairs of blocks read the pad block of an odd-width row (their
+     * lanes past w are discarded): defined, for the checkers */
+    if (s->coef)
+        memset(s->coef, 0, (size_t)COEF_RING * (size_t)cpitch_of(w) * sizeof *s->coef);
     rw_hs_solver_resize(s, w, h);
 }
 
@@ -73,7 +91,9 @@ void rw_hs_solver_resize(rw_hs_solver *s, int w, int h)
     s->w = w;
     s->h = h;
     s->bw = blocks_of(w);
+    s->cpitch = cpitch_of(w);
     s->stride = stride_of(w);
+    s->obase = 2 * (half_of(w) + RW_HS_PAD);
 }
 
 /* Replicate pixels 0 and w-1 (both components) into the halo. */
@@ -83,6 +103,20 @@ static inline void halo(int16_t *row, int w)
     row[-1] = row[1];
     row[2 * w] = row[2 * w - 2];
     row[2 * w + 1] = row[2 * w - 1];
+}
+
+/* The SOR layout (rw_hs.h): pixel x of a row at row + pos_of(x, obase),
+ * the even pixels in one plane, the odd ones obase int16 further; x = -1
+ * and x = w are the halo (pos_of(-1) = obase - 2: the odd plane's pad). */
+static inline int pos_of(int x, int obase)
+{
+    return (x & 1 ? obase : 0) + 2 * (x >> 1);
+}
+
+static inline void halo_split(int16_t *row, int w, int obase)
+{
+    memcpy(row + pos_of(-1, obase), row, 2 * sizeof *row);
+    memcpy(row + pos_of(w, obase), row + pos_of(w - 1, obase), 2 * sizeof *row);
 }
 
 
@@ -105,44 +139,66 @@ void rw_hs_state_zero(rw_hs_solver *s)
 
 void rw_hs_state_set(rw_hs_solver *s, const rw_qf_t *u, const rw_qf_t *v)
 {
-    int w = s->w;
+    int w = s->w, ob = s->split ? s->obase : 0;
     for (int y = 0; y < s->h; y++) {
         int16_t *r = s->st + (size_t)y * s->stride + 2 * RW_HS_PAD;
         const rw_qf_t *ur = u + (size_t)y * w, *vr = v + (size_t)y * w;
         for (int x = 0; x < w; x++) {
-            r[2 * x] = ur[x];
-            r[2 * x + 1] = vr[x];
+            int o = ob ? pos_of(x, ob) : 2 * x;
+            r[o] = ur[x];
+            r[o + 1] = vr[x];
         }
-        halo(r, w);
+        if (ob)
+            halo_split(r, w, ob);
+        else
+            halo(r, w);
     }
 }
 
-static RW_ALWAYS_INLINE void state_get_body(const int16_t *st, int stride, int w, int h,
+/* Re-lay the state for SOR (split = 1) or Jacobi (0), through st2, which
+ * neither reads before writing it. */
+static void state_relayout(rw_hs_solver *s, int split)
+{
+    int w = s->w, ob = s->obase;
+    for (int y = 0; y < s->h; y++) {
+        const int16_t *a = s->st + (size_t)y * s->stride + 2 * RW_HS_PAD;
+        int16_t *b = s->st2 + (size_t)y * s->stride + 2 * RW_HS_PAD;
+        for (int x = 0; x < w; x++) {
+            int from = split ? 2 * x : pos_of(x, ob), to = split ? pos_of(x, ob) : 2 * x;
+            b[to] = a[from];
+            b[to + 1] = a[from + 1];
+        }
+        if (split)
+            halo_split(b, w, ob);
+        else
+            halo(b, w);
+    }
+    int16_t *t = s->st;
+    s->st = s->st2;
+    s->st2 = t;
+    s->split = split;
+}
+
+/* ob: the SOR layout's odd-plane offset, 0 for the Jacobi layout. */
+static RW_ALWAYS_INLINE void state_get_body(const int16_t *st, int stride, int ob, int w, int h,
                                          const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,
                                          rw_qf_t *v)
 {
     for (int y = 0; y < h; y++) {
         const int16_t *r = st + (size_t)y * stride + 2 * RW_HS_PAD;
         rw_qf_t *ur = u + (size_t)y * w, *vr = v + (size_t)y * w;
-        if (u0) {
-            const rw_qf_t *u0r = u0 + (size_t)y * w, *v0r = v0 + (size_t)y * w;
-            for (int x = 0; x < w; x++) {
-                ur[x] = rw_sat16(u0r[x] + r[2 * x]);
-                vr[x] = rw_sat16(v0r[x] + r[2 * x + 1]);
-            }
-        } else {
-            for (int x = 0; x < w; x++) {
-                ur[x] = r[2 * x];
-                vr[x] = r[2 * x + 1];
-            }
+        for (int x = 0; x < w; x++) {
+            int o = ob ? pos_of(x, ob) : 2 * x;
+            ur[x] = u0 ? rw_sat16(u0[(size_t)y * w + x] + r[o]) : r[o];
+            vr[x] = v0 ? rw_sat16(v0[(size_t)y * w + x] + r[o + 1]) : r[o + 1];
         }
     }
 }
 
-static void state_get_c(const int16_t *st, int stride, int w, int h, const rw_qf_t *u0,
+static void state_get_c(const int16_t *st, int stride, int ob, int w, int h, const rw_qf_t *u0,
                         const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v)
 {
-    state_get_body(st, stride, w, h, u0, v0, u, v);
+    state_get_body(st, stride, ob, w, h, u0, v0, u, v);
 }
 
 #if RW_SIMD_X86
@@ -150,7 +206,7 @@ static void state_get_c(const int16_t *st, int stride, int w, int h, const rw_qf
  * of their 32-bit lanes and packed (the values are int16: packs does not
  * saturate), added to the base flow with a saturating add (= rw_sat16 of
  * the sum). */
-RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int h,
+RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int ob, int w, int h,
                                    const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v)
 {
     for (int y = 0; y < h; y++) {
@@ -158,8 +214,18 @@ RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int 
         size_t o = (size_t)y * w;
         int x = 0;
         for (; x + 16 <= w; x += 16) {
-            __m256i a = _mm256_loadu_si256((const __m256i *)(r + 2 * x));
-            __m256i b = _mm256_loadu_si256((const __m256i *)(r + 2 * x + 16));
+            __m256i a, b;
+            if (ob) {
+                /* the SOR layout: 8 even and 8 odd pixels, interleaved back */
+                __m256i e = _mm256_loadu_si256((const __m256i *)(r + x));
+                __m256i d = _mm256_loadu_si256((const __m256i *)(r + ob + x));
+                __m256i lo = _mm256_unpacklo_epi32(e, d), hi = _mm256_unpackhi_epi32(e, d);
+                a = _mm256_permute2x128_si256(lo, hi, 0x20);
+                b = _mm256_permute2x128_si256(lo, hi, 0x31);
+            } else {
+                a = _mm256_loadu_si256((const __m256i *)(r + 2 * x));
+                b = _mm256_loadu_si256((const __m256i *)(r + 2 * x + 16));
+            }
             __m256i du = _mm256_permute4x64_epi64(
                 _mm256_packs_epi32(_mm256_srai_epi32(_mm256_slli_epi32(a, 16), 16),
                                    _mm256_srai_epi32(_mm256_slli_epi32(b, 16), 16)), 0xD8);
@@ -173,8 +239,9 @@ RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int w, int 
             _mm256_storeu_si256((__m256i *)(v + o + x), dv);
         }
         for (; x < w; x++) {
-            u[o + x] = u0 ? rw_sat16(u0[o + x] + r[2 * x]) : r[2 * x];
-            v[o + x] = v0 ? rw_sat16(v0[o + x] + r[2 * x + 1]) : r[2 * x + 1];
+            int p = ob ? pos_of(x, ob) : 2 * x;
+            u[o + x] = u0 ? rw_sat16(u0[o + x] + r[p]) : r[p];
+            v[o + x] = v0 ? rw_sat16(v0[o + x] + r[p + 1]) : r[p + 1];
         }
     }
 }
@@ -184,12 +251,13 @@ void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0
                      rw_qf_t *v)
 {
 #if RW_SIMD_X86
+    int ob = s->split ? s->obase : 0;
     if (s->simd) {
-        state_get_avx2(s->st, s->stride, s->w, s->h, u0, v0, u, v);
+        state_get_avx2(s->st, s->stride, ob, s->w, s->h, u0, v0, u, v);
         return;
     }
 #endif
-    state_get_c(s->st, s->stride, s->w, s->h, u0, v0, u, v);
+    state_get_c(s->st, s->stride, s->split ? s->obase : 0, s->w, s->h, u0, v0, u, v);
 }
 
 /* ---- smoothing ---------------------------------------------------------- */
@@ -930,6 +998,8 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
         s->hor_a2 = (int32_t)(b2 / (16 * a2) * 1048576.0 + 0.5);
         s->hor_a0 = 1048576 - 4 * s->hor_a1 + 16 * s->hor_a2;
     }
+    if (s->split != s->sor)
+        state_relayout(s, s->sor); /* the state carries over (warm start) */
     return RW_OK;
 }
 
@@ -1072,8 +1142,8 @@ RW_AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, cons
 /* ---- red-black SOR (rw_hs.h) ------------------------------------------- */
 
 /* One pixel's SOR step from its neighbour sums (su, sv): g = the Jacobi
- * value, then du + omega (g - du), clamped; in place. */
-static RW_ALWAYS_INLINE void sor_px(int16_t *mid, const rw_hs_blk *cb, int x, int y, int32_t su,
+ * value, then du + omega (g - du), clamped; in place (m: its (u, v)). */
+static RW_ALWAYS_INLINE void sor_px(int16_t *m, const rw_hs_blk *cb, int x, int y, int32_t su,
                                     int32_t sv, int32_t q, int32_t w1)
 {
     const rw_hs_blk *b = &cb[x >> 3];
@@ -1082,52 +1152,69 @@ static RW_ALWAYS_INLINE void sor_px(int16_t *mid, const rw_hs_blk *cb, int x, in
     int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
     int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
     int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
-    int32_t nu = gu + ((sat16(gu - mid[2 * x]) * w1 + 16384) >> 15);
-    int32_t nv = gv + ((sat16(gv - mid[2 * x + 1]) * w1 + 16384) >> 15);
-    mid[2 * x] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
-    mid[2 * x + 1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    int32_t nu = gu + ((sat16(gu - m[0]) * w1 + 16384) >> 15);
+    int32_t nv = gv + ((sat16(gv - m[1]) * w1 + 16384) >> 15);
+    m[0] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    m[1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
 }
 
 /* The pixels of row y of colour `colour` ((x + y) & 1 == colour) moved in
  * place to du + omega (g - du), g their Jacobi value from the neighbours
  * (which are all of the other colour, so the order within the row does not
- * matter). wt: the robust weights of the row (rw_hs.h), or NULL: then the
- * neighbour sum is the plain one, sat16(sat16(l + r) + sat16(u + d)); with
- * them sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing
- * to 4.0 (uniform weights give the plain sum exactly). */
+ * matter). The rows are in the SOR layout (pos_of, odd plane at ob). wt:
+ * the robust weights of the row (rw_hs.h), or NULL: then the neighbour sum
+ * is the plain one, sat16(sat16(l + r) + sat16(u + d)); with them
+ * sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing to
+ * 4.0 (uniform weights give the plain sum exactly). */
 static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                       const rw_hs_blk *cb, const int16_t *wt, int w, int y,
+                                       const rw_hs_blk *cb, const int16_t *wt, int w, int ob, int y,
                                        int colour, int32_t q, int32_t w1)
 {
     for (int x = (y + colour) & 1; x < w; x += 2) {
+        int c = pos_of(x, ob), l = pos_of(x - 1, ob), r = pos_of(x + 1, ob);
         int32_t su, sv;
         if (wt) {
             const int16_t *k = wt + 4 * x;
-            su = sat16((k[0] * mid[2 * x - 2] + k[1] * mid[2 * x + 2] + k[2] * up[2 * x] +
-                        k[3] * dn[2 * x] + 2048) >> 12);
-            sv = sat16((k[0] * mid[2 * x - 1] + k[1] * mid[2 * x + 3] + k[2] * up[2 * x + 1] +
-                        k[3] * dn[2 * x + 1] + 2048) >> 12);
+            su = sat16((k[0] * mid[l] + k[1] * mid[r] + k[2] * up[c] + k[3] * dn[c] + 2048) >> 12);
+            sv = sat16((k[0] * mid[l + 1] + k[1] * mid[r + 1] + k[2] * up[c + 1] + k[3] * dn[c + 1] +
+                        2048) >> 12);
         } else {
-            su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
-            sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) + sat16(up[2 * x + 1] + dn[2 * x + 1]));
+            su = sat16(sat16(mid[l] + mid[r]) + sat16(up[c] + dn[c]));
+            sv = sat16(sat16(mid[l + 1] + mid[r + 1]) + sat16(up[c + 1] + dn[c + 1]));
         }
-        sor_px(mid, cb, x, y, su, sv, q, w1);
+        sor_px(mid + c, cb, x, y, su, sv, q, w1);
     }
 }
 
 #if RW_SIMD_X86
-/* The neighbour sums of block b (see sor_row_avx2). */
+/* The robust weights of plane p's 8 pixels x = 16 m + p + 2 j (j = 0..7)
+ * as the neighbour sums take them: wlo those of j = 0, 1 | 4, 5, whi of
+ * j = 2, 3 | 6, 7, per pixel (wl, wr), (wu, wd) in two 32-bit lanes. The
+ * 16 pixels' weights are read by four loads and each pixel's 64 bits picked
+ * by unpack and permute. */
+RW_AVX2_FN static inline void sor_wts_avx2(const int16_t *wt, int m, int p, __m256i *wlo, __m256i *whi)
+{
+    const int16_t *k = wt + 64 * m;
+    __m256i w0 = _mm256_loadu_si256((const __m256i *)k), w1 = _mm256_loadu_si256((const __m256i *)(k + 16));
+    __m256i w2 = _mm256_loadu_si256((const __m256i *)(k + 32)), w3 = _mm256_loadu_si256((const __m256i *)(k + 48));
+    if (p) {
+        *wlo = _mm256_permute4x64_epi64(_mm256_unpackhi_epi64(w0, w2), 0xD8);
+        *whi = _mm256_permute4x64_epi64(_mm256_unpackhi_epi64(w1, w3), 0xD8);
+    } else {
+        *wlo = _mm256_permute4x64_epi64(_mm256_unpacklo_epi64(w0, w2), 0xD8);
+        *whi = _mm256_permute4x64_epi64(_mm256_unpacklo_epi64(w1, w3), 0xD8);
+    }
+}
+
+/* The neighbour sums of 8 pixels (see sor_row_avx2). */
 RW_AVX2_FN static inline __m256i sor_sum_avx2(__m256i left, __m256i right, __m256i upv, __m256i dnv,
-                                              const int16_t *wt, int b)
+                                              const int16_t *wt, int m, int p)
 {
     if (!wt)
         return _mm256_adds_epi16(_mm256_adds_epi16(left, right), _mm256_adds_epi16(upv, dnv));
-    /* pixels 0-3 and 4-7: int32 lanes (wl, wr), (wu, wd) per pixel */
     const __m256i r12 = _mm256_set1_epi32(2048);
-    __m256i w0 = _mm256_loadu_si256((const __m256i *)(wt + 32 * b));
-    __m256i w1v = _mm256_loadu_si256((const __m256i *)(wt + 32 * b + 16));
-    __m256i wlo = _mm256_permute2x128_si256(w0, w1v, 0x20); /* pixels 0, 1 | 4, 5 */
-    __m256i whi = _mm256_permute2x128_si256(w0, w1v, 0x31); /* pixels 2, 3 | 6, 7 */
+    __m256i wlo, whi;
+    sor_wts_avx2(wt, m, p, &wlo, &whi);
     __m256i slo = _mm256_add_epi32(
         _mm256_madd_epi16(_mm256_unpacklo_epi16(left, right), _mm256_shuffle_epi32(wlo, 0xA0)),
         _mm256_madd_epi16(_mm256_unpacklo_epi16(upv, dnv), _mm256_shuffle_epi32(wlo, 0xF5)));
@@ -1153,93 +1240,71 @@ RW_AVX2_FN static inline __m256i sor_relax_avx2(__m256i s, __m256i old, __m256i 
 }
 
 #define SOR_LD(p) _mm256_load_si256((const __m256i *)(p))
-/* old with its colour-`odd` 32-bit lanes (x = 8b + j has the parity of j)
- * taken from r */
-#define SOR_KEEP(old, r, odd) ((odd) ? _mm256_blend_epi32(old, r, 0xAA) : _mm256_blend_epi32(old, r, 0x55))
-/* the 32-bit lanes of colour `odd` of a and b, packed: per 128-bit half
- * (a_k, a_k+2, b_k, b_k+2), k = 0 (even) or 1 (odd) */
-#define SOR_PACK(a, b, odd)                                                                        \
-    ((odd) ? _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b),  \
-                                                   _MM_SHUFFLE(3, 1, 3, 1)))                       \
-           : _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b),  \
-                                                   _MM_SHUFFLE(2, 0, 2, 0))))
 
-/* The same 8 pixels at a time: only the pixels of the colour are computed,
- * 8 of them from two blocks (x = 8b + j has the parity of j: the even or
- * odd 32-bit lanes of both blocks, packed into one register with their
- * coefficients and dither, relaxed, unpacked back), so no work is spent
- * on the other colour; a last odd block alone. The left neighbours come
- * from registers (the previous block as it was loaded): a load
- * overlapping the block just stored would wait for the store (no
- * store-to-load forwarding across it); a stored pixel is only ever the
- * neighbour of a pixel of the other colour, whose result is not kept.
- * With the robust weights the neighbour sums are two pmaddwd of (left,
- * right) and (up, down) pairs with the pixels' (wl, wr), (wu, wd) weight
- * pairs; the weights of the last block are read past w (the array extends
- * so far: rw_hs.h). */
+/* The same, 8 pixels of the colour at a time. In the SOR layout a colour's
+ * pixels of a row are one plane (x = 2 i + p, p = (y + colour) & 1), and
+ * all their neighbours are in the other colour's planes: the left and right
+ * ones in this row's other plane, one of them at an offset of one pixel
+ * (an unaligned load; that plane is not written during the half-sweep, so
+ * the load never waits for a store), up and down in the same plane of the
+ * rows above and below. So a vector holds 8 pixels of the colour and no
+ * lane is spent on the other; the coefficients are in the same order
+ * (sor_pack_row_avx2), the dither is the pixels' own. The lanes past w
+ * compute values nobody reads (the halo is written after the row). */
 RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                 const rw_hs_blk *cb, const int16_t *wt, int bw, int y,
+                                 const rw_hs_blk *cb, const int16_t *wt, int bw, int ob, int y,
                                  int colour, int32_t q, int32_t w1)
 {
+    int p = (y + colour) & 1;
+    /* dither_at(x, y) of x = 2 j + p, j = 0..7 (16 divides the rest of x) */
+    const __m128i pick = _mm_setr_epi8((char)p, (char)(p + 2), (char)(p + 4), (char)(p + 6), (char)p,
+                                       (char)(p + 2), (char)(p + 4), (char)(p + 6), 0, 0, 0, 0, 0, 0, 0, 0);
     const __m256i d = _mm256_xor_si256(
-        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)bayer8[y & 7])), 11),
+        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(
+                                               _mm_loadl_epi64((const __m128i *)bayer8[y & 7]), pick)),
+                                           11),
                          _mm256_set1_epi32(1024)),
         _mm256_set1_epi32(q));
     const __m256i wv = _mm256_set1_epi16((int16_t)w1);
-    int odd = (y + colour) & 1;
-    const __m256i dp = SOR_PACK(d, d, odd);
-    __m256i prev = SOR_LD(mid - 16);
-    int b = 0;
-    for (; b + 1 < bw; b += 2) {
-        int o = 16 * b;
-        __m256i oa = SOR_LD(mid + o), ob = SOR_LD(mid + o + 16);
-        __m256i la = _mm256_alignr_epi8(oa, _mm256_permute2x128_si256(prev, oa, 0x21), 12);
-        __m256i lb = _mm256_alignr_epi8(ob, _mm256_permute2x128_si256(oa, ob, 0x21), 12);
-        prev = ob;
-        __m256i sa = sor_sum_avx2(la, _mm256_loadu_si256((const __m256i *)(mid + o + 2)),
-                                  SOR_LD(up + o), SOR_LD(dn + o), wt, b);
-        __m256i sb = sor_sum_avx2(lb, _mm256_loadu_si256((const __m256i *)(mid + o + 18)),
-                                  SOR_LD(up + o + 16), SOR_LD(dn + o + 16), wt, b + 1);
-        const rw_hs_blk *P = &cb[b + odd]; /* packed by sor_pack_row_avx2 */
-        __m256i r = sor_relax_avx2(SOR_PACK(sa, sb, odd), SOR_PACK(oa, ob, odd), SOR_LD(P->cu),
-                                   SOR_LD(P->cv), SOR_LD(P->ku), SOR_LD(P->kv), dp, wv);
-        /* back: unpacklo gives (a_k, a_k, a_k+2, a_k+2) per half, unpackhi b's */
-        _mm256_store_si256((__m256i *)(mid + o), SOR_KEEP(oa, _mm256_unpacklo_epi32(r, r), odd));
-        _mm256_store_si256((__m256i *)(mid + o + 16), SOR_KEEP(ob, _mm256_unpackhi_epi32(r, r), odd));
-    }
-    if (b < bw) {
-        int o = 16 * b;
-        __m256i old = SOR_LD(mid + o);
-        __m256i left = _mm256_alignr_epi8(old, _mm256_permute2x128_si256(prev, old, 0x21), 12);
-        __m256i s = sor_sum_avx2(left, _mm256_loadu_si256((const __m256i *)(mid + o + 2)),
-                                 SOR_LD(up + o), SOR_LD(dn + o), wt, b);
-        __m256i r = sor_relax_avx2(s, old, SOR_LD(cb[b].cu), SOR_LD(cb[b].cv), SOR_LD(cb[b].ku),
-                                   SOR_LD(cb[b].kv), d, wv);
-        _mm256_store_si256((__m256i *)(mid + o), SOR_KEEP(old, r, odd));
+    int own = p ? ob : 0, oth = p ? 0 : ob;
+    /* p = 0 (x = 2i): left = odd[i - 1], right = odd[i];
+     * p = 1 (x = 2i + 1): left = even[i], right = even[i + 1] */
+    const int16_t *lp = mid + oth - (p ? 0 : 2), *rp = mid + oth + (p ? 2 : 0);
+    int16_t *op = mid + own;
+    const int16_t *upp = up + own, *dnp = dn + own;
+    int nv = (bw + 1) / 2;
+    for (int m = 0; m < nv; m++) {
+        int o = 16 * m;
+        __m256i s = sor_sum_avx2(_mm256_loadu_si256((const __m256i *)(lp + o)),
+                                 _mm256_loadu_si256((const __m256i *)(rp + o)), SOR_LD(upp + o),
+                                 SOR_LD(dnp + o), wt, m, p);
+        const rw_hs_blk *P = &cb[2 * m + p]; /* packed by sor_pack_row_avx2 */
+        __m256i r = sor_relax_avx2(s, SOR_LD(op + o), SOR_LD(P->cu), SOR_LD(P->cv), SOR_LD(P->ku),
+                                   SOR_LD(P->kv), d, wv);
+        _mm256_store_si256((__m256i *)(op + o), r);
     }
 }
 
 /* A row of coefficients re-ordered for sor_row_avx2: in each pair of
- * blocks (b, b + 1), block b gets the even pixels of both (SOR_PACK order)
- * and block b + 1 the odd ones, so that a half-sweep loads only the
- * coefficients of its colour; an odd last block stays as it is. */
+ * blocks (2m, 2m + 1), block 2m gets the even pixels of both in order, block
+ * 2m + 1 the odd ones (a row of odd bw pairs its last block with the ring
+ * row's pad block). */
 RW_AVX2_FN static void sor_pack_row_avx2(rw_hs_blk *cb, int bw)
 {
-    for (int b = 0; b + 1 < bw; b += 2) {
+    const __m256i sel = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    for (int b = 0; b < bw; b += 2) {
         rw_hs_blk *A = &cb[b], *B = &cb[b + 1];
-        __m256i a[4] = {SOR_LD(A->cu), SOR_LD(A->cv), SOR_LD(A->ku), SOR_LD(A->kv)};
-        __m256i c[4] = {SOR_LD(B->cu), SOR_LD(B->cv), SOR_LD(B->ku), SOR_LD(B->kv)};
         int16_t *pa[4] = {A->cu, A->cv, (int16_t *)A->ku, (int16_t *)A->kv};
         int16_t *pb[4] = {B->cu, B->cv, (int16_t *)B->ku, (int16_t *)B->kv};
         for (int k = 0; k < 4; k++) {
-            _mm256_store_si256((__m256i *)pa[k], SOR_PACK(a[k], c[k], 0));
-            _mm256_store_si256((__m256i *)pb[k], SOR_PACK(a[k], c[k], 1));
+            __m256i a = _mm256_permutevar8x32_epi32(SOR_LD(pa[k]), sel);
+            __m256i c = _mm256_permutevar8x32_epi32(SOR_LD(pb[k]), sel);
+            _mm256_store_si256((__m256i *)pa[k], _mm256_permute2x128_si256(a, c, 0x20));
+            _mm256_store_si256((__m256i *)pb[k], _mm256_permute2x128_si256(a, c, 0x31));
         }
     }
 }
 #undef SOR_LD
-#undef SOR_KEEP
-#undef SOR_PACK
 #endif
 
 /* ---- HOR: second-order (Laplacian-squared) smoothness, radius 2 ---------
@@ -1331,7 +1396,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
     for (int step = 0; step < h + R * (T - 1); step++) {
         if (step < h)
-            rw_hs_coef_row(s, step, s->coef + (size_t)(step % ring) * bw);
+            rw_hs_coef_row(s, step, s->coef + (size_t)(step % ring) * s->cpitch);
         /* level k works on row r = step - R (k - 1); its slot in the band
          * (r mod nslot) and in the coefficient ring (r mod ring) follow r
          * down as k goes up, without a division per row */
@@ -1368,7 +1433,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
             int16_t *dst = (k == T ? out + (size_t)r * st
                                    : s->band + ((size_t)(k - 1) * nslot + (size_t)rslot) * st) +
                            off;
-            const rw_hs_blk *cb = s->coef + (size_t)cslot * bw;
+            const rw_hs_blk *cb = s->coef + (size_t)cslot * s->cpitch;
             if (R == 2)
                 hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
 #if RW_SIMD_X86
@@ -1415,20 +1480,20 @@ RW_AVX2_FN static void iterate_pass_hor_avx2(rw_hs_solver *s, const int16_t *in,
 static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
 {
     (void)avx;
-    int w = s->w, h = s->h, bw = s->bw;
+    int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
     const int ring = COEF_RING;
     size_t st = (size_t)s->stride;
-    int16_t *base = s->st + 2 * RW_HS_PAD;
+    int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
     int32_t dith[RW_HS_TMAX];
     for (int k = 1; k <= T; k++)
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
     for (int step = 0; step < h + 2 * T - 1; step++) {
         int cs = step % ring;
         if (step < h) {
-            rw_hs_coef_row(s, step, s->coef + (size_t)cs * bw);
+            rw_hs_coef_row(s, step, s->coef + (size_t)cs * cp);
 #if RW_SIMD_X86
             if (avx)
-                sor_pack_row_avx2(s->coef + (size_t)cs * bw, bw);
+                sor_pack_row_avx2(s->coef + (size_t)cs * cp, bw);
 #endif
         }
         for (int k = 1; k <= T; k++) {
@@ -1448,15 +1513,15 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
                 int16_t *mid = base + (size_t)rr * st;
                 const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
                 const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
-                const rw_hs_blk *cb = s->coef + (size_t)cr * bw;
+                const rw_hs_blk *cb = s->coef + (size_t)cr * cp;
                 const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
 #if RW_SIMD_X86
                 if (avx)
-                    sor_row_avx2(up, mid, dn, cb, wt, bw, rr, c, dith[k - 1], s->sor_w1);
+                    sor_row_avx2(up, mid, dn, cb, wt, bw, ob, rr, c, dith[k - 1], s->sor_w1);
                 else
 #endif
-                    sor_row_c(up, mid, dn, cb, wt, w, rr, c, dith[k - 1], s->sor_w1);
-                halo(mid, w);
+                    sor_row_c(up, mid, dn, cb, wt, w, ob, rr, c, dith[k - 1], s->sor_w1);
+                halo_split(mid, w, ob);
             }
         }
     }

@@ -578,7 +578,7 @@ static void test_sor_simd_and_blocking(void **state)
  * RubberWhale, 40 iterations) within 0.005 px. */
 static void sor_weighted_case(int w, int h)
 {
-    size_t n = (size_t)w * h, np = n + 8; /* rows are read in blocks of 8 pixels */
+    size_t n = (size_t)w * h, np = n + 16; /* rows are read in blocks of 16 pixels */
     uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *fw = malloc(np * 2), *fw1 = malloc(np * 2);
     int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *su = malloc(n * 2), *sv = malloc(n * 2);
     int16_t *k = malloc(np * 8), *k1 = malloc(np * 8);
@@ -646,7 +646,7 @@ static void test_sor_weighted(void **state)
     uint8_t *f0, *f1;
     load_pair("RubberWhale", &f0, &f1, &w, &h);
     n = (size_t)w * h;
-    np = n + 8;
+    np = n + 16;
     uint16_t *a0 = malloc(n * 2), *a1 = malloc(n * 2), *tmp = malloc(n * 2), *fwr = malloc(np * 2);
     int16_t *kr = malloc(np * 8);
     rw_hs_smooth(f0, a0, tmp, w, h, 1, 0);
@@ -757,6 +757,57 @@ static void test_sor_reference_and_convergence(void **state)
  * saturating add) gives the plain C's values: random states and base flows
  * over the whole int16 range (the sum saturates), with and without a base
  * flow, widths that are not multiples of 16. */
+/* The state keeps its values when rw_hs_set_level moves it between the
+ * Jacobi layout and SOR's (even and odd pixels in planes) and back, and
+ * rw_hs_state_set/get read and write either layout, plain C and AVX2. */
+static void test_state_layouts(void **state)
+{
+    (void)state;
+    const int sizes[5][2] = {{1, 1}, {2, 3}, {15, 3}, {16, 2}, {77, 9}};
+    uint32_t seed = 7;
+    for (int k = 0; k < 5; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h;
+        sol_box b;
+        sol_make(&b, w, h);
+        uint16_t *fr = calloc(n, 2);
+        rw_qf_t *u[2], *v[2], *gu = malloc(n * 2), *gv = malloc(n * 2);
+        for (int j = 0; j < 2; j++) {
+            u[j] = malloc(n * 2);
+            v[j] = malloc(n * 2);
+            for (size_t i = 0; i < n; i++) {
+                u[j][i] = (rw_qf_t)((int)(lcg(&seed) % 32001) - 16000);
+                v[j][i] = (rw_qf_t)((int)(lcg(&seed) % 32001) - 16000);
+            }
+        }
+        rw_hs_level jac = {.s0 = fr, .s1 = fr, .alpha = 2.0}, sor = jac;
+        sor.omega = 1.5;
+        /* set in one layout, moved to the other, read in both builds */
+        rw_hs_state_set(&b.s, u[0], v[0]); /* in the Jacobi layout */
+        for (int step = 0; step < 4; step++) {
+            int j = step < 2 ? 0 : 1;
+            if (step == 2)
+                rw_hs_state_set(&b.s, u[1], v[1]); /* written in the SOR layout */
+            assert_int_equal(rw_hs_set_level(&b.s, step % 2 ? &jac : &sor), 0);
+            assert_int_equal(b.s.split, step % 2 ? 0 : 1);
+            for (int simd = 0; simd < 2; simd++) {
+                b.s.simd = simd && rw_hs_have_simd();
+                rw_hs_state_get(&b.s, NULL, NULL, gu, gv);
+                assert_memory_equal(gu, u[j], n * 2);
+                assert_memory_equal(gv, v[j], n * 2);
+            }
+        }
+        free(fr);
+        for (int j = 0; j < 2; j++) {
+            free(u[j]);
+            free(v[j]);
+        }
+        free(gu);
+        free(gv);
+        free(b.mem);
+    }
+}
+
 static void test_state_get_simd(void **state)
 {
     (void)state;
@@ -853,6 +904,7 @@ int main(void)
         cmocka_unit_test(test_sor_reference_and_convergence),
         cmocka_unit_test(test_sor_weighted),
         cmocka_unit_test(test_state_get_simd),
+        cmocka_unit_test(test_state_layouts),
         cmocka_unit_test(test_ratio_batch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
