@@ -1481,6 +1481,7 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
 {
     (void)avx;
     int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
+    (void)bw; /* the AVX2 coefficient packing's */
     const int ring = COEF_RING;
     size_t st = (size_t)s->stride;
     int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
