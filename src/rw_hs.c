@@ -1542,6 +1542,8 @@ RW_AVX2_FN static void sor_pass_avx2(rw_hs_solver *s, int T)
 
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
+    if (s->split != s->sor)
+        state_relayout(s, s->sor); /* only after a failed rw_hs_set_level */
     while (s->sor && iterations > 0) {
         int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
 #if RW_SIMD_X86
