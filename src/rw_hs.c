@@ -894,7 +894,8 @@ static RW_ALWAYS_INLINE int64_t rnd_shr(int64_t x, int sh)
     return (x + ((int64_t)1 << (sh - 1))) >> sh;
 }
 
-static RW_ALWAYS_INLINE void gc_row_body(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+/* Pixels [x0, x1) of row y (the callers fill the lanes past w). */
+static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk *blk, int x0, int x1)
 {
     const rw_hs_level *lv = &s->lv;
     int w = s->w, h = s->h;
@@ -904,7 +905,7 @@ static RW_ALWAYS_INLINE void gc_row_body(const rw_hs_solver *s, int y, rw_hs_blk
     int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
     const uint16_t *a0 = lv->s0 + (size_t)yu * w, *a1 = lv->s0 + o, *a2 = lv->s0 + (size_t)yd * w;
     const uint16_t *b0 = lv->s1 + (size_t)yu * w, *b1 = lv->s1 + o, *b2 = lv->s1 + (size_t)yd * w;
-    for (int x = 0; x < w; x++) {
+    for (int x = x0; x < x1; x++) {
         int xl = x > 0 ? x - 1 : 0, xr = x < w - 1 ? x + 1 : w - 1;
         int32_t dxa = a1[xr] - a1[xl], dxb = b1[xr] - b1[xl];
         int32_t dya = a2[x] - a0[x], dyb = b2[x] - b0[x];
@@ -927,11 +928,292 @@ static RW_ALWAYS_INLINE void gc_row_body(const rw_hs_solver *s, int y, rw_hs_blk
         int64_t lu = lv->lu ? lv->lu[o + x] : 0, lvv = lv->lu ? lv->lv[o + x] : 0;
         tensor_px(jxx, jxy, jyy, bx, by, c, lu, lvv, &blk[x >> 3], x & 7);
     }
-    for (int x = w; x < s->bw * 8; x++)
+}
+
+static void gc_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+{
+    gc_px_range(s, y, blk, 0, s->w);
+    for (int x = s->w; x < s->bw * 8; x++)
         blk_neutral(&blk[x >> 3], x & 7);
 }
 
-RW_SIMD_PAIR(gc_row, (const rw_hs_solver *s, int y, rw_hs_blk *blk), (s, y, blk))
+#if RW_SIMD_X86
+/* ---- gradient constancy in AVX2: the same bits, 4 pixels in int64 lanes -
+ * Every step of gc_px_range and tensor_px, in the same order and formats:
+ * products by pmuldq/pmuludq where both factors fit 32 bits (the bounds in
+ * the comments above), a 35 x 24-bit one from two of them; arithmetic
+ * shifts of int64 lanes as logical shifts of x + 2^63 less 2^63 >> n; the
+ * leading bit of an int64 (> 0) from the exponent of an exact double
+ * conversion (v | 2^52 as a double, less 2^52; values >= 2^52 shifted right
+ * by 12 first); both branches of ratio_of computed and selected. */
+#define V64 __m256i
+RW_AVX2_FN static inline V64 srai64(V64 x, int n) /* n constant, 1..63 */
+{
+    const V64 b = _mm256_set1_epi64x((long long)0x8000000000000000ull);
+    return _mm256_sub_epi64(_mm256_srli_epi64(_mm256_xor_si256(x, b), n),
+                            _mm256_set1_epi64x((long long)(0x8000000000000000ull >> n)));
+}
+
+RW_AVX2_FN static inline V64 srav64(V64 x, V64 n) /* 0 <= n < 64 per lane */
+{
+    const V64 b = _mm256_set1_epi64x((long long)0x8000000000000000ull);
+    return _mm256_sub_epi64(_mm256_srlv_epi64(_mm256_xor_si256(x, b), n), _mm256_srlv_epi64(b, n));
+}
+
+RW_AVX2_FN static inline V64 rnd_shr_v(V64 x, int sh) /* rnd_shr */
+{
+    return srai64(_mm256_add_epi64(x, _mm256_set1_epi64x((long long)1 << (sh - 1))), sh);
+}
+
+RW_AVX2_FN static inline V64 abs64(V64 x)
+{
+    V64 neg = _mm256_cmpgt_epi64(_mm256_setzero_si256(), x);
+    return _mm256_sub_epi64(_mm256_xor_si256(x, neg), neg);
+}
+
+RW_AVX2_FN static inline V64 neg_if(V64 x, V64 mask) /* mask ? -x : x */
+{
+    return _mm256_sub_epi64(_mm256_xor_si256(x, mask), mask);
+}
+
+RW_AVX2_FN static inline V64 min64(V64 a, V64 b)
+{
+    return _mm256_blendv_epi8(a, b, _mm256_cmpgt_epi64(a, b));
+}
+
+RW_AVX2_FN static inline V64 max64(V64 a, V64 b)
+{
+    return _mm256_blendv_epi8(a, b, _mm256_cmpgt_epi64(b, a));
+}
+
+/* floor(log2 x) of 0 < x < 2^63 */
+RW_AVX2_FN static inline V64 lg64(V64 x)
+{
+    const V64 magic = _mm256_set1_epi64x(0x4330000000000000ll);
+    V64 big = _mm256_cmpgt_epi64(x, _mm256_set1_epi64x(((long long)1 << 52) - 1));
+    V64 v = _mm256_blendv_epi8(x, _mm256_srli_epi64(x, 12), big);
+    __m256d d = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(v, magic)),
+                              _mm256_castsi256_pd(magic));
+    V64 e = _mm256_sub_epi64(_mm256_srli_epi64(_mm256_castpd_si256(d), 52), _mm256_set1_epi64x(1023));
+    return _mm256_add_epi64(e, _mm256_and_si256(big, _mm256_set1_epi64x(12)));
+}
+
+/* (a * b) for a signed int64 |a| < 2^62 / b and 0 <= b < 2^32 */
+RW_AVX2_FN static inline V64 mul64x32(V64 a, V64 b)
+{
+    V64 lo = _mm256_mul_epu32(a, b);
+    V64 hi = _mm256_mul_epi32(_mm256_srli_epi64(a, 32), b);
+    return _mm256_add_epi64(lo, _mm256_slli_epi64(hi, 32));
+}
+
+/* ratio_prep: y (~ 2^62 / mantissa) and the exponent ed */
+RW_AVX2_FN static inline void ratio_prep_v(V64 d, V64 *y, V64 *ed)
+{
+    const V64 lo32 = _mm256_set1_epi64x(0xFFFFFFFFll);
+    V64 e = lg64(d);
+    V64 md = _mm256_srli_epi64(_mm256_sllv_epi64(d, _mm256_sub_epi64(_mm256_set1_epi64x(63), e)), 32);
+    V64 r = _mm256_and_si256(recip_q30_avx2(md), lo32);
+    V64 e1 = _mm256_sub_epi64(_mm256_set1_epi64x((long long)1 << 31),
+                              _mm256_srli_epi64(_mm256_mul_epu32(md, r), 32));
+    *y = _mm256_srli_epi64(_mm256_mul_epu32(r, e1), 30);
+    *ed = e;
+}
+
+/* ratio_of, mode 0 (rounded down): n 2^q / d, n >= 0, saturated to lim */
+RW_AVX2_FN static inline V64 ratio_of_v(V64 y, V64 ed, V64 n, int q, long long lim)
+{
+    const V64 z = _mm256_setzero_si256(), vl = _mm256_set1_epi64x(lim);
+    V64 zero = _mm256_cmpeq_epi64(n, z);
+    V64 nn = _mm256_or_si256(n, _mm256_and_si256(zero, _mm256_set1_epi64x(1))); /* lg of 1, unused */
+    V64 en = lg64(nn);
+    V64 mn = _mm256_srli_epi64(_mm256_sllv_epi64(nn, _mm256_sub_epi64(_mm256_set1_epi64x(63), en)), 32);
+    V64 p = _mm256_mul_epu32(mn, y);
+    V64 sh = _mm256_sub_epi64(_mm256_add_epi64(en, _mm256_set1_epi64x(q - 62)), ed);
+    V64 pos = _mm256_cmpgt_epi64(sh, _mm256_set1_epi64x(-1));
+    V64 shp = _mm256_and_si256(sh, pos), shn = _mm256_andnot_si256(pos, _mm256_sub_epi64(z, sh));
+    V64 over = _mm256_or_si256(_mm256_cmpgt_epi64(sh, _mm256_set1_epi64x(61)),
+                               _mm256_cmpgt_epi64(p, _mm256_srlv_epi64(vl, shp)));
+    V64 up = _mm256_blendv_epi8(_mm256_sllv_epi64(p, shp), vl, over);
+    V64 dn = min64(_mm256_srlv_epi64(p, shn), vl);
+    return _mm256_andnot_si256(zero, _mm256_blendv_epi8(dn, up, pos));
+}
+
+/* tensor_px for 4 pixels: M11, M12, M22 (int16 values) and Ku, Kv */
+RW_AVX2_FN static inline void tensor4_avx2(V64 jxx, V64 jxy, V64 jyy, V64 bx, V64 by, V64 c, V64 lu,
+                                        V64 lvv, V64 out[5])
+{
+    const V64 z = _mm256_setzero_si256(), one = _mm256_set1_epi64x(1);
+    V64 big = _mm256_or_si256(_mm256_or_si256(jxx, jyy), _mm256_or_si256(abs64(jxy), c));
+    big = _mm256_or_si256(big, _mm256_or_si256(abs64(bx), abs64(by)));
+    V64 sh = max64(_mm256_sub_epi64(lg64(big), _mm256_set1_epi64x(29)), z);
+    jxx = _mm256_srlv_epi64(jxx, sh);
+    jyy = _mm256_srlv_epi64(jyy, sh);
+    c = _mm256_srlv_epi64(c, sh);
+    jxy = srav64(jxy, sh);
+    bx = srav64(bx, sh);
+    by = srav64(by, sh);
+    c = max64(c, one);
+    V64 jxc = _mm256_add_epi64(jxx, c), jyc = _mm256_add_epi64(jyy, c);
+    V64 det = _mm256_sub_epi64(_mm256_mul_epu32(jxc, jyc), _mm256_mul_epi32(jxy, jxy));
+    V64 y, ed;
+    ratio_prep_v(det, &y, &ed);
+    V64 axy = abs64(jxy);
+    const long long l30 = (long long)1 << 30;
+    V64 a11 = ratio_of_v(y, ed, _mm256_mul_epu32(c, jyc), 30, l30);
+    V64 a22 = ratio_of_v(y, ed, _mm256_mul_epu32(c, jxc), 30, l30);
+    V64 a12 = ratio_of_v(y, ed, _mm256_mul_epu32(c, axy), 30, l30);
+    const V64 k32768 = _mm256_set1_epi64x(32768);
+    V64 m11 = min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a11, 15)), _mm256_set1_epi64x(32767));
+    V64 m22 = min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a22, 15)), _mm256_set1_epi64x(32767));
+    V64 m12 = min64(_mm256_srli_epi64(a12, 15), _mm256_set1_epi64x(16384));
+    V64 jneg = _mm256_cmpgt_epi64(z, jxy), jpos = _mm256_cmpgt_epi64(jxy, z);
+    m12 = neg_if(m12, jneg);
+    a12 = neg_if(a12, jpos);
+    V64 klu = srai64(_mm256_add_epi64(_mm256_mul_epi32(a11, lu), _mm256_mul_epi32(a12, lvv)), 15);
+    V64 klv = srai64(_mm256_add_epi64(_mm256_mul_epi32(a12, lu), _mm256_mul_epi32(a22, lvv)), 15);
+    V64 nu = _mm256_sub_epi64(_mm256_mul_epi32(jyc, bx), _mm256_mul_epi32(jxy, by));
+    V64 nv = _mm256_sub_epi64(_mm256_mul_epi32(jxc, by), _mm256_mul_epi32(jxy, bx));
+    V64 nuneg = _mm256_cmpgt_epi64(z, nu), nvneg = _mm256_cmpgt_epi64(z, nv);
+    V64 ku = neg_if(ratio_of_v(y, ed, abs64(nu), 27, RW_HS_K_MAX), nuneg);
+    V64 kv = neg_if(ratio_of_v(y, ed, abs64(nv), 27, RW_HS_K_MAX), nvneg);
+    const V64 kmax = _mm256_set1_epi64x(RW_HS_K_MAX), kmin = _mm256_set1_epi64x(-RW_HS_K_MAX);
+    out[0] = m11;
+    out[1] = m12;
+    out[2] = m22;
+    out[3] = min64(max64(_mm256_sub_epi64(klu, ku), kmin), kmax);
+    out[4] = min64(max64(_mm256_sub_epi64(klv, kv), kmin), kmax);
+}
+
+/* The low 32 bits of the int64 lanes of a and b: 8 int32, a's first. */
+RW_AVX2_FN static inline __m256i pack64_avx2(V64 a, V64 b)
+{
+    const __m256i sel = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    return _mm256_permute2x128_si256(_mm256_permutevar8x32_epi32(a, sel),
+                                     _mm256_permutevar8x32_epi32(b, sel), 0x20);
+}
+
+RW_AVX2_FN static inline V64 lo64(__m256i v) /* int32 lanes 0-3 -> int64 */
+{
+    return _mm256_cvtepi32_epi64(_mm256_castsi256_si128(v));
+}
+
+RW_AVX2_FN static inline V64 hi64(__m256i v) /* int32 lanes 4-7 -> int64 */
+{
+    return _mm256_cvtepi32_epi64(_mm256_extracti128_si256(v, 1));
+}
+
+RW_AVX2_FN static inline __m256i ldu16_32(const uint16_t *p)
+{
+    return _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)p));
+}
+
+/* Block b (pixels 8b .. 8b + 7, all with both horizontal neighbours). */
+RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk, int b,
+                                  const uint16_t *const *rw, V64 c0, V64 wb, V64 wg, V64 z2)
+{
+    const rw_hs_level *lv = &s->lv;
+    int x = 8 * b;
+    size_t o = (size_t)y * s->w;
+    const uint16_t *a0 = rw[0], *a1 = rw[1], *a2 = rw[2], *b0 = rw[3], *b1 = rw[4], *b2 = rw[5];
+    __m256i a1l = ldu16_32(a1 + x - 1), a1c = ldu16_32(a1 + x), a1r = ldu16_32(a1 + x + 1);
+    __m256i b1l = ldu16_32(b1 + x - 1), b1c = ldu16_32(b1 + x), b1r = ldu16_32(b1 + x + 1);
+    __m256i a0l = ldu16_32(a0 + x - 1), a0c = ldu16_32(a0 + x), a0r = ldu16_32(a0 + x + 1);
+    __m256i a2l = ldu16_32(a2 + x - 1), a2c = ldu16_32(a2 + x), a2r = ldu16_32(a2 + x + 1);
+    __m256i b0l = ldu16_32(b0 + x - 1), b0c = ldu16_32(b0 + x), b0r = ldu16_32(b0 + x + 1);
+    __m256i b2l = ldu16_32(b2 + x - 1), b2c = ldu16_32(b2 + x), b2r = ldu16_32(b2 + x + 1);
+    const __m256i two = _mm256_set1_epi32(2);
+    __m256i dxa = _mm256_sub_epi32(a1r, a1l), dxb = _mm256_sub_epi32(b1r, b1l);
+    __m256i dya = _mm256_sub_epi32(a2c, a0c), dyb = _mm256_sub_epi32(b2c, b0c);
+    __m256i ix = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(dxa, dxb), two), 2);
+    __m256i iy = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(dya, dyb), two), 2);
+    __m256i it = _mm256_sub_epi32(b1c, a1c);
+    __m256i hxx = _mm256_slli_epi32(
+        _mm256_add_epi32(_mm256_sub_epi32(_mm256_add_epi32(a1r, a1l), _mm256_slli_epi32(a1c, 1)),
+                         _mm256_sub_epi32(_mm256_add_epi32(b1r, b1l), _mm256_slli_epi32(b1c, 1))),
+        2);
+    __m256i hyy = _mm256_slli_epi32(
+        _mm256_add_epi32(_mm256_sub_epi32(_mm256_add_epi32(a2c, a0c), _mm256_slli_epi32(a1c, 1)),
+                         _mm256_sub_epi32(_mm256_add_epi32(b2c, b0c), _mm256_slli_epi32(b1c, 1))),
+        2);
+    __m256i hxy = _mm256_add_epi32(
+        _mm256_add_epi32(_mm256_sub_epi32(a2r, a2l), _mm256_sub_epi32(a0l, a0r)),
+        _mm256_add_epi32(_mm256_sub_epi32(b2r, b2l), _mm256_sub_epi32(b0l, b0r)));
+    __m256i xt = _mm256_slli_epi32(_mm256_sub_epi32(dxb, dxa), 2);
+    __m256i yt = _mm256_slli_epi32(_mm256_sub_epi32(dyb, dya), 2);
+    /* |ix|, |iy| < 2^15, |it| < 2^16: the products fit int32 */
+    __m256i pxx = _mm256_mullo_epi32(ix, ix), pxy = _mm256_mullo_epi32(ix, iy);
+    __m256i pyy = _mm256_mullo_epi32(iy, iy), pxt = _mm256_mullo_epi32(ix, it);
+    __m256i pyt = _mm256_mullo_epi32(iy, it);
+    __m256i fw = lv->fw ? ldu16_32(lv->fw + o + x) : _mm256_setzero_si256();
+    __m256i lu = lv->lu ? _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(lv->lu + o + x)))
+                        : _mm256_setzero_si256();
+    __m256i lvv = lv->lu ? _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(lv->lv + o + x)))
+                         : _mm256_setzero_si256();
+    V64 res[2][5];
+    for (int half = 0; half < 2; half++) {
+        V64 (*cv)(__m256i) = half ? hi64 : lo64;
+        V64 Hxx = cv(hxx), Hyy = cv(hyy), Hxy = cv(hxy), Xt = cv(xt), Yt = cv(yt);
+        V64 den = _mm256_add_epi64(
+            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_slli_epi64(_mm256_mul_epi32(Hxy, Hxy), 1)),
+            _mm256_add_epi64(_mm256_mul_epi32(Hyy, Hyy), z2));
+        V64 ry, red;
+        ratio_prep_v(den, &ry, &red);
+        V64 nz = ratio_of_v(ry, red, z2, 16, 65536);
+        V64 wn = _mm256_srli_epi64(_mm256_mul_epu32(nz, wg), 12);
+        V64 t[5] = {
+            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_mul_epi32(Hxy, Hxy)),
+            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxy), _mm256_mul_epi32(Hxy, Hyy)),
+            _mm256_add_epi64(_mm256_mul_epi32(Hxy, Hxy), _mm256_mul_epi32(Hyy, Hyy)),
+            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Xt), _mm256_mul_epi32(Hxy, Yt)),
+            _mm256_add_epi64(_mm256_mul_epi32(Hxy, Xt), _mm256_mul_epi32(Hyy, Yt))};
+        __m256i pv[5] = {pxx, pxy, pyy, pxt, pyt};
+        V64 j[5];
+        for (int k = 0; k < 5; k++)
+            j[k] = _mm256_add_epi64(rnd_shr_v(mul64x32(rnd_shr_v(t[k], 8), wn), 16),
+                                    rnd_shr_v(_mm256_mul_epi32(cv(pv[k]), wb), 14));
+        j[0] = _mm256_add_epi64(j[0], _mm256_set1_epi64x(2));
+        j[2] = _mm256_add_epi64(j[2], _mm256_set1_epi64x(2));
+        V64 c = lv->fw ? _mm256_srli_epi64(_mm256_add_epi64(mul64x32(c0, cv(fw)), _mm256_set1_epi64x(16384)), 15)
+                       : c0;
+        tensor4_avx2(j[0], j[1], j[2], j[3], j[4], c, cv(lu), cv(lvv), res[half]);
+    }
+    __m256i m11 = pack64_avx2(res[0][0], res[1][0]), m12 = pack64_avx2(res[0][1], res[1][1]);
+    __m256i m22 = pack64_avx2(res[0][2], res[1][2]);
+    const __m256i c32768 = _mm256_set1_epi32(32768), m16 = _mm256_set1_epi32(0xFFFF);
+    rw_hs_blk *ob = &blk[b];
+    _mm256_store_si256((__m256i *)ob->cu, _mm256_or_si256(_mm256_and_si256(_mm256_sub_epi32(m11, c32768), m16),
+                                                          _mm256_slli_epi32(m12, 16)));
+    _mm256_store_si256((__m256i *)ob->cv, _mm256_or_si256(_mm256_and_si256(m12, m16),
+                                                          _mm256_slli_epi32(_mm256_sub_epi32(m22, c32768), 16)));
+    _mm256_store_si256((__m256i *)ob->ku, pack64_avx2(res[0][3], res[1][3]));
+    _mm256_store_si256((__m256i *)ob->kv, pack64_avx2(res[0][4], res[1][4]));
+}
+
+RW_AVX2_FN static void gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
+{
+    const rw_hs_level *lv = &s->lv;
+    int w = s->w, h = s->h;
+    int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
+    const uint16_t *rw[6] = {lv->s0 + (size_t)yu * w, lv->s0 + (size_t)y * w, lv->s0 + (size_t)yd * w,
+                             lv->s1 + (size_t)yu * w, lv->s1 + (size_t)y * w, lv->s1 + (size_t)yd * w};
+    const V64 c0 = _mm256_set1_epi64x(((int64_t)s->a2 << (2 * s->sh)) >> 2);
+    const V64 wb = _mm256_set1_epi64x(s->gc_wb), wg = _mm256_set1_epi64x(s->gc_wg);
+    const V64 z2 = _mm256_set1_epi64x(s->gc_z2);
+    /* blocks 1 .. whose 8 pixels all have x + 1 < w: the vector kernel;
+     * block 0 (x = 0 clamps) and the rest: gc_px_range */
+    int b1 = (w - 1) / 8; /* blocks [1, b1): 8 b + 8 <= w - 1 */
+    if (b1 < 1)
+        b1 = 1;
+    gc_px_range(s, y, blk, 0, 8 < w ? 8 : w);
+    for (int b = 1; b < b1; b++)
+        gc_block_avx2(s, y, blk, b, rw, c0, wb, wg, z2);
+    if (8 * b1 < w)
+        gc_px_range(s, y, blk, 8 * b1, w);
+    for (int x = w; x < s->bw * 8; x++)
+        blk_neutral(&blk[x >> 3], x & 7);
+}
+#undef V64
+#endif
 
 static void tensor_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
 {

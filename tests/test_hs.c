@@ -443,6 +443,88 @@ static void test_simd_equals_plain_c(void **state)
     free(f1);
 }
 
+/* The gradient constancy's coefficient rows: the AVX2 kernel (4 pixels in
+ * int64 lanes) gives the plain C's bits, on random and extreme frames,
+ * with and without a base flow and per-pixel alpha (fw), for extreme
+ * weights, zeta and alpha, and widths whose edges the scalar code does. */
+static void test_gc_rows_simd(void **state)
+{
+    (void)state;
+    if (!rw_hs_have_simd()) {
+        printf("no AVX2 on this CPU: plain C only, nothing to compare\n");
+        skip();
+    }
+    const int sizes[][2] = {{1, 3}, {8, 2}, {9, 3}, {17, 4}, {23, 2}, {64, 3}, {123, 5}};
+    const double par[][4] = {/* grad, bright, zeta, alpha */
+                             {5, 0.2, 4, 20},     {100, 100, 0.01, 500}, {100, 0, 1000, 0.1},
+                             {0.5, 1, 0.3, 3},    {20, 0, 0.5, 1},       {1, 100, 50, 129}};
+    uint32_t seed = 4242;
+    for (int k = 0; k < 7; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h, np = n + 16;
+        uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *fw = malloc(np * 2);
+        int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *wts = malloc(np * 8);
+        for (int pat = 0; pat < 2; pat++) {
+            for (size_t i = 0; i < n; i++) {
+                if (pat) { /* extremes: the largest derivatives and Hessians */
+                    s0[i] = (uint16_t)(((i % (size_t)w) + i / (size_t)w) % 2 ? 65280 : 0);
+                    s1[i] = (uint16_t)(lcg(&seed) % 2 ? 65280 : 0);
+                } else {
+                    s0[i] = (uint16_t)(lcg(&seed) % 65281);
+                    s1[i] = (uint16_t)(lcg(&seed) % 65281);
+                }
+                lu[i] = (int16_t)(lcg(&seed) % 65536 - 32768);
+                lv[i] = (int16_t)(lcg(&seed) % 65536 - 32768);
+            }
+            for (size_t i = 0; i < np; i++) {
+                fw[i] = (uint16_t)(2048 + lcg(&seed) % 30721);
+                for (int j = 0; j < 4; j++)
+                    wts[4 * i + j] = 4096;
+            }
+            for (int q = 0; q < 6; q++)
+                for (int mode = 0; mode < 3; mode++) { /* plain, base flow, base flow and fw */
+                    rw_hs_level lvl = {.s0 = s0, .s1 = s1, .alpha = par[q][3], .grad = par[q][0],
+                                       .bright = par[q][1], .zeta = par[q][2]};
+                    if (mode >= 1) {
+                        lvl.lu = lu;
+                        lvl.lv = lv;
+                    }
+                    if (mode == 2) {
+                        lvl.omega = 1.9;
+                        lvl.wts = wts;
+                        lvl.fw = fw;
+                    }
+                    sol_box c, x;
+                    sol_make(&c, w, h);
+                    sol_make(&x, w, h);
+                    c.s.simd = 0;
+                    x.s.simd = 1;
+                    assert_int_equal(rw_hs_set_level(&c.s, &lvl), 0);
+                    assert_int_equal(rw_hs_set_level(&x.s, &lvl), 0);
+                    size_t nb = sizeof(rw_hs_blk) * (size_t)c.s.bw;
+                    rw_hs_blk *bc = aligned_alloc(64, nb), *bx = aligned_alloc(64, nb); /* as the ring is */
+                    for (int y = 0; y < h; y++) {
+                        memset(bc, 0x55, nb);
+                        memset(bx, 0xAA, nb);
+                        rw_hs_coef_row(&c.s, y, bc);
+                        rw_hs_coef_row(&x.s, y, bx);
+                        assert_memory_equal(bc, bx, nb);
+                    }
+                    free(bc);
+                    free(bx);
+                    free(c.mem);
+                    free(x.mem);
+                }
+        }
+        free(s0);
+        free(s1);
+        free(fw);
+        free(lu);
+        free(lv);
+        free(wts);
+    }
+}
+
 /* Two flows (u, v planes of n pixels) are the same bits. */
 static void assert_same(const rw_qf_t *au, const rw_qf_t *av, const rw_qf_t *bu, const rw_qf_t *bv,
                         size_t n)
@@ -905,6 +987,7 @@ int main(void)
         cmocka_unit_test(test_sor_weighted),
         cmocka_unit_test(test_state_get_simd),
         cmocka_unit_test(test_state_layouts),
+        cmocka_unit_test(test_gc_rows_simd),
         cmocka_unit_test(test_ratio_batch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
