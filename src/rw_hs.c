@@ -1102,6 +1102,8 @@ RW_AVX2_FN static inline V64 hi64(__m256i v) /* int32 lanes 4-7 -> int64 */
     return _mm256_cvtepi32_epi64(_mm256_extracti128_si256(v, 1));
 }
 
+#define HALF64(v) (half ? hi64(v) : lo64(v))
+
 RW_AVX2_FN static inline __m256i ldu16_32(const uint16_t *p)
 {
     return _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)p));
@@ -1151,8 +1153,7 @@ RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *bl
                          : _mm256_setzero_si256();
     V64 res[2][5];
     for (int half = 0; half < 2; half++) {
-        V64 (*cv)(__m256i) = half ? hi64 : lo64;
-        V64 Hxx = cv(hxx), Hyy = cv(hyy), Hxy = cv(hxy), Xt = cv(xt), Yt = cv(yt);
+        V64 Hxx = HALF64(hxx), Hyy = HALF64(hyy), Hxy = HALF64(hxy), Xt = HALF64(xt), Yt = HALF64(yt);
         V64 den = _mm256_add_epi64(
             _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_slli_epi64(_mm256_mul_epi32(Hxy, Hxy), 1)),
             _mm256_add_epi64(_mm256_mul_epi32(Hyy, Hyy), z2));
@@ -1170,12 +1171,12 @@ RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *bl
         V64 j[5];
         for (int k = 0; k < 5; k++)
             j[k] = _mm256_add_epi64(rnd_shr_v(mul64x32(rnd_shr_v(t[k], 8), wn), 16),
-                                    rnd_shr_v(_mm256_mul_epi32(cv(pv[k]), wb), 14));
+                                    rnd_shr_v(_mm256_mul_epi32(HALF64(pv[k]), wb), 14));
         j[0] = _mm256_add_epi64(j[0], _mm256_set1_epi64x(2));
         j[2] = _mm256_add_epi64(j[2], _mm256_set1_epi64x(2));
-        V64 c = lv->fw ? _mm256_srli_epi64(_mm256_add_epi64(mul64x32(c0, cv(fw)), _mm256_set1_epi64x(16384)), 15)
+        V64 c = lv->fw ? _mm256_srli_epi64(_mm256_add_epi64(mul64x32(c0, HALF64(fw)), _mm256_set1_epi64x(16384)), 15)
                        : c0;
-        tensor4_avx2(j[0], j[1], j[2], j[3], j[4], c, cv(lu), cv(lvv), res[half]);
+        tensor4_avx2(j[0], j[1], j[2], j[3], j[4], c, HALF64(lu), HALF64(lvv), res[half]);
     }
     __m256i m11 = pack64_avx2(res[0][0], res[1][0]), m12 = pack64_avx2(res[0][1], res[1][1]);
     __m256i m22 = pack64_avx2(res[0][2], res[1][2]);
@@ -1212,6 +1213,7 @@ RW_AVX2_FN static void gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
     for (int x = w; x < s->bw * 8; x++)
         blk_neutral(&blk[x >> 3], x & 7);
 }
+#undef HALF64
 #undef V64
 #endif
 
