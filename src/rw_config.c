@@ -99,8 +99,8 @@ static const rw_key keys[] = {
      "frames' second derivatives must match too, which holds where the brightness changes "
      "between frames (shading, glare), each pixel's term normalised by "
      "gradient_zeta^2 / (|Hessian|^2 + gradient_zeta^2) (docs/flow.md). 0 = brightness "
-     "constancy only (the paper's Horn-Schunck). Its coefficient rows are scalar: about 50 "
-     "ns a pixel per warp here, several ms a frame, too slow for the streaming loop's "
+     "constancy only (the paper's Horn-Schunck). Its coefficient rows cost about 23 ns a "
+     "pixel per warp here (AVX2), 3 ms a 480x270 frame, too slow for the streaming loop's "
      "frame rate; ripwatch-flow's two-frame preset uses it. The other methods refuse it."},
     {"flow", "brightness", K_DBL, OFF(brightness), 1, 0, 100, "", NULL,
      "hs with gradient > 0: the weight of the brightness constancy term beside it (alpha "
