@@ -105,7 +105,8 @@
  * definition (tests/test_hs.c checks the equality). Elsewhere plain C.
  *
  * Memory (from the arena, for the largest w x h it will see):
- *   state: 2 copies x 4 bytes per pixel (+ padding columns)
+ *   state: 2 copies x 4 bytes per pixel (+ padding: rows of 2 half + 3 RW_HS_PAD
+ *   pixels, half = w/2 rounded up to 8, for SOR's two planes)
  *   coefficients: 16 bytes per pixel for 2 RW_HS_TMAX - 1 rows only (they
  *   are computed at the front of the wavefront and dropped behind it)
  *   band: (RW_HS_TMAX - 1) x 5 rows of state
@@ -187,7 +188,8 @@ typedef struct {
     int stride;        /* int16 per state row (both layouts fit) */
     int cpitch;        /* coefficient blocks per ring row: bw rounded up to even */
     int obase;         /* SOR layout: the odd plane's offset from the even one, int16 */
-    int split;         /* 1: st is in the SOR layout (set by rw_hs_set_level) */
+    int split;         /* 1: st is in the SOR layout (rw_hs_set_level moves it; rw_hs_iterate
+                          checks) */
     int16_t *st, *st2; /* state (du, dv) interleaved, h rows; pixel x of row
                           y at st[y*stride + 2*(RW_HS_PAD + x)], or in the SOR
                           layout (split) at 2*(RW_HS_PAD + x/2), plus obase
@@ -227,7 +229,8 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv);
 /* The coefficients of row y of the current level (for tests; bw blocks,
  * 32-byte aligned). */
 void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk);
-/* Jacobi iterations on the state (HS, or damped Jacobi for HOR). */
+/* Iterations on the state: red-black SOR if the level has omega, else Jacobi
+ * (HS, or damped Jacobi for HOR). */
 void rw_hs_iterate(rw_hs_solver *s, int iterations);
 /* u = sat16(u0 + du), v likewise (u0/v0 NULL = 0). */
 void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,

@@ -110,6 +110,8 @@ static inline void halo(int16_t *row, int w)
  * and x = w are the halo (pos_of(-1) = obase - 2: the odd plane's pad). */
 static inline int pos_of(int x, int obase)
 {
+    if (x < 0)
+        return obase - 2; /* pixel -1: the odd plane's pad */
     return (x & 1 ? obase : 0) + 2 * (x >> 1);
 }
 
@@ -1233,8 +1235,18 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
 {
     /* the windowed tensor data term only with the HOR kernel (the pixel
      * tensor of gradient constancy runs with the first-order kernels: their
-     * bounds hold for any 0 <= M <= I, see gc_row_body) */
+     * bounds hold for any 0 <= M <= I, see gc_px_range) */
     if (!(lv->beta >= 0 && lv->beta <= 400) || (lv->jxx && !(lv->beta > 0)))
+        return RW_EINVAL;
+    /* every check before the solver changes: a refused level leaves it as
+     * it was (the iteration and the state's layout included) */
+    if (lv->grad != 0 &&
+        (!(lv->grad > 0 && lv->grad <= 100) || !(lv->bright >= 0 && lv->bright <= 100) ||
+         !(lv->zeta >= 0.01 && lv->zeta <= 1000) || lv->beta > 0 || lv->jxx))
+        return RW_EINVAL;
+    if ((lv->wts != NULL) != (lv->fw != NULL) || (lv->wts && !(lv->omega != 0)))
+        return RW_EINVAL; /* the robust weights: both, and with SOR */
+    if (lv->omega != 0 && (!(lv->omega >= 1 && lv->omega < 2) || lv->beta > 0 || lv->jxx))
         return RW_EINVAL;
     /* The data term's point solve sees alpha_eff^2 = alpha^2 + 1.25 beta^2
      * (the centre weight of the smoothness terms, see the HOR kernel). */
@@ -1249,9 +1261,6 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
     s->gc = 0;
     if (lv->grad != 0) {
         /* gradient constancy: the first-order smoothness, pixel data term */
-        if (!(lv->grad > 0 && lv->grad <= 100) || !(lv->bright >= 0 && lv->bright <= 100) ||
-            !(lv->zeta >= 0.01 && lv->zeta <= 1000) || lv->beta > 0 || lv->jxx)
-            return RW_EINVAL;
         s->gc = 1;
         s->gc_wb = (int32_t)floor(lv->bright * 4096.0 + 0.5);
         s->gc_wg = (int32_t)floor(lv->grad * 4096.0 + 0.5);
@@ -1265,11 +1274,7 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
      * Jacobi's) */
     s->sor = 0;
     s->sor_w1 = 0;
-    if ((lv->wts != NULL) != (lv->fw != NULL) || (lv->wts && !(lv->omega != 0)))
-        return RW_EINVAL; /* the robust weights: both, and with SOR */
     if (lv->omega != 0) {
-        if (!(lv->omega >= 1 && lv->omega < 2) || lv->beta > 0 || lv->jxx)
-            return RW_EINVAL;
         double w1 = floor((lv->omega - 1) * 32768.0 + 0.5);
         s->sor = 1;
         s->sor_w1 = (int32_t)(w1 > 32767 ? 32767 : w1);
@@ -1827,7 +1832,7 @@ RW_AVX2_FN static void sor_pass_avx2(rw_hs_solver *s, int T)
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
     if (s->split != s->sor)
-        state_relayout(s, s->sor); /* only after a failed rw_hs_set_level */
+        state_relayout(s, s->sor); /* never, since rw_hs_set_level checks first: a guard */
     while (s->sor && iterations > 0) {
         int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
 #if RW_SIMD_X86

@@ -651,6 +651,11 @@ static void test_sor_simd_and_blocking(void **state)
      * pairs) and 5 (a last block alone) */
     sor_simd_case(45, 38);
     sor_simd_case(37, 21);
+    /* one vector per plane (w <= 16), w a multiple of 16, single rows */
+    const int ws[] = {1, 2, 3, 8, 9, 15, 16, 17, 32, 33};
+    for (int i = 0; i < 10; i++)
+        for (int hh = 1; hh <= 3; hh++)
+            sor_simd_case(ws[i], hh);
 }
 
 /* The robust (weighted) SOR: AVX2 = plain C and fused = single sweeps, bit
@@ -722,6 +727,10 @@ static void test_sor_weighted(void **state)
     (void)state;
     sor_weighted_case(45, 38); /* 6 blocks of 8 */
     sor_weighted_case(37, 21); /* 5: a last block alone */
+    const int ws[] = {1, 2, 3, 16, 17, 32};
+    for (int i = 0; i < 6; i++)
+        for (int hh = 1; hh <= 2; hh++)
+            sor_weighted_case(ws[i], hh);
     int w, h;
     size_t n, np;
     /* against the double reference, same weights, on real frames */
@@ -835,10 +844,6 @@ static void test_sor_reference_and_convergence(void **state)
     free(s0), free(s1), free(tmp), free(f0), free(f1);
 }
 
-/* The state read back (AVX2: 16 pixels by shifts and packs, then a
- * saturating add) gives the plain C's values: random states and base flows
- * over the whole int16 range (the sum saturates), with and without a base
- * flow, widths that are not multiples of 16. */
 /* The state keeps its values when rw_hs_set_level moves it between the
  * Jacobi layout and SOR's (even and odd pixels in planes) and back, and
  * rw_hs_state_set/get read and write either layout, plain C and AVX2. */
@@ -890,6 +895,77 @@ static void test_state_layouts(void **state)
     }
 }
 
+/* The state's layout through the sequences a caller can make: a state set
+ * after an SOR level is chosen and iterated (the SOR layout's halo from
+ * rw_hs_state_set), Jacobi iterations after SOR ones (the state moved
+ * back), and a refused level, which leaves the solver as it was; each
+ * against the same steps in another order, plain C and AVX2. */
+static void layout_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const rw_qf_t *su,
+                       const rw_qf_t *sv, int order, int simd, rw_qf_t *u, rw_qf_t *v)
+{
+    sol_box b;
+    sol_make(&b, w, h);
+    b.s.simd = simd;
+    rw_hs_level jac = {.s0 = s0, .s1 = s1, .alpha = 3.0}, sor = jac, bad = jac;
+    sor.omega = 1.7;
+    bad.omega = 2.5; /* refused */
+    if (order == 0) { /* state first, then the SOR level */
+        rw_hs_state_set(&b.s, su, sv);
+        assert_int_equal(rw_hs_set_level(&b.s, &sor), 0);
+    } else { /* the SOR level first (and a refused one), then the state */
+        assert_int_equal(rw_hs_set_level(&b.s, &sor), 0);
+        assert_int_equal(rw_hs_set_level(&b.s, &bad), RW_EINVAL);
+        rw_hs_state_set(&b.s, su, sv);
+    }
+    rw_hs_iterate(&b.s, 7);
+    assert_int_equal(rw_hs_set_level(&b.s, &jac), 0);
+    if (order == 1)
+        assert_int_equal(rw_hs_set_level(&b.s, &bad), RW_EINVAL);
+    rw_hs_iterate(&b.s, 5); /* Jacobi on the state SOR left */
+    rw_hs_state_get(&b.s, NULL, NULL, u, v);
+    free(b.mem);
+}
+
+static void test_layout_sequences(void **state)
+{
+    (void)state;
+    const int sizes[4][2] = {{1, 2}, {2, 3}, {16, 3}, {37, 5}};
+    uint32_t seed = 31;
+    for (int k = 0; k < 4; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h;
+        uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2);
+        rw_qf_t *su = malloc(n * 2), *sv = malloc(n * 2), *u[4], *v[4];
+        for (size_t i = 0; i < n; i++) {
+            s0[i] = (uint16_t)(lcg(&seed) % 65281);
+            s1[i] = (uint16_t)((s0[i] + lcg(&seed) % 6000) % 65281);
+            su[i] = (rw_qf_t)((int)(lcg(&seed) % 4001) - 2000);
+            sv[i] = (rw_qf_t)((int)(lcg(&seed) % 4001) - 2000);
+        }
+        for (int j = 0; j < 4; j++) {
+            u[j] = malloc(n * 2);
+            v[j] = malloc(n * 2);
+            layout_run(w, h, s0, s1, su, sv, j % 2, j >= 2 && rw_hs_have_simd(), u[j], v[j]);
+        }
+        for (int j = 1; j < 4; j++)
+            assert_same(u[0], v[0], u[j], v[j], n);
+        /* and not the state it started from: the iterations ran */
+        assert_true(memcmp(u[0], su, n * 2) != 0 || memcmp(v[0], sv, n * 2) != 0);
+        for (int j = 0; j < 4; j++) {
+            free(u[j]);
+            free(v[j]);
+        }
+        free(s0);
+        free(s1);
+        free(su);
+        free(sv);
+    }
+}
+
+/* The state read back (AVX2: 16 pixels by shifts and packs, then a
+ * saturating add) gives the plain C's values: random states and base flows
+ * over the whole int16 range (the sum saturates), with and without a base
+ * flow, widths that are not multiples of 16. */
 static void test_state_get_simd(void **state)
 {
     (void)state;
@@ -987,6 +1063,7 @@ int main(void)
         cmocka_unit_test(test_sor_weighted),
         cmocka_unit_test(test_state_get_simd),
         cmocka_unit_test(test_state_layouts),
+        cmocka_unit_test(test_layout_sequences),
         cmocka_unit_test(test_gc_rows_simd),
         cmocka_unit_test(test_ratio_batch),
     };
