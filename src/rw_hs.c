@@ -723,7 +723,7 @@ RW_AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts
  *   A12 = -c Jxy / det, det = (Jxx + c)(Jyy + c) - Jxy^2.
  * A is rounded down in Q30 and M = I - A stored as the rank-1 case stores G
  * (M11, M22 rounded up, |M12| down, so that M stays positive semidefinite).
- * All per pixel in int64 after a shift that brings every entry below 2^30;
+ * All per pixel in int64 after a shift that brings every entry below 2^29;
  * the ratios are division-free and share one reciprocal of det (normalised
  * mantissas and rw_hs_recip_q30 with a third Newton step). */
 
@@ -813,14 +813,27 @@ static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, in
                                        int64_t by, int64_t c, int64_t lu, int64_t lvv, rw_hs_blk *b,
                                        int j)
 {
-    /* bring every entry below 2^30 */
+    /* bring every entry below 2^29 (so that, with the 2 added below, the
+     * sums Jxx + c and Jyy + c stay below 2^31: int32 factors) */
     int64_t big = jxx | jyy | (jxy < 0 ? -jxy : jxy) | c | (bx < 0 ? -bx : bx) |
                   (by < 0 ? -by : by);
-    int sh = big >> 30 ? 64 - rw_clz64((uint64_t)big) - 30 : 0;
-    jxx >>= sh, jyy >>= sh, jxy >>= sh, c >>= sh, bx >>= sh, by >>= sh;
+    int sh = big >> 29 ? 64 - rw_clz64((uint64_t)big) - 29 : 0;
+    /* the signed entries by their size, so that none grows (a floor of a
+     * negative jxy would, and could make det <= 0 with a small c) */
+    jxx >>= sh, jyy >>= sh, c >>= sh;
+    jxy = jxy < 0 ? -((-jxy) >> sh) : jxy >> sh;
+    bx = bx < 0 ? -((-bx) >> sh) : bx >> sh;
+    by = by < 0 ? -((-by) >> sh) : by >> sh;
+    /* each entry of J lost less than one unit to the shift: 2 more on the
+     * diagonal keep J >= 0 (so 0 <= M <= I, which the iteration's bounds
+     * need) */
+    if (sh > 0)
+        jxx += 2, jyy += 2;
     if (c < 1)
         c = 1;
     int64_t det = (jxx + c) * (jyy + c) - jxy * jxy; /* > 0: J >= 0, c > 0 */
+    if (det < 1)
+        det = 1; /* never, with J >= 0 (the callers' margins); a guard */
     /* A = c (J + cI)^-1 in Q30 (rounded down; A <= I as J >= 0) and
      * M = I - A from it: M11, M22 rounded up, |M12| down, as stored */
     ratio_den rd;
@@ -886,8 +899,12 @@ static RW_ALWAYS_INLINE void tensor_row_body(const rw_hs_solver *s, int y, rw_hs
  * and (Ixt, Iyt) exact in Q11 (2^11 per grey/px^2, |.| < 2^21), their
  * products exact in int64 (< 2^43) and rounded to Q14; n in Q16 (ratio64);
  * bright, grad in Q12 (s->gc_wb, s->gc_wg). Rounding each entry of J to
- * nearest can leave it indefinite by at most 2 units of Q14: 2 is added to
- * both diagonal entries (2^-13 (grey/px)^2, far below any real texture).
+ * nearest leaves it off by at most e = wn / 2^17 + 1 units of Q14 (the
+ * product's rounding to Q14 times wn = n grad in Q16, the two roundings
+ * after it), so it can be indefinite by up to 2e: 2 + ceil(wn / 2^16) is
+ * added to both diagonal entries (at most 102 units, 0.006 (grey/px)^2,
+ * far below any real texture). (It was 2, which small alpha and strong
+ * gradient weights showed to be too little: det <= 0.)
  * M = (J + cI)^-1 J then has 0 <= M <= I, for which |1 - M11| + |M12| is at
  * most 1.21: within the 1.25 the first-order kernels' bounds assume (the
  * rank-1 G's maximum), so Jacobi and SOR run on it unchanged. */
@@ -921,9 +938,12 @@ static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk
                                     16, 65536, 0);
         int64_t wn = (int64_t)(nz * (uint64_t)wg) >> 12;
         /* Q22 products -> Q14 (< 2^35), times wn (Q16) -> Q14 */
-        int64_t jxx = rnd_shr(rnd_shr(hxx * hxx + hxy * hxy, 8) * wn, 16) + rnd_shr(ix * ix * wb, 14) + 2;
+        /* each entry off by at most e = wn / 2^17 + 1 units (its two
+         * roundings and the brightness one): J + 2e I >= 0 */
+        int64_t marg = 2 + ((wn + 65535) >> 16);
+        int64_t jxx = rnd_shr(rnd_shr(hxx * hxx + hxy * hxy, 8) * wn, 16) + rnd_shr(ix * ix * wb, 14) + marg;
         int64_t jxy = rnd_shr(rnd_shr(hxx * hxy + hxy * hyy, 8) * wn, 16) + rnd_shr(ix * iy * wb, 14);
-        int64_t jyy = rnd_shr(rnd_shr(hxy * hxy + hyy * hyy, 8) * wn, 16) + rnd_shr(iy * iy * wb, 14) + 2;
+        int64_t jyy = rnd_shr(rnd_shr(hxy * hxy + hyy * hyy, 8) * wn, 16) + rnd_shr(iy * iy * wb, 14) + marg;
         int64_t bx = rnd_shr(rnd_shr(hxx * xt + hxy * yt, 8) * wn, 16) + rnd_shr(ix * it * wb, 14);
         int64_t by = rnd_shr(rnd_shr(hxy * xt + hyy * yt, 8) * wn, 16) + rnd_shr(iy * it * wb, 14);
         int64_t c = lv->fw ? (c0 * lv->fw[o + x] + 16384) >> 15 : c0;
@@ -944,7 +964,8 @@ static void gc_row_c(const rw_hs_solver *s, int y, rw_hs_blk *blk)
  * Every step of gc_px_range and tensor_px, in the same order and formats:
  * products by pmuldq/pmuludq where both factors fit 32 bits (the bounds in
  * the comments above), a 35 x 24-bit one from two of them; arithmetic
- * shifts of int64 lanes as logical shifts of x + 2^63 less 2^63 >> n; the
+ * shifts of int64 lanes by constants as logical shifts of x + 2^63 less
+ * 2^63 >> n, by per-lane counts on the sizes (as the C does them); the
  * leading bit of an int64 (> 0) from the exponent of an exact double
  * conversion (v | 2^52 as a double, less 2^52; values >= 2^52 shifted right
  * by 12 first); both branches of ratio_of computed and selected. */
@@ -954,12 +975,6 @@ RW_AVX2_FN static inline V64 srai64(V64 x, int n) /* n constant, 1..63 */
     const V64 b = _mm256_set1_epi64x((long long)0x8000000000000000ull);
     return _mm256_sub_epi64(_mm256_srli_epi64(_mm256_xor_si256(x, b), n),
                             _mm256_set1_epi64x((long long)(0x8000000000000000ull >> n)));
-}
-
-RW_AVX2_FN static inline V64 srav64(V64 x, V64 n) /* 0 <= n < 64 per lane */
-{
-    const V64 b = _mm256_set1_epi64x((long long)0x8000000000000000ull);
-    return _mm256_sub_epi64(_mm256_srlv_epi64(_mm256_xor_si256(x, b), n), _mm256_srlv_epi64(b, n));
 }
 
 RW_AVX2_FN static inline V64 rnd_shr_v(V64 x, int sh) /* rnd_shr */
@@ -1000,7 +1015,7 @@ RW_AVX2_FN static inline V64 lg64(V64 x)
     return _mm256_add_epi64(e, _mm256_and_si256(big, _mm256_set1_epi64x(12)));
 }
 
-/* (a * b) for a signed int64 |a| < 2^62 / b and 0 <= b < 2^32 */
+/* (a * b) for a signed int64 |a| < 2^62 / b and 0 <= b < 2^31 */
 RW_AVX2_FN static inline V64 mul64x32(V64 a, V64 b)
 {
     V64 lo = _mm256_mul_epu32(a, b);
@@ -1047,16 +1062,17 @@ RW_AVX2_FN static inline void tensor4_avx2(V64 jxx, V64 jxy, V64 jyy, V64 bx, V6
     const V64 z = _mm256_setzero_si256(), one = _mm256_set1_epi64x(1);
     V64 big = _mm256_or_si256(_mm256_or_si256(jxx, jyy), _mm256_or_si256(abs64(jxy), c));
     big = _mm256_or_si256(big, _mm256_or_si256(abs64(bx), abs64(by)));
-    V64 sh = max64(_mm256_sub_epi64(lg64(big), _mm256_set1_epi64x(29)), z);
-    jxx = _mm256_srlv_epi64(jxx, sh);
-    jyy = _mm256_srlv_epi64(jyy, sh);
+    V64 sh = max64(_mm256_sub_epi64(lg64(big), _mm256_set1_epi64x(28)), z);
+    V64 two2 = _mm256_andnot_si256(_mm256_cmpeq_epi64(sh, z), _mm256_set1_epi64x(2));
+    jxx = _mm256_add_epi64(_mm256_srlv_epi64(jxx, sh), two2);
+    jyy = _mm256_add_epi64(_mm256_srlv_epi64(jyy, sh), two2);
     c = _mm256_srlv_epi64(c, sh);
-    jxy = srav64(jxy, sh);
-    bx = srav64(bx, sh);
-    by = srav64(by, sh);
+    jxy = neg_if(_mm256_srlv_epi64(abs64(jxy), sh), _mm256_cmpgt_epi64(z, jxy));
+    bx = neg_if(_mm256_srlv_epi64(abs64(bx), sh), _mm256_cmpgt_epi64(z, bx));
+    by = neg_if(_mm256_srlv_epi64(abs64(by), sh), _mm256_cmpgt_epi64(z, by));
     c = max64(c, one);
     V64 jxc = _mm256_add_epi64(jxx, c), jyc = _mm256_add_epi64(jyy, c);
-    V64 det = _mm256_sub_epi64(_mm256_mul_epu32(jxc, jyc), _mm256_mul_epi32(jxy, jxy));
+    V64 det = max64(_mm256_sub_epi64(_mm256_mul_epu32(jxc, jyc), _mm256_mul_epi32(jxy, jxy)), one);
     V64 y, ed;
     ratio_prep_v(det, &y, &ed);
     V64 axy = abs64(jxy);
@@ -1174,8 +1190,10 @@ RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *bl
         for (int k = 0; k < 5; k++)
             j[k] = _mm256_add_epi64(rnd_shr_v(mul64x32(rnd_shr_v(t[k], 8), wn), 16),
                                     rnd_shr_v(_mm256_mul_epi32(HALF64(pv[k]), wb), 14));
-        j[0] = _mm256_add_epi64(j[0], _mm256_set1_epi64x(2));
-        j[2] = _mm256_add_epi64(j[2], _mm256_set1_epi64x(2));
+        V64 marg = _mm256_add_epi64(_mm256_set1_epi64x(2),
+                                    _mm256_srli_epi64(_mm256_add_epi64(wn, _mm256_set1_epi64x(65535)), 16));
+        j[0] = _mm256_add_epi64(j[0], marg);
+        j[2] = _mm256_add_epi64(j[2], marg);
         V64 c = lv->fw ? _mm256_srli_epi64(_mm256_add_epi64(mul64x32(c0, HALF64(fw)), _mm256_set1_epi64x(16384)), 15)
                        : c0;
         tensor4_avx2(j[0], j[1], j[2], j[3], j[4], c, HALF64(lu), HALF64(lvv), res[half]);

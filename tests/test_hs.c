@@ -457,16 +457,27 @@ static void test_gc_rows_simd(void **state)
     const int sizes[][2] = {{1, 3}, {8, 2}, {9, 3}, {17, 4}, {23, 2}, {64, 3}, {123, 5}};
     const double par[][4] = {/* grad, bright, zeta, alpha */
                              {5, 0.2, 4, 20},     {100, 100, 0.01, 500}, {100, 0, 1000, 0.1},
-                             {0.5, 1, 0.3, 3},    {20, 0, 0.5, 1},       {1, 100, 50, 129}};
+                             {0.5, 1, 0.3, 3},    {20, 0, 0.5, 1},       {1, 100, 50, 129},
+                             /* small alpha, strong gradient term: J's roundings once made
+                              * det <= 0 here (with fw = 1/16: c rounds to 1) */
+                             {100, 1, 0.1, 0.1},  {100, 0.1, 0.3, 0.34},
+                             /* brightness-heavy, alpha 0.1: the shift of a negative Jxy
+                              * once rounded its size up, det <= 0 */
+                             {0.02, 99.9, 1, 0.1}, {0.0002, 86, 10, 0.12}};
     uint32_t seed = 4242;
     for (int k = 0; k < 7; k++) {
         int w = sizes[k][0], h = sizes[k][1];
         size_t n = (size_t)w * h, np = n + 16;
         uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *fw = malloc(np * 2);
         int16_t *lu = malloc(n * 2), *lv = malloc(n * 2), *wts = malloc(np * 8);
-        for (int pat = 0; pat < 2; pat++) {
+        for (int pat = 0; pat < 3; pat++) {
             for (size_t i = 0; i < n; i++) {
-                if (pat) { /* extremes: the largest derivatives and Hessians */
+                int xx = (int)(i % (size_t)w), yy = (int)(i / (size_t)w);
+                if (pat == 2) { /* a ridge along x = y: Ix = -Iy, so Jxy < 0 */
+                    int d = (xx - yy + 1000) % 5;
+                    s0[i] = (uint16_t)(2500 * d * d);
+                    s1[i] = (uint16_t)(lcg(&seed) % 2 ? 65280 : 0);
+                } else if (pat) { /* extremes: the largest derivatives and Hessians */
                     s0[i] = (uint16_t)(((i % (size_t)w) + i / (size_t)w) % 2 ? 65280 : 0);
                     s1[i] = (uint16_t)(lcg(&seed) % 2 ? 65280 : 0);
                 } else {
@@ -477,11 +488,11 @@ static void test_gc_rows_simd(void **state)
                 lv[i] = (int16_t)(lcg(&seed) % 65536 - 32768);
             }
             for (size_t i = 0; i < np; i++) {
-                fw[i] = (uint16_t)(2048 + lcg(&seed) % 30721);
+                fw[i] = (uint16_t)(lcg(&seed) % 3 ? 2048 : 2048 + lcg(&seed) % 30721);
                 for (int j = 0; j < 4; j++)
                     wts[4 * i + j] = 4096;
             }
-            for (int q = 0; q < 6; q++)
+            for (int q = 0; q < 10; q++)
                 for (int mode = 0; mode < 3; mode++) { /* plain, base flow, base flow and fw */
                     rw_hs_level lvl = {.s0 = s0, .s1 = s1, .alpha = par[q][3], .grad = par[q][0],
                                        .bright = par[q][1], .zeta = par[q][2]};
@@ -509,6 +520,17 @@ static void test_gc_rows_simd(void **state)
                         rw_hs_coef_row(&c.s, y, bc);
                         rw_hs_coef_row(&x.s, y, bx);
                         assert_memory_equal(bc, bx, nb);
+                        /* and 0 <= M <= I as stored: M11, M22 in [0, 1), |M12| <= 1/2,
+                         * M12^2 <= M11 M22 (what the iteration bounds assume) */
+                        for (int i = 0; i < w; i++) {
+                            const rw_hs_blk *bb = &bc[i >> 3];
+                            int j = i & 7;
+                            long m11 = bb->cu[2 * j] + 32768L, m12 = bb->cu[2 * j + 1];
+                            long m22 = bb->cv[2 * j + 1] + 32768L;
+                            assert_true(m11 >= 0 && m11 <= 32767 && m22 >= 0 && m22 <= 32767);
+                            assert_true(m12 >= -16384 && m12 <= 16384 && bb->cv[2 * j] == m12);
+                            assert_true(m12 * m12 <= m11 * m22 + 65536);
+                        }
                     }
                     free(bc);
                     free(bx);
