@@ -157,28 +157,15 @@ void rw_hs_state_set(rw_hs_solver *s, const rw_qf_t *u, const rw_qf_t *v)
     }
 }
 
-/* Re-lay the state for SOR (split = 1) or Jacobi (0), through st2, which
- * neither reads before writing it. */
+/* Re-lay the state for SOR (split = 1) or Jacobi (0): read out as planes
+ * into st2 (h rows of stride >= 2 w int16, which neither iteration reads
+ * before writing it) and written back in the other layout. */
 static void state_relayout(rw_hs_solver *s, int split)
 {
-    int w = s->w, ob = s->obase;
-    for (int y = 0; y < s->h; y++) {
-        const int16_t *a = s->st + (size_t)y * s->stride + 2 * RW_HS_PAD;
-        int16_t *b = s->st2 + (size_t)y * s->stride + 2 * RW_HS_PAD;
-        for (int x = 0; x < w; x++) {
-            int from = split ? 2 * x : pos_of(x, ob), to = split ? pos_of(x, ob) : 2 * x;
-            b[to] = a[from];
-            b[to + 1] = a[from + 1];
-        }
-        if (split)
-            halo_split(b, w, ob);
-        else
-            halo(b, w);
-    }
-    int16_t *t = s->st;
-    s->st = s->st2;
-    s->st2 = t;
+    rw_qf_t *u = s->st2, *v = s->st2 + (size_t)s->w * s->h;
+    rw_hs_state_get(s, NULL, NULL, u, v);
     s->split = split;
+    rw_hs_state_set(s, u, v);
 }
 
 /* ob: the SOR layout's odd-plane offset, 0 for the Jacobi layout. */
