@@ -188,8 +188,7 @@ typedef struct {
     int stride;        /* int16 per state row (both layouts fit) */
     int cpitch;        /* coefficient blocks per ring row: bw rounded up to even */
     int obase;         /* SOR layout: the odd plane's offset from the even one, int16 */
-    int split;         /* 1: st is in the SOR layout (rw_hs_set_level moves it; rw_hs_iterate
-                          checks) */
+    int split;         /* 1: st is in the SOR layout (rw_hs_set_level moves it) */
     int16_t *st, *st2; /* state (du, dv) interleaved, h rows; pixel x of row
                           y at st[y*stride + 2*(RW_HS_PAD + x)], or in the SOR
                           layout (split) at 2*(RW_HS_PAD + x/2), plus obase

@@ -239,14 +239,14 @@ RW_AVX2_FN static void state_get_avx2(const int16_t *st, int stride, int ob, int
 void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,
                      rw_qf_t *v)
 {
-#if RW_SIMD_X86
     int ob = s->split ? s->obase : 0;
+#if RW_SIMD_X86
     if (s->simd) {
         state_get_avx2(s->st, s->stride, ob, s->w, s->h, u0, v0, u, v);
         return;
     }
 #endif
-    state_get_c(s->st, s->stride, s->split ? s->obase : 0, s->w, s->h, u0, v0, u, v);
+    state_get_c(s->st, s->stride, ob, s->w, s->h, u0, v0, u, v);
 }
 
 /* ---- smoothing ---------------------------------------------------------- */
@@ -1010,12 +1010,19 @@ RW_AVX2_FN static inline V64 mul64x32(V64 a, V64 b)
     return _mm256_add_epi64(lo, _mm256_slli_epi64(hi, 32));
 }
 
+/* mant32: the 32-bit mantissa of x > 0 and its exponent e (x ~ m 2^(e - 31)) */
+RW_AVX2_FN static inline V64 mant32_v(V64 x, V64 *e)
+{
+    *e = lg64(x);
+    return _mm256_srli_epi64(_mm256_sllv_epi64(x, _mm256_sub_epi64(_mm256_set1_epi64x(63), *e)), 32);
+}
+
 /* ratio_prep: y (~ 2^62 / mantissa) and the exponent ed */
 RW_AVX2_FN static inline void ratio_prep_v(V64 d, V64 *y, V64 *ed)
 {
     const V64 lo32 = _mm256_set1_epi64x(0xFFFFFFFFll);
-    V64 e = lg64(d);
-    V64 md = _mm256_srli_epi64(_mm256_sllv_epi64(d, _mm256_sub_epi64(_mm256_set1_epi64x(63), e)), 32);
+    V64 e;
+    V64 md = mant32_v(d, &e);
     V64 r = _mm256_and_si256(recip_q30_avx2(md), lo32);
     V64 e1 = _mm256_sub_epi64(_mm256_set1_epi64x((long long)1 << 31),
                               _mm256_srli_epi64(_mm256_mul_epu32(md, r), 32));
@@ -1029,8 +1036,8 @@ RW_AVX2_FN static inline V64 ratio_of_v(V64 y, V64 ed, V64 n, int q, long long l
     const V64 z = _mm256_setzero_si256(), vl = _mm256_set1_epi64x(lim);
     V64 zero = _mm256_cmpeq_epi64(n, z);
     V64 nn = _mm256_or_si256(n, _mm256_and_si256(zero, _mm256_set1_epi64x(1))); /* lg of 1, unused */
-    V64 en = lg64(nn);
-    V64 mn = _mm256_srli_epi64(_mm256_sllv_epi64(nn, _mm256_sub_epi64(_mm256_set1_epi64x(63), en)), 32);
+    V64 en;
+    V64 mn = mant32_v(nn, &en);
     V64 p = _mm256_mul_epu32(mn, y);
     V64 sh = _mm256_sub_epi64(_mm256_add_epi64(en, _mm256_set1_epi64x(q - 62)), ed);
     V64 pos = _mm256_cmpgt_epi64(sh, _mm256_set1_epi64x(-1));
@@ -1836,8 +1843,6 @@ RW_AVX2_FN static void sor_pass_avx2(rw_hs_solver *s, int T)
 
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
-    if (s->split != s->sor)
-        state_relayout(s, s->sor); /* never, since rw_hs_set_level checks first: a guard */
     while (s->sor && iterations > 0) {
         int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
 #if RW_SIMD_X86
