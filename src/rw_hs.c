@@ -1676,74 +1676,62 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
 
 /* ---- the wavefront ------------------------------------------------------ */
 
-/* T fused iterations from `in` to `out` (full state arrays). Level k of the
- * wavefront computes row step - R (k - 1) from level k-1's rows within R of
- * it (R = 1 for HS, 2 for HOR); the intermediate levels keep 2R + 1 rows in
- * the band (row r of level k in slot r mod (2R + 1)). The coefficient row of
- * row `step` is computed at the front of the wavefront, kept in a ring of
- * R (T - 1) + 1 rows and used by every level as it passes: the coefficients
- * never exist for the whole image. Written once, instantiated per kernel. */
+/* T fused iterations from `in` to `out` (full state arrays). At each step
+ * level k of the wavefront computes the P rows from r = P step - R (k - 1)
+ * (P = 2 for HS, 1 for HOR) from level k-1's rows within R of them (R = 1
+ * for HS, 2 for HOR): level k-1 made the P rows below r + R - 1 in this step
+ * and the rows above in the ones before, so every row is read while it is
+ * still near, and with P = 2 a step reads half as many older rows per row
+ * made. The intermediate levels keep P + 2R rows in the band (row q of
+ * level k in slot q mod (P + 2R)). The coefficient rows of the P rows at
+ * the front are computed first, kept in a ring of R (T - 1) + P rows and
+ * used by every level as it passes: the coefficients never exist for the
+ * whole image. Written once, instantiated per kernel. */
 static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
                                             int T, int R, int avx)
 {
     (void)avx; /* used only where the AVX2 kernels exist */
     int w = s->w, h = s->h, bw = s->bw;
-    /* the ring has COEF_RING >= R (T - 1) + 1 slots: a constant modulus */
-    const int nslot = 2 * R + 1, ring = COEF_RING;
+    /* constant moduli: nslot <= 5 band slots, COEF_RING >= R (T - 1) + P */
+    const int P = R == 1 ? 2 : 1, nslot = P + 2 * R, ring = COEF_RING;
     size_t st = (size_t)s->stride;
     const int off = 2 * RW_HS_PAD;
     int32_t dith[RW_HS_TMAX];
     for (int k = 1; k <= T; k++)
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
-    for (int step = 0; step < h + R * (T - 1); step++) {
-        if (step < h)
-            rw_hs_coef_row(s, step, s->coef + (size_t)(step % ring) * s->cpitch);
-        /* level k works on row r = step - R (k - 1); its slot in the band
-         * (r mod nslot) and in the coefficient ring (r mod ring) follow r
-         * down as k goes up, without a division per row */
-        int rslot = step % nslot, cslot = step % ring;
+    for (int step = 0; P * step - R * (T - 1) < h; step++) {
+        for (int j = 0; j < P; j++)
+            if (P * step + j < h)
+                rw_hs_coef_row(s, P * step + j,
+                               s->coef + (size_t)((P * step + j) % ring) * s->cpitch);
         for (int k = 1; k <= T; k++) {
-            int r = step - R * (k - 1);
-            if (k > 1) {
-                rslot -= R;
-                if (rslot < 0)
-                    rslot += nslot;
-                cslot -= R;
-                if (cslot < 0)
-                    cslot += ring;
-            }
-            if (r < 0)
-                break;
-            if (r >= h)
-                continue;
-            const int16_t *rows[5];
-            if (k == 1) {
-                for (int j = 0; j < nslot; j++)
-                    rows[j] = in + (size_t)clampr(r - R + j, h) * st + off;
-            } else {
-                const int16_t *lv = s->band + (size_t)(k - 2) * nslot * st + off;
-                for (int j = 0; j < nslot; j++) {
-                    /* row q = clamp(r - R + j) is in slot rslot + (q - r) mod nslot */
+            int r0 = P * step - R * (k - 1);
+            if (r0 + P - 1 < 0)
+                break; /* so are the levels after it */
+            for (int r = r0; r < r0 + P; r++) {
+                if (r < 0 || r >= h)
+                    continue;
+                const int16_t *rows[5];
+                for (int j = 0; j <= 2 * R; j++) {
                     int q = clampr(r - R + j, h);
-                    int qs = rslot + q - r;
-                    qs += qs < 0 ? nslot : 0;
-                    qs -= qs >= nslot ? nslot : 0;
-                    rows[j] = lv + (size_t)qs * st;
+                    rows[j] = (k == 1 ? in + (size_t)q * st
+                                      : s->band + ((size_t)(k - 2) * nslot + (size_t)(q % nslot)) * st) +
+                              off;
                 }
-            }
-            int16_t *dst = (k == T ? out + (size_t)r * st
-                                   : s->band + ((size_t)(k - 1) * nslot + (size_t)rslot) * st) +
-                           off;
-            const rw_hs_blk *cb = s->coef + (size_t)cslot * s->cpitch;
-            if (R == 2)
-                hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
+                int16_t *dst = (k == T ? out + (size_t)r * st
+                                       : s->band + ((size_t)(k - 1) * nslot + (size_t)(r % nslot)) * st) +
+                               off;
+                const rw_hs_blk *cb = s->coef + (size_t)(r % ring) * s->cpitch;
+                if (R == 2)
+                    hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
 #if RW_SIMD_X86
-            else if (avx)
-                iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+                else if (avx)
+                    iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
 #endif
-            else
-                iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
-            halo(dst, w);
+                else
+                    iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+                halo(dst, w);
+            }
         }
     }
 }
