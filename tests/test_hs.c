@@ -556,11 +556,21 @@ static void assert_same(const rw_qf_t *au, const rw_qf_t *av, const rw_qf_t *bu,
 }
 
 /* Fused iterations (temporal blocking over row bands) equal single sweeps,
- * across pass boundaries (RW_HS_TMAX). */
+ * across pass boundaries (RW_HS_TMAX), on even and odd heights down to one
+ * row (each Jacobi level makes two rows per step: the last step may have
+ * one, and the clamped border rows are the band's). */
+static void blocking_case(int w, int h);
+
 static void test_blocking_equals_sweeps(void **state)
 {
     (void)state;
-    int w = 45, h = 38;
+    const int sizes[][2] = {{45, 38}, {45, 37}, {19, 3}, {9, 2}, {17, 1}, {1, 5}};
+    for (int z = 0; z < 6; z++)
+        blocking_case(sizes[z][0], sizes[z][1]);
+}
+
+static void blocking_case(int w, int h)
+{
     size_t n = (size_t)w * h;
     uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2);
     uint32_t seed = 99;
