@@ -1708,7 +1708,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
             int r0 = P * step - R * (k - 1);
             if (r0 + P - 1 < 0)
                 break; /* so are the levels after it */
-            for (int r = r0; r < r0 + P; r++) {
+            for (int r = r0 + P - 1; r >= r0; r--) {
                 if (r < 0 || r >= h)
                     continue;
                 const int16_t *rows[5];
