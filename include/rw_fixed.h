@@ -31,6 +31,13 @@ typedef int32_t rw_q30_t;
 #else
 #define RW_ALWAYS_INLINE inline
 #endif
+/* Keep a row kernel out of its caller, so the caller's live variables do
+ * not take the kernel's registers (spills in the inner loop). */
+#if defined(__GNUC__) || defined(__clang__)
+#define RW_NOINLINE __attribute__((noinline))
+#else
+#define RW_NOINLINE
+#endif
 
 static inline int rw_clampi(int x, int lo, int hi)
 {

@@ -67,11 +67,14 @@
  *
  * Borders replicate (Neumann). Iterations are fused over row bands
  * ("temporal blocking"): one pass over the image runs up to RW_HS_TMAX
- * iterations, keeping three rows per intermediate iteration, and computes
- * each coefficient row just before the first iteration reaches it, so the
- * state and the coefficients of the band stay in cache. The result is
- * exactly that of plain sweeps (Jacobi: every output reads only the
- * previous iterate).
+ * iterations as a wavefront, and computes each coefficient row just before
+ * the first iteration reaches it, so the state and the coefficients of the
+ * band stay in cache. In a Jacobi step each iteration makes two rows, the
+ * lower first, from four rows of the iteration before (kept per
+ * intermediate iteration; five for HOR, which makes one row per step): a
+ * level's first row is the one the level before made last, so its
+ * coefficients are still in L1. The result is exactly that of plain sweeps
+ * (Jacobi: every output reads only the previous iterate).
  *
  * SOR (omega > 0 in rw_hs_level): the pixels are split like a checkerboard
  * into red ((x + y) even) and black; an iteration first moves every red

@@ -57,8 +57,9 @@ static inline int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-/* Coefficient rows kept: level k of a pass works on row step - R (k - 1),
- * so a pass of T iterations needs the last R (T - 1) + 1 rows. */
+/* Coefficient rows kept: level k of a pass works on rows from P step -
+ * R (k - 1) (iterate_pass_body), so a pass of T iterations needs the last
+ * R (T - 1) + P rows: at most 33 for Jacobi (R = 1, P = 2), 63 for HOR. */
 #define COEF_RING (2 * (RW_HS_TMAX - 1) + 1)
 
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
@@ -1413,7 +1414,7 @@ static RW_ALWAYS_INLINE void iter_row_c(const int16_t *up, const int16_t *mid, c
 }
 
 #if RW_SIMD_X86
-RW_AVX2_FN static void iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
+RW_AVX2_FN RW_NOINLINE static void iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
                                   const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q)
 {
     (void)w;
@@ -1714,14 +1715,15 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                 const int16_t *rows[5];
                 for (int j = 0; j <= 2 * R; j++) {
                     int q = clampr(r - R + j, h);
+                    /* unsigned moduli: a mask for Jacobi's 4 slots, a multiply else */
                     rows[j] = (k == 1 ? in + (size_t)q * st
-                                      : s->band + ((size_t)(k - 2) * nslot + (size_t)(q % nslot)) * st) +
+                                      : s->band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
                               off;
                 }
                 int16_t *dst = (k == T ? out + (size_t)r * st
-                                       : s->band + ((size_t)(k - 1) * nslot + (size_t)(r % nslot)) * st) +
+                                       : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
                                off;
-                const rw_hs_blk *cb = s->coef + (size_t)(r % ring) * s->cpitch;
+                const rw_hs_blk *cb = s->coef + (size_t)((unsigned)r % ring) * s->cpitch;
                 if (R == 2)
                     hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
 #if RW_SIMD_X86
