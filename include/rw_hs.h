@@ -125,7 +125,8 @@
 #include "rw_arena.h"
 #include "rw_fixed.h"
 
-#define RW_HS_TMAX 32        /* iterations fused per pass */
+#define RW_HS_TMAX 32        /* iterations fused per pass (HOR; SOR RW_HS_TMAX - 1) */
+#define RW_HS_JPASS 15       /* Jacobi iterations fused per pass */
 #define RW_HS_STATE_MAX 16033 /* |du|, |dv| after an iteration, Q10 (see above) */
 #define RW_HS_K_MAX 805306368 /* 6 px at 2^27 per px */
 #define RW_HS_PAD 8          /* state pixels left of x = 0 (alignment + halo) */
@@ -196,7 +197,9 @@ typedef struct {
                           y at st[y*stride + 2*(RW_HS_PAD + x)], or in the SOR
                           layout (split) at 2*(RW_HS_PAD + x/2), plus obase
                           for odd x */
-    rw_hs_blk *coef;   /* ring of 2 (RW_HS_TMAX - 1) + 1 coefficient rows */
+    rw_hs_blk *coef;   /* the level's coefficient rows, cpitch blocks each */
+    int crows;         /* rows of it computed for the current level */
+    int csimd;         /* ... for these kernels (SOR's AVX2 rows are packed) */
     int16_t *band;     /* (RW_HS_TMAX - 1) * 5 rows of stride */
     int32_t *rows;     /* scratch: padded copies of 4 input rows */
     int32_t *t32;      /* scratch: 7 rows of int32 */

@@ -57,10 +57,6 @@ static inline int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-/* Coefficient rows kept: level k of a pass works on rows from P step -
- * R (k - 1) (iterate_pass_body), so a pass of T iterations needs the last
- * R (T - 1) + P rows: at most 33 for Jacobi (R = 1, P = 2), 63 for HOR. */
-#define COEF_RING (2 * (RW_HS_TMAX - 1) + 1)
 
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
 {
@@ -71,7 +67,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     size_t cells = (size_t)h * (size_t)s->cap_stride;
     s->st = rw_arena_array(a, cells, sizeof(int16_t));
     s->st2 = rw_arena_array(a, cells, sizeof(int16_t));
-    s->coef = rw_arena_array(a, (size_t)COEF_RING * (size_t)cpitch_of(w), sizeof(rw_hs_blk));
+    s->coef = rw_arena_array(a, (size_t)h * (size_t)cpitch_of(w), sizeof(rw_hs_blk));
     s->band = rw_arena_array(a, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride,
                              sizeof(int16_t));
     /* padded copies of the middle rows of S0, S1 (uint16) and u0, v0 (int16) */
@@ -83,7 +79,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     /* SOR's pairs of blocks read the pad block of an odd-width row (their
      * lanes past w are discarded): defined, for the checkers */
     if (s->coef)
-        memset(s->coef, 0, (size_t)COEF_RING * (size_t)cpitch_of(w) * sizeof *s->coef);
+        memset(s->coef, 0, (size_t)h * (size_t)cpitch_of(w) * sizeof *s->coef);
     rw_hs_solver_resize(s, w, h);
 }
 
@@ -95,6 +91,7 @@ void rw_hs_solver_resize(rw_hs_solver *s, int w, int h)
     s->cpitch = cpitch_of(w);
     s->stride = stride_of(w);
     s->obase = 2 * (half_of(w) + RW_HS_PAD);
+    s->crows = 0; /* the level's coefficients are for the old size */
 }
 
 /* Replicate pixels 0 and w-1 (both components) into the halo. */
@@ -1269,6 +1266,7 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
     if (rc != RW_OK || !(lv->alpha >= 0.1 && lv->alpha <= 500))
         return RW_EINVAL;
     s->lv = *lv;
+    s->crows = 0; /* the coefficient rows are the new level's, made as the first pass goes */
     s->a2 = c.a2;
     s->sh = c.sh;
     s->gc = 0;
@@ -1677,6 +1675,25 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
 
 /* ---- the wavefront ------------------------------------------------------ */
 
+/* Coefficient row y of the level, computed the first time a pass reaches
+ * it (rows in order: y <= s->crows) and kept until rw_hs_set_level: the
+ * later passes and calls on the level read it. SOR's AVX2 kernel wants the
+ * row packed (sor_pack); the kept rows are for s->csimd's kernels. */
+static void coef_need(rw_hs_solver *s, int y, int sor_pack)
+{
+    if (y < s->crows)
+        return;
+    rw_hs_blk *row = s->coef + (size_t)y * s->cpitch;
+    rw_hs_coef_row(s, y, row);
+#if RW_SIMD_X86
+    if (sor_pack)
+        sor_pack_row_avx2(row, s->bw);
+#else
+    (void)sor_pack;
+#endif
+    s->crows = y + 1;
+}
+
 /* T fused iterations from `in` to `out` (full state arrays). At each step
  * level k of the wavefront computes the P rows from r = P step - R (k - 1)
  * (P = 2 for HS, 1 for HOR) from level k-1's rows within R of them (R = 1
@@ -1693,8 +1710,8 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
 {
     (void)avx; /* used only where the AVX2 kernels exist */
     int w = s->w, h = s->h, bw = s->bw;
-    /* constant moduli: nslot <= 5 band slots, COEF_RING >= R (T - 1) + P */
-    const int P = R == 1 ? 2 : 1, nslot = P + 2 * R, ring = COEF_RING;
+    /* a constant modulus: nslot <= 5 band slots */
+    const int P = R == 1 ? 2 : 1, nslot = P + 2 * R;
     size_t st = (size_t)s->stride;
     const int off = 2 * RW_HS_PAD;
     int32_t dith[RW_HS_TMAX];
@@ -1703,8 +1720,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
     for (int step = 0; P * step - R * (T - 1) < h; step++) {
         for (int j = 0; j < P; j++)
             if (P * step + j < h)
-                rw_hs_coef_row(s, P * step + j,
-                               s->coef + (size_t)((P * step + j) % ring) * s->cpitch);
+                coef_need(s, P * step + j, 0);
         for (int k = 1; k <= T; k++) {
             int r0 = P * step - R * (k - 1);
             if (r0 + P - 1 < 0)
@@ -1723,7 +1739,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                 int16_t *dst = (k == T ? out + (size_t)r * st
                                        : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
                                off;
-                const rw_hs_blk *cb = s->coef + (size_t)((unsigned)r % ring) * s->cpitch;
+                const rw_hs_blk *cb = s->coef + (size_t)r * s->cpitch;
                 if (R == 2)
                     hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
 #if RW_SIMD_X86
@@ -1773,39 +1789,26 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
     (void)avx;
     int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
     (void)bw; /* the AVX2 coefficient packing's */
-    const int ring = COEF_RING;
     size_t st = (size_t)s->stride;
     int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
     int32_t dith[RW_HS_TMAX];
     for (int k = 1; k <= T; k++)
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
     for (int step = 0; step < h + 2 * T - 1; step++) {
-        int cs = step % ring;
-        if (step < h) {
-            rw_hs_coef_row(s, step, s->coef + (size_t)cs * cp);
-#if RW_SIMD_X86
-            if (avx)
-                sor_pack_row_avx2(s->coef + (size_t)cs * cp, bw);
-#endif
-        }
+        if (step < h)
+            coef_need(s, step, avx);
         for (int k = 1; k <= T; k++) {
             int r = step - 2 * (k - 1);
-            if (k > 1) {
-                cs -= 2;
-                cs += cs < 0 ? ring : 0;
-            }
             if (r < 0)
                 break;
             for (int c = 0; c < 2; c++) {
                 int rr = r - c; /* red row r, then black row r - 1 */
                 if (rr < 0 || rr >= h)
                     continue;
-                int cr = cs - c;
-                cr += cr < 0 ? ring : 0;
                 int16_t *mid = base + (size_t)rr * st;
                 const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
                 const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
-                const rw_hs_blk *cb = s->coef + (size_t)cr * cp;
+                const rw_hs_blk *cb = s->coef + (size_t)rr * cp;
                 const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
 #if RW_SIMD_X86
                 if (avx)
@@ -1833,6 +1836,10 @@ RW_AVX2_FN static void sor_pass_avx2(rw_hs_solver *s, int T)
 
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
+    if (s->csimd != s->simd) { /* kept rows were made for the other kernels */
+        s->crows = 0;
+        s->csimd = s->simd;
+    }
     while (s->sor && iterations > 0) {
         int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
 #if RW_SIMD_X86
@@ -1845,7 +1852,10 @@ void rw_hs_iterate(rw_hs_solver *s, int iterations)
         iterations -= T;
     }
     while (iterations > 0) {
-        int T = iterations < RW_HS_TMAX ? iterations : RW_HS_TMAX;
+        /* Jacobi in passes of RW_HS_JPASS (its band and the coefficient rows
+         * in use stay in L2), HOR of RW_HS_TMAX */
+        int tmax = s->radius == 2 ? RW_HS_TMAX : RW_HS_JPASS;
+        int T = iterations < tmax ? iterations : tmax;
         if (s->radius == 2) {
 #if RW_SIMD_X86
             if (s->simd)

@@ -556,9 +556,10 @@ static void assert_same(const rw_qf_t *au, const rw_qf_t *av, const rw_qf_t *bu,
 }
 
 /* Fused iterations (temporal blocking over row bands) equal single sweeps,
- * across pass boundaries (RW_HS_TMAX), on even and odd heights down to one
- * row (each Jacobi level makes two rows per step: the last step may have
- * one, and the clamped border rows are the band's). */
+ * across pass boundaries (RW_HS_JPASS for Jacobi, RW_HS_TMAX for HOR; the
+ * later passes read the coefficient rows the first one made), on even and
+ * odd heights down to one row (each Jacobi level makes two rows per step:
+ * the last step may have one, and the clamped border rows are the band's). */
 static void blocking_case(int w, int h);
 
 static void test_blocking_equals_sweeps(void **state)
@@ -578,9 +579,10 @@ static void blocking_case(int w, int h)
         s0[i] = (uint16_t)(lcg(&seed) % 65281);
         s1[i] = (uint16_t)((s0[i] + lcg(&seed) % 4000) % 65281);
     }
-    int counts[] = {1, RW_HS_TMAX - 1, RW_HS_TMAX, RW_HS_TMAX + 1, 2 * RW_HS_TMAX + 5};
+    const int counts[] = {1, RW_HS_JPASS - 1, RW_HS_JPASS, RW_HS_JPASS + 1, 2 * RW_HS_JPASS + 3,
+                          RW_HS_TMAX, RW_HS_TMAX + 1, 2 * RW_HS_TMAX + 5};
     for (int simd = 0; simd < 2; simd++)
-        for (int k = 0; k < 5; k++) {
+        for (int k = 0; k < 16; k++) {
             sol_box a, b;
             sol_make(&a, w, h);
             sol_make(&b, w, h);
@@ -588,8 +590,8 @@ static void blocking_case(int w, int h)
             rw_hs_level lv = {.s0 = s0, .s1 = s1, .alpha = 2.0, .beta = k % 2 ? 3.0 : 0};
             assert_int_equal(rw_hs_set_level(&a.s, &lv), 0);
             assert_int_equal(rw_hs_set_level(&b.s, &lv), 0);
-            rw_hs_iterate(&a.s, counts[k]);
-            for (int i = 0; i < counts[k]; i++)
+            rw_hs_iterate(&a.s, counts[k / 2]);
+            for (int i = 0; i < counts[k / 2]; i++)
                 rw_hs_iterate(&b.s, 1);
             rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
             rw_hs_state_get(&a.s, NULL, NULL, au, av);
@@ -604,6 +606,61 @@ static void blocking_case(int w, int h)
         }
     free(s0);
     free(s1);
+}
+
+/* The coefficient rows are made once per level and kept for its later
+ * passes and calls: a new level (other frames, the same size) and a switch
+ * between the AVX2 and plain C kernels between calls (SOR's AVX2 rows are
+ * packed) must not reuse them. Jacobi, HOR and SOR, against a fresh solver. */
+static void test_coef_rows_kept(void **state)
+{
+    (void)state;
+    int w = 37, h = 23;
+    size_t n = (size_t)w * h;
+    uint16_t *a0 = malloc(n * 2), *a1 = malloc(n * 2), *b0 = malloc(n * 2), *b1 = malloc(n * 2);
+    uint32_t seed = 5;
+    for (size_t i = 0; i < n; i++) {
+        a0[i] = (uint16_t)(lcg(&seed) % 65281);
+        a1[i] = (uint16_t)((a0[i] + lcg(&seed) % 3000) % 65281);
+        b0[i] = (uint16_t)(lcg(&seed) % 65281);
+        b1[i] = (uint16_t)((b0[i] + lcg(&seed) % 5000) % 65281);
+    }
+    rw_qf_t *xu = malloc(n * 2), *xv = malloc(n * 2), *yu = malloc(n * 2), *yv = malloc(n * 2);
+    const double betas[] = {0, 3.0, 0}, omegas[] = {0, 0, 1.9};
+    for (int m = 0; m < 3; m++) {
+        rw_hs_level la = {.s0 = a0, .s1 = a1, .alpha = 2.0, .beta = betas[m], .omega = omegas[m]};
+        rw_hs_level lb = la;
+        lb.s0 = b0;
+        lb.s1 = b1;
+        sol_box x, y;
+        sol_make(&x, w, h);
+        sol_make(&y, w, h);
+        /* x: 2 passes on level a, then level b from zero in two calls, the
+         * second with the other kernels where the CPU has AVX2 */
+        assert_int_equal(rw_hs_set_level(&x.s, &la), 0);
+        rw_hs_iterate(&x.s, 2 * RW_HS_JPASS + 1);
+        assert_int_equal(rw_hs_set_level(&x.s, &lb), 0);
+        rw_hs_state_zero(&x.s);
+        rw_hs_iterate(&x.s, 7);
+        x.s.simd = !x.s.simd && rw_hs_have_simd();
+        rw_hs_iterate(&x.s, RW_HS_JPASS + 4);
+        /* y: level b only, in one call */
+        assert_int_equal(rw_hs_set_level(&y.s, &lb), 0);
+        rw_hs_iterate(&y.s, 7 + RW_HS_JPASS + 4);
+        rw_hs_state_get(&x.s, NULL, NULL, xu, xv);
+        rw_hs_state_get(&y.s, NULL, NULL, yu, yv);
+        assert_same(xu, xv, yu, yv, n);
+        free(x.mem);
+        free(y.mem);
+    }
+    free(xu);
+    free(xv);
+    free(yu);
+    free(yv);
+    free(a0);
+    free(a1);
+    free(b0);
+    free(b1);
 }
 
 /* ---- red-black SOR ------------------------------------------------------ */
@@ -1090,6 +1147,7 @@ int main(void)
         cmocka_unit_test(test_reciprocal),
         cmocka_unit_test(test_simd_equals_plain_c),
         cmocka_unit_test(test_blocking_equals_sweeps),
+        cmocka_unit_test(test_coef_rows_kept),
         cmocka_unit_test(test_sor_simd_and_blocking),
         cmocka_unit_test(test_sor_reference_and_convergence),
         cmocka_unit_test(test_sor_weighted),
