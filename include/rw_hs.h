@@ -66,13 +66,15 @@
  *   output flow               int16 Q10 (rw_qf_t), u0 + du saturated to +-32 px
  *
  * Borders replicate (Neumann). Iterations are fused over row bands
- * ("temporal blocking"): one pass over the image runs up to RW_HS_TMAX
- * iterations as a wavefront, and computes each coefficient row just before
- * the first iteration reaches it, so the state and the coefficients of the
- * band stay in cache. In a Jacobi step each iteration makes two rows, the
- * lower first, from four rows of the iteration before (kept per
- * intermediate iteration; five for HOR, which makes one row per step): a
- * level's first row is the one the level before made last, so its
+ * ("temporal blocking"): one pass over the image runs up to RW_HS_JPASS
+ * Jacobi iterations (RW_HS_TMAX for HOR, RW_HS_TMAX - 1 for SOR) as a
+ * wavefront, so the state and the coefficients of the band stay in cache.
+ * The first pass on a level computes each coefficient row just before its
+ * first iteration reaches it; the rows are kept for the level's later
+ * passes and calls (until rw_hs_set_level). In a Jacobi step each iteration
+ * makes two rows, the lower first, from four rows of the iteration before
+ * (kept per intermediate iteration; five for HOR, which makes one row per
+ * step): a level's first row is the one the level before made last, so its
  * coefficients are still in L1. The result is exactly that of plain sweeps
  * (Jacobi: every output reads only the previous iterate).
  *
@@ -86,7 +88,7 @@
  *   W1  = round((omega - 1) 2^15), so du' = du + omega (g - du), rounded
  * (one pmulhrsw on x86). The same temporal blocking: iteration k works on
  * red row step - 2 (k - 1) and black row step - 2 (k - 1) - 1, so a pass of
- * T <= RW_HS_TMAX - 1 iterations needs 2 T coefficient rows and no band.
+ * T <= RW_HS_TMAX - 1 iterations needs no band.
  * For SOR the state has its own layout: each row holds its even pixels in
  * one plane and its odd pixels in another (rw_hs_set_level moves the state
  * between the layouts when the iteration changes, and rw_hs_state_set/get
@@ -110,8 +112,10 @@
  * Memory (from the arena, for the largest w x h it will see):
  *   state: 2 copies x 4 bytes per pixel (+ padding: rows of 2 half + 3 RW_HS_PAD
  *   pixels, half = w/2 rounded up to 8, for SOR's two planes)
- *   coefficients: 16 bytes per pixel for 2 RW_HS_TMAX - 1 rows only (they
- *   are computed at the front of the wavefront and dropped behind it)
+ *   coefficients: 16 bytes per pixel for the level (computed once, at the
+ *   front of its first pass's wavefront: 30 Jacobi iterations in two passes
+ *   of 15 keep their band and the rows in use in a 512 KB L2, where one pass
+ *   of 30 did not; 2026-12-18: 1.57 -> 1.45 ms at 480x270)
  *   band: (RW_HS_TMAX - 1) x 5 rows of state
  * The streaming object rw_hs adds two smoothed frames (2 x 2 bytes) and the
  * output flow (2 x 2 bytes) per pixel.
