@@ -146,7 +146,9 @@ typedef struct {
 
 /* Per-level inputs of the coefficient kernel. The arrays must stay valid
  * (unchanged) until the iterations on the level are done: the coefficient
- * rows are computed as the iterations pass over them. */
+ * rows are computed as the first pass over the level reaches them, and
+ * kept for its later passes and rw_hs_iterate calls until the next
+ * rw_hs_set_level (which is how a caller says the inputs changed). */
 typedef struct {
     const uint16_t *s0, *s1; /* smoothed frames (s1 warped by the base flow), Q8 */
     const int16_t *lu, *lv;  /* the smoothness pull of the base flow u0, Q12 px,
