@@ -57,7 +57,6 @@ static inline int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
 {
     memset(s, 0, sizeof *s);
@@ -1702,9 +1701,10 @@ static void coef_need(rw_hs_solver *s, int y, int sor_pack)
  * still near, and with P = 2 a step reads half as many older rows per row
  * made. The intermediate levels keep P + 2R rows in the band (row q of
  * level k in slot q mod (P + 2R)). The coefficient rows of the P rows at
- * the front are computed first, kept in a ring of R (T - 1) + P rows and
- * used by every level as it passes: the coefficients never exist for the
- * whole image. Written once, instantiated per kernel. */
+ * the front come first (coef_need: made by the level's first pass, read
+ * by the later ones). Each level makes its lower row first, which is the
+ * row the level before made last: its coefficient row is still in L1.
+ * Written once, instantiated per kernel. */
 static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
                                             int T, int R, int avx)
 {
@@ -1788,7 +1788,7 @@ static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
 {
     (void)avx;
     int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
-    (void)bw; /* the AVX2 coefficient packing's */
+    (void)bw; /* the AVX2 kernel's */
     size_t st = (size_t)s->stride;
     int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
     int32_t dith[RW_HS_TMAX];
