@@ -46,7 +46,7 @@ static int stride_of(int w)
     return 2 * (2 * half_of(w) + 3 * RW_HS_PAD);
 }
 
-/* Coefficient blocks per ring row: even, for SOR's pairs of blocks. */
+/* Coefficient blocks per row: even, for SOR's pairs of blocks. */
 static int cpitch_of(int w)
 {
     return (blocks_of(w) + 1) & ~1;
@@ -1586,7 +1586,7 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
 
 /* A row of coefficients re-ordered for sor_row_avx2: in each pair of
  * blocks (2m, 2m + 1), block 2m gets the even pixels of both in order, block
- * 2m + 1 the odd ones (a row of odd bw pairs its last block with the ring
+ * 2m + 1 the odd ones (a row of odd bw pairs its last block with the
  * row's pad block). */
 RW_AVX2_FN static void sor_pack_row_avx2(rw_hs_blk *cb, int bw)
 {
@@ -1783,7 +1783,7 @@ RW_AVX2_FN static void iterate_pass_hor_avx2(rw_hs_solver *s, const int16_t *in,
  * r - 1 .. r + 1 from iteration k - 1 (row r + 1's was made by iteration
  * k - 1 earlier in this step, row r - 1's is overwritten only after), black
  * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
- * in use is step - 2 T + 1: 2 T coefficient rows in the ring. */
+ * in use is step - 2 T + 1 (the coefficient rows are the level's, coef_need). */
 static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int avx)
 {
     (void)avx;
