@@ -1070,15 +1070,11 @@ static void test_state_get_simd(void **state)
         sol_box b;
         sol_make(&b, w, h);
         rw_qf_t *su = malloc(n * 2), *sv = malloc(n * 2), *u0 = malloc(n * 2), *v0 = malloc(n * 2);
-        for (size_t i = 0; i < n; i++) {
-            seed = seed * 1664525u + 1013904223u;
-            su[i] = (rw_qf_t)(seed >> 16);
-            seed = seed * 1664525u + 1013904223u;
-            sv[i] = (rw_qf_t)(seed >> 16);
-            seed = seed * 1664525u + 1013904223u;
-            u0[i] = (rw_qf_t)(seed >> 16);
-            seed = seed * 1664525u + 1013904223u;
-            v0[i] = (rw_qf_t)(seed >> 16);
+        for (size_t i = 0; i < n; i++) { /* the generator's top 16 bits: any int16 */
+            su[i] = (rw_qf_t)(lcg(&seed) >> 8);
+            sv[i] = (rw_qf_t)(lcg(&seed) >> 8);
+            u0[i] = (rw_qf_t)(lcg(&seed) >> 8);
+            v0[i] = (rw_qf_t)(lcg(&seed) >> 8);
         }
         rw_hs_state_set(&b.s, su, sv);
         rw_qf_t *a[4], *c[4];
