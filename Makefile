@@ -164,11 +164,11 @@ $(B)/malloc_count.so: tests/support/malloc_count.c
 	$(CC) -std=c11 -O2 -Wall -Wextra -Werror -fPIC -shared -o $@ $<
 
 unit: $(UNITS)
-	@set -e; for t in $(UNITS); do echo "== $$t"; RW_SHARED=../shared $$t; done
+	@set -e; for t in $(UNITS); do echo "== $$t"; $$t; done
 
 unit-san: $(SUNITS)
 	@set -e; for t in $(SUNITS); do echo "== $$t (ASan+UBSan)"; \
-	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 RW_SHARED=../shared $$t; done
+	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $$t; done
 
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
 	@set -e; for t in tests/e2e/*.sh; do echo "== $$t"; bash $$t $(B); done
@@ -270,7 +270,7 @@ cross-test: $(XUNITS)
 	@set -e; [ "$$(od -An -tx1 -j18 -N2 $(firstword $(XUNITS)) | tr -d ' ')" = b700 ] || \
 	  { echo "cross-test: $(firstword $(XUNITS)) is not an aarch64 ELF"; exit 1; }; \
 	for t in $(XUNITS); do echo "== $$t (aarch64, qemu)"; \
-	  RW_SHARED=../shared qemu-aarch64 -L /usr/aarch64-linux-gnu $$t; done
+	  qemu-aarch64 -L /usr/aarch64-linux-gnu $$t; done
 
 # ---- faults, valgrind, soak (docs/reliability.md) ----
 # fault_inject.so: LD_PRELOAD fault injector for tests/e2e/faults.sh.

@@ -28,7 +28,7 @@ FUZZ_SECONDS ?= 120
 FUZZ_CI_SECONDS ?= 20
 FUZZ_RSS_MB ?= 2048
 FUZZ_JOBS ?= 2
-RW_SHARED ?= ../shared
+RW_DATA ?= tests/data
 
 # What each harness links besides the core (src/*.c, as an archive).
 FZ_NEED_config := platform/rw_cfgfile platform/rw_file
@@ -74,7 +74,7 @@ fuzz-build: fuzz-deps $(FZ_BINS)
 
 # Seeds from the real files (fuzz/seeds.sh); needs the normal build's tools.
 fuzz-seeds: $(B)/ripwatch $(B)/ripwatch-synth $(B)/ripwatch-lut
-	@bash fuzz/seeds.sh $(B) $(FB) $(RW_SHARED)
+	@bash fuzz/seeds.sh $(B) $(FB) $(RW_DATA)
 
 $(addprefix fuzz-run-,$(FUZZ_TARGETS)): fuzz-run-%: $(FB)/fuzz_%
 	@bash fuzz/run.sh fuzz $(FB) $* $(FUZZ_RUN_SECONDS) $(FUZZ_RSS_MB)

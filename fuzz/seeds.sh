@@ -2,14 +2,14 @@
 # seeds.sh - seed corpora for the libFuzzer harnesses (docs/fuzzing.md), made
 # from real files at `make fuzz` time, never committed:
 #
-#   fuzz/seeds.sh BUILD FUZZBUILD SHARED
+#   fuzz/seeds.sh BUILD FUZZBUILD DATA
 #
 # BUILD: the normal build (ripwatch-synth, ripwatch-lut); FUZZBUILD: the fuzz
-# build directory (build/fuzz); SHARED: the shared data (../shared). Writes
+# build directory (build/fuzz); DATA: the real test data (tests/data). Writes
 # FUZZBUILD/seeds/TARGET/*, replacing what was there. Small on purpose (a
 # few hundred KB in all): the fuzzer grows its own corpus from these.
 set -eu
-B=$1 FB=$2 SHARED=$3
+B=$1 FB=$2 DATA=$3
 S="$FB/seeds"
 rm -rf "$S"
 mkdir -p "$S"/{config,srt,y4m,lut,modbus,pnm}
@@ -41,7 +41,7 @@ printf '[modbus]\ndevice = tcp:127.0.0.1:1502\nparity = even\n[camera]\nfx = 500
 
 # ---- srt: every real DJI sample (those above 6 KB cut to their first 4 KB,
 # which also makes them truncated logs), and the clip's log ----------------
-for f in "$SHARED"/data/dji-srt/*.[Ss][Rr][Tt]; do
+for f in "$DATA"/dji-srt/*.[Ss][Rr][Tt]; do
     n=$(basename "$f")
     if [ "$(wc -c <"$f")" -gt 6144 ]; then
         head -c 4096 "$f" >"$S/srt/$n.head"

@@ -11,7 +11,7 @@
  *     [latitude: 41.424727] [longitude: 2.234121] [rel_alt: 1.2 abs_alt: 3.4]
  *                                          <- blank line ends the block
  *
- * Formats read (one file = one format; the samples in ../shared/data/dji-srt
+ * Formats read (one file = one format; the samples in tests/data/dji-srt
  * are the reference):
  *   - bracket style "[key: value]", several "key: value" pairs in one
  *     bracket allowed ("[rel_alt: 5.4 abs_alt: -124.7]", "[gb_yaw: -162.8

@@ -1,5 +1,5 @@
 /* test_camera.c - the camera model and the ray/sphere intersection on a
- * real UAV camera with surveyed ground points (CIRN Duck, ../shared/data),
+ * real UAV camera with surveyed ground points (CIRN Duck, tests/data/cirn-duck),
  * round trips, the analytic horizon and ground sample distance. */
 #include <stdarg.h>
 #include <stddef.h>
@@ -17,16 +17,11 @@
 #include "rw_file.h"
 #include "rw_geo.h"
 #include "rw_lutbuild.h"
+#include "test_data.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
-
-static const char *shared_dir(void)
-{
-    const char *s = getenv("RW_SHARED");
-    return s ? s : "../shared";
-}
 
 /* The number after "key": at or after *pos in a JSON text. */
 static double jnum(const char *text, const char **pos, const char *key)
@@ -52,7 +47,7 @@ typedef struct {
 static void load_duck(duck *d)
 {
     char path[512];
-    snprintf(path, sizeof path, "%s/data/cirn-duck/gcp_fixture.json", shared_dir());
+    snprintf(path, sizeof path, "%s/cirn-duck/gcp_fixture.json", rw_test_data());
     char *t;
     size_t len;
     assert_int_equal(rw_file_read_all(path, 1 << 20, &t, &len), RW_OK);

@@ -19,12 +19,7 @@
 #include "rw_arena.h"
 #include "rw_cv.h"
 #include "rw_flow.h"
-
-static const char *shared_dir(void)
-{
-    const char *s = getenv("RW_SHARED");
-    return s ? s : "../shared";
-}
+#include "test_data.h"
 
 typedef struct {
     rw_flow f;
@@ -50,7 +45,7 @@ static void load_crop(const char *seq, int x0, int y0, int w, int h, uint8_t **f
     uint8_t *full[2];
     int fw, fh;
     for (int k = 0; k < 2; k++) {
-        snprintf(p, sizeof p, "%s/data/middlebury/%s/frame1%d.png", shared_dir(), seq, k);
+        snprintf(p, sizeof p, "%s/middlebury/%s/frame1%d.png", rw_test_data(), seq, k);
         assert_int_equal(rw_cv_read_image(p, 1, &full[k], &fw, &fh), 0);
     }
     *f0 = malloc((size_t)w * h);
@@ -605,9 +600,9 @@ static void test_middlebury_accuracy(void **state)
      * 0.137 / 0.380 / 0.134 against 0.219 / 0.399 / 0.151 */
     for (int k = 0; k < 3; k++) {
         char p0[512], p1[512], pf[512];
-        snprintf(p0, sizeof p0, "%s/data/middlebury/%s/frame10.png", shared_dir(), seq[k]);
-        snprintf(p1, sizeof p1, "%s/data/middlebury/%s/frame11.png", shared_dir(), seq[k]);
-        snprintf(pf, sizeof pf, "%s/data/middlebury/%s/flow10.flo", shared_dir(), seq[k]);
+        snprintf(p0, sizeof p0, "%s/middlebury/%s/frame10.png", rw_test_data(), seq[k]);
+        snprintf(p1, sizeof p1, "%s/middlebury/%s/frame11.png", rw_test_data(), seq[k]);
+        snprintf(pf, sizeof pf, "%s/middlebury/%s/flow10.flo", rw_test_data(), seq[k]);
         uint8_t *f0, *f1;
         int w, h;
         assert_int_equal(rw_cv_read_image(p0, 1, &f0, &w, &h), 0);

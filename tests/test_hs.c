@@ -20,12 +20,7 @@
 #include "rw_error.h"
 #include "rw_flow.h"
 #include "rw_hs.h"
-
-static const char *shared_dir(void)
-{
-    const char *s = getenv("RW_SHARED");
-    return s ? s : "../shared";
-}
+#include "test_data.h"
 
 typedef struct {
     rw_hs hs;
@@ -64,8 +59,8 @@ static double mean_epd(const rw_hs *hs, const double *u, const double *v, double
 static void load_pair(const char *seq, uint8_t **f0, uint8_t **f1, int *w, int *h)
 {
     char p0[512], p1[512];
-    snprintf(p0, sizeof p0, "%s/data/middlebury/%s/frame10.png", shared_dir(), seq);
-    snprintf(p1, sizeof p1, "%s/data/middlebury/%s/frame11.png", shared_dir(), seq);
+    snprintf(p0, sizeof p0, "%s/middlebury/%s/frame10.png", rw_test_data(), seq);
+    snprintf(p1, sizeof p1, "%s/middlebury/%s/frame11.png", rw_test_data(), seq);
     int w1, h1;
     assert_int_equal(rw_cv_read_image(p0, 1, f0, w, h), 0);
     assert_int_equal(rw_cv_read_image(p1, 1, f1, &w1, &h1), 0);
@@ -99,7 +94,7 @@ static void test_rubberwhale_matches_reference(void **state)
     assert_true(e <= 0.005);
     /* And the flow is real flow: against the ground truth it beats zero. */
     char fp[512];
-    snprintf(fp, sizeof fp, "%s/data/middlebury/RubberWhale/flow10.flo", shared_dir());
+    snprintf(fp, sizeof fp, "%s/middlebury/RubberWhale/flow10.flo", rw_test_data());
     float *gt;
     int gw, gh;
     assert_int_equal(ref_read_flo(fp, &gt, &gw, &gh), 0);

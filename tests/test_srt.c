@@ -1,5 +1,5 @@
 /* test_srt.c - the DJI flight-log reader (platform/rw_srt.c) on the real
- * sidecars in $RW_SHARED/data/dji-srt (default ../shared) and on hand-made
+ * sidecars in tests/data/dji-srt (or $RW_DATA/dji-srt) and on hand-made
  * texts.
  *
  * Every sample must parse, and its first and last block (and one quirky
@@ -25,21 +25,16 @@
 #include "rw_camera.h"
 #include "rw_error.h"
 #include "rw_srt.h"
+#include "test_data.h"
 
 /* ---- helpers ------------------------------------------------------------ */
-
-static const char *shared_dir(void)
-{
-    const char *d = getenv("RW_SHARED");
-    return d && *d ? d : "../shared";
-}
 
 static const char *sample_path(const char *name)
 {
     static char buf[4][1024];
     static int k;
     k = (k + 1) % 4;
-    snprintf(buf[k], sizeof buf[k], "%s/data/dji-srt/%s", shared_dir(), name);
+    snprintf(buf[k], sizeof buf[k], "%s/dji-srt/%s", rw_test_data(), name);
     return buf[k];
 }
 
@@ -377,7 +372,7 @@ static void test_every_sample(void **state)
     const char *dir = sample_path("");
     DIR *d = opendir(dir);
     if (!d)
-        fail_msg("cannot open %s (set RW_SHARED)", dir);
+        fail_msg("cannot open %s (set RW_DATA)", dir);
     int good = 0, broken = 0;
     struct dirent *e;
     while ((e = readdir(d)) != NULL) {

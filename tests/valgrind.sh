@@ -45,7 +45,7 @@ for t in "$B"/tests/test_*; do
     # which valgrind's slowness changes: only memcheck's verdict counts there
     want=0
     [ "$n" = test_v4l2 ] && want=any
-    run "$n" $want env RW_SHARED=../shared $VG "$t"
+    run "$n" $want env $VG "$t"
 done
 
 "$B/ripwatch-synth" --scene one-rip --seed 7 --width 240 --height 136 --frames 30 --out "$T/c" >/dev/null

@@ -1,6 +1,6 @@
 #!/bin/sh
 # middlebury.sh - the accuracy table of docs/flow.md: mean end-point error
-# on the Middlebury training pairs in ../shared/data/middlebury (RubberWhale,
+# on the Middlebury training pairs in tests/data/middlebury (RubberWhale,
 # Venus, Dimetrodon; unknown entries left out) for every ripwatch method and
 # for OpenCV's Farneback and DIS, all through build/ripwatch-flow, with the
 # fastest of 3 runs (one thread). Prints a Markdown table.
@@ -8,7 +8,7 @@
 #   sh tools/middlebury.sh [BUILD_DIR] [DATA_DIR]
 set -eu
 B=${1:-build}
-D=${2:-${RW_SHARED:-../shared}/data/middlebury}
+D=${2:-${RW_DATA:-tests/data}/middlebury}
 SEQS="RubberWhale Venus Dimetrodon"
 row() { # label, options...
     label=$1

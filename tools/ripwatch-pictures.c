@@ -15,7 +15,7 @@
  *   DIR/shoreline.png  land tinted brown, the shoreline in yellow, offshore
  *                      arrows in green
  * Pictures for a person to judge the masks against a real frame (e.g.
- * ../shared/data/cirn-duck/00001000.jpg and 00001005.jpg).
+ * tests/data/cirn-duck/00001000.jpg and 00001005.jpg).
  */
 #include <math.h>
 #include <stdio.h>

@@ -755,7 +755,7 @@ static void hsv_to_rgb(double h, double s, double v, float out[3])
 
 /* The colours of a scene. Clear: a sunny day, blue-green water, warm beige
  * sand. Overcast (the "overcast" scene): set after the real overcast frame
- * ../shared/data/cirn-duck/00001000.jpg (Duck, NC). Mean HSV saturation S =
+ * tests/data/cirn-duck/00001000.jpg (Duck, NC). Mean HSV saturation S =
  * (max - min) / max and value V = max over hand-picked boxes of that frame
  * (box-averaged 4x to 960x540): unbroken surf-zone water S 0.086-0.094,
  * V 0.47-0.48 (its std of V 0.027); dry sand S 0.16-0.18, V 0.59-0.66; wet
@@ -1486,7 +1486,7 @@ static void write_scene_json(sy_buf *b, const sy_scene *s, const sy_camera *c, c
         const sy_palette *P = scene_palette(s);
         bprintf(b, "  \"palette\": {\"name\": \"overcast\", \"water_hsv_shallow\": [%.1f, %.3f, %.3f], \"water_hsv_60m\": [%.1f, %.3f, %.3f], "
                    "\"sand_hsv_dry\": [%.1f, %.3f, %.3f], \"foam_rgb\": [%.3f, %.3f, %.3f], \"sky_hsv\": [%.1f, %.3f, %.3f], \"texture_gain\": %.3f, \"swell_amplitude\": %.3f, "
-                   "\"note\": \"before haze and texture; after ../shared/data/cirn-duck/00001000.jpg (overcast, Duck NC)\"},\n",
+                   "\"note\": \"before haze and texture; after tests/data/cirn-duck/00001000.jpg (overcast, Duck NC)\"},\n",
                 P->water_h, P->water_s, P->water_v, P->water_h + P->water_dh, P->water_s + P->water_ds, P->water_v + P->water_dv,
                 P->sand_h, P->sand_s, P->sand_v, P->foam[0], P->foam[1], P->foam[2], P->sky_h, P->sky_s, P->sky_v,
                 P->tex_gain, s->swell_amp);

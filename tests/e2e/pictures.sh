@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # pictures.sh - ripwatch-pictures on a real UAV frame (CIRN Duck, read from
-# ../shared/data): three PNGs at the working resolution and a summary line;
+# tests/data/cirn-duck): three PNGs at the working resolution and a summary line;
 # a missing image is one clear line and exit 1.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
-IMG=${RW_SHARED:-../shared}/data/cirn-duck/00001000.jpg
+IMG=${RW_DATA:-tests/data}/cirn-duck/00001000.jpg
 "$B/ripwatch-pictures" --image "$IMG" --out "$T/p" > "$T/out.txt" 2>&1
 check "pictures of a real frame: exit 0" [ $? -eq 0 ]
 echo "  $(tail -1 "$T/out.txt")"
@@ -27,7 +27,7 @@ import re, sys
 m = re.search(r'water ([0-9.]+) %', open(sys.argv[1]).read())
 assert m and 50 <= float(m.group(1)) <= 85, m and m.group(1)
 PY
-IMG2=${RW_SHARED:-../shared}/data/cirn-duck/00001005.jpg
+IMG2=${RW_DATA:-tests/data}/cirn-duck/00001005.jpg
 "$B/ripwatch-pictures" --image "$IMG" --image "$IMG2" --out "$T/p2" > "$T/out2.txt" 2>&1
 check "two Duck frames through the pipeline: exit 0" [ $? -eq 0 ]
 echo "  $(tail -1 "$T/out2.txt")"
