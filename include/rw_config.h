@@ -17,6 +17,8 @@
 enum { RW_FLOW_HS = 0, RW_FLOW_LK = 1, RW_FLOW_HOR_HS = 2, RW_FLOW_HOR_LK = 3 };
 /* the [mask] cue */
 enum { RW_CUE_AUTO = 0, RW_CUE_COLOUR = 1, RW_CUE_MOTION = 2 };
+/* the [fusion] mode */
+enum { RW_FUSION_SHARE = 0, RW_FUSION_CURRENT = 1 };
 enum { RW_PARITY_NONE = 0, RW_PARITY_EVEN = 1, RW_PARITY_ODD = 2 };
 enum { RW_CAPFMT_AUTO = 0, RW_CAPFMT_YUYV, RW_CAPFMT_NV12, RW_CAPFMT_GREY, RW_CAPFMT_MJPEG };
 
@@ -67,6 +69,12 @@ typedef struct {
     double flow_memory_s; /* time constant of the flow average fused, 0 = none, -1 = auto */
     double half_angle_deg;
     double window_s;    /* 0 = whole clip, else sliding window of T s */
+    int fusion_mode;    /* RW_FUSION_* */
+    double current_min_ms, current_min_px; /* mode current: the minimum current */
+    double evidence_z;  /* mode current: evidence at likelihood 0.5 */
+    int cell_px;        /* mode current: cell side */
+    double corr_max_s;  /* mode current: longest autocorrelation lag */
+    double clip_ms, clip_px; /* mode current: sample bound */
     /* [motion] */
     int motion_compensate; /* remove the camera's global image motion */
     int motion_radius_px;  /* search range between consecutive frames, working px */
@@ -84,6 +92,7 @@ typedef struct {
     /* [pose] (NAN = not given) */
     double lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg;
     double takeoff_height_m, water_level_m;
+    double height_sigma_m, pitch_sigma_deg, yaw_sigma_deg; /* the pose's uncertainty */
     /* [ground] */
     double max_range_m, cell_m;
     int max_cells;        /* 0 = 2 x the working pixels */

@@ -20,6 +20,7 @@
 #include "rw_activity.h"
 #include "rw_config.h"
 #include "rw_convert.h"
+#include "rw_current.h"
 #include "rw_frame.h"
 #include "rw_fusion.h"
 #include "rw_flow.h"
@@ -66,7 +67,12 @@ typedef struct rw_pipeline {
     rw_flow_params flow_p;
     rw_shore shore;
     rw_shore_params shore_p;
-    rw_fusion fusion;
+    rw_fusion fusion;      /* [fusion] mode share */
+    rw_current cur;        /* [fusion] mode current */
+    int32_t cur_clip_q10;  /* its sample bound, the flow's Q10 per step */
+    double cur_min_step;   /* its minimum current, the flow's units per step */
+    double cur_rel;        /* the ground scale's relative uncertainty */
+    float *cur_z;          /* its evidence per cell (update_regions) */
     rw_regions regions;
     rw_texture tex;        /* what the flow sees (cfg.texture_px > 0) */
     rw_activity act;       /* the colour-free water cue (cfg.water_cue != colour) */
@@ -106,6 +112,18 @@ typedef struct rw_pipeline {
     rw_pipeline_stats st;
     size_t block_size;
 } rw_pipeline;
+
+/* The relative uncertainty of a ground speed from the pose's: height_sigma /
+ * height and the pitch's through the ground scale (docs/evidence.md). */
+double rw_pipeline_scale_sigma(const rw_config *c, double height_m, double pitch_deg);
+
+/* Frames in the likelihood so far (share: counted; current: flow frames,
+ * decayed in a window). */
+long rw_pipeline_likelihood_frames(const rw_pipeline *p);
+
+/* A new sliding window of `frames` (1 .. the window laid out); RW_ERANGE
+ * outside that or in clip mode. */
+int rw_pipeline_set_window(rw_pipeline *p, int frames);
 
 /* Window length in frames for a configuration and frame rate (0 = clip). */
 int rw_pipeline_window_frames(const rw_config *c, double fps);

@@ -17,6 +17,12 @@ typedef struct {
                               0 = towards the image top, 90 = right */
     double speed_px;       /* mean flow speed of the hits, px per flow step */
     int label;             /* 1-based label in the label image */
+    /* [fusion] mode current, from the cells under the region (the flow's
+     * units, px or m, per flow step; 0 in mode share) */
+    double z_peak, z_mean;   /* evidence: the cells' largest and pixel-weighted mean */
+    double cur_w, cur_sigma; /* mean offshore current and its uncertainty (1 sigma) */
+    double cur_x, cur_y;     /* mean current vector */
+    double cur_neff;         /* effective independent samples of the best cell */
 } rw_region;
 
 typedef struct {

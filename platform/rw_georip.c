@@ -107,10 +107,13 @@ static int georegions(const rw_pipeline *p, rw_georegion *out, int outline)
                 ax += area * gx;
                 ay += area * gy;
                 aw += area;
-                fx += p->fusion.mean_x[i];
-                fy += p->fusion.mean_y[i];
-                nv8 += p->fusion.n_valid[i];
-                if (p->fusion.n_valid[i] > 0 && p->fused_ox) {
+                if (p->cfg.fusion_mode == RW_FUSION_SHARE) {
+                    fx += p->fusion.mean_x[i];
+                    fy += p->fusion.mean_y[i];
+                    nv8 += p->fusion.n_valid[i];
+                }
+                if (p->cfg.fusion_mode == RW_FUSION_SHARE && p->fusion.n_valid[i] > 0 &&
+                    p->fused_ox) {
                     /* this pixel's mean current along its offshore direction */
                     double me = (double)p->fusion.mean_x[i] / p->fusion.n_valid[i];
                     double mn = (double)p->fusion.mean_y[i] / p->fusion.n_valid[i];
@@ -132,14 +135,22 @@ static int georegions(const rw_pipeline *p, rw_georegion *out, int outline)
             g->north = ay / aw;
         }
         g->area_m2 = aw;
-        if (nv8 > 0) {
+        if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
+            /* the cells' mean current under the region (metres per step) */
+            g->speed_m_s = hypot(rg->cur_x, rg->cur_y) * steps_per_s;
+            double hd = atan2(rg->cur_x, rg->cur_y) * 180.0 / 3.14159265358979323846;
+            g->heading_deg = hd < 0 ? hd + 360 : hd;
+            g->offshore_m_s = rg->cur_w * steps_per_s;
+            g->offshore_sigma_m_s = rg->cur_sigma * steps_per_s;
+        } else if (nv8 > 0) {
             /* the mean current: sums are Q8 metres per flow step, counts Q8 */
             double me = fx / nv8, mn = fy / nv8;
             g->speed_m_s = sqrt(me * me + mn * mn) * steps_per_s;
             double hd = atan2(me, mn) * 180.0 / 3.14159265358979323846;
             g->heading_deg = hd < 0 ? hd + 360 : hd;
         }
-        g->offshore_m_s = offw > 0 ? off / offw * steps_per_s : 0;
+        if (p->cfg.fusion_mode != RW_FUSION_CURRENT)
+            g->offshore_m_s = offw > 0 ? off / offw * steps_per_s : 0;
         rw_geo_aeqd_reverse(l->q0_lat, l->q0_lon, g->east, g->north, &g->lat, &g->lon);
         if (!outline)
             continue;

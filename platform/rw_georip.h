@@ -17,6 +17,8 @@ typedef struct {
     double heading_deg;    /* its direction, clockwise from north */
     double offshore_m_s;   /* the mean current's component along the offshore
                               direction, area-weighted over the region */
+    double offshore_sigma_m_s; /* its uncertainty, 1 sigma ([fusion] mode current;
+                              0 in mode share) */
     int npoly;             /* polygon vertices (closed: first != last) */
     double *poly_lat, *poly_lon;
 } rw_georegion;

@@ -624,7 +624,7 @@ void rw_modbus_feed_before_frame(rw_modbus_feed *f, rw_pipeline *p)
     if (p->window_frames > 0 && s.v[RW_HR_WINDOW] > 0) {
         int frames = (int)(s.v[RW_HR_WINDOW] / 10.0 * p->fps + 0.5);
         frames = frames < 1 ? 1 : (frames > p->window_frames ? p->window_frames : frames);
-        if (rw_fusion_set_window(&p->fusion, frames) == RW_OK)
+        if (rw_pipeline_set_window(p, frames) == RW_OK)
             p->cfg.window_s = s.v[RW_HR_WINDOW] / 10.0;
     }
     rw_alert_params ap = alert_params(&p->cfg, p->lut != NULL);
@@ -676,7 +676,7 @@ static void update_alerts(rw_modbus_feed *f, const rw_pipeline *p)
     int nl = rw_alerts_list(&f->alerts, f->list, f->max_alerts);
     rw_regmap_set_alerts(f->snap, f->list, nl, rw_alerts_active(&f->alerts));
     rw_regmap_downsample(p->lik, p->w, p->h, f->grid, f->snap->heat_w, f->snap->heat_h);
-    rw_regmap_set_heatmap(f->snap, f->grid, (uint32_t)(stream_s(p) * 10 + 0.5), p->fusion.frames);
+    rw_regmap_set_heatmap(f->snap, f->grid, (uint32_t)(stream_s(p) * 10 + 0.5), rw_pipeline_likelihood_frames(p));
 }
 
 static void publish_status(rw_modbus_feed *f, const rw_pipeline *p, int state)

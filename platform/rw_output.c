@@ -106,7 +106,7 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "input pixels, directions are in the image plane (0 deg = image top, 90 = "
                    "right)\",\n");
     }
-    fprintf(f, "  \"likelihood_frames\": %ld,\n", p->fusion.frames);
+    fprintf(f, "  \"likelihood_frames\": %ld,\n", rw_pipeline_likelihood_frames(p));
     fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f, "
                "\"flow_memory_s\": %.3f},\n",
             p->cfg.step, ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config",

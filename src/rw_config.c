@@ -180,6 +180,30 @@ static const rw_key keys[] = {
     {"fusion", "speed_min_ms", K_DBL, OFF(speed_min_ms), 0.08, 0, 20, "m/s", NULL,
      "With a camera pose: the slowest ground current that counts; the image-plane floor "
      "speed_min applies as well."},
+    {"fusion", "mode", K_ENUM, OFF(fusion_mode), RW_FUSION_SHARE, 0, 0, "", "share|current",
+     "What the likelihood measures. current: the evidence that the time-mean current of each "
+     "cell flows offshore faster than current_min_ms (current_min_px without a pose), from its "
+     "mean, scatter and correlation time (docs/evidence.md); 0.5 is the evidence evidence_z. "
+     "share: the paper's share of frames whose flow lies within +-half_angle_deg of offshore."},
+    {"fusion", "current_min_ms", K_DBL, OFF(current_min_ms), 0.1, 0, 10, "m/s", NULL,
+     "mode current, with a camera pose: the slowest mean offshore current that counts as a "
+     "rip; the evidence is how confidently the mean exceeds it."},
+    {"fusion", "current_min_px", K_DBL, OFF(current_min_px), 0.01, 0, 10, "px/frame", NULL,
+     "mode current, without a camera pose: the same in working pixels per frame."},
+    {"fusion", "evidence_z", K_DBL, OFF(evidence_z), 3, 0.5, 50, "sigma", NULL,
+     "mode current: the evidence (mean offshore current above the minimum, in standard "
+     "errors) that maps to likelihood 0.5, the region threshold's default; chosen from the "
+     "false-alarm rate on clips without a rip (docs/evidence.md)."},
+    {"fusion", "cell_px", K_INT, OFF(cell_px), 4, 1, 64, "px (working)", NULL,
+     "mode current: the side of the cells whose mean flow is one sample per frame."},
+    {"fusion", "corr_max_s", K_DBL, OFF(corr_max_s), 4, 0, 60, "s", NULL,
+     "mode current: the longest lag of the autocorrelation from which each cell's correlation "
+     "time (and so its effective number of independent samples) is measured."},
+    {"fusion", "clip_ms", K_DBL, OFF(clip_ms), 1.5, 0.01, 50, "m/s", NULL,
+     "mode current, with a camera pose: a cell's sample (its mean flow in one frame) is "
+     "clipped to +- this, so a passing bore or a glint does not outweigh many frames."},
+    {"fusion", "clip_px", K_DBL, OFF(clip_px), 0.5, 0.001, 30, "px/frame", NULL,
+     "mode current, without a camera pose: the same in working pixels per frame."},
     {"motion", "compensate", K_INT, OFF(motion_compensate), 1, 0, 1, "0/1", NULL,
      "Remove the camera's own image motion (gimbal jitter, a hovering drone's drift or slow "
      "yaw): one global translation per frame, estimated on the land in view, is taken out of "
@@ -238,6 +262,15 @@ static const rw_key keys[] = {
     {"pose", "water_level_m", K_DBL, OFF(water_level_m), NAN, -1000, 10000, "m", NULL,
      "Flight logs without a relative altitude: the water level in the log's altitude datum, "
      "subtracted from its absolute altitude."},
+    {"pose", "height_sigma_m", K_DBL, OFF(height_sigma_m), 3, 0, 1000, "m", NULL,
+     "Uncertainty of the height above the water (a barometric height is often off by "
+     "several metres): a ground speed scales with it, so it widens the current's "
+     "uncertainty in rips.json and the alerts."},
+    {"pose", "pitch_sigma_deg", K_DBL, OFF(pitch_sigma_deg), 1, 0, 45, "degrees", NULL,
+     "Uncertainty of the camera's pitch (a gimbal that reports its set-point rather than a "
+     "measurement: 2 or more); widens the current's uncertainty through the ground scale."},
+    {"pose", "yaw_sigma_deg", K_DBL, OFF(yaw_sigma_deg), 3, 0, 180, "degrees", NULL,
+     "Uncertainty of the camera's heading: the uncertainty of a rip's reported heading."},
     {"ground", "max_range_m", K_DBL, OFF(max_range_m), 1000, 1, 100000, "m", NULL,
      "Ground farther than this from the camera's nadir is not used (near the horizon a pixel "
      "covers too much sea to measure)."},

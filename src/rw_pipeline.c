@@ -15,6 +15,35 @@
 #define RW_CUE_AGREE 0.5
 #define RW_CUE_ETA 0.6
 
+double rw_pipeline_scale_sigma(const rw_config *c, double height_m, double pitch_deg)
+{
+    /* along the look direction the ground sample distance is H / (f sin^2 d),
+     * across it H / (f sin d) (d the depression of the optical axis): their
+     * logarithms move by 2 cot d and cot d per radian of pitch; the root
+     * mean square of the two is sqrt(5/2) cot d. */
+    double rh = height_m > 0 && c->height_sigma_m > 0 ? c->height_sigma_m / height_m : 0;
+    double d = -pitch_deg * 3.14159265358979323846 / 180.0;
+    if (!(d > 0.05))
+        d = 0.05;
+    double rp = sqrt(2.5) * cos(d) / sin(d) * c->pitch_sigma_deg * 3.14159265358979323846 / 180.0;
+    return sqrt(rh * rh + rp * rp);
+}
+
+long rw_pipeline_likelihood_frames(const rw_pipeline *p)
+{
+    return p->cfg.fusion_mode == RW_FUSION_CURRENT ? p->cur.frames : p->fusion.frames;
+}
+
+int rw_pipeline_set_window(rw_pipeline *p, int frames)
+{
+    if (p->cfg.fusion_mode == RW_FUSION_SHARE)
+        return rw_fusion_set_window(&p->fusion, frames);
+    if (p->window_frames <= 0 || frames < 1 || frames > p->window_frames)
+        return RW_ERANGE;
+    rw_current_set_window(&p->cur, frames);
+    return RW_OK;
+}
+
 int rw_pipeline_window_frames(const rw_config *c, double fps)
 {
     if (c->window_s <= 0)
@@ -38,7 +67,13 @@ static void layout(rw_pipeline *p, rw_arena *a)
     }
     rw_flow_layout(&p->flow, a, w, h, p->cfg.levels, p->cfg.step + 1);
     rw_shore_layout(&p->shore, a, w, h);
-    rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
+        int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
+        rw_current_layout(&p->cur, a, w, h, p->cfg.cell_px, p->window_frames, corr);
+        p->cur_z = rw_arena_array(a, (size_t)p->cur.cw * p->cur.ch, sizeof *p->cur_z);
+    } else {
+        rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
+    }
     rw_regions_layout(&p->regions, a, w, h, p->cfg.max_regions);
     if (p->cfg.motion_compensate) {
         rw_motion_layout(&p->motion, a, w, h, p->cfg.motion_radius_px);
@@ -143,8 +178,19 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     memset(p->shore.off_y, 0, (size_t)p->w * p->h * sizeof *p->shore.off_y);
     /* The noise floor is per frame; the flow spans `step` frames. On the
      * ground it is in m/s, the ground flow in metres per step. */
-    rw_fusion_reset(&p->fusion, c->half_angle_deg,
-                    c->ground_mode ? c->speed_min_ms * p->cfg.step / fps : c->speed_min * p->cfg.step);
+    if (c->fusion_mode == RW_FUSION_CURRENT) {
+        /* the flow is per step: m per step on the ground, px per step in
+         * the image plane */
+        double per_step = c->ground_mode ? p->cfg.step / fps : p->cfg.step;
+        double clip = (c->ground_mode ? c->clip_ms : c->clip_px) * per_step * RW_QF_ONE;
+        p->cur_clip_q10 = clip >= INT16_MAX ? INT16_MAX : (clip < 1 ? 1 : (int32_t)(clip + 0.5));
+        p->cur_min_step = (c->ground_mode ? c->current_min_ms : c->current_min_px) * per_step;
+        rw_current_reset(&p->cur, p->cur_clip_q10);
+    } else {
+        rw_fusion_reset(&p->fusion, c->half_angle_deg,
+                        c->ground_mode ? c->speed_min_ms * p->cfg.step / fps
+                                       : c->speed_min * p->cfg.step);
+    }
     double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
@@ -412,7 +458,10 @@ static int track_camera(rw_pipeline *p, long t)
     if (sx > lim || sx < -lim || sy > lim || sy < -lim) {
         /* The anchor follows the camera: what was accumulated at anchor
          * pixel q + s is now at q. */
-        rw_fusion_shift(&p->fusion, sx, sy);
+        if (p->cfg.fusion_mode == RW_FUSION_CURRENT)
+            rw_current_shift(&p->cur, sx, sy);
+        else
+            rw_fusion_shift(&p->fusion, sx, sy);
         rw_shift16_inplace(p->avg_u, p->w, p->h, sx, sy);
         rw_shift16_inplace(p->avg_v, p->w, p->h, sx, sy);
         if (p->cfg.water_cue != RW_CUE_COLOUR)
@@ -601,6 +650,13 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         oy = p->aoy;
         valid = p->avalid;
     }
+    p->fused_ox = ox;
+    p->fused_oy = oy;
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
+        /* the mean current: every frame's own flow (the mean averages) */
+        rw_current_add(&p->cur, fu, fv, ox, oy, valid);
+        return RW_OK;
+    }
     /* Exponential flow average, Q10, gain Q8, round half up; the first
      * flow frame starts it. |diff * gain| < 2^16 * 2^8. */
     int32_t g = p->st.flow_frames == 1 ? 256 : p->flow_gain_q8;
@@ -613,19 +669,111 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         memcpy(p->avg_u, fu, n * sizeof *fu);
         memcpy(p->avg_v, fv, n * sizeof *fv);
     }
-    p->fused_ox = ox;
-    p->fused_oy = oy;
     rw_fusion_add(&p->fusion, fu, fv, ox, oy, valid);
     p->st.hit_fraction = (double)p->fusion.last_hits / n;
     return RW_OK;
 }
 
+/* Mode current: the evidence of every cell (cur_z) and the 8-bit
+ * likelihood per pixel, z / (2 evidence_z) clamped to 0..1, interpolated
+ * bilinearly between the centres of the cells that have statistics. */
+static double current_rel(const rw_pipeline *p)
+{
+    return p->lut ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
+                  : 0;
+}
+
+static void current_likelihood(rw_pipeline *p)
+{
+    rw_current *c = &p->cur;
+    int nc = c->cw * c->ch;
+    double rel = current_rel(p), min_w = 0.5 * p->fps; /* half a second of samples */
+    for (int k = 0; k < nc; k++) {
+        rw_current_cell st;
+        rw_current_stats(c, k, p->cur_min_step, rel, min_w, &st);
+        p->cur_z[k] = st.weight > 0 ? (float)st.z : NAN;
+    }
+    double gain = 255.0 / (2 * p->cfg.evidence_z), inv = 1.0 / c->cell;
+    for (int y = 0; y < p->h; y++) {
+        double fy = (y + c->off_y + 0.5) * inv - 0.5;
+        int y0 = (int)floor(fy);
+        double ty = fy - y0;
+        for (int x = 0; x < p->w; x++) {
+            double fx = (x + c->off_x + 0.5) * inv - 0.5;
+            int x0 = (int)floor(fx);
+            double tx = fx - x0, zs = 0, ws = 0;
+            for (int j = 0; j < 4; j++) {
+                int cx = x0 + (j & 1), cy = y0 + (j >> 1);
+                if (cx < 0 || cy < 0 || cx >= c->cw || cy >= c->ch)
+                    continue;
+                float z = p->cur_z[cy * c->cw + cx];
+                if (isnan(z))
+                    continue;
+                double wgt = ((j & 1) ? tx : 1 - tx) * ((j >> 1) ? ty : 1 - ty);
+                zs += wgt * z;
+                ws += wgt;
+            }
+            double l = ws > 0 ? zs / ws * gain : 0;
+            p->lik[(size_t)y * p->w + x] = (uint8_t)(l <= 0 ? 0 : (l >= 255 ? 255 : l + 0.5));
+        }
+    }
+}
+
+/* Mode current: each region's evidence and mean current from the cells
+ * under its pixels (pixel-weighted; the uncertainty as the cells' RMS,
+ * since neighbouring cells are not independent). */
+static void current_region_stats(rw_pipeline *p)
+{
+    rw_current *c = &p->cur;
+    double rel = current_rel(p), min_w = 0.5 * p->fps;
+    for (int r = 0; r < p->regions.n; r++) {
+        rw_region *rg = &p->regions.reg[r];
+        double n = 0, zs = 0, ws = 0, s2 = 0, xs = 0, ys = 0, zmax = -INFINITY, neff = 0;
+        for (int y = rg->y0; y <= rg->y1; y++)
+            for (int x = rg->x0; x <= rg->x1; x++) {
+                if (p->regions.label[(size_t)y * p->w + x] != rg->label)
+                    continue;
+                rw_current_cell st;
+                rw_current_stats(c, rw_current_cell_index(c, x, y), p->cur_min_step, rel, min_w,
+                                 &st);
+                if (st.weight <= 0)
+                    continue;
+                n++;
+                zs += st.z;
+                ws += st.mean_w;
+                s2 += st.sigma * st.sigma;
+                xs += st.mean_x;
+                ys += st.mean_y;
+                if (st.z > zmax) {
+                    zmax = st.z;
+                    neff = st.n_eff;
+                }
+            }
+        if (n > 0) {
+            rg->z_peak = zmax;
+            rg->z_mean = zs / n;
+            rg->cur_w = ws / n;
+            rg->cur_sigma = sqrt(s2 / n);
+            rg->cur_x = xs / n;
+            rg->cur_y = ys / n;
+            rg->cur_neff = neff;
+        }
+    }
+}
+
 int rw_pipeline_update_regions(rw_pipeline *p)
 {
-    rw_fusion_likelihood(&p->fusion, p->lik);
+    int cur = p->cfg.fusion_mode == RW_FUSION_CURRENT;
+    if (cur)
+        current_likelihood(p);
+    else
+        rw_fusion_likelihood(&p->fusion, p->lik);
     int thr = (int)(p->cfg.threshold * 255.0 + 0.5);
-    int rc = rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, p->fusion.sum_x,
-                             p->fusion.sum_y, p->fusion.hits);
+    int rc = cur ? rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, NULL, NULL, NULL)
+                 : rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, p->fusion.sum_x,
+                                   p->fusion.sum_y, p->fusion.hits);
+    if (rc == RW_OK && cur)
+        current_region_stats(p);
     if (rc != RW_OK || !p->lut || p->cfg.min_area_m2 <= 0)
         return rc;
     /* On the ground, also the smallest rip worth an alert in m^2: the area

@@ -1,0 +1,126 @@
+/* rw_current.h - evidence that accumulates: the time-mean surface current
+ * per cell and how confidently its offshore part exceeds a minimum
+ * (docs/evidence.md has the derivation).
+ *
+ * A rip is a persistent offshore mean flow; waves, swash and noise swing
+ * around it. Each flow frame, the flow of the valid pixels of a cell
+ * (cell x cell working pixels, in the anchor frame's coordinates) is
+ * averaged into one sample: the cell's mean flow vector (fx, fy) and its
+ * component along the offshore unit vector, w = f . o. Per cell the module
+ * keeps, over the clip or an exponential window of 2^ds flow frames:
+ *   n    the sample weights' sum            Q8  (256 per sample)
+ *   n2   the sum of their squares           Q8  (decays at twice the rate)
+ *   sw, sx, sy  sums of w, fx, fy           Q10 (units of the flow)
+ *   sww  the sum of w^2                     Q20 (int64)
+ *   sl[k], nl[k]  sums of w_t w_(t-L_k) and their pair counts, for the
+ *        lags L_k = 1, 2, 4, ... flow frames up to corr_max frames
+ *   ring the last L_max + 1 samples (Q10, RW_CUR_NONE where none)
+ * From them (rw_current_stats, at output time, in double):
+ *   mean m = sw / n, variance s^2 = sww / n - m^2,
+ *   autocorrelation r(L_k) = (sl[k] / nl[k] - m^2) / s^2,
+ *   integral time scale tau = integral of r over the lags: exponential
+ *     between r(0) = 1 and the measured lags (exact for an AR(1) process),
+ *     up to the last lag whose r stands above twice its noise (Bartlett),
+ *     then the exponential tail at the last segment's rate; at least half
+ *     a frame,
+ *   effective samples N = (n^2 / n2) / (2 tau), standard error
+ *   se = s / sqrt(N), and the evidence
+ *     z = (m - m_min) / sqrt(se^2 + (rel m)^2)
+ *   with m_min the minimum current and rel the relative error of the
+ *   ground scale (the pose's height and pitch uncertainty).
+ * z grows as sqrt(watching time) for a steady current above m_min and
+ * stays at or below zero for zero-mean motion.
+ *
+ * Fixed point: flow Q10 (|f| < 32 px or m per step), unit vectors Q14;
+ * w = round((fx ox + fy oy) / 2^14) per pixel, int32 cell sums (at most
+ * 64 x 64 px of |w| < 2^15: < 2^27); the cell mean is the sum times a Q16
+ * reciprocal table entry of the pixel count, rounded half up (no division);
+ * samples are clipped to +-clip (Q10). Per cell: n, n2, sw, sx, sy are
+ * int32 added with explicit saturation (in clip mode, no decay, they
+ * saturate only after 2^31 / 2^15 = 65536 samples at the clip bound, which
+ * the clip keeps rare: a sample is at most clip); sww and sl are int64 (a
+ * product < 2^30, so 2^33 samples). Decay: v -= v 2^-ds, rounded half up.
+ * Memory: rw_current_layout() assigns from an arena; nothing else allocates.
+ */
+#ifndef RW_CURRENT_H
+#define RW_CURRENT_H
+
+#include <stdint.h>
+
+#include "rw_arena.h"
+#include "rw_fixed.h"
+
+#define RW_CUR_MAX_LAGS 10
+#define RW_CUR_MAX_CELL 64
+#define RW_CUR_NONE INT16_MIN
+
+typedef struct {
+    int w, h;         /* pixels (anchor frame) */
+    int cell;         /* cell side, px */
+    int cw, ch;       /* cells: ceil((w + cell - 1) / cell) etc. (room for the offset) */
+    int off_x, off_y; /* anchor pixel x is in cell (x + off_x) / cell */
+    int decay_shift;  /* 0 = no decay (whole clip) */
+    int nlag;
+    int lag[RW_CUR_MAX_LAGS]; /* flow frames */
+    int ring_len;     /* lag[nlag - 1] + 1 */
+    int ring_pos;     /* slot of the newest sample */
+    int32_t clip_q10; /* samples clipped to +-this */
+    long frames;      /* samples offered (flow frames) */
+    /* per cell */
+    int32_t *n, *n2, *sw, *sx, *sy;
+    int64_t *sww;
+    int64_t *sl;      /* nlag per cell */
+    int32_t *nl;      /* nlag per cell */
+    int16_t *ring;    /* ring_len planes of cw*ch */
+    /* per-frame cell sums (scratch) */
+    int32_t *acc_w, *acc_x, *acc_y, *acc_n;
+    int16_t *cell_of_x, *cell_of_y; /* w and h entries */
+    uint32_t recip_q16[RW_CUR_MAX_CELL * RW_CUR_MAX_CELL + 1];
+} rw_current;
+
+/* One cell's statistics (rw_current_stats). Units: those of the flow
+ * (px or m) per flow step; times in flow frames. */
+typedef struct {
+    double weight;   /* n / 256: samples, decayed (0: no statistics) */
+    double n_eff;    /* effective independent samples */
+    double mean_w;   /* mean offshore component */
+    double mean_x, mean_y; /* mean flow vector */
+    double sd;       /* standard deviation of the samples' offshore component */
+    double tau;      /* integral time scale, flow frames */
+    double se;       /* standard error of mean_w */
+    double sigma;    /* se and the scale error together */
+    double z;        /* evidence */
+} rw_current_cell;
+
+/* cell: side in pixels (1 .. RW_CUR_MAX_CELL); window: decay time in flow
+ * frames, rounded down to a power of two (0 = whole clip); corr_max: the
+ * longest lag in flow frames (lags 1, 2, 4, ... <= corr_max, at most
+ * RW_CUR_MAX_LAGS; at least 1). */
+void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window,
+                       int corr_max);
+/* clip: the sample bound in the flow's Q10 units (0 = 32767). */
+void rw_current_reset(rw_current *c, int32_t clip_q10);
+/* One flow frame: u, v (Q10), ox, oy (Q14 unit), valid (0/1 per pixel),
+ * all w x h in the anchor frame's pixels. A cell with fewer than half its
+ * pixels valid (of those inside the frame) gives no sample this frame. */
+void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
+                    const rw_q14_t *oy, const uint8_t *valid);
+/* Statistics of cell k (0 .. cw*ch-1): m_min the minimum current and rel
+ * the relative scale error (see above); min_weight: fewer samples (n/256)
+ * give weight 0 and z 0. */
+void rw_current_stats(const rw_current *c, int k, double m_min, double rel, double min_weight,
+                      rw_current_cell *out);
+/* A new decay time (flow frames, rounded down to a power of two, >= 1):
+ * the sums carry on and forget at the new rate. */
+void rw_current_set_window(rw_current *c, int window);
+/* The cell of anchor pixel (x, y). */
+static inline int rw_current_cell_index(const rw_current *c, int x, int y)
+{
+    return c->cell_of_y[y] * c->cw + c->cell_of_x[x];
+}
+/* The camera moved: what was at anchor pixel (x + sx, y + sy) is now at
+ * (x, y). Cells move by whole cells; the rest goes into the offset, so
+ * every pixel stays with the cell it was in. */
+void rw_current_shift(rw_current *c, int sx, int sy);
+
+#endif

@@ -1,0 +1,301 @@
+/* rw_current.c - the time-mean current per cell and its evidence (see
+ * rw_current.h and docs/evidence.md). */
+#include "rw_current.h"
+
+#include <math.h>
+#include <string.h>
+
+static int pow2_floor_shift(int window)
+{
+    int k = 0;
+    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
+        k++;
+    return window > 0 ? (k < 1 ? 1 : k) : 0;
+}
+
+void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window,
+                       int corr_max)
+{
+    memset(c, 0, sizeof *c);
+    c->w = w;
+    c->h = h;
+    c->cell = cell < 1 ? 1 : (cell > RW_CUR_MAX_CELL ? RW_CUR_MAX_CELL : cell);
+    c->cw = (w + 2 * c->cell - 2) / c->cell;
+    c->ch = (h + 2 * c->cell - 2) / c->cell;
+    c->decay_shift = pow2_floor_shift(window);
+    if (corr_max < 1)
+        corr_max = 1;
+    for (int L = 1; L <= corr_max && c->nlag < RW_CUR_MAX_LAGS; L *= 2)
+        c->lag[c->nlag++] = L;
+    c->ring_len = c->lag[c->nlag - 1] + 1;
+    size_t nc = (size_t)c->cw * c->ch;
+    c->n = rw_arena_array(a, nc, sizeof *c->n);
+    c->n2 = rw_arena_array(a, nc, sizeof *c->n2);
+    c->sw = rw_arena_array(a, nc, sizeof *c->sw);
+    c->sx = rw_arena_array(a, nc, sizeof *c->sx);
+    c->sy = rw_arena_array(a, nc, sizeof *c->sy);
+    c->sww = rw_arena_array(a, nc, sizeof *c->sww);
+    c->sl = rw_arena_array(a, nc * (size_t)c->nlag, sizeof *c->sl);
+    c->nl = rw_arena_array(a, nc * (size_t)c->nlag, sizeof *c->nl);
+    c->ring = rw_arena_array(a, nc * (size_t)c->ring_len, sizeof *c->ring);
+    c->acc_w = rw_arena_array(a, nc, sizeof *c->acc_w);
+    c->acc_x = rw_arena_array(a, nc, sizeof *c->acc_x);
+    c->acc_y = rw_arena_array(a, nc, sizeof *c->acc_y);
+    c->acc_n = rw_arena_array(a, nc, sizeof *c->acc_n);
+    c->cell_of_x = rw_arena_array(a, (size_t)w, sizeof *c->cell_of_x);
+    c->cell_of_y = rw_arena_array(a, (size_t)h, sizeof *c->cell_of_y);
+}
+
+void rw_current_set_window(rw_current *c, int window)
+{
+    c->decay_shift = pow2_floor_shift(window < 1 ? 1 : window);
+}
+
+static void cell_tables(rw_current *c)
+{
+    for (int x = 0; x < c->w; x++)
+        c->cell_of_x[x] = (int16_t)((x + c->off_x) / c->cell);
+    for (int y = 0; y < c->h; y++)
+        c->cell_of_y[y] = (int16_t)((y + c->off_y) / c->cell);
+}
+
+void rw_current_reset(rw_current *c, int32_t clip_q10)
+{
+    size_t nc = (size_t)c->cw * c->ch;
+    memset(c->n, 0, nc * sizeof *c->n);
+    memset(c->n2, 0, nc * sizeof *c->n2);
+    memset(c->sw, 0, nc * sizeof *c->sw);
+    memset(c->sx, 0, nc * sizeof *c->sx);
+    memset(c->sy, 0, nc * sizeof *c->sy);
+    memset(c->sww, 0, nc * sizeof *c->sww);
+    memset(c->sl, 0, nc * (size_t)c->nlag * sizeof *c->sl);
+    memset(c->nl, 0, nc * (size_t)c->nlag * sizeof *c->nl);
+    for (size_t i = 0; i < nc * (size_t)c->ring_len; i++)
+        c->ring[i] = RW_CUR_NONE;
+    c->off_x = c->off_y = 0;
+    c->ring_pos = 0;
+    c->frames = 0;
+    c->clip_q10 = clip_q10 <= 0 || clip_q10 > INT16_MAX ? INT16_MAX : clip_q10;
+    c->recip_q16[0] = 0;
+    for (int k = 1; k <= RW_CUR_MAX_CELL * RW_CUR_MAX_CELL; k++)
+        c->recip_q16[k] = (uint32_t)((65536u + (unsigned)k / 2) / (unsigned)k);
+    cell_tables(c);
+}
+
+static inline int32_t sat_add32(int32_t a, int32_t b)
+{
+    int64_t s = (int64_t)a + b;
+    return s > INT32_MAX ? INT32_MAX : (s < INT32_MIN ? INT32_MIN : (int32_t)s);
+}
+
+/* v 2^-s rounded half up (s >= 1): the decay, unbiased for either sign. */
+static inline int32_t decay32(int32_t v, int s)
+{
+    return (int32_t)(((int64_t)v + ((int64_t)1 << (s - 1))) >> s);
+}
+
+/* sum * (1/n in Q16), rounded half up; |sum| < 2^27, recip <= 2^16. */
+static inline int32_t cell_mean(int32_t sum, uint32_t recip)
+{
+    return (int32_t)(((int64_t)sum * recip + 32768) >> 16);
+}
+
+void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
+                    const rw_q14_t *oy, const uint8_t *valid)
+{
+    size_t nc = (size_t)c->cw * c->ch;
+    memset(c->acc_w, 0, nc * sizeof *c->acc_w);
+    memset(c->acc_x, 0, nc * sizeof *c->acc_x);
+    memset(c->acc_y, 0, nc * sizeof *c->acc_y);
+    memset(c->acc_n, 0, nc * sizeof *c->acc_n);
+    /* Per pixel: w = f . o (Q10 x Q14 = Q24, to Q10 rounded half up); the
+     * cell sums of w, fx, fy and the count. */
+    for (int y = 0; y < c->h; y++) {
+        size_t row = (size_t)c->cell_of_y[y] * c->cw;
+        const size_t o = (size_t)y * c->w;
+        for (int x = 0; x < c->w; x++) {
+            size_t i = o + x;
+            if (!valid[i])
+                continue;
+            size_t k = row + c->cell_of_x[x];
+            int32_t w = (int32_t)(((int32_t)u[i] * ox[i] + (int32_t)v[i] * oy[i] + 8192) >> 14);
+            c->acc_w[k] += w;
+            c->acc_x[k] += u[i];
+            c->acc_y[k] += v[i];
+            c->acc_n[k]++;
+        }
+    }
+    /* Pixels of each cell inside the frame: a cell needs half of them. The
+     * count of a cell is the product of its columns and rows in the frame. */
+    int pos = c->ring_pos + 1 == c->ring_len ? 0 : c->ring_pos + 1;
+    int16_t *cur = c->ring + (size_t)pos * nc;
+    int ds = c->decay_shift, ds2 = ds > 1 ? ds - 1 : ds;
+    int32_t clip = c->clip_q10;
+    for (int cy = 0; cy < c->ch; cy++) {
+        int y0 = cy * c->cell - c->off_y, y1 = y0 + c->cell;
+        int rows = (y1 > c->h ? c->h : y1) - (y0 < 0 ? 0 : y0);
+        for (int cx = 0; cx < c->cw; cx++) {
+            size_t k = (size_t)cy * c->cw + cx;
+            int x0 = cx * c->cell - c->off_x, x1 = x0 + c->cell;
+            int cols = (x1 > c->w ? c->w : x1) - (x0 < 0 ? 0 : x0);
+            int inside = rows > 0 && cols > 0 ? rows * cols : 0;
+            if (ds) {
+                c->n[k] -= decay32(c->n[k], ds);
+                c->n2[k] -= decay32(c->n2[k], ds2);
+                c->sw[k] -= decay32(c->sw[k], ds);
+                c->sx[k] -= decay32(c->sx[k], ds);
+                c->sy[k] -= decay32(c->sy[k], ds);
+                c->sww[k] -= rw_rshr64(c->sww[k], ds);
+                for (int l = 0; l < c->nlag; l++) {
+                    size_t j = k * (size_t)c->nlag + l;
+                    c->sl[j] -= rw_rshr64(c->sl[j], ds);
+                    c->nl[j] -= decay32(c->nl[j], ds);
+                }
+            }
+            int cnt = c->acc_n[k];
+            if (inside == 0 || 2 * cnt < inside) {
+                cur[k] = RW_CUR_NONE;
+                continue;
+            }
+            uint32_t r = c->recip_q16[cnt];
+            int32_t w = cell_mean(c->acc_w[k], r);
+            int32_t fx = cell_mean(c->acc_x[k], r), fy = cell_mean(c->acc_y[k], r);
+            w = w > clip ? clip : (w < -clip ? -clip : w);
+            fx = fx > clip ? clip : (fx < -clip ? -clip : fx);
+            fy = fy > clip ? clip : (fy < -clip ? -clip : fy);
+            cur[k] = (int16_t)(w == RW_CUR_NONE ? w + 1 : w);
+            c->n[k] = sat_add32(c->n[k], 256);
+            c->n2[k] = sat_add32(c->n2[k], 256);
+            c->sw[k] = sat_add32(c->sw[k], w);
+            c->sx[k] = sat_add32(c->sx[k], fx);
+            c->sy[k] = sat_add32(c->sy[k], fy);
+            c->sww[k] += (int64_t)w * w;
+            for (int l = 0; l < c->nlag; l++) {
+                int pl = pos - c->lag[l];
+                if (pl < 0)
+                    pl += c->ring_len;
+                int16_t prev = c->ring[(size_t)pl * nc + k];
+                if (prev == RW_CUR_NONE)
+                    continue;
+                size_t j = k * (size_t)c->nlag + l;
+                c->sl[j] += (int64_t)w * prev;
+                c->nl[j] = sat_add32(c->nl[j], 256);
+            }
+        }
+    }
+    c->ring_pos = pos;
+    c->frames++;
+}
+
+void rw_current_stats(const rw_current *c, int k, double m_min, double rel, double min_weight,
+                      rw_current_cell *out)
+{
+    memset(out, 0, sizeof *out);
+    double n = c->n[k] / 256.0, n2 = c->n2[k] / 256.0;
+    if (n <= 0 || n < min_weight || n2 <= 0)
+        return;
+    out->weight = n;
+    double m = (double)c->sw[k] / c->n[k] * 256.0; /* Q10 */
+    double mx = (double)c->sx[k] / c->n[k] * 256.0, my = (double)c->sy[k] / c->n[k] * 256.0;
+    double var = (double)c->sww[k] / c->n[k] * 256.0 - m * m;
+    /* the samples are rounded to 1 (Q10): at least their rounding noise */
+    if (var < 1.0 / 12)
+        var = 1.0 / 12;
+    double nw = n * n / n2; /* effective samples of the weights */
+    /* Integral of r over the lags: exponential between measured lags
+     * (exact for an AR(1) process), and past the last lag whose r stands
+     * above twice its noise (Bartlett: var r(L) = (1 + 2 sum of r^2 over
+     * the shorter lags) / samples) the exponential tail at the last
+     * segment's rate (a triangle to the first lag when that is noise). */
+    double tau = 0, Lp = 0, rp = 1, lam = 0, s2 = 0;
+    int l = 0;
+    for (; l < c->nlag; l++) {
+        size_t j = (size_t)k * c->nlag + l;
+        if (c->nl[j] <= 0)
+            break;
+        double r = ((double)c->sl[j] / c->nl[j] * 256.0 - m * m) / var;
+        double L = c->lag[l];
+        if (r <= 2 * sqrt((1 + 2 * s2) / nw))
+            break;
+        if (r >= rp) /* no decay measured over this segment */
+            r = rp;
+        lam = r < rp ? (L - Lp) / log(rp / r) : 4 * L;
+        tau += r < rp ? lam * (rp - r) : rp * (L - Lp);
+        s2 += r < rp ? 0.5 * lam * (rp * rp - r * r) : rp * rp * (L - Lp);
+        Lp = L;
+        rp = r;
+    }
+    if (l == 0)
+        tau = 0.5 * rp * c->lag[0];
+    else
+        tau += rp * (lam < 4 * Lp ? lam : 4 * Lp);
+    if (tau < 0.5)
+        tau = 0.5;
+    double neff = nw / (2 * tau);
+    if (neff > nw)
+        neff = nw;
+    if (neff < 1)
+        neff = 1;
+    out->n_eff = neff;
+    out->tau = tau;
+    out->mean_w = m / RW_QF_ONE;
+    out->mean_x = mx / RW_QF_ONE;
+    out->mean_y = my / RW_QF_ONE;
+    out->sd = sqrt(var) / RW_QF_ONE;
+    out->se = out->sd / sqrt(neff);
+    double sys = rel * out->mean_w;
+    out->sigma = sqrt(out->se * out->se + sys * sys);
+    out->z = (out->mean_w - m_min) / out->sigma;
+}
+
+/* dst[y][x] = src[y + dy][x + dx] over a cw x ch grid, fill outside. */
+static void shift_grid(void *arr, size_t esize, int cw, int ch, int dx, int dy, const void *fill)
+{
+    uint8_t *a = arr;
+    int fwd = dy > 0 || (dy == 0 && dx > 0);
+    for (int k = 0; k < ch; k++) {
+        int y = fwd ? k : ch - 1 - k;
+        for (int j = 0; j < cw; j++) {
+            int x = fwd ? j : cw - 1 - j;
+            int xs = x + dx, ys = y + dy;
+            uint8_t *d = a + ((size_t)y * cw + x) * esize;
+            if (xs < 0 || xs >= cw || ys < 0 || ys >= ch)
+                memcpy(d, fill, esize);
+            else
+                memmove(d, a + ((size_t)ys * cw + xs) * esize, esize);
+        }
+    }
+}
+
+void rw_current_shift(rw_current *c, int sx, int sy)
+{
+    if (!sx && !sy)
+        return;
+    int tx = c->off_x + sx, ty = c->off_y + sy;
+    /* floor division */
+    int dx = tx >= 0 ? tx / c->cell : -((-tx + c->cell - 1) / c->cell);
+    int dy = ty >= 0 ? ty / c->cell : -((-ty + c->cell - 1) / c->cell);
+    c->off_x = tx - dx * c->cell;
+    c->off_y = ty - dy * c->cell;
+    cell_tables(c);
+    if (!dx && !dy)
+        return;
+    int cw = c->cw, ch = c->ch;
+    static const int64_t zero64 = 0;
+    static const int32_t zero32 = 0;
+    const int16_t none = RW_CUR_NONE;
+    shift_grid(c->n, sizeof *c->n, cw, ch, dx, dy, &zero32);
+    shift_grid(c->n2, sizeof *c->n2, cw, ch, dx, dy, &zero32);
+    shift_grid(c->sw, sizeof *c->sw, cw, ch, dx, dy, &zero32);
+    shift_grid(c->sx, sizeof *c->sx, cw, ch, dx, dy, &zero32);
+    shift_grid(c->sy, sizeof *c->sy, cw, ch, dx, dy, &zero32);
+    shift_grid(c->sww, sizeof *c->sww, cw, ch, dx, dy, &zero64);
+    size_t nc = (size_t)cw * ch;
+    for (int r = 0; r < c->ring_len; r++)
+        shift_grid(c->ring + (size_t)r * nc, sizeof *c->ring, cw, ch, dx, dy, &none);
+    /* the per-lag sums are interleaved per cell: move them as one element */
+    int64_t zl[RW_CUR_MAX_LAGS] = {0};
+    int32_t zn[RW_CUR_MAX_LAGS] = {0};
+    shift_grid(c->sl, sizeof *c->sl * (size_t)c->nlag, cw, ch, dx, dy, zl);
+    shift_grid(c->nl, sizeof *c->nl * (size_t)c->nlag, cw, ch, dx, dy, zn);
+}

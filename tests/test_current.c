@@ -1,0 +1,386 @@
+/* test_current.c - the mean-current evidence (src/rw_current.c) against its
+ * double reference (tests/ref_current.c), and the properties it exists
+ * for: the evidence of a weak steady current grows as the square root of
+ * the watching time, zero-mean motion stays at chance (the standard error
+ * accounts for the correlation time), samples are clipped, the half-valid
+ * rule, and the shift that follows the camera keeps each cell's history. */
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "rw_arena.h"
+#include "rw_current.h"
+#include "ref_current.h"
+
+static uint64_t rng_state;
+static double urand(void)
+{
+    rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
+    return ((rng_state >> 11) + 0.5) / 9007199254740992.0;
+}
+static double nrand(void)
+{
+    double a = urand(), b = urand();
+    return sqrt(-2 * log(a)) * cos(6.283185307179586 * b);
+}
+
+typedef struct {
+    void *mem;
+    rw_current c;
+} cur_t;
+
+static void make(cur_t *t, int w, int h, int cell, int window, int corr, int32_t clip)
+{
+    rw_arena a;
+    rw_arena_measure(&a);
+    rw_current_layout(&t->c, &a, w, h, cell, window, corr);
+    size_t need = a.used;
+    t->mem = malloc(need);
+    assert_non_null(t->mem);
+    rw_arena_init(&a, t->mem, need);
+    rw_current_layout(&t->c, &a, w, h, cell, window, corr);
+    assert_false(a.failed);
+    rw_current_reset(&t->c, clip);
+}
+
+/* A synthetic flow field: per cell an AR(1) process (coefficient rho, sd
+ * sigma, in px) around a steady offshore current mean_px, plus white noise
+ * per pixel; offshore directions a smooth field; valid pixels a fraction. */
+typedef struct {
+    int w, h, cell;
+    double rho, sigma, white, mean_px, pvalid;
+    double *ar; /* per cell (of the 0-offset grid), two components */
+    int16_t *u, *v, *ox, *oy;
+    uint8_t *valid;
+} field;
+
+static void field_init(field *f, int w, int h, int cell, double rho, double sigma, double white,
+                       double mean_px, double pvalid)
+{
+    memset(f, 0, sizeof *f);
+    f->w = w, f->h = h, f->cell = cell;
+    f->rho = rho, f->sigma = sigma, f->white = white, f->mean_px = mean_px, f->pvalid = pvalid;
+    int cw = (w + cell - 1) / cell, ch = (h + cell - 1) / cell;
+    f->ar = calloc((size_t)cw * ch * 2, sizeof(double));
+    size_t n = (size_t)w * h;
+    f->u = calloc(n, 2);
+    f->v = calloc(n, 2);
+    f->ox = calloc(n, 2);
+    f->oy = calloc(n, 2);
+    f->valid = calloc(n, 1);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            double a = 0.3 * sin(0.11 * x) + 0.2 * cos(0.07 * y) - 1.2;
+            f->ox[(size_t)y * w + x] = (int16_t)lround(16384 * cos(a));
+            f->oy[(size_t)y * w + x] = (int16_t)lround(16384 * sin(a));
+        }
+    for (size_t i = 0; i < (size_t)cw * ch * 2; i++)
+        f->ar[i] = sigma * nrand();
+}
+
+static void field_free(field *f)
+{
+    free(f->ar);
+    free(f->u);
+    free(f->v);
+    free(f->ox);
+    free(f->oy);
+    free(f->valid);
+}
+
+static void field_step(field *f)
+{
+    int cw = (f->w + f->cell - 1) / f->cell, ch = (f->h + f->cell - 1) / f->cell;
+    double q = f->sigma * sqrt(1 - f->rho * f->rho);
+    for (int k = 0; k < cw * ch * 2; k++)
+        f->ar[k] = f->rho * f->ar[k] + q * nrand();
+    for (int y = 0; y < f->h; y++)
+        for (int x = 0; x < f->w; x++) {
+            size_t i = (size_t)y * f->w + x;
+            int k = (y / f->cell) * cw + x / f->cell;
+            double ox = f->ox[i] / 16384.0, oy = f->oy[i] / 16384.0;
+            double fx = f->mean_px * ox + f->ar[2 * k] + f->white * nrand();
+            double fy = f->mean_px * oy + f->ar[2 * k + 1] + f->white * nrand();
+            f->u[i] = (int16_t)lround(fx * 1024);
+            f->v[i] = (int16_t)lround(fy * 1024);
+            f->valid[i] = urand() < f->pvalid;
+        }
+}
+
+/* The fixed-point statistics agree with the double reference: the mean
+ * within the cell mean's rounding (0.5/1024 px) and the decay's floor, the
+ * weights within 1 %, and where both took the same lags into the time
+ * scale (the cut at the noise level is a threshold, so a last-digit
+ * difference can move it by one lag: at most 10 % of the cells) the time
+ * scale within 1 % and the evidence within 1 % (plus 0.01 absolute). */
+static void check_against_ref(int w, int h, int cell, int window, int corr, int frames,
+                              double rho, double mean_px, uint64_t seed)
+{
+    rng_state = seed;
+    cur_t t;
+    make(&t, w, h, cell, window, corr, 2048);
+    ref_current r;
+    assert_int_equal(ref_current_init(&r, w, h, cell, window, corr, 2048), 0);
+    field f;
+    field_init(&f, w, h, cell, rho, 0.2, 0.05, mean_px, 0.8);
+    for (int i = 0; i < frames; i++) {
+        field_step(&f);
+        rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+        ref_current_add(&r, f.u, f.v, f.ox, f.oy, f.valid);
+    }
+    int checked = 0, other_cut = 0;
+    double worst_m = 0, worst_z = 0, worst_tau = 0;
+    for (int k = 0; k < t.c.cw * t.c.ch; k++) {
+        rw_current_cell st;
+        double ref[10];
+        rw_current_stats(&t.c, k, 0.01, 0.05, 4, &st);
+        ref_current_stats(&r, k, 0.01, 0.05, 4, ref);
+        assert_true((st.weight > 0) == (ref[0] > 0));
+        if (st.weight <= 0)
+            continue;
+        checked++;
+        double dm = fabs(st.mean_w - ref[2]), dz = fabs(st.z - ref[9]), dt = fabs(st.tau - ref[6]);
+        worst_m = dm > worst_m ? dm : worst_m;
+        if (dm > 1.0 / 1024 + 1e-9)
+            fail_msg("cell %d: mean %.6f vs %.6f", k, st.mean_w, ref[2]);
+        if (fabs(st.weight - ref[0]) > 0.01 * ref[0] + 1)
+            fail_msg("cell %d: weight %.3f vs %.3f", k, st.weight, ref[0]);
+        if (fabs(st.sd - ref[5]) > 0.01 * ref[5] + 1e-4)
+            fail_msg("cell %d: sd %.5f vs %.5f", k, st.sd, ref[5]);
+        if (dt > 0.01 * ref[6] + 0.01) {
+            other_cut++;
+            continue;
+        }
+        if (dz > 0.01 * fabs(ref[9]) + 0.01)
+            fail_msg("cell %d: z %.4f vs %.4f", k, st.z, ref[9]);
+        worst_z = dz > worst_z ? dz : worst_z;
+        worst_tau = dt > worst_tau ? dt : worst_tau;
+    }
+    printf("  %dx%d cell %d window %d: %d cells (%d cut at another lag), worst |dmean| %.2g px, "
+           "|dz| %.3g, |dtau| %.3g\n",
+           w, h, cell, window, checked, other_cut, worst_m, worst_z, worst_tau);
+    assert_true(checked > 0);
+    assert_true(other_cut * 10 <= checked);
+    field_free(&f);
+    ref_current_free(&r);
+    free(t.mem);
+}
+
+static void test_matches_reference(void **state)
+{
+    (void)state;
+    check_against_ref(37, 23, 4, 0, 16, 400, 0.8, 0.03, 1);
+    check_against_ref(40, 24, 3, 64, 32, 500, 0.95, -0.02, 2);
+    check_against_ref(17, 9, 1, 128, 8, 300, 0.0, 0.05, 3);
+}
+
+/* A weak steady current (0.03 px per frame, a seventh of the noise) under
+ * correlated noise: the evidence grows as sqrt(time) (four times the
+ * frames, twice the evidence within 25 %); zero-mean motion of the same
+ * kind stays at chance: z has mean ~0 and standard deviation ~1 over the
+ * cells (the standard error accounts for the correlation), so z > 3 is
+ * rare, and it does not grow. */
+static void test_evidence_grows_only_with_a_current(void **state)
+{
+    (void)state;
+    int w = 96, h = 64, cell = 4;
+    for (int withc = 0; withc < 2; withc++) {
+        rng_state = 77 + withc;
+        cur_t t;
+        make(&t, w, h, cell, 0, 64, 32767);
+        field f;
+        field_init(&f, w, h, cell, 0.9, 0.2, 0.05, withc ? 0.03 : 0.0, 0.9);
+        double zm[2] = {0}, zsd[2] = {0}, frac3[2] = {0};
+        int frames[2] = {1000, 4000}, done = 0;
+        for (int p = 0; p < 2; p++) {
+            for (; done < frames[p]; done++) {
+                field_step(&f);
+                rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+            }
+            double s = 0, s2 = 0, n = 0, n3 = 0;
+            for (int k = 0; k < t.c.cw * t.c.ch; k++) {
+                rw_current_cell st;
+                rw_current_stats(&t.c, k, 0, 0, 4, &st);
+                if (st.weight <= 0)
+                    continue;
+                s += st.z;
+                s2 += st.z * st.z;
+                n++;
+                n3 += st.z > 3;
+            }
+            zm[p] = s / n;
+            zsd[p] = sqrt(s2 / n - zm[p] * zm[p]);
+            frac3[p] = n3 / n;
+        }
+        printf("  %s: mean z %.3f -> %.3f, sd %.3f -> %.3f, z > 3 in %.2f%% -> %.2f%% of cells\n",
+               withc ? "steady 0.03 px/frame" : "zero mean", zm[0], zm[1], zsd[0], zsd[1],
+               100 * frac3[0], 100 * frac3[1]);
+        if (withc) {
+            double ratio = zm[1] / zm[0];
+            assert_true(zm[0] > 1.0);
+            assert_true(ratio > 1.5 && ratio < 2.5);
+        } else {
+            for (int p = 0; p < 2; p++) {
+                assert_true(fabs(zm[p]) < 0.3);
+                assert_true(zsd[p] > 0.7 && zsd[p] < 1.4);
+                assert_true(frac3[p] < 0.01);
+            }
+        }
+        field_free(&f);
+        free(t.mem);
+    }
+}
+
+/* White noise has a time scale of half a frame and as many effective
+ * samples as frames; AR(1) noise with coefficient rho has 2 tau = (1 + rho)
+ * / (1 - rho) frames (19 for 0.9), measured within 20 %. */
+static void test_time_scale(void **state)
+{
+    (void)state;
+    double rhos[] = {0.0, 0.9};
+    for (int r = 0; r < 2; r++) {
+        rng_state = 5 + r;
+        cur_t t;
+        make(&t, 64, 64, 8, 0, 128, 32767);
+        field f;
+        field_init(&f, 64, 64, 8, rhos[r], 0.3, 0.0, 0.0, 1.0);
+        for (int i = 0; i < 3000; i++) {
+            field_step(&f);
+            rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+        }
+        double want = (1 + rhos[r]) / (1 - rhos[r]) / 2, s = 0;
+        int n = 0;
+        for (int k = 0; k < t.c.cw * t.c.ch; k++) {
+            rw_current_cell st;
+            rw_current_stats(&t.c, k, 0, 0, 1, &st);
+            if (st.weight <= 0)
+                continue;
+            s += st.tau;
+            n++;
+        }
+        printf("  rho %.1f: mean tau %.2f frames (want %.2f)\n", rhos[r], s / n, want);
+        assert_true(fabs(s / n - want) < 0.2 * want + 0.1);
+        field_free(&f);
+        free(t.mem);
+    }
+}
+
+/* One sample far out of range moves the mean by at most clip / frames. */
+static void test_clip(void **state)
+{
+    (void)state;
+    int w = 8, h = 8;
+    cur_t t;
+    make(&t, w, h, 8, 0, 1, 100);
+    int16_t u[64], v[64], ox[64], oy[64];
+    uint8_t valid[64];
+    for (int i = 0; i < 64; i++) {
+        u[i] = 0, v[i] = 0, ox[i] = 16384, oy[i] = 0, valid[i] = 1;
+    }
+    for (int f = 0; f < 99; f++)
+        rw_current_add(&t.c, u, v, ox, oy, valid);
+    for (int i = 0; i < 64; i++)
+        u[i] = 30000;
+    rw_current_add(&t.c, u, v, ox, oy, valid);
+    rw_current_cell st;
+    rw_current_stats(&t.c, 0, 0, 0, 1, &st);
+    assert_true(fabs(st.mean_w - 1.0 / 1024) < 1e-9); /* 100 / 100 frames */
+    assert_true(fabs(st.weight - 100) < 1e-9);
+    free(t.mem);
+}
+
+/* A cell gives a sample only when at least half of its pixels inside the
+ * frame are valid. */
+static void test_half_valid(void **state)
+{
+    (void)state;
+    cur_t t;
+    make(&t, 6, 4, 4, 0, 1, 0); /* cells: 4x4 and, at the edge, 2x4 */
+    int16_t u[24], v[24], ox[24], oy[24];
+    uint8_t valid[24];
+    for (int i = 0; i < 24; i++)
+        u[i] = 512, v[i] = 0, ox[i] = 16384, oy[i] = 0;
+    memset(valid, 0, sizeof valid);
+    for (int y = 0; y < 4; y++) /* 7 of the first cell's 16; 4 of the edge cell's 8 */
+        for (int x = 0; x < 6; x++)
+            valid[y * 6 + x] = (x < 4 && y * 4 + x < 7) || (x >= 4 && y < 2);
+    rw_current_add(&t.c, u, v, ox, oy, valid);
+    rw_current_cell a, b;
+    rw_current_stats(&t.c, 0, 0, 0, 0, &a);
+    rw_current_stats(&t.c, 1, 0, 0, 0, &b);
+    assert_true(a.weight == 0);
+    assert_true(b.weight == 1);
+    assert_true(fabs(b.mean_w - 0.5) < 1e-9);
+    free(t.mem);
+}
+
+/* After a shift by (sx, sy) pixel (x, y) has the statistics pixel (x + sx,
+ * y + sy) had, for shifts that are and are not multiples of the cell. */
+static void test_shift_keeps_history(void **state)
+{
+    (void)state;
+    int w = 48, h = 32, cell = 4;
+    int shifts[][2] = {{5, -3}, {-8, 4}, {13, 9}, {-1, -1}};
+    for (int s = 0; s < 4; s++) {
+        rng_state = 99 + s;
+        cur_t t;
+        make(&t, w, h, cell, 64, 16, 0);
+        field f;
+        field_init(&f, w, h, cell, 0.5, 0.2, 0.05, 0.03, 1.0);
+        for (int i = 0; i < 60; i++) {
+            field_step(&f);
+            rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+        }
+        int sx = shifts[s][0], sy = shifts[s][1];
+        double *before = malloc(sizeof(double) * w * h);
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                rw_current_cell st;
+                rw_current_stats(&t.c, rw_current_cell_index(&t.c, x, y), 0, 0, 1, &st);
+                before[y * w + x] = st.weight > 0 ? st.z : NAN;
+            }
+        rw_current_shift(&t.c, sx, sy);
+        int same = 0;
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                int xs = x + sx, ys = y + sy;
+                if (xs < 0 || ys < 0 || xs >= w || ys >= h)
+                    continue;
+                rw_current_cell st;
+                rw_current_stats(&t.c, rw_current_cell_index(&t.c, x, y), 0, 0, 1, &st);
+                double b = before[ys * w + xs];
+                if (isnan(b))
+                    assert_true(st.weight == 0);
+                else
+                    assert_true(st.weight > 0 && st.z == b);
+                same++;
+            }
+        assert_true(same > w * h / 3);
+        /* and the accumulation carries on in the shifted cells */
+        field_step(&f);
+        rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+        free(before);
+        field_free(&f);
+        free(t.mem);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_matches_reference),
+        cmocka_unit_test(test_evidence_grows_only_with_a_current),
+        cmocka_unit_test(test_time_scale),
+        cmocka_unit_test(test_clip),
+        cmocka_unit_test(test_half_valid),
+        cmocka_unit_test(test_shift_keeps_history),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
