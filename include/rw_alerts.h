@@ -18,8 +18,10 @@
  *     more than the RW_ALERT_CHANGE_* steps (so a base station can report
  *     "changed" without reporting every rounding step);
  *   - confidence 0..1 = L * P * S with
- *       L = (mean likelihood - 1/3) / (2/3), clamped to 0..1 (flow in random
- *           directions scores 1/3, see rw_fusion.h; 1 = always offshore),
+ *       L = (mean likelihood - c) / (1 - c), clamped to 0..1, c the
+ *           likelihood of chance (chance_l: 1/3 for the share of frames,
+ *           where flow in random directions scores 1/3, see rw_fusion.h;
+ *           0 for the mean-current evidence, where 0 is no evidence),
  *       P = min(1, age / (2 persist_s)) (1 when persist_s = 0), age = last
  *           seen - first seen: 1/2 when just raised, 1 after twice that,
  *       S = updates that saw the track / updates since it was first seen.
@@ -50,8 +52,10 @@ typedef struct {
     double lat_deg, lon_deg;
     double area;           /* m^2 (has_geo) or input pixels */
     double peak_l, mean_l; /* 0..1 */
-    double speed_m_s;      /* mean current speed (0 without geo) */
+    double speed_m_s;      /* mean offshore current, m/s (0 without geo) */
+    double speed_sigma_m_s; /* its uncertainty, 1 sigma (0: not known) */
     double heading_deg;    /* its direction, clockwise from north */
+    double evidence;       /* the region's peak evidence ([fusion] mode current; 0 otherwise) */
 } rw_alert_obs;
 
 typedef struct {
@@ -71,6 +75,7 @@ typedef struct {
     double persist_s;  /* seen continuously this long -> raised */
     double clear_s;    /* unseen this long -> cleared */
     double match_dist; /* plane units */
+    double chance_l;   /* the likelihood of chance (confidence above) */
 } rw_alert_params;
 
 typedef struct {

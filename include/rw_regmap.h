@@ -88,6 +88,8 @@ enum {
     RW_AL_LAST = 14,     /* u32 last seen, stream time 0.1 s */
     RW_AL_CONF = 16,     /* u16 confidence, percent */
     RW_AL_REV = 17,      /* u16 revision: changes when the alert changes */
+    RW_AL_EVIDENCE = 18, /* u16 evidence, 1/100 standard error ([fusion] mode current; 0 in share) */
+    RW_AL_SPEED_SD = 19, /* u16 uncertainty of the offshore current (1 sigma), cm/s (0: unknown) */
     RW_ALERT_STRIDE = 20,
 };
 #define RW_AL_FLAG_SEEN 1
@@ -142,6 +144,7 @@ typedef struct {
     uint16_t peak_pm, mean_pm, speed_cms, heading_dd;
     uint32_t first_ds, last_ds;
     uint16_t conf_pct, rev;
+    uint16_t evidence_c, speed_sd_cms;
 } rw_regmap_alert;
 
 typedef struct {

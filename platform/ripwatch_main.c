@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "rw_alertfeed.h"
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_cv.h"
@@ -385,8 +386,13 @@ static int cmd_replay(int argc, char **argv)
         return status;
     }
 
+    rw_alertfeed *af = NULL;
     rw_modbus_feed *mb = NULL;
-    if (o.modbus && rw_modbus_feed_start(&mb, o.modbus, p, err, sizeof err) != RW_OK) {
+    if (rw_alertfeed_start(&af, p) != RW_OK ||
+        (o.modbus && rw_modbus_feed_start(&mb, o.modbus, p, af, err, sizeof err) != RW_OK)) {
+        if (!af)
+            snprintf(err, sizeof err, "%s: cannot allocate the alert tracker", o.input);
+        rw_alertfeed_stop(af);
         rw_lutbuild_free(geo.builder);
         if (geo.have_srt)
             rw_srt_free(&geo.srt);
@@ -401,7 +407,7 @@ static int cmd_replay(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd};
+    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd, NULL};
     double t0 = now_s(), last = t0;
     static char read_err[1024];
     int per_frame_pose = geo.have_srt && geo.builder && !o.lut_path;
@@ -456,7 +462,7 @@ static int cmd_replay(int argc, char **argv)
             break;
         }
         ri.frames++;
-        rw_modbus_feed_after_frame(mb, p);
+        rw_modbus_feed_after_frame(mb, p, rw_alertfeed_after_frame(af, p));
         double t = now_s();
         if (!o.quiet && t - last > (isatty(2) ? 0.25 : 5.0)) {
             progress(src, ri.frames, t0, 0);
@@ -472,6 +478,9 @@ static int cmd_replay(int argc, char **argv)
     if (!o.quiet && ri.frames > 0)
         progress(src, ri.frames, t0, 1);
     rw_source_close(src);
+    if (ri.frames > 0)
+        rw_alertfeed_update(af, p); /* the alerts at the end of the clip */
+    ri.alerts = af;
     char out_err[2048];
     rw_file_remove_stale_tmp(o.out_dir);
     int wrc = rw_output_write(o.out_dir, p, &ri, out_err, sizeof out_err);
@@ -484,15 +493,16 @@ static int cmd_replay(int argc, char **argv)
         snprintf(where, sizeof where, "image-plane directions (no camera pose)");
     fprintf(stderr,
             "ripwatch: %s: %ld frames (%ld with flow, %dx%d working) in %.2f s (%.1f fps); "
-            "%d rip region%s; shoreline %s; %s; outputs in %s%s\n",
+            "%d rip region%s, %ld alert%s raised; shoreline %s; %s; outputs in %s%s\n",
             o.input, ri.frames, p->st.flow_frames, p->w, p->h, ri.seconds,
             ri.seconds > 0 ? ri.frames / ri.seconds : 0.0, p->regions.n,
-            p->regions.n == 1 ? "" : "s",
+            p->regions.n == 1 ? "" : "s", rw_alertfeed_alerts(af)->raised_total,
+            rw_alertfeed_alerts(af)->raised_total == 1 ? "" : "s",
             p->st.used_fallback ? "not found, land-side image edge used" : "found", where,
             o.out_dir, wrc ? " (NOT all written)" : "");
     if (mb) {
         rw_modbus_feed_final(mb, p, status == 3 ? RW_STATE_ERROR : RW_STATE_FINISHED);
-        long na = rw_modbus_feed_alerts_raised(mb);
+        long na = rw_alertfeed_alerts(af)->raised_total;
         if (!g_stop) { /* an interrupt during the run means quit now */
             fprintf(stderr, "ripwatch: %ld alert%s raised; serving the final state over Modbus ",
                     na, na == 1 ? "" : "s");
@@ -504,6 +514,7 @@ static int cmd_replay(int argc, char **argv)
         }
         rw_modbus_feed_stop(mb);
     }
+    rw_alertfeed_stop(af);
     rw_lutbuild_free(geo.builder);
     if (geo.have_srt)
         rw_srt_free(&geo.srt);

@@ -11,6 +11,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "rw_alertfeed.h"
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_error.h"
@@ -95,6 +96,7 @@ typedef struct {
     /* processing time per frame since the last snapshot (status.json) */
     double proc_wall_s, proc_cpu_s;
     long proc_frames;
+    rw_alertfeed *af; /* the run's alerts (rips.json, Modbus) */
 } live;
 
 static double thread_cpu(void)
@@ -353,7 +355,8 @@ static int snapshot(live *L, double t0)
 {
     rw_run_info ri = {L->source, L->frames, L->src != NULL || L->kind != SRC_CAMERA,
                       L->src_error[0] ? L->src_error : NULL, mono() - t0,
-                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m};
+                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m, NULL};
+    ri.alerts = L->af;
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];
@@ -589,8 +592,15 @@ int rw_cmd_run(int argc, char **argv)
     rw_modbus_feed *mb = NULL;
     if (!L.modbus && L.cfg.mb_device[0])
         L.modbus = L.cfg.mb_device;
-    if (L.modbus && rw_modbus_feed_start(&mb, L.modbus, L.p, err, sizeof err) != RW_OK) {
+    if (rw_alertfeed_start(&L.af, L.p) != RW_OK) {
+        rw_log(RW_LOG_ERROR, "%s: cannot allocate the alert tracker", L.source);
+        rw_source_close(L.src);
+        free(L.block);
+        return 2;
+    }
+    if (L.modbus && rw_modbus_feed_start(&mb, L.modbus, L.p, L.af, err, sizeof err) != RW_OK) {
         rw_log(RW_LOG_ERROR, "%s", err);
+        rw_alertfeed_stop(L.af);
         rw_source_close(L.src);
         free(L.block);
         return 2;
@@ -678,8 +688,9 @@ int rw_cmd_run(int argc, char **argv)
             continue;
         }
         L.frames++;
+        int updated = rw_alertfeed_after_frame(L.af, L.p);
         if (mb)
-            rw_modbus_feed_after_frame(mb, L.p);
+            rw_modbus_feed_after_frame(mb, L.p, updated);
         L.proc_wall_s += mono() - tw0;
         L.proc_cpu_s += thread_cpu() - tc0;
         L.proc_frames++;
@@ -702,6 +713,8 @@ int rw_cmd_run(int argc, char **argv)
         L.dropped_total += source_dropped(L.src) - L.dropped_prev;
         L.dropped_prev = source_dropped(L.src);
     }
+    if (L.frames > 0)
+        rw_alertfeed_update(L.af, L.p);
     int last_ok = L.frames == 0 || snapshot(&L, t0) == 0;
     if (!last_ok)
         status = 4;
@@ -715,6 +728,7 @@ int rw_cmd_run(int argc, char **argv)
         rw_modbus_feed_final(mb, L.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
         rw_modbus_feed_stop(mb);
     }
+    rw_alertfeed_stop(L.af);
     rw_source_close(L.src);
     free(L.block);
     return status;

@@ -495,20 +495,15 @@ void rw_modbus_stop(rw_modbus *m)
 
 #include <math.h>
 
-#include "rw_georip.h"
+#include "rw_alertfeed.h"
 
 struct rw_modbus_feed {
     rw_modbus *srv;
-    rw_alerts alerts;
-    void *alerts_mem;
+    rw_alertfeed *af; /* the run's alerts (not owned) */
     rw_regmap_snapshot *snap;
     uint8_t *grid;
-    rw_alert_obs *obs;
-    rw_georegion *geo;
     const rw_alert **list;
-    int max_obs, max_alerts, update_frames;
-    int have_ref;
-    double lat0, lon0; /* reference of the matching plane */
+    int max_alerts;
     double t0, fps_t, fps_frames_at;
     double fps_est;
     uint16_t applied_gen;
@@ -520,15 +515,8 @@ static uint16_t clamp_u16(double v)
     return v <= 0 ? 0 : (v >= 65535 ? 65535 : (uint16_t)(v + 0.5));
 }
 
-static rw_alert_params alert_params(const rw_config *c, int geo)
-{
-    rw_alert_params ap = {c->alert_persist_s, c->alert_clear_s,
-                          geo ? c->alert_match_m : c->alert_match_px};
-    return ap;
-}
-
-int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeline *p, char *err,
-                         size_t errlen)
+int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeline *p,
+                         rw_alertfeed *af, char *err, size_t errlen)
 {
     *out = NULL;
     const rw_config *c = &p->cfg;
@@ -537,28 +525,16 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
         snprintf(err, errlen, "modbus %s: out of memory", spec);
         return RW_ENOMEM;
     }
-    f->max_obs = c->max_regions;
+    f->af = af;
     f->max_alerts = c->alert_max;
-    f->update_frames = c->alert_update_frames;
-    rw_arena a;
-    rw_arena_measure(&a);
-    rw_alerts_layout(&f->alerts, &a, f->max_obs + f->max_alerts, f->max_obs);
-    size_t need = a.used;
-    f->alerts_mem = malloc(need);
     f->snap = malloc(sizeof *f->snap);
     f->grid = calloc((size_t)c->mb_heat_w * c->mb_heat_h, 1);
-    f->obs = calloc((size_t)f->max_obs, sizeof *f->obs);
-    f->geo = calloc((size_t)f->max_obs, sizeof *f->geo);
     f->list = calloc((size_t)f->max_alerts, sizeof *f->list);
-    if (!f->alerts_mem || !f->snap || !f->grid || !f->obs || !f->geo || !f->list) {
+    if (!f->snap || !f->grid || !f->list) {
         snprintf(err, errlen, "modbus %s: out of memory", spec);
         rw_modbus_feed_stop(f);
         return RW_ENOMEM;
     }
-    rw_arena_init(&a, f->alerts_mem, need);
-    rw_alerts_layout(&f->alerts, &a, f->max_obs + f->max_alerts, f->max_obs);
-    rw_alert_params ap = alert_params(c, p->lut != NULL);
-    rw_alerts_reset(&f->alerts, &ap);
     if (rw_regmap_init(f->snap, f->max_alerts, c->mb_heat_w, c->mb_heat_h) != RW_OK) {
         snprintf(err, errlen, "modbus: bad register map geometry");
         rw_modbus_feed_stop(f);
@@ -627,56 +603,21 @@ void rw_modbus_feed_before_frame(rw_modbus_feed *f, rw_pipeline *p)
         if (rw_pipeline_set_window(p, frames) == RW_OK)
             p->cfg.window_s = s.v[RW_HR_WINDOW] / 10.0;
     }
-    rw_alert_params ap = alert_params(&p->cfg, p->lut != NULL);
-    rw_alerts_set_params(&f->alerts, &ap);
+    rw_alertfeed_set_params(f->af, p);
     f->snap->settings_gen++;
 }
 
 static double stream_s(const rw_pipeline *p) { return p->st.frames / p->fps; }
 
-/* Regions -> observations -> alerts, and the heatmap grid. */
-static void update_alerts(rw_modbus_feed *f, const rw_pipeline *p)
+/* The alert feed's list and the heatmap grid. */
+static void publish_alerts(rw_modbus_feed *f, const rw_pipeline *p)
 {
-    int nr = p->regions.n < f->max_obs ? p->regions.n : f->max_obs;
-    /* without outlines: nothing is allocated in the frame loop */
-    int geo = p->lut != NULL && nr > 0 && rw_georegions_stats(p, f->geo) == RW_OK;
-    double sx = rw_pipeline_sx(p), sy = rw_pipeline_sy(p);
-    int n = 0;
-    for (int i = 0; i < nr; i++) {
-        const rw_region *r = &p->regions.reg[i];
-        if (geo && f->geo[i].area_m2 < p->cfg.alert_min_area_m2)
-            continue;
-        rw_alert_obs *o = &f->obs[n++];
-        memset(o, 0, sizeof *o);
-        o->peak_l = r->peak_l;
-        o->mean_l = r->mean_l;
-        if (geo) {
-            const rw_georegion *g = &f->geo[i];
-            if (!f->have_ref) {
-                f->lat0 = g->lat;
-                f->lon0 = g->lon;
-                f->have_ref = 1;
-            }
-            rw_alerts_local_xy(f->lat0, f->lon0, g->lat, g->lon, &o->x, &o->y);
-            o->has_geo = 1;
-            o->lat_deg = g->lat;
-            o->lon_deg = g->lon;
-            o->area = g->area_m2;
-            o->speed_m_s = g->offshore_m_s; /* the mean current's offshore component */
-            o->heading_deg = g->heading_deg;
-        } else {
-            o->x = (r->cx + 0.5) * sx - 0.5;
-            o->y = (r->cy + 0.5) * sy - 0.5;
-            o->area = r->area_px * sx * sy;
-        }
-    }
-    if (p->lut && nr > 0) /* also after a failure part-way */
-        rw_georegions_free(f->geo, nr);
-    rw_alerts_update(&f->alerts, f->obs, n, stream_s(p));
-    int nl = rw_alerts_list(&f->alerts, f->list, f->max_alerts);
-    rw_regmap_set_alerts(f->snap, f->list, nl, rw_alerts_active(&f->alerts));
+    const rw_alerts *a = rw_alertfeed_alerts(f->af);
+    int nl = rw_alerts_list(a, f->list, f->max_alerts);
+    rw_regmap_set_alerts(f->snap, f->list, nl, rw_alerts_active(a));
     rw_regmap_downsample(p->lik, p->w, p->h, f->grid, f->snap->heat_w, f->snap->heat_h);
-    rw_regmap_set_heatmap(f->snap, f->grid, (uint32_t)(stream_s(p) * 10 + 0.5), rw_pipeline_likelihood_frames(p));
+    rw_regmap_set_heatmap(f->snap, f->grid, (uint32_t)(stream_s(p) * 10 + 0.5),
+                          rw_pipeline_likelihood_frames(p));
 }
 
 static void publish_status(rw_modbus_feed *f, const rw_pipeline *p, int state)
@@ -698,12 +639,12 @@ static void publish_status(rw_modbus_feed *f, const rw_pipeline *p, int state)
     rw_modbus_publish(f->srv, s);
 }
 
-void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p)
+void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p, int updated)
 {
     if (!f)
         return;
-    if (p->st.frames % f->update_frames == 0 && rw_pipeline_update_regions(p) == RW_OK)
-        update_alerts(f, p);
+    if (updated)
+        publish_alerts(f, p);
     publish_status(f, p, p->lut ? RW_STATE_RUNNING : RW_STATE_NO_POSE);
 }
 
@@ -711,7 +652,7 @@ void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state)
 {
     if (!f)
         return;
-    update_alerts(f, p);
+    publish_alerts(f, p);
     publish_status(f, p, state);
     f->state = state;
 }
@@ -731,21 +672,13 @@ void rw_modbus_feed_hold(rw_modbus_feed *f, rw_pipeline *p, double hold_s,
     }
 }
 
-long rw_modbus_feed_alerts_raised(const rw_modbus_feed *f)
-{
-    return f ? f->alerts.raised_total : 0;
-}
-
 void rw_modbus_feed_stop(rw_modbus_feed *f)
 {
     if (!f)
         return;
     rw_modbus_stop(f->srv);
-    free(f->alerts_mem);
     free(f->snap);
     free(f->grid);
-    free(f->obs);
-    free(f->geo);
     free(f->list);
     free(f);
 }

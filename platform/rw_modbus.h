@@ -70,29 +70,30 @@ void rw_modbus_stop(rw_modbus *m);
 /* ---- The feed: from the pipeline to the server ----------------------------
  * What a ripwatch run does with the link, so the program's main stays small:
  * start the server from the configuration; before each frame apply settings
- * a client wrote; after each frame publish the status and, every
- * [alerts] update_frames frames, update the regions (rw_pipeline_update_regions),
- * ground them (rw_georegions), track alerts (rw_alerts) and downsample the
- * likelihood; at the end publish the final state and keep serving it. */
+ * a client wrote (to the pipeline and the run's alert feed); after each
+ * frame publish the status and, when the alert feed updated (every
+ * [alerts] update_frames frames: rw_alertfeed.h), its alerts and the
+ * likelihood downsampled; at the end publish the final state and keep
+ * serving it. */
 typedef struct rw_modbus_feed rw_modbus_feed;
+struct rw_alertfeed;
 
 /* spec: --modbus argument. p: the pipeline of the run (its configuration
- * gives the link, the alert parameters and the setting ranges). */
-int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeline *p, char *err,
-                         size_t errlen);
+ * gives the link and the setting ranges); af: the run's alerts, which the
+ * feed publishes (it must outlive the feed). */
+int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeline *p,
+                         struct rw_alertfeed *af, char *err, size_t errlen);
 /* Before pushing a frame: apply newly written settings to p. */
 void rw_modbus_feed_before_frame(rw_modbus_feed *f, rw_pipeline *p);
-/* After a frame was pushed. */
-void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p);
-/* After rw_pipeline_finish: the final regions, alerts and heatmap; state is
- * RW_STATE_FINISHED or RW_STATE_ERROR. */
+/* After a frame was pushed; updated: the alert feed updated after it. */
+void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p, int updated);
+/* After the alert feed's last update and rw_pipeline_finish: the final
+ * alerts and heatmap; state is RW_STATE_FINISHED or RW_STATE_ERROR. */
 void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state);
 /* Keep serving the final state for hold_s seconds (< 0: until *stop);
  * settings written meanwhile are applied to p's configuration and counted. */
 void rw_modbus_feed_hold(rw_modbus_feed *f, rw_pipeline *p, double hold_s,
                          volatile sig_atomic_t *stop);
-/* Alerts raised so far (for the summary line). */
-long rw_modbus_feed_alerts_raised(const rw_modbus_feed *f);
 void rw_modbus_feed_stop(rw_modbus_feed *f);
 
 #endif

@@ -3,11 +3,13 @@
 #include "rw_output.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "rw_alertfeed.h"
 #include "rw_cv.h"
 #include "rw_error.h"
 #include "rw_file.h"
@@ -50,22 +52,84 @@ static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *
                 i ? "," : "", i + 1, (r->cx + 0.5) * sx - 0.5, (r->cy + 0.5) * sy - 0.5,
                 r->area_px * sx * sy, r->x0 * sx, r->y0 * sy, (r->x1 + 1) * sx - 1,
                 (r->y1 + 1) * sy - 1, r->mean_l, r->peak_l);
+        if (p->cfg.fusion_mode == RW_FUSION_CURRENT)
+            fprintf(f, ", \"evidence_peak\": %.2f, \"evidence_mean\": %.2f, "
+                       "\"effective_samples\": %.1f",
+                    r->z_peak, r->z_mean, r->cur_neff);
         if (g) {
             fprintf(f,
                     ", \"centroid_lat\": %.7f, \"centroid_lon\": %.7f, \"area_m2\": %.1f, "
-                    "\"offshore_speed_m_s\": %.3f, \"speed_m_s\": %.3f, \"heading_deg\": %.1f, "
+                    "\"offshore_speed_m_s\": %.3f, \"offshore_speed_sigma_m_s\": %.3f, "
+                    "\"speed_m_s\": %.3f, \"heading_deg\": %.1f, \"heading_sigma_deg\": %.1f, "
                     "\"polygon\": [",
-                    g[i].lat, g[i].lon, g[i].area_m2, g[i].offshore_m_s, g[i].speed_m_s,
-                    g[i].heading_deg);
+                    g[i].lat, g[i].lon, g[i].area_m2, g[i].offshore_m_s, g[i].offshore_sigma_m_s,
+                    g[i].speed_m_s, g[i].heading_deg, p->cfg.yaw_sigma_deg);
             for (int k = 0; k < g[i].npoly; k++)
                 fprintf(f, "%s[%.7f, %.7f]", k ? ", " : "", g[i].poly_lat[k], g[i].poly_lon[k]);
             fprintf(f, "]}");
+        } else if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
+            /* the mean current in the image: px (working) per step -> input px per frame */
+            double d = atan2(r->cur_x, -r->cur_y) * 180 / 3.14159265358979323846;
+            fprintf(f, ", \"flow_direction_deg\": %.1f, \"offshore_speed_px_per_frame\": %.4f, "
+                       "\"offshore_speed_sigma_px_per_frame\": %.4f}",
+                    d < 0 ? d + 360 : d, r->cur_w / p->cfg.step * sx, r->cur_sigma / p->cfg.step * sx);
         } else {
             fprintf(f, ", \"flow_direction_deg\": %.1f, \"flow_speed_px_per_frame\": %.4f}",
                     r->dir_deg, r->speed_px / p->cfg.step * sx);
         }
     }
     fprintf(f, "%s]", p->regions.n ? "\n  " : "");
+}
+
+static void json_num(FILE *f, double v, const char *fmt)
+{
+    if (isfinite(v))
+        fprintf(f, fmt, v);
+    else
+        fprintf(f, "null");
+}
+
+/* Every alert raised in the run: when its region was first seen, raised
+ * and cleared (stream seconds), and its values when raised and at its
+ * strongest. */
+static void json_alerts(FILE *f, const rw_pipeline *p, const rw_alertfeed *af)
+{
+    if (!af)
+        return;
+    const rw_alert_record *h;
+    long dropped;
+    int n = rw_alertfeed_history(af, &h, &dropped);
+    const rw_alerts *a = rw_alertfeed_alerts(af);
+    fprintf(f, ",\n  \"alerts\": {\"raised\": %ld, \"active\": %d, \"not_listed\": %ld, "
+               "\"persist_s\": %.4g, \"clear_s\": %.4g, \"update_s\": %.4g, \"list\": [",
+            a->raised_total, rw_alerts_active(a), dropped, a->par.persist_s, a->par.clear_s,
+            p->cfg.alert_update_frames / p->fps);
+    for (int i = 0; i < n; i++) {
+        const rw_alert_record *r = &h[i];
+        fprintf(f, "%s\n    {\"id\": %u, \"first_seen_s\": %.2f, \"raised_s\": %.2f, "
+                   "\"cleared_s\": ",
+                i ? "," : "", r->id, r->first_seen_s, r->raised_s);
+        json_num(f, r->cleared_s, "%.2f");
+        fprintf(f, ", \"last_seen_s\": %.2f", r->last_seen_s);
+        const rw_alert_obs *o[2] = {&r->at_raise, &r->best};
+        const char *name[2] = {"at_raise", "strongest"};
+        for (int k = 0; k < 2; k++) {
+            fprintf(f, ", \"%s\": {", name[k]);
+            if (o[k]->has_geo)
+                fprintf(f, "\"lat\": %.7f, \"lon\": %.7f, \"area_m2\": %.1f, "
+                           "\"offshore_speed_m_s\": %.3f, \"offshore_speed_sigma_m_s\": %.3f, "
+                           "\"heading_deg\": %.1f, ",
+                        o[k]->lat_deg, o[k]->lon_deg, o[k]->area, o[k]->speed_m_s,
+                        o[k]->speed_sigma_m_s, o[k]->heading_deg);
+            else
+                fprintf(f, "\"centroid_px\": [%.1f, %.1f], \"area_px\": %.0f, ", o[k]->x, o[k]->y,
+                        o[k]->area);
+            fprintf(f, "\"evidence\": %.2f, \"peak_likelihood\": %.3f, \"mean_likelihood\": %.3f}",
+                    o[k]->evidence, o[k]->peak_l, o[k]->mean_l);
+        }
+        fprintf(f, "}");
+    }
+    fprintf(f, "%s]}", n ? "\n  " : "");
 }
 
 static int write_json(const char *path, const rw_pipeline *p, const rw_run_info *ri,
@@ -128,6 +192,7 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
             p->st.shore_updates, p->st.n_canny, p->st.used_fallback ? "true" : "false",
             side_name(p->st.side_used), p->st.structure_cells);
     json_geo_regions(f, p, g);
+    json_alerts(f, p, ri->alerts);
     fprintf(f, ",\n  \"parameters\": ");
     char cj[8192];
     rw_config_json(&p->cfg, cj, sizeof cj);

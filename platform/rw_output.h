@@ -16,6 +16,7 @@ typedef struct {
     long lut_rebuilds;
     int step_auto;    /* [flow] step was 0: chosen from gsd_m */
     double gsd_m;     /* metres per working pixel at the image centre, 0 = unknown */
+    const struct rw_alertfeed *alerts; /* the run's alerts (history in rips.json), or NULL */
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if

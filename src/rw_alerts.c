@@ -24,6 +24,8 @@ void rw_alerts_set_params(rw_alerts *a, const rw_alert_params *par)
         a->par.persist_s = 0;
     if (a->par.clear_s < 0)
         a->par.clear_s = 0;
+    if (!(a->par.chance_l >= 0 && a->par.chance_l < 1))
+        a->par.chance_l = 0;
 }
 
 void rw_alerts_reset(rw_alerts *a, const rw_alert_params *par)
@@ -38,9 +40,9 @@ void rw_alerts_reset(rw_alerts *a, const rw_alert_params *par)
 
 static double clamp01(double v) { return v < 0 ? 0 : (v > 1 ? 1 : v); }
 
-static double confidence(const rw_alert *t, double persist_s)
+static double confidence(const rw_alert *t, double persist_s, double chance)
 {
-    double L = clamp01((t->obs.mean_l - 1.0 / 3.0) / (2.0 / 3.0));
+    double L = clamp01((t->obs.mean_l - chance) / (1 - chance));
     double age = t->last_seen_s - t->first_seen_s;
     double P = persist_s > 0 ? clamp01(age / (2 * persist_s)) : 1.0;
     double S = t->updates_total > 0 ? (double)t->updates_seen / t->updates_total : 0;
@@ -146,7 +148,7 @@ int rw_alerts_update(rw_alerts *a, const rw_alert_obs *obs, int n, double t_s)
     }
     for (int k = 0; k < a->n; k++) {
         rw_alert *t = &a->trk[k];
-        t->confidence = confidence(t, a->par.persist_s);
+        t->confidence = confidence(t, a->par.persist_s, a->par.chance_l);
         if (!t->raised && t->seen && t_s - t->first_seen_s >= a->par.persist_s) {
             t->raised = 1;
             t->id = a->next_id++;

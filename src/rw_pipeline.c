@@ -675,8 +675,10 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
 }
 
 /* Mode current: the evidence of every cell (cur_z) and the 8-bit
- * likelihood per pixel, z / (2 evidence_z) clamped to 0..1, interpolated
- * bilinearly between the centres of the cells that have statistics. */
+ * likelihood per pixel, interpolated bilinearly between the centres of the
+ * cells that have statistics: with z0 = evidence_z, L = z / (2 z0) up to
+ * z0 and 1 - z0 / (2 z) beyond (continuous, 0.5 at z0, rising towards 1
+ * without saturating, so strong evidence still ranks). */
 static double current_rel(const rw_pipeline *p)
 {
     return p->lut ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
@@ -693,7 +695,7 @@ static void current_likelihood(rw_pipeline *p)
         rw_current_stats(c, k, p->cur_min_step, rel, min_w, &st);
         p->cur_z[k] = st.weight > 0 ? (float)st.z : NAN;
     }
-    double gain = 255.0 / (2 * p->cfg.evidence_z), inv = 1.0 / c->cell;
+    double z0 = p->cfg.evidence_z, inv = 1.0 / c->cell;
     for (int y = 0; y < p->h; y++) {
         double fy = (y + c->off_y + 0.5) * inv - 0.5;
         int y0 = (int)floor(fy);
@@ -713,7 +715,8 @@ static void current_likelihood(rw_pipeline *p)
                 zs += wgt * z;
                 ws += wgt;
             }
-            double l = ws > 0 ? zs / ws * gain : 0;
+            double z = ws > 0 ? zs / ws : 0;
+            double l = 255 * (z <= z0 ? z / (2 * z0) : 1 - z0 / (2 * z));
             p->lik[(size_t)y * p->w + x] = (uint8_t)(l <= 0 ? 0 : (l >= 255 ? 255 : l + 0.5));
         }
     }

@@ -72,6 +72,8 @@ void rw_regmap_alert_from(const rw_alert *a, rw_regmap_alert *o)
     o->last_ds = sat_u32(a->last_seen_s * 10);
     o->conf_pct = sat_u16(a->confidence * 100);
     o->rev = a->rev;
+    o->evidence_c = sat_u16(a->obs.evidence * 100);
+    o->speed_sd_cms = sat_u16(a->obs.speed_sigma_m_s * 100);
 }
 
 void rw_regmap_set_alerts(rw_regmap_snapshot *s, const rw_alert *const *list, int n, int active)
@@ -169,6 +171,8 @@ static void encode_alert(const rw_regmap_alert *a, uint16_t *r)
     put32(r + RW_AL_LAST, a->last_ds);
     r[RW_AL_CONF] = a->conf_pct;
     r[RW_AL_REV] = a->rev;
+    r[RW_AL_EVIDENCE] = a->evidence_c;
+    r[RW_AL_SPEED_SD] = a->speed_sd_cms;
 }
 
 void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, uint16_t *ir,
@@ -321,6 +325,8 @@ void rw_regmap_decode_alert(const uint16_t *r, rw_regmap_alert *a)
     a->last_ds = rw_regmap_u32(r + RW_AL_LAST);
     a->conf_pct = r[RW_AL_CONF];
     a->rev = r[RW_AL_REV];
+    a->evidence_c = r[RW_AL_EVIDENCE];
+    a->speed_sd_cms = r[RW_AL_SPEED_SD];
 }
 
 void rw_regmap_decode_status(const uint16_t *st, rw_regmap_snapshot *s, rw_regmap_link *link)

@@ -32,7 +32,7 @@ static void make(fixture *f, int cap, int max_obs, double persist, double clear,
     rw_arena_init(&ar, f->mem, f->size);
     rw_alerts_layout(&f->a, &ar, cap, max_obs);
     assert_false(ar.failed);
-    rw_alert_params p = {persist, clear, match};
+    rw_alert_params p = {persist, clear, match, 1.0 / 3};
     rw_alerts_reset(&f->a, &p);
 }
 

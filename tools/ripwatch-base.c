@@ -202,7 +202,7 @@ static void open_outputs(station *s)
     if (s->csv && fresh)
         fprintf(s->csv, "time_utc,event,id,lat_deg,lon_deg,area,area_unit,peak_likelihood,"
                         "mean_likelihood,speed_m_s,heading_deg,first_seen_s,last_seen_s,"
-                        "confidence_pct,seen,revision\n");
+                        "confidence_pct,seen,revision,evidence,speed_sigma_m_s\n");
     snprintf(path, sizeof path, "%s/alerts.jsonl", s->o.out);
     s->jsonl = fopen(path, "a");
 }
@@ -219,10 +219,15 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
         printf(" at %.7f, %.7f", lat, lon);
     else
         printf(" (no position: ripwatch has no camera pose)");
-    printf("  area %u %s  current %.2f m/s heading %.0f deg  likelihood mean %.2f peak %.2f  "
-           "confidence %u %%  seen %.1f-%.1f s%s\n",
-           a->area, unit, a->speed_cms / 100.0, a->heading_dd / 10.0, a->mean_pm / 1000.0,
-           a->peak_pm / 1000.0, a->conf_pct, a->first_ds / 10.0, a->last_ds / 10.0,
+    printf("  area %u %s  current %.2f", a->area, unit, a->speed_cms / 100.0);
+    if (a->speed_sd_cms)
+        printf(" +- %.2f", a->speed_sd_cms / 100.0);
+    printf(" m/s heading %.0f deg", a->heading_dd / 10.0);
+    if (a->evidence_c)
+        printf("  evidence %.1f", a->evidence_c / 100.0);
+    printf("  likelihood mean %.2f peak %.2f  confidence %u %%  seen %.1f-%.1f s%s\n",
+           a->mean_pm / 1000.0, a->peak_pm / 1000.0, a->conf_pct, a->first_ds / 10.0,
+           a->last_ds / 10.0,
            (a->flags & RW_AL_FLAG_SEEN) || !strcmp(what, "CLEARED") ? "" : " (not in the last update)");
     fflush(stdout);
     s->events++;
@@ -232,10 +237,12 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
         snprintf(lons, sizeof lons, "%.7f", lon);
     }
     if (s->csv) {
-        fprintf(s->csv, "%s,%s,%u,%s,%s,%u,%s,%.3f,%.3f,%.2f,%.1f,%.1f,%.1f,%u,%d,%u\n", ts,
-                what, a->id, lats, lons, a->area, unit, a->peak_pm / 1000.0, a->mean_pm / 1000.0,
-                a->speed_cms / 100.0, a->heading_dd / 10.0, a->first_ds / 10.0, a->last_ds / 10.0,
-                a->conf_pct, (a->flags & RW_AL_FLAG_SEEN) ? 1 : 0, a->rev);
+        fprintf(s->csv, "%s,%s,%u,%s,%s,%u,%s,%.3f,%.3f,%.2f,%.1f,%.1f,%.1f,%u,%d,%u,%.2f,%.2f\n",
+                ts, what, a->id, lats, lons, a->area, unit, a->peak_pm / 1000.0,
+                a->mean_pm / 1000.0, a->speed_cms / 100.0, a->heading_dd / 10.0,
+                a->first_ds / 10.0, a->last_ds / 10.0, a->conf_pct,
+                (a->flags & RW_AL_FLAG_SEEN) ? 1 : 0, a->rev, a->evidence_c / 100.0,
+                a->speed_sd_cms / 100.0);
         fflush(s->csv);
     }
     if (s->jsonl) {
@@ -244,11 +251,12 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
                 "%s, \"area\": %u, \"area_unit\": \"%s\", \"peak_likelihood\": %.3f, "
                 "\"mean_likelihood\": %.3f, \"speed_m_s\": %.2f, \"heading_deg\": %.1f, "
                 "\"first_seen_s\": %.1f, \"last_seen_s\": %.1f, \"confidence_pct\": %u, "
-                "\"seen\": %s, \"revision\": %u}\n",
+                "\"seen\": %s, \"revision\": %u, \"evidence\": %.2f, \"speed_sigma_m_s\": %.2f}\n",
                 ts, what, a->id, geo ? lats : "null", geo ? lons : "null", a->area, unit,
                 a->peak_pm / 1000.0, a->mean_pm / 1000.0, a->speed_cms / 100.0,
                 a->heading_dd / 10.0, a->first_ds / 10.0, a->last_ds / 10.0, a->conf_pct,
-                (a->flags & RW_AL_FLAG_SEEN) ? "true" : "false", a->rev);
+                (a->flags & RW_AL_FLAG_SEEN) ? "true" : "false", a->rev, a->evidence_c / 100.0,
+                a->speed_sd_cms / 100.0);
         fflush(s->jsonl);
     }
 }
