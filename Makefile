@@ -114,7 +114,7 @@ $(B)/obj/%.o: %.c
 # vectorised there. FLOW_OPT= keeps the global OPT for them.
 FLOW_OPT ?= -O3
 PIXEL_SRC := src/rw_hs.c $(wildcard src/rw_flow*.c) src/rw_convert.c src/rw_mask.c \
-  src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_current.c src/rw_pipeline.c src/rw_shore.c
+  src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_current.c src/rw_timex.c src/rw_picture.c src/rw_pipeline.c src/rw_shore.c
 $(patsubst %.c,$(B)/obj/%.o,$(PIXEL_SRC)): CFLAGS_ += $(FLOW_OPT)
 
 $(B)/obj/%.o: %.cpp

@@ -75,6 +75,8 @@ typedef struct {
     int cell_px;        /* mode current: cell side */
     double corr_max_s;  /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
+    /* [timex] */
+    double timex_reach_m, timex_reach_px; /* gap search along the shore */
     /* [motion] */
     int motion_compensate; /* remove the camera's global image motion */
     int motion_radius_px;  /* search range between consecutive frames, working px */

@@ -30,6 +30,7 @@
 #include "rw_regions.h"
 #include "rw_shore.h"
 #include "rw_texture.h"
+#include "rw_timex.h"
 
 typedef struct {
     long frames;        /* frames pushed */
@@ -73,6 +74,10 @@ typedef struct rw_pipeline {
     double cur_min_step;   /* its minimum current, the flow's units per step */
     double cur_rel;        /* the ground scale's relative uncertainty */
     float *cur_z;          /* its evidence per cell (update_regions) */
+    rw_timex timex;        /* the time-averaged foam (both modes) */
+    uint16_t *gap;         /* its gap score per pixel (update_regions), Q8 */
+    rw_q14_t *shore_tx, *shore_ty; /* the shore's direction in the image (anchor), Q14 */
+    uint8_t *ones, *afoam, *aseen; /* scratch: the foam and the frame in anchor pixels */
     rw_regions regions;
     rw_texture tex;        /* what the flow sees (cfg.texture_px > 0) */
     rw_activity act;       /* the colour-free water cue (cfg.water_cue != colour) */
@@ -96,6 +101,8 @@ typedef struct rw_pipeline {
     uint8_t *lik_full;  /* input-resolution likelihood */
     uint8_t *bg_rgb;    /* input-resolution background frame */
     uint8_t *heat_rgb;  /* input-resolution heatmap */
+    uint8_t *pic_rgb;   /* input-resolution picture (rw_picture.h) */
+    float *vel;         /* 2 planes: the mean current in px/s (rw_picture.h) */
     int have_bg, have_shore;
     /* ground plane (cfg.ground_mode): two lookup-table slots, the one in use */
     rw_lut lut_slot[2];
@@ -154,6 +161,14 @@ int rw_pipeline_use_lut(rw_pipeline *p, int k);
  * with p->cfg.threshold and p->cfg.min_area_px; no input-size images. Does
  * not change what later frames or rw_pipeline_finish compute. */
 int rw_pipeline_update_regions(rw_pipeline *p);
+
+/* The time-mean current at anchor pixel (x, y) as image motion, working
+ * px per second (on the ground: the mean ground current through the
+ * inverse of the table's Jacobian at that pixel); *ok 0 where there is no
+ * mean (no samples, off the ground raster). *ev gets the evidence there
+ * (mode current; share: the likelihood 0..1). For the pictures. */
+void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, double *vy,
+                              double *ev, int *ok);
 
 /* Compute likelihood (working and input resolution), regions and the
  * heatmap picture from the current state. */

@@ -14,6 +14,7 @@
 #include "rw_error.h"
 #include "rw_file.h"
 #include "rw_georip.h"
+#include "rw_picture.h"
 #include "rw_pnm.h"
 
 /* JSON string with escapes. */
@@ -297,6 +298,27 @@ int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char
         free(png);
         if (rc != RW_OK)
             out_fail(&e, "heatmap.png", "%s: %s", path, rw_strerror(rc));
+    }
+    /* The pictures people check rips with (rw_picture.h), each drawn into
+     * the one picture buffer and written before the next. */
+    static const char *const pics[3] = {"current.png", "drifters.png", "timex.png"};
+    for (int k = 0; k < 3; k++) {
+        if (k == 0)
+            rw_picture_current(p);
+        else if (k == 1)
+            rw_picture_drifters(p, RW_DRIFTER_SECONDS);
+        else
+            rw_picture_timex(p);
+        snprintf(path, sizeof path, "%s/%s", dir, pics[k]);
+        rc = rw_cv_encode_png(p->pic_rgb, p->in_w, p->in_h, 3, &png, &png_len);
+        if (rc != RW_OK) {
+            out_fail(&e, pics[k], "%s: cannot encode PNG: %s", path, rw_cv_last_error());
+            continue;
+        }
+        rc = rw_file_write_atomic(path, png, png_len);
+        free(png);
+        if (rc != RW_OK)
+            out_fail(&e, pics[k], "%s: %s", path, rw_strerror(rc));
     }
     rw_georegion *g = NULL;
     if (p->lut) {

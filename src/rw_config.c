@@ -204,6 +204,12 @@ static const rw_key keys[] = {
      "clipped to +- this, so a passing bore or a glint does not outweigh many frames."},
     {"fusion", "clip_px", K_DBL, OFF(clip_px), 0.5, 0.001, 30, "px/frame", NULL,
      "mode current, without a camera pose: the same in working pixels per frame."},
+    {"timex", "reach_m", K_DBL, OFF(timex_reach_m), 25, 1, 1000, "m", NULL,
+     "The time-averaged foam (Argus timex) shows a rip channel as a gap in the bright band "
+     "of breaking: a pixel's gap score is how much brighter the band is within this distance "
+     "on both sides along the shore (with a camera pose; wider than half the widest channel)."},
+    {"timex", "reach_px", K_DBL, OFF(timex_reach_px), 40, 1, 4096, "px (working)", NULL,
+     "The same without a camera pose, in working pixels."},
     {"motion", "compensate", K_INT, OFF(motion_compensate), 1, 0, 1, "0/1", NULL,
      "Remove the camera's own image motion (gimbal jitter, a hovering drone's drift or slow "
      "yaw): one global translation per frame, estimated on the land in view, is taken out of "

@@ -1,6 +1,7 @@
 /* rw_heatmap.c - likelihood pictures (see rw_heatmap.h). */
 #include "rw_heatmap.h"
 
+#include <math.h>
 #include <string.h>
 
 void rw_resize_bilinear_u8(const uint8_t *src, int sw, int sh, uint8_t *dst, int dw, int dh)
@@ -52,11 +53,13 @@ void rw_colormap(int i, uint8_t rgb[3])
         rgb[c] = (uint8_t)((stops[seg][c] * (255 - t) + stops[seg + 1][c] * t + 127) / 255);
 }
 
-/* 3x5 glyphs for the colour-bar labels: digits and '.'. */
-static const uint8_t glyph[11][5] = {
+/* 3x5 glyphs for labels: digits, '.', and the letters of the units. */
+static const char glyph_chars[] = "0123456789.ms/pxf -";
+static const uint8_t glyph[][5] = {
     {7, 5, 5, 5, 7}, {2, 6, 2, 2, 7}, {7, 1, 7, 4, 7}, {7, 1, 7, 1, 7}, {5, 5, 7, 1, 1},
     {7, 4, 7, 1, 7}, {7, 4, 7, 5, 7}, {7, 1, 1, 1, 1}, {7, 5, 7, 5, 7}, {7, 5, 7, 1, 7},
-    {0, 0, 0, 0, 2},
+    {0, 0, 0, 0, 2}, {0, 6, 7, 5, 5}, {0, 3, 4, 1, 6}, {1, 1, 2, 4, 4}, {0, 6, 5, 6, 4},
+    {0, 5, 2, 2, 5}, {3, 4, 6, 4, 4}, {0, 0, 0, 0, 0}, {0, 0, 7, 0, 0},
 };
 
 static void put_px(uint8_t *img, int w, int h, int x, int y, const uint8_t c[3])
@@ -66,13 +69,14 @@ static void put_px(uint8_t *img, int w, int h, int x, int y, const uint8_t c[3])
     memcpy(img + ((size_t)y * w + x) * 3, c, 3);
 }
 
-static void draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const char *s,
-                      const uint8_t fg[3], const uint8_t bg[3])
+void rw_draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const char *s,
+                  const uint8_t fg[3], const uint8_t bg[3])
 {
     for (; *s; s++, x += 4 * scale) {
-        int g = *s == '.' ? 10 : *s - '0';
-        if (g < 0 || g > 10)
+        const char *at = strchr(glyph_chars, *s);
+        if (!at || !*s)
             continue;
+        int g = (int)(at - glyph_chars);
         for (int ry = -1; ry < 6; ry++)
             for (int rx = -1; rx < 4; rx++) {
                 int on = ry >= 0 && ry < 5 && rx >= 0 && rx < 3 && ((glyph[g][ry] >> (2 - rx)) & 1);
@@ -80,6 +84,22 @@ static void draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const
                     for (int sx = 0; sx < scale; sx++)
                         put_px(img, w, h, x + rx * scale + sx, y + ry * scale + sy, on ? fg : bg);
             }
+    }
+}
+
+void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1,
+                  int thick, const uint8_t c[3])
+{
+    double dx = x1 - x0, dy = y1 - y0;
+    double len = fabs(dx) > fabs(dy) ? fabs(dx) : fabs(dy);
+    int n = len > 1e6 ? 1000000 : (int)len + 1;
+    double inv = 1.0 / n;
+    int r0 = -(thick - 1) / 2, r1 = thick / 2;
+    for (int k = 0; k <= n; k++) {
+        int x = (int)floor(x0 + dx * k * inv + 0.5), y = (int)floor(y0 + dy * k * inv + 0.5);
+        for (int a = r0; a <= r1; a++)
+            for (int b = r0; b <= r1; b++)
+                put_px(img, w, h, x + a, y + b, c);
     }
 }
 
@@ -117,7 +137,7 @@ void rw_heatmap_render(const uint8_t *lik, const uint8_t *bg_rgb, int w, int h, 
             put_px(out_rgb, w, h, x0 + x, y0 + y, lut[l]);
         }
     int tx = x0 + bw + 2 * scale;
-    draw_text(out_rgb, w, h, tx, y0, scale, "1.0", white, black);
-    draw_text(out_rgb, w, h, tx, y0 + bh / 2 - 2 * scale, scale, "0.5", white, black);
-    draw_text(out_rgb, w, h, tx, y0 + bh - 5 * scale, scale, "0.0", white, black);
+    rw_draw_text(out_rgb, w, h, tx, y0, scale, "1.0", white, black);
+    rw_draw_text(out_rgb, w, h, tx, y0 + bh / 2 - 2 * scale, scale, "0.5", white, black);
+    rw_draw_text(out_rgb, w, h, tx, y0 + bh - 5 * scale, scale, "0.0", white, black);
 }

@@ -75,6 +75,13 @@ static void layout(rw_pipeline *p, rw_arena *a)
         rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
     }
     rw_regions_layout(&p->regions, a, w, h, p->cfg.max_regions);
+    rw_timex_layout(&p->timex, a, w, h, p->window_frames);
+    p->gap = rw_arena_array(a, n, sizeof *p->gap);
+    p->shore_tx = rw_arena_array(a, n, sizeof *p->shore_tx);
+    p->shore_ty = rw_arena_array(a, n, sizeof *p->shore_ty);
+    p->ones = rw_arena_alloc(a, n);
+    p->afoam = rw_arena_alloc(a, n);
+    p->aseen = rw_arena_alloc(a, n);
     if (p->cfg.motion_compensate) {
         rw_motion_layout(&p->motion, a, w, h, p->cfg.motion_radius_px);
         p->au = rw_arena_array(a, n, sizeof *p->au);
@@ -112,6 +119,8 @@ static void layout(rw_pipeline *p, rw_arena *a)
     p->lik_full = rw_arena_alloc(a, nin);
     p->bg_rgb = rw_arena_array(a, nin, 3);
     p->heat_rgb = rw_arena_array(a, nin, 3);
+    p->pic_rgb = rw_arena_array(a, nin, 3);
+    p->vel = rw_arena_array(a, 2 * n, sizeof *p->vel);
 }
 
 static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double fps)
@@ -194,6 +203,9 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
+    rw_timex_reset(&p->timex);
+    memset(p->ones, 1, (size_t)p->w * p->h);
+    memset(p->gap, 0, (size_t)p->w * p->h * sizeof *p->gap);
     memset(p->avg_u, 0, (size_t)p->w * p->h * sizeof *p->avg_u);
     memset(p->avg_v, 0, (size_t)p->w * p->h * sizeof *p->avg_v);
     double mem_frames = p->cfg.flow_memory_s * fps;
@@ -462,6 +474,7 @@ static int track_camera(rw_pipeline *p, long t)
             rw_current_shift(&p->cur, sx, sy);
         else
             rw_fusion_shift(&p->fusion, sx, sy);
+        rw_timex_shift(&p->timex, sx, sy);
         rw_shift16_inplace(p->avg_u, p->w, p->h, sx, sy);
         rw_shift16_inplace(p->avg_v, p->w, p->h, sx, sy);
         if (p->cfg.water_cue != RW_CUE_COLOUR)
@@ -652,6 +665,14 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     }
     p->fused_ox = ox;
     p->fused_oy = oy;
+    /* the foam's time average, in the anchor's pixels */
+    if (comp && (sx || sy)) {
+        gather8(p->afoam, p->mask.foam, p->w, p->h, sx, sy);
+        gather8(p->aseen, p->ones, p->w, p->h, sx, sy);
+        rw_timex_add(&p->timex, p->afoam, p->aseen);
+    } else {
+        rw_timex_add(&p->timex, p->mask.foam, p->ones);
+    }
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         /* the mean current: every frame's own flow (the mean averages) */
         rw_current_add(&p->cur, fu, fv, ox, oy, valid);
@@ -764,9 +785,48 @@ static void current_region_stats(rw_pipeline *p)
     }
 }
 
+/* The timex gap score per pixel, reaching timex.reach_m (ground: over the
+ * raster's cell size) or timex.reach_px each side. */
+static void timex_gap(rw_pipeline *p)
+{
+    if (!p->fused_ox)
+        return;
+    double reach = p->lut && p->lut->cell_m > 0 ? p->cfg.timex_reach_m / p->lut->cell_m
+                                                : p->cfg.timex_reach_px;
+    int r = reach < 1 ? 1 : (reach > 4096 ? 4096 : (int)(reach + 0.5));
+    /* the shore's direction in the image: the offshore vector turned by 90
+     * degrees; on the ground (east, north) it is turned there and taken into
+     * the image through the inverse of the table's Jacobian */
+    for (int y = 0; y < p->h; y++)
+        for (int x = 0; x < p->w; x++) {
+            size_t i = (size_t)y * p->w + x;
+            double tx = -p->fused_oy[i], ty = p->fused_ox[i];
+            if (p->lut) {
+                long ic = rw_pipeline_cur_index(p, x, y);
+                double u = 0, v = 0;
+                if (ic >= 0 && p->lut->cell[ic] >= 0) {
+                    const int32_t *J = p->lut->jac + 4 * ic;
+                    double a = J[0], b = J[1], c = J[2], d = J[3], det = a * d - b * c;
+                    if (det != 0) {
+                        u = (d * tx - b * ty) / det;
+                        v = (-c * tx + a * ty) / det;
+                    }
+                }
+                tx = u;
+                ty = v;
+            }
+            double len = sqrt(tx * tx + ty * ty);
+            p->shore_tx[i] = (rw_q14_t)(len > 0 ? lround(tx / len * 16384) : 0);
+            p->shore_ty[i] = (rw_q14_t)(len > 0 ? lround(ty / len * 16384) : 0);
+        }
+    rw_timex_fraction(&p->timex, (int)(p->fps + 0.5));
+    rw_timex_gap(&p->timex, p->shore_tx, p->shore_ty, r, p->gap);
+}
+
 int rw_pipeline_update_regions(rw_pipeline *p)
 {
     int cur = p->cfg.fusion_mode == RW_FUSION_CURRENT;
+    timex_gap(p);
     if (cur)
         current_likelihood(p);
     else
@@ -799,6 +859,50 @@ int rw_pipeline_update_regions(rw_pipeline *p)
     }
     p->regions.n = keep;
     return RW_OK;
+}
+
+void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, double *vy,
+                              double *ev, int *ok)
+{
+    *vx = *vy = *ev = 0;
+    *ok = 0;
+    if (x < 0 || y < 0 || x >= p->w || y >= p->h)
+        return;
+    double mx, my;
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
+        rw_current_cell st;
+        rw_current_stats(&p->cur, rw_current_cell_index(&p->cur, x, y), p->cur_min_step,
+                         current_rel(p), 0.5 * p->fps, &st);
+        if (st.weight <= 0)
+            return;
+        mx = st.mean_x;
+        my = st.mean_y;
+        *ev = st.z;
+    } else {
+        size_t i = (size_t)y * p->w + x;
+        if (!p->fusion.n_valid || p->fusion.n_valid[i] <= 0)
+            return;
+        mx = (double)p->fusion.mean_x[i] / p->fusion.n_valid[i];
+        my = (double)p->fusion.mean_y[i] / p->fusion.n_valid[i];
+        *ev = p->lik[i] / 255.0;
+    }
+    if (p->lut) {
+        /* (east, north) m per step -> px per step: J^-1 (J: Q16 m per px) */
+        long ic = rw_pipeline_cur_index(p, x, y);
+        if (ic < 0 || p->lut->cell[ic] < 0)
+            return;
+        const int32_t *J = p->lut->jac + 4 * ic;
+        double a = J[0] / 65536.0, b = J[1] / 65536.0, c = J[2] / 65536.0, d = J[3] / 65536.0;
+        double det = a * d - b * c;
+        if (fabs(det) < 1e-12)
+            return;
+        double u = (d * mx - b * my) / det, v = (-c * mx + a * my) / det;
+        mx = u;
+        my = v;
+    }
+    *vx = mx * p->fps / p->cfg.step;
+    *vy = my * p->fps / p->cfg.step;
+    *ok = 1;
 }
 
 int rw_pipeline_finish(rw_pipeline *p)

@@ -1,0 +1,146 @@
+/* rw_timex.c - time-averaged foam and the gaps in its band (see rw_timex.h). */
+#include "rw_timex.h"
+
+#include <string.h>
+
+static int pow2_floor_shift(int window)
+{
+    int k = 0;
+    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
+        k++;
+    return window > 0 ? (k < 1 ? 1 : k) : 0;
+}
+
+void rw_timex_layout(rw_timex *t, rw_arena *a, int w, int h, int window)
+{
+    memset(t, 0, sizeof *t);
+    size_t n = (size_t)w * h;
+    t->w = w;
+    t->h = h;
+    t->decay_shift = pow2_floor_shift(window);
+    t->nf = rw_arena_array(a, n, sizeof *t->nf);
+    t->ns = rw_arena_array(a, n, sizeof *t->ns);
+    t->frac = rw_arena_array(a, n, sizeof *t->frac);
+}
+
+void rw_timex_reset(rw_timex *t)
+{
+    size_t n = (size_t)t->w * t->h;
+    memset(t->nf, 0, n * sizeof *t->nf);
+    memset(t->ns, 0, n * sizeof *t->ns);
+    memset(t->frac, 0xFF, n * sizeof *t->frac);
+    t->frames = 0;
+}
+
+/* v - v 2^-s rounded half up, s >= 1 (v < 2^31). */
+static RW_ALWAYS_INLINE uint32_t decayed(uint32_t v, int s)
+{
+    return v - (uint32_t)(((uint64_t)v + (1u << (s - 1))) >> s);
+}
+
+void rw_timex_add(rw_timex *t, const uint8_t *restrict foam, const uint8_t *restrict seen)
+{
+    size_t n = (size_t)t->w * t->h;
+    int ds = t->decay_shift;
+    uint32_t *restrict nf = t->nf, *restrict ns = t->ns;
+    if (ds)
+        for (size_t i = 0; i < n; i++) {
+            nf[i] = decayed(nf[i], ds) + (uint32_t)((foam[i] != 0) & (seen[i] != 0)) * 256u;
+            ns[i] = decayed(ns[i], ds) + (uint32_t)(seen[i] != 0) * 256u;
+        }
+    else
+        for (size_t i = 0; i < n; i++) {
+            /* clip mode: saturate (after 2^24 frames) rather than wrap */
+            uint32_t s = (uint32_t)(seen[i] != 0) * 256u, f = s * (foam[i] != 0);
+            ns[i] = ns[i] > UINT32_MAX - s ? UINT32_MAX : ns[i] + s;
+            nf[i] = nf[i] > UINT32_MAX - f ? UINT32_MAX : nf[i] + f;
+        }
+    t->frames++;
+}
+
+static void shift32(uint32_t *a, int w, int h, int sx, int sy)
+{
+    int fwd = sy > 0 || (sy == 0 && sx > 0);
+    for (int k = 0; k < h; k++) {
+        int y = fwd ? k : h - 1 - k;
+        for (int j = 0; j < w; j++) {
+            int x = fwd ? j : w - 1 - j;
+            int xs = x + sx, ys = y + sy;
+            a[(size_t)y * w + x] =
+                (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
+        }
+    }
+}
+
+void rw_timex_shift(rw_timex *t, int sx, int sy)
+{
+    if (!sx && !sy)
+        return;
+    shift32(t->nf, t->w, t->h, sx, sy);
+    shift32(t->ns, t->w, t->h, sx, sy);
+}
+
+void rw_timex_fraction(rw_timex *t, int min_frames)
+{
+    size_t n = (size_t)t->w * t->h;
+    uint32_t need = min_frames < 1 ? 256u : (uint32_t)min_frames * 256u;
+    for (size_t i = 0; i < n; i++) {
+        uint32_t s = t->ns[i];
+        if (s < need || s == 0) {
+            t->frac[i] = 0xFFFF;
+            continue;
+        }
+        /* nf / ns in Q8 with the division-free reciprocal: 1/s = m 2^-sh */
+        int sh;
+        uint32_t m = rw_recip_u32(s, &sh);
+        uint64_t q = ((uint64_t)t->nf[i] * m) >> (sh > 8 ? sh - 8 : 0);
+        if (sh < 8)
+            q <<= 8 - sh;
+        t->frac[i] = (uint16_t)(q > 256 ? 256 : q);
+    }
+}
+
+void rw_timex_gap(const rw_timex *t, const rw_q14_t *shx, const rw_q14_t *shy, int reach,
+                  uint16_t *gap)
+{
+    int w = t->w, h = t->h;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            uint16_t f0 = t->frac[i];
+            gap[i] = 0;
+            if (f0 == 0xFFFF || (shx[i] == 0 && shy[i] == 0))
+                continue;
+            /* along the shore, Q14 -> steps of one pixel in Q16 */
+            int32_t tx = (int32_t)shx[i] * 4, ty = (int32_t)shy[i] * 4;
+            int side[2] = {0, 0};
+            for (int s = 0; s < 2; s++) {
+                int32_t px = (x << 16) + 32768, py = (y << 16) + 32768;
+                int32_t dx = s ? -tx : tx, dy = s ? -ty : ty;
+                uint32_t sum = 0, cnt = 0;
+                for (int k = 0; k < reach; k++) {
+                    px += dx;
+                    py += dy;
+                    int qx = px >> 16, qy = py >> 16;
+                    if (qx < 0 || qy < 0 || qx >= w || qy >= h)
+                        break;
+                    uint16_t f = t->frac[(size_t)qy * w + qx];
+                    if (f == 0xFFFF)
+                        continue;
+                    sum += f;
+                    cnt++;
+                }
+                /* the side's mean (a side that leaves the frame at once
+                 * has none: no gap can be told there) */
+                if (cnt * 2 < (uint32_t)reach) {
+                    side[0] = side[1] = 0;
+                    break;
+                }
+                int sh;
+                uint32_t m = rw_recip_u32(cnt, &sh);
+                side[s] = (int)(((uint64_t)sum * m) >> sh);
+            }
+            int c = side[0] < side[1] ? side[0] : side[1];
+            gap[i] = (uint16_t)(c > f0 ? c - f0 : 0);
+        }
+}
