@@ -13,7 +13,12 @@
  * an empty value ("EV: Fnum:2.2") never swallows the next field. Numbers are
  * plain decimals (no exponent) converted here, independent of the C locale.
  * When a block ends it is checked (position present, angle sets complete,
- * field groups as in the blocks before it, times in order) and appended. */
+ * field groups as in the blocks of its style before it, times in order) and
+ * appended. A block's style is how it writes its position: "[latitude: ...]"
+ * (bracket), "GPS(...)" among comma-separated "KEY value" fields (comma) or
+ * "GPS(...)" otherwise (legacy). After the last block every block learns
+ * the nearest fixed blocks around it (gaps in the fix), and the notes are
+ * written. */
 #include "rw_srt.h"
 
 #include <limits.h>
@@ -59,6 +64,20 @@ static const char *group_name(unsigned g)
 
 #define MAX_ALT_M 100000.0
 #define MAX_ANGLE_DEG 360.0
+#define INTERP_SLACK_S 0.002 /* DJI rounds block times to milliseconds */
+
+/* Block styles (how the position is written). */
+enum { ST_NONE, ST_BRACKET, ST_COMMA, ST_LEGACY, ST_N };
+
+static const char *style_name(int st)
+{
+    switch (st) {
+    case ST_BRACKET: return "bracket style ([latitude: ...])";
+    case ST_COMMA: return "comma style (F/2.8, SS ..., GPS (...))";
+    case ST_LEGACY: return "legacy style (GPS(...) BAROMETER:...)";
+    default: return "no style";
+    }
+}
 
 typedef struct {
     const char *name;
@@ -95,7 +114,23 @@ typedef struct {
     int gps_lat_first;    /* the block's GPS(...) was the (lat, lon, alt) dialect */
     int have_home, home_line;
     double home_a, home_b; /* HOME(a, b): order decided with the GPS at the end */
+    int na_lat, na_lon;   /* the latitude / longitude was written N/A */
+    int pos_colon;        /* the position came from "latitude:" / "longitude:" */
+    int comma_fields;     /* comma-style "KEY value" fields were read */
 } srt_block;
+
+/* What the blocks so far have in common, and what the notes will say. */
+typedef struct {
+    unsigned all;           /* field groups of every block */
+    unsigned style[ST_N];   /* ... of every block of each style */
+    int seen[ST_N];
+    int last_style;
+    int have_frame;         /* a block before had FrameCnt: last_frame */
+    long last_frame;
+    int restart_block, restart_line; /* first FrameCnt that does not increase */
+    long restart_from, restart_to;
+    int style_block, style_line, style_from, style_to; /* first change of style */
+} srt_common;
 
 /* ---- characters and numbers --------------------------------------------- */
 
@@ -178,6 +213,12 @@ static size_t parse_num(const char *s, double *v, int *point)
     if (point)
         *point = pt;
     return i;
+}
+
+/* "N/A" (any case) as a whole token: DJI's value for a missing fix. */
+static int is_na(const char *s)
+{
+    return (s[0] == 'N' || s[0] == 'n') && s[1] == '/' && (s[2] == 'A' || s[2] == 'a') && is_delim(s[3]);
 }
 
 /* A value token at s: a number followed by a unit up to the next delimiter.
@@ -443,6 +484,19 @@ static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v
     const char *unit = "";
     size_t ulen = 0;
     const char *vv = v;
+    if ((k->action == A_LAT || k->action == A_LON) && is_na(v)) { /* "[latitude: N/A]": no fix */
+        if (k->action == A_LAT) {
+            b->s.lat_deg = 0.0;
+            b->have_lat = b->na_lat = 1;
+            b->lat_line = line;
+        } else {
+            b->s.lon_deg = 0.0;
+            b->have_lon = b->na_lon = 1;
+            b->lon_line = line;
+        }
+        b->pos_colon = 1;
+        return RW_OK;
+    }
     if (k->action == A_FNUM && (*vv == 'F' || *vv == 'f'))
         vv++; /* "Fnum:F2.8" */
     int bad = parse_value(vv, &x, &point, &unit, &ulen) != 0 || !unit_ok(unit, ulen, k->units);
@@ -466,14 +520,18 @@ static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v
         if ((rc = check_lat(c, b, x, line)) == RW_OK) {
             s->lat_deg = x;
             b->have_lat = 1;
+            b->na_lat = 0;
             b->lat_line = line;
+            b->pos_colon = 1;
         }
         break;
     case A_LON:
         if ((rc = check_lon(c, b, x, line)) == RW_OK) {
             s->lon_deg = x;
             b->have_lon = 1;
+            b->na_lon = 0;
             b->lon_line = line;
+            b->pos_colon = 1;
         }
         break;
     case A_REL:
@@ -537,6 +595,7 @@ static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v
 typedef struct {
     int n;
     double v[4];
+    int na[4];             /* the value was "N/A" (v = 0) */
     int point[4];
     const char *unit[4];
     size_t ulen[4];
@@ -554,13 +613,22 @@ static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
         if (t->n == 4)
             return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) has more than 4 values", b->s.index, (int)klen,
                         key);
-        if (parse_value(p, &t->v[t->n], &t->point[t->n], &t->unit[t->n], &t->ulen[t->n]) != 0) {
-            char tb[32];
-            const char *tok = token(p, tb, sizeof tb);
-            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value '%s' is not a number", b->s.index,
-                        (int)klen, key, tok);
+        t->na[t->n] = is_na(p);
+        if (t->na[t->n]) { /* "GPS(N/A,N/A,3)": checked by key in apply_tuple */
+            t->v[t->n] = 0.0;
+            t->point[t->n] = 0;
+            t->unit[t->n] = p + 3;
+            t->ulen[t->n] = 0;
+            p += 3;
+        } else {
+            if (parse_value(p, &t->v[t->n], &t->point[t->n], &t->unit[t->n], &t->ulen[t->n]) != 0) {
+                char tb[32];
+                const char *tok = token(p, tb, sizeof tb);
+                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value '%s' is not a number", b->s.index,
+                            (int)klen, key, tok);
+            }
+            p += parse_num(p, &t->v[t->n], NULL) + t->ulen[t->n];
         }
-        p += parse_num(p, &t->v[t->n], NULL) + t->ulen[t->n];
         t->n++;
         while (is_space(*p))
             p++;
@@ -596,22 +664,36 @@ static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
 {
     rw_srt_sample *s = &b->s;
     int rc;
-    if (key_is(key, klen, "GPS")) {
+    int gps = key_is(key, klen, "GPS"), home = key_is(key, klen, "HOME");
+    if (!gps && !home) /* N/A only stands for a missing fix */
+        for (int i = 0; i < t->n; i++)
+            if (t->na[i])
+                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value 'N/A' is not a number", b->s.index,
+                            (int)klen, key);
+    if (gps) {
         if (t->n != 2 && t->n != 3)
             return fail(c, line, RW_EFORMAT, "block %d: GPS(...) has %d values, want 2 or 3", b->s.index, t->n);
         if (!tuple_units(t, 0, 2, U_NONE) || (t->n == 3 && !unit_ok(t->unit[2], t->ulen[2], U_LEN)))
             return fail(c, line, RW_EFORMAT, "block %d: GPS(...) values have unexpected units", b->s.index);
+        if (t->na[0] != t->na[1])
+            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) is N/A for only one coordinate", b->s.index);
         /* third value with a unit or a point = altitude: (lat, lon, alt);
          * a whole number = satellites: legacy (lon, lat, sats) */
-        int lat_first = t->n == 3 && (t->ulen[2] > 0 || t->point[2]);
+        int lat_first = t->n == 3 && !t->na[2] && (t->ulen[2] > 0 || t->point[2]);
         double lat = lat_first ? t->v[0] : t->v[1];
         double lon = lat_first ? t->v[1] : t->v[0];
         b->gps_lat_first = lat_first;
+        b->na_lat = b->na_lon = t->na[0]; /* GPS(N/A,N/A,3): no fix, kept as (0, 0) */
+        b->pos_colon = 0;
         return set_position(c, b, lat, lon, line);
     }
-    if (key_is(key, klen, "HOME")) {
+    if (home) {
         if (t->n != 2 && t->n != 3)
             return fail(c, line, RW_EFORMAT, "block %d: HOME(...) has %d values, want 2 or 3", b->s.index, t->n);
+        if (t->na[0] != t->na[1])
+            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) is N/A for only one coordinate", b->s.index);
+        if (t->na[0]) /* HOME(N/A,N/A): no home point */
+            return RW_OK;
         if (!tuple_units(t, 0, 2, U_NONE))
             return fail(c, line, RW_EFORMAT, "block %d: HOME(...) values have unexpected units", b->s.index);
         b->home_a = t->v[0];
@@ -731,17 +813,21 @@ static int scan_text(srt_ctx *c, srt_block *b, const char *l, int line, int last
         /* comma style: "H 200.70m", "ISO 260" (case as DJI writes it), "F/2.8" */
         if (klen == 1 && key[0] == 'F' && l[j] == '/') {
             static const srt_key fk = {"F", A_FNUM, U_NONE, 0};
+            b->comma_fields = 1;
             if ((rc = apply_value(c, b, &fk, l + j + 1, line, last_unterminated)))
                 return rc;
         } else if (k > j && (is_digit(l[k]) || l[k] == '-' || l[k] == '+' || l[k] == '.')) {
             static const srt_key hk = {"H", A_REL, U_LEN, 1};
             static const srt_key ik = {"ISO", A_ISO, U_NONE, 0};
-            if (klen == 1 && key[0] == 'H')
+            if (klen == 1 && key[0] == 'H') {
+                b->comma_fields = 1;
                 rc = apply_value(c, b, &hk, l + k, line, last_unterminated);
-            else if (klen == 3 && memcmp(key, "ISO", 3) == 0)
+            } else if (klen == 3 && memcmp(key, "ISO", 3) == 0) {
+                b->comma_fields = 1;
                 rc = apply_value(c, b, &ik, l + k, line, last_unterminated);
-            else
+            } else {
                 rc = RW_OK;
+            }
             if (rc)
                 return rc;
         }
@@ -782,7 +868,7 @@ static void block_start(srt_block *b, int index, int line)
 
 /* Check block b and append it. at_eof: the file ended inside or right after
  * it (it is the last block); eof_line: the last line of the file. */
-static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, unsigned *common, int at_eof, int eof_line)
+static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, srt_common *cm, int at_eof, int eof_line)
 {
     rw_srt_sample *s = &b->s;
     b->open = 0;
@@ -805,6 +891,9 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, unsigned *common,
         s->home_lon_deg = hlon;
         s->has_home = 1;
     }
+    if (b->have_lat && b->have_lon && b->na_lat != b->na_lon)
+        return fail(c, b->na_lat ? b->lat_line : b->lon_line, RW_EFORMAT, "block %d: %s is N/A but the %s is not",
+                    s->index, b->na_lat ? "latitude" : "longitude", b->na_lat ? "longitude" : "latitude");
     if (b->have_lat != b->have_lon) {
         if (at_eof)
             return fail(c, eof_line, RW_ETRUNC, "file ends inside block %d (line %d), before its %s", s->index,
@@ -819,8 +908,10 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, unsigned *common,
         return fail(c, s->line, RW_EFORMAT, "block %d (lines %d-%d) has no GPS position", s->index, s->line,
                     b->last_line);
     }
+    int st = b->pos_colon ? ST_BRACKET : (b->comma_fields ? ST_COMMA : ST_LEGACY);
     if (out->n > 0) {
-        unsigned missing = *common & ~b->groups;
+        /* the time line is a matter of the file, the other groups of the style */
+        unsigned missing = (cm->all & ~b->groups & G_TIME) | (cm->seen[st] ? cm->style[st] & ~b->groups : 0);
         if (missing & G_TIME) /* the time line comes right after the number: not a cut */
             return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)", s->index,
                         group_name(G_TIME));
@@ -831,7 +922,7 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, unsigned *common,
             return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)", s->index,
                         group_name(missing));
         }
-        if ((b->groups & G_TIME) && !(*common & G_TIME))
+        if ((b->groups & G_TIME) && !(cm->all & G_TIME))
             return fail(c, b->time_line, RW_EFORMAT, "block %d has a time line but block %d has none", s->index,
                         out->v[0].index);
         const rw_srt_sample *p = &out->v[out->n - 1];
@@ -840,18 +931,162 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, unsigned *common,
                         s->index, s->t_start_s, p->index, p->t_start_s);
         if (out->has_frames && (b->groups & G_FRAME) && s->frame <= p->frame)
             out->frames_increasing = 0;
-        *common &= b->groups;
+        if (st != cm->last_style && cm->style_line == 0) {
+            cm->style_block = s->index;
+            cm->style_line = s->line;
+            cm->style_from = cm->last_style;
+            cm->style_to = st;
+        }
+        cm->all &= b->groups;
     } else {
-        *common = b->groups;
+        cm->all = b->groups;
         out->frames_increasing = 1;
     }
-    out->has_frames = (*common & G_FRAME) != 0;
-    s->has_pos = !(s->lat_deg == 0.0 && s->lon_deg == 0.0); /* DJI's "no fix" */
+    cm->style[st] = cm->seen[st] ? cm->style[st] & b->groups : b->groups;
+    cm->seen[st] = 1;
+    cm->last_style = st;
+    if (b->groups & G_FRAME) {
+        if (cm->have_frame && s->frame <= cm->last_frame && cm->restart_line == 0) {
+            cm->restart_block = s->index;
+            cm->restart_line = s->line;
+            cm->restart_from = cm->last_frame;
+            cm->restart_to = s->frame;
+        }
+        cm->have_frame = 1;
+        cm->last_frame = s->frame;
+    }
+    out->has_frames = (cm->all & G_FRAME) != 0;
+    s->has_pos = !(s->lat_deg == 0.0 && s->lon_deg == 0.0); /* DJI's "no fix" (N/A is kept as 0, 0) */
+    s->fix_before = s->fix_after = RW_SRT_NONE;
     if (s->has_pos)
         out->n_fix++;
     if (push_sample(out, s))
         return fail(c, s->line, RW_ENOMEM, "out of memory at block %d", s->index);
     return RW_OK;
+}
+
+/* ---- gaps in the fix and notes --------------------------------------------- */
+
+/* Every block learns the nearest fixed blocks at or before / after it. */
+static void link_fixes(rw_srt *out)
+{
+    size_t last = RW_SRT_NONE;
+    for (size_t i = 0; i < out->n; i++) {
+        if (out->v[i].has_pos)
+            last = i;
+        out->v[i].fix_before = last;
+    }
+    last = RW_SRT_NONE;
+    for (size_t i = out->n; i-- > 0;) {
+        if (out->v[i].has_pos)
+            last = i;
+        out->v[i].fix_after = last;
+    }
+}
+
+/* The gap that no-fix block i is in: from the end of the fixed block before
+ * it to the start of the one after it, in seconds (timed files). Returns 1
+ * when it is interpolated. */
+static int gap_interpolated(const rw_srt *s, size_t i, double *len_s)
+{
+    const rw_srt_sample *b = &s->v[i];
+    *len_s = NAN;
+    if (!s->timed || b->fix_before == RW_SRT_NONE || b->fix_after == RW_SRT_NONE)
+        return 0;
+    *len_s = s->v[b->fix_after].t_start_s - s->v[b->fix_before].t_end_s;
+    return *len_s <= RW_SRT_INTERP_MAX_S + INTERP_SLACK_S;
+}
+
+/* Append one line "NAME: text\n" to out->notes (cut to fit, always whole). */
+static void note(const srt_ctx *c, rw_srt *out, const char *fmt, ...)
+{
+    size_t used = strlen(out->notes), cap = sizeof out->notes;
+    if (used + 2 >= cap)
+        return;
+    char *p = out->notes + used;
+    size_t room = cap - used - 1; /* keep one byte for the '\n' */
+    int n = snprintf(p, room, "%s: ", c->name);
+    if (n >= 0 && (size_t)n < room) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(p + n, room - (size_t)n, fmt, ap);
+        va_end(ap);
+    }
+    for (char *q = p; *q; q++) /* one line: names may hold anything */
+        if ((unsigned char)*q < 0x20)
+            *q = '?';
+    size_t k = strlen(p);
+    p[k] = '\n';
+    p[k + 1] = '\0';
+}
+
+/* One gap for the gap line: "blocks 20-24 (5.0 s, no position)". */
+static int gap_text(const rw_srt *s, size_t a, size_t z, char *buf, size_t cap)
+{
+    const rw_srt_sample *va = &s->v[a], *vz = &s->v[z];
+    char blocks[48], len[32] = "";
+    if (a == z)
+        snprintf(blocks, sizeof blocks, "block %d", va->index);
+    else
+        snprintf(blocks, sizeof blocks, "blocks %d-%d", va->index, vz->index);
+    double gap_s;
+    int interp = gap_interpolated(s, a, &gap_s);
+    if (s->timed) {
+        if (isnan(gap_s)) /* before the first fix or after the last: the blocks' own span */
+            gap_s = vz->t_end_s - va->t_start_s;
+        snprintf(len, sizeof len, "%.1f s, ", gap_s > 0 ? gap_s : 0.0);
+    }
+    const char *what = interp ? "interpolated"
+                       : va->fix_before == RW_SRT_NONE ? "before the first fix, no position"
+                       : vz->fix_after == RW_SRT_NONE ? "after the last fix, no position"
+                                                       : "no position";
+    return snprintf(buf, cap, "%s (%s%s)", blocks, len, what);
+}
+
+static void write_notes(const srt_ctx *c, rw_srt *out, const srt_common *cm)
+{
+    size_t nofix = out->n - out->n_fix, shown = 0;
+    char list[400] = "";
+    size_t used = 0;
+    out->n_gaps = 0;
+    for (size_t i = 0; i < out->n; i++) {
+        if (out->v[i].has_pos || (i > 0 && !out->v[i - 1].has_pos))
+            continue;
+        size_t z = i;
+        while (z + 1 < out->n && !out->v[z + 1].has_pos)
+            z++;
+        out->n_gaps++;
+        if (shown < 3) {
+            char g[128];
+            gap_text(out, i, z, g, sizeof g);
+            int n = snprintf(list + used, sizeof list - used, "%s%s", shown ? ", " : "", g);
+            if (n > 0 && (size_t)n < sizeof list - used)
+                used += (size_t)n;
+            shown++;
+        }
+    }
+    if (out->n_gaps > 0) {
+        char more[48] = "";
+        if (out->n_gaps > shown)
+            snprintf(more, sizeof more, " and %zu more", out->n_gaps - shown);
+        if (out->timed)
+            note(c, out, "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; gaps up to %g s are interpolated, "
+                 "frames in longer ones have no position", nofix, out->n, out->n_gaps, out->n_gaps == 1 ? "" : "s",
+                 list, more, RW_SRT_INTERP_MAX_S);
+        else
+            note(c, out, "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; without time lines nothing is "
+                 "interpolated, so those frames have no position", nofix, out->n, out->n_gaps,
+                 out->n_gaps == 1 ? "" : "s", list, more);
+    }
+    if (cm->restart_line)
+        note(c, out, "FrameCnt %ld follows FrameCnt %ld at block %d (line %d)%s", cm->restart_to, cm->restart_from,
+             cm->restart_block, cm->restart_line,
+             out->timed ? ", as in recordings joined into one file: frames are matched to blocks by the subtitle "
+                          "times, not by FrameCnt"
+                        : "; without time lines a frame takes the first block with its FrameCnt");
+    if (cm->style_line)
+        note(c, out, "block %d (line %d) is in the %s, the blocks before it in the %s: each block is read in its "
+             "own style", cm->style_block, cm->style_line, style_name(cm->style_to), style_name(cm->style_from));
 }
 
 /* ---- lines ------------------------------------------------------------------ */
@@ -936,7 +1171,9 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
 
     srt_block b;
     memset(&b, 0, sizeof b);
-    unsigned common = G_ALL;
+    srt_common cm;
+    memset(&cm, 0, sizeof cm);
+    cm.all = G_ALL;
     int line = 0, rc = RW_OK, blank_only = 1;
     while (p < len && rc == RW_OK) {
         size_t next;
@@ -978,7 +1215,7 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
             continue;
         }
         if (blank) {
-            rc = block_finish(&c, out, &b, &common, 0, line);
+            rc = block_finish(&c, out, &b, &cm, 0, line);
             continue;
         }
         b.last_line = line;
@@ -1001,7 +1238,7 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
             n2 = line_at(text, len, p, &nn, &t2);
             if (p < len && contains_arrow(text + p, n2)) {
                 b.last_line = line - 1;
-                if ((rc = block_finish(&c, out, &b, &common, 0, line)) == RW_OK)
+                if ((rc = block_finish(&c, out, &b, &cm, 0, line)) == RW_OK)
                     block_start(&b, (int)num, line);
                 continue;
             }
@@ -1010,17 +1247,19 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
         rc = scan_text(&c, &b, buf, line, !terminated);
     }
     if (rc == RW_OK && b.open)
-        rc = block_finish(&c, out, &b, &common, 1, line);
+        rc = block_finish(&c, out, &b, &cm, 1, line);
     if (rc == RW_OK && out->n == 0) /* (a non-blank line outside a block fails above) */
         rc = fail(&c, line > 0 ? line : 1, RW_EFORMAT, "no SRT blocks (%s)",
                   line == 0 ? "empty file" : (blank_only ? "only white space" : "no block"));
     if (rc == RW_OK && out->n_fix == 0)
-        rc = fail(&c, out->v[0].line, RW_EFORMAT, "no block has a GPS fix (every position is 0, 0)");
+        rc = fail(&c, out->v[0].line, RW_EUNSUP, "no block has a GPS fix (every position is 0, 0 or N/A)");
     if (rc == RW_OK) {
-        out->timed = (common & G_TIME) != 0;
-        out->has_frames = (common & G_FRAME) != 0;
+        out->timed = (cm.all & G_TIME) != 0;
+        out->has_frames = (cm.all & G_FRAME) != 0;
         if (!out->has_frames)
             out->frames_increasing = 0;
+        link_fixes(out);
+        write_notes(&c, out, &cm);
     }
     free(buf);
     if (rc != RW_OK)
@@ -1109,6 +1348,45 @@ int rw_srt_find(const rw_srt *s, long frame, double fps, size_t *index)
     return RW_EUNSUP;
 }
 
+/* Position of a frame in block i (found by rw_srt_find). */
+static void position_in(const rw_srt *s, size_t i, long frame, double fps, double *lat, double *lon, int *kind)
+{
+    const rw_srt_sample *b = &s->v[i];
+    double gap_s;
+    if (b->has_pos) {
+        *lat = b->lat_deg;
+        *lon = b->lon_deg;
+        *kind = RW_SRT_FIX;
+    } else if (gap_interpolated(s, i, &gap_s)) {
+        const rw_srt_sample *a = &s->v[b->fix_before], *z = &s->v[b->fix_after];
+        double t = ((double)frame + 0.5) / fps, f = 0.5;
+        if (gap_s > 0) {
+            f = (t - a->t_end_s) / gap_s;
+            f = f < 0 ? 0 : (f > 1 ? 1 : f);
+        }
+        double dlon = remainder(z->lon_deg - a->lon_deg, 360.0); /* the short way round */
+        double x = a->lon_deg + f * dlon;
+        *lat = a->lat_deg + f * (z->lat_deg - a->lat_deg);
+        *lon = x > 180.0 ? x - 360.0 : (x < -180.0 ? x + 360.0 : x);
+        *kind = RW_SRT_INTERP;
+    } else {
+        *lat = *lon = NAN;
+        *kind = RW_SRT_NOPOS;
+    }
+}
+
+int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg, int *kind)
+{
+    if (!lat_deg || !lon_deg || !kind)
+        return RW_EINVAL;
+    size_t i;
+    int rc = rw_srt_find(s, frame, fps, &i);
+    if (rc)
+        return rc;
+    position_in(s, i, frame, fps, lat_deg, lon_deg, kind);
+    return RW_OK;
+}
+
 int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_height_m, double water_level_m,
                    const rw_pose *defaults, rw_pose *out)
 {
@@ -1120,10 +1398,8 @@ int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_heigh
         return rc;
     const rw_srt_sample *b = &s->v[i];
     rw_pose p = *defaults;
-    if (b->has_pos) {
-        p.lat_deg = b->lat_deg;
-        p.lon_deg = b->lon_deg;
-    }
+    int kind;
+    position_in(s, i, frame, fps, &p.lat_deg, &p.lon_deg, &kind);
     if (b->has_rel_alt && isfinite(takeoff_height_m))
         p.height_m = b->rel_alt_m + takeoff_height_m;
     else if (b->has_abs_alt && isfinite(water_level_m))

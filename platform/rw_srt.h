@@ -11,8 +11,9 @@
  *     [latitude: 41.424727] [longitude: 2.234121] [rel_alt: 1.2 abs_alt: 3.4]
  *                                          <- blank line ends the block
  *
- * Formats read (one file = one format; the samples in tests/data/dji-srt
- * are the reference):
+ * Formats read (the samples in tests/data/dji-srt are the reference; each
+ * block is read in its own style, so a file whose format changes part-way,
+ * e.g. comma-style blocks followed by bracket-style ones, is read whole):
  *   - bracket style "[key: value]", several "key: value" pairs in one
  *     bracket allowed ("[rel_alt: 5.4 abs_alt: -124.7]", "[gb_yaw: -162.8
  *     gb_pitch: 0.0 gb_roll: 0.0]"), with or without spaces around ':', the
@@ -44,24 +45,47 @@
  *     it is kept in alt_m and never used as a height (see rw_srt_pose_at).
  *   - The altitude inside the Matrice 300's GPS(...) is 0.0 in every block
  *     of the sample (a placeholder) and is not kept.
- *   - [latitude: 0] [longitude: 0] and GPS(0, 0, n) are how DJI writes "no
- *     fix": such a block has has_pos = 0 (not an error) as long as some
- *     block in the file has a fix.
+ *   - [latitude: 0] [longitude: 0], GPS(0, 0, n) and GPS(N/A, N/A, n) (also
+ *     "[latitude: N/A] [longitude: N/A]") are how DJI writes "no fix": such a
+ *     block is kept with has_pos = 0 and lat/lon 0 (its times, altitudes and
+ *     angles are used as in any block) as long as some block in the file has
+ *     a fix. A position of exactly (0, 0) is always "no fix". HOME(N/A, N/A)
+ *     is no home point.
+ *   - Gaps in the fix (runs of no-fix blocks): in a timed file a gap between
+ *     two fixed blocks that lasts at most RW_SRT_INTERP_MAX_S (from the end of
+ *     the fixed block before it to the start of the one after it) is
+ *     interpolated linearly in time; frames in a longer gap, before the first
+ *     fix or after the last have no position (rw_srt_position_at). Files
+ *     without time lines are never interpolated.
+ *   - Several recordings joined in one file: FrameCnt starts again part-way
+ *     while the subtitle times run on. Frames are placed by the times (as a
+ *     video player does), never by FrameCnt, in every timed file.
  *   - Angles are kept as written (degrees; DJI gimbal yaw in -180..180,
  *     clockwise from north; pitch 0 = level, -90 = straight down, which is
  *     rw_pose's pitch).
+ *
+ * Notes: what is read but worth a word goes into `notes`, one line each
+ * ("NAME: ...\n"), for the caller to print: the gaps in the fix (one line:
+ * how many blocks, the first gaps with their lengths and whether they are
+ * interpolated), the first place FrameCnt does not increase (frames are
+ * matched by time), the first block whose style differs from the block
+ * before it.
  *
  * Refused, with one message "NAME:LINE: what is wrong": an empty or
  * white-space file, a non-text file (control bytes), a line that should be a
  * block number and is not, a bad time line, a block whose times run
  * backwards or that starts before the previous one, a block without a
- * position (in the middle: "block N has no GPS position"; the last one: "file
- * ends inside block N"), a block that lacks a field group every block before
- * it had (altitude, gimbal, aircraft angles, frame number, time line: a cut
- * or damaged block), a latitude outside -90..90, a longitude outside
+ * position field (in the middle: "block N has no GPS position"; the last one:
+ * "file ends inside block N"), a block that lacks a field group every block
+ * of its style before it had (altitude, gimbal, aircraft angles, frame
+ * number: a cut or damaged block), a block without a time line after blocks
+ * with one (or the reverse), a latitude outside -90..90, a longitude outside
  * -180..180, an angle beyond +-360, an altitude beyond +-100 km, a field that
- * is not a number ("latitude '4x.5' is not a number"), an unclosed '[' or
- * '(', partial angle sets, and a file in which no block has a GPS fix.
+ * is not a number ("latitude '4x.5' is not a number"), N/A for only one of
+ * latitude and longitude, an unclosed '[' or '(', partial angle sets; and,
+ * with RW_EUNSUP, a well-formed file in which no block has a GPS fix
+ * ("NAME:1: no block has a GPS fix (every position is 0, 0 or N/A)"): it has
+ * no position at all.
  * Fields that are only informative (iso, fnum, focal length) are read when
  * they are numbers and otherwise ignored.
  *
@@ -80,8 +104,11 @@ typedef struct {
     int has_time;          /* 0 only in files without time lines */
     double t_start_s, t_end_s; /* "00:00:01,033 --> 00:00:01,066"; NAN without */
     long frame;            /* "FrameCnt" (1-based as DJI writes it), or -1 */
-    int has_pos;           /* 0: the block states "no fix" (0, 0) */
-    double lat_deg, lon_deg;
+    int has_pos;           /* 0: the block states "no fix" (0, 0 or N/A) */
+    double lat_deg, lon_deg; /* 0, 0 without a fix */
+    size_t fix_before, fix_after; /* the nearest blocks with has_pos at or before /
+                            * at or after this one (this one when it has a
+                            * fix), RW_SRT_NONE when there is none */
     int has_rel_alt;
     double rel_alt_m;      /* above the take-off point */
     int has_abs_alt;
@@ -109,13 +136,24 @@ typedef struct {
     int has_frames;        /* every block has FrameCnt */
     int frames_increasing; /* ... strictly increasing (binary search) */
     size_t n_fix;          /* blocks with has_pos */
+    size_t n_gaps;         /* runs of blocks without a fix */
+    char notes[1024];      /* lines "NAME: ...\n" (see above); "" when none */
 } rw_srt;
+
+#define RW_SRT_NONE ((size_t)-1)
+
+/* Longest gap in the fix that is interpolated, in seconds (2 ms more are
+ * allowed for DJI's millisecond rounding of the block times). A drone at
+ * 10 m/s that turns during a 1 s gap is off the straight line by a few
+ * metres at most; over longer gaps a straight line is a guess. */
+#define RW_SRT_INTERP_MAX_S 1.0
 
 /* Parse len bytes of SRT text (need not be NUL-terminated). name is used in
  * messages only. On success *out owns its samples (rw_srt_free); on failure
  * *out is empty, err holds "name:line: message" and the return value is
  * RW_EFORMAT (malformed), RW_ETRUNC (file ends inside a block), RW_ERANGE
- * (value out of range) or RW_ENOMEM. */
+ * (value out of range), RW_EUNSUP (well-formed, but no block has a GPS fix)
+ * or RW_ENOMEM. */
 int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, char *err, size_t errlen);
 
 /* Read and parse a file; messages start with the path as given. I/O errors
@@ -131,18 +169,33 @@ void rw_srt_free(rw_srt *s);
  * holds the middle of the frame, t = (frame + 0.5) / fps - the middle rather
  * than the start because DJI rounds the block boundaries to milliseconds, so
  * frame k's start k/fps sits on a boundary within rounding. Between blocks
- * (gaps) the last block that started before t; before the first block
+ * (a gap in the times) the last block that started before t; before the first block
  * (legacy logs start at 1 s) the first block. After the end of the last block
  * RW_ERANGE (the video is longer than the log).
  * The time wins over FrameCnt: it is what the subtitle track means and it is
- * present in every timed format, while FrameCnt's origin varies by firmware.
+ * present in every timed format, while FrameCnt's origin varies by firmware
+ * and it starts again in recordings joined into one file.
  * Files without time lines: the block with FrameCnt = frame + 1 (RW_ERANGE if
  * none); without time lines and frame numbers RW_EUNSUP.
  * fps must be > 0 for timed files (RW_EINVAL), frame >= 0. */
 int rw_srt_find(const rw_srt *s, long frame, double fps, size_t *index);
 
+/* The position of video frame `frame` (block chosen by rw_srt_find):
+ *   RW_SRT_FIX: the block has a fix: its position;
+ *   RW_SRT_INTERP: the block is in a gap of at most RW_SRT_INTERP_MAX_S
+ *     between fixed blocks a and b of a timed file: the straight line from
+ *     a's position at a's end to b's at b's start, at the middle of the frame
+ *     (t = (frame + 0.5) / fps; longitude the short way round);
+ *   RW_SRT_NOPOS: no position (a longer gap, before the first fix, after the
+ *     last, or any gap of a file without time lines): lat/lon NAN.
+ * Returns 0 or rw_srt_find's error (outputs untouched then). */
+enum { RW_SRT_NOPOS = 0, RW_SRT_FIX = 1, RW_SRT_INTERP = 2 };
+int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg, int *kind);
+
 /* The camera pose for video frame `frame` (block chosen by rw_srt_find):
- *   lat/lon: the block's position; defaults' when the block has no fix.
+ *   lat/lon: rw_srt_position_at's; NAN when the frame has no position (the
+ *     defaults' position is never put in its place: it is not where a
+ *     flying drone is).
  *   height_m above the water: rel_alt + takeoff_height_m when the block has a
  *     relative altitude and takeoff_height_m is a number; else abs_alt -
  *     water_level_m when it has an absolute altitude and water_level_m is a

@@ -396,6 +396,8 @@ static void test_every_sample(void **state)
                 fail_msg("%s: %s", e->d_name, err);
             assert_true(s.n > 0);
             assert_int_equal(s.n_fix, s.n);
+            assert_int_equal(s.n_gaps, 0);
+            assert_string_equal(s.notes, ""); /* nothing to say about the real samples */
             for (size_t i = 0; i < s.n; i++) {
                 assert_true(s.v[i].has_pos);
                 assert_true(s.v[i].lat_deg >= -90 && s.v[i].lat_deg <= 90);
@@ -551,8 +553,7 @@ static void test_no_fix_block(void **state)
     assert_true(s.v[1].has_pos);
     rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5}, p;
     assert_int_equal(rw_srt_pose_at(&s, 0, 30.0, 0.0, NAN, &def, &p), RW_OK); /* t = 0.017 s: block 1 */
-    assert_near(p.lat_deg, 1.0, EPS);
-    assert_near(p.lon_deg, 2.0, EPS);
+    assert_true(isnan(p.lat_deg) && isnan(p.lon_deg)); /* before the first fix: no position, not the config's */
     assert_near(p.height_m, 33.0, EPS); /* "[altitude]" is never a height */
     assert_int_equal(rw_srt_pose_at(&s, 30, 30.0, 0.0, NAN, &def, &p), RW_OK); /* t = 1.017 s: block 2 */
     assert_near(p.lat_deg, 41.5, EPS);
@@ -663,7 +664,7 @@ static void test_refused_structure(void **state)
             RW_EFORMAT, 8, "block 2: time line in the middle of the block");
     refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: 0.0] [longitude: 0.0]\n\n2\n00:00:01,000 --> "
               "00:00:02,000\n[latitude: 0.0] [longitude: 0.0]\n"),
-            RW_EFORMAT, 1, "no block has a GPS fix");
+            RW_EUNSUP, 1, "no block has a GPS fix (every position is 0, 0 or N/A)");
 }
 
 /* Binary garbage: a deterministic byte soup, and a real text with one NUL. */
@@ -860,6 +861,438 @@ static void test_many_blocks(void **state)
     rw_srt_free(&s);
 }
 
+/* ---- real-world variants (tests/data/dji-srt/variants) --------------------- */
+
+static const char *variant_path(const char *name)
+{
+    static char buf[2][1024];
+    static int k;
+    k = (k + 1) % 2;
+    snprintf(buf[k], sizeof buf[k], "%s/dji-srt/variants/%s", rw_test_data(), name);
+    return buf[k];
+}
+
+static void load_variant(const char *name, rw_srt *s)
+{
+    char err[512];
+    int rc = rw_srt_load(variant_path(name), s, err, sizeof err);
+    if (rc != RW_OK)
+        fail_msg("%s: rc %d: %s", name, rc, err);
+}
+
+/* Every line of the notes is "NAME: ...\n"; returns the number of lines. */
+static int check_notes(const rw_srt *s, const char *name)
+{
+    int lines = 0;
+    size_t n = strlen(name);
+    for (const char *p = s->notes; *p; lines++) {
+        if (strncmp(p, name, n) != 0 || p[n] != ':' || p[n + 1] != ' ')
+            fail_msg("note '%s' does not start with '%s: '", p, name);
+        const char *e = strchr(p, '\n');
+        if (!e)
+            fail_msg("note '%s' does not end with a newline", p);
+        p = e + 1;
+    }
+    return lines;
+}
+
+static void assert_position(const rw_srt *s, long frame, double fps, int kind, double lat, double lon)
+{
+    double la = -1, lo = -1;
+    int k = -1;
+    int rc = rw_srt_position_at(s, frame, fps, &la, &lo, &k);
+    if (rc != RW_OK)
+        fail_msg("frame %ld at %g fps: rc %d", frame, fps, rc);
+    if (k != kind)
+        fail_msg("frame %ld at %g fps: kind %d, want %d (%.9f, %.9f)", frame, fps, k, kind, la, lo);
+    if (kind == RW_SRT_NOPOS) {
+        if (!isnan(la) || !isnan(lo))
+            fail_msg("frame %ld: no position but (%.9f, %.9f)", frame, la, lo);
+        return;
+    }
+    assert_near(la, lat, EPS);
+    assert_near(lo, lon, EPS);
+}
+
+/* mavic_pro.SRT blocks 121-160 (renumbered 1-40, block k at k s) with
+ * GPS(N/A,N/A,3) in block 10 (a 1 s gap) and blocks 20-24 (a 5 s gap). */
+static void test_variant_gps_gaps(void **state)
+{
+    (void)state;
+    rw_srt s;
+    load_variant("mavic_pro_gps_gaps.SRT", &s);
+    assert_int_equal(s.n, 40);
+    assert_int_equal(s.n_fix, 34);
+    assert_int_equal(s.n_gaps, 2);
+    assert_true(s.timed);
+    const rw_srt_sample *g = &s.v[9];
+    assert_int_equal(g->index, 10);
+    assert_int_equal(g->line, 55);
+    assert_false(g->has_pos); /* GPS(N/A,N/A,3) */
+    assert_near(g->lat_deg, 0.0, 0);
+    assert_near(g->lon_deg, 0.0, 0);
+    assert_true(g->has_rel_alt); /* the rest of the block is read as usual */
+    assert_near(g->rel_alt_m, 118.6, EPS);
+    assert_true(g->has_home);
+    assert_near(g->home_lat_deg, -20.2532, EPS);
+    assert_int_equal(g->fix_before, 8);
+    assert_int_equal(g->fix_after, 10);
+    assert_int_equal(s.v[8].fix_before, 8);
+    assert_int_equal(s.v[8].fix_after, 8);
+    for (int i = 19; i <= 23; i++) {
+        assert_false(s.v[i].has_pos);
+        assert_int_equal(s.v[i].fix_before, 18);
+        assert_int_equal(s.v[i].fix_after, 24);
+    }
+    assert_int_equal(check_notes(&s, variant_path("mavic_pro_gps_gaps.SRT")), 1);
+    assert_contains(s.notes, "no GPS fix in 6 of 40 blocks, 2 gaps: block 10 (1.0 s, interpolated), blocks 20-24 "
+                             "(5.0 s, no position); gaps up to 1 s are interpolated");
+
+    /* The 1 s gap: block 9 (149.0237, -20.2529) ends at 10 s, block 11
+     * (149.0236, -20.2531) starts at 11 s; the line between them at the
+     * middle of the frame. 2 fps, frame 20: t = 10.25 s, a quarter of the way:
+     * lat -20.2529 - 0.25 * 0.0002, lon 149.0237 - 0.25 * 0.0001. */
+    assert_position(&s, 20, 2.0, RW_SRT_INTERP, -20.25295, 149.023675);
+    assert_position(&s, 21, 2.0, RW_SRT_INTERP, -20.25305, 149.023625); /* t = 10.75 s: 3/4 */
+    assert_position(&s, 300, 30.0, RW_SRT_INTERP, -20.2529 - 0.0002 / 60, 149.0237 - 0.0001 / 60); /* 10.0167 s */
+    assert_position(&s, 19, 2.0, RW_SRT_FIX, -20.2529, 149.0237);  /* 9.75 s: block 9 */
+    assert_position(&s, 22, 2.0, RW_SRT_FIX, -20.2531, 149.0236);  /* 11.25 s: block 11 */
+    /* The 5 s gap (blocks 20-24, 20-25 s): no position, on either side the fixes */
+    assert_position(&s, 39, 2.0, RW_SRT_FIX, -20.2543, 149.0230);  /* 19.75 s: block 19 */
+    assert_position(&s, 40, 2.0, RW_SRT_NOPOS, 0, 0);               /* 20.25 s */
+    assert_position(&s, 45, 2.0, RW_SRT_NOPOS, 0, 0);               /* 22.75 s */
+    assert_position(&s, 49, 2.0, RW_SRT_NOPOS, 0, 0);               /* 24.75 s */
+    assert_position(&s, 50, 2.0, RW_SRT_FIX, -20.2546, 149.0228);  /* 25.25 s: block 25 */
+    /* the pose of a frame without a position: NAN, never the configured one;
+     * its height and the configured angles as in any frame */
+    const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
+    rw_pose p;
+    assert_int_equal(rw_srt_pose_at(&s, 40, 2.0, 1.5, NAN, &def, &p), RW_OK);
+    assert_true(isnan(p.lat_deg) && isnan(p.lon_deg));
+    assert_near(p.height_m, 118.6 + 1.5, EPS); /* block 20: BAROMETER:118.6 */
+    assert_near(p.yaw_deg, 10.0, EPS);
+    assert_int_equal(rw_srt_pose_at(&s, 20, 2.0, 1.5, NAN, &def, &p), RW_OK);
+    assert_near(p.lat_deg, -20.25295, EPS);
+    assert_near(p.lon_deg, 149.023675, EPS);
+    assert_near(p.height_m, 118.6 + 1.5, EPS); /* block 10's own barometer */
+    rw_srt_free(&s);
+}
+
+/* Gap lengths at the limit (1 s; 2 ms more for DJI's millisecond rounding),
+ * made by hand: block 1 [0, 1 s) at (10, 20), block 2 without a fix, block 3
+ * from T at (10.4, 19.0). */
+static void gap_text(char *buf, size_t cap, const char *t3, const char *nofix)
+{
+    snprintf(buf, cap,
+             "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 10.0] [longitude: 20.0] [rel_alt: 30.0 abs_alt: 40.0]\n\n"
+             "2\n00:00:01,000 --> %s\n%s [rel_alt: 31.0 abs_alt: 41.0]\n\n"
+             "3\n%s --> 00:00:04,000\n[latitude: 10.4] [longitude: 19.0] [rel_alt: 32.0 abs_alt: 42.0]\n",
+             t3, nofix, t3);
+}
+
+static void test_gap_limit(void **state)
+{
+    (void)state;
+    char text[1024];
+    rw_srt s;
+    /* a 1.000 s gap: interpolated. 10 fps, frame 12: t = 1.25 s, f = 0.25:
+     * lat 10 + 0.25 * 0.4 = 10.1, lon 20 - 0.25 * 1 = 19.75 */
+    gap_text(text, sizeof text, "00:00:02,000", "[latitude: 0.000000] [longitude: 0.000000]");
+    parse_ok(text, &s);
+    assert_int_equal(s.n_fix, 2);
+    assert_position(&s, 12, 10.0, RW_SRT_INTERP, 10.1, 19.75);
+    assert_position(&s, 17, 10.0, RW_SRT_INTERP, 10.3, 19.25); /* 1.75 s */
+    assert_position(&s, 9, 10.0, RW_SRT_FIX, 10.0, 20.0);      /* 0.95 s: block 1 */
+    assert_contains(s.notes, "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (1.0 s, interpolated)");
+    rw_srt_free(&s);
+    /* N/A in the bracket style is the same */
+    gap_text(text, sizeof text, "00:00:02,000", "[latitude: N/A] [longitude: N/A]");
+    parse_ok(text, &s);
+    assert_false(s.v[1].has_pos);
+    assert_position(&s, 12, 10.0, RW_SRT_INTERP, 10.1, 19.75);
+    rw_srt_free(&s);
+    /* 1.002 s (rounding): interpolated; the gap ends at 2.002 s, so 1.25 s is
+     * 0.25 / 1.002 of the way */
+    gap_text(text, sizeof text, "00:00:02,002", "[latitude: 0.0] [longitude: 0.0]");
+    parse_ok(text, &s);
+    assert_position(&s, 12, 10.0, RW_SRT_INTERP, 10.0 + 0.4 * 0.25 / 1.002, 20.0 - 0.25 / 1.002);
+    rw_srt_free(&s);
+    /* 1.003 s: too long, no position; the blocks around it keep theirs */
+    gap_text(text, sizeof text, "00:00:02,003", "[latitude: 0.0] [longitude: 0.0]");
+    parse_ok(text, &s);
+    assert_position(&s, 12, 10.0, RW_SRT_NOPOS, 0, 0);
+    assert_position(&s, 9, 10.0, RW_SRT_FIX, 10.0, 20.0);
+    assert_position(&s, 21, 10.0, RW_SRT_FIX, 10.4, 19.0); /* 2.15 s: block 3 */
+    assert_contains(s.notes, "block 2 (1.0 s, no position)");
+    rw_srt_free(&s);
+}
+
+/* Interpolation takes the short way across the antimeridian; gaps at the
+ * ends have no position; untimed files are never interpolated. */
+static void test_gap_edges(void **state)
+{
+    (void)state;
+    static const char anti[] = "1\n00:00:00,000 --> 00:00:01,000\n[latitude: -16.0] [longitude: 179.9]\n\n"
+                               "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "3\n00:00:02,000 --> 00:00:03,000\n[latitude: -16.4] [longitude: -179.9]\n";
+    rw_srt s;
+    parse_ok(anti, &s);
+    /* t = 1.75 s, f = 0.75: 179.9 + 0.75 * 0.2 = 180.05 = -179.95 */
+    assert_position(&s, 17, 10.0, RW_SRT_INTERP, -16.3, -179.95);
+    assert_position(&s, 12, 10.0, RW_SRT_INTERP, -16.1, 179.95);
+    rw_srt_free(&s);
+
+    static const char ends[] = "1\n00:00:00,000 --> 00:00:00,500\nGPS(N/A,N/A,0) BAROMETER:1.0\n\n"
+                               "2\n00:00:00,500 --> 00:00:01,000\nGPS(149.0251,-20.2533,16) BAROMETER:1.2\n\n"
+                               "3\n00:00:01,000 --> 00:00:01,500\nGPS(N/A,N/A,2) BAROMETER:1.4\n";
+    parse_ok(ends, &s);
+    assert_int_equal(s.n_fix, 1);
+    assert_int_equal(s.n_gaps, 2);
+    assert_int_equal(s.v[0].fix_before, RW_SRT_NONE);
+    assert_int_equal(s.v[0].fix_after, 1);
+    assert_int_equal(s.v[2].fix_after, RW_SRT_NONE);
+    assert_position(&s, 2, 10.0, RW_SRT_NOPOS, 0, 0);  /* 0.25 s */
+    assert_position(&s, 7, 10.0, RW_SRT_FIX, -20.2533, 149.0251);
+    assert_position(&s, 12, 10.0, RW_SRT_NOPOS, 0, 0); /* 1.25 s */
+    assert_contains(s.notes, "block 1 (0.5 s, before the first fix, no position), block 3 (0.5 s, after the last "
+                             "fix, no position)");
+    rw_srt_free(&s);
+
+    static const char untimed[] = "1\n[FrameCnt: 1] [latitude: 10.0] [longitude: 20.0]\n\n"
+                                  "2\n[FrameCnt: 2] [latitude: N/A] [longitude: N/A]\n\n"
+                                  "3\n[FrameCnt: 3] [latitude: 10.5] [longitude: 20.5]\n";
+    parse_ok(untimed, &s);
+    assert_false(s.timed);
+    assert_position(&s, 0, 0.0, RW_SRT_FIX, 10.0, 20.0);
+    assert_position(&s, 1, 0.0, RW_SRT_NOPOS, 0, 0);
+    assert_position(&s, 2, 0.0, RW_SRT_FIX, 10.5, 20.5);
+    assert_contains(s.notes, "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (no position); without time "
+                             "lines nothing is interpolated");
+    rw_srt_free(&s);
+    /* more than three gaps: the first three and how many more */
+    static const char many[] = "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 1] [longitude: 1]\n\n"
+                               "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "3\n00:00:02,000 --> 00:00:03,000\n[latitude: 1] [longitude: 1]\n\n"
+                               "4\n00:00:03,000 --> 00:00:04,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "5\n00:00:04,000 --> 00:00:05,000\n[latitude: 1] [longitude: 1]\n\n"
+                               "6\n00:00:05,000 --> 00:00:06,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "7\n00:00:06,000 --> 00:00:07,000\n[latitude: 1] [longitude: 1]\n\n"
+                               "8\n00:00:07,000 --> 00:00:08,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "9\n00:00:08,000 --> 00:00:09,000\n[latitude: 0] [longitude: 0]\n\n"
+                               "10\n00:00:09,000 --> 00:00:10,000\n[latitude: 1] [longitude: 1]\n";
+    parse_ok(many, &s);
+    assert_int_equal(s.n_gaps, 4);
+    assert_int_equal(check_notes(&s, "hand.srt"), 1);
+    assert_contains(s.notes, "no GPS fix in 5 of 10 blocks, 4 gaps: block 2 (1.0 s, interpolated), block 4 (1.0 s, "
+                             "interpolated), block 6 (1.0 s, interpolated) and 1 more;");
+    assert_position(&s, 75, 10.0, RW_SRT_NOPOS, 0, 0); /* 7.55 s: blocks 8-9, a 2 s gap */
+    rw_srt_free(&s);
+}
+
+/* N/A in its forms: GPS(N/A,N/A,n) and HOME(N/A,N/A) accepted; N/A for one
+ * coordinate or in an angle refused; a file of N/A only has no position. */
+static void test_na_forms(void **state)
+{
+    (void)state;
+    static const char legacy[] = "1\n00:00:01,000 --> 00:00:02,000\nHOME(N/A,N/A) 2017.08.05 14:11:51\n"
+                                 "GPS(N/A,N/A,3) BAROMETER:20.3\nISO:100 Shutter:60 EV: Fnum:2.2\n\n"
+                                 "2\n00:00:02,000 --> 00:00:03,000\nHOME(149.0251,-20.2532) 2017.08.05 14:11:52\n"
+                                 "GPS(149.0251,-20.2533,7) BAROMETER:20.4\nISO:100 Shutter:60 EV: Fnum:2.2\n";
+    rw_srt s;
+    parse_ok(legacy, &s);
+    assert_false(s.v[0].has_pos);
+    assert_false(s.v[0].has_home);
+    assert_near(s.v[0].rel_alt_m, 20.3, EPS);
+    assert_true(s.v[1].has_pos && s.v[1].has_home);
+    rw_srt_free(&s);
+    /* the comma style and the lat-first dialect with N/A */
+    parse_ok("1\n00:00:00,000 --> 00:00:01,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (N/A, N/A, 0), D 0.00m, H 2.00m\n\n"
+             "2\n00:00:01,000 --> 00:00:02,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (-121.7458, 48.0771, 9), D 1.00m, "
+             "H 2.10m\n\n"
+             "3\n00:00:02,000 --> 00:00:03,000\nGPS(N/A,N/A,0.0M) BAROMETER:0.3M\n",
+             &s);
+    assert_false(s.v[0].has_pos);
+    assert_near(s.v[0].rel_alt_m, 2.0, EPS);
+    assert_true(s.v[1].has_pos);
+    assert_false(s.v[2].has_pos);
+    rw_srt_free(&s);
+
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(N/A,-20.2533,16) BAROMETER:1.0\n"), RW_EFORMAT, 3,
+            "block 1: GPS(...) is N/A for only one coordinate");
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nHOME(149.0251,n/a) GPS(149.0251,-20.2533,16)\n"), RW_EFORMAT, 3,
+            "block 1: HOME(...) is N/A for only one coordinate");
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A] [longitude: 2.0]\n"), RW_EFORMAT, 3,
+            "block 1: latitude is N/A but the longitude is not");
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79]\n[longitude: N/A] [rel_alt: 1 abs_alt: 2]\n"),
+            RW_EFORMAT, 8, "block 2: longitude is N/A but the latitude is not");
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\nF/5.6, GPS (-58.85, -34.23, 15), G.PRY (N/A, 0.0°, 110.4°)\n"),
+            RW_EFORMAT, 3, "block 1: G.PRY(...) value 'N/A' is not a number");
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A/B] [longitude: 2.0]\n"), RW_EFORMAT, 3,
+            "latitude 'N/A/B' is not a number");
+    /* nothing but N/A: the file has no position (RW_EUNSUP, naming file and line) */
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(N/A,N/A,3) BAROMETER:1.0\n\n"
+              "2\n00:00:02,000 --> 00:00:03,000\nGPS(N/A,N/A,3) BAROMETER:1.1\n"),
+            RW_EUNSUP, 1, "no block has a GPS fix (every position is 0, 0 or N/A)");
+}
+
+/* avata360_clip.SRT twice: the second recording has FrameCnt 1-5 again, its
+ * times run on from 0.208 s, 0.000710 degree (79 m) north. Frames are placed
+ * by time: frame 5 (24 fps, t = 0.229 s) is the second recording's first
+ * block, not FrameCnt 6 (which does not exist) nor block 1. */
+static void test_variant_joined(void **state)
+{
+    (void)state;
+    rw_srt s;
+    load_variant("avata360_joined.SRT", &s);
+    assert_int_equal(s.n, 10);
+    assert_true(s.timed && s.has_frames);
+    assert_false(s.frames_increasing);
+    assert_int_equal(s.v[5].index, 6);
+    assert_int_equal(s.v[5].frame, 1);
+    assert_near(s.v[5].t_start_s, 0.208, EPS);
+    assert_near(s.v[9].t_end_s, 0.415, EPS);
+    assert_int_equal(check_notes(&s, variant_path("avata360_joined.SRT")), 1);
+    assert_contains(s.notes, "FrameCnt 1 follows FrameCnt 5 at block 6 (line 31), as in recordings joined into one "
+                             "file: frames are matched to blocks by the subtitle times, not by FrameCnt");
+    const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
+    rw_pose p0, p;
+    size_t i;
+    assert_int_equal(rw_srt_pose_at(&s, 0, 24.0, 0.0, NAN, &def, &p0), RW_OK);
+    assert_near(p0.lat_deg, 53.365080, EPS); /* frame 0: the first block, not a later FrameCnt 1 */
+    assert_near(p0.lon_deg, 6.460739, EPS);
+    for (long f = 0; f < 10; f++) {
+        assert_int_equal(rw_srt_find(&s, f, 24.0, &i), RW_OK);
+        assert_int_equal(i, (size_t)f); /* one block per frame at 24 fps, by time */
+    }
+    assert_int_equal(rw_srt_pose_at(&s, 5, 24.0, 0.0, NAN, &def, &p), RW_OK);
+    assert_near(p.lat_deg, 53.365790, EPS);
+    double d = (p.lat_deg - p0.lat_deg) * 3.14159265358979323846 / 180.0 * 6371000.0; /* metres north */
+    assert_near(d, 79.0, 0.1);
+    assert_int_equal(rw_srt_find(&s, 10, 24.0, &i), RW_ERANGE); /* 0.4375 s: after 0.415 */
+    rw_srt_free(&s);
+
+    /* without time lines FrameCnt is all there is: the first block with it */
+    static const char untimed[] = "1\n[FrameCnt: 1] [latitude: 10.0] [longitude: 20.0]\n\n"
+                                  "2\n[FrameCnt: 2] [latitude: 10.1] [longitude: 20.0]\n\n"
+                                  "3\n[FrameCnt: 1] [latitude: 11.0] [longitude: 20.0]\n";
+    parse_ok(untimed, &s);
+    assert_false(s.frames_increasing);
+    assert_contains(s.notes, "hand.srt: FrameCnt 1 follows FrameCnt 2 at block 3 (line 7); without time lines a "
+                             "frame takes the first block with its FrameCnt");
+    assert_int_equal(rw_srt_find(&s, 0, 0.0, &i), RW_OK);
+    assert_int_equal(i, 0);
+    rw_srt_free(&s);
+}
+
+/* p4_rtk.SRT blocks 1-10 (comma style) then avata360_clip.SRT's 5 blocks
+ * (bracket style) from 10 s: each block read in its own style. */
+static void test_variant_mixed_styles(void **state)
+{
+    (void)state;
+    rw_srt s;
+    load_variant("p4_rtk_then_bracket.SRT", &s);
+    assert_int_equal(s.n, 15);
+    assert_int_equal(s.n_fix, 15);
+    assert_true(s.timed);
+    assert_false(s.has_frames); /* the comma blocks have no FrameCnt */
+    const rw_srt_sample *a = &s.v[9], *b = &s.v[10];
+    assert_int_equal(a->index, 10); /* p4_rtk block 10 */
+    assert_near(a->lat_deg, -34.237280, EPS);
+    assert_true(a->has_aircraft && a->has_gimbal && a->has_rel_alt && a->has_home);
+    assert_near(a->gimbal_yaw_deg, 111.6, EPS);
+    assert_int_equal(b->index, 11); /* avata360 block 1 */
+    assert_int_equal(b->line, 41);
+    assert_near(b->t_start_s, 10.0, EPS);
+    assert_int_equal(b->frame, 1);
+    assert_near(b->lat_deg, 53.365080, EPS);
+    assert_true(b->has_gimbal && b->has_rel_alt && b->has_abs_alt);
+    assert_false(b->has_aircraft);
+    assert_near(b->gimbal_yaw_deg, -162.8, EPS);
+    assert_int_equal(check_notes(&s, variant_path("p4_rtk_then_bracket.SRT")), 1);
+    assert_contains(s.notes, "block 11 (line 41) is in the bracket style ([latitude: ...]), the blocks before it in "
+                             "the comma style (F/2.8, SS ..., GPS (...)): each block is read in its own style");
+    const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
+    rw_pose p;
+    assert_int_equal(rw_srt_pose_at(&s, 299, 30.0, 0.0, NAN, &def, &p), RW_OK); /* 9.983 s: block 10 */
+    assert_near(p.lat_deg, -34.237280, EPS);
+    assert_near(p.yaw_deg, 111.6, EPS);
+    assert_near(p.pitch_deg, -24.4, EPS);
+    assert_int_equal(rw_srt_pose_at(&s, 300, 30.0, 0.0, NAN, &def, &p), RW_OK); /* 10.017 s: block 11 */
+    assert_near(p.lat_deg, 53.365080, EPS);
+    assert_near(p.yaw_deg, 197.2, 1e-9);
+    assert_near(p.height_m, 5.4, EPS);
+    rw_srt_free(&s);
+
+    /* a damaged block is still found within its style */
+#define COMMA(n, t0, t1)                                                                                      \
+    #n "\n00:00:0" #t0 ",000 --> 00:00:0" #t1 ",000\nF/5.6, SS 400, ISO 100, EV 0, GPS (-58.851745, -34.237922, " \
+       "15), D 698.70m, H 85.80m, F.PRY (2.7°, -7.0°, 110.1°), G.PRY (-24.4°, 0.0°, 110.4°)\n\n"
+    refused(T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46] "
+                             "[rel_alt: 5.4 abs_alt: 1.0] [gb_yaw: 1 gb_pitch: 2 gb_roll: 3]\n\n"
+                             "3\n00:00:02,000 --> 00:00:03,000\n[latitude: 53.36] [longitude: 6.46] "
+                             "[rel_alt: 5.4 abs_alt: 1.0]\n\n"),
+            RW_EFORMAT, 9, "block 3 has no gimbal angles (the blocks before it have)");
+    refused(T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n"
+                             "3\n00:00:02,000 --> 00:00:03,000\nF/5.6, SS 400, ISO 100, EV 0, GPS (-58.85, -34.23, "
+                             "15), H 85.80m, G.PRY (-24.4°, 0.0°, 110.4°)\n\n"),
+            RW_EFORMAT, 9, "block 3 has no aircraft angles (F.PRY) (the blocks before it have)");
+    /* comma, bracket, comma again: accepted, the first change noted */
+    parse_ok(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n" COMMA(3, 2, 3),
+             &s);
+    assert_int_equal(s.n, 3);
+    assert_int_equal(check_notes(&s, "hand.srt"), 1);
+    assert_contains(s.notes, "block 2 (line 5) is in the bracket style");
+    rw_srt_free(&s);
+#undef COMMA
+}
+
+/* avata360_clip.SRT with every position 0.000000: no position at all,
+ * refused with RW_EUNSUP and a line naming the file. */
+static void test_variant_no_fix(void **state)
+{
+    (void)state;
+    rw_srt s;
+    char err[512];
+    const char *path = variant_path("avata360_no_fix.SRT");
+    memset(&s, 0x5A, sizeof s);
+    assert_int_equal(rw_srt_load(path, &s, err, sizeof err), RW_EUNSUP);
+    assert_file_line(err, path, 1);
+    assert_contains(err, "no block has a GPS fix (every position is 0, 0 or N/A)");
+    assert_null(s.v);
+    assert_int_equal(s.n, 0);
+}
+
+/* Every variant: read as its README says (the no-fix one refused). */
+static void test_every_variant(void **state)
+{
+    (void)state;
+    const char *dir = variant_path("");
+    DIR *d = opendir(dir);
+    if (!d)
+        fail_msg("cannot open %s (set RW_DATA)", dir);
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        if (!ends_with_srt(e->d_name))
+            continue;
+        rw_srt s;
+        char err[512];
+        int rc = rw_srt_load(variant_path(e->d_name), &s, err, sizeof err);
+        if (strstr(e->d_name, "no_fix")) {
+            assert_int_equal(rc, RW_EUNSUP);
+        } else {
+            if (rc != RW_OK)
+                fail_msg("%s: %s", e->d_name, err);
+            assert_true(s.n_fix > 0 && s.n >= 10 && s.n <= 60); /* small: tens of blocks */
+            assert_int_equal(check_notes(&s, variant_path(e->d_name)), 1);
+            rw_srt_free(&s);
+        }
+        n++;
+    }
+    closedir(d);
+    assert_int_equal(n, 4);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -885,6 +1318,14 @@ int main(void)
         cmocka_unit_test(test_pose_real_logs),
         cmocka_unit_test(test_pose_by_frame_number),
         cmocka_unit_test(test_many_blocks),
+        cmocka_unit_test(test_variant_gps_gaps),
+        cmocka_unit_test(test_gap_limit),
+        cmocka_unit_test(test_gap_edges),
+        cmocka_unit_test(test_na_forms),
+        cmocka_unit_test(test_variant_joined),
+        cmocka_unit_test(test_variant_mixed_styles),
+        cmocka_unit_test(test_variant_no_fix),
+        cmocka_unit_test(test_every_variant),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
