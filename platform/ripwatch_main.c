@@ -104,6 +104,9 @@ static void usage(FILE *f)
             "reference of every key. pose prints a flight log's pose per frame as CSV\n"
             "(frame, time_s, lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg);\n"
             "heights use [pose] takeoff_height_m / water_level_m, missing angles the config.\n"
+            "One line per block, at the frame its time falls on ([input] fps, default 30);\n"
+            "lat_deg and lon_deg are empty where the log has no GPS position (a gap in the\n"
+            "fix longer than 1 s); a log without any position is refused (exit status 1).\n"
             "\n"
             "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration,\n"
             "3 input ended with an error (outputs written), 4 outputs could not be written.\n");
@@ -231,6 +234,18 @@ static int find_srt(const char *video, char *out, size_t len)
     return 0;
 }
 
+/* The flight log's notes (gaps in the fix, FrameCnt restarts, style
+ * changes), one line each. */
+static void print_srt_notes(const rw_srt *s)
+{
+    for (const char *p = s->notes; *p;) {
+        const char *e = strchr(p, '\n');
+        int n = e ? (int)(e - p) : (int)strlen(p);
+        fprintf(stderr, "ripwatch: %.*s\n", n, p);
+        p += n + (e != NULL);
+    }
+}
+
 static int pose_differs(const rw_pose *a, const rw_pose *b)
 {
     double dlat = (a->lat_deg - b->lat_deg) * 111000.0, dlon = (a->lon_deg - b->lon_deg) * 111000.0;
@@ -266,9 +281,18 @@ static int setup_geometry(geometry *g, const options *o, const rw_config *cfg, r
         if (srt) {
             if (srt != g->srt_name)
                 snprintf(g->srt_name, sizeof g->srt_name, "%s", srt);
-            if (rw_srt_load(g->srt_name, &g->srt, err, sizeof err) != RW_OK)
+            int lrc = rw_srt_load(g->srt_name, &g->srt, err, sizeof err);
+            if (lrc == RW_EUNSUP) /* a log without any position: say so, use what there is */
+                fprintf(stderr, "ripwatch: %s; %s\n", err,
+                        o->lut_path               ? "the pose comes from the lookup table"
+                        : rw_config_has_pose(cfg) ? "the pose comes from the configuration"
+                                                  : "working in the image plane");
+            else if (lrc != RW_OK)
                 return fail(1, "%s", err);
-            g->have_srt = 1;
+            else {
+                g->have_srt = 1;
+                print_srt_notes(&g->srt);
+            }
         }
     }
     if (o->lut_path) {
@@ -311,6 +335,11 @@ static int setup_geometry(geometry *g, const options *o, const rw_config *cfg, r
         if (rw_srt_pose_at(&g->srt, 0, fps, cfg->takeoff_height_m, cfg->water_level_m, &def,
                            &first) != RW_OK)
             return fail(1, "%s: no pose for the first frame", g->srt_name);
+        for (size_t k = 0; isnan(first.lat_deg) && k < g->srt.n; k++)
+            if (g->srt.v[k].has_pos) { /* no fix at the start: the table starts at the first one */
+                first.lat_deg = g->srt.v[k].lat_deg;
+                first.lon_deg = g->srt.v[k].lon_deg;
+            }
         g->pose = first;
         snprintf(g->pose_source, sizeof g->pose_source, "flight log %s", g->srt_name);
     } else {
@@ -401,7 +430,7 @@ static int cmd_replay(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd};
+    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd, 0, 0};
     double t0 = now_s(), last = t0;
     static char read_err[1024];
     int per_frame_pose = geo.have_srt && geo.builder && !o.lut_path;
@@ -425,6 +454,15 @@ static int cmd_replay(int argc, char **argv)
             rw_pose want;
             if (rw_srt_pose_at(&geo.srt, ri.frames, fps, cfg.takeoff_height_m, cfg.water_level_m,
                                &geo.pose, &want) == RW_OK) {
+                /* no position (a gap in the fix longer than RW_SRT_INTERP_MAX_S):
+                 * the table keeps its position and follows the log's angles and
+                 * height; such frames are counted and reported */
+                ri.last_without_position = isnan(want.lat_deg);
+                ri.frames_without_position += ri.last_without_position;
+                if (ri.last_without_position) {
+                    want.lat_deg = p->lut->pose.lat_deg;
+                    want.lon_deg = p->lut->pose.lon_deg;
+                }
                 if (!geo.building && pose_differs(&want, &p->lut->pose)) {
                     if (rw_lutbuild_start(geo.builder, rw_pipeline_lut_slot(p, 1 - geo.slot),
                                           &geo.in, &want) == RW_OK)
@@ -464,6 +502,12 @@ static int cmd_replay(int argc, char **argv)
         }
     }
     alloc_probe(2);
+    if (ri.frames_without_position > 0)
+        fprintf(stderr, "ripwatch: %s: %ld of %ld frames had no GPS position (no fix for more than %g s): "
+                        "the lookup table kept the last position for them (angles and height from the log)%s\n",
+                geo.srt_name, ri.frames_without_position, ri.frames, RW_SRT_INTERP_MAX_S,
+                ri.last_without_position ? "; the clip ends in such a gap, so the rips' positions "
+                                           "are from before it" : "");
     if (g_stop) {
         ri.complete = 0;
         ri.error = "interrupted";
@@ -532,13 +576,14 @@ static int cmd_pose(int argc, char **argv)
     rw_srt srt;
     if (rw_srt_load(path, &srt, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
+    print_srt_notes(&srt);
     double fps = cfg.fps > 0 ? cfg.fps : 30;
     rw_pose def = {cfg.lat_deg, cfg.lon_deg, cfg.height_m, cfg.yaw_deg, cfg.pitch_deg, cfg.roll_deg};
     printf("frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg\n");
     for (size_t k = 0; k < srt.n; k++) {
         const rw_srt_sample *sm = &srt.v[k];
-        long frame = sm->frame > 0 ? sm->frame - 1
-                                   : (sm->has_time ? lround(sm->t_start_s * fps) : (long)k);
+        long frame = srt.timed ? lround(sm->t_start_s * fps) /* by time, as replay: not FrameCnt */
+                               : (sm->frame > 0 ? sm->frame - 1 : (long)k);
         rw_pose ps;
         if (rw_srt_pose_at(&srt, frame, fps, cfg.takeoff_height_m, cfg.water_level_m, &def, &ps) !=
             RW_OK)

@@ -353,7 +353,7 @@ static int snapshot(live *L, double t0)
 {
     rw_run_info ri = {L->source, L->frames, L->src != NULL || L->kind != SRC_CAMERA,
                       L->src_error[0] ? L->src_error : NULL, mono() - t0,
-                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m};
+                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m, 0, 0};
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];

@@ -95,9 +95,11 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
         fprintf(f, "  \"pose\": {\"source\": ");
         json_str(f, ri->pose_source ? ri->pose_source : "config");
         fprintf(f, ", \"lat_deg\": %.7f, \"lon_deg\": %.7f, \"height_m\": %.2f, \"yaw_deg\": "
-                   "%.2f, \"pitch_deg\": %.2f, \"roll_deg\": %.2f, \"lut_rebuilds\": %ld},\n",
+                   "%.2f, \"pitch_deg\": %.2f, \"roll_deg\": %.2f, \"lut_rebuilds\": %ld, "
+                   "\"frames_without_position\": %ld, \"last_frame_without_position\": %s},\n",
                 l->pose.lat_deg, l->pose.lon_deg, l->pose.height_m, l->pose.yaw_deg,
-                l->pose.pitch_deg, l->pose.roll_deg, ri->lut_rebuilds);
+                l->pose.pitch_deg, l->pose.roll_deg, ri->lut_rebuilds, ri->frames_without_position,
+                ri->last_without_position ? "true" : "false");
         fprintf(f, "  \"embedding\": {\"q0_lat\": %.7f, \"q0_lon\": %.7f, \"earth_radius_m\": "
                    "%.1f, \"ground_pixels\": %ld, \"raster\": [%d, %d], \"cell_m\": %.3f},\n",
                 l->q0_lat, l->q0_lon, l->R, l->n_ground, l->gw, l->gh, l->cell_m);

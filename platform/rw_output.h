@@ -16,6 +16,8 @@ typedef struct {
     long lut_rebuilds;
     int step_auto;    /* [flow] step was 0: chosen from gsd_m */
     double gsd_m;     /* metres per working pixel at the image centre, 0 = unknown */
+    long frames_without_position; /* flight log: frames in a gap in the fix (no position) */
+    int last_without_position;    /* ... the last frame was one of them */
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if

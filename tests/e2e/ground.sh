@@ -129,4 +129,69 @@ check "--geo of a point on the other side of the Earth: not visible, exit 1" [ $
 # 5. ripwatch pose prints the log as CSV.
 "$B/ripwatch" pose "$T/c/video.srt" > "$T/pose.csv"
 check "ripwatch pose: header and one line per frame" bash -c "head -1 '$T/pose.csv' | grep -q '^frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg$' && [ \$(wc -l < '$T/pose.csv') -eq 151 ]"
+
+# 6. Flight logs without a position. A log whose every position is 0, 0 (a
+#    drone without a fix) is refused by ripwatch pose (exit 1, one line naming
+#    the file); beside a video, replay falls back to the configuration's
+#    [pose], else the image plane, with a one-line note.
+NOFIX=${RW_DATA:-tests/data}/dji-srt/variants/avata360_no_fix.SRT
+"$B/ripwatch" pose "$NOFIX" >"$T/nofix.csv" 2>"$T/nofix.log"
+check "ripwatch pose, every position 0, 0: exit 1" [ $? -eq 1 ]
+check "ripwatch pose, every position 0, 0: one line naming the file, no CSV" bash -c \
+    "[ \$(wc -l < '$T/nofix.log') -eq 1 ] && grep -q '^ripwatch: $NOFIX:1: no block has a GPS fix' '$T/nofix.log' && [ ! -s '$T/nofix.csv' ]"
+"$B/ripwatch-synth" --scene one-rip --frames 30 --width 240 --height 136 --out "$T/z" >/dev/null
+cp "$T/z/video.srt" "$T/z/log.srt"
+sed -E 's/\[(latitude|longitude): [-0-9.]+\]/[\1: 0.000000]/g' "$T/z/log.srt" >"$T/z/video.srt"
+"$B/ripwatch" replay "$T/z/video.y4m" --config "$T/z/pose.ini" --out "$T/z1" --quiet 2>"$T/z1.log"
+check "no-fix log beside the video, [pose] in the config: replay exits 0" [ $? -eq 0 ]
+check "no-fix log: one note naming the log, pose from the configuration" bash -c \
+    "[ \$(grep -c 'no block has a GPS fix' '$T/z1.log') -eq 1 ] && grep -q 'video.srt:1: no block has a GPS fix (every position is 0, 0 or N/A); the pose comes from the configuration$' '$T/z1.log' && grep -q 'ground plane (pose from config)' '$T/z1.log' && [ \$(wc -l < '$T/z1.log') -eq 2 ]"
+"$B/ripwatch" replay "$T/z/video.y4m" --out "$T/z2" --quiet 2>"$T/z2.log"
+check "no-fix log, no config: replay exits 0" [ $? -eq 0 ]
+check "no-fix log, no config: the image plane, with one note" bash -c \
+    "grep -q 'video.srt:1: no block has a GPS fix (every position is 0, 0 or N/A); working in the image plane$' '$T/z2.log' && grep -q 'image-plane directions' '$T/z2.log' && [ \$(wc -l < '$T/z2.log') -eq 2 ]"
+
+# 7. Gaps in the fix (15 fps, blocks of 66.7 ms). Blocks 10-20 without a fix
+#    (0.73 s): interpolated, every frame has a position. A 90-frame clip with
+#    blocks 6-70 (4.3 s) without a fix and the gimbal turned by 1 degree from
+#    block 6 on: frames 5-69 (65) have no position, one note says so, and the
+#    table follows the gimbal at the last position it had.
+gap() { # CLIP FIRST LAST YAW_STEP: CLIP/video.srt from CLIP/log.srt
+    python3 - "$1/log.srt" "$1/video.srt" "$2" "$3" "$4" <<'PY'
+import re, sys
+blocks = open(sys.argv[1]).read().strip("\n").split("\n\n")
+a, z, dy = int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+out = []
+for k, b in enumerate(blocks, start=1):
+    if a <= k <= z:
+        b = re.sub(r"\[(latitude|longitude): [-0-9.]+\]", r"[\1: 0.000000]", b)
+    if k >= a:
+        b = re.sub(r"gb_yaw: ([-0-9.]+)", lambda m: "gb_yaw: %.6f" % (float(m.group(1)) + dy), b)
+    out.append(b)
+open(sys.argv[2], "w").write("\n\n".join(out) + "\n")
+PY
+}
+printf '[camera]\nhfov_deg = %s\n' "$(awk -F' = ' '/hfov_deg/ {print $2}' "$T/z/pose.ini")" > "$T/zcam.ini"
+pose_field() { python3 -c "import json; print(json.load(open('$1'))['pose']['$2'])"; }
+gap "$T/z" 10 20 0
+"$B/ripwatch" replay "$T/z/video.y4m" --config "$T/zcam.ini" --out "$T/z3" --quiet 2>"$T/z3.log"
+check "short gap: replay exits 0" [ $? -eq 0 ]
+check "short gap: one note on the gap, interpolated" grep -q 'video.srt: no GPS fix in 11 of 30 blocks, 1 gap: blocks 10-20 (0.7 s, interpolated)' "$T/z3.log"
+check "short gap: every frame has a position" [ "$(pose_field "$T/z3/rips.json" frames_without_position)" = 0 ]
+"$B/ripwatch-synth" --scene one-rip --frames 90 --width 240 --height 136 --out "$T/g" >/dev/null
+cp "$T/g/video.srt" "$T/g/log.srt"
+gap "$T/g" 6 70 1
+"$B/ripwatch" replay "$T/g/video.y4m" --config "$T/zcam.ini" --out "$T/z4" --quiet 2>"$T/z4.log"
+check "long gap: replay exits 0" [ $? -eq 0 ]
+check "long gap: the log's note and one line on the frames without a position" bash -c \
+    "grep -q 'blocks 6-70 (4.3 s, no position)' '$T/z4.log' && grep -q 'video.srt: 65 of 90 frames had no GPS position (no fix for more than 1 s): the lookup table kept the last position for them (angles and height from the log)$' '$T/z4.log'"
+check "long gap: rips.json counts them" [ "$(pose_field "$T/z4/rips.json" frames_without_position)" = 65 ]
+check "long gap: the table followed the gimbal at the last position" python3 - "$T/z4/rips.json" "$T/g/pose.ini" <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))["pose"]
+ini = dict(l.split(" = ") for l in open(sys.argv[2]).read().splitlines() if " = " in l)
+assert p["lut_rebuilds"] >= 1 and abs(p["yaw_deg"] - 91.0) < 0.01, p
+assert abs(p["lat_deg"] - float(ini["lat_deg"])) < 1e-7 and abs(p["lon_deg"] - float(ini["lon_deg"])) < 1e-7, p
+assert p["last_frame_without_position"] is False
+PY
 finish
