@@ -3,10 +3,14 @@
  *
  * Properties checked (the promises of platform/rw_srt.h):
  *   - parse and load agree (code and samples);
- *   - a refusal is one of RW_EFORMAT, RW_ETRUNC, RW_ERANGE, RW_ENOMEM with
- *     one line "fuzz.srt:LINE: ..." and an empty result;
+ *   - a refusal is one of RW_EFORMAT, RW_ETRUNC, RW_ERANGE, RW_EUNSUP (no
+ *     fix in any block), RW_ENOMEM with one line "fuzz.srt:LINE: ..." and an
+ *     empty result;
  *   - an accepted log has at least one block and one GPS fix (n_fix counts
- *     the blocks with has_pos, has_pos is "not 0, 0"); every latitude,
+ *     the blocks with has_pos, has_pos is "not 0, 0"; N/A is kept as 0, 0);
+ *     fix_before / fix_after name the nearest fixed blocks; n_gaps counts the
+ *     runs of blocks without a fix; the notes are whole lines "fuzz.srt: ...";
+ *     every latitude,
  *     longitude (also HOME), altitude and angle is finite and inside the
  *     documented range; block lines increase; in a timed log every block
  *     has 0 <= start <= end and starts do not go backwards; has_frames and
@@ -14,7 +18,11 @@
  *   - rw_srt_find picks the block the header describes (timed: the last one
  *     starting at or before the middle of the frame, or the first; else the
  *     block with FrameCnt = frame + 1), or says RW_ERANGE / RW_EUNSUP;
- *   - rw_srt_pose_at gives finite values, yaw in [0, 360) from a gimbal. */
+ *   - rw_srt_position_at: a fixed block's position; in a gap of a timed log
+ *     of at most RW_SRT_INTERP_MAX_S (+ 2 ms) a point between the fixes
+ *     around it (latitude between theirs); otherwise NAN;
+ *   - rw_srt_pose_at gives that position (or NAN for both), finite heights and
+ *     angles, yaw in [0, 360) from a gimbal. */
 #include <math.h>
 
 #include "fuzz_common.h"
@@ -53,6 +61,17 @@ static void check_sample(const rw_srt *s, size_t i)
     if (b->has_clock)
         FUZZ_CHECK(isfinite(b->clock_s), "block %zu clock", i);
     FUZZ_CHECK(b->line >= 1, "block %zu line %d", i, b->line);
+    if (b->has_pos)
+        FUZZ_CHECK(b->fix_before == i && b->fix_after == i, "fixed block %zu: fixes %zu, %zu", i, b->fix_before,
+                   b->fix_after);
+    else
+        FUZZ_CHECK((b->fix_before == RW_SRT_NONE || (b->fix_before < i && s->v[b->fix_before].has_pos)) &&
+                       (b->fix_after == RW_SRT_NONE || (b->fix_after > i && b->fix_after < s->n &&
+                                                        s->v[b->fix_after].has_pos)),
+                   "block %zu without a fix: fixes %zu, %zu", i, b->fix_before, b->fix_after);
+    if (i > 0 && !b->has_pos)
+        FUZZ_CHECK(b->fix_before == s->v[i - 1].fix_before, "block %zu: fix before differs from block %zu's", i,
+                   i - 1);
     if (i > 0) {
         const rw_srt_sample *p = &s->v[i - 1];
         FUZZ_CHECK(b->line > p->line, "block %zu at line %d after line %d", i, b->line, p->line);
@@ -88,11 +107,32 @@ static void check_find(const rw_srt *s, long frame, double fps)
         FUZZ_CHECK(s->v[idx].frame == frame + 1, "frame %ld gave block with FrameCnt %ld", frame,
                    s->v[idx].frame);
     }
+    const rw_srt_sample *b = &s->v[idx];
+    double lat = 0, lon = 0;
+    int kind = -1;
+    FUZZ_CHECK(rw_srt_position_at(s, frame, fps, &lat, &lon, &kind) == RW_OK, "position_at fails where find succeeds");
+    if (kind == RW_SRT_FIX) {
+        FUZZ_CHECK(b->has_pos && lat == b->lat_deg && lon == b->lon_deg, "fix from block %zu", idx);
+    } else if (kind == RW_SRT_INTERP) {
+        FUZZ_CHECK(s->timed && !b->has_pos && b->fix_before != RW_SRT_NONE && b->fix_after != RW_SRT_NONE,
+                   "interpolated in block %zu", idx);
+        const rw_srt_sample *a = &s->v[b->fix_before], *z = &s->v[b->fix_after];
+        FUZZ_CHECK(z->t_start_s - a->t_end_s <= RW_SRT_INTERP_MAX_S + 0.002, "interpolated over %g s",
+                   z->t_start_s - a->t_end_s);
+        double lo = fmin(a->lat_deg, z->lat_deg), hi = fmax(a->lat_deg, z->lat_deg);
+        FUZZ_CHECK(isfinite(lat) && lat >= lo - 1e-9 && lat <= hi + 1e-9, "latitude %g outside %g..%g", lat, lo, hi);
+        FUZZ_CHECK(isfinite(lon) && fabs(lon) <= 180, "longitude %g", lon);
+    } else {
+        FUZZ_CHECK(kind == RW_SRT_NOPOS && !b->has_pos && isnan(lat) && isnan(lon), "kind %d in block %zu", kind,
+                   idx);
+    }
     rw_pose def = {10, 20, 50, 90, -45, 0}, out;
     int prc = rw_srt_pose_at(s, frame, fps, 5.0, 2.0, &def, &out);
     FUZZ_CHECK(prc == RW_OK, "pose_at fails where find succeeds");
-    FUZZ_CHECK(isfinite(out.lat_deg) && isfinite(out.lon_deg) && isfinite(out.height_m) &&
-                   isfinite(out.yaw_deg) && isfinite(out.pitch_deg) && isfinite(out.roll_deg),
+    FUZZ_CHECK(kind == RW_SRT_NOPOS ? isnan(out.lat_deg) && isnan(out.lon_deg)
+                                    : out.lat_deg == lat && out.lon_deg == lon,
+               "pose position differs from position_at");
+    FUZZ_CHECK(isfinite(out.height_m) && isfinite(out.yaw_deg) && isfinite(out.pitch_deg) && isfinite(out.roll_deg),
                "pose not finite");
     if (s->v[idx].has_gimbal)
         FUZZ_CHECK(out.yaw_deg >= 0 && out.yaw_deg < 360, "yaw %.17g", out.yaw_deg);
@@ -112,7 +152,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_CHECK(rc2 == rc, "rw_srt_load gives %d, rw_srt_parse %d", rc2, rc);
 
     if (rc != RW_OK) {
-        FUZZ_CHECK(rc == RW_EFORMAT || rc == RW_ETRUNC || rc == RW_ERANGE || rc == RW_ENOMEM,
+        FUZZ_CHECK(rc == RW_EFORMAT || rc == RW_ETRUNC || rc == RW_ERANGE || rc == RW_EUNSUP || rc == RW_ENOMEM,
                    "undocumented code %d", rc);
         FUZZ_CHECK(s.n == 0 && s.v == NULL && s2.n == 0 && s2.v == NULL, "failure leaves samples");
         fuzz_check_message(err, sizeof err, NAME ":");
@@ -123,12 +163,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     rw_srt_free(&s2);
 
     FUZZ_CHECK(s.n >= 1 && s.v != NULL && s.n <= s.cap, "n %zu cap %zu", s.n, s.cap);
-    size_t fixes = 0;
+    size_t fixes = 0, gaps = 0;
     for (size_t i = 0; i < s.n; i++) {
         check_sample(&s, i);
         fixes += s.v[i].has_pos != 0;
+        gaps += !s.v[i].has_pos && (i == 0 || s.v[i - 1].has_pos);
     }
     FUZZ_CHECK(fixes == s.n_fix && fixes >= 1, "n_fix %zu, counted %zu", s.n_fix, fixes);
+    FUZZ_CHECK(gaps == s.n_gaps, "n_gaps %zu, counted %zu", s.n_gaps, gaps);
+    /* notes: whole lines "fuzz.srt: ...\n", one about the gaps when there are any */
+    FUZZ_CHECK(memchr(s.notes, '\0', sizeof s.notes) != NULL, "notes not terminated");
+    int gap_lines = 0;
+    for (const char *p = s.notes; *p;) {
+        const char *e = strchr(p, '\n');
+        FUZZ_CHECK(e != NULL, "note without a newline: \"%s\"", p);
+        FUZZ_CHECK(strncmp(p, NAME ": ", sizeof NAME ": " - 1) == 0, "note \"%.*s\"", (int)(e - p), p);
+        for (const char *q = p; q < e; q++)
+            FUZZ_CHECK((unsigned char)*q >= 0x20, "control byte in a note");
+        gap_lines += strncmp(p, NAME ": no GPS fix in ", sizeof NAME ": no GPS fix in " - 1) == 0;
+        p = e + 1;
+    }
+    FUZZ_CHECK(gap_lines == (gaps > 0), "%d gap lines for %zu gaps", gap_lines, gaps);
     if (s.frames_increasing)
         FUZZ_CHECK(s.has_frames, "frames_increasing without has_frames");
 

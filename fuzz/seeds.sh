@@ -40,7 +40,7 @@ printf '[modbus]\ndevice = tcp:127.0.0.1:1502\nparity = even\n[camera]\nfx = 500
     >"$S/config/camera.conf"
 
 # ---- srt: every real DJI sample (those above 6 KB cut to their first 4 KB,
-# which also makes them truncated logs), and the clip's log ----------------
+# which also makes them truncated logs), the variants, and the clip's log ---
 for f in "$DATA"/dji-srt/*.[Ss][Rr][Tt]; do
     n=$(basename "$f")
     if [ "$(wc -c <"$f")" -gt 6144 ]; then
@@ -50,6 +50,11 @@ for f in "$DATA"/dji-srt/*.[Ss][Rr][Tt]; do
     fi
 done
 head -c 2048 "$T/c/video.srt" >"$S/srt/synth.srt"
+# the real-world variants (gaps in the fix, joined recordings, a change of
+# style, no fix at all), each a few KB
+for f in "$DATA"/dji-srt/variants/*.SRT; do
+    cp "$f" "$S/srt/variant-$(basename "$f")"
+done
 
 # ---- y4m: the clip, and hand-made headers of every colour space ----------
 cp "$T/c/video.y4m" "$S/y4m/synth-420.y4m"
