@@ -49,6 +49,7 @@
 typedef struct {
     double x, y;           /* matching plane (metres or input pixels) */
     int has_geo;           /* lat/lon valid */
+    int stale;             /* ... but from a held pose: not to be published */
     double lat_deg, lon_deg;
     double area;           /* m^2 (has_geo) or input pixels */
     double peak_l, mean_l; /* 0..1 */

@@ -465,6 +465,8 @@ static int cmd_replay(int argc, char **argv)
                  * height; such frames are counted and reported */
                 ri.last_without_position = isnan(want.lat_deg);
                 ri.frames_without_position += ri.last_without_position;
+                /* alerts from a held position carry none (never a wrong one) */
+                rw_alertfeed_set_position_known(af, !ri.last_without_position);
                 if (ri.last_without_position) {
                     want.lat_deg = p->lut->pose.lat_deg;
                     want.lon_deg = p->lut->pose.lon_deg;

@@ -16,6 +16,7 @@ struct rw_alertfeed {
     rw_georegion *geo;
     int max_obs, update_frames;
     int have_ref;
+    int stale;         /* the position is held, not measured */
     double lat0, lon0; /* reference of the matching plane */
     long updates;
     double last_t;
@@ -58,6 +59,12 @@ int rw_alertfeed_start(rw_alertfeed **out, const rw_pipeline *p)
     rw_alerts_reset(&f->alerts, &ap);
     *out = f;
     return RW_OK;
+}
+
+void rw_alertfeed_set_position_known(rw_alertfeed *f, int known)
+{
+    if (f)
+        f->stale = !known;
 }
 
 void rw_alertfeed_set_params(rw_alertfeed *f, const rw_pipeline *p)
@@ -146,6 +153,7 @@ void rw_alertfeed_update(rw_alertfeed *f, rw_pipeline *p)
             }
             rw_alerts_local_xy(f->lat0, f->lon0, g->lat, g->lon, &o->x, &o->y);
             o->has_geo = 1;
+            o->stale = f->stale;
             o->lat_deg = g->lat;
             o->lon_deg = g->lon;
             o->area = g->area_m2;

@@ -40,6 +40,11 @@ int rw_alertfeed_start(rw_alertfeed **out, const rw_pipeline *p);
 int rw_alertfeed_after_frame(rw_alertfeed *f, rw_pipeline *p);
 /* An update now (the end of a run). */
 void rw_alertfeed_update(rw_alertfeed *f, rw_pipeline *p);
+/* known 0: the pose's position is held, not measured (a gap in the flight
+ * log's fix, a stale link): from the next update the observations are
+ * still matched on the ground but are marked stale, and the alerts publish
+ * no latitude/longitude until it is known again. */
+void rw_alertfeed_set_position_known(rw_alertfeed *f, int known);
 /* The configuration's alert parameters changed (a Modbus settings write). */
 void rw_alertfeed_set_params(rw_alertfeed *f, const rw_pipeline *p);
 const rw_alerts *rw_alertfeed_alerts(const rw_alertfeed *f);

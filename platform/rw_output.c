@@ -116,7 +116,12 @@ static void json_alerts(FILE *f, const rw_pipeline *p, const rw_alertfeed *af)
         const char *name[2] = {"at_raise", "strongest"};
         for (int k = 0; k < 2; k++) {
             fprintf(f, ", \"%s\": {", name[k]);
-            if (o[k]->has_geo)
+            if (o[k]->has_geo && o[k]->stale)
+                fprintf(f, "\"lat\": null, \"lon\": null, \"position_stale\": true, "
+                           "\"area_m2\": %.1f, \"offshore_speed_m_s\": %.3f, "
+                           "\"offshore_speed_sigma_m_s\": %.3f, \"heading_deg\": %.1f, ",
+                        o[k]->area, o[k]->speed_m_s, o[k]->speed_sigma_m_s, o[k]->heading_deg);
+            else if (o[k]->has_geo)
                 fprintf(f, "\"lat\": %.7f, \"lon\": %.7f, \"area_m2\": %.1f, "
                            "\"offshore_speed_m_s\": %.3f, \"offshore_speed_sigma_m_s\": %.3f, "
                            "\"heading_deg\": %.1f, ",

@@ -54,8 +54,9 @@ void rw_regmap_alert_from(const rw_alert *a, rw_regmap_alert *o)
 {
     memset(o, 0, sizeof *o);
     o->id = a->id;
-    o->flags = (uint16_t)((a->seen ? RW_AL_FLAG_SEEN : 0) | (a->obs.has_geo ? RW_AL_FLAG_GEO : 0));
-    if (a->obs.has_geo) {
+    int geo = a->obs.has_geo && !a->obs.stale;
+    o->flags = (uint16_t)((a->seen ? RW_AL_FLAG_SEEN : 0) | (geo ? RW_AL_FLAG_GEO : 0));
+    if (geo) {
         o->lat_e7 = deg_e7(a->obs.lat_deg);
         o->lon_e7 = deg_e7(a->obs.lon_deg);
     }

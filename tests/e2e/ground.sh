@@ -194,4 +194,17 @@ assert p["lut_rebuilds"] >= 1 and abs(p["yaw_deg"] - 91.0) < 0.01, p
 assert abs(p["lat_deg"] - float(ini["lat_deg"])) < 1e-7 and abs(p["lon_deg"] - float(ini["lon_deg"])) < 1e-7, p
 assert p["last_frame_without_position"] is False
 PY
+check "long gap: alerts raised in the gap carry no position, later ones do" python3 - "$T/z4/rips.json" <<'PY'
+import json, sys
+al = json.load(open(sys.argv[1]))["alerts"]["list"]
+assert al, "no alert raised"
+for a in al:
+    in_gap = 6 / 15 < a["raised_s"] <= 70 / 15
+    r = a["at_raise"]
+    if in_gap:
+        assert r["lat"] is None and r.get("position_stale") is True, a
+    else:
+        assert r["lat"] is not None and "position_stale" not in r, a
+assert any(6 / 15 < a["raised_s"] <= 70 / 15 for a in al), al
+PY
 finish
