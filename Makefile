@@ -34,7 +34,10 @@ OPT     ?= -O2
 WARN    := -Wall -Wextra -Werror
 CFLAGS_ := -std=c11 $(OPT) -g $(WARN) -Iinclude -Iplatform -D_POSIX_C_SOURCE=200809L
 CXXFLAGS_ := -std=c++17 $(OPT) -g $(WARN) -Iinclude -Iplatform -I/usr/include/opencv4
-CV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_video -lopencv_imgproc -lopencv_core
+# libavutil: the OpenCV shim routes FFmpeg's log (the same libavutil that
+# OpenCV's videoio links) through ripwatch's own (platform/rw_cv.cpp).
+CV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_video -lopencv_imgproc -lopencv_core \
+	-lavutil
 GEO_LIBS := -lGeographicLib
 MB_LIBS := -lmodbus -lpthread
 # libcamera (platform/rw_libcamera.cpp): used when pkg-config finds it, unless LIBCAMERA=0.
@@ -47,10 +50,11 @@ CV_LIBS += $(LC_LIBS)
 CMOCKA  := -lcmocka
 SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 
-# Debian packages: build (OpenCV in the modules used only), tests (cmocka), fuzzing (clang, libFuzzer).
+# Debian packages: build (OpenCV in the modules used only, libavutil for FFmpeg's log), tests
+# (cmocka), fuzzing (clang, libFuzzer).
 DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
-	libopencv-videoio-dev libopencv-video-dev python3 \
+	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
 	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.

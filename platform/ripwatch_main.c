@@ -18,6 +18,7 @@
 #include "rw_file.h"
 #include "rw_geo.h"
 #include "rw_live.h"
+#include "rw_log.h"
 #include "rw_georip.h"
 #include "rw_lutbuild.h"
 #include "rw_lutsetup.h"
@@ -73,7 +74,11 @@ static void usage(FILE *f)
             "  rips.json       the rip regions and the parameters used\n"
             "  rips.geojson    the rip regions as polygons (with a camera pose)\n"
             "Outputs are written atomically; after a read error the outputs so far are\n"
-            "still written and the exit status is 3.\n"
+            "still written and the exit status is 3. A video ends where its decoder ends\n"
+            "(the container's frame count is an estimate, shown in the progress only); it\n"
+            "ends with an error when FFmpeg reported decoding errors (a cut or damaged file).\n"
+            "An image sequence starts at the smallest number found in its folder (or\n"
+            "--start-number) and runs to the first missing number.\n"
             "\n"
             "options:\n"
             "  --config FILE     INI configuration (keys: docs/config.md)\n"
@@ -82,11 +87,19 @@ static void usage(FILE *f)
             "  --step N          same as --set flow.step=N\n"
             "  --window SECONDS  same as --set fusion.window_s=SECONDS\n"
             "  --max-frames N    stop after N frames\n"
+            "  --fps F           frame rate (same as --set input.fps=F): for image sequences\n"
+            "                    and videos that state none ([input] fps_default, 30, is\n"
+            "                    assumed otherwise, and the summary line says so); for a\n"
+            "                    video that states one it overrides it, with a note\n"
+            "  --start-number N  an image sequence's first number (default: the smallest\n"
+            "                    whose file is in the folder)\n"
             "  --lut FILE        use a lookup table saved by ripwatch-lut (camera and pose)\n"
             "  --srt FILE        the DJI flight log (default: INPUT's name with .SRT or .srt,\n"
             "                    when it exists): the pose per frame\n"
             "  --no-srt          do not look for a flight log\n"
             "  --quiet           no progress on stderr (the summary line stays)\n"
+            "  -v, --verbose     debug lines too, FFmpeg's own among them (hidden otherwise:\n"
+            "                    a problem is one line of ripwatch's)\n"
             "  --modbus DEV      serve rip alerts, the heatmap and settings over Modbus RTU\n"
             "                    on serial device DEV ([modbus] keys: baud, parity, slave id,\n"
             "                    RS-485), or Modbus TCP with tcp:HOST:PORT; register map in\n"
@@ -105,13 +118,16 @@ static void usage(FILE *f)
             "(frame, time_s, lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg);\n"
             "heights use [pose] takeoff_height_m / water_level_m, missing angles the config.\n"
             "\n"
-            "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration,\n"
-            "3 input ended with an error (outputs written), 4 outputs could not be written.\n");
+            "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration\n"
+            "(an output directory that cannot be created or written is found before the\n"
+            "first frame), 3 input ended with an error (outputs written), 4 outputs could\n"
+            "not be written.\n");
 }
 
 typedef struct {
     const char *input, *config_path, *out_dir, *lut_path, *srt_path;
     long max_frames;
+    long start_number; /* --start-number N, -1 = find it */
     int quiet, markdown, no_srt;
     const char *modbus; /* --modbus DEVICE | tcp:HOST:PORT */
     double hold_s;      /* --hold SECONDS (< 0: until interrupted) */
@@ -142,6 +158,7 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
     memset(o, 0, sizeof *o);
     o->out_dir = "out";
     o->max_frames = -1;
+    o->start_number = -1;
     o->hold_s = -1;
     int has_hold = 0;
     for (int i = 0; i < argc; i++) {
@@ -167,8 +184,15 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
                 return fail(2, "--hold needs seconds (0 or more), got '%s'", argv[i]);
         }
         else if ((strcmp(a, "--set") == 0 || strcmp(a, "--step") == 0 ||
-                  strcmp(a, "--window") == 0) && has_val)
+                  strcmp(a, "--window") == 0 || strcmp(a, "--fps") == 0) && has_val)
             i++; /* handled by load_config */
+        else if (strcmp(a, "--start-number") == 0 && has_val) {
+            char *end;
+            o->start_number = strtol(argv[++i], &end, 10);
+            if (*end || end == argv[i] || o->start_number < 0)
+                return fail(2, "--start-number needs a number (0 or more), got '%s'", argv[i]);
+        } else if (strcmp(a, "--verbose") == 0 || strcmp(a, "-v") == 0)
+            rw_log_set_level(RW_LOG_DEBUG);
         else if (strcmp(a, "--max-frames") == 0 && has_val) {
             char *end;
             o->max_frames = strtol(argv[++i], &end, 10);
@@ -186,7 +210,7 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
         else if (a[0] == '-' && a[1] == '-' && !has_val &&
                  (!strcmp(a, "--config") || !strcmp(a, "--out") || !strcmp(a, "--set") ||
                   !strcmp(a, "--lut") || !strcmp(a, "--srt") || !strcmp(a, "--modbus") ||
-                  !strcmp(a, "--hold") ||
+                  !strcmp(a, "--hold") || !strcmp(a, "--fps") || !strcmp(a, "--start-number") ||
                   !strcmp(a, "--step") || !strcmp(a, "--window") || !strcmp(a, "--max-frames")))
             return fail(2, "%s needs a value (see ripwatch --help)", a);
         else
@@ -203,7 +227,11 @@ static void progress(const rw_source *src, long frames, double t0, int final)
 {
     double dt = now_s() - t0;
     double fps = dt > 0 ? frames / dt : 0;
-    if (src->frames_expected > 0) {
+    if (final && src->frames_expected > 0 && frames != src->frames_expected) {
+        /* the container's count was an estimate */
+        fprintf(stderr, "\rreplay: frame %ld (the input stated %ld), %.1f fps   ", frames,
+                src->frames_expected, fps);
+    } else if (src->frames_expected > 0) {
         double left = fps > 0 ? (src->frames_expected - frames) / fps : 0;
         if (left < 0)
             left = 0;
@@ -332,9 +360,29 @@ static int cmd_replay(int argc, char **argv)
 
     char err[1024];
     rw_source *src;
-    if (rw_source_open(&src, o.input, err, sizeof err) != RW_OK)
+    if (rw_source_open_at(&src, o.input, o.start_number, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
+    if (o.start_number >= 0 && !src->sequence) {
+        rw_source_close(src);
+        return fail(2, "%s: --start-number is for image sequences (frames_%%04d.png)", o.input);
+    }
+    /* before the first frame: an output directory that cannot be written */
+    if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {
+        rw_source_close(src);
+        return fail(2, "%s", err);
+    }
     double fps = cfg.fps > 0 ? cfg.fps : (src->fps > 0 ? src->fps : cfg.fps_default);
+    /* the summary line says where the rate came from unless the input gave it */
+    char fps_note[160] = "";
+    if (cfg.fps > 0 && src->fps > 0 && fabs(cfg.fps - src->fps) > 1e-6)
+        snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps from --fps / [input] fps "
+                 "(the input states %.4g)", cfg.fps, src->fps);
+    else if (cfg.fps > 0 && !(src->fps > 0))
+        snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps from --fps / [input] fps",
+                 cfg.fps);
+    else if (!(src->fps > 0))
+        snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps assumed (the %s states "
+                 "none; --fps sets it)", fps, src->sequence ? "image sequence" : "input");
     geometry geo;
     int ground;
     if ((rc = setup_geometry(&geo, &o, &cfg, src, &ground))) {
@@ -401,7 +449,9 @@ static int cmd_replay(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd};
+    rw_run_info ri = {o.input, 0, 1, NULL, 0, ground ? geo.pose_source : NULL, 0, auto_step, gsd,
+                      src->sequence, src->start_number,
+                      cfg.fps > 0 ? "config" : (src->fps > 0 ? "input" : "default")};
     double t0 = now_s(), last = t0;
     static char read_err[1024];
     int per_frame_pose = geo.have_srt && geo.builder && !o.lut_path;
@@ -483,10 +533,10 @@ static int cmd_replay(int argc, char **argv)
     else
         snprintf(where, sizeof where, "image-plane directions (no camera pose)");
     fprintf(stderr,
-            "ripwatch: %s: %ld frames (%ld with flow, %dx%d working) in %.2f s (%.1f fps); "
+            "ripwatch: %s: %ld frames (%ld with flow, %dx%d working) in %.2f s (%.1f fps)%s; "
             "%d rip region%s; shoreline %s; %s; outputs in %s%s\n",
             o.input, ri.frames, p->st.flow_frames, p->w, p->h, ri.seconds,
-            ri.seconds > 0 ? ri.frames / ri.seconds : 0.0, p->regions.n,
+            ri.seconds > 0 ? ri.frames / ri.seconds : 0.0, fps_note, p->regions.n,
             p->regions.n == 1 ? "" : "s",
             p->st.used_fallback ? "not found, land-side image edge used" : "found", where,
             o.out_dir, wrc ? " (NOT all written)" : "");

@@ -37,6 +37,9 @@ int rw_config_load(rw_config *cfg, const char *path, int argc, char **argv, char
         } else if (strcmp(argv[i], "--window") == 0 && i + 1 < argc) {
             snprintf(buf, sizeof buf, "fusion.window_s=%s", argv[++i]);
             set = buf;
+        } else if (strcmp(argv[i], "--fps") == 0 && i + 1 < argc) {
+            snprintf(buf, sizeof buf, "input.fps=%s", argv[++i]);
+            set = buf;
         }
         if (set) {
             int rc = rw_config_set_arg(cfg, set, msg, sizeof msg);

@@ -5,8 +5,11 @@
  * rw_source_open_opencv() in rw_source.h.
  *
  * Unless the environment sets OPENCV_LOG_LEVEL, the shim lowers OpenCV's
- * own console logging to errors only on first use: its warnings (e.g. one
- * at the end of every image sequence) duplicate the messages we give. */
+ * own console logging to errors only on first use: its warnings duplicate
+ * the messages we give. FFmpeg's log (OpenCV's FFmpeg backend) goes to
+ * rw_log at RW_LOG_DEBUG, "ffmpeg: CONTEXT: MESSAGE" (shown with
+ * --verbose), never straight to stderr; its error lines also decide whether
+ * a video ended cleanly (rw_source.h). */
 #ifndef RW_CV_H
 #define RW_CV_H
 

@@ -138,6 +138,43 @@ int rw_mkdir_p(const char *path)
     return RW_OK;
 }
 
+int rw_dir_check_writable(const char *dir, char *err, size_t errlen)
+{
+    if (err && errlen)
+        err[0] = '\0';
+    int rc = rw_mkdir_p(dir);
+    if (rc != RW_OK) {
+        if (err && errlen)
+            snprintf(err, errlen, "%s: cannot create output directory: %s", dir, rw_strerror(rc));
+        return rc;
+    }
+    char probe[4200];
+    if (snprintf(probe, sizeof probe, "%s/.write-test.tmp.%ld", dir, (long)getpid()) >=
+        (int)sizeof probe) {
+        if (err && errlen)
+            snprintf(err, errlen, "%s: output directory name too long", dir);
+        return RW_EINVAL;
+    }
+    int fd = open(probe, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0 || close(fd) != 0) {
+        rc = RW_ERRNO(errno);
+        if (fd >= 0)
+            unlink(probe);
+        if (err && errlen)
+            snprintf(err, errlen, "%s: cannot write in the output directory: %s", dir,
+                     rw_strerror(rc));
+        return rc;
+    }
+    if (unlink(probe) != 0) {
+        rc = RW_ERRNO(errno);
+        if (err && errlen)
+            snprintf(err, errlen, "%s: cannot remove files in the output directory: %s", dir,
+                     rw_strerror(rc));
+        return rc;
+    }
+    return RW_OK;
+}
+
 int rw_file_remove_stale_tmp(const char *dir)
 {
     DIR *d = opendir(dir);

@@ -23,4 +23,12 @@ int rw_file_remove_stale_tmp(const char *dir);
 /* Create a directory and its parents (mode 0755); existing is fine. */
 int rw_mkdir_p(const char *path);
 
+/* An output directory, checked before any work is done: created if missing
+ * (rw_mkdir_p), then a file is created in it and removed again
+ * (".write-test.tmp.PID", which rw_file_remove_stale_tmp clears should the
+ * process die in between). On failure err gets one line naming dir and
+ * what is wrong ("DIR: cannot create output directory: ...", "DIR: cannot
+ * write in the output directory: ..."). */
+int rw_dir_check_writable(const char *dir, char *err, size_t errlen);
+
 #endif

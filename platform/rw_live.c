@@ -90,6 +90,11 @@ typedef struct {
     int fail_attempt;
     double next_open;
     char src_error[800]; /* the last source error, "" while it works */
+    /* how the run ended, for the last status.json: NULL while it runs, else
+     * "ended" (the stream or file came to its end, or failed) or "stopped"
+     * (a signal, --duration, --max-frames), and why */
+    const char *end_state;
+    char end_reason[800];
     int step_auto;  /* [flow] step 0: chosen from gsd_m */
     double gsd_m;   /* working-pixel GSD at the image centre, 0 = unknown */
     /* processing time per frame since the last snapshot (status.json) */
@@ -135,9 +140,18 @@ static void usage(FILE *f)
             "  --modbus DEV      serve alerts, the heatmap and settings over Modbus RTU on\n"
             "                    serial device DEV, or Modbus TCP with tcp:HOST:PORT\n"
             "                    (docs/modbus.md)\n"
+            "  --fps F           frame rate (same as --set input.fps=F) for sources that\n"
+            "                    state none (image sequences; [input] fps_default otherwise)\n"
             "  --duration S      stop after S seconds\n"
             "  --max-frames N    stop after N frames\n"
-            "Logs go to stderr, one line per event with its level (journald keeps them).\n");
+            "  -v, --verbose     debug lines too, FFmpeg's own among them\n"
+            "Logs go to stderr, one line per event with its level (journald keeps them).\n"
+            "status.json's state: capturing, reconnecting; at the end ended (the stream or\n"
+            "file came to its end or failed) or stopped (signal, --duration, --max-frames),\n"
+            "with the reason.\n"
+            "exit status: 0 stopped cleanly (also at the end of a stream), 1 bad input or\n"
+            "device, 2 bad usage or configuration (an output directory that cannot be\n"
+            "created or written among them), 4 the last snapshot could not be written.\n");
 }
 
 static int parse_args(live *L, int argc, char **argv)
@@ -169,8 +183,11 @@ static int parse_args(live *L, int argc, char **argv)
                 return rw_log(RW_LOG_ERROR, "--max-frames needs a positive integer, got '%s'",
                               argv[i]),
                        2;
-        } else if ((!strcmp(a, "--set") || !strcmp(a, "--window") || !strcmp(a, "--step")) && hv)
+        } else if ((!strcmp(a, "--set") || !strcmp(a, "--window") || !strcmp(a, "--step") ||
+                    !strcmp(a, "--fps")) && hv)
             i++; /* rw_config_load reads these */
+        else if (!strcmp(a, "--verbose") || !strcmp(a, "-v"))
+            rw_log_set_level(RW_LOG_DEBUG);
         else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             exit(0);
@@ -316,32 +333,47 @@ static int rebuild(live *L, const rw_config *cfg, int w, int h, double fps, cons
 
 static const char *state_text(const live *L)
 {
+    if (L->end_state)
+        return L->end_state;
     return L->src ? "capturing" : (L->src_error[0] ? "reconnecting" : "stopped");
+}
+
+/* s as a JSON string, quotes included, or null when s is empty. */
+static void json_text(char *out, size_t len, const char *s)
+{
+    if (!*s) {
+        snprintf(out, len, "null");
+        return;
+    }
+    size_t o = 0;
+    out[o++] = '"';
+    for (; *s && o + 8 < len; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            o += (size_t)snprintf(out + o, len - o, "\\%c", c);
+        else if (c < 0x20)
+            o += (size_t)snprintf(out + o, len - o, "\\u%04x", c);
+        else
+            out[o++] = (char)c;
+    }
+    out[o++] = '"';
+    out[o] = '\0';
 }
 
 static int write_status(const live *L, double uptime)
 {
-    char path[600], buf[2048];
+    char path[600], buf[3072];
     snprintf(path, sizeof path, "%s/status.json", L->out_dir);
-    char esc[900];
-    size_t o = 0;
-    for (const char *s = L->src_error; *s && o + 7 < sizeof esc; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            o += (size_t)snprintf(esc + o, sizeof esc - o, "\\%c", c);
-        else if (c < 0x20)
-            o += (size_t)snprintf(esc + o, sizeof esc - o, "\\u%04x", c);
-        else
-            esc[o++] = (char)c;
-    }
-    esc[o] = '\0';
+    char esc[900], why[900];
+    json_text(esc, sizeof esc, L->src_error);
+    json_text(why, sizeof why, L->end_state ? L->end_reason : "");
     int n = snprintf(buf, sizeof buf,
-                     "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"error\": %s%s%s, "
+                     "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
+                     "\"error\": %s, "
                      "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
                      "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
                      "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f}\n",
-                     RW_VERSION, L->source, state_text(L), L->src_error[0] ? "\"" : "",
-                     L->src_error[0] ? esc : "null", L->src_error[0] ? "\"" : "", uptime, L->frames,
+                     RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames,
                      L->dropped_total, L->reconnects, L->snapshots + 1, L->p->cfg.window_s,
                      L->p->window_frames, L->p->regions.n,
                      L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
@@ -351,9 +383,14 @@ static int write_status(const live *L, double uptime)
 
 static int snapshot(live *L, double t0)
 {
-    rw_run_info ri = {L->source, L->frames, L->src != NULL || L->kind != SRC_CAMERA,
+    /* complete: a camera that is there, a stream or file that has not failed */
+    int complete = L->kind == SRC_CAMERA ? L->src != NULL : !L->src_error[0];
+    rw_run_info ri = {L->source, L->frames, complete,
                       L->src_error[0] ? L->src_error : NULL, mono() - t0,
-                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m};
+                      L->p->lut ? L->pose_source : NULL, 0, L->step_auto, L->gsd_m,
+                      L->src ? L->src->sequence : 0, L->src ? L->src->start_number : 0,
+                      L->cfg.fps > 0 ? "config"
+                                     : (L->src && L->src->fps > 0 ? "input" : "default")};
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];
@@ -519,10 +556,10 @@ int rw_cmd_run(int argc, char **argv)
         return 2;
     }
     apply_names(&L);
-    if ((rc = rw_mkdir_p(L.out_dir)) != RW_OK) {
-        rw_log(RW_LOG_ERROR, "%s: cannot create the output directory: %s", L.out_dir,
-               rw_strerror(rc));
-        return 4;
+    /* before the first frame: an output directory that cannot be written */
+    if (rw_dir_check_writable(L.out_dir, err, sizeof err) != RW_OK) {
+        rw_log(RW_LOG_ERROR, "%s", err);
+        return 2;
     }
     /* temporaries left by a ripwatch that was killed while writing */
     rw_file_remove_stale_tmp(L.out_dir);
@@ -579,10 +616,14 @@ int rw_cmd_run(int argc, char **argv)
         return 2;
     }
     const char *desc = rw_v4l2_describe(L.src);
+    const char *fps_how = L.cfg.fps > 0 || L.src->fps > 0
+                              ? ""
+                              : " (assumed: the source states no frame rate; --fps sets it)";
     rw_log(RW_LOG_INFO,
-           "run: %s%s%s%s: %dx%d at %.4g fps, working %dx%d, window %.4g s (%d frames), %s, "
+           "run: %s%s%s%s: %dx%d at %.4g fps%s, working %dx%d, window %.4g s (%d frames), %s, "
            "snapshots every %.4g s to %s",
-           L.source, desc[0] ? " (" : "", desc, desc[0] ? ")" : "", L.in_w, L.in_h, L.fps, L.p->w,
+           L.source, desc[0] ? " (" : "", desc, desc[0] ? ")" : "", L.in_w, L.in_h, L.fps, fps_how,
+           L.p->w,
            L.p->h, L.p->cfg.window_s, L.p->window_frames,
            L.p->lut ? "ground plane" : "image plane (no camera pose)", L.cfg.live_snapshot_s,
            L.out_dir);
@@ -605,11 +646,21 @@ int rw_cmd_run(int argc, char **argv)
             rw_sd_notify("WATCHDOG=1");
             wd_next = t + wd_period;
         }
-        if (g_stop)
+        if (g_stop) {
+            L.end_state = "stopped";
+            snprintf(L.end_reason, sizeof L.end_reason, "stopped by a signal");
             break;
-        if ((L.duration_s > 0 && t - t0 >= L.duration_s) ||
-            (L.max_frames > 0 && L.frames >= L.max_frames))
+        }
+        if (L.duration_s > 0 && t - t0 >= L.duration_s) {
+            L.end_state = "stopped";
+            snprintf(L.end_reason, sizeof L.end_reason, "--duration %g s reached", L.duration_s);
             break;
+        }
+        if (L.max_frames > 0 && L.frames >= L.max_frames) {
+            L.end_state = "stopped";
+            snprintf(L.end_reason, sizeof L.end_reason, "--max-frames %ld reached", L.max_frames);
+            break;
+        }
         if (g_reload) {
             g_reload = 0;
             reload(&L);
@@ -638,7 +689,10 @@ int rw_cmd_run(int argc, char **argv)
         rw_frame f;
         rc = rw_source_read(L.src, &f);
         if (rc == RW_EEOF) {
-            rw_log(RW_LOG_INFO, "%s: end of stream after %ld frames", L.source, L.frames);
+            L.end_state = "ended";
+            snprintf(L.end_reason, sizeof L.end_reason, "end of stream after %ld frames",
+                     L.frames);
+            rw_log(RW_LOG_INFO, "%s: %s", L.source, L.end_reason);
             break;
         }
         if (rc != RW_OK) {
@@ -646,6 +700,9 @@ int rw_cmd_run(int argc, char **argv)
             snprintf(L.src_error, sizeof L.src_error, "%s", msg);
             if (L.kind != SRC_CAMERA) {
                 rw_log(RW_LOG_ERROR, "%s", msg);
+                L.end_state = "ended";
+                snprintf(L.end_reason, sizeof L.end_reason, "read error after %ld frames",
+                         L.frames);
                 status = 1;
                 break;
             }

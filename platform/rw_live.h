@@ -23,7 +23,11 @@
 
 /* argv: the arguments after "run". Returns the exit status: 0 stopped
  * cleanly (signal, --duration, end of a stream), 1 bad input or device, 2
- * bad usage or configuration, 4 outputs could not be written. */
+ * bad usage or configuration (an output directory that cannot be created
+ * or written, found before the first frame), 4 the last snapshot could not
+ * be written. The last status.json says "state": "ended" (the stream or
+ * file came to its end, or failed) or "stopped" (signal, --duration,
+ * --max-frames), and "reason" why. */
 int rw_cmd_run(int argc, char **argv);
 
 /* Seconds to wait before reopening after `attempt` consecutive failures

@@ -34,6 +34,7 @@ static double mono_now(void)
 void rw_log_set_sink(FILE *f) { g_sink = f; }
 void rw_log_set_clock(double (*now_s)(void)) { g_clock = now_s; }
 void rw_log_set_level(rw_log_level max) { g_max = max; }
+int rw_log_enabled(rw_log_level lv) { return lv <= g_max; }
 void rw_log_set_repeat_interval(double s) { g_interval = s > 0 ? s : 0; }
 void rw_log_set_journal(int on) { g_journal = on; }
 void rw_log_reset(void) { memset(g_slots, 0, sizeof g_slots); }

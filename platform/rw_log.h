@@ -22,8 +22,11 @@ typedef enum { RW_LOG_ERROR = 3, RW_LOG_WARN = 4, RW_LOG_INFO = 6, RW_LOG_DEBUG 
  * (default CLOCK_MONOTONIC in seconds); for tests. NULL restores. */
 void rw_log_set_sink(FILE *f);
 void rw_log_set_clock(double (*now_s)(void));
-/* Lines above this level are dropped (default RW_LOG_INFO). */
+/* Lines above this level are dropped (default RW_LOG_INFO; --verbose sets
+ * RW_LOG_DEBUG). rw_log_enabled(lv): 1 when a line at lv would be printed
+ * (so a caller can skip formatting one that would not). */
 void rw_log_set_level(rw_log_level max);
+int rw_log_enabled(rw_log_level lv);
 /* Seconds between two lines of the same key (default 60). */
 void rw_log_set_repeat_interval(double s);
 /* 1: syslog priority prefixes; 0: "ripwatch: level: "; -1 (default):

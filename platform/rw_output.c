@@ -78,14 +78,18 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
         return RW_ERRNO(errno);
     fprintf(f, "{\n  \"ripwatch_version\": \"%s\",\n  \"input\": {\"path\": ", RW_VERSION);
     json_str(f, ri->input);
-    fprintf(f, ", \"width\": %d, \"height\": %d, \"fps\": %.6g, \"frames\": %ld, "
-               "\"frames_with_flow\": %ld, \"complete\": %s, \"error\": ",
-            p->in_w, p->in_h, p->fps, p->st.frames, p->st.flow_frames,
-            ri->complete ? "true" : "false");
+    fprintf(f, ", \"width\": %d, \"height\": %d, \"fps\": %.6g, \"fps_source\": \"%s\", "
+               "\"frames\": %ld, \"frames_with_flow\": %ld, \"complete\": %s, \"error\": ",
+            p->in_w, p->in_h, p->fps, ri->fps_source ? ri->fps_source : "input", p->st.frames,
+            p->st.flow_frames, ri->complete ? "true" : "false");
     if (ri->error)
         json_str(f, ri->error);
     else
         fprintf(f, "null");
+    if (ri->sequence)
+        fprintf(f, ", \"start_number\": %ld", ri->start_number);
+    else
+        fprintf(f, ", \"start_number\": null");
     fprintf(f, "},\n  \"working\": {\"width\": %d, \"height\": %d},\n", p->w, p->h);
     if (p->lut) {
         const rw_lut *l = p->lut;

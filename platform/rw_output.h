@@ -16,6 +16,11 @@ typedef struct {
     long lut_rebuilds;
     int step_auto;    /* [flow] step was 0: chosen from gsd_m */
     double gsd_m;     /* metres per working pixel at the image centre, 0 = unknown */
+    int sequence;     /* the input is an image sequence ... */
+    long start_number; /* ... whose first image has this number */
+    const char *fps_source; /* where the frame rate came from: "input" (the input
+                               states it), "config" ([input] fps, --fps), "default"
+                               ([input] fps_default: the input states none); NULL = "input" */
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if

@@ -28,6 +28,12 @@ static int ends_with_y4m(const char *name)
 
 int rw_source_open(rw_source **out, const char *name, char *err, size_t errlen)
 {
+    return rw_source_open_at(out, name, -1, err, errlen);
+}
+
+int rw_source_open_at(rw_source **out, const char *name, long start_number, char *err,
+                      size_t errlen)
+{
     if (err && errlen)
         err[0] = '\0';
     if (!out)
@@ -62,8 +68,9 @@ int rw_source_open(rw_source **out, const char *name, char *err, size_t errlen)
     if (strcmp(name, "-") == 0 || ends_with_y4m(name))
         return rw_source_open_y4m(out, name, err, errlen);
 #if RW_HAVE_CXX
-    return rw_source_open_opencv(out, name, err, errlen);
+    return rw_source_open_opencv(out, name, start_number, err, errlen);
 #else
+    (void)start_number;
     if (err && errlen)
         snprintf(err, errlen, "%s: this build has no OpenCV, so it reads Y4M only (.y4m or '-')",
                  name);

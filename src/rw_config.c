@@ -32,9 +32,11 @@ static const rw_key keys[] = {
      "Working resolution: frames are area-downscaled so that their longer side is at most this "
      "(never upscaled)."},
     {"input", "fps", K_DBL, OFF(fps), 0, 0, 1000, "frames/s", NULL,
-     "Frame rate to assume; 0 takes the source's own rate."},
+     "Frame rate of the input (--fps sets it), 0 or 0.1 .. 1000; 0 takes the input's own rate. "
+     "It overrides a rate the input states (the summary line says so)."},
     {"input", "fps_default", K_DBL, OFF(fps_default), 30, 0.1, 1000, "frames/s", NULL,
-     "Frame rate used when the source does not state one (image sequences)."},
+     "Frame rate assumed when fps is 0 and the input states none (image sequences; videos "
+     "whose rate is missing, 0 or above 1000); the summary line says it was assumed."},
     {"flow", "method", K_ENUM, OFF(flow_method), RW_FLOW_HS, 0, 0, "", "hs|lk|hor-hs|hor-lk",
      "Optical-flow method (docs/flow.md): hs = Horn-Schunck, lk = dense Lucas-Kanade, hor-hs "
      "and hor-lk = their variants with the paper's high-order (second-derivative) smoothness; "
@@ -658,6 +660,11 @@ int rw_config_validate(const rw_config *c, char *err, size_t errlen)
     if ((c->flow_method == RW_FLOW_HOR_HS || c->flow_method == RW_FLOW_HOR_LK) && !(c->beta > 0)) {
         set_err(err, errlen, "[flow] method %s needs beta > 0",
                 c->flow_method == RW_FLOW_HOR_HS ? "hor-hs" : "hor-lk");
+        return RW_ERANGE;
+    }
+    if (c->fps != 0 && c->fps < 0.1) {
+        set_err(err, errlen, "[input] fps %g: 0 takes the input's own rate, else 0.1 .. 1000",
+                c->fps);
         return RW_ERANGE;
     }
     if (c->omega != 0 && c->omega < 1) {

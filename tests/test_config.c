@@ -88,6 +88,11 @@ static void test_errors_name_file_and_line(void **state)
     assert_int_equal(parse(&c, "[flow]\nomega = 0.5\n", err), RW_ERANGE);
     assert_string_equal(err, "t.conf: [flow] omega 0.5: 0 for Jacobi, or 1 .. 1.99 for SOR");
     assert_int_equal(parse(&c, "[flow]\nomega = 2\n", err), RW_ERANGE);
+    /* [input] fps: 0 (the input's own rate) or 0.1 .. 1000 */
+    assert_int_equal(parse(&c, "[input]\nfps = 0.01\n", err), RW_ERANGE);
+    assert_string_equal(err, "t.conf: [input] fps 0.01: 0 takes the input's own rate, else 0.1 .. 1000");
+    assert_int_equal(parse(&c, "[input]\nfps = 0.1\n", err), RW_OK);
+    assert_int_equal(parse(&c, "[input]\nfps = 0\n", err), RW_OK);
     assert_int_equal(parse(&c, "[flow]\nmethod = lk\n", err), RW_OK);
     assert_true(c.omega == 1.9);
     rw_flow_params fp;

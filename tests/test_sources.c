@@ -1,6 +1,7 @@
 /* test_sources.c - frame sources: the Y4M reader and writer, and the
- * OpenCV source and shim (real AVI, PNG image sequences, PNG codec,
- * Farneback). Every test writes its own input files into a mkdtemp
+ * OpenCV source and shim (real AVI, one whose header states more frames
+ * than it holds, PNG image sequences starting anywhere, FFmpeg's log, PNG
+ * codec, Farneback). Every test writes its own input files into a mkdtemp
  * directory, reads them back and compares bytes; broken files are made on
  * purpose and must be refused with a message naming the file and frame. */
 #include <errno.h>
@@ -25,6 +26,7 @@
 #include "rw_cv.h"
 #include "rw_error.h"
 #include "rw_frame.h"
+#include "rw_log.h"
 #include "rw_source.h"
 #include "rw_y4m.h"
 
@@ -183,7 +185,8 @@ static int rm_tree_files(const char *dir)
         if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
             continue;
         snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        unlink(p);
+        if (unlink(p) != 0)
+            rm_tree_files(p); /* a folder */
     }
     closedir(d);
     return rmdir(dir);
@@ -723,17 +726,157 @@ static void test_cv_avi_truncated(void **state)
     print_message("truncated AVI: %d of %d frames, then %s: %s\n", got, nf, rw_strerror(rc),
                   src->err);
     assert_true(got < nf);
-    assert_true(rc == RW_ETRUNC || rc == RW_EFORMAT || rc == RW_EEOF);
+    /* FFmpeg's decoder reported the cut (the last JPEG is incomplete): an
+     * error, not the end of the video, at the frame of the first error */
+    assert_int_equal(rc, RW_ETRUNC);
     assert_contains(src->err, half);
-    if (rc == RW_ETRUNC) {
-        char want[64];
-        snprintf(want, sizeof want, "frame %d: video ends early", got + 1);
-        assert_contains(src->err, want);
-        snprintf(want, sizeof want, "decoded %d of %d frames", got, nf);
-        assert_contains(src->err, want);
-    }
+    assert_contains(src->err, ": video ends early or is corrupt (FFmpeg: ");
+    char want[64];
+    snprintf(want, sizeof want, "%d frames decoded)", got);
+    assert_contains(src->err, want);
+    int at = 0;
+    const char *fp = strstr(src->err, ": frame ");
+    assert_non_null(fp);
+    assert_int_equal(sscanf(fp, ": frame %d:", &at), 1);
+    assert_true(at >= 1 && at <= got + 1);
     assert_int_equal(rw_source_read(src, &fr), rc); /* sticky */
     rw_source_close(src);
+}
+
+
+/* Set the total-frames fields of an AVI's headers (avih dwTotalFrames, the
+ * video strh dwLength, OpenDML dmlh dwTotalFrames) to n: a container that
+ * states more frames than it holds. Returns how many fields were set. */
+static int avi_state_frames(uint8_t *b, size_t len, size_t off, size_t end, uint32_t n)
+{
+    int set = 0;
+    while (off + 8 <= end && end <= len) {
+        uint32_t size = (uint32_t)b[off + 4] | (uint32_t)b[off + 5] << 8 |
+                        (uint32_t)b[off + 6] << 16 | (uint32_t)b[off + 7] << 24;
+        size_t body = off + 8;
+        if (body + size > len)
+            break;
+        uint8_t le[4] = {(uint8_t)n, (uint8_t)(n >> 8), (uint8_t)(n >> 16), (uint8_t)(n >> 24)};
+        if (!memcmp(b + off, "RIFF", 4) || !memcmp(b + off, "LIST", 4)) {
+            if (memcmp(b + body, "movi", 4) != 0)
+                set += avi_state_frames(b, len, body + 4, body + size, n);
+        } else if (!memcmp(b + off, "avih", 4) && size >= 20) {
+            memcpy(b + body + 16, le, 4);
+            set++;
+        } else if (!memcmp(b + off, "strh", 4) && size >= 36 && !memcmp(b + body, "vids", 4)) {
+            memcpy(b + body + 32, le, 4);
+            set++;
+        } else if (!memcmp(b + off, "dmlh", 4) && size >= 4) {
+            memcpy(b + body, le, 4);
+            set++;
+        }
+        off = body + size + (size & 1);
+    }
+    return set;
+}
+
+static void test_cv_avi_states_more_frames(void **state)
+{
+    (void)state;
+    const int w = 64, h = 48, nf = 20, stated = 31;
+    const char *p = tpath("over.avi");
+    int rc = rw_cv_write_test_video(p, w, h, nf, 25.0);
+    if (rc != RW_OK)
+        fail_msg("write test video: %s", rw_cv_last_error());
+    size_t len;
+    uint8_t *d = slurp(p, &len);
+    assert_true(avi_state_frames(d, len, 0, len, (uint32_t)stated) >= 2);
+    write_file(p, d, len);
+    free(d);
+
+    rw_source *src = NULL;
+    char err[768];
+    rc = rw_source_open(&src, p, err, sizeof err);
+    if (rc != RW_OK)
+        fail_msg("open %s: %s", p, err);
+    /* OpenCV takes the header's count: the test does exercise an estimate
+     * above the real number */
+    assert_int_equal(src->frames_expected, stated);
+    rw_frame fr;
+    int got = 0;
+    while ((rc = rw_source_read(src, &fr)) == RW_OK)
+        got++;
+    /* the decoder ended cleanly: that is the end of the video */
+    assert_int_equal(got, nf);
+    assert_int_equal(rc, RW_EEOF);
+    char want[64];
+    snprintf(want, sizeof want, "end of video after %d frames", nf);
+    assert_contains(src->err, want);
+    rw_source_close(src);
+}
+
+/* fd 2 into a file while fn runs; returns what was written there. */
+static char *capture_stderr(void (*fn)(void *), void *arg)
+{
+    const char *cap = tpath("stderr.txt");
+    fflush(stderr);
+    int saved = dup(2);
+    int fd = open(cap, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    assert_true(saved >= 0 && fd >= 0);
+    dup2(fd, 2);
+    close(fd);
+    fn(arg);
+    fflush(stderr);
+    dup2(saved, 2);
+    close(saved);
+    size_t n;
+    char *text = (char *)slurp(cap, &n);
+    text[n] = '\0';
+    return text;
+}
+
+static void open_expect_fail(void *path)
+{
+    rw_source *src = NULL;
+    char err[768];
+    assert_int_not_equal(rw_source_open(&src, (const char *)path, err, sizeof err), RW_OK);
+    assert_null(src);
+}
+
+static void test_cv_ffmpeg_log_routed(void **state)
+{
+    (void)state;
+    /* an MP4 without its index: FFmpeg's demuxer says "moov atom not found" */
+    const char *p = tpath("nomoov.mp4");
+    static const uint8_t mp4[] = {0, 0, 0, 24, 'f', 't', 'y', 'p', 'i', 's', 'o', 'm', 0, 0, 2, 0,
+                                  'i', 's', 'o', 'm', 'm', 'p', '4', '1', 0, 0, 0, 8, 'f', 'r',
+                                  'e', 'e', 0, 0, 0, 16, 'm', 'd', 'a', 't', 1, 2, 3, 4, 5, 6, 7, 8};
+    write_file(p, mp4, sizeof mp4);
+    const char *logp = tpath("log.txt");
+    FILE *log = fopen(logp, "w+");
+    assert_non_null(log);
+    rw_log_set_sink(log);
+    rw_log_set_journal(0);
+    /* default level: nothing from FFmpeg, neither on stderr nor in the log */
+    rw_log_set_level(RW_LOG_INFO);
+    char *out = capture_stderr(open_expect_fail, (void *)p);
+    if (out[0])
+        fail_msg("stderr got \"%s\"", out);
+    free(out);
+    fflush(log);
+    assert_int_equal(ftell(log), 0);
+    /* verbose: FFmpeg's line comes through ripwatch's log, still not stderr */
+    rw_log_set_level(RW_LOG_DEBUG);
+    out = capture_stderr(open_expect_fail, (void *)p);
+    if (out[0])
+        fail_msg("stderr got \"%s\"", out);
+    free(out);
+    rw_log_set_level(RW_LOG_INFO);
+    rw_log_set_sink(NULL);
+    rw_log_set_journal(-1);
+    fclose(log);
+    size_t n;
+    char *text = (char *)slurp(logp, &n);
+    text[n] = '\0';
+    assert_contains(text, "ripwatch: debug: ffmpeg: ");
+    assert_contains(text, "moov atom not found\n");
+    assert_true(strstr(text, "[mov,") == NULL); /* one line of ours, not FFmpeg's */
+    free(text);
 }
 
 static void test_cv_refused(void **state)
@@ -831,6 +974,92 @@ static void test_cv_image_sequence(void **state)
     assert_int_equal(rw_source_read(src, &fr), RW_OK);
     assert_int_equal(rw_source_read(src, &fr), RW_EEOF);
     rw_source_close(src);
+}
+
+
+static void test_cv_image_sequence_start(void **state)
+{
+    (void)state;
+    const int w = 6, h = 4;
+    uint8_t rgb[6 * 4 * 3];
+    char name[64];
+    mkdir(tpath("st"), 0755);
+    /* cam0_2000 .. cam0_2003, and names that are not of the pattern */
+    for (int f = 0; f < 4; f++) {
+        fill_rgb(rgb, w, h, f);
+        snprintf(name, sizeof name, "st/cam0_%04d.png", 2000 + f);
+        write_png(tpath(name), rgb, w, h, 3);
+    }
+    write_png(tpath("st/cam0_12.png"), rgb, w, h, 3);   /* %04d would be cam0_0012 */
+    write_png(tpath("st/cam0_1999.jpg"), rgb, w, h, 3); /* another suffix */
+    write_file(tpath("st/cam0_x.png"), "x", 1);
+    const char *pat = tpath("st/cam0_%04d.png");
+    rw_source *src = NULL;
+    char err[768];
+    int rc = rw_source_open(&src, pat, err, sizeof err);
+    if (rc != RW_OK)
+        fail_msg("open %s: %s", pat, err);
+    assert_int_equal(src->sequence, 1);
+    assert_int_equal(src->start_number, 2000);
+    assert_int_equal(src->frames_expected, 4);
+    assert_true(src->fps == 0.0);
+    rw_frame fr;
+    int got = 0;
+    while ((rc = rw_source_read(src, &fr)) == RW_OK) {
+        fill_rgb(rgb, w, h, got);
+        const uint8_t *b = fr.plane[0] + (size_t)(h - 1) * fr.stride[0] + (size_t)(w - 1) * 3;
+        const uint8_t *r = rgb + ((size_t)(h - 1) * w + (w - 1)) * 3;
+        assert_true(b[0] == r[2] && b[1] == r[1] && b[2] == r[0]); /* image 2000 + got */
+        got++;
+    }
+    assert_int_equal(rc, RW_EEOF);
+    assert_int_equal(got, 4);
+    assert_contains(src->err, "cam0_2004.png is not there");
+    rw_source_close(src);
+
+    /* a chosen start */
+    assert_int_equal(rw_source_open_at(&src, pat, 2002, err, sizeof err), RW_OK);
+    assert_int_equal(src->start_number, 2002);
+    assert_int_equal(src->frames_expected, 2);
+    rw_source_close(src);
+    assert_int_equal(rw_source_open_at(&src, pat, 7, err, sizeof err), RW_ERRNO(ENOENT));
+    assert_null(src);
+    assert_contains(err, "cam0_0007.png (start number 7)");
+    /* %d: no padding, so cam0_12.png is image 12 (and the first) */
+    assert_int_equal(rw_source_open(&src, tpath("st/cam0_%d.png"), err, sizeof err), RW_OK);
+    assert_int_equal(src->start_number, 12);
+    assert_int_equal(src->frames_expected, 1);
+    rw_source_close(src);
+
+    /* a gap ends the sequence, as in ffmpeg's image2 */
+    remove(tpath("st/cam0_2002.png"));
+    assert_int_equal(rw_source_open(&src, pat, err, sizeof err), RW_OK);
+    assert_int_equal(src->frames_expected, 2);
+    assert_int_equal(rw_source_read(src, &fr), RW_OK);
+    assert_int_equal(rw_source_read(src, &fr), RW_OK);
+    assert_int_equal(rw_source_read(src, &fr), RW_EEOF);
+    rw_source_close(src);
+
+    /* a corrupt image in the sequence: an error naming it, sticky */
+    write_file(tpath("st/cam0_2001.png"), "\x89PNG\r\n\x1a\n garbage", 17);
+    assert_int_equal(rw_source_open(&src, pat, err, sizeof err), RW_OK);
+    assert_int_equal(rw_source_read(src, &fr), RW_OK);
+    assert_int_equal(rw_source_read(src, &fr), RW_EFORMAT);
+    assert_contains(src->err, "frame 2: ");
+    assert_contains(src->err, "cam0_2001.png cannot be read as an image");
+    assert_int_equal(rw_source_read(src, &fr), RW_EFORMAT);
+    rw_source_close(src);
+
+    /* nothing of the pattern: one line naming the folder */
+    rc = rw_source_open(&src, tpath("st/other_%04d.png"), err, sizeof err);
+    assert_int_equal(rc, RW_ERRNO(ENOENT));
+    assert_contains(err, "other_%04d.png: no such file (no file in ");
+    rc = rw_source_open(&src, tpath("nodir/cam0_%04d.png"), err, sizeof err);
+    assert_int_equal(rc, RW_ERRNO(ENOENT));
+    assert_contains(err, "nodir: No such file or directory");
+    rc = rw_source_open(&src, tpath("run_%02d/img.png"), err, sizeof err);
+    assert_int_equal(rc, RW_EINVAL);
+    assert_contains(err, "the number must be in the file's name");
 }
 
 static void test_cv_image_sequence_size_change(void **state)
@@ -960,8 +1189,11 @@ int main(void)
         cmocka_unit_test(test_cv_pattern_values),
         cmocka_unit_test(test_cv_avi_roundtrip),
         cmocka_unit_test(test_cv_avi_truncated),
+        cmocka_unit_test(test_cv_avi_states_more_frames),
+        cmocka_unit_test(test_cv_ffmpeg_log_routed),
         cmocka_unit_test(test_cv_refused),
         cmocka_unit_test(test_cv_image_sequence),
+        cmocka_unit_test(test_cv_image_sequence_start),
         cmocka_unit_test(test_cv_image_sequence_size_change),
         cmocka_unit_test(test_cv_png_roundtrip),
         cmocka_unit_test(test_cv_farneback_shift),

@@ -1,6 +1,6 @@
 /* test_util.c - the small shared pieces: arena, reciprocal and square
- * root, error texts, bilinear resize and colour map, PGM/PPM files and
- * atomic writes. */
+ * root, error texts, bilinear resize and colour map, PGM/PPM files, atomic
+ * writes and the output directory's check. */
 #define _DEFAULT_SOURCE
 #include <stdarg.h>
 #include <stddef.h>
@@ -8,6 +8,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <dirent.h>
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -192,6 +193,28 @@ static void test_pnm_and_atomic(void **state)
     assert_int_equal(rw_mkdir_p(sub), RW_OK);
     assert_int_equal(rw_mkdir_p(sub), RW_OK);
     assert_int_equal(rw_mkdir_p(path), RW_ERRNO(ENOTDIR));
+    /* an output directory checked up front: made, written in, nothing left */
+    char msg[600];
+    snprintf(sub, sizeof sub, "%s/out/a", dir);
+    assert_int_equal(rw_dir_check_writable(sub, msg, sizeof msg), RW_OK);
+    assert_string_equal(msg, "");
+    DIR *d = opendir(sub);
+    assert_non_null(d);
+    int entries = 0;
+    for (struct dirent *e; (e = readdir(d)) != NULL;)
+        entries += strcmp(e->d_name, ".") && strcmp(e->d_name, "..");
+    closedir(d);
+    assert_int_equal(entries, 0);
+    assert_int_equal(rw_dir_check_writable(path, msg, sizeof msg), RW_ERRNO(ENOTDIR));
+    assert_non_null(strstr(msg, path));
+    assert_non_null(strstr(msg, ": cannot create output directory: "));
+    /* /proc takes no new directory, not even from root */
+    assert_int_not_equal(rw_dir_check_writable("/proc/ro", msg, sizeof msg), RW_OK);
+    assert_non_null(strstr(msg, "/proc/ro: cannot create output directory: "));
+    /* a directory that exists but takes no file (root may write anywhere else) */
+    int rc = rw_dir_check_writable("/proc/self", msg, sizeof msg);
+    assert_int_not_equal(rc, RW_OK);
+    assert_non_null(strstr(msg, "/proc/self: cannot write in the output directory: "));
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
     assert_int_equal(system(cmd), 0);

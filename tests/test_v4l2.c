@@ -818,7 +818,9 @@ static void test_live_reconnect(void **st)
     assert_int_equal(reconnects, 1);
     assert_true(frames > 40 + 10); /* it went on capturing after the replug */
     assert_int_equal(wf, 50);
-    assert_true(strstr(buf, "\"state\": \"capturing\"") != NULL);
+    /* the last snapshot: stopped by --duration, with the camera back (no error) */
+    assert_true(strstr(buf, "\"state\": \"stopped\", \"reason\": \"--duration 2.5 s reached\", "
+                            "\"error\": null") != NULL);
     /* the same pipeline throughout: the flow count spans the outage */
     snprintf(path, sizeof path, "%s/rips.json", dir);
     f = fopen(path, "r");

@@ -248,12 +248,32 @@ fault_case "disk full" "write:ENOSPC:path=/d/out/" \
 fault_case "disk full after a short write" "write:ENOSPC:path=/d/out/:short" \
     "/d/out/likelihood.pgm: No space left on device"
 fault_case "fsync fails (EIO)" "fsync:EIO:path=/d/out/" "/d/out/likelihood.pgm: Input/output error"
-fault_case "quota exceeded at close" "close:EDQUOT:path=/d/out/" "/d/out/likelihood.pgm: Disk quota exceeded"
+# (after=1: the first open and close in the directory are the check made
+# before the first frame, which is let through; the disk fails later)
+fault_case "quota exceeded at close" "close:EDQUOT:path=/d/out/:after=1" "/d/out/likelihood.pgm: Disk quota exceeded"
 fault_case "rename refused" "rename:EACCES:path=/d/out/" "/d/out/likelihood.pgm: Permission denied"
-fault_case "read-only file system" "open:EROFS:path=/d/out/" "/d/out/likelihood.pgm: Read-only file system"
-inject "mkdir:EACCES:path=/d/new" "$RW" replay "$CLIP" --no-srt --out "$T/d/new/out" --quiet 2>"$T/d/mkdir.log"
-check "output directory cannot be created: exit 4, one line naming it" \
-    bash -c "[ $? -eq 4 ] && grep -qE '^ripwatch: .*/d/new/out: cannot create output directory: Permission denied$' '$T/d/mkdir.log'"
+fault_case "read-only file system" "open:EROFS:path=/d/out/:after=1" "/d/out/likelihood.pgm: Read-only file system"
+# An output directory that cannot be written is found before the first
+# frame: one line naming it, the status of a bad argument (2), no frame read.
+inject "mkdir:EACCES:path=/d/new" "$RW" replay "$CLIP" --no-srt --out "$T/d/new/out" 2>"$T/d/mkdir.log"
+rc=$?
+check "output directory cannot be created: exit 2 before the first frame, one line naming it" \
+    bash -c "[ $rc -eq 2 ] && [ \$(wc -l < '$T/d/mkdir.log') -eq 1 ] && grep -qE '^ripwatch: .*/d/new/out: cannot create output directory: Permission denied$' '$T/d/mkdir.log'"
+inject "open:EROFS:path=/d/out/" "$RW" replay "$CLIP" --config "$POSE" --no-srt --out "$T/d/out" 2>"$T/d/rofs.log"
+rc=$?
+echo "  read-only output directory: $(cat "$T/d/rofs.log")"
+check "read-only output directory: exit 2 before the first frame, one line naming it, old outputs kept" \
+    bash -c "$(declare -f same_files); [ $rc -eq 2 ] && [ \$(wc -l < '$T/d/rofs.log') -eq 1 ] && grep -qE '^ripwatch: .*/d/out: cannot write in the output directory: Read-only file system$' '$T/d/rofs.log' && same_files '$T/d/out' '$T/d/run1' && ! ls -A '$T/d/out' | grep -q tmp"
+# for real: /proc takes no new directory, not even from root
+"$RW" replay "$CLIP" --no-srt --out /proc/ro 2>"$T/d/proc.log"
+rc=$?
+echo "  --out /proc/ro: $(cat "$T/d/proc.log")"
+check "--out /proc/ro: exit 2 before the first frame, one line naming it" \
+    bash -c "[ $rc -eq 2 ] && [ \$(wc -l < '$T/d/proc.log') -eq 1 ] && grep -qE '^ripwatch: /proc/ro: cannot create output directory: ' '$T/d/proc.log'"
+"$RW" run --source "$CLIP" --out /proc/ro/live 2>"$T/d/procrun.log"
+rc=$?
+check "run --out /proc/ro/live: exit 2 before the first frame, one error line naming it" \
+    bash -c "[ $rc -eq 2 ] && [ \$(wc -l < '$T/d/procrun.log') -eq 1 ] && grep -qE '^ripwatch: error: /proc/ro/live: cannot create output directory: ' '$T/d/procrun.log'"
 # The disk fills part-way: every file is then the old version or the
 # complete new one, never a part. (one write per file: after=K lets K files through)
 mixed=0

@@ -4,7 +4,8 @@
 # stops showing; SIGTERM leaves complete outputs; SIGHUP with a broken file
 # keeps the old configuration and a good one is applied; the systemd
 # notifications arrive on NOTIFY_SOCKET; a missing camera is retried
-# without flooding the log.
+# without flooding the log; the last status.json of a run says how it
+# ended (a stream's end, a read error, a signal, --max-frames) and why.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -96,6 +97,11 @@ check "final snapshot has no region (the window forgot the rip)" [ "$nr" -eq 0 ]
 check "final likelihood over the 90-frame window" [ "$lf" -eq 90 ]
 check "one log line per event, with a level" \
     bash -c "! grep -vqE '^ripwatch: (error|warning|info|debug): ' '$T/w.log'"
+st_end=$(json "$T/w/status.json" "d['state'], d['reason'], d['error'], d['frames']")
+echo "  last status.json: $st_end"
+check "the stream's end: the last status.json says ended, and why" \
+    [ "$st_end" = "('ended', 'end of stream after 300 frames', None, 300)" ]
+check "... as the log line does" grep -q "info: -: end of stream after 300 frames" "$T/w.log"
 
 # 2. SIGTERM mid-stream leaves complete outputs.
 python3 "$T/feed.py" 60 20 "$T/one/video.y4m" |
@@ -126,6 +132,8 @@ print("  after SIGTERM: %d frames, %d regions, files %s" %
 sys.exit(0 if ok else 1)
 PY
 check "SIGTERM: likelihood.pgm, heatmap.png, rips.json, status.json complete, no temporaries" [ $? -eq 0 ]
+check "SIGTERM: the last status.json says stopped by a signal" \
+    [ "$(json "$T/s/status.json" "d['state'], d['reason']")" = "('stopped', 'stopped by a signal')" ]
 
 # 3. SIGHUP: a broken file is refused (old kept), a good one applied; the
 #    systemd notifications (READY, WATCHDOG, RELOADING, STOPPING) arrive.
@@ -208,5 +216,35 @@ check "missing V4L2 device: retried but logged once ($nl lines)" [ "$nl" -eq 1 ]
 "$B/ripwatch" run --source libcamera:0 --out "$T/l" --duration 1 2>"$T/l.log"
 echo "  libcamera: $(head -1 "$T/l.log")"
 check "libcamera without a camera: says so" grep -qE "no camera found|built without libcamera" "$T/l.log"
+
+# 5. Finite sources: a file read to its end, a file cut mid-frame, --max-frames,
+#    the real image sequence numbered from 2000 (no frame rate: assumed, and said).
+"$B/ripwatch" run --source "${RW_DATA:-tests/data}/real/cinderpe1t-nadir/gimbal0_%04d.jpg" --out "$T/q" \
+    2>"$T/q.log"
+st=$?
+check "an image sequence from 2000: status 0, 11 frames, start_number 2000, ended; the log says the rate was assumed" \
+    bash -c "[ $st -eq 0 ] && grep -q 'at 30 fps (assumed: the source states no frame rate; --fps sets it)' '$T/q.log' && [ \"\$(python3 -c \"import json; r=json.load(open('$T/q/rips.json'))['input']; s=json.load(open('$T/q/status.json')); print(r['frames'], r['start_number'], r['fps_source'], s['state'])\")\" = '11 2000 default ended' ]"
+"$B/ripwatch" run --source "$T/none/video.y4m" --out "$T/f" --set live.snapshot_s=0.2 2>"$T/f.log"
+st=$?
+check "a file read to its end: status 0, the last status.json says ended (end of stream), no error" \
+    bash -c "[ $st -eq 0 ] && [ \"\$(python3 -c \"import json; d=json.load(open('$T/f/status.json')); print(d['state'], '|', d['reason'], '|', d['error'], d['frames'])\")\" = 'ended | end of stream after 150 frames | None 150' ]"
+head -c $(( $(stat -c %s "$T/none/video.y4m") / 2 )) "$T/none/video.y4m" > "$T/cut.y4m"
+"$B/ripwatch" run --source "$T/cut.y4m" --out "$T/c" --set live.snapshot_s=0.2 2>"$T/c.log"
+st=$?
+echo "  cut file: $(grep error "$T/c.log" | head -1)"
+python3 - "$T/c" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1] + '/status.json'))
+r = json.load(open(sys.argv[1] + '/rips.json'))
+print("  cut file, last status.json: %s / %s / %s" % (s['state'], s['reason'], s['error']))
+sys.exit(0 if s['state'] == 'ended' and s['reason'] == 'read error after %d frames' % s['frames']
+         and 'cut.y4m: frame %d: file ends in the middle of the frame' % (s['frames'] + 1) in s['error']
+         and r['input']['complete'] is False and r['input']['error'] == s['error'] else 1)
+PY
+check "a file cut mid-frame: status 1, the last status.json says ended by the read error, rips.json incomplete" \
+    bash -c "[ $? -eq 0 ] && [ $st -eq 1 ]"
+"$B/ripwatch" run --source "$T/none/video.y4m" --out "$T/mf" --max-frames 40 2>/dev/null
+check "--max-frames: the last status.json says stopped, and why" \
+    [ "$(json "$T/mf/status.json" "d['state'], d['reason'], d['frames']")" = "('stopped', '--max-frames 40 reached', 40)" ]
 
 finish

@@ -2,7 +2,10 @@
 # replay.sh - the whole program on synthetic clips made by ripwatch-synth:
 # detection quality (area under the PR curve, the rip region found, none on
 # the no-rip clip), the output files, and the one-line messages and exit
-# codes for broken inputs and configurations.
+# codes for broken inputs and configurations; encoded video as it comes (a
+# container that states more frames than it holds, a cut one, FFmpeg's own
+# log kept off the terminal); the real nadir frames as an image sequence
+# numbered from 2000; the frame rate of inputs that state none.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -113,8 +116,115 @@ check "AVI auc_pr >= 0.6" python3 -c "import sys; sys.exit(0 if $auca >= 0.6 els
 head -c $(( $(stat -c %s "$T/avi/video.avi") * 6 / 10 )) "$T/avi/video.avi" > "$T/cut.avi"
 "$B/ripwatch" replay "$T/cut.avi" --out "$T/cut" --quiet 2>"$T/cut.log"
 rc=$?
-echo "  truncated AVI: exit $rc: $(grep -v '^ripwatch: .*frames (' "$T/cut.log" | grep ripwatch | head -1)"
-check "truncated AVI: exit 3 with frame number, or refused with exit 1" \
-    bash -c "[ $rc -eq 3 ] && grep -qE 'cut.avi: frame [0-9]+' '$T/cut.log' || { [ $rc -eq 1 ] && grep -q 'cut.avi' '$T/cut.log'; }"
-check "truncated AVI: a crash is not an answer" [ $rc -lt 128 ]
+echo "  truncated AVI: exit $rc: $(grep -v '^ripwatch: .*frames (' "$T/cut.log" | head -1)"
+check "truncated AVI: exit 3, one line naming the file, the frame and FFmpeg's error" \
+    bash -c "[ $rc -eq 3 ] && [ \$(grep -cE '^ripwatch: .*cut.avi: frame [0-9]+: video ends early or is corrupt \(FFmpeg: .+; [0-9]+ decoder errors?, [0-9]+ frames decoded\)$' '$T/cut.log') -eq 1 ]"
+check "truncated AVI: nothing but ripwatch's two lines (the error, the summary)" \
+    bash -c "[ \$(wc -l < '$T/cut.log') -eq 2 ] && ! grep -v '^ripwatch: ' '$T/cut.log'"
+check "truncated AVI: outputs written, rips.json says incomplete" \
+    bash -c "[ -s '$T/cut/likelihood.pgm' ] && [ \"\$(python3 -c \"import json; d=json.load(open('$T/cut/rips.json'))['input']; print(d['complete'], d['error'] is not None)\")\" = 'False True' ]"
+
+# ... and damaged in the middle (4000 bytes of noise): every frame is decoded,
+# FFmpeg's errors on the way make it an error all the same
+python3 - "$T/avi/video.avi" "$T/noise.avi" <<'PY'
+import random, sys
+b = bytearray(open(sys.argv[1], 'rb').read())
+r = random.Random(1)
+for i in range(len(b) // 2, len(b) // 2 + 4000):
+    b[i] = r.randrange(256)
+open(sys.argv[2], 'wb').write(b)
+PY
+"$B/ripwatch" replay "$T/noise.avi" --out "$T/noise" --quiet 2>"$T/noise.log"
+rc=$?
+echo "  damaged AVI: exit $rc: $(head -1 "$T/noise.log")"
+check "AVI damaged mid-file: exit 3, one line naming the frame of the first decoder error" \
+    bash -c "[ $rc -eq 3 ] && [ \$(wc -l < '$T/noise.log') -eq 2 ] && grep -qE '^ripwatch: .*noise.avi: frame ([1-9]|[1-9][0-9]|1[0-4][0-9]): video ends early or is corrupt \(FFmpeg: ' '$T/noise.log'"
+
+# 9. A container that states more frames than it holds: the AVI's headers
+#    (avih dwTotalFrames, the video strh dwLength, OpenDML dmlh) say 225 for
+#    the 150 frames in it. The decoder ends cleanly: the end of the video.
+cat > "$T/avi_frames.py" <<'PY'
+import struct, sys
+src, dst, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+b = bytearray(open(src, 'rb').read())
+done = []
+def walk(off, end):
+    while off + 8 <= end:
+        cid, size = bytes(b[off:off + 4]), struct.unpack('<I', b[off + 4:off + 8])[0]
+        body = off + 8
+        if cid in (b'RIFF', b'LIST'):
+            if b[body:body + 4] != b'movi':
+                walk(body + 4, body + size)
+        elif cid == b'avih':
+            struct.pack_into('<I', b, body + 16, n); done.append(cid)
+        elif cid == b'strh' and b[body:body + 4] == b'vids':
+            struct.pack_into('<I', b, body + 32, n); done.append(cid)
+        elif cid == b'dmlh':
+            struct.pack_into('<I', b, body, n); done.append(cid)
+        off = body + size + (size & 1)
+walk(0, len(b))
+open(dst, 'wb').write(b)
+sys.exit(0 if b'avih' in done and b'strh' in done else 1)
+PY
+python3 "$T/avi_frames.py" "$T/avi/video.avi" "$T/over.avi" 225
+check "AVI headers patched to state 225 frames" [ $? -eq 0 ]
+"$B/ripwatch" replay "$T/over.avi" --out "$T/over" 2>"$T/over.log"
+rc=$?
+echo "  AVI stating 225 of 150 frames: exit $rc, $(grep -o 'replay: frame [0-9]* (the input stated [0-9]*)' "$T/over.log" | tail -1)"
+check "AVI stating more frames than it holds: OpenCV's count is the header's 225 (progress line)" \
+    grep -q 'replay: frame 150 (the input stated 225)' "$T/over.log"
+check "... exit 0, complete, no error, 150 frames" \
+    bash -c "[ $rc -eq 0 ] && [ \"\$(python3 -c \"import json; d=json.load(open('$T/over/rips.json'))['input']; print(d['complete'], d['error'], d['frames'])\")\" = 'True None 150' ]"
+check "... the same likelihood as the unpatched AVI" cmp -s "$T/over/likelihood.pgm" "$T/avi/out/likelihood.pgm"
+check "... no error line" bash -c "! grep -qE 'error|corrupt|early' '$T/over.log'"
+
+# 10. FFmpeg's own log stays off the terminal: an MP4 without its index
+#     ("moov atom not found") is one line of ripwatch's; --verbose shows
+#     FFmpeg's line through ripwatch's log.
+printf '\000\000\000\030ftypisom\000\000\002\000isommp41\000\000\000\010free\000\000\000\020mdat12345678' > "$T/nomoov.mp4"
+"$B/ripwatch" replay "$T/nomoov.mp4" --out "$T/nomoov" 2>"$T/nomoov.log"
+rc=$?
+echo "  MP4 without moov: exit $rc: $(cat "$T/nomoov.log")"
+check "MP4 without its index: exit 1, exactly one line, ripwatch's" \
+    bash -c "[ $rc -eq 1 ] && [ \$(wc -l < '$T/nomoov.log') -eq 1 ] && grep -q '^ripwatch: .*nomoov.mp4: cannot open as video' '$T/nomoov.log'"
+"$B/ripwatch" replay "$T/nomoov.mp4" --out "$T/nomoov" --verbose 2>"$T/nomoov.v.log"
+check "... with --verbose, FFmpeg's line comes as ripwatch's debug line" \
+    bash -c "grep -q '^ripwatch: debug: ffmpeg: .*moov atom not found$' '$T/nomoov.v.log' && ! grep -v '^ripwatch: ' '$T/nomoov.v.log'"
+
+# 11. The real nadir frames as an image sequence numbered from 2000
+#     (gimbal0_2000.jpg .. gimbal0_2010.jpg): the first number is found, the
+#     frame rate (the sequence has none) assumed and said so.
+DATA=${RW_DATA:-tests/data}
+SEQ="$DATA/real/cinderpe1t-nadir/gimbal0_%04d.jpg"
+"$B/ripwatch" replay "$SEQ" --out "$T/seq" --quiet 2>"$T/seq.log"
+rc=$?
+echo "  $(tail -1 "$T/seq.log")"
+check "image sequence from 2000: exit 0, 11 frames, start_number 2000, complete" \
+    bash -c "[ $rc -eq 0 ] && [ \"\$(python3 -c \"import json; d=json.load(open('$T/seq/rips.json'))['input']; print(d['frames'], d['start_number'], d['complete'], d['width'], d['height'])\")\" = '11 2000 True 1920 1080' ]"
+check "... the summary line says the frame rate was assumed; rips.json fps 30 from the default" \
+    bash -c "grep -q '11 frames .*; frame rate 30 fps assumed (the image sequence states none; --fps sets it); ' '$T/seq.log' && [ \"\$(python3 -c \"import json; d=json.load(open('$T/seq/rips.json'))['input']; print(d['fps'], d['fps_source'])\")\" = '30 default' ]"
+"$B/ripwatch" replay "$SEQ" --start-number 2004 --fps 10 --out "$T/seq4" --quiet 2>"$T/seq4.log"
+check "--start-number 2004 --fps 10: 7 frames from 2004 at 10 fps (from the option)" \
+    bash -c "[ $? -eq 0 ] && [ \"\$(python3 -c \"import json; d=json.load(open('$T/seq4/rips.json'))['input']; print(d['frames'], d['start_number'], d['fps'], d['fps_source'])\")\" = '7 2004 10 config' ] && grep -q 'frame rate 10 fps from --fps' '$T/seq4.log'"
+"$B/ripwatch" replay "$DATA/real/cinderpe1t-nadir/nadir_%04d.jpg" --out "$T/noseq" 2>"$T/noseq.log"
+rc=$?
+echo "  missing sequence: exit $rc: $(cat "$T/noseq.log")"
+check "a sequence with no file: exit 1, one line naming the pattern and the folder" \
+    bash -c "[ $rc -eq 1 ] && [ \$(wc -l < '$T/noseq.log') -eq 1 ] && grep -q 'nadir_%04d.jpg: no such file (no file in .*cinderpe1t-nadir matches it)$' '$T/noseq.log'"
+"$B/ripwatch" replay "$SEQ" --start-number 1990 --out "$T/noseq" 2>"$T/start.log"
+check "--start-number with no such image: exit 1, one line naming the file" \
+    bash -c "[ $? -eq 1 ] && [ \$(wc -l < '$T/start.log') -eq 1 ] && grep -q 'gimbal0_1990.jpg (start number 1990)$' '$T/start.log'"
+"$B/ripwatch" replay "$T/one/video.y4m" --start-number 5 --out "$T/x" 2>"$T/start2.log"
+check "--start-number on a video: exit 2, one line" \
+    bash -c "[ $? -eq 2 ] && [ \$(wc -l < '$T/start2.log') -eq 1 ]"
+
+# 12. --fps for an input that states a rate (the Y4M's 15): it overrides, with a note.
+"$B/ripwatch" replay "$T/one/video.y4m" --fps 30 --max-frames 20 --out "$T/fps" --quiet 2>"$T/fps.log"
+check "--fps 30 on a 15 fps clip: used, the summary line says the input states 15" \
+    bash -c "[ $? -eq 0 ] && grep -q 'frame rate 30 fps from --fps / \[input\] fps (the input states 15)' '$T/fps.log' && [ \"\$(python3 -c \"import json; d=json.load(open('$T/fps/rips.json'))['input']; print(d['fps'], d['fps_source'])\")\" = '30 config' ]"
+"$B/ripwatch" replay "$T/one/video.y4m" --max-frames 20 --out "$T/fps2" --quiet 2>"$T/fps2.log"
+check "without --fps the clip's own 15 fps, and no note" \
+    bash -c "! grep -q 'frame rate' '$T/fps2.log' && [ \"\$(python3 -c \"import json; d=json.load(open('$T/fps2/rips.json'))['input']; print(d['fps'], d['fps_source'])\")\" = '15 input' ]"
+"$B/ripwatch" replay "$T/one/video.y4m" --fps 0.001 --out "$T/x" 2>"$T/fps3.log"
+check "--fps out of range: exit 2, one line" bash -c "[ $? -eq 2 ] && [ \$(wc -l < '$T/fps3.log') -eq 1 ]"
 finish

@@ -10,7 +10,7 @@
 #      parents, which fail with EEXIST.
 #   3. It runs without root: as user nobody (setpriv) it replays a clip into a
 #      directory nobody owns, and a directory nobody may not write is one
-#      clear line and status 4.
+#      clear line and status 2, before the first frame.
 # Modbus writes outside the documented ranges are refused: tests/e2e/modbus.sh
 # (part 3, mbprobe --bad-traffic), and the register map in tests/test_regmap.c.
 set -u
@@ -111,8 +111,8 @@ if [ "$(id -u)" = 0 ] && command -v setpriv >/dev/null; then
     check "as user nobody: a replay with a pose works (status 0, outputs written)" \
         bash -c "[ $? -eq 0 ] && [ -s '$T/nobody/out/rips.json' ] && [ \$(stat -c %U '$T/nobody/out/rips.json') = nobody ]"
     $AS_NOBODY "$RW" replay "$T/c/video.y4m" --out "$T/rootonly/out" --quiet 2>"$T/denied.log"
-    check "as user nobody, an output directory it may not write: status 4, one line naming it" \
-        bash -c "[ $? -eq 4 ] && grep -qE '^ripwatch: .*/rootonly/out: cannot create output directory: Permission denied$' '$T/denied.log'"
+    check "as user nobody, an output directory it may not write: status 2, one line naming it" \
+        bash -c "[ $? -eq 2 ] && [ \$(wc -l < '$T/denied.log') -eq 1 ] && grep -qE '^ripwatch: .*/rootonly/out: cannot create output directory: Permission denied$' '$T/denied.log'"
 else
     echo "  (not root: the run-as-nobody checks need root to switch user; ripwatch already runs unprivileged here)"
     "$RW" replay "$T/c/video.y4m" --out "$T/plain" --quiet 2>/dev/null
