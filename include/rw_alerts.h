@@ -48,6 +48,7 @@
 
 typedef struct {
     double x, y;           /* matching plane (metres or input pixels) */
+    double px, py;         /* centroid in input pixels (both planes) */
     int has_geo;           /* lat/lon valid */
     int stale;             /* ... but from a held pose: not to be published */
     double lat_deg, lon_deg;

@@ -144,6 +144,8 @@ void rw_alertfeed_update(rw_alertfeed *f, rw_pipeline *p)
         o->peak_l = r->peak_l;
         o->mean_l = r->mean_l;
         o->evidence = p->cfg.fusion_mode == RW_FUSION_CURRENT ? r->z_peak : 0;
+        o->px = (r->cx + 0.5) * sx - 0.5;
+        o->py = (r->cy + 0.5) * sy - 0.5;
         if (geo) {
             const rw_georegion *g = &f->geo[i];
             if (!f->have_ref) {
@@ -161,8 +163,8 @@ void rw_alertfeed_update(rw_alertfeed *f, rw_pipeline *p)
             o->speed_sigma_m_s = g->offshore_sigma_m_s;
             o->heading_deg = g->heading_deg;
         } else {
-            o->x = (r->cx + 0.5) * sx - 0.5;
-            o->y = (r->cy + 0.5) * sy - 0.5;
+            o->x = o->px;
+            o->y = o->py;
             o->area = r->area_px * sx * sy;
         }
     }

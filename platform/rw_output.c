@@ -130,6 +130,8 @@ static void json_alerts(FILE *f, const rw_pipeline *p, const rw_alertfeed *af)
             else
                 fprintf(f, "\"centroid_px\": [%.1f, %.1f], \"area_px\": %.0f, ", o[k]->x, o[k]->y,
                         o[k]->area);
+            if (o[k]->has_geo)
+                fprintf(f, "\"centroid_px\": [%.1f, %.1f], ", o[k]->px, o[k]->py);
             fprintf(f, "\"evidence\": %.2f, \"peak_likelihood\": %.3f, \"mean_likelihood\": %.3f}",
                     o[k]->evidence, o[k]->peak_l, o[k]->mean_l);
         }
@@ -200,9 +202,22 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
             p->st.motion_land_frames, p->st.cam_max_step, p->st.cam_path, p->anchor_sx,
             p->anchor_sy, p->st.reanchors);
     fprintf(f, "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
-               "\"land_side\": \"%s\", \"structure_cells\": %ld},\n",
+               "\"land_side\": \"%s\", \"structure_cells\": %ld",
             p->st.shore_updates, p->st.n_canny, p->st.used_fallback ? "true" : "false",
             side_name(p->st.side_used), p->st.structure_cells);
+    if (p->lut) {
+        /* the sea in view on the ground (the last frame's sea mask): what a
+         * false-alarm rate per km^2 is counted over */
+        double sea = 0;
+        for (size_t i = 0; i < (size_t)p->w * p->h; i++) {
+            if (!p->mask.sea[i] || p->lut->cell[i] < 0)
+                continue;
+            const int32_t *J = p->lut->jac + 4 * i;
+            sea += fabs((double)J[0] * J[3] - (double)J[1] * J[2]) / 4294967296.0;
+        }
+        fprintf(f, ", \"sea_area_m2\": %.0f", sea);
+    }
+    fprintf(f, "},\n");
     json_geo_regions(f, p, g);
     json_alerts(f, p, ri->alerts);
     fprintf(f, ",\n  \"parameters\": ");

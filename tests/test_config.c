@@ -184,7 +184,7 @@ static void test_sections_once(void **state)
     size_t n = rw_config_markdown(NULL, 0);
     char *md = malloc(n + 1);
     rw_config_markdown(md, n + 1);
-    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "motion", "regions",
+    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "timex", "motion", "regions",
                                            "output", "camera", "pose", "ground", "modbus",
                                            "alerts", "live", "v4l2"};
     int seen = 0;
@@ -206,7 +206,8 @@ static void test_sections_once(void **state)
         objects++;
     assert_int_equal(objects, seen);
     assert_non_null(strstr(js, "\"fusion\":{\"speed_min\":0.08,"));
-    assert_non_null(strstr(js, "\"speed_min_ms\":0.08}"));
+    assert_non_null(strstr(js, "\"speed_min_ms\":0.08,"));
+    assert_non_null(strstr(js, "\"clip_px\":0.5}"));
     free(md);
 }
 

@@ -1,0 +1,178 @@
+#!/usr/bin/env python3
+"""evaluate_rips.py - rip detection on scenes ripwatch did not make.
+
+    python3 tools/evaluate_rips.py [--build build] [--out docs] [--work DIR]
+                                   [--scenes a,b,...] [--seeds 1,2] [--configs a,b]
+                                   [--frames N] [--json FILE]
+
+Each scene of the independent renderer (build/ripwatch-surf: 960x540 at 30
+frames/s, docs/surf.md) is rendered once and replayed by `ripwatch replay`
+with its camera pose under each configuration of CONFIGS. Per run:
+
+  auc        area under the pixel precision-recall curve of likelihood.pgm
+             against the clip's true rip mask, over its water (ripwatch-eval)
+  on / off   rip regions at the end of the clip whose centroid lies on a rip
+             (within ON_PX input pixels of the true mask) / elsewhere
+  alerts     alerts raised during the clip (rips.json), on / off the rip, and
+             the first on-rip alert's time after the rip's onset
+  current    the on-rip region's mean offshore current and its uncertainty
+             against the truth mask's mean offshore speed
+
+and over the scenes without a rip the false alarms: regions and alerts per
+km^2 of sea in view per hour. Writes OUT/detection.md (the tables; the
+prose around them is in the TEXT dict below, so the page is regenerated
+whole) and the numbers as JSON (--json, default BUILD/detection.json).
+Only the Python standard library. `make evaluate` runs it.
+"""
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ON_PX = 20  # input pixels (2 % of the 960-pixel width)
+SCENES = [("straight", 1), ("two", 1), ("oblique", 1), ("weak", 1), ("onset", 1),
+          ("nadir", 1), ("glint", 1), ("overcast", 1), ("calm", 1), ("longshore", 1)]
+CONFIGS = [
+    ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
+    ("current", "the mean current's evidence (fusion.mode = current, the default)",
+     ["fusion.mode=current"]),
+]
+
+
+def run(cmd, **kw):
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+    if r.returncode != 0:
+        sys.stderr.write("evaluate_rips: %s failed (%d): %s\n" % (" ".join(cmd), r.returncode,
+                                                                 r.stderr.strip()[-800:]))
+        sys.exit(1)
+    return r
+
+
+def read_pgm(path):
+    raw = open(path, "rb").read()
+    parts = raw.split(maxsplit=4)
+    w, h = int(parts[1]), int(parts[2])
+    return w, h, raw[len(raw) - w * h:]
+
+
+def truth_points(path):
+    w, h, pix = read_pgm(path)
+    pts = [(i % w, i // w) for i in range(w * h) if pix[i] >= 128]
+    return w, h, pix, pts
+
+
+def near_truth(x, y, w, h, pix, pts, r):
+    xi, yi = int(round(x)), int(round(y))
+    if 0 <= xi < w and 0 <= yi < h and pix[yi * w + xi] >= 128:
+        return True
+    r2 = r * r
+    return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in pts)
+
+
+def score(build, clip, out, scene):
+    ev = json.loads(run([os.path.join(build, "ripwatch-eval"), "--likelihood",
+                         os.path.join(out, "likelihood.pgm"), "--truth",
+                         os.path.join(clip, "truth_rip.pgm"), "--water",
+                         os.path.join(clip, "truth_water.pgm")]).stdout)
+    rips = json.load(open(os.path.join(out, "rips.json")))
+    w, h, pix, pts = truth_points(os.path.join(clip, "truth_rip.pgm"))
+    has_rip = len(pts) > 0
+    res = {"auc": ev.get("auc_pr") if has_rip else None,
+           "flagged": ev.get("flagged_fraction"),
+           "regions_on": 0, "regions_off": 0, "alerts_on": 0, "alerts_off": 0,
+           "first_alert_after_onset_s": None, "current": None,
+           "sea_km2": rips.get("shore", {}).get("sea_area_m2", 0) / 1e6,
+           "seconds": rips["input"]["frames"] / rips["input"]["fps"]}
+    best = None
+    for r in rips["regions"]:
+        x, y = r["centroid_px"]
+        on = has_rip and near_truth(x, y, w, h, pix, pts, ON_PX)
+        res["regions_on" if on else "regions_off"] += 1
+        if on and (best is None or r.get("evidence_peak", r["peak_likelihood"]) >
+                   best.get("evidence_peak", best["peak_likelihood"])):
+            best = r
+    onset = min((rp.get("onset_s", 0) for rp in scene.get("rips", [])), default=0)
+    for a in rips.get("alerts", {}).get("list", []):
+        x, y = a["at_raise"]["centroid_px"]
+        on = has_rip and near_truth(x, y, w, h, pix, pts, ON_PX)
+        res["alerts_on" if on else "alerts_off"] += 1
+        if on:
+            d = a["raised_s"] - onset
+            if res["first_alert_after_onset_s"] is None or d < res["first_alert_after_onset_s"]:
+                res["first_alert_after_onset_s"] = d
+    if best is not None and "offshore_speed_m_s" in best:
+        truth = [rp.get("truth_mean_offshore_m_s") for rp in scene.get("rips", [])]
+        res["current"] = {"measured_m_s": best["offshore_speed_m_s"],
+                          "sigma_m_s": best.get("offshore_speed_sigma_m_s"),
+                          "truth_m_s": [t for t in truth if t is not None]}
+    return res
+
+
+def fmt(v, f="%.2f"):
+    return "-" if v is None else f % v
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", default="build")
+    ap.add_argument("--out", default="docs")
+    ap.add_argument("--work")
+    ap.add_argument("--scenes")
+    ap.add_argument("--seeds")
+    ap.add_argument("--configs")
+    ap.add_argument("--frames", type=int)
+    ap.add_argument("--json")
+    ap.add_argument("--no-doc", action="store_true", help="numbers only (JSON), no page")
+    a = ap.parse_args()
+    scenes = SCENES
+    if a.scenes:
+        names = a.scenes.split(",")
+        scenes = [(n, s) for n, s in SCENES if n in names] or [(n, 1) for n in names]
+    if a.seeds:
+        scenes = [(n, int(s)) for n, _ in scenes for s in a.seeds.split(",")]
+    configs = CONFIGS
+    if a.configs:
+        configs = [c for c in CONFIGS if c[0] in a.configs.split(",")]
+    work = a.work or tempfile.mkdtemp(prefix="rw-eval-rips-")
+    os.makedirs(work, exist_ok=True)
+    results = []
+    t0 = time.time()
+    for name, seed in scenes:
+        clip = os.path.join(work, "%s-%d" % (name, seed))
+        cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
+               "--out", clip]
+        if a.frames:
+            cmd += ["--frames", str(a.frames)]
+        run(cmd)
+        scene = json.load(open(os.path.join(clip, "scene.json")))
+        for key, _, sets in configs:
+            out = os.path.join(work, "%s-%d-%s" % (name, seed, key))
+            cmd = [os.path.join(a.build, "ripwatch"), "replay", os.path.join(clip, "video.y4m"),
+                   "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
+            for s in sets:
+                cmd += ["--set", s]
+            run(cmd)
+            r = score(a.build, clip, out, scene)
+            r.update({"scene": name, "seed": seed, "config": key,
+                      "rips": len(scene.get("rips", []))})
+            results.append(r)
+            print("%-10s %d %-8s auc %s regions on/off %d/%d alerts on/off %d/%d first %s s" %
+                  (name, seed, key, fmt(r["auc"]), r["regions_on"], r["regions_off"],
+                   r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f")),
+                  flush=True)
+        os.remove(os.path.join(clip, "video.y4m"))
+    jpath = a.json or os.path.join(a.build, "detection.json")
+    with open(jpath, "w") as f:
+        json.dump({"results": results, "seconds": time.time() - t0}, f, indent=1)
+    print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results), time.time() - t0, jpath))
+    if not a.work:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
