@@ -108,7 +108,7 @@ outputs_ok() { python3 "$T/outputs_ok.py" "$@"; }
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 # same_files A B: the output files of A and B byte for byte
 same_files() {
-    for f in likelihood.pgm heatmap.png rips.json rips.geojson; do
+    for f in likelihood.pgm heatmap.png current.png drifters.png timex.png rips.json rips.geojson; do
         [ -e "$1/$f" ] || [ -e "$2/$f" ] || continue
         cmp -s "$1/$f" "$2/$f" || { echo "    $f differs"; return 1; }
     done
@@ -244,7 +244,7 @@ fault_case() {
         bash -c "$(declare -f same_files); same_files '$T/d/out' '$T/d/run1' && ! ls '$T/d/out' | grep -q tmp"
 }
 fault_case "disk full" "write:ENOSPC:path=/d/out/" \
-    "^ripwatch: .*/d/out/likelihood.pgm: No space left on device; not written either: heatmap.png, rips.geojson, rips.json$"
+    "^ripwatch: .*/d/out/likelihood.pgm: No space left on device; not written either: heatmap.png, current.png, drifters.png, timex.png, rips.geojson, rips.json$"
 fault_case "disk full after a short write" "write:ENOSPC:path=/d/out/:short" \
     "/d/out/likelihood.pgm: No space left on device"
 fault_case "fsync fails (EIO)" "fsync:EIO:path=/d/out/" "/d/out/likelihood.pgm: Input/output error"
@@ -299,7 +299,7 @@ inject "write:ENOSPC:path=likelihood.pgm" "$RW" replay "$CLIP" --config "$POSE" 
     --out "$T/d/out" --quiet 2>"$T/d/one.log"
 rc=$?
 check "one file fails: exit 4, that file keeps its old version, the others are new (rips.json with its rips)" \
-    bash -c "[ $rc -eq 4 ] && grep -q 'likelihood.pgm: No space left on device$' '$T/d/one.log' && cmp -s '$T/d/out/likelihood.pgm' '$T/d/run1/likelihood.pgm' && cmp -s '$T/d/out/rips.json' '$T/d/run2/rips.json' && cmp -s '$T/d/out/rips.geojson' '$T/d/run2/rips.geojson' && cmp -s '$T/d/out/heatmap.png' '$T/d/run2/heatmap.png'"
+    bash -c "[ $rc -eq 4 ] && grep -q 'likelihood.pgm: No space left on device$' '$T/d/one.log' && cmp -s '$T/d/out/likelihood.pgm' '$T/d/run1/likelihood.pgm' && cmp -s '$T/d/out/rips.json' '$T/d/run2/rips.json' && cmp -s '$T/d/out/rips.geojson' '$T/d/run2/rips.geojson' && cmp -s '$T/d/out/heatmap.png' '$T/d/run2/heatmap.png' && cmp -s '$T/d/out/current.png' '$T/d/run2/current.png'"
 
 # Live mode: the disk is full for a while, then has room again. One log
 # line for the episode (not one per snapshot), one when it is over, the
