@@ -73,6 +73,10 @@ typedef struct {
     double current_min_ms, current_min_px; /* mode current: the minimum current */
     double evidence_z;  /* mode current: evidence at likelihood 0.5 */
     int cell_px;        /* mode current: cell side */
+    int current_foam;   /* mode current: foam counts as water */
+    double min_watch_s; /* mode current: watching before a cell has evidence */
+    int current_relative; /* mode current: relative to the water along the shore */
+    double rel_exclude_m, rel_reach_m, rel_exclude_px, rel_reach_px;
     double corr_max_s;  /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
     /* [timex] */
@@ -81,6 +85,7 @@ typedef struct {
     int motion_compensate; /* remove the camera's global image motion */
     int motion_radius_px;  /* search range between consecutive frames, working px */
     int motion_reanchor_px; /* shift the likelihood to follow beyond this */
+    double motion_water_hp_s; /* water-decided motion: high-pass time constant */
     /* [regions] */
     double threshold;
     int min_area_px;    /* at working resolution */

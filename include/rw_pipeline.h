@@ -74,6 +74,9 @@ typedef struct rw_pipeline {
     double cur_min_step;   /* its minimum current, the flow's units per step */
     double cur_rel;        /* the ground scale's relative uncertainty */
     float *cur_z;          /* its evidence per cell (update_regions) */
+    rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
+    uint8_t *cur_ex, *cur_reach;
+    long cur_geom_at;      /* shore updates + re-anchors when it was last set */
     rw_timex timex;        /* the time-averaged foam (both modes) */
     uint16_t *gap;         /* its gap score per pixel (update_regions), Q8 */
     rw_q14_t *shore_tx, *shore_ty; /* the shore's direction in the image (anchor), Q14 */
@@ -89,6 +92,7 @@ typedef struct rw_pipeline {
      * px: a ground point at anchor pixel q is at q + cam in that frame */
     double cam_x[RW_PIPE_MAX_RING], cam_y[RW_PIPE_MAX_RING];
     int anchor_sx, anchor_sy; /* round(cam) of the newest frame */
+    double water_mx, water_my; /* running mean of the water-decided camera motion */
     /* the fusion's inputs in anchor coordinates (when the camera moved) */
     rw_qf_t *au, *av;
     rw_q14_t *aox, *aoy;

@@ -192,6 +192,27 @@ static const rw_key keys[] = {
      "rip; the evidence is how confidently the mean exceeds it."},
     {"fusion", "current_min_px", K_DBL, OFF(current_min_px), 0.01, 0, 10, "px/frame", NULL,
      "mode current, without a camera pose: the same in working pixels per frame."},
+    {"fusion", "foam", K_INT, OFF(current_foam), 1, 0, 1, "0/1", NULL,
+     "mode current: 1 = foam on the persistent sea counts as water (it is a tracer the "
+     "current carries); 0 = foam is left out, as in mode share."},
+    {"fusion", "min_watch_s", K_DBL, OFF(min_watch_s), 10, 0, 600, "s", NULL,
+     "mode current: a cell has evidence only after this much watching (in samples: its "
+     "valid frames, decayed): a record shorter than a few wave periods shows too little of "
+     "the waves' scatter, and its mean looks surer than it is."},
+    {"fusion", "relative", K_INT, OFF(current_relative), 1, 0, 1, "0/1", NULL,
+     "mode current: 1 = each cell's offshore flow is measured relative to the water along "
+     "the shore on both sides of it (between rel_exclude_m and rel_reach_m away): what the "
+     "surf zone does together along its crests (the waves' orbital motion, a uniform drift) "
+     "cancels and a rip, which is narrow, stands out (docs/evidence.md); 0 = absolute."},
+    {"fusion", "rel_exclude_m", K_DBL, OFF(rel_exclude_m), 15, 0, 1000, "m", NULL,
+     "fusion.relative: water nearer than this along the shore is not part of a cell's "
+     "reference (more than half the widest rip neck)."},
+    {"fusion", "rel_reach_m", K_DBL, OFF(rel_reach_m), 45, 1, 5000, "m", NULL,
+     "fusion.relative: the reference reaches this far along the shore on each side."},
+    {"fusion", "rel_exclude_px", K_DBL, OFF(rel_exclude_px), 30, 0, 4096, "px (working)", NULL,
+     "fusion.relative without a camera pose: rel_exclude_m in working pixels."},
+    {"fusion", "rel_reach_px", K_DBL, OFF(rel_reach_px), 90, 1, 4096, "px (working)", NULL,
+     "fusion.relative without a camera pose: rel_reach_m in working pixels."},
     {"fusion", "evidence_z", K_DBL, OFF(evidence_z), 3, 0.5, 50, "sigma", NULL,
      "mode current: the evidence (mean offshore current above the minimum, in standard "
      "errors) that maps to likelihood 0.5, the region threshold's default; chosen from the "
@@ -222,6 +243,12 @@ static const rw_key keys[] = {
      "The likelihood is kept in the coordinates of the first frame (the heatmap's background "
      "in replay); once the camera has moved further than this from it, the accumulated "
      "likelihood is shifted to follow (nothing is reset)."},
+    {"motion", "water_hp_s", K_DBL, OFF(motion_water_hp_s), 2, 0.1, 600, "s", NULL,
+     "When the land in view is too small or too smooth to vote, the water's median motion "
+     "decides; it carries the water's own steady motion (a longshore current, waves "
+     "running shoreward) besides the camera's jitter, so only its changes faster than this "
+     "time constant are taken for the camera's (a slow drift of the camera is then not "
+     "removed)."},
     {"regions", "threshold", K_DBL, OFF(threshold), 0.5, 0, 1, "likelihood", NULL,
      "Rip regions are connected pixels with likelihood at least this. Flow in random "
      "directions scores about 1/3 (120 of 360 degrees), so useful thresholds lie above that."},

@@ -376,6 +376,25 @@ static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
     return n;
 }
 
+/* Coarse search and one LK pass per level (two on the full frame), over
+ * the still blocks (land) or every block; returns the blocks that voted. */
+static int estimate(rw_motion *m, int land, const rw_motion_params *p, double *gx, double *gy)
+{
+    int R = (p->radius_px + (1 << m->top) - 1) >> m->top;
+    coarse_search(m, m->top, R < 1 ? 1 : R, land, gx, gy);
+    int n = 0;
+    for (int l = m->top; l >= 0; l--) {
+        if (l < m->top) {
+            *gx *= 2;
+            *gy *= 2;
+        }
+        int passes = l == 0 ? 2 : 1; /* a second pass on the full frame */
+        for (int k = 0; k < passes; k++)
+            n = lk_pass(m, l, land, gx, gy);
+    }
+    return n;
+}
+
 int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, const uint8_t *sea,
                        const rw_motion_params *p)
 {
@@ -411,28 +430,14 @@ int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, con
             nstill += st;
         }
     int land = sea && nstill >= p->min_land_blocks;
-    if (sea && !land)
-        return RW_OK; /* too little land in view: no estimate (0, 0) rather
-                         than the water's motion */
-    int R = (p->radius_px + (1 << m->top) - 1) >> m->top;
     double gx, gy;
-    coarse_search(m, m->top, R < 1 ? 1 : R, land, &gx, &gy);
-    int n = 0;
-    for (int l = m->top; l >= 0; l--) {
-        if (l < m->top) {
-            gx *= 2;
-            gy *= 2;
-        }
-        int passes = l == 0 ? 2 : 1; /* the second pass on the full frame: jitter
-                                        clip AUC 0.949 -> 0.970 (seed 1) */
-        for (int k = 0; k < passes; k++) {
-            n = lk_pass(m, l, land, &gx, &gy);
-        }
-    }
+    int n = estimate(m, land, p, &gx, &gy);
     if (land && n < p->min_land_blocks) {
-        /* the land in view has too little texture to vote: no estimate */
-        m->spread_px = 0;
-        return RW_OK;
+        /* the land in view has too little texture to vote: every textured
+         * block votes, and the median is the camera's motion as long as
+         * the water that moves by itself is not the majority of them */
+        land = 0;
+        n = estimate(m, land, p, &gx, &gy);
     }
     m->dx = gx;
     m->dy = gy;

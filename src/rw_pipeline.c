@@ -70,7 +70,12 @@ static void layout(rw_pipeline *p, rw_arena *a)
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
         rw_current_layout(&p->cur, a, w, h, p->cfg.cell_px, p->window_frames, corr);
-        p->cur_z = rw_arena_array(a, (size_t)p->cur.cw * p->cur.ch, sizeof *p->cur_z);
+        size_t nc = (size_t)p->cur.cw * p->cur.ch;
+        p->cur_z = rw_arena_array(a, nc, sizeof *p->cur_z);
+        p->cur_tx = rw_arena_array(a, nc, sizeof *p->cur_tx);
+        p->cur_ty = rw_arena_array(a, nc, sizeof *p->cur_ty);
+        p->cur_ex = rw_arena_alloc(a, nc);
+        p->cur_reach = rw_arena_alloc(a, nc);
     } else {
         rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
     }
@@ -195,6 +200,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
         p->cur_clip_q10 = clip >= INT16_MAX ? INT16_MAX : (clip < 1 ? 1 : (int32_t)(clip + 0.5));
         p->cur_min_step = (c->ground_mode ? c->current_min_ms : c->current_min_px) * per_step;
         rw_current_reset(&p->cur, p->cur_clip_q10);
+        p->cur_geom_at = -1;
     } else {
         rw_fusion_reset(&p->fusion, c->half_angle_deg,
                         c->ground_mode ? c->speed_min_ms * p->cfg.step / fps
@@ -437,6 +443,67 @@ static void rw_shift16_inplace(int16_t *a, int w, int h, int sx, int sy)
     }
 }
 
+/* Mode current, fusion.relative: per cell the shore's direction in the
+ * image (the offshore vector at the cell's centre turned by 90 degrees; on
+ * the ground turned there and taken into the image through the inverse of
+ * the table's Jacobian) and, from the ground length of one cell step along
+ * it, the cells to leave out (fusion.rel_exclude_m) and to reach
+ * (fusion.rel_reach_m); in the image plane the _px keys. */
+static void current_shore(rw_pipeline *p, const rw_q14_t *ox, const rw_q14_t *oy)
+{
+    rw_current *c = &p->cur;
+    for (int cy = 0; cy < c->ch; cy++)
+        for (int cx = 0; cx < c->cw; cx++) {
+            size_t k = (size_t)cy * c->cw + cx;
+            p->cur_tx[k] = p->cur_ty[k] = 0;
+            p->cur_ex[k] = p->cur_reach[k] = 0;
+            int x = cx * c->cell - c->off_x + c->cell / 2, y = cy * c->cell - c->off_y + c->cell / 2;
+            if (x < 0 || y < 0 || x >= p->w || y >= p->h)
+                continue;
+            size_t i = (size_t)y * p->w + x;
+            double tx = -oy[i], ty = ox[i], step, ex_len, reach_len;
+            if (tx == 0 && ty == 0)
+                continue;
+            if (p->lut) {
+                long ic = rw_pipeline_cur_index(p, x, y);
+                if (ic < 0 || p->lut->cell[ic] < 0)
+                    continue;
+                const int32_t *J = p->lut->jac + 4 * ic;
+                double a = J[0], b = J[1], cc = J[2], d = J[3], det = a * d - b * cc;
+                if (det == 0)
+                    continue;
+                double u = (d * tx - b * ty) / det, v = (-cc * tx + a * ty) / det;
+                double len = sqrt(u * u + v * v);
+                tx = u / len;
+                ty = v / len;
+                /* metres on the ground of one cell step along (tx, ty) */
+                double ge = (a * tx + b * ty) / 65536.0, gn = (cc * tx + d * ty) / 65536.0;
+                step = sqrt(ge * ge + gn * gn) * c->cell;
+                ex_len = p->cfg.rel_exclude_m;
+                reach_len = p->cfg.rel_reach_m;
+            } else {
+                double len = sqrt(tx * tx + ty * ty);
+                tx /= len;
+                ty /= len;
+                step = c->cell;
+                ex_len = p->cfg.rel_exclude_px;
+                reach_len = p->cfg.rel_reach_px;
+            }
+            if (!(step > 0))
+                continue;
+            double e = ceil(ex_len / step), r = floor(reach_len / step);
+            e = e > 63 ? 63 : e;
+            r = r > 64 ? 64 : r;
+            if (r <= e)
+                continue;
+            p->cur_tx[k] = (rw_q14_t)lround(tx * 16384);
+            p->cur_ty[k] = (rw_q14_t)lround(ty * 16384);
+            p->cur_ex[k] = (uint8_t)e;
+            p->cur_reach[k] = (uint8_t)r;
+        }
+    rw_current_set_shore(c, p->cur_tx, p->cur_ty, p->cur_ex, p->cur_reach);
+}
+
 /* The camera's motion from the previous frame to frame t (slot), its
  * offset from the anchor, and re-anchoring when it has gone too far. */
 static int track_camera(rw_pipeline *p, long t)
@@ -455,13 +522,26 @@ static int track_camera(rw_pipeline *p, long t)
     if (rc != RW_OK)
         return rc;
     rw_motion *m = &p->motion;
-    p->cam_x[slot] = p->cam_x[prev] + m->dx;
-    p->cam_y[slot] = p->cam_y[prev] + m->dy;
+    double dx = m->dx, dy = m->dy;
+    if (!m->used_land) {
+        /* The water decided: its median motion is the camera's jitter plus
+         * whatever the water does as a whole (a longshore current, waves
+         * running shoreward), which is steady. Only the part that changes
+         * faster than motion.water_hp_s is taken for the camera's: the
+         * running mean of the estimates is removed. */
+        double g = 1.0 / (p->cfg.motion_water_hp_s * p->fps + 1);
+        p->water_mx += g * (dx - p->water_mx);
+        p->water_my += g * (dy - p->water_my);
+        dx -= p->water_mx;
+        dy -= p->water_my;
+    }
+    p->cam_x[slot] = p->cam_x[prev] + dx;
+    p->cam_y[slot] = p->cam_y[prev] + dy;
     p->st.motion_frames++;
     p->st.motion_land_frames += m->used_land;
-    p->st.cam_dx = m->dx;
-    p->st.cam_dy = m->dy;
-    double st = sqrt(m->dx * m->dx + m->dy * m->dy);
+    p->st.cam_dx = dx;
+    p->st.cam_dy = dy;
+    double st = sqrt(dx * dx + dy * dy);
     p->st.cam_path += st;
     if (st > p->st.cam_max_step)
         p->st.cam_max_step = st;
@@ -601,6 +681,12 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         sub_sat16(p->flow.u, n, qx);
         sub_sat16(p->flow.v, n, qy);
     }
+    /* Mode current with fusion.foam: foam is a tracer the current carries
+     * (streaks through the rip neck), so persistent sea that is foam now
+     * counts too. */
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT && p->cfg.current_foam)
+        for (size_t i = 0; i < n; i++)
+            p->mask.valid[i] |= (uint8_t)(p->mask.sea[i] & p->mask.foam[i]);
     /* Where the flow is meaningless (flat water, glare, unexplained
      * brightness change) the fusion does not count the pixel. */
     if (p->cfg.conf_min > 0) {
@@ -675,6 +761,11 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     }
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         /* the mean current: every frame's own flow (the mean averages) */
+        long geom = p->st.shore_updates + p->st.reanchors;
+        if (p->cfg.current_relative && geom != p->cur_geom_at) {
+            current_shore(p, ox, oy);
+            p->cur_geom_at = geom;
+        }
         rw_current_add(&p->cur, fu, fv, ox, oy, valid);
         return RW_OK;
     }
@@ -706,11 +797,23 @@ static double current_rel(const rw_pipeline *p)
                   : 0;
 }
 
+/* Samples a cell needs before it has evidence: none before the run has
+ * watched for fusion.min_watch_s (a record shorter than a few wave periods
+ * has too small a scatter for its mean), then samples from a quarter of
+ * that time. */
+static double current_min_weight(const rw_pipeline *p)
+{
+    double need = p->cfg.min_watch_s * p->fps;
+    if (p->cur.frames < need)
+        return INFINITY;
+    return need / 4 < 1 ? 1 : need / 4;
+}
+
 static void current_likelihood(rw_pipeline *p)
 {
     rw_current *c = &p->cur;
     int nc = c->cw * c->ch;
-    double rel = current_rel(p), min_w = 0.5 * p->fps; /* half a second of samples */
+    double rel = current_rel(p), min_w = current_min_weight(p);
     for (int k = 0; k < nc; k++) {
         rw_current_cell st;
         rw_current_stats(c, k, p->cur_min_step, rel, min_w, &st);
@@ -749,7 +852,7 @@ static void current_likelihood(rw_pipeline *p)
 static void current_region_stats(rw_pipeline *p)
 {
     rw_current *c = &p->cur;
-    double rel = current_rel(p), min_w = 0.5 * p->fps;
+    double rel = current_rel(p), min_w = current_min_weight(p);
     for (int r = 0; r < p->regions.n; r++) {
         rw_region *rg = &p->regions.reg[r];
         double n = 0, zs = 0, ws = 0, s2 = 0, xs = 0, ys = 0, zmax = -INFINITY, neff = 0;
@@ -872,7 +975,7 @@ void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, do
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         rw_current_cell st;
         rw_current_stats(&p->cur, rw_current_cell_index(&p->cur, x, y), p->cur_min_step,
-                         current_rel(p), 0.5 * p->fps, &st);
+                         current_rel(p), current_min_weight(p), &st);
         if (st.weight <= 0)
             return;
         mx = st.mean_x;

@@ -130,27 +130,33 @@ void ref_current_stats(const ref_current *r, int k, double m_min, double rel, do
     double m = r->sw[k] / n, var = r->sww[k] / n - m * m;
     if (var < 1.0 / 12)
         var = 1.0 / 12;
-    double nw = n * n / n2, tau = 0, Lp = 0, rp = 1, lam = 0, s2 = 0;
-    int l = 0;
-    for (; l < r->nlag; l++) {
+    /* Bartlett-kernel (Newey-West) time scale: integral over 0..K of
+     * (1 - L/K) r(L), K = min(longest lag, samples / 4), r through (0, 1) and
+     * the measured lags, exponential between two positive decaying ones,
+     * linear otherwise; here by 256 steps per segment. */
+    double nw = n * n / n2, K = r->lag[r->nlag - 1], tau = 0, La = 0, ra = 1;
+    if (K > 0.25 * nw)
+        K = 0.25 * nw;
+    for (int l = 0; l < r->nlag && La < K; l++) {
         double nl = r->nl[k * r->nlag + l];
         if (nl <= 0)
             break;
-        double rr = (r->sl[k * r->nlag + l] / nl - m * m) / var, L = r->lag[l];
-        if (rr <= 2 * sqrt((1 + 2 * s2) / nw))
-            break;
-        if (rr >= rp)
-            rr = rp;
-        lam = rr < rp ? (L - Lp) / log(rp / rr) : 4 * L;
-        tau += rr < rp ? lam * (rp - rr) : rp * (L - Lp);
-        s2 += rr < rp ? 0.5 * lam * (rp * rp - rr * rr) : rp * rp * (L - Lp);
-        Lp = L;
-        rp = rr;
+        double rb = (r->sl[k * r->nlag + l] / nl - m * m) / var, Lb = r->lag[l];
+        rb = fmax(-1, fmin(1, rb));
+        double top = fmin(Lb, K);
+        for (int q = 0; q < 256; q++) {
+            double L0 = La + (top - La) * q / 256, L1 = La + (top - La) * (q + 1) / 256;
+            double f[2];
+            for (int e = 0; e < 2; e++) {
+                double L = e ? L1 : L0, t = (L - La) / (Lb - La);
+                double rv = (ra > 0 && rb > 0 && rb < ra) ? ra * pow(rb / ra, t) : ra + (rb - ra) * t;
+                f[e] = (1 - L / K) * rv;
+            }
+            tau += 0.5 * (f[0] + f[1]) * (L1 - L0);
+        }
+        La = Lb;
+        ra = rb;
     }
-    if (l == 0)
-        tau = 0.5 * rp * r->lag[0];
-    else
-        tau += rp * (lam < 4 * Lp ? lam : 4 * Lp);
     if (tau < 0.5)
         tau = 0.5;
     double neff = nw / (2 * tau);

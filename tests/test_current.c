@@ -116,10 +116,10 @@ static void field_step(field *f)
 
 /* The fixed-point statistics agree with the double reference: the mean
  * within the cell mean's rounding (0.5/1024 px) and the decay's floor, the
- * weights within 1 %, and where both took the same lags into the time
- * scale (the cut at the noise level is a threshold, so a last-digit
- * difference can move it by one lag: at most 10 % of the cells) the time
- * scale within 1 % and the evidence within 1 % (plus 0.01 absolute). */
+ * weights within 1 %, and, for at least 90 % of the cells, the time scale
+ * within 1 % (the reference integrates the same kernel more finely; a cell
+ * whose record is short moves the kernel's end with its weight) and there
+ * the evidence within 1 % (plus 0.01 absolute). */
 static void check_against_ref(int w, int h, int cell, int window, int corr, int frames,
                               double rho, double mean_px, uint64_t seed)
 {
@@ -163,7 +163,7 @@ static void check_against_ref(int w, int h, int cell, int window, int corr, int 
         worst_z = dz > worst_z ? dz : worst_z;
         worst_tau = dt > worst_tau ? dt : worst_tau;
     }
-    printf("  %dx%d cell %d window %d: %d cells (%d cut at another lag), worst |dmean| %.2g px, "
+    printf("  %dx%d cell %d window %d: %d cells (%d with another time scale), worst |dmean| %.2g px, "
            "|dz| %.3g, |dtau| %.3g\n",
            w, h, cell, window, checked, other_cut, worst_m, worst_z, worst_tau);
     assert_true(checked > 0);
