@@ -72,6 +72,7 @@ typedef struct {
     int fusion_mode;    /* RW_FUSION_* */
     double current_min_ms, current_min_px; /* mode current: the minimum current */
     double evidence_z;  /* mode current: evidence at likelihood 0.5 */
+    double flow_gain;   /* mode current: the flow's sub-pixel gain, divided out */
     int cell_px;        /* mode current: cell side */
     int current_foam;   /* mode current: foam counts as water */
     double min_watch_s; /* mode current: watching before a cell has evidence */

@@ -213,6 +213,10 @@ static const rw_key keys[] = {
      "fusion.relative without a camera pose: rel_exclude_m in working pixels."},
     {"fusion", "rel_reach_px", K_DBL, OFF(rel_reach_px), 90, 1, 4096, "px (working)", NULL,
      "fusion.relative without a camera pose: rel_reach_m in working pixels."},
+    {"fusion", "flow_gain", K_DBL, OFF(flow_gain), 1.10, 0.5, 2, "", NULL,
+     "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
+     "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
+     "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
     {"fusion", "evidence_z", K_DBL, OFF(evidence_z), 3, 0.5, 50, "sigma", NULL,
      "mode current: the evidence (mean offshore current above the minimum, in standard "
      "errors) that maps to likelihood 0.5, the region threshold's default; chosen from the "

@@ -791,12 +791,6 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
  * cells that have statistics: with z0 = evidence_z, L = z / (2 z0) up to
  * z0 and 1 - z0 / (2 z) beyond (continuous, 0.5 at z0, rising towards 1
  * without saturating, so strong evidence still ranks). */
-static double current_rel(const rw_pipeline *p)
-{
-    return p->lut ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
-                  : 0;
-}
-
 /* Samples a cell needs before it has evidence: none before the run has
  * watched for fusion.min_watch_s (a record shorter than a few wave periods
  * has too small a scatter for its mean), then samples from a quarter of
@@ -809,14 +803,39 @@ static double current_min_weight(const rw_pipeline *p)
     return need / 4 < 1 ? 1 : need / 4;
 }
 
+/* The relative uncertainty of a mean current: the ground scale's (the
+ * pose) and the flow gain's spread (RW_FLOW_GAIN_SIGMA of fusion.flow_gain). */
+#define RW_FLOW_GAIN_SIGMA 0.05
+static double current_rel(const rw_pipeline *p)
+{
+    double s = p->lut ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
+                      : 0;
+    double g = RW_FLOW_GAIN_SIGMA / p->cfg.flow_gain;
+    return sqrt(s * s + g * g);
+}
+
+/* Cell statistics with the flow's gain divided out: the minimum current is
+ * compared with the measured mean as the flow reports it (m_min times the
+ * gain), and the means and errors are given in true units. */
+static void current_cell(const rw_pipeline *p, int k, rw_current_cell *st)
+{
+    double g = p->cfg.flow_gain;
+    rw_current_stats(&p->cur, k, p->cur_min_step * g, current_rel(p), current_min_weight(p), st);
+    st->mean_w /= g;
+    st->mean_x /= g;
+    st->mean_y /= g;
+    st->sd /= g;
+    st->se /= g;
+    st->sigma /= g;
+}
+
 static void current_likelihood(rw_pipeline *p)
 {
     rw_current *c = &p->cur;
     int nc = c->cw * c->ch;
-    double rel = current_rel(p), min_w = current_min_weight(p);
     for (int k = 0; k < nc; k++) {
         rw_current_cell st;
-        rw_current_stats(c, k, p->cur_min_step, rel, min_w, &st);
+        current_cell(p, k, &st);
         p->cur_z[k] = st.weight > 0 ? (float)st.z : NAN;
     }
     double z0 = p->cfg.evidence_z, inv = 1.0 / c->cell;
@@ -852,7 +871,6 @@ static void current_likelihood(rw_pipeline *p)
 static void current_region_stats(rw_pipeline *p)
 {
     rw_current *c = &p->cur;
-    double rel = current_rel(p), min_w = current_min_weight(p);
     for (int r = 0; r < p->regions.n; r++) {
         rw_region *rg = &p->regions.reg[r];
         double n = 0, zs = 0, ws = 0, s2 = 0, xs = 0, ys = 0, zmax = -INFINITY, neff = 0;
@@ -861,8 +879,7 @@ static void current_region_stats(rw_pipeline *p)
                 if (p->regions.label[(size_t)y * p->w + x] != rg->label)
                     continue;
                 rw_current_cell st;
-                rw_current_stats(c, rw_current_cell_index(c, x, y), p->cur_min_step, rel, min_w,
-                                 &st);
+                current_cell(p, rw_current_cell_index(c, x, y), &st);
                 if (st.weight <= 0)
                     continue;
                 n++;
@@ -974,8 +991,7 @@ void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, do
     double mx, my;
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         rw_current_cell st;
-        rw_current_stats(&p->cur, rw_current_cell_index(&p->cur, x, y), p->cur_min_step,
-                         current_rel(p), current_min_weight(p), &st);
+        current_cell(p, rw_current_cell_index(&p->cur, x, y), &st);
         if (st.weight <= 0)
             return;
         mx = st.mean_x;
