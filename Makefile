@@ -60,6 +60,11 @@ CORE_SRC := $(wildcard src/*.c)
 PLAT_C   := $(filter-out platform/ripwatch_main.c,$(wildcard platform/*.c))
 PLAT_CXX := $(wildcard platform/*.cpp)
 TOOLS    := $(patsubst tools/%.c,$(B)/%,$(wildcard tools/*.c))
+# ripwatch-surf (tools/surf/): the tests' independent clip renderer; C11 and
+# libm only, none of the project's headers or libraries (docs/surf.md).
+SURF_SRC := $(wildcard tools/surf/*.c)
+SURF_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(SURF_SRC))
+SURF_OPT ?= -O3
 UNIT_SRC := $(wildcard tests/test_*.c)
 TEST_HELPERS := $(filter-out $(UNIT_SRC),$(wildcard tests/*.c))
 # Standalone helper programs for the e2e tests (not linked into unit tests).
@@ -75,7 +80,7 @@ SPLAT_OBJ := $(patsubst %.c,$(B)/san/%.o,$(PLAT_C)) $(patsubst %.cpp,$(B)/san/%.
 SHELP_OBJ := $(patsubst %.c,$(B)/san/%.o,$(TEST_HELPERS))
 SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
-PROGS := $(B)/ripwatch $(TOOLS)
+PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-surf
 
 .PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check install cross cross-test
 .DEFAULT_GOAL := all
@@ -146,6 +151,13 @@ $(B)/ripwatch: $(B)/obj/platform/ripwatch_main.o $(LIBS)
 
 $(B)/%: $(B)/obj/tools/%.o $(LIBS)
 	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+
+$(B)/obj/tools/surf/%.o: tools/surf/%.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 $(SURF_OPT) -g $(WARN) -D_POSIX_C_SOURCE=200809L -fno-math-errno -fno-trapping-math -MMD -MP -c $< -o $@
+
+$(B)/ripwatch-surf: $(SURF_OBJ)
+	$(CC) -o $@ $^ -lm
 
 $(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(LIBS)
 	@mkdir -p $(dir $@)
