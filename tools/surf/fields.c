@@ -11,7 +11,7 @@
 #define ROLLER_LEN 0.6  /* roller decay behind the front, rad */
 #define ROLLER_RISE 0.05
 #define FOAM_RATE 0.9   /* 1/s at whitewater 1 */
-#define SED_GAIN 1.5    /* steady turbidity in a fully breaking cell */
+#define SED_GAIN 2.5    /* steady turbidity in a fully breaking cell */
 #define TEX_PERIOD 3.0  /* s */
 
 static void footprint(const sf_cam *cam, double margin, double R, double bb[4])
@@ -195,9 +195,15 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     sf_rng g = sf_rng_for(s->seed, sf_hash_str(s->name), 3);
     ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 5.0, 18.0, 25.0, 70.0, 1);
     ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 5.0, 18.0, 25.0, 70.0, 2);
-    for (size_t k = 0; k < na; k++) {
-        f->sa[k].ra *= 0.35f;
-        f->sa[k].rb *= 0.35f;
+    /* ragged fronts belong to the bores: 0.35 rad in the surf zone, fading
+     * to a tenth of it offshore of the breakers */
+    for (int j = 0; j < ny; j++) {
+        double y = f->ay0 + j * f->da;
+        float a = (float)(0.35 * (1.0 - 0.9 * sf_smooth(s->bar_y + 1.5 * s->bar_sigma, s->y_off, y)));
+        for (int i = 0; i < nx; i++) {
+            f->sa[(size_t)j * nx + i].ra *= a;
+            f->sa[(size_t)j * nx + i].rb *= a;
+        }
     }
     /* foam patchiness: 4-20 m alongshore, 6-25 m cross-shore */
     f->smod = sf_alloc(sizeof(float) * nda);

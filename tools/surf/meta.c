@@ -226,10 +226,12 @@ void sf_scene_json(char **out, size_t *n, const sf_scene *s, const sf_world *w, 
     sf_bprintf(&b, "  \"image_centre_ground_m\": [%.3f, %.3f],\n  \"image_centre_distance_m\": %.3f,\n", cx, cy, cd);
     sf_bprintf(&b,
                "  \"bathymetry\": {\"h\": \"slope y - bar_h exp(-(y - bar_y)^2 / (2 bar_sigma^2)) (1 - c(x, y)); c = "
-               "1 - prod_r (1 - exp(-(x - x_r - y tan(skew_r))^2 / (2 sg_r^2))), sg_r = gap_r / 2.3548\", "
+               "1 - prod_r (1 - exp(-(x - x_r - y tan(skew_r))^2 / (2 sg_r^2))), sg_r = gap_r / 2.3548; plus the "
+               "channel scour chan_depth c exp(-((y - bar_y)/(0.7 bar_y))^2) smoothstep(0, 0.4 bar_y, y)\", "
+               "\"chan_depth_m\": %.3f, "
                "\"slope\": %.6f, \"slope_1_in\": %.2f, \"bar_y_m\": %.3f, \"bar_h_m\": %.3f, \"bar_sigma_m\": %.3f, "
                "\"bar_crest_depth_m\": %.3f},\n",
-               s->slope, 1.0 / s->slope, s->bar_y, s->bar_h, s->bar_sigma, s->slope * s->bar_y - s->bar_h);
+               s->chan_depth, s->slope, 1.0 / s->slope, s->bar_y, s->bar_h, s->bar_sigma, s->slope * s->bar_y - s->bar_h);
     double c_off = w->omega / w->k_off;
     sf_bprintf(&b,
                "  \"waves\": {\"period_s\": %.4f, \"height_m\": %.4f, \"height_at_y_m\": %.3f, "

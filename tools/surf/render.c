@@ -36,7 +36,7 @@ static void make_palette(const sf_scene *s, palette *p)
     if (!s->overcast) {
         set3(p->deep, lin(22), lin(92), lin(100));
         set3(p->shallow, lin(72), lin(128), lin(114));
-        set3(p->sed, lin(78), lin(84), lin(66));
+        set3(p->sed, lin(66), lin(70), lin(48));
         set3(p->sky_zen, lin(110), lin(150), lin(200));
         set3(p->sky_hor, lin(200), lin(212), lin(222));
         set3(p->haze, lin(190), lin(200), lin(208));
@@ -239,8 +239,8 @@ void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf
                 double cb4 = cosb * cosb * cosb * cosb;
                 g = SF_PI * fresnel(cosw) * pdf / (4.0 * cosi * cb4) / (sin(se) + esky);
                 g *= s->glint_gain;
-                if (g > 8.0)
-                    g = 8.0;
+                if (g > 3.0)
+                    g = 3.0;
             }
             P->glint = (float)g;
             if (gy >= 0.0)
@@ -553,7 +553,8 @@ enum { Q_PH, Q_SA, Q_ST, Q_W, Q_BD, Q_F, Q_C, Q_X0, Q_Y0, Q_X1, Q_Y1, Q_N };
 
 #define TEX_OFF 2621.44f /* 64 tiles of 40.96 m: keeps texture coordinates positive */
 
-/* the water quantities at ground point (gx, gy), inside grid A */
+/* the water quantities at ground point (gx, gy), inside grid A: the
+ * lattice's nodes, and the pixels the lattice does not cover */
 SF_INLINE void water_q(const sf_render *r, const frame_k *K, float gx, float gy, float *q)
 {
     const sf_fields *f = r->f;
@@ -606,55 +607,6 @@ SF_INLINE void water_q(const sf_render *r, const frame_k *K, float gx, float gy,
     }
 }
 
-/* one water pixel's radiance from its quantities */
-SF_INLINE void water_shade(const sf_render *r, const frame_k *K, const sf_pix *px, float gl_add, const float *q,
-                               float *L)
-{
-    const sf_fields *f = r->f;
-    const palette *P = &PAL;
-    const sf_tex *tx = &r->tex;
-    float ph = q[Q_PH];
-    int pi_ = (int)floorf(ph * (float)(4096.0 / (2.0 * SF_PI))) & 4095;
-    float sswell = q[Q_SA] * r->wshape[(int)q[Q_ST]][pi_ >> 2];
-    int l0 = px->l0;
-    uint64_t lf = px->lf;
-    uint64_t t0 = sf_tex_tri(tx, q[Q_X0], q[Q_Y0], l0, lf, r->inv_texel);
-    uint64_t t1 = sf_tex_tri(tx, q[Q_X1], q[Q_Y1], l0, lf, r->inv_texel);
-    /* Neyret's blend of the two phases, in the packed bytes (it is linear),
-     * then the contrast renormalisation 1 / sqrt(w0^2 + w1^2) */
-    uint64_t tt = sf_lerp8(t0, t1, K->wb);
-    float nrm = K->nrm;
-    float chop = ((SF_CH(tt, 0) - 128.0f) * K->c1a + (SF_CH(tt, 1) - 128.0f) * K->s1a +
-                  (SF_CH(tt, 2) - 128.0f) * K->c2a + (SF_CH(tt, 3) - 128.0f) * K->s2a) *
-                 (0.7071f * nrm);
-    float pf = 0.5f + (SF_CH(tt, 4) - 127.5f) * (nrm / 255.0f);
-    float ev = ((SF_CH(tt, 5) - 128.0f) * K->ce + (SF_CH(tt, 6) - 128.0f) * K->se) * (nrm / 40.0f);
-    float tb7 = (SF_CH(tt, 7) - 127.5f) * (nrm / 255.0f);
-    /* whitewater of the roller: ragged by the turbulence, with holes */
-    float rr = sf_roller(f, ph + 0.8f * tb7 + 0.5f * (pf - 0.5f));
-    float fr = sf_clampf(q[Q_W] * rr * (1.25f + 0.9f * tb7), 0.0f, 1.0f);
-    /* residual foam of coverage F */
-    float F = q[Q_F];
-    float hard = sf_clampf((pf - 1.0f + F * 1.12f) * (1.0f / 0.12f), 0.0f, 1.0f);
-    float fres = hard + (F - hard) * px->lam;
-    float C = q[Q_C] > 0.0f ? q[Q_C] : 0.0f;
-    float turb = C / (1.0f + C);
-    float slope = sswell + K->chopk * chop;
-    float refl = 1.0f + px->gpar * slope;
-    refl = refl < 0.0f ? 0.0f : refl;
-    float gl = px->glint * sf_clampf(1.0f + 0.03f * chop, 0.0f, 3.0f) + gl_add;
-    float keep = (1.0f - fr) * (1.0f - fres);
-    float bm = (1.0f + 0.06f * ev) * (1.0f + r->body_slope * sswell);
-    float resb = (0.88f + 0.24f * pf) * fres * (1.0f - fr);
-    float bd = q[Q_BD], tb = px->tb;
-    for (int c = 0; c < 3; c++) {
-        float body = P->deep[c] + (P->shallow[c] - P->deep[c]) * bd;
-        body += (P->sed[c] - body) * turb * 0.85f;
-        float lw = tb * body * bm + px->lr[c] * refl + gl * P->sun[c];
-        L[c] = lw * keep + P->roll[c] * fr + P->res[c] * resb;
-    }
-}
-
 static inline void far_shade(const sf_render *r, const frame_k *K, const sf_pix *px, float gl_add, float gx, float gy,
                              float *L)
 {
@@ -704,7 +656,7 @@ static void shade_run(const sf_render *r, const palette *P, const frame_k *K, si
         float fres = hard + (F - hard) * slam[u];
         float C = QC[u];
         C = C > 0.0f ? C : 0.0f;
-        float turb = 0.85f * C / (1.0f + C);
+        float turb = C / (0.7f + C);
         float sw = ssw[u];
         float refl = 1.0f + sgp[u] * (sw + chopk * chop[u]);
         refl = refl > 0.0f ? refl : 0.0f;
@@ -742,12 +694,15 @@ static void beach_run(const sf_render *r, const palette *P, const frame_k *K, si
     for (int u = a0; u < a1; u++) {
         const sf_pix *px = &r->px[row0 + u];
         float tc[8];
-        sf_tex_pair(&r->sand, gxr[u] + TEX_OFF, gyr[u] + TEX_OFF, gxr[u] + TEX_OFF, gyr[u] + TEX_OFF, px->l0, px->lf,
-                    0u, r->inv_texel, tc);
-        gr[u] = (tc[0] - 128.0f) * (0.05f / 40.0f);
-        pa[u] = (tc[1] - 128.0f) * (0.05f / 40.0f);
-        ri[u] = (tc[2] - 128.0f) * (0.04f / 40.0f);
-        mo[u] = (tc[3] - 128.0f) * (1.0f / 40.0f);
+        sf_tex_one(&r->sand, gxr[u] + TEX_OFF, gyr[u] + TEX_OFF, px->l0, px->lf, r->inv_texel, tc);
+        gr[u] = (tc[0] - 128.0f) * (0.035f / 40.0f);
+        pa[u] = (tc[1] - 128.0f) * (0.025f / 40.0f);
+        ri[u] = (tc[2] - 128.0f) * (0.03f / 40.0f);
+        /* the mottling: the blotch channel at an eighth of the scale */
+        float tm[8];
+        int lm = px->l0 > 3 ? px->l0 - 3 : 0;
+        sf_tex_one(&r->sand, gxr[u] * 0.125f + TEX_OFF, gyr[u] * 0.125f + TEX_OFF, lm, 0u, r->inv_texel, tm);
+        mo[u] = (tm[3] - 128.0f) * (1.0f / 40.0f);
         /* the swash: up the beach after each bore reaches the shoreline */
         float pp = (K->wt - kxw * gxr[u]) * (float)(1.0 / (2.0 * SF_PI));
         pp -= floorf(pp);
@@ -946,10 +901,14 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
                     }
                     float fx = (gx - K.ax0) * K.ida, fy = (gy - K.ay0) * K.ida;
                     if (fx >= 0.0f && fy >= 0.0f && fx < K.anxm && fy < K.anym) {
+                        /* the lattice does not cover it: its quantities exactly */
                         water_q(r, &K, gx, gy, q);
-                        water_shade(r, &K, px, r->gadd[idx], q, L);
-                    } else
-                        far_shade(r, &K, px, r->gadd[idx], gx, gy, L);
+                        for (int c = 0; c < Q_N; c++)
+                            Q[c][u] = q[c];
+                        fast[u] = 3;
+                        continue;
+                    }
+                    far_shade(r, &K, px, r->gadd[idx], gx, gy, L);
                 }
                 float th = px->th;
                 for (int c = 0; c < 3; c++)
@@ -974,8 +933,9 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
                 a0 = a1;
                 continue;
             }
-            /* 2a. the water quantities, interpolated along the row */
-            for (int u = a0; u < a1; u++) {
+            /* 2a. the water quantities, interpolated along the row (kind 1;
+             * kind 3 has them exactly already) */
+            for (int u = a0; u < a1 && kind == 1; u++) {
                 int li = u / LAT;
                 float ax = (float)(u - li * LAT) * (1.0f / LAT);
                 const float *qa = r->latrow + (size_t)li * Q_N, *qb = qa + Q_N;

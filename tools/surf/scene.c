@@ -18,7 +18,7 @@ const char *const sf_scene_names[] = {"straight", "two",      "oblique", "weak",
 
 const char *sf_scene_help(void)
 {
-    return "scenes (each: a straight sandy beach, a shore-parallel bar 45-60 m out (60-80 m for\n"
+    return "scenes (each: a straight sandy beach, a shore-parallel bar 40-52 m out (60-80 m for\n"
            "two, 60-75 m for weak) with its crest 0.75-1.1 m deep, slope 1:30-1:60, 8-10 s swell\n"
            "of 1.0-1.3 m breaking on the bar and at the shore, foam and turbidity carried by the\n"
            "currents; the seed moves rips and parameters within the ranges shown):\n"
@@ -34,9 +34,9 @@ const char *sf_scene_help(void)
            "             up over 10 s (its plume starts then); 60-65 m up; 35 s\n"
            "  nadir      straight down from 100 m, beach on the left, one rip 0.55-0.65 m/s;\n"
            "             jitter 0.8 px and a slow gimbal drift of 0.3-0.6 px/s; 30 s\n"
-           "  glint      the sun ahead of the camera (30-40 deg up): a strong glitter path\n"
-           "             and sparkles, wind 6-8 m/s with strong onshore chop; one rip\n"
-           "             0.45-0.55 m/s; 60 m up, pitch -40; 30 s\n"
+           "  glint      the sun ahead of the camera, 30-40 deg up and 20-35 deg to one side:\n"
+           "             a strong glitter path beside the rip and sparkles, wind 6-8 m/s with\n"
+           "             strong onshore chop; one rip 0.45-0.55 m/s; 60 m up, pitch -40; 30 s\n"
            "  overcast   grey sky: grey-green water (HSV saturation ~0.09), grey-beige\n"
            "             sand, dim foam, haze; one rip 0.45-0.55 m/s; 30 s\n"
            "  calm       no rip: a continuous bar, swell of 0.8-1.0 m, a weak alongshore\n"
@@ -74,6 +74,7 @@ static void set_bar(sf_scene *s, double crest_depth, double height)
     s->bar_sigma = 0.22 * s->bar_y;
 }
 
+
 static void base(sf_scene *s, sf_rng *g)
 {
     s->width = 960;
@@ -92,15 +93,16 @@ static void base(sf_scene *s, sf_rng *g)
     s->anchor_y = -6.0;
     s->max_range = 400.0;
 
-    s->bar_y = sf_range(g, 45.0, 60.0);
+    s->bar_y = sf_range(g, 40.0, 52.0);
     set_bar(s, sf_range(g, 0.75, 1.05), sf_range(g, 0.9, 1.2));
+    s->chan_depth = sf_range(g, 0.6, 1.0);
 
     s->wave_T = sf_range(g, 8.0, 10.0);
     s->wave_H = sf_range(g, 1.0, 1.3);
     s->wave_dir_deg = sf_range(g, -6.0, 6.0);
     s->y_off = s->bar_y + 3.5 * s->bar_sigma + 20.0;
     s->gamma_b = 0.78;
-    s->gamma_s = 0.40;
+    s->gamma_s = 0.35;
     s->dally_k = 0.15;
     s->group_waves = sf_range(g, 6.0, 9.0);
     s->group_amp = 0.22;
@@ -111,7 +113,7 @@ static void base(sf_scene *s, sf_rng *g)
     s->ls_v = sf_range(g, -0.08, 0.08);
     s->ls_ypeak = 0.6 * s->bar_y;
 
-    s->foam_tau = sf_range(g, 25.0, 45.0);
+    s->foam_tau = sf_range(g, 40.0, 60.0);
     s->sed_tau = sf_range(g, 150.0, 240.0);
     s->spinup_s = 150.0;
 
@@ -222,12 +224,13 @@ int sf_scene_make(const char *name, uint64_t seed, sf_scene *s)
         place(s, "Hossegor, France (west-facing, morning sun ahead)", 43.6650, -1.4430, 275.0);
         s->pitch_deg = -40.0;
         s->sun_elev_deg = sf_range(&g, 30.0, 40.0);
-        s->sun_az_rel_deg = sf_range(&g, -15.0, 15.0);
+        /* the sun 20-35 deg to one side: the glitter path beside the rip */
+        s->sun_az_rel_deg = sf_range(&g, 20.0, 35.0) * (sf_unif(&g) < 0.5 ? -1.0 : 1.0);
         s->wind = sf_range(&g, 6.0, 8.0);
         s->chop_dir_deg = sf_range(&g, -15.0, 15.0);
         s->chop_gain = 1.5;
-        s->glint_gain = 1.5;
-        s->sparkle_rate = 3.0;
+        s->glint_gain = 1.0;
+        s->sparkle_rate = 2.0;
         s->nrips = 1;
         set_rip(&s->rip[0], &g, sf_range(&g, -10.0, 10.0), 0.45, 0.55, 12.0, 18.0);
     } else if (strcmp(name, "overcast") == 0) {
@@ -251,8 +254,8 @@ int sf_scene_make(const char *name, uint64_t seed, sf_scene *s)
         s->ls_v = sg * sf_range(&g, 0.55, 0.65);
         s->sun_elev_deg = sf_range(&g, 35.0, 45.0);
         s->sun_az_rel_deg = sf_range(&g, -30.0, 30.0);
-        s->glint_gain = 1.2;
-        s->sparkle_rate = 2.0;
+        s->glint_gain = 0.8;
+        s->sparkle_rate = 1.5;
     }
     return 0;
 }

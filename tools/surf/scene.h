@@ -42,6 +42,7 @@ typedef struct {
     /* bathymetry */
     double slope;        /* planar slope dh/dy */
     double bar_y, bar_h, bar_sigma; /* crest position, height, Gaussian sigma, m */
+    double chan_depth;   /* rip channels' scour below the plane at the bar, m */
     /* swell */
     double wave_T, wave_H, wave_dir_deg; /* period s, height at y_off m, direction at y_off (toward +x positive) */
     double y_off;        /* offshore edge of the wave-height model, m */

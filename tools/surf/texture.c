@@ -373,7 +373,7 @@ void sf_sand_make(sf_tex *t, int log2n, double texel_m, uint64_t seed)
     sf_rng g = sf_rng_for(seed, 0x5a4du, 9);
     float *a = sf_alloc(sizeof(float) * nn);
     t->lev[0] = sf_alloc(sizeof(uint64_t) * nn);
-    double specs[4][3] = {{0.1, 0.5, 0}, {2.0, 8.0, 0}, {0.5, 1.5, 4}, {5.0, 20.0, 0}};
+    double specs[4][3] = {{0.1, 0.5, 0}, {1.5, 5.0, 0}, {0.5, 1.5, 4}, {0.8, 3.0, 0}};
     for (int c = 0; c < 4; c++) {
         wave wn[80];
         double gn[80] = {0};

@@ -37,8 +37,9 @@ typedef struct {
  * horizontal viewing direction of the camera. */
 void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double chop_dx, double chop_dy,
                  double view_x, double view_y);
-/* The beach's tile: 0 grain (0.1-0.5 m), 1 patches (2-8 m), 2 ripples
- * (0.5-1.5 m, one direction), 3 mottling (5-20 m), 4-7 unused. */
+/* The beach's tile: 0 grain (0.1-0.5 m), 1 patches (1.5-5 m), 2 ripples
+ * (0.5-1.5 m, one direction), 3 blotches (0.8-3 m; looked up again at an
+ * eighth of the scale, 6-24 m, for the large mottling), 4-7 unused. */
 void sf_sand_make(sf_tex *t, int log2n, double texel_m, uint64_t seed);
 void sf_tex_free(sf_tex *t);
 
@@ -94,6 +95,8 @@ SF_INLINE uint64_t sf_tex_tri(const sf_tex *t, float x, float y, int l0, uint64_
 #if defined(__SSE2__)
 #include <emmintrin.h>
 
+SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel);
+
 SF_INLINE __m128i sf_bil16(const sf_tex *t, int l, float u, float v)
 {
     int sh = t->log2n - l;
@@ -138,7 +141,22 @@ SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float 
     _mm_storeu_ps(out, _mm_cvtepi32_ps(_mm_unpacklo_epi16(v, z)));
     _mm_storeu_ps(out + 4, _mm_cvtepi32_ps(_mm_unpackhi_epi16(v, z)));
 }
+
+/* one trilinear lookup as eight floats 0..255 */
+SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel, float *out)
+{
+    __m128i v = sf_tri16(t, x, y, l0, lf, inv_texel), z = _mm_setzero_si128();
+    _mm_storeu_ps(out, _mm_cvtepi32_ps(_mm_unpacklo_epi16(v, z)));
+    _mm_storeu_ps(out + 4, _mm_cvtepi32_ps(_mm_unpackhi_epi16(v, z)));
+}
 #else
+SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel, float *out)
+{
+    uint64_t v = sf_tex_tri(t, x, y, l0, lf, inv_texel);
+    for (int c = 0; c < 8; c++)
+        out[c] = SF_CH(v, c);
+}
+
 SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float y1, int l0, uint32_t lf, uint32_t wb,
                            const float *inv_texel, float *out)
 {

@@ -40,7 +40,7 @@ void sf_world_init(sf_world *w, const sf_scene *s)
         }
         w->sigma0[r] = 0.5 * (lo + hi);
     }
-    w->y_peak = s->bar_y;
+    w->y_peak = s->bar_y + 0.6 * s->bar_sigma; /* just past the crest: the feeders span the bar */
     w->surf_w = s->bar_y + s->bar_sigma;
     w->head_len = 1.2 * w->surf_w;
     w->spread_len = w->surf_w;
@@ -70,7 +70,15 @@ double sf_depth(const sf_world *w, double x, double y)
 {
     const sf_scene *s = w->s;
     double d = (y - s->bar_y) / s->bar_sigma;
-    return s->slope * y - s->bar_h * exp(-0.5 * d * d) * (1.0 - channel(w, x, y));
+    double c = s->nrips ? channel(w, x, y) : 0.0;
+    double h = s->slope * y - s->bar_h * exp(-0.5 * d * d) * (1.0 - c);
+    if (c > 0.0 && y > 0.0) {
+        /* the channel is scoured below the plane: deepest at the bar,
+         * fading shoreward to nothing at the shoreline and offshore */
+        double e = (y - s->bar_y) / (0.7 * s->bar_y);
+        h += s->chan_depth * c * exp(-e * e) * sf_smooth(0.0, 0.4 * s->bar_y, y);
+    }
+    return h;
 }
 
 double sf_wavenumber(double omega, double h)
@@ -145,7 +153,7 @@ static void wave_step(const sf_world *w, double x, double yy, double step, doubl
                 Hc = gb * h;
                 F[c] = kfac * Hc * Hc;
             }
-            if (Hc <= gs * h * 1.02)
+            if (Hc <= gs * h * 1.001)
                 broken[c] = 0; /* the wave reforms */
         }
         if (j >= 0) {
