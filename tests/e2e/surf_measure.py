@@ -18,6 +18,8 @@ CHECK is one of
             so the waves' orbital back-and-forth cancels) has an offshore
             component of 0.4-2.5 times the current scene.json's parameters
             give there (its stream function, recomputed here), in pixels
+  still     the control for drift: before a rip's onset (scene onset) its neck
+            drifts offshore by less than 0.3 of what the developed rip gives
   waves     the wave fronts move shoreward at roughly the linear phase speed:
             on a cross-shore line away from the rips, the lag that best aligns
             the luma profiles of frames 10 apart gives a speed within 35 % of
@@ -204,56 +206,98 @@ def xcorr_peak(a, b, rad):
 DRIFT_AT = 0.8  # the patch: on the rip's axis at 0.8 x the bar's distance (in the neck)
 
 
-def check_drift(c):
+def neck_drift(c, r, k0, nper, L):
+    """the mean displacement (px, camera offsets removed) in rip r's neck
+    between frames L apart, pairs every 4 frames over nper wave periods from
+    frame k0, and the displacement its fully developed current would give;
+    None when the neck is not in view"""
     fr = c.frames()
     fps = c.s["fps"]
-    T = c.s["waves"]["period_s"]
-    nT = int(round(T * fps))
-    L = max(2, int(round(0.4 * fps)))  # frames between the two of a pair
-    bar = c.s["bathymetry"]["bar_y_m"]
+    nT = int(round(c.s["waves"]["period_s"] * fps))
     s = max(1, c.W // 480)  # work at about 480 px across
+    sk = math.tan(math.radians(r["skew_deg"]))
+    y = DRIFT_AT * c.s["bathymetry"]["bar_y_m"]
+    x = r["neck_at_shore"]["ground_m"][0] + y * sk
+    u, v = c.pixel(x, y)
+    V = current(c, r, x, y)
+    u2, v2 = c.pixel(x + V[0] * L / fps, y + V[1] * L / fps)
+    half = 10 * s
+    u0, v0 = int(u) - half, int(v) - half
+    if u0 < 0 or v0 < 0 or u0 + 2 * half >= c.W or v0 + 2 * half >= c.H:
+        return None
+    # pairs every 4 frames over whole wave periods: the waves' orbital
+    # back-and-forth averages out, the drift remains
+    ks = list(range(k0, k0 + nper * nT, 4))
+    off = c.s["camera_offsets_px"]
+    sx = sy = 0.0
+    for k in ks:
+        a = blurred(fr[k], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
+        b = blurred(fr[k + L], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
+        di, dj, _ = xcorr_peak(a, b, 3)
+        # frame k shows the scene moved by minus its camera offset: add the
+        # offsets' change back, what is left is the water's motion
+        sx += di * s + off[k + L][0] - off[k][0]
+        sy += dj * s + off[k + L][1] - off[k][1]
+    return (u, v), (sx / len(ks), sy / len(ks)), (u2 - u, v2 - v), V, len(ks)
+
+
+def check_drift(c):
+    fps = c.s["fps"]
+    nT = int(round(c.s["waves"]["period_s"] * fps))
+    L = max(2, int(round(0.4 * fps)))  # frames between the two of a pair
     ok = True
     for r in c.s["rips"]:
         on = r["onset_s"] + r["ramp_s"]
         k0 = int(on * fps) + 1 if on > 0 else 0
-        nper = (len(fr) - k0 - L - 1) // nT
+        nper = (len(c.frames()) - k0 - L - 1) // nT
         if nper < 1:
             print("  drift: rip %d: less than a wave period of the developed rip in the clip" % r["id"])
             ok = False
             continue
-        sk = math.tan(math.radians(r["skew_deg"]))
-        y = DRIFT_AT * bar
-        x = r["neck_at_shore"]["ground_m"][0] + y * sk
-        u, v = c.pixel(x, y)
-        V = current(c, r, x, y)
-        u2, v2 = c.pixel(x + V[0] * L / fps, y + V[1] * L / fps)
-        ex, ey = u2 - u, v2 - v  # expected displacement, px
-        half = 10 * s
-        u0, v0 = int(u) - half, int(v) - half
-        if u0 < 0 or v0 < 0 or u0 + 2 * half >= c.W or v0 + 2 * half >= c.H:
+        res = neck_drift(c, r, k0, nper, L)
+        if res is None:
             print("  drift: rip %d: its neck is not in view" % r["id"])
             ok = False
             continue
-        # pairs every 4 frames over whole wave periods: the waves' orbital
-        # back-and-forth averages out, the drift remains
-        ks = list(range(k0, k0 + nper * nT, 4))
-        sx = sy = 0.0
-        off = c.s["camera_offsets_px"]
-        for k in ks:
-            a = blurred(fr[k], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
-            b = blurred(fr[k + L], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
-            di, dj, _ = xcorr_peak(a, b, 3)
-            # frame k shows the scene moved by minus its camera offset: add
-            # the offsets' change back, what is left is the water's motion
-            sx += di * s + off[k + L][0] - off[k][0]
-            sy += dj * s + off[k + L][1] - off[k][1]
-        mx, my = sx / len(ks), sy / len(ks)
+        (u, v), (mx, my), (ex, ey), V, npairs = res
         en = math.hypot(ex, ey)
         along = (mx * ex + my * ey) / en
         print("  drift: rip %d: in its neck at (%.0f, %.0f), frames %d apart, %d pairs over %d wave period(s): "
               "measured (%.3f, %.3f) px, expected (%.3f, %.3f) px from its %.2f m/s offshore: ratio %.2f" %
-              (r["id"], u, v, L, len(ks), nper, mx, my, ex, ey, V[1], along / en))
+              (r["id"], u, v, L, npairs, nper, mx, my, ex, ey, V[1], along / en))
         ok = ok and 0.4 <= along / en <= 2.5
+    return ok
+
+
+def check_still(c):
+    """the control: before a rip's onset its neck does not drift offshore
+    (less than 0.3 of what the developed rip gives, measured the same way)"""
+    fps = c.s["fps"]
+    nT = int(round(c.s["waves"]["period_s"] * fps))
+    L = max(2, int(round(0.4 * fps)))
+    ok = True
+    late = [r for r in c.s["rips"] if r["onset_s"] > 0]
+    if not late:
+        print("  still: no rip with an onset")
+        return False
+    for r in late:
+        nper = (int(r["onset_s"] * fps) - L - 1) // nT
+        if nper < 1:
+            print("  still: rip %d starts before a wave period has passed" % r["id"])
+            ok = False
+            continue
+        res = neck_drift(c, r, 0, nper, L)
+        if res is None:
+            print("  still: rip %d: its neck is not in view" % r["id"])
+            ok = False
+            continue
+        (u, v), (mx, my), (ex, ey), V, npairs = res
+        en = math.hypot(ex, ey)
+        along = (mx * ex + my * ey) / en
+        print("  still: rip %d: before its onset at %.0f s, in its neck at (%.0f, %.0f): measured (%.3f, %.3f) px; "
+              "the developed rip would give (%.3f, %.3f) px: ratio %.2f" %
+              (r["id"], r["onset_s"], u, v, mx, my, ex, ey, along / en))
+        ok = ok and along / en < 0.3
     return ok
 
 

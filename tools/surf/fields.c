@@ -121,7 +121,7 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     f->ay0 = bb[2];
     f->anx = (int)ceil((bb[1] - bb[0]) / f->da) + 2;
     f->any = (int)ceil((bb[3] - bb[2]) / f->da) + 2;
-    double ydyn = w->y_peak + 2.2 * w->head_len + 20.0;
+    double ydyn = w->y_peak + 1.6 * w->head_len + 15.0;
     f->any_dyn = (int)ceil((ydyn - f->ay0) / f->da) + 1;
     if (f->any_dyn > f->any)
         f->any_dyn = f->any;
@@ -140,6 +140,42 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     for (int r = 0; r < s->nrips; r++)
         f->Ua[r] = sf_alloc(sizeof(float) * 2 * nda);
     f->ulsA = sf_alloc(sizeof(float) * ny);
+    /* the columns each dynamic row updates after the spin-up: the view
+     * (with the margin) and 40 m on either side, so what flows in during a
+     * clip comes from cells that were updated all along */
+    f->ai0 = sf_alloc(sizeof(int) * nd);
+    f->ai1 = sf_alloc(sizeof(int) * nd);
+    for (int j = 0; j < nd; j++) {
+        f->ai0[j] = nx;
+        f->ai1[j] = 0;
+    }
+    {
+        int W = cam->w, H = cam->h;
+        for (int k = 0; k <= 96; k++)
+            for (int e = 0; e <= 96; e++) {
+                double u = -margin_px + (W - 1 + 2 * margin_px) * k / 96.0;
+                double v = -margin_px + (H - 1 + 2 * margin_px) * e / 96.0;
+                double x, y;
+                if (!sf_cam_ground(cam, u, v, &x, &y, NULL))
+                    continue;
+                int j = (int)floor((y - f->ay0) / f->da);
+                for (int jj = j - 80; jj <= j + 80; jj++) { /* +-40 m in y too */
+                    if (jj < 0 || jj >= nd)
+                        continue;
+                    int i0 = (int)floor((x - 40.0 - f->ax0) / f->da), i1 = (int)ceil((x + 40.0 - f->ax0) / f->da);
+                    if (i0 < f->ai0[jj])
+                        f->ai0[jj] = i0;
+                    if (i1 > f->ai1[jj])
+                        f->ai1[jj] = i1;
+                }
+            }
+        for (int j = 0; j < nd; j++) {
+            if (f->ai0[j] < 0)
+                f->ai0[j] = 0;
+            if (f->ai1[j] > nx)
+                f->ai1[j] = nx;
+        }
+    }
 
     /* static wave fields per cell */
     double *ky = sf_alloc(sizeof(double) * ny);
@@ -155,12 +191,12 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
             c->h = (float)(y <= 0.0 ? (h < 0.0 ? h : -0.01) : h);
             c->ih = c->h > 0.05f ? 1.0f / c->h : 0.0f;
             double hh = h < 0.02 ? 0.02 : h;
-            double k = sf_wavenumber(w->omega, hh);
+            double k = sf_world_k(w, hh);
             double sn = sf_snell_sin(w, k), cs = sqrt(1.0 - sn * sn);
             ky[j] = k * cs;
             if (y > 0.0) {
                 if (!started) { /* from the shoreline y = 0 */
-                    double k0 = sf_wavenumber(w->omega, 0.02);
+                    double k0 = sf_world_k(w, 0.02);
                     double s0 = sf_snell_sin(w, k0);
                     kyprev = k0 * sqrt(1.0 - s0 * s0);
                     yprev = 0.0;
@@ -328,6 +364,8 @@ void sf_fields_free(sf_fields *f)
         free(f->Ub[r]);
     }
     free(f->ulsA);
+    free(f->ai0);
+    free(f->ai1);
     free(f->b);
     free(f->bn);
     free(f->src);
@@ -371,9 +409,13 @@ static void step_A(sf_fields *f, double t, double dt)
         amp[r] = (float)f->amp[r];
     float sc = (float)(dt / f->da);
     const float *F = f->F;
+    /* the cells not updated keep their values: copy them to the next field */
+    if (!f->spinning)
+        memcpy(f->Fn, f->F, sizeof(float) * (size_t)nx * nd);
     for (int j = 0; j < nd; j++) {
         float uls = f->ulsA[j];
-        for (int i = 0; i < nx; i++) {
+        int i0 = f->spinning ? 0 : f->ai0[j], i1 = f->spinning ? nx : f->ai1[j];
+        for (int i = i0; i < i1; i++) {
             size_t k = (size_t)j * nx + i;
             const sf_statA *c = &f->sa[k];
             /* the crest now passing: its height class, whitewater and height */
@@ -494,9 +536,11 @@ void sf_fields_step(sf_fields *f, double t)
 void sf_fields_spinup(sf_fields *f, double t0, double dt)
 {
     f->t = t0;
+    f->spinning = 1;
     int n = (int)ceil(-t0 / dt - 1e-9);
     for (int k = 1; k <= n; k++) {
         double t = k == n ? 0.0 : t0 + k * dt;
         sf_fields_step(f, t);
     }
+    f->spinning = 0;
 }

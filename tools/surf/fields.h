@@ -61,6 +61,8 @@ typedef struct {
     float *Ua[SF_MAX_RIPS];   /* per rip (u, v) at unit amplitude (dynamic rows) */
     float *smod;              /* patchiness of the foam source, 0.15..1.6 (dynamic rows) */
     float *ulsA;              /* alongshore current per row */
+    int *ai0, *ai1;           /* per dynamic row, the columns updated frame by frame (the view and 40 m) */
+    int spinning;             /* 1 while spinning up: every column */
     /* grid B */
     double bx0, by0, db;
     int bnx, bny;

@@ -316,7 +316,8 @@ int main(int argc, char **argv)
     }
 
     double t1 = now_s();
-    sf_fields_spinup(&fl, -s.spinup_s, 1.0);
+    if (vf)
+        sf_fields_spinup(&fl, -s.spinup_s, 1.0);
     double t2 = now_s();
     uint8_t *Y = sf_alloc((size_t)s.width * s.height), *Cb = sf_alloc((size_t)(s.width / 2) * (s.height / 2)),
             *Cr = sf_alloc((size_t)(s.width / 2) * (s.height / 2));

@@ -11,6 +11,8 @@ void sf_world_init(sf_world *w, const sf_scene *s)
 {
     w->s = s;
     w->omega = 2.0 * SF_PI / s->wave_T;
+    for (int i = 0; i <= SF_KTAB_N; i++)
+        w->ktab[i] = sf_wavenumber(w->omega, i * SF_KTAB_DH);
     w->h_off = sf_depth0(w, s->y_off);
     w->k_off = sf_wavenumber(w->omega, w->h_off);
     w->kx = w->k_off * sin(s->wave_dir_deg * SF_DEG);
@@ -97,6 +99,20 @@ double sf_wavenumber(double omega, double h)
     return k;
 }
 
+double sf_world_k(const sf_world *w, double h)
+{
+    if (h < 1e-3)
+        h = 1e-3;
+    double u = h / SF_KTAB_DH;
+    if (u >= SF_KTAB_N)
+        return sf_wavenumber(w->omega, h);
+    int i = (int)u;
+    if (i < 1) /* below 5 mm the wavenumber changes fast: solve */
+        return sf_wavenumber(w->omega, h);
+    double a = u - i;
+    return w->ktab[i] + a * (w->ktab[i + 1] - w->ktab[i]);
+}
+
 double sf_group_ratio(double kh)
 {
     if (kh > 20.0)
@@ -135,7 +151,7 @@ static void wave_step(const sf_world *w, double x, double yy, double step, doubl
     int land = yy <= 0.0 || h <= 0.0;
     if (h < 0.02)
         h = 0.02;
-    double k = sf_wavenumber(w->omega, h);
+    double k = sf_world_k(w, h);
     double cg = sf_group_ratio(k * h) * w->omega / k;
     double sn = sf_snell_sin(w, k), cs = sqrt(1.0 - sn * sn);
     double kfac = SF_G / 8.0 * cg * cs; /* F = kfac H^2 */

@@ -8,6 +8,8 @@
 
 #define SF_NCLASS 5 /* wave-height classes m = 0.6, 0.8, ..., 1.4 of the nominal height */
 #define SF_RETURN_RATIO 5.0 /* return-flow width / rip width (sigma) */
+#define SF_KTAB_DH 0.005    /* depth step of the wavenumber table, m */
+#define SF_KTAB_N 8000      /* ... up to 40 m; deeper uses the solver */
 
 typedef struct {
     const sf_scene *s;
@@ -20,7 +22,7 @@ typedef struct {
     double surf_w;     /* surf-zone width X_s = bar_y + bar_sigma */
     double head_len;   /* decay length of the rip head beyond the peak */
     double spread_len; /* length over which the head's width grows by one neck width */
-    double tex_on;     /* unused */
+    double ktab[SF_KTAB_N + 1]; /* wavenumber at depth i * SF_KTAB_DH (linear dispersion, exact at the nodes) */
 } sf_world;
 
 void sf_world_init(sf_world *w, const sf_scene *s);
@@ -30,6 +32,9 @@ double sf_depth(const sf_world *w, double x, double y);
 double sf_depth0(const sf_world *w, double y);
 /* Linear dispersion: wavenumber of angular frequency omega at depth h (h >= 1 mm). */
 double sf_wavenumber(double omega, double h);
+/* The same from the scene's table (linear interpolation in depth; within
+ * 1e-5 relative of the solver). */
+double sf_world_k(const sf_world *w, double h);
 /* Group speed / phase speed, n = (1 + 2kh / sinh 2kh) / 2. */
 double sf_group_ratio(double kh);
 /* sin of the wave angle at wavenumber k (Snell: k sin(theta) = kx), clamped to 0.95. */

@@ -1,0 +1,180 @@
+#!/usr/bin/env bash
+# surf.sh - ripwatch-surf (the independent clip renderer, docs/surf.md) end to
+# end: --help and one-line errors with exit 2 (bad arguments) and 1 (write
+# errors); every scene's files and their formats (P5 masks of 0/255, pose.ini
+# keys, scene.json fields, a camera offset per frame), the truth mask
+# non-empty and on water for the eight rip scenes and empty for the two
+# without, its pixel count and centroid recomputed here from the PGM;
+# determinism (same arguments -> same bytes, another seed -> other bytes),
+# the video on standard output equal to the file; the Y4M header and frames;
+# and the physics measured from the rendered frames by
+# tests/e2e/surf_measure.py (its own camera model; the breaking band's gap at
+# each rip, the drift in each rip's neck, the wave fronts' speed) on
+# straight, two and nadir at 480x270, and the drift check's control: none in
+# the onset scene's neck before its rip starts.
+#   bash tests/e2e/surf.sh BUILD_DIR
+set -u
+B=${1:-build}
+. "$(dirname "$0")/lib.sh"
+SURF="$B/ripwatch-surf"
+MEASURE="$(dirname "$0")/surf_measure.py"
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+echo "ripwatch-surf end to end in $T"
+SCENES="straight two oblique weak onset nadir glint overcast calm longshore"
+
+# --help and argument errors
+"$SURF" --help >"$T/help" 2>&1
+check "--help exits 0" [ $? -eq 0 ]
+check "--help names every scene" bash -c 'for s in '"$SCENES"'; do grep -q "^  $s " "$1" || exit 1; done' _ "$T/help"
+bad() { # NAME EXPECTED-STATUS ARGS...: one line on stderr, that status
+    local name=$1 want=$2
+    shift 2
+    "$SURF" "$@" >/dev/null 2>"$T/err"
+    local rc=$?
+    if [ "$rc" -eq "$want" ] && [ "$(wc -l <"$T/err")" -eq 1 ] && grep -q '^ripwatch-surf: ' "$T/err"; then
+        ok "$name (exit $rc: $(cat "$T/err"))"
+    else
+        bad "$name: exit $rc, stderr: $(head -3 "$T/err")"
+    fi
+}
+bad "unknown scene" 2 --scene reef --out "$T/x"
+bad "no --out" 2 --scene straight
+bad "odd width" 2 --scene straight --out "$T/x" --width 481
+bad "zero frames" 2 --scene straight --out "$T/x" --frames 0
+bad "bad fps" 2 --scene straight --out "$T/x" --fps fast
+bad "pitch above -10" 2 --scene straight --out "$T/x" --pitch -5
+bad "unknown option" 2 --scene straight --out "$T/x" --colour red
+touch "$T/file"
+bad "output directory under a file" 1 --scene straight --out "$T/file/sub" --frames 1 --video none
+bad "unwritable video path" 1 --scene straight --out "$T/x" --frames 1 --video "$T/nodir/v.y4m"
+
+# every scene's files, formats and truth (no video: the masks and scene.json
+# do not depend on it)
+for s in $SCENES; do
+    "$SURF" --scene "$s" --seed 3 --out "$T/m_$s" --width 480 --height 270 --video none 2>/dev/null
+done
+check "every scene's files, pose.ini and scene.json; truth on water, non-empty with a rip, empty without" \
+    python3 - "$T" $SCENES <<'PY'
+import configparser, json, os, sys
+T, scenes = sys.argv[1], sys.argv[2:]
+def fail(m):
+    print("    " + m); sys.exit(1)
+for s in scenes:
+    d = os.path.join(T, "m_" + s)
+    masks = {}
+    for f in ("truth_rip.pgm", "truth_water.pgm"):
+        raw = open(os.path.join(d, f), "rb").read()
+        head = raw.split(maxsplit=4)
+        if head[:4] != [b"P5", b"480", b"270", b"255"] or len(raw) != len(b"P5\n480 270\n255\n") + 480 * 270:
+            fail("%s/%s: header %r, %d bytes" % (s, f, raw[:16], len(raw)))
+        px = raw[-480 * 270:]
+        if not set(px) <= {0, 255}:
+            fail("%s/%s has values other than 0 and 255" % (s, f))
+        masks[f] = px
+    rip, water = masks["truth_rip.pgm"], masks["truth_water.pgm"]
+    nrip = sum(1 for v in rip if v)
+    if any(r and not w for r, w in zip(rip, water)):
+        fail("%s: rip pixels off the water" % s)
+    if not 0.2 * len(water) < sum(1 for v in water if v) < len(water):
+        fail("%s: water covers %d of %d pixels" % (s, sum(1 for v in water if v), len(water)))
+    ini = configparser.ConfigParser()
+    ini.read(os.path.join(d, "pose.ini"))
+    for sec, keys in (("camera", ("width", "height", "hfov_deg")),
+                      ("pose", ("lat_deg", "lon_deg", "height_m", "yaw_deg", "pitch_deg", "roll_deg", "takeoff_height_m"))):
+        for k in keys:
+            if not ini.has_option(sec, k):
+                fail("%s: pose.ini lacks [%s] %s" % (s, sec, k))
+    if ini["pose"]["takeoff_height_m"] != "0" or ini["camera"]["width"] != "480":
+        fail("%s: pose.ini %s" % (s, dict(ini["pose"])))
+    j = json.load(open(os.path.join(d, "scene.json")))
+    for k in ("generator", "scene", "seed", "width", "height", "fps", "frames", "camera", "gsd_m_per_px", "enu",
+              "waves", "currents", "rips", "camera_offsets_px", "truth", "bathymetry", "tracers", "texture", "light",
+              "sensor"):
+        if k not in j:
+            fail("%s: scene.json lacks %s" % (s, k))
+    if j["scene"] != s or j["seed"] != 3 or j["generator"] != "ripwatch-surf":
+        fail("%s: scene.json names %s seed %s" % (s, j["scene"], j["seed"]))
+    if len(j["camera_offsets_px"]) != j["frames"] or j["camera_offsets_px"][0] != [0.0, 0.0]:
+        fail("%s: %d camera offsets for %d frames, the first %s" % (s, len(j["camera_offsets_px"]), j["frames"],
+                                                                   j["camera_offsets_px"][0]))
+    want = 0 if s in ("calm", "longshore") else (2 if s == "two" else 1)
+    if len(j["rips"]) != want:
+        fail("%s: %d rips" % (s, len(j["rips"])))
+    if (nrip > 0) != (want > 0) or j["pixels"]["rip"] != nrip:
+        fail("%s: %d rip pixels in the mask, %d in scene.json" % (s, nrip, j["pixels"]["rip"]))
+    # per rip: its mask pixels (split between rips by the nearer truth centroid) recomputed here
+    sums = [[0, 0.0, 0.0] for _ in j["rips"]]
+    for i, v in enumerate(rip):
+        if v:
+            u, w = i % 480, i // 480
+            k = min(range(len(j["rips"])), key=lambda n: (u - j["rips"][n]["truth_centroid_px"][0]) ** 2 +
+                    (w - j["rips"][n]["truth_centroid_px"][1]) ** 2)
+            sums[k][0] += 1
+            sums[k][1] += u
+            sums[k][2] += w
+    for r, (n, su, sv) in zip(j["rips"], sums):
+        for k in ("peak_speed_m_s", "width_m", "onset_s", "neck_at_shore", "truth_centroid", "truth_centroid_px",
+                  "truth_mean_offshore_m_s", "shore_normal_heading_deg", "amplitude_per_frame"):
+            if k not in r:
+                fail("%s: rip %d lacks %s" % (s, r["id"], k))
+        for k in ("ground_m", "lat_deg", "lon_deg"):
+            if k not in r["neck_at_shore"] or k not in r["truth_centroid"]:
+                fail("%s: rip %d position lacks %s" % (s, r["id"], k))
+        if n != r["truth_pixels"] or abs(su / n - r["truth_centroid_px"][0]) > 0.01 or \
+                abs(sv / n - r["truth_centroid_px"][1]) > 0.01:
+            fail("%s: rip %d: %d pixels centred (%.2f, %.2f) here, scene.json %d at %s" %
+                 (s, r["id"], n, su / n, sv / n, r["truth_pixels"], r["truth_centroid_px"]))
+        thr = max(0.15, 0.35 * r["peak_speed_m_s"])
+        if not thr <= r["truth_mean_offshore_m_s"] <= r["peak_speed_m_s"]:
+            fail("%s: rip %d mean offshore %.3f outside [%.3f, %.3f]" % (s, r["id"], r["truth_mean_offshore_m_s"],
+                                                                       thr, r["peak_speed_m_s"]))
+    if s == "onset" and j["rips"][0]["onset_s"] != 10.0:
+        fail("onset: the rip starts at %s s" % j["rips"][0]["onset_s"])
+PY
+check "every scene: this script's own camera puts the rips where scene.json says" \
+    bash -c 'for s in '"$SCENES"'; do python3 "$1" "$2/m_$s" geometry >/dev/null || { echo "    $s"; exit 1; }; done' \
+    _ "$MEASURE" "$T"
+
+# determinism and the video on standard output
+"$SURF" --scene straight --seed 1 --out "$T/d1" --width 480 --height 270 --frames 4 2>/dev/null
+"$SURF" --scene straight --seed 1 --out "$T/d2" --width 480 --height 270 --frames 4 2>/dev/null
+"$SURF" --scene straight --seed 2 --out "$T/d3" --width 480 --height 270 --frames 4 2>/dev/null
+"$SURF" --scene straight --seed 1 --out "$T/d4" --width 480 --height 270 --frames 4 --video - 2>/dev/null >"$T/stdout.y4m"
+check "same arguments, same bytes (video, masks, pose.ini, scene.json)" bash -c \
+    'for f in video.y4m truth_rip.pgm truth_water.pgm pose.ini scene.json; do cmp -s "$1/d1/$f" "$1/d2/$f" || exit 1; done' _ "$T"
+check "another seed, other bytes" bash -c '! cmp -s "$1/d1/video.y4m" "$1/d3/video.y4m" && ! cmp -s "$1/d1/scene.json" "$1/d3/scene.json"' _ "$T"
+check "--video - writes the same stream to standard output" cmp -s "$T/d1/video.y4m" "$T/stdout.y4m"
+check "Y4M: header, four frames of 4:2:0, studio-range luma" python3 - "$T/d1/video.y4m" <<'PY'
+import sys
+v = open(sys.argv[1], "rb").read()
+hl = v.index(b"\n") + 1
+head = v[:hl].split()
+assert head[0] == b"YUV4MPEG2" and b"W480" in head and b"H270" in head and b"F30:1" in head, head
+assert b"C420jpeg" in head and b"Ip" in head, head
+fs = 480 * 270 + 2 * 240 * 135
+assert len(v) - hl == 4 * (fs + 6), len(v)
+for k in range(4):
+    o = hl + k * (fs + 6)
+    assert v[o:o + 6] == b"FRAME\n"
+    y = v[o + 6:o + 6 + 480 * 270]
+    assert 16 <= min(y) and max(y) <= 235, (min(y), max(y))
+    assert max(y) - min(y) > 100  # foam and water, not a flat frame
+PY
+
+# the physics, from the frames (one wave period and a little more)
+for s in straight two nadir; do
+    "$SURF" --scene "$s" --seed 1 --out "$T/p_$s" --width 480 --height 270 --frames 330 2>"$T/p_$s.log"
+    check "$s: rendered ($(grep -o '[0-9.]* ms a frame' "$T/p_$s.log"))" [ -s "$T/p_$s/video.y4m" ]
+    python3 "$MEASURE" "$T/p_$s" gap drift waves >"$T/p_$s.out"
+    rc=$?
+    sed 's/^/  /' "$T/p_$s.out"
+    check "$s: gap at each rip, offshore drift in each neck, fronts at the phase speed" [ "$rc" -eq 0 ]
+done
+# the control: the same drift measurement finds nothing before a rip exists
+"$SURF" --scene onset --seed 1 --out "$T/p_onset" --width 480 --height 270 --frames 300 2>/dev/null
+python3 "$MEASURE" "$T/p_onset" still >"$T/p_onset.out"
+rc=$?
+sed 's/^/  /' "$T/p_onset.out"
+check "onset: no offshore drift in the neck before the rip starts (the drift check's control)" [ "$rc" -eq 0 ]
+finish
