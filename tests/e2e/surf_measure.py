@@ -17,13 +17,15 @@ CHECK is one of
             luma, averaged over pairs every 4 frames over whole wave periods,
             so the waves' orbital back-and-forth cancels) has an offshore
             component of 0.4-2.5 times the current scene.json's parameters
-            give there (its stream function, recomputed here), in pixels
+            give there (its stream function, recomputed here, times its
+            amplitude per frame), in pixels
   still     the control for drift: before a rip's onset (scene onset) its neck
             drifts offshore by less than 0.3 of what the developed rip gives
   waves     the wave fronts move shoreward at roughly the linear phase speed:
-            on a cross-shore line away from the rips, the lag that best aligns
-            the luma profiles of frames 10 apart gives a speed within 35 % of
-            the mean phase speed over that line
+            on a cross-shore line away from the rips (a timestack with the
+            camera offsets removed), the shift that best aligns the
+            whitewater's changes 0.6 s apart gives a speed within 35 % of the
+            linear phase speed where the fronts are seen
 Each check prints one line with its numbers; the status is 1 if any failed."""
 import configparser
 import json
@@ -206,10 +208,11 @@ def xcorr_peak(a, b, rad):
 DRIFT_AT = 0.8  # the patch: on the rip's axis at 0.8 x the bar's distance (in the neck)
 
 
-def neck_drift(c, r, k0, nper, L):
+def neck_drift(c, r, k0, nper, L, developed=False):
     """the mean displacement (px, camera offsets removed) in rip r's neck
     between frames L apart, pairs every 4 frames over nper wave periods from
-    frame k0, and the displacement its fully developed current would give;
+    frame k0, and the displacement its current gives there (times its mean
+    amplitude over those frames; the check 'still' passes amplitude 1);
     None when the neck is not in view"""
     fr = c.frames()
     fps = c.s["fps"]
@@ -228,6 +231,9 @@ def neck_drift(c, r, k0, nper, L):
     # pairs every 4 frames over whole wave periods: the waves' orbital
     # back-and-forth averages out, the drift remains
     ks = list(range(k0, k0 + nper * nT, 4))
+    # the rip's amplitude over those pairs (onset ramp and pulsation)
+    amp = 1.0 if developed else sum(r["amplitude_per_frame"][k] for k in ks) / len(ks)
+    u2, v2 = c.pixel(x + amp * V[0] * L / fps, y + amp * V[1] * L / fps)
     off = c.s["camera_offsets_px"]
     sx = sy = 0.0
     for k in ks:
@@ -238,7 +244,7 @@ def neck_drift(c, r, k0, nper, L):
         # offsets' change back, what is left is the water's motion
         sx += di * s + off[k + L][0] - off[k][0]
         sy += dj * s + off[k + L][1] - off[k][1]
-    return (u, v), (sx / len(ks), sy / len(ks)), (u2 - u, v2 - v), V, len(ks)
+    return (u, v), (sx / len(ks), sy / len(ks)), (u2 - u, v2 - v), (amp * V[0], amp * V[1]), len(ks)
 
 
 def check_drift(c):
@@ -263,7 +269,7 @@ def check_drift(c):
         en = math.hypot(ex, ey)
         along = (mx * ex + my * ey) / en
         print("  drift: rip %d: in its neck at (%.0f, %.0f), frames %d apart, %d pairs over %d wave period(s): "
-              "measured (%.3f, %.3f) px, expected (%.3f, %.3f) px from its %.2f m/s offshore: ratio %.2f" %
+              "measured (%.3f, %.3f) px, expected (%.3f, %.3f) px from its %.2f m/s offshore then: ratio %.2f" %
               (r["id"], u, v, L, npairs, nper, mx, my, ex, ey, V[1], along / en))
         ok = ok and 0.4 <= along / en <= 2.5
     return ok
@@ -286,7 +292,7 @@ def check_still(c):
             print("  still: rip %d starts before a wave period has passed" % r["id"])
             ok = False
             continue
-        res = neck_drift(c, r, 0, nper, L)
+        res = neck_drift(c, r, 0, nper, L, developed=True)
         if res is None:
             print("  still: rip %d: its neck is not in view" % r["id"])
             ok = False
@@ -327,19 +333,17 @@ def check_waves(c):
     fr = c.frames()
     fps = c.s["fps"]
     g = 9.81
-    T = c.s["waves"]["period_s"]
-    w = 2 * math.pi / T
+    w = 2 * math.pi / c.s["waves"]["period_s"]
     b = c.s["bathymetry"]
+    off = c.s["camera_offsets_px"]
     # a cross-shore line in view, as far from the rips' channels as possible
     y0, y1 = 0.3 * b["bar_y_m"], 1.15 * b["bar_y_m"]
-    n = 24
-    D = 6.0  # metres between the two points of a pair
     xs = [r["neck_at_shore"]["ground_m"][0] + b["bar_y_m"] * math.tan(math.radians(r["skew_deg"]))
           for r in c.s["rips"]]
     best = None
     for xi in range(-100, 101, 5):
-        ends = [c.pixel(xi, y0 - D), c.pixel(xi, y1)]
-        if all(2 <= u < c.W - 3 and 2 <= v < c.H - 3 for u, v in ends):
+        ends = [c.pixel(xi, y0), c.pixel(xi, y1)]
+        if all(4 <= u < c.W - 5 and 4 <= v < c.H - 5 for u, v in ends):
             d = min([abs(xi - xr) for xr in xs] or [100.0])
             if best is None or d > best[1]:
                 best = (xi, d)
@@ -347,23 +351,45 @@ def check_waves(c):
         print("  waves: no cross-shore line in view 25 m from the rips")
         return False
     x = float(best[0])
-    pts = [(x, y0 + (y1 - y0) * i / (n - 1)) for i in range(n)]
-    pairs = [(p, (p[0], p[1] - D)) for p in pts]  # the second point D shoreward
-    allp = [q for pr in pairs for q in pr]
-    pix = [c.pixel(*q) for q in allp]
-    nk = min(len(fr), int(2 * T * fps))
-    # luma (2x2 mean) at every point, every frame, smoothed over 5 frames,
-    # minus its mean: the rollers' passages stand out
-    ser = []
-    for u, v in pix:
+    n = 240
+    dy = (y1 - y0) / (n - 1)
+    pix = [c.pixel(x, y0 + dy * i) for i in range(n)]
+    nk = len(fr)
+
+    def sample(f, u, v):  # bilinear
         iu, iv = int(u), int(v)
+        a, bq = u - iu, v - iv
         o = iv * c.W + iu
-        tsr = [(f[o] + f[o + 1] + f[o + c.W] + f[o + c.W + 1]) / 4 for f in fr[:nk]]
-        sm = [sum(tsr[k:k + 5]) / 5 for k in range(nk - 4)]
-        mu = sum(sm) / len(sm)
-        ser.append([x - mu for x in sm])
+        return (f[o] * (1 - a) + f[o + 1] * a) * (1 - bq) + (f[o + c.W] * (1 - a) + f[o + c.W + 1] * a) * bq
+
+    # the line's timestack, each frame sampled where frame 0's camera saw
+    # the ground (the camera offsets removed); whitewater only: luma above
+    # its median over the clip plus 15 (chop, glint and noise stay below)
+    S = [[sample(fr[k], u - off[k][0], v - off[k][1]) for u, v in pix] for k in range(nk)]
+    for i in range(n):
+        med = sorted(S[k][i] for k in range(nk))[nk // 2]
+        for k in range(nk):
+            S[k][i] = max(0.0, S[k][i] - med - 15.0)
+    # its change over 4 frames: the fronts' passages (sloshing foam moves at
+    # the orbital speed, at most ~1.3 m/s, and reverses)
+    D = [[S[k + 2][i] - S[k - 2][i] for i in range(n)] for k in range(2, nk - 2)]
+    dk = int(round(0.6 * fps))
+    smin, smax = max(1, int(1.8 * dk / fps / dy)), int(8.0 * dk / fps / dy) + 2
+    cc = {}
+    for sh in range(smin - 1, smax + 2):  # shoreward: toward smaller y
+        t = 0.0
+        for k in range(len(D) - dk):
+            a, bb = D[k], D[k + dk]
+            t += sum(a[i] * bb[i - sh] for i in range(sh, n)) / (n - sh)
+        cc[sh] = t
+    j = max(range(smin, smax + 1), key=lambda i: cc[i])
+    d2 = cc[j - 1] - 2 * cc[j] + cc[j + 1]
+    f = 0.5 * (cc[j - 1] - cc[j + 1]) / d2 if d2 < 0 else 0.0
+    speed = (j + f) * dy / (dk / fps)
+
     def depth(y):
         return b["slope"] * y - b["bar_h_m"] * math.exp(-0.5 * ((y - b["bar_y_m"]) / b["bar_sigma_m"]) ** 2)
+
     def cphase(h):  # linear dispersion w^2 = g k tanh(k h), by bisection
         h = max(h, 0.05)
         lo, hi = 1e-6, 10.0
@@ -374,26 +400,16 @@ def check_waves(c):
             else:
                 hi = k
         return w / k
-    maxlag = min(int(D / 1.5 * fps), (nk - 5) // 2)  # speeds down to 1.5 m/s
-    stack = [0.0] * (maxlag + 1)
-    expect = 0.0
-    for i in range(n):
-        a, bb = ser[2 * i], ser[2 * i + 1]
-        m = len(a)
-        for L in range(maxlag + 1):
-            stack[L] += sum(a[k] * bb[k + L] for k in range(m - L)) / (m - L)
-        yA, yB = pairs[i][0][1], pairs[i][1][1]
-        expect += sum(1.0 / cphase(depth(yB + (yA - yB) * (j + 0.5) / 20)) for j in range(20)) * (yA - yB) / 20
-    expect /= n
-    j = max(range(1, maxlag), key=lambda i: stack[i])
-    dd = stack[j - 1] - 2 * stack[j] + stack[j + 1]
-    f = 0.5 * (stack[j - 1] - stack[j + 1]) / dd if dd < 0 else 0.0
-    lag = (j + f) / fps
-    speed, cexp = D / lag, D / expect
+    # the expected speed where the fronts are seen: the phase speed along the
+    # line weighted by each point's front signal
+    wt = [sum(D[k][i] ** 2 for k in range(len(D))) for i in range(n)]
+    cexp = sum(wt[i] * cphase(depth(y0 + dy * i)) for i in range(n)) / (sum(wt) or 1.0)
     ratio = speed / cexp
-    print("  waves: on x = %.0f m between y = %.0f and %.0f m: fronts take %.2f s to move %.0f m shoreward, "
-          "%.2f m/s; linear phase speed there %.2f m/s: ratio %.2f" % (x, y0 - D, y1, lag, D, speed, cexp, ratio))
-    return 0.65 <= ratio <= 1.35
+    edge = " (at the edge of the search)" if j in (smin, smax) else ""
+    print("  waves: on x = %.0f m, y = %.0f..%.0f m: the fronts (whitewater changes, %d frames apart) move %.2f m/s "
+          "shoreward%s; the linear phase speed where they are seen %.2f m/s: ratio %.2f" %
+          (x, y0, y1, dk, speed, edge, cexp, ratio))
+    return 0.65 <= ratio <= 1.35 and not edge
 
 
 def main():

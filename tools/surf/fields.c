@@ -229,16 +229,22 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     }
     free(ky);
     sf_rng g = sf_rng_for(s->seed, sf_hash_str(s->name), 3);
-    ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 5.0, 18.0, 25.0, 70.0, 1);
-    ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 5.0, 18.0, 25.0, 70.0, 2);
-    /* ragged fronts belong to the bores: 0.35 rad in the surf zone, fading
-     * to a tenth of it offshore of the breakers */
+    /* ragged fronts: each front displaced alongshore-varying by delta(x, t)
+     * (RMS 1 m in the surf zone, alongshore wavelengths 4-18 m, no
+     * cross-shore variation so the fronts still travel at c), as a phase
+     * k delta; they belong to the bores, so offshore of the breakers delta
+     * fades to a tenth */
+    ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 4.0, 18.0, 1e12, 1e12, 1);
+    ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 4.0, 18.0, 1e12, 1e12, 2);
     for (int j = 0; j < ny; j++) {
         double y = f->ay0 + j * f->da;
-        float a = (float)(0.35 * (1.0 - 0.9 * sf_smooth(s->bar_y + 1.5 * s->bar_sigma, s->y_off, y)));
+        float a = (float)(1.0 * (1.0 - 0.9 * sf_smooth(s->bar_y + 1.5 * s->bar_sigma, s->y_off, y)));
         for (int i = 0; i < nx; i++) {
-            f->sa[(size_t)j * nx + i].ra *= a;
-            f->sa[(size_t)j * nx + i].rb *= a;
+            sf_statA *st = &f->sa[(size_t)j * nx + i];
+            double hh = st->h < 0.02 ? 0.02 : st->h;
+            float k = (float)sf_world_k(w, hh);
+            st->ra *= a * k;
+            st->rb *= a * k;
         }
     }
     /* foam patchiness: 4-20 m alongshore, 6-25 m cross-shore */

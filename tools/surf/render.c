@@ -43,14 +43,14 @@ static void make_palette(const sf_scene *s, palette *p)
         set3(p->roll, lin(242), lin(246), lin(246));
         set3(p->res, lin(208), lin(216), lin(216));
         set3(p->sand_dry, lin(206), lin(188), lin(158));
-        set3(p->sand_wet, lin(142), lin(128), lin(106));
+        set3(p->sand_wet, lin(160), lin(145), lin(120));
         set3(p->dune, lin(196), lin(178), lin(148));
         set3(p->veg, lin(74), lin(90), lin(52));
         set3(p->sun, 1.0, 0.97, 0.90);
     } else {
         /* grey-green water of HSV saturation ~0.09, grey-beige sand, dim foam */
-        set3(p->deep, lin(82), lin(91), lin(86));
-        set3(p->shallow, lin(96), lin(105), lin(98));
+        set3(p->deep, lin(74), lin(92), lin(82));
+        set3(p->shallow, lin(90), lin(108), lin(96));
         set3(p->sed, lin(96), lin(98), lin(86));
         set3(p->sky_zen, lin(190), lin(192), lin(194));
         set3(p->sky_hor, lin(165), lin(168), lin(170));
@@ -715,7 +715,7 @@ static void beach_run(const sf_render *r, const palette *P, const frame_k *K, si
         float gy = gyr[u], mott = mo[u], up = upa[u];
         float t;
         /* wet sand between the swash's reach and a little above it */
-        t = (gy + runup + 4.0f + 1.5f * mott) * iw_wet;
+        t = (gy + runup + 4.0f + 0.6f * mott) * iw_wet;
         t = t > 0.0f ? t : 0.0f;
         t = t < 1.0f ? t : 1.0f;
         float wet = t * t * (3.0f - 2.0f * t);

@@ -2,11 +2,11 @@
 """y4m2png.py - one frame of a 4:2:0 YUV4MPEG2 clip (BT.601 studio range, as
 ripwatch-surf writes it) as an RGB PNG, with the python3 standard library only.
 
-    python3 tools/surf/y4m2png.py CLIP.y4m FRAME OUT.png [--scale N] [--crop X Y W H]
-                                  [--mean K]
+    python3 tools/surf/y4m2png.py CLIP.y4m FRAME OUT.png [--scale N] [--width W]
+                                  [--crop X Y W H] [--mean K] [--overlay MASK.pgm]
 
---scale N keeps every N-th pixel after averaging N x N blocks; --crop cuts a
-rectangle (full-resolution pixels) first; --mean K averages K frames from
+--scale N averages N x N blocks; --width W then resamples (area average) to
+W pixels across; --crop cuts a rectangle (full-resolution pixels) first; --mean K averages K frames from
 FRAME on (a time exposure: the breaking band and its gaps). A grey PGM mask
 can be overlaid with --overlay MASK.pgm (its 255 pixels tinted red)."""
 import argparse
@@ -41,8 +41,31 @@ def frame(path, k):
     return w, h, d
 
 
+def _paeth(a, b, c):
+    p = a + b - c
+    pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+    return a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+
+
 def png(path, w, h, rgb):
-    raw = b"".join(b"\x00" + rgb[y * w * 3:(y + 1) * w * 3] for y in range(h))
+    """RGB PNG; each row with the filter (None, Sub, Up, Average, Paeth)
+    whose output has the smallest sum of magnitudes"""
+    rows = []
+    prev = bytes(w * 3)
+    for y in range(h):
+        row = rgb[y * w * 3:(y + 1) * w * 3]
+        cands = []
+        left = bytes(3) + row[:-3]
+        upleft = bytes(3) + prev[:-3]
+        cands.append(bytes(row))
+        cands.append(bytes((row[i] - left[i]) & 255 for i in range(len(row))))
+        cands.append(bytes((row[i] - prev[i]) & 255 for i in range(len(row))))
+        cands.append(bytes((row[i] - ((left[i] + prev[i]) >> 1)) & 255 for i in range(len(row))))
+        cands.append(bytes((row[i] - _paeth(left[i], prev[i], upleft[i])) & 255 for i in range(len(row))))
+        best = min(range(5), key=lambda k: sum(v if v < 128 else 256 - v for v in cands[k]))
+        rows.append(bytes([best]) + cands[best])
+        prev = row
+    raw = b"".join(rows)
     def chunk(t, d):
         c = struct.pack(">I", len(d)) + t + d
         return c + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
@@ -51,12 +74,47 @@ def png(path, w, h, rgb):
     open(path, "wb").write(data)
 
 
+def _weights(n_in, n_out):
+    """for each output sample, (input index, weight) pairs of an area average"""
+    sc = n_in / n_out
+    res = []
+    for o in range(n_out):
+        a, b = o * sc, (o + 1) * sc
+        ws = []
+        i = int(a)
+        while i < b and i < n_in:
+            w = min(b, i + 1) - max(a, i)
+            if w > 0:
+                ws.append((i, w / sc))
+            i += 1
+        res.append(ws)
+    return res
+
+
+def resample(rgb, w, h, nw):
+    nh = max(1, round(h * nw / w))
+    wx, wy = _weights(w, nw), _weights(h, nh)
+    tmp = [[0.0] * (nw * 3) for _ in range(h)]
+    for y in range(h):
+        row = rgb[y * w * 3:(y + 1) * w * 3]
+        t = tmp[y]
+        for x, ws in enumerate(wx):
+            for c in range(3):
+                t[x * 3 + c] = sum(row[i * 3 + c] * wt for i, wt in ws)
+    out = bytearray(nw * nh * 3)
+    for y, ws in enumerate(wy):
+        for x in range(nw * 3):
+            out[y * nw * 3 + x] = max(0, min(255, int(sum(tmp[i][x] * wt for i, wt in ws) + 0.5)))
+    return out, nw, nh
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("clip")
     ap.add_argument("frame", type=int)
     ap.add_argument("out")
     ap.add_argument("--scale", type=int, default=1)
+    ap.add_argument("--width", type=int, help="resample (area average) to this width, keeping the aspect")
     ap.add_argument("--crop", type=int, nargs=4)
     ap.add_argument("--mean", type=int, default=1)
     ap.add_argument("--overlay")
@@ -105,6 +163,8 @@ def main():
             out[i] = max(0, min(255, int(r / n + 0.5)))
             out[i + 1] = max(0, min(255, int(g / n + 0.5)))
             out[i + 2] = max(0, min(255, int(b / n + 0.5)))
+    if a.width and a.width < ow:
+        out, ow, oh = resample(out, ow, oh, a.width)
     png(a.out, ow, oh, bytes(out))
 
 
