@@ -27,7 +27,7 @@ SCENES="straight two oblique weak onset nadir glint overcast calm longshore"
 "$SURF" --help >"$T/help" 2>&1
 check "--help exits 0" [ $? -eq 0 ]
 check "--help names every scene" bash -c 'for s in '"$SCENES"'; do grep -q "^  $s " "$1" || exit 1; done' _ "$T/help"
-bad() { # NAME EXPECTED-STATUS ARGS...: one line on stderr, that status
+bad_args() { # NAME EXPECTED-STATUS ARGS...: one line on stderr, that status
     local name=$1 want=$2
     shift 2
     "$SURF" "$@" >/dev/null 2>"$T/err"
@@ -38,16 +38,16 @@ bad() { # NAME EXPECTED-STATUS ARGS...: one line on stderr, that status
         bad "$name: exit $rc, stderr: $(head -3 "$T/err")"
     fi
 }
-bad "unknown scene" 2 --scene reef --out "$T/x"
-bad "no --out" 2 --scene straight
-bad "odd width" 2 --scene straight --out "$T/x" --width 481
-bad "zero frames" 2 --scene straight --out "$T/x" --frames 0
-bad "bad fps" 2 --scene straight --out "$T/x" --fps fast
-bad "pitch above -10" 2 --scene straight --out "$T/x" --pitch -5
-bad "unknown option" 2 --scene straight --out "$T/x" --colour red
+bad_args "unknown scene" 2 --scene reef --out "$T/x"
+bad_args "no --out" 2 --scene straight
+bad_args "odd width" 2 --scene straight --out "$T/x" --width 481
+bad_args "zero frames" 2 --scene straight --out "$T/x" --frames 0
+bad_args "bad fps" 2 --scene straight --out "$T/x" --fps fast
+bad_args "pitch above -10" 2 --scene straight --out "$T/x" --pitch -5
+bad_args "unknown option" 2 --scene straight --out "$T/x" --colour red
 touch "$T/file"
-bad "output directory under a file" 1 --scene straight --out "$T/file/sub" --frames 1 --video none
-bad "unwritable video path" 1 --scene straight --out "$T/x" --frames 1 --video "$T/nodir/v.y4m"
+bad_args "output directory under a file" 1 --scene straight --out "$T/file/sub" --frames 1 --video none
+bad_args "unwritable video path" 1 --scene straight --out "$T/x" --frames 1 --video "$T/nodir/v.y4m"
 
 # every scene's files, formats and truth (no video: the masks and scene.json
 # do not depend on it)

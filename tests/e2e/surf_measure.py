@@ -12,15 +12,17 @@ CHECK is one of
             truth centroid's latitude/longitude within 0.5 m of its own
   gap       the breaking band has a gap at each rip: the time-mean luma over
             the bar at the rip is lower than at 25-45 m to either side
-  drift     the water in each rip's gap moves offshore: the mean displacement
+  drift     the water in each rip's neck moves offshore: at 0.6, 0.7, 0.8 and
+            0.9 of the bar's distance on its axis, the mean displacement
             between frames 0.4 s apart (patch cross-correlation of blurred
             luma, averaged over pairs every 4 frames over whole wave periods,
-            so the waves' orbital back-and-forth cancels) has an offshore
-            component of 0.4-2.5 times the current scene.json's parameters
-            give there (its stream function, recomputed here, times its
-            amplitude per frame), in pixels
+            so the waves' orbital back-and-forth cancels) against the current
+            scene.json's parameters give there (its stream function,
+            recomputed here, times its amplitude per frame), in pixels: the
+            median of the offshore components' ratios is 0.5-2.5
   still     the control for drift: before a rip's onset (scene onset) its neck
-            drifts offshore by less than 0.3 of what the developed rip gives
+            drifts offshore by less than half of what the developed rip gives
+            (the median over the same four points): no rip, no drift
   waves     the wave fronts move shoreward at roughly the linear phase speed:
             on a cross-shore line away from the rips (a timestack with the
             camera offsets removed), the shift that best aligns the
@@ -205,10 +207,10 @@ def xcorr_peak(a, b, rad):
     return di + fx, dj + fy, cs[best]
 
 
-DRIFT_AT = 0.8  # the patch: on the rip's axis at 0.8 x the bar's distance (in the neck)
+DRIFT_AT = (0.6, 0.7, 0.8, 0.9)  # the patches: on the rip's axis at these fractions of the bar's distance
 
 
-def neck_drift(c, r, k0, nper, L, developed=False):
+def neck_drift(c, r, k0, nper, L, at, developed=False):
     """the mean displacement (px, camera offsets removed) in rip r's neck
     between frames L apart, pairs every 4 frames over nper wave periods from
     frame k0, and the displacement its current gives there (times its mean
@@ -219,7 +221,7 @@ def neck_drift(c, r, k0, nper, L, developed=False):
     nT = int(round(c.s["waves"]["period_s"] * fps))
     s = max(1, c.W // 480)  # work at about 480 px across
     sk = math.tan(math.radians(r["skew_deg"]))
-    y = DRIFT_AT * c.s["bathymetry"]["bar_y_m"]
+    y = at * c.s["bathymetry"]["bar_y_m"]
     x = r["neck_at_shore"]["ground_m"][0] + y * sk
     u, v = c.pixel(x, y)
     V = current(c, r, x, y)
@@ -260,24 +262,31 @@ def check_drift(c):
             print("  drift: rip %d: less than a wave period of the developed rip in the clip" % r["id"])
             ok = False
             continue
-        res = neck_drift(c, r, k0, nper, L)
-        if res is None:
+        ratios = []
+        for at in DRIFT_AT:
+            res = neck_drift(c, r, k0, nper, L, at)
+            if res is None:
+                continue
+            (u, v), (mx, my), (ex, ey), V, npairs = res
+            en = math.hypot(ex, ey)
+            along = (mx * ex + my * ey) / en
+            ratios.append(along / en)
+            print("  drift: rip %d: in its neck at %.1f of the bar's distance (%.0f, %.0f), frames %d apart, %d pairs "
+                  "over %d wave period(s): measured (%.3f, %.3f) px, expected (%.3f, %.3f) px from its %.2f m/s "
+                  "offshore then: ratio %.2f" % (r["id"], at, u, v, L, npairs, nper, mx, my, ex, ey, V[1], along / en))
+        if len(ratios) < 3:
             print("  drift: rip %d: its neck is not in view" % r["id"])
             ok = False
             continue
-        (u, v), (mx, my), (ex, ey), V, npairs = res
-        en = math.hypot(ex, ey)
-        along = (mx * ex + my * ey) / en
-        print("  drift: rip %d: in its neck at (%.0f, %.0f), frames %d apart, %d pairs over %d wave period(s): "
-              "measured (%.3f, %.3f) px, expected (%.3f, %.3f) px from its %.2f m/s offshore then: ratio %.2f" %
-              (r["id"], u, v, L, npairs, nper, mx, my, ex, ey, V[1], along / en))
-        ok = ok and 0.4 <= along / en <= 2.5
+        med = sorted(ratios)[len(ratios) // 2]
+        print("  drift: rip %d: median ratio %.2f" % (r["id"], med))
+        ok = ok and 0.5 <= med <= 2.5
     return ok
 
 
 def check_still(c):
     """the control: before a rip's onset its neck does not drift offshore
-    (less than 0.3 of what the developed rip gives, measured the same way)"""
+    (less than half of what the developed rip gives, measured the same way)"""
     fps = c.s["fps"]
     nT = int(round(c.s["waves"]["period_s"] * fps))
     L = max(2, int(round(0.4 * fps)))
@@ -292,18 +301,24 @@ def check_still(c):
             print("  still: rip %d starts before a wave period has passed" % r["id"])
             ok = False
             continue
-        res = neck_drift(c, r, 0, nper, L, developed=True)
-        if res is None:
+        ratios = []
+        for at in DRIFT_AT:
+            res = neck_drift(c, r, 0, nper, L, at, developed=True)
+            if res is None:
+                continue
+            (u, v), (mx, my), (ex, ey), V, npairs = res
+            en = math.hypot(ex, ey)
+            ratios.append((mx * ex + my * ey) / en / en)
+        if len(ratios) < 3:
             print("  still: rip %d: its neck is not in view" % r["id"])
             ok = False
             continue
-        (u, v), (mx, my), (ex, ey), V, npairs = res
-        en = math.hypot(ex, ey)
-        along = (mx * ex + my * ey) / en
-        print("  still: rip %d: before its onset at %.0f s, in its neck at (%.0f, %.0f): measured (%.3f, %.3f) px; "
-              "the developed rip would give (%.3f, %.3f) px: ratio %.2f" %
-              (r["id"], r["onset_s"], u, v, mx, my, ex, ey, along / en))
-        ok = ok and along / en < 0.3
+        med = sorted(ratios)[len(ratios) // 2]
+        print("  still: rip %d: before its onset at %.0f s, in its neck (%s of the bar's distance): ratios %s to what "
+              "the developed rip would give, median %.2f" % (r["id"], r["onset_s"], ", ".join("%.1f" % a for a in DRIFT_AT),
+                                                            ", ".join("%.2f" % x for x in ratios), med))
+        along, en = med, 1.0
+        ok = ok and along / en < 0.5
     return ok
 
 

@@ -95,7 +95,7 @@ static void base(sf_scene *s, sf_rng *g)
 
     s->bar_y = sf_range(g, 40.0, 52.0);
     set_bar(s, sf_range(g, 0.75, 1.05), sf_range(g, 0.9, 1.2));
-    s->chan_depth = sf_range(g, 0.6, 1.0);
+    s->chan_depth = sf_range(g, 0.8, 1.2);
 
     s->wave_T = sf_range(g, 8.0, 10.0);
     s->wave_H = sf_range(g, 1.0, 1.3);

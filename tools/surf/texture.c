@@ -190,6 +190,10 @@ static void mips(sf_tex *t)
                 t->lvp[l][(size_t)y * (nl + 1) + x] = t->lev[l][(size_t)y * nl + x];
             t->lvp[l][(size_t)y * (nl + 1) + nl] = t->lev[l][(size_t)y * nl];
         }
+        t->rowoff[l] = sf_alloc(sizeof(uint32_t) * (size_t)nl);
+        for (int y = 0; y < nl; y++)
+            t->rowoff[l][y] = (uint32_t)(y * (nl + 1));
+        t->mask[l] = (uint32_t)(nl - 1);
     }
 }
 
@@ -397,6 +401,7 @@ void sf_tex_free(sf_tex *t)
     for (int l = 0; l < t->levels; l++) {
         free(t->lev[l]);
         free(t->lvp[l]);
+        free(t->rowoff[l]);
     }
     memset(t, 0, sizeof *t);
 }

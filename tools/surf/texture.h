@@ -29,6 +29,8 @@ typedef struct {
     double texel_m;
     uint64_t *lev[SF_TEX_LEVELS_MAX];
     uint64_t *lvp[SF_TEX_LEVELS_MAX]; /* the same with each row followed by a copy of its first texel (stride n + 1) */
+    uint32_t *rowoff[SF_TEX_LEVELS_MAX]; /* row j's offset in lvp, j (n + 1) */
+    uint32_t mask[SF_TEX_LEVELS_MAX];    /* n - 1 */
     float foam_sd[SF_TEX_LEVELS_MAX]; /* standard deviation of channel 4 (0..1) per level */
     float chop_k[2];                  /* mean wavenumber of each chop band, rad/m */
 } sf_tex;
@@ -64,12 +66,11 @@ SF_INLINE uint64_t sf_lerp8(uint64_t a, uint64_t b, uint64_t f)
  * fractions in 1/256: two horizontal lerps, then a vertical one. */
 SF_INLINE uint64_t sf_tex_bilin(const sf_tex *t, int l, float u, float v)
 {
-    int sh = t->log2n - l;
-    uint32_t mask = (1u << sh) - 1u, stride = (1u << sh) + 1u;
+    uint32_t mask = t->mask[l];
     uint32_t U = (uint32_t)(u * 256.0f), V = (uint32_t)(v * 256.0f);
     uint32_t iu = U >> 8, iv = V >> 8, fx = U & 255u, fy = V & 255u;
-    const uint64_t *p0 = t->lvp[l] + (iv & mask) * stride + (iu & mask);
-    const uint64_t *p1 = t->lvp[l] + ((iv + 1u) & mask) * stride + (iu & mask);
+    const uint64_t *p0 = t->lvp[l] + t->rowoff[l][iv & mask] + (iu & mask);
+    const uint64_t *p1 = t->lvp[l] + t->rowoff[l][(iv + 1u) & mask] + (iu & mask);
     return sf_lerp8(sf_lerp8(p0[0], p0[1], fx), sf_lerp8(p1[0], p1[1], fx), fy);
 }
 
@@ -99,20 +100,19 @@ SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t l
 
 SF_INLINE __m128i sf_bil16(const sf_tex *t, int l, float u, float v)
 {
-    int sh = t->log2n - l;
-    uint32_t mask = (1u << sh) - 1u, stride = (1u << sh) + 1u;
+    uint32_t mask = t->mask[l];
     uint32_t U = (uint32_t)(u * 256.0f), V = (uint32_t)(v * 256.0f);
-    uint32_t iu = U >> 8, iv = V >> 8, fx = U & 255u, fy = V & 255u;
-    const uint64_t *p0 = t->lvp[l] + (iv & mask) * stride + (iu & mask);
-    const uint64_t *p1 = t->lvp[l] + ((iv + 1u) & mask) * stride + (iu & mask);
-    __m128i z = _mm_setzero_si128();
+    uint32_t iu = U >> 8, iv = V >> 8;
+    const uint64_t *base = t->lvp[l] + (iu & mask);
+    const uint64_t *p0 = base + t->rowoff[l][iv & mask], *p1 = base + t->rowoff[l][(iv + 1u) & mask];
+    const __m128i z = _mm_setzero_si128(), c256 = _mm_set1_epi16(256);
     __m128i ab = _mm_loadu_si128((const __m128i *)p0), cd = _mm_loadu_si128((const __m128i *)p1);
-    __m128i wx = _mm_set1_epi16((short)fx), gx = _mm_set1_epi16((short)(256u - fx));
+    __m128i wx = _mm_set1_epi16((short)(U & 255u)), gx = _mm_sub_epi16(c256, wx);
     __m128i top = _mm_srli_epi16(
         _mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(ab, z), gx), _mm_mullo_epi16(_mm_unpackhi_epi8(ab, z), wx)), 8);
     __m128i bot = _mm_srli_epi16(
         _mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(cd, z), gx), _mm_mullo_epi16(_mm_unpackhi_epi8(cd, z), wx)), 8);
-    __m128i wy = _mm_set1_epi16((short)fy), gy = _mm_set1_epi16((short)(256u - fy));
+    __m128i wy = _mm_set1_epi16((short)(V & 255u)), gy = _mm_sub_epi16(c256, wy);
     return _mm_srli_epi16(_mm_add_epi16(_mm_mullo_epi16(top, gy), _mm_mullo_epi16(bot, wy)), 8);
 }
 
