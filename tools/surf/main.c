@@ -319,6 +319,7 @@ int main(int argc, char **argv)
     if (vf)
         sf_fields_spinup(&fl, -s.spinup_s, 1.0);
     double t2 = now_s();
+    clock_t c2 = clock();
     uint8_t *Y = sf_alloc((size_t)s.width * s.height), *Cb = sf_alloc((size_t)(s.width / 2) * (s.height / 2)),
             *Cr = sf_alloc((size_t)(s.width / 2) * (s.height / 2));
     double fps = (double)s.fps_num / s.fps_den;
@@ -337,12 +338,13 @@ int main(int argc, char **argv)
             sf_die(1, "writing %s: %s", vname, strerror(errno));
     }
     double t3 = now_s();
+    double cpu = (double)(clock() - c2) / CLOCKS_PER_SEC;
     int nf = vf ? s.frames : 0;
     fprintf(stderr,
             "ripwatch-surf: scene %s seed %llu: %d frames %dx%d at %d/%d fps -> %s (set-up %.2f s, spin-up %.2f s, "
-            "%.1f ms a frame)\n",
+            "%.1f ms a frame, %.1f ms of CPU)\n",
             s.name, (unsigned long long)s.seed, nf, s.width, s.height, s.fps_num, s.fps_den, outdir, t1 - t0,
-            t2 - t1, nf ? 1000.0 * (t3 - t2) / nf : 0.0);
+            t2 - t1, nf ? 1000.0 * (t3 - t2) / nf : 0.0, nf ? 1000.0 * cpu / nf : 0.0);
     sf_render_free(&rd);
     sf_fields_free(&fl);
     sf_truth_free(&truth);
