@@ -117,6 +117,86 @@ def fmt(v, f="%.2f"):
     return "-" if v is None else f % v
 
 
+def summary(results, key):
+    rs = [r for r in results if r["config"] == key]
+    rip = [r for r in rs if r["rips"] > 0]
+    neg = [r for r in rs if r["rips"] == 0]
+    aucs = [r["auc"] for r in rip if r["auc"] is not None]
+    found = sum(1 for r in rip if r["regions_on"] > 0)
+    alerted = sum(1 for r in rip if r["alerts_on"] > 0)
+    false_regions = sum(r["regions_off"] for r in rs)
+    false_alerts = sum(r["alerts_off"] for r in rs)
+    neg_regions = sum(r["regions_on"] + r["regions_off"] for r in neg)
+    neg_alerts = sum(r["alerts_on"] + r["alerts_off"] for r in neg)
+    km2h = sum(r["sea_km2"] * r["seconds"] / 3600 for r in neg)
+    return {"n_rip": len(rip), "n_neg": len(neg),
+            "auc_mean": sum(aucs) / len(aucs) if aucs else None,
+            "found": found, "alerted": alerted, "false_regions": false_regions,
+            "false_alerts": false_alerts, "neg_regions": neg_regions, "neg_alerts": neg_alerts,
+            "km2h": km2h}
+
+
+def write_doc(path, results, configs, seconds, frames):
+    L = []
+    L.append("# Detection on scenes ripwatch did not make")
+    L.append("")
+    L.append(TEXT["intro"])
+    L.append("")
+    L.append("## Summary")
+    L.append("")
+    L.append("| configuration | area under the PR curve (mean over rip scenes) | rip scenes with a "
+             "region on the rip | ... with an alert on the rip | regions / alerts off the rip "
+             "(all scenes) | regions / alerts on the scenes without a rip |")
+    L.append("| --- | --- | --- | --- | --- | --- |")
+    for key, label, _ in configs:
+        m = summary(results, key)
+        L.append("| %s | %s | %d of %d | %d of %d | %d / %d | %d / %d (%.4f km^2 h of sea watched) |" % (
+            label, fmt(m["auc_mean"]), m["found"], m["n_rip"], m["alerted"], m["n_rip"],
+            m["false_regions"], m["false_alerts"], m["neg_regions"], m["neg_alerts"], m["km2h"]))
+    L.append("")
+    L.append("## Per scene")
+    L.append("")
+    L.append("| scene | configuration | AUC | regions on / off the rip | alerts on / off | first "
+             "alert on the rip after its onset | mean offshore current of the region, m/s "
+             "(truth) |")
+    L.append("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in results:
+        cur = "-"
+        if r["current"]:
+            c = r["current"]
+            cur = "%.2f +- %.2f (%s)" % (c["measured_m_s"], c["sigma_m_s"] or 0,
+                                         ", ".join("%.2f" % t for t in c["truth_m_s"]) or "-")
+        L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s |" % (
+            r["scene"], r["seed"], r["config"], fmt(r["auc"]), r["regions_on"], r["regions_off"],
+            r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur))
+    L.append("")
+    L.append(TEXT["after"])
+    L.append("")
+    L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
+             "docs`%s; %.0f s on this machine)." % (
+                 (", --frames %d" % frames) if frames else "", seconds))
+    with open(path, "w") as f:
+        f.write("\n".join(L) + "\n")
+
+
+TEXT = {
+    "intro": (
+        "Every clip here comes from `build/ripwatch-surf`, a renderer written apart from the "
+        "product (its own camera, waves, currents and tracers: [surf.md](surf.md)): 960x540 at "
+        "30 frames/s, swell breaking on a bar and at the shore, rip channels cut through the "
+        "bar, foam and turbidity carried by the currents, wind chop, glint, camera jitter, a "
+        "video encoder's blocks. Each is replayed with its camera pose "
+        "(`ripwatch replay video.y4m --config pose.ini`) and scored against its true rip mask "
+        "(water where the rip's offshore current is at least max(0.15 m/s, 35 % of its peak)): "
+        "the area under the pixel precision-recall curve over the water, the rip regions at the "
+        "end of the clip and the alerts raised during it, on the rip when the centroid lies "
+        "within 20 input pixels of the true mask. The scenes without a rip count every region "
+        "and alert as a false alarm; the sea area watched is the sea in view on the ground "
+        "(`rips.json` `shore.sea_area_m2`) times the clip's length."),
+    "after": "",
+}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", default="build")
@@ -166,6 +246,9 @@ def main():
                    r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f")),
                   flush=True)
         os.remove(os.path.join(clip, "video.y4m"))
+    if not a.no_doc:
+        write_doc(os.path.join(a.out, "detection.md"), results, configs, time.time() - t0,
+                  a.frames)
     jpath = a.json or os.path.join(a.build, "detection.json")
     with open(jpath, "w") as f:
         json.dump({"results": results, "seconds": time.time() - t0}, f, indent=1)
