@@ -73,11 +73,10 @@ typedef struct {
     double current_min_ms, current_min_px; /* mode current: the minimum current */
     double evidence_z;  /* mode current: evidence at likelihood 0.5 */
     double flow_gain;   /* mode current: the flow's sub-pixel gain, divided out */
+    double current_step_s; /* mode current: the flow's time base */
     int cell_px;        /* mode current: cell side */
     int current_foam;   /* mode current: foam counts as water */
     double min_watch_s; /* mode current: watching before a cell has evidence */
-    int current_relative; /* mode current: relative to the water along the shore */
-    double rel_exclude_m, rel_reach_m, rel_exclude_px, rel_reach_px;
     double corr_max_s;  /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
     /* [timex] */
@@ -173,7 +172,9 @@ size_t rw_config_markdown(char *buf, size_t len);
 /* The effective values as a JSON object (no newline), for rips.json. */
 size_t rw_config_json(const rw_config *c, char *buf, size_t len);
 
-/* The automatic [flow] step (step = 0): the smallest step over which a
+/* The step of the flow. [fusion] mode current: step_s of frames (1 .. 60),
+ * whatever [flow] step says. Mode share, the automatic [flow] step (step =
+ * 0): the smallest step over which a
  * current of step_speed_ms moves step_target_px working pixels, given the
  * ground sample distance gsd_m (metres per working pixel, the coarser
  * direction at the image centre; <= 0 = unknown: 2) and the frame rate;

@@ -187,7 +187,10 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
     fprintf(f, "  \"likelihood_frames\": %ld,\n", rw_pipeline_likelihood_frames(p));
     fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f, "
                "\"flow_memory_s\": %.3f},\n",
-            p->cfg.step, ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config",
+            p->cfg.step,
+            p->cfg.fusion_mode == RW_FUSION_CURRENT
+                ? "fusion.step_s"
+                : (ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config"),
             ri->gsd_m, p->cfg.flow_memory_s);
     static const char *const cue_names[] = {"auto", "colour", "motion"};
     fprintf(f, "  \"water_cue\": {\"mode\": \"%s\", \"decided_last\": \"%s\", \"motion_frames\": %ld, "

@@ -49,7 +49,8 @@ static const rw_key keys[] = {
      "Horn-Schunck iterations per frame (SOR or Jacobi, see omega; with warm start, few are "
      "needed)."},
     {"flow", "step", K_INT, OFF(step), 2, 0, 60, "frames", NULL,
-     "Flow is measured between frame t and frame t - step: rips move a fraction of a pixel per "
+     "fusion.mode share: flow is measured between frame t and frame t - step (mode current "
+     "uses fusion.step_s): rips move a fraction of a pixel per "
      "frame, so a step above 1 lifts the motion above the noise; but swell crests then move "
      "several pixels per step, past what the single-level solver follows. 0 = auto: with a "
      "camera pose, the smallest step over which a current of step_speed_ms moves "
@@ -199,24 +200,11 @@ static const rw_key keys[] = {
      "mode current: a cell has evidence only after this much watching (in samples: its "
      "valid frames, decayed): a record shorter than a few wave periods shows too little of "
      "the waves' scatter, and its mean looks surer than it is."},
-    {"fusion", "relative", K_INT, OFF(current_relative), 1, 0, 1, "0/1", NULL,
-     "mode current: 1 = each cell's offshore flow is measured relative to the water along "
-     "the shore on both sides of it (between rel_exclude_m and rel_reach_m away): what the "
-     "surf zone does together along its crests (the waves' orbital motion, a uniform drift) "
-     "cancels and a rip, which is narrow, stands out (docs/evidence.md); 0 = absolute."},
-    {"fusion", "rel_exclude_m", K_DBL, OFF(rel_exclude_m), 15, 0, 1000, "m", NULL,
-     "fusion.relative: water nearer than this along the shore is not part of a cell's "
-     "reference (more than half the widest rip neck)."},
-    {"fusion", "rel_reach_m", K_DBL, OFF(rel_reach_m), 45, 1, 5000, "m", NULL,
-     "fusion.relative: the reference reaches this far along the shore on each side."},
-    {"fusion", "rel_exclude_px", K_DBL, OFF(rel_exclude_px), 30, 0, 4096, "px (working)", NULL,
-     "fusion.relative without a camera pose: rel_exclude_m in working pixels."},
-    {"fusion", "rel_reach_px", K_DBL, OFF(rel_reach_px), 90, 1, 4096, "px (working)", NULL,
-     "fusion.relative without a camera pose: rel_reach_m in working pixels."},
-    {"fusion", "flow_gain", K_DBL, OFF(flow_gain), 1.10, 0.5, 2, "", NULL,
-     "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
-     "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
-     "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
+    {"fusion", "step_s", K_DBL, OFF(current_step_s), 0.2, 0.01, 2, "s", NULL,
+     "mode current: the flow is measured between frames this far apart (rounded to whole "
+     "frames, at most 60): long enough that a sub-pixel current moves measurably over one "
+     "step, short enough that a breaking wave's front (4-6 m/s) stays within what the "
+     "single-level solver follows (docs/evidence.md)."},
     {"fusion", "evidence_z", K_DBL, OFF(evidence_z), 3, 0.5, 50, "sigma", NULL,
      "mode current: the evidence (mean offshore current above the minimum, in standard "
      "errors) that maps to likelihood 0.5, the region threshold's default; chosen from the "
@@ -861,6 +849,11 @@ size_t rw_config_json(const rw_config *c, char *buf, size_t len)
 
 int rw_config_auto_step(const rw_config *c, double gsd_m, double fps)
 {
+    if (c->fusion_mode == RW_FUSION_CURRENT) {
+        /* mode current: its own time base, in seconds */
+        double k = fps > 0 ? floor(c->current_step_s * fps + 0.5) : 2;
+        return k < 1 ? 1 : (k > 60 ? 60 : (int)k);
+    }
     if (c->step > 0)
         return c->step;
     if (!(gsd_m > 0) || !(fps > 0))

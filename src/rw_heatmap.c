@@ -90,6 +90,33 @@ void rw_draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const cha
 void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1,
                   int thick, const uint8_t c[3])
 {
+    if (!isfinite(x0) || !isfinite(y0) || !isfinite(x1) || !isfinite(y1))
+        return;
+    /* clip to the image grown by the line's width (Liang-Barsky), so the
+     * steps below are bounded by the image's size whatever the end points */
+    double m = thick + 1, lo[2] = {-m, -m}, hi[2] = {w - 1 + m, h - 1 + m};
+    double t0 = 0, t1 = 1, d[2] = {x1 - x0, y1 - y0}, q0[2] = {x0, y0};
+    for (int a = 0; a < 2; a++) {
+        if (d[a] == 0) {
+            if (q0[a] < lo[a] || q0[a] > hi[a])
+                return;
+            continue;
+        }
+        double ta = (lo[a] - q0[a]) / d[a], tb = (hi[a] - q0[a]) / d[a];
+        if (ta > tb) {
+            double tmp = ta;
+            ta = tb;
+            tb = tmp;
+        }
+        t0 = ta > t0 ? ta : t0;
+        t1 = tb < t1 ? tb : t1;
+        if (t0 > t1)
+            return;
+    }
+    x1 = x0 + t1 * d[0];
+    y1 = y0 + t1 * d[1];
+    x0 += t0 * d[0];
+    y0 += t0 * d[1];
     double dx = x1 - x0, dy = y1 - y0;
     double len = fabs(dx) > fabs(dy) ? fabs(dx) : fabs(dy);
     int n = len > 1e6 ? 1000000 : (int)len + 1;

@@ -70,12 +70,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
         rw_current_layout(&p->cur, a, w, h, p->cfg.cell_px, p->window_frames, corr);
-        size_t nc = (size_t)p->cur.cw * p->cur.ch;
-        p->cur_z = rw_arena_array(a, nc, sizeof *p->cur_z);
-        p->cur_tx = rw_arena_array(a, nc, sizeof *p->cur_tx);
-        p->cur_ty = rw_arena_array(a, nc, sizeof *p->cur_ty);
-        p->cur_ex = rw_arena_alloc(a, nc);
-        p->cur_reach = rw_arena_alloc(a, nc);
+        p->cur_z = rw_arena_array(a, (size_t)p->cur.cw * p->cur.ch, sizeof *p->cur_z);
     } else {
         rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
     }
@@ -200,7 +195,6 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
         p->cur_clip_q10 = clip >= INT16_MAX ? INT16_MAX : (clip < 1 ? 1 : (int32_t)(clip + 0.5));
         p->cur_min_step = (c->ground_mode ? c->current_min_ms : c->current_min_px) * per_step;
         rw_current_reset(&p->cur, p->cur_clip_q10);
-        p->cur_geom_at = -1;
     } else {
         rw_fusion_reset(&p->fusion, c->half_angle_deg,
                         c->ground_mode ? c->speed_min_ms * p->cfg.step / fps
@@ -441,67 +435,6 @@ static void rw_shift16_inplace(int16_t *a, int w, int h, int sx, int sy)
             a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
         }
     }
-}
-
-/* Mode current, fusion.relative: per cell the shore's direction in the
- * image (the offshore vector at the cell's centre turned by 90 degrees; on
- * the ground turned there and taken into the image through the inverse of
- * the table's Jacobian) and, from the ground length of one cell step along
- * it, the cells to leave out (fusion.rel_exclude_m) and to reach
- * (fusion.rel_reach_m); in the image plane the _px keys. */
-static void current_shore(rw_pipeline *p, const rw_q14_t *ox, const rw_q14_t *oy)
-{
-    rw_current *c = &p->cur;
-    for (int cy = 0; cy < c->ch; cy++)
-        for (int cx = 0; cx < c->cw; cx++) {
-            size_t k = (size_t)cy * c->cw + cx;
-            p->cur_tx[k] = p->cur_ty[k] = 0;
-            p->cur_ex[k] = p->cur_reach[k] = 0;
-            int x = cx * c->cell - c->off_x + c->cell / 2, y = cy * c->cell - c->off_y + c->cell / 2;
-            if (x < 0 || y < 0 || x >= p->w || y >= p->h)
-                continue;
-            size_t i = (size_t)y * p->w + x;
-            double tx = -oy[i], ty = ox[i], step, ex_len, reach_len;
-            if (tx == 0 && ty == 0)
-                continue;
-            if (p->lut) {
-                long ic = rw_pipeline_cur_index(p, x, y);
-                if (ic < 0 || p->lut->cell[ic] < 0)
-                    continue;
-                const int32_t *J = p->lut->jac + 4 * ic;
-                double a = J[0], b = J[1], cc = J[2], d = J[3], det = a * d - b * cc;
-                if (det == 0)
-                    continue;
-                double u = (d * tx - b * ty) / det, v = (-cc * tx + a * ty) / det;
-                double len = sqrt(u * u + v * v);
-                tx = u / len;
-                ty = v / len;
-                /* metres on the ground of one cell step along (tx, ty) */
-                double ge = (a * tx + b * ty) / 65536.0, gn = (cc * tx + d * ty) / 65536.0;
-                step = sqrt(ge * ge + gn * gn) * c->cell;
-                ex_len = p->cfg.rel_exclude_m;
-                reach_len = p->cfg.rel_reach_m;
-            } else {
-                double len = sqrt(tx * tx + ty * ty);
-                tx /= len;
-                ty /= len;
-                step = c->cell;
-                ex_len = p->cfg.rel_exclude_px;
-                reach_len = p->cfg.rel_reach_px;
-            }
-            if (!(step > 0))
-                continue;
-            double e = ceil(ex_len / step), r = floor(reach_len / step);
-            e = e > 63 ? 63 : e;
-            r = r > 64 ? 64 : r;
-            if (r <= e)
-                continue;
-            p->cur_tx[k] = (rw_q14_t)lround(tx * 16384);
-            p->cur_ty[k] = (rw_q14_t)lround(ty * 16384);
-            p->cur_ex[k] = (uint8_t)e;
-            p->cur_reach[k] = (uint8_t)r;
-        }
-    rw_current_set_shore(c, p->cur_tx, p->cur_ty, p->cur_ex, p->cur_reach);
 }
 
 /* The camera's motion from the previous frame to frame t (slot), its
@@ -761,11 +694,6 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     }
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         /* the mean current: every frame's own flow (the mean averages) */
-        long geom = p->st.shore_updates + p->st.reanchors;
-        if (p->cfg.current_relative && geom != p->cur_geom_at) {
-            current_shore(p, ox, oy);
-            p->cur_geom_at = geom;
-        }
         rw_current_add(&p->cur, fu, fv, ox, oy, valid);
         return RW_OK;
     }
@@ -1021,7 +949,10 @@ void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, do
     }
     *vx = mx * p->fps / p->cfg.step;
     *vy = my * p->fps / p->cfg.step;
-    *ok = 1;
+    /* a pixel at the horizon's edge of the table can give a huge inverse */
+    *ok = isfinite(*vx) && isfinite(*vy) && fabs(*vx) < 1e4 && fabs(*vy) < 1e4;
+    if (!*ok)
+        *vx = *vy = 0;
 }
 
 int rw_pipeline_finish(rw_pipeline *p)
