@@ -200,6 +200,10 @@ static const rw_key keys[] = {
      "mode current: a cell has evidence only after this much watching (in samples: its "
      "valid frames, decayed): a record shorter than a few wave periods shows too little of "
      "the waves' scatter, and its mean looks surer than it is."},
+    {"fusion", "flow_gain", K_DBL, OFF(flow_gain), 1.10, 0.5, 2, "", NULL,
+     "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
+     "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
+     "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
     {"fusion", "step_s", K_DBL, OFF(current_step_s), 0.2, 0.01, 2, "s", NULL,
      "mode current: the flow is measured between frames this far apart (rounded to whole "
      "frames, at most 60): long enough that a sub-pixel current moves measurably over one "

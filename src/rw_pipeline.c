@@ -747,7 +747,7 @@ static double current_rel(const rw_pipeline *p)
  * gain), and the means and errors are given in true units. */
 static void current_cell(const rw_pipeline *p, int k, rw_current_cell *st)
 {
-    double g = p->cfg.flow_gain;
+    double g = p->cfg.flow_gain > 0 ? p->cfg.flow_gain : 1;
     rw_current_stats(&p->cur, k, p->cur_min_step * g, current_rel(p), current_min_weight(p), st);
     st->mean_w /= g;
     st->mean_x /= g;
