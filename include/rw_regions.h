@@ -41,4 +41,14 @@ void rw_regions_layout(rw_regions *r, rw_arena *a, int w, int h, int max_regions
 int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_area,
                     const int32_t *sum_x, const int32_t *sum_y, const uint32_t *hits);
 
+/* The same, split at cores: with core8 > threshold8 the components at or
+ * above core8 of at least min_area pixels are cores, and a component at
+ * or above threshold8 that holds several is divided among them (each pixel
+ * to the core that reaches it first through the component, breadth first):
+ * two rips whose heads touch offshore stay two. core8 <= threshold8: no
+ * split (rw_regions_find). Labels run in the order components are met. */
+int rw_regions_find_split(rw_regions *r, const uint8_t *lik, int threshold8, int core8,
+                          int min_area, const int32_t *sum_x, const int32_t *sum_y,
+                          const uint32_t *hits);
+
 #endif

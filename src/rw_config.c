@@ -183,7 +183,7 @@ static const rw_key keys[] = {
     {"fusion", "speed_min_ms", K_DBL, OFF(speed_min_ms), 0.08, 0, 20, "m/s", NULL,
      "With a camera pose: the slowest ground current that counts; the image-plane floor "
      "speed_min applies as well."},
-    {"fusion", "mode", K_ENUM, OFF(fusion_mode), RW_FUSION_SHARE, 0, 0, "", "share|current",
+    {"fusion", "mode", K_ENUM, OFF(fusion_mode), RW_FUSION_CURRENT, 0, 0, "", "share|current",
      "What the likelihood measures. current: the evidence that the time-mean current of each "
      "cell flows offshore faster than current_min_ms (current_min_px without a pose), from its "
      "mean, scatter and correlation time (docs/evidence.md); 0.5 is the evidence evidence_z. "

@@ -880,7 +880,11 @@ int rw_pipeline_update_regions(rw_pipeline *p)
     else
         rw_fusion_likelihood(&p->fusion, p->lik);
     int thr = (int)(p->cfg.threshold * 255.0 + 0.5);
-    int rc = cur ? rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, NULL, NULL, NULL)
+    /* mode current: a region holding several cores of twice the evidence
+     * threshold (likelihood 0.75 at the default) is split among them */
+    int core = (int)(255.0 * (1 - p->cfg.evidence_z / (2 * 2 * p->cfg.evidence_z)) + 0.5);
+    int rc = cur ? rw_regions_find_split(&p->regions, p->lik, thr, core < thr + 1 ? thr + 1 : core,
+                                         p->cfg.min_area_px, NULL, NULL, NULL)
                  : rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, p->fusion.sum_x,
                                    p->fusion.sum_y, p->fusion.hits);
     if (rc == RW_OK && cur)

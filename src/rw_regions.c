@@ -37,8 +37,94 @@ static void keep(rw_regions *r, const rw_region *c)
     r->reg[pos] = *c;
 }
 
-int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_area,
-                    const int32_t *sum_x, const int32_t *sum_y, const uint32_t *hits)
+/* The 8 neighbours of pixel i inside the frame: calls body with j. */
+#define FOR_NEIGHBOURS(i, j, body)                                                                 \
+    do {                                                                                           \
+        int x_ = (int)((i) % w), y_ = (int)((i) / w);                                              \
+        for (int dy_ = -1; dy_ <= 1; dy_++) {                                                      \
+            int yy_ = y_ + dy_;                                                                    \
+            if (yy_ < 0 || yy_ >= h)                                                               \
+                continue;                                                                          \
+            for (int dx_ = -1; dx_ <= 1; dx_++) {                                                  \
+                int xx_ = x_ + dx_;                                                                \
+                if (xx_ < 0 || xx_ >= w || (dx_ == 0 && dy_ == 0))                                 \
+                    continue;                                                                      \
+                size_t j = (size_t)yy_ * w + xx_;                                                  \
+                body;                                                                              \
+            }                                                                                      \
+        }                                                                                          \
+    } while (0)
+
+/* Labels, as negative numbers, of every pixel at or above threshold8.
+ * Without cores: its 8-connected component. With core8: first the cores,
+ * components at or above core8 of at least min_core pixels, then every
+ * pixel takes the label of the core that reaches it first growing through
+ * the pixels at or above threshold8 (all cores at once, breadth first), and
+ * what no core reaches forms its own components. Returns the labels used. */
+static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, int core8,
+                            int min_core)
+{
+    int w = r->w, h = r->h;
+    size_t n = (size_t)w * h;
+    int32_t next = 0;
+    size_t tail = 0;
+    if (core8 > threshold8) {
+        /* cores, kept or undone by their area; their pixels seed the queue */
+        for (size_t s = 0; s < n; s++) {
+            if (r->label[s] || lik[s] < core8)
+                continue;
+            int32_t lab = -(++next);
+            size_t head = tail, t0 = tail;
+            r->queue[tail++] = (int32_t)s;
+            r->label[s] = lab;
+            while (head < tail) {
+                int32_t i = r->queue[head++];
+                FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= core8) {
+                    r->label[j] = lab;
+                    r->queue[tail++] = (int32_t)j;
+                });
+            }
+            if ((int)(tail - t0) < min_core) {
+                for (size_t q = t0; q < tail; q++)
+                    r->label[r->queue[q]] = 0;
+                tail = t0;
+                next--;
+            }
+        }
+        /* growth from every core at once */
+        size_t head = 0;
+        while (head < tail) {
+            int32_t i = r->queue[head++];
+            int32_t lab = r->label[i];
+            FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= threshold8) {
+                r->label[j] = lab;
+                r->queue[tail++] = (int32_t)j;
+            });
+        }
+    }
+    /* what no core reached: plain components */
+    for (size_t s = 0; s < n; s++) {
+        if (r->label[s] || lik[s] < threshold8)
+            continue;
+        int32_t lab = -(++next);
+        size_t head = 0;
+        tail = 0;
+        r->queue[tail++] = (int32_t)s;
+        r->label[s] = lab;
+        while (head < tail) {
+            int32_t i = r->queue[head++];
+            FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= threshold8) {
+                r->label[j] = lab;
+                r->queue[tail++] = (int32_t)j;
+            });
+        }
+    }
+    return next;
+}
+
+int rw_regions_find_split(rw_regions *r, const uint8_t *lik, int threshold8, int core8,
+                          int min_area, const int32_t *sum_x, const int32_t *sum_y,
+                          const uint32_t *hits)
 {
     int w = r->w, h = r->h;
     size_t n = (size_t)w * h;
@@ -46,14 +132,17 @@ int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_a
         threshold8 = 1; /* likelihood 0 is never a rip */
     memset(r->label, 0, n * sizeof *r->label);
     r->n = 0;
-    int32_t next = 0;
+    int min_core = min_area > 1 ? min_area : 1;
+    label_pixels(r, lik, threshold8, core8, min_core);
+    /* each label's pixels (connected by construction), visited by turning
+     * the label positive */
     for (size_t s = 0; s < n; s++) {
-        if (r->label[s] || lik[s] < threshold8)
+        if (r->label[s] >= 0)
             continue;
-        next++;
+        int32_t neg = r->label[s], lab = -neg;
         size_t head = 0, tail = 0;
         r->queue[tail++] = (int32_t)s;
-        r->label[s] = next;
+        r->label[s] = lab;
         rw_region c;
         memset(&c, 0, sizeof c);
         c.x0 = w;
@@ -80,25 +169,14 @@ int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_a
             }
             if (hits)
                 nh += hits[i];
-            for (int dy = -1; dy <= 1; dy++) {
-                int yy = y + dy;
-                if (yy < 0 || yy >= h)
-                    continue;
-                for (int dx = -1; dx <= 1; dx++) {
-                    int xx = x + dx;
-                    if (xx < 0 || xx >= w || (dx == 0 && dy == 0))
-                        continue;
-                    size_t j = (size_t)yy * w + xx;
-                    if (!r->label[j] && lik[j] >= threshold8) {
-                        r->label[j] = next;
-                        r->queue[tail++] = (int32_t)j;
-                    }
-                }
-            }
+            FOR_NEIGHBOURS(i, j, if (r->label[j] == neg) {
+                r->label[j] = lab;
+                r->queue[tail++] = (int32_t)j;
+            });
         }
         if (c.area_px < min_area)
             continue;
-        c.label = next;
+        c.label = lab;
         c.cx = sx / c.area_px;
         c.cy = sy / c.area_px;
         c.mean_l = sl / c.area_px / 255.0;
@@ -111,4 +189,10 @@ int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_a
         keep(r, &c);
     }
     return RW_OK;
+}
+
+int rw_regions_find(rw_regions *r, const uint8_t *lik, int threshold8, int min_area,
+                    const int32_t *sum_x, const int32_t *sum_y, const uint32_t *hits)
+{
+    return rw_regions_find_split(r, lik, threshold8, 0, min_area, sum_x, sum_y, hits);
 }

@@ -322,6 +322,60 @@ static void test_regions(void **state)
     free(sy);
 }
 
+/* Two blobs of strong evidence joined by a thin band of weaker: one region
+ * without cores, two with cores of the strong level (each pixel of the band
+ * to the nearer blob); a core smaller than the minimum area splits nothing;
+ * a component without any core stays a region of its own. */
+static void test_regions_split(void **state)
+{
+    (void)state;
+    int w = 60, h = 20;
+    rw_arena a;
+    void *mem;
+    rw_regions r;
+    rw_arena_measure(&a);
+    rw_regions_layout(&r, &a, w, h, 8);
+    mem = carve(&a, a.used);
+    rw_regions_layout(&r, &a, w, h, 8);
+    uint8_t *lik = calloc((size_t)w * h, 1);
+    for (int y = 2; y < 12; y++)
+        for (int x = 2; x < 14; x++) {
+            lik[y * w + x] = 250;      /* blob A: 120 px */
+            lik[y * w + x + 40] = 250; /* blob B */
+        }
+    for (int x = 14; x < 42; x++) /* the band joining them, 2 rows */
+        lik[2 * w + x] = lik[3 * w + x] = 150;
+    for (int y = 15; y < 19; y++) /* a weak component with no core, 4 x 10 */
+        for (int x = 20; x < 30; x++)
+            lik[y * w + x] = 150;
+    assert_int_equal(rw_regions_find(&r, lik, 128, 30, NULL, NULL, NULL), RW_OK);
+    assert_int_equal(r.n, 2); /* the joined blobs, the weak one */
+    assert_int_equal(rw_regions_find_split(&r, lik, 128, 200, 30, NULL, NULL, NULL), RW_OK);
+    assert_int_equal(r.n, 3);
+    int left = 0, right = 0, weak = 0;
+    for (int k = 0; k < r.n; k++) {
+        if (r.reg[k].cx < 20 && r.reg[k].cy < 10)
+            left++, assert_int_equal(r.reg[k].area_px, 120 + 28);   /* half the band */
+        else if (r.reg[k].cx > 40)
+            right++, assert_int_equal(r.reg[k].area_px, 120 + 28);
+        else
+            weak++, assert_int_equal(r.reg[k].area_px, 40);
+    }
+    assert_int_equal(left + right + weak, 3);
+    /* the labels of the kept regions mark their pixels */
+    for (int k = 0; k < r.n; k++) {
+        int cnt = 0;
+        for (int i = 0; i < w * h; i++)
+            cnt += r.label[i] == r.reg[k].label;
+        assert_int_equal(cnt, r.reg[k].area_px);
+    }
+    /* cores must have min_area pixels: with min_area 130 neither blob is one */
+    assert_int_equal(rw_regions_find_split(&r, lik, 128, 200, 130, NULL, NULL, NULL), RW_OK);
+    assert_int_equal(r.n, 1);
+    free(lik);
+    free(mem);
+}
+
 static void test_masks(void **state)
 {
     (void)state;
@@ -481,6 +535,7 @@ int main(void)
         cmocka_unit_test(test_window_resize),
         cmocka_unit_test(test_shift),
         cmocka_unit_test(test_regions),
+        cmocka_unit_test(test_regions_split),
         cmocka_unit_test(test_masks),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -16,7 +16,7 @@ echo "replay end to end in $T"
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
 # 1. One rip: AUC >= 0.6 and the region found where the truth is.
-"$B/ripwatch-synth" --scene one-rip --seed 7 --out "$T/one" >/dev/null
+"$B/ripwatch-synth" --scene one-rip --seed 7 --frames 450 --out "$T/one" >/dev/null
 "$B/ripwatch" replay "$T/one/video.y4m" --out "$T/one/out" --quiet 2>"$T/one.log"
 check "replay one-rip exits 0" [ $? -eq 0 ]
 check "likelihood.pgm heatmap.png rips.json written" \
@@ -49,7 +49,7 @@ PY
 check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 
 # 2. Two rips: both found.
-"$B/ripwatch-synth" --scene two-rips --seed 3 --out "$T/two" >/dev/null
+"$B/ripwatch-synth" --scene two-rips --seed 3 --frames 450 --out "$T/two" >/dev/null
 "$B/ripwatch" replay "$T/two/video.y4m" --out "$T/two/out" --quiet 2>/dev/null
 "$B/ripwatch-eval" --likelihood "$T/two/out/likelihood.pgm" --truth "$T/two/truth_rip.pgm" \
     --water "$T/two/truth_water.pgm" > "$T/two/eval.json"
