@@ -77,6 +77,8 @@ typedef struct {
     int cell_px;        /* mode current: cell side */
     int current_foam;   /* mode current: foam counts as water */
     double min_watch_s; /* mode current: watching before a cell has evidence */
+    int current_relative; /* mode current: relative to the water along the shore */
+    double rel_exclude_m, rel_reach_m, rel_exclude_px, rel_reach_px;
     double corr_max_s;  /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
     /* [timex] */
@@ -89,6 +91,7 @@ typedef struct {
     /* [regions] */
     double threshold;
     int min_area_px;    /* at working resolution */
+    double min_aspect;  /* mode current: across-shore over alongshore extent */
     double min_area_m2; /* on the ground, with a camera pose */
     int max_regions;
     /* [output] */

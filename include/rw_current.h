@@ -68,6 +68,11 @@ typedef struct {
     long frames;      /* samples offered (flow frames) */
     /* per cell */
     int32_t *n, *n2, *sw, *sx, *sy;
+    int32_t *nv;      /* weights of the mean vector's samples (sx, sy) */
+    int16_t *raw;     /* the newest own offshore parts (scratch) */
+    rw_q14_t *tan_x, *tan_y; /* the shore's direction, in cells (rw_current_set_shore) */
+    uint8_t *rel_ex, *rel_reach; /* cells left out / reached along it */
+    int relative;     /* samples are relative to the water along the shore */
     int64_t *sww;
     int64_t *sl;      /* nlag per cell */
     int32_t *nl;      /* nlag per cell */
@@ -100,6 +105,18 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
                        int corr_max);
 /* clip: the sample bound in the flow's Q10 units (0 = 32767). */
 void rw_current_reset(rw_current *c, int32_t clip_q10);
+/* Samples relative to the water along the shore: per cell, the shore's
+ * direction in the cell grid (Q14 unit; (0, 0): the cell gives no sample)
+ * and how many cells to leave out (ex) and to reach (reach) along it on
+ * each side. From then on a cell's sample is its offshore part minus the
+ * larger of the mean offshore parts of those cells on its two sides: what
+ * the surf zone does together along the shore (the seaward edge of the
+ * breaking, a uniform drift, what the camera compensation missed) cancels,
+ * a rip narrower than 2 ex cells does not, and a side that runs onshore
+ * (a bore, a glitter path) cannot lift it. Call again when the shoreline
+ * changes. */
+void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
+                          const uint8_t *ex, const uint8_t *reach);
 /* One flow frame: u, v (Q10), ox, oy (Q14 unit), valid (0/1 per pixel),
  * all w x h in the anchor frame's pixels. A cell with fewer than half its
  * pixels valid (of those inside the frame) gives no sample this frame. */

@@ -74,6 +74,9 @@ typedef struct rw_pipeline {
     double cur_min_step;   /* its minimum current, the flow's units per step */
     double cur_rel;        /* the ground scale's relative uncertainty */
     float *cur_z;          /* its evidence per cell (update_regions) */
+    rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
+    uint8_t *cur_ex, *cur_reach;
+    long cur_geom_at;      /* shore updates + re-anchors when it was last set */
     rw_timex timex;        /* the time-averaged foam (both modes) */
     uint16_t *gap;         /* its gap score per pixel (update_regions), Q8 */
     rw_q14_t *shore_tx, *shore_ty; /* the shore's direction in the image (anchor), Q14 */

@@ -23,6 +23,9 @@ typedef struct {
     double cur_w, cur_sigma; /* mean offshore current and its uncertainty (1 sigma) */
     double cur_x, cur_y;     /* mean current vector */
     double cur_neff;         /* effective independent samples of the best cell */
+    double aspect;           /* its extent across the shore over that along it (standard
+                                deviations of its pixels' positions, ground metres with a
+                                pose); INFINITY when unknown */
 } rw_region;
 
 typedef struct {

@@ -55,8 +55,8 @@ static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *
                 (r->y1 + 1) * sy - 1, r->mean_l, r->peak_l);
         if (p->cfg.fusion_mode == RW_FUSION_CURRENT)
             fprintf(f, ", \"evidence_peak\": %.2f, \"evidence_mean\": %.2f, "
-                       "\"effective_samples\": %.1f",
-                    r->z_peak, r->z_mean, r->cur_neff);
+                       "\"effective_samples\": %.1f, \"aspect\": %.2f",
+                    r->z_peak, r->z_mean, r->cur_neff, isfinite(r->aspect) ? r->aspect : -1.0);
         if (g) {
             fprintf(f,
                     ", \"centroid_lat\": %.7f, \"centroid_lon\": %.7f, \"area_m2\": %.1f, "

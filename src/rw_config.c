@@ -204,6 +204,20 @@ static const rw_key keys[] = {
      "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
      "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
      "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
+    {"fusion", "relative", K_INT, OFF(current_relative), 0, 0, 1, "0/1", NULL,
+     "mode current: 1 = each cell's offshore flow is measured against the water along the "
+     "shore on both its sides (between rel_exclude_m and rel_reach_m away; the larger of the "
+     "two sides' means is subtracted): what the surf zone does together along the shore "
+     "cancels and a rip, which is narrow, stands out (docs/evidence.md); 0 = absolute."},
+    {"fusion", "rel_exclude_m", K_DBL, OFF(rel_exclude_m), 15, 0, 1000, "m", NULL,
+     "fusion.relative: water nearer than this along the shore is not part of a cell's "
+     "reference (more than half the widest rip neck)."},
+    {"fusion", "rel_reach_m", K_DBL, OFF(rel_reach_m), 45, 1, 5000, "m", NULL,
+     "fusion.relative: the reference reaches this far along the shore on each side."},
+    {"fusion", "rel_exclude_px", K_DBL, OFF(rel_exclude_px), 30, 0, 4096, "px (working)", NULL,
+     "fusion.relative without a camera pose: rel_exclude_m in working pixels."},
+    {"fusion", "rel_reach_px", K_DBL, OFF(rel_reach_px), 90, 1, 4096, "px (working)", NULL,
+     "fusion.relative without a camera pose: rel_reach_m in working pixels."},
     {"fusion", "step_s", K_DBL, OFF(current_step_s), 0.2, 0.01, 2, "s", NULL,
      "mode current: the flow is measured between frames this far apart (rounded to whole "
      "frames, at most 60): long enough that a sub-pixel current moves measurably over one "
@@ -248,6 +262,11 @@ static const rw_key keys[] = {
     {"regions", "threshold", K_DBL, OFF(threshold), 0.5, 0, 1, "likelihood", NULL,
      "Rip regions are connected pixels with likelihood at least this. Flow in random "
      "directions scores about 1/3 (120 of 360 degrees), so useful thresholds lie above that."},
+    {"regions", "min_aspect", K_DBL, OFF(min_aspect), 0.75, 0, 100, "", NULL,
+     "mode current: a region must reach at least this far across the shore for each metre "
+     "along it (the standard deviations of its pixels' positions, on the ground with a "
+     "pose): a rip is a jet across the surf zone; a strip along the breaker line (the "
+     "seaward edge of the breaking) is not. 0 = any shape."},
     {"regions", "min_area_px", K_INT, OFF(min_area_px), 150, 1, 10000000, "px (working)", NULL,
      "Smallest region reported, in pixels of the working resolution."},
     {"regions", "min_area_m2", K_DBL, OFF(min_area_m2), 50, 0, 1e9, "m^2", NULL,

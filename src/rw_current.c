@@ -42,6 +42,12 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
     c->acc_x = rw_arena_array(a, nc, sizeof *c->acc_x);
     c->acc_y = rw_arena_array(a, nc, sizeof *c->acc_y);
     c->acc_n = rw_arena_array(a, nc, sizeof *c->acc_n);
+    c->nv = rw_arena_array(a, nc, sizeof *c->nv);
+    c->raw = rw_arena_array(a, nc, sizeof *c->raw);
+    c->tan_x = rw_arena_array(a, nc, sizeof *c->tan_x);
+    c->tan_y = rw_arena_array(a, nc, sizeof *c->tan_y);
+    c->rel_ex = rw_arena_alloc(a, nc);
+    c->rel_reach = rw_arena_alloc(a, nc);
 
     c->cell_of_x = rw_arena_array(a, (size_t)w, sizeof *c->cell_of_x);
     c->cell_of_y = rw_arena_array(a, (size_t)h, sizeof *c->cell_of_y);
@@ -65,6 +71,12 @@ void rw_current_reset(rw_current *c, int32_t clip_q10)
     size_t nc = (size_t)c->cw * c->ch;
     memset(c->n, 0, nc * sizeof *c->n);
     memset(c->n2, 0, nc * sizeof *c->n2);
+    memset(c->nv, 0, nc * sizeof *c->nv);
+    memset(c->tan_x, 0, nc * sizeof *c->tan_x);
+    memset(c->tan_y, 0, nc * sizeof *c->tan_y);
+    memset(c->rel_ex, 0, nc);
+    memset(c->rel_reach, 0, nc);
+    c->relative = 0;
 
     memset(c->sw, 0, nc * sizeof *c->sw);
     memset(c->sx, 0, nc * sizeof *c->sx);
@@ -102,6 +114,52 @@ static inline int32_t cell_mean(int32_t sum, uint32_t recip)
     return (int32_t)(((int64_t)sum * recip + 32768) >> 16);
 }
 
+/* The reference of cell (cx, cy): per side along its shore direction, the
+ * mean of the raw offshore parts of the cells from ex + 1 to reach cells
+ * away (nearest cell); the reference is the larger (more offshore) of the
+ * two sides, so a cell must flow offshore more than the water on both of
+ * its sides, and a side that runs onshore (a bore, a glitter path) cannot
+ * lift it. 0 when a side has no sample. */
+static int relative_ref(const rw_current *c, int cx, int cy, int32_t *ref)
+{
+    size_t k = (size_t)cy * c->cw + cx;
+    int32_t tx = c->tan_x[k], ty = c->tan_y[k];
+    int ex = c->rel_ex[k], reach = c->rel_reach[k];
+    if ((tx == 0 && ty == 0) || reach <= ex)
+        return 0;
+    int32_t mean[2];
+    for (int s = 0; s < 2; s++) {
+        int32_t sum = 0, n = 0, sx = s ? -tx : tx, sy = s ? -ty : ty;
+        for (int d = ex + 1; d <= reach; d++) {
+            int qx = (int)(((cx << 14) + d * sx + 8192) >> 14);
+            int qy = (int)(((cy << 14) + d * sy + 8192) >> 14);
+            if (qx < 0 || qy < 0 || qx >= c->cw || qy >= c->ch)
+                break;
+            int16_t v = c->raw[(size_t)qy * c->cw + qx];
+            if (v == RW_CUR_NONE)
+                continue;
+            sum += v;
+            n++;
+        }
+        if (n == 0)
+            return 0;
+        mean[s] = cell_mean(sum, c->recip_q16[n]);
+    }
+    *ref = mean[0] > mean[1] ? mean[0] : mean[1];
+    return 1;
+}
+
+void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
+                          const uint8_t *ex, const uint8_t *reach)
+{
+    size_t nc = (size_t)c->cw * c->ch;
+    memcpy(c->tan_x, tx, nc * sizeof *tx);
+    memcpy(c->tan_y, ty, nc * sizeof *ty);
+    memcpy(c->rel_ex, ex, nc);
+    memcpy(c->rel_reach, reach, nc);
+    c->relative = 1;
+}
+
 void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
                     const rw_q14_t *oy, const uint8_t *valid)
 {
@@ -128,7 +186,8 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
         }
     }
     /* Pixels of each cell inside the frame: a cell needs half of them. The
-     * count of a cell is the product of its columns and rows in the frame. */
+     * count of a cell is the product of its columns and rows in the frame.
+     * First pass: decay, and the cell's own mean flow and offshore part. */
     int pos = c->ring_pos + 1 == c->ring_len ? 0 : c->ring_pos + 1;
     int16_t *cur = c->ring + (size_t)pos * nc;
     int ds = c->decay_shift, ds2 = ds > 1 ? ds - 1 : ds;
@@ -144,6 +203,7 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
             if (ds) {
                 c->n[k] -= decay32(c->n[k], ds);
                 c->n2[k] -= decay32(c->n2[k], ds2);
+                c->nv[k] -= decay32(c->nv[k], ds);
                 c->sw[k] -= decay32(c->sw[k], ds);
                 c->sx[k] -= decay32(c->sx[k], ds);
                 c->sy[k] -= decay32(c->sy[k], ds);
@@ -156,7 +216,7 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
             }
             int cnt = c->acc_n[k];
             if (inside == 0 || 2 * cnt < inside) {
-                cur[k] = RW_CUR_NONE;
+                c->raw[k] = RW_CUR_NONE;
                 continue;
             }
             uint32_t r = c->recip_q16[cnt];
@@ -166,12 +226,32 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
             w = w > clip ? clip : (w < -clip ? -clip : w);
             fx = fx > clip ? clip : (fx < -clip ? -clip : fx);
             fy = fy > clip ? clip : (fy < -clip ? -clip : fy);
+            c->raw[k] = (int16_t)w;
+            c->nv[k] = sat_add32(c->nv[k], 256);
+            c->sx[k] = sat_add32(c->sx[k], fx);
+            c->sy[k] = sat_add32(c->sy[k], fy);
+        }
+    }
+    /* Second pass: the sample (relative to the water along the shore when
+     * rw_current_set_shore was given) and its statistics. */
+    for (int cy = 0; cy < c->ch; cy++)
+        for (int cx = 0; cx < c->cw; cx++) {
+            size_t k = (size_t)cy * c->cw + cx;
+            int32_t w = c->raw[k], ref;
+            if (w != RW_CUR_NONE && c->relative) {
+                if (relative_ref(c, cx, cy, &ref)) {
+                    w -= ref;
+                    w = w > clip ? clip : (w < -clip ? -clip : w);
+                } else {
+                    w = RW_CUR_NONE;
+                }
+            }
             cur[k] = (int16_t)w;
+            if (w == RW_CUR_NONE)
+                continue;
             c->n[k] = sat_add32(c->n[k], 256);
             c->n2[k] = sat_add32(c->n2[k], 256);
             c->sw[k] = sat_add32(c->sw[k], w);
-            c->sx[k] = sat_add32(c->sx[k], fx);
-            c->sy[k] = sat_add32(c->sy[k], fy);
             c->sww[k] += (int64_t)w * w;
             for (int l = 0; l < c->nlag; l++) {
                 int pl = pos - c->lag[l];
@@ -185,7 +265,6 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
                 c->nl[j] = sat_add32(c->nl[j], 256);
             }
         }
-    }
     c->ring_pos = pos;
     c->frames++;
 }
@@ -199,7 +278,8 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
         return;
     out->weight = n;
     double m = (double)c->sw[k] / c->n[k] * 256.0; /* Q10 */
-    double mx = (double)c->sx[k] / c->n[k] * 256.0, my = (double)c->sy[k] / c->n[k] * 256.0;
+    double mx = c->nv[k] > 0 ? (double)c->sx[k] / c->nv[k] * 256.0 : 0;
+    double my = c->nv[k] > 0 ? (double)c->sy[k] / c->nv[k] * 256.0 : 0;
     double var = (double)c->sww[k] / c->n[k] * 256.0 - m * m;
     /* the samples are rounded to 1 (Q10): at least their rounding noise */
     if (var < 1.0 / 12)
@@ -295,6 +375,13 @@ void rw_current_shift(rw_current *c, int sx, int sy)
     const int16_t none = RW_CUR_NONE;
     shift_grid(c->n, sizeof *c->n, cw, ch, dx, dy, &zero32);
     shift_grid(c->n2, sizeof *c->n2, cw, ch, dx, dy, &zero32);
+    shift_grid(c->nv, sizeof *c->nv, cw, ch, dx, dy, &zero32);
+    static const int16_t zero16 = 0;
+    static const uint8_t zero8 = 0;
+    shift_grid(c->tan_x, sizeof *c->tan_x, cw, ch, dx, dy, &zero16);
+    shift_grid(c->tan_y, sizeof *c->tan_y, cw, ch, dx, dy, &zero16);
+    shift_grid(c->rel_ex, 1, cw, ch, dx, dy, &zero8);
+    shift_grid(c->rel_reach, 1, cw, ch, dx, dy, &zero8);
 
     shift_grid(c->sw, sizeof *c->sw, cw, ch, dx, dy, &zero32);
     shift_grid(c->sx, sizeof *c->sx, cw, ch, dx, dy, &zero32);

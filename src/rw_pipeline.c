@@ -70,7 +70,12 @@ static void layout(rw_pipeline *p, rw_arena *a)
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
         rw_current_layout(&p->cur, a, w, h, p->cfg.cell_px, p->window_frames, corr);
-        p->cur_z = rw_arena_array(a, (size_t)p->cur.cw * p->cur.ch, sizeof *p->cur_z);
+        size_t nc = (size_t)p->cur.cw * p->cur.ch;
+        p->cur_z = rw_arena_array(a, nc, sizeof *p->cur_z);
+        p->cur_tx = rw_arena_array(a, nc, sizeof *p->cur_tx);
+        p->cur_ty = rw_arena_array(a, nc, sizeof *p->cur_ty);
+        p->cur_ex = rw_arena_alloc(a, nc);
+        p->cur_reach = rw_arena_alloc(a, nc);
     } else {
         rw_fusion_layout(&p->fusion, a, w, h, p->window_frames);
     }
@@ -195,6 +200,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
         p->cur_clip_q10 = clip >= INT16_MAX ? INT16_MAX : (clip < 1 ? 1 : (int32_t)(clip + 0.5));
         p->cur_min_step = (c->ground_mode ? c->current_min_ms : c->current_min_px) * per_step;
         rw_current_reset(&p->cur, p->cur_clip_q10);
+        p->cur_geom_at = -1;
     } else {
         rw_fusion_reset(&p->fusion, c->half_angle_deg,
                         c->ground_mode ? c->speed_min_ms * p->cfg.step / fps
@@ -435,6 +441,67 @@ static void rw_shift16_inplace(int16_t *a, int w, int h, int sx, int sy)
             a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
         }
     }
+}
+
+/* Mode current, fusion.relative: per cell the shore's direction in the
+ * image (the offshore vector at the cell's centre turned by 90 degrees; on
+ * the ground turned there and taken into the image through the inverse of
+ * the table's Jacobian) and, from the ground length of one cell step along
+ * it, the cells to leave out (fusion.rel_exclude_m) and to reach
+ * (fusion.rel_reach_m); in the image plane the _px keys. */
+static void current_shore(rw_pipeline *p, const rw_q14_t *ox, const rw_q14_t *oy)
+{
+    rw_current *c = &p->cur;
+    for (int cy = 0; cy < c->ch; cy++)
+        for (int cx = 0; cx < c->cw; cx++) {
+            size_t k = (size_t)cy * c->cw + cx;
+            p->cur_tx[k] = p->cur_ty[k] = 0;
+            p->cur_ex[k] = p->cur_reach[k] = 0;
+            int x = cx * c->cell - c->off_x + c->cell / 2, y = cy * c->cell - c->off_y + c->cell / 2;
+            if (x < 0 || y < 0 || x >= p->w || y >= p->h)
+                continue;
+            size_t i = (size_t)y * p->w + x;
+            double tx = -oy[i], ty = ox[i], step, ex_len, reach_len;
+            if (tx == 0 && ty == 0)
+                continue;
+            if (p->lut) {
+                long ic = rw_pipeline_cur_index(p, x, y);
+                if (ic < 0 || p->lut->cell[ic] < 0)
+                    continue;
+                const int32_t *J = p->lut->jac + 4 * ic;
+                double a = J[0], b = J[1], cc = J[2], d = J[3], det = a * d - b * cc;
+                if (det == 0)
+                    continue;
+                double u = (d * tx - b * ty) / det, v = (-cc * tx + a * ty) / det;
+                double len = sqrt(u * u + v * v);
+                tx = u / len;
+                ty = v / len;
+                /* metres on the ground of one cell step along (tx, ty) */
+                double ge = (a * tx + b * ty) / 65536.0, gn = (cc * tx + d * ty) / 65536.0;
+                step = sqrt(ge * ge + gn * gn) * c->cell;
+                ex_len = p->cfg.rel_exclude_m;
+                reach_len = p->cfg.rel_reach_m;
+            } else {
+                double len = sqrt(tx * tx + ty * ty);
+                tx /= len;
+                ty /= len;
+                step = c->cell;
+                ex_len = p->cfg.rel_exclude_px;
+                reach_len = p->cfg.rel_reach_px;
+            }
+            if (!(step > 0))
+                continue;
+            double e = ceil(ex_len / step), r = floor(reach_len / step);
+            e = e > 63 ? 63 : e;
+            r = r > 64 ? 64 : r;
+            if (r <= e)
+                continue;
+            p->cur_tx[k] = (rw_q14_t)lround(tx * 16384);
+            p->cur_ty[k] = (rw_q14_t)lround(ty * 16384);
+            p->cur_ex[k] = (uint8_t)e;
+            p->cur_reach[k] = (uint8_t)r;
+        }
+    rw_current_set_shore(c, p->cur_tx, p->cur_ty, p->cur_ex, p->cur_reach);
 }
 
 /* The camera's motion from the previous frame to frame t (slot), its
@@ -694,6 +761,11 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     }
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         /* the mean current: every frame's own flow (the mean averages) */
+        long geom = p->st.shore_updates + p->st.reanchors;
+        if (p->cfg.current_relative && geom != p->cur_geom_at) {
+            current_shore(p, ox, oy);
+            p->cur_geom_at = geom;
+        }
         rw_current_add(&p->cur, fu, fv, ox, oy, valid);
         return RW_OK;
     }
@@ -802,10 +874,32 @@ static void current_region_stats(rw_pipeline *p)
     for (int r = 0; r < p->regions.n; r++) {
         rw_region *rg = &p->regions.reg[r];
         double n = 0, zs = 0, ws = 0, s2 = 0, xs = 0, ys = 0, zmax = -INFINITY, neff = 0;
+        /* the shape: moments of the pixels' positions (ground metres with a
+         * table, else working pixels) and the mean offshore direction */
+        double m0 = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0, ox = 0, oy = 0;
         for (int y = rg->y0; y <= rg->y1; y++)
             for (int x = rg->x0; x <= rg->x1; x++) {
-                if (p->regions.label[(size_t)y * p->w + x] != rg->label)
+                size_t i = (size_t)y * p->w + x;
+                if (p->regions.label[i] != rg->label)
                     continue;
+                double px = x, py = y;
+                if (p->lut) {
+                    long ic = rw_pipeline_cur_index(p, x, y);
+                    if (ic < 0 || p->lut->cell[ic] < 0)
+                        continue;
+                    px = p->lut->pos_x[ic] / 256.0;
+                    py = p->lut->pos_y[ic] / 256.0;
+                }
+                m0++;
+                mx += px;
+                my += py;
+                mxx += px * px;
+                mxy += px * py;
+                myy += py * py;
+                if (p->fused_ox) { /* offshore: ground (east, north) or image (x, y) */
+                    ox += p->fused_ox[i];
+                    oy += p->fused_oy[i];
+                }
                 rw_current_cell st;
                 current_cell(p, rw_current_cell_index(c, x, y), &st);
                 if (st.weight <= 0)
@@ -821,6 +915,18 @@ static void current_region_stats(rw_pipeline *p)
                     neff = st.n_eff;
                 }
             }
+        rg->aspect = INFINITY;
+        double on = sqrt(ox * ox + oy * oy);
+        if (m0 > 1 && on > 0) {
+            /* ground positions run east, north; the image's y runs down, as
+             * its offshore vectors do */
+            double ex = mx / m0, ey = my / m0;
+            double cxx = mxx / m0 - ex * ex, cxy = mxy / m0 - ex * ey, cyy = myy / m0 - ey * ey;
+            double nx = ox / on, ny = oy / on; /* across the shore */
+            double across = nx * nx * cxx + 2 * nx * ny * cxy + ny * ny * cyy;
+            double along = ny * ny * cxx - 2 * nx * ny * cxy + nx * nx * cyy;
+            rg->aspect = along > 0 ? sqrt((across > 0 ? across : 0) / along) : INFINITY;
+        }
         if (n > 0) {
             rg->z_peak = zmax;
             rg->z_mean = zs / n;
@@ -887,8 +993,16 @@ int rw_pipeline_update_regions(rw_pipeline *p)
                                          p->cfg.min_area_px, NULL, NULL, NULL)
                  : rw_regions_find(&p->regions, p->lik, thr, p->cfg.min_area_px, p->fusion.sum_x,
                                    p->fusion.sum_y, p->fusion.hits);
-    if (rc == RW_OK && cur)
+    if (rc == RW_OK && cur) {
         current_region_stats(p);
+        /* a rip is a jet across the shore: a strip along it (the seaward
+         * edge of the breaking) is not one */
+        int keep = 0;
+        for (int r = 0; r < p->regions.n; r++)
+            if (p->regions.reg[r].aspect >= p->cfg.min_aspect)
+                p->regions.reg[keep++] = p->regions.reg[r];
+        p->regions.n = keep;
+    }
     if (rc != RW_OK || !p->lut || p->cfg.min_area_m2 <= 0)
         return rc;
     /* On the ground, also the smallest rip worth an alert in m^2: the area

@@ -36,7 +36,9 @@ import time
 
 ON_PX = 20  # input pixels (2 % of the 960-pixel width)
 SCENES = [("straight", 1), ("two", 1), ("oblique", 1), ("weak", 1), ("onset", 1),
-          ("nadir", 1), ("glint", 1), ("overcast", 1), ("calm", 1), ("longshore", 1)]
+          ("nadir", 1), ("glint", 1), ("overcast", 1),
+          ("calm", 1), ("calm", 2), ("calm", 3), ("longshore", 1), ("longshore", 2),
+          ("longshore", 3)]
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
     ("current", "the mean current's evidence (fusion.mode = current, the default)",
