@@ -212,7 +212,7 @@ docs-check: $(B)/ripwatch
 # The README's main job: a clip the project makes, replayed into heatmap + alerts.
 demo: deps
 	$(MAKE) all
-	$(B)/ripwatch-synth --scene one-rip --seed 1 --out demo/clip
+	$(B)/ripwatch-synth --scene one-rip --seed 1 --frames 450 --out demo/clip
 	$(B)/ripwatch replay demo/clip/video.y4m --config demo/clip/pose.ini --out demo/out
 	$(B)/ripwatch-eval --likelihood demo/out/likelihood.pgm --truth demo/clip/truth_rip.pgm --water demo/clip/truth_water.pgm
 

@@ -13,9 +13,11 @@ typedef struct {
     double cx, cy;         /* centroid, working-resolution pixels */
     int x0, y0, x1, y1;    /* bounding box, inclusive */
     double mean_l, peak_l; /* likelihood 0..1 */
-    double dir_deg;        /* mean flow direction of the hits in the image:
-                              0 = towards the image top, 90 = right */
-    double speed_px;       /* mean flow speed of the hits, px per flow step */
+    double dir_deg;        /* mean flow direction in the image: 0 = towards the
+                              image top, 90 = right (mode share: of the hits;
+                              mode current: of the mean current, without a
+                              lookup table only) */
+    double speed_px;       /* its mean speed, px per flow step */
     int label;             /* 1-based label in the label image */
     /* [fusion] mode current, from the cells under the region (the flow's
      * units, px or m, per flow step; 0 in mode share) */

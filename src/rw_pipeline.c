@@ -12,7 +12,7 @@
 /* The motion cue replaces the colour one (cue = auto) when the two water
  * masks overlap less than this (intersection over union) and the motion
  * cue's split is at least this clear (Otsu separation). */
-#define RW_CUE_AGREE 0.5
+#define RW_CUE_COVER 0.5 /* colour holds less of the motion cue's water: motion decides */
 #define RW_CUE_ETA 0.6
 
 double rw_pipeline_scale_sigma(const rw_config *c, double height_m, double pitch_deg)
@@ -604,11 +604,18 @@ static void water_cue(rw_pipeline *p, long t)
             nm += p->cue_sea[i];
         }
         double agree = either > 0 ? (double)both / either : 1.0;
+        /* The cues fail in one direction each: colour misses water (grey
+         * water under an overcast sky), the motion cue misses still water
+         * (smooth water far out looks as still as land). So the motion cue
+         * decides only when colour misses much of the water it sees, never
+         * because colour sees more water than it. */
+        double cover = nm > 0 ? (double)both / nm : 1.0;
         double fm = (double)nm / n;
         p->st.cue_agreement = agree;
+        p->st.cue_cover = cover;
         p->st.cue_separation = p->act.eta;
         p->cue_use = p->cfg.water_cue == RW_CUE_MOTION ||
-                     (agree < RW_CUE_AGREE && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
+                     (cover < RW_CUE_COVER && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
     } else if (p->cue_use) {
         /* into the newest frame's pixels: pixel x shows anchor pixel x - s */
         gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
@@ -935,6 +942,15 @@ static void current_region_stats(rw_pipeline *p)
             rg->cur_x = xs / n;
             rg->cur_y = ys / n;
             rg->cur_neff = neff;
+            /* without a table the current is in image pixels: its
+             * direction and speed (the share of frames takes them from its
+             * flow sums; with a table rw_ground gives the heading) */
+            if (!p->lut) {
+                rg->dir_deg = atan2(rg->cur_x, -rg->cur_y) * 180.0 / 3.14159265358979323846;
+                if (rg->dir_deg < 0)
+                    rg->dir_deg += 360.0;
+                rg->speed_px = sqrt(rg->cur_x * rg->cur_x + rg->cur_y * rg->cur_y);
+            }
         }
     }
 }

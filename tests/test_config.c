@@ -46,7 +46,14 @@ static void test_defaults_and_values(void **state)
     assert_true(rw_config_auto_memory(&c, 5.0, 30) == 2);      /* capped */
     assert_true(rw_config_auto_memory(&c, 0, 30) == 0);        /* no pose */
     c.step = 0;
-    /* the automatic step: ceil(target * gsd * fps / speed), 2 without a
+    /* mode current: its own time base, fusion.step_s (0.2 s) rounded to
+     * frames, at least one */
+    assert_int_equal(c.fusion_mode, RW_FUSION_CURRENT);
+    assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 3);
+    assert_int_equal(rw_config_auto_step(&c, 0.2232, 30), 6);
+    assert_int_equal(rw_config_auto_step(&c, 0.2232, 2), 1);
+    c.fusion_mode = RW_FUSION_SHARE;
+    /* mode share: the automatic step: ceil(target * gsd * fps / speed), 2 without a
      * ground sample distance, a configured step kept, step_max the cap */
     assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 4);  /* 0.149 px/frame */
     assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 12);   /* 100 m up */

@@ -53,6 +53,7 @@ static void test_block_is_exact_and_guarded(void **state)
     int W = 160, H = 96;
     rw_config c;
     rw_config_defaults(&c);
+    c.fusion_mode = RW_FUSION_SHARE; /* the share of frames keeps the bit planes */
     c.window_s = 2;
     size_t need = rw_pipeline_need(&c, W, H, 10);
     assert_true(need > 0);
@@ -100,6 +101,7 @@ static void test_offshore_band_is_found(void **state)
     int W = 192, H = 128;
     rw_config c;
     rw_config_defaults(&c);
+    c.fusion_mode = RW_FUSION_SHARE;
     c.min_area_px = 50;
     size_t need = rw_pipeline_need(&c, W, H, 10);
     void *mem = malloc(need);
@@ -144,6 +146,70 @@ static void test_offshore_band_is_found(void **state)
     free(mem);
 }
 
+/* The same scene in mode current (the default): after fusion.min_watch_s
+ * the middle band's mean current points offshore with evidence, the sides'
+ * points onshore and has none; one region in the band. */
+static void test_offshore_band_current(void **state)
+{
+    (void)state;
+    int W = 192, H = 128;
+    rw_config c;
+    rw_config_defaults(&c);
+    assert_int_equal(c.fusion_mode, RW_FUSION_CURRENT);
+    c.min_area_px = 50;
+    size_t need = rw_pipeline_need(&c, W, H, 10);
+    void *mem = malloc(need);
+    rw_pipeline *p;
+    assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
+    double early = -1;
+    for (int k = 0; k < 150; k++) {
+        scene(Y, U, V, W, H, k, 0.35);
+        assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
+        if (k == 80) { /* 8 s: not yet watched long enough */
+            early = 0;
+            for (int i = 0; i < W * H; i++)
+                early = p->lik[i] > early ? p->lik[i] : early;
+        }
+    }
+    assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s */
+    assert_true(early == 0);
+    assert_int_equal(rw_pipeline_finish(p), RW_OK);
+    double in = 0, out = 0;
+    int nin = 0, nout = 0;
+    for (int y = 10; y < H * 3 / 4 - 10; y++)
+        for (int x = 10; x < W - 10; x++) {
+            int l = p->lik[y * W + x];
+            if (x > W / 3 + 8 && x < 2 * W / 3 - 8) {
+                in += l;
+                nin++;
+            } else if (x < W / 3 - 8 || x > 2 * W / 3 + 8) {
+                out += l;
+                nout++;
+            }
+        }
+    in /= nin * 255.0;
+    out /= nout * 255.0;
+    printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in, out,
+           p->regions.n);
+    assert_true(in > 0.7);
+    assert_true(out < 0.05);
+    assert_true(p->regions.n >= 1);
+    const rw_region *r = &p->regions.reg[0];
+    assert_true(r->cx > W / 3 && r->cx < 2 * W / 3);
+    printf("region: centroid %.1f,%.1f direction %.1f deg z %.1f cur %.3f (%.3f,%.3f)\n", r->cx, r->cy, r->dir_deg, r->z_peak, r->cur_w, r->cur_x, r->cur_y);
+    assert_true(r->dir_deg < 20 || r->dir_deg > 340);
+    /* 0.35 px a frame, 0.70 a step of 2 frames; measured 0.59 (the flow's
+     * smoothing across the band's edges, under fusion.flow_gain) */
+    assert_true(r->cur_w > 0.55 && r->cur_w < 0.75);
+    assert_true(r->z_peak > 3 * c.evidence_z);
+    free(Y);
+    free(U);
+    free(V);
+    free(mem);
+}
+
 /* A lookup table whose ground raster is within the block's cells but longer
  * a side than the ground shoreline's buffers was used, and then every flow
  * frame failed with "value out of range" (found by fuzz/fuzz_lut.c): it is
@@ -155,6 +221,7 @@ static void test_ground_raster_must_fit(void **state)
     rw_config c;
     rw_config_defaults(&c);
     c.ground_mode = 1;
+    c.fusion_mode = RW_FUSION_SHARE;
     c.max_side = 32;
     c.step = 1;
     size_t need = rw_pipeline_need(&c, W, H, 15);
@@ -204,6 +271,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_block_is_exact_and_guarded),
         cmocka_unit_test(test_offshore_band_is_found),
+        cmocka_unit_test(test_offshore_band_current),
         cmocka_unit_test(test_ground_raster_must_fit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

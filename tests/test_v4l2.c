@@ -832,7 +832,7 @@ static void test_live_reconnect(void **st)
     q = strstr(rj, "\"frames_with_flow\": ");
     assert_non_null(q);
     long ff = strtol(q + 20, NULL, 10);
-    assert_int_equal(ff, frames - 2); /* flow.step 2: all but the first two */
+    assert_int_equal(ff, frames - 5); /* fusion.step_s 0.2 s at 25 fps: all but the first 5 */
     assert_false(S.is_open);
     assert_int_equal(S.maps, S.unmaps);
     char cmd[160];

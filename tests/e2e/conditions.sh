@@ -13,6 +13,9 @@
 #   oblique   no rip, strong longshore current: < 2 % of the water flagged
 #             at likelihood 0.3
 #   high      100 m, 30 fps: flow accumulation chosen (about 1 s), AUC >= 0.6
+# These are the measures of the paper's share of frames (fusion.mode =
+# share) on the 10 s clips they were made for; the mean current's evidence
+# needs longer watching and is measured in docs/detection.md.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -24,7 +27,8 @@ run() { # scene seed outdir [--set ...]
     local s=$1 seed=$2 o=$3
     shift 3
     [ -d "$T/$s" ] || "$B/ripwatch-synth" --scene "$s" --seed "$seed" --out "$T/$s" >/dev/null
-    "$B/ripwatch" replay "$T/$s/video.y4m" --config "$T/$s/pose.ini" --out "$o" --quiet "$@" 2>/dev/null
+    "$B/ripwatch" replay "$T/$s/video.y4m" --config "$T/$s/pose.ini" --out "$o" --quiet \
+        --set fusion.mode=share "$@" 2>/dev/null
 }
 ev() { # scene outdir -> JSON
     "$B/ripwatch-eval" --likelihood "$2/likelihood.pgm" --truth "$T/$1/truth_rip.pgm" \

@@ -127,7 +127,11 @@ one_line() { # LOG PATTERN: exactly one line matches, and it names the thing
 
 "$B/ripwatch-synth" --scene one-rip --seed 7 --frames 40 --out "$T/c" >/dev/null
 CLIP="$T/c/video.y4m"
-POSE="$T/c/pose.ini"
+# The 40-frame clip is read with the share of frames, which holds regions
+# after a few frames, so that the outputs to keep or compare are not empty
+# (the mean current has evidence only after fusion.min_watch_s, 10 s).
+POSE="$T/c/pose_share.ini"
+{ cat "$T/c/pose.ini"; printf '\n[fusion]\nmode = share\n'; } > "$POSE"
 FRAME=$((6 + 480 * 270 * 3 / 2))
 mkfifo "$T/tiny.fifo"
 HDR=$(($(head -1 "$CLIP" | wc -c)))
@@ -211,7 +215,8 @@ check "stream writer stalls after 30 small frames: all 30 processed while it is 
 
 # an alert raised before the input fails is still served over Modbus
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-"$B/ripwatch-synth" --scene one-rip --seed 11 --out "$T/c2" >/dev/null
+# (30 s, cut at 27 s: the mean current's alert comes after fusion.min_watch_s)
+"$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c2" >/dev/null
 head -c $(( $(stat -c %s "$T/c2/video.y4m") * 9 / 10 )) "$T/c2/video.y4m" > "$T/c2/cut.y4m"
 timeout 60 "$RW" replay "$T/c2/cut.y4m" --config "$T/c2/pose.ini" --no-srt --quiet --out "$T/cut" \
     --modbus "tcp:127.0.0.1:$PORT" --hold 6 2>"$T/cut.log" &

@@ -12,7 +12,9 @@ T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 echo "ground plane end to end in $T"
 
-"$B/ripwatch-synth" --scene one-rip --seed 11 --out "$T/c" >/dev/null
+# 30 s (450 frames at 15 frames/s): the mean current's evidence, the
+# default, needs fusion.min_watch_s (10 s) and then a few seconds more
+"$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c" >/dev/null
 # 1. Pose from the configuration the clip maker wrote (no flight log).
 "$B/ripwatch" replay "$T/c/video.y4m" --config "$T/c/pose.ini" --no-srt --out "$T/o1" --quiet 2>"$T/o1.log"
 check "replay with a pose exits 0" [ $? -eq 0 ]
@@ -174,14 +176,15 @@ PY
 printf '[camera]\nhfov_deg = %s\n' "$(awk -F' = ' '/hfov_deg/ {print $2}' "$T/z/pose.ini")" > "$T/zcam.ini"
 pose_field() { python3 -c "import json; print(json.load(open('$1'))['pose']['$2'])"; }
 gap "$T/z" 10 20 0
-"$B/ripwatch" replay "$T/z/video.y4m" --config "$T/zcam.ini" --out "$T/z3" --quiet 2>"$T/z3.log"
+"$B/ripwatch" replay "$T/z/video.y4m" --config "$T/zcam.ini" --out "$T/z3" --quiet --set fusion.mode=share 2>"$T/z3.log"
 check "short gap: replay exits 0" [ $? -eq 0 ]
 check "short gap: one note on the gap, interpolated" grep -q 'video.srt: no GPS fix in 11 of 30 blocks, 1 gap: blocks 10-20 (0.7 s, interpolated)' "$T/z3.log"
 check "short gap: every frame has a position" [ "$(pose_field "$T/z3/rips.json" frames_without_position)" = 0 ]
 "$B/ripwatch-synth" --scene one-rip --frames 90 --width 240 --height 136 --out "$T/g" >/dev/null
 cp "$T/g/video.srt" "$T/g/log.srt"
 gap "$T/g" 6 70 1
-"$B/ripwatch" replay "$T/g/video.y4m" --config "$T/zcam.ini" --out "$T/z4" --quiet 2>"$T/z4.log"
+# (the share of frames raises the alerts of this 6 s clip within its gap)
+"$B/ripwatch" replay "$T/g/video.y4m" --config "$T/zcam.ini" --out "$T/z4" --quiet --set fusion.mode=share 2>"$T/z4.log"
 check "long gap: replay exits 0" [ $? -eq 0 ]
 check "long gap: the log's note and one line on the frames without a position" bash -c \
     "grep -q 'blocks 6-70 (4.3 s, no position)' '$T/z4.log' && grep -q 'video.srt: 65 of 90 frames had no GPS position (no fix for more than 1 s): the lookup table kept the last position for them (angles and height from the log)$' '$T/z4.log'"

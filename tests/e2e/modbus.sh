@@ -30,7 +30,9 @@ trap cleanup EXIT
 echo "modbus end to end in $T"
 command -v socat >/dev/null || { echo "  FAIL: socat is missing (make deps installs it)"; exit 1; }
 
-"$B/ripwatch-synth" --scene one-rip --seed 11 --out "$T/c" >/dev/null
+# 30 s (450 frames): the mean current's evidence (fusion.mode = current, the
+# default) needs fusion.min_watch_s (10 s) and a few seconds more
+"$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c" >/dev/null
 read -r LAT0 LON0 E N <<<"$(python3 - "$T/c/scene.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -172,6 +174,15 @@ rows = list(csv.reader(open(sys.argv[1]))); ev = [json.loads(l) for l in open(sy
 assert rows[0][:5] == ["time_utc", "event", "id", "lat_deg", "lon_deg"], rows[0]
 assert len(rows) - 1 == len(ev) >= 1
 assert all(r[1] == e["event"] and int(r[2]) == e["id"] for r, e in zip(rows[1:], ev))
+PY
+check "RTU: the alert carries the mean current's evidence (>= fusion.evidence_z 3) and speed sigma" python3 - "$T/rtu/base/alerts.csv" "$T/rtu/out/rips.json" <<'PY'
+import csv, json, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+new = [r for r in rows if r["event"] == "NEW"]
+assert new and all(float(r["evidence"]) >= 3 and 0 < float(r["speed_sigma_m_s"]) < 0.5 for r in new), new
+# the base station's values are the run's own (rips.json's alert at raise)
+a = json.load(open(sys.argv[2]))["alerts"]["list"][0]["at_raise"]
+assert abs(float(new[0]["evidence"]) - a["evidence"]) < 0.011, (new[0], a)
 PY
 
 # ---- 2. Modbus TCP on 127.0.0.1, a setting, a restart ---------------------

@@ -25,7 +25,7 @@ check "likelihood.pgm heatmap.png rips.json written" \
     --water "$T/one/truth_water.pgm" > "$T/one/eval.json"
 auc=$(json "$T/one/eval.json" "d['auc_pr']")
 echo "  one-rip: auc_pr $auc, $(grep -o 'ripwatch: [^;]*;[^;]*' "$T/one.log" | head -1)"
-check "one-rip auc_pr >= 0.6" python3 -c "import sys; sys.exit(0 if $auc >= 0.6 else 1)"
+check "one-rip auc_pr >= 0.88" python3 -c "import sys; sys.exit(0 if $auc >= 0.88 else 1)"
 # The largest region's centroid lies inside the true rip mask.
 python3 - "$T/one/out/rips.json" "$T/one/truth_rip.pgm" <<'PY'
 import json, sys
@@ -56,7 +56,7 @@ check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 auc2=$(json "$T/two/eval.json" "d['auc_pr']")
 n2=$(json "$T/two/out/rips.json" "len(d['regions'])")
 echo "  two-rips: auc_pr $auc2, regions $n2"
-check "two-rips auc_pr >= 0.6" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.6 else 1)"
+check "two-rips auc_pr >= 0.85" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.85 else 1)"
 check "two-rips: at least two regions" [ "$n2" -ge 2 ]
 
 # 3. No rip: no region.
@@ -106,13 +106,13 @@ check "Y4M on standard input" [ "$(json "$T/stdin/rips.json" "d['input']['frames
 #    Motion-JPEG AVI gives a comparable result; a truncated copy is reported
 #    with the frame number and still leaves outputs.
 "$B/ripwatch-synth" --scene one-rip --seed 7 --avi --out "$T/avi" >/dev/null
-"$B/ripwatch" replay "$T/avi/video.avi" --out "$T/avi/out" --quiet 2>/dev/null
+"$B/ripwatch" replay "$T/avi/video.avi" --out "$T/avi/out" --quiet --set fusion.mode=share 2>/dev/null
 check "AVI replay exits 0" [ $? -eq 0 ]
 "$B/ripwatch-eval" --likelihood "$T/avi/out/likelihood.pgm" --truth "$T/avi/truth_rip.pgm" \
     --water "$T/avi/truth_water.pgm" > "$T/avi/eval.json"
 auca=$(json "$T/avi/eval.json" "d['auc_pr']")
 echo "  one-rip as MJPEG AVI: auc_pr $auca"
-check "AVI auc_pr >= 0.6" python3 -c "import sys; sys.exit(0 if $auca >= 0.6 else 1)"
+check "AVI auc_pr >= 0.93 (the share of frames on the 10 s clip)" python3 -c "import sys; sys.exit(0 if $auca >= 0.93 else 1)"
 head -c $(( $(stat -c %s "$T/avi/video.avi") * 6 / 10 )) "$T/avi/video.avi" > "$T/cut.avi"
 "$B/ripwatch" replay "$T/cut.avi" --out "$T/cut" --quiet 2>"$T/cut.log"
 rc=$?
@@ -168,7 +168,7 @@ sys.exit(0 if b'avih' in done and b'strh' in done else 1)
 PY
 python3 "$T/avi_frames.py" "$T/avi/video.avi" "$T/over.avi" 225
 check "AVI headers patched to state 225 frames" [ $? -eq 0 ]
-"$B/ripwatch" replay "$T/over.avi" --out "$T/over" 2>"$T/over.log"
+"$B/ripwatch" replay "$T/over.avi" --out "$T/over" --set fusion.mode=share 2>"$T/over.log"
 rc=$?
 echo "  AVI stating 225 of 150 frames: exit $rc, $(grep -o 'replay: frame [0-9]* (the input stated [0-9]*)' "$T/over.log" | tail -1)"
 check "AVI stating more frames than it holds: OpenCV's count is the header's 225 (progress line)" \
