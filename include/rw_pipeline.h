@@ -51,6 +51,7 @@ typedef struct {
     int cue_motion;         /* the last frame's water came from the motion cue */
     long cue_motion_frames; /* frames decided by it */
     double cue_agreement;   /* IoU of the colour and motion water masks, last split */
+    double cue_cover;       /* share of the motion cue's water that colour calls water */
     double cue_separation;  /* the motion cue's Otsu separation, last split */
 } rw_pipeline_stats;
 

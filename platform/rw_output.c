@@ -70,10 +70,9 @@ static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *
             fprintf(f, "]}");
         } else if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
             /* the mean current in the image: px (working) per step -> input px per frame */
-            double d = atan2(r->cur_x, -r->cur_y) * 180 / 3.14159265358979323846;
             fprintf(f, ", \"flow_direction_deg\": %.1f, \"offshore_speed_px_per_frame\": %.4f, "
                        "\"offshore_speed_sigma_px_per_frame\": %.4f}",
-                    d < 0 ? d + 360 : d, r->cur_w / p->cfg.step * sx, r->cur_sigma / p->cfg.step * sx);
+                    r->dir_deg, r->cur_w / p->cfg.step * sx, r->cur_sigma / p->cfg.step * sx);
         } else {
             fprintf(f, ", \"flow_direction_deg\": %.1f, \"flow_speed_px_per_frame\": %.4f}",
                     r->dir_deg, r->speed_px / p->cfg.step * sx);
@@ -194,10 +193,11 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
             ri->gsd_m, p->cfg.flow_memory_s);
     static const char *const cue_names[] = {"auto", "colour", "motion"};
     fprintf(f, "  \"water_cue\": {\"mode\": \"%s\", \"decided_last\": \"%s\", \"motion_frames\": %ld, "
-               "\"agreement\": %.3f, \"separation\": %.3f, \"sea_fraction\": %.3f},\n",
+               "\"agreement\": %.3f, \"motion_water_in_colour\": %.3f, \"separation\": %.3f, "
+               "\"sea_fraction\": %.3f},\n",
             cue_names[p->cfg.water_cue < 0 || p->cfg.water_cue > 2 ? 0 : p->cfg.water_cue],
             p->st.cue_motion ? "motion" : "colour", p->st.cue_motion_frames, p->st.cue_agreement,
-            p->st.cue_separation, p->st.sea_fraction);
+            p->st.cue_cover, p->st.cue_separation, p->st.sea_fraction);
     fprintf(f, "  \"camera_motion\": {\"compensated\": %s, \"frames\": %ld, \"land_frames\": %ld, "
                "\"max_step_px\": %.3f, \"path_px\": %.2f, \"offset_px\": [%d, %d], "
                "\"reanchors\": %ld},\n",

@@ -43,6 +43,10 @@ CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
     ("current", "the mean current's evidence (fusion.mode = current, the default)",
      ["fusion.mode=current"]),
+    ("relative", "the mean current relative to the water along the shore (fusion.relative = 1)",
+     ["fusion.mode=current", "fusion.relative=1"]),
+    ("nofoam", "the mean current without foam as a tracer (fusion.foam = 0)",
+     ["fusion.mode=current", "fusion.foam=0"]),
 ]
 
 

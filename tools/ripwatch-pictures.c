@@ -227,10 +227,11 @@ int main(int argc, char **argv)
            image, w, h, 100.0 * nw / n, 100.0 * nf / n, 100.0 * p->mask.n_sea / n,
            p->shore.n_canny, p->shore.used_fallback ? " (land-side edge used)" : "");
     if (image2)
-        printf("; water decided by the %s cue (agreement with colour %.2f, motion-cue "
-               "separation %.2f), camera moved %.2f px between the frames",
-               p->st.cue_motion ? "motion" : "colour", p->st.cue_agreement, p->st.cue_separation,
-               hypot(p->st.cam_dx, p->st.cam_dy));
+        printf("; water decided by the %s cue (agreement with colour %.2f, its water in "
+               "colour's %.2f, motion-cue separation %.2f), camera moved %.2f px between the "
+               "frames",
+               p->st.cue_motion ? "motion" : "colour", p->st.cue_agreement, p->st.cue_cover,
+               p->st.cue_separation, hypot(p->st.cam_dx, p->st.cam_dy));
     printf("\n");
     free(base);
     free(img);
