@@ -623,9 +623,11 @@ static void water_cue(rw_pipeline *p, long t)
     p->st.cue_motion = 0;
     if (!p->cue_use)
         return;
+    /* Each cue misses water, neither invents much: the sea is the union of
+     * the motion cue's and colour's. */
     long ns = 0, nv = 0;
     for (size_t i = 0; i < n; i++) {
-        uint8_t sea = p->cue_sea[i];
+        uint8_t sea = p->cue_sea[i] | p->mask.sea[i];
         p->mask.sea[i] = sea;
         p->mask.valid[i] = (uint8_t)(sea && !p->mask.foam[i]);
         ns += sea;

@@ -130,7 +130,7 @@ check "--geo of a point on the other side of the Earth: not visible, exit 1" [ $
 
 # 5. ripwatch pose prints the log as CSV.
 "$B/ripwatch" pose "$T/c/video.srt" > "$T/pose.csv"
-check "ripwatch pose: header and one line per frame" bash -c "head -1 '$T/pose.csv' | grep -q '^frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg$' && [ \$(wc -l < '$T/pose.csv') -eq 151 ]"
+check "ripwatch pose: header and one line per frame" bash -c "head -1 '$T/pose.csv' | grep -q '^frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg$' && [ \$(wc -l < '$T/pose.csv') -eq 451 ]"
 
 # 6. Flight logs without a position. A log whose every position is 0, 0 (a
 #    drone without a fix) is refused by ripwatch pose (exit 1, one line naming

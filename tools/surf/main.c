@@ -60,6 +60,9 @@ static void usage(FILE *f)
             "  --fps F          1..240, e.g. 30, 29.97 or 30000/1001 (default 30)\n"
             "  --altitude M     camera height above the sea, 20..500 m (default: the scene's)\n"
             "  --pitch DEG      optical axis above the horizon, -90..-10 (default: the scene's)\n"
+            "  --rip-scale F    every rip's current times F, 0..3 (default 1); 0 keeps the\n"
+            "                   channels cut through the bar but no rip flows (a control: the\n"
+            "                   truth then has no rip pixel)\n"
             "  --help           this text\n"
             "\n"
             "Example: ripwatch-surf --scene straight --seed 1 --out c --video - |\n"
@@ -159,7 +162,7 @@ int main(int argc, char **argv)
     uint64_t seed = 1;
     long frames = -1, width = -1, height = -1;
     int fps_num = 0, fps_den = 0;
-    double alt = -1, pitch = 1;
+    double alt = -1, pitch = 1, rip_scale = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -199,6 +202,9 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--altitude")) {
             if (parse_double(v, 20.0, 500.0, &alt))
                 bad_arg("--altitude '%s' is not in 20..500 m", v);
+        } else if (!strcmp(a, "--rip-scale")) {
+            if (parse_double(v, 0.0, 3.0, &rip_scale))
+                bad_arg("--rip-scale '%s' is not in 0..3", v);
         } else if (!strcmp(a, "--pitch")) {
             if (parse_double(v, -90.0, -10.0, &pitch))
                 bad_arg("--pitch '%s' is not in -90..-10 degrees", v);
@@ -231,6 +237,8 @@ int main(int argc, char **argv)
         s.alt = alt;
     if (pitch <= 0)
         s.pitch_deg = pitch;
+    for (int r = 0; r < s.nrips; r++)
+        s.rip[r].vmax *= rip_scale;
 
     double t0 = now_s();
     if (mkdir(outdir, 0777) != 0 && errno != EEXIST)
