@@ -5,7 +5,8 @@
 #   make test    unit tests (plain and under ASan+UBSan) and end-to-end tests
 #   make demo    make a synthetic clip, replay it, write demo/out/{likelihood.pgm,heatmap.png,rips.json}
 #   make bench   per-stage timings and Horn-Schunck vs OpenCV Farneback, side by side
-#   make evaluate  the paper's method comparison on synthetic clips (docs/evaluation.md)
+#   make evaluate  the paper's method comparison on synthetic clips (docs/evaluation.md),
+#                  detection on the independent renderer's scenes (docs/detection.md)
 #   make valgrind  every unit test and the program's paths under memcheck (docs/reliability.md)
 #   make soak    24 h of frames through ripwatch run with a Modbus client (SOAK_HOURS=24)
 #   make fuzz    every libFuzzer harness for FUZZ_SECONDS (docs/fuzzing.md); make fuzz-ci and
@@ -231,10 +232,14 @@ bench: deps
 	else echo "valgrind not installed: no instruction counts (apt-get install valgrind)"; fi
 
 # The paper's comparison on the synthetic clips: docs/evaluation.md and the PR
-# curves in docs/img/pr-curves.png (a few minutes).
+# curves in docs/img/pr-curves.png (a few minutes); detection on the
+# independent renderer's scenes: docs/detection.md and its pictures (about
+# 40 minutes); the real frames' pictures in docs/img/real.
 evaluate: deps
 	$(MAKE) all
 	python3 tools/evaluate.py --build $(B) --out docs
+	python3 tools/evaluate_rips.py --build $(B) --out docs
+	sh tools/real_pictures.sh $(B) docs/img/real
 
 clean:
 	rm -rf $(B) build-aarch64 demo

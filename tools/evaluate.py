@@ -29,6 +29,11 @@ import time
 import zlib
 
 CLIPS = [("one-rip", 7), ("two-rips", 3), ("no-rip", 5), ("oblique", 11), ("jitter", 13)]
+# Every replay here measures the paper's statistic, the share of frames, on
+# the paper's kind of clip (10 s): fusion.mode = share. The mean current's
+# evidence, the default, needs longer clips: tools/evaluate_rips.py.
+BASE = ["fusion.mode=share"]
+
 # Per-method settings on top of the configuration defaults (docs/flow.md
 # explains them): the hor-* methods take most of their smoothness from beta.
 METHODS = [
@@ -215,7 +220,7 @@ def main():
             odir = os.path.join(cdir, "out-" + name)
             cmd = [os.path.join(B, "ripwatch"), "replay", os.path.join(cdir, "video.y4m"),
                    "--out", odir, "--quiet", "--set", "flow.method=" + name]
-            for s in sets:
+            for s in BASE + sets:
                 cmd += ["--set", s]
             t0 = time.time()
             run(cmd)
@@ -252,7 +257,7 @@ def main():
             odir = os.path.join(cdir, "out-" + key)
             cmd = [os.path.join(B, "ripwatch"), "replay", os.path.join(cdir, "video.y4m"),
                    "--config", os.path.join(cdir, "pose.ini"), "--out", odir, "--quiet"]
-            for st in sets:
+            for st in BASE + sets:
                 cmd += ["--set", st]
             run(cmd)
             out = run([os.path.join(B, "ripwatch-eval"), "--likelihood",
@@ -288,7 +293,11 @@ def write_md(path, res, sec, conds, cres):
     L.append("angle driving a strong longshore current) have no rip pixel, so their columns are")
     L.append("the fraction of water pixels with likelihood >= 0.3 (lower is better).")
     L.append("")
-    L.append("Settings: the configuration defaults (docs/config.md) with only the method changed,")
+    L.append("Settings: the configuration defaults (docs/config.md) with the paper's statistic,")
+    L.append("the share of frames whose flow points within 60 degrees of offshore")
+    L.append("(`fusion.mode = share`; the default, the mean current's evidence, needs longer")
+    L.append("watching and is measured on clips ripwatch did not make in")
+    L.append("[detection.md](detection.md)), and only the method changed,")
     L.append("except that the hor-* methods use alpha 3 and beta 4 (their smoothness is mostly")
     L.append("second order, see docs/flow.md) and 30 iterations (they iterate damped Jacobi; the")
     L.append("default 10 is for hs's SOR). Seeds: " +

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """evaluate_rips.py - rip detection on scenes ripwatch did not make.
 
-    python3 tools/evaluate_rips.py [--build build] [--out docs] [--work DIR]
+    python3 tools/evaluate_rips.py [--build build] [--out docs] [--work DIR] [--reuse]
                                    [--scenes a,b,...] [--seeds 1,2] [--configs a,b]
-                                   [--frames N] [--json FILE]
+                                   [--frames N] [--json FILE] [--no-doc] [--no-long]
 
 Each scene of the independent renderer (build/ripwatch-surf: 960x540 at 30
 frames/s, docs/surf.md) is rendered once and replayed by `ripwatch replay`
@@ -19,7 +19,10 @@ with its camera pose under each configuration of CONFIGS. Per run:
              against the truth mask's mean offshore speed
 
 and over the scenes without a rip the false alarms: regions and alerts per
-km^2 of sea in view per hour. Writes OUT/detection.md (the tables; the
+km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
+from a rip's onset to its first alert at the live default window. With the
+page, the straight scene's pictures go to OUT/img (halved, tools/pngscale.py).
+--reuse keeps the clips and replays already in --work (same binaries only). Writes OUT/detection.md (the tables; the
 prose around them is in the TEXT dict below, so the page is regenerated
 whole) and the numbers as JSON (--json, default BUILD/detection.json).
 Only the Python standard library. `make evaluate` runs it.
@@ -39,6 +42,14 @@ SCENES = [("straight", 1), ("two", 1), ("oblique", 1), ("weak", 1), ("onset", 1)
           ("nadir", 1), ("glint", 1), ("overcast", 1),
           ("calm", 1), ("calm", 2), ("calm", 3), ("longshore", 1), ("longshore", 2),
           ("longshore", 3)]
+# (scene, seed, frames, extra --set, label): the onset scene 90 s long, with
+# the live default window (ripwatch run: 60 s when fusion.window_s is 0)
+LONG = [("onset", 1, 2700, ["fusion.window_s=60"], "onset, 90 s, window 60 s (the live default)")]
+LONG_CONFIGS = ("share", "current")
+# Controls: scenes with renderer options (counted with the scenes without a
+# rip when their truth has no rip pixel): straight's channel without its rip
+CONTROLS = [("straight", 1, ["--rip-scale", "0"], "rip0")]
+PICTURE_SCENE = ("straight", 1, "current")
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
     ("current", "the mean current's evidence (fusion.mode = current, the default)",
@@ -142,7 +153,21 @@ def summary(results, key):
             "km2h": km2h}
 
 
-def write_doc(path, results, configs, seconds, frames):
+def pictures(work, img):
+    """The README's and this page's pictures of PICTURE_SCENE, halved."""
+    name, seed, key = PICTURE_SCENE
+    out = os.path.join(work, "%s-%d-%s" % (name, seed, key))
+    here = os.path.dirname(os.path.abspath(__file__))
+    sys.path.insert(0, here)
+    import pngscale
+    os.makedirs(img, exist_ok=True)
+    for f in ("heatmap", "current", "drifters", "timex"):
+        src = os.path.join(out, f + ".png")
+        if os.path.exists(src):
+            pngscale.scale(src, os.path.join(img, "surf-%s-%s.png" % (name, f)), 2)
+
+
+def write_doc(path, results, long_results, configs, seconds, frames):
     L = []
     L.append("# Detection on scenes ripwatch did not make")
     L.append("")
@@ -175,6 +200,19 @@ def write_doc(path, results, configs, seconds, frames):
         L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s |" % (
             r["scene"], r["seed"], r["config"], fmt(r["auc"]), r["regions_on"], r["regions_off"],
             r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur))
+    if long_results:
+        L.append("")
+        L.append("## Time from a rip's onset to its first alert")
+        L.append("")
+        L.append(TEXT["long"])
+        L.append("")
+        L.append("| clip | configuration | first alert on the rip after its onset | regions on / "
+                 "off the rip at the end | alerts on / off |")
+        L.append("| --- | --- | --- | --- | --- |")
+        for r in long_results:
+            L.append("| %s (onset at %.0f s) | %s | %s | %d / %d | %d / %d |" % (
+                r["label"], r["onset_s"], r["config"], fmt(r["first_alert_after_onset_s"], "%.1f s"),
+                r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"]))
     L.append("")
     L.append(TEXT["after"])
     L.append("")
@@ -214,6 +252,9 @@ def main():
     ap.add_argument("--frames", type=int)
     ap.add_argument("--json")
     ap.add_argument("--no-doc", action="store_true", help="numbers only (JSON), no page")
+    ap.add_argument("--no-long", action="store_true", help="without the LONG clips")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep clips and replays already in --work (made by the same binaries)")
     a = ap.parse_args()
     scenes = SCENES
     if a.scenes:
@@ -226,39 +267,65 @@ def main():
         configs = [c for c in CONFIGS if c[0] in a.configs.split(",")]
     work = a.work or tempfile.mkdtemp(prefix="rw-eval-rips-")
     os.makedirs(work, exist_ok=True)
-    results = []
+    results, long_results = [], []
     t0 = time.time()
-    for name, seed in scenes:
-        clip = os.path.join(work, "%s-%d" % (name, seed))
-        cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
-               "--out", clip]
-        if a.frames:
-            cmd += ["--frames", str(a.frames)]
-        run(cmd)
+    jobs = [(name, seed, a.frames, [], None, [], "") for name, seed in scenes]
+    if not a.scenes and not a.seeds:
+        jobs += [(name, seed, a.frames, [], None, sargs, suffix)
+                 for name, seed, sargs, suffix in CONTROLS]
+    if not a.no_long and not a.scenes and not a.frames:
+        jobs += [j + ([], "") for j in LONG]
+    for name, seed, frames, extra, label, sargs, suffix in jobs:
+        tag = "%s-%d" % (name, seed) + ("-%d" % frames if label else "") + \
+            ("-" + suffix if suffix else "")
+        clip = os.path.join(work, tag)
+        outs = [os.path.join(work, "%s-%s" % (tag, key)) for key, _, _ in configs
+                if not label or key in LONG_CONFIGS]
+        have = a.reuse and os.path.exists(os.path.join(clip, "scene.json")) and all(
+            os.path.exists(os.path.join(o, "rips.json")) for o in outs)
+        if not have:
+            cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
+                   "--out", clip]
+            if frames:
+                cmd += ["--frames", str(frames)]
+            run(cmd + sargs)
         scene = json.load(open(os.path.join(clip, "scene.json")))
         for key, _, sets in configs:
-            out = os.path.join(work, "%s-%d-%s" % (name, seed, key))
-            cmd = [os.path.join(a.build, "ripwatch"), "replay", os.path.join(clip, "video.y4m"),
-                   "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
-            for s in sets:
-                cmd += ["--set", s]
-            run(cmd)
+            if label and key not in LONG_CONFIGS:
+                continue
+            out = os.path.join(work, "%s-%s" % (tag, key))
+            if not have:
+                cmd = [os.path.join(a.build, "ripwatch"), "replay", os.path.join(clip, "video.y4m"),
+                       "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
+                for x in sets + extra:
+                    cmd += ["--set", x]
+                run(cmd)
             r = score(a.build, clip, out, scene)
-            r.update({"scene": name, "seed": seed, "config": key,
-                      "rips": len(scene.get("rips", []))})
-            results.append(r)
-            print("%-10s %d %-8s auc %s regions on/off %d/%d alerts on/off %d/%d first %s s" %
+            r.update({"scene": name + (" " + " ".join(sargs) if sargs else ""), "seed": seed,
+                      "config": key,
+                      "rips": len(scene.get("rips", [])) if scene["pixels"]["rip"] > 0 else 0})
+            if label:
+                r["label"] = label
+                r["onset_s"] = min(rp.get("onset_s", 0) for rp in scene["rips"])
+                long_results.append(r)
+            else:
+                results.append(r)
+            print("%-10s %d %-8s auc %s regions on/off %d/%d alerts on/off %d/%d first %s s%s" %
                   (name, seed, key, fmt(r["auc"]), r["regions_on"], r["regions_off"],
-                   r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f")),
-                  flush=True)
-        os.remove(os.path.join(clip, "video.y4m"))
+                   r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f"),
+                   " (%s)" % label if label else ""), flush=True)
+        if os.path.exists(os.path.join(clip, "video.y4m")):
+            os.remove(os.path.join(clip, "video.y4m"))
     if not a.no_doc:
-        write_doc(os.path.join(a.out, "detection.md"), results, configs, time.time() - t0,
-                  a.frames)
+        pictures(work, os.path.join(a.out, "img"))
+        write_doc(os.path.join(a.out, "detection.md"), results, long_results, configs,
+                  time.time() - t0, a.frames)
     jpath = a.json or os.path.join(a.build, "detection.json")
     with open(jpath, "w") as f:
-        json.dump({"results": results, "seconds": time.time() - t0}, f, indent=1)
-    print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results), time.time() - t0, jpath))
+        json.dump({"results": results, "long": long_results, "seconds": time.time() - t0}, f,
+                  indent=1)
+    print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results) + len(long_results),
+                                                      time.time() - t0, jpath))
     if not a.work:
         shutil.rmtree(work, ignore_errors=True)
 

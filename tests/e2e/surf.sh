@@ -145,6 +145,20 @@ check "same arguments, same bytes (video, masks, pose.ini, scene.json)" bash -c 
     'for f in video.y4m truth_rip.pgm truth_water.pgm pose.ini scene.json; do cmp -s "$1/d1/$f" "$1/d2/$f" || exit 1; done' _ "$T"
 check "another seed, other bytes" bash -c '! cmp -s "$1/d1/video.y4m" "$1/d3/video.y4m" && ! cmp -s "$1/d1/scene.json" "$1/d3/scene.json"' _ "$T"
 check "--video - writes the same stream to standard output" cmp -s "$T/d1/video.y4m" "$T/stdout.y4m"
+# --rip-scale: 1 is the default (same bytes); 0 keeps the channel, no rip flows, no truth
+"$SURF" --scene straight --seed 1 --out "$T/r1" --width 480 --height 270 --frames 4 --rip-scale 1 2>/dev/null
+"$SURF" --scene straight --seed 1 --out "$T/r0" --width 480 --height 270 --frames 4 --rip-scale 0 2>/dev/null
+check "--rip-scale 1 gives the default's bytes; 0: no rip pixel in the truth, rip speed 0, other frames" python3 - "$T" <<'PY'
+import filecmp, json, sys
+t = sys.argv[1]
+assert filecmp.cmp(t + "/d1/video.y4m", t + "/r1/video.y4m", shallow=False)
+d = json.load(open(t + "/r0/scene.json"))
+assert d["pixels"]["rip"] == 0 and d["rips"][0]["peak_speed_m_s"] == 0, d["pixels"]
+assert not filecmp.cmp(t + "/d1/video.y4m", t + "/r0/video.y4m", shallow=False)
+PY
+"$SURF" --scene straight --seed 1 --out "$T/rbad" --rip-scale 4 2>"$T/rbad.log"
+rc=$?
+check "--rip-scale 4: exit 2, one line naming the value" bash -c '[ "$2" -eq 2 ] && [ "$(wc -l < "$1")" -eq 1 ] && grep -q "rip-scale .4. is not in 0..3" "$1"' _ "$T/rbad.log" "$rc"
 check "Y4M: header, four frames of 4:2:0, studio-range luma" python3 - "$T/d1/video.y4m" <<'PY'
 import sys
 v = open(sys.argv[1], "rb").read()
