@@ -87,6 +87,8 @@ static double real_at(const texture *t, int x, int y, double ox, double oy)
 {
     double fx = x - ox + (t->iw - W) / 2.0, fy = y - oy + (t->ih - H) / 2.0;
     int x0 = (int)floor(fx), y0 = (int)floor(fy);
+    /* the crop's margins hold the whole motion and the kernel's reach */
+    assert_true(x0 - 3 >= 0 && y0 - 3 >= 0 && x0 + 4 < t->iw && y0 + 4 < t->ih);
     double v = 0, ws = 0;
     for (int j = -3; j <= 4; j++) {
         double wy = lanczos4(fy - (y0 + j));
@@ -213,8 +215,11 @@ static void test_subpixel_gain_real(void **state)
     uint8_t *pix;
     int iw, ih;
     assert_int_equal(rw_cv_read_image(path, 1, &pix, &iw, &ih), 0);
-    /* 4x area reduction of a 4 (W + 16) x 4 (H + 16) crop at x0, y0 */
-    int cw = W + 16, chh = H + 16, x0 = 900, y0 = 560;
+    /* 4x area reduction of a 4 (W + 72) x 4 (H + 44) crop centred on
+     * (1252, 784): margins of 36 and 22 working pixels hold the largest
+     * motion (0.2 px/frame for 150 frames along (cos 0.6, sin 0.6): 25 and
+     * 17 px) and the kernel's 4 */
+    int cw = W + 72, chh = H + 44, x0 = 1252 - 2 * cw, y0 = 784 - 2 * chh;
     assert_true(x0 + 4 * cw <= iw && y0 + 4 * chh <= ih);
     float *crop = malloc(sizeof(float) * cw * chh);
     for (int y = 0; y < chh; y++)
