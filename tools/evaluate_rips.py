@@ -22,9 +22,11 @@ and over the scenes without a rip the false alarms: regions and alerts per
 km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
 from a rip's onset to its first alert at the live default window. With the
 page, the straight scene's pictures go to OUT/img (halved, tools/pngscale.py).
---reuse keeps the clips and replays already in --work (same binaries only). Writes OUT/detection.md (the tables; the
-prose around them is in the TEXT dict below, so the page is regenerated
-whole) and the numbers as JSON (--json, default BUILD/detection.json).
+--reuse keeps the clips and replays already in --work (same binaries only).
+Writes OUT/detection.md (the tables; the prose before them is in the TEXT
+dict below, the prose after them in tools/detection_notes.md, written by
+hand from the numbers, so the page is regenerated whole) and the numbers as
+JSON (--json, default BUILD/detection.json).
 Only the Python standard library. `make evaluate` runs it.
 """
 import argparse
@@ -214,11 +216,13 @@ def write_doc(path, results, long_results, configs, seconds, frames):
                 r["label"], r["onset_s"], r["config"], fmt(r["first_alert_after_onset_s"], "%.1f s"),
                 r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"]))
     L.append("")
-    L.append(TEXT["after"])
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "detection_notes.md")) as f:
+        L.append(f.read().rstrip("\n"))
     L.append("")
     L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
-             "docs`%s; %.0f s on this machine)." % (
-                 (", --frames %d" % frames) if frames else "", seconds))
+             "docs`%s; %s on this 2-core machine)." % (
+                 (", --frames %d" % frames) if frames else "",
+                 "about 40 minutes" if seconds is None else "%.0f s" % seconds))
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
 
@@ -237,7 +241,13 @@ TEXT = {
         "within 20 input pixels of the true mask. The scenes without a rip count every region "
         "and alert as a false alarm; the sea area watched is the sea in view on the ground "
         "(`rips.json` `shore.sea_area_m2`) times the clip's length."),
-    "after": "",
+    "long": (
+        "A flash rip appears mid-watch. ripwatch-surf's onset scene, rendered 90 s long, has "
+        "no rip until 10 s, then one that ramps up over 10 s; it is replayed with the window "
+        "`ripwatch run` uses by default (`fusion.window_s` 60 s: an exponential window of 51 s, "
+        "the power of two of flow frames below it), so that the record before the onset fades "
+        "as it would on a drone that has been watching for a while. The issue's bound is 90 s."),
+    # the prose after the tables: tools/detection_notes.md
 }
 
 
@@ -319,7 +329,7 @@ def main():
     if not a.no_doc:
         pictures(work, os.path.join(a.out, "img"))
         write_doc(os.path.join(a.out, "detection.md"), results, long_results, configs,
-                  time.time() - t0, a.frames)
+                  None if a.reuse else time.time() - t0, a.frames)
     jpath = a.json or os.path.join(a.build, "detection.json")
     with open(jpath, "w") as f:
         json.dump({"results": results, "long": long_results, "seconds": time.time() - t0}, f,
