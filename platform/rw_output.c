@@ -39,6 +39,13 @@ static const char *side_name(int s)
     return s >= 0 && s <= 4 ? names[s] : "?";
 }
 
+static void json_num(FILE *f, double v, const char *fmt)
+{
+    if (isfinite(v))
+        fprintf(f, fmt, v);
+    else
+        fprintf(f, "null");
+}
 
 static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *g)
 {
@@ -69,24 +76,22 @@ static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *
                 fprintf(f, "%s[%.7f, %.7f]", k ? ", " : "", g[i].poly_lat[k], g[i].poly_lon[k]);
             fprintf(f, "]}");
         } else if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
-            /* the mean current in the image: px (working) per step -> input px per frame */
-            fprintf(f, ", \"flow_direction_deg\": %.1f, \"offshore_speed_px_per_frame\": %.4f, "
-                       "\"offshore_speed_sigma_px_per_frame\": %.4f}",
-                    r->dir_deg, r->cur_w / p->cfg.step * sx, r->cur_sigma / p->cfg.step * sx);
+            /* the mean current in the image: px (working) per step -> input px per frame
+             * (with a table the current is on the ground: null here) */
+            double u = p->lut ? NAN : 1.0 / p->cfg.step * sx;
+            fprintf(f, ", \"flow_direction_deg\": ");
+            json_num(f, p->lut ? NAN : r->dir_deg, "%.1f");
+            fprintf(f, ", \"offshore_speed_px_per_frame\": ");
+            json_num(f, r->cur_w * u, "%.4f");
+            fprintf(f, ", \"offshore_speed_sigma_px_per_frame\": ");
+            json_num(f, r->cur_sigma * u, "%.4f");
+            fprintf(f, "}");
         } else {
             fprintf(f, ", \"flow_direction_deg\": %.1f, \"flow_speed_px_per_frame\": %.4f}",
                     r->dir_deg, r->speed_px / p->cfg.step * sx);
         }
     }
     fprintf(f, "%s]", p->regions.n ? "\n  " : "");
-}
-
-static void json_num(FILE *f, double v, const char *fmt)
-{
-    if (isfinite(v))
-        fprintf(f, fmt, v);
-    else
-        fprintf(f, "null");
 }
 
 /* Every alert raised in the run: when its region was first seen, raised

@@ -9,10 +9,10 @@
 #include "rw_error.h"
 #include "rw_heatmap.h"
 
-/* The motion cue replaces the colour one (cue = auto) when the two water
- * masks overlap less than this (intersection over union) and the motion
- * cue's split is at least this clear (Otsu separation). */
-#define RW_CUE_COVER 0.5 /* colour holds less of the motion cue's water: motion decides */
+/* The motion cue's water joins the colour one (cue = auto) when colour
+ * calls less than this share of the motion cue's water water and the
+ * motion cue's split is at least this clear (Otsu separation). */
+#define RW_CUE_COVER 0.5
 #define RW_CUE_ETA 0.6
 
 double rw_pipeline_scale_sigma(const rw_config *c, double height_m, double pitch_deg)
@@ -131,6 +131,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
 static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double fps)
 {
     memset(p, 0, sizeof *p);
+    p->st.cue_agreement = p->st.cue_cover = 1.0; /* no motion cue yet: no disagreement */
     p->cfg = *c;
     /* the platform resolves step 0 and memory -1 with a pose; here: none */
     p->cfg.step = rw_config_auto_step(c, 0, fps);
@@ -629,6 +630,7 @@ static void water_cue(rw_pipeline *p, long t)
     for (size_t i = 0; i < n; i++) {
         uint8_t sea = p->cue_sea[i] | p->mask.sea[i];
         p->mask.sea[i] = sea;
+        p->cue_sea[i] = sea; /* the camera tracker's water next frame */
         p->mask.valid[i] = (uint8_t)(sea && !p->mask.foam[i]);
         ns += sea;
         nv += p->mask.valid[i];

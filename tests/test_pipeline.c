@@ -157,24 +157,24 @@ static void test_offshore_band_current(void **state)
     rw_config_defaults(&c);
     assert_int_equal(c.fusion_mode, RW_FUSION_CURRENT);
     c.min_area_px = 50;
+    c.step = 5; /* flow.step: mode current keeps its own time base */
     size_t need = rw_pipeline_need(&c, W, H, 10);
     void *mem = malloc(need);
     rw_pipeline *p;
     assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
     uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
     rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
-    double early = -1;
     for (int k = 0; k < 150; k++) {
         scene(Y, U, V, W, H, k, 0.35);
         assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
-        if (k == 80) { /* 8 s: not yet watched long enough */
-            early = 0;
+        if (k == 80) { /* 8 s: not yet watched long enough, no evidence */
+            assert_int_equal(rw_pipeline_update_regions(p), RW_OK);
+            assert_int_equal(p->regions.n, 0);
             for (int i = 0; i < W * H; i++)
-                early = p->lik[i] > early ? p->lik[i] : early;
+                assert_int_equal(p->lik[i], 0);
         }
     }
-    assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s */
-    assert_true(early == 0);
+    assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s, not flow.step */
     assert_int_equal(rw_pipeline_finish(p), RW_OK);
     double in = 0, out = 0;
     int nin = 0, nout = 0;

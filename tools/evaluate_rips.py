@@ -286,11 +286,13 @@ def main():
     if not a.no_long and not a.scenes and not a.frames:
         jobs += [j + ([], "") for j in LONG]
     for name, seed, frames, extra, label, sargs, suffix in jobs:
-        tag = "%s-%d" % (name, seed) + ("-%d" % frames if label else "") + \
+        tag = "%s-%d" % (name, seed) + ("-%d" % frames if frames else "") + \
             ("-" + suffix if suffix else "")
         clip = os.path.join(work, tag)
         outs = [os.path.join(work, "%s-%s" % (tag, key)) for key, _, _ in configs
                 if not label or key in LONG_CONFIGS]
+        if not outs:
+            continue
         have = a.reuse and os.path.exists(os.path.join(clip, "scene.json")) and all(
             os.path.exists(os.path.join(o, "rips.json")) for o in outs)
         if not have:

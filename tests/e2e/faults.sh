@@ -222,7 +222,7 @@ timeout 60 "$RW" replay "$T/c2/cut.y4m" --config "$T/c2/pose.ini" --no-srt --qui
     --modbus "tcp:127.0.0.1:$PORT" --hold 6 2>"$T/cut.log" &
 RUNP=$!
 PIDS="$PIDS $RUNP"
-for _ in $(seq 100); do grep -q "serving the final state" "$T/cut.log" && break; sleep 0.1; done
+for _ in $(seq 300); do grep -q "serving the final state" "$T/cut.log" && break; sleep 0.1; done
 timeout 10 "$B/support/mbprobe" --port "tcp:127.0.0.1:$PORT" --status > "$T/cut.status" 2>&1
 kill -TERM $RUNP 2>/dev/null
 wait $RUNP

@@ -15,7 +15,8 @@ echo "replay end to end in $T"
 
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
-# 1. One rip: AUC >= 0.6 and the region found where the truth is.
+# 1. One rip, 30 s (mode current): AUC >= 0.88 (measured 0.92) and the region
+#    found where the truth is.
 "$B/ripwatch-synth" --scene one-rip --seed 7 --frames 450 --out "$T/one" >/dev/null
 "$B/ripwatch" replay "$T/one/video.y4m" --out "$T/one/out" --quiet 2>"$T/one.log"
 check "replay one-rip exits 0" [ $? -eq 0 ]
