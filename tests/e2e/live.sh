@@ -73,9 +73,13 @@ while time.monotonic() < until:
 PY
 
 # 1. The window forgets: 150 frames with a rip, then 150 without, window 6 s
-#    (90 frames at the stream's 15 fps) < the 10 s without.
+#    (90 frames at the stream's 15 fps) < the 10 s without. With the paper's
+#    share of frames, whose window holds every frame's hits exactly (the mean
+#    current has evidence only after fusion.min_watch_s, 10 s: the rip's
+#    whole clip).
 python3 "$T/feed.py" 100 1 "$T/one/video.y4m" "$T/none/video.y4m" |
-    "$B/ripwatch" run --source - --out "$T/w" --window 6 --set live.snapshot_s=0.2 2>"$T/w.log" &
+    "$B/ripwatch" run --source - --out "$T/w" --window 6 --set live.snapshot_s=0.2 \
+        --set fusion.mode=share 2>"$T/w.log" &
 RUN=$!
 python3 "$T/watch.py" "$T/w/rips.json" 12 > "$T/w.rows" &
 WATCH=$!
