@@ -187,8 +187,22 @@ unit-san: $(SUNITS)
 	@set -e; for t in $(SUNITS); do echo "== $$t (ASan+UBSan)"; \
 	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $$t; done
 
+# Two lanes side by side (2 cores): the scripts that time a link, a stream or
+# a process in one, the rest (renders, replays) in the other; each lane's log
+# is printed when both are done, and any failure fails the target.
+E2E_TIMED = tests/e2e/modbus.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh \
+            tests/e2e/security.sh tests/e2e/no_alloc.sh
+E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
-	@set -e; for t in tests/e2e/*.sh; do echo "== $$t"; bash $$t $(B); done
+	@mkdir -p $(B)/e2e
+	@lane() { log=$$1; shift; rc=0; for t in "$$@"; do echo "== $$t"; bash $$t $(B) || rc=1; done \
+	    > $$log 2>&1; return $$rc; }; \
+	lane $(B)/e2e/timed.log $(E2E_TIMED) & a=$$!; \
+	lane $(B)/e2e/other.log $(E2E_OTHER) & b=$$!; \
+	wait $$a; ra=$$?; wait $$b; rb=$$?; \
+	cat $(B)/e2e/timed.log $(B)/e2e/other.log; \
+	echo "e2e: timed lane $$([ $$ra -eq 0 ] && echo passed || echo FAILED), other lane $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
+	[ $$ra -eq 0 ] && [ $$rb -eq 0 ]
 
 # The README's test command. deps first so a fresh machine works.
 test: deps

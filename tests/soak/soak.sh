@@ -51,7 +51,12 @@ for sc in one-rip no-rip; do
     "$B/ripwatch-synth" --scene $sc --seed 1 --width 64 --height 36 --fps $FPS --frames 300 \
         --altitude 12 --out "$T/$sc" >/dev/null || exit 1
 done
-SET=(--window 60 --set regions.min_area_px=20 --set fusion.speed_min=0.02 --set live.snapshot_s=1)
+# The paper's share of frames (fusion.mode = share): its window is exact (one
+# bit plane a frame), which the window checks below count on; and a 10 s clip
+# looped for hours is no stationary sea for the mean current (the loop's seam
+# jumps every 10 s, and a bias of the loop's own never averages out).
+SET=(--window 60 --set regions.min_area_px=20 --set fusion.speed_min=0.02 --set live.snapshot_s=1
+     --set fusion.mode=share)
 # where the rip is: a plain replay of the rip clip looped for the same 2 minutes
 "$B/support/y4mloop" "$T/one-rip/video.y4m:$EDGE" |
     "$B/ripwatch" replay - "${SET[@]}" --out "$T/ref" --quiet 2>/dev/null
