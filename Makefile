@@ -314,7 +314,8 @@ cross-test: $(XUNITS)
 DEB_PKGS += valgrind strace
 VG := valgrind -q --leak-check=full --errors-for-leak-kinds=definite,indirect \
 	--error-exitcode=99 --suppressions=tests/valgrind.supp
-VG_SLOW := test_flow test_hs test_lutbuild test_pipeline test_geo test_srt test_sources test_v4l2
+VG_SLOW := test_flow test_hs test_lutbuild test_pipeline test_geo test_srt test_sources test_v4l2 \
+           test_current test_subpixel
 SOAK_HOURS ?= 24
 .PHONY: valgrind valgrind-fast soak
 e2e: $(B)/fault_inject.so
