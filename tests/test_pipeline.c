@@ -47,6 +47,27 @@ static void scene(uint8_t *Y, uint8_t *U, uint8_t *V, int w, int h, int k, doubl
         }
 }
 
+/* The mean likelihood of the sea inside the offshore band and outside it
+ * (8 px clear of the band's edges and 10 px of the frame's and the shore). */
+static void band_means(const rw_pipeline *p, int W, int H, double *in, double *out)
+{
+    double si = 0, so = 0;
+    int ni = 0, no = 0;
+    for (int y = 10; y < H * 3 / 4 - 10; y++)
+        for (int x = 10; x < W - 10; x++) {
+            int l = p->lik[y * W + x];
+            if (x > W / 3 + 8 && x < 2 * W / 3 - 8) {
+                si += l;
+                ni++;
+            } else if (x < W / 3 - 8 || x > 2 * W / 3 + 8) {
+                so += l;
+                no++;
+            }
+        }
+    *in = si / (ni * 255.0);
+    *out = so / (no * 255.0);
+}
+
 static void test_block_is_exact_and_guarded(void **state)
 {
     (void)state;
@@ -118,21 +139,8 @@ static void test_offshore_band_is_found(void **state)
     assert_int_equal(p->st.used_fallback, 0);
     assert_int_equal(p->st.side_used, RW_SIDE_BOTTOM);
     assert_int_equal(rw_pipeline_finish(p), RW_OK);
-    double in = 0, out = 0;
-    int nin = 0, nout = 0;
-    for (int y = 10; y < H * 3 / 4 - 10; y++)
-        for (int x = 10; x < W - 10; x++) {
-            int l = p->lik[y * W + x];
-            if (x > W / 3 + 8 && x < 2 * W / 3 - 8) {
-                in += l;
-                nin++;
-            } else if (x < W / 3 - 8 || x > 2 * W / 3 + 8) {
-                out += l;
-                nout++;
-            }
-        }
-    in /= nin * 255.0;
-    out /= nout * 255.0;
+    double in, out;
+    band_means(p, W, H, &in, &out);
     printf("likelihood in the offshore band %.2f, outside %.2f\n", in, out);
     assert_true(in > 0.7);
     assert_true(out < 0.1);
@@ -176,21 +184,8 @@ static void test_offshore_band_current(void **state)
     }
     assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s, not flow.step */
     assert_int_equal(rw_pipeline_finish(p), RW_OK);
-    double in = 0, out = 0;
-    int nin = 0, nout = 0;
-    for (int y = 10; y < H * 3 / 4 - 10; y++)
-        for (int x = 10; x < W - 10; x++) {
-            int l = p->lik[y * W + x];
-            if (x > W / 3 + 8 && x < 2 * W / 3 - 8) {
-                in += l;
-                nin++;
-            } else if (x < W / 3 - 8 || x > 2 * W / 3 + 8) {
-                out += l;
-                nout++;
-            }
-        }
-    in /= nin * 255.0;
-    out /= nout * 255.0;
+    double in, out;
+    band_means(p, W, H, &in, &out);
     printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in, out,
            p->regions.n);
     assert_true(in > 0.7);
