@@ -124,6 +124,9 @@ def score(build, clip, out, scene):
             d = a["raised_s"] - onset
             if res["first_alert_after_onset_s"] is None or d < res["first_alert_after_onset_s"]:
                 res["first_alert_after_onset_s"] = d
+    if best is not None:
+        res["best_region"] = {k: best.get(k) for k in
+                              ("evidence_peak", "effective_samples", "aspect", "centroid_px")}
     if best is not None and "offshore_speed_m_s" in best:
         truth = [rp.get("truth_mean_offshore_m_s") for rp in scene.get("rips", [])]
         res["current"] = {"measured_m_s": best["offshore_speed_m_s"],

@@ -29,35 +29,27 @@ check "ripwatch-surf renders straight" [ -s "$T/s/video.y4m" ]
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/cur" --quiet 2>"$T/cur.log"
 check "replay exits 0" [ $? -eq 0 ]
 echo "  $(tail -1 "$T/cur.log")"
-python3 - "$T/cur/rips.json" "$T/s/truth_rip.pgm" > "$T/on.txt" <<'PY'
+# scored as docs/detection.md scores it (tools/evaluate_rips.py: on the rip
+# when the centroid is within 20 px of the true mask)
+python3 - "$B" "$T/s" "$T/cur" "$(dirname "$0")/../../tools" > "$T/on.txt" <<'PY'
 import json, sys
-d = json.load(open(sys.argv[1]))
-raw = open(sys.argv[2], "rb").read()
-p = raw.split(maxsplit=4)
-w, h = int(p[1]), int(p[2])
-pix = raw[len(raw) - w * h:]
-pts = [(i % w, i // w) for i in range(w * h) if pix[i] >= 128]
-def on(x, y):
-    return any((px - x) ** 2 + (py - y) ** 2 <= 400 for px, py in pts)
-regs = [(on(*r["centroid_px"]), r) for r in d["regions"]]
-al = [(on(*a["at_raise"]["centroid_px"]), a) for a in d["alerts"]["list"]]
-first = min((a["raised_s"] for o, a in al if o), default=None)
-best = max((r for o, r in regs if o), key=lambda r: r["evidence_peak"], default=None)
-print(sum(o for o, _ in regs), sum(not o for o, _ in regs), sum(o for o, _ in al),
-      sum(not o for o, _ in al), first if first is not None else -1,
-      best["evidence_peak"] if best else -1, best["effective_samples"] if best else -1,
-      best["aspect"] if best else -1)
+sys.path.insert(0, sys.argv[4])
+import evaluate_rips
+r = evaluate_rips.score(sys.argv[1], sys.argv[2], sys.argv[3],
+                        json.load(open(sys.argv[2] + "/scene.json")))
+b = r.get("best_region") or {}
+first = r["first_alert_after_onset_s"]
+print(r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"],
+      first if first is not None else -1, b.get("evidence_peak", -1),
+      b.get("effective_samples", -1), b.get("aspect", -1), r["auc"])
 PY
-read -r RON ROFF AON AOFF FIRST EV NEFF ASP < "$T/on.txt"
+read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC < "$T/on.txt"
 echo "  regions on/off the rip $RON/$ROFF, alerts on/off $AON/$AOFF, first alert at $FIRST s," \
      "evidence $EV, effective samples $NEFF, aspect $ASP"
 check "one region, on the rip; none off it" [ "$RON:$ROFF" = "1:0" ]
 check "an alert on the rip by 16 s, none off it" python3 -c "import sys; sys.exit(0 if $AON >= 1 and $AOFF == 0 and 0 <= $FIRST <= 16 else 1)"
 check "the region's evidence >= 9, effective samples >= 150, aspect >= 1.2" \
     python3 -c "import sys; sys.exit(0 if $EV >= 9 and $NEFF >= 150 and $ASP >= 1.2 else 1)"
-"$B/ripwatch-eval" --likelihood "$T/cur/likelihood.pgm" --truth "$T/s/truth_rip.pgm" \
-    --water "$T/s/truth_water.pgm" > "$T/eval.json"
-AUC=$(json "$T/eval.json" "d['auc_pr']")
 echo "  area under the PR curve $AUC"
 check "area under the PR curve >= 0.34" python3 -c "import sys; sys.exit(0 if $AUC >= 0.34 else 1)"
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/share" --quiet \
