@@ -13,13 +13,15 @@
  *   sw, sx, sy  sums of w, fx, fy           Q10 (units of the flow)
  *   sww  the sum of w^2                     Q20 (int64)
  *   sl[k], nl[k]  sums of w_t w_(t-L_k) and their pair counts, for the
- *        lags L_k = 1, 2, 4, ... flow frames up to corr_max frames
+ *        lags L_k: with d = ceil(corr_max / RW_CUR_EVEN_LAGS), 1, 2, 4, ...
+ *        below d, then d, 2d, ... up to corr_max flow frames
  *   ring the last L_max + 1 samples (Q10, RW_CUR_NONE where none)
  * From them (rw_current_stats, at output time, in double):
  *   mean m = sw / n, variance s^2 = sww / n - m^2,
  *   autocorrelation r(L_k) = (sl[k] / nl[k] - m^2) / s^2,
- *   the long-run variance's time scale with the Bartlett kernel (Newey
- *     and West): tau = integral over 0..K of (1 - L / K) r(L) dL, K the
+ *   the long-run variance's time scale with the Parzen kernel: tau =
+ *     integral over 0..K of k(L / K) r(L) dL, k(x) = 1 - 6x^2 + 6x^3 up to
+ *     1/2, 2 (1 - x)^3 beyond, K the
  *     longest lag (at most a quarter of the record), r exponential between
  *     r(0) = 1 and the measured lags where it decays, linear otherwise, and
  *     not cut where it is small; at least half a frame,
@@ -50,7 +52,8 @@
 #include "rw_arena.h"
 #include "rw_fixed.h"
 
-#define RW_CUR_MAX_LAGS 10
+#define RW_CUR_EVEN_LAGS 16 /* evenly spaced lags up to corr_max */
+#define RW_CUR_MAX_LAGS 24   /* with the log-spaced ones below their spacing */
 #define RW_CUR_MAX_CELL 64
 #define RW_CUR_NONE INT16_MIN
 
@@ -99,8 +102,9 @@ typedef struct {
 
 /* cell: side in pixels (1 .. RW_CUR_MAX_CELL); window: decay time in flow
  * frames, rounded down to a power of two (0 = whole clip); corr_max: the
- * longest lag in flow frames (lags 1, 2, 4, ... <= corr_max, at most
- * RW_CUR_MAX_LAGS; at least 1). */
+ * longest lag in flow frames (lags 1, 2, 4, ... below d = ceil(corr_max /
+ * RW_CUR_EVEN_LAGS), then d, 2d, ... <= corr_max; at least 1). The ring
+ * holds corr_max + 1 planes of cells: the layout's size grows with it. */
 void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window,
                        int corr_max);
 /* clip: the sample bound in the flow's Q10 units (0 = 32767). */

@@ -81,8 +81,8 @@ int rw_shore_resize(rw_shore *s, int w, int h);
  * a (2r+1)^2 square (land narrower than 2r+1 cells goes: a jetty, but not
  * a beach; cells not seen count as land in the opening, so the edge of the
  * view does not erode the beach), in the connected pieces that touch the
- * view's edge or are at least a quarter of the largest piece (a detached
- * breakwater goes, a headland stays). Land not kept counts as sea for the
+ * view's edge (a headland stays; a detached breakwater, a boat or a patch
+ * of smooth water that the masks missed, wholly inside the view, goes). Land not kept counts as sea for the
  * direction (it is still not water: the fusion's validity comes from the
  * masks). Box counts exact in integers; the pieces by a breadth-first
  * search; scratch from s (mag, stack, blur), so call it before

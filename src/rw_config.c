@@ -167,8 +167,8 @@ static const rw_key keys[] = {
     {"shore", "interval", K_INT, OFF(shore_interval), 15, 1, 100000, "frames", NULL,
      "Frames between shoreline and offshore-direction updates."},
     {"fusion", "speed_min", K_DBL, OFF(speed_min), 0.08, 0, 10, "px/frame", NULL,
-     "Noise floor: flow slower than this (per frame, whatever the step) never counts as a "
-     "hit."},
+     "mode share: noise floor: flow slower than this (per frame, whatever the step) never "
+     "counts as a hit (mode current counts every sample: a floor would bias its mean)."},
     {"fusion", "flow_memory_s", K_DBL, OFF(flow_memory_s), -1, -1, 60, "s", NULL,
      "The fusion tests an exponential average of the flow with this time constant (steady "
      "currents survive it, wave-by-wave and noise motion averages out); 0 tests each frame's "
@@ -181,8 +181,8 @@ static const rw_key keys[] = {
      "0: likelihood over the whole clip; otherwise over a sliding window of the last window_s "
      "seconds (fixed memory: one bit per pixel per frame of the window)."},
     {"fusion", "speed_min_ms", K_DBL, OFF(speed_min_ms), 0.08, 0, 20, "m/s", NULL,
-     "With a camera pose: the slowest ground current that counts; the image-plane floor "
-     "speed_min applies as well."},
+     "mode share, with a camera pose: the slowest ground current that counts; the "
+     "image-plane floor speed_min applies as well."},
     {"fusion", "mode", K_ENUM, OFF(fusion_mode), RW_FUSION_CURRENT, 0, 0, "", "share|current",
      "What the likelihood measures. current: the evidence that the time-mean current of each "
      "cell flows offshore faster than current_min_ms (current_min_px without a pose), from its "
@@ -229,9 +229,12 @@ static const rw_key keys[] = {
      "false-alarm rate on clips without a rip (docs/evidence.md)."},
     {"fusion", "cell_px", K_INT, OFF(cell_px), 4, 1, 64, "px (working)", NULL,
      "mode current: the side of the cells whose mean flow is one sample per frame."},
-    {"fusion", "corr_max_s", K_DBL, OFF(corr_max_s), 4, 0, 60, "s", NULL,
+    {"fusion", "corr_max_s", K_DBL, OFF(corr_max_s), 20, 0, 60, "s", NULL,
      "mode current: the longest lag of the autocorrelation from which each cell's correlation "
-     "time (and so its effective number of independent samples) is measured."},
+     "time (and so its effective number of independent samples) is measured, at most a quarter "
+     "of the record: about two swell periods, so that the kernel sees the orbital motion swing "
+     "back (a shorter one takes the first half-period for a lasting correlation and "
+     "understates the evidence; docs/evidence.md)."},
     {"fusion", "clip_ms", K_DBL, OFF(clip_ms), 1.5, 0.01, 50, "m/s", NULL,
      "mode current, with a camera pose: a cell's sample (its mean flow in one frame) is "
      "clipped to +- this, so a passing bore or a glint does not outweigh many frames."},

@@ -25,7 +25,13 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
     c->decay_shift = pow2_floor_shift(window);
     if (corr_max < 1)
         corr_max = 1;
-    for (int L = 1; L <= corr_max && c->nlag < RW_CUR_MAX_LAGS; L *= 2)
+    /* log-spaced below the spacing d, then every d frames: the short
+     * correlation of overlapping flow steps decays within a few frames, the
+     * waves' lasts a period and swings negative, which the kernel must see */
+    int d = (corr_max + RW_CUR_EVEN_LAGS - 1) / RW_CUR_EVEN_LAGS;
+    for (int L = 1; L < d && c->nlag < RW_CUR_MAX_LAGS; L *= 2)
+        c->lag[c->nlag++] = L;
+    for (int L = d; L <= corr_max && c->nlag < RW_CUR_MAX_LAGS; L += d)
         c->lag[c->nlag++] = L;
     c->ring_len = c->lag[c->nlag - 1] + 1;
     size_t nc = (size_t)c->cw * c->ch;
@@ -285,8 +291,12 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
     if (var < 1.0 / 12)
         var = 1.0 / 12;
     double nw = n * n / n2; /* effective samples of the weights */
-    /* The long-run variance's time scale with the Bartlett kernel (Newey
-     * and West): tau = integral over 0..K of (1 - L / K) r(L) dL, K the
+    /* The long-run variance's time scale with the Parzen kernel (Gallant;
+     * Andrews): tau = integral over 0..K of k(L / K) r(L) dL, k(x) = 1 -
+     * 6x^2 + 6x^3 up to 1/2, 2 (1 - x)^3 beyond (its spectral window falls
+     * as the fourth power of frequency, so a swell's oscillation leaks far
+     * less into the estimate at frequency zero than with Bartlett's
+     * 1 - x, whose window falls as the square), K the
      * longest lag, at most a quarter of the record. r runs from r(0) = 1
      * through the measured lags, exponentially between two that decay
      * (exact for an AR(1) process), linearly otherwise, and is not cut
@@ -310,7 +320,8 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
         for (int q = 0; q <= 16; q++) {
             double L = La + q * hseg;
             double r = ex ? ra * exp(lr * (L - La)) : ra + (rb - ra) * (L - La) / (Lb - La);
-            double v = (1 - L / K) * r;
+            double x = L / K, kx = x <= 0.5 ? 1 - 6 * x * x * (1 - x) : 2 * (1 - x) * (1 - x) * (1 - x);
+            double v = kx * r;
             if (q > 0)
                 tau += 0.5 * (prev + v) * hseg;
             prev = v;

@@ -207,7 +207,11 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
                         c->ground_mode ? c->speed_min_ms * p->cfg.step / fps
                                        : c->speed_min * p->cfg.step);
     }
-    double fl = c->speed_min * p->cfg.step * RW_QF_ONE;
+    /* Mode share: flow below the noise floor is never a hit. Mode current
+     * counts every sample: the noise is zero-mean and averages out of the
+     * mean, while a floor would keep only the fast excursions and bias the
+     * mean towards them (docs/evidence.md). */
+    double fl = c->fusion_mode == RW_FUSION_CURRENT ? 0 : c->speed_min * p->cfg.step * RW_QF_ONE;
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
     rw_timex_reset(&p->timex);
@@ -311,7 +315,7 @@ static int ground_shore(rw_pipeline *p)
  * -> Q10 m, rounded half up, saturated (int64 products: |J| < 2^31); valid
  * where the pixel is valid, on the ground raster, and its image-plane flow
  * reaches the noise floor (measurement noise is in pixels, whatever a pixel
- * covers on the ground). restrict buffers: the compiler vectorises it. */
+ * covers on the ground; the floor is 0 in mode current). restrict buffers: the compiler vectorises it. */
 static RW_ALWAYS_INLINE void ground_rows_body(const int32_t *restrict jac, const int16_t *restrict u,
                                               const int16_t *restrict v,
                                               const uint8_t *restrict valid,

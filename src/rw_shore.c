@@ -625,27 +625,19 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
     /* the opened land proper (seen cells only) */
     for (size_t i = 0; i < n; i++)
         a[i] = (uint8_t)(a[i] && sea3[i] == 0);
-    /* pieces: the largest, then keep those touching the edge or >= 1/4 */
-    uint8_t *mark = coast; /* 0 unvisited, 1 first pass, 2 kept, 3 dropped */
+    /* pieces: those touching the view's edge are coast; one wholly inside
+     * the view, surrounded by water, is not (a detached breakwater, a boat,
+     * or smooth water that neither cue took for sea) */
+    uint8_t *mark = coast; /* 0 unvisited, 2 kept, 3 dropped */
     memset(mark, 0, n);
-    long largest = 0;
+    memset(b, 0, n);
     int touch;
     for (size_t i = 0; i < n; i++)
         if (a[i] && !mark[i]) {
-            long sz = piece(a, sea3, mark, s->stack, w, h, i, 1, &touch);
-            if (sz > largest)
-                largest = sz;
-        }
-    memset(b, 0, n);
-    for (size_t i = 0; i < n; i++)
-        if (mark[i] == 1) {
-            /* second pass over the same piece: its mark becomes 2 or 3 */
             long sz = piece(a, sea3, b, s->stack, w, h, i, 1, &touch);
-            uint8_t m = (touch || 4 * sz >= largest) ? 2 : 3;
-            for (long k = 0; k < sz; k++) {
+            uint8_t m = touch ? 2 : 3;
+            for (long k = 0; k < sz; k++)
                 mark[s->stack[k]] = m;
-                b[s->stack[k]] = 0;
-            }
         }
     for (size_t i = 0; i < n; i++) {
         int land = sea3[i] == 0, kept = mark[i] == 2;

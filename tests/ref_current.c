@@ -18,7 +18,10 @@ int ref_current_init(ref_current *r, int w, int h, int cell, int window, int cor
     while (window > 0 && (1L << (k + 1)) <= window && k < 24)
         k++;
     r->ds = window > 0 ? (k < 1 ? 1 : k) : 0;
-    for (int L = 1; L <= (corr_max < 1 ? 1 : corr_max) && r->nlag < REF_CUR_MAX_LAGS; L *= 2)
+    int cm = corr_max < 1 ? 1 : corr_max, d = (cm + 15) / 16; /* log, then every d */
+    for (int L = 1; L < d && r->nlag < REF_CUR_MAX_LAGS; L *= 2)
+        r->lag[r->nlag++] = L;
+    for (int L = d; L <= cm && r->nlag < REF_CUR_MAX_LAGS; L += d)
         r->lag[r->nlag++] = L;
     r->ring_len = r->lag[r->nlag - 1] + 1;
     r->clip = clip_q10;
@@ -130,8 +133,9 @@ void ref_current_stats(const ref_current *r, int k, double m_min, double rel, do
     double m = r->sw[k] / n, var = r->sww[k] / n - m * m;
     if (var < 1.0 / 12)
         var = 1.0 / 12;
-    /* Bartlett-kernel (Newey-West) time scale: integral over 0..K of
-     * (1 - L/K) r(L), K = min(longest lag, samples / 4), r through (0, 1) and
+    /* Parzen-kernel time scale: integral over 0..K of k(L/K) r(L), k(x) =
+     * 1 - 6x^2 + 6x^3 up to 1/2, 2 (1 - x)^3 beyond, K = min(longest lag,
+     * samples / 4), r through (0, 1) and
      * the measured lags, exponential between two positive decaying ones,
      * linear otherwise; here by 256 steps per segment. */
     double nw = n * n / n2, K = r->lag[r->nlag - 1], tau = 0, La = 0, ra = 1;
@@ -150,7 +154,8 @@ void ref_current_stats(const ref_current *r, int k, double m_min, double rel, do
             for (int e = 0; e < 2; e++) {
                 double L = e ? L1 : L0, t = (L - La) / (Lb - La);
                 double rv = (ra > 0 && rb > 0 && rb < ra) ? ra * pow(rb / ra, t) : ra + (rb - ra) * t;
-                f[e] = (1 - L / K) * rv;
+                double x = L / K, kx = x <= 0.5 ? 1 - 6 * x * x * (1 - x) : 2 * (1 - x) * (1 - x) * (1 - x);
+                f[e] = kx * rv;
             }
             tau += 0.5 * (f[0] + f[1]) * (L1 - L0);
         }

@@ -9,7 +9,7 @@
 
 #include <stdint.h>
 
-#define REF_CUR_MAX_LAGS 10
+#define REF_CUR_MAX_LAGS 24
 
 typedef struct {
     int w, h, cell, cw, ch, ds, nlag, ring_len, pos;

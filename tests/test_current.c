@@ -56,7 +56,10 @@ static void make(cur_t *t, int w, int h, int cell, int window, int corr, int32_t
 typedef struct {
     int w, h, cell;
     double rho, sigma, white, mean_px, pvalid;
+    double swell_px, swell_frames; /* a swell's orbital motion along the offshore direction */
+    long t;
     double *ar; /* per cell (of the 0-offset grid), two components */
+    double *phase; /* per cell: the swell's phase */
     int16_t *u, *v, *ox, *oy;
     uint8_t *valid;
 } field;
@@ -83,11 +86,15 @@ static void field_init(field *f, int w, int h, int cell, double rho, double sigm
         }
     for (size_t i = 0; i < (size_t)cw * ch * 2; i++)
         f->ar[i] = sigma * nrand();
+    f->phase = calloc((size_t)cw * ch, sizeof(double));
+    for (size_t i = 0; i < (size_t)cw * ch; i++)
+        f->phase[i] = 6.283185307179586 * urand();
 }
 
 static void field_free(field *f)
 {
     free(f->ar);
+    free(f->phase);
     free(f->u);
     free(f->v);
     free(f->ox);
@@ -106,12 +113,16 @@ static void field_step(field *f)
             size_t i = (size_t)y * f->w + x;
             int k = (y / f->cell) * cw + x / f->cell;
             double ox = f->ox[i] / 16384.0, oy = f->oy[i] / 16384.0;
-            double fx = f->mean_px * ox + f->ar[2 * k] + f->white * nrand();
-            double fy = f->mean_px * oy + f->ar[2 * k + 1] + f->white * nrand();
+            double sw = f->swell_frames > 0
+                            ? f->swell_px * sin(6.283185307179586 * f->t / f->swell_frames + f->phase[k])
+                            : 0;
+            double fx = (f->mean_px + sw) * ox + f->ar[2 * k] + f->white * nrand();
+            double fy = (f->mean_px + sw) * oy + f->ar[2 * k + 1] + f->white * nrand();
             f->u[i] = (int16_t)lround(fx * 1024);
             f->v[i] = (int16_t)lround(fy * 1024);
             f->valid[i] = urand() < f->pvalid;
         }
+    f->t++;
 }
 
 /* The fixed-point statistics agree with the double reference: the mean
@@ -236,6 +247,59 @@ static void test_evidence_grows_only_with_a_current(void **state)
         field_free(&f);
         free(t.mem);
     }
+}
+
+/* Under a swell: the cross-shore orbital motion of a 9.5 s swell (285
+ * frames at 30 frames/s, 0.5 px, a random phase per cell) dominates each
+ * cell's samples, as it does over a real surf zone, with a weak steady
+ * current (0.04 px/frame) and a little correlated noise; 60 s of frames.
+ * The correlation swings negative after half a period, and the mean of
+ * whole periods has none of the swell in it. A kernel out to 20 s (600
+ * frames, a quarter of the record: 450) sees the swing and, with the
+ * Parzen weights, gives the current evidence four times what a kernel of
+ * 2 s gives (which takes the first half-period for a lasting correlation);
+ * with no current the long kernel's evidence stays at chance (z > 3 in
+ * under 1 % of cells). */
+static void test_swell(void **state)
+{
+    (void)state;
+    int w = 96, h = 64, cell = 4, corrs[2] = {64, 600};
+    double zm[2][2] = {{0}}, frac3[2][2] = {{0}};
+    for (int withc = 0; withc < 2; withc++)
+        for (int c = 0; c < 2; c++) {
+            rng_state = 91 + withc;
+            cur_t t;
+            make(&t, w, h, cell, 0, corrs[c], 32767);
+            field f;
+            field_init(&f, w, h, cell, 0.5, 0.05, 0.05, withc ? 0.04 : 0.0, 0.9);
+            f.swell_px = 0.5;
+            f.swell_frames = 285;
+            for (int i = 0; i < 1800; i++) {
+                field_step(&f);
+                rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
+            }
+            double s = 0, n = 0, n3 = 0;
+            for (int k = 0; k < t.c.cw * t.c.ch; k++) {
+                rw_current_cell st;
+                rw_current_stats(&t.c, k, 0, 0, 4, &st);
+                if (st.weight <= 0)
+                    continue;
+                s += st.z;
+                n++;
+                n3 += st.z > 3;
+            }
+            zm[withc][c] = s / n;
+            frac3[withc][c] = n3 / n;
+            printf("  swell, %s, kernel %d frames: mean z %.2f, z > 3 in %.2f%% of cells\n",
+                   withc ? "current 0.04 px/frame" : "no current", corrs[c], zm[withc][c],
+                   100 * frac3[withc][c]);
+            field_free(&f);
+            free(t.mem);
+        }
+    assert_true(fabs(zm[0][1]) < 0.5);
+    assert_true(frac3[0][1] < 0.01);
+    assert_true(zm[1][1] > 3.5 * zm[1][0]); /* measured: 2.87 against 0.72 */
+    assert_true(zm[1][1] > 2.6);
 }
 
 /* White noise has a time scale of half a frame and as many effective
@@ -377,7 +441,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_matches_reference),
         cmocka_unit_test(test_evidence_grows_only_with_a_current),
-        cmocka_unit_test(test_time_scale),
+        cmocka_unit_test(test_swell), cmocka_unit_test(test_time_scale),
         cmocka_unit_test(test_clip),
         cmocka_unit_test(test_half_valid),
         cmocka_unit_test(test_shift_keeps_history),

@@ -693,9 +693,11 @@ static void test_bad_params(void **state)
 
 /* Structures: a beach along the bottom (12 rows), a jetty 3 px wide from
  * it, a wide headland (30 px) from it, a detached breakwater (4 x 20) and a
- * boat (3 x 3) in the water, and a strip of cells not seen on the right.
+ * boat (3 x 3) and a patch of water the masks missed (25 x 21, a third of
+ * the beach) in the water, and a strip of cells not seen on the right.
  * With r = 2 (land narrower than 5 cells is not coast) the coast keeps the
- * beach and the headland, drops the jetty, the breakwater and the boat, and
+ * beach and the headland, drops the jetty, the breakwater, the boat and the
+ * patch, and
  * the unseen strip does not eat into the beach; the offshore direction
  * beside the jetty then points up (offshore from the beach), not sideways. */
 static void test_structures_not_coast(void **state)
@@ -711,7 +713,8 @@ static void test_structures_not_coast(void **state)
                        (x >= 30 && x < 33 && y >= 20) ||       /* jetty */
                        (x >= 70 && x < 100 && y >= 45) ||      /* headland */
                        (x >= 40 && x < 60 && y >= 8 && y < 12) || /* breakwater */
-                       (x >= 10 && x < 13 && y >= 30 && y < 33);  /* boat */
+                       (x >= 10 && x < 13 && y >= 30 && y < 33) || /* boat */
+                       (x >= 40 && x < 65 && y >= 18 && y < 39);  /* missed water */
             sea3[y * w + x] = x >= w - 6 ? 2 : land ? 0 : 1;
         }
     long removed = -1;
@@ -722,8 +725,9 @@ static void test_structures_not_coast(void **state)
     assert_int_equal(coast[40 * w + 31], 1);         /* jetty: not coast */
     assert_int_equal(coast[10 * w + 50], 1);         /* breakwater */
     assert_int_equal(coast[31 * w + 11], 1);         /* boat */
+    assert_int_equal(coast[28 * w + 52], 1);         /* missed water, a third of the beach */
     assert_int_equal(coast[5 * w + 117], 1);         /* unseen: sea for the direction */
-    long expect = 3 * (h - 12 - 20) + 4 * 20 + 9;    /* jetty above the beach, breakwater, boat */
+    long expect = 3 * (h - 12 - 20) + 4 * 20 + 9 + 25 * 21; /* jetty, breakwater, boat, water */
     assert_true(removed >= expect && removed <= expect + 6); /* + the jetty's foot */
     /* the direction beside the jetty, with and without the structure step */
     rw_shore_params sp = {100, 300, RW_SIDE_AUTO};
