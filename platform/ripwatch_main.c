@@ -440,6 +440,8 @@ static int cmd_replay(int argc, char **argv)
         cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
     }
     size_t need = rw_pipeline_need(&cfg, src->width, src->height, fps);
+    rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", o.input, need / 1e6,
+           src->width, src->height);
     void *block = need ? malloc(need) : NULL;
     if (!block) {
         rw_source_close(src);

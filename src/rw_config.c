@@ -265,7 +265,7 @@ static const rw_key keys[] = {
     {"regions", "threshold", K_DBL, OFF(threshold), 0.5, 0, 1, "likelihood", NULL,
      "Rip regions are connected pixels with likelihood at least this. Flow in random "
      "directions scores about 1/3 (120 of 360 degrees), so useful thresholds lie above that."},
-    {"regions", "min_aspect", K_DBL, OFF(min_aspect), 0.75, 0, 100, "", NULL,
+    {"regions", "min_aspect", K_DBL, OFF(min_aspect), 0.5, 0, 100, "", NULL,
      "mode current: a region must reach at least this far across the shore for each metre "
      "along it (the standard deviations of its pixels' positions, on the ground with a "
      "pose): a rip is a jet across the surf zone; a strip along the breaker line (the "

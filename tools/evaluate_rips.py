@@ -12,7 +12,8 @@ with its camera pose under each configuration of CONFIGS. Per run:
   auc        area under the pixel precision-recall curve of likelihood.pgm
              against the clip's true rip mask, over its water (ripwatch-eval)
   on / off   rip regions at the end of the clip whose centroid lies on a rip
-             (within ON_PX input pixels of the true mask) / elsewhere
+             (within ON_PX input pixels of the true mask at 960 wide, 2 % of
+             the width) / elsewhere
   alerts     alerts raised during the clip (rips.json), on / off the rip, and
              the first on-rip alert's time after the rip's onset
   current    the on-rip region's mean offshore current and its uncertainty
@@ -22,7 +23,8 @@ and over the scenes without a rip the false alarms: regions and alerts per
 km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
 from a rip's onset to its first alert at the live default window. With the
 page, the straight scene's pictures go to OUT/img (halved, tools/pngscale.py).
---reuse keeps the clips and replays already in --work (same binaries only).
+--reuse keeps the clips (their videos too) and the replays already in --work
+(same binaries only) and runs only what is missing.
 Writes OUT/detection.md (the tables; the prose before them is in the TEXT
 dict below, the prose after them in tools/detection_notes.md, written by
 hand from the numbers, so the page is regenerated whole) and the numbers as
@@ -30,6 +32,7 @@ JSON (--json, default BUILD/detection.json).
 Only the Python standard library. `make evaluate` runs it.
 """
 import argparse
+import concurrent.futures
 import json
 import math
 import os
@@ -39,7 +42,10 @@ import sys
 import tempfile
 import time
 
-ON_PX = 20  # input pixels (2 % of the 960-pixel width)
+ON_PX = 20  # input pixels at 960 wide (2 % of the width; scaled with it)
+# 60 s clips: the evidence's kernel reaches a quarter of the record, which
+# must pass a swell period for the orbital motion to cancel (docs/evidence.md)
+FRAMES = 1800
 SCENES = [("straight", 1), ("two", 1), ("oblique", 1), ("weak", 1), ("onset", 1),
           ("nadir", 1), ("glint", 1), ("overcast", 1),
           ("calm", 1), ("calm", 2), ("calm", 3), ("longshore", 1), ("longshore", 2),
@@ -101,6 +107,7 @@ def score(build, clip, out, scene):
     rips = json.load(open(os.path.join(out, "rips.json")))
     w, h, pix, pts = truth_points(os.path.join(clip, "truth_rip.pgm"))
     has_rip = len(pts) > 0
+    on_px = ON_PX * w / 960.0
     res = {"auc": ev.get("auc_pr") if has_rip else None,
            "flagged": ev.get("flagged_fraction"),
            "regions_on": 0, "regions_off": 0, "alerts_on": 0, "alerts_off": 0,
@@ -110,7 +117,7 @@ def score(build, clip, out, scene):
     best = None
     for r in rips["regions"]:
         x, y = r["centroid_px"]
-        on = has_rip and near_truth(x, y, w, h, pix, pts, ON_PX)
+        on = has_rip and near_truth(x, y, w, h, pix, pts, on_px)
         res["regions_on" if on else "regions_off"] += 1
         if on and (best is None or r.get("evidence_peak", r["peak_likelihood"]) >
                    best.get("evidence_peak", best["peak_likelihood"])):
@@ -118,7 +125,7 @@ def score(build, clip, out, scene):
     onset = min((rp.get("onset_s", 0) for rp in scene.get("rips", [])), default=0)
     for a in rips.get("alerts", {}).get("list", []):
         x, y = a["at_raise"]["centroid_px"]
-        on = has_rip and near_truth(x, y, w, h, pix, pts, ON_PX)
+        on = has_rip and near_truth(x, y, w, h, pix, pts, on_px)
         res["alerts_on" if on else "alerts_off"] += 1
         if on:
             d = a["raised_s"] - onset
@@ -133,6 +140,15 @@ def score(build, clip, out, scene):
                           "sigma_m_s": best.get("offshore_speed_sigma_m_s"),
                           "truth_m_s": [t for t in truth if t is not None]}
     return res
+
+
+def clip_complete(clip):
+    """Whether clip/video.y4m holds every frame scene.json states."""
+    v = os.path.join(clip, "video.y4m")
+    if not os.path.exists(v):
+        return False
+    sc = json.load(open(os.path.join(clip, "scene.json")))
+    return os.path.getsize(v) >= sc["frames"] * (6 + sc["width"] * sc["height"] * 3 // 2)
 
 
 def fmt(v, f="%.2f"):
@@ -234,7 +250,8 @@ TEXT = {
     "intro": (
         "Every clip here comes from `build/ripwatch-surf`, a renderer written apart from the "
         "product (its own camera, waves, currents and tracers: [surf.md](surf.md)): 960x540 at "
-        "30 frames/s, swell breaking on a bar and at the shore, rip channels cut through the "
+        "30 frames/s, 60 s long (the evidence's kernel reaches a quarter of the record, which "
+        "must pass a swell period: [evidence.md](evidence.md)), swell breaking on a bar and at the shore, rip channels cut through the "
         "bar, foam and turbidity carried by the currents, wind chop, glint, camera jitter, a "
         "video encoder's blocks. Each is replayed with its camera pose "
         "(`ripwatch replay video.y4m --config pose.ini`) and scored against its true rip mask "
@@ -267,7 +284,8 @@ def main():
     ap.add_argument("--no-doc", action="store_true", help="numbers only (JSON), no page")
     ap.add_argument("--no-long", action="store_true", help="without the LONG clips")
     ap.add_argument("--reuse", action="store_true",
-                    help="keep clips and replays already in --work (made by the same binaries)")
+                    help="keep clips, videos and replays already in --work (same binaries); "
+                         "run only what is missing")
     a = ap.parse_args()
     scenes = SCENES
     if a.scenes:
@@ -282,39 +300,47 @@ def main():
     os.makedirs(work, exist_ok=True)
     results, long_results = [], []
     t0 = time.time()
-    jobs = [(name, seed, a.frames, [], None, [], "") for name, seed in scenes]
+    frames0 = a.frames or FRAMES
+    jobs = [(name, seed, frames0, [], None, [], "") for name, seed in scenes]
     if not a.scenes and not a.seeds:
-        jobs += [(name, seed, a.frames, [], None, sargs, suffix)
+        jobs += [(name, seed, frames0, [], None, sargs, suffix)
                  for name, seed, sargs, suffix in CONTROLS]
     if not a.no_long and not a.scenes and not a.frames:
         jobs += [j + ([], "") for j in LONG]
     for name, seed, frames, extra, label, sargs, suffix in jobs:
-        tag = "%s-%d" % (name, seed) + ("-%d" % frames if frames else "") + \
+        tag = "%s-%d" % (name, seed) + ("-%d" % frames if frames != FRAMES else "") + \
             ("-" + suffix if suffix else "")
         clip = os.path.join(work, tag)
         outs = [os.path.join(work, "%s-%s" % (tag, key)) for key, _, _ in configs
                 if not label or key in LONG_CONFIGS]
         if not outs:
             continue
-        have = a.reuse and os.path.exists(os.path.join(clip, "scene.json")) and all(
-            os.path.exists(os.path.join(o, "rips.json")) for o in outs)
+        video = os.path.join(clip, "video.y4m")
+        have_out = {o: a.reuse and os.path.exists(os.path.join(o, "rips.json")) for o in outs}
+        have = a.reuse and os.path.exists(os.path.join(clip, "scene.json")) and (
+            all(have_out.values()) or clip_complete(clip))
         if not have:
             cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
                    "--out", clip]
-            if frames:
-                cmd += ["--frames", str(frames)]
-            run(cmd + sargs)
+            run(cmd + ["--frames", str(frames)] + sargs)
         scene = json.load(open(os.path.join(clip, "scene.json")))
+        todo = []
+        for key, _, sets in configs:
+            out = os.path.join(work, "%s-%s" % (tag, key))
+            if (label and key not in LONG_CONFIGS) or have_out[out]:
+                continue
+            cmd = [os.path.join(a.build, "ripwatch"), "replay", video,
+                   "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
+            for x in sets + extra:
+                cmd += ["--set", x]
+            todo.append(cmd)
+        # the replays of one clip side by side (one per core)
+        with concurrent.futures.ThreadPoolExecutor(max(1, min(len(todo), os.cpu_count() or 1))) as ex:
+            list(ex.map(run, todo))
         for key, _, sets in configs:
             if label and key not in LONG_CONFIGS:
                 continue
             out = os.path.join(work, "%s-%s" % (tag, key))
-            if not have:
-                cmd = [os.path.join(a.build, "ripwatch"), "replay", os.path.join(clip, "video.y4m"),
-                       "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
-                for x in sets + extra:
-                    cmd += ["--set", x]
-                run(cmd)
             r = score(a.build, clip, out, scene)
             r.update({"scene": name + (" " + " ".join(sargs) if sargs else ""), "seed": seed,
                       "config": key,
@@ -329,8 +355,8 @@ def main():
                   (name, seed, key, fmt(r["auc"]), r["regions_on"], r["regions_off"],
                    r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f"),
                    " (%s)" % label if label else ""), flush=True)
-        if os.path.exists(os.path.join(clip, "video.y4m")):
-            os.remove(os.path.join(clip, "video.y4m"))
+        if not a.reuse and os.path.exists(video):
+            os.remove(video)
     if not a.no_doc:
         pictures(work, os.path.join(a.out, "img"))
         write_doc(os.path.join(a.out, "detection.md"), results, long_results, configs,

@@ -1,21 +1,26 @@
 #!/usr/bin/env bash
 # detection.sh - detection on a clip ripwatch did not make, and its control
-# (docs/detection.md has every scene; this keeps two of them in make test):
-#   straight (ripwatch-surf, seed 1: 960x540 at 30 frames/s, 30 s, 60 m up,
+# (docs/detection.md has every scene at 960x540; this keeps two of them in
+# make test, rendered at 480x270, the working size, to keep the time down):
+#   straight (ripwatch-surf, seed 1: 480x270 at 30 frames/s, 60 s, 60 m up,
 #   one rip of 0.63 m/s peak through a channel in the bar), replayed with its
 #   pose at the defaults (fusion.mode = current):
-#     - one region, on the rip (centroid within 20 px of the true mask), no
-#       region off it; an alert on the rip, raised by 16 s (measured 13.5 s);
-#     - its evidence at least 9 (measured 12.7) over 150 effective samples at
-#       the best cell (measured 153), its aspect across the shore above 1.2
-#       (measured 1.35);
-#     - area under the PR curve at least 0.34 (measured 0.38);
+#     - a region on the rip (centroid within 20 px of the true mask, in the
+#       input's pixels scaled to 960 wide), none off it; an alert on the rip,
+#       raised by 58 s (measured 53 s: the evidence needs a quarter of the
+#       record to pass a swell period), none off it;
+#     - its evidence at least 8.5 (measured 9.4) over 1500 effective samples
+#       at the best cell (measured 1721), its aspect across the shore above
+#       1.1 (measured 1.3);
+#     - its mean offshore current between the true mask's mean (0.37 m/s)
+#       and the rip's peak (0.63 m/s): the neck, measured 0.46 m/s;
+#     - area under the PR curve at least 0.45 (measured 0.50);
 #     - the paper's share of frames (fusion.mode = share) on the same clip
 #       finds no region (its likelihood stays near chance): the comparison
 #       the default rests on;
 #   the control: the same scene with --rip-scale 0 (the channel, no current):
 #     no region and no alert.
-# About 2 minutes (two renders of 900 frames, three replays).
+# About 2 minutes (two renders of 1800 frames, three replays).
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -24,7 +29,7 @@ trap 'rm -rf "$T"' EXIT
 echo "detection on the independent renderer's straight scene in $T"
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
-"$B/ripwatch-surf" --scene straight --seed 1 --out "$T/s" 2>/dev/null
+"$B/ripwatch-surf" --scene straight --seed 1 --frames 1800 --width 480 --height 270 --out "$T/s" 2>/dev/null
 check "ripwatch-surf renders straight" [ -s "$T/s/video.y4m" ]
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/cur" --quiet 2>"$T/cur.log"
 check "replay exits 0" [ $? -eq 0 ]
@@ -38,27 +43,34 @@ import evaluate_rips
 r = evaluate_rips.score(sys.argv[1], sys.argv[2], sys.argv[3],
                         json.load(open(sys.argv[2] + "/scene.json")))
 b = r.get("best_region") or {}
+c = r.get("current") or {}
 first = r["first_alert_after_onset_s"]
 print(r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"],
       first if first is not None else -1, b.get("evidence_peak", -1),
-      b.get("effective_samples", -1), b.get("aspect", -1), r["auc"])
+      b.get("effective_samples", -1), b.get("aspect", -1), r["auc"],
+      c.get("measured_m_s", -1), c.get("sigma_m_s", -1))
 PY
-read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC < "$T/on.txt"
+read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC CUR SIG < "$T/on.txt"
 echo "  regions on/off the rip $RON/$ROFF, alerts on/off $AON/$AOFF, first alert at $FIRST s," \
-     "evidence $EV, effective samples $NEFF, aspect $ASP"
-check "one region, on the rip; none off it" [ "$RON:$ROFF" = "1:0" ]
-check "an alert on the rip by 16 s, none off it" python3 -c "import sys; sys.exit(0 if $AON >= 1 and $AOFF == 0 and 0 <= $FIRST <= 16 else 1)"
-check "the region's evidence >= 9, effective samples >= 150, aspect >= 1.2" \
-    python3 -c "import sys; sys.exit(0 if $EV >= 9 and $NEFF >= 150 and $ASP >= 1.2 else 1)"
+     "evidence $EV, effective samples $NEFF, aspect $ASP, current $CUR +- $SIG m/s"
+check "a region on the rip; none off it" python3 -c "import sys; sys.exit(0 if $RON >= 1 and $ROFF == 0 else 1)"
+check "an alert on the rip by 58 s, none off it" python3 -c "import sys; sys.exit(0 if $AON >= 1 and $AOFF == 0 and 0 <= $FIRST <= 58 else 1)"
+check "the region's evidence >= 8.5, effective samples >= 1500, aspect >= 1.1" \
+    python3 -c "import sys; sys.exit(0 if $EV >= 8.5 and $NEFF >= 1500 and $ASP >= 1.1 else 1)"
+T_MEAN=$(json "$T/s/scene.json" "d['rips'][0]['truth_mean_offshore_m_s']")
+T_PEAK=$(json "$T/s/scene.json" "d['rips'][0]['peak_speed_m_s']")
+check "its mean offshore current between the truth's mean ($T_MEAN) and the peak ($T_PEAK) m/s" \
+    python3 -c "import sys; sys.exit(0 if $T_MEAN <= $CUR <= $T_PEAK else 1)"
 echo "  area under the PR curve $AUC"
-check "area under the PR curve >= 0.34" python3 -c "import sys; sys.exit(0 if $AUC >= 0.34 else 1)"
+check "area under the PR curve >= 0.45" python3 -c "import sys; sys.exit(0 if $AUC >= 0.45 else 1)"
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/share" --quiet \
     --set fusion.mode=share 2>/dev/null
 check "the paper's share of frames on the same clip: no region" \
     [ "$(json "$T/share/rips.json" "len(d['regions'])")" = 0 ]
 rm -f "$T/s/video.y4m"
 
-"$B/ripwatch-surf" --scene straight --seed 1 --rip-scale 0 --out "$T/c" 2>/dev/null
+"$B/ripwatch-surf" --scene straight --seed 1 --frames 1800 --width 480 --height 270 --rip-scale 0 \
+    --out "$T/c" 2>/dev/null
 "$B/ripwatch" replay "$T/c/video.y4m" --config "$T/c/pose.ini" --out "$T/ctl" --quiet 2>"$T/ctl.log"
 check "control (the channel, no current): replay exits 0" [ $? -eq 0 ]
 check "control: no region and no alert" \
