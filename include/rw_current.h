@@ -12,7 +12,8 @@
  *   n2   the sum of their squares           Q8  (decays at twice the rate)
  *   sw, sx, sy  sums of w, fx, fy           Q10 (units of the flow)
  *   sww  the sum of w^2                     Q20 (int64)
- *   sl[k], nl[k]  sums of w_t w_(t-L_k) and their pair counts, for the
+ *   sl[k], nl[k]  sums of w_t w_(t-L_k) and their pair counts (t every
+ *        RW_CUR_LAG_EVERY-th flow frame, decaying by 2^-(ds - 2) then), for the
  *        lags L_k: with d = ceil(corr_max / RW_CUR_EVEN_LAGS), 1, 2, 4, ...
  *        below d, then d, 2d, ... up to corr_max flow frames
  *   ring the last L_max + 1 samples (Q10, RW_CUR_NONE where none)
@@ -54,6 +55,11 @@
 
 #define RW_CUR_EVEN_LAGS 16 /* evenly spaced lags up to corr_max */
 #define RW_CUR_MAX_LAGS 24   /* with the log-spaced ones below their spacing */
+/* The lagged products are summed on every 4th flow frame (their sums decay
+ * 4 times as fast then): the samples are correlated over many frames, so
+ * the autocorrelation loses little, and the kernel's cost is a quarter. */
+#define RW_CUR_LAG_SHIFT 2
+#define RW_CUR_LAG_EVERY (1 << RW_CUR_LAG_SHIFT)
 #define RW_CUR_MAX_CELL 64
 #define RW_CUR_NONE INT16_MIN
 

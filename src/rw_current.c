@@ -197,6 +197,10 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
     int pos = c->ring_pos + 1 == c->ring_len ? 0 : c->ring_pos + 1;
     int16_t *cur = c->ring + (size_t)pos * nc;
     int ds = c->decay_shift, ds2 = ds > 1 ? ds - 1 : ds;
+    /* the lagged products (and their decay, RW_CUR_LAG_EVERY times as
+     * fast) on every RW_CUR_LAG_EVERY-th frame only */
+    int lagged = c->frames % RW_CUR_LAG_EVERY == 0;
+    int dsl = ds > RW_CUR_LAG_SHIFT ? ds - RW_CUR_LAG_SHIFT : (ds ? 1 : 0);
     int32_t clip = c->clip_q10;
     for (int cy = 0; cy < c->ch; cy++) {
         int y0 = cy * c->cell - c->off_y, y1 = y0 + c->cell;
@@ -214,10 +218,10 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
                 c->sx[k] -= decay32(c->sx[k], ds);
                 c->sy[k] -= decay32(c->sy[k], ds);
                 c->sww[k] -= rw_rshr64(c->sww[k], ds);
-                for (int l = 0; l < c->nlag; l++) {
+                for (int l = 0; lagged && l < c->nlag; l++) {
                     size_t j = k * (size_t)c->nlag + l;
-                    c->sl[j] -= rw_rshr64(c->sl[j], ds);
-                    c->nl[j] -= decay32(c->nl[j], ds);
+                    c->sl[j] -= rw_rshr64(c->sl[j], dsl);
+                    c->nl[j] -= decay32(c->nl[j], dsl);
                 }
             }
             int cnt = c->acc_n[k];
@@ -259,7 +263,7 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
             c->n2[k] = sat_add32(c->n2[k], 256);
             c->sw[k] = sat_add32(c->sw[k], w);
             c->sww[k] += (int64_t)w * w;
-            for (int l = 0; l < c->nlag; l++) {
+            for (int l = 0; lagged && l < c->nlag; l++) {
                 int pl = pos - c->lag[l];
                 if (pl < 0)
                     pl += c->ring_len;

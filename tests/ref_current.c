@@ -77,6 +77,9 @@ void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const i
         }
     int pos = (r->pos + 1) % r->ring_len;
     double f = r->ds ? 1 - pow(2, -r->ds) : 1, f2 = r->ds ? 1 - pow(2, -(r->ds > 1 ? r->ds - 1 : 1)) : 1;
+    /* lagged products on every 4th frame, decaying by 2^-(ds - 2) then */
+    int lagged = r->frames % 4 == 0;
+    double fl = r->ds ? 1 - pow(2, -(r->ds > 2 ? r->ds - 2 : 1)) : 1;
     for (int cy = 0; cy < r->ch; cy++)
         for (int cx = 0; cx < r->cw; cx++) {
             size_t k = (size_t)cy * r->cw + cx;
@@ -90,9 +93,9 @@ void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const i
             r->sx[k] *= f;
             r->sy[k] *= f;
             r->sww[k] *= f;
-            for (int l = 0; l < r->nlag; l++) {
-                r->sl[k * r->nlag + l] *= f;
-                r->nl[k * r->nlag + l] *= f;
+            for (int l = 0; lagged && l < r->nlag; l++) {
+                r->sl[k * r->nlag + l] *= fl;
+                r->nl[k * r->nlag + l] *= fl;
             }
             double *cur = &r->ring[(size_t)pos * nc + k];
             if (inside == 0 || 2 * an[k] < inside) {
@@ -107,7 +110,7 @@ void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const i
             r->sy[k] += clampd(ay[k] / an[k], r->clip);
             r->sww[k] += w * w;
             *cur = w;
-            for (int l = 0; l < r->nlag; l++) {
+            for (int l = 0; lagged && l < r->nlag; l++) {
                 int pl = (pos - r->lag[l] + r->ring_len) % r->ring_len;
                 double prev = r->ring[(size_t)pl * nc + k];
                 if (isnan(prev))
@@ -117,6 +120,7 @@ void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const i
             }
         }
     r->pos = pos;
+    r->frames++;
     free(aw);
     free(ax);
     free(ay);

@@ -16,6 +16,7 @@ typedef struct {
     int lag[REF_CUR_MAX_LAGS];
     double clip; /* Q10 units */
     double *n, *n2, *sw, *sx, *sy, *sww, *sl, *nl, *ring; /* ring: NAN = none */
+    long frames; /* samples offered */
 } ref_current;
 
 /* Same arguments as rw_current_layout + reset (no offset). */

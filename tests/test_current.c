@@ -298,7 +298,7 @@ static void test_swell(void **state)
         }
     assert_true(fabs(zm[0][1]) < 0.5);
     assert_true(frac3[0][1] < 0.01);
-    assert_true(zm[1][1] > 3.5 * zm[1][0]); /* measured: 2.87 against 0.72 */
+    assert_true(zm[1][1] > 3.5 * zm[1][0]); /* measured: 2.92 against 0.72 */
     assert_true(zm[1][1] > 2.6);
 }
 
