@@ -192,6 +192,26 @@ static void test_matches_reference(void **state)
     check_against_ref(17, 9, 1, 128, 8, 300, 0.0, 0.05, 3);
 }
 
+/* Over the cells with statistics (min_weight 4, m_min 0): the evidence's
+ * mean, standard deviation and share above 3. */
+static void cells_z(const rw_current *c, double *mean, double *sd, double *above3)
+{
+    double s = 0, s2 = 0, n = 0, n3 = 0;
+    for (int k = 0; k < c->cw * c->ch; k++) {
+        rw_current_cell st;
+        rw_current_stats(c, k, 0, 0, 4, &st);
+        if (st.weight <= 0)
+            continue;
+        s += st.z;
+        s2 += st.z * st.z;
+        n++;
+        n3 += st.z > 3;
+    }
+    *mean = s / n;
+    *sd = sqrt(s2 / n - *mean * *mean);
+    *above3 = n3 / n;
+}
+
 /* A weak steady current (0.03 px per frame, a seventh of the noise) under
  * correlated noise: the evidence grows as sqrt(time) (four times the
  * frames, twice the evidence within 25 %); zero-mean motion of the same
@@ -215,20 +235,7 @@ static void test_evidence_grows_only_with_a_current(void **state)
                 field_step(&f);
                 rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
             }
-            double s = 0, s2 = 0, n = 0, n3 = 0;
-            for (int k = 0; k < t.c.cw * t.c.ch; k++) {
-                rw_current_cell st;
-                rw_current_stats(&t.c, k, 0, 0, 4, &st);
-                if (st.weight <= 0)
-                    continue;
-                s += st.z;
-                s2 += st.z * st.z;
-                n++;
-                n3 += st.z > 3;
-            }
-            zm[p] = s / n;
-            zsd[p] = sqrt(s2 / n - zm[p] * zm[p]);
-            frac3[p] = n3 / n;
+            cells_z(&t.c, &zm[p], &zsd[p], &frac3[p]);
         }
         printf("  %s: mean z %.3f -> %.3f, sd %.3f -> %.3f, z > 3 in %.2f%% -> %.2f%% of cells\n",
                withc ? "steady 0.03 px/frame" : "zero mean", zm[0], zm[1], zsd[0], zsd[1],
@@ -278,18 +285,8 @@ static void test_swell(void **state)
                 field_step(&f);
                 rw_current_add(&t.c, f.u, f.v, f.ox, f.oy, f.valid);
             }
-            double s = 0, n = 0, n3 = 0;
-            for (int k = 0; k < t.c.cw * t.c.ch; k++) {
-                rw_current_cell st;
-                rw_current_stats(&t.c, k, 0, 0, 4, &st);
-                if (st.weight <= 0)
-                    continue;
-                s += st.z;
-                n++;
-                n3 += st.z > 3;
-            }
-            zm[withc][c] = s / n;
-            frac3[withc][c] = n3 / n;
+            double sd;
+            cells_z(&t.c, &zm[withc][c], &sd, &frac3[withc][c]);
             printf("  swell, %s, kernel %d frames: mean z %.2f, z > 3 in %.2f%% of cells\n",
                    withc ? "current 0.04 px/frame" : "no current", corrs[c], zm[withc][c],
                    100 * frac3[withc][c]);
