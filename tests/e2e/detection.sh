@@ -11,10 +11,10 @@
 #       record to pass a swell period), none off it;
 #     - its evidence at least 8.5 (measured 9.4) over 1500 effective samples
 #       at the best cell (measured 1721), its aspect across the shore above
-#       1.1 (measured 1.3);
+#       1.1 (measured 1.18);
 #     - its mean offshore current between the true mask's mean (0.37 m/s)
-#       and the rip's peak (0.63 m/s): the neck, measured 0.46 m/s;
-#     - area under the PR curve at least 0.45 (measured 0.50);
+#       and the rip's peak (0.63 m/s): the neck, measured 0.45 m/s;
+#     - area under the PR curve at least 0.45 (measured 0.49);
 #     - the paper's share of frames (fusion.mode = share) on the same clip
 #       finds no region (its likelihood stays near chance): the comparison
 #       the default rests on;
