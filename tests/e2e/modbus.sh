@@ -180,11 +180,13 @@ import csv, json, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 new = [r for r in rows if r["event"] == "NEW"]
 assert new and all(float(r["evidence"]) >= 3 and 0 < float(r["speed_sigma_m_s"]) < 0.5 for r in new), new
-# the base station's values are the run's own: between rips.json's alert at
-# raise and at its strongest (the station polls while the evidence moves on)
+# the base station's values are the run's own: the station reads the alert
+# at some update after its raise (it polls while the evidence moves on, and
+# the evidence can dip between updates), so at most rips.json's strongest
+# and within a tenth of its value at the raise
 al = json.load(open(sys.argv[2]))["alerts"]["list"][0]
-lo, hi = sorted((al["at_raise"]["evidence"], al["strongest"]["evidence"]))
-assert lo - 0.011 <= float(new[0]["evidence"]) <= hi + 0.011, (new[0], al)
+v, r0, hi = float(new[0]["evidence"]), al["at_raise"]["evidence"], al["strongest"]["evidence"]
+assert v <= hi + 0.011 and abs(v - r0) <= 0.1 * r0, (new[0], al)
 PY
 
 # ---- 2. Modbus TCP on 127.0.0.1, a setting, a restart ---------------------
