@@ -279,6 +279,13 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
     c->frames++;
 }
 
+/* The Parzen kernel's weight at x = L / K in [0, 1]. */
+static double parzen(double x)
+{
+    double y = 1 - x;
+    return x <= 0.5 ? 1 - 6 * x * x * y : 2 * y * y * y;
+}
+
 void rw_current_stats(const rw_current *c, int k, double m_min, double rel, double min_weight,
                       rw_current_cell *out)
 {
@@ -324,8 +331,7 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
         for (int q = 0; q <= 16; q++) {
             double L = La + q * hseg;
             double r = ex ? ra * exp(lr * (L - La)) : ra + (rb - ra) * (L - La) / (Lb - La);
-            double x = L / K, kx = x <= 0.5 ? 1 - 6 * x * x * (1 - x) : 2 * (1 - x) * (1 - x) * (1 - x);
-            double v = kx * r;
+            double v = parzen(L / K) * r;
             if (q > 0)
                 tau += 0.5 * (prev + v) * hseg;
             prev = v;

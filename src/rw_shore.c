@@ -628,13 +628,12 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
     /* pieces: those touching the view's edge are coast; one wholly inside
      * the view, surrounded by water, is not (a detached breakwater, a boat,
      * or smooth water that neither cue took for sea) */
-    uint8_t *mark = coast; /* 0 unvisited, 2 kept, 3 dropped */
+    uint8_t *mark = coast; /* 0 unvisited, 1 in the piece, 2 kept, 3 dropped */
     memset(mark, 0, n);
-    memset(b, 0, n);
     int touch;
     for (size_t i = 0; i < n; i++)
         if (a[i] && !mark[i]) {
-            long sz = piece(a, sea3, b, s->stack, w, h, i, 1, &touch);
+            long sz = piece(a, sea3, mark, s->stack, w, h, i, 1, &touch);
             uint8_t m = touch ? 2 : 3;
             for (long k = 0; k < sz; k++)
                 mark[s->stack[k]] = m;
