@@ -2,7 +2,8 @@
  * Middlebury frames, the AVX2 builds against the plain C bit for bit, large
  * motion through the pyramid, Lucas-Kanade's eigenvalue test, the
  * confidence, the streaming path against the single-level rw_hs, and the
- * small kernels against direct definitions. */
+ * small kernels against direct definitions, and the Middlebury end-point
+ * errors of docs/flow.md's table pinned. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -589,15 +590,90 @@ static void test_warp_simd_equals_plain_c(void **state) /* and the residual */
     }
 }
 
-/* Accuracy on the three Middlebury sequences with the two-frame preset of
- * ripwatch-flow pinned as a regression bound (docs/flow.md has the table). */
+/* One row of docs/flow.md's accuracy table: ripwatch-flow's two-frame preset
+ * for the method (rw_flow_params_pair) with the row's options as
+ * tools/middlebury.sh passes them, and the mean end-point errors measured
+ * on RubberWhale, Venus and Dimetrodon (0: not run on that sequence; the HOR
+ * methods, damped Jacobi in plain C at about 2 s a pair, run on Venus only). */
+typedef struct {
+    int method;
+    const char *options;
+    double epe[3];
+} mb_row;
+
+static const mb_row mb_rows[] = {
+    {RW_FM_HS, "", {0.1374, 0.3799, 0.1344}}, /* the two-frame preset */
+    {RW_FM_HS, "--warps 3", {0.1298, 0.3513, 0.1465}},
+    {RW_FM_HS, "--gradient 0 --warps 3", {0.1632, 0.3830, 0.1867}},
+    {RW_FM_HS, "--gradient 0 --warps 3 --robust 0 --alpha 14", {0.1808, 0.4110, 0.2022}},
+    {RW_FM_HS, "--gradient 0 --warps 3 --robust 0 --alpha 14 --omega 0 --iterations 80",
+     {0.1940, 0.4611, 0.2182}},
+    {RW_FM_HS, "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0.01 --alpha 30 --gradient 0",
+     {0.2320, 0.6531, 0.4661}}, /* the bench's cold pair */
+    {RW_FM_HS, "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14 --gradient 0",
+     {0.3278, 0.5457, 0.2714}},
+    {RW_FM_HS,
+     "--levels 1 --warps 1 --iterations 30 --alpha 6 --median 0 --presmooth 1 --omega 0 --robust 0 "
+     "--gradient 0",
+     {0.6292, 3.0835, 1.5660}},
+    {RW_FM_HOR_HS, "--alpha 5 --beta 12", {0, 0.7239, 0}},
+    {RW_FM_LK, "--lk-radius 3 --lk-min-eig 0.5", {0.5596, 0.8093, 0.4928}},
+    {RW_FM_HOR_LK, "--alpha 3 --beta 8", {0, 0.6778, 0}},
+};
+
+/* The parameters of a row: the preset, then each "--name value" of its options. */
+static rw_flow_params mb_params(const mb_row *m)
+{
+    rw_flow_params p;
+    rw_flow_params_pair(&p, m->method);
+    char buf[256], *save = NULL;
+    snprintf(buf, sizeof buf, "%s", m->options);
+    for (char *name = strtok_r(buf, " ", &save); name; name = strtok_r(NULL, " ", &save)) {
+        char *arg = strtok_r(NULL, " ", &save);
+        assert_non_null(arg);
+        double v = atof(arg);
+        if (!strcmp(name, "--levels"))
+            p.levels = (int)v;
+        else if (!strcmp(name, "--warps"))
+            p.warps = (int)v;
+        else if (!strcmp(name, "--iterations"))
+            p.iterations = (int)v;
+        else if (!strcmp(name, "--median"))
+            p.median = (int)v;
+        else if (!strcmp(name, "--presmooth"))
+            p.presmooth = (int)v;
+        else if (!strcmp(name, "--lk-radius"))
+            p.lk_radius = (int)v;
+        else if (!strcmp(name, "--alpha"))
+            p.alpha = v;
+        else if (!strcmp(name, "--beta"))
+            p.beta = v;
+        else if (!strcmp(name, "--omega"))
+            p.omega = v;
+        else if (!strcmp(name, "--robust"))
+            p.robust = v;
+        else if (!strcmp(name, "--gradient"))
+            p.gradient = v;
+        else if (!strcmp(name, "--lk-min-eig"))
+            p.lk_min_eig = v;
+        else
+            fail_msg("unknown option %s", name);
+    }
+    return p;
+}
+
+/* Accuracy on the three Middlebury sequences: each ripwatch method of
+ * docs/flow.md's table (tools/middlebury.sh prints it) with the row's
+ * options, its mean end-point error within 3 % above the value measured
+ * (the flow is integer arithmetic with the same bits in the plain C and
+ * AVX2 builds, so the value is the same on every machine: a rise past the
+ * margin is a regression of the method, and the table is to be measured
+ * again). The two-frame preset also no worse than OpenCV's DIS MEDIUM on
+ * the same frames (issue 4's target). */
 static void test_middlebury_accuracy(void **state)
 {
     (void)state;
     const char *seq[3] = {"RubberWhale", "Venus", "Dimetrodon"};
-    /* issue 4's target: the default (the two-frame preset) no worse than
-     * OpenCV's DIS MEDIUM, computed here on the same frames; measured
-     * 0.137 / 0.380 / 0.134 against 0.219 / 0.399 / 0.151 */
     for (int k = 0; k < 3; k++) {
         char p0[512], p1[512], pf[512];
         snprintf(p0, sizeof p0, "%s/middlebury/%s/frame10.png", rw_test_data(), seq[k]);
@@ -610,12 +686,24 @@ static void test_middlebury_accuracy(void **state)
         float *gt;
         int gw, gh;
         assert_int_equal(ref_read_flo(pf, &gt, &gw, &gh), 0);
-        rw_flow_params p;
-        rw_flow_params_pair(&p, RW_FM_HS);
-        flow_box b;
-        flow_make(&b, w, h, p.levels, 2);
-        assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
-        double e = ref_epe_q10(b.f.u, b.f.v, gt, w * h);
+        double preset = 0;
+        for (size_t r = 0; r < sizeof mb_rows / sizeof mb_rows[0]; r++) {
+            const mb_row *m = &mb_rows[r];
+            if (m->epe[k] == 0)
+                continue;
+            rw_flow_params p = mb_params(m);
+            flow_box b;
+            flow_make(&b, w, h, p.levels, 2);
+            assert_int_equal(rw_flow_pair(&b.f, f0, f1, &p), 0);
+            double e = ref_epe_q10(b.f.u, b.f.v, gt, w * h);
+            printf("%s, %s %s: EPE %.4f px (measured %.4f, bound %.4f)\n", seq[k],
+                   rw_flow_method_name(m->method), *m->options ? m->options : "(the preset)", e,
+                   m->epe[k], 1.03 * m->epe[k]);
+            assert_true(e <= 1.03 * m->epe[k]);
+            if (r == 0)
+                preset = e;
+            free(b.mem);
+        }
         float *dis = malloc(sizeof *dis * 2 * (size_t)w * h);
         rw_cv_set_threads(0); /* one thread, as ripwatch-flow runs it */
         assert_int_equal(rw_cv_dis(f0, f1, w, h, 2, dis), 0);
@@ -625,13 +713,12 @@ static void test_middlebury_accuracy(void **state)
             dv[i] = dis[2 * i + 1];
         }
         double ed = ref_epe_d(du, dv, gt, w * h);
-        printf("%s: EPE %.3f px, DIS MEDIUM %.3f px\n", seq[k], e, ed);
-        assert_true(e <= ed);
+        printf("%s: the two-frame preset %.4f px, DIS MEDIUM %.4f px\n", seq[k], preset, ed);
+        assert_true(preset <= ed);
         assert_true(ed > 0.1 && ed < 0.5); /* DIS is working: its known range */
         free(dis);
         free(du);
         free(dv);
-        free(b.mem);
         free(gt);
         free(f0);
         free(f1);

@@ -78,12 +78,37 @@ static void test_block_is_exact_and_guarded(void **state)
     c.window_s = 2;
     size_t need = rw_pipeline_need(&c, W, H, 10);
     assert_true(need > 0);
-    /* Too small by one alignment unit: refused, nothing written past it. */
-    uint8_t *mem = malloc(need + GUARD);
-    memset(mem, 0xA5, need + GUARD);
+    /* need includes one alignment unit for a block that does not start on an
+     * aligned address. Too small by that unit: refused wherever the block
+     * starts off one (1, 16 and 63 bytes past it), nothing written past the
+     * size given; a byte less than the unit holds what the block's start
+     * pads (an aligned start pads nothing and needs the unit less). */
+    uint8_t *raw = malloc(need + RW_ALIGN + GUARD);
+    uint8_t *aligned = raw + (RW_ALIGN - (uintptr_t)raw % RW_ALIGN) % RW_ALIGN;
     rw_pipeline *p;
-    assert_int_equal(rw_pipeline_init(&p, mem, need - 2 * RW_ALIGN, &c, W, H, 10), RW_ENOMEM);
-    assert_null(p);
+    const size_t offs[4] = {0, 1, 16, RW_ALIGN - 1};
+    for (int k = 0; k < 4; k++) {
+        uint8_t *blk = aligned + offs[k];
+        size_t pad = offs[k] ? RW_ALIGN - offs[k] : 0;
+        size_t tight = need - RW_ALIGN + pad; /* the smallest block that fits from here */
+        if (offs[k]) {
+            memset(raw, 0xA5, need + RW_ALIGN + GUARD);
+            assert_int_equal(rw_pipeline_init(&p, blk, need - RW_ALIGN, &c, W, H, 10), RW_ENOMEM);
+            assert_null(p);
+            for (size_t i = need - RW_ALIGN; i < need - RW_ALIGN + GUARD; i++)
+                assert_int_equal(blk[i], 0xA5);
+        }
+        memset(raw, 0xA5, need + RW_ALIGN + GUARD);
+        assert_int_equal(rw_pipeline_init(&p, blk, tight - 1, &c, W, H, 10), RW_ENOMEM);
+        assert_null(p);
+        for (size_t i = tight - 1; i < tight - 1 + GUARD; i++)
+            assert_int_equal(blk[i], 0xA5);
+        assert_int_equal(rw_pipeline_init(&p, blk, tight, &c, W, H, 10), RW_OK);
+        for (size_t i = tight; i < tight + GUARD; i++)
+            assert_int_equal(blk[i], 0xA5);
+    }
+    free(raw);
+    uint8_t *mem = malloc(need + GUARD);
     /* Exact size works; the guard after it is never touched. */
     memset(mem, 0xA5, need + GUARD);
     assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);

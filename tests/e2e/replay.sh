@@ -15,8 +15,9 @@ echo "replay end to end in $T"
 
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
-# 1. One rip, 30 s (mode current): AUC >= 0.88 (measured 0.92) and the region
-#    found where the truth is.
+# 1. One rip, 30 s (mode current): AUC >= 0.89 (measured 0.910; the clip and
+#    the replay are deterministic, so the floor is 0.02 below it) and the
+#    region found where the truth is.
 "$B/ripwatch-synth" --scene one-rip --seed 7 --frames 450 --out "$T/one" >/dev/null
 "$B/ripwatch" replay "$T/one/video.y4m" --out "$T/one/out" --quiet 2>"$T/one.log"
 check "replay one-rip exits 0" [ $? -eq 0 ]
@@ -26,7 +27,7 @@ check "likelihood.pgm heatmap.png rips.json written" \
     --water "$T/one/truth_water.pgm" > "$T/one/eval.json"
 auc=$(json "$T/one/eval.json" "d['auc_pr']")
 echo "  one-rip: auc_pr $auc, $(grep -o 'ripwatch: [^;]*;[^;]*' "$T/one.log" | head -1)"
-check "one-rip auc_pr >= 0.88" python3 -c "import sys; sys.exit(0 if $auc >= 0.88 else 1)"
+check "one-rip auc_pr >= 0.89" python3 -c "import sys; sys.exit(0 if $auc >= 0.89 else 1)"
 # The largest region's centroid lies inside the true rip mask.
 python3 - "$T/one/out/rips.json" "$T/one/truth_rip.pgm" <<'PY'
 import json, sys
@@ -49,7 +50,7 @@ sys.exit(0 if near else 1)
 PY
 check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 
-# 2. Two rips: both found.
+# 2. Two rips: both found (three regions), AUC >= 0.86 (measured 0.885).
 "$B/ripwatch-synth" --scene two-rips --seed 3 --frames 450 --out "$T/two" >/dev/null
 "$B/ripwatch" replay "$T/two/video.y4m" --out "$T/two/out" --quiet 2>/dev/null
 "$B/ripwatch-eval" --likelihood "$T/two/out/likelihood.pgm" --truth "$T/two/truth_rip.pgm" \
@@ -57,7 +58,7 @@ check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 auc2=$(json "$T/two/eval.json" "d['auc_pr']")
 n2=$(json "$T/two/out/rips.json" "len(d['regions'])")
 echo "  two-rips: auc_pr $auc2, regions $n2"
-check "two-rips auc_pr >= 0.85" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.85 else 1)"
+check "two-rips auc_pr >= 0.86" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.86 else 1)"
 check "two-rips: at least two regions" [ "$n2" -ge 2 ]
 
 # 3. No rip: no region.
@@ -104,7 +105,8 @@ check "replay without input exits 2" [ $? -eq 2 ]
 check "Y4M on standard input" [ "$(json "$T/stdin/rips.json" "d['input']['frames']")" -eq 20 ]
 
 # 8. A real encoded video decoded by OpenCV/FFmpeg: the same clip as
-#    Motion-JPEG AVI gives a comparable result; a truncated copy is reported
+#    Motion-JPEG AVI gives a comparable result (mode share, 10 s: AUC >= 0.95,
+#    measured 0.977); a truncated copy is reported
 #    with the frame number and still leaves outputs.
 "$B/ripwatch-synth" --scene one-rip --seed 7 --avi --out "$T/avi" >/dev/null
 "$B/ripwatch" replay "$T/avi/video.avi" --out "$T/avi/out" --quiet --set fusion.mode=share 2>/dev/null
@@ -113,7 +115,7 @@ check "AVI replay exits 0" [ $? -eq 0 ]
     --water "$T/avi/truth_water.pgm" > "$T/avi/eval.json"
 auca=$(json "$T/avi/eval.json" "d['auc_pr']")
 echo "  one-rip as MJPEG AVI: auc_pr $auca"
-check "AVI auc_pr >= 0.93 (the share of frames on the 10 s clip)" python3 -c "import sys; sys.exit(0 if $auca >= 0.93 else 1)"
+check "AVI auc_pr >= 0.95 (the share of frames on the 10 s clip)" python3 -c "import sys; sys.exit(0 if $auca >= 0.95 else 1)"
 head -c $(( $(stat -c %s "$T/avi/video.avi") * 6 / 10 )) "$T/avi/video.avi" > "$T/cut.avi"
 "$B/ripwatch" replay "$T/cut.avi" --out "$T/cut" --quiet 2>"$T/cut.log"
 rc=$?
