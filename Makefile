@@ -4,7 +4,8 @@
 #   make         build the program and the tools into build/
 #   make test    unit tests (plain and under ASan+UBSan) and end-to-end tests
 #   make demo    make a synthetic clip, replay it, write demo/out/{likelihood.pgm,heatmap.png,rips.json}
-#   make bench   per-stage timings and Horn-Schunck vs OpenCV Farneback, side by side
+#   make bench   per-stage timings and Horn-Schunck vs OpenCV Farneback, side by side;
+#                writes bench.json and the README's speed table from it
 #   make evaluate  the paper's method comparison on synthetic clips (docs/evaluation.md),
 #                  detection on the independent renderer's scenes (docs/detection.md)
 #   make valgrind  every unit test and the program's paths under memcheck (docs/reliability.md)
@@ -223,6 +224,7 @@ docs-check: $(B)/ripwatch
 	@$(B)/ripwatch config --markdown > $(B)/config.md.new
 	@cmp -s $(B)/config.md.new docs/config.md || { echo "docs/config.md is out of date: run '$(B)/ripwatch config --markdown > docs/config.md'"; diff -u docs/config.md $(B)/config.md.new | head -40; exit 1; }
 	@echo "docs/config.md matches the configuration table"
+	@python3 tools/bench_table.py --check README.md
 
 # The README's main job: a clip the project makes, replayed into heatmap + alerts.
 demo: deps
@@ -244,6 +246,7 @@ bench: deps
 	    --callgrind-out-file=$(B)/v3/callgrind.$$n.out $(B)/v3/ripwatch-bench --kernel $$n >/dev/null 2>&1 || exit 1; done && \
 	  $(B)/ripwatch-bench --callgrind $(B)/v3/callgrind.2.out $(B)/v3/callgrind.32.out; \
 	else echo "valgrind not installed: no instruction counts (apt-get install valgrind)"; fi
+	python3 tools/bench_table.py --write README.md bench.json
 
 # The paper's comparison on the synthetic clips: docs/evaluation.md and the PR
 # curves in docs/img/pr-curves.png (a few minutes); detection on the
