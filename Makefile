@@ -37,8 +37,11 @@ CFLAGS_ := -std=c11 $(OPT) -g $(WARN) -Iinclude -Iplatform -D_POSIX_C_SOURCE=200
 CXXFLAGS_ := -std=c++17 $(OPT) -g $(WARN) -Iinclude -Iplatform -I/usr/include/opencv4
 # libavutil: the OpenCV shim routes FFmpeg's log (the same libavutil that
 # OpenCV's videoio links) through ripwatch's own (platform/rw_cv.cpp).
-CV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_video -lopencv_imgproc -lopencv_core \
+CV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core \
 	-lavutil
+# The tools' and tests' part of the shim (platform/rw_cv_tools.cpp: optical
+# flow, video writer) needs OpenCV's video module too; the program does not.
+CV_TOOL_LIBS = -lopencv_video $(CV_LIBS)
 GEO_LIBS := -lGeographicLib
 MB_LIBS := -lmodbus -lpthread
 # libcamera (platform/rw_libcamera.cpp): used when pkg-config finds it, unless LIBCAMERA=0.
@@ -63,7 +66,8 @@ CROSS_DEB_PKGS := libcmocka-dev:arm64
 
 CORE_SRC := $(wildcard src/*.c)
 PLAT_C   := $(filter-out platform/ripwatch_main.c,$(wildcard platform/*.c))
-PLAT_CXX := $(wildcard platform/*.cpp)
+TOOL_CXX := platform/rw_cv_tools.cpp
+PLAT_CXX := $(filter-out $(TOOL_CXX),$(wildcard platform/*.cpp))
 TOOLS    := $(patsubst tools/%.c,$(B)/%,$(wildcard tools/*.c))
 # ripwatch-surf (tools/surf/): the tests' independent clip renderer; C11 and
 # libm only, none of the project's headers or libraries (docs/surf.md).
@@ -154,8 +158,15 @@ LIBS := $(B)/libripwatch_platform.a $(B)/libripwatch_core.a
 $(B)/ripwatch: $(B)/obj/platform/ripwatch_main.o $(LIBS)
 	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
-$(B)/%: $(B)/obj/tools/%.o $(LIBS)
-	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+# The tools' and tests' library: the OpenCV shim's part only they use.
+$(B)/libripwatch_tools.a: $(patsubst %.cpp,$(B)/obj/%.o,$(TOOL_CXX))
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+TOOL_LIBS := $(B)/libripwatch_tools.a $(LIBS)
+
+$(B)/%: $(B)/obj/tools/%.o $(TOOL_LIBS)
+	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
 $(B)/obj/tools/surf/%.o: tools/surf/%.c
 	@mkdir -p $(dir $@)
@@ -164,13 +175,13 @@ $(B)/obj/tools/surf/%.o: tools/surf/%.c
 $(B)/ripwatch-surf: $(SURF_OBJ)
 	$(CC) -o $@ $^ -lm
 
-$(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(LIBS)
+$(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(TOOL_LIBS)
 	@mkdir -p $(dir $@)
-	$(CXX) -o $@ $^ $(CMOCKA) $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+	$(CXX) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
-$(B)/san-tests/%: $(B)/san/tests/%.o $(SHELP_OBJ) $(SPLAT_OBJ) $(SCORE_OBJ)
+$(B)/san-tests/%: $(B)/san/tests/%.o $(SHELP_OBJ) $(SPLAT_OBJ) $(patsubst %.cpp,$(B)/san/%.o,$(TOOL_CXX)) $(SCORE_OBJ)
 	@mkdir -p $(dir $@)
-	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
 $(B)/support/%: $(B)/obj/tests/support/%.o $(LIBS)
 	@mkdir -p $(dir $@)

@@ -1,6 +1,9 @@
-// rw_cv.cpp - the OpenCV shim (see rw_cv.h) and the OpenCV frame source
-// (rw_source_open_opencv in rw_source.h): the only C++ in ripwatch. Every
-// extern "C" entry point catches every exception; none escapes into C.
+// rw_cv.cpp - the OpenCV shim's part the program uses (see rw_cv.h: PNG
+// encoding, image reading) and the OpenCV frame source (rw_source_open_opencv
+// in rw_source.h); the tools' part (optical flow, video writer) is
+// rw_cv_tools.cpp, which shares this file's error and log helpers
+// (rw_cv_shim.hpp). Every extern "C" entry point catches every exception;
+// none escapes into C.
 //
 // Source: cv::VideoCapture with the FFmpeg backend for files (chosen
 // explicitly: CAP_ANY would try GStreamer first on Debian, which fails
@@ -31,7 +34,6 @@
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/video/tracking.hpp>
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
 
@@ -46,7 +48,6 @@
 #include <cstring>
 #include <new>
 #include <string>
-#include <memory>
 #include <mutex>
 #include <vector>
 
@@ -62,10 +63,9 @@ extern "C" {
 #include "rw_source.h"
 }
 #include "rw_cv.h"
+#include "rw_cv_shim.hpp"
 
 namespace {
-
-thread_local char g_last_error[768];
 
 // printf into buf, then flatten to one line (OpenCV messages have newlines).
 void vformat_line(char *buf, size_t len, const char *fmt, va_list ap)
@@ -86,16 +86,6 @@ void format_line(char *buf, size_t len, const char *fmt, ...)
     va_end(ap);
 }
 
-// Record the message for rw_cv_last_error() and return rc.
-int fail(int rc, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vformat_line(g_last_error, sizeof g_last_error, fmt, ap);
-    va_end(ap);
-    return rc;
-}
-
 // The short part of an OpenCV exception ("Assertion failed ... in cvtColor").
 std::string cv_what(const cv::Exception &e)
 {
@@ -103,24 +93,6 @@ std::string cv_what(const cv::Exception &e)
     if (!e.func.empty())
         s += " in " + e.func;
     return s;
-}
-
-// Called inside a catch (...): turn the exception in flight into a code
-// and a message for rw_cv_last_error() (the Lippincott idiom: one catch
-// list for all the shim functions).
-int current_exception_code(const char *label)
-{
-    try {
-        throw;
-    } catch (const cv::Exception &e) {
-        return fail(RW_EIO, "%s: OpenCV error: %s", label, cv_what(e).c_str());
-    } catch (const std::bad_alloc &) {
-        return fail(RW_ENOMEM, "%s: out of memory", label);
-    } catch (const std::exception &e) {
-        return fail(RW_EIO, "%s: %s", label, e.what());
-    } catch (...) {
-        return fail(RW_EIO, "%s: unknown C++ exception", label);
-    }
 }
 
 // ---- FFmpeg's log (see the top of the file) ----
@@ -201,11 +173,6 @@ void av_log_to_rw(void *avcl, int level, const char *fmt, va_list vl)
         av_line_done();
 }
 
-void install_av_log()
-{
-    av_log_set_callback(av_log_to_rw);
-}
-
 // Decoding begins: forget the first error seen so far; returns the count.
 long av_mark()
 {
@@ -225,6 +192,42 @@ std::string av_first_error()
     return g_av_first;
 }
 
+} // namespace
+
+// ---- what rw_cv_tools.cpp shares (rw_cv_shim.hpp) ----
+namespace rw_cv_shim {
+
+thread_local char g_last_error[768];
+
+int fail(int rc, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vformat_line(g_last_error, sizeof g_last_error, fmt, ap);
+    va_end(ap);
+    return rc;
+}
+
+int current_exception_code(const char *label)
+{
+    try {
+        throw;
+    } catch (const cv::Exception &e) {
+        return fail(RW_EIO, "%s: OpenCV error: %s", label, cv_what(e).c_str());
+    } catch (const std::bad_alloc &) {
+        return fail(RW_ENOMEM, "%s: out of memory", label);
+    } catch (const std::exception &e) {
+        return fail(RW_EIO, "%s: %s", label, e.what());
+    } catch (...) {
+        return fail(RW_EIO, "%s: unknown C++ exception", label);
+    }
+}
+
+void install_av_log()
+{
+    av_log_set_callback(av_log_to_rw);
+}
+
 void quiet_opencv_logs()
 {
     static const bool done = [] {
@@ -234,6 +237,12 @@ void quiet_opencv_logs()
     }();
     (void)done;
 }
+
+} // namespace rw_cv_shim
+
+using namespace rw_cv_shim;
+
+namespace {
 
 // An image-sequence pattern as CAP_IMAGES accepts it: one %[0][1-9](d|u).
 struct seq_pattern {
@@ -740,178 +749,6 @@ int rw_cv_read_image(const char *path, int want_channels, uint8_t **pix, int *w,
     catch (...) {
         return current_exception_code(path);
     }
-}
-
-int rw_cv_farneback(const uint8_t *prev, const uint8_t *next, int w, int h, float *flow)
-{
-    g_last_error[0] = '\0';
-    if (!prev || !next || !flow || w <= 0 || h <= 0)
-        return fail(RW_EINVAL, "farneback: bad arguments (%dx%d)", w, h);
-    try {
-        cv::Mat a(h, w, CV_8UC1, const_cast<uint8_t *>(prev));
-        cv::Mat b(h, w, CV_8UC1, const_cast<uint8_t *>(next));
-        cv::Mat dst(h, w, CV_32FC2, flow);
-        cv::Mat f = dst;
-        cv::calcOpticalFlowFarneback(a, b, f, 0.5, 3, 15, 3, 5, 1.2, 0);
-        if (f.data != dst.data) // OpenCV chose to reallocate: copy into the caller's buffer
-            f.copyTo(dst);
-        return RW_OK;
-    }
-    catch (...) {
-        return current_exception_code("farneback");
-    }
-}
-
-int rw_cv_dis(const uint8_t *prev, const uint8_t *next, int w, int h, int preset, float *flow)
-{
-    g_last_error[0] = '\0';
-    if (!prev || !next || !flow || w <= 0 || h <= 0 || preset < 0 || preset > 2)
-        return fail(RW_EINVAL, "dis: bad arguments (%dx%d, preset %d)", w, h, preset);
-    try {
-        static const int presets[3] = {cv::DISOpticalFlow::PRESET_ULTRAFAST,
-                                       cv::DISOpticalFlow::PRESET_FAST,
-                                       cv::DISOpticalFlow::PRESET_MEDIUM};
-        thread_local cv::Ptr<cv::DISOpticalFlow> dis[3];
-        if (!dis[preset])
-            dis[preset] = cv::DISOpticalFlow::create(presets[preset]);
-        cv::Mat a(h, w, CV_8UC1, const_cast<uint8_t *>(prev));
-        cv::Mat b(h, w, CV_8UC1, const_cast<uint8_t *>(next));
-        cv::Mat dst(h, w, CV_32FC2, flow);
-        /* DIS reads a flow of the right size and type as its initial
-         * estimate: garbage in the caller's buffer made it read out of
-         * bounds (a malloc'd buffer crashed tests/test_flow.c), so zero it */
-        dst.setTo(cv::Scalar::all(0));
-        cv::Mat f = dst;
-        dis[preset]->calc(a, b, f);
-        if (f.data != dst.data)
-            f.copyTo(dst);
-        return RW_OK;
-    }
-    catch (...) {
-        return current_exception_code("dis");
-    }
-}
-
-int rw_cv_set_threads(int n)
-{
-    g_last_error[0] = '\0';
-    try {
-        cv::setNumThreads(n);
-        return RW_OK;
-    }
-    catch (...) {
-        return current_exception_code("set threads");
-    }
-}
-
-void rw_cv_test_pattern(uint8_t *bgr, int w, int h, int index)
-{
-    if (!bgr || w <= 0 || h <= 0)
-        return;
-    uint8_t r = (uint8_t)((40 + 23 * (index < 0 ? 0 : index)) % 256);
-    for (int y = 0; y < h; y++) {
-        uint8_t g = (uint8_t)(h > 1 ? y * 255 / (h - 1) : 0);
-        for (int x = 0; x < w; x++) {
-            uint8_t *p = bgr + ((size_t)y * (size_t)w + (size_t)x) * 3;
-            p[0] = (uint8_t)(w > 1 ? x * 255 / (w - 1) : 0);
-            p[1] = g;
-            p[2] = r;
-        }
-    }
-}
-
-struct rw_cv_writer {
-    cv::VideoWriter vw;
-    std::string path;
-    int w, h;
-    /* the frame handed to FFmpeg, with slack after it: swscale's SIMD
-     * converters read up to 16 bytes past the last pixel (valgrind saw the
-     * over-read on an exact-size caller buffer) */
-    std::vector<uint8_t> padded;
-};
-
-int rw_cv_writer_open(rw_cv_writer **out, const char *path, int w, int h, double fps)
-{
-    g_last_error[0] = '\0';
-    if (!out || !path || w < 2 || h < 2 || !(fps > 0))
-        return fail(RW_EINVAL, "video writer: bad arguments");
-    *out = nullptr;
-    try {
-        quiet_opencv_logs();
-        install_av_log();
-        std::unique_ptr<rw_cv_writer> wr(new rw_cv_writer);
-        wr->path = path;
-        wr->w = w;
-        wr->h = h;
-        const int fourcc = cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
-        bool ok = false;
-        if (cv::videoio_registry::hasBackend(cv::CAP_FFMPEG))
-            ok = wr->vw.open(path, cv::CAP_FFMPEG, fourcc, fps, cv::Size(w, h), true);
-        if (!ok)
-            ok = wr->vw.open(path, cv::CAP_OPENCV_MJPEG, fourcc, fps, cv::Size(w, h), true);
-        install_av_log();
-        if (!ok)
-            return fail(RW_EIO, "%s: cv::VideoWriter cannot write MJPG/AVI here", path);
-        *out = wr.release();
-        return RW_OK;
-    }
-    catch (...) {
-        return current_exception_code(path);
-    }
-}
-
-int rw_cv_writer_frame(rw_cv_writer *wr, const uint8_t *bgr)
-{
-    g_last_error[0] = '\0';
-    if (!wr || !bgr)
-        return fail(RW_EINVAL, "video writer: bad arguments");
-    try {
-        size_t n = (size_t)wr->w * (size_t)wr->h * 3;
-        wr->padded.resize(n + 64);
-        memcpy(wr->padded.data(), bgr, n);
-        cv::Mat m(wr->h, wr->w, CV_8UC3, wr->padded.data());
-        wr->vw.write(m);
-        return RW_OK;
-    }
-    catch (...) {
-        return current_exception_code(wr->path.c_str());
-    }
-}
-
-int rw_cv_writer_close(rw_cv_writer *wr)
-{
-    g_last_error[0] = '\0';
-    if (!wr)
-        return RW_OK;
-    int rc = RW_OK;
-    try {
-        wr->vw.release();
-        struct stat st;
-        if (stat(wr->path.c_str(), &st) != 0 || st.st_size == 0)
-            rc = fail(RW_EIO, "%s: cv::VideoWriter wrote nothing", wr->path.c_str());
-    }
-    catch (...) {
-        rc = current_exception_code(wr->path.c_str());
-    }
-    delete wr;
-    return rc;
-}
-
-int rw_cv_write_test_video(const char *path, int w, int h, int nframes, double fps)
-{
-    if (nframes < 1)
-        return fail(RW_EINVAL, "test video: bad arguments");
-    rw_cv_writer *wr;
-    int rc = rw_cv_writer_open(&wr, path, w, h, fps);
-    if (rc != RW_OK)
-        return rc;
-    std::vector<uint8_t> buf((size_t)w * (size_t)h * 3);
-    for (int i = 0; i < nframes && rc == RW_OK; i++) {
-        rw_cv_test_pattern(buf.data(), w, h, i);
-        rc = rw_cv_writer_frame(wr, buf.data());
-    }
-    int rc2 = rw_cv_writer_close(wr);
-    return rc != RW_OK ? rc : rc2;
 }
 
 } // extern "C"

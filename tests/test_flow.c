@@ -18,6 +18,7 @@
 #include "ref_hs.h"
 #include "rw_arena.h"
 #include "rw_cv.h"
+#include "rw_cv_tools.h"
 #include "rw_flow.h"
 #include "test_data.h"
 

@@ -24,6 +24,7 @@
 #include <cmocka.h>
 
 #include "rw_cv.h"
+#include "rw_cv_tools.h"
 #include "rw_error.h"
 #include "rw_frame.h"
 #include "rw_log.h"

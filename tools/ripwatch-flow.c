@@ -17,6 +17,7 @@
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_cv.h"
+#include "rw_cv_tools.h"
 #include "rw_error.h"
 #include "rw_file.h"
 #include "rw_flow.h"

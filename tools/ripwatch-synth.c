@@ -70,6 +70,7 @@
 #include <time.h>
 
 #include "rw_cv.h"
+#include "rw_cv_tools.h"
 #include "rw_error.h"
 #include "rw_file.h"
 #include "rw_frame.h"
