@@ -67,7 +67,7 @@ void rw_modbus_link(rw_modbus *m, rw_regmap_link *out);
 /* Stop the thread, close the link, free. NULL is fine. */
 void rw_modbus_stop(rw_modbus *m);
 
-/* ---- The feed: from the pipeline to the server ----------------------------
+/* ---- The feed: from the pipeline to the server (rw_modbus_feed.c) --------
  * What a ripwatch run does with the link, so the program's main stays small:
  * start the server from the configuration; before each frame apply settings
  * a client wrote (to the pipeline and the run's alert feed); after each
