@@ -8,6 +8,9 @@
 #ifndef RW_ERROR_H
 #define RW_ERROR_H
 
+#include <stdarg.h>
+#include <stddef.h>
+
 enum {
     RW_OK = 0,
     RW_EINVAL = -1,    /* invalid argument or configuration value */
@@ -32,5 +35,14 @@ enum {
 
 /* A static, human-readable text for an error code (never NULL). */
 const char *rw_strerror(int err);
+
+/* Format a message into err (len bytes, cut to fit and always terminated;
+ * nothing when err is NULL or len is 0) as one printable line: every
+ * control byte in the result (below 0x20, and 0x7f: a newline, a lone CR or
+ * an escape from a file name or quoted bad input) becomes '?'. What every
+ * module uses for its "char *err, size_t errlen" messages. */
+void rw_errf(char *err, size_t len, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+void rw_verrf(char *err, size_t len, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
 
 #endif

@@ -105,7 +105,7 @@ int rw_modbus_parse_spec(const char *spec, char *host, size_t hostlen, int *port
     *port = (int)pt;
     return 1;
 bad:
-    snprintf(err, errlen, "--modbus %s: expected tcp:HOST:PORT (port 1..65535)", spec);
+    rw_errf(err, errlen, "--modbus %s: expected tcp:HOST:PORT (port 1..65535)", spec);
     return RW_EINVAL;
 }
 
@@ -374,7 +374,7 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     *out = NULL;
     rw_modbus *m = calloc(1, sizeof *m);
     if (!m) {
-        snprintf(err, errlen, "modbus %s: out of memory", p->spec);
+        rw_errf(err, errlen, "modbus %s: out of memory", p->spec);
         return RW_ENOMEM;
     }
     pthread_mutex_init(&m->mu, NULL);
@@ -388,20 +388,20 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     }
     m->tcp = t;
     if (!m->tcp && (p->slave < 1 || p->slave > 247)) {
-        snprintf(err, errlen, "modbus: slave id %d is outside 1..247", p->slave);
+        rw_errf(err, errlen, "modbus: slave id %d is outside 1..247", p->slave);
         rw_modbus_stop(m);
         return RW_EINVAL;
     }
     for (int i = 0; i < 3; i++) {
         m->buf[i] = malloc(sizeof *m->buf[i]);
         if (!m->buf[i]) {
-            snprintf(err, errlen, "modbus %s: out of memory", p->spec);
+            rw_errf(err, errlen, "modbus %s: out of memory", p->spec);
             rw_modbus_stop(m);
             return RW_ENOMEM;
         }
         if (rw_regmap_init(m->buf[i], p->max_alerts, p->heat_w, p->heat_h) != RW_OK) {
-            snprintf(err, errlen, "modbus: bad register map geometry (%d alerts, %dx%d grid)",
-                     p->max_alerts, p->heat_w, p->heat_h);
+            rw_errf(err, errlen, "modbus: bad register map geometry (%d alerts, %dx%d grid)",
+                    p->max_alerts, p->heat_w, p->heat_h);
             rw_modbus_stop(m);
             return RW_EINVAL;
         }
@@ -412,7 +412,7 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     m->ir_count = rw_regmap_ir_count(p->max_alerts, p->heat_w, p->heat_h);
     m->map = modbus_mapping_new_start_address(0, 0, 0, 0, 0, RW_HR_COUNT, 0, (unsigned)m->ir_count);
     if (!m->map) {
-        snprintf(err, errlen, "modbus: cannot allocate the register mapping");
+        rw_errf(err, errlen, "modbus: cannot allocate the register mapping");
         rw_modbus_stop(m);
         return RW_ENOMEM;
     }
@@ -432,7 +432,7 @@ int rw_modbus_start(rw_modbus **out, const rw_modbus_params *p, char *err, size_
     int rc = pthread_create(&m->thread, NULL, server_main, m);
     pthread_sigmask(SIG_SETMASK, &old, NULL);
     if (rc != 0) {
-        snprintf(err, errlen, "modbus: cannot start the server thread: %s", strerror(rc));
+        rw_errf(err, errlen, "modbus: cannot start the server thread: %s", strerror(rc));
         rw_modbus_stop(m);
         return RW_ERRNO(rc);
     }

@@ -4,7 +4,6 @@
  * after each frame. Uses the server (rw_modbus.c) through rw_modbus.h only. */
 #include "rw_modbus.h"
 
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -44,7 +43,7 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
     const rw_config *c = &p->cfg;
     rw_modbus_feed *f = calloc(1, sizeof *f);
     if (!f) {
-        snprintf(err, errlen, "modbus %s: out of memory", spec);
+        rw_errf(err, errlen, "modbus %s: out of memory", spec);
         return RW_ENOMEM;
     }
     f->af = af;
@@ -53,12 +52,12 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
     f->grid = calloc((size_t)c->mb_heat_w * c->mb_heat_h, 1);
     f->list = calloc((size_t)f->max_alerts, sizeof *f->list);
     if (!f->snap || !f->grid || !f->list) {
-        snprintf(err, errlen, "modbus %s: out of memory", spec);
+        rw_errf(err, errlen, "modbus %s: out of memory", spec);
         rw_modbus_feed_stop(f);
         return RW_ENOMEM;
     }
     if (rw_regmap_init(f->snap, f->max_alerts, c->mb_heat_w, c->mb_heat_h) != RW_OK) {
-        snprintf(err, errlen, "modbus: bad register map geometry");
+        rw_errf(err, errlen, "modbus: bad register map geometry");
         rw_modbus_feed_stop(f);
         return RW_EINVAL;
     }

@@ -88,13 +88,13 @@ typedef struct {
 static int fail(srt_ctx *c, int line, int code, const char *fmt, ...)
 {
     if (c->err && c->errlen) {
-        int n = snprintf(c->err, c->errlen, "%s:%d: ", c->name, line);
-        if (n >= 0 && (size_t)n < c->errlen) {
-            va_list ap;
-            va_start(ap, fmt);
-            vsnprintf(c->err + n, c->errlen - (size_t)n, fmt, ap);
-            va_end(ap);
-        }
+        /* "NAME:LINE: " then the message after it */
+        rw_errf(c->err, c->errlen, "%s:%d: ", c->name, line);
+        size_t n = strlen(c->err);
+        va_list ap;
+        va_start(ap, fmt);
+        rw_verrf(c->err + n, c->errlen - n, fmt, ap);
+        va_end(ap);
     }
     return code;
 }
@@ -1278,9 +1278,8 @@ int rw_srt_load(const char *path, rw_srt *out, char *err, size_t errlen)
     size_t len = 0;
     int rc = rw_file_read_all(path, RW_SRT_MAX_BYTES, &data, &len);
     if (rc) {
-        if (err && errlen)
-            snprintf(err, errlen, "%s: cannot read: %s", path,
-                     rc == RW_ERANGE ? "larger than 1 GiB, not a flight log" : rw_strerror(rc));
+        rw_errf(err, errlen, "%s: cannot read: %s", path,
+                rc == RW_ERANGE ? "larger than 1 GiB, not a flight log" : rw_strerror(rc));
         return rc;
     }
     rc = rw_srt_parse(data, len, path, out, err, errlen);

@@ -86,16 +86,6 @@ typedef struct {
     char desc[160];
 } v4l2_dev;
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || !errlen)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 /* ioctl with EINTR retried; returns 0 or RW_ERRNO(errno). */
 static int xioctl(v4l2_dev *d, unsigned long req, void *arg)
 {
@@ -190,7 +180,7 @@ static int fail_dev(rw_source *src, int rc, const char *fmt, ...)
     v4l2_dev *d = src->impl;
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(src->err, sizeof src->err, fmt, ap);
+    rw_verrf(src->err, sizeof src->err, fmt, ap);
     va_end(ap);
     teardown(d);
     return d->sticky = rc;
@@ -348,7 +338,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     if (err && errlen)
         err[0] = '\0';
     if (!out || !device || !*device) {
-        set_err(err, errlen, "v4l2: no device given (e.g. v4l2:/dev/video0)");
+        rw_errf(err, errlen, "v4l2: no device given (e.g. v4l2:/dev/video0)");
         return RW_EINVAL;
     }
     *out = NULL;
@@ -361,7 +351,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         rw_v4l2_default_params(&p);
     if (p.buffers < 2 || p.buffers > V4L2_MAX_BUFFERS || p.timeout_ms <= 0 || p.width < 0 ||
         p.height < 0 || p.width > V4L2_MAX_DIM || p.height > V4L2_MAX_DIM || p.fps < 0) {
-        set_err(err, errlen, "%s: bad capture parameters (buffers 2..%d, positive timeout)",
+        rw_errf(err, errlen, "%s: bad capture parameters (buffers 2..%d, positive timeout)",
                 device, V4L2_MAX_BUFFERS);
         return RW_EINVAL;
     }
@@ -370,7 +360,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     if (!src || !d) {
         free(src);
         free(d);
-        set_err(err, errlen, "%s: out of memory", device);
+        rw_errf(err, errlen, "%s: out of memory", device);
         return RW_ENOMEM;
     }
     src->ops = &v4l2_ops;
@@ -389,20 +379,20 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     if (d->fd < 0) {
         int e = errno;
         rc = e == ENOENT || e == ENODEV || e == ENXIO ? RW_ENODEV : RW_ERRNO(e);
-        set_err(err, errlen, "%s: cannot open: %s%s", device, strerror(e), open_hint(e));
+        rw_errf(err, errlen, "%s: cannot open: %s%s", device, strerror(e), open_hint(e));
         goto fail;
     }
 
     struct v4l2_capability cap;
     memset(&cap, 0, sizeof cap);
     if ((rc = xioctl(d, VIDIOC_QUERYCAP, &cap)) != RW_OK) {
-        set_err(err, errlen, "%s: not a V4L2 device (VIDIOC_QUERYCAP: %s)", device,
+        rw_errf(err, errlen, "%s: not a V4L2 device (VIDIOC_QUERYCAP: %s)", device,
                 rw_strerror(rc));
         goto fail;
     }
     uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
     if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) {
-        set_err(err, errlen, "%s (%.32s): not a single-planar video capture device%s", device,
+        rw_errf(err, errlen, "%s (%.32s): not a single-planar video capture device%s", device,
                 (const char *)cap.card,
                 (caps & V4L2_CAP_VIDEO_CAPTURE_MPLANE)
                     ? " (multi-planar only: use libcamera:N for a Raspberry Pi camera)"
@@ -411,7 +401,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         goto fail;
     }
     if (!(caps & V4L2_CAP_STREAMING)) {
-        set_err(err, errlen, "%s (%.32s): no streaming I/O (memory-mapped capture is needed)",
+        rw_errf(err, errlen, "%s (%.32s): no streaming I/O (memory-mapped capture is needed)",
                 device, (const char *)cap.card);
         rc = RW_EUNSUP;
         goto fail;
@@ -440,7 +430,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
                 if (offered[i] == pref[k])
                     want = pref[k];
         if (!want) {
-            set_err(err, errlen,
+            rw_errf(err, errlen,
                     "%s (%.32s): none of the formats ripwatch reads (NV12, YUYV, GREY) is "
                     "offered; the device has: %s",
                     device, (const char *)cap.card, noff ? list : "none");
@@ -453,14 +443,14 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         for (int i = 0; i < noff; i++)
             found |= offered[i] == want;
         if (!found) {
-            set_err(err, errlen, "%s (%.32s): format %s is not offered; the device has: %s",
+            rw_errf(err, errlen, "%s (%.32s): format %s is not offered; the device has: %s",
                     device, (const char *)cap.card, fourcc_text(want, fc), noff ? list : "none");
             rc = RW_EUNSUP;
             goto fail;
         }
     }
     if (want == V4L2_PIX_FMT_MJPEG) {
-        set_err(err, errlen,
+        rw_errf(err, errlen,
                 "%s: MJPEG capture is not supported yet (set [v4l2] format = yuyv, nv12 or grey; "
                 "the device has: %s)",
                 device, list);
@@ -472,7 +462,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     memset(&f, 0, sizeof f);
     f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if ((rc = xioctl(d, VIDIOC_G_FMT, &f)) != RW_OK) {
-        set_err(err, errlen, "%s: VIDIOC_G_FMT failed: %s", device, rw_strerror(rc));
+        rw_errf(err, errlen, "%s: VIDIOC_G_FMT failed: %s", device, rw_strerror(rc));
         goto fail;
     }
     if (p.width > 0)
@@ -482,18 +472,18 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     f.fmt.pix.pixelformat = want;
     f.fmt.pix.field = V4L2_FIELD_NONE;
     if ((rc = xioctl(d, VIDIOC_S_FMT, &f)) != RW_OK) {
-        set_err(err, errlen, "%s: cannot set %s %ux%u: %s", device, fourcc_text(want, fc),
+        rw_errf(err, errlen, "%s: cannot set %s %ux%u: %s", device, fourcc_text(want, fc),
                 f.fmt.pix.width, f.fmt.pix.height, rw_strerror(rc));
         goto fail;
     }
     if (f.fmt.pix.pixelformat != want) {
-        set_err(err, errlen, "%s: asked for %s, the driver gave %s", device, fourcc_text(want, fc),
+        rw_errf(err, errlen, "%s: asked for %s, the driver gave %s", device, fourcc_text(want, fc),
                 fourcc_text(f.fmt.pix.pixelformat, fc2));
         rc = RW_EUNSUP;
         goto fail;
     }
     if (f.fmt.pix.field != V4L2_FIELD_NONE && f.fmt.pix.field != V4L2_FIELD_ANY) {
-        set_err(err, errlen, "%s: interlaced capture (field order %u) is not supported", device,
+        rw_errf(err, errlen, "%s: interlaced capture (field order %u) is not supported", device,
                 f.fmt.pix.field);
         rc = RW_EUNSUP;
         goto fail;
@@ -505,7 +495,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
                                               : (uint64_t)bpl * h;
     if (w < 2 || h < 2 || w > V4L2_MAX_DIM || h > V4L2_MAX_DIM || bpl < min_bpl ||
         (f.fmt.pix.sizeimage && f.fmt.pix.sizeimage < need)) {
-        set_err(err, errlen, "%s: driver gave an unusable format: %ux%u, %u bytes per line, %u "
+        rw_errf(err, errlen, "%s: driver gave an unusable format: %ux%u, %u bytes per line, %u "
                              "bytes per image",
                 device, w, h, bpl, f.fmt.pix.sizeimage);
         rc = RW_EFORMAT;
@@ -541,13 +531,13 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     rb.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     rb.memory = V4L2_MEMORY_MMAP;
     if ((rc = xioctl(d, VIDIOC_REQBUFS, &rb)) != RW_OK) {
-        set_err(err, errlen, "%s: memory-mapped buffers refused (VIDIOC_REQBUFS: %s)", device,
+        rw_errf(err, errlen, "%s: memory-mapped buffers refused (VIDIOC_REQBUFS: %s)", device,
                 rw_strerror(rc));
         goto fail;
     }
     d->nbuf = rb.count > V4L2_MAX_BUFFERS ? V4L2_MAX_BUFFERS : (int)rb.count;
     if (rb.count < 2) {
-        set_err(err, errlen, "%s: the driver granted %u capture buffer%s (at least 2 are needed)",
+        rw_errf(err, errlen, "%s: the driver granted %u capture buffer%s (at least 2 are needed)",
                 device, rb.count, rb.count == 1 ? "" : "s");
         rc = RW_EUNSUP;
         goto fail;
@@ -559,11 +549,11 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         b.memory = V4L2_MEMORY_MMAP;
         b.index = (uint32_t)i;
         if ((rc = xioctl(d, VIDIOC_QUERYBUF, &b)) != RW_OK) {
-            set_err(err, errlen, "%s: VIDIOC_QUERYBUF %d failed: %s", device, i, rw_strerror(rc));
+            rw_errf(err, errlen, "%s: VIDIOC_QUERYBUF %d failed: %s", device, i, rw_strerror(rc));
             goto fail;
         }
         if (b.length < d->sizeimage) {
-            set_err(err, errlen, "%s: buffer %d holds %u bytes, a frame needs %u", device, i,
+            rw_errf(err, errlen, "%s: buffer %d holds %u bytes, a frame needs %u", device, i,
                     b.length, d->sizeimage);
             rc = RW_EFORMAT;
             goto fail;
@@ -572,7 +562,7 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
                                (off_t)b.m.offset);
         if (m == MAP_FAILED) {
             rc = RW_ERRNO(errno);
-            set_err(err, errlen, "%s: cannot map buffer %d: %s", device, i, rw_strerror(rc));
+            rw_errf(err, errlen, "%s: cannot map buffer %d: %s", device, i, rw_strerror(rc));
             goto fail;
         }
         d->map[i].start = m;
@@ -580,20 +570,20 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
     }
     for (int i = 0; i < d->nbuf; i++)
         if ((rc = queue(d, (uint32_t)i)) != RW_OK) {
-            set_err(err, errlen, "%s: VIDIOC_QBUF failed: %s", device, rw_strerror(rc));
+            rw_errf(err, errlen, "%s: VIDIOC_QBUF failed: %s", device, rw_strerror(rc));
             goto fail;
         }
     d->ysz = (size_t)w * h;
     d->csz = want == V4L2_PIX_FMT_GREY ? 0 : (size_t)((w + 1) / 2) * ((h + 1) / 2);
     d->planes = malloc(d->ysz + 2 * d->csz);
     if (!d->planes) {
-        set_err(err, errlen, "%s: out of memory for a %ux%u frame", device, w, h);
+        rw_errf(err, errlen, "%s: out of memory for a %ux%u frame", device, w, h);
         rc = RW_ENOMEM;
         goto fail;
     }
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if ((rc = xioctl(d, VIDIOC_STREAMON, &type)) != RW_OK) {
-        set_err(err, errlen, "%s: cannot start streaming: %s", device, rw_strerror(rc));
+        rw_errf(err, errlen, "%s: cannot start streaming: %s", device, rw_strerror(rc));
         goto fail;
     }
     d->streaming = 1;

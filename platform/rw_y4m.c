@@ -32,20 +32,6 @@ static const char y4m_magic[] = "YUV4MPEG2";
 
 /* ---- small helpers ----------------------------------------------------- */
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || errlen == 0)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-    /* one line: never let a quoted file byte break it */
-    for (char *p = err; *p; p++)
-        if (*p == '\n' || *p == '\r')
-            *p = ' ';
-}
-
 /* Quote up to n bytes for a message: printable ASCII as is, others \xNN. */
 static const char *quote_bytes(char *out, size_t outlen, const uint8_t *b, size_t n)
 {
@@ -219,12 +205,12 @@ static int y4m_read(rw_source *src, rw_frame *out)
     uint8_t mark[6];
     int c = io_getc(r);
     if (c == -1) {
-        set_err(src->err, sizeof src->err, "%s: end of file after %ld frames", r->disp,
+        rw_errf(src->err, sizeof src->err, "%s: end of file after %ld frames", r->disp,
                 r->delivered);
         return r->sticky = RW_EEOF;
     }
     if (c < -1) {
-        set_err(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
+        rw_errf(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
                 rw_strerror(c));
         return r->sticky = c;
     }
@@ -232,20 +218,20 @@ static int y4m_read(rw_source *src, rw_frame *out)
     size_t got = 0;
     rc = io_read(r, mark + 1, 5, &got);
     if (rc != RW_OK) {
-        set_err(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
+        rw_errf(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
                 rw_strerror(rc));
         return r->sticky = rc;
     }
     size_t have = 1 + got;
     int prefix = memcmp(mark, "FRAME", have < 5 ? have : 5) == 0;
     if (have < 6 && prefix) {
-        set_err(src->err, sizeof src->err,
+        rw_errf(src->err, sizeof src->err,
                 "%s: frame %ld: file ends in the frame header (truncated file)", r->disp, n);
         return r->sticky = RW_ETRUNC;
     }
     if (!prefix || have < 6 || (mark[5] != '\n' && mark[5] != ' ')) {
         char q[40];
-        set_err(src->err, sizeof src->err,
+        rw_errf(src->err, sizeof src->err,
                 "%s: frame %ld: bad frame marker \"%s\" (expected \"FRAME\"; the file is corrupt "
                 "or its header's size or colour space does not match the data)",
                 r->disp, n, quote_bytes(q, sizeof q, mark, prefix ? have : (have < 5 ? have : 5)));
@@ -254,18 +240,18 @@ static int y4m_read(rw_source *src, rw_frame *out)
     if (mark[5] == ' ') { /* frame parameters: skipped */
         rc = read_line_rest(r, NULL, Y4M_MAX_LINE - 7); /* "FRAME " + '\n' */
         if (rc == RW_ETRUNC) {
-            set_err(src->err, sizeof src->err,
+            rw_errf(src->err, sizeof src->err,
                     "%s: frame %ld: file ends in the frame header (truncated file)", r->disp, n);
             return r->sticky = rc;
         }
         if (rc == RW_EFORMAT) {
-            set_err(src->err, sizeof src->err,
+            rw_errf(src->err, sizeof src->err,
                     "%s: frame %ld: frame header longer than %d bytes (corrupt file)", r->disp, n,
                     Y4M_MAX_LINE);
             return r->sticky = rc;
         }
         if (rc != RW_OK) {
-            set_err(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
+            rw_errf(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
                     rw_strerror(rc));
             return r->sticky = rc;
         }
@@ -273,12 +259,12 @@ static int y4m_read(rw_source *src, rw_frame *out)
 
     rc = io_read(r, r->frame, r->frame_bytes, &got);
     if (rc != RW_OK) {
-        set_err(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
+        rw_errf(src->err, sizeof src->err, "%s: frame %ld: read error: %s", r->disp, n,
                 rw_strerror(rc));
         return r->sticky = rc;
     }
     if (got < r->frame_bytes) {
-        set_err(src->err, sizeof src->err,
+        rw_errf(src->err, sizeof src->err,
                 "%s: frame %ld: file ends in the middle of the frame (got %zu of %zu bytes)",
                 r->disp, n, got, r->frame_bytes);
         return r->sticky = RW_ETRUNC;
@@ -334,7 +320,7 @@ static int parse_params(const char *disp, char *line, long *w, long *h, double *
         case 'H': {
             long v;
             if (parse_uint(val, vl, &v) != 0) {
-                set_err(err, errlen, "%s: bad %s \"%.*s\" in the Y4M header", disp,
+                rw_errf(err, errlen, "%s: bad %s \"%.*s\" in the Y4M header", disp,
                         tok[0] == 'W' ? "width" : "height", (int)(tl > 40 ? 40 : tl), tok);
                 return RW_EFORMAT;
             }
@@ -352,7 +338,7 @@ static int parse_params(const char *disp, char *line, long *w, long *h, double *
             long num, den;
             if (!colon || parse_uint(val, (size_t)(colon - val), &num) != 0 ||
                 parse_uint(colon + 1, vl - (size_t)(colon - val) - 1, &den) != 0) {
-                set_err(err, errlen,
+                rw_errf(err, errlen,
                         "%s: bad frame rate \"%.*s\" in the Y4M header (expected F<num>:<den>)",
                         disp, (int)(tl > 40 ? 40 : tl), tok);
                 return RW_EFORMAT;
@@ -364,13 +350,13 @@ static int parse_params(const char *disp, char *line, long *w, long *h, double *
             if (vl == 1 && (val[0] == 'p' || val[0] == '?'))
                 break;
             if (vl == 1 && (val[0] == 't' || val[0] == 'b' || val[0] == 'm')) {
-                set_err(err, errlen,
+                rw_errf(err, errlen,
                         "%s: interlaced video (I%c) is not supported; deinterlace it first "
                         "(e.g. ffmpeg -vf yadif)",
                         disp, val[0]);
                 return RW_EUNSUP;
             }
-            set_err(err, errlen, "%s: bad interlace parameter \"%.*s\" in the Y4M header", disp,
+            rw_errf(err, errlen, "%s: bad interlace parameter \"%.*s\" in the Y4M header", disp,
                     (int)(tl > 40 ? 40 : tl), tok);
             return RW_EFORMAT;
         case 'C': {
@@ -390,7 +376,7 @@ static int parse_params(const char *disp, char *line, long *w, long *h, double *
                 known = 1;
             }
             if (!known) {
-                set_err(err, errlen,
+                rw_errf(err, errlen,
                         "%s: unsupported colour space \"C%.*s\" (supported: 420, 420jpeg, "
                         "420paldv, 420mpeg2, 444, mono; 8-bit only)",
                         disp, (int)(vl > 40 ? 40 : vl), val);
@@ -409,12 +395,12 @@ static int parse_params(const char *disp, char *line, long *w, long *h, double *
         }
     }
     if (!have_w || !have_h) {
-        set_err(err, errlen, "%s: Y4M header has no %s (W<width> H<height> are required)", disp,
+        rw_errf(err, errlen, "%s: Y4M header has no %s (W<width> H<height> are required)", disp,
                 !have_w ? "width W" : "height H");
         return RW_EFORMAT;
     }
     if (*w < 1 || *w > Y4M_MAX_DIM || *h < 1 || *h > Y4M_MAX_DIM) {
-        set_err(err, errlen, "%s: frame size %ldx%ld out of range (1..%d per side)", disp, *w, *h,
+        rw_errf(err, errlen, "%s: frame size %ldx%ld out of range (1..%d per side)", disp, *w, *h,
                 Y4M_MAX_DIM);
         return RW_ERANGE;
     }
@@ -426,7 +412,7 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
     if (err && errlen)
         err[0] = '\0';
     if (!out || !path) {
-        set_err(err, errlen, "y4m: no path given");
+        rw_errf(err, errlen, "y4m: no path given");
         return RW_EINVAL;
     }
     *out = NULL;
@@ -442,7 +428,7 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
         free(r);
         free(io);
         free(line);
-        set_err(err, errlen, "%s: out of memory", disp);
+        rw_errf(err, errlen, "%s: out of memory", disp);
         return RW_ENOMEM;
     }
     src->ops = &y4m_ops;
@@ -460,7 +446,7 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
         r->fd = open(path, O_RDONLY | O_CLOEXEC);
         if (r->fd < 0) {
             rc = RW_ERRNO(errno);
-            set_err(err, errlen, "%s: cannot open: %s", path, rw_strerror(rc));
+            rw_errf(err, errlen, "%s: cannot open: %s", path, rw_strerror(rc));
             goto fail;
         }
         r->own_fd = 1;
@@ -473,18 +459,18 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
     uint8_t magic[Y4M_MAGIC_LEN + 1];
     rc = io_read(r, magic, sizeof magic, &got);
     if (rc != RW_OK) {
-        set_err(err, errlen, "%s: read error: %s", disp, rw_strerror(rc));
+        rw_errf(err, errlen, "%s: read error: %s", disp, rw_strerror(rc));
         goto fail;
     }
     if (got == 0) {
-        set_err(err, errlen, "%s: empty file (not a Y4M file)", disp);
+        rw_errf(err, errlen, "%s: empty file (not a Y4M file)", disp);
         rc = RW_EFORMAT;
         goto fail;
     }
     if (got < sizeof magic || memcmp(magic, y4m_magic, Y4M_MAGIC_LEN) != 0 ||
         (magic[Y4M_MAGIC_LEN] != ' ' && magic[Y4M_MAGIC_LEN] != '\n')) {
         char q[64];
-        set_err(err, errlen, "%s: not a Y4M file (bad magic \"%s\", expected \"YUV4MPEG2 \")",
+        rw_errf(err, errlen, "%s: not a Y4M file (bad magic \"%s\", expected \"YUV4MPEG2 \")",
                 disp, quote_bytes(q, sizeof q, magic, got));
         rc = RW_EFORMAT;
         goto fail;
@@ -494,15 +480,15 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
         /* the limit counts the whole line: magic, ' ', params, '\n' */
         rc = read_line_rest(r, line, Y4M_MAX_LINE - Y4M_MAGIC_LEN - 2);
         if (rc == RW_ETRUNC) {
-            set_err(err, errlen, "%s: file ends inside the Y4M header (truncated file)", disp);
+            rw_errf(err, errlen, "%s: file ends inside the Y4M header (truncated file)", disp);
             goto fail;
         }
         if (rc == RW_EFORMAT) {
-            set_err(err, errlen, "%s: Y4M header line longer than %d bytes", disp, Y4M_MAX_LINE);
+            rw_errf(err, errlen, "%s: Y4M header line longer than %d bytes", disp, Y4M_MAX_LINE);
             goto fail;
         }
         if (rc != RW_OK) {
-            set_err(err, errlen, "%s: read error: %s", disp, rw_strerror(rc));
+            rw_errf(err, errlen, "%s: read error: %s", disp, rw_strerror(rc));
             goto fail;
         }
     }
@@ -522,7 +508,7 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
     r->frame_bytes = ysz + 2 * csz;
     r->frame = malloc(r->frame_bytes);
     if (!r->frame) {
-        set_err(err, errlen, "%s: cannot allocate %zu bytes for a %ldx%ld frame", disp,
+        rw_errf(err, errlen, "%s: cannot allocate %zu bytes for a %ldx%ld frame", disp,
                 r->frame_bytes, w, h);
         rc = RW_ENOMEM;
         goto fail;

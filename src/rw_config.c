@@ -412,21 +412,6 @@ static const rw_key keys[] = {
 
 #define NKEYS (sizeof keys / sizeof keys[0])
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || !errlen)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-    /* one line: a control byte quoted from the file (a lone CR, an escape)
-     * would break it or the terminal */
-    for (char *p = err; *p; p++)
-        if ((unsigned char)*p < 0x20 || *p == 0x7f)
-            *p = '?';
-}
-
 void rw_config_defaults(rw_config *c)
 {
     memset(c, 0, sizeof *c);
@@ -514,9 +499,9 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
     const rw_key *k = find_key(section, key, &sk);
     if (!k) {
         if (!sk)
-            set_err(err, errlen, "unknown section [%s]", section);
+            rw_errf(err, errlen, "unknown section [%s]", section);
         else
-            set_err(err, errlen, "unknown key '%s' in [%s]", key, section);
+            rw_errf(err, errlen, "unknown key '%s' in [%s]", key, section);
         return RW_EKEY;
     }
     char *p = (char *)c + k->off;
@@ -525,7 +510,7 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
     if (k->type == K_ENUM) {
         int idx = enum_index(k->names, value);
         if (idx < 0) {
-            set_err(err, errlen, "[%s] %s must be %s, got '%s'", section, key, range, value);
+            rw_errf(err, errlen, "[%s] %s must be %s, got '%s'", section, key, range, value);
             return RW_ERANGE;
         }
         *(int *)p = idx;
@@ -534,7 +519,7 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
     if (k->type == K_STR) {
         size_t n = strlen(value);
         if (n < (size_t)k->min || n > (size_t)k->max) {
-            set_err(err, errlen, "[%s] %s must be %s, got %zu", section, key, range, n);
+            rw_errf(err, errlen, "[%s] %s must be %s, got %zu", section, key, range, n);
             return RW_ERANGE;
         }
         memcpy(p, value, n + 1);
@@ -547,7 +532,7 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
     if (!bad && k->type == K_INT && v != floor(v))
         bad = 1;
     if (bad || v < k->min || v > k->max) {
-        set_err(err, errlen, "[%s] %s must be %s, got '%s'", section, key, range, value);
+        rw_errf(err, errlen, "[%s] %s must be %s, got '%s'", section, key, range, value);
         return RW_ERANGE;
     }
     if (k->type == K_DBL)
@@ -583,14 +568,14 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
             pos++; /* the newline */
         lineno++;
         if (n >= sizeof line) {
-            set_err(err, errlen, "%s:%d: line longer than %zu characters", name, lineno,
+            rw_errf(err, errlen, "%s:%d: line longer than %zu characters", name, lineno,
                     sizeof line - 1);
             return RW_ESYNTAX;
         }
         memcpy(line, text + start, n);
         line[n] = '\0';
         if (memchr(line, '\0', n)) {
-            set_err(err, errlen, "%s:%d: NUL byte in text", name, lineno);
+            rw_errf(err, errlen, "%s:%d: NUL byte in text", name, lineno);
             return RW_ESYNTAX;
         }
         /* Comments: '#' or ';' at the line start or after white space. */
@@ -606,7 +591,7 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
         if (*s == '[') {
             char *close = strchr(s, ']');
             if (!close || *trim(close + 1) != '\0') {
-                set_err(err, errlen, "%s:%d: malformed section header '%s'", name, lineno, s);
+                rw_errf(err, errlen, "%s:%d: malformed section header '%s'", name, lineno, s);
                 return RW_ESYNTAX;
             }
             *close = '\0';
@@ -616,7 +601,7 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
                 if (strcmp(keys[i].section, sec) == 0)
                     known = 1;
             if (!known || strlen(sec) >= sizeof section) {
-                set_err(err, errlen, "%s:%d: unknown section [%s]", name, lineno, sec);
+                rw_errf(err, errlen, "%s:%d: unknown section [%s]", name, lineno, sec);
                 return RW_EKEY;
             }
             strcpy(section, sec);
@@ -624,30 +609,30 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
         }
         char *eq = strchr(s, '=');
         if (!eq) {
-            set_err(err, errlen, "%s:%d: expected 'key = value', got '%s'", name, lineno, s);
+            rw_errf(err, errlen, "%s:%d: expected 'key = value', got '%s'", name, lineno, s);
             return RW_ESYNTAX;
         }
         *eq = '\0';
         char *key = trim(s), *val = trim(eq + 1);
         if (!section[0]) {
-            set_err(err, errlen, "%s:%d: key '%s' before any [section]", name, lineno, key);
+            rw_errf(err, errlen, "%s:%d: key '%s' before any [section]", name, lineno, key);
             return RW_ESYNTAX;
         }
         if (*val == '\0') {
-            set_err(err, errlen, "%s:%d: [%s] %s has no value", name, lineno, section, key);
+            rw_errf(err, errlen, "%s:%d: [%s] %s has no value", name, lineno, section, key);
             return RW_ESYNTAX;
         }
         char msg[256];
         int rc = rw_config_set(c, section, key, val, msg, sizeof msg);
         if (rc != RW_OK) {
-            set_err(err, errlen, "%s:%d: %s", name, lineno, msg);
+            rw_errf(err, errlen, "%s:%d: %s", name, lineno, msg);
             return rc;
         }
     }
     /* cross-key checks: no one line is to blame, the file is named */
     char msg[256];
     if (rw_config_validate(c, msg, sizeof msg) != RW_OK) {
-        set_err(err, errlen, "%s: %s", name, msg);
+        rw_errf(err, errlen, "%s: %s", name, msg);
         return RW_ERANGE;
     }
     return RW_OK;
@@ -657,13 +642,13 @@ int rw_config_set_arg(rw_config *c, const char *arg, char *err, size_t errlen)
 {
     char buf[256];
     if (strlen(arg) >= sizeof buf) {
-        set_err(err, errlen, "option too long: '%.40s...'", arg);
+        rw_errf(err, errlen, "option too long: '%.40s...'", arg);
         return RW_EINVAL;
     }
     strcpy(buf, arg);
     char *dot = strchr(buf, '.'), *eq = strchr(buf, '=');
     if (!dot || !eq || dot > eq) {
-        set_err(err, errlen, "expected section.key=value, got '%s'", arg);
+        rw_errf(err, errlen, "expected section.key=value, got '%s'", arg);
         return RW_ESYNTAX;
     }
     *dot = '\0';
@@ -687,7 +672,7 @@ int rw_config_camera(const rw_config *c, int width, int height, rw_intrinsics *i
     if (c->cam_width && (c->cam_width != width || (c->cam_height && c->cam_height != height))) {
         int ch = c->cam_height ? c->cam_height : height;
         if ((long)c->cam_width * height != (long)ch * width) {
-            set_err(err, errlen, "[camera] width/height %dx%d do not match the frame size %dx%d",
+            rw_errf(err, errlen, "[camera] width/height %dx%d do not match the frame size %dx%d",
                     c->cam_width, ch, width, height);
             return RW_ESIZE;
         }
@@ -695,7 +680,7 @@ int rw_config_camera(const rw_config *c, int width, int height, rw_intrinsics *i
     }
     if (!isnan(c->fx) || !isnan(c->fy)) {
         if (isnan(c->fx) || isnan(c->fy)) {
-            set_err(err, errlen, "[camera] needs both fx and fy");
+            rw_errf(err, errlen, "[camera] needs both fx and fy");
             return RW_EKEY;
         }
         in->width = width;
@@ -718,11 +703,11 @@ int rw_config_camera(const rw_config *c, int width, int height, rw_intrinsics *i
         in->p2 = c->p2;
         in->k3 = c->k3;
     } else {
-        set_err(err, errlen, "[camera] needs hfov_deg, or fx and fy");
+        rw_errf(err, errlen, "[camera] needs hfov_deg, or fx and fy");
         return RW_EKEY;
     }
     if (!rw_config_has_pose(c)) {
-        set_err(err, errlen, "[pose] needs lat_deg, lon_deg, height_m, yaw_deg and pitch_deg");
+        rw_errf(err, errlen, "[pose] needs lat_deg, lon_deg, height_m, yaw_deg and pitch_deg");
         return RW_EKEY;
     }
     ps->lat_deg = c->lat_deg;
@@ -737,26 +722,26 @@ int rw_config_camera(const rw_config *c, int width, int height, rw_intrinsics *i
 int rw_config_validate(const rw_config *c, char *err, size_t errlen)
 {
     if (c->canny_low > c->canny_high) {
-        set_err(err, errlen, "[shore] canny_low (%d) must not exceed canny_high (%d)", c->canny_low,
+        rw_errf(err, errlen, "[shore] canny_low (%d) must not exceed canny_high (%d)", c->canny_low,
                 c->canny_high);
         return RW_ERANGE;
     }
     if ((c->flow_method == RW_FLOW_HOR_HS || c->flow_method == RW_FLOW_HOR_LK) && !(c->beta > 0)) {
-        set_err(err, errlen, "[flow] method %s needs beta > 0",
+        rw_errf(err, errlen, "[flow] method %s needs beta > 0",
                 c->flow_method == RW_FLOW_HOR_HS ? "hor-hs" : "hor-lk");
         return RW_ERANGE;
     }
     if (c->fps != 0 && c->fps < 0.1) {
-        set_err(err, errlen, "[input] fps %g: 0 takes the input's own rate, else 0.1 .. 1000",
+        rw_errf(err, errlen, "[input] fps %g: 0 takes the input's own rate, else 0.1 .. 1000",
                 c->fps);
         return RW_ERANGE;
     }
     if (c->omega != 0 && c->omega < 1) {
-        set_err(err, errlen, "[flow] omega %g: 0 for Jacobi, or 1 .. 1.99 for SOR", c->omega);
+        rw_errf(err, errlen, "[flow] omega %g: 0 for Jacobi, or 1 .. 1.99 for SOR", c->omega);
         return RW_ERANGE;
     }
     if (c->alpha * c->alpha + 1.25 * c->beta * c->beta > 500.0 * 500.0) {
-        set_err(err, errlen, "[flow] alpha^2 + 1.25 beta^2 must not exceed 500^2 (alpha %g, beta %g)",
+        rw_errf(err, errlen, "[flow] alpha^2 + 1.25 beta^2 must not exceed 500^2 (alpha %g, beta %g)",
                 c->alpha, c->beta);
         return RW_ERANGE;
     }

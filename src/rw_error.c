@@ -1,6 +1,7 @@
-/* rw_error.c - texts for ripwatch error codes. */
+/* rw_error.c - texts for ripwatch error codes, and the messages' formatter. */
 #include "rw_error.h"
 
+#include <stdio.h>
 #include <string.h>
 
 const char *rw_strerror(int err)
@@ -25,4 +26,22 @@ const char *rw_strerror(int err)
     if (err <= -RW_ERRNO_BASE)
         return strerror(-err - RW_ERRNO_BASE);
     return "unknown error";
+}
+
+void rw_verrf(char *err, size_t len, const char *fmt, va_list ap)
+{
+    if (!err || len == 0)
+        return;
+    vsnprintf(err, len, fmt, ap);
+    for (char *p = err; *p; p++)
+        if ((unsigned char)*p < 0x20 || *p == 0x7f)
+            *p = '?';
+}
+
+void rw_errf(char *err, size_t len, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    rw_verrf(err, len, fmt, ap);
+    va_end(ap);
 }

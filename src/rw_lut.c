@@ -211,12 +211,10 @@ typedef struct {
 
 static int fail(char *err, size_t errlen, int code, const char *fmt, ...)
 {
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
+    va_list ap;
+    va_start(ap, fmt);
+    rw_verrf(err, errlen, fmt, ap);
+    va_end(ap);
     return code;
 }
 

@@ -177,7 +177,7 @@ int main(int argc, char **argv)
         if (rc == RW_OK)
             rc = rw_lutbuild_run(b, &l, &in, &pose, err, sizeof err);
         else
-            snprintf(err, sizeof err, "%s", rw_strerror(rc));
+            rw_errf(err, sizeof err, "%s", rw_strerror(rc));
         rw_lutbuild_free(b);
         if (rc != RW_OK) {
             free(mem);
