@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "rw_alertfeed.h"
+#include "rw_app.h"
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_cv.h"
@@ -21,8 +22,6 @@
 #include "rw_live.h"
 #include "rw_log.h"
 #include "rw_georip.h"
-#include "rw_lutbuild.h"
-#include "rw_lutsetup.h"
 #include "rw_modbus.h"
 #include "rw_output.h"
 #include "rw_pipeline.h"
@@ -255,136 +254,6 @@ static void progress(const rw_source *src, long frames, double t0, int final)
         fputc('\n', stderr);
 }
 
-/* The flight log beside a video: same name with .SRT or .srt. */
-static int find_srt(const char *video, char *out, size_t len)
-{
-    const char *dot = strrchr(video, '.'), *slash = strrchr(video, '/');
-    if (!dot || (slash && dot < slash) || !strcmp(video, "-"))
-        return 0;
-    const char *ext[] = {".SRT", ".srt"};
-    for (int k = 0; k < 2; k++) {
-        snprintf(out, len, "%.*s%s", (int)(dot - video), video, ext[k]);
-        if (access(out, R_OK) == 0)
-            return 1;
-    }
-    return 0;
-}
-
-/* The flight log's notes (gaps in the fix, FrameCnt restarts, style
- * changes), one line each. */
-static void print_srt_notes(const rw_srt *s)
-{
-    for (const char *p = s->notes; *p;) {
-        const char *e = strchr(p, '\n');
-        int n = e ? (int)(e - p) : (int)strlen(p);
-        fprintf(stderr, "ripwatch: %.*s\n", n, p);
-        p += n + (e != NULL);
-    }
-}
-
-static int pose_differs(const rw_pose *a, const rw_pose *b)
-{
-    double dlat = (a->lat_deg - b->lat_deg) * 111000.0, dlon = (a->lon_deg - b->lon_deg) * 111000.0;
-    return hypot(dlat, dlon) > 0.5 || fabs(a->height_m - b->height_m) > 0.3 ||
-           fabs(remainder(a->yaw_deg - b->yaw_deg, 360.0)) > 0.2 ||
-           fabs(a->pitch_deg - b->pitch_deg) > 0.2 || fabs(a->roll_deg - b->roll_deg) > 0.2;
-}
-
-/* Geometry set-up of a replay: a table from a file or built from the
- * configuration and the flight log. */
-typedef struct {
-    rw_intrinsics in;
-    rw_pose pose;
-    rw_srt srt;
-    int have_srt;
-    char srt_name[4096];
-    char pose_source[4200];
-    rw_lutbuild *builder;
-    int building, slot; /* slot in use */
-    long rebuilds;
-} geometry;
-
-static int setup_geometry(geometry *g, const options *o, const rw_config *cfg, rw_source *src,
-                          int *ground)
-{
-    memset(g, 0, sizeof *g);
-    *ground = 0;
-    char err[1024];
-    if (!o->no_srt) {
-        const char *srt = o->srt_path;
-        if (!srt && find_srt(o->input, g->srt_name, sizeof g->srt_name))
-            srt = g->srt_name;
-        if (srt) {
-            if (srt != g->srt_name)
-                snprintf(g->srt_name, sizeof g->srt_name, "%s", srt);
-            int lrc = rw_srt_load(g->srt_name, &g->srt, err, sizeof err);
-            if (lrc == RW_EUNSUP) /* a log without any position: say so, use what there is */
-                fprintf(stderr, "ripwatch: %s; %s\n", err,
-                        o->lut_path               ? "the pose comes from the lookup table"
-                        : rw_config_has_pose(cfg) ? "the pose comes from the configuration"
-                                                  : "working in the image plane");
-            else if (lrc != RW_OK)
-                return fail(1, "%s", err);
-            else {
-                g->have_srt = 1;
-                print_srt_notes(&g->srt);
-            }
-        }
-    }
-    if (o->lut_path) {
-        *ground = 1;
-        snprintf(g->pose_source, sizeof g->pose_source, "lookup table %s", o->lut_path);
-        return 0;
-    }
-    if (!rw_config_has_pose(cfg) && !g->have_srt)
-        return 0; /* image plane */
-    /* A pose from the config; the flight log's first frame overrides it. */
-    rw_config c2 = *cfg;
-    if (g->have_srt && !rw_config_has_pose(&c2)) {
-        /* the log must supply position and height; angles may come from it */
-        c2.lat_deg = c2.lon_deg = 0;
-        c2.height_m = 1;
-        if (isnan(c2.yaw_deg))
-            c2.yaw_deg = 0;
-        if (isnan(c2.pitch_deg))
-            c2.pitch_deg = -90;
-    }
-    int rc = rw_config_camera(&c2, src->width, src->height, &g->in, &g->pose, err, sizeof err);
-    if (rc == RW_OK && cfg->cam_width && cfg->cam_width != src->width)
-        fprintf(stderr, "ripwatch: %s is %dx%d, [camera] says %dx%d: the intrinsics are scaled "
-                        "to the video\n",
-                o->input, src->width, src->height, cfg->cam_width, cfg->cam_height);
-    if (rc == RW_EKEY && g->have_srt && !o->srt_path && !rw_config_has_pose(cfg)) {
-        /* A log found beside the video, but no camera to go with it: say so
-         * and carry on in the image plane rather than refuse the clip. */
-        fprintf(stderr, "ripwatch: %s: flight log found, but %s; working in the image plane\n",
-                g->srt_name, err);
-        rw_srt_free(&g->srt);
-        g->have_srt = 0;
-        return 0;
-    }
-    if (rc != RW_OK)
-        return fail(2, "%s: %s", o->config_path ? o->config_path : "configuration", err);
-    if (g->have_srt) {
-        rw_pose def = g->pose, first;
-        double fps = src->fps > 0 ? src->fps : cfg->fps_default;
-        if (rw_srt_pose_at(&g->srt, 0, fps, cfg->takeoff_height_m, cfg->water_level_m, &def,
-                           &first) != RW_OK)
-            return fail(1, "%s: no pose for the first frame", g->srt_name);
-        for (size_t k = 0; isnan(first.lat_deg) && k < g->srt.n; k++)
-            if (g->srt.v[k].has_pos) { /* no fix at the start: the table starts at the first one */
-                first.lat_deg = g->srt.v[k].lat_deg;
-                first.lon_deg = g->srt.v[k].lon_deg;
-            }
-        g->pose = first;
-        snprintf(g->pose_source, sizeof g->pose_source, "flight log %s", g->srt_name);
-    } else {
-        snprintf(g->pose_source, sizeof g->pose_source, "config");
-    }
-    *ground = 1;
-    return 0;
-}
-
 static int cmd_replay(int argc, char **argv)
 {
     options o;
@@ -395,20 +264,21 @@ static int cmd_replay(int argc, char **argv)
     if ((rc = load_config(&cfg, &o, argc, argv)))
         return rc;
 
-    char err[1024];
-    rw_source *src;
-    if (rw_source_open_at(&src, o.input, o.start_number, err, sizeof err) != RW_OK)
+    char err[8400];
+    static rw_app app; /* large (the flight log's and the pose source's names) */
+    if (rw_source_open_at(&app.src, o.input, o.start_number, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
-    if (o.start_number >= 0 && !src->sequence) {
-        rw_source_close(src);
+    if (o.start_number >= 0 && !app.src->sequence) {
+        rw_app_close(&app);
         return fail(2, "%s: --start-number is for image sequences (frames_%%04d.png)", o.input);
     }
     /* before the first frame: an output directory that cannot be written */
     if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {
-        rw_source_close(src);
+        rw_app_close(&app);
         return fail(2, "%s", err);
     }
-    double fps = cfg.fps > 0 ? cfg.fps : (src->fps > 0 ? src->fps : cfg.fps_default);
+    rw_source *src = app.src;
+    double fps = rw_app_fps(&cfg, src);
     /* the summary line says where the rate came from unless the input gave it */
     char fps_note[160] = "";
     if (cfg.fps > 0 && src->fps > 0 && fabs(cfg.fps - src->fps) > 1e-6)
@@ -420,72 +290,16 @@ static int cmd_replay(int argc, char **argv)
     else if (!(src->fps > 0))
         snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps assumed (the %s states "
                  "none; --fps sets it)", fps, src->sequence ? "image sequence" : "input");
-    geometry geo;
-    int ground;
-    if ((rc = setup_geometry(&geo, &o, &cfg, src, &ground))) {
-        rw_source_close(src);
-        if (geo.have_srt)
-            rw_srt_free(&geo.srt);
-        return rc;
-    }
-    cfg.ground_mode = ground;
-    int auto_step = cfg.step == 0;
-    double gsd = 0;
-    if (ground && o.lut_path)
-        rw_auto_step_for_lut_file(&cfg, o.lut_path, fps, &gsd);
-    else if (ground)
-        rw_auto_step_for_camera(&cfg, &geo.in, &geo.pose, fps, &gsd);
-    else {
-        cfg.step = rw_config_auto_step(&cfg, 0, fps);
-        cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
-    }
-    size_t need = rw_pipeline_need(&cfg, src->width, src->height, fps);
-    rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", o.input, need / 1e6,
-           src->width, src->height);
-    void *block = need ? malloc(need) : NULL;
-    if (!block) {
-        rw_source_close(src);
-        return fail(1, "%s: cannot allocate %zu bytes for %dx%d frames", o.input, need,
-                    src->width, src->height);
-    }
-    rw_pipeline *p;
-    rc = rw_pipeline_init(&p, block, need, &cfg, src->width, src->height, fps);
-    if (rc != RW_OK) {
-        free(block);
-        rw_source_close(src);
-        return fail(2, "cannot set up the pipeline: %s", rw_strerror(rc));
-    }
-    int status = 0;
-    if (ground && o.lut_path) {
-        if (rw_lut_setup_file(p, o.lut_path, err, sizeof err) != RW_OK)
-            status = fail(1, "%s: %s", o.lut_path, err);
-    } else if (ground) {
-        if (rw_lut_setup_build(p, &geo.in, &geo.pose, &geo.builder, err, sizeof err) != RW_OK)
-            status = fail(2, "cannot build the lookup table: %s", err);
-    }
+    rw_app_params par = {.name = o.input, .lut_path = o.lut_path, .modbus = o.modbus,
+                         .flight_log = !o.no_srt, .srt_path = o.srt_path,
+                         .config_name = o.config_path ? o.config_path : "configuration",
+                         .report = 1};
+    int status = rw_app_setup(&app, &par, &cfg, fps, err, sizeof err);
     if (status) {
-        rw_lutbuild_free(geo.builder);
-        if (geo.have_srt)
-            rw_srt_free(&geo.srt);
-        free(block);
-        rw_source_close(src);
-        return status;
+        rw_app_close(&app);
+        return fail(status, "%s", err);
     }
-
-    rw_alertfeed *af = NULL;
-    rw_modbus_feed *mb = NULL;
-    if (rw_alertfeed_start(&af, p) != RW_OK ||
-        (o.modbus && rw_modbus_feed_start(&mb, o.modbus, p, af, err, sizeof err) != RW_OK)) {
-        if (!af)
-            snprintf(err, sizeof err, "%s: cannot allocate the alert tracker", o.input);
-        rw_alertfeed_stop(af);
-        rw_lutbuild_free(geo.builder);
-        if (geo.have_srt)
-            rw_srt_free(&geo.srt);
-        free(block);
-        rw_source_close(src);
-        return fail(2, "%s", err);
-    }
+    rw_pipeline *p = app.p;
 
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
@@ -493,13 +307,10 @@ static int cmd_replay(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    rw_run_info ri = {.input = o.input, .complete = 1,
-                      .pose_source = ground ? geo.pose_source : NULL, .step_auto = auto_step,
-                      .gsd_m = gsd, .sequence = src->sequence, .start_number = src->start_number,
-                      .fps_source = cfg.fps > 0 ? "config" : (src->fps > 0 ? "input" : "default")};
+    rw_run_info ri = {.complete = 1};
+    rw_app_run_info(&app, &cfg, &ri);
     double t0 = now_s(), last = t0;
     static char read_err[1024];
-    int per_frame_pose = geo.have_srt && geo.builder && !o.lut_path;
     alloc_probe(1);
     while (!g_stop && (o.max_frames < 0 || ri.frames < o.max_frames)) {
         rw_frame f;
@@ -514,44 +325,10 @@ static int cmd_replay(int argc, char **argv)
             status = 3;
             break;
         }
-        if (per_frame_pose) {
-            /* The flight log's pose for this frame: when it has moved, build a
-             * new table into the other slot a few rows per frame, then swap. */
-            rw_pose want;
-            if (rw_srt_pose_at(&geo.srt, ri.frames, fps, cfg.takeoff_height_m, cfg.water_level_m,
-                               &geo.pose, &want) == RW_OK) {
-                /* no position (a gap in the fix longer than RW_SRT_INTERP_MAX_S):
-                 * the table keeps its position and follows the log's angles and
-                 * height; such frames are counted and reported */
-                ri.last_without_position = isnan(want.lat_deg);
-                ri.frames_without_position += ri.last_without_position;
-                /* alerts from a held position carry none (never a wrong one) */
-                rw_alertfeed_set_position_known(af, !ri.last_without_position);
-                if (ri.last_without_position) {
-                    want.lat_deg = p->lut->pose.lat_deg;
-                    want.lon_deg = p->lut->pose.lon_deg;
-                }
-                if (!geo.building && pose_differs(&want, &p->lut->pose)) {
-                    if (rw_lutbuild_start(geo.builder, rw_pipeline_lut_slot(p, 1 - geo.slot),
-                                          &geo.in, &want) == RW_OK)
-                        geo.building = 1;
-                }
-                if (geo.building) {
-                    int s2 = rw_lutbuild_step(geo.builder, cfg.lut_rows_per_frame, err, sizeof err);
-                    if (s2 != 0) {
-                        geo.building = 0;
-                        if (s2 == 1 && rw_pipeline_use_lut(p, 1 - geo.slot) == RW_OK) {
-                            geo.slot = 1 - geo.slot;
-                            ri.lut_rebuilds++;
-                        }
-                    }
-                }
-            }
-        }
+        rw_app_follow_pose(&app, &cfg, ri.frames, fps, &ri);
         if (ri.frames == 0)
             rw_pipeline_set_background(p, &f);
-        rw_modbus_feed_before_frame(mb, p); /* settings written over the link */
-        rc = rw_pipeline_push(p, &f);
+        rc = rw_app_push(&app, &f);
         if (rc != RW_OK) {
             snprintf(read_err, sizeof read_err, "%s: frame %ld: %s", o.input, ri.frames + 1,
                      rw_strerror(rc));
@@ -562,7 +339,6 @@ static int cmd_replay(int argc, char **argv)
             break;
         }
         ri.frames++;
-        rw_modbus_feed_after_frame(mb, p, rw_alertfeed_after_frame(af, p));
         double t = now_s();
         if (!o.quiet && t - last > (isatty(2) ? 0.25 : 5.0)) {
             progress(src, ri.frames, t0, 0);
@@ -573,7 +349,7 @@ static int cmd_replay(int argc, char **argv)
     if (ri.frames_without_position > 0)
         fprintf(stderr, "ripwatch: %s: %ld of %ld frames had no GPS position (no fix for more than %g s): "
                         "the lookup table kept the last position for them (angles and height from the log)%s\n",
-                geo.srt_name, ri.frames_without_position, ri.frames, RW_SRT_INTERP_MAX_S,
+                app.srt_name, ri.frames_without_position, ri.frames, RW_SRT_INTERP_MAX_S,
                 ri.last_without_position ? "; the clip ends in such a gap, so the rips' positions "
                                            "are from before it" : "");
     if (g_stop) {
@@ -583,10 +359,11 @@ static int cmd_replay(int argc, char **argv)
     ri.seconds = now_s() - t0;
     if (!o.quiet && ri.frames > 0)
         progress(src, ri.frames, t0, 1);
-    rw_source_close(src);
+    rw_source_close(src); /* before the outputs are written */
+    app.src = src = NULL;
+    rw_alertfeed *af = app.af;
     if (ri.frames > 0)
         rw_alertfeed_update(af, p); /* the alerts at the end of the clip */
-    ri.alerts = af;
     char out_err[2048];
     rw_file_remove_stale_tmp(o.out_dir);
     int wrc = rw_output_write(o.out_dir, p, &ri, out_err, sizeof out_err);
@@ -594,7 +371,7 @@ static int cmd_replay(int argc, char **argv)
         fail(wrc, "%s", out_err);
     char where[4400];
     if (p->lut)
-        snprintf(where, sizeof where, "ground plane (pose from %s)", geo.pose_source);
+        snprintf(where, sizeof where, "ground plane (pose from %s)", app.pose_source);
     else
         snprintf(where, sizeof where, "image-plane directions (no camera pose)");
     fprintf(stderr,
@@ -606,8 +383,8 @@ static int cmd_replay(int argc, char **argv)
             rw_alertfeed_alerts(af)->raised_total == 1 ? "" : "s",
             p->st.used_fallback ? "not found, land-side image edge used" : "found", where,
             o.out_dir, wrc ? " (NOT all written)" : "");
-    if (mb) {
-        rw_modbus_feed_final(mb, p, status == 3 ? RW_STATE_ERROR : RW_STATE_FINISHED);
+    if (app.mb) {
+        rw_modbus_feed_final(app.mb, p, status == 3 ? RW_STATE_ERROR : RW_STATE_FINISHED);
         long na = rw_alertfeed_alerts(af)->raised_total;
         if (!g_stop) { /* an interrupt during the run means quit now */
             fprintf(stderr, "ripwatch: %ld alert%s raised; serving the final state over Modbus ",
@@ -616,15 +393,10 @@ static int cmd_replay(int argc, char **argv)
                 fprintf(stderr, "until interrupted\n");
             else
                 fprintf(stderr, "for %g s\n", o.hold_s);
-            rw_modbus_feed_hold(mb, p, o.hold_s, &g_stop);
+            rw_modbus_feed_hold(app.mb, p, o.hold_s, &g_stop);
         }
-        rw_modbus_feed_stop(mb);
     }
-    rw_alertfeed_stop(af);
-    rw_lutbuild_free(geo.builder);
-    if (geo.have_srt)
-        rw_srt_free(&geo.srt);
-    free(block);
+    rw_app_close(&app);
     if (wrc)
         return wrc;
     if (ri.frames == 0 && status == 0)
@@ -649,7 +421,7 @@ static int cmd_pose(int argc, char **argv)
     rw_srt srt;
     if (rw_srt_load(path, &srt, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
-    print_srt_notes(&srt);
+    rw_app_srt_notes(&srt);
     double fps = cfg.fps > 0 ? cfg.fps : 30;
     rw_pose def = {cfg.lat_deg, cfg.lon_deg, cfg.height_m, cfg.yaw_deg, cfg.pitch_deg, cfg.roll_deg};
     printf("frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg\n");

@@ -12,14 +12,13 @@
 #include <time.h>
 
 #include "rw_alertfeed.h"
+#include "rw_app.h"
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_error.h"
 #include "rw_file.h"
 #include "rw_libcamera.h"
 #include "rw_log.h"
-#include "rw_lutbuild.h"
-#include "rw_lutsetup.h"
 #include "rw_modbus.h"
 #include "rw_output.h"
 #include "rw_pipeline.h"
@@ -81,12 +80,9 @@ typedef struct {
     rw_config cfg;
     char source[256], out_dir[256];
     src_kind kind;
-    rw_source *src;
-    void *block;
-    rw_pipeline *p;
+    rw_app app; /* the source, the pipeline and its table, the alert feed and the Modbus link */
     int in_w, in_h;
     double fps;
-    char pose_source[300];
     long frames, dropped_prev, dropped_total, reconnects, snapshots;
     int fail_attempt;
     double next_open;
@@ -96,12 +92,9 @@ typedef struct {
      * (a signal, --duration, --max-frames), and why */
     const char *end_state;
     char end_reason[800];
-    int step_auto;  /* [flow] step 0: chosen from gsd_m */
-    double gsd_m;   /* working-pixel GSD at the image centre, 0 = unknown */
     /* processing time per frame since the last snapshot (status.json) */
     double proc_wall_s, proc_cpu_s;
     long proc_frames;
-    rw_alertfeed *af; /* the run's alerts (rips.json, Modbus) */
 } live;
 
 static double thread_cpu(void)
@@ -232,10 +225,10 @@ static int open_source(live *L, char *err, size_t errlen)
     v4l2_params_of(&L->cfg, &vp);
     const char *n = L->source;
     if (!strncmp(n, "v4l2:", 5))
-        return rw_source_open_v4l2(&L->src, n + 5, &vp, err, errlen);
+        return rw_source_open_v4l2(&L->app.src, n + 5, &vp, err, errlen);
     if (!strncmp(n, "libcamera:", 10))
-        return rw_source_open_libcamera(&L->src, n + 10, &vp, err, errlen);
-    return rw_source_open(&L->src, n, err, errlen);
+        return rw_source_open_libcamera(&L->app.src, n + 10, &vp, err, errlen);
+    return rw_source_open(&L->app.src, n, err, errlen);
 }
 
 static long source_dropped(const rw_source *s)
@@ -246,84 +239,16 @@ static long source_dropped(const rw_source *s)
     return d < 0 ? 0 : d;
 }
 
-/* A pipeline for the configuration and frame size, with its lookup table
- * (--lut, or the configuration's camera and pose); NULL on failure. */
-static int build_pipeline(live *L, const rw_config *cfg0, int w, int h, double fps, void **blockp,
-                          rw_pipeline **pp, char *err, size_t errlen)
-{
-    rw_config cfg = *cfg0;
-    int ground = L->lut_path || rw_config_has_pose(&cfg);
-    rw_intrinsics in;
-    rw_pose pose;
-    if (ground && !L->lut_path) {
-        int rc = rw_config_camera(&cfg, w, h, &in, &pose, err, errlen);
-        if (rc != RW_OK)
-            return rc;
-    }
-    cfg.ground_mode = ground;
-    L->step_auto = cfg.step == 0;
-    L->gsd_m = 0;
-    if (ground && L->lut_path)
-        rw_auto_step_for_lut_file(&cfg, L->lut_path, fps, &L->gsd_m);
-    else if (ground)
-        rw_auto_step_for_camera(&cfg, &in, &pose, fps, &L->gsd_m);
-    else {
-        cfg.step = rw_config_auto_step(&cfg, 0, fps);
-        cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
-    }
-    size_t need = rw_pipeline_need(&cfg, w, h, fps);
-    void *block = need ? malloc(need) : NULL;
-    if (!block) {
-        snprintf(err, errlen, "cannot allocate %zu bytes for %dx%d frames", need, w, h);
-        return RW_ENOMEM;
-    }
-    rw_pipeline *p;
-    int rc = rw_pipeline_init(&p, block, need, &cfg, w, h, fps);
-    if (rc != RW_OK) {
-        snprintf(err, errlen, "cannot set up the pipeline: %s", rw_strerror(rc));
-        free(block);
-        return rc;
-    }
-    char e2[512] = "";
-    if (ground && L->lut_path) {
-        rc = rw_lut_setup_file(p, L->lut_path, e2, sizeof e2);
-        if (rc != RW_OK)
-            snprintf(err, errlen, "%s: %s", L->lut_path, e2);
-        snprintf(L->pose_source, sizeof L->pose_source, "lookup table %s", L->lut_path);
-    } else if (ground) {
-        rc = rw_lut_setup_build(p, &in, &pose, NULL, e2, sizeof e2);
-        if (rc != RW_OK)
-            snprintf(err, errlen, "cannot build the lookup table: %s", e2);
-        snprintf(L->pose_source, sizeof L->pose_source, "config");
-    }
-    if (rc != RW_OK) {
-        free(block);
-        return rc;
-    }
-    *blockp = block;
-    *pp = p;
-    return RW_OK;
-}
-
-static double fps_for(const rw_config *c, const rw_source *s)
-{
-    return c->fps > 0 ? c->fps : (s && s->fps > 0 ? s->fps : c->fps_default);
-}
-
 /* Replace the pipeline (the window restarts). On failure the old one stays. */
 static int rebuild(live *L, const rw_config *cfg, int w, int h, double fps, const char *why)
 {
-    void *block;
-    rw_pipeline *p;
     char err[800];
-    int rc = build_pipeline(L, cfg, w, h, fps, &block, &p, err, sizeof err);
-    if (rc != RW_OK) {
+    int rc = rw_app_rebuild(&L->app, cfg, w, h, fps, err, sizeof err);
+    if (rc) {
         rw_log(RW_LOG_ERROR, "%s: %s; keeping the previous pipeline", why, err);
         return rc;
     }
-    free(L->block);
-    L->block = block;
-    L->p = p;
+    rw_pipeline *p = L->app.p;
     L->in_w = w;
     L->in_h = h;
     L->fps = fps;
@@ -337,7 +262,7 @@ static const char *state_text(const live *L)
 {
     if (L->end_state)
         return L->end_state;
-    return L->src ? "capturing" : (L->src_error[0] ? "reconnecting" : "stopped");
+    return L->app.src ? "capturing" : (L->src_error[0] ? "reconnecting" : "stopped");
 }
 
 /* s as a JSON string, quotes included, or null when s is empty. */
@@ -376,8 +301,8 @@ static int write_status(const live *L, double uptime)
                      "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
                      "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f}\n",
                      RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames,
-                     L->dropped_total, L->reconnects, L->snapshots + 1, L->p->cfg.window_s,
-                     L->p->window_frames, L->p->regions.n,
+                     L->dropped_total, L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s,
+                     L->app.p->window_frames, L->app.p->regions.n,
                      L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
                      L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0);
     return rw_file_write_atomic(path, buf, (size_t)n);
@@ -386,19 +311,14 @@ static int write_status(const live *L, double uptime)
 static int snapshot(live *L, double t0)
 {
     /* complete: a camera that is there, a stream or file that has not failed */
-    int complete = L->kind == SRC_CAMERA ? L->src != NULL : !L->src_error[0];
-    rw_run_info ri = {.input = L->source, .frames = L->frames, .complete = complete,
-                      .error = L->src_error[0] ? L->src_error : NULL, .seconds = mono() - t0,
-                      .pose_source = L->p->lut ? L->pose_source : NULL, .step_auto = L->step_auto,
-                      .gsd_m = L->gsd_m, .sequence = L->src ? L->src->sequence : 0,
-                      .start_number = L->src ? L->src->start_number : 0,
-                      .fps_source = L->cfg.fps > 0 ? "config"
-                                                   : (L->src && L->src->fps > 0 ? "input" : "default"),
-                      .alerts = L->af};
+    int complete = L->kind == SRC_CAMERA ? L->app.src != NULL : !L->src_error[0];
+    rw_run_info ri = {.frames = L->frames, .complete = complete,
+                      .error = L->src_error[0] ? L->src_error : NULL, .seconds = mono() - t0};
+    rw_app_run_info(&L->app, &L->cfg, &ri);
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];
-    int rc = rw_output_write(L->out_dir, L->p, &ri, err, sizeof err);
+    int rc = rw_output_write(L->out_dir, L->app.p, &ri, err, sizeof err);
     if (rc == 0 && (rc = write_status(L, mono() - t0)) != RW_OK) {
         snprintf(err, sizeof err, "%s/status.json: %s", L->out_dir, rw_strerror(rc));
         rc = 4;
@@ -413,10 +333,10 @@ static int snapshot(live *L, double t0)
     L->proc_wall_s = L->proc_cpu_s = 0;
     L->proc_frames = 0;
     rw_log(RW_LOG_DEBUG, "snapshot %ld: %ld frames, %d regions", L->snapshots, L->frames,
-           L->p->regions.n);
+           L->app.p->regions.n);
     rw_sd_notifyf("STATUS=%s %s: %ld frames, %ld dropped, %d rip region%s", state_text(L),
-                  L->source, L->frames, L->dropped_total, L->p->regions.n,
-                  L->p->regions.n == 1 ? "" : "s");
+                  L->source, L->frames, L->dropped_total, L->app.p->regions.n,
+                  L->app.p->regions.n == 1 ? "" : "s");
     return 0;
 }
 
@@ -481,13 +401,13 @@ static void reload(live *L)
         rw_log(RW_LOG_INFO, "configuration %s reloaded: unchanged", name);
     } else if (only_hot) {
         L->cfg = nc;
-        copy_hot(&L->p->cfg, &nc);
+        copy_hot(&L->app.p->cfg, &nc);
         rw_log(RW_LOG_INFO, "configuration %s reloaded: applied in place (the window is kept)",
                name);
     } else {
         char why[400];
         snprintf(why, sizeof why, "configuration %s reloaded", name);
-        double fps = fps_for(&nc, L->src);
+        double fps = rw_app_fps(&nc, L->app.src);
         if (rebuild(L, &nc, L->in_w, L->in_h, fps, why) == RW_OK)
             L->cfg = nc;
         else
@@ -496,8 +416,8 @@ static void reload(live *L)
     apply_names(L);
     if (cap && L->kind == SRC_CAMERA) {
         rw_log(RW_LOG_INFO, "capture settings changed: reopening %s", L->source);
-        rw_source_close(L->src);
-        L->src = NULL;
+        rw_source_close(L->app.src);
+        L->app.src = NULL;
         L->fail_attempt = 0;
         L->next_open = 0;
     }
@@ -523,16 +443,16 @@ static void try_reopen(live *L)
     L->fail_attempt = 0;
     L->dropped_prev = 0;
     L->src_error[0] = '\0';
-    const char *d = rw_v4l2_describe(L->src);
+    const char *d = rw_v4l2_describe(L->app.src);
     rw_log_resolved("capture", "%s: capturing again%s%s", L->source, d[0] ? ": " : "", d);
-    if (L->src->width != L->in_w || L->src->height != L->in_h) {
+    if (L->app.src->width != L->in_w || L->app.src->height != L->in_h) {
         char why[400];
-        snprintf(why, sizeof why, "%s now gives %dx%d (was %dx%d)", L->source, L->src->width,
-                 L->src->height, L->in_w, L->in_h);
-        if (rebuild(L, &L->cfg, L->src->width, L->src->height, fps_for(&L->cfg, L->src), why) !=
-            RW_OK) {
-            rw_source_close(L->src);
-            L->src = NULL;
+        snprintf(why, sizeof why, "%s now gives %dx%d (was %dx%d)", L->source, L->app.src->width,
+                 L->app.src->height, L->in_w, L->in_h);
+        if (rebuild(L, &L->cfg, L->app.src->width, L->app.src->height,
+                    rw_app_fps(&L->cfg, L->app.src), why) != RW_OK) {
+            rw_source_close(L->app.src);
+            L->app.src = NULL;
             L->next_open = t + rw_live_backoff(L->fail_attempt++, L->cfg.live_reconnect_max_s);
         }
     }
@@ -545,6 +465,24 @@ static int stdin_ready(int ms)
     struct pollfd pf = {0, POLLIN, 0};
     int r = poll(&pf, 1, ms);
     return r != 0; /* errors (EINTR) go back round the loop via read */
+}
+
+/* The start line, once the pipeline is set up (before the Modbus link's lines). */
+static void log_start(void *ctx, const rw_app *a)
+{
+    const live *L = ctx;
+    const rw_pipeline *p = a->p;
+    const char *desc = rw_v4l2_describe(a->src);
+    const char *fps_how = L->cfg.fps > 0 || a->src->fps > 0
+                              ? ""
+                              : " (assumed: the source states no frame rate; --fps sets it)";
+    rw_log(RW_LOG_INFO,
+           "run: %s%s%s%s: %dx%d at %.4g fps%s, working %dx%d, window %.4g s (%d frames), %s, "
+           "snapshots every %.4g s to %s",
+           L->source, desc[0] ? " (" : "", desc, desc[0] ? ")" : "", L->in_w, L->in_h, L->fps,
+           fps_how, p->w, p->h, p->cfg.window_s, p->window_frames,
+           p->lut ? "ground plane" : "image plane (no camera pose)", L->cfg.live_snapshot_s,
+           L->out_dir);
 }
 
 int rw_cmd_run(int argc, char **argv)
@@ -583,7 +521,7 @@ int rw_cmd_run(int argc, char **argv)
 
     /* The first open: a camera is waited for (a service may start before
      * the camera is plugged in), a stream or file must open now. */
-    while (!L.src && !g_stop) {
+    while (!L.app.src && !g_stop) {
         if (open_source(&L, err, sizeof err) == RW_OK)
             break;
         if (L.kind != SRC_CAMERA) {
@@ -605,48 +543,24 @@ int rw_cmd_run(int argc, char **argv)
         if (L.duration_s > 0 && mono() - t0 >= L.duration_s)
             return 1;
     }
-    if (!L.src)
+    if (!L.app.src)
         return 0;
     L.fail_attempt = 0;
     if (L.kind == SRC_CAMERA)
         rw_log_resolved("capture", "%s: camera found", L.source);
-    L.in_w = L.src->width;
-    L.in_h = L.src->height;
-    L.fps = fps_for(&L.cfg, L.src);
-    if (build_pipeline(&L, &L.cfg, L.in_w, L.in_h, L.fps, &L.block, &L.p, err, sizeof err) !=
-        RW_OK) {
-        rw_log(RW_LOG_ERROR, "%s", err);
-        rw_source_close(L.src);
-        return 2;
-    }
-    const char *desc = rw_v4l2_describe(L.src);
-    const char *fps_how = L.cfg.fps > 0 || L.src->fps > 0
-                              ? ""
-                              : " (assumed: the source states no frame rate; --fps sets it)";
-    rw_log(RW_LOG_INFO,
-           "run: %s%s%s%s: %dx%d at %.4g fps%s, working %dx%d, window %.4g s (%d frames), %s, "
-           "snapshots every %.4g s to %s",
-           L.source, desc[0] ? " (" : "", desc, desc[0] ? ")" : "", L.in_w, L.in_h, L.fps, fps_how,
-           L.p->w,
-           L.p->h, L.p->cfg.window_s, L.p->window_frames,
-           L.p->lut ? "ground plane" : "image plane (no camera pose)", L.cfg.live_snapshot_s,
-           L.out_dir);
-    rw_modbus_feed *mb = NULL;
+    L.in_w = L.app.src->width;
+    L.in_h = L.app.src->height;
+    L.fps = rw_app_fps(&L.cfg, L.app.src);
     if (!L.modbus && L.cfg.mb_device[0])
         L.modbus = L.cfg.mb_device;
-    if (rw_alertfeed_start(&L.af, L.p) != RW_OK) {
-        rw_log(RW_LOG_ERROR, "%s: cannot allocate the alert tracker", L.source);
-        rw_source_close(L.src);
-        free(L.block);
-        return 2;
-    }
-    if (L.modbus && rw_modbus_feed_start(&mb, L.modbus, L.p, L.af, err, sizeof err) != RW_OK) {
+    rw_app_params par = {.name = L.source, .lut_path = L.lut_path, .modbus = L.modbus,
+                         .on_pipeline = log_start, .ctx = &L};
+    if (rw_app_setup(&L.app, &par, &L.cfg, L.fps, err, sizeof err)) {
         rw_log(RW_LOG_ERROR, "%s", err);
-        rw_alertfeed_stop(L.af);
-        rw_source_close(L.src);
-        free(L.block);
+        rw_app_close(&L.app);
         return 2;
     }
+    rw_modbus_feed *mb = L.app.mb;
     rw_sd_notify("READY=1");
 
     double next_snap = mono() + L.cfg.live_snapshot_s;
@@ -685,20 +599,20 @@ int rw_cmd_run(int argc, char **argv)
             next_snap = mono() + L.cfg.live_snapshot_s;
             need_bg = 1;
         }
-        if (!L.src) {
+        if (!L.app.src) {
             try_reopen(&L);
-            if (!L.src)
+            if (!L.app.src)
                 sleep_s(0.1);
             continue;
         }
         /* frames already in the reader's buffer are not waited for */
-        if (L.kind == SRC_STDIN && rw_y4m_buffered(L.src) == 0 && !stdin_ready(200)) {
+        if (L.kind == SRC_STDIN && rw_y4m_buffered(L.app.src) == 0 && !stdin_ready(200)) {
             if (++stdin_quiet == 25) /* 5 s */
                 rw_log_limited(RW_LOG_WARN, "stdin", "<stdin>: no data for 5 s (writer stalled?)");
             continue;
         }
         rw_frame f;
-        rc = rw_source_read(L.src, &f);
+        rc = rw_source_read(L.app.src, &f);
         if (rc == RW_EEOF) {
             L.end_state = "ended";
             snprintf(L.end_reason, sizeof L.end_reason, "end of stream after %ld frames",
@@ -707,7 +621,7 @@ int rw_cmd_run(int argc, char **argv)
             break;
         }
         if (rc != RW_OK) {
-            const char *msg = L.src->err[0] ? L.src->err : rw_strerror(rc);
+            const char *msg = L.app.src->err[0] ? L.app.src->err : rw_strerror(rc);
             snprintf(L.src_error, sizeof L.src_error, "%s", msg);
             if (L.kind != SRC_CAMERA) {
                 rw_log(RW_LOG_ERROR, "%s", msg);
@@ -717,9 +631,9 @@ int rw_cmd_run(int argc, char **argv)
                 status = 1;
                 break;
             }
-            L.dropped_total += source_dropped(L.src) - L.dropped_prev;
-            rw_source_close(L.src);
-            L.src = NULL;
+            L.dropped_total += source_dropped(L.app.src) - L.dropped_prev;
+            rw_source_close(L.app.src);
+            L.app.src = NULL;
             double wait = rw_live_backoff(L.fail_attempt++, L.cfg.live_reconnect_max_s);
             L.next_open = mono() + wait;
             /* msg pointed into the closed source: use the copy */
@@ -737,26 +651,21 @@ int rw_cmd_run(int argc, char **argv)
             continue;
         }
         double tw0 = mono(), tc0 = thread_cpu();
-        if (mb)
-            rw_modbus_feed_before_frame(mb, L.p); /* settings written over the link */
-        rc = rw_pipeline_push(L.p, &f);
+        rc = rw_app_push(&L.app, &f);
         if (rc != RW_OK) {
             rw_log_limited(RW_LOG_ERROR, "push", "%s: frame %ld: %s", L.source, L.frames + 1,
                            rw_strerror(rc));
             continue;
         }
         L.frames++;
-        int updated = rw_alertfeed_after_frame(L.af, L.p);
-        if (mb)
-            rw_modbus_feed_after_frame(mb, L.p, updated);
         L.proc_wall_s += mono() - tw0;
         L.proc_cpu_s += thread_cpu() - tc0;
         L.proc_frames++;
         if (need_bg) { /* the heatmap's background: the frame nearest the snapshot */
-            rw_pipeline_set_background(L.p, &f);
+            rw_pipeline_set_background(L.app.p, &f);
             need_bg = 0;
         }
-        long d = source_dropped(L.src);
+        long d = source_dropped(L.app.src);
         if (d > L.dropped_prev) {
             L.dropped_total += d - L.dropped_prev;
             L.dropped_prev = d;
@@ -767,12 +676,12 @@ int rw_cmd_run(int argc, char **argv)
         }
     }
     rw_sd_notify("STOPPING=1");
-    if (L.src) {
-        L.dropped_total += source_dropped(L.src) - L.dropped_prev;
-        L.dropped_prev = source_dropped(L.src);
+    if (L.app.src) {
+        L.dropped_total += source_dropped(L.app.src) - L.dropped_prev;
+        L.dropped_prev = source_dropped(L.app.src);
     }
     if (L.frames > 0)
-        rw_alertfeed_update(L.af, L.p);
+        rw_alertfeed_update(L.app.af, L.app.p);
     int last_ok = L.frames == 0 || snapshot(&L, t0) == 0;
     if (!last_ok)
         status = 4;
@@ -780,14 +689,10 @@ int rw_cmd_run(int argc, char **argv)
            "run: stopped%s after %ld frames (%ld dropped, %ld reconnects) in %.1f s; "
            "%d rip region%s; %s %s",
            g_stop ? " by a signal" : "", L.frames, L.dropped_total, L.reconnects, mono() - t0,
-           L.p->regions.n, L.p->regions.n == 1 ? "" : "s",
+           L.app.p->regions.n, L.app.p->regions.n == 1 ? "" : "s",
            last_ok ? "last snapshot in" : "the last snapshot could NOT be written to", L.out_dir);
-    if (mb) {
-        rw_modbus_feed_final(mb, L.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
-        rw_modbus_feed_stop(mb);
-    }
-    rw_alertfeed_stop(L.af);
-    rw_source_close(L.src);
-    free(L.block);
+    if (mb)
+        rw_modbus_feed_final(mb, L.app.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
+    rw_app_close(&L.app);
     return status;
 }

@@ -1,0 +1,344 @@
+/* rw_app.c - one ripwatch run's set-up, frame step and clean-up, shared by
+ * `ripwatch replay` and `ripwatch run` (see rw_app.h). */
+#include "rw_app.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "rw_error.h"
+#include "rw_log.h"
+#include "rw_lutsetup.h"
+
+double rw_app_fps(const rw_config *cfg, const rw_source *src)
+{
+    return cfg->fps > 0 ? cfg->fps : (src && src->fps > 0 ? src->fps : cfg->fps_default);
+}
+
+void rw_app_srt_notes(const rw_srt *s)
+{
+    for (const char *p = s->notes; *p;) {
+        const char *e = strchr(p, '\n');
+        int n = e ? (int)(e - p) : (int)strlen(p);
+        fprintf(stderr, "ripwatch: %.*s\n", n, p);
+        p += n + (e != NULL);
+    }
+}
+
+/* The flight log beside a video: same name with .SRT or .srt. */
+static int find_srt(const char *video, char *out, size_t len)
+{
+    const char *dot = strrchr(video, '.'), *slash = strrchr(video, '/');
+    if (!dot || (slash && dot < slash) || !strcmp(video, "-"))
+        return 0;
+    const char *ext[] = {".SRT", ".srt"};
+    for (int k = 0; k < 2; k++) {
+        snprintf(out, len, "%.*s%s", (int)(dot - video), video, ext[k]);
+        if (access(out, R_OK) == 0)
+            return 1;
+    }
+    return 0;
+}
+
+/* The flight log, when par.flight_log asks for one. A log without any
+ * position is a note (the run goes on without it); 1 when it cannot be read. */
+static int load_flight_log(rw_app *a, const rw_config *cfg, char *err, size_t errlen)
+{
+    const rw_app_params *ap = &a->par;
+    if (!ap->flight_log)
+        return 0;
+    const char *srt = ap->srt_path;
+    if (!srt && find_srt(ap->name, a->srt_name, sizeof a->srt_name))
+        srt = a->srt_name;
+    if (!srt)
+        return 0;
+    if (srt != a->srt_name)
+        snprintf(a->srt_name, sizeof a->srt_name, "%s", srt);
+    char e[1024];
+    int lrc = rw_srt_load(a->srt_name, &a->srt, e, sizeof e);
+    if (lrc == RW_EUNSUP) { /* a log without any position: say so, use what there is */
+        fprintf(stderr, "ripwatch: %s; %s\n", e,
+                ap->lut_path              ? "the pose comes from the lookup table"
+                : rw_config_has_pose(cfg) ? "the pose comes from the configuration"
+                                          : "working in the image plane");
+    } else if (lrc != RW_OK) {
+        snprintf(err, errlen, "%s", e);
+        return 1;
+    } else {
+        a->have_srt = 1;
+        rw_app_srt_notes(&a->srt);
+    }
+    return 0;
+}
+
+/* The geometry of one build: ground plane or image plane, and for the
+ * ground plane the camera, the pose and where the pose comes from. */
+typedef struct {
+    int ground;
+    rw_intrinsics in;
+    rw_pose pose;
+    char pose_source[sizeof ((rw_app *)0)->pose_source];
+} geometry;
+
+static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry *g, char *err,
+                        size_t errlen)
+{
+    const rw_app_params *ap = &a->par;
+    memset(g, 0, sizeof *g);
+    if (ap->lut_path) {
+        g->ground = 1;
+        snprintf(g->pose_source, sizeof g->pose_source, "lookup table %s", ap->lut_path);
+        return 0;
+    }
+    if (!rw_config_has_pose(cfg) && !a->have_srt)
+        return 0; /* image plane */
+    /* A pose from the config; the flight log's first frame overrides it. */
+    rw_config c2 = *cfg;
+    if (a->have_srt && !rw_config_has_pose(&c2)) {
+        /* the log must supply position and height; angles may come from it */
+        c2.lat_deg = c2.lon_deg = 0;
+        c2.height_m = 1;
+        if (isnan(c2.yaw_deg))
+            c2.yaw_deg = 0;
+        if (isnan(c2.pitch_deg))
+            c2.pitch_deg = -90;
+    }
+    char e[1024];
+    int rc = rw_config_camera(&c2, w, h, &g->in, &g->pose, e, sizeof e);
+    if (rc == RW_OK && ap->report && cfg->cam_width && cfg->cam_width != w)
+        fprintf(stderr, "ripwatch: %s is %dx%d, [camera] says %dx%d: the intrinsics are scaled "
+                        "to the video\n",
+                ap->name, w, h, cfg->cam_width, cfg->cam_height);
+    if (rc == RW_EKEY && a->have_srt && !ap->srt_path && !rw_config_has_pose(cfg)) {
+        /* A log found beside the video, but no camera to go with it: say so
+         * and carry on in the image plane rather than refuse the clip. */
+        fprintf(stderr, "ripwatch: %s: flight log found, but %s; working in the image plane\n",
+                a->srt_name, e);
+        rw_srt_free(&a->srt);
+        a->have_srt = 0;
+        return 0;
+    }
+    if (rc != RW_OK) {
+        if (ap->config_name)
+            snprintf(err, errlen, "%s: %s", ap->config_name, e);
+        else
+            snprintf(err, errlen, "%s", e);
+        return 2;
+    }
+    if (a->have_srt) {
+        rw_pose def = g->pose, first;
+        double fps = a->src && a->src->fps > 0 ? a->src->fps : cfg->fps_default;
+        if (rw_srt_pose_at(&a->srt, 0, fps, cfg->takeoff_height_m, cfg->water_level_m, &def,
+                           &first) != RW_OK) {
+            snprintf(err, errlen, "%s: no pose for the first frame", a->srt_name);
+            return 1;
+        }
+        for (size_t k = 0; isnan(first.lat_deg) && k < a->srt.n; k++)
+            if (a->srt.v[k].has_pos) { /* no fix at the start: the table starts at the first one */
+                first.lat_deg = a->srt.v[k].lat_deg;
+                first.lon_deg = a->srt.v[k].lon_deg;
+            }
+        g->pose = first;
+        snprintf(g->pose_source, sizeof g->pose_source, "flight log %s", a->srt_name);
+    } else {
+        snprintf(g->pose_source, sizeof g->pose_source, "config");
+    }
+    g->ground = 1;
+    return 0;
+}
+
+/* Geometry, step, size, one block, pipeline, lookup table: a pipeline for
+ * cfg and a w x h input at fps into *blockp, *pp. a->step_auto and a->gsd_m
+ * are set once the geometry is known, a->pose_source once the table was
+ * tried, a->in and a->pose on success. Returns 0 or an exit status (1, 2)
+ * with the reason in err. */
+static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, void **blockp,
+                 rw_pipeline **pp, char *err, size_t errlen)
+{
+    const rw_app_params *ap = &a->par;
+    geometry g;
+    int status = get_geometry(a, cfg0, w, h, &g, err, errlen);
+    if (status)
+        return status;
+    rw_config cfg = *cfg0;
+    cfg.ground_mode = g.ground;
+    a->step_auto = cfg.step == 0;
+    a->gsd_m = 0;
+    if (g.ground && ap->lut_path)
+        rw_auto_step_for_lut_file(&cfg, ap->lut_path, fps, &a->gsd_m);
+    else if (g.ground)
+        rw_auto_step_for_camera(&cfg, &g.in, &g.pose, fps, &a->gsd_m);
+    else {
+        cfg.step = rw_config_auto_step(&cfg, 0, fps);
+        cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
+    }
+    size_t need = rw_pipeline_need(&cfg, w, h, fps);
+    if (ap->report)
+        rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", ap->name, need / 1e6, w, h);
+    void *block = need ? malloc(need) : NULL;
+    if (!block) {
+        snprintf(err, errlen, "%s%scannot allocate %zu bytes for %dx%d frames",
+                 ap->report ? ap->name : "", ap->report ? ": " : "", need, w, h);
+        return 1;
+    }
+    rw_pipeline *p;
+    int rc = rw_pipeline_init(&p, block, need, &cfg, w, h, fps);
+    if (rc != RW_OK) {
+        snprintf(err, errlen, "cannot set up the pipeline: %s", rw_strerror(rc));
+        free(block);
+        return 2;
+    }
+    char e[1024] = "";
+    if (g.ground && ap->lut_path) {
+        if (rw_lut_setup_file(p, ap->lut_path, e, sizeof e) != RW_OK) {
+            snprintf(err, errlen, "%s: %s", ap->lut_path, e);
+            status = 1;
+        }
+    } else if (g.ground) {
+        /* with a flight log the builder is kept for the rebuilds as the pose moves */
+        if (rw_lut_setup_build(p, &g.in, &g.pose, a->have_srt ? &a->builder : NULL, e, sizeof e) !=
+            RW_OK) {
+            snprintf(err, errlen, "cannot build the lookup table: %s", e);
+            status = 2;
+        }
+    }
+    if (g.ground)
+        memcpy(a->pose_source, g.pose_source, sizeof a->pose_source);
+    if (status) {
+        free(block);
+        return status;
+    }
+    a->in = g.in;
+    a->pose = g.pose;
+    *blockp = block;
+    *pp = p;
+    return 0;
+}
+
+int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, double fps, char *err,
+                 size_t errlen)
+{
+    rw_source *src = a->src;
+    memset(a, 0, sizeof *a);
+    a->src = src;
+    a->par = *par;
+    int status = load_flight_log(a, cfg, err, errlen);
+    if (status)
+        return status;
+    status = build(a, cfg, src->width, src->height, fps, &a->block, &a->p, err, errlen);
+    if (status)
+        return status;
+    a->follow_pose = a->have_srt && a->builder && !par->lut_path;
+    if (par->on_pipeline)
+        par->on_pipeline(par->ctx, a);
+    if (rw_alertfeed_start(&a->af, a->p) != RW_OK) {
+        snprintf(err, errlen, "%s: cannot allocate the alert tracker", par->name);
+        return 2;
+    }
+    if (par->modbus && rw_modbus_feed_start(&a->mb, par->modbus, a->p, a->af, err, errlen) != RW_OK)
+        return 2;
+    return 0;
+}
+
+int rw_app_rebuild(rw_app *a, const rw_config *cfg, int w, int h, double fps, char *err,
+                   size_t errlen)
+{
+    void *block;
+    rw_pipeline *p;
+    int status = build(a, cfg, w, h, fps, &block, &p, err, errlen);
+    if (status)
+        return status;
+    free(a->block);
+    a->block = block;
+    a->p = p;
+    return 0;
+}
+
+static int pose_differs(const rw_pose *a, const rw_pose *b)
+{
+    double dlat = (a->lat_deg - b->lat_deg) * 111000.0, dlon = (a->lon_deg - b->lon_deg) * 111000.0;
+    return hypot(dlat, dlon) > 0.5 || fabs(a->height_m - b->height_m) > 0.3 ||
+           fabs(remainder(a->yaw_deg - b->yaw_deg, 360.0)) > 0.2 ||
+           fabs(a->pitch_deg - b->pitch_deg) > 0.2 || fabs(a->roll_deg - b->roll_deg) > 0.2;
+}
+
+void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps, rw_run_info *ri)
+{
+    if (!a->follow_pose)
+        return;
+    rw_pipeline *p = a->p;
+    /* The flight log's pose for this frame: when it has moved, build a new
+     * table into the other slot a few rows per frame, then swap. */
+    rw_pose want;
+    if (rw_srt_pose_at(&a->srt, frame, fps, cfg->takeoff_height_m, cfg->water_level_m, &a->pose,
+                       &want) != RW_OK)
+        return;
+    /* no position (a gap in the fix longer than RW_SRT_INTERP_MAX_S): the
+     * table keeps its position and follows the log's angles and height;
+     * such frames are counted and reported */
+    ri->last_without_position = isnan(want.lat_deg);
+    ri->frames_without_position += ri->last_without_position;
+    /* alerts from a held position carry none (never a wrong one) */
+    rw_alertfeed_set_position_known(a->af, !ri->last_without_position);
+    if (ri->last_without_position) {
+        want.lat_deg = p->lut->pose.lat_deg;
+        want.lon_deg = p->lut->pose.lon_deg;
+    }
+    if (!a->building && pose_differs(&want, &p->lut->pose)) {
+        if (rw_lutbuild_start(a->builder, rw_pipeline_lut_slot(p, 1 - a->slot), &a->in, &want) ==
+            RW_OK)
+            a->building = 1;
+    }
+    if (a->building) {
+        char err[1024];
+        int s2 = rw_lutbuild_step(a->builder, cfg->lut_rows_per_frame, err, sizeof err);
+        if (s2 != 0) {
+            a->building = 0;
+            if (s2 == 1 && rw_pipeline_use_lut(p, 1 - a->slot) == RW_OK) {
+                a->slot = 1 - a->slot;
+                ri->lut_rebuilds++;
+            }
+        }
+    }
+}
+
+int rw_app_push(rw_app *a, const rw_frame *f)
+{
+    rw_modbus_feed_before_frame(a->mb, a->p); /* settings written over the link */
+    int rc = rw_pipeline_push(a->p, f);
+    if (rc != RW_OK)
+        return rc;
+    rw_modbus_feed_after_frame(a->mb, a->p, rw_alertfeed_after_frame(a->af, a->p));
+    return RW_OK;
+}
+
+void rw_app_run_info(const rw_app *a, const rw_config *cfg, rw_run_info *ri)
+{
+    ri->input = a->par.name;
+    ri->pose_source = a->p->lut ? a->pose_source : NULL;
+    ri->step_auto = a->step_auto;
+    ri->gsd_m = a->gsd_m;
+    ri->sequence = a->src ? a->src->sequence : 0;
+    ri->start_number = a->src ? a->src->start_number : 0;
+    ri->fps_source = cfg->fps > 0 ? "config" : (a->src && a->src->fps > 0 ? "input" : "default");
+    ri->alerts = a->af;
+}
+
+void rw_app_close(rw_app *a)
+{
+    rw_modbus_feed_stop(a->mb);
+    rw_alertfeed_stop(a->af);
+    rw_source_close(a->src);
+    rw_lutbuild_free(a->builder);
+    rw_srt_free(&a->srt);
+    free(a->block);
+    a->mb = NULL;
+    a->af = NULL;
+    a->src = NULL;
+    a->builder = NULL;
+    a->have_srt = a->follow_pose = a->building = 0;
+    a->block = NULL;
+    a->p = NULL;
+}

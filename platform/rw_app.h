@@ -1,0 +1,119 @@
+/* rw_app.h - one ripwatch run, as `ripwatch replay` and `ripwatch run` both
+ * set it up: the frame source, the geometry (a lookup table file, the
+ * configuration's camera and pose, a flight log), the [flow] step, the one
+ * block the pipeline is carved from, the pipeline with its lookup table,
+ * the alert feed and the Modbus feed; one set-up (rw_app_setup) and one
+ * clean-up (rw_app_close).
+ *
+ * Memory: everything is allocated in rw_app_setup (and rw_app_rebuild,
+ * between frames); rw_app_push and rw_app_follow_pose allocate nothing.
+ * Messages: the set-up's errors come back in err for the caller to print;
+ * its notes (a flight log's, a [camera] size that is not the input's) are
+ * printed to stderr as "ripwatch: ..." lines. */
+#ifndef RW_APP_H
+#define RW_APP_H
+
+#include <stddef.h>
+
+#include "rw_alertfeed.h"
+#include "rw_config.h"
+#include "rw_lutbuild.h"
+#include "rw_modbus.h"
+#include "rw_output.h"
+#include "rw_pipeline.h"
+#include "rw_source.h"
+#include "rw_srt.h"
+
+typedef struct rw_app rw_app;
+
+/* What differs between the callers of rw_app_setup. */
+typedef struct {
+    const char *name;     /* the input as messages name it (replay's INPUT, run's source) */
+    const char *lut_path; /* a lookup table saved by ripwatch-lut (camera and pose), or NULL */
+    const char *modbus;   /* serve over Modbus: a serial device or tcp:HOST:PORT, or NULL */
+    /* The flight log (replay): srt_path, else the file beside name with .SRT
+     * or .srt; the pose of the first frame, and later frames' poses for
+     * rw_app_follow_pose. 0: none (run). */
+    int flight_log;
+    const char *srt_path;
+    /* Camera errors start with "config_name: " (replay: the file, or
+     * "configuration"); NULL: the reason alone (run). */
+    const char *config_name;
+    /* 1 (replay): the block's size is logged at debug level, an allocation
+     * failure names the input, and a [camera] width other than the
+     * input's is a note; 0 (run): none of these. */
+    int report;
+    /* Called once the pipeline and its lookup table are in place, before
+     * the alert feed and the Modbus link start (run logs its start line
+     * there, ahead of the link's own lines); NULL: none. */
+    void (*on_pipeline)(void *ctx, const rw_app *a);
+    void *ctx;
+} rw_app_params;
+
+struct rw_app {
+    rw_app_params par;
+    rw_source *src; /* opened by the caller; rw_app_close closes it (NULL: none) */
+    /* geometry */
+    rw_intrinsics in;
+    rw_pose pose;
+    rw_srt srt;
+    int have_srt;
+    char srt_name[4096];
+    char pose_source[4200]; /* "lookup table FILE", "flight log FILE" or "config" */
+    /* the step (set by each build, a rebuild that fails included) */
+    int step_auto; /* [flow] step was 0: chosen from gsd_m */
+    double gsd_m;  /* metres per working pixel at the image centre, 0 = unknown */
+    /* the pipeline and its block */
+    void *block;
+    rw_pipeline *p;
+    /* flight log poses: the table is rebuilt into the other slot a few rows per frame */
+    rw_lutbuild *builder;
+    int follow_pose, building, slot;
+    /* outputs and links */
+    rw_alertfeed *af;
+    rw_modbus_feed *mb;
+};
+
+/* The frame rate of a run: [input] fps (--fps), else the source's, else
+ * [input] fps_default. src may be NULL. */
+double rw_app_fps(const rw_config *cfg, const rw_source *src);
+
+/* Set up the run of a->src (opened by the caller; the rest of *a is
+ * overwritten) for cfg at fps: flight log, geometry, step, block, pipeline,
+ * lookup table, alert feed, Modbus feed. cfg itself is not changed. Returns 0, or an exit status with the reason in err: 1 a bad
+ * input file (flight log, lookup table file) or a block that cannot be
+ * allocated, 2 a bad configuration (camera, pipeline, lookup table build,
+ * alert feed, Modbus link). Either way rw_app_close releases it. */
+int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, double fps, char *err,
+                 size_t errlen);
+
+/* A new pipeline for cfg and a w x h input at fps (run: a reloaded
+ * configuration, a camera that comes back at another size), with the same
+ * steps as rw_app_setup; the alert feed and the Modbus link are kept. On
+ * failure the old pipeline stays and err says why. RW_OK or an RW_E* code. */
+int rw_app_rebuild(rw_app *a, const rw_config *cfg, int w, int h, double fps, char *err,
+                   size_t errlen);
+
+/* Frame `frame` (0-based) of a replay with a flight log: follow the log's
+ * pose (a new table built into the other slot when it moved, then used),
+ * counting frames without a position and rebuilds in *ri. Nothing without
+ * a flight log. */
+void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps, rw_run_info *ri);
+
+/* One frame through the pipeline, with the Modbus link's settings before it
+ * and the alert feed and the link after it. The pipeline's code. */
+int rw_app_push(rw_app *a, const rw_frame *f);
+
+/* The fields of *ri the run knows: input, pose source, step, GSD, image
+ * sequence, frame-rate source (cfg: the configuration in force), alerts. */
+void rw_app_run_info(const rw_app *a, const rw_config *cfg, rw_run_info *ri);
+
+/* A flight log's notes (gaps in the fix, FrameCnt restarts, style changes),
+ * one "ripwatch: " line each on stderr. */
+void rw_app_srt_notes(const rw_srt *s);
+
+/* Stop the links, close the source, free everything; *a can be set up
+ * again. Safe on a failed or partial set-up. */
+void rw_app_close(rw_app *a);
+
+#endif
