@@ -268,16 +268,16 @@ static int cmd_replay(int argc, char **argv)
     static rw_app app; /* large (the flight log's and the pose source's names) */
     if (rw_source_open_at(&app.src, o.input, o.start_number, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
-    if (o.start_number >= 0 && !app.src->sequence) {
-        rw_app_close(&app);
-        return fail(2, "%s: --start-number is for image sequences (frames_%%04d.png)", o.input);
-    }
-    /* before the first frame: an output directory that cannot be written */
-    if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {
-        rw_app_close(&app);
-        return fail(2, "%s", err);
-    }
     rw_source *src = app.src;
+    int status = 0;
+    if (o.start_number >= 0 && !src->sequence) {
+        snprintf(err, sizeof err, "%s: --start-number is for image sequences (frames_%%04d.png)",
+                 o.input);
+        status = 2;
+    } else if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {
+        /* before the first frame: an output directory that cannot be written */
+        status = 2;
+    }
     double fps = rw_app_fps(&cfg, src);
     /* the summary line says where the rate came from unless the input gave it */
     char fps_note[160] = "";
@@ -294,7 +294,8 @@ static int cmd_replay(int argc, char **argv)
                          .flight_log = !o.no_srt, .srt_path = o.srt_path,
                          .config_name = o.config_path ? o.config_path : "configuration",
                          .report = 1};
-    int status = rw_app_setup(&app, &par, &cfg, fps, err, sizeof err);
+    if (!status)
+        status = rw_app_setup(&app, &par, &cfg, fps, err, sizeof err);
     if (status) {
         rw_app_close(&app);
         return fail(status, "%s", err);
