@@ -143,14 +143,16 @@ typedef struct {
     double hold_s;      /* --hold SECONDS (< 0: until interrupted) */
 } options;
 
+/* One line on standard error (control bytes from names or input as '?',
+ * rw_errf's rule); returns code. */
 static int fail(int code, const char *fmt, ...)
 {
+    char msg[8192];
     va_list ap;
     va_start(ap, fmt);
-    fprintf(stderr, "ripwatch: ");
-    vfprintf(stderr, fmt, ap);
-    fputc('\n', stderr);
+    rw_verrf(msg, sizeof msg, fmt, ap);
     va_end(ap);
+    fprintf(stderr, "ripwatch: %s\n", msg);
     return code;
 }
 
@@ -271,7 +273,7 @@ static int cmd_replay(int argc, char **argv)
     rw_source *src = app.src;
     int status = 0;
     if (o.start_number >= 0 && !src->sequence) {
-        snprintf(err, sizeof err, "%s: --start-number is for image sequences (frames_%%04d.png)",
+        rw_errf(err, sizeof err, "%s: --start-number is for image sequences (frames_%%04d.png)",
                  o.input);
         status = 2;
     } else if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {

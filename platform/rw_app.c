@@ -64,7 +64,7 @@ static int load_flight_log(rw_app *a, const rw_config *cfg, char *err, size_t er
                 : rw_config_has_pose(cfg) ? "the pose comes from the configuration"
                                           : "working in the image plane");
     } else if (lrc != RW_OK) {
-        snprintf(err, errlen, "%s", e);
+        rw_errf(err, errlen, "%s", e);
         return 1;
     } else {
         a->have_srt = 1;
@@ -122,9 +122,9 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
     }
     if (rc != RW_OK) {
         if (ap->config_name)
-            snprintf(err, errlen, "%s: %s", ap->config_name, e);
+            rw_errf(err, errlen, "%s: %s", ap->config_name, e);
         else
-            snprintf(err, errlen, "%s", e);
+            rw_errf(err, errlen, "%s", e);
         return 2;
     }
     if (a->have_srt) {
@@ -132,7 +132,7 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
         double fps = a->src && a->src->fps > 0 ? a->src->fps : cfg->fps_default;
         if (rw_srt_pose_at(&a->srt, 0, fps, cfg->takeoff_height_m, cfg->water_level_m, &def,
                            &first) != RW_OK) {
-            snprintf(err, errlen, "%s: no pose for the first frame", a->srt_name);
+            rw_errf(err, errlen, "%s: no pose for the first frame", a->srt_name);
             return 1;
         }
         for (size_t k = 0; isnan(first.lat_deg) && k < a->srt.n; k++)
@@ -179,28 +179,28 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
         rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", ap->name, need / 1e6, w, h);
     void *block = need ? malloc(need) : NULL;
     if (!block) {
-        snprintf(err, errlen, "%s%scannot allocate %zu bytes for %dx%d frames",
+        rw_errf(err, errlen, "%s%scannot allocate %zu bytes for %dx%d frames",
                  ap->report ? ap->name : "", ap->report ? ": " : "", need, w, h);
         return 1;
     }
     rw_pipeline *p;
     int rc = rw_pipeline_init(&p, block, need, &cfg, w, h, fps);
     if (rc != RW_OK) {
-        snprintf(err, errlen, "cannot set up the pipeline: %s", rw_strerror(rc));
+        rw_errf(err, errlen, "cannot set up the pipeline: %s", rw_strerror(rc));
         free(block);
         return 2;
     }
     char e[1024] = "";
     if (g.ground && ap->lut_path) {
         if (rw_lut_setup_file(p, ap->lut_path, e, sizeof e) != RW_OK) {
-            snprintf(err, errlen, "%s: %s", ap->lut_path, e);
+            rw_errf(err, errlen, "%s: %s", ap->lut_path, e);
             status = 1;
         }
     } else if (g.ground) {
         /* with a flight log the builder is kept for the rebuilds as the pose moves */
         if (rw_lut_setup_build(p, &g.in, &g.pose, a->have_srt ? &a->builder : NULL, e, sizeof e) !=
             RW_OK) {
-            snprintf(err, errlen, "cannot build the lookup table: %s", e);
+            rw_errf(err, errlen, "cannot build the lookup table: %s", e);
             status = 2;
         }
     }
@@ -234,7 +234,7 @@ int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, doub
     if (par->on_pipeline)
         par->on_pipeline(par->ctx, a);
     if (rw_alertfeed_start(&a->af, a->p) != RW_OK) {
-        snprintf(err, errlen, "%s: cannot allocate the alert tracker", par->name);
+        rw_errf(err, errlen, "%s: cannot allocate the alert tracker", par->name);
         return 2;
     }
     if (par->modbus && rw_modbus_feed_start(&a->mb, par->modbus, a->p, a->af, err, errlen) != RW_OK)

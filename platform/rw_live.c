@@ -320,7 +320,7 @@ static int snapshot(live *L, double t0)
     char err[2048];
     int rc = rw_output_write(L->out_dir, L->app.p, &ri, err, sizeof err);
     if (rc == 0 && (rc = write_status(L, mono() - t0)) != RW_OK) {
-        snprintf(err, sizeof err, "%s/status.json: %s", L->out_dir, rw_strerror(rc));
+        rw_errf(err, sizeof err, "%s/status.json: %s", L->out_dir, rw_strerror(rc));
         rc = 4;
     }
     if (rc) {
