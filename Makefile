@@ -34,7 +34,10 @@ endif
 B       := build
 OPT     ?= -O2
 WARN    := -Wall -Wextra -Werror
-CFLAGS_ := -std=c11 $(OPT) -g $(WARN) -Iinclude -Iplatform -D_POSIX_C_SOURCE=200809L
+# The core (src/) sees include/ only, so a platform header in it fails to
+# compile; everything else sees platform/ too (PLAT_INC, emptied for src/).
+PLAT_INC := -Iplatform
+CFLAGS_ = -std=c11 $(OPT) -g $(WARN) -Iinclude $(PLAT_INC) -D_POSIX_C_SOURCE=200809L
 CXXFLAGS_ := -std=c++17 $(OPT) -g $(WARN) -Iinclude -Iplatform -I/usr/include/opencv4
 # libavutil: the OpenCV shim routes FFmpeg's log (the same libavutil that
 # OpenCV's videoio links) through ripwatch's own (platform/rw_cv.cpp).
@@ -119,6 +122,8 @@ deps-cross:
 	  $$SUDO dpkg --add-architecture arm64 && $$SUDO apt-get update -q && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q --no-install-recommends $(CROSS_DEB_PKGS); \
 	fi
+
+$(B)/obj/src/%.o $(B)/san/src/%.o: PLAT_INC :=
 
 $(B)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -299,13 +304,14 @@ XPLAT_C  := platform/rw_y4m.c platform/rw_source.c platform/rw_v4l2.c platform/r
 # (a test that includes one of those headers at the start of a line is left
 # out; tests/test_v4l2.c indents its host-only include on purpose)
 XTESTS   := $(filter-out $(foreach t,$(UNIT_SRC),$(if $(shell grep -lE '^#include "rw_(cv|geo|lutbuild|modbus|georip|output|live|libcamera)\.h"' $(t)),$(t))),$(UNIT_SRC))
-XCFLAGS  := -std=c11 -O2 -g $(WARN) -Iinclude -Iplatform -D_POSIX_C_SOURCE=200809L -DRW_HAVE_CXX=0
+XCFLAGS  = -std=c11 -O2 -g $(WARN) -Iinclude $(PLAT_INC) -D_POSIX_C_SOURCE=200809L -DRW_HAVE_CXX=0
 XOBJ     := $(patsubst %.c,$(XB)/obj/%.o,$(CORE_SRC) $(XPLAT_C) $(TEST_HELPERS))
 XUNITS   := $(patsubst tests/%.c,$(XB)/tests/%,$(XTESTS))
 ifneq ($(CROSS),)
 .DEFAULT_GOAL := cross
 endif
 .PRECIOUS: $(XB)/obj/%.o
+$(XB)/obj/src/%.o: PLAT_INC :=
 cross: $(XUNITS) $(XB)/libripwatch_c.a
 $(XB)/obj/%.o: %.c
 	@mkdir -p $(dir $@)

@@ -4,6 +4,9 @@
 #      exec*, fork or posix_spawn in our sources (src, include, platform) nor
 #      among the program's imported symbols, and under strace a replay and a
 #      live run make exactly one execve (their own start) and no process.
+#      The core is built seeing include/ only (the Makefile's own command for
+#      src/: a platform header there does not compile), so no OS adapter can
+#      creep into it.
 #   2. It writes only inside its output directory: every file opened for
 #      writing, created, renamed, removed or made (strace -f, every thread)
 #      is under --out; the only other calls are mkdir of --out's existing
@@ -34,6 +37,19 @@ syms=$(nm -D --undefined-only "$RW" | awk '{print $NF}' | sed 's/@.*//' |
     grep -xE 'system|popen|execl|execlp|execle|execv|execvp|execvpe|execve|fexecve|fork|vfork|posix_spawnp?|_Fork' || true)
 check "build/ripwatch imports none of them (nm -D)" [ -z "$syms" ]
 [ -n "$syms" ] && echo "    imported: $syms"
+
+# ---- 1b. the core sees include/ only --------------------------------------
+# The Makefile's own command for a core object, on a probe that includes a
+# platform header: it must not compile; with a core header it must.
+cc_core=$(make -s -n -B B="$T/lay" "$T/lay/obj/src/rw_error.o" 2>/dev/null | grep -E -- '-c src/rw_error.c' | head -1)
+check "the Makefile compiles src/ with -Iinclude and no -Iplatform" \
+    bash -c "[ -n \"\$1\" ] && ! printf '%s' \"\$1\" | grep -q -- -Iplatform && printf '%s' \"\$1\" | grep -q -- -Iinclude" _ "$cc_core"
+mkdir -p "$T/lay"
+printf '#include "rw_log.h"\nint rw_probe;\n' >"$T/lay/plat.c"
+printf '#include "rw_error.h"\nint rw_probe;\n' >"$T/lay/core.c"
+probe() { eval "$(printf '%s' "$cc_core" | sed "s# -c src/rw_error.c -o [^ ]*# -c $1 -o $T/lay/probe.o#; s# -MMD -MP##")"; }
+check "a platform header in the core fails to compile" bash -c "! { $(declare -f probe); T='$T'; cc_core='$cc_core'; probe '$T/lay/plat.c'; } 2>/dev/null"
+check "... and a core header compiles (so the check above can pass)" bash -c "$(declare -f probe); T='$T'; cc_core='$cc_core'; probe '$T/lay/core.c'"
 
 # ---- 2. writes only inside --out (strace) --------------------------------
 "$B/ripwatch-synth" --scene one-rip --seed 3 --frames 30 --out "$T/c" >/dev/null
