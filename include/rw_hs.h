@@ -228,8 +228,6 @@ typedef struct {
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h);
 /* Work on a w x h level (w <= cap_w, h <= cap_h); keeps no state. */
 void rw_hs_solver_resize(rw_hs_solver *s, int w, int h);
-/* 1 if the AVX2 kernels can run here. */
-int rw_hs_have_simd(void);
 /* State := 0 (with the halo); with SOR set (rw_hs_set_level first) only the
  * state it iterates in place, else also the Jacobi copy and band. */
 void rw_hs_state_zero(rw_hs_solver *s);

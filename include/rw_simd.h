@@ -1,17 +1,18 @@
-/* rw_simd.h - one C kernel compiled twice: for the baseline (SSE2 on
- * x86-64, NEON on AArch64: what the compiler vectorises at -O3 for any CPU
- * of the architecture) and, on x86-64 with GCC or clang, for AVX2, picked
- * at run time by a flag the module keeps (set from rw_hs_have_simd(), which
- * asks the CPU; tests set it to 0 to check the baseline gives the same
- * bits). Define RW_NO_SIMD to build the baseline only.
+/* rw_simd.h - the CPU's instruction sets, and one C kernel compiled twice:
+ * for the baseline (SSE2 on x86-64, NEON on AArch64: what the compiler
+ * vectorises at -O3 for any CPU of the architecture) and, on x86-64 with GCC
+ * or clang, for AVX2, picked at run time by a flag the module keeps (set
+ * from rw_simd_have_avx2(), which asks the CPU; tests set it to 0 to check
+ * the baseline gives the same bits). Define RW_NO_SIMD to build the
+ * baseline only.
  *
  *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
  *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and
  *   RW_SIMD_CALL(simd, k, (names)) calls the AVX2 build when simd is set
- *   (which only rw_hs_have_simd() may set: the CPU has AVX2), the baseline
+ *   (which only rw_simd_have_avx2() may set: the CPU has AVX2), the baseline
  *   otherwise.
- * rw_hs.c and rw_flow*.c use RW_SIMD_X86 and RW_AVX2_FN for their
- * hand-written AVX2 kernels. */
+ * rw_hs*_avx2.c, rw_fixed_avx2.c and rw_flow*.c use RW_SIMD_X86 and
+ * RW_AVX2_FN for their hand-written AVX2 kernels. */
 #ifndef RW_SIMD_H
 #define RW_SIMD_H
 
@@ -39,5 +40,9 @@
         name##_c args;                                                                             \
     } while (0)
 #endif
+
+/* 1 if the AVX2 kernels can run here: built with them (RW_SIMD_X86) and
+ * the CPU has AVX2 (CPUID); 0 otherwise. */
+int rw_simd_have_avx2(void);
 
 #endif

@@ -57,7 +57,7 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g);
 uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
                            int32_t *col, uint8_t *out);
 /* The same with the build chosen: simd 1 = AVX2 (only where
- * rw_hs_have_simd()), 0 = the baseline; rw_texture_kernel picks AVX2 when it
+ * rw_simd_have_avx2()), 0 = the baseline; rw_texture_kernel picks AVX2 when it
  * can. */
 uint64_t rw_texture_kernel_simd(const uint8_t *g, int w, int h, int r, int32_t k_q16,
                                 uint16_t *hsum, int32_t *col, uint8_t *out, int simd);

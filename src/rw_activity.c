@@ -5,7 +5,6 @@
 
 #include "rw_fixed.h"
 #include "rw_motion.h"
-#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)
@@ -20,7 +19,7 @@ void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)
     a->aligned = rw_arena_array(ar, n, sizeof *a->aligned);
     a->seen = rw_arena_alloc(ar, n);
     a->sea = rw_arena_alloc(ar, n);
-    a->simd = rw_hs_have_simd();
+    a->simd = rw_simd_have_avx2();
 }
 
 void rw_activity_reset(rw_activity *a, double tau_frames)

@@ -5,7 +5,6 @@
 
 #include "rw_error.h"
 #include "rw_fixed.h"
-#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_work_size(int in_w, int in_h, int max_side, int *w, int *h)
@@ -108,7 +107,7 @@ void rw_convert_init(rw_convert *c)
     build_taps(c->ty, c->wy, c->h, c->in_h, c->in_h, 1);
     build_taps(c->tcx, c->wcx, c->w, c->in_w, cw, 2);
     build_taps(c->tcy, c->wcy, c->h, c->in_h, ch, 2);
-    c->simd = rw_hs_have_simd();
+    c->simd = rw_simd_have_avx2();
     c->recip[0] = 0;
     for (int i = 1; i < 256; i++)
         c->recip[i] = (65536u + (uint32_t)i / 2) / (uint32_t)i;

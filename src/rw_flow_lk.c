@@ -102,7 +102,7 @@ void rw_flow_tensor(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
                     int32_t *const *out, int64_t *col, int32_t *rows, int simd)
 {
 #if RW_SIMD_X86
-    if (simd && rw_hs_have_simd()) {
+    if (simd && rw_simd_have_avx2()) {
         tensor_avx2(s0, s1, w, h, r, np, out, col, rows);
         return;
     }
@@ -155,7 +155,7 @@ void rw_flow_lk_solve(int32_t *const *j, int n, double min_eig, int16_t *du, int
 {
     int64_t tau = (int64_t)(min_eig * 16384.0 + 0.5);
 #if RW_SIMD_X86
-    if (simd && rw_hs_have_simd()) {
+    if (simd && rw_simd_have_avx2()) {
         lk_avx2(j, n, tau, du, dv, ok);
         return;
     }
@@ -455,7 +455,7 @@ void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, 
     uint64_t e = (uint64_t)(eps < 1 ? 1 : eps);
     uint64_t lim = 256 * e * e;                   /* t = 256 */
     uint64_t inv = ((uint64_t)1 << 36) / (e * e); /* 16 / eps^2 in Q32: once per call */
-    simd = simd && rw_hs_have_simd();
+    simd = simd && rw_simd_have_avx2();
     for (int y = 0; y < h; y++) {
         size_t o = (size_t)y * w;
 #if RW_SIMD_X86
@@ -682,7 +682,7 @@ void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *
     /* 256 / rmax in Q16, once (ares <= rmax, so ares rrec < 2^25) */
     uint32_t rrec = (uint32_t)((256.0 * 65536.0) / rmax + 0.5);
 #if RW_SIMD_X86
-    if (simd && rw_hs_have_simd()) {
+    if (simd && rw_simd_have_avx2()) {
         conf_avx2(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
         return;
     }

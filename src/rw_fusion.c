@@ -2,7 +2,6 @@
 #include "rw_fusion.h"
 
 #include "rw_error.h"
-#include "rw_hs.h"   /* rw_hs_have_simd */
 #include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
 
 #include <math.h>
@@ -44,7 +43,7 @@ void rw_fusion_reset(rw_fusion *f, double half_angle_deg, double floor_px)
     memset(f->mean_x, 0, n * sizeof *f->mean_x);
     memset(f->mean_y, 0, n * sizeof *f->mean_y);
     memset(f->n_valid, 0, n * sizeof *f->n_valid);
-    f->simd = rw_hs_have_simd();
+    f->simd = rw_simd_have_avx2();
     f->plane = 0;
     f->frames = 0;
     f->total = 0;

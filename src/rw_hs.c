@@ -19,15 +19,6 @@
 #include <immintrin.h>
 #endif
 
-int rw_hs_have_simd(void)
-{
-#if RW_SIMD_X86
-    return __builtin_cpu_supports("avx2") ? 1 : 0;
-#else
-    return 0;
-#endif
-}
-
 static int blocks_of(int w)
 {
     return (w + 7) / 8;
@@ -74,7 +65,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     /* per-row intermediates of the three-pass AVX2 coefficient kernel */
     s->t32 = rw_arena_array(a, 7 * (size_t)blocks_of(w) * 8, sizeof(int32_t));
     s->a2row = rw_arena_array(a, (size_t)blocks_of(w) * 8, sizeof(uint32_t));
-    s->simd = rw_hs_have_simd();
+    s->simd = rw_simd_have_avx2();
     /* SOR's pairs of blocks read the pad block of an odd-width row (their
      * lanes past w are discarded): defined, for the checkers */
     if (s->coef)
@@ -1921,7 +1912,7 @@ int rw_hs_flow(rw_hs *hs, const uint8_t *f0, const uint8_t *f1, const rw_hs_para
 void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd)
 {
 #if RW_SIMD_X86
-    if (simd && rw_hs_have_simd()) {
+    if (simd && rw_simd_have_avx2()) {
         recip_row_avx2(m, y, n);
         return;
     }

@@ -3,7 +3,6 @@
 
 #include <string.h>
 
-#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)
@@ -16,7 +15,7 @@ void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h)
     m->valid = rw_arena_alloc(a, n);
     m->foam = rw_arena_alloc(a, n);
     m->water = rw_arena_alloc(a, n);
-    m->simd = rw_hs_have_simd();
+    m->simd = rw_simd_have_avx2();
 }
 
 void rw_mask_reset(rw_mask *m)

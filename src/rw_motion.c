@@ -5,7 +5,6 @@
 #include <string.h>
 
 #include "rw_error.h"
-#include "rw_hs.h"   /* rw_hs_have_simd */
 #include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
 
 #define STILL_SEA_MAX 0.10 /* a block with at most this share of sea is still */
@@ -31,7 +30,7 @@ void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
     memset(m, 0, sizeof *m);
     m->w = w;
     m->h = h;
-    m->simd = rw_hs_have_simd();
+    m->simd = rw_simd_have_avx2();
     m->top = top_for(w, h, radius_px);
     m->lw[0] = w;
     m->lh[0] = h;
@@ -69,7 +68,7 @@ static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, u
 
 void rw_motion_shift(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out)
 {
-    shift_rows(f1, w, h, dx, dy, out, 0, h, rw_hs_have_simd());
+    shift_rows(f1, w, h, dx, dy, out, 0, h, rw_simd_have_avx2());
 }
 
 /* n output pixels from rows a, b whose taps are a[x], a[x + 1], b[x],

@@ -3,7 +3,6 @@
 
 #include <string.h>
 
-#include "rw_hs.h" /* rw_hs_have_simd */
 #include "rw_simd.h"
 
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
@@ -14,7 +13,7 @@ void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
     t->hsum = rw_arena_array(a, (size_t)w * h, sizeof *t->hsum);
     t->col = rw_arena_array(a, (size_t)w, sizeof *t->col);
     t->out = rw_arena_alloc(a, (size_t)w * h);
-    t->simd = rw_hs_have_simd();
+    t->simd = rw_simd_have_avx2();
 }
 
 void rw_texture_reset(rw_texture *t, int r, double contrast, double tau_frames)
@@ -122,7 +121,7 @@ uint64_t rw_texture_kernel_simd(const uint8_t *g, int w, int h, int r, int32_t k
 uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16, uint16_t *hsum,
                            int32_t *col, uint8_t *out)
 {
-    return rw_texture_kernel_simd(g, w, h, r, k_q16, hsum, col, out, rw_hs_have_simd());
+    return rw_texture_kernel_simd(g, w, h, r, k_q16, hsum, col, out, rw_simd_have_avx2());
 }
 
 void rw_texture_frame(rw_texture *t, const uint8_t *g)

@@ -19,6 +19,7 @@
 #include "rw_arena.h"
 #include "rw_cv.h"
 #include "rw_flow.h"
+#include "rw_simd.h"
 #include "test_data.h"
 
 typedef struct {
@@ -134,7 +135,7 @@ static void assert_pair_simd_equal(const uint8_t *f0, const uint8_t *f1, int w, 
     flow_make(&a, w, h, p->levels, 2);
     flow_make(&b, w, h, p->levels, 2);
     a.f.simd = 0;
-    b.f.simd = rw_hs_have_simd();
+    b.f.simd = rw_simd_have_avx2();
     assert_int_equal(rw_flow_pair(&a.f, f0, f1, p), 0);
     assert_int_equal(rw_flow_pair(&b.f, f0, f1, p), 0);
     assert_memory_equal(a.f.u, b.f.u, sizeof *a.f.u * w * h);
@@ -149,7 +150,7 @@ static void assert_pair_simd_equal(const uint8_t *f0, const uint8_t *f1, int w, 
 static void test_simd_equals_plain_c(void **state)
 {
     (void)state;
-    if (!rw_hs_have_simd()) {
+    if (!rw_simd_have_avx2()) {
         printf("no AVX2 on this CPU: plain C only\n");
         skip();
     }
@@ -449,7 +450,7 @@ static void test_robust_weights(void **state)
         k[j] = 4096;
     rw_flow_pull_weighted(u, w, h, k, lu, 0);
     int16_t *lx = malloc(n * 2);
-    rw_flow_pull_weighted(u, w, h, k, lx, rw_hs_have_simd());
+    rw_flow_pull_weighted(u, w, h, k, lx, rw_simd_have_avx2());
     assert_memory_equal(lu, lx, n * 2);
     free(lx);
     rw_hs_solver sol = {0};
@@ -469,7 +470,7 @@ static void test_robust_weights(void **state)
 static void test_robust_weights_simd(void **state)
 {
     (void)state;
-    if (!rw_hs_have_simd()) {
+    if (!rw_simd_have_avx2()) {
         printf("no AVX2 on this CPU: plain C only\n");
         skip();
     }
@@ -541,7 +542,7 @@ static void test_robust_tiny(void **state)
 static void test_warp_simd_equals_plain_c(void **state) /* and the residual */
 {
     (void)state;
-    if (!rw_hs_have_simd()) {
+    if (!rw_simd_have_avx2()) {
         printf("no AVX2 on this CPU: plain C only\n");
         skip();
     }

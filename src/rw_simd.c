@@ -1,0 +1,12 @@
+/* rw_simd.c - which of the kernels' instruction sets the CPU has
+ * (rw_simd.h). */
+#include "rw_simd.h"
+
+int rw_simd_have_avx2(void)
+{
+#if RW_SIMD_X86
+    return __builtin_cpu_supports("avx2") ? 1 : 0;
+#else
+    return 0;
+#endif
+}
