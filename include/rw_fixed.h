@@ -93,4 +93,89 @@ uint32_t rw_recip_u32(uint32_t d, int *shift);
 /* floor(sqrt(x)) for 64-bit x, bit by bit (no division). */
 uint32_t rw_isqrt64(uint64_t x);
 
+/* ---- division-free ratios (the flow solvers' coefficient kernels) ----
+ * Inline: the kernels call them once or more per pixel. */
+
+/* The reciprocal of a normalised mantissa: m in [2^31, 2^32) -> y ~ 2^62 / m
+ * (Q30 of 1/(m 2^-32)), relative error < 1.3e-5, y <= 2^31. The seed
+ * 2^30 (48/17 - 32/17 x), x = m 2^-32 (max relative error 1/17), then
+ * RW_RECIP_Q30_STEPS Newton steps y <- y (2 - x y), each truncated. */
+#define RW_RECIP_Q30_C1 3031741621u /* round(48/17 2^30) */
+#define RW_RECIP_Q30_C2 2021161080u /* round(32/17 2^30) */
+#define RW_RECIP_Q30_STEPS 2
+
+static inline uint32_t rw_recip_q30(uint32_t m)
+{
+    uint64_t y = RW_RECIP_Q30_C1 - (uint32_t)(((uint64_t)RW_RECIP_Q30_C2 * m) >> 32);
+    for (int k = 0; k < RW_RECIP_Q30_STEPS; k++) {
+        uint64_t e = ((uint64_t)1 << 31) - ((m * y) >> 32);
+        y = (y * e) >> 30;
+    }
+    return (uint32_t)y;
+}
+
+/* 32-bit mantissa m in [2^31, 2^32) and exponent e with x ~ m 2^(e - 31)
+ * (x > 0). */
+static inline uint32_t rw_mant32(uint64_t x, int *e)
+{
+    int lz = rw_clz64(x);
+    *e = 63 - lz;
+    return (uint32_t)((x << lz) >> 32);
+}
+
+/* 1/d once (rw_ratio_prep), then n 2^q / d for several n (rw_ratio_of). */
+typedef struct {
+    uint64_t y; /* ~ 2^62 / md */
+    int ed;
+} rw_ratio_den;
+
+static inline void rw_ratio_prep(uint64_t d, rw_ratio_den *r)
+{
+    uint64_t md = rw_mant32(d, &r->ed);
+    uint64_t y = rw_recip_q30((uint32_t)md);
+    uint64_t e1 = ((uint64_t)1 << 31) - ((md * y) >> 32); /* third Newton step */
+    r->y = (y * e1) >> 30;
+}
+
+static inline uint64_t rw_ratio_of(const rw_ratio_den *r, uint64_t n, int q, uint64_t lim, int mode)
+{
+    if (n == 0)
+        return 0;
+    int en;
+    uint64_t mn = rw_mant32(n, &en);
+    uint64_t p = mn * r->y; /* ~ (mn / md) 2^62, < 2^63 */
+    int sh = q + en - r->ed - 62;
+    if (sh >= 0) {
+        if (sh >= 62 || p > (lim >> sh))
+            return lim;
+        return p << sh;
+    }
+    sh = -sh;
+    if (sh >= 63)
+        return mode == 1 ? 1 : 0;
+    uint64_t add = mode == 1 ? ((uint64_t)1 << sh) - 1 : (mode == 2 ? (uint64_t)1 << (sh - 1) : 0);
+    uint64_t rr = (p + add) >> sh;
+    return rr > lim ? lim : rr;
+}
+
+/* n 2^q / d without division (n >= 0, d > 0), rounded down (mode 0), up (1)
+ * or to nearest (2), saturated to lim; relative error about 2^-30 before
+ * the rounding. */
+static inline uint64_t rw_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
+{
+    if (n == 0)
+        return 0;
+    rw_ratio_den r;
+    rw_ratio_prep(d, &r);
+    return rw_ratio_of(&r, n, q, lim, mode);
+}
+
+/* y[i] = rw_recip_q30(m[i]) for n values, 8 at a time by AVX2 when simd
+ * (and the CPU has it): the same bits. */
+void rw_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
+/* out[i] = rw_ratio64(n[i], d[i], q, lim, mode) for cnt values (d > 0),
+ * the reciprocals 8 at a time by AVX2 when simd: the same bits. */
+void rw_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim, int mode,
+                      uint64_t *out, int simd);
+
 #endif

@@ -250,21 +250,6 @@ void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0
 void rw_hs_smooth(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h, int presmooth,
                   int simd);
 
-/* The reciprocal of the coefficient kernel, exposed for its test:
- * m in [2^31, 2^32) -> y ~ 2^62 / m (Q30 of 1/(m 2^-32)), relative error
- * < 1.3e-5, y <= 2^31. */
-uint32_t rw_hs_recip_q30(uint32_t m);
-/* y[i] = rw_hs_recip_q30(m[i]) for n values, 8 at a time by AVX2 when simd
- * (and the CPU has it): the same bits. */
-void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
-/* n 2^q / d without division (n >= 0, d > 0), rounded down (mode 0), up (1)
- * or to nearest (2), saturated to lim; relative error about 2^-30 before
- * the rounding. Shared by the tensor and Lucas-Kanade kernels. */
-uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode);
-/* out[i] = rw_hs_ratio64(n[i], d[i], q, lim, mode) for cnt values (d > 0),
- * the reciprocals 8 at a time by AVX2 when simd: the same bits. */
-void rw_hs_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim,
-                         int mode, uint64_t *out, int simd);
 
 /* ---- single-level streaming Horn-Schunck (the pipeline's rw_hs) ---- */
 

@@ -1,5 +1,11 @@
-/* rw_fixed.c - division-free reciprocal and integer square root. */
+/* rw_fixed.c - division-free reciprocals, ratios and integer square root
+ * (rw_fixed.h; the AVX2 kernel of rw_recip_q30_row is in rw_fixed_avx2.c). */
 #include "rw_fixed.h"
+
+#include "rw_simd.h"
+#if RW_SIMD_X86
+#include "rw_fixed_avx2.h"
+#endif
 
 /* Seed table: round(2^15 / (1 + (i + 0.5) / 64)) for i = 0..63, i.e. 1/x in
  * Q15 at the middle of each 1/64-wide interval of x in [1, 2). */
@@ -50,4 +56,37 @@ uint32_t rw_isqrt64(uint64_t x)
         bit >>= 2;
     }
     return (uint32_t)r;
+}
+
+void rw_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd)
+{
+#if RW_SIMD_X86
+    if (simd && rw_simd_have_avx2()) {
+        rw_recip_q30_row_avx2(m, y, n);
+        return;
+    }
+#endif
+    (void)simd;
+    for (int i = 0; i < n; i++)
+        y[i] = rw_recip_q30(m[i]);
+}
+
+void rw_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim, int mode,
+                      uint64_t *out, int simd)
+{
+    enum { CHUNK = 64 };
+    uint32_t md[CHUNK], y[CHUNK];
+    int ed[CHUNK];
+    for (int i0 = 0; i0 < cnt; i0 += CHUNK) {
+        int m = cnt - i0 < CHUNK ? cnt - i0 : CHUNK;
+        for (int i = 0; i < m; i++)
+            md[i] = rw_mant32(d[i0 + i], &ed[i]);
+        rw_recip_q30_row(md, y, m, simd); /* rw_ratio_prep's first two steps */
+        for (int i = 0; i < m; i++) {
+            uint64_t yy = y[i], mdd = md[i];
+            uint64_t e1 = ((uint64_t)1 << 31) - ((mdd * yy) >> 32); /* third Newton step */
+            rw_ratio_den r = {(yy * e1) >> 30, ed[i]};
+            out[i0 + i] = rw_ratio_of(&r, n[i0 + i], q, lim, mode);
+        }
+    }
 }

@@ -129,8 +129,8 @@ static RW_ALWAYS_INLINE void lk_body(int32_t *const *j, int n, int64_t tau, int1
         }
         int64_t det = a * c - b * b; /* >= tau^2 > 0 */
         int64_t nu = -c * bx + b * by, nv = b * bx - a * by;
-        int64_t qu = (int64_t)rw_hs_ratio64((uint64_t)(nu < 0 ? -nu : nu), (uint64_t)det, 10, 16033, 2);
-        int64_t qv = (int64_t)rw_hs_ratio64((uint64_t)(nv < 0 ? -nv : nv), (uint64_t)det, 10, 16033, 2);
+        int64_t qu = (int64_t)rw_ratio64((uint64_t)(nu < 0 ? -nu : nu), (uint64_t)det, 10, 16033, 2);
+        int64_t qv = (int64_t)rw_ratio64((uint64_t)(nv < 0 ? -nv : nv), (uint64_t)det, 10, 16033, 2);
         du[i] = (int16_t)(nu < 0 ? -qu : qu);
         dv[i] = (int16_t)(nv < 0 ? -qv : qv);
         ok[i] = 1;
@@ -316,7 +316,7 @@ RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w
 /* Pass 2, one row (y: its row of raw; up: the row above, NULL at the top):
  * the normalised mantissa of W = wl + wr + wu + wd per pixel, then (after
  * the reciprocals) the weights. 1/W without division: W = m 2^(e - 31), m in
- * [2^31, 2^32), r = rw_hs_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
+ * [2^31, 2^32), r = rw_recip_q30(m) ~ 2^62 / m, so 4 w / W in Q12 is
  * w r 2^14 / 2^(31 + e) = (w r) >> (17 + e). */
 static RW_ALWAYS_INLINE uint32_t wsum(const uint16_t *raw, const uint16_t *up, int x, uint32_t *wl,
                                       uint32_t *wu)
@@ -471,7 +471,7 @@ void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, 
         size_t o = (size_t)y * w;
         const uint16_t *rw = raw + 2 * o, *up = y > 0 ? raw + 2 * (o - (size_t)w) : NULL;
         RW_SIMD_CALL(simd, mant_row, (rw, up, w, m));
-        rw_hs_recip_q30_row(m, r, w, simd);
+        rw_recip_q30_row(m, r, w, simd);
         RW_SIMD_CALL(simd, wts_row, (rw, up, w, r, wts + 4 * o, fw + o));
     }
 }
@@ -631,7 +631,7 @@ static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, c
                 num[i] = ok ? (uint64_t)det : 0; /* 0: the score is 0 */
                 den[i] = ok ? (uint64_t)det + tau * (uint64_t)tr : 1;
             }
-            rw_hs_ratio64_batch(num, den, m, 8, 255, 2, q, simd);
+            rw_ratio64_batch(num, den, m, 8, 255, 2, q, simd);
             for (int i = 0; i < m; i++)
                 ts[b0 + i] = (uint8_t)q[i];
         }

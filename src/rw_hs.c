@@ -17,6 +17,8 @@
 #include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
 #if RW_SIMD_X86
 #include <immintrin.h>
+
+#include "rw_fixed_avx2.h" /* rw_recip_q30_avx2 */
 #endif
 
 static int blocks_of(int w)
@@ -320,24 +322,6 @@ static inline int clz32(uint32_t x) /* x > 0 */
 #endif
 }
 
-/* Seed 2^30 (48/17 - 32/17 x), x = m 2^-32 (max relative error 1/17), then
- * three Newton steps y <- y (2 - x y), each truncated: y <= 2^62 / m. */
-#define RECIP_C1 3031741621u /* round(48/17 2^30) */
-#ifndef RECIP_STEPS
-#define RECIP_STEPS 2
-#endif
-#define RECIP_C2 2021161080u /* round(32/17 2^30) */
-
-uint32_t rw_hs_recip_q30(uint32_t m)
-{
-    uint64_t y = RECIP_C1 - (uint32_t)(((uint64_t)RECIP_C2 * m) >> 32);
-    for (int k = 0; k < RECIP_STEPS; k++) {
-        uint64_t e = ((uint64_t)1 << 31) - ((m * y) >> 32);
-        y = (y * e) >> 30;
-    }
-    return (uint32_t)y;
-}
-
 static inline uint32_t mulhi32(uint32_t a, uint32_t b)
 {
     return (uint32_t)(((uint64_t)a * b) >> 32);
@@ -377,7 +361,7 @@ static inline void coef_pixel(int32_t ix, int32_t iy, int32_t it, int32_t lu, in
     int32_t ixy = ix * iy;
     uint32_t d = a2 + ixx + iyy; /* a2 <= c->a2: the bounds above hold */
     int n = clz32(d);
-    uint64_t y = rw_hs_recip_q30(d << n);
+    uint64_t y = rw_recip_q30(d << n);
     /* Gxx, Gyy rounded up and |Gxy| down: the rank-1 matrix G = g g^T / D
      * stays positive semidefinite after rounding (Gxx Gyy >= Gxy^2), so the
      * iteration never expands along the edge direction, where G has its
@@ -458,14 +442,6 @@ static void coef_row_c(const coef_rows *r, int x0, int w, int bw, const coef_con
 }
 
 #if RW_SIMD_X86
-/* (a * b) >> 32 per uint32 lane. */
-RW_AVX2_FN static inline __m256i mulhi_u32(__m256i a, __m256i b)
-{
-    __m256i e = _mm256_mul_epu32(a, b);
-    __m256i o = _mm256_mul_epu32(_mm256_srli_epi64(a, 32), _mm256_srli_epi64(b, 32));
-    return _mm256_blend_epi32(_mm256_srli_epi64(e, 32), o, 0xAA);
-}
-
 /* (a * b + r) >> 47 per uint32 lane (64-bit products, result < 2^32);
  * bodd = b >> 32 per 64-bit lane, r a 64-bit constant. */
 RW_AVX2_FN static inline __m256i gain_q15(__m256i a, __m256i b, __m256i bodd, __m256i r)
@@ -473,30 +449,6 @@ RW_AVX2_FN static inline __m256i gain_q15(__m256i a, __m256i b, __m256i bodd, __
     __m256i e = _mm256_add_epi64(_mm256_mul_epu32(a, b), r);
     __m256i o = _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), bodd), r);
     return _mm256_blend_epi32(_mm256_srli_epi64(e, 47), _mm256_srli_epi64(o, 15), 0xAA);
-}
-
-RW_AVX2_FN static inline __m256i recip_q30_avx2(__m256i m)
-{
-    __m256i y = _mm256_sub_epi32(_mm256_set1_epi32((int)RECIP_C1),
-                                 mulhi_u32(_mm256_set1_epi32((int)RECIP_C2), m));
-    const __m256i two31 = _mm256_set1_epi32((int)0x80000000u);
-    for (int k = 0; k < RECIP_STEPS; k++) {
-        __m256i e = _mm256_sub_epi32(two31, mulhi_u32(m, y));
-        __m256i pe = _mm256_mul_epu32(y, e);
-        __m256i po = _mm256_mul_epu32(_mm256_srli_epi64(y, 32), _mm256_srli_epi64(e, 32));
-        y = _mm256_blend_epi32(_mm256_srli_epi64(pe, 30), _mm256_slli_epi64(po, 2), 0xAA);
-    }
-    return y;
-}
-
-RW_AVX2_FN static void recip_row_avx2(const uint32_t *m, uint32_t *y, int n)
-{
-    int i = 0;
-    for (; i + 8 <= n; i += 8)
-        _mm256_storeu_si256((__m256i *)(y + i),
-                            recip_q30_avx2(_mm256_loadu_si256((const __m256i *)(m + i))));
-    for (; i < n; i++)
-        y[i] = rw_hs_recip_q30(m[i]);
 }
 
 /* clz of 8 uint32 lanes >= 2: the exponent of an exact int -> float
@@ -607,7 +559,7 @@ RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c,
                                                           _mm256_mullo_epi32(iy, iy)));
         __m256i n = clz_avx2(d);
         ST(tn + x, n);
-        ST(ty + x, recip_q30_avx2(_mm256_sllv_epi32(d, n)));
+        ST(ty + x, rw_recip_q30_avx2(_mm256_sllv_epi32(d, n)));
     }
 }
 
@@ -642,8 +594,8 @@ RW_AVX2_FN static void coef_pass3_avx2(const int32_t *t, int nb, int base, rw_hs
         __m256i nh = _mm256_srli_epi32(n, 1), ap = _mm256_abs_epi32(p);
         __m256i qx = _mm256_mullo_epi32(_mm256_sllv_epi32(_mm256_abs_epi32(ix), nh), ap);
         __m256i qy = _mm256_mullo_epi32(_mm256_sllv_epi32(_mm256_abs_epi32(iy), nh), ap);
-        __m256i hx = _mm256_srlv_epi32(_mm256_add_epi32(mulhi_u32(qx, y), rnd), eneg);
-        __m256i hy = _mm256_srlv_epi32(_mm256_add_epi32(mulhi_u32(qy, y), rnd), eneg);
+        __m256i hx = _mm256_srlv_epi32(_mm256_add_epi32(rw_mulhi_u32_avx2(qx, y), rnd), eneg);
+        __m256i hy = _mm256_srlv_epi32(_mm256_add_epi32(rw_mulhi_u32_avx2(qy, y), rnd), eneg);
         __m256i cx = _mm256_sllv_epi32(_mm256_min_epu32(hx, lim), epos);
         __m256i cy = _mm256_sllv_epi32(_mm256_min_epu32(hy, lim), epos);
         cx = _mm256_sign_epi32(_mm256_sign_epi32(cx, ix), p);
@@ -700,86 +652,7 @@ RW_AVX2_FN static int coef_row_avx2(const coef_rows *r, int w, const coef_consts
  * (M11, M22 rounded up, |M12| down, so that M stays positive semidefinite).
  * All per pixel in int64 after a shift that brings every entry below 2^29;
  * the ratios are division-free and share one reciprocal of det (normalised
- * mantissas and rw_hs_recip_q30 with a third Newton step). */
-
-/* 32-bit mantissa m in [2^31, 2^32) and exponent e with x ~ m 2^(e - 31). */
-static inline uint32_t mant32(uint64_t x, int *e)
-{
-    int lz = rw_clz64(x);
-    *e = 63 - lz;
-    return (uint32_t)((x << lz) >> 32);
-}
-
-/* 1/d once (ratio_prep), then n 2^q / d for several n (ratio_of) */
-typedef struct {
-    uint64_t y; /* ~ 2^62 / md */
-    int ed;
-} ratio_den;
-
-static inline void ratio_prep(uint64_t d, ratio_den *r)
-{
-    uint64_t md = mant32(d, &r->ed);
-    uint64_t y = rw_hs_recip_q30((uint32_t)md);
-    uint64_t e1 = ((uint64_t)1 << 31) - ((md * y) >> 32); /* third Newton step */
-    r->y = (y * e1) >> 30;
-}
-
-static inline uint64_t ratio_of(const ratio_den *r, uint64_t n, int q, uint64_t lim, int mode)
-{
-    if (n == 0)
-        return 0;
-    int en;
-    uint64_t mn = mant32(n, &en);
-    uint64_t p = mn * r->y; /* ~ (mn / md) 2^62, < 2^63 */
-    int sh = q + en - r->ed - 62;
-    if (sh >= 0) {
-        if (sh >= 62 || p > (lim >> sh))
-            return lim;
-        return p << sh;
-    }
-    sh = -sh;
-    if (sh >= 63)
-        return mode == 1 ? 1 : 0;
-    uint64_t add = mode == 1 ? ((uint64_t)1 << sh) - 1 : (mode == 2 ? (uint64_t)1 << (sh - 1) : 0);
-    uint64_t rr = (p + add) >> sh;
-    return rr > lim ? lim : rr;
-}
-
-/* n 2^q / d (n >= 0, d > 0), rounded down (mode 0), up (1) or to nearest
- * (2), saturated to lim. Relative error about 2^-30 before the rounding. */
-static inline uint64_t ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
-{
-    if (n == 0)
-        return 0;
-    ratio_den r;
-    ratio_prep(d, &r);
-    return ratio_of(&r, n, q, lim, mode);
-}
-
-uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode)
-{
-    return ratio64(n, d, q, lim, mode);
-}
-
-void rw_hs_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim,
-                         int mode, uint64_t *out, int simd)
-{
-    enum { CHUNK = 64 };
-    uint32_t md[CHUNK], y[CHUNK];
-    int ed[CHUNK];
-    for (int i0 = 0; i0 < cnt; i0 += CHUNK) {
-        int m = cnt - i0 < CHUNK ? cnt - i0 : CHUNK;
-        for (int i = 0; i < m; i++)
-            md[i] = mant32(d[i0 + i], &ed[i]);
-        rw_hs_recip_q30_row(md, y, m, simd); /* ratio_prep's first two steps */
-        for (int i = 0; i < m; i++) {
-            uint64_t yy = y[i], mdd = md[i];
-            uint64_t e1 = ((uint64_t)1 << 31) - ((mdd * yy) >> 32); /* third Newton step */
-            ratio_den r = {(yy * e1) >> 30, ed[i]};
-            out[i0 + i] = ratio_of(&r, n[i0 + i], q, lim, mode);
-        }
-    }
-}
+ * mantissas and rw_recip_q30 with a third Newton step). */
 
 /* One pixel's coefficients from its tensor (J in Q14, b = (Jxt, Jyt) in
  * Q14 grey^2/px), c = alpha_eff^2 in Q14 and the pull (lu, lv) Q12: lane j
@@ -811,12 +684,12 @@ static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, in
         det = 1; /* never, with J >= 0 (the callers' margins); a guard */
     /* A = c (J + cI)^-1 in Q30 (rounded down; A <= I as J >= 0) and
      * M = I - A from it: M11, M22 rounded up, |M12| down, as stored */
-    ratio_den rd;
-    ratio_prep((uint64_t)det, &rd);
+    rw_ratio_den rd;
+    rw_ratio_prep((uint64_t)det, &rd);
     int64_t axy = jxy < 0 ? -jxy : jxy;
-    int64_t a11 = (int64_t)ratio_of(&rd, (uint64_t)(c * (jyy + c)), 30, (uint64_t)1 << 30, 0);
-    int64_t a22 = (int64_t)ratio_of(&rd, (uint64_t)(c * (jxx + c)), 30, (uint64_t)1 << 30, 0);
-    int64_t a12 = (int64_t)ratio_of(&rd, (uint64_t)(c * axy), 30, (uint64_t)1 << 30, 0);
+    int64_t a11 = (int64_t)rw_ratio_of(&rd, (uint64_t)(c * (jyy + c)), 30, (uint64_t)1 << 30, 0);
+    int64_t a22 = (int64_t)rw_ratio_of(&rd, (uint64_t)(c * (jxx + c)), 30, (uint64_t)1 << 30, 0);
+    int64_t a12 = (int64_t)rw_ratio_of(&rd, (uint64_t)(c * axy), 30, (uint64_t)1 << 30, 0);
     int64_t m11 = 32768 - (a11 >> 15), m22 = 32768 - (a22 >> 15), m12 = a12 >> 15;
     m11 = m11 > 32767 ? 32767 : m11;
     m22 = m22 > 32767 ? 32767 : m22;
@@ -828,8 +701,8 @@ static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, in
     int64_t klu = (a11 * lu + a12 * lvv) >> 15, klv = (a12 * lu + a22 * lvv) >> 15;
     /* (J + cI)^-1 b in Q27 (b is in the units of J: px after the ratio) */
     int64_t nu = (jyy + c) * bx - jxy * by, nv = (jxx + c) * by - jxy * bx;
-    int64_t ku = (int64_t)ratio_of(&rd, (uint64_t)(nu < 0 ? -nu : nu), 27, (uint64_t)RW_HS_K_MAX, 0);
-    int64_t kv = (int64_t)ratio_of(&rd, (uint64_t)(nv < 0 ? -nv : nv), 27, (uint64_t)RW_HS_K_MAX, 0);
+    int64_t ku = (int64_t)rw_ratio_of(&rd, (uint64_t)(nu < 0 ? -nu : nu), 27, (uint64_t)RW_HS_K_MAX, 0);
+    int64_t kv = (int64_t)rw_ratio_of(&rd, (uint64_t)(nv < 0 ? -nv : nv), 27, (uint64_t)RW_HS_K_MAX, 0);
     if (nu < 0)
         ku = -ku;
     if (nv < 0)
@@ -909,7 +782,7 @@ static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk
         int64_t hxy = (int64_t)a2[xr] - a2[xl] - a0[xr] + a0[xl] + b2[xr] - b2[xl] - b0[xr] + b0[xl];
         int64_t xt = 4 * (int64_t)(dxb - dxa), yt = 4 * (int64_t)(dyb - dya);
         /* n grad in Q16 (n <= 1, grad <= 100: < 2^23) */
-        uint64_t nz = rw_hs_ratio64((uint64_t)z2, (uint64_t)(hxx * hxx + 2 * hxy * hxy + hyy * hyy + z2),
+        uint64_t nz = rw_ratio64((uint64_t)z2, (uint64_t)(hxx * hxx + 2 * hxy * hxy + hyy * hyy + z2),
                                     16, 65536, 0);
         int64_t wn = (int64_t)(nz * (uint64_t)wg) >> 12;
         /* Q22 products -> Q14 (< 2^35), times wn (Q16) -> Q14 */
@@ -1011,7 +884,7 @@ RW_AVX2_FN static inline void ratio_prep_v(V64 d, V64 *y, V64 *ed)
     const V64 lo32 = _mm256_set1_epi64x(0xFFFFFFFFll);
     V64 e;
     V64 md = mant32_v(d, &e);
-    V64 r = _mm256_and_si256(recip_q30_avx2(md), lo32);
+    V64 r = _mm256_and_si256(rw_recip_q30_avx2(md), lo32);
     V64 e1 = _mm256_sub_epi64(_mm256_set1_epi64x((long long)1 << 31),
                               _mm256_srli_epi64(_mm256_mul_epu32(md, r), 32));
     *y = _mm256_srli_epi64(_mm256_mul_epu32(r, e1), 30);
@@ -1907,17 +1780,4 @@ int rw_hs_flow(rw_hs *hs, const uint8_t *f0, const uint8_t *f1, const rw_hs_para
     rw_hs_iterate(&hs->sol, p->iterations);
     rw_hs_state_get(&hs->sol, NULL, NULL, hs->u, hs->v);
     return RW_OK;
-}
-
-void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd)
-{
-#if RW_SIMD_X86
-    if (simd && rw_simd_have_avx2()) {
-        recip_row_avx2(m, y, n);
-        return;
-    }
-#endif
-    (void)simd;
-    for (int i = 0; i < n; i++)
-        y[i] = rw_hs_recip_q30(m[i]);
 }

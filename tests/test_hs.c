@@ -18,6 +18,7 @@
 #include "rw_arena.h"
 #include "rw_cv.h"
 #include "rw_error.h"
+#include "rw_fixed.h"
 #include "rw_flow.h"
 #include "rw_hs.h"
 #include "rw_simd.h"
@@ -286,7 +287,7 @@ static void test_reciprocal(void **state)
         uint32_t m = k < 6 ? ms[k] : 0x80000000u + (uint32_t)((k - 6) * 10737u) * 1u;
         if (k >= 6)
             m = 0x80000000u | (uint32_t)(((uint64_t)(k - 6) * 2654435761u) & 0x7FFFFFFFu);
-        uint32_t y = rw_hs_recip_q30(m);
+        uint32_t y = rw_recip_q30(m);
         double exact = ldexp(1.0, 62) / m;
         assert_true(y <= 0x80000000u);
         double rel = fabs(exact - y) / exact;
@@ -1099,7 +1100,7 @@ static void test_state_get_simd(void **state)
     }
 }
 
-/* The batched ratio (reciprocals 8 at a time) gives rw_hs_ratio64's values:
+/* The batched ratio (reciprocals 8 at a time) gives rw_ratio64's values:
  * random numerators and denominators over the whole 64-bit range, every
  * rounding mode, counts around the batch's chunk of 64, both builds. */
 static void test_ratio_batch(void **state)
@@ -1121,9 +1122,9 @@ static void test_ratio_batch(void **state)
         for (int mode = 0; mode < 3; mode++)
             for (int simd = 0; simd < 2; simd++) {
                 int cnt = 60 + rep * 3 > N ? N : 60 + rep * 3;
-                rw_hs_ratio64_batch(n, d, cnt, q, lim, mode, out, simd);
+                rw_ratio64_batch(n, d, cnt, q, lim, mode, out, simd);
                 for (int i = 0; i < cnt; i++)
-                    assert_true(out[i] == rw_hs_ratio64(n[i], d[i], q, lim, mode));
+                    assert_true(out[i] == rw_ratio64(n[i], d[i], q, lim, mode));
             }
     }
 }
