@@ -1,0 +1,366 @@
+/* rw_hs_iter.c - the iterations of a Horn-Schunck level (rw_hs.h): Jacobi,
+ * red-black SOR and HOR's damped Jacobi, fused over row bands as a
+ * wavefront that makes each coefficient row as the first pass reaches it.
+ * The per-row kernels are plain C (the definition) and, in
+ * rw_hs_iter_avx2.c, hand-written AVX2 (the same bits); each pass is
+ * written once and instantiated for both, and rw_hs_kernels_of (rw_hs.c)
+ * chooses the instance. */
+#include "rw_hs_internal.h"
+
+#include "rw_fixed.h"
+#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+
+/* ---- iterations --------------------------------------------------------- */
+
+/* The rounding of iteration k (counted since the last state reset) at pixel
+ * (x, y): floor((t + o) / 2^17) with o = s(x, y) XOR q_k, where q_k = frac(k /
+ * phi) 2^17 (a golden-ratio sequence) and s an 8x8 ordered dither (Bayer
+ * matrix B, s = 2048 B + 1024). Rounding half up (o = 2^16) leaves every
+ * update smaller than half a unit stuck where the data term is weak, so the
+ * iterate stops converging while the exact one goes on (on RubberWhale the
+ * mean gap to the reference grows to 0.005 px after 430 iterations, 0.013
+ * after 1000). With the offset equidistributed over the iterations at every
+ * pixel the rounding is unbiased in time, and with it differing between
+ * neighbours its errors also average out in space - which matters along an
+ * edge, where the data term has no restoring force and errors that agree
+ * between pixels would accumulate. */
+const uint8_t rw_hs_bayer8[8][8] = {
+    {0, 32, 8, 40, 2, 34, 10, 42},  {48, 16, 56, 24, 50, 18, 58, 26},
+    {12, 44, 4, 36, 14, 46, 6, 38}, {60, 28, 52, 20, 62, 30, 54, 22},
+    {3, 35, 11, 43, 1, 33, 9, 41},  {51, 19, 59, 27, 49, 17, 57, 25},
+    {15, 47, 7, 39, 13, 45, 5, 37}, {63, 31, 55, 23, 61, 29, 53, 21},
+};
+
+static inline int32_t dither_of(uint32_t k)
+{
+    return (int32_t)((k * 81007u) & 0x1FFFFu); /* 81007 = round(2^17 / phi) */
+}
+
+static inline int32_t dither_at(int x, int y, int32_t q)
+{
+    return ((int32_t)rw_hs_bayer8[y & 7][x & 7] * 2048 + 1024) ^ q;
+}
+
+static RW_ALWAYS_INLINE void iter_row_c(const int16_t *up, const int16_t *mid, const int16_t *dn,
+                       const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q)
+{
+    (void)bw;
+    for (int x = 0; x < w; x++) {
+        int32_t dither = dither_at(x, y, q);
+        const rw_hs_blk *b = &cb[x >> 3];
+        int j = x & 7;
+        int32_t su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
+        int32_t sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) +
+                           sat16(up[2 * x + 1] + dn[2 * x + 1]));
+        int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
+        int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
+        out[2 * x] = (int16_t)((b->ku[j] - xu + dither) >> 17);
+        out[2 * x + 1] = (int16_t)((b->kv[j] - xv + dither) >> 17);
+    }
+}
+
+
+/* ---- red-black SOR (rw_hs.h) ------------------------------------------- */
+
+/* One pixel's SOR step from its neighbour sums (su, sv): g = the Jacobi
+ * value, then du + omega (g - du), clamped; in place (m: its (u, v)). */
+static RW_ALWAYS_INLINE void sor_px(int16_t *m, const rw_hs_blk *cb, int x, int y, int32_t su,
+                                    int32_t sv, int32_t q, int32_t w1)
+{
+    const rw_hs_blk *b = &cb[x >> 3];
+    int j = x & 7;
+    int32_t dither = dither_at(x, y, q);
+    int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
+    int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
+    int32_t gu = (b->ku[j] - xu + dither) >> 17, gv = (b->kv[j] - xv + dither) >> 17;
+    int32_t nu = gu + ((sat16(gu - m[0]) * w1 + 16384) >> 15);
+    int32_t nv = gv + ((sat16(gv - m[1]) * w1 + 16384) >> 15);
+    m[0] = (int16_t)clamp32(nu, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+    m[1] = (int16_t)clamp32(nv, -RW_HS_STATE_MAX, RW_HS_STATE_MAX);
+}
+
+/* The pixels of row y of colour `colour` ((x + y) & 1 == colour) moved in
+ * place to du + omega (g - du), g their Jacobi value from the neighbours
+ * (which are all of the other colour, so the order within the row does not
+ * matter). The rows are in the SOR layout (pos_of, odd plane at ob). wt:
+ * the robust weights of the row (rw_hs.h), or NULL: then the neighbour sum
+ * is the plain one, sat16(sat16(l + r) + sat16(u + d)); with them
+ * sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing to
+ * 4.0 (uniform weights give the plain sum exactly). */
+static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                       const rw_hs_blk *cb, const int16_t *wt, int w, int ob, int y,
+                                       int colour, int32_t q, int32_t w1)
+{
+    for (int x = (y + colour) & 1; x < w; x += 2) {
+        int c = pos_of(x, ob), l = pos_of(x - 1, ob), r = pos_of(x + 1, ob);
+        int32_t su, sv;
+        if (wt) {
+            const int16_t *k = wt + 4 * x;
+            su = sat16((k[0] * mid[l] + k[1] * mid[r] + k[2] * up[c] + k[3] * dn[c] + 2048) >> 12);
+            sv = sat16((k[0] * mid[l + 1] + k[1] * mid[r + 1] + k[2] * up[c + 1] + k[3] * dn[c + 1] +
+                        2048) >> 12);
+        } else {
+            su = sat16(sat16(mid[l] + mid[r]) + sat16(up[c] + dn[c]));
+            sv = sat16(sat16(mid[l + 1] + mid[r + 1]) + sat16(up[c + 1] + dn[c + 1]));
+        }
+        sor_px(mid + c, cb, x, y, su, sv, q, w1);
+    }
+}
+
+/* ---- HOR: second-order (Laplacian-squared) smoothness, radius 2 ---------
+ *
+ * Energy (see docs/flow.md): sum rho^2 + alpha^2 |grad|^2 + beta^2 |Lap|^2,
+ * discretised so that the Euler-Lagrange equation at a pixel reads
+ *   Ix rho - (alpha^2/4) L u + (beta^2/16) L^2 u = 0,   L u = S4(u) - 4u,
+ * whose Jacobi point solve is the HS formula with alpha^2 replaced by
+ * c = alpha^2 + 1.25 beta^2 and the 4-neighbour mean by the target
+ *   ut = a1 m - a2 S4(m) + a0 u,  m = S4(u)  (weights summing to 1; M = S4/4,
+ *   ut = [(alpha^2 + 2 beta^2) M u - beta^2 M(M u) + beta^2/4 u] / c),
+ * with M applied twice, each time with replicated borders. Plain Jacobi
+ * diverges on this stencil (the checkerboard mode has gain -2.2), so the
+ * step is damped by 1/2: u' = (u + uJ) / 2 (gain in [-0.6, 1]).
+ *
+ * Fixed point, per pixel, int64 intermediates (no overflow: |m| < 2^17,
+ * weights < 2^19): ut at 2^20 per Q10 unit; uJ = (1 - Gxx) ut - Gxy vt + Ku at
+ * 2^35; u' = (u 2^35 + uJ + o 2^19) >> 36, saturated to +-RW_HS_STATE_MAX.
+ * Written in plain C and compiled twice (baseline, target avx2): same bits. */
+
+static inline int clampr(int r, int h)
+{
+    return r < 0 ? 0 : (r >= h ? h - 1 : r);
+}
+
+/* rows[j] = state row clamp(r - 2 + j), pointer at pixel 0. */
+static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *const *rows,
+                                       const rw_hs_blk *cb, int16_t *out, int r, int32_t q)
+{
+    int w = s->w, h = s->h;
+    const int64_t a1 = s->hor_a1, a2 = s->hor_a2, a0 = s->hor_a0;
+    /* m rows r-1, r, r+1 (clamped); each from u rows around it (clamped) */
+    int mr[3];
+    for (int d = 0; d < 3; d++)
+        mr[d] = clampr(r + d - 1, h);
+    for (int x = 0; x < w; x++) {
+        int xl = x > 0 ? x - 1 : 0, xr = x < w - 1 ? x + 1 : w - 1;
+        int32_t mu[5], mv[5]; /* m at (r, xl), (r, x), (r, xr), (r-1, x), (r+1, x) */
+        const int pos_row[5] = {mr[1], mr[1], mr[1], mr[0], mr[2]};
+        const int pos_col[5] = {xl, x, xr, x, x};
+        for (int k = 0; k < 5; k++) {
+            int rr = pos_row[k], cc = pos_col[k];
+            const int16_t *rc = rows[rr - r + 2];
+            const int16_t *ru = rows[clampr(rr - 1, h) - r + 2];
+            const int16_t *rd = rows[clampr(rr + 1, h) - r + 2];
+            /* the halo replicates: pixel -1 = pixel 0, pixel w = pixel w-1 */
+            mu[k] = rc[2 * cc - 2] + rc[2 * cc + 2] + ru[2 * cc] + rd[2 * cc];
+            mv[k] = rc[2 * cc - 1] + rc[2 * cc + 3] + ru[2 * cc + 1] + rd[2 * cc + 1];
+        }
+        const int16_t *rc = rows[2];
+        int64_t ut = a1 * mu[1] - a2 * (int64_t)(mu[0] + mu[2] + mu[3] + mu[4]) + a0 * rc[2 * x];
+        int64_t vt = a1 * mv[1] - a2 * (int64_t)(mv[0] + mv[2] + mv[3] + mv[4]) + a0 * rc[2 * x + 1];
+        const rw_hs_blk *b = &cb[x >> 3];
+        int j = x & 7;
+        int64_t uj = -(int64_t)b->cu[2 * j] * ut - (int64_t)b->cu[2 * j + 1] * vt +
+                     (int64_t)b->ku[j] * 262144; /* 2^17 -> 2^35 per Q10 unit */
+        int64_t vj = -(int64_t)b->cv[2 * j] * ut - (int64_t)b->cv[2 * j + 1] * vt +
+                     (int64_t)b->kv[j] * 262144;
+        int64_t dith = (int64_t)dither_at(x, r, q) << 19;
+        int64_t nu = ((int64_t)rc[2 * x] * ((int64_t)1 << 35) + uj + dith) >> 36;
+        int64_t nv = ((int64_t)rc[2 * x + 1] * ((int64_t)1 << 35) + vj + dith) >> 36;
+        out[2 * x] = (int16_t)(nu > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
+                                                    : (nu < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nu));
+        out[2 * x + 1] = (int16_t)(nv > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
+                                                        : (nv < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nv));
+    }
+}
+
+/* ---- the wavefront ------------------------------------------------------ */
+
+/* Coefficient row y of the level, computed the first time a pass reaches
+ * it (rows in order: y <= s->crows) and kept until rw_hs_set_level: the
+ * later passes and calls on the level read it. SOR's AVX2 kernel wants the
+ * row packed (sor_pack); the kept rows are for s->csimd's kernels. */
+static void coef_need(rw_hs_solver *s, int y, int sor_pack)
+{
+    if (y < s->crows)
+        return;
+    rw_hs_blk *row = s->coef + (size_t)y * s->cpitch;
+    rw_hs_coef_row(s, y, row);
+#if RW_SIMD_X86
+    if (sor_pack)
+        rw_hs_sor_pack_row_avx2(row, s->bw);
+#else
+    (void)sor_pack;
+#endif
+    s->crows = y + 1;
+}
+
+/* T fused iterations from `in` to `out` (full state arrays). At each step
+ * level k of the wavefront computes the P rows from r = P step - R (k - 1)
+ * (P = 2 for HS, 1 for HOR) from level k-1's rows within R of them (R = 1
+ * for HS, 2 for HOR): level k-1 made the P rows below r + R - 1 in this step
+ * and the rows above in the ones before, so every row is read while it is
+ * still near, and with P = 2 a step reads half as many older rows per row
+ * made. The intermediate levels keep P + 2R rows in the band (row q of
+ * level k in slot q mod (P + 2R)). The coefficient rows of the P rows at
+ * the front come first (coef_need: made by the level's first pass, read
+ * by the later ones). Each level makes its lower row first, which is the
+ * row the level before made last: its coefficient row is still in L1.
+ * Written once, instantiated per instruction set (isa: RW_HS_ISA_*) and R. */
+static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
+                                            int T, int R, int isa)
+{
+    (void)isa; /* used only where the AVX2 kernels exist */
+    int w = s->w, h = s->h, bw = s->bw;
+    /* a constant modulus: nslot <= 5 band slots */
+    const int P = R == 1 ? 2 : 1, nslot = P + 2 * R;
+    size_t st = (size_t)s->stride;
+    const int off = 2 * RW_HS_PAD;
+    int32_t dith[RW_HS_TMAX];
+    for (int k = 1; k <= T; k++)
+        dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
+    for (int step = 0; P * step - R * (T - 1) < h; step++) {
+        for (int j = 0; j < P; j++)
+            if (P * step + j < h)
+                coef_need(s, P * step + j, 0);
+        for (int k = 1; k <= T; k++) {
+            int r0 = P * step - R * (k - 1);
+            if (r0 + P - 1 < 0)
+                break; /* so are the levels after it */
+            for (int r = r0 + P - 1; r >= r0; r--) {
+                if (r < 0 || r >= h)
+                    continue;
+                const int16_t *rows[5];
+                for (int j = 0; j <= 2 * R; j++) {
+                    int q = clampr(r - R + j, h);
+                    /* unsigned moduli: a mask for Jacobi's 4 slots, a multiply else */
+                    rows[j] = (k == 1 ? in + (size_t)q * st
+                                      : s->band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
+                              off;
+                }
+                int16_t *dst = (k == T ? out + (size_t)r * st
+                                       : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
+                               off;
+                const rw_hs_blk *cb = s->coef + (size_t)r * s->cpitch;
+                if (R == 2)
+                    hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
+#if RW_SIMD_X86
+                else if (isa == RW_HS_ISA_AVX2)
+                    rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+#endif
+                else
+                    iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+                halo(dst, w);
+            }
+        }
+    }
+}
+
+void rw_hs_jacobi_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+{
+    iterate_pass_body(s, in, out, T, 1, RW_HS_ISA_C);
+}
+
+void rw_hs_hor_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+{
+    iterate_pass_body(s, in, out, T, 2, RW_HS_ISA_C);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+{
+    iterate_pass_body(s, in, out, T, 1, RW_HS_ISA_AVX2);
+}
+
+RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+{
+    iterate_pass_body(s, in, out, T, 2, RW_HS_ISA_AVX2);
+}
+#endif
+
+/* T <= RW_HS_TMAX - 1 fused red-black SOR iterations, in place on s->st:
+ * at each step, iteration k (in order) updates the red pixels of row
+ * r = step - 2 (k - 1), then the black pixels of row r - 1. Every value read
+ * is the one Gauss-Seidel order gives: red of row r needs black of rows
+ * r - 1 .. r + 1 from iteration k - 1 (row r + 1's was made by iteration
+ * k - 1 earlier in this step, row r - 1's is overwritten only after), black
+ * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
+ * in use is step - 2 T + 1 (the coefficient rows are the level's, coef_need). */
+static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int isa)
+{
+    (void)isa;
+    int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
+    (void)bw; /* the AVX2 kernel's */
+    size_t st = (size_t)s->stride;
+    int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
+    int32_t dith[RW_HS_TMAX];
+    for (int k = 1; k <= T; k++)
+        dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
+    for (int step = 0; step < h + 2 * T - 1; step++) {
+        if (step < h)
+            coef_need(s, step, isa == RW_HS_ISA_AVX2);
+        for (int k = 1; k <= T; k++) {
+            int r = step - 2 * (k - 1);
+            if (r < 0)
+                break;
+            for (int c = 0; c < 2; c++) {
+                int rr = r - c; /* red row r, then black row r - 1 */
+                if (rr < 0 || rr >= h)
+                    continue;
+                int16_t *mid = base + (size_t)rr * st;
+                const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
+                const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
+                const rw_hs_blk *cb = s->coef + (size_t)rr * cp;
+                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
+#if RW_SIMD_X86
+                if (isa == RW_HS_ISA_AVX2)
+                    rw_hs_sor_row_avx2(up, mid, dn, cb, wt, bw, ob, rr, c, dith[k - 1], s->sor_w1);
+                else
+#endif
+                    sor_row_c(up, mid, dn, cb, wt, w, ob, rr, c, dith[k - 1], s->sor_w1);
+                halo_split(mid, w, ob);
+            }
+        }
+    }
+}
+
+void rw_hs_sor_pass_c(rw_hs_solver *s, int T)
+{
+    sor_pass_body(s, T, RW_HS_ISA_C);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T)
+{
+    sor_pass_body(s, T, RW_HS_ISA_AVX2);
+}
+#endif
+
+void rw_hs_iterate(rw_hs_solver *s, int iterations)
+{
+    if (s->csimd != s->simd) { /* kept rows were made for the other kernels */
+        s->crows = 0;
+        s->csimd = s->simd;
+    }
+    const rw_hs_kernels *kn = rw_hs_kernels_of(s->simd);
+    while (s->sor && iterations > 0) {
+        int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
+        kn->sor_pass(s, T);
+        s->phase += (uint32_t)T;
+        iterations -= T;
+    }
+    while (iterations > 0) {
+        /* Jacobi in passes of RW_HS_JPASS (its band and the coefficient rows
+         * in use stay in L2), HOR of RW_HS_TMAX */
+        int tmax = s->radius == 2 ? RW_HS_TMAX : RW_HS_JPASS;
+        int T = iterations < tmax ? iterations : tmax;
+        if (s->radius == 2)
+            kn->hor_pass(s, s->st, s->st2, T);
+        else
+            kn->jacobi_pass(s, s->st, s->st2, T);
+        s->phase += (uint32_t)T;
+        int16_t *t = s->st;
+        s->st = s->st2;
+        s->st2 = t;
+        iterations -= T;
+    }
+}
