@@ -5,6 +5,7 @@
 
 #include "rw_fixed.h"
 #include "rw_motion.h"
+#include "rw_plane.h"
 #include "rw_simd.h"
 
 void rw_activity_layout(rw_activity *a, rw_arena *ar, int w, int h)
@@ -170,19 +171,8 @@ void rw_activity_classify(rw_activity *a)
 void rw_activity_shift(rw_activity *a, int sx, int sy)
 {
     int w = a->w, h = a->h;
-    int fwd = sy > 0 || (sy == 0 && sx > 0);
-    for (int k = 0; k < h; k++) {
-        int y = fwd ? k : h - 1 - k;
-        for (int j = 0; j < w; j++) {
-            int x = fwd ? j : w - 1 - j;
-            int xs = x + sx, ys = y + sy;
-            size_t i = (size_t)y * w + x;
-            int in = xs >= 0 && xs < w && ys >= 0 && ys < h;
-            size_t is = in ? (size_t)ys * w + xs : 0;
-            a->m1[i] = in ? a->m1[is] : 0;
-            a->m2[i] = in ? a->m2[is] : 0;
-            a->seen[i] = in ? a->seen[is] : 0;
-            a->sea[i] = in ? a->sea[is] : 0;
-        }
-    }
+    rw_plane_shift16(a->m1, w, h, sx, sy);
+    rw_plane_shift32(a->m2, w, h, sx, sy);
+    rw_plane_shift8(a->seen, w, h, sx, sy);
+    rw_plane_shift8(a->sea, w, h, sx, sy);
 }

@@ -2,6 +2,7 @@
 #include "rw_fusion.h"
 
 #include "rw_error.h"
+#include "rw_plane.h"
 #include "rw_simd.h" /* RW_SIMD_PAIR, RW_SIMD_CALL */
 
 #include <math.h>
@@ -199,22 +200,8 @@ void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q1
     }
 }
 
-/* In place a(x, y) = a(x + sx, y + sy), 0 from outside: visiting the
- * pixels in the order that reads each source before it is overwritten. */
-static void shift32(void *arr, int w, int h, int sx, int sy)
-{
-    uint32_t *a = arr;
-    int fwd = sy > 0 || (sy == 0 && sx > 0);
-    for (int k = 0; k < h; k++) {
-        int y = fwd ? k : h - 1 - k;
-        for (int j = 0; j < w; j++) {
-            int x = fwd ? j : w - 1 - j;
-            int xs = x + sx, ys = y + sy;
-            a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
-        }
-    }
-}
-
+/* The bit planes: in place bit(x, y) = bit(x + sx, y + sy), 0 from outside,
+ * in rw_plane_shift32's order. */
 static void shift_bits(uint8_t *pl, int w, int h, int sx, int sy)
 {
     int fwd = sy > 0 || (sy == 0 && sx > 0);
@@ -235,12 +222,12 @@ void rw_fusion_shift(rw_fusion *f, int sx, int sy)
     if (!sx && !sy)
         return;
     int w = f->w, h = f->h;
-    shift32(f->hits, w, h, sx, sy);
-    shift32(f->sum_x, w, h, sx, sy);
-    shift32(f->sum_y, w, h, sx, sy);
-    shift32(f->mean_x, w, h, sx, sy);
-    shift32(f->mean_y, w, h, sx, sy);
-    shift32(f->n_valid, w, h, sx, sy);
+    rw_plane_shift32(f->hits, w, h, sx, sy);
+    rw_plane_shift32(f->sum_x, w, h, sx, sy);
+    rw_plane_shift32(f->sum_y, w, h, sx, sy);
+    rw_plane_shift32(f->mean_x, w, h, sx, sy);
+    rw_plane_shift32(f->mean_y, w, h, sx, sy);
+    rw_plane_shift32(f->n_valid, w, h, sx, sy);
     if (f->bits)
         for (int k = 0; k < f->cap; k++)
             shift_bits(f->bits + (size_t)k * f->plane_bytes, w, h, sx, sy);

@@ -8,6 +8,7 @@
 
 #include "rw_error.h"
 #include "rw_heatmap.h"
+#include "rw_plane.h"
 
 /* The motion cue's water joins the colour one (cue = auto) when colour
  * calls less than this share of the motion cue's water water and the
@@ -392,62 +393,6 @@ static RW_ALWAYS_INLINE void ema16_body(int16_t *restrict avg, const int16_t *re
 RW_SIMD_PAIR(ema16, (int16_t *restrict avg, const int16_t *restrict x, size_t n, int32_t g),
              (avg, x, n, g))
 
-static void gather16(int16_t *dst, const int16_t *src, int w, int h, int sx, int sy)
-{
-    for (int y = 0; y < h; y++) {
-        int16_t *o = dst + (size_t)y * w;
-        int ys = y + sy;
-        if (ys < 0 || ys >= h) {
-            memset(o, 0, (size_t)w * sizeof *o);
-            continue;
-        }
-        const int16_t *r = src + (size_t)ys * w;
-        int a = sx < 0 ? -sx : 0, b = sx > 0 ? w - sx : w;
-        if (a > w)
-            a = w;
-        if (b < a)
-            b = a;
-        memset(o, 0, (size_t)a * sizeof *o);
-        memcpy(o + a, r + a + sx, (size_t)(b - a) * sizeof *o);
-        memset(o + b, 0, (size_t)(w - b) * sizeof *o);
-    }
-}
-
-static void gather8(uint8_t *dst, const uint8_t *src, int w, int h, int sx, int sy)
-{
-    for (int y = 0; y < h; y++) {
-        uint8_t *o = dst + (size_t)y * w;
-        int ys = y + sy;
-        if (ys < 0 || ys >= h) {
-            memset(o, 0, (size_t)w);
-            continue;
-        }
-        const uint8_t *r = src + (size_t)ys * w;
-        int a = sx < 0 ? -sx : 0, b = sx > 0 ? w - sx : w;
-        if (a > w)
-            a = w;
-        if (b < a)
-            b = a;
-        memset(o, 0, (size_t)a);
-        memcpy(o + a, r + a + sx, (size_t)(b - a));
-        memset(o + b, 0, (size_t)(w - b));
-    }
-}
-
-/* In place a(x, y) = a(x + sx, y + sy), 0 from outside. */
-static void rw_shift16_inplace(int16_t *a, int w, int h, int sx, int sy)
-{
-    int fwd = sy > 0 || (sy == 0 && sx > 0);
-    for (int k = 0; k < h; k++) {
-        int y = fwd ? k : h - 1 - k;
-        for (int j = 0; j < w; j++) {
-            int x = fwd ? j : w - 1 - j;
-            int xs = x + sx, ys = y + sy;
-            a[(size_t)y * w + x] = (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
-        }
-    }
-}
-
 /* Mode current, fusion.relative: per cell the shore's direction in the
  * image (the offshore vector at the cell's centre turned by 90 degrees; on
  * the ground turned there and taken into the image through the inverse of
@@ -560,8 +505,8 @@ static int track_camera(rw_pipeline *p, long t)
         else
             rw_fusion_shift(&p->fusion, sx, sy);
         rw_timex_shift(&p->timex, sx, sy);
-        rw_shift16_inplace(p->avg_u, p->w, p->h, sx, sy);
-        rw_shift16_inplace(p->avg_v, p->w, p->h, sx, sy);
+        rw_plane_shift16(p->avg_u, p->w, p->h, sx, sy);
+        rw_plane_shift16(p->avg_v, p->w, p->h, sx, sy);
         if (p->cfg.water_cue != RW_CUE_COLOUR)
             rw_activity_shift(&p->act, sx, sy);
         for (int k = 0; k < p->ring_len; k++) {
@@ -601,7 +546,7 @@ static void water_cue(rw_pipeline *p, long t)
      * camera. */
     if ((p->act.frames == ready && t % 2 == 0) || t % p->cfg.shore_interval == 0) {
         rw_activity_classify(&p->act);
-        gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
+        rw_plane_gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
         long both = 0, either = 0, nm = 0;
         for (size_t i = 0; i < n; i++) {
             both += p->mask.sea[i] & p->cue_sea[i];
@@ -623,7 +568,7 @@ static void water_cue(rw_pipeline *p, long t)
                      (cover < RW_CUE_COVER && p->act.eta >= RW_CUE_ETA && fm >= 0.05 && fm <= 0.98);
     } else if (p->cue_use) {
         /* into the newest frame's pixels: pixel x shows anchor pixel x - s */
-        gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
+        rw_plane_gather8(p->cue_sea, p->act.sea, p->w, p->h, -p->anchor_sx, -p->anchor_sy);
     }
     p->st.cue_motion = 0;
     if (!p->cue_use)
@@ -753,11 +698,11 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     int sx = p->anchor_sx, sy = p->anchor_sy;
     if (comp && (sx || sy)) {
         int w = p->w, h = p->h;
-        gather16(p->au, fu, w, h, sx, sy);
-        gather16(p->av, fv, w, h, sx, sy);
-        gather16(p->aox, ox, w, h, sx, sy);
-        gather16(p->aoy, oy, w, h, sx, sy);
-        gather8(p->avalid, valid, w, h, sx, sy);
+        rw_plane_gather16(p->au, fu, w, h, sx, sy);
+        rw_plane_gather16(p->av, fv, w, h, sx, sy);
+        rw_plane_gather16(p->aox, ox, w, h, sx, sy);
+        rw_plane_gather16(p->aoy, oy, w, h, sx, sy);
+        rw_plane_gather8(p->avalid, valid, w, h, sx, sy);
         fu = p->au;
         fv = p->av;
         ox = p->aox;
@@ -768,8 +713,8 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     p->fused_oy = oy;
     /* the foam's time average, in the anchor's pixels */
     if (comp && (sx || sy)) {
-        gather8(p->afoam, p->mask.foam, p->w, p->h, sx, sy);
-        gather8(p->aseen, p->ones, p->w, p->h, sx, sy);
+        rw_plane_gather8(p->afoam, p->mask.foam, p->w, p->h, sx, sy);
+        rw_plane_gather8(p->aseen, p->ones, p->w, p->h, sx, sy);
         rw_timex_add(&p->timex, p->afoam, p->aseen);
     } else {
         rw_timex_add(&p->timex, p->mask.foam, p->ones);
