@@ -42,7 +42,7 @@
  *   |Gxy|                     floor((N << n) y / 2^47) (down), N = Ix^2, Iy^2,
  *                             |Ix Iy| (N <= D, so N << n < 2^32); Gxx, Gyy <= 32767;
  *                             the directed rounding keeps G positive
- *                             semidefinite (Gxx Gyy >= Gxy^2), see rw_hs.c
+ *                             semidefinite (Gxx Gyy >= Gxy^2), see rw_hs_coef.c
  *   iteration coefficients    int16 pairs (Gxx - 32768, Gxy), (Gxy, Gyy - 32768)
  *   Ku, Kv                    int32 at 2^27 per px (2^17 per Q10 unit): Lu 2^15 -
  *                             round(Ix P / D 2^27), saturated to +-6 px. (Kept at
@@ -61,7 +61,7 @@
  *                             so |du'| <= RW_HS_STATE_MAX = 16033 without a clamp.
  *                             o_k in [0, 2^17) is the rounding of iteration k, a
  *                             golden-ratio sequence (unbiased over the
- *                             iterations, see rw_hs.c): one rounding per
+ *                             iterations, see rw_hs_iter.c): one rounding per
  *                             iteration and no other, and no drift.
  *   output flow               int16 Q10 (rw_qf_t), u0 + du saturated to +-32 px
  *
@@ -95,7 +95,7 @@
  * read and write either), so a colour's pixels of a row are one plane and
  * their neighbours the other colour's planes: a half sweep computes only
  * its colour, 8 pixels to a vector, and an SOR iteration costs about one
- * Jacobi one (it cost two when each half sweep computed whole rows). It
+ * Jacobi one (half sweeps over whole rows would cost two). It
  * converges in about the square root of Jacobi's iterations: from a cold start on
  * RubberWhale, 20 SOR iterations come nearer the converged solution than 80
  * Jacobi ones (0.13 vs 0.29 px), 40 within 0.016 px (tests/test_hs.c); in
@@ -103,19 +103,20 @@
  * Jacobi ones (docs/flow.md).
  *
  * HOR (beta > 0): the second-order smoothness of the paper's HOR variants,
- * a 13-point stencil solved by damped Jacobi; formats in rw_hs.c.
+ * a 13-point stencil solved by damped Jacobi; formats in rw_hs_iter.c.
  *
- * SIMD: on x86-64 with GCC or Clang the kernels have AVX2 versions chosen
- * at run time (CPUID); they give the same bits as the plain C, which is the
- * definition (tests/test_hs.c checks the equality). Elsewhere plain C.
+ * SIMD: on x86-64 with GCC or Clang the kernels have AVX2 versions
+ * (src/rw_hs*_avx2.c) chosen at run time (rw_simd_have_avx2); they give the
+ * same bits as the plain C, which is the definition (tests/test_hs.c checks
+ * the equality). Elsewhere plain C.
  *
  * Memory (from the arena, for the largest w x h it will see):
  *   state: 2 copies x 4 bytes per pixel (+ padding: rows of 2 half + 3 RW_HS_PAD
  *   pixels, half = w/2 rounded up to 8, for SOR's two planes)
  *   coefficients: 16 bytes per pixel for the level (computed once, at the
- *   front of its first pass's wavefront: 30 Jacobi iterations in two passes
- *   of 15 keep their band and the rows in use in a 512 KB L2, where one pass
- *   of 30 did not; 2026-12-18: 1.57 -> 1.45 ms at 480x270)
+ *   front of its first pass's wavefront; Jacobi runs in passes of
+ *   RW_HS_JPASS iterations, whose band and rows in use stay in a 512 KB L2
+ *   at 480x270, where a pass of 30 does not)
  *   band: (RW_HS_TMAX - 1) x 5 rows of state
  * The streaming object rw_hs adds two smoothed frames (2 x 2 bytes) and the
  * output flow (2 x 2 bytes) per pixel.

@@ -92,8 +92,8 @@ void rw_hs_state_zero(rw_hs_solver *s)
      * last 8-pixel block, but the vector kernel's right-neighbour load of
      * that last block reads one pixel further, which nothing writes. The
      * value only reaches padding pixels (x >= w; the halo then overwrites
-     * pixel w), so the flow never depended on it, but it was a read of
-     * uninitialised memory (valgrind) until it was zeroed here. */
+     * pixel w), so the flow does not depend on it; zeroed here, the read is
+     * of defined memory (valgrind). */
     memset(s->band, 0, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->stride * sizeof *s->band);
 }
 

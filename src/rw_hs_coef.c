@@ -232,8 +232,8 @@ static RW_ALWAYS_INLINE void tensor_row_body(const rw_hs_solver *s, int y, rw_hs
  * product's rounding to Q14 times wn = n grad in Q16, the two roundings
  * after it), so it can be indefinite by up to 2e: 2 + ceil(wn / 2^16) is
  * added to both diagonal entries (at most 102 units, 0.006 (grey/px)^2,
- * far below any real texture). (It was 2, which small alpha and strong
- * gradient weights showed to be too little: det <= 0.)
+ * far below any real texture; a constant 2 is too little with small
+ * alpha and strong gradient weights: det <= 0).
  * M = (J + cI)^-1 J then has 0 <= M <= I, for which |1 - M11| + |M12| is at
  * most 1.21: within the 1.25 the first-order kernels' bounds assume (the
  * rank-1 G's maximum), so Jacobi and SOR run on it unchanged. */

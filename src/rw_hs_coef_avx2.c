@@ -192,8 +192,8 @@ RW_AVX2_FN static void coef_pass3_avx2(const int32_t *t, int nb, int base, rw_hs
 
 /* A row: its full blocks in three passes (t: 7 rows of bw*8 int32), the
  * tail in plain C (rw_hs_coef_px). */
-RW_AVX2_FN void rw_hs_coef_row_avx2(const coef_rows *r, int w, int bw, const coef_consts *c, rw_hs_blk *blk,
-                                    int32_t *t)
+RW_AVX2_FN void rw_hs_coef_row_avx2(const coef_rows *r, int w, int bw, const coef_consts *c,
+                                    rw_hs_blk *blk, int32_t *t)
 {
     int nb = w / 8;
     if (r->lu)

@@ -131,19 +131,20 @@ void rw_hs_sor_pass_c(rw_hs_solver *s, int T);
 #if RW_SIMD_X86
 /* ---- the AVX2 kernels ---- */
 /* rw_hs_avx2.c */
-RW_AVX2_FN void rw_hs_state_get_avx2(const int16_t *st, int stride, int ob, int w, int h, const rw_qf_t *u0,
-                          const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v);
+RW_AVX2_FN void rw_hs_state_get_avx2(const int16_t *st, int stride, int ob, int w, int h,
+                                     const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v);
 /* rw_hs_coef_avx2.c */
-RW_AVX2_FN void rw_hs_coef_row_avx2(const coef_rows *r, int w, int bw, const coef_consts *c, rw_hs_blk *blk,
-                         int32_t *t);
+RW_AVX2_FN void rw_hs_coef_row_avx2(const coef_rows *r, int w, int bw, const coef_consts *c,
+                                    rw_hs_blk *blk, int32_t *t);
 RW_AVX2_FN void rw_hs_gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk);
 /* rw_hs_coef.c (the plain C compiled for AVX2) */
 RW_AVX2_FN void rw_hs_tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk);
 /* rw_hs_iter_avx2.c: the row kernels of the passes */
-RW_AVX2_FN void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn, const rw_hs_blk *cb,
-                         int16_t *out, int w, int bw, int y, int32_t q);
+RW_AVX2_FN void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
+                                    const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q);
 RW_AVX2_FN void rw_hs_sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn, const rw_hs_blk *cb,
-                        const int16_t *wt, int bw, int ob, int y, int colour, int32_t q, int32_t w1);
+                                   const int16_t *wt, int bw, int ob, int y, int colour, int32_t q,
+                                   int32_t w1);
 RW_AVX2_FN void rw_hs_sor_pack_row_avx2(rw_hs_blk *cb, int bw);
 /* rw_hs_iter.c (the wavefronts compiled for AVX2, calling the row kernels) */
 RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
