@@ -231,7 +231,7 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
 {
     /* the windowed tensor data term only with the HOR kernel (the pixel
      * tensor of gradient constancy runs with the first-order kernels: their
-     * bounds hold for any 0 <= M <= I, see gc_px_range) */
+     * bounds hold for any 0 <= M <= I, see gc_px_range in rw_hs_coef.c) */
     if (!(lv->beta >= 0 && lv->beta <= 400) || (lv->jxx && !(lv->beta > 0)))
         return RW_EINVAL;
     /* every check before the solver changes: a refused level leaves it as
