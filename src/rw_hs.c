@@ -295,9 +295,10 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
  * rw_hs_coef_avx2.c, rw_hs_iter_avx2.c, and the plain C bodies compiled
  * for AVX2 in rw_hs.c, rw_hs_coef.c, rw_hs_iter.c) gives the same bits.
  * An AArch64 NEON set goes here beside it: its kernels in rw_hs_neon.c,
- * rw_hs_coef_neon.c and rw_hs_iter_neon.c (the bodies instantiated with
- * their own RW_HS_ISA_ constant), a kernels_neon table under its own
- * RW_SIMD_ flag in rw_simd.h, and a CPU check beside rw_simd_have_avx2. */
+ * rw_hs_coef_neon.c and rw_hs_iter_neon.c (the pass bodies instantiated
+ * with their own RW_HS_ISA_ constant or, for SOR, row kernel), a
+ * kernels_neon table under its own RW_SIMD_ flag in rw_simd.h, and a CPU
+ * check beside rw_simd_have_avx2. */
 
 static const rw_hs_kernels kernels_c = {
     .state_get = state_get_c,

@@ -9,8 +9,9 @@
  *   rw_hs_avx2.c, rw_hs_coef_avx2.c, rw_hs_iter_avx2.c
  *                  the hand-written AVX2 kernels of each (x86-64, GCC or clang)
  * What they share: the small helpers the kernels inline, the coefficient
- * kernel's inputs, and each file's entry points for the others. Formats and
- * bounds are in rw_hs.h. */
+ * kernel's inputs, the SOR pass body (instantiated in rw_hs_iter.c and, with
+ * its AVX2 row kernel inlined, in rw_hs_iter_avx2.c), and each file's entry
+ * points for the others. Formats and bounds are in rw_hs.h. */
 #ifndef RW_HS_INTERNAL_H
 #define RW_HS_INTERNAL_H
 
@@ -66,6 +67,17 @@ static inline void blk_neutral(rw_hs_blk *b, int j)
 {
     b->cu[2 * j] = b->cu[2 * j + 1] = b->cv[2 * j] = b->cv[2 * j + 1] = 0;
     b->ku[j] = b->kv[j] = 0;
+}
+
+/* The rounding offset of iteration k (rw_hs_iter.c). */
+static inline int32_t dither_of(uint32_t k)
+{
+    return (int32_t)((k * 81007u) & 0x1FFFFu); /* 81007 = round(2^17 / phi) */
+}
+
+static inline int clampr(int r, int h)
+{
+    return r < 0 ? 0 : (r >= h ? h - 1 : r);
 }
 
 /* ---- the coefficient kernel's inputs (rw_hs_coef.c) ---- */
@@ -127,6 +139,56 @@ extern const uint8_t rw_hs_bayer8[8][8];
 void rw_hs_jacobi_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 void rw_hs_hor_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 void rw_hs_sor_pass_c(rw_hs_solver *s, int T);
+/* Coefficient row y of the level, made when first needed (sor_pack: then
+ * re-ordered for the AVX2 SOR kernel). */
+void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack);
+
+/* An SOR half row (rw_hs_iter.c's sor_row_c; the AVX2 one in
+ * rw_hs_iter_avx2.c), and the SOR pass written once for both. */
+typedef void rw_hs_sor_row_fn(const int16_t *up, int16_t *mid, const int16_t *dn, const rw_hs_blk *cb,
+                              const int16_t *wt, int w, int bw, int ob, int y, int colour, int32_t q,
+                              int32_t w1);
+
+/* T <= RW_HS_TMAX - 1 fused red-black SOR iterations, in place on s->st:
+ * at each step, iteration k (in order) updates the red pixels of row
+ * r = step - 2 (k - 1), then the black pixels of row r - 1. Every value read
+ * is the one Gauss-Seidel order gives: red of row r needs black of rows
+ * r - 1 .. r + 1 from iteration k - 1 (row r + 1's was made by iteration
+ * k - 1 earlier in this step, row r - 1's is overwritten only after), black
+ * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
+ * in use is step - 2 T + 1 (the coefficient rows are the level's, rw_hs_coef_need;
+ * pack: re-ordered for the AVX2 kernel). Written once: row is the
+ * instruction set's row kernel, a constant per instance (inlined). */
+static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pack, rw_hs_sor_row_fn *row)
+{
+    int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
+    size_t st = (size_t)s->stride;
+    int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
+    int32_t dith[RW_HS_TMAX];
+    for (int k = 1; k <= T; k++)
+        dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
+    for (int step = 0; step < h + 2 * T - 1; step++) {
+        if (step < h)
+            rw_hs_coef_need(s, step, pack);
+        for (int k = 1; k <= T; k++) {
+            int r = step - 2 * (k - 1);
+            if (r < 0)
+                break;
+            for (int c = 0; c < 2; c++) {
+                int rr = r - c; /* red row r, then black row r - 1 */
+                if (rr < 0 || rr >= h)
+                    continue;
+                int16_t *mid = base + (size_t)rr * st;
+                const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
+                const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
+                const rw_hs_blk *cb = s->coef + (size_t)rr * cp;
+                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
+                row(up, mid, dn, cb, wt, w, bw, ob, rr, c, dith[k - 1], s->sor_w1);
+                halo_split(mid, w, ob);
+            }
+        }
+    }
+}
 
 #if RW_SIMD_X86
 /* ---- the AVX2 kernels ---- */
@@ -141,14 +203,12 @@ RW_AVX2_FN void rw_hs_gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk);
 RW_AVX2_FN void rw_hs_tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk);
 /* rw_hs_iter_avx2.c: the row kernels of the passes */
 RW_AVX2_FN void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
-                                    const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q);
-RW_AVX2_FN void rw_hs_sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn, const rw_hs_blk *cb,
-                                   const int16_t *wt, int bw, int ob, int y, int colour, int32_t q,
-                                   int32_t w1);
+                                    const rw_hs_blk *cb, int16_t *out, int bw, int y, int32_t q);
 RW_AVX2_FN void rw_hs_sor_pack_row_avx2(rw_hs_blk *cb, int bw);
 /* rw_hs_iter.c (the wavefronts compiled for AVX2, calling the row kernels) */
 RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
+/* rw_hs_iter_avx2.c: SOR's pass, beside the row kernel it inlines */
 RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T);
 #endif
 

@@ -31,11 +31,6 @@ const uint8_t rw_hs_bayer8[8][8] = {
     {15, 47, 7, 39, 13, 45, 5, 37}, {63, 31, 55, 23, 61, 29, 53, 21},
 };
 
-static inline int32_t dither_of(uint32_t k)
-{
-    return (int32_t)((k * 81007u) & 0x1FFFFu); /* 81007 = round(2^17 / phi) */
-}
-
 static inline int32_t dither_at(int x, int y, int32_t q)
 {
     return ((int32_t)rw_hs_bayer8[y & 7][x & 7] * 2048 + 1024) ^ q;
@@ -88,9 +83,10 @@ static RW_ALWAYS_INLINE void sor_px(int16_t *m, const rw_hs_blk *cb, int x, int 
  * sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing to
  * 4.0 (uniform weights give the plain sum exactly). */
 static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                       const rw_hs_blk *cb, const int16_t *wt, int w, int ob, int y,
-                                       int colour, int32_t q, int32_t w1)
+                                       const rw_hs_blk *cb, const int16_t *wt, int w, int bw, int ob,
+                                       int y, int colour, int32_t q, int32_t w1)
 {
+    (void)bw; /* the AVX2 kernel's */
     for (int x = (y + colour) & 1; x < w; x += 2) {
         int c = pos_of(x, ob), l = pos_of(x - 1, ob), r = pos_of(x + 1, ob);
         int32_t su, sv;
@@ -124,11 +120,6 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
  * weights < 2^19): ut at 2^20 per Q10 unit; uJ = (1 - Gxx) ut - Gxy vt + Ku at
  * 2^35; u' = (u 2^35 + uJ + o 2^19) >> 36, saturated to +-RW_HS_STATE_MAX.
  * Written in plain C and compiled twice (baseline, target avx2): same bits. */
-
-static inline int clampr(int r, int h)
-{
-    return r < 0 ? 0 : (r >= h ? h - 1 : r);
-}
 
 /* rows[j] = state row clamp(r - 2 + j), pointer at pixel 0. */
 static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *const *rows,
@@ -179,7 +170,7 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
  * it (rows in order: y <= s->crows) and kept until rw_hs_set_level: the
  * later passes and calls on the level read it. SOR's AVX2 kernel wants the
  * row packed (sor_pack); the kept rows are for s->csimd's kernels. */
-static void coef_need(rw_hs_solver *s, int y, int sor_pack)
+void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
 {
     if (y < s->crows)
         return;
@@ -221,7 +212,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
     for (int step = 0; P * step - R * (T - 1) < h; step++) {
         for (int j = 0; j < P; j++)
             if (P * step + j < h)
-                coef_need(s, P * step + j, 0);
+                rw_hs_coef_need(s, P * step + j, 0);
         for (int k = 1; k <= T; k++) {
             int r0 = P * step - R * (k - 1);
             if (r0 + P - 1 < 0)
@@ -245,7 +236,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                     hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
 #if RW_SIMD_X86
                 else if (isa == RW_HS_ISA_AVX2)
-                    rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+                    rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, bw, r, dith[k - 1]);
 #endif
                 else
                     iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
@@ -277,63 +268,12 @@ RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t 
 }
 #endif
 
-/* T <= RW_HS_TMAX - 1 fused red-black SOR iterations, in place on s->st:
- * at each step, iteration k (in order) updates the red pixels of row
- * r = step - 2 (k - 1), then the black pixels of row r - 1. Every value read
- * is the one Gauss-Seidel order gives: red of row r needs black of rows
- * r - 1 .. r + 1 from iteration k - 1 (row r + 1's was made by iteration
- * k - 1 earlier in this step, row r - 1's is overwritten only after), black
- * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
- * in use is step - 2 T + 1 (the coefficient rows are the level's, coef_need). */
-static RW_ALWAYS_INLINE void sor_pass_body(rw_hs_solver *s, int T, int isa)
-{
-    (void)isa;
-    int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
-    (void)bw; /* the AVX2 kernel's */
-    size_t st = (size_t)s->stride;
-    int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
-    int32_t dith[RW_HS_TMAX];
-    for (int k = 1; k <= T; k++)
-        dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
-    for (int step = 0; step < h + 2 * T - 1; step++) {
-        if (step < h)
-            coef_need(s, step, isa == RW_HS_ISA_AVX2);
-        for (int k = 1; k <= T; k++) {
-            int r = step - 2 * (k - 1);
-            if (r < 0)
-                break;
-            for (int c = 0; c < 2; c++) {
-                int rr = r - c; /* red row r, then black row r - 1 */
-                if (rr < 0 || rr >= h)
-                    continue;
-                int16_t *mid = base + (size_t)rr * st;
-                const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
-                const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
-                const rw_hs_blk *cb = s->coef + (size_t)rr * cp;
-                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
-#if RW_SIMD_X86
-                if (isa == RW_HS_ISA_AVX2)
-                    rw_hs_sor_row_avx2(up, mid, dn, cb, wt, bw, ob, rr, c, dith[k - 1], s->sor_w1);
-                else
-#endif
-                    sor_row_c(up, mid, dn, cb, wt, w, ob, rr, c, dith[k - 1], s->sor_w1);
-                halo_split(mid, w, ob);
-            }
-        }
-    }
-}
-
+/* SOR's plain C pass (the AVX2 one, rw_hs_sor_pass_avx2, is in
+ * rw_hs_iter_avx2.c beside its row kernel, which it inlines). */
 void rw_hs_sor_pass_c(rw_hs_solver *s, int T)
 {
-    sor_pass_body(s, T, RW_HS_ISA_C);
+    rw_hs_sor_pass_body(s, T, 0, sor_row_c);
 }
-
-#if RW_SIMD_X86
-RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T)
-{
-    sor_pass_body(s, T, RW_HS_ISA_AVX2);
-}
-#endif
 
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {

@@ -10,10 +10,8 @@
 #include <immintrin.h>
 
 RW_AVX2_FN RW_NOINLINE void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
-                                                const rw_hs_blk *cb, int16_t *out, int w, int bw, int y,
-                                                int32_t q)
+                                                const rw_hs_blk *cb, int16_t *out, int bw, int y, int32_t q)
 {
-    (void)w;
     /* dither_at (rw_hs_iter.c) for x = 0..7 (the same in every block: 8 divides x) */
     const __m256i d = _mm256_xor_si256(
         _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)rw_hs_bayer8[y & 7])), 11),
@@ -55,7 +53,7 @@ RW_AVX2_FN static inline void sor_wts_avx2(const int16_t *wt, int m, int p, __m2
     }
 }
 
-/* The neighbour sums of 8 pixels (see rw_hs_sor_row_avx2). */
+/* The neighbour sums of 8 pixels (see sor_row_avx2). */
 RW_AVX2_FN static inline __m256i sor_sum_avx2(__m256i left, __m256i right, __m256i upv, __m256i dnv,
                                               const int16_t *wt, int m, int p)
 {
@@ -100,10 +98,11 @@ RW_AVX2_FN static inline __m256i sor_relax_avx2(__m256i s, __m256i old, __m256i 
  * lane is spent on the other; the coefficients are in the same order
  * (rw_hs_sor_pack_row_avx2), the dither is the pixels' own. The lanes past w
  * compute values nobody reads (the halo is written after the row). */
-RW_AVX2_FN void rw_hs_sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                   const rw_hs_blk *cb, const int16_t *wt, int bw, int ob, int y,
-                                   int colour, int32_t q, int32_t w1)
+RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16_t *dn,
+                                    const rw_hs_blk *cb, const int16_t *wt, int w, int bw, int ob,
+                                    int y, int colour, int32_t q, int32_t w1)
 {
+    (void)w;
     int p = (y + colour) & 1;
     /* dither_at(x, y) of x = 2 j + p, j = 0..7 (16 divides the rest of x) */
     const __m128i pick = _mm_setr_epi8((char)p, (char)(p + 2), (char)(p + 4), (char)(p + 6), (char)p,
@@ -134,7 +133,7 @@ RW_AVX2_FN void rw_hs_sor_row_avx2(const int16_t *up, int16_t *mid, const int16_
     }
 }
 
-/* A row of coefficients re-ordered for rw_hs_sor_row_avx2: in each pair of
+/* A row of coefficients re-ordered for sor_row_avx2: in each pair of
  * blocks (2m, 2m + 1), block 2m gets the even pixels of both in order, block
  * 2m + 1 the odd ones (a row of odd bw pairs its last block with the
  * row's pad block). */
@@ -154,4 +153,10 @@ RW_AVX2_FN void rw_hs_sor_pack_row_avx2(rw_hs_blk *cb, int bw)
     }
 }
 #undef SOR_LD
+
+/* SOR's AVX2 pass (rw_hs_sor_pass_body), with sor_row_avx2 inlined. */
+RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T)
+{
+    rw_hs_sor_pass_body(s, T, 1, sor_row_avx2);
+}
 #endif
