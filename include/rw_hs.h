@@ -42,7 +42,7 @@
  *   |Gxy|                     floor((N << n) y / 2^47) (down), N = Ix^2, Iy^2,
  *                             |Ix Iy| (N <= D, so N << n < 2^32); Gxx, Gyy <= 32767;
  *                             the directed rounding keeps G positive
- *                             semidefinite (Gxx Gyy >= Gxy^2), see rw_hs.c
+ *                             semidefinite (Gxx Gyy >= Gxy^2), see rw_hs_coef.c
  *   iteration coefficients    int16 pairs (Gxx - 32768, Gxy), (Gxy, Gyy - 32768)
  *   Ku, Kv                    int32 at 2^27 per px (2^17 per Q10 unit): Lu 2^15 -
  *                             round(Ix P / D 2^27), saturated to +-6 px. (Kept at
@@ -61,7 +61,7 @@
  *                             so |du'| <= RW_HS_STATE_MAX = 16033 without a clamp.
  *                             o_k in [0, 2^17) is the rounding of iteration k, a
  *                             golden-ratio sequence (unbiased over the
- *                             iterations, see rw_hs.c): one rounding per
+ *                             iterations, see rw_hs_iter.c): one rounding per
  *                             iteration and no other, and no drift.
  *   output flow               int16 Q10 (rw_qf_t), u0 + du saturated to +-32 px
  *
@@ -95,7 +95,7 @@
  * read and write either), so a colour's pixels of a row are one plane and
  * their neighbours the other colour's planes: a half sweep computes only
  * its colour, 8 pixels to a vector, and an SOR iteration costs about one
- * Jacobi one (it cost two when each half sweep computed whole rows). It
+ * Jacobi one (half sweeps over whole rows would cost two). It
  * converges in about the square root of Jacobi's iterations: from a cold start on
  * RubberWhale, 20 SOR iterations come nearer the converged solution than 80
  * Jacobi ones (0.13 vs 0.29 px), 40 within 0.016 px (tests/test_hs.c); in
@@ -103,19 +103,20 @@
  * Jacobi ones (docs/flow.md).
  *
  * HOR (beta > 0): the second-order smoothness of the paper's HOR variants,
- * a 13-point stencil solved by damped Jacobi; formats in rw_hs.c.
+ * a 13-point stencil solved by damped Jacobi; formats in rw_hs_iter.c.
  *
- * SIMD: on x86-64 with GCC or Clang the kernels have AVX2 versions chosen
- * at run time (CPUID); they give the same bits as the plain C, which is the
- * definition (tests/test_hs.c checks the equality). Elsewhere plain C.
+ * SIMD: on x86-64 with GCC or Clang the kernels have AVX2 versions
+ * (src/rw_hs*_avx2.c) chosen at run time (rw_simd_have_avx2); they give the
+ * same bits as the plain C, which is the definition (tests/test_hs.c checks
+ * the equality). Elsewhere plain C.
  *
  * Memory (from the arena, for the largest w x h it will see):
  *   state: 2 copies x 4 bytes per pixel (+ padding: rows of 2 half + 3 RW_HS_PAD
  *   pixels, half = w/2 rounded up to 8, for SOR's two planes)
  *   coefficients: 16 bytes per pixel for the level (computed once, at the
- *   front of its first pass's wavefront: 30 Jacobi iterations in two passes
- *   of 15 keep their band and the rows in use in a 512 KB L2, where one pass
- *   of 30 did not; 2026-12-18: 1.57 -> 1.45 ms at 480x270)
+ *   front of its first pass's wavefront; Jacobi runs in passes of
+ *   RW_HS_JPASS iterations, whose band and rows in use stay in a 512 KB L2
+ *   at 480x270, where a pass of 30 does not)
  *   band: (RW_HS_TMAX - 1) x 5 rows of state
  * The streaming object rw_hs adds two smoothed frames (2 x 2 bytes) and the
  * output flow (2 x 2 bytes) per pixel.
@@ -228,8 +229,6 @@ typedef struct {
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h);
 /* Work on a w x h level (w <= cap_w, h <= cap_h); keeps no state. */
 void rw_hs_solver_resize(rw_hs_solver *s, int w, int h);
-/* 1 if the AVX2 kernels can run here. */
-int rw_hs_have_simd(void);
 /* State := 0 (with the halo); with SOR set (rw_hs_set_level first) only the
  * state it iterates in place, else also the Jacobi copy and band. */
 void rw_hs_state_zero(rw_hs_solver *s);
@@ -252,21 +251,6 @@ void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0
 void rw_hs_smooth(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h, int presmooth,
                   int simd);
 
-/* The reciprocal of the coefficient kernel, exposed for its test:
- * m in [2^31, 2^32) -> y ~ 2^62 / m (Q30 of 1/(m 2^-32)), relative error
- * < 1.3e-5, y <= 2^31. */
-uint32_t rw_hs_recip_q30(uint32_t m);
-/* y[i] = rw_hs_recip_q30(m[i]) for n values, 8 at a time by AVX2 when simd
- * (and the CPU has it): the same bits. */
-void rw_hs_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
-/* n 2^q / d without division (n >= 0, d > 0), rounded down (mode 0), up (1)
- * or to nearest (2), saturated to lim; relative error about 2^-30 before
- * the rounding. Shared by the tensor and Lucas-Kanade kernels. */
-uint64_t rw_hs_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, int mode);
-/* out[i] = rw_hs_ratio64(n[i], d[i], q, lim, mode) for cnt values (d > 0),
- * the reciprocals 8 at a time by AVX2 when simd: the same bits. */
-void rw_hs_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim,
-                         int mode, uint64_t *out, int simd);
 
 /* ---- single-level streaming Horn-Schunck (the pipeline's rw_hs) ---- */
 
