@@ -70,6 +70,10 @@ TOOLS    := $(patsubst tools/%.c,$(B)/%,$(wildcard tools/*.c))
 SURF_SRC := $(wildcard tools/surf/*.c)
 SURF_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(SURF_SRC))
 SURF_OPT ?= -O3
+# ripwatch-synth (tools/synth/): the synthetic clip maker; its scene and camera
+# are its own, its I/O goes through platform/ (files, PGM, Y4M, OpenCV's AVI).
+SYNTH_SRC := $(wildcard tools/synth/*.c)
+SYNTH_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(SYNTH_SRC))
 UNIT_SRC := $(wildcard tests/test_*.c)
 TEST_HELPERS := $(filter-out $(UNIT_SRC),$(wildcard tests/*.c))
 # Standalone helper programs for the e2e tests (not linked into unit tests).
@@ -85,7 +89,7 @@ SPLAT_OBJ := $(patsubst %.c,$(B)/san/%.o,$(PLAT_C)) $(patsubst %.cpp,$(B)/san/%.
 SHELP_OBJ := $(patsubst %.c,$(B)/san/%.o,$(TEST_HELPERS))
 SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
-PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-surf
+PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-synth $(B)/ripwatch-surf
 
 .PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check install cross cross-test
 .DEFAULT_GOAL := all
@@ -155,6 +159,9 @@ $(B)/ripwatch: $(B)/obj/platform/ripwatch_main.o $(LIBS)
 	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
 $(B)/%: $(B)/obj/tools/%.o $(LIBS)
+	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+
+$(B)/ripwatch-synth: $(SYNTH_OBJ) $(LIBS)
 	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
 $(B)/obj/tools/surf/%.o: tools/surf/%.c
