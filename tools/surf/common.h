@@ -2,7 +2,7 @@
  * helpers shared by the renderer's modules.
  *
  * ripwatch-surf is the tests' independent oracle: nothing here includes or
- * copies anything from src/, include/, platform/ or tools/ripwatch-synth.c.
+ * copies anything from src/, include/, platform/ or tools/synth/.
  * C11 and libm only. */
 #ifndef SURF_COMMON_H
 #define SURF_COMMON_H
