@@ -249,6 +249,10 @@ docs-check: $(B)/ripwatch
 	@cmp -s $(B)/config.md.new docs/config.md || { echo "docs/config.md is out of date: run '$(B)/ripwatch config --markdown > docs/config.md'"; diff -u docs/config.md $(B)/config.md.new | head -40; exit 1; }
 	@echo "docs/config.md matches the configuration table"
 	@python3 tools/bench_table.py --check README.md
+	@missing=""; for f in $$(cd src && ls *.c) $$(cd platform && ls *.c *.cpp) $$(cd tools && ls -p | grep -v /) \
+	    $$(cd tools && ls -d */); do grep -qF "\`$$f\`" docs/architecture.md || missing="$$missing $$f"; done; \
+	  if [ -n "$$missing" ]; then echo "docs/architecture.md does not name:$$missing"; exit 1; fi; \
+	  echo "docs/architecture.md names every file of src/, platform/ and tools/"
 
 # The README's main job: a clip the project makes, replayed into heatmap + alerts.
 demo: deps

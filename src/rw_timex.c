@@ -1,5 +1,6 @@
 /* rw_timex.c - time-averaged foam and the gaps in its band (see rw_timex.h). */
 #include "rw_timex.h"
+#include "rw_plane.h"
 
 #include <string.h>
 
@@ -58,26 +59,12 @@ void rw_timex_add(rw_timex *t, const uint8_t *restrict foam, const uint8_t *rest
     t->frames++;
 }
 
-static void shift32(uint32_t *a, int w, int h, int sx, int sy)
-{
-    int fwd = sy > 0 || (sy == 0 && sx > 0);
-    for (int k = 0; k < h; k++) {
-        int y = fwd ? k : h - 1 - k;
-        for (int j = 0; j < w; j++) {
-            int x = fwd ? j : w - 1 - j;
-            int xs = x + sx, ys = y + sy;
-            a[(size_t)y * w + x] =
-                (xs < 0 || xs >= w || ys < 0 || ys >= h) ? 0 : a[(size_t)ys * w + xs];
-        }
-    }
-}
-
 void rw_timex_shift(rw_timex *t, int sx, int sy)
 {
     if (!sx && !sy)
         return;
-    shift32(t->nf, t->w, t->h, sx, sy);
-    shift32(t->ns, t->w, t->h, sx, sy);
+    rw_plane_shift32(t->nf, t->w, t->h, sx, sy);
+    rw_plane_shift32(t->ns, t->w, t->h, sx, sy);
 }
 
 void rw_timex_fraction(rw_timex *t, int min_frames)

@@ -22,6 +22,7 @@
 #include "rw_file.h"
 #include "rw_fixed.h"
 #include "rw_heatmap.h"
+#include "rw_plane.h"
 #include "rw_pnm.h"
 
 static void test_arena(void **state)
@@ -220,6 +221,87 @@ static void test_pnm_and_atomic(void **state)
     assert_int_equal(system(cmd), 0);
 }
 
+/* rw_plane: every shift and gather against the formula out of place, for
+ * sizes from 1 pixel, shifts of every sign past the plane's edges and each
+ * element size. */
+static uint32_t ref_at(const uint8_t *src, int es, int w, int h, int x, int y)
+{
+    if (x < 0 || x >= w || y < 0 || y >= h)
+        return 0;
+    uint32_t v = 0;
+    memcpy(&v, src + ((size_t)y * w + x) * es, (size_t)es);
+    return v;
+}
+
+static void test_plane(void **state)
+{
+    (void)state;
+    enum { MAXW = 23, MAXH = 17 };
+    static uint8_t orig[MAXW * MAXH * 4], a[MAXW * MAXH * 4], g[MAXW * MAXH * 4];
+    uint32_t seed = 12345;
+    int cases = 0;
+    for (int w = 1; w <= MAXW; w += 3)
+        for (int h = 1; h <= MAXH; h += 4)
+            for (int sy = -h - 1; sy <= h + 1; sy++)
+                for (int sx = -w - 1; sx <= w + 1; sx += 2)
+                    for (int es = 1; es <= 4; es *= 2) {
+                        for (size_t i = 0; i < sizeof orig; i++) {
+                            seed = seed * 1664525u + 1013904223u;
+                            orig[i] = (uint8_t)(seed >> 24);
+                        }
+                        memcpy(a, orig, sizeof a);
+                        if (es == 1)
+                            rw_plane_shift8(a, w, h, sx, sy);
+                        else if (es == 2)
+                            rw_plane_shift16(a, w, h, sx, sy);
+                        else
+                            rw_plane_shift32(a, w, h, sx, sy);
+                        if (es < 4) {
+                            memset(g, 0xa5, sizeof g);
+                            if (es == 1)
+                                rw_plane_gather8(g, orig, w, h, sx, sy);
+                            else
+                                rw_plane_gather16(g, orig, w, h, sx, sy);
+                        }
+                        for (int y = 0; y < h; y++)
+                            for (int x = 0; x < w; x++) {
+                                uint32_t want = ref_at(orig, es, w, h, x + sx, y + sy), got = 0;
+                                memcpy(&got, a + ((size_t)y * w + x) * es, (size_t)es);
+                                assert_int_equal(got, want);
+                                if (es < 4) {
+                                    got = 0;
+                                    memcpy(&got, g + ((size_t)y * w + x) * es, (size_t)es);
+                                    assert_int_equal(got, want);
+                                }
+                            }
+                        /* nothing past the plane is touched */
+                        size_t n = (size_t)w * h * es;
+                        assert_memory_equal(a + n, orig + n, sizeof a - n);
+                        cases++;
+                    }
+    assert_true(cases > 1000);
+}
+
+/* rw_errf: one line whatever the arguments hold (control bytes from a file
+ * name or from input become '?'), cut at the buffer's size, always ended. */
+static void test_errf(void **state)
+{
+    (void)state;
+    char e[64];
+    rw_errf(e, sizeof e, "%s: frame %d: %s", "clip.y4m", 16, "short");
+    assert_string_equal(e, "clip.y4m: frame 16: short");
+    rw_errf(e, sizeof e, "%s: bad", "a\nb\rc\td\x1b[31me\x7f");
+    assert_string_equal(e, "a?b?c?d?[31me?: bad");
+    char big[200];
+    memset(big, 'x', sizeof big - 1);
+    big[sizeof big - 1] = '\0';
+    rw_errf(e, sizeof e, "%s", big);
+    assert_int_equal(strlen(e), sizeof e - 1);
+    rw_errf(e, 1, "%s", "anything");
+    assert_string_equal(e, "");
+    rw_errf(NULL, 0, "%s", "nowhere"); /* no buffer: nothing written, no crash */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -228,6 +310,8 @@ int main(void)
         cmocka_unit_test(test_strerror),
         cmocka_unit_test(test_resize_and_colormap),
         cmocka_unit_test(test_pnm_and_atomic),
+        cmocka_unit_test(test_plane),
+        cmocka_unit_test(test_errf),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
