@@ -12,6 +12,8 @@
 #   make soak    24 h of frames through ripwatch run with a Modbus client (SOAK_HOURS=24)
 #   make fuzz    every libFuzzer harness for FUZZ_SECONDS (docs/fuzzing.md); make fuzz-ci and
 #                make fuzz-regress are the short pass and the regression inputs of make test
+#   make format-check  every C/C++ source in the style of .clang-format (part of make test);
+#                make format rewrites them so
 #   make install install the program, tools, systemd unit, example config and docs
 #                (PREFIX=/usr/local, DESTDIR for staging; docs/deploy.md)
 #   make CROSS=aarch64-linux-gnu-   the C-only part (core, Y4M and V4L2 sources, the
@@ -64,7 +66,7 @@ DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
 	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
-	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev
+	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
 
@@ -99,7 +101,7 @@ SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
 PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-synth $(B)/ripwatch-surf
 
-.PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check install cross cross-test
+.PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check format format-check install cross cross-test
 .DEFAULT_GOAL := all
 # Keep the tools' and tests' objects (make would delete them as intermediates
 # and rebuild every tool on the next run).
@@ -238,6 +240,7 @@ test: deps
 	$(MAKE) fuzz-regress
 	$(MAKE) fuzz-ci
 	$(MAKE) docs-check
+	$(MAKE) format-check
 	$(MAKE) valgrind-fast
 	@if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
 	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) cross-test; \
@@ -253,6 +256,16 @@ docs-check: $(B)/ripwatch
 	    $$(cd tools && ls -d */); do grep -qF "\`$$f\`" docs/architecture.md || missing="$$missing $$f"; done; \
 	  if [ -n "$$missing" ]; then echo "docs/architecture.md does not name:$$missing"; exit 1; fi; \
 	  echo "docs/architecture.md names every file of src/, platform/ and tools/"
+
+# Every C and C++ source in .clang-format's style (Debian 12's clang-format 14;
+# another version may lay out a few lines differently). make format rewrites them.
+FORMAT_SRC := $(wildcard src/*.c src/*.h include/*.h platform/*.c platform/*.h platform/*.cpp \
+  platform/*.hpp tools/*.c tools/*/*.c tools/*/*.h tests/*.c tests/*.h tests/support/*.c fuzz/*.c fuzz/*.h)
+format-check:
+	@clang-format --dry-run --Werror $(FORMAT_SRC) && \
+	  echo "format-check: $(words $(FORMAT_SRC)) files in the style of .clang-format"
+format:
+	clang-format -i $(FORMAT_SRC)
 
 # The README's main job: a clip the project makes, replayed into heatmap + alerts.
 demo: deps

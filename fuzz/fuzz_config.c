@@ -56,8 +56,9 @@ static int jstring(jin *j, char *out, size_t cap)
                 unsigned v = 0;
                 for (int k = 0; k < 4; k++) {
                     char h = j->s[j->i++];
-                    v = v * 16 + (unsigned)(h >= '0' && h <= '9' ? h - '0'
-                                            : h >= 'a' && h <= 'f' ? h - 'a' + 10 : 99);
+                    v = v * 16 + (unsigned)(h >= '0' && h <= '9'   ? h - '0'
+                                            : h >= 'a' && h <= 'f' ? h - 'a' + 10
+                                                                   : 99);
                 }
                 if (v >= 0x20)
                     return -1; /* only control characters are escaped */
@@ -123,7 +124,8 @@ static void check_json(const rw_config *c)
             snprintf(keys[nkey++], sizeof keys[0], "%s", key);
             int is_str = j.i < j.n && js[j.i] == '"';
             if (is_str) {
-                FUZZ_CHECK(jstring(&j, val, sizeof val) == 0, "bad string value of %s.%s", sec, key);
+                FUZZ_CHECK(jstring(&j, val, sizeof val) == 0, "bad string value of %s.%s", sec,
+                           key);
             } else {
                 size_t a = j.i;
                 while (j.i < j.n && js[j.i] != ',' && js[j.i] != '}')
@@ -138,7 +140,8 @@ static void check_json(const rw_config *c)
                 continue; /* the only empty text is a default (values are never empty) */
             char msg[256] = "";
             int rc = rw_config_set(&c2, sec, key, val, msg, sizeof msg);
-            FUZZ_CHECK(rc == RW_OK, "%s.%s = '%s' from the JSON is refused: %s", sec, key, val, msg);
+            FUZZ_CHECK(rc == RW_OK, "%s.%s = '%s' from the JSON is refused: %s", sec, key, val,
+                       msg);
         } while (jchar(&j, ','));
         FUZZ_CHECK(jchar(&j, '}'), "section %s not closed at offset %zu", sec, j.i);
     } while (jchar(&j, ','));
@@ -147,8 +150,8 @@ static void check_json(const rw_config *c)
     char *js2 = malloc(need + 1);
     FUZZ_CHECK(js2 != NULL, "out of memory");
     size_t n2 = rw_config_json(&c2, js2, need + 1);
-    FUZZ_CHECK(n2 == need && memcmp(js, js2, need) == 0,
-               "JSON does not round-trip:\n  %s\n  %s", js, js2);
+    FUZZ_CHECK(n2 == need && memcmp(js, js2, need) == 0, "JSON does not round-trip:\n  %s\n  %s",
+               js, js2);
     free(js2);
     free(js);
 }

@@ -56,7 +56,10 @@ static void put_u32(uint8_t *p, uint32_t v)
     p[3] = (uint8_t)(v >> 24);
 }
 
-static int32_t get_i32(const uint8_t *p) { return (int32_t)get_u32(p); }
+static int32_t get_i32(const uint8_t *p)
+{
+    return (int32_t)get_u32(p);
+}
 
 static void check_table(const rw_pipeline *p, const rw_lut *l, const uint8_t *file, size_t len)
 {
@@ -74,7 +77,8 @@ static void check_table(const rw_pipeline *p, const rw_lut *l, const uint8_t *fi
             FUZZ_CHECK(l->cell_pix[c] >= -1 && l->cell_pix[c] < npix, "cell %ld names pixel %d", c,
                        (int)l->cell_pix[c]);
         else
-            FUZZ_CHECK(l->cell_pix[c] == -1, "unused cell %ld names pixel %d", c, (int)l->cell_pix[c]);
+            FUZZ_CHECK(l->cell_pix[c] == -1, "unused cell %ld names pixel %d", c,
+                       (int)l->cell_pix[c]);
     }
     FUZZ_CHECK(l->n_ground >= 0 && l->n_ground <= npix, "n_ground %ld", l->n_ground);
     size_t sz = rw_lut_serialized_size(l);
@@ -96,7 +100,8 @@ static void run_frames(rw_pipeline *p, const uint8_t *seed, size_t seed_len)
         for (int y = 0; y < p->in_h; y++)
             for (int x = 0; x < p->in_w; x++)
                 pix[(size_t)y * p->in_w + x] =
-                    (uint8_t)(seed[((size_t)(x - t + 1024) * 7 + (size_t)y * 13) % seed_len] ^ (y * 5));
+                    (uint8_t)(seed[((size_t)(x - t + 1024) * 7 + (size_t)y * 13) % seed_len] ^
+                              (y * 5));
         rw_frame f;
         memset(&f, 0, sizeof f);
         f.fmt = RW_PIX_GRAY8;

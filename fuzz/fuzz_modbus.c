@@ -61,7 +61,10 @@ static uint16_t crc16(const uint8_t *p, size_t n)
     return crc;
 }
 
-static int get16(const uint8_t *p) { return p[0] << 8 | p[1]; }
+static int get16(const uint8_t *p)
+{
+    return p[0] << 8 | p[1];
+}
 
 typedef struct {
     int tcp;
@@ -138,7 +141,8 @@ static void serve(server *s, const uint8_t *req, int len)
     FUZZ_CHECK(ex == RW_MB_NO_REPLY || ex == RW_MB_EX_NONE || ex == RW_MB_EX_ILLEGAL_FUNCTION ||
                    ex == RW_MB_EX_ILLEGAL_ADDRESS || ex == RW_MB_EX_ILLEGAL_VALUE,
                "exception code %d", ex);
-    FUZZ_CHECK((ex == RW_MB_NO_REPLY) == ((req[hl] & 0x80) != 0), "function 0x%02x: %d", req[hl], ex);
+    FUZZ_CHECK((ex == RW_MB_NO_REPLY) == ((req[hl] & 0x80) != 0), "function 0x%02x: %d", req[hl],
+               ex);
     if (ex == RW_MB_EX_NONE && r.write)
         FUZZ_CHECK(r.nb >= 1 && r.addr >= 0 && r.addr + r.nb <= RW_HR_COUNT,
                    "write of %d registers at %d accepted", r.nb, r.addr);
@@ -148,7 +152,8 @@ static void serve(server *s, const uint8_t *req, int len)
     const uint8_t *pdu = req + hl;
     int fc = pdu[0];
     if (broadcast || ex == RW_MB_NO_REPLY) {
-        FUZZ_CHECK(n == 0, "%s was answered (%d bytes)", broadcast ? "a broadcast" : "a non-request", n);
+        FUZZ_CHECK(n == 0, "%s was answered (%d bytes)",
+                   broadcast ? "a broadcast" : "a non-request", n);
     } else {
         int alen;
         const uint8_t *a = answer_pdu(s, req, ans, n, &alen);
@@ -202,8 +207,8 @@ static void serve(server *s, const uint8_t *req, int len)
                        r.values[i - r.addr]);
         else
             FUZZ_CHECK(now == before[i], "register %d changed from %d to %d", i, before[i], now);
-        FUZZ_CHECK(now >= s->lim.min[i] && now <= s->lim.max[i], "register %d = %d outside %d..%d", i,
-                   now, s->lim.min[i], s->lim.max[i]);
+        FUZZ_CHECK(now >= s->lim.min[i] && now <= s->lim.max[i], "register %d = %d outside %d..%d",
+                   i, now, s->lim.min[i], s->lim.max[i]);
     }
 }
 
@@ -306,7 +311,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     s.peer = sv[1];
     modbus_set_socket(s.ctx, sv[0]);
     uint8_t req[MODBUS_TCP_MAX_ADU_LENGTH > MODBUS_RTU_MAX_ADU_LENGTH ? MODBUS_TCP_MAX_ADU_LENGTH
-                                                                       : MODBUS_RTU_MAX_ADU_LENGTH];
+                                                                      : MODBUS_RTU_MAX_ADU_LENGTH];
     for (int k = 0; k < MAX_REQUESTS; k++) {
         int rc = modbus_receive(s.ctx, req);
         if (rc < 0)
@@ -316,7 +321,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (s.tcp && !rw_regmap_tcp_frame_ok(req, rc)) {
             /* tcp_loop() of rw_modbus.c: not answered, the connection goes */
             uint8_t ans[16];
-            FUZZ_CHECK(take_answer(&s, ans, sizeof ans) == 0, "a non-Modbus TCP frame was answered");
+            FUZZ_CHECK(take_answer(&s, ans, sizeof ans) == 0,
+                       "a non-Modbus TCP frame was answered");
             FUZZ_CHECK(req[2] != 0 || req[3] != 0, "protocol id 0 refused");
             break;
         }

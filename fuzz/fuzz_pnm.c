@@ -17,7 +17,10 @@
 #include "rw_error.h"
 #include "rw_pnm.h"
 
-static int is_ws(uint8_t c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\v' || c == '\f'; }
+static int is_ws(uint8_t c)
+{
+    return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\v' || c == '\f';
+}
 
 /* The Netpbm header, parsed independently: returns the offset of the
  * pixels or 0 when the header is not one. */
@@ -84,8 +87,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_CHECK(rw_pnm_write(out, pix, w, h, ch) == RW_OK, "rw_pnm_write %s", out);
     uint8_t *pix2;
     int w2, h2, ch2;
-    FUZZ_CHECK(rw_pnm_read(out, &pix2, &w2, &h2, &ch2, &why) == RW_OK, "written file refused: %s", why);
-    FUZZ_CHECK(w2 == w && h2 == h && ch2 == ch && memcmp(pix, pix2, body) == 0, "round trip differs");
+    FUZZ_CHECK(rw_pnm_read(out, &pix2, &w2, &h2, &ch2, &why) == RW_OK, "written file refused: %s",
+               why);
+    FUZZ_CHECK(w2 == w && h2 == h && ch2 == ch && memcmp(pix, pix2, body) == 0,
+               "round trip differs");
     unlink(out);
     free(pix2);
     free(pix);

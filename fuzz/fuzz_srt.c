@@ -34,13 +34,18 @@
 static void check_sample(const rw_srt *s, size_t i)
 {
     const rw_srt_sample *b = &s->v[i];
-    FUZZ_CHECK(isfinite(b->lat_deg) && fabs(b->lat_deg) <= 90, "block %zu latitude %g", i, b->lat_deg);
-    FUZZ_CHECK(isfinite(b->lon_deg) && fabs(b->lon_deg) <= 180, "block %zu longitude %g", i, b->lon_deg);
-    FUZZ_CHECK(b->has_pos == !(b->lat_deg == 0 && b->lon_deg == 0), "block %zu has_pos %d", i, b->has_pos);
+    FUZZ_CHECK(isfinite(b->lat_deg) && fabs(b->lat_deg) <= 90, "block %zu latitude %g", i,
+               b->lat_deg);
+    FUZZ_CHECK(isfinite(b->lon_deg) && fabs(b->lon_deg) <= 180, "block %zu longitude %g", i,
+               b->lon_deg);
+    FUZZ_CHECK(b->has_pos == !(b->lat_deg == 0 && b->lon_deg == 0), "block %zu has_pos %d", i,
+               b->has_pos);
     if (b->has_rel_alt)
-        FUZZ_CHECK(isfinite(b->rel_alt_m) && fabs(b->rel_alt_m) <= 100000, "rel_alt %g", b->rel_alt_m);
+        FUZZ_CHECK(isfinite(b->rel_alt_m) && fabs(b->rel_alt_m) <= 100000, "rel_alt %g",
+                   b->rel_alt_m);
     if (b->has_abs_alt)
-        FUZZ_CHECK(isfinite(b->abs_alt_m) && fabs(b->abs_alt_m) <= 100000, "abs_alt %g", b->abs_alt_m);
+        FUZZ_CHECK(isfinite(b->abs_alt_m) && fabs(b->abs_alt_m) <= 100000, "abs_alt %g",
+                   b->abs_alt_m);
     if (b->has_alt)
         FUZZ_CHECK(isfinite(b->alt_m) && fabs(b->alt_m) <= 100000, "alt %g", b->alt_m);
     if (b->has_gimbal)
@@ -52,7 +57,8 @@ static void check_sample(const rw_srt *s, size_t i)
                        fabs(b->aircraft_roll_deg) <= 360,
                    "block %zu aircraft angles", i);
     if (b->has_home)
-        FUZZ_CHECK(fabs(b->home_lat_deg) <= 90 && fabs(b->home_lon_deg) <= 180, "block %zu home", i);
+        FUZZ_CHECK(fabs(b->home_lat_deg) <= 90 && fabs(b->home_lon_deg) <= 180, "block %zu home",
+                   i);
     if (b->has_time) {
         FUZZ_CHECK(isfinite(b->t_start_s) && isfinite(b->t_end_s) && b->t_start_s >= 0 &&
                        b->t_start_s <= b->t_end_s,
@@ -62,23 +68,25 @@ static void check_sample(const rw_srt *s, size_t i)
         FUZZ_CHECK(isfinite(b->clock_s), "block %zu clock", i);
     FUZZ_CHECK(b->line >= 1, "block %zu line %d", i, b->line);
     if (b->has_pos)
-        FUZZ_CHECK(b->fix_before == i && b->fix_after == i, "fixed block %zu: fixes %zu, %zu", i, b->fix_before,
-                   b->fix_after);
+        FUZZ_CHECK(b->fix_before == i && b->fix_after == i, "fixed block %zu: fixes %zu, %zu", i,
+                   b->fix_before, b->fix_after);
     else
-        FUZZ_CHECK((b->fix_before == RW_SRT_NONE || (b->fix_before < i && s->v[b->fix_before].has_pos)) &&
-                       (b->fix_after == RW_SRT_NONE || (b->fix_after > i && b->fix_after < s->n &&
-                                                        s->v[b->fix_after].has_pos)),
-                   "block %zu without a fix: fixes %zu, %zu", i, b->fix_before, b->fix_after);
+        FUZZ_CHECK(
+            (b->fix_before == RW_SRT_NONE || (b->fix_before < i && s->v[b->fix_before].has_pos)) &&
+                (b->fix_after == RW_SRT_NONE ||
+                 (b->fix_after > i && b->fix_after < s->n && s->v[b->fix_after].has_pos)),
+            "block %zu without a fix: fixes %zu, %zu", i, b->fix_before, b->fix_after);
     if (i > 0 && !b->has_pos)
-        FUZZ_CHECK(b->fix_before == s->v[i - 1].fix_before, "block %zu: fix before differs from block %zu's", i,
-                   i - 1);
+        FUZZ_CHECK(b->fix_before == s->v[i - 1].fix_before,
+                   "block %zu: fix before differs from block %zu's", i, i - 1);
     if (i > 0) {
         const rw_srt_sample *p = &s->v[i - 1];
         FUZZ_CHECK(b->line > p->line, "block %zu at line %d after line %d", i, b->line, p->line);
         if (s->timed)
             FUZZ_CHECK(b->t_start_s >= p->t_start_s, "block %zu starts before the previous", i);
         if (s->frames_increasing)
-            FUZZ_CHECK(b->frame > p->frame, "frames_increasing but %ld after %ld", b->frame, p->frame);
+            FUZZ_CHECK(b->frame > p->frame, "frames_increasing but %ld after %ld", b->frame,
+                       p->frame);
     }
     if (s->timed)
         FUZZ_CHECK(b->has_time, "timed log, block %zu without a time", i);
@@ -110,21 +118,24 @@ static void check_find(const rw_srt *s, long frame, double fps)
     const rw_srt_sample *b = &s->v[idx];
     double lat = 0, lon = 0;
     int kind = -1;
-    FUZZ_CHECK(rw_srt_position_at(s, frame, fps, &lat, &lon, &kind) == RW_OK, "position_at fails where find succeeds");
+    FUZZ_CHECK(rw_srt_position_at(s, frame, fps, &lat, &lon, &kind) == RW_OK,
+               "position_at fails where find succeeds");
     if (kind == RW_SRT_FIX) {
         FUZZ_CHECK(b->has_pos && lat == b->lat_deg && lon == b->lon_deg, "fix from block %zu", idx);
     } else if (kind == RW_SRT_INTERP) {
-        FUZZ_CHECK(s->timed && !b->has_pos && b->fix_before != RW_SRT_NONE && b->fix_after != RW_SRT_NONE,
+        FUZZ_CHECK(s->timed && !b->has_pos && b->fix_before != RW_SRT_NONE &&
+                       b->fix_after != RW_SRT_NONE,
                    "interpolated in block %zu", idx);
         const rw_srt_sample *a = &s->v[b->fix_before], *z = &s->v[b->fix_after];
-        FUZZ_CHECK(z->t_start_s - a->t_end_s <= RW_SRT_INTERP_MAX_S + 0.002, "interpolated over %g s",
-                   z->t_start_s - a->t_end_s);
+        FUZZ_CHECK(z->t_start_s - a->t_end_s <= RW_SRT_INTERP_MAX_S + 0.002,
+                   "interpolated over %g s", z->t_start_s - a->t_end_s);
         double lo = fmin(a->lat_deg, z->lat_deg), hi = fmax(a->lat_deg, z->lat_deg);
-        FUZZ_CHECK(isfinite(lat) && lat >= lo - 1e-9 && lat <= hi + 1e-9, "latitude %g outside %g..%g", lat, lo, hi);
+        FUZZ_CHECK(isfinite(lat) && lat >= lo - 1e-9 && lat <= hi + 1e-9,
+                   "latitude %g outside %g..%g", lat, lo, hi);
         FUZZ_CHECK(isfinite(lon) && fabs(lon) <= 180, "longitude %g", lon);
     } else {
-        FUZZ_CHECK(kind == RW_SRT_NOPOS && !b->has_pos && isnan(lat) && isnan(lon), "kind %d in block %zu", kind,
-                   idx);
+        FUZZ_CHECK(kind == RW_SRT_NOPOS && !b->has_pos && isnan(lat) && isnan(lon),
+                   "kind %d in block %zu", kind, idx);
     }
     rw_pose def = {10, 20, 50, 90, -45, 0}, out;
     int prc = rw_srt_pose_at(s, frame, fps, 5.0, 2.0, &def, &out);
@@ -132,7 +143,8 @@ static void check_find(const rw_srt *s, long frame, double fps)
     FUZZ_CHECK(kind == RW_SRT_NOPOS ? isnan(out.lat_deg) && isnan(out.lon_deg)
                                     : out.lat_deg == lat && out.lon_deg == lon,
                "pose position differs from position_at");
-    FUZZ_CHECK(isfinite(out.height_m) && isfinite(out.yaw_deg) && isfinite(out.pitch_deg) && isfinite(out.roll_deg),
+    FUZZ_CHECK(isfinite(out.height_m) && isfinite(out.yaw_deg) && isfinite(out.pitch_deg) &&
+                   isfinite(out.roll_deg),
                "pose not finite");
     if (s->v[idx].has_gimbal)
         FUZZ_CHECK(out.yaw_deg >= 0 && out.yaw_deg < 360, "yaw %.17g", out.yaw_deg);
@@ -152,7 +164,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_CHECK(rc2 == rc, "rw_srt_load gives %d, rw_srt_parse %d", rc2, rc);
 
     if (rc != RW_OK) {
-        FUZZ_CHECK(rc == RW_EFORMAT || rc == RW_ETRUNC || rc == RW_ERANGE || rc == RW_EUNSUP || rc == RW_ENOMEM,
+        FUZZ_CHECK(rc == RW_EFORMAT || rc == RW_ETRUNC || rc == RW_ERANGE || rc == RW_EUNSUP ||
+                       rc == RW_ENOMEM,
                    "undocumented code %d", rc);
         FUZZ_CHECK(s.n == 0 && s.v == NULL && s2.n == 0 && s2.v == NULL, "failure leaves samples");
         fuzz_check_message(err, sizeof err, NAME ":");
@@ -177,7 +190,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     for (const char *p = s.notes; *p;) {
         const char *e = strchr(p, '\n');
         FUZZ_CHECK(e != NULL, "note without a newline: \"%s\"", p);
-        FUZZ_CHECK(strncmp(p, NAME ": ", sizeof NAME ": " - 1) == 0, "note \"%.*s\"", (int)(e - p), p);
+        FUZZ_CHECK(strncmp(p, NAME ": ", sizeof NAME ": " - 1) == 0, "note \"%.*s\"", (int)(e - p),
+                   p);
         for (const char *q = p; q < e; q++)
             FUZZ_CHECK((unsigned char)*q >= 0x20, "control byte in a note");
         gap_lines += strncmp(p, NAME ": no GPS fix in ", sizeof NAME ": no GPS fix in " - 1) == 0;

@@ -76,8 +76,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 break;
             continue;
         }
-        FUZZ_CHECK(f.width == src->width && f.height == src->height, "frame %dx%d in a %dx%d stream",
-                   f.width, f.height, src->width, src->height);
+        FUZZ_CHECK(f.width == src->width && f.height == src->height,
+                   "frame %dx%d in a %dx%d stream", f.width, f.height, src->width, src->height);
         FUZZ_CHECK(f.fmt == RW_PIX_GRAY8 || f.fmt == RW_PIX_YUV420 || f.fmt == RW_PIX_YUV444,
                    "format %d", (int)f.fmt);
         int planes = f.fmt == RW_PIX_GRAY8 ? 1 : 3;
@@ -87,8 +87,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         size_t bytes = 0;
         for (int p = 0; p < planes; p++) {
             int pw = p == 0 ? f.width : cw, ph = p == 0 ? f.height : ch;
-            FUZZ_CHECK(f.plane[p] != NULL && f.stride[p] >= pw, "plane %d stride %d for width %d", p,
-                       f.stride[p], pw);
+            FUZZ_CHECK(f.plane[p] != NULL && f.stride[p] >= pw, "plane %d stride %d for width %d",
+                       p, f.stride[p], pw);
             for (int y = 0; y < ph; y++)
                 for (int x = 0; x < pw; x++)
                     sum += f.plane[p][(size_t)y * (size_t)f.stride[p] + (size_t)x];

@@ -47,24 +47,24 @@
 #define RW_ALERT_CHANGE_CONF 0.05
 
 typedef struct {
-    double x, y;           /* matching plane (metres or input pixels) */
-    double px, py;         /* centroid in input pixels (both planes) */
-    int has_geo;           /* lat/lon valid */
-    int stale;             /* ... but from a held pose: not to be published */
+    double x, y;   /* matching plane (metres or input pixels) */
+    double px, py; /* centroid in input pixels (both planes) */
+    int has_geo;   /* lat/lon valid */
+    int stale;     /* ... but from a held pose: not to be published */
     double lat_deg, lon_deg;
-    double area;           /* m^2 (has_geo) or input pixels */
-    double peak_l, mean_l; /* 0..1 */
-    double speed_m_s;      /* mean offshore current, m/s (0 without geo) */
+    double area;            /* m^2 (has_geo) or input pixels */
+    double peak_l, mean_l;  /* 0..1 */
+    double speed_m_s;       /* mean offshore current, m/s (0 without geo) */
     double speed_sigma_m_s; /* its uncertainty, 1 sigma (0: not known) */
-    double heading_deg;    /* its direction, clockwise from north */
-    double evidence;       /* the region's peak evidence ([fusion] mode current; 0 otherwise) */
+    double heading_deg;     /* its direction, clockwise from north */
+    double evidence;        /* the region's peak evidence ([fusion] mode current; 0 otherwise) */
 } rw_alert_obs;
 
 typedef struct {
-    uint16_t id;          /* 0 while a candidate */
+    uint16_t id; /* 0 while a candidate */
     int raised;
-    int seen;             /* matched by the last update */
-    rw_alert_obs obs;     /* the last observation */
+    int seen;         /* matched by the last update */
+    rw_alert_obs obs; /* the last observation */
     double first_seen_s, last_seen_s;
     long updates_seen, updates_total;
     double confidence;    /* 0..1 */
@@ -81,12 +81,12 @@ typedef struct {
 } rw_alert_params;
 
 typedef struct {
-    int cap;              /* track slots */
-    int max_obs;          /* observations per update */
-    rw_alert *trk;        /* cap slots, the first n in use */
+    int cap;       /* track slots */
+    int max_obs;   /* observations per update */
+    rw_alert *trk; /* cap slots, the first n in use */
     int n;
-    uint8_t *obs_used;    /* max_obs */
-    int *match;           /* cap: observation index or -1 */
+    uint8_t *obs_used; /* max_obs */
+    int *match;        /* cap: observation index or -1 */
     uint16_t next_id;
     rw_alert_params par;
     long raised_total, cleared_total;

@@ -41,7 +41,7 @@ typedef struct {
 typedef struct {
     rw_intrinsics in;
     rw_pose pose;
-    double R;        /* sphere radius, m */
+    double R;         /* sphere radius, m */
     double rot[3][3]; /* camera -> ENU: columns are the camera axes in ENU */
 } rw_camera;
 

@@ -28,65 +28,65 @@ typedef struct {
     double fps;         /* 0 = take the source's rate */
     double fps_default; /* used when the source does not know its rate */
     /* [flow] */
-    int flow_method;    /* RW_FLOW_* */
-    double alpha;       /* Horn-Schunck smoothness weight, grey levels */
+    int flow_method; /* RW_FLOW_* */
+    double alpha;    /* Horn-Schunck smoothness weight, grey levels */
     int iterations;
-    int step;           /* flow between frame t and t - step; 0 = auto */
+    int step;                             /* flow between frame t and t - step; 0 = auto */
     double step_speed_ms, step_target_px; /* auto step: current, its displacement */
     int step_max;
-    int texture_px;     /* structure-texture split: box radius, 0 = off */
+    int texture_px;          /* structure-texture split: box radius, 0 = off */
     double texture_contrast; /* mean |texture| the gain aims at, 0 = gain 1 */
-    int presmooth;      /* 5x5 binomial pre-smoothing of the grey frames */
+    int presmooth;           /* 5x5 binomial pre-smoothing of the grey frames */
     int warm_start;
-    double beta;        /* second-order (HOR) smoothness weight, grey levels */
-    int levels, warps;  /* pyramid levels, warps per level */
-    int median;         /* 3x3 median of the flow after each warp */
-    double omega;       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
-    double robust;      /* hs + SOR, warped levels: edge-stopping smoothness */
-    double gradient;    /* hs: gradient constancy weight (0 = off) */
-    double brightness;  /* hs with gradient: the brightness term's weight */
-    double gradient_zeta; /* hs with gradient: its normalisation, grey/px^2 */
-    int lk_radius;      /* Lucas-Kanade window radius, px */
-    double lk_min_eig;  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
-    double conf_min;    /* the fusion ignores flow with less confidence, 0..1 */
+    double beta;                        /* second-order (HOR) smoothness weight, grey levels */
+    int levels, warps;                  /* pyramid levels, warps per level */
+    int median;                         /* 3x3 median of the flow after each warp */
+    double omega;                       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
+    double robust;                      /* hs + SOR, warped levels: edge-stopping smoothness */
+    double gradient;                    /* hs: gradient constancy weight (0 = off) */
+    double brightness;                  /* hs with gradient: the brightness term's weight */
+    double gradient_zeta;               /* hs with gradient: its normalisation, grey/px^2 */
+    int lk_radius;                      /* Lucas-Kanade window radius, px */
+    double lk_min_eig;                  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
+    double conf_min;                    /* the fusion ignores flow with less confidence, 0..1 */
     double conf_texture, conf_residual; /* the confidence's scales */
     /* [mask] */
     double water_hue_min, water_hue_max; /* degrees */
     double water_sat_min;                /* 0..1 */
     double water_val_min;                /* 0..1 */
     double foam_sat_max, foam_val_min;   /* 0..1 */
-    double sea_memory_s; /* time constant of the persistent sea mask */
-    int water_cue;       /* RW_CUE_* */
-    double activity_s;   /* time constant of the motion cue's activity */
+    double sea_memory_s;                 /* time constant of the persistent sea mask */
+    int water_cue;                       /* RW_CUE_* */
+    double activity_s;                   /* time constant of the motion cue's activity */
     /* [shore] */
     int canny_low, canny_high;
-    int land_side; /* RW_SIDE_* */
+    int land_side;      /* RW_SIDE_* */
     int shore_interval; /* frames between shoreline updates */
     double structure_m; /* narrower land is not coast (ground plane) */
     int structure_px;   /* the same in the image plane */
     /* [fusion] */
-    double speed_min;   /* px per frame: slower flow is noise */
+    double speed_min;     /* px per frame: slower flow is noise */
     double flow_memory_s; /* time constant of the flow average fused, 0 = none, -1 = auto */
     double half_angle_deg;
-    double window_s;    /* 0 = whole clip, else sliding window of T s */
-    int fusion_mode;    /* RW_FUSION_* */
+    double window_s;                       /* 0 = whole clip, else sliding window of T s */
+    int fusion_mode;                       /* RW_FUSION_* */
     double current_min_ms, current_min_px; /* mode current: the minimum current */
-    double evidence_z;  /* mode current: evidence at likelihood 0.5 */
-    double flow_gain;   /* mode current: the flow's sub-pixel gain, divided out */
+    double evidence_z;                     /* mode current: evidence at likelihood 0.5 */
+    double flow_gain;      /* mode current: the flow's sub-pixel gain, divided out */
     double current_step_s; /* mode current: the flow's time base */
-    int cell_px;        /* mode current: cell side */
-    int current_foam;   /* mode current: foam counts as water */
-    double min_watch_s; /* mode current: watching before a cell has evidence */
-    int current_relative; /* mode current: relative to the water along the shore */
+    int cell_px;           /* mode current: cell side */
+    int current_foam;      /* mode current: foam counts as water */
+    double min_watch_s;    /* mode current: watching before a cell has evidence */
+    int current_relative;  /* mode current: relative to the water along the shore */
     double rel_exclude_m, rel_reach_m, rel_exclude_px, rel_reach_px;
-    double corr_max_s;  /* mode current: longest autocorrelation lag */
+    double corr_max_s;       /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
     /* [timex] */
     double timex_reach_m, timex_reach_px; /* gap search along the shore */
     /* [motion] */
-    int motion_compensate; /* remove the camera's global image motion */
-    int motion_radius_px;  /* search range between consecutive frames, working px */
-    int motion_reanchor_px; /* shift the likelihood to follow beyond this */
+    int motion_compensate;    /* remove the camera's global image motion */
+    int motion_radius_px;     /* search range between consecutive frames, working px */
+    int motion_reanchor_px;   /* shift the likelihood to follow beyond this */
     double motion_water_hp_s; /* water-decided motion: high-pass time constant */
     /* [regions] */
     double threshold;
@@ -105,30 +105,30 @@ typedef struct {
     double height_sigma_m, pitch_sigma_deg, yaw_sigma_deg; /* the pose's uncertainty */
     /* [ground] */
     double max_range_m, cell_m;
-    int max_cells;        /* 0 = 2 x the working pixels */
+    int max_cells;          /* 0 = 2 x the working pixels */
     int lut_rows_per_frame; /* rows of a rebuilt table per frame */
-    double speed_min_ms;  /* noise floor on the ground, m/s */
+    double speed_min_ms;    /* noise floor on the ground, m/s */
     /* [modbus] the link to the base station (docs/modbus.md) */
-    char mb_device[256];   /* [modbus] device: serial device or tcp:HOST:PORT, "" = none */
-    int mb_baud;          /* RTU bits per second */
-    int mb_parity;        /* RW_PARITY_* */
+    char mb_device[256]; /* [modbus] device: serial device or tcp:HOST:PORT, "" = none */
+    int mb_baud;         /* RTU bits per second */
+    int mb_parity;       /* RW_PARITY_* */
     int mb_data_bits, mb_stop_bits;
-    int mb_slave_id;      /* RTU slave address 1..247 */
-    int mb_rs485;         /* 1 = RS-485 half-duplex mode (RTS driven) */
+    int mb_slave_id;          /* RTU slave address 1..247 */
+    int mb_rs485;             /* 1 = RS-485 half-duplex mode (RTS driven) */
     int mb_heat_w, mb_heat_h; /* heatmap grid served */
-    double mb_retry_s;    /* re-open a missing or failed device after this */
+    double mb_retry_s;        /* re-open a missing or failed device after this */
     /* [alerts] */
-    int alert_max;        /* alert slots in the register map */
-    int alert_update_frames; /* frames between region updates during a run */
+    int alert_max;            /* alert slots in the register map */
+    int alert_update_frames;  /* frames between region updates during a run */
     double alert_min_area_m2; /* smaller ground regions raise no alert */
-    double alert_persist_s;  /* a region must persist this long to raise an alert */
-    double alert_clear_s;    /* an alert unseen this long is cleared */
-    double alert_match_m;    /* a region within this of an alert is that alert (ground) */
-    double alert_match_px;   /* the same in input pixels (no camera pose) */
+    double alert_persist_s;   /* a region must persist this long to raise an alert */
+    double alert_clear_s;     /* an alert unseen this long is cleared */
+    double alert_match_m;     /* a region within this of an alert is that alert (ground) */
+    double alert_match_px;    /* the same in input pixels (no camera pose) */
     /* [live] ripwatch run (platform/rw_live.c, docs/deploy.md) */
-    char live_source[256];  /* v4l2:/dev/video0, libcamera:0, file:PATH, - */
+    char live_source[256]; /* v4l2:/dev/video0, libcamera:0, file:PATH, - */
     char live_out_dir[256];
-    double live_snapshot_s;  /* seconds between snapshots */
+    double live_snapshot_s;      /* seconds between snapshots */
     double live_reconnect_max_s; /* longest back-off before reopening a failed camera */
     double live_log_repeat_s;    /* a repeating fault is logged at most once per this */
     /* [v4l2] capture (V4L2; width, height, fps also for libcamera) */
@@ -136,9 +136,9 @@ typedef struct {
     double cap_fps;            /* 0 = the driver's */
     int cap_format;            /* RW_CAPFMT_* */
     int cap_buffers;
-    double cap_timeout_s;      /* no frame for this long = stalled */
+    double cap_timeout_s; /* no frame for this long = stalled */
     /* not keys: set by the program */
-    int ground_mode;      /* 1 = a lookup table will be used */
+    int ground_mode; /* 1 = a lookup table will be used */
 } rw_config;
 
 /* Camera and pose from the configuration, for a frame of width x height
@@ -159,8 +159,8 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
                     size_t errlen);
 
 /* Set one key from text, e.g. ("flow", "alpha", "12"). err gets "message". */
-int rw_config_set(rw_config *c, const char *section, const char *key, const char *value,
-                  char *err, size_t errlen);
+int rw_config_set(rw_config *c, const char *section, const char *key, const char *value, char *err,
+                  size_t errlen);
 
 /* "section.key=value" (command line). */
 int rw_config_set_arg(rw_config *c, const char *arg, char *err, size_t errlen);

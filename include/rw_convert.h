@@ -21,9 +21,9 @@
 #include "rw_frame.h"
 
 typedef struct {
-    int start;   /* first input index */
-    int n;       /* taps */
-    int woff;    /* offset into the weight array */
+    int start; /* first input index */
+    int n;     /* taps */
+    int woff;  /* offset into the weight array */
 } rw_taps;
 
 typedef struct {
@@ -32,8 +32,8 @@ typedef struct {
     /* luma-resolution tables and chroma-resolution (4:2:0) tables */
     rw_taps *tx, *ty, *tcx, *tcy;
     uint32_t *wx, *wy, *wcx, *wcy;
-    uint32_t *row;      /* one input row after the horizontal pass, Q8, w entries */
-    uint64_t *acc;      /* vertical accumulator, Q24, w entries */
+    uint32_t *row;         /* one input row after the horizontal pass, Q8, w entries */
+    uint64_t *acc;         /* vertical accumulator, Q24, w entries */
     uint8_t *p0, *p1, *p2; /* resampled planes at working resolution */
     uint32_t recip[256];   /* Q16 reciprocal of 1..255 (recip[0] = 0) */
     uint8_t *rr, *gg, *bb; /* one row of RGB, w entries (the HSV pass's scratch) */

@@ -54,7 +54,7 @@
 #include "rw_fixed.h"
 
 #define RW_CUR_EVEN_LAGS 16 /* evenly spaced lags up to corr_max */
-#define RW_CUR_MAX_LAGS 24   /* with the log-spaced ones below their spacing */
+#define RW_CUR_MAX_LAGS 24  /* with the log-spaced ones below their spacing */
 /* The lagged products are summed on every 4th flow frame (their sums decay
  * 4 times as fast then): the samples are correlated over many frames, so
  * the autocorrelation loses little, and the kernel's cost is a quarter. */
@@ -71,21 +71,21 @@ typedef struct {
     int decay_shift;  /* 0 = no decay (whole clip) */
     int nlag;
     int lag[RW_CUR_MAX_LAGS]; /* flow frames */
-    int ring_len;     /* lag[nlag - 1] + 1 */
-    int ring_pos;     /* slot of the newest sample */
-    int32_t clip_q10; /* samples clipped to +-this */
-    long frames;      /* samples offered (flow frames) */
+    int ring_len;             /* lag[nlag - 1] + 1 */
+    int ring_pos;             /* slot of the newest sample */
+    int32_t clip_q10;         /* samples clipped to +-this */
+    long frames;              /* samples offered (flow frames) */
     /* per cell */
     int32_t *n, *n2, *sw, *sx, *sy;
-    int32_t *nv;      /* weights of the mean vector's samples (sx, sy) */
-    int16_t *raw;     /* the newest own offshore parts (scratch) */
-    rw_q14_t *tan_x, *tan_y; /* the shore's direction, in cells (rw_current_set_shore) */
+    int32_t *nv;                 /* weights of the mean vector's samples (sx, sy) */
+    int16_t *raw;                /* the newest own offshore parts (scratch) */
+    rw_q14_t *tan_x, *tan_y;     /* the shore's direction, in cells (rw_current_set_shore) */
     uint8_t *rel_ex, *rel_reach; /* cells left out / reached along it */
-    int relative;     /* samples are relative to the water along the shore */
+    int relative;                /* samples are relative to the water along the shore */
     int64_t *sww;
-    int64_t *sl;      /* nlag per cell */
-    int32_t *nl;      /* nlag per cell */
-    int16_t *ring;    /* ring_len planes of cw*ch */
+    int64_t *sl;   /* nlag per cell */
+    int32_t *nl;   /* nlag per cell */
+    int16_t *ring; /* ring_len planes of cw*ch */
     /* per-frame cell sums (scratch) */
     int32_t *acc_w, *acc_x, *acc_y, *acc_n;
     int16_t *cell_of_x, *cell_of_y; /* w and h entries */
@@ -95,15 +95,15 @@ typedef struct {
 /* One cell's statistics (rw_current_stats). Units: those of the flow
  * (px or m) per flow step; times in flow frames. */
 typedef struct {
-    double weight;   /* n / 256: samples, decayed (0: no statistics) */
-    double n_eff;    /* effective independent samples */
-    double mean_w;   /* mean offshore component */
+    double weight;         /* n / 256: samples, decayed (0: no statistics) */
+    double n_eff;          /* effective independent samples */
+    double mean_w;         /* mean offshore component */
     double mean_x, mean_y; /* mean flow vector */
-    double sd;       /* standard deviation of the samples' offshore component */
-    double tau;      /* integral time scale, flow frames */
-    double se;       /* standard error of mean_w */
-    double sigma;    /* se and the scale error together */
-    double z;        /* evidence */
+    double sd;             /* standard deviation of the samples' offshore component */
+    double tau;            /* integral time scale, flow frames */
+    double se;             /* standard error of mean_w */
+    double sigma;          /* se and the scale error together */
+    double z;              /* evidence */
 } rw_current_cell;
 
 /* cell: side in pixels (1 .. RW_CUR_MAX_CELL); window: decay time in flow
@@ -125,8 +125,8 @@ void rw_current_reset(rw_current *c, int32_t clip_q10);
  * a rip narrower than 2 ex cells does not, and a side that runs onshore
  * (a bore, a glitter path) cannot lift it. Call again when the shoreline
  * changes. */
-void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
-                          const uint8_t *ex, const uint8_t *reach);
+void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty, const uint8_t *ex,
+                          const uint8_t *reach);
 /* One flow frame: u, v (Q10), ox, oy (Q14 unit), valid (0/1 per pixel),
  * all w x h in the anchor frame's pixels. A cell with fewer than half its
  * pixels valid (of those inside the frame) gives no sample this frame. */

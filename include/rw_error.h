@@ -13,19 +13,19 @@
 
 enum {
     RW_OK = 0,
-    RW_EINVAL = -1,    /* invalid argument or configuration value */
-    RW_ENOMEM = -2,    /* the memory block is too small */
-    RW_ERANGE = -3,    /* value out of range */
-    RW_EFORMAT = -4,   /* malformed input data */
-    RW_ETRUNC = -5,    /* input ends in the middle of a record or frame */
-    RW_EIO = -6,       /* read or write failed */
-    RW_ESIZE = -7,     /* frame size differs from the one expected */
-    RW_EUNSUP = -8,    /* well-formed but unsupported input */
-    RW_EEOF = -9,      /* clean end of stream (not an error for callers that loop) */
-    RW_ENODEV = -10,   /* device or source not available */
+    RW_EINVAL = -1,     /* invalid argument or configuration value */
+    RW_ENOMEM = -2,     /* the memory block is too small */
+    RW_ERANGE = -3,     /* value out of range */
+    RW_EFORMAT = -4,    /* malformed input data */
+    RW_ETRUNC = -5,     /* input ends in the middle of a record or frame */
+    RW_EIO = -6,        /* read or write failed */
+    RW_ESIZE = -7,      /* frame size differs from the one expected */
+    RW_EUNSUP = -8,     /* well-formed but unsupported input */
+    RW_EEOF = -9,       /* clean end of stream (not an error for callers that loop) */
+    RW_ENODEV = -10,    /* device or source not available */
     RW_ECHECKSUM = -11, /* checksum mismatch */
-    RW_ESYNTAX = -12,  /* configuration syntax error */
-    RW_EKEY = -13,     /* unknown configuration key */
+    RW_ESYNTAX = -12,   /* configuration syntax error */
+    RW_EKEY = -13,      /* unknown configuration key */
     RW_ELAST = -14,
     RW_ERRNO_BASE = 1000 /* codes -(RW_ERRNO_BASE + errno) carry an OS errno */
 };

@@ -57,16 +57,16 @@ typedef struct {
 } rw_pr_point;
 
 typedef struct {
-    uint64_t pixels;     /* evaluated pixels */
-    uint64_t positives;  /* evaluated truth-positive pixels */
-    int n_points;        /* curve points (thresholds with |R^a| > 0) */
-    double auc_pr;       /* see the conventions above */
+    uint64_t pixels;    /* evaluated pixels */
+    uint64_t positives; /* evaluated truth-positive pixels */
+    int n_points;       /* curve points (thresholds with |R^a| > 0) */
+    double auc_pr;      /* see the conventions above */
     double ap;
-    double max_recall;   /* largest recall reached (at the lowest threshold) */
+    double max_recall; /* largest recall reached (at the lowest threshold) */
     double best_f1;
-    int best_threshold;  /* -1 when there is no curve point */
+    int best_threshold; /* -1 when there is no curve point */
     double iou_at_best_f1;
-    uint64_t flagged;    /* evaluated pixels with likelihood >= RW_EVAL_FLAG_LEVEL */
+    uint64_t flagged;        /* evaluated pixels with likelihood >= RW_EVAL_FLAG_LEVEL */
     double flagged_fraction; /* flagged / pixels; 0 when pixels == 0 */
 } rw_eval_summary;
 

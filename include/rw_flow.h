@@ -56,28 +56,28 @@
 enum { RW_FM_HS = 0, RW_FM_LK = 1, RW_FM_HOR_HS = 2, RW_FM_HOR_LK = 3 };
 
 typedef struct {
-    int method;         /* RW_FM_* */
-    double alpha;       /* first-order smoothness, grey levels (0.1 .. 500) */
-    double beta;        /* second-order smoothness (hor-*), grey levels */
-    int iterations;     /* Jacobi iterations per warp (1 .. 10000) */
-    int levels;         /* pyramid levels, 1 = single scale */
-    int warps;          /* warps per level, >= 1 */
-    int presmooth;      /* 5x5 binomial before the derivatives */
-    int median;         /* 3x3 median of the flow after each warp */
-    int lk_radius;      /* LK window: (2r+1)^2 pixels, 1 .. 7 */
-    double lk_min_eig;  /* LK: smallest eigenvalue of the window's tensor,
+    int method;           /* RW_FM_* */
+    double alpha;         /* first-order smoothness, grey levels (0.1 .. 500) */
+    double beta;          /* second-order smoothness (hor-*), grey levels */
+    int iterations;       /* Jacobi iterations per warp (1 .. 10000) */
+    int levels;           /* pyramid levels, 1 = single scale */
+    int warps;            /* warps per level, >= 1 */
+    int presmooth;        /* 5x5 binomial before the derivatives */
+    int median;           /* 3x3 median of the flow after each warp */
+    int lk_radius;        /* LK window: (2r+1)^2 pixels, 1 .. 7 */
+    double lk_min_eig;    /* LK: smallest eigenvalue of the window's tensor,
                            (grey/px)^2 per pixel of the window */
     double conf_texture;  /* tau of the confidence, (grey/px)^2 */
     double conf_residual; /* residual at which the confidence is 0, grey */
-    int warm;           /* start from the previous flow */
-    double omega;       /* hs: 0 = Jacobi iterations, 1 <= omega < 2 = red-black
+    int warm;             /* start from the previous flow */
+    double omega;         /* hs: 0 = Jacobi iterations, 1 <= omega < 2 = red-black
                            SOR with this over-relaxation (rw_hs.h) */
-    double robust;      /* hs with SOR, warped levels: robust smoothness, edge
+    double robust;        /* hs with SOR, warped levels: robust smoothness, edge
                            weights eps / sqrt(d^2 + eps^2) from the base flow,
                            eps = robust px per px; 0 = quadratic (plain HS) */
-    double gradient;    /* hs: weight of gradient constancy in the data term
+    double gradient;      /* hs: weight of gradient constancy in the data term
                            (rw_hs_level.grad), 0 .. 100; 0 = brightness only */
-    double brightness;  /* ... and the brightness term's weight beside it, 0 .. 100 */
+    double brightness;    /* ... and the brightness term's weight beside it, 0 .. 100 */
     double gradient_zeta; /* its normalisation zeta, grey/px^2, 0.01 .. 1000 */
 } rw_flow_params;
 
@@ -99,8 +99,8 @@ const char *rw_flow_method_name(int method);
 int rw_flow_method_from_name(const char *name);
 
 typedef struct {
-    int w, h;                 /* finest level */
-    int nlev;                 /* levels laid out */
+    int w, h; /* finest level */
+    int nlev; /* levels laid out */
     int nslots;
     int lw[RW_FLOW_MAX_LEVELS], lh[RW_FLOW_MAX_LEVELS];
     uint16_t **S;             /* [slot * nlev + level]: smoothed frame, Q8 */
@@ -120,15 +120,15 @@ typedef struct {
     int have_prev;
     int prev_levels, prev_warps, prev_method;
     rw_hs_solver sol;
-    int simd;                 /* use the AVX2 kernels (default: if present) */
+    int simd; /* use the AVX2 kernels (default: if present) */
     /* Camera-motion pre-shift (set by the caller before rw_flow_compute;
      * 0 = none): on the classic single-level path, frame 1 is read at
      * (x + shift_x, y + shift_y), integer px, and the shift is added to the
      * result, so a jittering camera leaves the solver only the sub-pixel
      * rest and the scene's own motion. The pyramid paths warp and ignore it. */
     int shift_x, shift_y;
-    uint16_t *s1shift;        /* frame 1 shifted (finest level) */
-    uint16_t *rlut;           /* robust smoothness: the weight table */
+    uint16_t *s1shift; /* frame 1 shifted (finest level) */
+    uint16_t *rlut;    /* robust smoothness: the weight table */
 } rw_flow;
 
 /* Lay out for w x h frames, up to `levels` pyramid levels, `slots` frames. */

@@ -30,22 +30,22 @@
 
 typedef struct {
     int w, h;
-    int window;       /* frames counted, 0 = whole clip */
-    int cap;          /* frames the bit planes hold (window <= cap) */
+    int window; /* frames counted, 0 = whole clip */
+    int cap;    /* frames the bit planes hold (window <= cap) */
     int decay_shift;
-    uint32_t *hits;   /* w*h */
-    uint8_t *bits;    /* window: N planes of ceil(w*h/8) bytes */
+    uint32_t *hits; /* w*h */
+    uint8_t *bits;  /* window: N planes of ceil(w*h/8) bytes */
     size_t plane_bytes;
-    int plane;        /* next plane to overwrite */
-    long frames;      /* frames fused (in the window: at most N) */
-    long total;       /* frames fused since reset */
-    int32_t *sum_x, *sum_y; /* Q8 flow sums of hits */
+    int plane;                /* next plane to overwrite */
+    long frames;              /* frames fused (in the window: at most N) */
+    long total;               /* frames fused since reset */
+    int32_t *sum_x, *sum_y;   /* Q8 flow sums of hits */
     int32_t *mean_x, *mean_y; /* Q8 flow sums of every valid frame (the mean current) */
     int32_t *n_valid;         /* valid frames summed there, Q8 (256 per frame) */
     uint32_t c2_q16;
     int64_t floor2_q20;
     long last_hits;
-    int simd;         /* the AVX2 build of the per-pixel run (same bits); reset sets it */
+    int simd; /* the AVX2 build of the per-pixel run (same bits); reset sets it */
 } rw_fusion;
 
 void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames);

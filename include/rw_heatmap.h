@@ -22,7 +22,7 @@ void rw_heatmap_render(const uint8_t *lik, const uint8_t *bg_rgb, int w, int h, 
  * `thick` pixels wide; both clipped to the image. */
 void rw_draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const char *s,
                   const uint8_t fg[3], const uint8_t bg[3]);
-void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1,
-                  int thick, const uint8_t c[3]);
+void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1, int thick,
+                  const uint8_t c[3]);
 
 #endif

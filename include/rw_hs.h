@@ -130,11 +130,11 @@
 #include "rw_arena.h"
 #include "rw_fixed.h"
 
-#define RW_HS_TMAX 32        /* iterations fused per pass (HOR; SOR RW_HS_TMAX - 1) */
-#define RW_HS_JPASS 15       /* Jacobi iterations fused per pass */
+#define RW_HS_TMAX 32         /* iterations fused per pass (HOR; SOR RW_HS_TMAX - 1) */
+#define RW_HS_JPASS 15        /* Jacobi iterations fused per pass */
 #define RW_HS_STATE_MAX 16033 /* |du|, |dv| after an iteration, Q10 (see above) */
 #define RW_HS_K_MAX 805306368 /* 6 px at 2^27 per px */
-#define RW_HS_PAD 8          /* state pixels left of x = 0 (alignment + halo) */
+#define RW_HS_PAD 8           /* state pixels left of x = 0 (alignment + halo) */
 
 /* The iteration coefficients of 8 consecutive pixels of a row, in the order
  * the AVX2 kernel loads them (pixel j: cu[2j], cu[2j+1], ku[j], ...). 128 bytes. */
@@ -214,15 +214,15 @@ typedef struct {
     rw_hs_level lv;    /* the current level (rw_hs_set_level) */
     uint32_t a2;       /* its alpha_eff^2, Q16 after the scaling shift sh */
     int sh;
-    int radius;        /* 1: HS (first order), 2: HOR (second order) */
+    int radius;                     /* 1: HS (first order), 2: HOR (second order) */
     int32_t hor_a1, hor_a2, hor_a0; /* HOR target weights, Q20 */
-    uint32_t *a2row;   /* scratch: a row of per-pixel alpha^2 (robust weights) */
-    int sor;           /* 1: red-black SOR instead of Jacobi */
-    int32_t sor_w1;    /* its omega - 1, Q15 (0 .. 32767) */
-    int simd;          /* 1: AVX2 kernels when the CPU has them (default) */
-    int gc;            /* 1: gradient constancy (lv.grad > 0) */
-    int32_t gc_wb, gc_wg; /* its bright and grad, Q12 */
-    int64_t gc_z2;     /* its zeta^2, Q22 */
+    uint32_t *a2row;                /* scratch: a row of per-pixel alpha^2 (robust weights) */
+    int sor;                        /* 1: red-black SOR instead of Jacobi */
+    int32_t sor_w1;                 /* its omega - 1, Q15 (0 .. 32767) */
+    int simd;                       /* 1: AVX2 kernels when the CPU has them (default) */
+    int gc;                         /* 1: gradient constancy (lv.grad > 0) */
+    int32_t gc_wb, gc_wg;           /* its bright and grad, Q12 */
+    int64_t gc_z2;                  /* its zeta^2, Q22 */
 } rw_hs_solver;
 
 
@@ -266,7 +266,7 @@ typedef struct {
     rw_qf_t *u, *v;    /* flow of the last call (Q10), w*h */
     uint16_t *s0, *s1; /* Q8 frames */
     uint16_t *tmp;
-    rw_hs_solver sol;  /* state = the flow itself (base flow 0) */
+    rw_hs_solver sol; /* state = the flow itself (base flow 0) */
 } rw_hs;
 
 void rw_hs_layout(rw_hs *hs, rw_arena *a, int w, int h);

@@ -40,7 +40,7 @@ typedef struct {
     rw_pose pose;
     double R;
     double q0_lat, q0_lon;
-    long n_ground;  /* pixels that see the ground */
+    long n_ground; /* pixels that see the ground */
     int32_t *pos_x, *pos_y;
     int32_t *jac;
     int32_t *cell;

@@ -25,28 +25,28 @@ typedef struct {
     uint8_t hue2_min, hue2_max; /* degrees / 2 */
     uint8_t sat_min, val_min;
     uint8_t foam_sat_max, foam_val_min;
-    int32_t gain_q8;            /* 256 = no memory */
+    int32_t gain_q8; /* 256 = no memory */
 } rw_mask_params;
 
 typedef struct {
     int w, h;
     int started;
-    uint16_t *score;  /* persistent sea score, Q8 */
-    uint8_t *sea;     /* 1 = persistent sea */
-    uint8_t *valid;   /* 1 = counts in the fusion this frame */
-    uint8_t *foam;    /* 1 = foam this frame */
-    uint8_t *water;   /* 1 = water this frame */
+    uint16_t *score;             /* persistent sea score, Q8 */
+    uint8_t *sea;                /* 1 = persistent sea */
+    uint8_t *valid;              /* 1 = counts in the fusion this frame */
+    uint8_t *foam;               /* 1 = foam this frame */
+    uint8_t *water;              /* 1 = water this frame */
     long n_sea, n_foam, n_valid; /* counts of the last frame */
-    int simd;         /* 1: the AVX2 build of the kernel (set by the layout when the CPU
+    int simd;                    /* 1: the AVX2 build of the kernel (set by the layout when the CPU
                          has it; 0 = the baseline build, same bits) */
 } rw_mask;
 
 void rw_mask_layout(rw_mask *m, rw_arena *a, int w, int h);
 void rw_mask_reset(rw_mask *m);
 /* From config units (degrees, 0..1, seconds, frames/s). */
-void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_deg,
-                         double sat_min, double val_min, double foam_sat_max,
-                         double foam_val_min, double memory_s, double fps);
+void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_deg, double sat_min,
+                         double val_min, double foam_sat_max, double foam_val_min, double memory_s,
+                         double fps);
 void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
                     const rw_mask_params *p);
 

@@ -38,13 +38,13 @@
 #define RW_MOTION_BLOCK 16
 
 typedef struct {
-    int radius_px;      /* search range at full resolution, px (1 .. 64) */
+    int radius_px;       /* search range at full resolution, px (1 .. 64) */
     int min_land_blocks; /* fewer still blocks than this: no estimate */
 } rw_motion_params;
 
 typedef struct {
     int w, h;
-    int top;                     /* coarsest level index (0 = full frame) */
+    int top; /* coarsest level index (0 = full frame) */
     int lw[RW_MOTION_MAX_LEVELS], lh[RW_MOTION_MAX_LEVELS];
     uint16_t *p0[RW_MOTION_MAX_LEVELS], *p1[RW_MOTION_MAX_LEVELS]; /* [0]: the caller's */
     uint16_t *shifted;           /* frame 1 shifted by the estimate (level size); scratch */
@@ -52,11 +52,11 @@ typedef struct {
     int bw, bh;                  /* blocks across and down (full frame) */
     double *bdx, *bdy, *scratch; /* per-block increments */
     /* result of the last call */
-    double dx, dy;               /* px, full resolution */
-    int blocks_used;             /* blocks that voted on the full frame */
-    int used_land;               /* 1: only still blocks voted */
-    double spread_px;            /* median absolute deviation of the votes */
-    int simd;                    /* AVX2 build of the block sums (same bits); layout sets it */
+    double dx, dy;    /* px, full resolution */
+    int blocks_used;  /* blocks that voted on the full frame */
+    int used_land;    /* 1: only still blocks voted */
+    double spread_px; /* median absolute deviation of the votes */
+    int simd;         /* AVX2 build of the block sums (same bits); layout sets it */
 } rw_motion;
 
 void rw_motion_params_default(rw_motion_params *p);

@@ -33,20 +33,20 @@
 #include "rw_timex.h"
 
 typedef struct {
-    long frames;        /* frames pushed */
-    long flow_frames;   /* frames that produced a flow field */
+    long frames;      /* frames pushed */
+    long flow_frames; /* frames that produced a flow field */
     long shore_updates;
     int n_canny, used_fallback, side_used; /* last shoreline update */
-    long structure_cells;   /* land left out of the coast at the last update */
+    long structure_cells;                  /* land left out of the coast at the last update */
     double sea_fraction, foam_fraction;    /* last frame */
     double hit_fraction;                   /* last fused frame, of the pixels */
     /* camera motion ([motion] compensate) */
-    long motion_frames;     /* frames with an estimate */
+    long motion_frames;      /* frames with an estimate */
     long motion_land_frames; /* ... decided by the land in view (else all blocks) */
-    double cam_dx, cam_dy;  /* last frame-to-frame camera motion, px (working) */
-    double cam_max_step;    /* largest frame-to-frame motion seen, px */
-    double cam_path;        /* total path of the camera motion, px */
-    long reanchors;         /* times the likelihood was shifted to follow */
+    double cam_dx, cam_dy;   /* last frame-to-frame camera motion, px (working) */
+    double cam_max_step;     /* largest frame-to-frame motion seen, px */
+    double cam_path;         /* total path of the camera motion, px */
+    long reanchors;          /* times the likelihood was shifted to follow */
     /* water and land ([mask] cue) */
     int cue_motion;         /* the last frame's water came from the motion cue */
     long cue_motion_frames; /* frames decided by it */
@@ -65,62 +65,62 @@ typedef struct rw_pipeline {
     rw_convert conv;
     rw_mask mask;
     rw_mask_params mask_p;
-    rw_flow flow;          /* optical flow; its u, v (Q10) and conf are per flow frame */
+    rw_flow flow; /* optical flow; its u, v (Q10) and conf are per flow frame */
     rw_flow_params flow_p;
     rw_shore shore;
     rw_shore_params shore_p;
-    rw_fusion fusion;      /* [fusion] mode share */
-    rw_current cur;        /* [fusion] mode current */
-    int32_t cur_clip_q10;  /* its sample bound, the flow's Q10 per step */
-    double cur_min_step;   /* its minimum current, the flow's units per step */
-    double cur_rel;        /* the ground scale's relative uncertainty */
-    float *cur_z;          /* its evidence per cell (update_regions) */
+    rw_fusion fusion;          /* [fusion] mode share */
+    rw_current cur;            /* [fusion] mode current */
+    int32_t cur_clip_q10;      /* its sample bound, the flow's Q10 per step */
+    double cur_min_step;       /* its minimum current, the flow's units per step */
+    double cur_rel;            /* the ground scale's relative uncertainty */
+    float *cur_z;              /* its evidence per cell (update_regions) */
     rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
     uint8_t *cur_ex, *cur_reach;
-    long cur_geom_at;      /* shore updates + re-anchors when it was last set */
-    rw_timex timex;        /* the time-averaged foam (both modes) */
-    uint16_t *gap;         /* its gap score per pixel (update_regions), Q8 */
+    long cur_geom_at;              /* shore updates + re-anchors when it was last set */
+    rw_timex timex;                /* the time-averaged foam (both modes) */
+    uint16_t *gap;                 /* its gap score per pixel (update_regions), Q8 */
     rw_q14_t *shore_tx, *shore_ty; /* the shore's direction in the image (anchor), Q14 */
     uint8_t *ones, *afoam, *aseen; /* scratch: the foam and the frame in anchor pixels */
     rw_regions regions;
-    rw_texture tex;        /* what the flow sees (cfg.texture_px > 0) */
-    rw_activity act;       /* the colour-free water cue (cfg.water_cue != colour) */
-    uint8_t *cue_sea;      /* its water in the newest frame's pixels (when it decided) */
-    int cue_use;           /* the last decision: the motion cue's water is used */
+    rw_texture tex;   /* what the flow sees (cfg.texture_px > 0) */
+    rw_activity act;  /* the colour-free water cue (cfg.water_cue != colour) */
+    uint8_t *cue_sea; /* its water in the newest frame's pixels (when it decided) */
+    int cue_use;      /* the last decision: the motion cue's water is used */
     rw_motion motion;
     rw_motion_params motion_p;
     /* camera offset of the frame in each flow slot from the anchor frame,
      * px: a ground point at anchor pixel q is at q + cam in that frame */
     double cam_x[RW_PIPE_MAX_RING], cam_y[RW_PIPE_MAX_RING];
-    int anchor_sx, anchor_sy; /* round(cam) of the newest frame */
+    int anchor_sx, anchor_sy;  /* round(cam) of the newest frame */
     double water_mx, water_my; /* running mean of the water-decided camera motion */
     /* the fusion's inputs in anchor coordinates (when the camera moved) */
     rw_qf_t *au, *av;
     rw_q14_t *aox, *aoy;
     uint8_t *avalid;
     const rw_q14_t *fused_ox, *fused_oy; /* offshore vectors of the last fused frame (anchor) */
-    int ring_len;       /* flow slots: step + 1 prepared frames */
-    rw_qf_t *avg_u, *avg_v; /* flow average fused (Q10) */
-    int32_t flow_gain_q8;   /* its gain per frame, 256 = none */
-    uint8_t *lik;       /* working-resolution likelihood */
-    uint8_t *lik_full;  /* input-resolution likelihood */
-    uint8_t *bg_rgb;    /* input-resolution background frame */
-    uint8_t *heat_rgb;  /* input-resolution heatmap */
-    uint8_t *pic_rgb;   /* input-resolution picture (rw_picture.h) */
-    float *vel;         /* 2 planes: the mean current in px/s (rw_picture.h) */
+    int ring_len;                        /* flow slots: step + 1 prepared frames */
+    rw_qf_t *avg_u, *avg_v;              /* flow average fused (Q10) */
+    int32_t flow_gain_q8;                /* its gain per frame, 256 = none */
+    uint8_t *lik;                        /* working-resolution likelihood */
+    uint8_t *lik_full;                   /* input-resolution likelihood */
+    uint8_t *bg_rgb;                     /* input-resolution background frame */
+    uint8_t *heat_rgb;                   /* input-resolution heatmap */
+    uint8_t *pic_rgb;                    /* input-resolution picture (rw_picture.h) */
+    float *vel;                          /* 2 planes: the mean current in px/s (rw_picture.h) */
     int have_bg, have_shore;
     /* ground plane (cfg.ground_mode): two lookup-table slots, the one in use */
     rw_lut lut_slot[2];
-    rw_lut *lut;           /* NULL until a table is set: image plane */
+    rw_lut *lut; /* NULL until a table is set: image plane */
     long cap_cells;
-    rw_shore gshore;       /* shoreline on the ground raster */
-    uint8_t *gsea;         /* raster sea mask: 0 land, 1 sea, 2 not seen */
-    uint8_t *gcoast;       /* the same with structures taken out (rw_shore_coast) */
+    rw_shore gshore;         /* shoreline on the ground raster */
+    uint8_t *gsea;           /* raster sea mask: 0 land, 1 sea, 2 not seen */
+    uint8_t *gcoast;         /* the same with structures taken out (rw_shore_coast) */
     uint8_t *coast, *coast3; /* image plane: the same (cfg.structure_px > 0) */
-    rw_qf_t *gu, *gv;      /* ground flow, Q10 m per flow step */
-    rw_q14_t *gox, *goy;   /* offshore unit vector on the ground (east, north) */
+    rw_qf_t *gu, *gv;        /* ground flow, Q10 m per flow step */
+    rw_q14_t *gox, *goy;     /* offshore unit vector on the ground (east, north) */
     uint8_t *gvalid;
-    int64_t floor2_px;     /* image-plane noise floor, Q20 px^2 per step */
+    int64_t floor2_px; /* image-plane noise floor, Q20 px^2 per step */
     rw_pipeline_stats st;
     size_t block_size;
 } rw_pipeline;
@@ -189,7 +189,13 @@ static inline long rw_pipeline_cur_index(const rw_pipeline *p, int x, int y)
 }
 
 /* Region centroid etc. in input pixels: scale factors. */
-static inline double rw_pipeline_sx(const rw_pipeline *p) { return (double)p->in_w / p->w; }
-static inline double rw_pipeline_sy(const rw_pipeline *p) { return (double)p->in_h / p->h; }
+static inline double rw_pipeline_sx(const rw_pipeline *p)
+{
+    return (double)p->in_w / p->w;
+}
+static inline double rw_pipeline_sy(const rw_pipeline *p)
+{
+    return (double)p->in_h / p->h;
+}
 
 #endif

@@ -46,49 +46,50 @@ enum {
 /* Status block (input registers). */
 enum {
     RW_IR_STATUS = 0,
-    RW_IR_VERSION = 0,       /* RW_REGMAP_VERSION */
-    RW_IR_STATE = 1,         /* RW_STATE_* */
-    RW_IR_UPTIME = 2,        /* u32 s since ripwatch started */
-    RW_IR_FRAMES = 4,        /* u32 frames processed */
-    RW_IR_DROPPED = 6,       /* u32 frames dropped */
-    RW_IR_FPS = 8,           /* u16 processing frames per second x 100 */
-    RW_IR_ACTIVE = 9,        /* u16 active (raised) alerts, may exceed the slots */
-    RW_IR_SEQ = 10,          /* u16 changes whenever any alert or the heatmap changes */
-    RW_IR_HEAT_SEQ_MIRROR = 11, /* u16 the heatmap's own sequence number */
-    RW_IR_STREAM_TIME = 12,  /* u32 stream time of the last frame, 0.1 s */
-    RW_IR_START_UNIX = 14,   /* u32 wall-clock start, s since 1970 (UTC) */
-    RW_IR_COORDS = 16,       /* 1 = positions are WGS84 lat/lon, 0 = no camera pose */
-    RW_IR_SETTINGS_GEN = 17, /* u16 settings writes applied so far */
-    RW_IR_LINK_STATE = 18,   /* RW_LINK_* (this link as the server sees it) */
-    RW_IR_LINK_BAD = 19,     /* u16 bad frames received (CRC, truncated, garbage), wraps */
-    RW_IR_LINK_REOPENS = 20, /* u16 times the device was (re)opened, wraps */
-    RW_IR_REQUESTS = 21,     /* u16 requests answered, wraps */
-    RW_IR_ALERT_SLOTS = 22,  /* u16 alert slots (configured maximum) */
+    RW_IR_VERSION = 0,           /* RW_REGMAP_VERSION */
+    RW_IR_STATE = 1,             /* RW_STATE_* */
+    RW_IR_UPTIME = 2,            /* u32 s since ripwatch started */
+    RW_IR_FRAMES = 4,            /* u32 frames processed */
+    RW_IR_DROPPED = 6,           /* u32 frames dropped */
+    RW_IR_FPS = 8,               /* u16 processing frames per second x 100 */
+    RW_IR_ACTIVE = 9,            /* u16 active (raised) alerts, may exceed the slots */
+    RW_IR_SEQ = 10,              /* u16 changes whenever any alert or the heatmap changes */
+    RW_IR_HEAT_SEQ_MIRROR = 11,  /* u16 the heatmap's own sequence number */
+    RW_IR_STREAM_TIME = 12,      /* u32 stream time of the last frame, 0.1 s */
+    RW_IR_START_UNIX = 14,       /* u32 wall-clock start, s since 1970 (UTC) */
+    RW_IR_COORDS = 16,           /* 1 = positions are WGS84 lat/lon, 0 = no camera pose */
+    RW_IR_SETTINGS_GEN = 17,     /* u16 settings writes applied so far */
+    RW_IR_LINK_STATE = 18,       /* RW_LINK_* (this link as the server sees it) */
+    RW_IR_LINK_BAD = 19,         /* u16 bad frames received (CRC, truncated, garbage), wraps */
+    RW_IR_LINK_REOPENS = 20,     /* u16 times the device was (re)opened, wraps */
+    RW_IR_REQUESTS = 21,         /* u16 requests answered, wraps */
+    RW_IR_ALERT_SLOTS = 22,      /* u16 alert slots (configured maximum) */
     RW_IR_ALERT_STRIDE_REG = 23, /* u16 registers per alert slot */
     RW_IR_ALERT_BASE_REG = 24,   /* u16 address of slot 0 */
     RW_IR_HEAT_BASE_REG = 25,    /* u16 address of the heatmap header */
     RW_IR_HEAT_W_MIRROR = 26,
     RW_IR_HEAT_H_MIRROR = 27,
-    RW_IR_LISTED = 28,       /* u16 slots in use (ids in slots 0 .. listed-1) */
+    RW_IR_LISTED = 28, /* u16 slots in use (ids in slots 0 .. listed-1) */
     RW_IR_STATUS_LEN = 32,
 };
 
 /* One alert slot (offsets from its base). */
 enum {
-    RW_AL_ID = 0,        /* u16, 0 = empty slot */
-    RW_AL_FLAGS = 1,     /* bit 0 seen by the last update, bit 1 position is lat/lon */
-    RW_AL_LAT = 2,       /* i32 1e-7 degree */
-    RW_AL_LON = 4,       /* i32 1e-7 degree */
-    RW_AL_AREA = 6,      /* u32 m^2 (input pixels without a pose) */
-    RW_AL_PEAK = 8,      /* u16 peak likelihood, 1/1000 */
-    RW_AL_MEAN = 9,      /* u16 mean likelihood, 1/1000 */
-    RW_AL_SPEED = 10,    /* u16 mean offshore current, cm/s */
-    RW_AL_HEADING = 11,  /* u16 its heading, 0.1 degree clockwise from north */
-    RW_AL_FIRST = 12,    /* u32 first seen, stream time 0.1 s */
-    RW_AL_LAST = 14,     /* u32 last seen, stream time 0.1 s */
-    RW_AL_CONF = 16,     /* u16 confidence, percent */
-    RW_AL_REV = 17,      /* u16 revision: changes when the alert changes */
-    RW_AL_EVIDENCE = 18, /* u16 evidence, 1/100 standard error ([fusion] mode current; 0 in share) */
+    RW_AL_ID = 0,       /* u16, 0 = empty slot */
+    RW_AL_FLAGS = 1,    /* bit 0 seen by the last update, bit 1 position is lat/lon */
+    RW_AL_LAT = 2,      /* i32 1e-7 degree */
+    RW_AL_LON = 4,      /* i32 1e-7 degree */
+    RW_AL_AREA = 6,     /* u32 m^2 (input pixels without a pose) */
+    RW_AL_PEAK = 8,     /* u16 peak likelihood, 1/1000 */
+    RW_AL_MEAN = 9,     /* u16 mean likelihood, 1/1000 */
+    RW_AL_SPEED = 10,   /* u16 mean offshore current, cm/s */
+    RW_AL_HEADING = 11, /* u16 its heading, 0.1 degree clockwise from north */
+    RW_AL_FIRST = 12,   /* u32 first seen, stream time 0.1 s */
+    RW_AL_LAST = 14,    /* u32 last seen, stream time 0.1 s */
+    RW_AL_CONF = 16,    /* u16 confidence, percent */
+    RW_AL_REV = 17,     /* u16 revision: changes when the alert changes */
+    RW_AL_EVIDENCE =
+        18, /* u16 evidence, 1/100 standard error ([fusion] mode current; 0 in share) */
     RW_AL_SPEED_SD = 19, /* u16 uncertainty of the offshore current (1 sigma), cm/s (0: unknown) */
     RW_ALERT_STRIDE = 20,
 };
@@ -113,11 +114,11 @@ enum {
 
 /* Holding registers: the settings. */
 enum {
-    RW_HR_THRESHOLD = 0, /* likelihood threshold of regions, 1/1000 */
-    RW_HR_WINDOW = 1,    /* likelihood window, 0.1 s (0 = whole run) */
-    RW_HR_MIN_AREA = 2,  /* smallest region, working pixels */
-    RW_HR_PERSIST = 3,   /* alert persistence, 0.1 s */
-    RW_HR_CLEAR = 4,     /* alert clear time (hysteresis), 0.1 s */
+    RW_HR_THRESHOLD = 0,  /* likelihood threshold of regions, 1/1000 */
+    RW_HR_WINDOW = 1,     /* likelihood window, 0.1 s (0 = whole run) */
+    RW_HR_MIN_AREA = 2,   /* smallest region, working pixels */
+    RW_HR_PERSIST = 3,    /* alert persistence, 0.1 s */
+    RW_HR_CLEAR = 4,      /* alert clear time (hysteresis), 0.1 s */
     RW_HR_ALERT_AREA = 5, /* smallest region that raises an alert, m^2 (with a pose) */
     RW_HR_COUNT = 6,
 };
@@ -133,8 +134,8 @@ enum {
 
 enum {
     RW_LINK_OK = 0,
-    RW_LINK_DOWN = 1,    /* device missing or failed; being re-opened */
-    RW_LINK_NOISY = 2,   /* bad frames in the last few seconds */
+    RW_LINK_DOWN = 1,  /* device missing or failed; being re-opened */
+    RW_LINK_NOISY = 2, /* bad frames in the last few seconds */
 };
 
 typedef struct {
@@ -179,7 +180,7 @@ typedef struct {
 typedef struct {
     int fc;
     int addr, nb;
-    int write;                       /* 1: values[0..nb) go to holding addr.. */
+    int write; /* 1: values[0..nb) go to holding addr.. */
     uint16_t values[RW_MB_MAX_WRITE];
 } rw_regmap_req;
 
@@ -207,8 +208,7 @@ void rw_regmap_downsample(const uint8_t *src, int w, int h, uint8_t *grid, int g
 /* Input registers the image needs (highest address + 1). */
 int rw_regmap_ir_count(int max_alerts, int gw, int gh);
 /* Fill the input-register image ir[0..n) (n >= rw_regmap_ir_count). */
-void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, uint16_t *ir,
-                     int n);
+void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, uint16_t *ir, int n);
 
 /* Settings <-> holding registers. */
 typedef struct {
@@ -236,6 +236,9 @@ void rw_regmap_decode_alert(const uint16_t *regs, rw_regmap_alert *out);
 void rw_regmap_decode_status(const uint16_t *regs, rw_regmap_snapshot *out, rw_regmap_link *link);
 void rw_regmap_unpack_heat(const uint16_t *regs, int cells, uint8_t *out);
 
-static inline uint32_t rw_regmap_u32(const uint16_t *r) { return ((uint32_t)r[0] << 16) | r[1]; }
+static inline uint32_t rw_regmap_u32(const uint16_t *r)
+{
+    return ((uint32_t)r[0] << 16) | r[1];
+}
 
 #endif

@@ -43,22 +43,22 @@ typedef struct {
     uint8_t *edge;           /* 1 = shoreline seed (Canny point or fallback) */
     uint32_t *dist2;         /* squared distance to the nearest seed, px^2 */
     /* summary of the last update */
-    int n_canny;     /* Canny shoreline points found */
-    int n_seeds;     /* all seeds, fallback included */
-    int side_used;   /* RW_SIDE_* the fallback used */
+    int n_canny;       /* Canny shoreline points found */
+    int n_seeds;       /* all seeds, fallback included */
+    int side_used;     /* RW_SIDE_* the fallback used */
     int used_fallback; /* 1 when the land-side edge was added */
     /* scratch (private) */
     uint8_t *blur;
     int16_t *gx, *gy;
     uint16_t *mag;
     int32_t *stack;
-    int32_t *env_v;     /* envelope parabola positions, max(w,h) */
-    int64_t *env_zn;    /* envelope boundaries as fractions zn/zd */
+    int32_t *env_v;  /* envelope parabola positions, max(w,h) */
+    int64_t *env_zn; /* envelope boundaries as fractions zn/zd */
     int64_t *env_zd;
     uint32_t *line_f, *line_d; /* 1-D transform input/output, max(w,h) */
-    uint32_t *dq_rows;  /* distance in Q8 px, 3 rows of w (gradient window) */
-    long cap_n;         /* capacity: cells */
-    int cap_m;          /* capacity: cells per side */
+    uint32_t *dq_rows;         /* distance in Q8 px, 3 rows of w (gradient window) */
+    long cap_n;                /* capacity: cells */
+    int cap_m;                 /* capacity: cells per side */
 } rw_shore;
 
 /* Assign buffers for a w x h mask (measuring arena: only counts).

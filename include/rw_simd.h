@@ -21,10 +21,16 @@
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(RW_NO_SIMD)
 #define RW_SIMD_X86 1
 #define RW_AVX2_FN __attribute__((target("avx2")))
-#define RW_SIMD_PAIR(name, params, args)                                                          \
-    static void name##_c params { name##_body args; }                                              \
-    RW_AVX2_FN static void name##_avx2 params { name##_body args; }
-#define RW_SIMD_CALL(simd, name, args)                                                            \
+#define RW_SIMD_PAIR(name, params, args)                                                           \
+    static void name##_c params                                                                    \
+    {                                                                                              \
+        name##_body args;                                                                          \
+    }                                                                                              \
+    RW_AVX2_FN static void name##_avx2 params                                                      \
+    {                                                                                              \
+        name##_body args;                                                                          \
+    }
+#define RW_SIMD_CALL(simd, name, args)                                                             \
     do {                                                                                           \
         if (simd)                                                                                  \
             name##_avx2 args;                                                                      \
@@ -33,8 +39,12 @@
     } while (0)
 #else
 #define RW_SIMD_X86 0
-#define RW_SIMD_PAIR(name, params, args) static void name##_c params { name##_body args; }
-#define RW_SIMD_CALL(simd, name, args)                                                            \
+#define RW_SIMD_PAIR(name, params, args)                                                           \
+    static void name##_c params                                                                    \
+    {                                                                                              \
+        name##_body args;                                                                          \
+    }
+#define RW_SIMD_CALL(simd, name, args)                                                             \
     do {                                                                                           \
         (void)(simd);                                                                              \
         name##_c args;                                                                             \

@@ -33,14 +33,14 @@
 
 typedef struct {
     int w, h, r;
-    uint16_t *hsum;     /* horizontal box sums, w*h */
-    int32_t *col;       /* running column sums, w */
-    uint8_t *out;       /* texture frame, w*h */
-    double contrast;    /* target mean |texture| after the gain, grey levels */
-    double tau_frames;  /* averaging of the contrast estimate, frames */
-    double mean_abs;    /* averaged mean |g - box mean| of the frames so far (0: none yet) */
-    double gain;        /* gain used for the last frame */
-    int simd;           /* 1: the AVX2 build of the kernel (set by the layout when the CPU
+    uint16_t *hsum;    /* horizontal box sums, w*h */
+    int32_t *col;      /* running column sums, w */
+    uint8_t *out;      /* texture frame, w*h */
+    double contrast;   /* target mean |texture| after the gain, grey levels */
+    double tau_frames; /* averaging of the contrast estimate, frames */
+    double mean_abs;   /* averaged mean |g - box mean| of the frames so far (0: none yet) */
+    double gain;       /* gain used for the last frame */
+    int simd;          /* 1: the AVX2 build of the kernel (set by the layout when the CPU
                            has it; 0 = the baseline build, same bits) */
 } rw_texture;
 

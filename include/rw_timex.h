@@ -31,9 +31,9 @@
 
 typedef struct {
     int w, h;
-    int decay_shift;  /* 0 = whole clip */
+    int decay_shift; /* 0 = whole clip */
     uint32_t *nf, *ns;
-    uint16_t *frac;   /* F in Q8 (0..256), from rw_timex_fraction; 0xFFFF = not seen */
+    uint16_t *frac; /* F in Q8 (0..256), from rw_timex_fraction; 0xFFFF = not seen */
     long frames;
 } rw_timex;
 

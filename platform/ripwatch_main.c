@@ -30,7 +30,6 @@
 #include "rw_srt.h"
 
 
-
 static volatile sig_atomic_t g_stop;
 
 /* Allocation probe: defined only by the test library
@@ -59,79 +58,80 @@ static double now_s(void)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: ripwatch replay INPUT [options]   detect rips in a recorded clip\n"
-            "       ripwatch config [--config FILE] [--set S.K=V]... [--markdown]\n"
-            "       ripwatch pose FLIGHT.SRT [--config FILE]\n"
-            "       ripwatch run [--config FILE] [--source NAME] [--out DIR]   live mode (run --help)\n"
-            "       ripwatch --help | --version\n"
-            "\n"
-            "replay reads INPUT (a .y4m file, '-' for a Y4M stream on standard input, or a\n"
-            "video file / image sequence such as frames_%%04d.png that OpenCV decodes), runs\n"
-            "the whole detection loop and writes into the output directory:\n"
-            "  likelihood.pgm  rip likelihood at the input resolution (255 = 1.0): the\n"
-            "                  evidence that each cell's mean current flows offshore\n"
-            "                  ([fusion] mode = current; mode = share: the paper's share\n"
-            "                  of frames); none before fusion.min_watch_s (10 s)\n"
-            "  heatmap.png     the likelihood as a colour map over the first frame\n"
-            "  current.png     the mean current as arrows, coloured by its evidence\n"
-            "  drifters.png    virtual drifters carried 120 s by the mean current\n"
-            "  timex.png       the time-averaged foam and its gaps along the shore\n"
-            "  rips.json       the rip regions (evidence, mean current), every alert\n"
-            "                  of the run, and the parameters used\n"
-            "  rips.geojson    the rip regions as polygons (with a camera pose)\n"
-            "Outputs are written atomically; after a read error the outputs so far are\n"
-            "still written and the exit status is 3. A video ends where its decoder ends\n"
-            "(the container's frame count is an estimate, shown in the progress only); it\n"
-            "ends with an error when FFmpeg reported decoding errors (a cut or damaged file).\n"
-            "An image sequence starts at the smallest number found in its folder (or\n"
-            "--start-number) and runs to the first missing number.\n"
-            "\n"
-            "options:\n"
-            "  --config FILE     INI configuration (keys: docs/config.md)\n"
-            "  --out DIR         output directory (default: out)\n"
-            "  --set S.K=V       override one configuration key, e.g. --set flow.alpha=8\n"
-            "  --step N          same as --set flow.step=N\n"
-            "  --window SECONDS  same as --set fusion.window_s=SECONDS\n"
-            "  --max-frames N    stop after N frames\n"
-            "  --fps F           frame rate (same as --set input.fps=F): for image sequences\n"
-            "                    and videos that state none ([input] fps_default, 30, is\n"
-            "                    assumed otherwise, and the summary line says so); for a\n"
-            "                    video that states one it overrides it, with a note\n"
-            "  --start-number N  an image sequence's first number (default: the smallest\n"
-            "                    whose file is in the folder)\n"
-            "  --lut FILE        use a lookup table saved by ripwatch-lut (camera and pose)\n"
-            "  --srt FILE        the DJI flight log (default: INPUT's name with .SRT or .srt,\n"
-            "                    when it exists): the pose per frame\n"
-            "  --no-srt          do not look for a flight log\n"
-            "  --quiet           no progress on stderr (the summary line stays)\n"
-            "  -v, --verbose     debug lines too, FFmpeg's own among them (hidden otherwise:\n"
-            "                    a problem is one line of ripwatch's)\n"
-            "  --modbus DEV      serve rip alerts, the heatmap and settings over Modbus RTU\n"
-            "                    on serial device DEV ([modbus] keys: baud, parity, slave id,\n"
-            "                    RS-485), or Modbus TCP with tcp:HOST:PORT; register map in\n"
-            "                    docs/modbus.md. After the clip the final state is served\n"
-            "                    until interrupted (or --hold). A missing or failing device\n"
-            "                    is retried, never fatal.\n"
-            "  --hold SECONDS    with --modbus: serve the final state this long, then exit\n"
-            "\n"
-            "With a camera pose ([camera] and [pose] in the configuration, a flight log, or\n"
-            "--lut) every angle and speed is measured on the ground, and rips.json and\n"
-            "rips.geojson give each rip's latitude, longitude, area (m^2), speed (m/s),\n"
-            "heading and outline; without one ripwatch works in the image plane.\n"
-            "\n"
-            "config prints the effective configuration as JSON, or with --markdown the\n"
-            "reference of every key. pose prints a flight log's pose per frame as CSV\n"
-            "(frame, time_s, lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg);\n"
-            "heights use [pose] takeoff_height_m / water_level_m, missing angles the config.\n"
-            "One line per block, at the frame its time falls on ([input] fps, default 30);\n"
-            "lat_deg and lon_deg are empty where the log has no GPS position (a gap in the\n"
-            "fix longer than 1 s); a log without any position is refused (exit status 1).\n"
-            "\n"
-            "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration\n"
-            "(an output directory that cannot be created or written is found before the\n"
-            "first frame), 3 input ended with an error (outputs written), 4 outputs could\n"
-            "not be written.\n");
+    fprintf(
+        f,
+        "usage: ripwatch replay INPUT [options]   detect rips in a recorded clip\n"
+        "       ripwatch config [--config FILE] [--set S.K=V]... [--markdown]\n"
+        "       ripwatch pose FLIGHT.SRT [--config FILE]\n"
+        "       ripwatch run [--config FILE] [--source NAME] [--out DIR]   live mode (run --help)\n"
+        "       ripwatch --help | --version\n"
+        "\n"
+        "replay reads INPUT (a .y4m file, '-' for a Y4M stream on standard input, or a\n"
+        "video file / image sequence such as frames_%%04d.png that OpenCV decodes), runs\n"
+        "the whole detection loop and writes into the output directory:\n"
+        "  likelihood.pgm  rip likelihood at the input resolution (255 = 1.0): the\n"
+        "                  evidence that each cell's mean current flows offshore\n"
+        "                  ([fusion] mode = current; mode = share: the paper's share\n"
+        "                  of frames); none before fusion.min_watch_s (10 s)\n"
+        "  heatmap.png     the likelihood as a colour map over the first frame\n"
+        "  current.png     the mean current as arrows, coloured by its evidence\n"
+        "  drifters.png    virtual drifters carried 120 s by the mean current\n"
+        "  timex.png       the time-averaged foam and its gaps along the shore\n"
+        "  rips.json       the rip regions (evidence, mean current), every alert\n"
+        "                  of the run, and the parameters used\n"
+        "  rips.geojson    the rip regions as polygons (with a camera pose)\n"
+        "Outputs are written atomically; after a read error the outputs so far are\n"
+        "still written and the exit status is 3. A video ends where its decoder ends\n"
+        "(the container's frame count is an estimate, shown in the progress only); it\n"
+        "ends with an error when FFmpeg reported decoding errors (a cut or damaged file).\n"
+        "An image sequence starts at the smallest number found in its folder (or\n"
+        "--start-number) and runs to the first missing number.\n"
+        "\n"
+        "options:\n"
+        "  --config FILE     INI configuration (keys: docs/config.md)\n"
+        "  --out DIR         output directory (default: out)\n"
+        "  --set S.K=V       override one configuration key, e.g. --set flow.alpha=8\n"
+        "  --step N          same as --set flow.step=N\n"
+        "  --window SECONDS  same as --set fusion.window_s=SECONDS\n"
+        "  --max-frames N    stop after N frames\n"
+        "  --fps F           frame rate (same as --set input.fps=F): for image sequences\n"
+        "                    and videos that state none ([input] fps_default, 30, is\n"
+        "                    assumed otherwise, and the summary line says so); for a\n"
+        "                    video that states one it overrides it, with a note\n"
+        "  --start-number N  an image sequence's first number (default: the smallest\n"
+        "                    whose file is in the folder)\n"
+        "  --lut FILE        use a lookup table saved by ripwatch-lut (camera and pose)\n"
+        "  --srt FILE        the DJI flight log (default: INPUT's name with .SRT or .srt,\n"
+        "                    when it exists): the pose per frame\n"
+        "  --no-srt          do not look for a flight log\n"
+        "  --quiet           no progress on stderr (the summary line stays)\n"
+        "  -v, --verbose     debug lines too, FFmpeg's own among them (hidden otherwise:\n"
+        "                    a problem is one line of ripwatch's)\n"
+        "  --modbus DEV      serve rip alerts, the heatmap and settings over Modbus RTU\n"
+        "                    on serial device DEV ([modbus] keys: baud, parity, slave id,\n"
+        "                    RS-485), or Modbus TCP with tcp:HOST:PORT; register map in\n"
+        "                    docs/modbus.md. After the clip the final state is served\n"
+        "                    until interrupted (or --hold). A missing or failing device\n"
+        "                    is retried, never fatal.\n"
+        "  --hold SECONDS    with --modbus: serve the final state this long, then exit\n"
+        "\n"
+        "With a camera pose ([camera] and [pose] in the configuration, a flight log, or\n"
+        "--lut) every angle and speed is measured on the ground, and rips.json and\n"
+        "rips.geojson give each rip's latitude, longitude, area (m^2), speed (m/s),\n"
+        "heading and outline; without one ripwatch works in the image plane.\n"
+        "\n"
+        "config prints the effective configuration as JSON, or with --markdown the\n"
+        "reference of every key. pose prints a flight log's pose per frame as CSV\n"
+        "(frame, time_s, lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg);\n"
+        "heights use [pose] takeoff_height_m / water_level_m, missing angles the config.\n"
+        "One line per block, at the frame its time falls on ([input] fps, default 30);\n"
+        "lat_deg and lon_deg are empty where the log has no GPS position (a gap in the\n"
+        "fix longer than 1 s); a log without any position is refused (exit status 1).\n"
+        "\n"
+        "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration\n"
+        "(an output directory that cannot be created or written is found before the\n"
+        "first frame), 3 input ended with an error (outputs written), 4 outputs could\n"
+        "not be written.\n");
 }
 
 typedef struct {
@@ -194,9 +194,9 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
             has_hold = 1;
             if (*end || end == argv[i] || !(o->hold_s >= 0 && o->hold_s <= 1e7))
                 return fail(2, "--hold needs seconds (0 or more), got '%s'", argv[i]);
-        }
-        else if ((strcmp(a, "--set") == 0 || strcmp(a, "--step") == 0 ||
-                  strcmp(a, "--window") == 0 || strcmp(a, "--fps") == 0) && has_val)
+        } else if ((strcmp(a, "--set") == 0 || strcmp(a, "--step") == 0 ||
+                    strcmp(a, "--window") == 0 || strcmp(a, "--fps") == 0) &&
+                   has_val)
             i++; /* handled by load_config */
         else if (strcmp(a, "--start-number") == 0 && has_val) {
             char *end;
@@ -274,7 +274,7 @@ static int cmd_replay(int argc, char **argv)
     int status = 0;
     if (o.start_number >= 0 && !src->sequence) {
         rw_errf(err, sizeof err, "%s: --start-number is for image sequences (frames_%%04d.png)",
-                 o.input);
+                o.input);
         status = 2;
     } else if (rw_dir_check_writable(o.out_dir, err, sizeof err) != RW_OK) {
         /* before the first frame: an output directory that cannot be written */
@@ -284,16 +284,23 @@ static int cmd_replay(int argc, char **argv)
     /* the summary line says where the rate came from unless the input gave it */
     char fps_note[160] = "";
     if (cfg.fps > 0 && src->fps > 0 && fabs(cfg.fps - src->fps) > 1e-6)
-        snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps from --fps / [input] fps "
-                 "(the input states %.4g)", cfg.fps, src->fps);
+        snprintf(fps_note, sizeof fps_note,
+                 "; frame rate %.4g fps from --fps / [input] fps "
+                 "(the input states %.4g)",
+                 cfg.fps, src->fps);
     else if (cfg.fps > 0 && !(src->fps > 0))
         snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps from --fps / [input] fps",
                  cfg.fps);
     else if (!(src->fps > 0))
-        snprintf(fps_note, sizeof fps_note, "; frame rate %.4g fps assumed (the %s states "
-                 "none; --fps sets it)", fps, src->sequence ? "image sequence" : "input");
-    rw_app_params par = {.name = o.input, .lut_path = o.lut_path, .modbus = o.modbus,
-                         .flight_log = !o.no_srt, .srt_path = o.srt_path,
+        snprintf(fps_note, sizeof fps_note,
+                 "; frame rate %.4g fps assumed (the %s states "
+                 "none; --fps sets it)",
+                 fps, src->sequence ? "image sequence" : "input");
+    rw_app_params par = {.name = o.input,
+                         .lut_path = o.lut_path,
+                         .modbus = o.modbus,
+                         .flight_log = !o.no_srt,
+                         .srt_path = o.srt_path,
                          .config_name = o.config_path ? o.config_path : "configuration",
                          .report = 1};
     if (!status)
@@ -350,11 +357,14 @@ static int cmd_replay(int argc, char **argv)
     }
     alloc_probe(2);
     if (ri.frames_without_position > 0)
-        fprintf(stderr, "ripwatch: %s: %ld of %ld frames had no GPS position (no fix for more than %g s): "
-                        "the lookup table kept the last position for them (angles and height from the log)%s\n",
-                app.srt_name, ri.frames_without_position, ri.frames, RW_SRT_INTERP_MAX_S,
-                ri.last_without_position ? "; the clip ends in such a gap, so the rips' positions "
-                                           "are from before it" : "");
+        fprintf(
+            stderr,
+            "ripwatch: %s: %ld of %ld frames had no GPS position (no fix for more than %g s): "
+            "the lookup table kept the last position for them (angles and height from the log)%s\n",
+            app.srt_name, ri.frames_without_position, ri.frames, RW_SRT_INTERP_MAX_S,
+            ri.last_without_position ? "; the clip ends in such a gap, so the rips' positions "
+                                       "are from before it"
+                                     : "");
     if (g_stop) {
         ri.complete = 0;
         ri.error = "interrupted";
@@ -426,7 +436,8 @@ static int cmd_pose(int argc, char **argv)
         return fail(1, "%s", err);
     rw_app_srt_notes(&srt);
     double fps = cfg.fps > 0 ? cfg.fps : 30;
-    rw_pose def = {cfg.lat_deg, cfg.lon_deg, cfg.height_m, cfg.yaw_deg, cfg.pitch_deg, cfg.roll_deg};
+    rw_pose def = {cfg.lat_deg, cfg.lon_deg,   cfg.height_m,
+                   cfg.yaw_deg, cfg.pitch_deg, cfg.roll_deg};
     printf("frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg\n");
     for (size_t k = 0; k < srt.n; k++) {
         const rw_srt_sample *sm = &srt.v[k];
@@ -436,7 +447,8 @@ static int cmd_pose(int argc, char **argv)
         if (rw_srt_pose_at(&srt, frame, fps, cfg.takeoff_height_m, cfg.water_level_m, &def, &ps) !=
             RW_OK)
             continue;
-        double vals[6] = {ps.lat_deg, ps.lon_deg, ps.height_m, ps.yaw_deg, ps.pitch_deg, ps.roll_deg};
+        double vals[6] = {ps.lat_deg, ps.lon_deg,   ps.height_m,
+                          ps.yaw_deg, ps.pitch_deg, ps.roll_deg};
         printf("%ld,%.3f", frame, sm->has_time ? sm->t_start_s : frame / fps);
         for (int i = 0; i < 6; i++) {
             if (isnan(vals[i]))

@@ -75,7 +75,10 @@ void rw_alertfeed_set_params(rw_alertfeed *f, const rw_pipeline *p)
     rw_alerts_set_params(&f->alerts, &ap);
 }
 
-static double stream_s(const rw_pipeline *p) { return p->st.frames / p->fps; }
+static double stream_s(const rw_pipeline *p)
+{
+    return p->st.frames / p->fps;
+}
 
 static double strength(const rw_alert_obs *o)
 {
@@ -129,7 +132,8 @@ static void record(rw_alertfeed *f, double t)
 void rw_alertfeed_update(rw_alertfeed *f, rw_pipeline *p)
 {
     /* once per stream time (the end of a run may follow a periodic update) */
-    if (!f || (f->updates > 0 && stream_s(p) == f->last_t) || rw_pipeline_update_regions(p) != RW_OK)
+    if (!f || (f->updates > 0 && stream_s(p) == f->last_t) ||
+        rw_pipeline_update_regions(p) != RW_OK)
         return;
     int nr = p->regions.n < f->max_obs ? p->regions.n : f->max_obs;
     int geo = p->lut != NULL && nr > 0 && rw_georegions_stats(p, f->geo) == RW_OK;
@@ -185,9 +189,15 @@ int rw_alertfeed_after_frame(rw_alertfeed *f, rw_pipeline *p)
     return 1;
 }
 
-const rw_alerts *rw_alertfeed_alerts(const rw_alertfeed *f) { return &f->alerts; }
+const rw_alerts *rw_alertfeed_alerts(const rw_alertfeed *f)
+{
+    return &f->alerts;
+}
 
-long rw_alertfeed_updates(const rw_alertfeed *f) { return f ? f->updates : 0; }
+long rw_alertfeed_updates(const rw_alertfeed *f)
+{
+    return f ? f->updates : 0;
+}
 
 int rw_alertfeed_history(const rw_alertfeed *f, const rw_alert_record **out, long *dropped)
 {

@@ -22,9 +22,9 @@
 
 typedef struct {
     uint16_t id;
-    double first_seen_s;   /* stream time the region was first seen */
-    double raised_s;       /* ... raised as an alert */
-    double cleared_s;      /* ... cleared; NAN while it is active */
+    double first_seen_s; /* stream time the region was first seen */
+    double raised_s;     /* ... raised as an alert */
+    double cleared_s;    /* ... cleared; NAN while it is active */
     double last_seen_s;
     rw_alert_obs at_raise; /* the observation that raised it */
     rw_alert_obs best;     /* its observation of highest evidence (share: likelihood) */

@@ -79,7 +79,7 @@ typedef struct {
     int ground;
     rw_intrinsics in;
     rw_pose pose;
-    char pose_source[sizeof ((rw_app *)0)->pose_source];
+    char pose_source[sizeof((rw_app *)0)->pose_source];
 } geometry;
 
 static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry *g, char *err,
@@ -108,8 +108,9 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
     char e[1024];
     int rc = rw_config_camera(&c2, w, h, &g->in, &g->pose, e, sizeof e);
     if (rc == RW_OK && ap->report && cfg->cam_width && cfg->cam_width != w)
-        fprintf(stderr, "ripwatch: %s is %dx%d, [camera] says %dx%d: the intrinsics are scaled "
-                        "to the video\n",
+        fprintf(stderr,
+                "ripwatch: %s is %dx%d, [camera] says %dx%d: the intrinsics are scaled "
+                "to the video\n",
                 ap->name, w, h, cfg->cam_width, cfg->cam_height);
     if (rc == RW_EKEY && a->have_srt && !ap->srt_path && !rw_config_has_pose(cfg)) {
         /* A log found beside the video, but no camera to go with it: say so
@@ -176,11 +177,12 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
     }
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     if (ap->report)
-        rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", ap->name, need / 1e6, w, h);
+        rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", ap->name, need / 1e6, w,
+               h);
     void *block = need ? malloc(need) : NULL;
     if (!block) {
         rw_errf(err, errlen, "%s%scannot allocate %zu bytes for %dx%d frames",
-                 ap->report ? ap->name : "", ap->report ? ": " : "", need, w, h);
+                ap->report ? ap->name : "", ap->report ? ": " : "", need, w, h);
         return 1;
     }
     rw_pipeline *p;

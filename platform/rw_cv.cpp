@@ -65,7 +65,8 @@ extern "C" {
 #include "rw_cv.h"
 #include "rw_cv_shim.hpp"
 
-namespace {
+namespace
+{
 
 // printf into buf, then flatten to one line (OpenCV messages have newlines).
 void vformat_line(char *buf, size_t len, const char *fmt, va_list ap)
@@ -98,7 +99,7 @@ std::string cv_what(const cv::Exception &e)
 // ---- FFmpeg's log (see the top of the file) ----
 std::atomic<long> g_av_errors{0}; // error-level lines so far, all threads
 std::mutex g_av_mu;
-char g_av_first[240];             // the first of them since av_mark(), under g_av_mu
+char g_av_first[240]; // the first of them since av_mark(), under g_av_mu
 
 // One line per thread: FFmpeg sends a line in pieces (the last ends with a
 // newline), and its decoder threads log too.
@@ -195,7 +196,8 @@ std::string av_first_error()
 } // namespace
 
 // ---- what rw_cv_tools.cpp shares (rw_cv_shim.hpp) ----
-namespace rw_cv_shim {
+namespace rw_cv_shim
+{
 
 thread_local char g_last_error[768];
 
@@ -242,7 +244,8 @@ void quiet_opencv_logs()
 
 using namespace rw_cv_shim;
 
-namespace {
+namespace
+{
 
 // An image-sequence pattern as CAP_IMAGES accepts it: one %[0][1-9](d|u).
 struct seq_pattern {
@@ -345,13 +348,13 @@ int find_first_image(const seq_pattern &p, long *first)
 
 struct cv_source {
     cv::VideoCapture cap;
-    cv::Mat raw;     // as decoded
-    cv::Mat conv8;   // 16-bit images scaled to 8 bits
-    cv::Mat bgr;     // converted / made continuous
+    cv::Mat raw;          // as decoded
+    cv::Mat conv8;        // 16-bit images scaled to 8 bits
+    cv::Mat bgr;          // converted / made continuous
     bool pending = false; // raw holds the frame decoded at open
     bool is_seq = false;
-    long decoded = 0;     // frames taken from the capture so far
-    int sticky = 0;       // EOF or fatal error, returned again
+    long decoded = 0; // frames taken from the capture so far
+    int sticky = 0;   // EOF or fatal error, returned again
     // image sequence: the pattern, the first number, the images at open
     seq_pattern pat;
     long seq_first = 0, seq_count = 0;
@@ -401,8 +404,7 @@ int seq_read(cv_source *s, rw_source *src, long n)
 }
 
 // Bring raw to continuous 8-bit BGR; *view points at raw or bgr.
-int to_bgr(cv_source *s, const cv::Mat **view, char *err, size_t errlen, const char *name,
-           long n)
+int to_bgr(cv_source *s, const cv::Mat **view, char *err, size_t errlen, const char *name, long n)
 {
     const cv::Mat *m = &s->raw;
     if (m->depth() == CV_16U) {
@@ -421,8 +423,12 @@ int to_bgr(cv_source *s, const cv::Mat **view, char *err, size_t errlen, const c
         }
         m->copyTo(s->bgr);
         break;
-    case 1: cv::cvtColor(*m, s->bgr, cv::COLOR_GRAY2BGR); break;
-    case 4: cv::cvtColor(*m, s->bgr, cv::COLOR_BGRA2BGR); break;
+    case 1:
+        cv::cvtColor(*m, s->bgr, cv::COLOR_GRAY2BGR);
+        break;
+    case 4:
+        cv::cvtColor(*m, s->bgr, cv::COLOR_BGRA2BGR);
+        break;
     default:
         format_line(err, errlen, "%s: frame %ld: unsupported pixel type (%d channels)", name, n,
                     m->channels());
@@ -461,8 +467,8 @@ static int cv_read(rw_source *src, rw_frame *out)
                             ne == 1 ? "" : "s", s->decoded);
                 return s->sticky = RW_ETRUNC;
             }
-            format_line(src->err, sizeof src->err, "%s: end of video after %ld frames",
-                        src->name, s->decoded);
+            format_line(src->err, sizeof src->err, "%s: end of video after %ld frames", src->name,
+                        s->decoded);
             return s->sticky = RW_EEOF;
         } else {
             note_av_errors(s, n);
@@ -474,8 +480,9 @@ static int cv_read(rw_source *src, rw_frame *out)
             return s->sticky = rc;
         if (v->cols != src->width || v->rows != src->height) {
             // not sticky: a caller may skip the frame and go on
-            format_line(src->err, sizeof src->err, "%s: frame %ld: size changed from %dx%d to %dx%d",
-                        src->name, n, src->width, src->height, v->cols, v->rows);
+            format_line(src->err, sizeof src->err,
+                        "%s: frame %ld: size changed from %dx%d to %dx%d", src->name, n, src->width,
+                        src->height, v->cols, v->rows);
             return RW_ESIZE;
         }
         std::memset(out, 0, sizeof *out);
@@ -565,8 +572,8 @@ int rw_source_open_opencv(rw_source **out, const char *path, long start_number, 
         } else if (is_pat > 0) {
             std::string f = pattern_name(pat, first);
             if (!file_exists(f)) {
-                format_line(err, errlen, "%s: no such file: %s (start number %ld)", path,
-                            f.c_str(), first);
+                format_line(err, errlen, "%s: no such file: %s (start number %ld)", path, f.c_str(),
+                            first);
                 return RW_ERRNO(ENOENT);
             }
         } else if (!is_url) { // URLs (rtsp://...) go to OpenCV unchecked
@@ -677,8 +684,7 @@ const char *rw_cv_last_error(void)
     return g_last_error;
 }
 
-int rw_cv_encode_png(const uint8_t *pix, int w, int h, int channels, uint8_t **out,
-                     size_t *outlen)
+int rw_cv_encode_png(const uint8_t *pix, int w, int h, int channels, uint8_t **out, size_t *outlen)
 {
     g_last_error[0] = '\0';
     if (out)
@@ -704,8 +710,7 @@ int rw_cv_encode_png(const uint8_t *pix, int w, int h, int channels, uint8_t **o
         *out = p;
         *outlen = buf.size();
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code("png encode");
     }
 }
@@ -726,7 +731,8 @@ int rw_cv_read_image(const char *path, int want_channels, uint8_t **pix, int *w,
                 return fail(RW_ERRNO(e), "%s: no such file", path);
             return fail(RW_ERRNO(e), "%s: %s", path, std::strerror(e));
         }
-        cv::Mat img = cv::imread(path, want_channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
+        cv::Mat img =
+            cv::imread(path, want_channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
         if (img.empty())
             return fail(RW_EFORMAT, "%s: cannot read as an image (unknown format or corrupt)",
                         path);
@@ -745,8 +751,7 @@ int rw_cv_read_image(const char *path, int want_channels, uint8_t **pix, int *w,
         *w = px.cols;
         *h = px.rows;
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code(path);
     }
 }

@@ -28,8 +28,7 @@ const char *rw_cv_last_error(void);
 
 /* Encode a w x h image as PNG. channels 1 (gray) or 3 (R G B byte order),
  * rows packed (stride w * channels). *out is malloc'd, the caller frees it. */
-int rw_cv_encode_png(const uint8_t *pix, int w, int h, int channels, uint8_t **out,
-                     size_t *outlen);
+int rw_cv_encode_png(const uint8_t *pix, int w, int h, int channels, uint8_t **out, size_t *outlen);
 
 /* Read an image file (any format OpenCV decodes) as 8-bit gray
  * (want_channels 1) or R G B (3), rows packed. *pix is malloc'd.

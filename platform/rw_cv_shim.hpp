@@ -4,7 +4,8 @@
 #ifndef RW_CV_SHIM_HPP
 #define RW_CV_SHIM_HPP
 
-namespace rw_cv_shim {
+namespace rw_cv_shim
+{
 
 // The message of the last failed rw_cv_* call in this thread (rw_cv_last_error()).
 extern thread_local char g_last_error[768];

@@ -41,8 +41,7 @@ int rw_cv_farneback(const uint8_t *prev, const uint8_t *next, int w, int h, floa
         if (f.data != dst.data) // OpenCV chose to reallocate: copy into the caller's buffer
             f.copyTo(dst);
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code("farneback");
     }
 }
@@ -71,8 +70,7 @@ int rw_cv_dis(const uint8_t *prev, const uint8_t *next, int w, int h, int preset
         if (f.data != dst.data)
             f.copyTo(dst);
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code("dis");
     }
 }
@@ -83,8 +81,7 @@ int rw_cv_set_threads(int n)
     try {
         cv::setNumThreads(n);
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code("set threads");
     }
 }
@@ -139,8 +136,7 @@ int rw_cv_writer_open(rw_cv_writer **out, const char *path, int w, int h, double
             return fail(RW_EIO, "%s: cv::VideoWriter cannot write MJPG/AVI here", path);
         *out = wr.release();
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code(path);
     }
 }
@@ -157,8 +153,7 @@ int rw_cv_writer_frame(rw_cv_writer *wr, const uint8_t *bgr)
         cv::Mat m(wr->h, wr->w, CV_8UC3, wr->padded.data());
         wr->vw.write(m);
         return RW_OK;
-    }
-    catch (...) {
+    } catch (...) {
         return current_exception_code(wr->path.c_str());
     }
 }
@@ -174,8 +169,7 @@ int rw_cv_writer_close(rw_cv_writer *wr)
         struct stat st;
         if (stat(wr->path.c_str(), &st) != 0 || st.st_size == 0)
             rc = fail(RW_EIO, "%s: cv::VideoWriter wrote nothing", wr->path.c_str());
-    }
-    catch (...) {
+    } catch (...) {
         rc = current_exception_code(wr->path.c_str());
     }
     delete wr;

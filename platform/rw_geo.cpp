@@ -18,7 +18,8 @@ extern "C" {
 }
 #include "rw_geo.h"
 
-namespace {
+namespace
+{
 
 bool finite_all(std::initializer_list<double> v)
 {
@@ -28,7 +29,10 @@ bool finite_all(std::initializer_list<double> v)
     return true;
 }
 
-bool lat_ok(double lat) { return std::isfinite(lat) && std::fabs(lat) <= 90.0; }
+bool lat_ok(double lat)
+{
+    return std::isfinite(lat) && std::fabs(lat) <= 90.0;
+}
 
 // Map whatever was thrown to a ripwatch code.
 int from_exception() noexcept
@@ -93,8 +97,8 @@ extern "C" int rw_geo_inverse(double lat1, double lon1, double lat2, double lon2
     }
 }
 
-extern "C" int rw_geo_aeqd_forward(double lat0, double lon0, double lat, double lon,
-                                   double *x_east, double *y_north)
+extern "C" int rw_geo_aeqd_forward(double lat0, double lon0, double lat, double lon, double *x_east,
+                                   double *y_north)
 {
     if (!x_east || !y_north || !lat_ok(lat0) || !lat_ok(lat) || !finite_all({lon0, lon}))
         return RW_EINVAL;

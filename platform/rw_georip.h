@@ -9,17 +9,17 @@
 #include "rw_pipeline.h"
 
 typedef struct {
-    double lat, lon;       /* centroid (area-weighted) */
-    double east, north;    /* centroid in the AEQD plane about q0, m */
+    double lat, lon;    /* centroid (area-weighted) */
+    double east, north; /* centroid in the AEQD plane about q0, m */
     double area_m2;
-    double speed_m_s;      /* the mean current: speed of the time-mean ground flow
+    double speed_m_s;          /* the mean current: speed of the time-mean ground flow
                               over the region's valid frames */
-    double heading_deg;    /* its direction, clockwise from north */
-    double offshore_m_s;   /* the mean current's component along the offshore
+    double heading_deg;        /* its direction, clockwise from north */
+    double offshore_m_s;       /* the mean current's component along the offshore
                               direction, area-weighted over the region */
     double offshore_sigma_m_s; /* its uncertainty, 1 sigma ([fusion] mode current;
                               0 in mode share) */
-    int npoly;             /* polygon vertices (closed: first != last) */
+    int npoly;                 /* polygon vertices (closed: first != last) */
     double *poly_lat, *poly_lon;
 } rw_georegion;
 

@@ -27,7 +27,8 @@ extern "C" {
 
 #include <libcamera/libcamera.h>
 
-namespace {
+namespace
+{
 
 using namespace libcamera;
 
@@ -114,7 +115,8 @@ void LcCam::onRequest(Request *r)
                 for (unsigned y = 0; y < h; y++)
                     memcpy(Y + (size_t)y * w, p0 + (size_t)y * stride, w);
                 // chroma: its own plane(s), or following Y in one buffer
-                const uint8_t *c0 = pl.size() > 1 ? plane_ptr(this, pl[1]) : p0 + (size_t)stride * h;
+                const uint8_t *c0 =
+                    pl.size() > 1 ? plane_ptr(this, pl[1]) : p0 + (size_t)stride * h;
                 if (fmt == formats::NV12) {
                     for (size_t y = 0; y < ch; y++)
                         for (size_t x = 0; x < cw; x++) {
@@ -249,8 +251,8 @@ int open_impl(rw_source *src, LcCam *c, const char *id, const rw_v4l2_params *p,
         }
     }
     if (!ok) {
-        snprintf(err, errlen, "libcamera:%s: the camera offers none of YUV420, NV12, YUYV (%s)",
-                 id, sc.pixelFormat.toString().c_str());
+        snprintf(err, errlen, "libcamera:%s: the camera offers none of YUV420, NV12, YUYV (%s)", id,
+                 sc.pixelFormat.toString().c_str());
         return RW_EUNSUP;
     }
     if (sc.bufferCount < 2) {
@@ -319,7 +321,10 @@ int open_impl(rw_source *src, LcCam *c, const char *id, const rw_v4l2_params *p,
 
 } // namespace
 
-extern "C" int rw_libcamera_available(void) { return 1; }
+extern "C" int rw_libcamera_available(void)
+{
+    return 1;
+}
 
 extern "C" int rw_source_open_libcamera(rw_source **out, const char *id, const rw_v4l2_params *pp,
                                         char *err, size_t errlen)
@@ -370,7 +375,10 @@ extern "C" long rw_libcamera_dropped(const rw_source *src)
 
 #else /* built without libcamera */
 
-extern "C" int rw_libcamera_available(void) { return 0; }
+extern "C" int rw_libcamera_available(void)
+{
+    return 0;
+}
 
 extern "C" int rw_source_open_libcamera(rw_source **out, const char *id, const rw_v4l2_params *p,
                                         char *err, size_t errlen)

@@ -71,7 +71,7 @@ typedef enum { SRC_CAMERA, SRC_STDIN, SRC_FILE } src_kind;
 typedef struct {
     /* command line */
     const char *config_path, *source_opt, *out_opt, *lut_path;
-    const char *modbus;  /* --modbus DEVICE | tcp:HOST:PORT */
+    const char *modbus; /* --modbus DEVICE | tcp:HOST:PORT */
     double duration_s;
     long max_frames;
     int argc;
@@ -106,47 +106,47 @@ static double thread_cpu(void)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: ripwatch run [--config FILE] [--source NAME] [--out DIR] [options]\n"
-            "\n"
-            "Live mode: reads frames from NAME ([live] source), keeps the rip likelihood of\n"
-            "the last [fusion] window_s seconds (60 when it is 0), and every [live]\n"
-            "snapshot_s writes likelihood.pgm, heatmap.png (over the latest frame),\n"
-            "rips.json, rips.geojson (with a camera pose) and status.json into DIR\n"
-            "([live] out_dir), each atomically. Runs until SIGTERM/SIGINT (a last snapshot is\n"
-            "written), the end of a stream or file, or --duration. SIGHUP re-reads the\n"
-            "configuration; a bad one is refused and the old one kept.\n"
-            "\n"
-            "sources:\n"
-            "  v4l2:/dev/video0   V4L2 capture ([v4l2] width, height, fps, format, buffers)\n"
-            "  libcamera:0        the first libcamera camera (Raspberry Pi camera modules)\n"
-            "  file:PATH, PATH    a recording (.y4m, or any video OpenCV decodes)\n"
-            "  -                  a Y4M stream on standard input, e.g.\n"
-            "                     ffmpeg -i rtsp://... -f yuv4mpegpipe - | ripwatch run --source -\n"
-            "A camera that fails is reopened with back-off; the window carries on.\n"
-            "\n"
-            "options:\n"
-            "  --config FILE     INI configuration (keys: docs/config.md)\n"
-            "  --source NAME     overrides [live] source\n"
-            "  --out DIR         overrides [live] out_dir\n"
-            "  --set S.K=V       override one configuration key (kept across SIGHUP)\n"
-            "  --window SECONDS  same as --set fusion.window_s=SECONDS\n"
-            "  --lut FILE        a lookup table from ripwatch-lut (else the config's pose)\n"
-            "  --modbus DEV      serve alerts, the heatmap and settings over Modbus RTU on\n"
-            "                    serial device DEV, or Modbus TCP with tcp:HOST:PORT\n"
-            "                    (docs/modbus.md)\n"
-            "  --fps F           frame rate (same as --set input.fps=F) for sources that\n"
-            "                    state none (image sequences; [input] fps_default otherwise)\n"
-            "  --duration S      stop after S seconds\n"
-            "  --max-frames N    stop after N frames\n"
-            "  -v, --verbose     debug lines too, FFmpeg's own among them\n"
-            "Logs go to stderr, one line per event with its level (journald keeps them).\n"
-            "status.json's state: capturing, reconnecting; at the end ended (the stream or\n"
-            "file came to its end or failed) or stopped (signal, --duration, --max-frames),\n"
-            "with the reason.\n"
-            "exit status: 0 stopped cleanly (also at the end of a stream), 1 bad input or\n"
-            "device, 2 bad usage or configuration (an output directory that cannot be\n"
-            "created or written among them), 4 the last snapshot could not be written.\n");
+    fprintf(
+        f, "usage: ripwatch run [--config FILE] [--source NAME] [--out DIR] [options]\n"
+           "\n"
+           "Live mode: reads frames from NAME ([live] source), keeps the rip likelihood of\n"
+           "the last [fusion] window_s seconds (60 when it is 0), and every [live]\n"
+           "snapshot_s writes likelihood.pgm, heatmap.png (over the latest frame),\n"
+           "rips.json, rips.geojson (with a camera pose) and status.json into DIR\n"
+           "([live] out_dir), each atomically. Runs until SIGTERM/SIGINT (a last snapshot is\n"
+           "written), the end of a stream or file, or --duration. SIGHUP re-reads the\n"
+           "configuration; a bad one is refused and the old one kept.\n"
+           "\n"
+           "sources:\n"
+           "  v4l2:/dev/video0   V4L2 capture ([v4l2] width, height, fps, format, buffers)\n"
+           "  libcamera:0        the first libcamera camera (Raspberry Pi camera modules)\n"
+           "  file:PATH, PATH    a recording (.y4m, or any video OpenCV decodes)\n"
+           "  -                  a Y4M stream on standard input, e.g.\n"
+           "                     ffmpeg -i rtsp://... -f yuv4mpegpipe - | ripwatch run --source -\n"
+           "A camera that fails is reopened with back-off; the window carries on.\n"
+           "\n"
+           "options:\n"
+           "  --config FILE     INI configuration (keys: docs/config.md)\n"
+           "  --source NAME     overrides [live] source\n"
+           "  --out DIR         overrides [live] out_dir\n"
+           "  --set S.K=V       override one configuration key (kept across SIGHUP)\n"
+           "  --window SECONDS  same as --set fusion.window_s=SECONDS\n"
+           "  --lut FILE        a lookup table from ripwatch-lut (else the config's pose)\n"
+           "  --modbus DEV      serve alerts, the heatmap and settings over Modbus RTU on\n"
+           "                    serial device DEV, or Modbus TCP with tcp:HOST:PORT\n"
+           "                    (docs/modbus.md)\n"
+           "  --fps F           frame rate (same as --set input.fps=F) for sources that\n"
+           "                    state none (image sequences; [input] fps_default otherwise)\n"
+           "  --duration S      stop after S seconds\n"
+           "  --max-frames N    stop after N frames\n"
+           "  -v, --verbose     debug lines too, FFmpeg's own among them\n"
+           "Logs go to stderr, one line per event with its level (journald keeps them).\n"
+           "status.json's state: capturing, reconnecting; at the end ended (the stream or\n"
+           "file came to its end or failed) or stopped (signal, --duration, --max-frames),\n"
+           "with the reason.\n"
+           "exit status: 0 stopped cleanly (also at the end of a stream), 1 bad input or\n"
+           "device, 2 bad usage or configuration (an output directory that cannot be\n"
+           "created or written among them), 4 the last snapshot could not be written.\n");
 }
 
 static int parse_args(live *L, int argc, char **argv)
@@ -179,7 +179,8 @@ static int parse_args(live *L, int argc, char **argv)
                               argv[i]),
                        2;
         } else if ((!strcmp(a, "--set") || !strcmp(a, "--window") || !strcmp(a, "--step") ||
-                    !strcmp(a, "--fps")) && hv)
+                    !strcmp(a, "--fps")) &&
+                   hv)
             i++; /* rw_config_load reads these */
         else if (!strcmp(a, "--verbose") || !strcmp(a, "-v"))
             rw_log_set_level(RW_LOG_DEBUG);
@@ -252,8 +253,9 @@ static int rebuild(live *L, const rw_config *cfg, int w, int h, double fps, cons
     L->in_w = w;
     L->in_h = h;
     L->fps = fps;
-    rw_log(RW_LOG_INFO, "%s: pipeline rebuilt for %dx%d at %.4g fps, window %.4g s (%d frames); "
-                        "the likelihood window restarts",
+    rw_log(RW_LOG_INFO,
+           "%s: pipeline rebuilt for %dx%d at %.4g fps, window %.4g s (%d frames); "
+           "the likelihood window restarts",
            why, w, h, fps, p->cfg.window_s, p->window_frames);
     return RW_OK;
 }
@@ -312,8 +314,10 @@ static int snapshot(live *L, double t0)
 {
     /* complete: a camera that is there, a stream or file that has not failed */
     int complete = L->kind == SRC_CAMERA ? L->app.src != NULL : !L->src_error[0];
-    rw_run_info ri = {.frames = L->frames, .complete = complete,
-                      .error = L->src_error[0] ? L->src_error : NULL, .seconds = mono() - t0};
+    rw_run_info ri = {.frames = L->frames,
+                      .complete = complete,
+                      .error = L->src_error[0] ? L->src_error : NULL,
+                      .seconds = mono() - t0};
     rw_app_run_info(&L->app, &L->cfg, &ri);
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
@@ -324,8 +328,8 @@ static int snapshot(live *L, double t0)
         rc = 4;
     }
     if (rc) {
-        rw_log_limited(RW_LOG_ERROR, "snapshot", "%s; snapshot not written (the previous one stays)",
-                       err);
+        rw_log_limited(RW_LOG_ERROR, "snapshot",
+                       "%s; snapshot not written (the previous one stays)", err);
         return rc;
     }
     rw_log_resolved("snapshot", "%s: snapshots written again", L->out_dir);
@@ -553,8 +557,11 @@ int rw_cmd_run(int argc, char **argv)
     L.fps = rw_app_fps(&L.cfg, L.app.src);
     if (!L.modbus && L.cfg.mb_device[0])
         L.modbus = L.cfg.mb_device;
-    rw_app_params par = {.name = L.source, .lut_path = L.lut_path, .modbus = L.modbus,
-                         .on_pipeline = log_start, .ctx = &L};
+    rw_app_params par = {.name = L.source,
+                         .lut_path = L.lut_path,
+                         .modbus = L.modbus,
+                         .on_pipeline = log_start,
+                         .ctx = &L};
     if (rw_app_setup(&L.app, &par, &L.cfg, L.fps, err, sizeof err)) {
         rw_log(RW_LOG_ERROR, "%s", err);
         rw_app_close(&L.app);
@@ -615,8 +622,7 @@ int rw_cmd_run(int argc, char **argv)
         rc = rw_source_read(L.app.src, &f);
         if (rc == RW_EEOF) {
             L.end_state = "ended";
-            snprintf(L.end_reason, sizeof L.end_reason, "end of stream after %ld frames",
-                     L.frames);
+            snprintf(L.end_reason, sizeof L.end_reason, "end of stream after %ld frames", L.frames);
             rw_log(RW_LOG_INFO, "%s: %s", L.source, L.end_reason);
             break;
         }

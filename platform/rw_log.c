@@ -12,9 +12,9 @@
 
 typedef struct {
     char key[LOG_KEY_LEN];
-    double last_print;  /* when a line of this key was last printed */
-    long held;          /* events held back since then */
-    long failures;      /* events since the last resolve */
+    double last_print; /* when a line of this key was last printed */
+    long held;         /* events held back since then */
+    long failures;     /* events since the last resolve */
 } log_slot;
 
 static FILE *g_sink;
@@ -31,23 +31,51 @@ static double mono_now(void)
     return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-void rw_log_set_sink(FILE *f) { g_sink = f; }
-void rw_log_set_clock(double (*now_s)(void)) { g_clock = now_s; }
-void rw_log_set_level(rw_log_level max) { g_max = max; }
-int rw_log_enabled(rw_log_level lv) { return lv <= g_max; }
-void rw_log_set_repeat_interval(double s) { g_interval = s > 0 ? s : 0; }
-void rw_log_set_journal(int on) { g_journal = on; }
-void rw_log_reset(void) { memset(g_slots, 0, sizeof g_slots); }
+void rw_log_set_sink(FILE *f)
+{
+    g_sink = f;
+}
+void rw_log_set_clock(double (*now_s)(void))
+{
+    g_clock = now_s;
+}
+void rw_log_set_level(rw_log_level max)
+{
+    g_max = max;
+}
+int rw_log_enabled(rw_log_level lv)
+{
+    return lv <= g_max;
+}
+void rw_log_set_repeat_interval(double s)
+{
+    g_interval = s > 0 ? s : 0;
+}
+void rw_log_set_journal(int on)
+{
+    g_journal = on;
+}
+void rw_log_reset(void)
+{
+    memset(g_slots, 0, sizeof g_slots);
+}
 
-static double now(void) { return g_clock ? g_clock() : mono_now(); }
+static double now(void)
+{
+    return g_clock ? g_clock() : mono_now();
+}
 
 static const char *level_name(rw_log_level lv)
 {
     switch (lv) {
-    case RW_LOG_ERROR: return "error";
-    case RW_LOG_WARN: return "warning";
-    case RW_LOG_INFO: return "info";
-    default: return "debug";
+    case RW_LOG_ERROR:
+        return "error";
+    case RW_LOG_WARN:
+        return "warning";
+    case RW_LOG_INFO:
+        return "info";
+    default:
+        return "debug";
     }
 }
 

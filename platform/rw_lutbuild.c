@@ -160,8 +160,9 @@ static int find_q0(rw_lutbuild *b, char *err, size_t errlen)
             cw += area;
         }
     if (b->ns < 2 || !(cw > 0)) {
-        snprintf(err, errlen, "the camera sees (almost) no ground within %.0f m: pitch too high "
-                              "or max_range_m too small",
+        snprintf(err, errlen,
+                 "the camera sees (almost) no ground within %.0f m: pitch too high "
+                 "or max_range_m too small",
                  b->p.max_range_m);
         return RW_ERANGE;
     }
@@ -266,10 +267,14 @@ static void finish_jacobian(rw_lutbuild *b)
                 gsd_n++;
             }
             double x = b->px[idx], y = b->py[idx];
-            if (x < b->xmin) b->xmin = x;
-            if (x > b->xmax) b->xmax = x;
-            if (y < b->ymin) b->ymin = y;
-            if (y > b->ymax) b->ymax = y;
+            if (x < b->xmin)
+                b->xmin = x;
+            if (x > b->xmax)
+                b->xmax = x;
+            if (y < b->ymin)
+                b->ymin = y;
+            if (y > b->ymax)
+                b->ymax = y;
         }
     l->n_ground = n_ground;
     double cell = b->p.cell_m;
@@ -377,7 +382,8 @@ int rw_lutbuild_step(rw_lutbuild *b, int rows, char *err, size_t errlen)
                 rw_camera_ground_enu(&b->cam, s12, a1, 0, e);
                 if (rw_camera_project(&b->cam, e, &u, &v) != RW_OK)
                     continue;
-                int pi = (int)floor((u + 0.5) * w / b->in_w), pj = (int)floor((v + 0.5) * h / b->in_h);
+                int pi = (int)floor((u + 0.5) * w / b->in_w),
+                    pj = (int)floor((v + 0.5) * h / b->in_h);
                 if (pi < 0 || pj < 0 || pi >= w || pj >= h)
                     continue;
                 size_t pidx = (size_t)pj * w + pi;
@@ -415,8 +421,9 @@ int rw_lutbuild_run(rw_lutbuild *b, rw_lut *l, const rw_intrinsics *in, const rw
 {
     int rc = rw_lutbuild_start(b, l, in, pose);
     if (rc != RW_OK) {
-        snprintf(err, errlen, "%s", rc == RW_ESIZE ? "camera size does not match the frame size"
-                                                   : "invalid camera or pose");
+        snprintf(err, errlen, "%s",
+                 rc == RW_ESIZE ? "camera size does not match the frame size"
+                                : "invalid camera or pose");
         return rc;
     }
     while ((rc = rw_lutbuild_step(b, 1 << 20, err, errlen)) == 0)

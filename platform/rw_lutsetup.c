@@ -34,8 +34,8 @@ int rw_lut_setup_file(rw_pipeline *p, const char *path, char *err, size_t errlen
         rc = RW_ESIZE;
     }
     if (rc == RW_OK)
-        rc = rw_lut_deserialize(rw_pipeline_lut_slot(p, 0), (const uint8_t *)data, len, err,
-                                errlen);
+        rc =
+            rw_lut_deserialize(rw_pipeline_lut_slot(p, 0), (const uint8_t *)data, len, err, errlen);
     free(data);
     if (rc == RW_OK && (rc = rw_pipeline_use_lut(p, 0)) != RW_OK)
         raster_err(p, err, errlen);
@@ -68,8 +68,7 @@ void rw_auto_step_for_camera(rw_config *cfg, const rw_intrinsics *in, const rw_p
     double g = 0;
     int w, h;
     rw_work_size(in->width, in->height, cfg->max_side, &w, &h);
-    if (rw_camera_init(&cam, in, pose) == RW_OK &&
-        rw_camera_gsd(&cam, in->cx, in->cy, &g) == RW_OK)
+    if (rw_camera_init(&cam, in, pose) == RW_OK && rw_camera_gsd(&cam, in->cx, in->cy, &g) == RW_OK)
         g *= (double)in->width / w; /* metres per working pixel */
     else
         g = 0;

@@ -22,10 +22,10 @@ typedef struct {
 } rw_mbserve_ctx;
 
 typedef struct {
-    int ex;          /* rw_regmap_check's result: RW_MB_NO_REPLY (not a request: a bad
+    int ex;        /* rw_regmap_check's result: RW_MB_NO_REPLY (not a request: a bad
                         frame, nothing sent), RW_MB_EX_NONE or an exception code */
-    int broadcast;   /* RTU to address 0: acted on, never answered */
-    int pdu_off;     /* the PDU is req[pdu_off .. pdu_off + pdu_len) */
+    int broadcast; /* RTU to address 0: acted on, never answered */
+    int pdu_off;   /* the PDU is req[pdu_off .. pdu_off + pdu_len) */
     int pdu_len;
     rw_regmap_req r; /* the request as decoded (r.write: applied to map->tab_registers) */
 } rw_mbserve_result;

@@ -22,8 +22,8 @@
 #include "rw_error.h"
 
 #define MAX_CLIENTS 8
-#define NOISY_S 5.0   /* link state "noisy" this long after a bad frame */
-#define POLL_MS 200   /* the thread looks at its stop flag this often */
+#define NOISY_S 5.0 /* link state "noisy" this long after a bad frame */
+#define POLL_MS 200 /* the thread looks at its stop flag this often */
 
 struct rw_modbus {
     rw_modbus_params p;
@@ -217,8 +217,7 @@ static int rtu_open(rw_modbus *m)
     }
     int rs485 = m->p.rs485;
     if (rs485 && modbus_rtu_set_serial_mode(m->ctx, MODBUS_RTU_RS485) != 0) {
-        say(m, "cannot switch to RS-485 mode: %s; serving in RS-232 mode",
-            modbus_strerror(errno));
+        say(m, "cannot switch to RS-485 mode: %s; serving in RS-232 mode", modbus_strerror(errno));
         rs485 = 0;
     }
     modbus_set_indication_timeout(m->ctx, 0, 500000);
@@ -231,8 +230,8 @@ static int rtu_open(rw_modbus *m)
     m->link.reopens++;
     m->link.state = RW_LINK_OK;
     pthread_mutex_unlock(&m->mu);
-    say(m, "serving Modbus RTU, slave %d, %d bit/s %d%c%d%s", m->p.slave, m->p.baud,
-        m->p.data_bits, m->p.parity, m->p.stop_bits, rs485 ? ", RS-485" : "");
+    say(m, "serving Modbus RTU, slave %d, %d bit/s %d%c%d%s", m->p.slave, m->p.baud, m->p.data_bits,
+        m->p.parity, m->p.stop_bits, rs485 ? ", RS-485" : "");
     return 0;
 }
 

@@ -33,12 +33,12 @@
 typedef struct rw_modbus rw_modbus;
 
 typedef struct {
-    const char *spec;   /* "/dev/ttyUSB0" (RTU) or "tcp:HOST:PORT" */
+    const char *spec; /* "/dev/ttyUSB0" (RTU) or "tcp:HOST:PORT" */
     int baud;
-    char parity;        /* 'N', 'E', 'O' */
+    char parity; /* 'N', 'E', 'O' */
     int data_bits, stop_bits;
-    int slave;          /* RTU address 1..247 */
-    int rs485;          /* 1 = RS-485 half-duplex mode */
+    int slave; /* RTU address 1..247 */
+    int rs485; /* 1 = RS-485 half-duplex mode */
     double retry_s;
     int max_alerts, heat_w, heat_h;
     rw_regmap_limits limits;

@@ -128,7 +128,10 @@ void rw_modbus_feed_before_frame(rw_modbus_feed *f, rw_pipeline *p)
     f->snap->settings_gen++;
 }
 
-static double stream_s(const rw_pipeline *p) { return p->st.frames / p->fps; }
+static double stream_s(const rw_pipeline *p)
+{
+    return p->st.frames / p->fps;
+}
 
 /* The alert feed's list and the heatmap grid. */
 static void publish_alerts(rw_modbus_feed *f, const rw_pipeline *p)
@@ -155,8 +158,8 @@ static void publish_status(rw_modbus_feed *f, const rw_pipeline *p, int state)
         f->fps_t = t;
         f->fps_frames_at = p->st.frames;
     }
-    s->fps_x100 = state == RW_STATE_RUNNING || state == RW_STATE_NO_POSE
-                      ? clamp_u16(f->fps_est * 100) : 0;
+    s->fps_x100 =
+        state == RW_STATE_RUNNING || state == RW_STATE_NO_POSE ? clamp_u16(f->fps_est * 100) : 0;
     rw_modbus_publish(f->srv, s);
 }
 

@@ -61,8 +61,9 @@ static void json_geo_regions(FILE *f, const rw_pipeline *p, const rw_georegion *
                 r->area_px * sx * sy, r->x0 * sx, r->y0 * sy, (r->x1 + 1) * sx - 1,
                 (r->y1 + 1) * sy - 1, r->mean_l, r->peak_l);
         if (p->cfg.fusion_mode == RW_FUSION_CURRENT)
-            fprintf(f, ", \"evidence_peak\": %.2f, \"evidence_mean\": %.2f, "
-                       "\"effective_samples\": %.1f, \"aspect\": %.2f",
+            fprintf(f,
+                    ", \"evidence_peak\": %.2f, \"evidence_mean\": %.2f, "
+                    "\"effective_samples\": %.1f, \"aspect\": %.2f",
                     r->z_peak, r->z_mean, r->cur_neff, isfinite(r->aspect) ? r->aspect : -1.0);
         if (g) {
             fprintf(f,
@@ -105,14 +106,16 @@ static void json_alerts(FILE *f, const rw_pipeline *p, const rw_alertfeed *af)
     long dropped;
     int n = rw_alertfeed_history(af, &h, &dropped);
     const rw_alerts *a = rw_alertfeed_alerts(af);
-    fprintf(f, ",\n  \"alerts\": {\"raised\": %ld, \"active\": %d, \"not_listed\": %ld, "
-               "\"persist_s\": %.4g, \"clear_s\": %.4g, \"update_s\": %.4g, \"list\": [",
+    fprintf(f,
+            ",\n  \"alerts\": {\"raised\": %ld, \"active\": %d, \"not_listed\": %ld, "
+            "\"persist_s\": %.4g, \"clear_s\": %.4g, \"update_s\": %.4g, \"list\": [",
             a->raised_total, rw_alerts_active(a), dropped, a->par.persist_s, a->par.clear_s,
             p->cfg.alert_update_frames / p->fps);
     for (int i = 0; i < n; i++) {
         const rw_alert_record *r = &h[i];
-        fprintf(f, "%s\n    {\"id\": %u, \"first_seen_s\": %.2f, \"raised_s\": %.2f, "
-                   "\"cleared_s\": ",
+        fprintf(f,
+                "%s\n    {\"id\": %u, \"first_seen_s\": %.2f, \"raised_s\": %.2f, "
+                "\"cleared_s\": ",
                 i ? "," : "", r->id, r->first_seen_s, r->raised_s);
         json_num(f, r->cleared_s, "%.2f");
         fprintf(f, ", \"last_seen_s\": %.2f", r->last_seen_s);
@@ -121,14 +124,16 @@ static void json_alerts(FILE *f, const rw_pipeline *p, const rw_alertfeed *af)
         for (int k = 0; k < 2; k++) {
             fprintf(f, ", \"%s\": {", name[k]);
             if (o[k]->has_geo && o[k]->stale)
-                fprintf(f, "\"lat\": null, \"lon\": null, \"position_stale\": true, "
-                           "\"area_m2\": %.1f, \"offshore_speed_m_s\": %.3f, "
-                           "\"offshore_speed_sigma_m_s\": %.3f, \"heading_deg\": %.1f, ",
+                fprintf(f,
+                        "\"lat\": null, \"lon\": null, \"position_stale\": true, "
+                        "\"area_m2\": %.1f, \"offshore_speed_m_s\": %.3f, "
+                        "\"offshore_speed_sigma_m_s\": %.3f, \"heading_deg\": %.1f, ",
                         o[k]->area, o[k]->speed_m_s, o[k]->speed_sigma_m_s, o[k]->heading_deg);
             else if (o[k]->has_geo)
-                fprintf(f, "\"lat\": %.7f, \"lon\": %.7f, \"area_m2\": %.1f, "
-                           "\"offshore_speed_m_s\": %.3f, \"offshore_speed_sigma_m_s\": %.3f, "
-                           "\"heading_deg\": %.1f, ",
+                fprintf(f,
+                        "\"lat\": %.7f, \"lon\": %.7f, \"area_m2\": %.1f, "
+                        "\"offshore_speed_m_s\": %.3f, \"offshore_speed_sigma_m_s\": %.3f, "
+                        "\"heading_deg\": %.1f, ",
                         o[k]->lat_deg, o[k]->lon_deg, o[k]->area, o[k]->speed_m_s,
                         o[k]->speed_sigma_m_s, o[k]->heading_deg);
             else
@@ -154,8 +159,9 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
         return RW_ERRNO(errno);
     fprintf(f, "{\n  \"ripwatch_version\": \"%s\",\n  \"input\": {\"path\": ", RW_VERSION);
     json_str(f, ri->input);
-    fprintf(f, ", \"width\": %d, \"height\": %d, \"fps\": %.6g, \"fps_source\": \"%s\", "
-               "\"frames\": %ld, \"frames_with_flow\": %ld, \"complete\": %s, \"error\": ",
+    fprintf(f,
+            ", \"width\": %d, \"height\": %d, \"fps\": %.6g, \"fps_source\": \"%s\", "
+            "\"frames\": %ld, \"frames_with_flow\": %ld, \"complete\": %s, \"error\": ",
             p->in_w, p->in_h, p->fps, ri->fps_source ? ri->fps_source : "input", p->st.frames,
             p->st.flow_frames, ri->complete ? "true" : "false");
     if (ri->error)
@@ -174,14 +180,16 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "in m/s, headings in degrees clockwise from true north\",\n");
         fprintf(f, "  \"pose\": {\"source\": ");
         json_str(f, ri->pose_source ? ri->pose_source : "config");
-        fprintf(f, ", \"lat_deg\": %.7f, \"lon_deg\": %.7f, \"height_m\": %.2f, \"yaw_deg\": "
-                   "%.2f, \"pitch_deg\": %.2f, \"roll_deg\": %.2f, \"lut_rebuilds\": %ld, "
-                   "\"frames_without_position\": %ld, \"last_frame_without_position\": %s},\n",
+        fprintf(f,
+                ", \"lat_deg\": %.7f, \"lon_deg\": %.7f, \"height_m\": %.2f, \"yaw_deg\": "
+                "%.2f, \"pitch_deg\": %.2f, \"roll_deg\": %.2f, \"lut_rebuilds\": %ld, "
+                "\"frames_without_position\": %ld, \"last_frame_without_position\": %s},\n",
                 l->pose.lat_deg, l->pose.lon_deg, l->pose.height_m, l->pose.yaw_deg,
                 l->pose.pitch_deg, l->pose.roll_deg, ri->lut_rebuilds, ri->frames_without_position,
                 ri->last_without_position ? "true" : "false");
-        fprintf(f, "  \"embedding\": {\"q0_lat\": %.7f, \"q0_lon\": %.7f, \"earth_radius_m\": "
-                   "%.1f, \"ground_pixels\": %ld, \"raster\": [%d, %d], \"cell_m\": %.3f},\n",
+        fprintf(f,
+                "  \"embedding\": {\"q0_lat\": %.7f, \"q0_lon\": %.7f, \"earth_radius_m\": "
+                "%.1f, \"ground_pixels\": %ld, \"raster\": [%d, %d], \"cell_m\": %.3f},\n",
                 l->q0_lat, l->q0_lon, l->R, l->n_ground, l->gw, l->gh, l->cell_m);
     } else {
         fprintf(f, "  \"coordinates\": \"image\",\n  \"note\": \"no camera pose: positions are "
@@ -189,28 +197,32 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "right)\",\n");
     }
     fprintf(f, "  \"likelihood_frames\": %ld,\n", rw_pipeline_likelihood_frames(p));
-    fprintf(f, "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f, "
-               "\"flow_memory_s\": %.3f},\n",
+    fprintf(f,
+            "  \"flow_step\": {\"frames\": %d, \"chosen\": \"%s\", \"gsd_m_per_px\": %.4f, "
+            "\"flow_memory_s\": %.3f},\n",
             p->cfg.step,
             p->cfg.fusion_mode == RW_FUSION_CURRENT
                 ? "fusion.step_s"
                 : (ri->step_auto ? (ri->gsd_m > 0 ? "auto" : "auto (no pose: 2)") : "config"),
             ri->gsd_m, p->cfg.flow_memory_s);
     static const char *const cue_names[] = {"auto", "colour", "motion"};
-    fprintf(f, "  \"water_cue\": {\"mode\": \"%s\", \"decided_last\": \"%s\", \"motion_frames\": %ld, "
-               "\"agreement\": %.3f, \"motion_water_in_colour\": %.3f, \"separation\": %.3f, "
-               "\"sea_fraction\": %.3f},\n",
+    fprintf(f,
+            "  \"water_cue\": {\"mode\": \"%s\", \"decided_last\": \"%s\", \"motion_frames\": %ld, "
+            "\"agreement\": %.3f, \"motion_water_in_colour\": %.3f, \"separation\": %.3f, "
+            "\"sea_fraction\": %.3f},\n",
             cue_names[p->cfg.water_cue < 0 || p->cfg.water_cue > 2 ? 0 : p->cfg.water_cue],
             p->st.cue_motion ? "motion" : "colour", p->st.cue_motion_frames, p->st.cue_agreement,
             p->st.cue_cover, p->st.cue_separation, p->st.sea_fraction);
-    fprintf(f, "  \"camera_motion\": {\"compensated\": %s, \"frames\": %ld, \"land_frames\": %ld, "
-               "\"max_step_px\": %.3f, \"path_px\": %.2f, \"offset_px\": [%d, %d], "
-               "\"reanchors\": %ld},\n",
+    fprintf(f,
+            "  \"camera_motion\": {\"compensated\": %s, \"frames\": %ld, \"land_frames\": %ld, "
+            "\"max_step_px\": %.3f, \"path_px\": %.2f, \"offset_px\": [%d, %d], "
+            "\"reanchors\": %ld},\n",
             p->cfg.motion_compensate ? "true" : "false", p->st.motion_frames,
             p->st.motion_land_frames, p->st.cam_max_step, p->st.cam_path, p->anchor_sx,
             p->anchor_sy, p->st.reanchors);
-    fprintf(f, "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
-               "\"land_side\": \"%s\", \"structure_cells\": %ld",
+    fprintf(f,
+            "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
+            "\"land_side\": \"%s\", \"structure_cells\": %ld",
             p->st.shore_updates, p->st.n_canny, p->st.used_fallback ? "true" : "false",
             side_name(p->st.side_used), p->st.structure_cells);
     if (p->lut) {
@@ -252,11 +264,12 @@ static int write_geojson(const char *path, const rw_pipeline *p, const rw_georeg
     fprintf(f, "{\"type\": \"FeatureCollection\", \"features\": [");
     for (int i = 0; i < p->regions.n; i++) {
         const rw_region *r = &p->regions.reg[i];
-        fprintf(f, "%s\n {\"type\": \"Feature\", \"properties\": {\"id\": %d, \"kind\": \"rip\", "
-                   "\"area_m2\": %.1f, \"mean_likelihood\": %.3f, \"peak_likelihood\": %.3f, "
-                   "\"offshore_speed_m_s\": %.3f, \"heading_deg\": %.1f, \"centroid_lat\": %.7f, "
-                   "\"centroid_lon\": %.7f}, \"geometry\": {\"type\": \"Polygon\", "
-                   "\"coordinates\": [[",
+        fprintf(f,
+                "%s\n {\"type\": \"Feature\", \"properties\": {\"id\": %d, \"kind\": \"rip\", "
+                "\"area_m2\": %.1f, \"mean_likelihood\": %.3f, \"peak_likelihood\": %.3f, "
+                "\"offshore_speed_m_s\": %.3f, \"heading_deg\": %.1f, \"centroid_lat\": %.7f, "
+                "\"centroid_lon\": %.7f}, \"geometry\": {\"type\": \"Polygon\", "
+                "\"coordinates\": [[",
                 i ? "," : "", i + 1, g[i].area_m2, r->mean_l, r->peak_l, g[i].offshore_m_s,
                 g[i].heading_deg, g[i].lat, g[i].lon);
         for (int k = 0; k <= g[i].npoly && g[i].npoly > 0; k++) {

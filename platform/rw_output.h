@@ -14,14 +14,14 @@ typedef struct {
     double seconds;
     const char *pose_source; /* "config", "lookup table FILE", "flight log FILE" or NULL */
     long lut_rebuilds;
-    int step_auto;    /* [flow] step was 0: chosen from gsd_m */
-    double gsd_m;     /* metres per working pixel at the image centre, 0 = unknown */
+    int step_auto;                /* [flow] step was 0: chosen from gsd_m */
+    double gsd_m;                 /* metres per working pixel at the image centre, 0 = unknown */
     long frames_without_position; /* flight log: frames in a gap in the fix (no position) */
     int last_without_position;    /* ... the last frame was one of them */
     const struct rw_alertfeed *alerts; /* the run's alerts (history in rips.json), or NULL */
-    int sequence;     /* the input is an image sequence ... */
-    long start_number; /* ... whose first image has this number */
-    const char *fps_source; /* where the frame rate came from: "input" (the input
+    int sequence;                      /* the input is an image sequence ... */
+    long start_number;                 /* ... whose first image has this number */
+    const char *fps_source;            /* where the frame rate came from: "input" (the input
                                states it), "config" ([input] fps, --fps), "default"
                                ([input] fps_default: the input states none); NULL = "input" */
 } rw_run_info;

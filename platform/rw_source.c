@@ -41,7 +41,8 @@ int rw_source_open_at(rw_source **out, const char *name, long start_number, char
     *out = NULL;
     if (!name || !*name) {
         if (err && errlen)
-            snprintf(err, errlen, "no input given (a .y4m file, '-' for standard input, or a video)");
+            snprintf(err, errlen,
+                     "no input given (a .y4m file, '-' for standard input, or a video)");
         return RW_EINVAL;
     }
     /* Prefixed names: a camera, or an explicit file (a file literally

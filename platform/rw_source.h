@@ -33,16 +33,16 @@ typedef struct {
 
 struct rw_source {
     const rw_source_ops *ops;
-    char name[512];  /* path or device as the user gave it */
+    char name[512]; /* path or device as the user gave it */
     int width, height;
-    double fps;      /* 0 when the source does not know (image sequences; videos
+    double fps;           /* 0 when the source does not know (image sequences; videos
                         that state no rate, or one above 1000) */
-    long frames;     /* frames delivered so far */
+    long frames;          /* frames delivered so far */
     long frames_expected; /* the container's estimate or the file size (progress only: a
                              video may hold fewer frames than it states), -1 unknown */
-    int sequence;    /* 1: an image sequence (frames_%04d.png) */
-    long start_number; /* sequence: the number of its first image */
-    char err[768];   /* last error, one line, no newline */
+    int sequence;         /* 1: an image sequence (frames_%04d.png) */
+    long start_number;    /* sequence: the number of its first image */
+    char err[768];        /* last error, one line, no newline */
     void *impl;
 };
 

@@ -72,10 +72,14 @@ enum { ST_NONE, ST_BRACKET, ST_COMMA, ST_LEGACY, ST_N };
 static const char *style_name(int st)
 {
     switch (st) {
-    case ST_BRACKET: return "bracket style ([latitude: ...])";
-    case ST_COMMA: return "comma style (F/2.8, SS ..., GPS (...))";
-    case ST_LEGACY: return "legacy style (GPS(...) BAROMETER:...)";
-    default: return "no style";
+    case ST_BRACKET:
+        return "bracket style ([latitude: ...])";
+    case ST_COMMA:
+        return "comma style (F/2.8, SS ..., GPS (...))";
+    case ST_LEGACY:
+        return "legacy style (GPS(...) BAROMETER:...)";
+    default:
+        return "no style";
     }
 }
 
@@ -103,29 +107,29 @@ static int fail(srt_ctx *c, int line, int code, const char *fmt, ...)
 typedef struct {
     rw_srt_sample s;
     int open;
-    int expect_time;      /* the next line is the first after the number */
+    int expect_time; /* the next line is the first after the number */
     int time_line;
     int last_line;
     int have_lat, have_lon, lat_line, lon_line;
-    unsigned gb;          /* gimbal yaw/pitch/roll seen: bits 1, 2, 4 */
+    unsigned gb; /* gimbal yaw/pitch/roll seen: bits 1, 2, 4 */
     int gb_line;
     unsigned groups;
     int have_clock;
-    int gps_lat_first;    /* the block's GPS(...) was the (lat, lon, alt) dialect */
+    int gps_lat_first; /* the block's GPS(...) was the (lat, lon, alt) dialect */
     int have_home, home_line;
     double home_a, home_b; /* HOME(a, b): order decided with the GPS at the end */
-    int na_lat, na_lon;   /* the latitude / longitude was written N/A */
-    int pos_colon;        /* the position came from "latitude:" / "longitude:" */
-    int comma_fields;     /* comma-style "KEY value" fields were read */
+    int na_lat, na_lon;    /* the latitude / longitude was written N/A */
+    int pos_colon;         /* the position came from "latitude:" / "longitude:" */
+    int comma_fields;      /* comma-style "KEY value" fields were read */
 } srt_block;
 
 /* What the blocks so far have in common, and what the notes will say. */
 typedef struct {
-    unsigned all;           /* field groups of every block */
-    unsigned style[ST_N];   /* ... of every block of each style */
+    unsigned all;         /* field groups of every block */
+    unsigned style[ST_N]; /* ... of every block of each style */
     int seen[ST_N];
     int last_style;
-    int have_frame;         /* a block before had FrameCnt: last_frame */
+    int have_frame; /* a block before had FrameCnt: last_frame */
     long last_frame;
     int restart_block, restart_line; /* first FrameCnt that does not increase */
     long restart_from, restart_to;
@@ -157,7 +161,8 @@ static int is_word(char ch)
 /* Ends a value token. */
 static int is_delim(char ch)
 {
-    return ch == '\0' || is_space(ch) || ch == ']' || ch == '[' || ch == ',' || ch == ')' || ch == '(';
+    return ch == '\0' || is_space(ch) || ch == ']' || ch == '[' || ch == ',' || ch == ')' ||
+           ch == '(';
 }
 
 static int lower(int ch)
@@ -175,8 +180,9 @@ static int key_is(const char *key, size_t n, const char *w)
     return i == n && w[i] == '\0';
 }
 
-static const double pow10_tab[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-                                   1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+static const double pow10_tab[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                   1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                   1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
 /* A plain decimal at s: [+-] digits [. digits] or [+-] . digits. Returns its
  * length (0: not a number, or more than 17 significant digits), the value
@@ -218,7 +224,8 @@ static size_t parse_num(const char *s, double *v, int *point)
 /* "N/A" (any case) as a whole token: DJI's value for a missing fix. */
 static int is_na(const char *s)
 {
-    return (s[0] == 'N' || s[0] == 'n') && s[1] == '/' && (s[2] == 'A' || s[2] == 'a') && is_delim(s[3]);
+    return (s[0] == 'N' || s[0] == 'n') && s[1] == '/' && (s[2] == 'A' || s[2] == 'a') &&
+           is_delim(s[3]);
 }
 
 /* A value token at s: a number followed by a unit up to the next delimiter.
@@ -245,7 +252,8 @@ static int unit_ok(const char *u, size_t n, int kind)
     if (kind == U_LEN)
         return n == 1 && (u[0] == 'm' || u[0] == 'M');
     if (kind == U_DEG)
-        return n == 2 && (unsigned char)u[0] == 0xC2 && (unsigned char)u[1] == 0xB0; /* UTF-8 degree sign */
+        return n == 2 && (unsigned char)u[0] == 0xC2 &&
+               (unsigned char)u[1] == 0xB0; /* UTF-8 degree sign */
     return 0;
 }
 
@@ -316,7 +324,8 @@ static size_t parse_clock(const char *s, double *t)
         return 0;
     double frac = 0.0;
     long ms, us;
-    if ((*p == ',' || *p == '.') && (k = read_digits(p + 1, 3, 1, &ms)) != 0 && !is_digit(p[1 + k])) {
+    if ((*p == ',' || *p == '.') && (k = read_digits(p + 1, 3, 1, &ms)) != 0 &&
+        !is_digit(p[1 + k])) {
         frac = ms / 1e3;
         p += 1 + k;
         if (*p == ',' && (k = read_digits(p + 1, 3, 1, &us)) != 0 && !is_digit(p[1 + k])) {
@@ -384,10 +393,11 @@ static int parse_time_line(srt_ctx *c, srt_block *b, const char *l, int line)
             q = NULL;
     }
     if (!q)
-        return fail(c, line, RW_EFORMAT, "block %d: bad time line (want HH:MM:SS,mmm --> HH:MM:SS,mmm)",
-                    b->s.index);
+        return fail(c, line, RW_EFORMAT,
+                    "block %d: bad time line (want HH:MM:SS,mmm --> HH:MM:SS,mmm)", b->s.index);
     if (t1 < t0)
-        return fail(c, line, RW_EFORMAT, "block %d ends (%.3f s) before it starts (%.3f s)", b->s.index, t1, t0);
+        return fail(c, line, RW_EFORMAT, "block %d ends (%.3f s) before it starts (%.3f s)",
+                    b->s.index, t1, t0);
     b->s.has_time = 1;
     b->s.t_start_s = t0;
     b->s.t_end_s = t1;
@@ -401,28 +411,32 @@ static int parse_time_line(srt_ctx *c, srt_block *b, const char *l, int line)
 static int check_lat(srt_ctx *c, const srt_block *b, double v, int line)
 {
     if (!(v >= -90.0 && v <= 90.0))
-        return fail(c, line, RW_ERANGE, "block %d: latitude %.9g is outside -90..90", b->s.index, v);
+        return fail(c, line, RW_ERANGE, "block %d: latitude %.9g is outside -90..90", b->s.index,
+                    v);
     return RW_OK;
 }
 
 static int check_lon(srt_ctx *c, const srt_block *b, double v, int line)
 {
     if (!(v >= -180.0 && v <= 180.0))
-        return fail(c, line, RW_ERANGE, "block %d: longitude %.9g is outside -180..180", b->s.index, v);
+        return fail(c, line, RW_ERANGE, "block %d: longitude %.9g is outside -180..180", b->s.index,
+                    v);
     return RW_OK;
 }
 
 static int check_alt(srt_ctx *c, const srt_block *b, const char *what, double v, int line)
 {
     if (!(fabs(v) <= MAX_ALT_M))
-        return fail(c, line, RW_ERANGE, "block %d: %s %.9g m is beyond +-%.0f m", b->s.index, what, v, MAX_ALT_M);
+        return fail(c, line, RW_ERANGE, "block %d: %s %.9g m is beyond +-%.0f m", b->s.index, what,
+                    v, MAX_ALT_M);
     return RW_OK;
 }
 
 static int check_angle(srt_ctx *c, const srt_block *b, const char *what, double v, int line)
 {
     if (!(fabs(v) <= MAX_ANGLE_DEG))
-        return fail(c, line, RW_ERANGE, "block %d: %s %.9g deg is beyond +-360", b->s.index, what, v);
+        return fail(c, line, RW_ERANGE, "block %d: %s %.9g deg is beyond +-360", b->s.index, what,
+                    v);
     return RW_OK;
 }
 
@@ -442,7 +456,18 @@ static int set_position(srt_ctx *c, srt_block *b, double lat, double lon, int li
 
 /* Keys of the "key: value" shape that we use; A_* = what they set. */
 enum {
-    A_LAT, A_LON, A_REL, A_ABS, A_ALT, A_GB_YAW, A_GB_PITCH, A_GB_ROLL, A_FRAME, A_ISO, A_FNUM, A_FOCAL,
+    A_LAT,
+    A_LON,
+    A_REL,
+    A_ABS,
+    A_ALT,
+    A_GB_YAW,
+    A_GB_PITCH,
+    A_GB_ROLL,
+    A_FRAME,
+    A_ISO,
+    A_FNUM,
+    A_FOCAL,
 };
 
 typedef struct {
@@ -453,31 +478,45 @@ typedef struct {
 } srt_key;
 
 static const srt_key colon_keys[] = {
-    {"latitude", A_LAT, U_DEG, 1},    {"longitude", A_LON, U_DEG, 1},   {"longtitude", A_LON, U_DEG, 1},
-    {"rel_alt", A_REL, U_LEN, 1},     {"abs_alt", A_ABS, U_LEN, 1},     {"altitude", A_ALT, U_LEN, 1},
-    {"BAROMETER", A_REL, U_LEN, 1},   {"Hb", A_REL, U_LEN, 1},          {"gb_yaw", A_GB_YAW, U_DEG, 1},
-    {"gb_pitch", A_GB_PITCH, U_DEG, 1}, {"gb_roll", A_GB_ROLL, U_DEG, 1}, {"FrameCnt", A_FRAME, U_NONE, 1},
-    {"iso", A_ISO, U_NONE, 0},        {"fnum", A_FNUM, U_NONE, 0},      {"focal_len", A_FOCAL, U_NONE, 0},
+    {"latitude", A_LAT, U_DEG, 1},     {"longitude", A_LON, U_DEG, 1},
+    {"longtitude", A_LON, U_DEG, 1},   {"rel_alt", A_REL, U_LEN, 1},
+    {"abs_alt", A_ABS, U_LEN, 1},      {"altitude", A_ALT, U_LEN, 1},
+    {"BAROMETER", A_REL, U_LEN, 1},    {"Hb", A_REL, U_LEN, 1},
+    {"gb_yaw", A_GB_YAW, U_DEG, 1},    {"gb_pitch", A_GB_PITCH, U_DEG, 1},
+    {"gb_roll", A_GB_ROLL, U_DEG, 1},  {"FrameCnt", A_FRAME, U_NONE, 1},
+    {"iso", A_ISO, U_NONE, 0},         {"fnum", A_FNUM, U_NONE, 0},
+    {"focal_len", A_FOCAL, U_NONE, 0},
 };
 
 static const char *action_name(int a)
 {
     switch (a) {
-    case A_LAT: return "latitude";
-    case A_LON: return "longitude";
-    case A_REL: return "relative altitude";
-    case A_ABS: return "abs_alt";
-    case A_ALT: return "altitude";
-    case A_GB_YAW: return "gb_yaw";
-    case A_GB_PITCH: return "gb_pitch";
-    case A_GB_ROLL: return "gb_roll";
-    case A_FRAME: return "FrameCnt";
-    default: return "value";
+    case A_LAT:
+        return "latitude";
+    case A_LON:
+        return "longitude";
+    case A_REL:
+        return "relative altitude";
+    case A_ABS:
+        return "abs_alt";
+    case A_ALT:
+        return "altitude";
+    case A_GB_YAW:
+        return "gb_yaw";
+    case A_GB_PITCH:
+        return "gb_pitch";
+    case A_GB_ROLL:
+        return "gb_roll";
+    case A_FRAME:
+        return "FrameCnt";
+    default:
+        return "value";
     }
 }
 
 /* Apply one "key: value" / "KEY value" field; v points at the value. */
-static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v, int line, int last_unterminated)
+static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v, int line,
+                       int last_unterminated)
 {
     double x = 0;
     int point = 0;
@@ -508,10 +547,11 @@ static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v
         char tb[32];
         const char *tok = token(v, tb, sizeof tb);
         if (!*tok)
-            return fail(c, line, last_unterminated ? RW_ETRUNC : RW_EFORMAT, "block %d: %s has no value%s",
-                        b->s.index, action_name(k->action), last_unterminated ? " (file ends here)" : "");
-        return fail(c, line, RW_EFORMAT, "block %d: %s '%s' is not a number", b->s.index, action_name(k->action),
-                    tok);
+            return fail(c, line, last_unterminated ? RW_ETRUNC : RW_EFORMAT,
+                        "block %d: %s has no value%s", b->s.index, action_name(k->action),
+                        last_unterminated ? " (file ends here)" : "");
+        return fail(c, line, RW_EFORMAT, "block %d: %s '%s' is not a number", b->s.index,
+                    action_name(k->action), tok);
     }
     int rc = RW_OK;
     rw_srt_sample *s = &b->s;
@@ -595,14 +635,14 @@ static int apply_value(srt_ctx *c, srt_block *b, const srt_key *k, const char *v
 typedef struct {
     int n;
     double v[4];
-    int na[4];             /* the value was "N/A" (v = 0) */
+    int na[4]; /* the value was "N/A" (v = 0) */
     int point[4];
     const char *unit[4];
     size_t ulen[4];
 } srt_tuple;
 
-static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, const char *p, srt_tuple *t,
-                       const char **end, int line, int last_unterminated)
+static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, const char *p,
+                       srt_tuple *t, const char **end, int line, int last_unterminated)
 {
     t->n = 0;
     for (;;) {
@@ -611,8 +651,8 @@ static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
         if (*p == '\0')
             break;
         if (t->n == 4)
-            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) has more than 4 values", b->s.index, (int)klen,
-                        key);
+            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) has more than 4 values",
+                        b->s.index, (int)klen, key);
         t->na[t->n] = is_na(p);
         if (t->na[t->n]) { /* "GPS(N/A,N/A,3)": checked by key in apply_tuple */
             t->v[t->n] = 0.0;
@@ -624,8 +664,8 @@ static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
             if (parse_value(p, &t->v[t->n], &t->point[t->n], &t->unit[t->n], &t->ulen[t->n]) != 0) {
                 char tb[32];
                 const char *tok = token(p, tb, sizeof tb);
-                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value '%s' is not a number", b->s.index,
-                            (int)klen, key, tok);
+                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value '%s' is not a number",
+                            b->s.index, (int)klen, key, tok);
             }
             p += parse_num(p, &t->v[t->n], NULL) + t->ulen[t->n];
         }
@@ -642,14 +682,15 @@ static int parse_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
         }
         if (*p != '\0') {
             char tb[32];
-            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...): unexpected '%s'", b->s.index, (int)klen, key,
-                        token(p, tb, sizeof tb));
+            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...): unexpected '%s'", b->s.index,
+                        (int)klen, key, token(p, tb, sizeof tb));
         }
     }
     if (last_unterminated)
-        return fail(c, line, RW_ETRUNC, "file ends inside block %d, in the middle of %.*s(...)", b->s.index,
-                    (int)klen, key);
-    return fail(c, line, RW_EFORMAT, "block %d: %.*s( is not closed on its line", b->s.index, (int)klen, key);
+        return fail(c, line, RW_ETRUNC, "file ends inside block %d, in the middle of %.*s(...)",
+                    b->s.index, (int)klen, key);
+    return fail(c, line, RW_EFORMAT, "block %d: %.*s( is not closed on its line", b->s.index,
+                (int)klen, key);
 }
 
 static int tuple_units(const srt_tuple *t, int from, int to, int kind)
@@ -660,7 +701,8 @@ static int tuple_units(const srt_tuple *t, int from, int to, int kind)
     return 1;
 }
 
-static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, const srt_tuple *t, int line)
+static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, const srt_tuple *t,
+                       int line)
 {
     rw_srt_sample *s = &b->s;
     int rc;
@@ -668,15 +710,18 @@ static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
     if (!gps && !home) /* N/A only stands for a missing fix */
         for (int i = 0; i < t->n; i++)
             if (t->na[i])
-                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value 'N/A' is not a number", b->s.index,
-                            (int)klen, key);
+                return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) value 'N/A' is not a number",
+                            b->s.index, (int)klen, key);
     if (gps) {
         if (t->n != 2 && t->n != 3)
-            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) has %d values, want 2 or 3", b->s.index, t->n);
+            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) has %d values, want 2 or 3",
+                        b->s.index, t->n);
         if (!tuple_units(t, 0, 2, U_NONE) || (t->n == 3 && !unit_ok(t->unit[2], t->ulen[2], U_LEN)))
-            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) values have unexpected units", b->s.index);
+            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) values have unexpected units",
+                        b->s.index);
         if (t->na[0] != t->na[1])
-            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) is N/A for only one coordinate", b->s.index);
+            return fail(c, line, RW_EFORMAT, "block %d: GPS(...) is N/A for only one coordinate",
+                        b->s.index);
         /* third value with a unit or a point = altitude: (lat, lon, alt);
          * a whole number = satellites: legacy (lon, lat, sats) */
         int lat_first = t->n == 3 && !t->na[2] && (t->ulen[2] > 0 || t->point[2]);
@@ -689,13 +734,16 @@ static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
     }
     if (home) {
         if (t->n != 2 && t->n != 3)
-            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) has %d values, want 2 or 3", b->s.index, t->n);
+            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) has %d values, want 2 or 3",
+                        b->s.index, t->n);
         if (t->na[0] != t->na[1])
-            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) is N/A for only one coordinate", b->s.index);
+            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) is N/A for only one coordinate",
+                        b->s.index);
         if (t->na[0]) /* HOME(N/A,N/A): no home point */
             return RW_OK;
         if (!tuple_units(t, 0, 2, U_NONE))
-            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) values have unexpected units", b->s.index);
+            return fail(c, line, RW_EFORMAT, "block %d: HOME(...) values have unexpected units",
+                        b->s.index);
         b->home_a = t->v[0];
         b->home_b = t->v[1];
         b->have_home = 1;
@@ -705,11 +753,12 @@ static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
     int gimbal = key_is(key, klen, "G.PRY");
     if (gimbal || key_is(key, klen, "F.PRY")) {
         if (t->n != 3)
-            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) has %d values, want pitch, roll, yaw",
-                        b->s.index, (int)klen, key, t->n);
+            return fail(c, line, RW_EFORMAT,
+                        "block %d: %.*s(...) has %d values, want pitch, roll, yaw", b->s.index,
+                        (int)klen, key, t->n);
         if (!tuple_units(t, 0, 3, U_DEG))
-            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) values have unexpected units", b->s.index,
-                        (int)klen, key);
+            return fail(c, line, RW_EFORMAT, "block %d: %.*s(...) values have unexpected units",
+                        b->s.index, (int)klen, key);
         for (int i = 0; i < 3; i++)
             if ((rc = check_angle(c, b, gimbal ? "G.PRY angle" : "F.PRY angle", t->v[i], line)))
                 return rc;
@@ -730,7 +779,8 @@ static int apply_tuple(srt_ctx *c, srt_block *b, const char *key, size_t klen, c
     }
     if (key_is(key, klen, "BAROMETER")) { /* Avata 2: BAROMETER(91.2) */
         if (t->n != 1 || !unit_ok(t->unit[0], t->ulen[0], U_LEN))
-            return fail(c, line, RW_EFORMAT, "block %d: BAROMETER(...) wants one height", b->s.index);
+            return fail(c, line, RW_EFORMAT, "block %d: BAROMETER(...) wants one height",
+                        b->s.index);
         if ((rc = check_alt(c, b, "relative altitude", t->v[0], line)))
             return rc;
         s->rel_alt_m = t->v[0];
@@ -759,8 +809,8 @@ static int scan_text(srt_ctx *c, srt_block *b, const char *l, int line, int last
     }
     if (depth > 0) {
         if (last_unterminated)
-            return fail(c, line, RW_ETRUNC, "file ends inside block %d, in the middle of a '[...]' field",
-                        b->s.index);
+            return fail(c, line, RW_ETRUNC,
+                        "file ends inside block %d, in the middle of a '[...]' field", b->s.index);
         return fail(c, line, RW_EFORMAT, "block %d: '[' is not closed on its line", b->s.index);
     }
     if (!b->have_clock) {
@@ -868,13 +918,15 @@ static void block_start(srt_block *b, int index, int line)
 
 /* Check block b and append it. at_eof: the file ended inside or right after
  * it (it is the last block); eof_line: the last line of the file. */
-static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, srt_common *cm, int at_eof, int eof_line)
+static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, srt_common *cm, int at_eof,
+                        int eof_line)
 {
     rw_srt_sample *s = &b->s;
     b->open = 0;
     if (b->gb && b->gb != 7)
         return fail(c, b->gb_line, at_eof ? RW_ETRUNC : RW_EFORMAT,
-                    "block %d: gimbal angles incomplete (gb_yaw, gb_pitch and gb_roll go together)", s->index);
+                    "block %d: gimbal angles incomplete (gb_yaw, gb_pitch and gb_roll go together)",
+                    s->index);
     if (b->gb == 7) {
         s->has_gimbal = 1;
         b->groups |= G_GIMBAL;
@@ -892,43 +944,51 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, srt_common *cm, i
         s->has_home = 1;
     }
     if (b->have_lat && b->have_lon && b->na_lat != b->na_lon)
-        return fail(c, b->na_lat ? b->lat_line : b->lon_line, RW_EFORMAT, "block %d: %s is N/A but the %s is not",
-                    s->index, b->na_lat ? "latitude" : "longitude", b->na_lat ? "longitude" : "latitude");
+        return fail(c, b->na_lat ? b->lat_line : b->lon_line, RW_EFORMAT,
+                    "block %d: %s is N/A but the %s is not", s->index,
+                    b->na_lat ? "latitude" : "longitude", b->na_lat ? "longitude" : "latitude");
     if (b->have_lat != b->have_lon) {
         if (at_eof)
-            return fail(c, eof_line, RW_ETRUNC, "file ends inside block %d (line %d), before its %s", s->index,
-                        s->line, b->have_lat ? "longitude" : "latitude");
-        return fail(c, b->have_lat ? b->lat_line : b->lon_line, RW_EFORMAT, "block %d has a %s but no %s",
-                    s->index, b->have_lat ? "latitude" : "longitude", b->have_lat ? "longitude" : "latitude");
+            return fail(c, eof_line, RW_ETRUNC,
+                        "file ends inside block %d (line %d), before its %s", s->index, s->line,
+                        b->have_lat ? "longitude" : "latitude");
+        return fail(c, b->have_lat ? b->lat_line : b->lon_line, RW_EFORMAT,
+                    "block %d has a %s but no %s", s->index, b->have_lat ? "latitude" : "longitude",
+                    b->have_lat ? "longitude" : "latitude");
     }
     if (!b->have_lat) {
         if (at_eof)
-            return fail(c, eof_line, RW_ETRUNC, "file ends inside block %d (line %d), before its GPS position",
-                        s->index, s->line);
-        return fail(c, s->line, RW_EFORMAT, "block %d (lines %d-%d) has no GPS position", s->index, s->line,
-                    b->last_line);
+            return fail(c, eof_line, RW_ETRUNC,
+                        "file ends inside block %d (line %d), before its GPS position", s->index,
+                        s->line);
+        return fail(c, s->line, RW_EFORMAT, "block %d (lines %d-%d) has no GPS position", s->index,
+                    s->line, b->last_line);
     }
     int st = b->pos_colon ? ST_BRACKET : (b->comma_fields ? ST_COMMA : ST_LEGACY);
     if (out->n > 0) {
         /* the time line is a matter of the file, the other groups of the style */
-        unsigned missing = (cm->all & ~b->groups & G_TIME) | (cm->seen[st] ? cm->style[st] & ~b->groups : 0);
+        unsigned missing =
+            (cm->all & ~b->groups & G_TIME) | (cm->seen[st] ? cm->style[st] & ~b->groups : 0);
         if (missing & G_TIME) /* the time line comes right after the number: not a cut */
-            return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)", s->index,
-                        group_name(G_TIME));
+            return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)",
+                        s->index, group_name(G_TIME));
         if (missing) {
             if (at_eof)
-                return fail(c, eof_line, RW_ETRUNC, "file ends inside block %d (line %d), before its %s", s->index,
-                            s->line, group_name(missing));
-            return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)", s->index,
-                        group_name(missing));
+                return fail(c, eof_line, RW_ETRUNC,
+                            "file ends inside block %d (line %d), before its %s", s->index, s->line,
+                            group_name(missing));
+            return fail(c, s->line, RW_EFORMAT, "block %d has no %s (the blocks before it have)",
+                        s->index, group_name(missing));
         }
         if ((b->groups & G_TIME) && !(cm->all & G_TIME))
-            return fail(c, b->time_line, RW_EFORMAT, "block %d has a time line but block %d has none", s->index,
+            return fail(c, b->time_line, RW_EFORMAT,
+                        "block %d has a time line but block %d has none", s->index,
                         out->v[0].index);
         const rw_srt_sample *p = &out->v[out->n - 1];
         if (s->has_time && s->t_start_s < p->t_start_s)
-            return fail(c, b->time_line, RW_EFORMAT, "block %d starts at %.3f s, before block %d (%.3f s)",
-                        s->index, s->t_start_s, p->index, p->t_start_s);
+            return fail(c, b->time_line, RW_EFORMAT,
+                        "block %d starts at %.3f s, before block %d (%.3f s)", s->index,
+                        s->t_start_s, p->index, p->t_start_s);
         if (out->has_frames && (b->groups & G_FRAME) && s->frame <= p->frame)
             out->frames_increasing = 0;
         if (st != cm->last_style && cm->style_line == 0) {
@@ -956,7 +1016,8 @@ static int block_finish(srt_ctx *c, rw_srt *out, srt_block *b, srt_common *cm, i
         cm->last_frame = s->frame;
     }
     out->has_frames = (cm->all & G_FRAME) != 0;
-    s->has_pos = !(s->lat_deg == 0.0 && s->lon_deg == 0.0); /* DJI's "no fix" (N/A is kept as 0, 0) */
+    s->has_pos =
+        !(s->lat_deg == 0.0 && s->lon_deg == 0.0); /* DJI's "no fix" (N/A is kept as 0, 0) */
     s->fix_before = s->fix_after = RW_SRT_NONE;
     if (s->has_pos)
         out->n_fix++;
@@ -1036,9 +1097,9 @@ static int gap_text(const rw_srt *s, size_t a, size_t z, char *buf, size_t cap)
             gap_s = vz->t_end_s - va->t_start_s;
         snprintf(len, sizeof len, "%.1f s, ", gap_s > 0 ? gap_s : 0.0);
     }
-    const char *what = interp ? "interpolated"
+    const char *what = interp                          ? "interpolated"
                        : va->fix_before == RW_SRT_NONE ? "before the first fix, no position"
-                       : vz->fix_after == RW_SRT_NONE ? "after the last fix, no position"
+                       : vz->fix_after == RW_SRT_NONE  ? "after the last fix, no position"
                                                        : "no position";
     return snprintf(buf, cap, "%s (%s%s)", blocks, len, what);
 }
@@ -1070,23 +1131,31 @@ static void write_notes(const srt_ctx *c, rw_srt *out, const srt_common *cm)
         if (out->n_gaps > shown)
             snprintf(more, sizeof more, " and %zu more", out->n_gaps - shown);
         if (out->timed)
-            note(c, out, "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; gaps up to %g s are interpolated, "
-                 "frames in longer ones have no position", nofix, out->n, out->n_gaps, out->n_gaps == 1 ? "" : "s",
-                 list, more, RW_SRT_INTERP_MAX_S);
+            note(c, out,
+                 "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; gaps up to %g s are "
+                 "interpolated, "
+                 "frames in longer ones have no position",
+                 nofix, out->n, out->n_gaps, out->n_gaps == 1 ? "" : "s", list, more,
+                 RW_SRT_INTERP_MAX_S);
         else
-            note(c, out, "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; without time lines nothing is "
-                 "interpolated, so those frames have no position", nofix, out->n, out->n_gaps,
-                 out->n_gaps == 1 ? "" : "s", list, more);
+            note(c, out,
+                 "no GPS fix in %zu of %zu blocks, %zu gap%s: %s%s; without time lines nothing is "
+                 "interpolated, so those frames have no position",
+                 nofix, out->n, out->n_gaps, out->n_gaps == 1 ? "" : "s", list, more);
     }
     if (cm->restart_line)
-        note(c, out, "FrameCnt %ld follows FrameCnt %ld at block %d (line %d)%s", cm->restart_to, cm->restart_from,
-             cm->restart_block, cm->restart_line,
-             out->timed ? ", as in recordings joined into one file: frames are matched to blocks by the subtitle "
+        note(c, out, "FrameCnt %ld follows FrameCnt %ld at block %d (line %d)%s", cm->restart_to,
+             cm->restart_from, cm->restart_block, cm->restart_line,
+             out->timed ? ", as in recordings joined into one file: frames are matched to blocks "
+                          "by the subtitle "
                           "times, not by FrameCnt"
                         : "; without time lines a frame takes the first block with its FrameCnt");
     if (cm->style_line)
-        note(c, out, "block %d (line %d) is in the %s, the blocks before it in the %s: each block is read in its "
-             "own style", cm->style_block, cm->style_line, style_name(cm->style_to), style_name(cm->style_from));
+        note(c, out,
+             "block %d (line %d) is in the %s, the blocks before it in the %s: each block is read "
+             "in its "
+             "own style",
+             cm->style_block, cm->style_line, style_name(cm->style_to), style_name(cm->style_from));
 }
 
 /* ---- lines ------------------------------------------------------------------ */
@@ -1151,7 +1220,8 @@ static void strip_tags(const char *l, size_t n, char *out)
     out[o] = '\0';
 }
 
-int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, char *err, size_t errlen)
+int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, char *err,
+                 size_t errlen)
 {
     srt_ctx c = {name ? name : "(srt)", err, errlen};
     if (err && errlen)
@@ -1185,7 +1255,8 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
         for (size_t i = 0; i < n; i++) {
             unsigned char ch = (unsigned char)l[i];
             if ((ch < 0x20 && ch != '\t') || ch == 0x7F) {
-                rc = fail(&c, line, RW_EFORMAT, "not a text file (byte 0x%02X in column %zu)", ch, i + 1);
+                rc = fail(&c, line, RW_EFORMAT, "not a text file (byte 0x%02X in column %zu)", ch,
+                          i + 1);
                 break;
             }
         }
@@ -1208,7 +1279,8 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
                 for (size_t i = 0; i < m; i++) /* printable ASCII only in messages */
                     tb[i] = (unsigned char)l[i] >= 0x20 && (unsigned char)l[i] < 0x7F ? l[i] : '?';
                 tb[m] = '\0';
-                rc = fail(&c, line, RW_EFORMAT, "expected a block number, found '%s%s'", tb, n > m ? "..." : "");
+                rc = fail(&c, line, RW_EFORMAT, "expected a block number, found '%s%s'", tb,
+                          n > m ? "..." : "");
                 break;
             }
             block_start(&b, (int)num, line);
@@ -1227,7 +1299,8 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
                 continue;
             }
         } else if (contains_arrow(l, n)) {
-            rc = fail(&c, line, RW_EFORMAT, "block %d: time line in the middle of the block", b.s.index);
+            rc = fail(&c, line, RW_EFORMAT, "block %d: time line in the middle of the block",
+                      b.s.index);
             break;
         }
         /* a block number directly followed by a time line: the blank line
@@ -1252,7 +1325,8 @@ int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, ch
         rc = fail(&c, line > 0 ? line : 1, RW_EFORMAT, "no SRT blocks (%s)",
                   line == 0 ? "empty file" : (blank_only ? "only white space" : "no block"));
     if (rc == RW_OK && out->n_fix == 0)
-        rc = fail(&c, out->v[0].line, RW_EUNSUP, "no block has a GPS fix (every position is 0, 0 or N/A)");
+        rc = fail(&c, out->v[0].line, RW_EUNSUP,
+                  "no block has a GPS fix (every position is 0, 0 or N/A)");
     if (rc == RW_OK) {
         out->timed = (cm.all & G_TIME) != 0;
         out->has_frames = (cm.all & G_FRAME) != 0;
@@ -1348,7 +1422,8 @@ int rw_srt_find(const rw_srt *s, long frame, double fps, size_t *index)
 }
 
 /* Position of a frame in block i (found by rw_srt_find). */
-static void position_in(const rw_srt *s, size_t i, long frame, double fps, double *lat, double *lon, int *kind)
+static void position_in(const rw_srt *s, size_t i, long frame, double fps, double *lat, double *lon,
+                        int *kind)
 {
     const rw_srt_sample *b = &s->v[i];
     double gap_s;
@@ -1374,7 +1449,8 @@ static void position_in(const rw_srt *s, size_t i, long frame, double fps, doubl
     }
 }
 
-int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg, int *kind)
+int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg,
+                       int *kind)
 {
     if (!lat_deg || !lon_deg || !kind)
         return RW_EINVAL;
@@ -1386,8 +1462,8 @@ int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg,
     return RW_OK;
 }
 
-int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_height_m, double water_level_m,
-                   const rw_pose *defaults, rw_pose *out)
+int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_height_m,
+                   double water_level_m, const rw_pose *defaults, rw_pose *out)
 {
     if (!defaults || !out)
         return RW_EINVAL;

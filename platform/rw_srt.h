@@ -99,22 +99,22 @@
 #include "rw_camera.h"
 
 typedef struct {
-    int index;             /* the SRT block number */
-    int line;              /* line of the block number in the file (1-based) */
-    int has_time;          /* 0 only in files without time lines */
-    double t_start_s, t_end_s; /* "00:00:01,033 --> 00:00:01,066"; NAN without */
-    long frame;            /* "FrameCnt" (1-based as DJI writes it), or -1 */
-    int has_pos;           /* 0: the block states "no fix" (0, 0 or N/A) */
-    double lat_deg, lon_deg; /* 0, 0 without a fix */
+    int index;                    /* the SRT block number */
+    int line;                     /* line of the block number in the file (1-based) */
+    int has_time;                 /* 0 only in files without time lines */
+    double t_start_s, t_end_s;    /* "00:00:01,033 --> 00:00:01,066"; NAN without */
+    long frame;                   /* "FrameCnt" (1-based as DJI writes it), or -1 */
+    int has_pos;                  /* 0: the block states "no fix" (0, 0 or N/A) */
+    double lat_deg, lon_deg;      /* 0, 0 without a fix */
     size_t fix_before, fix_after; /* the nearest blocks with has_pos at or before /
                             * at or after this one (this one when it has a
                             * fix), RW_SRT_NONE when there is none */
     int has_rel_alt;
-    double rel_alt_m;      /* above the take-off point */
+    double rel_alt_m; /* above the take-off point */
     int has_abs_alt;
-    double abs_alt_m;      /* absolute, in the drone's datum */
+    double abs_alt_m; /* absolute, in the drone's datum */
     int has_alt;
-    double alt_m;          /* "[altitude: Z]": datum not stated, not used */
+    double alt_m; /* "[altitude: Z]": datum not stated, not used */
     int has_gimbal;
     double gimbal_yaw_deg, gimbal_pitch_deg, gimbal_roll_deg;
     int has_aircraft;
@@ -122,15 +122,15 @@ typedef struct {
     int has_home;
     double home_lat_deg, home_lon_deg;
     int has_clock;
-    double clock_s;        /* the block's date and time as written (the drone's
+    double clock_s; /* the block's date and time as written (the drone's
                             * local clock), seconds since 1970-01-01 00:00 */
     int has_iso, has_fnum, has_focal_len;
-    double iso, fnum;      /* fnum as an f-number (Air 2S's "280" -> 2.8) */
-    double focal_len;      /* as written (Air 2S: 240, Avata: 28.00) */
+    double iso, fnum; /* fnum as an f-number (Air 2S's "280" -> 2.8) */
+    double focal_len; /* as written (Air 2S: 240, Avata: 28.00) */
 } rw_srt_sample;
 
 typedef struct {
-    rw_srt_sample *v;      /* n samples, in file order */
+    rw_srt_sample *v; /* n samples, in file order */
     size_t n, cap;
     int timed;             /* every block has a time line */
     int has_frames;        /* every block has FrameCnt */
@@ -154,7 +154,8 @@ typedef struct {
  * RW_EFORMAT (malformed), RW_ETRUNC (file ends inside a block), RW_ERANGE
  * (value out of range), RW_EUNSUP (well-formed, but no block has a GPS fix)
  * or RW_ENOMEM. */
-int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, char *err, size_t errlen);
+int rw_srt_parse(const char *text, size_t len, const char *name, rw_srt *out, char *err,
+                 size_t errlen);
 
 /* Read and parse a file; messages start with the path as given. I/O errors
  * are "path: cannot read: reason". Files above RW_SRT_MAX_BYTES are refused. */
@@ -190,7 +191,8 @@ int rw_srt_find(const rw_srt *s, long frame, double fps, size_t *index);
  *     last, or any gap of a file without time lines): lat/lon NAN.
  * Returns 0 or rw_srt_find's error (outputs untouched then). */
 enum { RW_SRT_NOPOS = 0, RW_SRT_FIX = 1, RW_SRT_INTERP = 2 };
-int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg, int *kind);
+int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg, double *lon_deg,
+                       int *kind);
 
 /* The camera pose for video frame `frame` (block chosen by rw_srt_find):
  *   lat/lon: rw_srt_position_at's; NAN when the frame has no position (the
@@ -205,7 +207,7 @@ int rw_srt_position_at(const rw_srt *s, long frame, double fps, double *lat_deg,
  *     [0, 360)); else defaults'. The aircraft's angles are not the camera's
  *     (the camera is on a stabilised gimbal) and are not used.
  * Returns 0 or rw_srt_find's error (out untouched then). */
-int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_height_m, double water_level_m,
-                   const rw_pose *defaults, rw_pose *out);
+int rw_srt_pose_at(const rw_srt *s, long frame, double fps, double takeoff_height_m,
+                   double water_level_m, const rw_pose *defaults, rw_pose *out);
 
 #endif

@@ -22,20 +22,39 @@
 
 /* ---- the system-call table --------------------------------------------- */
 
-static int sys_open(const char *path, int flags) { return open(path, flags); }
-static int sys_close(int fd) { return close(fd); }
-static int sys_ioctl(int fd, unsigned long req, void *arg) { return ioctl(fd, req, arg); }
+static int sys_open(const char *path, int flags)
+{
+    return open(path, flags);
+}
+static int sys_close(int fd)
+{
+    return close(fd);
+}
+static int sys_ioctl(int fd, unsigned long req, void *arg)
+{
+    return ioctl(fd, req, arg);
+}
 static void *sys_mmap(void *a, size_t len, int prot, int flags, int fd, off_t off)
 {
     return mmap(a, len, prot, flags, fd, off);
 }
-static int sys_munmap(void *a, size_t len) { return munmap(a, len); }
-static int sys_poll(struct pollfd *fds, nfds_t n, int t) { return poll(fds, n, t); }
+static int sys_munmap(void *a, size_t len)
+{
+    return munmap(a, len);
+}
+static int sys_poll(struct pollfd *fds, nfds_t n, int t)
+{
+    return poll(fds, n, t);
+}
 
-static const rw_v4l2_sys real_sys = {sys_open, sys_close, sys_ioctl, sys_mmap, sys_munmap, sys_poll};
+static const rw_v4l2_sys real_sys = {sys_open, sys_close,  sys_ioctl,
+                                     sys_mmap, sys_munmap, sys_poll};
 static const rw_v4l2_sys *g_sys = &real_sys;
 
-void rw_v4l2_set_sys(const rw_v4l2_sys *sys) { g_sys = sys ? sys : &real_sys; }
+void rw_v4l2_set_sys(const rw_v4l2_sys *sys)
+{
+    g_sys = sys ? sys : &real_sys;
+}
 
 void rw_v4l2_default_params(rw_v4l2_params *p)
 {
@@ -76,10 +95,10 @@ typedef struct {
     v4l2_map map[V4L2_MAX_BUFFERS];
     int streaming;
     int timeout_ms;
-    uint8_t *planes;   /* converted frame: Y, then Cb, Cr (4:2:0) or Y only */
+    uint8_t *planes; /* converted frame: Y, then Cb, Cr (4:2:0) or Y only */
     size_t ysz, csz;
     long dropped;
-    long corrupt;      /* buffers the driver flagged as bad or short */
+    long corrupt; /* buffers the driver flagged as bad or short */
     uint32_t last_seq;
     int have_seq;
     int sticky;
@@ -112,11 +131,16 @@ static const char *fourcc_text(uint32_t f, char out[8])
 static uint32_t fourcc_of(int fmt)
 {
     switch (fmt) {
-    case RW_V4L2_YUYV: return V4L2_PIX_FMT_YUYV;
-    case RW_V4L2_NV12: return V4L2_PIX_FMT_NV12;
-    case RW_V4L2_GREY: return V4L2_PIX_FMT_GREY;
-    case RW_V4L2_MJPEG: return V4L2_PIX_FMT_MJPEG;
-    default: return 0;
+    case RW_V4L2_YUYV:
+        return V4L2_PIX_FMT_YUYV;
+    case RW_V4L2_NV12:
+        return V4L2_PIX_FMT_NV12;
+    case RW_V4L2_GREY:
+        return V4L2_PIX_FMT_GREY;
+    case RW_V4L2_MJPEG:
+        return V4L2_PIX_FMT_MJPEG;
+    default:
+        return 0;
     }
 }
 
@@ -124,11 +148,15 @@ static uint32_t fourcc_of(int fmt)
 static const char *open_hint(int e)
 {
     switch (e) {
-    case ENOENT: return " (no such device: is the camera plugged in? see v4l2-ctl --list-devices)";
+    case ENOENT:
+        return " (no such device: is the camera plugged in? see v4l2-ctl --list-devices)";
     case EACCES:
-    case EPERM: return " (add the user to the 'video' group: see docs/deploy.md)";
-    case EBUSY: return " (another program is using the camera)";
-    default: return "";
+    case EPERM:
+        return " (add the user to the 'video' group: see docs/deploy.md)";
+    case EBUSY:
+        return " (another program is using the camera)";
+    default:
+        return "";
     }
 }
 
@@ -312,9 +340,8 @@ static int v4l2_read(rw_source *src, rw_frame *out)
         long el = (long)((t.tv_sec - t0.tv_sec) * 1000 + (t.tv_nsec - t0.tv_nsec) / 1000000);
         long left = d->timeout_ms - el;
         if (left <= 0)
-            return fail_dev(src, RW_ERRNO(ETIMEDOUT),
-                            "%s: no frame for %.1f s (device stalled)", dev,
-                            d->timeout_ms / 1000.0);
+            return fail_dev(src, RW_ERRNO(ETIMEDOUT), "%s: no frame for %.1f s (device stalled)",
+                            dev, d->timeout_ms / 1000.0);
         struct pollfd pf = {d->fd, POLLIN, 0};
         int r = d->sys->poll(&pf, 1, (int)left);
         if (r < 0) {
@@ -332,8 +359,8 @@ static int v4l2_read(rw_source *src, rw_frame *out)
 
 static const rw_source_ops v4l2_ops = {"v4l2", v4l2_read, v4l2_close};
 
-int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_params *pp,
-                        char *err, size_t errlen)
+int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_params *pp, char *err,
+                        size_t errlen)
 {
     if (err && errlen)
         err[0] = '\0';
@@ -351,8 +378,8 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         rw_v4l2_default_params(&p);
     if (p.buffers < 2 || p.buffers > V4L2_MAX_BUFFERS || p.timeout_ms <= 0 || p.width < 0 ||
         p.height < 0 || p.width > V4L2_MAX_DIM || p.height > V4L2_MAX_DIM || p.fps < 0) {
-        rw_errf(err, errlen, "%s: bad capture parameters (buffers 2..%d, positive timeout)",
-                device, V4L2_MAX_BUFFERS);
+        rw_errf(err, errlen, "%s: bad capture parameters (buffers 2..%d, positive timeout)", device,
+                V4L2_MAX_BUFFERS);
         return RW_EINVAL;
     }
     rw_source *src = calloc(1, sizeof *src);
@@ -443,8 +470,8 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
         for (int i = 0; i < noff; i++)
             found |= offered[i] == want;
         if (!found) {
-            rw_errf(err, errlen, "%s (%.32s): format %s is not offered; the device has: %s",
-                    device, (const char *)cap.card, fourcc_text(want, fc), noff ? list : "none");
+            rw_errf(err, errlen, "%s (%.32s): format %s is not offered; the device has: %s", device,
+                    (const char *)cap.card, fourcc_text(want, fc), noff ? list : "none");
             rc = RW_EUNSUP;
             goto fail;
         }
@@ -495,8 +522,9 @@ int rw_source_open_v4l2(rw_source **out, const char *device, const rw_v4l2_param
                                               : (uint64_t)bpl * h;
     if (w < 2 || h < 2 || w > V4L2_MAX_DIM || h > V4L2_MAX_DIM || bpl < min_bpl ||
         (f.fmt.pix.sizeimage && f.fmt.pix.sizeimage < need)) {
-        rw_errf(err, errlen, "%s: driver gave an unusable format: %ux%u, %u bytes per line, %u "
-                             "bytes per image",
+        rw_errf(err, errlen,
+                "%s: driver gave an unusable format: %ux%u, %u bytes per line, %u "
+                "bytes per image",
                 device, w, h, bpl, f.fmt.pix.sizeimage);
         rc = RW_EFORMAT;
         goto fail;

@@ -23,9 +23,9 @@
 #include "rw_error.h"
 #include "rw_source.h"
 
-#define Y4M_MAX_LINE 4096   /* stream or frame header line, '\n' included */
-#define Y4M_MAX_DIM 16384   /* per side */
-#define Y4M_IO_BYTES 65536  /* read(2) buffer */
+#define Y4M_MAX_LINE 4096  /* stream or frame header line, '\n' included */
+#define Y4M_MAX_DIM 16384  /* per side */
+#define Y4M_IO_BYTES 65536 /* read(2) buffer */
 
 static const char y4m_magic[] = "YUV4MPEG2";
 #define Y4M_MAGIC_LEN 9
@@ -68,18 +68,18 @@ static int parse_uint(const char *s, size_t n, long *v)
 
 typedef struct {
     int fd;
-    int own_fd;          /* 0 for standard input */
-    const char *disp;    /* name used in messages */
-    uint8_t *io;         /* Y4M_IO_BYTES */
+    int own_fd;       /* 0 for standard input */
+    const char *disp; /* name used in messages */
+    uint8_t *io;      /* Y4M_IO_BYTES */
     size_t io_pos, io_len;
-    uint8_t *frame;      /* one frame, planes back to back */
+    uint8_t *frame; /* one frame, planes back to back */
     size_t frame_bytes;
     size_t plane_off[3];
     int stride[3];
     rw_pixfmt fmt;
     int full_range;
-    long delivered;      /* frames returned so far */
-    int sticky;          /* once EOF or a fatal error: returned again */
+    long delivered; /* frames returned so far */
+    int sticky;     /* once EOF or a fatal error: returned again */
 } y4m_reader;
 
 /* Refill the I/O buffer. Returns bytes now buffered (>0), 0 at end of
@@ -237,7 +237,7 @@ static int y4m_read(rw_source *src, rw_frame *out)
                 r->disp, n, quote_bytes(q, sizeof q, mark, prefix ? have : (have < 5 ? have : 5)));
         return r->sticky = RW_EFORMAT;
     }
-    if (mark[5] == ' ') { /* frame parameters: skipped */
+    if (mark[5] == ' ') {                               /* frame parameters: skipped */
         rc = read_line_rest(r, NULL, Y4M_MAX_LINE - 7); /* "FRAME " + '\n' */
         if (rc == RW_ETRUNC) {
             rw_errf(src->err, sizeof src->err,
@@ -296,8 +296,8 @@ size_t rw_y4m_buffered(const rw_source *src)
 
 /* Parse the stream header parameters (line holds what follows the magic,
  * without the '\n'). */
-static int parse_params(const char *disp, char *line, long *w, long *h, double *fps,
-                        rw_pixfmt *fmt, int *full_range, char *err, size_t errlen)
+static int parse_params(const char *disp, char *line, long *w, long *h, double *fps, rw_pixfmt *fmt,
+                        int *full_range, char *err, size_t errlen)
 {
     int have_w = 0, have_h = 0;
     *fps = 0;
@@ -470,8 +470,8 @@ int rw_source_open_y4m(rw_source **out, const char *path, char *err, size_t errl
     if (got < sizeof magic || memcmp(magic, y4m_magic, Y4M_MAGIC_LEN) != 0 ||
         (magic[Y4M_MAGIC_LEN] != ' ' && magic[Y4M_MAGIC_LEN] != '\n')) {
         char q[64];
-        rw_errf(err, errlen, "%s: not a Y4M file (bad magic \"%s\", expected \"YUV4MPEG2 \")",
-                disp, quote_bytes(q, sizeof q, magic, got));
+        rw_errf(err, errlen, "%s: not a Y4M file (bad magic \"%s\", expected \"YUV4MPEG2 \")", disp,
+                quote_bytes(q, sizeof q, magic, got));
         rc = RW_EFORMAT;
         goto fail;
     }
@@ -549,7 +549,7 @@ struct rw_y4m_writer {
     char *tmp;  /* path + ".tmp" */
     int width, height;
     rw_pixfmt fmt;
-    int err;    /* first write error, sticky */
+    int err; /* first write error, sticky */
 };
 
 static void writer_free(rw_y4m_writer *w)
@@ -565,15 +565,22 @@ int rw_y4m_writer_open(rw_y4m_writer **wp, const char *path, int width, int heig
     if (!wp)
         return RW_EINVAL;
     *wp = NULL;
-    if (!path || !*path || width < 1 || height < 1 || width > Y4M_MAX_DIM ||
-        height > Y4M_MAX_DIM || fps_num <= 0 || fps_den <= 0)
+    if (!path || !*path || width < 1 || height < 1 || width > Y4M_MAX_DIM || height > Y4M_MAX_DIM ||
+        fps_num <= 0 || fps_den <= 0)
         return RW_EINVAL;
     const char *cs;
     switch (fmt) {
-    case RW_PIX_GRAY8: cs = "mono"; break;
-    case RW_PIX_YUV420: cs = "420mpeg2"; break;
-    case RW_PIX_YUV444: cs = "444"; break;
-    default: return RW_EUNSUP;
+    case RW_PIX_GRAY8:
+        cs = "mono";
+        break;
+    case RW_PIX_YUV420:
+        cs = "420mpeg2";
+        break;
+    case RW_PIX_YUV444:
+        cs = "444";
+        break;
+    default:
+        return RW_EUNSUP;
     }
     rw_y4m_writer *w = calloc(1, sizeof *w);
     if (!w)
@@ -605,8 +612,8 @@ int rw_y4m_writer_open(rw_y4m_writer **wp, const char *path, int width, int heig
     w->width = width;
     w->height = height;
     w->fmt = fmt;
-    if (fprintf(w->fp, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C%s XCOLORRANGE=LIMITED\n", width,
-                height, fps_num, fps_den, cs) < 0) {
+    if (fprintf(w->fp, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C%s XCOLORRANGE=LIMITED\n", width, height,
+                fps_num, fps_den, cs) < 0) {
         int rc = RW_ERRNO(errno ? errno : EIO);
         fclose(w->fp);
         unlink(w->tmp);

@@ -46,8 +46,8 @@ void rw_activity_reset(rw_activity *a, double tau_frames)
  * values as they are. Branch-free selects and restrict buffers, so the loop
  * vectorises (AVX2: 32 x 32 -> 64-bit multiplies). */
 static RW_ALWAYS_INLINE void avg_run_body(int n, const uint16_t *restrict aligned, int32_t off,
-                                       int32_t k, uint16_t *restrict m1, uint32_t *restrict m2,
-                                       uint8_t *restrict seen)
+                                          int32_t k, uint16_t *restrict m1, uint32_t *restrict m2,
+                                          uint8_t *restrict seen)
 {
     for (int i = 0; i < n; i++) {
         int32_t v = aligned[i] + off;

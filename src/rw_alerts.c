@@ -38,7 +38,10 @@ void rw_alerts_reset(rw_alerts *a, const rw_alert_params *par)
     rw_alerts_set_params(a, par);
 }
 
-static double clamp01(double v) { return v < 0 ? 0 : (v > 1 ? 1 : v); }
+static double clamp01(double v)
+{
+    return v < 0 ? 0 : (v > 1 ? 1 : v);
+}
 
 static double confidence(const rw_alert *t, double persist_s, double chance)
 {

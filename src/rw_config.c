@@ -283,7 +283,8 @@ static const rw_key keys[] = {
      "Frame width the intrinsics (fx, fy, cx, cy) refer to, and the frame size where no video "
      "gives one (ripwatch-lut). A video's own size wins: of the same aspect ratio, the "
      "intrinsics are scaled to it and the mismatch is reported; of another, it is refused."},
-    {"camera", "height", K_INT, OFF(cam_height), 0, 0, 16384, "px", NULL, "Frame height, as width."},
+    {"camera", "height", K_INT, OFF(cam_height), 0, 0, 16384, "px", NULL,
+     "Frame height, as width."},
     {"camera", "hfov_deg", K_DBL, OFF(hfov_deg), NAN, 1, 179, "degrees", NULL,
      "Horizontal field of view; gives fx = fy = (W/2)/tan(hfov/2) and the principal point at "
      "the image centre. Give either this or fx and fy."},
@@ -291,8 +292,10 @@ static const rw_key keys[] = {
     {"camera", "fy", K_DBL, OFF(fy), NAN, 1, 1e6, "px", NULL, "Focal length in pixels (y)."},
     {"camera", "cx", K_DBL, OFF(cx), NAN, -1e5, 1e5, "px", NULL,
      "Principal point x; unset = (W-1)/2. Pixel (0,0) is the centre of the top-left pixel."},
-    {"camera", "cy", K_DBL, OFF(cy), NAN, -1e5, 1e5, "px", NULL, "Principal point y; unset = (H-1)/2."},
-    {"camera", "k1", K_DBL, OFF(k1), 0, -10, 10, "", NULL, "Brown radial distortion (OpenCV's k1)."},
+    {"camera", "cy", K_DBL, OFF(cy), NAN, -1e5, 1e5, "px", NULL,
+     "Principal point y; unset = (H-1)/2."},
+    {"camera", "k1", K_DBL, OFF(k1), 0, -10, 10, "", NULL,
+     "Brown radial distortion (OpenCV's k1)."},
     {"camera", "k2", K_DBL, OFF(k2), 0, -10, 10, "", NULL, "Radial distortion k2."},
     {"camera", "p1", K_DBL, OFF(p1), 0, -1, 1, "", NULL, "Tangential distortion p1."},
     {"camera", "p2", K_DBL, OFF(p2), 0, -1, 1, "", NULL, "Tangential distortion p2."},
@@ -335,8 +338,8 @@ static const rw_key keys[] = {
     {"ground", "lut_rows_per_frame", K_INT, OFF(lut_rows_per_frame), 16, 1, 100000, "rows", NULL,
      "When the pose changes (flight log), the new lookup table is built this many rows per "
      "frame into a second table, then swapped in."},
-    {"modbus", "device", K_STR, OFF(mb_device), 0, 1, sizeof(((rw_config *)0)->mb_device) - 1,
-     "", "",
+    {"modbus", "device", K_STR, OFF(mb_device), 0, 1, sizeof(((rw_config *)0)->mb_device) - 1, "",
+     "",
      "The link to the base station for ripwatch run when its command line gives no --modbus: a "
      "serial device "
      "(Modbus RTU, e.g. /dev/ttyUSB0) or tcp:HOST:PORT (Modbus TCP). Unset: no link."},
@@ -377,8 +380,8 @@ static const rw_key keys[] = {
      "With a camera pose: a region whose centroid is within this of an alert's is the same rip."},
     {"alerts", "match_px", K_DBL, OFF(alert_match_px), 40, 0.1, 100000, "px (input)", NULL,
      "Without a camera pose: the same in input pixels."},
-    {"live", "source", K_STR, OFF(live_source), 0, 1, sizeof(((rw_config *)0)->live_source) - 1,
-     "", "v4l2:/dev/video0",
+    {"live", "source", K_STR, OFF(live_source), 0, 1, sizeof(((rw_config *)0)->live_source) - 1, "",
+     "v4l2:/dev/video0",
      "Frames for ripwatch run: v4l2:/dev/videoN (V4L2 capture), libcamera:N (camera N of "
      "libcamera, 0 = the first), file:PATH or PATH (a recording), - (a Y4M stream on standard "
      "input). The command line's --source wins."},
@@ -397,7 +400,8 @@ static const rw_key keys[] = {
     {"v4l2", "width", K_INT, OFF(cap_width), 0, 0, 16384, "px", NULL,
      "Capture width asked of the camera (V4L2 and libcamera); 0 keeps the driver's current "
      "size. The driver may pick the nearest size it has: the log says what was granted."},
-    {"v4l2", "height", K_INT, OFF(cap_height), 0, 0, 16384, "px", NULL, "Capture height, as width."},
+    {"v4l2", "height", K_INT, OFF(cap_height), 0, 0, 16384, "px", NULL,
+     "Capture height, as width."},
     {"v4l2", "fps", K_DBL, OFF(cap_fps), 0, 0, 1000, "frames/s", NULL,
      "Capture frame rate asked of the camera; 0 keeps the driver's."},
     {"v4l2", "format", K_ENUM, OFF(cap_format), 0, 0, 0, "", "auto|yuyv|nv12|grey|mjpeg",
@@ -492,8 +496,8 @@ static void range_text(const rw_key *k, char *out, size_t len)
     }
 }
 
-int rw_config_set(rw_config *c, const char *section, const char *key, const char *value,
-                  char *err, size_t errlen)
+int rw_config_set(rw_config *c, const char *section, const char *key, const char *value, char *err,
+                  size_t errlen)
 {
     int sk;
     const rw_key *k = find_key(section, key, &sk);
@@ -580,7 +584,8 @@ int rw_config_parse(rw_config *c, const char *text, size_t len, const char *name
         }
         /* Comments: '#' or ';' at the line start or after white space. */
         for (size_t i = 0; i < n; i++) {
-            if ((line[i] == '#' || line[i] == ';') && (i == 0 || isspace((unsigned char)line[i - 1]))) {
+            if ((line[i] == '#' || line[i] == ';') &&
+                (i == 0 || isspace((unsigned char)line[i - 1]))) {
                 line[i] = '\0';
                 break;
             }
@@ -658,8 +663,8 @@ int rw_config_set_arg(rw_config *c, const char *arg, char *err, size_t errlen)
 
 int rw_config_has_pose(const rw_config *c)
 {
-    return !isnan(c->lat_deg) && !isnan(c->lon_deg) && !isnan(c->height_m) &&
-           !isnan(c->yaw_deg) && !isnan(c->pitch_deg);
+    return !isnan(c->lat_deg) && !isnan(c->lon_deg) && !isnan(c->height_m) && !isnan(c->yaw_deg) &&
+           !isnan(c->pitch_deg);
 }
 
 int rw_config_camera(const rw_config *c, int width, int height, rw_intrinsics *in, rw_pose *ps,
@@ -741,8 +746,9 @@ int rw_config_validate(const rw_config *c, char *err, size_t errlen)
         return RW_ERANGE;
     }
     if (c->alpha * c->alpha + 1.25 * c->beta * c->beta > 500.0 * 500.0) {
-        rw_errf(err, errlen, "[flow] alpha^2 + 1.25 beta^2 must not exceed 500^2 (alpha %g, beta %g)",
-                c->alpha, c->beta);
+        rw_errf(err, errlen,
+                "[flow] alpha^2 + 1.25 beta^2 must not exceed 500^2 (alpha %g, beta %g)", c->alpha,
+                c->beta);
         return RW_ERANGE;
     }
     return RW_OK;
@@ -795,8 +801,9 @@ size_t rw_config_markdown(char *buf, size_t len)
         const rw_key *k = &keys[i];
         if (strcmp(cur, k->section) != 0) {
             cur = k->section;
-            sb_printf(&b, "\n## [%s]\n\n| key | unit | default | range | meaning |\n"
-                          "| --- | --- | --- | --- | --- |\n",
+            sb_printf(&b,
+                      "\n## [%s]\n\n| key | unit | default | range | meaning |\n"
+                      "| --- | --- | --- | --- | --- |\n",
                       cur);
         }
         char def[64], range[128];

@@ -181,8 +181,8 @@ static void resample(const rw_convert *c, const uint8_t *src, int stride, int pi
                 uint32_t s = 0; /* Q16 * 8 bit: at most 255 * 65536 */
                 for (int j = 0; j < ht->n; j++)
                     s += ww[j] * p[j * pitch];
-                c->row[x] = (s + 128) >> 8; /* Q8 */
-                c->acc[x] += wv * c->row[x];  /* Q24 */
+                c->row[x] = (s + 128) >> 8;  /* Q8 */
+                c->acc[x] += wv * c->row[x]; /* Q24 */
             }
         }
         uint8_t *o = out + (size_t)y * w;
@@ -249,8 +249,9 @@ static RW_ALWAYS_INLINE void hsv_pass1(int n, const uint8_t *restrict r, const u
     }
 }
 
-static RW_ALWAYS_INLINE void hsv_pass2(int n, const uint32_t *restrict recip, const int16_t *restrict num,
-                      const uint8_t *restrict v, uint8_t *restrict h2, uint8_t *restrict s)
+static RW_ALWAYS_INLINE void hsv_pass2(int n, const uint32_t *restrict recip,
+                                       const int16_t *restrict num, const uint8_t *restrict v,
+                                       uint8_t *restrict h2, uint8_t *restrict s)
 {
     for (int i = 0; i < n; i++) {
         uint32_t d = s[i]; /* pass 1 left d here */
@@ -317,8 +318,8 @@ static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c)
 
 /* The HSV rows compiled twice (rw_simd.h): AVX2's gathers vectorise pass
  * 2's table lookups too; c->simd picks (the same bits: test_convert). */
-RW_SIMD_PAIR(hsv_rows, (rw_convert *c, int full), (c, full))
-RW_SIMD_PAIR(bgr_rows, (rw_convert *c), (c))
+RW_SIMD_PAIR(hsv_rows, (rw_convert * c, int full), (c, full))
+RW_SIMD_PAIR(bgr_rows, (rw_convert * c), (c))
 
 int rw_convert_frame(rw_convert *c, const rw_frame *f)
 {
@@ -374,7 +375,8 @@ int rw_frame_to_rgb(const rw_frame *f, uint8_t *rgb)
                 break;
             case RW_PIX_YUV420:
             case RW_PIX_YUV444: {
-                int cx = f->fmt == RW_PIX_YUV420 ? x / 2 : x, cy = f->fmt == RW_PIX_YUV420 ? y / 2 : y;
+                int cx = f->fmt == RW_PIX_YUV420 ? x / 2 : x,
+                    cy = f->fmt == RW_PIX_YUV420 ? y / 2 : y;
                 ycc_to_rgb(f->plane[0][(size_t)y * f->stride[0] + x],
                            f->plane[1][(size_t)cy * f->stride[1] + cx],
                            f->plane[2][(size_t)cy * f->stride[2] + cx], f->full_range, &r, &g, &b);

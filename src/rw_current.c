@@ -13,8 +13,7 @@ static int pow2_floor_shift(int window)
     return window > 0 ? (k < 1 ? 1 : k) : 0;
 }
 
-void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window,
-                       int corr_max)
+void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window, int corr_max)
 {
     memset(c, 0, sizeof *c);
     c->w = w;
@@ -155,8 +154,8 @@ static int relative_ref(const rw_current *c, int cx, int cy, int32_t *ref)
     return 1;
 }
 
-void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
-                          const uint8_t *ex, const uint8_t *reach)
+void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty, const uint8_t *ex,
+                          const uint8_t *reach)
 {
     size_t nc = (size_t)c->cw * c->ch;
     memcpy(c->tan_x, tx, nc * sizeof *tx);

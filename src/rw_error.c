@@ -7,21 +7,36 @@
 const char *rw_strerror(int err)
 {
     switch (err) {
-    case RW_OK: return "success";
-    case RW_EINVAL: return "invalid argument";
-    case RW_ENOMEM: return "not enough memory";
-    case RW_ERANGE: return "value out of range";
-    case RW_EFORMAT: return "malformed data";
-    case RW_ETRUNC: return "truncated data";
-    case RW_EIO: return "input/output error";
-    case RW_ESIZE: return "frame size does not match";
-    case RW_EUNSUP: return "unsupported format";
-    case RW_EEOF: return "end of stream";
-    case RW_ENODEV: return "no such device or source";
-    case RW_ECHECKSUM: return "checksum mismatch";
-    case RW_ESYNTAX: return "syntax error";
-    case RW_EKEY: return "unknown key";
-    default: break;
+    case RW_OK:
+        return "success";
+    case RW_EINVAL:
+        return "invalid argument";
+    case RW_ENOMEM:
+        return "not enough memory";
+    case RW_ERANGE:
+        return "value out of range";
+    case RW_EFORMAT:
+        return "malformed data";
+    case RW_ETRUNC:
+        return "truncated data";
+    case RW_EIO:
+        return "input/output error";
+    case RW_ESIZE:
+        return "frame size does not match";
+    case RW_EUNSUP:
+        return "unsupported format";
+    case RW_EEOF:
+        return "end of stream";
+    case RW_ENODEV:
+        return "no such device or source";
+    case RW_ECHECKSUM:
+        return "checksum mismatch";
+    case RW_ESYNTAX:
+        return "syntax error";
+    case RW_EKEY:
+        return "unknown key";
+    default:
+        break;
     }
     if (err <= -RW_ERRNO_BASE)
         return strerror(-err - RW_ERRNO_BASE);

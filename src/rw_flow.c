@@ -62,10 +62,10 @@ void rw_flow_params_pair(rw_flow_params *p, int method)
                              80 Jacobi ones (docs/flow.md) */
         p->robust = 0.05; /* edge-stopping smoothness: motion edges stay sharp */
         p->alpha = 20;
-        p->gradient = 5;  /* gradient constancy beside brightness constancy */
+        p->gradient = 5; /* gradient constancy beside brightness constancy */
         p->brightness = 0.2;
         p->gradient_zeta = 4;
-        p->warps = 2;     /* with it, 2 warps do as well as 3 did */
+        p->warps = 2; /* with it, 2 warps do as well as 3 did */
     } else {
         p->iterations = 80; /* Jacobi (damped for HOR), quadratic smoothness */
         p->alpha = 14;
@@ -121,7 +121,8 @@ int rw_flow_params_check(const rw_flow_params *p, char *err, size_t errlen)
     if (!(p->robust >= 0 && p->robust <= 10))
         return bad(err, errlen, "robust must be in 0 .. 10");
     if (p->robust > 0 && !(p->method == RW_FM_HS && p->omega != 0))
-        return bad(err, errlen, "robust (edge-stopping smoothness) needs method hs with SOR (omega)");
+        return bad(err, errlen,
+                   "robust (edge-stopping smoothness) needs method hs with SOR (omega)");
     if (!(p->gradient >= 0 && p->gradient <= 100) || !(p->brightness >= 0 && p->brightness <= 100))
         return bad(err, errlen, "gradient and brightness must be in 0 .. 100");
     if (!(p->gradient_zeta >= 0.01 && p->gradient_zeta <= 1000))
@@ -306,14 +307,18 @@ static int warp_step(rw_flow *f, const uint16_t *S0, const uint16_t *S1, int l,
         jp[k] = f->jt + (size_t)k * n;
     if (p->method == RW_FM_LK) {
         rw_flow_tensor(S0, f->s1w, w, h, p->lk_radius, 5, jp, f->jcol, f->jrow, f->simd);
-        rw_flow_lk_solve(jp, (int)n, p->lk_min_eig, f->u1, f->v1, f->oob /* reused: ok */,
-                         f->simd);
+        rw_flow_lk_solve(jp, (int)n, p->lk_min_eig, f->u1, f->v1, f->oob /* reused: ok */, f->simd);
         add_increment(f, n);
     } else {
         rw_hs_solver *s = &f->sol;
         rw_hs_solver_resize(s, w, h);
-        rw_hs_level lv = {.s0 = S0, .s1 = f->s1w, .alpha = p->alpha, .omega = p->omega,
-                          .grad = p->gradient, .bright = p->brightness, .zeta = p->gradient_zeta};
+        rw_hs_level lv = {.s0 = S0,
+                          .s1 = f->s1w,
+                          .alpha = p->alpha,
+                          .omega = p->omega,
+                          .grad = p->gradient,
+                          .bright = p->brightness,
+                          .zeta = p->gradient_zeta};
         if (p->robust > 0) { /* hs with SOR: rw_flow_params_check */
             /* the weights in the tensor planes, which hs does not use:
              * 4 int16 per pixel, fw, and the raw edge weights */
@@ -368,7 +373,8 @@ static void shift_frame(const uint16_t *s, int w, int h, int sx, int sy, uint16_
     for (int y = 0; y < h; y++) {
         const uint16_t *r = s + (size_t)rw_clampi(y + sy, 0, h - 1) * w;
         uint16_t *o = out + (size_t)y * w;
-        int a = rw_clampi(-sx, 0, w), b = rw_clampi(w - sx, 0, w); /* x + sx inside for a <= x < b */
+        int a = rw_clampi(-sx, 0, w),
+            b = rw_clampi(w - sx, 0, w); /* x + sx inside for a <= x < b */
         for (int x = 0; x < a; x++)
             o[x] = r[0];
         if (b > a)
@@ -433,9 +439,13 @@ int rw_flow_compute(rw_flow *f, int slot0, int slot1, const rw_flow_params *p)
             shift_frame(S1, f->w, f->h, sx, sy, f->s1shift);
             S1 = f->s1shift;
         }
-        rw_hs_level lv = {.s0 = S0, .s1 = S1, .alpha = p->alpha,
+        rw_hs_level lv = {.s0 = S0,
+                          .s1 = S1,
+                          .alpha = p->alpha,
                           .beta = p->method == RW_FM_HOR_HS ? p->beta : 0,
-                          .omega = p->omega, .grad = p->gradient, .bright = p->brightness,
+                          .omega = p->omega,
+                          .grad = p->gradient,
+                          .bright = p->brightness,
                           .zeta = p->gradient_zeta};
         rc = rw_hs_set_level(s, &lv);
         if (rc != RW_OK)

@@ -25,7 +25,7 @@
 
 /* The five products of row y (clamped) into p[5][w]. */
 static RW_ALWAYS_INLINE void products_row(const uint16_t *s0, const uint16_t *s1, int w, int h,
-                                       int y, int32_t *p)
+                                          int y, int32_t *p)
 {
     y = rw_clampi(y, 0, h - 1);
     int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
@@ -48,8 +48,9 @@ static RW_ALWAYS_INLINE void products_row(const uint16_t *s0, const uint16_t *s1
 /* Windowed means of the tensor over (2r+1)^2 pixels, replicated borders.
  * np planes (3: Jxx, Jxy, Jyy only; 5: also Jxt, Jyt). Scratch: col
  * (5 w int64) and rows (2 x 5 w int32). */
-static RW_ALWAYS_INLINE void tensor_body(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
-                                      int np, int32_t *const *out, int64_t *col, int32_t *rows)
+static RW_ALWAYS_INLINE void tensor_body(const uint16_t *s0, const uint16_t *s1, int w, int h,
+                                         int r, int np, int32_t *const *out, int64_t *col,
+                                         int32_t *rows)
 {
     int64_t n = (int64_t)(2 * r + 1) * (2 * r + 1);
     int64_t R = ((int64_t)1 << 24) / n + (((int64_t)1 << 24) % n * 2 >= n ? 1 : 0);
@@ -92,7 +93,7 @@ static void tensor_c(const uint16_t *s0, const uint16_t *s1, int w, int h, int r
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void tensor_avx2(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
-                                int np, int32_t *const *out, int64_t *col, int32_t *rows)
+                                   int np, int32_t *const *out, int64_t *col, int32_t *rows)
 {
     tensor_body(s0, s1, w, h, r, np, out, col, rows);
 }
@@ -116,8 +117,8 @@ void rw_flow_tensor(const uint16_t *s0, const uint16_t *s1, int w, int h, int r,
  * where the smaller eigenvalue of J is at least tau; elsewhere du = 0 and
  * ok = 0. The test without a square root: lambda_min >= tau iff
  * tr - 2 tau >= 0 and (tr - 2 tau)^2 >= (Jxx - Jyy)^2 + 4 Jxy^2. */
-static RW_ALWAYS_INLINE void lk_body(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv,
-                                  uint8_t *ok)
+static RW_ALWAYS_INLINE void lk_body(int32_t *const *j, int n, int64_t tau, int16_t *du,
+                                     int16_t *dv, uint8_t *ok)
 {
     for (int i = 0; i < n; i++) {
         int64_t a = j[0][i], b = j[1][i], c = j[2][i], bx = j[3][i], by = j[4][i];
@@ -129,8 +130,10 @@ static RW_ALWAYS_INLINE void lk_body(int32_t *const *j, int n, int64_t tau, int1
         }
         int64_t det = a * c - b * b; /* >= tau^2 > 0 */
         int64_t nu = -c * bx + b * by, nv = b * bx - a * by;
-        int64_t qu = (int64_t)rw_ratio64((uint64_t)(nu < 0 ? -nu : nu), (uint64_t)det, 10, 16033, 2);
-        int64_t qv = (int64_t)rw_ratio64((uint64_t)(nv < 0 ? -nv : nv), (uint64_t)det, 10, 16033, 2);
+        int64_t qu =
+            (int64_t)rw_ratio64((uint64_t)(nu < 0 ? -nu : nu), (uint64_t)det, 10, 16033, 2);
+        int64_t qv =
+            (int64_t)rw_ratio64((uint64_t)(nv < 0 ? -nv : nv), (uint64_t)det, 10, 16033, 2);
         du[i] = (int16_t)(nu < 0 ? -qu : qu);
         dv[i] = (int16_t)(nv < 0 ? -qv : qv);
         ok[i] = 1;
@@ -144,7 +147,7 @@ static void lk_c(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void lk_avx2(int32_t *const *j, int n, int64_t tau, int16_t *du, int16_t *dv,
-                            uint8_t *ok)
+                               uint8_t *ok)
 {
     lk_body(j, n, tau, du, dv, ok);
 }
@@ -168,8 +171,10 @@ void rw_flow_lk_solve(int32_t *const *j, int n, double min_eig, int16_t *du, int
 
 static inline int32_t s4_at(const int16_t *u, int w, int h, int x, int y)
 {
-    return u[(size_t)y * w + rw_clampi(x - 1, 0, w - 1)] + u[(size_t)y * w + rw_clampi(x + 1, 0, w - 1)] +
-           u[(size_t)rw_clampi(y - 1, 0, h - 1) * w + x] + u[(size_t)rw_clampi(y + 1, 0, h - 1) * w + x];
+    return u[(size_t)y * w + rw_clampi(x - 1, 0, w - 1)] +
+           u[(size_t)y * w + rw_clampi(x + 1, 0, w - 1)] +
+           u[(size_t)rw_clampi(y - 1, 0, h - 1) * w + x] +
+           u[(size_t)rw_clampi(y + 1, 0, h - 1) * w + x];
 }
 
 static inline int16_t sat_q12(int64_t q)
@@ -218,8 +223,7 @@ void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_
                 int64_t sm = (int64_t)s4_at(u0, w, h, xl, y) + s4_at(u0, w, h, xr, y) +
                              s4_at(u0, w, h, x, yu) + s4_at(u0, w, h, x, yd);
                 int64_t uu = u0[(size_t)y * w + x];
-                int64_t t = s->hor_a1 * m - s->hor_a2 * sm + (int64_t)s->hor_a0 * uu -
-                            uu * 1048576;
+                int64_t t = s->hor_a1 * m - s->hor_a2 * sm + (int64_t)s->hor_a0 * uu - uu * 1048576;
                 lu[(size_t)y * w + x] = sat_q12((t + ((int64_t)1 << 17)) >> 18);
             }
         return;
@@ -261,10 +265,10 @@ static void edge_row_c(const int16_t *u0, const int16_t *v0, int w, int last, in
                        uint64_t inv, const uint16_t *lut, uint16_t *raw)
 {
     for (int x = x0; x < w; x++) {
-        raw[2 * x] = x + 1 < w ? edge_weight(u0[x + 1] - u0[x], v0[x + 1] - v0[x], lim, inv, lut)
-                               : 32768;
-        raw[2 * x + 1] = !last ? edge_weight(u0[x + w] - u0[x], v0[x + w] - v0[x], lim, inv, lut)
-                               : 32768;
+        raw[2 * x] =
+            x + 1 < w ? edge_weight(u0[x + 1] - u0[x], v0[x + 1] - v0[x], lim, inv, lut) : 32768;
+        raw[2 * x + 1] =
+            !last ? edge_weight(u0[x + w] - u0[x], v0[x + w] - v0[x], lim, inv, lut) : 32768;
     }
 }
 
@@ -274,8 +278,9 @@ static void edge_row_c(const int16_t *u0, const int16_t *v0, int w, int last, in
  * d^2 < 2^25 is one pmaddwd of (du, dv) int16 pairs and the index
  * (d^2 inv) >> 32 one 32 x 32 -> 64-bit product per lane (inv < 2^32 for
  * eps >= 5): the same index and weight as edge_weight. */
-RW_AVX2_FN static inline __m256i edge_w8(__m256i du, __m256i dv, __m256i L, __m256i nL, __m256i lim1,
-                                        __m256i inv, __m256i wfloor, const uint16_t *lut)
+RW_AVX2_FN static inline __m256i edge_w8(__m256i du, __m256i dv, __m256i L, __m256i nL,
+                                         __m256i lim1, __m256i inv, __m256i wfloor,
+                                         const uint16_t *lut)
 {
     const __m256i m16 = _mm256_set1_epi32(0xFFFF);
     du = _mm256_min_epi32(_mm256_max_epi32(du, nL), L);
@@ -286,12 +291,14 @@ RW_AVX2_FN static inline __m256i edge_w8(__m256i du, __m256i dv, __m256i L, __m2
     __m256i pe = _mm256_srli_epi64(_mm256_mul_epu32(d2, inv), 32);
     __m256i po = _mm256_mul_epu32(_mm256_srli_epi64(d2, 32), inv);
     __m256i idx = _mm256_andnot_si256(fl, _mm256_blend_epi32(pe, po, 0xAA));
-    __m256i g = _mm256_and_si256(_mm256_i32gather_epi32((const int *)(const void *)lut, idx, 2), m16);
+    __m256i g =
+        _mm256_and_si256(_mm256_i32gather_epi32((const int *)(const void *)lut, idx, 2), m16);
     return _mm256_blendv_epi8(g, wfloor, fl);
 }
 
-RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w, int last, int32_t e,
-                                     uint64_t lim, uint64_t inv, const uint16_t *lut, uint16_t *raw)
+RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w, int last,
+                                     int32_t e, uint64_t lim, uint64_t inv, const uint16_t *lut,
+                                     uint16_t *raw)
 {
     const __m256i L = _mm256_set1_epi32(16 * e), nL = _mm256_set1_epi32(-16 * e);
     const __m256i lim1 = _mm256_set1_epi32((int32_t)lim - 1);
@@ -301,12 +308,14 @@ RW_AVX2_FN static void edge_row_avx2(const int16_t *u0, const int16_t *v0, int w
     int x = 0;
     for (; x + 8 < w; x += 8) {
         __m256i a = LD16(u0 + x), b = LD16(v0 + x);
-        __m256i wh = edge_w8(_mm256_sub_epi32(LD16(u0 + x + 1), a), _mm256_sub_epi32(LD16(v0 + x + 1), b),
-                             L, nL, lim1, vinv, wfloor, lut);
-        __m256i wv = last ? full
-                          : edge_w8(_mm256_sub_epi32(LD16(u0 + x + w), a),
-                                    _mm256_sub_epi32(LD16(v0 + x + w), b), L, nL, lim1, vinv, wfloor, lut);
-        _mm256_storeu_si256((__m256i *)(void *)(raw + 2 * x), _mm256_or_si256(wh, _mm256_slli_epi32(wv, 16)));
+        __m256i wh = edge_w8(_mm256_sub_epi32(LD16(u0 + x + 1), a),
+                             _mm256_sub_epi32(LD16(v0 + x + 1), b), L, nL, lim1, vinv, wfloor, lut);
+        __m256i wv =
+            last ? full
+                 : edge_w8(_mm256_sub_epi32(LD16(u0 + x + w), a),
+                           _mm256_sub_epi32(LD16(v0 + x + w), b), L, nL, lim1, vinv, wfloor, lut);
+        _mm256_storeu_si256((__m256i *)(void *)(raw + 2 * x),
+                            _mm256_or_si256(wh, _mm256_slli_epi32(wv, 16)));
     }
 #undef LD16
     edge_row_c(u0, v0, w, last, x, lim, inv, lut, raw);
@@ -331,8 +340,8 @@ static RW_ALWAYS_INLINE int wexp(uint32_t W)
     return 13 + (W >= 1u << 14) + (W >= 1u << 15) + (W >= 1u << 16) + (W >= 1u << 17);
 }
 
-static RW_ALWAYS_INLINE void mant_row_body(const uint16_t *raw, const uint16_t *up, int x0,
-                                           int x1, uint32_t *m)
+static RW_ALWAYS_INLINE void mant_row_body(const uint16_t *raw, const uint16_t *up, int x0, int x1,
+                                           uint32_t *m)
 {
     for (int x = x0; x < x1; x++) {
         uint32_t wl, wu, W = wsum(raw, up, x, &wl, &wu);
@@ -374,13 +383,15 @@ static void wts_row_c(const uint16_t *raw, const uint16_t *up, int w, const uint
 /* W of pixels x .. x + 7 (1 <= x, x + 8 <= w) from the row's (wr, wd)
  * pairs as uint32 lanes, and its exponent e (wexp). */
 RW_AVX2_FN static inline __m256i wsum8(const uint16_t *raw, const uint16_t *up, int x, __m256i *wl,
-                                      __m256i *wu, __m256i *cur)
+                                       __m256i *wu, __m256i *cur)
 {
     const __m256i m16 = _mm256_set1_epi32(0xFFFF);
     *cur = _mm256_loadu_si256((const __m256i *)(const void *)(raw + 2 * x));
-    *wl = _mm256_and_si256(_mm256_loadu_si256((const __m256i *)(const void *)(raw + 2 * x - 2)), m16);
-    *wu = up ? _mm256_srli_epi32(_mm256_loadu_si256((const __m256i *)(const void *)(up + 2 * x)), 16)
-             : _mm256_set1_epi32(32768);
+    *wl =
+        _mm256_and_si256(_mm256_loadu_si256((const __m256i *)(const void *)(raw + 2 * x - 2)), m16);
+    *wu =
+        up ? _mm256_srli_epi32(_mm256_loadu_si256((const __m256i *)(const void *)(up + 2 * x)), 16)
+           : _mm256_set1_epi32(32768);
     return _mm256_add_epi32(_mm256_add_epi32(*wl, _mm256_and_si256(*cur, m16)),
                             _mm256_add_epi32(*wu, _mm256_srli_epi32(*cur, 16)));
 }
@@ -409,16 +420,17 @@ RW_AVX2_FN static void mant_row_avx2(const uint16_t *raw, const uint16_t *up, in
 /* (a b + 2^(q - 1)) >> q per uint32 lane: 64-bit products (a < 2^16,
  * b < 2^32), q per lane. */
 RW_AVX2_FN static inline __m256i mul_shr8(__m256i a, __m256i b, __m256i qe, __m256i qo, __m256i he,
-                                         __m256i ho)
+                                          __m256i ho)
 {
     __m256i pe = _mm256_srlv_epi64(_mm256_add_epi64(_mm256_mul_epu32(a, b), he), qe);
     __m256i po = _mm256_srlv_epi64(
-        _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), _mm256_srli_epi64(b, 32)), ho), qo);
+        _mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32), _mm256_srli_epi64(b, 32)), ho),
+        qo);
     return _mm256_blend_epi32(pe, _mm256_slli_epi64(po, 32), 0xAA);
 }
 
-RW_AVX2_FN static void wts_row_avx2(const uint16_t *raw, const uint16_t *up, int w, const uint32_t *r,
-                                    int16_t *wts, uint16_t *fw)
+RW_AVX2_FN static void wts_row_avx2(const uint16_t *raw, const uint16_t *up, int w,
+                                    const uint32_t *r, int16_t *wts, uint16_t *fw)
 {
     const __m256i lo32 = _mm256_set1_epi64x(0xFFFFFFFFll), one = _mm256_set1_epi64x(1);
     const __m256i m16 = _mm256_set1_epi32(0xFFFF);
@@ -433,12 +445,15 @@ RW_AVX2_FN static void wts_row_avx2(const uint16_t *raw, const uint16_t *up, int
         __m256i k0 = mul_shr8(wl, rr, qe, qo, he, ho);
         __m256i k1 = mul_shr8(_mm256_and_si256(cur, m16), rr, qe, qo, he, ho);
         __m256i k2 = mul_shr8(wu, rr, qe, qo, he, ho);
-        __m256i k3 = _mm256_sub_epi32(_mm256_set1_epi32(16384), _mm256_add_epi32(_mm256_add_epi32(k0, k1), k2));
+        __m256i k3 = _mm256_sub_epi32(_mm256_set1_epi32(16384),
+                                      _mm256_add_epi32(_mm256_add_epi32(k0, k1), k2));
         __m256i a = _mm256_or_si256(k0, _mm256_slli_epi32(k1, 16));
         __m256i b = _mm256_or_si256(_mm256_and_si256(k2, m16), _mm256_slli_epi32(k3, 16));
         __m256i lo = _mm256_unpacklo_epi32(a, b), hi = _mm256_unpackhi_epi32(a, b);
-        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x), _mm256_permute2x128_si256(lo, hi, 0x20));
-        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x + 16), _mm256_permute2x128_si256(lo, hi, 0x31));
+        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x),
+                            _mm256_permute2x128_si256(lo, hi, 0x20));
+        _mm256_storeu_si256((__m256i *)(void *)(wts + 4 * x + 16),
+                            _mm256_permute2x128_si256(lo, hi, 0x31));
         __m256i f = _mm256_srli_epi32(_mm256_add_epi32(W, _mm256_set1_epi32(2)), 2);
         f = _mm256_permute4x64_epi64(_mm256_packus_epi32(f, f), 0x08);
         _mm_storeu_si128((__m128i *)(void *)(fw + x), _mm256_castsi256_si128(f));
@@ -501,7 +516,8 @@ static RW_ALWAYS_INLINE void pull_w_row(const int16_t *u0, int w, int h, const i
         o[x] = pull_w_px(rc[x], rc[x - 1], rc[x + 1], ru[x], rd[x], k + 4 * x);
     o[0] = pull_w_px(rc[0], rc[0], rc[w > 1 ? 1 : 0], ru[0], rd[0], k);
     if (w > 1)
-        o[w - 1] = pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1], k + 4 * (w - 1));
+        o[w - 1] =
+            pull_w_px(rc[w - 1], rc[w - 2], rc[w - 1], ru[w - 1], rd[w - 1], k + 4 * (w - 1));
 }
 
 static RW_ALWAYS_INLINE void pull_w_body(const int16_t *u0, int w, int h, const int16_t *wts,
@@ -540,8 +556,7 @@ RW_AVX2_FN static inline __m128i pull_w8(const int16_t *rc, const int16_t *ru, c
 #undef L128
 }
 
-RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_t *wts,
-                                   int16_t *lu)
+RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu)
 {
     for (int y = 0; y < h; y++) {
         const int16_t *rc = u0 + (size_t)y * w;
@@ -578,9 +593,9 @@ void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, 
  * precomputed reciprocal; glare: either frame >= 250. */
 
 static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
-                                    const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
-                                    uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts,
-                                    int simd)
+                                       const uint8_t *oob, int w, int h, uint64_t tau,
+                                       uint32_t rmax, uint32_t rrec, uint8_t *conf, int32_t *col,
+                                       uint8_t *ts, int simd)
 {
     const uint16_t glare = 250 * 256;
     int nb = (w + 3) / 4;
@@ -662,8 +677,8 @@ static void conf_c(const uint16_t *s0, const uint16_t *s1, const uint16_t *res, 
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
-                              const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
-                              uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
+                                 const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
+                                 uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
 {
     conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 1);
 }

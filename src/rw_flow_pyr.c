@@ -40,7 +40,8 @@ static inline void cubic_w(int32_t f, int32_t *w)
     int32_t g = 1024 - f;
     int32_t a = (-f * (g * g) + 65536) >> 17;
     int32_t d = ((f * f) * (f - 1024) + 65536) >> 17;
-    int32_t c = (int32_t)(((uint32_t)f * (uint32_t)(1048576 + 4096 * f - 3 * f * f) + 65536u) >> 17);
+    int32_t c =
+        (int32_t)(((uint32_t)f * (uint32_t)(1048576 + 4096 * f - 3 * f * f) + 65536u) >> 17);
     w[0] = a;
     w[2] = c;
     w[3] = d;
@@ -52,8 +53,8 @@ static inline void cubic_w(int32_t f, int32_t *w)
  * then the column; saturated to uint16. Where all 16 taps are inside
  * (1 <= xi <= w - 3, 1 <= yi <= h - 3) they are read without clamping. */
 static RW_ALWAYS_INLINE void warp_px(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
-                                  const int16_t *v0, int w, int h, int x, int y, uint16_t *s1w,
-                                  uint8_t *oob)
+                                     const int16_t *v0, int w, int h, int x, int y, uint16_t *s1w,
+                                     uint8_t *oob)
 {
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
     size_t i = (size_t)y * w + x;
@@ -81,7 +82,8 @@ static RW_ALWAYS_INLINE void warp_px(const uint16_t *s0, const uint16_t *s1, con
         for (int j = 0; j < 4; j++) {
             const uint16_t *r = s1 + (size_t)rw_clampi(yi - 1 + j, 0, h - 1) * w;
             int32_t row = (r[xs[0]] * wx[0] + r[xs[1]] * wx[1] + r[xs[2]] * wx[2] +
-                           r[xs[3]] * wx[3] + 8192) >> 14;
+                           r[xs[3]] * wx[3] + 8192) >>
+                          14;
             acc += row * wy[j];
         }
     }
@@ -107,12 +109,16 @@ RW_AVX2_FN static inline void cubic_w8(__m256i f, __m256i *w)
     __m256i g = _mm256_sub_epi32(_mm256_set1_epi32(1024), f);
     __m256i a = _mm256_srai_epi32(
         _mm256_add_epi32(_mm256_sub_epi32(_mm256_setzero_si256(),
-                                          _mm256_mullo_epi32(f, _mm256_mullo_epi32(g, g))), r), 17);
+                                          _mm256_mullo_epi32(f, _mm256_mullo_epi32(g, g))),
+                         r),
+        17);
     __m256i ff = _mm256_mullo_epi32(f, f);
     __m256i d = _mm256_srai_epi32(
-        _mm256_add_epi32(_mm256_mullo_epi32(ff, _mm256_sub_epi32(f, _mm256_set1_epi32(1024))), r), 17);
-    __m256i q = _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(1048576), _mm256_slli_epi32(f, 12)),
-                                 _mm256_mullo_epi32(_mm256_set1_epi32(3), ff));
+        _mm256_add_epi32(_mm256_mullo_epi32(ff, _mm256_sub_epi32(f, _mm256_set1_epi32(1024))), r),
+        17);
+    __m256i q =
+        _mm256_sub_epi32(_mm256_add_epi32(_mm256_set1_epi32(1048576), _mm256_slli_epi32(f, 12)),
+                         _mm256_mullo_epi32(_mm256_set1_epi32(3), ff));
     __m256i c = _mm256_srli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(f, q), r), 17);
     w[0] = a;
     w[2] = c;
@@ -141,17 +147,19 @@ RW_AVX2_FN static inline void pos8(int x, int y, const int16_t *ur, const int16_
                                    __m256i *sy)
 {
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    *sx = _mm256_add_epi32(_mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
-                           _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(ur + x))));
-    *sy = _mm256_add_epi32(_mm256_set1_epi32(y << 10),
-                           _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(vr + x))));
+    *sx = _mm256_add_epi32(
+        _mm256_slli_epi32(_mm256_add_epi32(_mm256_set1_epi32(x), lane), 10),
+        _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(ur + x))));
+    *sy = _mm256_add_epi32(
+        _mm256_set1_epi32(y << 10),
+        _mm256_cvtepi16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(vr + x))));
 }
 
 /* 8 pixels at a time where all 8 are inside with all taps unclamped: the
  * taps by 32-bit gathers (two uint16 each), the same sums as warp_px in
  * 32-bit lanes; every other block (and the row's tail) pixel by pixel. */
 RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u0,
-                              const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
+                                 const int16_t *v0, int w, int h, uint16_t *s1w, uint8_t *oob)
 {
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     const __m256i one = _mm256_set1_epi32(1), lo16 = _mm256_set1_epi32(0xFFFF);
@@ -182,8 +190,10 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
             __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(yi, one), wv),
                                            _mm256_sub_epi32(xi, one));
             /* the weight pairs (w0, w1), (w2, w3) of warp_row8 */
-            __m256i w01 = _mm256_or_si256(_mm256_and_si256(wx[0], lo16), _mm256_slli_epi32(wx[1], 16));
-            __m256i w23 = _mm256_or_si256(_mm256_and_si256(wx[2], lo16), _mm256_slli_epi32(wx[3], 16));
+            __m256i w01 =
+                _mm256_or_si256(_mm256_and_si256(wx[0], lo16), _mm256_slli_epi32(wx[1], 16));
+            __m256i w23 =
+                _mm256_or_si256(_mm256_and_si256(wx[2], lo16), _mm256_slli_epi32(wx[3], 16));
             __m256i acc = _mm256_setzero_si256();
             /* Where the 8 pixels share the integer parts of (u, v) (a smooth
              * flow: most blocks), their taps are consecutive: tap t of pixel
@@ -191,20 +201,26 @@ RW_AVX2_FN static void warp_avx2(const uint16_t *s0, const uint16_t *s1, const i
              * the pairs, no gather (a gather costs about a cycle per
              * element here). */
             __m256i rel = _mm256_sub_epi32(idx, lane);
-            __m256i same = _mm256_cmpeq_epi32(rel, _mm256_permutevar8x32_epi32(rel, _mm256_setzero_si256()));
+            __m256i same =
+                _mm256_cmpeq_epi32(rel, _mm256_permutevar8x32_epi32(rel, _mm256_setzero_si256()));
             if (_mm256_movemask_epi8(same) == -1) {
                 const uint16_t *r = s1 + (size_t)_mm256_cvtsi256_si32(idx);
                 for (int j = 0; j < 4; j++, r += w) {
-                    __m128i q0 = _mm_loadu_si128((const __m128i *)r), q1 = _mm_loadu_si128((const __m128i *)(r + 1));
-                    __m128i q2 = _mm_loadu_si128((const __m128i *)(r + 2)), q3 = _mm_loadu_si128((const __m128i *)(r + 3));
-                    acc = warp_row8(acc, _mm256_set_m128i(_mm_unpackhi_epi16(q0, q1), _mm_unpacklo_epi16(q0, q1)),
-                                    _mm256_set_m128i(_mm_unpackhi_epi16(q2, q3), _mm_unpacklo_epi16(q2, q3)),
-                                    w01, w23, wy[j]);
+                    __m128i q0 = _mm_loadu_si128((const __m128i *)r),
+                            q1 = _mm_loadu_si128((const __m128i *)(r + 1));
+                    __m128i q2 = _mm_loadu_si128((const __m128i *)(r + 2)),
+                            q3 = _mm_loadu_si128((const __m128i *)(r + 3));
+                    acc = warp_row8(
+                        acc,
+                        _mm256_set_m128i(_mm_unpackhi_epi16(q0, q1), _mm_unpacklo_epi16(q0, q1)),
+                        _mm256_set_m128i(_mm_unpackhi_epi16(q2, q3), _mm_unpacklo_epi16(q2, q3)),
+                        w01, w23, wy[j]);
                 }
             } else {
                 for (int j = 0; j < 4; j++) {
                     acc = warp_row8(acc, _mm256_i32gather_epi32(base, idx, 2),
-                                    _mm256_i32gather_epi32(base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2),
+                                    _mm256_i32gather_epi32(
+                                        base, _mm256_add_epi32(idx, _mm256_set1_epi32(2)), 2),
                                     w01, w23, wy[j]);
                     idx = _mm256_add_epi32(idx, wv);
                 }
@@ -265,9 +281,10 @@ RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, cons
         __m256i sx, sy;
         pos8(x, y, ur, vr, &sx, &sy);
         __m256i xi = _mm256_srai_epi32(sx, 10), yi = _mm256_srai_epi32(sy, 10);
-        __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), sx),
-                                                      _mm256_cmpgt_epi32(_mm256_setzero_si256(), sy)),
-                                      _mm256_or_si256(_mm256_cmpgt_epi32(xi, xlim), _mm256_cmpgt_epi32(yi, ylim)));
+        __m256i bad = _mm256_or_si256(
+            _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), sx),
+                            _mm256_cmpgt_epi32(_mm256_setzero_si256(), sy)),
+            _mm256_or_si256(_mm256_cmpgt_epi32(xi, xlim), _mm256_cmpgt_epi32(yi, ylim)));
         if (!_mm256_testz_si256(bad, bad)) {
             for (int k = x; k < x + 8; k++)
                 o[k] = ob[k] ? 0 : bilin_px(s1, a, ur, vr, w, h, k, y << 10);
@@ -276,16 +293,25 @@ RW_AVX2_FN static int bilin_run_avx2(const uint16_t *s1, const uint16_t *a, cons
         __m256i fx = _mm256_and_si256(sx, f1023), fy = _mm256_and_si256(sy, f1023);
         __m256i ia = _mm256_add_epi32(_mm256_mullo_epi32(yi, vw), xi);
         __m256i ga = _mm256_i32gather_epi32((const int *)(const void *)s1, ia, 2);
-        __m256i gb = _mm256_i32gather_epi32((const int *)(const void *)s1, _mm256_add_epi32(ia, vw), 2);
+        __m256i gb =
+            _mm256_i32gather_epi32((const int *)(const void *)s1, _mm256_add_epi32(ia, vw), 2);
         __m256i la = _mm256_and_si256(ga, m16), ra = _mm256_srli_epi32(ga, 16);
         __m256i lb = _mm256_and_si256(gb, m16), rb = _mm256_srli_epi32(gb, 16);
-        __m256i p = _mm256_add_epi32(la, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(ra, la), fx), half), 10));
-        __m256i q = _mm256_add_epi32(lb, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(rb, lb), fx), half), 10));
-        __m256i r = _mm256_add_epi32(p, _mm256_srai_epi32(_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(q, p), fy), half), 10));
-        r = _mm256_abs_epi32(_mm256_sub_epi32(r, _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(a + x)))));
+        __m256i p = _mm256_add_epi32(
+            la, _mm256_srai_epi32(
+                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(ra, la), fx), half), 10));
+        __m256i q = _mm256_add_epi32(
+            lb, _mm256_srai_epi32(
+                    _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(rb, lb), fx), half), 10));
+        __m256i r = _mm256_add_epi32(
+            p, _mm256_srai_epi32(
+                   _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(q, p), fy), half), 10));
+        r = _mm256_abs_epi32(_mm256_sub_epi32(
+            r, _mm256_cvtepu16_epi32(_mm_loadu_si128((const __m128i *)(const void *)(a + x)))));
         r = _mm256_min_epi32(r, m16);
-        _mm_storeu_si128((__m128i *)(void *)(o + x),
-                         _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
+        _mm_storeu_si128(
+            (__m128i *)(void *)(o + x),
+            _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
     }
     return x;
 }
@@ -303,8 +329,9 @@ RW_AVX2_FN static int oob_run_avx2(const int16_t *ur, const int16_t *vr, int w, 
     for (; x + 8 <= w; x += 8) {
         __m256i sx, sy;
         pos8(x, y, ur, vr, &sx, &sy);
-        __m256i bad = _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(zero, sx), _mm256_cmpgt_epi32(zero, sy)),
-                                      _mm256_or_si256(_mm256_cmpgt_epi32(sx, vxmax), _mm256_cmpgt_epi32(sy, vymax)));
+        __m256i bad = _mm256_or_si256(
+            _mm256_or_si256(_mm256_cmpgt_epi32(zero, sx), _mm256_cmpgt_epi32(zero, sy)),
+            _mm256_or_si256(_mm256_cmpgt_epi32(sx, vxmax), _mm256_cmpgt_epi32(sy, vymax)));
         __m256i m8 = _mm256_packs_epi16(_mm256_packs_epi32(bad, bad), zero);
         uint64_t f = (uint64_t)(uint32_t)_mm256_extract_epi32(m8, 0) |
                      ((uint64_t)(uint32_t)_mm256_extract_epi32(m8, 4) << 32);
@@ -327,16 +354,25 @@ RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const u
     const __m256i m16 = _mm256_set1_epi32(0xFFFF);
     int k = 1;
     for (; k + 9 <= w; k += 8) {
-        __m256i ix = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(a + k + 1), U16(a + k - 1)),
-                                                                        _mm256_sub_epi32(U16(b + k + 1), U16(b + k - 1))), two), 2);
-        __m256i iy = _mm256_srai_epi32(_mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(ad + k), U16(au + k)),
-                                                                        _mm256_sub_epi32(U16(bd + k), U16(bu + k))), two), 2);
+        __m256i ix = _mm256_srai_epi32(
+            _mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(a + k + 1), U16(a + k - 1)),
+                                              _mm256_sub_epi32(U16(b + k + 1), U16(b + k - 1))),
+                             two),
+            2);
+        __m256i iy = _mm256_srai_epi32(
+            _mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(U16(ad + k), U16(au + k)),
+                                              _mm256_sub_epi32(U16(bd + k), U16(bu + k))),
+                             two),
+            2);
         __m256i lin = _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(ix, S16(ur + k)),
-                                                        _mm256_mullo_epi32(iy, S16(vr + k))), half);
-        __m256i r = _mm256_add_epi32(_mm256_sub_epi32(U16(b + k), U16(a + k)), _mm256_srai_epi32(lin, 10));
+                                                        _mm256_mullo_epi32(iy, S16(vr + k))),
+                                       half);
+        __m256i r =
+            _mm256_add_epi32(_mm256_sub_epi32(U16(b + k), U16(a + k)), _mm256_srai_epi32(lin, 10));
         r = _mm256_min_epi32(_mm256_abs_epi32(r), m16);
-        _mm_storeu_si128((__m128i *)(void *)(o + k),
-                         _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
+        _mm_storeu_si128(
+            (__m128i *)(void *)(o + k),
+            _mm_packus_epi32(_mm256_castsi256_si128(r), _mm256_extracti128_si256(r, 1)));
     }
     return k;
 #undef U16
@@ -345,8 +381,8 @@ RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const u
 #endif
 
 static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
-                                        const int16_t *v, int w, int h, int linear, uint16_t *res,
-                                        uint8_t *oob, int avx)
+                                           const int16_t *v, int w, int h, int linear,
+                                           uint16_t *res, uint8_t *oob, int avx)
 {
     (void)avx;
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
@@ -409,8 +445,8 @@ static void residual_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
-                                  const int16_t *v, int w, int h, int linear, uint16_t *res,
-                                  uint8_t *oob)
+                                     const int16_t *v, int w, int h, int linear, uint16_t *res,
+                                     uint8_t *oob)
 {
     residual_body(s0, s1, u, v, w, h, linear, res, oob, 1);
 }
@@ -438,7 +474,7 @@ void rw_flow_warp(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, con
 
 /* One output row from coarse rows ra, rb (the same row for even y). */
 static RW_ALWAYS_INLINE void upsample_row(const int16_t *ra, const int16_t *rb, int odd_y, int w,
-                                       int16_t *o, int fw)
+                                          int16_t *o, int fw)
 {
     /* pairs (2k, 2k + 1) whose taps k, k + 1 are inside: no clamps (the
      * loop vectorises); the rest below, clamped */
@@ -512,7 +548,7 @@ void rw_flow_upsample(const int16_t *u, int w, int h, int16_t *fu, int fw, int f
 /* Median of 9 by the classic 19-exchange network (Paeth), on scalars so the
  * row loop vectorises. */
 static RW_ALWAYS_INLINE int16_t med9(int16_t p0, int16_t p1, int16_t p2, int16_t p3, int16_t p4,
-                                  int16_t p5, int16_t p6, int16_t p7, int16_t p8)
+                                     int16_t p5, int16_t p6, int16_t p7, int16_t p8)
 {
     SORT2(p1, p2);
     SORT2(p4, p5);

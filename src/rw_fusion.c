@@ -90,15 +90,13 @@ static RW_ALWAYS_INLINE int32_t sat_add32(int32_t a, int32_t b)
  * int32; ff <= 2^31 fits uint32; ff >= floor2 and ff != 0 is ff >= floor32
  * = clamp(floor2, 1, 2^32 - 1) since ff < 2^32 - 1; dot^2 < 2^60 and
  * (c2 ff) << 12 < 2^60 (c2 <= 2^16) are products of two uint32. */
-static RW_ALWAYS_INLINE void fuse_run_body(int len, const rw_qf_t *restrict u,
-                                           const rw_qf_t *restrict v, const rw_q14_t *restrict ox,
-                                           const rw_q14_t *restrict oy,
-                                           const uint8_t *restrict valid,
-                                           const uint8_t *restrict gone, uint32_t *restrict hits,
-                                           int32_t *restrict sx, int32_t *restrict sy,
-                                           int32_t *restrict mx, int32_t *restrict my,
-                                           int32_t *restrict nv, int ds, uint32_t c2,
-                                           uint32_t floor32, uint8_t *restrict hit)
+static RW_ALWAYS_INLINE void
+fuse_run_body(int len, const rw_qf_t *restrict u, const rw_qf_t *restrict v,
+              const rw_q14_t *restrict ox, const rw_q14_t *restrict oy,
+              const uint8_t *restrict valid, const uint8_t *restrict gone, uint32_t *restrict hits,
+              int32_t *restrict sx, int32_t *restrict sy, int32_t *restrict mx,
+              int32_t *restrict my, int32_t *restrict nv, int ds, uint32_t c2, uint32_t floor32,
+              uint8_t *restrict hit)
 {
     if (gone)
         for (int i = 0; i < len; i++)
@@ -117,8 +115,7 @@ static RW_ALWAYS_INLINE void fuse_run_body(int len, const rw_qf_t *restrict u,
         uint32_t ff = (uint32_t)(fx * fx) + (uint32_t)(fy * fy);
         uint32_t ad = (uint32_t)(dot > 0 ? dot : 0);
         int ok = valid[i] != 0;
-        int h = ok & (dot > 0) & (ff >= floor32) &
-                ((uint64_t)ad * ad >= ((uint64_t)c2 * ff) << 12);
+        int h = ok & (dot > 0) & (ff >= floor32) & ((uint64_t)ad * ad >= ((uint64_t)c2 * ff) << 12);
         int32_t du = fx >> 2, dv = fy >> 2;
         mx[i] = sat_add32(mx[i], ok ? du : 0);
         my[i] = sat_add32(my[i], ok ? dv : 0);
@@ -160,9 +157,9 @@ void rw_fusion_add(rw_fusion *f, const rw_qf_t *u, const rw_qf_t *v, const rw_q1
         }
         plane = f->bits + (size_t)f->plane * f->plane_bytes;
     }
-    uint32_t floor32 = f->floor2_q20 < 1 ? 1u
+    uint32_t floor32 = f->floor2_q20 < 1                     ? 1u
                        : f->floor2_q20 > (int64_t)UINT32_MAX ? UINT32_MAX
-                                                            : (uint32_t)f->floor2_q20;
+                                                             : (uint32_t)f->floor2_q20;
     long nh = 0;
     uint8_t gone[RW_FUSION_RUN], hit[RW_FUSION_RUN];
     for (size_t i0 = 0; i0 < n; i0 += RW_FUSION_RUN) {

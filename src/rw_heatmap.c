@@ -38,7 +38,7 @@ void rw_resize_bilinear_u8(const uint8_t *src, int sw, int sh, uint8_t *dst, int
 /* Piecewise-linear "inferno"-like map: dark purple, red, orange, yellow. */
 void rw_colormap(int i, uint8_t rgb[3])
 {
-    static const uint8_t stops[6][3] = {{20, 11, 52}, {87, 16, 110}, {188, 55, 84},
+    static const uint8_t stops[6][3] = {{20, 11, 52},  {87, 16, 110},  {188, 55, 84},
                                         {249, 142, 9}, {252, 210, 40}, {252, 255, 164}};
     if (i < 0)
         i = 0;
@@ -87,8 +87,8 @@ void rw_draw_text(uint8_t *img, int w, int h, int x, int y, int scale, const cha
     }
 }
 
-void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1,
-                  int thick, const uint8_t c[3])
+void rw_draw_line(uint8_t *img, int w, int h, double x0, double y0, double x1, double y1, int thick,
+                  const uint8_t c[3])
 {
     if (!isfinite(x0) || !isfinite(y0) || !isfinite(x1) || !isfinite(y1))
         return;

@@ -54,8 +54,8 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     s->st = rw_arena_array(a, cells, sizeof(int16_t));
     s->st2 = rw_arena_array(a, cells, sizeof(int16_t));
     s->coef = rw_arena_array(a, (size_t)h * (size_t)cpitch_of(w), sizeof(rw_hs_blk));
-    s->band = rw_arena_array(a, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride,
-                             sizeof(int16_t));
+    s->band =
+        rw_arena_array(a, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride, sizeof(int16_t));
     /* padded copies of the middle rows of S0, S1 (uint16) and u0, v0 (int16) */
     s->rows = rw_arena_array(a, 2 * (size_t)(blocks_of(w) * 8 + 2 * RW_HS_PAD), sizeof(int32_t));
     /* per-row intermediates of the three-pass AVX2 coefficient kernel */
@@ -128,8 +128,8 @@ static void state_relayout(rw_hs_solver *s, int split)
 
 /* ob: the SOR layout's odd-plane offset, 0 for the Jacobi layout. */
 static RW_ALWAYS_INLINE void state_get_body(const int16_t *st, int stride, int ob, int w, int h,
-                                         const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,
-                                         rw_qf_t *v)
+                                            const rw_qf_t *u0, const rw_qf_t *v0, rw_qf_t *u,
+                                            rw_qf_t *v)
 {
     for (int y = 0; y < h; y++) {
         const int16_t *r = st + (size_t)y * stride + 2 * RW_HS_PAD;
@@ -158,7 +158,7 @@ void rw_hs_state_get(const rw_hs_solver *s, const rw_qf_t *u0, const rw_qf_t *v0
 /* ---- smoothing ---------------------------------------------------------- */
 
 static RW_ALWAYS_INLINE void smooth_body(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w,
-                                      int h, int presmooth)
+                                         int h, int presmooth)
 {
     size_t n = (size_t)w * h;
     if (!presmooth) {
@@ -195,15 +195,14 @@ static RW_ALWAYS_INLINE void smooth_body(const uint8_t *src, uint16_t *dst, uint
     }
 }
 
-static void smooth_c(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h,
-                     int presmooth)
+static void smooth_c(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h, int presmooth)
 {
     smooth_body(src, dst, tmp, w, h, presmooth);
 }
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void smooth_avx2(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h,
-                                int presmooth)
+                                   int presmooth)
 {
     smooth_body(src, dst, tmp, w, h, presmooth);
 }

@@ -32,7 +32,8 @@ RW_AVX2_FN void rw_hs_state_get_avx2(const int16_t *st, int stride, int ob, int 
             }
             __m256i du = _mm256_permute4x64_epi64(
                 _mm256_packs_epi32(_mm256_srai_epi32(_mm256_slli_epi32(a, 16), 16),
-                                   _mm256_srai_epi32(_mm256_slli_epi32(b, 16), 16)), 0xD8);
+                                   _mm256_srai_epi32(_mm256_slli_epi32(b, 16), 16)),
+                0xD8);
             __m256i dv = _mm256_permute4x64_epi64(
                 _mm256_packs_epi32(_mm256_srai_epi32(a, 16), _mm256_srai_epi32(b, 16)), 0xD8);
             if (u0) {

@@ -144,8 +144,8 @@ static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, in
 {
     /* bring every entry below 2^29 (so that, with the 2 added below, the
      * sums Jxx + c and Jyy + c stay below 2^31: int32 factors) */
-    int64_t big = jxx | jyy | (jxy < 0 ? -jxy : jxy) | c | (bx < 0 ? -bx : bx) |
-                  (by < 0 ? -by : by);
+    int64_t big =
+        jxx | jyy | (jxy < 0 ? -jxy : jxy) | c | (bx < 0 ? -bx : bx) | (by < 0 ? -by : by);
     int sh = big >> 29 ? 64 - rw_clz64((uint64_t)big) - 29 : 0;
     /* the signed entries by their size, so that none grows (a floor of a
      * negative jxy would, and could make det <= 0 with a small c) */
@@ -182,8 +182,10 @@ static RW_ALWAYS_INLINE void tensor_px(int64_t jxx, int64_t jxy, int64_t jyy, in
     int64_t klu = (a11 * lu + a12 * lvv) >> 15, klv = (a12 * lu + a22 * lvv) >> 15;
     /* (J + cI)^-1 b in Q27 (b is in the units of J: px after the ratio) */
     int64_t nu = (jyy + c) * bx - jxy * by, nv = (jxx + c) * by - jxy * bx;
-    int64_t ku = (int64_t)rw_ratio_of(&rd, (uint64_t)(nu < 0 ? -nu : nu), 27, (uint64_t)RW_HS_K_MAX, 0);
-    int64_t kv = (int64_t)rw_ratio_of(&rd, (uint64_t)(nv < 0 ? -nv : nv), 27, (uint64_t)RW_HS_K_MAX, 0);
+    int64_t ku =
+        (int64_t)rw_ratio_of(&rd, (uint64_t)(nu < 0 ? -nu : nu), 27, (uint64_t)RW_HS_K_MAX, 0);
+    int64_t kv =
+        (int64_t)rw_ratio_of(&rd, (uint64_t)(nv < 0 ? -nv : nv), 27, (uint64_t)RW_HS_K_MAX, 0);
     if (nu < 0)
         ku = -ku;
     if (nv < 0)
@@ -243,7 +245,8 @@ static RW_ALWAYS_INLINE int64_t rnd_shr(int64_t x, int sh)
 }
 
 /* Pixels [x0, x1) of row y (the callers fill the lanes past w). */
-static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk *blk, int x0, int x1)
+static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk *blk, int x0,
+                                         int x1)
 {
     const rw_hs_level *lv = &s->lv;
     int w = s->w, h = s->h;
@@ -260,19 +263,23 @@ static RW_ALWAYS_INLINE void gc_px_range(const rw_hs_solver *s, int y, rw_hs_blk
         int64_t ix = (dxa + dxb + 2) >> 2, iy = (dya + dyb + 2) >> 2, it = b1[x] - a1[x];
         int64_t hxx = 4 * ((int64_t)a1[xr] - 2 * a1[x] + a1[xl] + b1[xr] - 2 * b1[x] + b1[xl]);
         int64_t hyy = 4 * ((int64_t)a2[x] - 2 * a1[x] + a0[x] + b2[x] - 2 * b1[x] + b0[x]);
-        int64_t hxy = (int64_t)a2[xr] - a2[xl] - a0[xr] + a0[xl] + b2[xr] - b2[xl] - b0[xr] + b0[xl];
+        int64_t hxy =
+            (int64_t)a2[xr] - a2[xl] - a0[xr] + a0[xl] + b2[xr] - b2[xl] - b0[xr] + b0[xl];
         int64_t xt = 4 * (int64_t)(dxb - dxa), yt = 4 * (int64_t)(dyb - dya);
         /* n grad in Q16 (n <= 1, grad <= 100: < 2^23) */
-        uint64_t nz = rw_ratio64((uint64_t)z2, (uint64_t)(hxx * hxx + 2 * hxy * hxy + hyy * hyy + z2),
-                                    16, 65536, 0);
+        uint64_t nz = rw_ratio64(
+            (uint64_t)z2, (uint64_t)(hxx * hxx + 2 * hxy * hxy + hyy * hyy + z2), 16, 65536, 0);
         int64_t wn = (int64_t)(nz * (uint64_t)wg) >> 12;
         /* Q22 products -> Q14 (< 2^35), times wn (Q16) -> Q14 */
         /* each entry off by at most e = wn / 2^17 + 1 units (its two
          * roundings and the brightness one): J + 2e I >= 0 */
         int64_t marg = 2 + ((wn + 65535) >> 16);
-        int64_t jxx = rnd_shr(rnd_shr(hxx * hxx + hxy * hxy, 8) * wn, 16) + rnd_shr(ix * ix * wb, 14) + marg;
-        int64_t jxy = rnd_shr(rnd_shr(hxx * hxy + hxy * hyy, 8) * wn, 16) + rnd_shr(ix * iy * wb, 14);
-        int64_t jyy = rnd_shr(rnd_shr(hxy * hxy + hyy * hyy, 8) * wn, 16) + rnd_shr(iy * iy * wb, 14) + marg;
+        int64_t jxx =
+            rnd_shr(rnd_shr(hxx * hxx + hxy * hxy, 8) * wn, 16) + rnd_shr(ix * ix * wb, 14) + marg;
+        int64_t jxy =
+            rnd_shr(rnd_shr(hxx * hxy + hxy * hyy, 8) * wn, 16) + rnd_shr(ix * iy * wb, 14);
+        int64_t jyy =
+            rnd_shr(rnd_shr(hxy * hxy + hyy * hyy, 8) * wn, 16) + rnd_shr(iy * iy * wb, 14) + marg;
         int64_t bx = rnd_shr(rnd_shr(hxx * xt + hxy * yt, 8) * wn, 16) + rnd_shr(ix * it * wb, 14);
         int64_t by = rnd_shr(rnd_shr(hxy * xt + hyy * yt, 8) * wn, 16) + rnd_shr(iy * it * wb, 14);
         int64_t c = lv->fw ? (c0 * lv->fw[o + x] + 16384) >> 15 : c0;

@@ -65,8 +65,9 @@ RW_AVX2_FN static void coef_pass1_avx2(const coef_rows *r, int nb, const coef_co
     int32_t *tix = t, *tiy = t + n8, *tp = t + 2 * n8;
     for (int b = 0; b < nb; b++) {
         int x = 8 * b;
-        __m256i ix = _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0m + x + 1), ld_u16(r->s0m + x - 1)),
-                                      _mm256_sub_epi32(ld_u16(r->s1m + x + 1), ld_u16(r->s1m + x - 1)));
+        __m256i ix =
+            _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0m + x + 1), ld_u16(r->s0m + x - 1)),
+                             _mm256_sub_epi32(ld_u16(r->s1m + x + 1), ld_u16(r->s1m + x - 1)));
         __m256i iy = _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0d + x), ld_u16(r->s0u + x)),
                                       _mm256_sub_epi32(ld_u16(r->s1d + x), ld_u16(r->s1u + x)));
         ix = _mm256_srai_epi32(_mm256_add_epi32(ix, two), 2);
@@ -81,7 +82,7 @@ RW_AVX2_FN static void coef_pass1_avx2(const coef_rows *r, int nb, const coef_co
 /* Pass 1 with a base flow: also its pull Lu, Lv into t (rows 3, 4), P
  * linearised. */
 RW_AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const coef_consts *c,
-                                         int32_t *t)
+                                            int32_t *t)
 {
     const __m256i two = _mm256_set1_epi32(2), r12 = _mm256_set1_epi32(2048);
     const __m256i z = _mm256_setzero_si256();
@@ -89,8 +90,9 @@ RW_AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const co
     int32_t *tix = t, *tiy = t + n8, *tp = t + 2 * n8, *tlu = t + 3 * n8, *tlv = t + 4 * n8;
     for (int b = 0; b < nb; b++) {
         int x = 8 * b;
-        __m256i ix = _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0m + x + 1), ld_u16(r->s0m + x - 1)),
-                                      _mm256_sub_epi32(ld_u16(r->s1m + x + 1), ld_u16(r->s1m + x - 1)));
+        __m256i ix =
+            _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0m + x + 1), ld_u16(r->s0m + x - 1)),
+                             _mm256_sub_epi32(ld_u16(r->s1m + x + 1), ld_u16(r->s1m + x - 1)));
         __m256i iy = _mm256_add_epi32(_mm256_sub_epi32(ld_u16(r->s0d + x), ld_u16(r->s0u + x)),
                                       _mm256_sub_epi32(ld_u16(r->s1d + x), ld_u16(r->s1u + x)));
         ix = _mm256_srai_epi32(_mm256_add_epi32(ix, two), 2);
@@ -112,7 +114,7 @@ RW_AVX2_FN static void coef_pass1_base_avx2(const coef_rows *r, int nb, const co
 
 /* Pass 2: D, its normalisation n and reciprocal y, into t (rows 5, 6). */
 RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c,
-                                    const uint32_t *a2px)
+                                       const uint32_t *a2px)
 {
     int n8 = nb * 8;
     const int32_t *tix = t, *tiy = t + n8;
@@ -123,8 +125,8 @@ RW_AVX2_FN static void coef_pass2_avx2(int32_t *t, int nb, const coef_consts *c,
         if (a2px)
             a2 = _mm256_loadu_si256((const __m256i *)(a2px + x));
         __m256i ix = LD(tix + x), iy = LD(tiy + x);
-        __m256i d = _mm256_add_epi32(a2, _mm256_add_epi32(_mm256_mullo_epi32(ix, ix),
-                                                          _mm256_mullo_epi32(iy, iy)));
+        __m256i d = _mm256_add_epi32(
+            a2, _mm256_add_epi32(_mm256_mullo_epi32(ix, ix), _mm256_mullo_epi32(iy, iy)));
         __m256i n = clz_avx2(d);
         ST(tn + x, n);
         ST(ty + x, rw_recip_q30_avx2(_mm256_sllv_epi32(d, n)));
@@ -256,9 +258,10 @@ RW_AVX2_FN static inline V64 lg64(V64 x)
     const V64 magic = _mm256_set1_epi64x(0x4330000000000000ll);
     V64 big = _mm256_cmpgt_epi64(x, _mm256_set1_epi64x(((long long)1 << 52) - 1));
     V64 v = _mm256_blendv_epi8(x, _mm256_srli_epi64(x, 12), big);
-    __m256d d = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(v, magic)),
-                              _mm256_castsi256_pd(magic));
-    V64 e = _mm256_sub_epi64(_mm256_srli_epi64(_mm256_castpd_si256(d), 52), _mm256_set1_epi64x(1023));
+    __m256d d =
+        _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(v, magic)), _mm256_castsi256_pd(magic));
+    V64 e =
+        _mm256_sub_epi64(_mm256_srli_epi64(_mm256_castpd_si256(d), 52), _mm256_set1_epi64x(1023));
     return _mm256_add_epi64(e, _mm256_and_si256(big, _mm256_set1_epi64x(12)));
 }
 
@@ -274,7 +277,8 @@ RW_AVX2_FN static inline V64 mul64x32(V64 a, V64 b)
 RW_AVX2_FN static inline V64 mant32_v(V64 x, V64 *e)
 {
     *e = lg64(x);
-    return _mm256_srli_epi64(_mm256_sllv_epi64(x, _mm256_sub_epi64(_mm256_set1_epi64x(63), *e)), 32);
+    return _mm256_srli_epi64(_mm256_sllv_epi64(x, _mm256_sub_epi64(_mm256_set1_epi64x(63), *e)),
+                             32);
 }
 
 /* ratio_prep: y (~ 2^62 / mantissa) and the exponent ed */
@@ -295,7 +299,8 @@ RW_AVX2_FN static inline V64 ratio_of_v(V64 y, V64 ed, V64 n, int q, long long l
 {
     const V64 z = _mm256_setzero_si256(), vl = _mm256_set1_epi64x(lim);
     V64 zero = _mm256_cmpeq_epi64(n, z);
-    V64 nn = _mm256_or_si256(n, _mm256_and_si256(zero, _mm256_set1_epi64x(1))); /* lg of 1, unused */
+    V64 nn =
+        _mm256_or_si256(n, _mm256_and_si256(zero, _mm256_set1_epi64x(1))); /* lg of 1, unused */
     V64 en;
     V64 mn = mant32_v(nn, &en);
     V64 p = _mm256_mul_epu32(mn, y);
@@ -311,7 +316,7 @@ RW_AVX2_FN static inline V64 ratio_of_v(V64 y, V64 ed, V64 n, int q, long long l
 
 /* tensor_px for 4 pixels: M11, M12, M22 (int16 values) and Ku, Kv */
 RW_AVX2_FN static inline void tensor4_avx2(V64 jxx, V64 jxy, V64 jyy, V64 bx, V64 by, V64 c, V64 lu,
-                                        V64 lvv, V64 out[5])
+                                           V64 lvv, V64 out[5])
 {
     const V64 z = _mm256_setzero_si256(), one = _mm256_set1_epi64x(1);
     V64 big = _mm256_or_si256(_mm256_or_si256(jxx, jyy), _mm256_or_si256(abs64(jxy), c));
@@ -335,8 +340,10 @@ RW_AVX2_FN static inline void tensor4_avx2(V64 jxx, V64 jxy, V64 jyy, V64 bx, V6
     V64 a22 = ratio_of_v(y, ed, _mm256_mul_epu32(c, jxc), 30, l30);
     V64 a12 = ratio_of_v(y, ed, _mm256_mul_epu32(c, axy), 30, l30);
     const V64 k32768 = _mm256_set1_epi64x(32768);
-    V64 m11 = min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a11, 15)), _mm256_set1_epi64x(32767));
-    V64 m22 = min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a22, 15)), _mm256_set1_epi64x(32767));
+    V64 m11 =
+        min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a11, 15)), _mm256_set1_epi64x(32767));
+    V64 m22 =
+        min64(_mm256_sub_epi64(k32768, _mm256_srli_epi64(a22, 15)), _mm256_set1_epi64x(32767));
     V64 m12 = min64(_mm256_srli_epi64(a12, 15), _mm256_set1_epi64x(16384));
     V64 jneg = _mm256_cmpgt_epi64(z, jxy), jpos = _mm256_cmpgt_epi64(jxy, z);
     m12 = neg_if(m12, jneg);
@@ -383,7 +390,7 @@ RW_AVX2_FN static inline __m256i ldu16_32(const uint16_t *p)
 
 /* Block b (pixels 8b .. 8b + 7, all with both horizontal neighbours). */
 RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk, int b,
-                                  const uint16_t *const *rw, V64 c0, V64 wb, V64 wg, V64 z2)
+                                     const uint16_t *const *rw, V64 c0, V64 wb, V64 wg, V64 z2)
 {
     const rw_hs_level *lv = &s->lv;
     int x = 8 * b;
@@ -409,9 +416,9 @@ RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *bl
         _mm256_add_epi32(_mm256_sub_epi32(_mm256_add_epi32(a2c, a0c), _mm256_slli_epi32(a1c, 1)),
                          _mm256_sub_epi32(_mm256_add_epi32(b2c, b0c), _mm256_slli_epi32(b1c, 1))),
         2);
-    __m256i hxy = _mm256_add_epi32(
-        _mm256_add_epi32(_mm256_sub_epi32(a2r, a2l), _mm256_sub_epi32(a0l, a0r)),
-        _mm256_add_epi32(_mm256_sub_epi32(b2r, b2l), _mm256_sub_epi32(b0l, b0r)));
+    __m256i hxy =
+        _mm256_add_epi32(_mm256_add_epi32(_mm256_sub_epi32(a2r, a2l), _mm256_sub_epi32(a0l, a0r)),
+                         _mm256_add_epi32(_mm256_sub_epi32(b2r, b2l), _mm256_sub_epi32(b0l, b0r)));
     __m256i xt = _mm256_slli_epi32(_mm256_sub_epi32(dxb, dxa), 2);
     __m256i yt = _mm256_slli_epi32(_mm256_sub_epi32(dyb, dya), 2);
     /* |ix|, |iy| < 2^15, |it| < 2^16: the products fit int32 */
@@ -425,41 +432,47 @@ RW_AVX2_FN static void gc_block_avx2(const rw_hs_solver *s, int y, rw_hs_blk *bl
                          : _mm256_setzero_si256();
     V64 res[2][5];
     for (int half = 0; half < 2; half++) {
-        V64 Hxx = HALF64(hxx), Hyy = HALF64(hyy), Hxy = HALF64(hxy), Xt = HALF64(xt), Yt = HALF64(yt);
-        V64 den = _mm256_add_epi64(
-            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_slli_epi64(_mm256_mul_epi32(Hxy, Hxy), 1)),
-            _mm256_add_epi64(_mm256_mul_epi32(Hyy, Hyy), z2));
+        V64 Hxx = HALF64(hxx), Hyy = HALF64(hyy), Hxy = HALF64(hxy), Xt = HALF64(xt),
+            Yt = HALF64(yt);
+        V64 den =
+            _mm256_add_epi64(_mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx),
+                                              _mm256_slli_epi64(_mm256_mul_epi32(Hxy, Hxy), 1)),
+                             _mm256_add_epi64(_mm256_mul_epi32(Hyy, Hyy), z2));
         V64 ry, red;
         ratio_prep_v(den, &ry, &red);
         V64 nz = ratio_of_v(ry, red, z2, 16, 65536);
         V64 wn = _mm256_srli_epi64(_mm256_mul_epu32(nz, wg), 12);
-        V64 t[5] = {
-            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_mul_epi32(Hxy, Hxy)),
-            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxy), _mm256_mul_epi32(Hxy, Hyy)),
-            _mm256_add_epi64(_mm256_mul_epi32(Hxy, Hxy), _mm256_mul_epi32(Hyy, Hyy)),
-            _mm256_add_epi64(_mm256_mul_epi32(Hxx, Xt), _mm256_mul_epi32(Hxy, Yt)),
-            _mm256_add_epi64(_mm256_mul_epi32(Hxy, Xt), _mm256_mul_epi32(Hyy, Yt))};
+        V64 t[5] = {_mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxx), _mm256_mul_epi32(Hxy, Hxy)),
+                    _mm256_add_epi64(_mm256_mul_epi32(Hxx, Hxy), _mm256_mul_epi32(Hxy, Hyy)),
+                    _mm256_add_epi64(_mm256_mul_epi32(Hxy, Hxy), _mm256_mul_epi32(Hyy, Hyy)),
+                    _mm256_add_epi64(_mm256_mul_epi32(Hxx, Xt), _mm256_mul_epi32(Hxy, Yt)),
+                    _mm256_add_epi64(_mm256_mul_epi32(Hxy, Xt), _mm256_mul_epi32(Hyy, Yt))};
         __m256i pv[5] = {pxx, pxy, pyy, pxt, pyt};
         V64 j[5];
         for (int k = 0; k < 5; k++)
             j[k] = _mm256_add_epi64(rnd_shr_v(mul64x32(rnd_shr_v(t[k], 8), wn), 16),
                                     rnd_shr_v(_mm256_mul_epi32(HALF64(pv[k]), wb), 14));
-        V64 marg = _mm256_add_epi64(_mm256_set1_epi64x(2),
-                                    _mm256_srli_epi64(_mm256_add_epi64(wn, _mm256_set1_epi64x(65535)), 16));
+        V64 marg = _mm256_add_epi64(
+            _mm256_set1_epi64x(2),
+            _mm256_srli_epi64(_mm256_add_epi64(wn, _mm256_set1_epi64x(65535)), 16));
         j[0] = _mm256_add_epi64(j[0], marg);
         j[2] = _mm256_add_epi64(j[2], marg);
-        V64 c = lv->fw ? _mm256_srli_epi64(_mm256_add_epi64(mul64x32(c0, HALF64(fw)), _mm256_set1_epi64x(16384)), 15)
-                       : c0;
+        V64 c = lv->fw
+                    ? _mm256_srli_epi64(
+                          _mm256_add_epi64(mul64x32(c0, HALF64(fw)), _mm256_set1_epi64x(16384)), 15)
+                    : c0;
         tensor4_avx2(j[0], j[1], j[2], j[3], j[4], c, HALF64(lu), HALF64(lvv), res[half]);
     }
     __m256i m11 = pack64_avx2(res[0][0], res[1][0]), m12 = pack64_avx2(res[0][1], res[1][1]);
     __m256i m22 = pack64_avx2(res[0][2], res[1][2]);
     const __m256i c32768 = _mm256_set1_epi32(32768), m16 = _mm256_set1_epi32(0xFFFF);
     rw_hs_blk *ob = &blk[b];
-    _mm256_store_si256((__m256i *)ob->cu, _mm256_or_si256(_mm256_and_si256(_mm256_sub_epi32(m11, c32768), m16),
-                                                          _mm256_slli_epi32(m12, 16)));
-    _mm256_store_si256((__m256i *)ob->cv, _mm256_or_si256(_mm256_and_si256(m12, m16),
-                                                          _mm256_slli_epi32(_mm256_sub_epi32(m22, c32768), 16)));
+    _mm256_store_si256((__m256i *)ob->cu,
+                       _mm256_or_si256(_mm256_and_si256(_mm256_sub_epi32(m11, c32768), m16),
+                                       _mm256_slli_epi32(m12, 16)));
+    _mm256_store_si256((__m256i *)ob->cv,
+                       _mm256_or_si256(_mm256_and_si256(m12, m16),
+                                       _mm256_slli_epi32(_mm256_sub_epi32(m22, c32768), 16)));
     _mm256_store_si256((__m256i *)ob->ku, pack64_avx2(res[0][3], res[1][3]));
     _mm256_store_si256((__m256i *)ob->kv, pack64_avx2(res[0][4], res[1][4]));
 }
@@ -469,8 +482,9 @@ RW_AVX2_FN void rw_hs_gc_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *blk)
     const rw_hs_level *lv = &s->lv;
     int w = s->w, h = s->h;
     int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
-    const uint16_t *rw[6] = {lv->s0 + (size_t)yu * w, lv->s0 + (size_t)y * w, lv->s0 + (size_t)yd * w,
-                             lv->s1 + (size_t)yu * w, lv->s1 + (size_t)y * w, lv->s1 + (size_t)yd * w};
+    const uint16_t *rw[6] = {lv->s0 + (size_t)yu * w, lv->s0 + (size_t)y * w,
+                             lv->s0 + (size_t)yd * w, lv->s1 + (size_t)yu * w,
+                             lv->s1 + (size_t)y * w,  lv->s1 + (size_t)yd * w};
     const V64 c0 = _mm256_set1_epi64x(((int64_t)s->a2 << (2 * s->sh)) >> 2);
     const V64 wb = _mm256_set1_epi64x(s->gc_wb), wg = _mm256_set1_epi64x(s->gc_wg);
     const V64 z2 = _mm256_set1_epi64x(s->gc_z2);

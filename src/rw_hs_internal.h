@@ -145,9 +145,9 @@ void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack);
 
 /* An SOR half row (rw_hs_iter.c's sor_row_c; the AVX2 one in
  * rw_hs_iter_avx2.c), and the SOR pass written once for both. */
-typedef void rw_hs_sor_row_fn(const int16_t *up, int16_t *mid, const int16_t *dn, const rw_hs_blk *cb,
-                              const int16_t *wt, int w, int bw, int ob, int y, int colour, int32_t q,
-                              int32_t w1);
+typedef void rw_hs_sor_row_fn(const int16_t *up, int16_t *mid, const int16_t *dn,
+                              const rw_hs_blk *cb, const int16_t *wt, int w, int bw, int ob, int y,
+                              int colour, int32_t q, int32_t w1);
 
 /* T <= RW_HS_TMAX - 1 fused red-black SOR iterations, in place on s->st:
  * at each step, iteration k (in order) updates the red pixels of row
@@ -159,7 +159,8 @@ typedef void rw_hs_sor_row_fn(const int16_t *up, int16_t *mid, const int16_t *dn
  * in use is step - 2 T + 1 (the coefficient rows are the level's, rw_hs_coef_need;
  * pack: re-ordered for the AVX2 kernel). Written once: row is the
  * instruction set's row kernel, a constant per instance (inlined). */
-static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pack, rw_hs_sor_row_fn *row)
+static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pack,
+                                                 rw_hs_sor_row_fn *row)
 {
     int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
     size_t st = (size_t)s->stride;

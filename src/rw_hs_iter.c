@@ -37,7 +37,8 @@ static inline int32_t dither_at(int x, int y, int32_t q)
 }
 
 static RW_ALWAYS_INLINE void iter_row_c(const int16_t *up, const int16_t *mid, const int16_t *dn,
-                       const rw_hs_blk *cb, int16_t *out, int w, int bw, int y, int32_t q)
+                                        const rw_hs_blk *cb, int16_t *out, int w, int bw, int y,
+                                        int32_t q)
 {
     (void)bw;
     for (int x = 0; x < w; x++) {
@@ -45,8 +46,8 @@ static RW_ALWAYS_INLINE void iter_row_c(const int16_t *up, const int16_t *mid, c
         const rw_hs_blk *b = &cb[x >> 3];
         int j = x & 7;
         int32_t su = sat16(sat16(mid[2 * x - 2] + mid[2 * x + 2]) + sat16(up[2 * x] + dn[2 * x]));
-        int32_t sv = sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) +
-                           sat16(up[2 * x + 1] + dn[2 * x + 1]));
+        int32_t sv =
+            sat16(sat16(mid[2 * x - 1] + mid[2 * x + 3]) + sat16(up[2 * x + 1] + dn[2 * x + 1]));
         int32_t xu = b->cu[2 * j] * su + b->cu[2 * j + 1] * sv;
         int32_t xv = b->cv[2 * j] * su + b->cv[2 * j + 1] * sv;
         out[2 * x] = (int16_t)((b->ku[j] - xu + dither) >> 17);
@@ -83,8 +84,8 @@ static RW_ALWAYS_INLINE void sor_px(int16_t *m, const rw_hs_blk *cb, int x, int 
  * sat16((wl l + wr r + wu u + wd d + 2^11) >> 12), Q12 weights summing to
  * 4.0 (uniform weights give the plain sum exactly). */
 static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const int16_t *dn,
-                                       const rw_hs_blk *cb, const int16_t *wt, int w, int bw, int ob,
-                                       int y, int colour, int32_t q, int32_t w1)
+                                       const rw_hs_blk *cb, const int16_t *wt, int w, int bw,
+                                       int ob, int y, int colour, int32_t q, int32_t w1)
 {
     (void)bw; /* the AVX2 kernel's */
     for (int x = (y + colour) & 1; x < w; x += 2) {
@@ -93,8 +94,9 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
         if (wt) {
             const int16_t *k = wt + 4 * x;
             su = sat16((k[0] * mid[l] + k[1] * mid[r] + k[2] * up[c] + k[3] * dn[c] + 2048) >> 12);
-            sv = sat16((k[0] * mid[l + 1] + k[1] * mid[r + 1] + k[2] * up[c + 1] + k[3] * dn[c + 1] +
-                        2048) >> 12);
+            sv = sat16((k[0] * mid[l + 1] + k[1] * mid[r + 1] + k[2] * up[c + 1] +
+                        k[3] * dn[c + 1] + 2048) >>
+                       12);
         } else {
             su = sat16(sat16(mid[l] + mid[r]) + sat16(up[c] + dn[c]));
             sv = sat16(sat16(mid[l + 1] + mid[r + 1]) + sat16(up[c + 1] + dn[c + 1]));
@@ -123,7 +125,7 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
 
 /* rows[j] = state row clamp(r - 2 + j), pointer at pixel 0. */
 static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *const *rows,
-                                       const rw_hs_blk *cb, int16_t *out, int r, int32_t q)
+                                          const rw_hs_blk *cb, int16_t *out, int r, int32_t q)
 {
     int w = s->w, h = s->h;
     const int64_t a1 = s->hor_a1, a2 = s->hor_a2, a0 = s->hor_a0;
@@ -147,7 +149,8 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
         }
         const int16_t *rc = rows[2];
         int64_t ut = a1 * mu[1] - a2 * (int64_t)(mu[0] + mu[2] + mu[3] + mu[4]) + a0 * rc[2 * x];
-        int64_t vt = a1 * mv[1] - a2 * (int64_t)(mv[0] + mv[2] + mv[3] + mv[4]) + a0 * rc[2 * x + 1];
+        int64_t vt =
+            a1 * mv[1] - a2 * (int64_t)(mv[0] + mv[2] + mv[3] + mv[4]) + a0 * rc[2 * x + 1];
         const rw_hs_blk *b = &cb[x >> 3];
         int j = x & 7;
         int64_t uj = -(int64_t)b->cu[2 * j] * ut - (int64_t)b->cu[2 * j + 1] * vt +
@@ -157,10 +160,12 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
         int64_t dith = (int64_t)dither_at(x, r, q) << 19;
         int64_t nu = ((int64_t)rc[2 * x] * ((int64_t)1 << 35) + uj + dith) >> 36;
         int64_t nv = ((int64_t)rc[2 * x + 1] * ((int64_t)1 << 35) + vj + dith) >> 36;
-        out[2 * x] = (int16_t)(nu > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
-                                                    : (nu < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nu));
-        out[2 * x + 1] = (int16_t)(nv > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
-                                                        : (nv < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nv));
+        out[2 * x] =
+            (int16_t)(nu > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
+                                           : (nu < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nu));
+        out[2 * x + 1] =
+            (int16_t)(nv > RW_HS_STATE_MAX ? RW_HS_STATE_MAX
+                                           : (nv < -RW_HS_STATE_MAX ? -RW_HS_STATE_MAX : nv));
     }
 }
 
@@ -198,7 +203,7 @@ void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
  * row the level before made last: its coefficient row is still in L1.
  * Written once, instantiated per instruction set (isa: RW_HS_ISA_*) and R. */
 static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
-                                            int T, int R, int isa)
+                                               int T, int R, int isa)
 {
     (void)isa; /* used only where the AVX2 kernels exist */
     int w = s->w, h = s->h, bw = s->bw;
@@ -224,13 +229,15 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                 for (int j = 0; j <= 2 * R; j++) {
                     int q = clampr(r - R + j, h);
                     /* unsigned moduli: a mask for Jacobi's 4 slots, a multiply else */
-                    rows[j] = (k == 1 ? in + (size_t)q * st
-                                      : s->band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
-                              off;
+                    rows[j] =
+                        (k == 1 ? in + (size_t)q * st
+                                : s->band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
+                        off;
                 }
-                int16_t *dst = (k == T ? out + (size_t)r * st
-                                       : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
-                               off;
+                int16_t *dst =
+                    (k == T ? out + (size_t)r * st
+                            : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
+                    off;
                 const rw_hs_blk *cb = s->coef + (size_t)r * s->cpitch;
                 if (R == 2)
                     hor_row_body(s, rows, cb, dst, r, dith[k - 1]);

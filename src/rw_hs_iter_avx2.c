@@ -9,25 +9,30 @@
 #if RW_SIMD_X86
 #include <immintrin.h>
 
-RW_AVX2_FN RW_NOINLINE void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid, const int16_t *dn,
-                                                const rw_hs_blk *cb, int16_t *out, int bw, int y, int32_t q)
+RW_AVX2_FN RW_NOINLINE void rw_hs_iter_row_avx2(const int16_t *up, const int16_t *mid,
+                                                const int16_t *dn, const rw_hs_blk *cb,
+                                                int16_t *out, int bw, int y, int32_t q)
 {
     /* dither_at (rw_hs_iter.c) for x = 0..7 (the same in every block: 8 divides x) */
     const __m256i d = _mm256_xor_si256(
-        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)rw_hs_bayer8[y & 7])), 11),
-                         _mm256_set1_epi32(1024)),
+        _mm256_add_epi32(
+            _mm256_slli_epi32(
+                _mm256_cvtepu8_epi32(_mm_loadl_epi64((const __m128i *)rw_hs_bayer8[y & 7])), 11),
+            _mm256_set1_epi32(1024)),
         _mm256_set1_epi32(q));
     for (int b = 0; b < bw; b++) {
         int o = 16 * b;
-        __m256i s = _mm256_adds_epi16(
-            _mm256_adds_epi16(_mm256_loadu_si256((const __m256i *)(mid + o - 2)),
-                              _mm256_loadu_si256((const __m256i *)(mid + o + 2))),
-            _mm256_adds_epi16(_mm256_load_si256((const __m256i *)(up + o)),
-                              _mm256_load_si256((const __m256i *)(dn + o))));
+        __m256i s =
+            _mm256_adds_epi16(_mm256_adds_epi16(_mm256_loadu_si256((const __m256i *)(mid + o - 2)),
+                                                _mm256_loadu_si256((const __m256i *)(mid + o + 2))),
+                              _mm256_adds_epi16(_mm256_load_si256((const __m256i *)(up + o)),
+                                                _mm256_load_si256((const __m256i *)(dn + o))));
         __m256i xu = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cu));
         __m256i xv = _mm256_madd_epi16(s, _mm256_load_si256((const __m256i *)cb[b].cv));
-        __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
-        __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
+        __m256i tu =
+            _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].ku), xu), d);
+        __m256i tv =
+            _mm256_add_epi32(_mm256_sub_epi32(_mm256_load_si256((const __m256i *)cb[b].kv), xv), d);
         /* tu >> 17 in the low half, tv >> 17 in the high half */
         __m256i r = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
         _mm256_store_si256((__m256i *)(out + o), r);
@@ -39,11 +44,14 @@ RW_AVX2_FN RW_NOINLINE void rw_hs_iter_row_avx2(const int16_t *up, const int16_t
  * j = 2, 3 | 6, 7, per pixel (wl, wr), (wu, wd) in two 32-bit lanes. The
  * 16 pixels' weights are read by four loads and each pixel's 64 bits picked
  * by unpack and permute. */
-RW_AVX2_FN static inline void sor_wts_avx2(const int16_t *wt, int m, int p, __m256i *wlo, __m256i *whi)
+RW_AVX2_FN static inline void sor_wts_avx2(const int16_t *wt, int m, int p, __m256i *wlo,
+                                           __m256i *whi)
 {
     const int16_t *k = wt + 64 * m;
-    __m256i w0 = _mm256_loadu_si256((const __m256i *)k), w1 = _mm256_loadu_si256((const __m256i *)(k + 16));
-    __m256i w2 = _mm256_loadu_si256((const __m256i *)(k + 32)), w3 = _mm256_loadu_si256((const __m256i *)(k + 48));
+    __m256i w0 = _mm256_loadu_si256((const __m256i *)k),
+            w1 = _mm256_loadu_si256((const __m256i *)(k + 16));
+    __m256i w2 = _mm256_loadu_si256((const __m256i *)(k + 32)),
+            w3 = _mm256_loadu_si256((const __m256i *)(k + 48));
     if (p) {
         *wlo = _mm256_permute4x64_epi64(_mm256_unpackhi_epi64(w0, w2), 0xD8);
         *whi = _mm256_permute4x64_epi64(_mm256_unpackhi_epi64(w1, w3), 0xD8);
@@ -78,7 +86,8 @@ RW_AVX2_FN static inline __m256i sor_sum_avx2(__m256i left, __m256i right, __m25
 RW_AVX2_FN static inline __m256i sor_relax_avx2(__m256i s, __m256i old, __m256i cu, __m256i cv,
                                                 __m256i ku, __m256i kv, __m256i d, __m256i wv)
 {
-    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX), nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
+    const __m256i lim = _mm256_set1_epi16(RW_HS_STATE_MAX),
+                  nlim = _mm256_set1_epi16(-RW_HS_STATE_MAX);
     __m256i tu = _mm256_add_epi32(_mm256_sub_epi32(ku, _mm256_madd_epi16(s, cu)), d);
     __m256i tv = _mm256_add_epi32(_mm256_sub_epi32(kv, _mm256_madd_epi16(s, cv)), d);
     __m256i g = _mm256_blend_epi16(_mm256_srai_epi32(tu, 17), _mm256_srai_epi32(tv, 1), 0xAA);
@@ -105,13 +114,15 @@ RW_AVX2_FN static void sor_row_avx2(const int16_t *up, int16_t *mid, const int16
     (void)w;
     int p = (y + colour) & 1;
     /* dither_at(x, y) of x = 2 j + p, j = 0..7 (16 divides the rest of x) */
-    const __m128i pick = _mm_setr_epi8((char)p, (char)(p + 2), (char)(p + 4), (char)(p + 6), (char)p,
-                                       (char)(p + 2), (char)(p + 4), (char)(p + 6), 0, 0, 0, 0, 0, 0, 0, 0);
+    const __m128i pick =
+        _mm_setr_epi8((char)p, (char)(p + 2), (char)(p + 4), (char)(p + 6), (char)p, (char)(p + 2),
+                      (char)(p + 4), (char)(p + 6), 0, 0, 0, 0, 0, 0, 0, 0);
     const __m256i d = _mm256_xor_si256(
-        _mm256_add_epi32(_mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(
-                                               _mm_loadl_epi64((const __m128i *)rw_hs_bayer8[y & 7]), pick)),
-                                           11),
-                         _mm256_set1_epi32(1024)),
+        _mm256_add_epi32(
+            _mm256_slli_epi32(_mm256_cvtepu8_epi32(_mm_shuffle_epi8(
+                                  _mm_loadl_epi64((const __m128i *)rw_hs_bayer8[y & 7]), pick)),
+                              11),
+            _mm256_set1_epi32(1024)),
         _mm256_set1_epi32(q));
     const __m256i wv = _mm256_set1_epi16((int16_t)w1);
     int own = p ? ob : 0, oth = p ? 0 : ob;

@@ -36,9 +36,9 @@ static uint8_t unit8(double x)
     return (uint8_t)(v < 0 ? 0 : (v > 255 ? 255 : v));
 }
 
-void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_deg,
-                         double sat_min, double val_min, double foam_sat_max,
-                         double foam_val_min, double memory_s, double fps)
+void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_deg, double sat_min,
+                         double val_min, double foam_sat_max, double foam_val_min, double memory_s,
+                         double fps)
 {
     int hmin = (int)(hue_min_deg / 2 + 0.5), hmax = (int)(hue_max_deg / 2 + 0.5);
     p->hue2_min = (uint8_t)(hmin > 179 ? 179 : hmin);
@@ -59,11 +59,12 @@ void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_d
  * 65280 * 256 < 2^31, and it stays in 0..65280 because gain <= 256. The
  * counts are 32-bit (a row has < 2^31 pixels; 64-bit ones per pixel would
  * keep the loop scalar). */
-static RW_ALWAYS_INLINE void
-mask_row(int n, const uint8_t *restrict hr, const uint8_t *restrict sr, const uint8_t *restrict vr,
-         uint16_t *restrict score, uint8_t *restrict sea_o, uint8_t *restrict water_o,
-         uint8_t *restrict foam_o, uint8_t *restrict valid_o, const rw_mask_params *restrict p,
-         int32_t gain, int wrap, uint32_t cnt[3])
+static RW_ALWAYS_INLINE void mask_row(int n, const uint8_t *restrict hr, const uint8_t *restrict sr,
+                                      const uint8_t *restrict vr, uint16_t *restrict score,
+                                      uint8_t *restrict sea_o, uint8_t *restrict water_o,
+                                      uint8_t *restrict foam_o, uint8_t *restrict valid_o,
+                                      const rw_mask_params *restrict p, int32_t gain, int wrap,
+                                      uint32_t cnt[3])
 {
     const uint8_t hmin = p->hue2_min, hmax = p->hue2_max, smin = p->sat_min, vmin = p->val_min;
     const uint8_t fsmax = p->foam_sat_max, fvmin = p->foam_val_min;
@@ -94,8 +95,8 @@ mask_row(int n, const uint8_t *restrict hr, const uint8_t *restrict sr, const ui
 }
 
 static RW_ALWAYS_INLINE void mask_rows_body(rw_mask *m, const uint8_t *hue2, const uint8_t *sat,
-                                           const uint8_t *val, const rw_mask_params *p,
-                                           int32_t gain, int wrap)
+                                            const uint8_t *val, const rw_mask_params *p,
+                                            int32_t gain, int wrap)
 {
     const int w = m->w, h = m->h;
     long ns = 0, nf = 0, nv = 0;

@@ -57,11 +57,15 @@ static void reduce(const uint16_t *s, int w, uint16_t *d, int dw, int dh)
         const uint16_t *a = s + (size_t)(2 * y) * w, *b = a + w;
         uint16_t *o = d + (size_t)y * dw;
         for (int x = 0; x < dw; x++)
-            o[x] = (uint16_t)(((uint32_t)a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) >> 2);
+            o[x] =
+                (uint16_t)(((uint32_t)a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) >> 2);
     }
 }
 
-static inline int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+static inline int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
 
 static void shift_rows(const uint16_t *f1, int w, int h, double dx, double dy, uint16_t *out,
                        int ya, int yb, int simd);
@@ -238,13 +242,15 @@ static void coarse_search(const rw_motion *m, int l, int R, int land, double *gx
         }
     double fx = bx, fy = by;
     if (bx > -R && bx < R) {
-        double c0 = (double)cost[by + R][bx + R - 1], c1 = (double)best, c2 = (double)cost[by + R][bx + R + 1];
+        double c0 = (double)cost[by + R][bx + R - 1], c1 = (double)best,
+               c2 = (double)cost[by + R][bx + R + 1];
         double den = c0 - 2 * c1 + c2;
         if (den > 0)
             fx += fmax(-0.5, fmin(0.5, 0.5 * (c0 - c2) / den));
     }
     if (by > -R && by < R) {
-        double c0 = (double)cost[by + R - 1][bx + R], c1 = (double)best, c2 = (double)cost[by + R + 1][bx + R];
+        double c0 = (double)cost[by + R - 1][bx + R], c1 = (double)best,
+               c2 = (double)cost[by + R + 1][bx + R];
         double den = c0 - 2 * c1 + c2;
         if (den > 0)
             fy += fmax(-0.5, fmin(0.5, 0.5 * (c0 - c2) / den));
@@ -257,9 +263,9 @@ static void coarse_search(const rw_motion *m, int l, int R, int land, double *gx
  * 1-pixel border): int32 terms, int64 products, so that the AVX2 build
  * multiplies 4 lanes at once (vpmuldq; the baseline has no signed 32x32->64
  * lane product before SSE4.1); the same bits either way. */
-static RW_ALWAYS_INLINE void block_sums_body(const uint16_t *restrict a,
-                                             const uint16_t *restrict s, int w, int x0, int x1,
-                                             int y0, int y1, int64_t *restrict sum)
+static RW_ALWAYS_INLINE void block_sums_body(const uint16_t *restrict a, const uint16_t *restrict s,
+                                             int w, int x0, int x1, int y0, int y1,
+                                             int64_t *restrict sum)
 {
     int64_t sxx = 0, sxy = 0, syy = 0, sxt = 0, syt = 0;
     for (int y = y0; y < y1; y++) {

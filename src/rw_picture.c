@@ -24,8 +24,14 @@ static int line_width(const rw_pipeline *p)
 }
 
 /* Working pixel centre -> input pixel. */
-static double to_in_x(const rw_pipeline *p, double x) { return (x + 0.5) * rw_pipeline_sx(p) - 0.5; }
-static double to_in_y(const rw_pipeline *p, double y) { return (y + 0.5) * rw_pipeline_sy(p) - 0.5; }
+static double to_in_x(const rw_pipeline *p, double x)
+{
+    return (x + 0.5) * rw_pipeline_sx(p) - 0.5;
+}
+static double to_in_y(const rw_pipeline *p, double y)
+{
+    return (y + 0.5) * rw_pipeline_sy(p) - 0.5;
+}
 
 /* The mean current of every working pixel into p->vel (px/s, NAN where
  * none); returns the 95th percentile of the speeds, from a histogram. */
@@ -195,8 +201,8 @@ int rw_picture_drifters(rw_pipeline *p, double seconds)
                 ev_colour(p, ok ? ev : 0, c);
                 double cx = to_in_x(p, px), cy = to_in_y(p, py);
                 for (int r = -2 * t; r <= 2 * t; r++)
-                    rw_draw_line(p->pic_rgb, p->in_w, p->in_h, cx - 2 * t, cy + r, cx + 2 * t, cy + r, 1,
-                                 c);
+                    rw_draw_line(p->pic_rgb, p->in_w, p->in_h, cx - 2 * t, cy + r, cx + 2 * t,
+                                 cy + r, 1, c);
                 drawn++;
             }
     }

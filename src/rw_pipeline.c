@@ -317,12 +317,10 @@ static int ground_shore(rw_pipeline *p)
  * where the pixel is valid, on the ground raster, and its image-plane flow
  * reaches the noise floor (measurement noise is in pixels, whatever a pixel
  * covers on the ground; the floor is 0 in mode current). restrict buffers: the compiler vectorises it. */
-static RW_ALWAYS_INLINE void ground_rows_body(const int32_t *restrict jac, const int16_t *restrict u,
-                                              const int16_t *restrict v,
-                                              const uint8_t *restrict valid,
-                                              const int32_t *restrict cell, int16_t *restrict gu,
-                                              int16_t *restrict gv, uint8_t *restrict gvalid,
-                                              size_t n, int64_t floor2)
+static RW_ALWAYS_INLINE void
+ground_rows_body(const int32_t *restrict jac, const int16_t *restrict u, const int16_t *restrict v,
+                 const uint8_t *restrict valid, const int32_t *restrict cell, int16_t *restrict gu,
+                 int16_t *restrict gv, uint8_t *restrict gvalid, size_t n, int64_t floor2)
 {
     for (size_t i = 0; i < n; i++) {
         const int32_t *J = jac + 4 * i;
@@ -407,7 +405,8 @@ static void current_shore(rw_pipeline *p, const rw_q14_t *ox, const rw_q14_t *oy
             size_t k = (size_t)cy * c->cw + cx;
             p->cur_tx[k] = p->cur_ty[k] = 0;
             p->cur_ex[k] = p->cur_reach[k] = 0;
-            int x = cx * c->cell - c->off_x + c->cell / 2, y = cy * c->cell - c->off_y + c->cell / 2;
+            int x = cx * c->cell - c->off_x + c->cell / 2,
+                y = cy * c->cell - c->off_y + c->cell / 2;
             if (x < 0 || y < 0 || x >= p->w || y >= p->h)
                 continue;
             size_t i = (size_t)y * p->w + x;
@@ -768,8 +767,9 @@ static double current_min_weight(const rw_pipeline *p)
 #define RW_FLOW_GAIN_SIGMA 0.05
 static double current_rel(const rw_pipeline *p)
 {
-    double s = p->lut ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
-                      : 0;
+    double s = p->lut
+                   ? rw_pipeline_scale_sigma(&p->cfg, p->lut->pose.height_m, p->lut->pose.pitch_deg)
+                   : 0;
     double g = RW_FLOW_GAIN_SIGMA / p->cfg.flow_gain;
     return sqrt(s * s + g * g);
 }

@@ -79,10 +79,11 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
             r->label[s] = lab;
             while (head < tail) {
                 int32_t i = r->queue[head++];
-                FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= core8) {
-                    r->label[j] = lab;
-                    r->queue[tail++] = (int32_t)j;
-                });
+                FOR_NEIGHBOURS(
+                    i, j, if (!r->label[j] && lik[j] >= core8) {
+                        r->label[j] = lab;
+                        r->queue[tail++] = (int32_t)j;
+                    });
             }
             if ((int)(tail - t0) < min_core) {
                 for (size_t q = t0; q < tail; q++)
@@ -96,10 +97,11 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
         while (head < tail) {
             int32_t i = r->queue[head++];
             int32_t lab = r->label[i];
-            FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= threshold8) {
-                r->label[j] = lab;
-                r->queue[tail++] = (int32_t)j;
-            });
+            FOR_NEIGHBOURS(
+                i, j, if (!r->label[j] && lik[j] >= threshold8) {
+                    r->label[j] = lab;
+                    r->queue[tail++] = (int32_t)j;
+                });
         }
     }
     /* what no core reached: plain components */
@@ -113,10 +115,11 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
         r->label[s] = lab;
         while (head < tail) {
             int32_t i = r->queue[head++];
-            FOR_NEIGHBOURS(i, j, if (!r->label[j] && lik[j] >= threshold8) {
-                r->label[j] = lab;
-                r->queue[tail++] = (int32_t)j;
-            });
+            FOR_NEIGHBOURS(
+                i, j, if (!r->label[j] && lik[j] >= threshold8) {
+                    r->label[j] = lab;
+                    r->queue[tail++] = (int32_t)j;
+                });
         }
     }
     return next;
@@ -159,20 +162,25 @@ int rw_regions_find_split(rw_regions *r, const uint8_t *lik, int threshold8, int
             sl += lik[i];
             if (lik[i] > peak)
                 peak = lik[i];
-            if (x < c.x0) c.x0 = x;
-            if (x > c.x1) c.x1 = x;
-            if (y < c.y0) c.y0 = y;
-            if (y > c.y1) c.y1 = y;
+            if (x < c.x0)
+                c.x0 = x;
+            if (x > c.x1)
+                c.x1 = x;
+            if (y < c.y0)
+                c.y0 = y;
+            if (y > c.y1)
+                c.y1 = y;
             if (sum_x && sum_y) {
                 fx += sum_x[i];
                 fy += sum_y[i];
             }
             if (hits)
                 nh += hits[i];
-            FOR_NEIGHBOURS(i, j, if (r->label[j] == neg) {
-                r->label[j] = lab;
-                r->queue[tail++] = (int32_t)j;
-            });
+            FOR_NEIGHBOURS(
+                i, j, if (r->label[j] == neg) {
+                    r->label[j] = lab;
+                    r->queue[tail++] = (int32_t)j;
+                });
         }
         if (c.area_px < min_area)
             continue;

@@ -142,7 +142,10 @@ void rw_regmap_downsample(const uint8_t *src, int w, int h, uint8_t *grid, int g
     }
 }
 
-static int heat_regs(int gw, int gh) { return (gw * gh + 1) / 2; }
+static int heat_regs(int gw, int gh)
+{
+    return (gw * gh + 1) / 2;
+}
 
 int rw_regmap_ir_count(int max_alerts, int gw, int gh)
 {
@@ -176,8 +179,7 @@ static void encode_alert(const rw_regmap_alert *a, uint16_t *r)
     r[RW_AL_SPEED_SD] = a->speed_sd_cms;
 }
 
-void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, uint16_t *ir,
-                     int n)
+void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, uint16_t *ir, int n)
 {
     int need = rw_regmap_ir_count(s->max_alerts, s->heat_w, s->heat_h);
     if (n < need)
@@ -242,7 +244,10 @@ static int input_block_ok(int addr, int nb, int max_alerts, int gw, int gh)
     return 0;
 }
 
-static int get16(const uint8_t *p) { return p[0] << 8 | p[1]; }
+static int get16(const uint8_t *p)
+{
+    return p[0] << 8 | p[1];
+}
 
 int rw_regmap_check(const uint8_t *pdu, int len, int max_alerts, int gw, int gh,
                     const rw_regmap_limits *lim, rw_regmap_req *req)
@@ -280,8 +285,7 @@ int rw_regmap_check(const uint8_t *pdu, int len, int max_alerts, int gw, int gh,
         req->addr = get16(pdu + 1);
         req->nb = get16(pdu + 3);
         int bytes = pdu[5];
-        if (req->nb < 1 || req->nb > RW_MB_MAX_WRITE || bytes != 2 * req->nb ||
-            len != 6 + bytes)
+        if (req->nb < 1 || req->nb > RW_MB_MAX_WRITE || bytes != 2 * req->nb || len != 6 + bytes)
             return RW_MB_EX_ILLEGAL_VALUE;
         for (int i = 0; i < req->nb; i++)
             req->values[i] = (uint16_t)get16(pdu + 6 + 2 * i);

@@ -144,8 +144,7 @@ void rw_blur5_u8(const uint8_t *src, uint8_t *dst, uint16_t *tmp, int w, int h)
  * RW_EDT_INF when there is no such p. The boundary between envelope parabola
  * k-1 and k is the fraction zn[k] / zd[k] (zd > 0); zn is at most about
  * 2^30 + n^2 and zd at most 2n, so the cross products fit int64. */
-static void shore_edt1d(const uint32_t *f, uint32_t *d, int n, int32_t *v, int64_t *zn,
-                        int64_t *zd)
+static void shore_edt1d(const uint32_t *f, uint32_t *d, int n, int32_t *v, int64_t *zn, int64_t *zd)
 {
     int k = -1;
     for (int q = 0; q < n; q++) {
@@ -227,8 +226,10 @@ static void shore_sobel(rw_shore *s)
         for (int x = 0; x < w; x++) {
             if (x == 1 && w > 2) /* the interior, no clamps: it vectorises */
                 for (; x < w - 1; x++) {
-                    int gx = (ru[x + 1] + 2 * rc[x + 1] + rd[x + 1]) - (ru[x - 1] + 2 * rc[x - 1] + rd[x - 1]);
-                    int gy = (rd[x - 1] + 2 * rd[x] + rd[x + 1]) - (ru[x - 1] + 2 * ru[x] + ru[x + 1]);
+                    int gx = (ru[x + 1] + 2 * rc[x + 1] + rd[x + 1]) -
+                             (ru[x - 1] + 2 * rc[x - 1] + rd[x - 1]);
+                    int gy =
+                        (rd[x - 1] + 2 * rd[x] + rd[x + 1]) - (ru[x - 1] + 2 * ru[x] + ru[x + 1]);
                     gxo[x] = (int16_t)gx;
                     gyo[x] = (int16_t)gy;
                     mo[x] = (uint16_t)((gx < 0 ? -gx : gx) + (gy < 0 ? -gy : gy));
@@ -453,7 +454,8 @@ static void shore_offshore(rw_shore *s, const uint8_t *sea)
             int r_ok = x + 1 < w && sc[x + 1];
             int u_ok = su && su[x];
             int d_ok = sd && sd[x];
-            int32_t gx = shore_diff(l_ok ? cur[x - 1] : 0, l_ok, cur[x], r_ok ? cur[x + 1] : 0, r_ok);
+            int32_t gx =
+                shore_diff(l_ok ? cur[x - 1] : 0, l_ok, cur[x], r_ok ? cur[x + 1] : 0, r_ok);
             int32_t gy = shore_diff(u_ok ? prev[x] : 0, u_ok, cur[x], d_ok ? next[x] : 0, d_ok);
             if (gx != last_gx || gy != last_gy) { /* memo: smooth fields repeat */
                 last_gx = gx;

@@ -25,7 +25,10 @@ void rw_texture_reset(rw_texture *t, int r, double contrast, double tau_frames)
     t->gain = 1;
 }
 
-static inline int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+static inline int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
 
 /* The box sum at x of one row with clamped (replicated) taps. */
 static uint16_t hsum_edge(const uint8_t *row, int w, int r, int x)
@@ -78,7 +81,7 @@ static void col_update(int w, int32_t *restrict col, const uint16_t *restrict ad
 }
 
 static RW_ALWAYS_INLINE void kernel_body(const uint8_t *g, int w, int h, int r, int32_t k_q16,
-                                        uint16_t *hsum, int32_t *col, uint8_t *out, uint64_t *res)
+                                         uint16_t *hsum, int32_t *col, uint8_t *out, uint64_t *res)
 {
     const int n = 2 * r + 1, area = n * n;
     const int32_t kmax = (16 * 65536 + area / 2) / area + 1; /* once per frame */

@@ -56,7 +56,10 @@ void ref_current_free(ref_current *r)
     memset(r, 0, sizeof *r);
 }
 
-static double clampd(double v, double c) { return v > c ? c : (v < -c ? -c : v); }
+static double clampd(double v, double c)
+{
+    return v > c ? c : (v < -c ? -c : v);
+}
 
 void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const int16_t *ox,
                      const int16_t *oy, const uint8_t *valid)
@@ -76,7 +79,8 @@ void ref_current_add(ref_current *r, const int16_t *u, const int16_t *v, const i
             an[k] += 1;
         }
     int pos = (r->pos + 1) % r->ring_len;
-    double f = r->ds ? 1 - pow(2, -r->ds) : 1, f2 = r->ds ? 1 - pow(2, -(r->ds > 1 ? r->ds - 1 : 1)) : 1;
+    double f = r->ds ? 1 - pow(2, -r->ds) : 1,
+           f2 = r->ds ? 1 - pow(2, -(r->ds > 1 ? r->ds - 1 : 1)) : 1;
     /* lagged products on every 4th frame, decaying by 2^-(ds - 2) then */
     int lagged = r->frames % 4 == 0;
     double fl = r->ds ? 1 - pow(2, -(r->ds > 2 ? r->ds - 2 : 1)) : 1;
@@ -157,8 +161,10 @@ void ref_current_stats(const ref_current *r, int k, double m_min, double rel, do
             double f[2];
             for (int e = 0; e < 2; e++) {
                 double L = e ? L1 : L0, t = (L - La) / (Lb - La);
-                double rv = (ra > 0 && rb > 0 && rb < ra) ? ra * pow(rb / ra, t) : ra + (rb - ra) * t;
-                double x = L / K, kx = x <= 0.5 ? 1 - 6 * x * x * (1 - x) : 2 * (1 - x) * (1 - x) * (1 - x);
+                double rv =
+                    (ra > 0 && rb > 0 && rb < ra) ? ra * pow(rb / ra, t) : ra + (rb - ra) * t;
+                double x = L / K,
+                       kx = x <= 0.5 ? 1 - 6 * x * x * (1 - x) : 2 * (1 - x) * (1 - x) * (1 - x);
                 f[e] = kx * rv;
             }
             tau += 0.5 * (f[0] + f[1]) * (L1 - L0);

@@ -14,9 +14,9 @@
 typedef struct {
     int w, h, cell, cw, ch, ds, nlag, ring_len, pos;
     int lag[REF_CUR_MAX_LAGS];
-    double clip; /* Q10 units */
+    double clip;                                          /* Q10 units */
     double *n, *n2, *sw, *sx, *sy, *sww, *sl, *nl, *ring; /* ring: NAN = none */
-    long frames; /* samples offered */
+    long frames;                                          /* samples offered */
 } ref_current;
 
 /* Same arguments as rw_current_layout + reset (no offset). */

@@ -253,11 +253,11 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
                     }
                     if (p->gradient > 0)
                         ref_hs_level_gc(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw, fw,
-                                        p->brightness, p->gradient, p->gradient_zeta,
-                                        p->iterations, du, dv);
+                                        p->brightness, p->gradient, p->gradient_zeta, p->iterations,
+                                        du, dv);
                     else
-                        ref_hs_level_sor_w(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw,
-                                           fw, p->iterations, du, dv);
+                        ref_hs_level_sor_w(S[0][l], s1w, lu, lv, cw, ch, p->alpha, p->omega, kw, fw,
+                                           p->iterations, du, dv);
                     free(kw);
                     free(fw);
                 } else {
@@ -293,8 +293,8 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
     free(dv);
 }
 
-double ref_flow_diff(const int16_t *u, const int16_t *v, const double *ru, const double *rv,
-                     int n, double *maxd)
+double ref_flow_diff(const int16_t *u, const int16_t *v, const double *ru, const double *rv, int n,
+                     double *maxd)
 {
     double s = 0, mx = 0;
     for (int i = 0; i < n; i++) {

@@ -14,7 +14,7 @@ void ref_flow_pair(const uint8_t *f0, const uint8_t *f1, int w, int h, const rw_
                    double *u, double *v);
 
 /* Mean end-point difference (px) between a Q10 flow and a reference. */
-double ref_flow_diff(const int16_t *u, const int16_t *v, const double *ru, const double *rv,
-                     int n, double *maxd);
+double ref_flow_diff(const int16_t *u, const int16_t *v, const double *ru, const double *rv, int n,
+                     double *maxd);
 
 #endif

@@ -138,9 +138,9 @@ static double wmean(const double *f, const double *k, int w, int h, int x, int y
     return cld(s, SUM_MAX) / 4;
 }
 
-static void iterate_sor_w(const double *gxx, const double *gxy, const double *gyy,
-                          const double *ku, const double *kv, const double *kw, int w, int h,
-                          double omega, int iterations, double *du, double *dv)
+static void iterate_sor_w(const double *gxx, const double *gxy, const double *gyy, const double *ku,
+                          const double *kv, const double *kw, int w, int h, double omega,
+                          int iterations, double *du, double *dv)
 {
     const double lim = 16033.0 / 1024;
     for (int k = 0; k < iterations; k++)
@@ -182,7 +182,8 @@ void ref_robust_weights(const double *u0, const double *v0, int w, int h, double
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
             size_t i = (size_t)y * w + x;
-            double l = x > 0 ? wr[i - 1] : 1, r = wr[i], u = y > 0 ? wd[i - (size_t)w] : 1, d = wd[i];
+            double l = x > 0 ? wr[i - 1] : 1, r = wr[i], u = y > 0 ? wd[i - (size_t)w] : 1,
+                   d = wd[i];
             double W = l + r + u + d;
             k[4 * i] = 4 * l / W;
             k[4 * i + 1] = 4 * r / W;
@@ -220,8 +221,8 @@ void ref_hs_level(const double *a, const double *b, const double *lup, const dou
 }
 
 void ref_hs_level_sor_w(const double *a, const double *b, const double *lup, const double *lvp,
-                        int w, int h, double alpha, double omega, const double *k,
-                        const double *fw, int iterations, double *du, double *dv)
+                        int w, int h, double alpha, double omega, const double *k, const double *fw,
+                        int iterations, double *du, double *dv)
 {
     level_solve(a, b, lup, lvp, w, h, alpha, 0, omega, k, fw, iterations, du, dv);
 }
@@ -232,7 +233,8 @@ static void level_solve(const double *a, const double *b, const double *lup, con
 {
     size_t n = (size_t)w * h;
     double *gxx = malloc(n * sizeof *gxx), *gxy = malloc(n * sizeof *gxy);
-    double *gyy = malloc(n * sizeof *gyy), *ku = malloc(n * sizeof *ku), *kv = malloc(n * sizeof *kv);
+    double *gyy = malloc(n * sizeof *gyy), *ku = malloc(n * sizeof *ku),
+           *kv = malloc(n * sizeof *kv);
     double a2 = alpha * alpha + 1.25 * beta * beta;
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
@@ -263,8 +265,8 @@ static void level_solve(const double *a, const double *b, const double *lup, con
     free(kv);
 }
 
-void ref_hs_level_gc(const double *a, const double *b, const double *lup, const double *lvp,
-                     int w, int h, double alpha, double omega, const double *kw, const double *fw,
+void ref_hs_level_gc(const double *a, const double *b, const double *lup, const double *lvp, int w,
+                     int h, double alpha, double omega, const double *kw, const double *fw,
                      double bright, double grad, double zeta, int iterations, double *du,
                      double *dv)
 {
@@ -280,11 +282,14 @@ void ref_hs_level_gc(const double *a, const double *b, const double *lup, const 
             double dya = A(x, y + 1) - A(x, y - 1), dyb = B(x, y + 1) - B(x, y - 1);
             double ix = (dxa + dxb) / 4, iy = (dya + dyb) / 4, it = B(x, y) - A(x, y);
             double hxx = (A(x + 1, y) - 2 * A(x, y) + A(x - 1, y) + B(x + 1, y) - 2 * B(x, y) +
-                          B(x - 1, y)) / 2;
+                          B(x - 1, y)) /
+                         2;
             double hyy = (A(x, y + 1) - 2 * A(x, y) + A(x, y - 1) + B(x, y + 1) - 2 * B(x, y) +
-                          B(x, y - 1)) / 2;
+                          B(x, y - 1)) /
+                         2;
             double hxy = (A(x + 1, y + 1) - A(x - 1, y + 1) - A(x + 1, y - 1) + A(x - 1, y - 1) +
-                          B(x + 1, y + 1) - B(x - 1, y + 1) - B(x + 1, y - 1) + B(x - 1, y - 1)) / 8;
+                          B(x + 1, y + 1) - B(x - 1, y + 1) - B(x + 1, y - 1) + B(x - 1, y - 1)) /
+                         8;
             double xt = (dxb - dxa) / 2, yt = (dyb - dya) / 2;
             double nz = grad * zeta * zeta / (hxx * hxx + 2 * hxy * hxy + hyy * hyy + zeta * zeta);
             double jxx = bright * ix * ix + nz * (hxx * hxx + hxy * hxy);

@@ -37,14 +37,14 @@ void ref_pull_weighted(const double *u0, int w, int h, const double *k, double *
  * clamped to +-16033/1024 px like the fixed point; with the robust weights
  * k, fw (NULL = uniform). */
 void ref_hs_level_sor_w(const double *s0, const double *s1, const double *lu, const double *lv,
-                        int w, int h, double alpha, double omega, const double *k,
-                        const double *fw, int iterations, double *du, double *dv);
+                        int w, int h, double alpha, double omega, const double *k, const double *fw,
+                        int iterations, double *du, double *dv);
 
 /* First-order HS with gradient constancy (rw_hs_level.grad): the data
  * tensor bright g g^T + grad n H^T H (rw_hs_coef.c, gc_px_range) solved per pixel,
  * then SOR (omega > 0, weights k, fw as above) or Jacobi (omega = 0). */
-void ref_hs_level_gc(const double *s0, const double *s1, const double *lu, const double *lv,
-                     int w, int h, double alpha, double omega, const double *k, const double *fw,
+void ref_hs_level_gc(const double *s0, const double *s1, const double *lu, const double *lv, int w,
+                     int h, double alpha, double omega, const double *k, const double *fw,
                      double bright, double grad, double zeta, int iterations, double *du,
                      double *dv);
 

@@ -89,7 +89,8 @@ static void test_finds_water_on_a_moving_camera(void **state)
                 double X = x - cx, Y = y - cy;
                 double v = 110 + 20 * sin(0.9 * X + 0.4 * Y) + 15 * sin(0.5 * Y - 0.7 * X);
                 if (Y < 60)
-                    v = 100 + 10 * sin(1.1 * X - 0.3 * Y) + 18 * sin(2 * M_PI * (Y + 4.0 * k) / 40.0);
+                    v = 100 + 10 * sin(1.1 * X - 0.3 * Y) +
+                        18 * sin(2 * M_PI * (Y + 4.0 * k) / 40.0);
                 seed = seed * 1103515245u + 12345u;
                 v += (double)((seed >> 16) % 3) - 1;
                 g[y * w + x] = (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v + 0.5);
@@ -108,8 +109,8 @@ static void test_finds_water_on_a_moving_camera(void **state)
             fp += !water && got;
             fn += water && !got;
         }
-    printf("  water found %ld, missed %ld, land taken for water %ld, separation %.2f\n", tp, fn,
-           fp, a.eta);
+    printf("  water found %ld, missed %ld, land taken for water %ld, separation %.2f\n", tp, fn, fp,
+           a.eta);
     assert_true(fp < 0.01 * tp);
     assert_true(fn < 0.02 * tp);
     assert_true(a.eta > 0.6);

@@ -285,14 +285,10 @@ static void test_local_xy(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_persistence),
-        cmocka_unit_test(test_noise_never_raises),
-        cmocka_unit_test(test_hysteresis),
-        cmocka_unit_test(test_ids_and_matching),
-        cmocka_unit_test(test_confidence),
-        cmocka_unit_test(test_revisions),
-        cmocka_unit_test(test_list_limit),
-        cmocka_unit_test(test_bad_input_and_capacity),
+        cmocka_unit_test(test_persistence), cmocka_unit_test(test_noise_never_raises),
+        cmocka_unit_test(test_hysteresis),  cmocka_unit_test(test_ids_and_matching),
+        cmocka_unit_test(test_confidence),  cmocka_unit_test(test_revisions),
+        cmocka_unit_test(test_list_limit),  cmocka_unit_test(test_bad_input_and_capacity),
         cmocka_unit_test(test_local_xy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

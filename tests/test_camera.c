@@ -101,12 +101,12 @@ static void test_duck_gcps(void **state)
                          RW_OK);
         double e = hypot(u - d.gcp[k][3], v - d.gcp[k][4]);
         double lat, lon, dist, s12, a1, a2;
-        assert_int_equal(rw_pixel_to_geo(&d.cam, d.gcp[k][3], d.gcp[k][4], d.gcp[k][2], &lat,
-                                         &lon, &dist),
-                         RW_OK);
+        assert_int_equal(
+            rw_pixel_to_geo(&d.cam, d.gcp[k][3], d.gcp[k][4], d.gcp[k][2], &lat, &lon, &dist),
+            RW_OK);
         assert_int_equal(rw_geo_inverse(lat, lon, d.gcp[k][0], d.gcp[k][1], &s12, &a1, &a2), RW_OK);
-        printf("GCP %d: projects %.2f px from its pixel, unprojects %.2f m from the point\n",
-               k + 1, e, s12);
+        printf("GCP %d: projects %.2f px from its pixel, unprojects %.2f m from the point\n", k + 1,
+               e, s12);
         assert_true(e <= 3.0);
         assert_true(s12 <= 1.5);
     }
@@ -246,10 +246,8 @@ static void test_bad_camera(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_duck_gcps),
-        cmocka_unit_test(test_round_trip),
-        cmocka_unit_test(test_horizon_dip),
-        cmocka_unit_test(test_nadir_gsd),
+        cmocka_unit_test(test_duck_gcps),   cmocka_unit_test(test_round_trip),
+        cmocka_unit_test(test_horizon_dip), cmocka_unit_test(test_nadir_gsd),
         cmocka_unit_test(test_bad_camera),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -26,8 +26,9 @@ static void test_defaults_and_values(void **state)
     (void)state;
     rw_config c;
     char err[256];
-    assert_int_equal(parse(&c, "# comment\n\n[flow]\nalpha = 12.5 ; trailing\niterations=45\n"
-                               "[shore]\n  land_side = left\n[fusion]\nwindow_s = 20\n",
+    assert_int_equal(parse(&c,
+                           "# comment\n\n[flow]\nalpha = 12.5 ; trailing\niterations=45\n"
+                           "[shore]\n  land_side = left\n[fusion]\nwindow_s = 20\n",
                            err),
                      RW_OK);
     assert_true(c.alpha == 12.5);
@@ -41,10 +42,10 @@ static void test_defaults_and_values(void **state)
     assert_true(c.threshold == 0.5);
     /* the automatic flow memory: only when 0.5 m/s moves less than
      * speed_min (0.08) px per frame, then the time to cross one pixel */
-    assert_true(rw_config_auto_memory(&c, 0.2232, 15) == 0);   /* 0.149 px/frame */
+    assert_true(rw_config_auto_memory(&c, 0.2232, 15) == 0);                /* 0.149 px/frame */
     assert_true(fabs(rw_config_auto_memory(&c, 0.496, 30) - 0.992) < 1e-9); /* 0.034 px/frame */
-    assert_true(rw_config_auto_memory(&c, 5.0, 30) == 2);      /* capped */
-    assert_true(rw_config_auto_memory(&c, 0, 30) == 0);        /* no pose */
+    assert_true(rw_config_auto_memory(&c, 5.0, 30) == 2);                   /* capped */
+    assert_true(rw_config_auto_memory(&c, 0, 30) == 0);                     /* no pose */
     c.step = 0;
     /* mode current: its own time base, fusion.step_s (0.2 s) rounded to
      * frames, at least one */
@@ -55,9 +56,9 @@ static void test_defaults_and_values(void **state)
     c.fusion_mode = RW_FUSION_SHARE;
     /* mode share: the automatic step: ceil(target * gsd * fps / speed), 2 without a
      * ground sample distance, a configured step kept, step_max the cap */
-    assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 4);  /* 0.149 px/frame */
-    assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 12);   /* 100 m up */
-    assert_int_equal(rw_config_auto_step(&c, 0.05, 15), 1);    /* low and slow: 0.67 px/frame */
+    assert_int_equal(rw_config_auto_step(&c, 0.2232, 15), 4); /* 0.149 px/frame */
+    assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 12);  /* 100 m up */
+    assert_int_equal(rw_config_auto_step(&c, 0.05, 15), 1);   /* low and slow: 0.67 px/frame */
     assert_int_equal(rw_config_auto_step(&c, 0, 15), 2);
     c.step_max = 8;
     assert_int_equal(rw_config_auto_step(&c, 0.37, 30), 8);
@@ -75,7 +76,8 @@ static void test_errors_name_file_and_line(void **state)
     assert_int_equal(parse(&c, "[nope]\n", err), RW_EKEY);
     assert_string_equal(err, "t.conf:1: unknown section [nope]");
     assert_int_equal(parse(&c, "[flow]\niterations = 0\n", err), RW_ERANGE);
-    assert_string_equal(err, "t.conf:2: [flow] iterations must be an integer from 1 to 2000, got '0'");
+    assert_string_equal(err,
+                        "t.conf:2: [flow] iterations must be an integer from 1 to 2000, got '0'");
     assert_int_equal(parse(&c, "[flow]\niterations = 2.5\n", err), RW_ERANGE);
     assert_int_equal(parse(&c, "[flow]\nalpha = 1e999\n", err), RW_ERANGE);
     assert_int_equal(parse(&c, "[flow]\nalpha = 7x\n", err), RW_ERANGE);
@@ -85,7 +87,8 @@ static void test_errors_name_file_and_line(void **state)
     assert_int_equal(parse(&c, "[flow\n", err), RW_ESYNTAX);
     assert_int_equal(parse(&c, "[flow]\nalpha =\n", err), RW_ESYNTAX);
     assert_int_equal(parse(&c, "[shore]\nland_side = up\n", err), RW_ERANGE);
-    assert_string_equal(err, "t.conf:2: [shore] land_side must be one of auto,bottom,top,left,right, got 'up'");
+    assert_string_equal(
+        err, "t.conf:2: [shore] land_side must be one of auto,bottom,top,left,right, got 'up'");
     /* cross-key check */
     assert_int_equal(parse(&c, "[shore]\ncanny_low = 500\ncanny_high = 100\n", err), RW_ERANGE);
     assert_non_null(strstr(err, "canny_low"));
@@ -97,7 +100,8 @@ static void test_errors_name_file_and_line(void **state)
     assert_int_equal(parse(&c, "[flow]\nomega = 2\n", err), RW_ERANGE);
     /* [input] fps: 0 (the input's own rate) or 0.1 .. 1000 */
     assert_int_equal(parse(&c, "[input]\nfps = 0.01\n", err), RW_ERANGE);
-    assert_string_equal(err, "t.conf: [input] fps 0.01: 0 takes the input's own rate, else 0.1 .. 1000");
+    assert_string_equal(err,
+                        "t.conf: [input] fps 0.01: 0 takes the input's own rate, else 0.1 .. 1000");
     assert_int_equal(parse(&c, "[input]\nfps = 0.1\n", err), RW_OK);
     assert_int_equal(parse(&c, "[input]\nfps = 0\n", err), RW_OK);
     assert_int_equal(parse(&c, "[flow]\nmethod = lk\n", err), RW_OK);
@@ -122,7 +126,8 @@ static void test_errors_name_file_and_line(void **state)
     assert_string_equal(err, "flow: gradient (gradient constancy) applies to method hs only");
     /* a NUL byte in the text */
     rw_config_defaults(&c);
-    assert_int_equal(rw_config_parse(&c, "[flow]\nal\0pha = 1\n", 17, "t.conf", err, 256), RW_ESYNTAX);
+    assert_int_equal(rw_config_parse(&c, "[flow]\nal\0pha = 1\n", 17, "t.conf", err, 256),
+                     RW_ESYNTAX);
 }
 
 /* Control bytes quoted from the file never break the one-line message (a
@@ -135,7 +140,8 @@ static void test_errors_stay_one_line(void **state)
     assert_int_equal(parse(&c, "[came\ra= -80.03\n", err), RW_ESYNTAX);
     assert_string_equal(err, "t.conf:1: malformed section header '[came?a= -80.03'");
     assert_int_equal(parse(&c, "[flow]\nalpha = 1\r2\x1b[2J\n", err), RW_ERANGE);
-    assert_string_equal(err, "t.conf:2: [flow] alpha must be a number from 0.1 to 500, got '1?2?[2J'");
+    assert_string_equal(err,
+                        "t.conf:2: [flow] alpha must be a number from 0.1 to 500, got '1?2?[2J'");
     rw_config_defaults(&c);
     assert_int_equal(rw_config_set_arg(&c, "flow.method=h\rs", err, sizeof err), RW_ERANGE);
     assert_null(strchr(err, '\r'));
@@ -191,9 +197,9 @@ static void test_sections_once(void **state)
     size_t n = rw_config_markdown(NULL, 0);
     char *md = malloc(n + 1);
     rw_config_markdown(md, n + 1);
-    static const char *const sections[] = {"input", "flow", "mask", "shore", "fusion", "timex", "motion", "regions",
-                                           "output", "camera", "pose", "ground", "modbus",
-                                           "alerts", "live", "v4l2"};
+    static const char *const sections[] = {
+        "input",  "flow",   "mask", "shore",  "fusion", "timex",  "motion", "regions",
+        "output", "camera", "pose", "ground", "modbus", "alerts", "live",   "v4l2"};
     int seen = 0;
     for (size_t k = 0; k < sizeof sections / sizeof sections[0]; k++) {
         char pat[64];

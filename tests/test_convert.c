@@ -74,8 +74,11 @@ static void test_work_size(void **state)
 static void test_area_gray_matches_reference(void **state)
 {
     (void)state;
-    int sizes[][4] = {{1920, 1080, 480, 270}, {1280, 720, 480, 270}, {101, 37, 50, 18},
-                      {7, 5, 7, 5}, {9, 9, 1, 1}};
+    int sizes[][4] = {{1920, 1080, 480, 270},
+                      {1280, 720, 480, 270},
+                      {101, 37, 50, 18},
+                      {7, 5, 7, 5},
+                      {9, 9, 1, 1}};
     for (int s = 0; s < 5; s++) {
         int W = sizes[s][0], H = sizes[s][1], w = sizes[s][2], h = sizes[s][3];
         uint8_t *img = malloc((size_t)W * H);
@@ -145,7 +148,8 @@ static void test_bgr_hsv_matches_reference(void **state)
                 dh = 360 - dh;
             assert_true(dh <= 2.0);
         }
-        int gray = (int)lround(0.299 * bgr[3 * i + 2] + 0.587 * bgr[3 * i + 1] + 0.114 * bgr[3 * i]);
+        int gray =
+            (int)lround(0.299 * bgr[3 * i + 2] + 0.587 * bgr[3 * i + 1] + 0.114 * bgr[3 * i]);
         assert_true(abs(b.c.gray[i] - gray) <= 1);
         /* the frame's two-pass rows give the per-pixel function's bits */
         uint8_t h2, s8, v8;
@@ -176,7 +180,7 @@ static void test_builds_agree(void **state)
     }
     int cw = (W + 1) / 2;
     rw_frame fy = {RW_PIX_YUV420, W, H, {yuv, yuv + W * H, yuv + W * H + cw * ((H + 1) / 2)},
-                   {W, cw, cw}, 0};
+                   {W, cw, cw},   0};
     rw_frame fb = {RW_PIX_BGR24, W, H, {bgr, NULL, NULL}, {3 * W, 0, 0}, 0};
     const rw_frame *fr[2] = {&fy, &fb};
     for (int k = 0; k < 2; k++)
@@ -268,8 +272,7 @@ static void test_exact_block_size(void **state)
 
 /* The branch-free HSV against the branching form it replaced (copied here
  * as the reference) on every one of the 2^24 RGB triples: the same bits. */
-static void ref_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2, uint8_t *s,
-                    uint8_t *v)
+static void ref_hsv(const uint32_t *recip, int r, int g, int b, uint8_t *h2, uint8_t *s, uint8_t *v)
 {
     int mx = r > g ? (r > b ? r : b) : (g > b ? g : b);
     int mn = r < g ? (r < b ? r : b) : (g < b ? g : b);

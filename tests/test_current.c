@@ -58,7 +58,7 @@ typedef struct {
     double rho, sigma, white, mean_px, pvalid;
     double swell_px, swell_frames; /* a swell's orbital motion along the offshore direction */
     long t;
-    double *ar; /* per cell (of the 0-offset grid), two components */
+    double *ar;    /* per cell (of the 0-offset grid), two components */
     double *phase; /* per cell: the swell's phase */
     int16_t *u, *v, *ox, *oy;
     uint8_t *valid;
@@ -113,9 +113,10 @@ static void field_step(field *f)
             size_t i = (size_t)y * f->w + x;
             int k = (y / f->cell) * cw + x / f->cell;
             double ox = f->ox[i] / 16384.0, oy = f->oy[i] / 16384.0;
-            double sw = f->swell_frames > 0
-                            ? f->swell_px * sin(6.283185307179586 * f->t / f->swell_frames + f->phase[k])
-                            : 0;
+            double sw =
+                f->swell_frames > 0
+                    ? f->swell_px * sin(6.283185307179586 * f->t / f->swell_frames + f->phase[k])
+                    : 0;
             double fx = (f->mean_px + sw) * ox + f->ar[2 * k] + f->white * nrand();
             double fy = (f->mean_px + sw) * oy + f->ar[2 * k + 1] + f->white * nrand();
             f->u[i] = (int16_t)lround(fx * 1024);
@@ -131,8 +132,8 @@ static void field_step(field *f)
  * within 1 % (the reference integrates the same kernel more finely; a cell
  * whose record is short moves the kernel's end with its weight) and there
  * the evidence within 1 % (plus 0.01 absolute). */
-static void check_against_ref(int w, int h, int cell, int window, int corr, int frames,
-                              double rho, double mean_px, uint64_t seed)
+static void check_against_ref(int w, int h, int cell, int window, int corr, int frames, double rho,
+                              double mean_px, uint64_t seed)
 {
     rng_state = seed;
     cur_t t;
@@ -174,9 +175,10 @@ static void check_against_ref(int w, int h, int cell, int window, int corr, int 
         worst_z = dz > worst_z ? dz : worst_z;
         worst_tau = dt > worst_tau ? dt : worst_tau;
     }
-    printf("  %dx%d cell %d window %d: %d cells (%d with another time scale), worst |dmean| %.2g px, "
-           "|dz| %.3g, |dtau| %.3g\n",
-           w, h, cell, window, checked, other_cut, worst_m, worst_z, worst_tau);
+    printf(
+        "  %dx%d cell %d window %d: %d cells (%d with another time scale), worst |dmean| %.2g px, "
+        "|dz| %.3g, |dtau| %.3g\n",
+        w, h, cell, window, checked, other_cut, worst_m, worst_z, worst_tau);
     assert_true(checked > 0);
     assert_true(other_cut * 10 <= checked);
     field_free(&f);
@@ -438,7 +440,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_matches_reference),
         cmocka_unit_test(test_evidence_grows_only_with_a_current),
-        cmocka_unit_test(test_swell), cmocka_unit_test(test_time_scale),
+        cmocka_unit_test(test_swell),
+        cmocka_unit_test(test_time_scale),
         cmocka_unit_test(test_clip),
         cmocka_unit_test(test_half_valid),
         cmocka_unit_test(test_shift_keeps_history),

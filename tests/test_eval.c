@@ -12,8 +12,8 @@
 
 #define TOL 1e-12
 
-static void run(const uint8_t *lik, const uint8_t *tru, const uint8_t *mask, size_t n, rw_pr_point *pts,
-                int *np, rw_eval_summary *s)
+static void run(const uint8_t *lik, const uint8_t *tru, const uint8_t *mask, size_t n,
+                rw_pr_point *pts, int *np, rw_eval_summary *s)
 {
     rw_eval_hist h;
     rw_eval_hist_clear(&h);
@@ -68,7 +68,8 @@ static void test_perfect_detector(void **state)
     /* graded but perfectly separated: still 1 everywhere */
     int min_pos = 255;
     for (int i = 0; i < GW * GH; i++) {
-        l[i] = t[i] ? (uint8_t)(128 + hash32((uint32_t)i) % 128) : (uint8_t)(hash32((uint32_t)i) % 100);
+        l[i] = t[i] ? (uint8_t)(128 + hash32((uint32_t)i) % 128)
+                    : (uint8_t)(hash32((uint32_t)i) % 100);
         if (t[i] && l[i] < min_pos)
             min_pos = l[i];
     }

@@ -115,8 +115,7 @@ static void test_methods_match_reference(void **state)
         printf("%-6s: mean |fixed - float| = %.5f px (max %.3f), mean |flow| %.3f px\n",
                m < 4 ? rw_flow_method_name(m)
                      : (m == 4 ? "hs-sor" : (m == 5 ? "robust" : (m == 6 ? "grad" : "grad-j"))),
-               e, mx,
-               mag / (w * h));
+               e, mx, mag / (w * h));
         assert_true(e <= 0.005);
         assert_true(mag / (w * h) > 0.3); /* it is real flow, not zero */
         free(ru);
@@ -494,7 +493,8 @@ static void test_robust_weights_simd(void **state)
                     /* 0: smooth ramps, 1: small noise around them, 2: anything */
                     int base = 40 * x - 25 * y;
                     u[i] = (int16_t)(kind == 0 ? base : (kind == 1 ? base + r / 256 : r));
-                    v[i] = (int16_t)(kind == 0 ? -base / 2 : (kind == 1 ? r / 128 : (r * 7) % 32768));
+                    v[i] =
+                        (int16_t)(kind == 0 ? -base / 2 : (kind == 1 ? r / 128 : (r * 7) % 32768));
                 }
                 int16_t *ka = malloc(n * 8), *kb = malloc(n * 8);
                 uint16_t *fa = malloc(n * 2), *fb = malloc(n * 2), *raw = malloc(n * 4);
@@ -608,11 +608,14 @@ static const mb_row mb_rows[] = {
     {RW_FM_HS, "--warps 3", {0.1298, 0.3513, 0.1465}},
     {RW_FM_HS, "--gradient 0 --warps 3", {0.1632, 0.3830, 0.1867}},
     {RW_FM_HS, "--gradient 0 --warps 3 --robust 0 --alpha 14", {0.1808, 0.4110, 0.2022}},
-    {RW_FM_HS, "--gradient 0 --warps 3 --robust 0 --alpha 14 --omega 0 --iterations 80",
+    {RW_FM_HS,
+     "--gradient 0 --warps 3 --robust 0 --alpha 14 --omega 0 --iterations 80",
      {0.1940, 0.4611, 0.2182}},
-    {RW_FM_HS, "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0.01 --alpha 30 --gradient 0",
+    {RW_FM_HS,
+     "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0.01 --alpha 30 --gradient 0",
      {0.2320, 0.6531, 0.4661}}, /* the bench's cold pair */
-    {RW_FM_HS, "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14 --gradient 0",
+    {RW_FM_HS,
+     "--levels 4 --warps 2 --iterations 5 --omega 1.9 --robust 0 --alpha 14 --gradient 0",
      {0.3278, 0.5457, 0.2714}},
     {RW_FM_HS,
      "--levels 1 --warps 1 --iterations 30 --alpha 6 --median 0 --presmooth 1 --omega 0 --robust 0 "

@@ -44,7 +44,8 @@ static void test_hit_matches_angle(void **state)
             for (double fa = 0; fa < 360; fa += 0.7) {
                 for (double sp = 0.01; sp < 30; sp *= 1.9) {
                     double a = fa * M_PI / 180;
-                    int32_t fx = (int32_t)lround(sp * 1024 * cos(a)), fy = (int32_t)lround(sp * 1024 * sin(a));
+                    int32_t fx = (int32_t)lround(sp * 1024 * cos(a)),
+                            fy = (int32_t)lround(sp * 1024 * sin(a));
                     /* the angle of the vectors as quantised */
                     double qa = atan2(fy, fx) * 180 / M_PI, qo = atan2(oy, ox) * 180 / M_PI;
                     double ang = fabs(fmod(qa - qo + 720 + 180, 360) - 180);
@@ -58,7 +59,8 @@ static void test_hit_matches_angle(void **state)
                     if (fabs(ang - th) < 0.05)
                         continue;
                     if (got != (ang < th))
-                        printf("th %g o %d fa %g sp %g fx %d fy %d ang %g got %d\n", th, od, fa, sp, fx, fy, ang, got);
+                        printf("th %g o %d fa %g sp %g fx %d fy %d ang %g got %d\n", th, od, fa, sp,
+                               fx, fy, ang, got);
                     assert_int_equal(got, ang < th);
                 }
             }
@@ -94,9 +96,8 @@ typedef struct {
     int plane, frames;
 } ref_state;
 
-static long ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u,
-                    const rw_qf_t *v, const rw_q14_t *ox, const rw_q14_t *oy,
-                    const uint8_t *valid)
+static long ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u, const rw_qf_t *v,
+                    const rw_q14_t *ox, const rw_q14_t *oy, const uint8_t *valid)
 {
     size_t pb = (n + 7) / 8;
     uint8_t *plane = NULL;
@@ -114,7 +115,10 @@ static long ref_add(ref_state *r, const rw_fusion *f, size_t n, const rw_qf_t *u
     }
     int ds = f->decay_shift;
     long nh = 0;
-#define SAT(a, b) ((int64_t)(a) + (b) > INT32_MAX ? INT32_MAX : (int64_t)(a) + (b) < INT32_MIN ? INT32_MIN : (int32_t)((a) + (b)))
+#define SAT(a, b)                                                                                  \
+    ((int64_t)(a) + (b) > INT32_MAX   ? INT32_MAX                                                  \
+     : (int64_t)(a) + (b) < INT32_MIN ? INT32_MIN                                                  \
+                                      : (int32_t)((a) + (b)))
     for (size_t i = 0; i < n; i++) {
         if (ds) {
             r->sx[i] -= r->sx[i] >> ds;
@@ -161,8 +165,15 @@ static void test_add_exact(void **state)
         fmake(&b, w, h, windows[wi]);
         if (c >= 4)
             b.f.simd = 0;
-        ref_state r = {calloc(n, 4), calloc(n, 4), calloc(n, 4), calloc(n, 4),
-                       calloc(n, 4), calloc(n, 4), calloc((size_t)(windows[wi] + 1) * ((n + 7) / 8), 1), 0, 0};
+        ref_state r = {calloc(n, 4),
+                       calloc(n, 4),
+                       calloc(n, 4),
+                       calloc(n, 4),
+                       calloc(n, 4),
+                       calloc(n, 4),
+                       calloc((size_t)(windows[wi] + 1) * ((n + 7) / 8), 1),
+                       0,
+                       0};
         rw_qf_t *u = malloc(n * sizeof *u), *v = malloc(n * sizeof *v);
         rw_q14_t *ox = malloc(n * sizeof *ox), *oy = malloc(n * sizeof *oy);
         uint8_t *valid = malloc(n);
@@ -171,7 +182,10 @@ static void test_add_exact(void **state)
                 /* drive the clip-mode sums to saturation, both ways */
                 int big = fr >= 30 && i % 3 == 0, neg = fr >= 30 && i % 3 == 1;
                 u[i] = (rw_qf_t)(big ? 32767 : neg || i % 17 == 0 ? -32768 : RND() % 4000 - 2000);
-                v[i] = (rw_qf_t)(big ? 32767 : neg ? -32768 : i % 19 == 0 ? 32767 : RND() % 4000 - 2000);
+                v[i] = (rw_qf_t)(big           ? 32767
+                                 : neg         ? -32768
+                                 : i % 19 == 0 ? 32767
+                                               : RND() % 4000 - 2000);
                 double a = (RND() % 6283) / 1000.0;
                 ox[i] = (rw_q14_t)lround(16384 * cos(a));
                 oy[i] = (rw_q14_t)lround(16384 * sin(a));
@@ -182,7 +196,8 @@ static void test_add_exact(void **state)
                     b.f.sum_x[i] = b.f.mean_x[i] = r.sx[i] = r.mx[i] = INT32_MAX - 1000;
                     b.f.n_valid[i] = r.nv[i] = INT32_MAX - 100;
                     if (i + 1 < n)
-                        b.f.sum_y[i + 1] = b.f.mean_y[i + 1] = r.sy[i + 1] = r.my[i + 1] = INT32_MIN + 1000;
+                        b.f.sum_y[i + 1] = b.f.mean_y[i + 1] = r.sy[i + 1] = r.my[i + 1] =
+                            INT32_MIN + 1000;
                 }
             long nh = ref_add(&r, &b.f, n, u, v, ox, oy, valid);
             rw_fusion_add(&b.f, u, v, ox, oy, valid);
@@ -355,7 +370,7 @@ static void test_regions_split(void **state)
     int left = 0, right = 0, weak = 0;
     for (int k = 0; k < r.n; k++) {
         if (r.reg[k].cx < 20 && r.reg[k].cy < 10)
-            left++, assert_int_equal(r.reg[k].area_px, 120 + 28);   /* half the band */
+            left++, assert_int_equal(r.reg[k].area_px, 120 + 28); /* half the band */
         else if (r.reg[k].cx > 40)
             right++, assert_int_equal(r.reg[k].area_px, 120 + 28);
         else

@@ -45,8 +45,8 @@ typedef struct {
 } site;
 
 static const site sites[] = {
-    {"Outer Banks, NC", 36.18, -75.75}, {"Palm Beach, FL", 26.79, -80.03},
-    {"60 N (Bergen)", 60.0, 5.3},       {"Bondi, Sydney", -33.9, 151.2},
+    {"Outer Banks, NC", 36.18, -75.75},     {"Palm Beach, FL", 26.79, -80.03},
+    {"60 N (Bergen)", 60.0, 5.3},           {"Bondi, Sydney", -33.9, 151.2},
     {"Fiji, antimeridian", -16.5, 179.995},
 };
 #define NSITES (sizeof sites / sizeof sites[0])
@@ -139,7 +139,10 @@ static void run_tool(const char *tool_args, const input_buf *in, int ncols, doub
 
 /* ---- distances between nearby positions ---- */
 
-static double dlon_deg(double a, double b) { return remainder(a - b, 360.0); }
+static double dlon_deg(double a, double b)
+{
+    return remainder(a - b, 360.0);
+}
 
 /* Metres between two nearby points (an upper bound: radius 6400 km). */
 static double sep_m(double lat1, double lon1, double lat2, double lon2)
@@ -264,20 +267,18 @@ static void test_geodesic_against_geodsolve(void **state)
                 rw_geo_direct(par[k][0], par[k][1], par[k][2], par[k][3], &lat2, &lon2, &azi2), 0);
             note(&worst_direct, sep_m(lat2, lon2, cli[k][0], cli[k][1]), TOL_M,
                  "direct vs GeodSolve", st, k);
-            note(&worst_direct, az_m(azi2, cli[k][2], par[k][3]), TOL_M,
-                 "direct azi2 vs GeodSolve", st, k);
+            note(&worst_direct, az_m(azi2, cli[k][2], par[k][3]), TOL_M, "direct azi2 vs GeodSolve",
+                 st, k);
             /* consistency: the inverse of the direct gives s12, azi1, azi2 back */
             double s12, a1, a2;
             assert_int_equal(rw_geo_inverse(par[k][0], par[k][1], lat2, lon2, &s12, &a1, &a2), 0);
-            note(&worst_geod_trip, fabs(s12 - par[k][3]), TOL_M, "inverse(direct) distance", st,
-                 k);
+            note(&worst_geod_trip, fabs(s12 - par[k][3]), TOL_M, "inverse(direct) distance", st, k);
             note(&worst_geod_trip, az_m(a1, par[k][2], s12), TOL_M, "inverse(direct) azi1", st, k);
             note(&worst_geod_trip, az_m(a2, azi2, s12), TOL_M, "inverse(direct) azi2", st, k);
             /* and the AEQD plane is the geodesic polar map: s (sin az, cos az) */
             double x, y, az = par[k][2] * M_PI / 180;
             assert_int_equal(rw_geo_aeqd_forward(par[k][0], par[k][1], lat2, lon2, &x, &y), 0);
-            note(&worst_geod_trip,
-                 hypot(x - par[k][3] * sin(az), y - par[k][3] * cos(az)), TOL_M,
+            note(&worst_geod_trip, hypot(x - par[k][3] * sin(az), y - par[k][3] * cos(az)), TOL_M,
                  "AEQD vs direct", st, k);
         }
 
@@ -290,9 +291,8 @@ static void test_geodesic_against_geodsolve(void **state)
         run_tool("GeodSolve -i -p 9", &in, 3, cli2); /* azi1 azi2 s12 */
         for (int k = 0; k < n; k++) {
             double s12, a1, a2;
-            assert_int_equal(rw_geo_inverse(par[k][0], par[k][1], par[k][2], par[k][3], &s12, &a1,
-                                            &a2),
-                             0);
+            assert_int_equal(
+                rw_geo_inverse(par[k][0], par[k][1], par[k][2], par[k][3], &s12, &a1, &a2), 0);
             note(&worst_inverse, fabs(s12 - cli2[k][2]), TOL_M, "inverse s12 vs GeodSolve -i", st,
                  k);
             note(&worst_inverse, az_m(a1, cli2[k][0], s12), TOL_M, "inverse azi1 vs GeodSolve -i",

@@ -407,7 +407,8 @@ static void test_simd_equals_plain_c(void **state)
         int ww = sizes[k][0], hh = sizes[k][1];
         size_t nn = (size_t)ww * hh;
         uint16_t *r0 = malloc(nn * 2), *r1 = malloc(nn * 2);
-        int16_t *ru = malloc(nn * 2), *rv = malloc(nn * 2), *su = malloc(nn * 2), *sv = malloc(nn * 2);
+        int16_t *ru = malloc(nn * 2), *rv = malloc(nn * 2), *su = malloc(nn * 2),
+                *sv = malloc(nn * 2);
         for (size_t i = 0; i < nn; i++) {
             r0[i] = (uint16_t)(lcg(&seed) % 2 ? 65280 : lcg(&seed) % 65281);
             r1[i] = (uint16_t)(lcg(&seed) % 2 ? 0 : lcg(&seed) % 65281);
@@ -453,14 +454,20 @@ static void test_gc_rows_simd(void **state)
     }
     const int sizes[][2] = {{1, 3}, {8, 2}, {9, 3}, {17, 4}, {23, 2}, {64, 3}, {123, 5}};
     const double par[][4] = {/* grad, bright, zeta, alpha */
-                             {5, 0.2, 4, 20},     {100, 100, 0.01, 500}, {100, 0, 1000, 0.1},
-                             {0.5, 1, 0.3, 3},    {20, 0, 0.5, 1},       {1, 100, 50, 129},
+                             {5, 0.2, 4, 20},
+                             {100, 100, 0.01, 500},
+                             {100, 0, 1000, 0.1},
+                             {0.5, 1, 0.3, 3},
+                             {20, 0, 0.5, 1},
+                             {1, 100, 50, 129},
                              /* small alpha, strong gradient term: J's roundings once made
                               * det <= 0 here (with fw = 1/16: c rounds to 1) */
-                             {100, 1, 0.1, 0.1},  {100, 0.1, 0.3, 0.34},
+                             {100, 1, 0.1, 0.1},
+                             {100, 0.1, 0.3, 0.34},
                              /* brightness-heavy, alpha 0.1: the shift of a negative Jxy
                               * once rounded its size up, det <= 0 */
-                             {0.02, 99.9, 1, 0.1}, {0.0002, 86, 10, 0.12}};
+                             {0.02, 99.9, 1, 0.1},
+                             {0.0002, 86, 10, 0.12}};
     uint32_t seed = 4242;
     for (int k = 0; k < 7; k++) {
         int w = sizes[k][0], h = sizes[k][1];
@@ -491,8 +498,12 @@ static void test_gc_rows_simd(void **state)
             }
             for (int q = 0; q < 10; q++)
                 for (int mode = 0; mode < 3; mode++) { /* plain, base flow, base flow and fw */
-                    rw_hs_level lvl = {.s0 = s0, .s1 = s1, .alpha = par[q][3], .grad = par[q][0],
-                                       .bright = par[q][1], .zeta = par[q][2]};
+                    rw_hs_level lvl = {.s0 = s0,
+                                       .s1 = s1,
+                                       .alpha = par[q][3],
+                                       .grad = par[q][0],
+                                       .bright = par[q][1],
+                                       .zeta = par[q][2]};
                     if (mode >= 1) {
                         lvl.lu = lu;
                         lvl.lv = lv;
@@ -510,7 +521,8 @@ static void test_gc_rows_simd(void **state)
                     assert_int_equal(rw_hs_set_level(&c.s, &lvl), 0);
                     assert_int_equal(rw_hs_set_level(&x.s, &lvl), 0);
                     size_t nb = sizeof(rw_hs_blk) * (size_t)c.s.bw;
-                    rw_hs_blk *bc = aligned_alloc(64, nb), *bx = aligned_alloc(64, nb); /* as the ring is */
+                    rw_hs_blk *bc = aligned_alloc(64, nb),
+                              *bx = aligned_alloc(64, nb); /* as the ring is */
                     for (int y = 0; y < h; y++) {
                         memset(bc, 0x55, nb);
                         memset(bx, 0xAA, nb);
@@ -576,8 +588,9 @@ static void blocking_case(int w, int h)
         s0[i] = (uint16_t)(lcg(&seed) % 65281);
         s1[i] = (uint16_t)((s0[i] + lcg(&seed) % 4000) % 65281);
     }
-    const int counts[] = {1, RW_HS_JPASS - 1, RW_HS_JPASS, RW_HS_JPASS + 1, 2 * RW_HS_JPASS + 3,
-                          RW_HS_TMAX, RW_HS_TMAX + 1, 2 * RW_HS_TMAX + 5};
+    const int counts[] = {
+        1,          RW_HS_JPASS - 1, RW_HS_JPASS,       RW_HS_JPASS + 1, 2 * RW_HS_JPASS + 3,
+        RW_HS_TMAX, RW_HS_TMAX + 1,  2 * RW_HS_TMAX + 5};
     for (int simd = 0; simd < 2; simd++)
         for (int k = 0; k < 16; k++) {
             sol_box a, b;
@@ -590,7 +603,8 @@ static void blocking_case(int w, int h)
             rw_hs_iterate(&a.s, counts[k / 2]);
             for (int i = 0; i < counts[k / 2]; i++)
                 rw_hs_iterate(&b.s, 1);
-            rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
+            rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2),
+                    *bv = malloc(n * 2);
             rw_hs_state_get(&a.s, NULL, NULL, au, av);
             rw_hs_state_get(&b.s, NULL, NULL, bu, bv);
             assert_same(au, av, bu, bv, n);
@@ -674,8 +688,14 @@ static void sor_run(int w, int h, const uint16_t *s0, const uint16_t *s1, const 
     sol_box b;
     sol_make(&b, w, h);
     b.s.simd = simd;
-    rw_hs_level lv0 = {.s0 = s0, .s1 = s1, .lu = lu, .lv = lv, .alpha = alpha, .omega = omega,
-                       .wts = g_wts, .fw = g_fw};
+    rw_hs_level lv0 = {.s0 = s0,
+                       .s1 = s1,
+                       .lu = lu,
+                       .lv = lv,
+                       .alpha = alpha,
+                       .omega = omega,
+                       .wts = g_wts,
+                       .fw = g_fw};
     if (su)
         rw_hs_state_set(&b.s, su, sv);
     assert_int_equal(rw_hs_set_level(&b.s, &lv0), 0);
@@ -765,7 +785,8 @@ static void sor_weighted_case(int w, int h)
         sv[i] = (int16_t)((int)(lcg(&seed) % 4001) - 2000);
     }
     for (size_t i = 0; i < np; i++) {
-        int a = (int)(lcg(&seed) % 8000), b = (int)(lcg(&seed) % 4000), c = (int)(lcg(&seed) % 4000);
+        int a = (int)(lcg(&seed) % 8000), b = (int)(lcg(&seed) % 4000),
+            c = (int)(lcg(&seed) % 4000);
         k[4 * i] = (int16_t)a;
         k[4 * i + 1] = (int16_t)b;
         k[4 * i + 2] = (int16_t)c;
@@ -805,7 +826,8 @@ static void sor_weighted_case(int w, int h)
     assert_int_equal(rw_hs_set_level(&jb.s, &bad), RW_EINVAL);
     free(jb.mem);
     free(au), free(av), free(bu), free(bv);
-    free(s0), free(s1), free(fw), free(fw1), free(lu), free(lv), free(su), free(sv), free(k), free(k1);
+    free(s0), free(s1), free(fw), free(fw1), free(lu), free(lv), free(su), free(sv), free(k),
+        free(k1);
 }
 
 static void test_sor_weighted(void **state)
@@ -910,12 +932,13 @@ static void test_sor_reference_and_convergence(void **state)
     double es[3];
     const int sit[3] = {10, 20, 40};
     for (int k = 0; k < 3; k++) {
-        sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, sit[k], rw_simd_have_avx2(), 0,
-                u, v);
+        sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, sit[k], rw_simd_have_avx2(), 0, u,
+                v);
         es[k] = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
     }
     printf("distance to the converged solution: Jacobi 80 it %.4f px, SOR 10 / 20 / 40 it "
-           "%.4f / %.4f / %.4f px\n", ej, es[0], es[1], es[2]);
+           "%.4f / %.4f / %.4f px\n",
+           ej, es[0], es[1], es[2]);
     assert_true(es[1] < ej);
     /* refused */
     rw_hs_level bad = {.s0 = s0, .s1 = s1, .alpha = alpha, .omega = 0.5};
@@ -994,7 +1017,7 @@ static void layout_run(int w, int h, const uint16_t *s0, const uint16_t *s1, con
     b.s.simd = simd;
     rw_hs_level jac = {.s0 = s0, .s1 = s1, .alpha = 3.0}, sor = jac, bad = jac;
     sor.omega = 1.7;
-    bad.omega = 2.5; /* refused */
+    bad.omega = 2.5;  /* refused */
     if (order == 0) { /* state first, then the SOR level */
         rw_hs_state_set(&b.s, su, sv);
         assert_int_equal(rw_hs_set_level(&b.s, &sor), 0);

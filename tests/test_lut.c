@@ -66,8 +66,8 @@ static void table_fill(table *t, uint32_t seed)
     l->cell_m = 0.5 + seed * 1e-3;
     l->gx0 = -123.456789012345678;
     l->gy0 = -0.0;
-    l->in = (rw_intrinsics){1920, 1080, 1371.5, 1371.25, 959.5, 539.5, -0.1234, 0.0567,
-                            1e-310, -2.5e-4, 0.001};
+    l->in = (rw_intrinsics){1920,    1080,   1371.5, 1371.25, 959.5, 539.5,
+                            -0.1234, 0.0567, 1e-310, -2.5e-4, 0.001};
     l->pose = (rw_pose){36.18, -75.75, 100.0, 123.0, -35.0, 0.25};
     l->R = 6371234.5678;
     l->q0_lat = 36.1812345678901;
@@ -90,7 +90,10 @@ static uint32_t le32(const uint8_t *p)
     return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
 }
 
-static uint64_t le64(const uint8_t *p) { return le32(p) | (uint64_t)le32(p + 4) << 32; }
+static uint64_t le64(const uint8_t *p)
+{
+    return le32(p) | (uint64_t)le32(p + 4) << 32;
+}
 
 static void put_le32(uint8_t *p, uint32_t v)
 {
@@ -177,10 +180,10 @@ static void test_round_trip_exact(void **state)
     assert_int_equal(le64(buf + 56), bits(-0.0));
     assert_int_equal(le32(buf + 64), 1920);
     assert_int_equal(le32(buf + 68), 1080);
-    assert_int_equal(le64(buf + 72), bits(1371.5));     /* fx */
-    assert_int_equal(le64(buf + 136), bits(0.001));     /* k3 */
-    assert_int_equal(le64(buf + 144), bits(36.18));     /* pose lat */
-    assert_int_equal(le64(buf + 184), bits(0.25));      /* roll */
+    assert_int_equal(le64(buf + 72), bits(1371.5)); /* fx */
+    assert_int_equal(le64(buf + 136), bits(0.001)); /* k3 */
+    assert_int_equal(le64(buf + 144), bits(36.18)); /* pose lat */
+    assert_int_equal(le64(buf + 184), bits(0.25));  /* roll */
     assert_int_equal(le64(buf + 192), bits(a.l.R));
     assert_int_equal(le64(buf + 200), bits(a.l.q0_lat));
     assert_int_equal(le64(buf + 208), bits(a.l.q0_lon));
@@ -194,7 +197,7 @@ static void test_round_trip_exact(void **state)
     assert_int_equal(le32(buf + HDR + 4), (uint32_t)a.l.pos_x[1]);
     assert_int_equal(le32(buf + HDR + 4 * n), (uint32_t)INT32_MIN); /* pos_y[0] */
     assert_int_equal(le32(buf + HDR + 4 * (2 * n + 5)), (uint32_t)a.l.jac[5]);
-    assert_int_equal(le32(buf + HDR + 4 * (6 * n)), 0xffffffffu); /* cell[0] = -1 */
+    assert_int_equal(le32(buf + HDR + 4 * (6 * n)), 0xffffffffu);     /* cell[0] = -1 */
     assert_int_equal(le32(buf + HDR + 4 * (7 * n + 3)), 0xffffffffu); /* cell_pix[3] */
 
     table_layout(&b, TW, TH, TCAP);
@@ -253,8 +256,7 @@ static void expect_refused(const uint8_t *buf, size_t len, int want_rc, const ch
     table_fill(&ref, 99);
     char err[200] = "";
     int rc = rw_lut_deserialize(&t.l, buf, len, err, sizeof err);
-    if (rc >= 0 || (want_rc && rc != want_rc) || !err[0] ||
-        (want_text && !strstr(err, want_text)))
+    if (rc >= 0 || (want_rc && rc != want_rc) || !err[0] || (want_text && !strstr(err, want_text)))
         fail_msg("len %zu: rc %d (want %d), message \"%s\" (want \"%s\")", len, rc, want_rc, err,
                  want_text ? want_text : "any");
     assert_same_table(&t.l, &ref.l);
@@ -273,10 +275,9 @@ static void test_corruption_refused(void **state)
     /* every header field, both checksums and the reserved bytes ... */
     size_t pos[64];
     int np = 0;
-    const size_t hdr_pos[] = {0,   5,   7,   8,   11,  12,  15,  16,  21,  27,  30,  33,
-                              38,  40,  47,  50,  63,  64,  69,  72,  100, 143, 144, 170,
-                              191, 192, 199, 207, 215, 216, 223, 224, 231, 232, 235, 236,
-                              239, 240, 248, 255};
+    const size_t hdr_pos[] = {0,   5,   7,   8,   11,  12,  15,  16,  21,  27,  30,  33,  38,  40,
+                              47,  50,  63,  64,  69,  72,  100, 143, 144, 170, 191, 192, 199, 207,
+                              215, 216, 223, 224, 231, 232, 235, 236, 239, 240, 248, 255};
     for (size_t k = 0; k < sizeof hdr_pos / sizeof hdr_pos[0]; k++)
         pos[np++] = hdr_pos[k];
     /* ... and the payload from first to last byte, every array */
@@ -487,7 +488,10 @@ static void test_sealed_bad_indices_refused(void **state)
     free(a.mem);
 }
 
-static size_t up(size_t b) { return (b + RW_ALIGN - 1) / RW_ALIGN * RW_ALIGN; }
+static size_t up(size_t b)
+{
+    return (b + RW_ALIGN - 1) / RW_ALIGN * RW_ALIGN;
+}
 
 static void test_layout_measured_exactly(void **state)
 {

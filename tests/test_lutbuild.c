@@ -163,7 +163,9 @@ static void test_raster_links(void **state)
         double px = f.l.pos_x[pix] / 256.0, py = f.l.pos_y[pix] / 256.0;
         /* within the pixel's own ground footprint (its Jacobian) */
         const int32_t *J = f.l.jac + 4 * pix;
-        double reach = (fabs((double)J[0]) + fabs((double)J[1]) + fabs((double)J[2]) + fabs((double)J[3])) / 65536.0;
+        double reach =
+            (fabs((double)J[0]) + fabs((double)J[1]) + fabs((double)J[2]) + fabs((double)J[3])) /
+            65536.0;
         assert_true(hypot(px - cx, py - cy) <= reach + f.l.cell_m);
         checked++;
     }

@@ -35,9 +35,9 @@ static void make(mask_box *b, int w, int h)
 }
 
 /* the rules of rw_mask.h, one pixel at a time */
-static void ref_update(uint16_t *score, uint8_t *sea, uint8_t *water, uint8_t *foam,
-                       uint8_t *valid, long cnt[3], int first, const uint8_t *h2,
-                       const uint8_t *s, const uint8_t *v, size_t n, const rw_mask_params *p)
+static void ref_update(uint16_t *score, uint8_t *sea, uint8_t *water, uint8_t *foam, uint8_t *valid,
+                       long cnt[3], int first, const uint8_t *h2, const uint8_t *s,
+                       const uint8_t *v, size_t n, const rw_mask_params *p)
 {
     int32_t k = first ? 256 : p->gain_q8;
     cnt[0] = cnt[1] = cnt[2] = 0;

@@ -22,9 +22,10 @@
 /* A band-limited texture (wavelengths 6..60 px), grey 30..220, as Q8. */
 static double tex(double x, double y, int which)
 {
-    static const double k[][4] = {{0.11, 0.05, 0.3, 20}, {-0.07, 0.13, 1.1, 18}, {0.31, -0.21, 2.0, 12},
-                                  {0.19, 0.37, 0.7, 10}, {-0.45, 0.29, 1.7, 8},  {0.6, 0.52, 2.9, 6},
-                                  {0.83, -0.61, 0.4, 5}, {0.02, 0.09, 2.2, 14}};
+    static const double k[][4] = {{0.11, 0.05, 0.3, 20},  {-0.07, 0.13, 1.1, 18},
+                                  {0.31, -0.21, 2.0, 12}, {0.19, 0.37, 0.7, 10},
+                                  {-0.45, 0.29, 1.7, 8},  {0.6, 0.52, 2.9, 6},
+                                  {0.83, -0.61, 0.4, 5},  {0.02, 0.09, 2.2, 14}};
     double v = 125;
     for (int i = 0; i < 8; i++) {
         double kx = k[i][0], ky = k[i][1];
@@ -93,13 +94,16 @@ static void test_recovers_camera_shift(void **state)
     setup_fx(&fx, 24);
     rw_motion_params p;
     rw_motion_params_default(&p);
-    const double shifts[][2] = {{0, 0}, {0.3, -0.2}, {-1.4, 0.9}, {2.7, 1.6}, {-6.2, -3.3}, {11.5, 4.25}, {-19.6, 7.1}};
+    const double shifts[][2] = {{0, 0},       {0.3, -0.2},  {-1.4, 0.9}, {2.7, 1.6},
+                                {-6.2, -3.3}, {11.5, 4.25}, {-19.6, 7.1}};
     for (size_t k = 0; k < sizeof shifts / sizeof shifts[0]; k++) {
         make_pair(fx.f0, fx.f1, fx.sea, (int)(0.75 * H), shifts[k][0], shifts[k][1], 1.3, -0.8);
         assert_int_equal(rw_motion_estimate(&fx.m, fx.f0, fx.f1, fx.sea, &p), RW_OK);
         double ex = fx.m.dx - shifts[k][0], ey = fx.m.dy - shifts[k][1];
-        printf("  camera (%6.2f, %6.2f): estimate (%7.3f, %7.3f), error %.3f px, %d blocks, land %d\n",
-               shifts[k][0], shifts[k][1], fx.m.dx, fx.m.dy, hypot(ex, ey), fx.m.blocks_used, fx.m.used_land);
+        printf(
+            "  camera (%6.2f, %6.2f): estimate (%7.3f, %7.3f), error %.3f px, %d blocks, land %d\n",
+            shifts[k][0], shifts[k][1], fx.m.dx, fx.m.dy, hypot(ex, ey), fx.m.blocks_used,
+            fx.m.used_land);
         assert_true(hypot(ex, ey) < 0.05);
         assert_int_equal(fx.m.used_land, 1);
         assert_true(fx.m.blocks_used >= 8);
@@ -164,7 +168,8 @@ static void test_shift_matches_bilinear(void **state)
                 double sx = x + d[k][0], sy = y + d[k][1];
                 int x0 = (int)floor(sx), y0 = (int)floor(sy);
                 double fx = round((sx - x0) * 256) / 256, fy = round((sy - y0) * 256) / 256;
-#define PX(xx, yy) (double)src[(yy < 0 ? 0 : yy >= h ? h - 1 : yy) * w + (xx < 0 ? 0 : xx >= w ? w - 1 : xx)]
+#define PX(xx, yy)                                                                                 \
+    (double)src[(yy < 0 ? 0 : yy >= h ? h - 1 : yy) * w + (xx < 0 ? 0 : xx >= w ? w - 1 : xx)]
                 double v = (1 - fx) * (1 - fy) * PX(x0, y0) + fx * (1 - fy) * PX(x0 + 1, y0) +
                            (1 - fx) * fy * PX(x0, y0 + 1) + fx * fy * PX(x0 + 1, y0 + 1);
 #undef PX
@@ -184,9 +189,17 @@ static void test_shift_exact(void **state)
     uint16_t src[w * h], out[w * h];
     for (int i = 0; i < w * h; i++)
         src[i] = (uint16_t)(i % 5 == 0 ? 65535 : (i * 40503u) % 65536u);
-    const double d[][2] = {{0.5, 0.5},   {-0.25, 0.75}, {7.3, -2.6},  {-12.9, 5.01},
-                           {39.5, 0.2},  {-40.5, -0.3}, {45.25, 3.5}, {-60.75, -25.5},
-                           {0.999, 0.0}, {0.0, 0.37},   {1.0 / 512, -1.0 / 512}};
+    const double d[][2] = {{0.5, 0.5},
+                           {-0.25, 0.75},
+                           {7.3, -2.6},
+                           {-12.9, 5.01},
+                           {39.5, 0.2},
+                           {-40.5, -0.3},
+                           {45.25, 3.5},
+                           {-60.75, -25.5},
+                           {0.999, 0.0},
+                           {0.0, 0.37},
+                           {1.0 / 512, -1.0 / 512}};
     for (size_t k = 0; k < sizeof d / sizeof d[0]; k++) {
         rw_motion_shift(src, w, h, d[k][0], d[k][1], out);
         double fxd = floor(d[k][0]), fyd = floor(d[k][1]);
@@ -202,7 +215,7 @@ static void test_shift_exact(void **state)
         }
         uint64_t w00 = (uint64_t)(256 - fx) * (256 - fy), w10 = (uint64_t)fx * (256 - fy);
         uint64_t w01 = (uint64_t)(256 - fx) * fy, w11 = (uint64_t)fx * fy;
-#define CL(v, n) ((v) < 0 ? 0 : (v) >= (n) ? (n) - 1 : (v))
+#define CL(v, n) ((v) < 0 ? 0 : (v) >= (n) ? (n)-1 : (v))
         for (int y = 0; y < h; y++)
             for (int x = 0; x < w; x++) {
                 int x0 = CL(x + ix, w), x1 = CL(x + ix + 1, w);
@@ -218,10 +231,8 @@ static void test_shift_exact(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_recovers_camera_shift),
-        cmocka_unit_test(test_no_mask_majority),
-        cmocka_unit_test(test_mostly_sea_uses_land),
-        cmocka_unit_test(test_shift_matches_bilinear),
+        cmocka_unit_test(test_recovers_camera_shift), cmocka_unit_test(test_no_mask_majority),
+        cmocka_unit_test(test_mostly_sea_uses_land),  cmocka_unit_test(test_shift_matches_bilinear),
         cmocka_unit_test(test_shift_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -16,7 +16,10 @@
 #define W 40
 #define H 30
 
-static int lit(const uint8_t *img, int x, int y) { return img[(y * W + x) * 3] == 255; }
+static int lit(const uint8_t *img, int x, int y)
+{
+    return img[(y * W + x) * 3] == 255;
+}
 
 static void test_line_and_clipping(void **state)
 {

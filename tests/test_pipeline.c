@@ -112,7 +112,8 @@ static void test_block_is_exact_and_guarded(void **state)
     /* Exact size works; the guard after it is never touched. */
     memset(mem, 0xA5, need + GUARD);
     assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
     rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
     for (int k = 0; k < 30; k++) {
         scene(Y, U, V, W, H, k, 0.4);
@@ -153,7 +154,8 @@ static void test_offshore_band_is_found(void **state)
     void *mem = malloc(need);
     rw_pipeline *p;
     assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
     rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
     for (int k = 0; k < 40; k++) {
         scene(Y, U, V, W, H, k, 0.35);
@@ -195,7 +197,8 @@ static void test_offshore_band_current(void **state)
     void *mem = malloc(need);
     rw_pipeline *p;
     assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
     rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
     for (int k = 0; k < 150; k++) {
         scene(Y, U, V, W, H, k, 0.35);
@@ -211,14 +214,15 @@ static void test_offshore_band_current(void **state)
     assert_int_equal(rw_pipeline_finish(p), RW_OK);
     double in, out;
     band_means(p, W, H, &in, &out);
-    printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in, out,
-           p->regions.n);
+    printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in,
+           out, p->regions.n);
     assert_true(in > 0.7);
     assert_true(out < 0.05);
     assert_true(p->regions.n >= 1);
     const rw_region *r = &p->regions.reg[0];
     assert_true(r->cx > W / 3 && r->cx < 2 * W / 3);
-    printf("region: centroid %.1f,%.1f direction %.1f deg z %.1f cur %.3f (%.3f,%.3f)\n", r->cx, r->cy, r->dir_deg, r->z_peak, r->cur_w, r->cur_x, r->cur_y);
+    printf("region: centroid %.1f,%.1f direction %.1f deg z %.1f cur %.3f (%.3f,%.3f)\n", r->cx,
+           r->cy, r->dir_deg, r->z_peak, r->cur_w, r->cur_x, r->cur_y);
     assert_true(r->dir_deg < 20 || r->dir_deg > 340);
     /* 0.35 px a frame, 0.70 a step of 2 frames; measured 0.59 (the flow's
      * smoothing across the band's edges, under fusion.flow_gain) */
@@ -273,7 +277,8 @@ static void test_ground_raster_must_fit(void **state)
     l->gw = 48;
     l->gh = 24;
     assert_int_equal(rw_pipeline_use_lut(p, 0), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4), *V = malloc((size_t)W * H / 4);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
     rw_frame fr = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
     for (int k = 0; k < 4; k++) {
         scene(Y, U, V, W, H, k, 0.35);

@@ -44,8 +44,9 @@ static void ref_downsample(const uint8_t *src, int w, int h, uint8_t *grid, int 
 static void test_downsample(void **state)
 {
     (void)state;
-    int sizes[][4] = {{480, 270, 64, 36}, {7, 5, 3, 2}, {3, 2, 7, 5}, {100, 100, 100, 100},
-                      {1920, 1080, 64, 36}, {31, 17, 1, 1}, {640, 360, 256, 256}};
+    int sizes[][4] = {{480, 270, 64, 36},   {7, 5, 3, 2},         {3, 2, 7, 5},
+                      {100, 100, 100, 100}, {1920, 1080, 64, 36}, {31, 17, 1, 1},
+                      {640, 360, 256, 256}};
     for (size_t k = 0; k < sizeof sizes / sizeof sizes[0]; k++) {
         int w = sizes[k][0], h = sizes[k][1], gw = sizes[k][2], gh = sizes[k][3];
         uint8_t *src = malloc((size_t)w * h), *a = malloc((size_t)gw * gh),
@@ -251,7 +252,8 @@ static void test_sequence_numbers(void **state)
 static rw_regmap_limits limits(void)
 {
     rw_regmap_limits l;
-    uint16_t mn[RW_HR_COUNT] = {0, 0, 1, 0, 0, 0}, mx[RW_HR_COUNT] = {1000, 0, 65535, 6000, 6000, 65535};
+    uint16_t mn[RW_HR_COUNT] = {0, 0, 1, 0, 0, 0},
+             mx[RW_HR_COUNT] = {1000, 0, 65535, 6000, 6000, 65535};
     memcpy(l.min, mn, sizeof mn);
     memcpy(l.max, mx, sizeof mx);
     return l;
@@ -277,9 +279,9 @@ static void test_reads(void **state)
     int heat_end = RW_IR_HEAT_DATA + 64 * 36 / 2; /* 2160 */
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN), RW_MB_EX_NONE);
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN + 1), RW_MB_EX_ILLEGAL_ADDRESS); /* past status */
-    assert_int_equal(rd(4, 31, 2), RW_MB_EX_ILLEGAL_ADDRESS);     /* overlaps the gap */
-    assert_int_equal(rd(4, 50, 1), RW_MB_EX_ILLEGAL_ADDRESS);     /* in the gap */
-    assert_int_equal(rd(4, 99, 2), RW_MB_EX_ILLEGAL_ADDRESS);     /* gap into alerts */
+    assert_int_equal(rd(4, 31, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* overlaps the gap */
+    assert_int_equal(rd(4, 50, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
+    assert_int_equal(rd(4, 99, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* gap into alerts */
     assert_int_equal(rd(4, RW_IR_ALERTS, 120), RW_MB_EX_NONE);
     assert_int_equal(rd(4, RW_IR_ALERTS + 8 * RW_ALERT_STRIDE - 1, 1), RW_MB_EX_NONE);
     assert_int_equal(rd(4, RW_IR_ALERTS + 8 * RW_ALERT_STRIDE - 1, 2), RW_MB_EX_ILLEGAL_ADDRESS);
@@ -288,7 +290,7 @@ static void test_reads(void **state)
     assert_int_equal(rd(4, heat_end - 124, 125), RW_MB_EX_ILLEGAL_ADDRESS);
     assert_int_equal(rd(4, 65535, 1), RW_MB_EX_ILLEGAL_ADDRESS);
     assert_int_equal(rd(4, 65535, 125), RW_MB_EX_ILLEGAL_ADDRESS); /* wraps past 16 bits */
-    assert_int_equal(rd(4, 0, 0), RW_MB_EX_ILLEGAL_VALUE);          /* quantity first */
+    assert_int_equal(rd(4, 0, 0), RW_MB_EX_ILLEGAL_VALUE);         /* quantity first */
     assert_int_equal(rd(4, 50, 126), RW_MB_EX_ILLEGAL_VALUE);
     assert_int_equal(rd(3, 0, RW_HR_COUNT), RW_MB_EX_NONE);
     assert_int_equal(rd(3, 1, RW_HR_COUNT), RW_MB_EX_ILLEGAL_ADDRESS);

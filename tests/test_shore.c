@@ -110,7 +110,7 @@ static void edt_case(int w, int h, int permille, int force_none)
 static void test_edt_bruteforce(void **state)
 {
     (void)state;
-    static const int sizes[][2] = {{1, 1}, {1, 9}, {9, 1}, {1, 40}, {40, 1}, {2, 2},
+    static const int sizes[][2] = {{1, 1}, {1, 9},  {9, 1},   {1, 40},  {40, 1}, {2, 2},
                                    {3, 5}, {13, 9}, {31, 17}, {64, 48}, {17, 63}};
     static const int dens[] = {1, 10, 50, 300, 900};
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
@@ -208,7 +208,8 @@ static void blur_case(int w, int h, int binary)
 static void test_blur_reference(void **state)
 {
     (void)state;
-    static const int sizes[][2] = {{1, 1}, {1, 6}, {6, 1}, {2, 3}, {4, 4}, {5, 5}, {37, 23}, {64, 40}};
+    static const int sizes[][2] = {{1, 1}, {1, 6}, {6, 1},   {2, 3},
+                                   {4, 4}, {5, 5}, {37, 23}, {64, 40}};
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
         blur_case(sizes[i][0], sizes[i][1], 0);
         blur_case(sizes[i][0], sizes[i][1], 1);
@@ -296,7 +297,8 @@ static void test_horizontal_shore(void **state)
     for (int y = 0; y < k - 1; y++)
         for (int x = 0; x < w; x++) {
             uint32_t d = f.s.dist2[y * w + x];
-            assert_true(d == (uint32_t)((k - 1 - y) * (k - 1 - y)) || d == (uint32_t)((k - y) * (k - y)));
+            assert_true(d == (uint32_t)((k - 1 - y) * (k - 1 - y)) ||
+                        d == (uint32_t)((k - y) * (k - y)));
         }
     /* every sea pixel, frame edge and shoreline row included, points up */
     double worst = 0;
@@ -375,8 +377,8 @@ static angle_stats half_plane_case(int w, int h, double theta_deg, double dmin, 
 static void check_stats(const char *what, angle_stats st, double mean_bound, double p90_bound,
                         double max_bound)
 {
-    print_message("      %-26s n=%5d mean %.2f p90 %.2f max %.2f deg\n", what, st.n, st.mean, st.p90,
-                  st.max);
+    print_message("      %-26s n=%5d mean %.2f p90 %.2f max %.2f deg\n", what, st.n, st.mean,
+                  st.p90, st.max);
     if (st.mean > mean_bound || st.p90 > p90_bound || st.max > max_bound)
         fail_msg("%s: angle error mean %.2f p90 %.2f max %.2f deg (bounds %.0f, %.0f, %.0f)", what,
                  st.mean, st.p90, st.max, mean_bound, p90_bound, max_bound);
@@ -479,8 +481,9 @@ static void test_all_sea_fallback(void **state)
         int y = 7, x = 11;
         uint32_t want = cases[c].want_side == RW_SIDE_BOTTOM ? (uint32_t)((h - 1 - y) * (h - 1 - y))
                         : cases[c].want_side == RW_SIDE_TOP  ? (uint32_t)(y * y)
-                        : cases[c].want_side == RW_SIDE_LEFT ? (uint32_t)(x * x)
-                                                              : (uint32_t)((w - 1 - x) * (w - 1 - x));
+                        : cases[c].want_side == RW_SIDE_LEFT
+                            ? (uint32_t)(x * x)
+                            : (uint32_t)((w - 1 - x) * (w - 1 - x));
         assert_int_equal(f.s.dist2[y * w + x], want);
     }
     free(sea);
@@ -630,12 +633,13 @@ static void test_arena_exact(void **state)
     fixture_init(&f, w, h); /* exact measured size, worst misalignment, guard */
     assert_true(f.size > (size_t)w * h * 10);
     /* every buffer lies inside the block */
-    const void *bufs[] = {f.s.off_x, f.s.off_y, f.s.edge, f.s.dist2, f.s.blur, f.s.gx,
-                          f.s.gy, f.s.mag, f.s.stack, f.s.env_v, f.s.env_zn, f.s.env_zd,
-                          f.s.line_f, f.s.line_d, f.s.dq_rows};
+    const void *bufs[] = {f.s.off_x,  f.s.off_y,  f.s.edge,   f.s.dist2,  f.s.blur,
+                          f.s.gx,     f.s.gy,     f.s.mag,    f.s.stack,  f.s.env_v,
+                          f.s.env_zn, f.s.env_zd, f.s.line_f, f.s.line_d, f.s.dq_rows};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++) {
         assert_non_null(bufs[i]);
-        assert_true((const uint8_t *)bufs[i] >= f.base && (const uint8_t *)bufs[i] < f.base + f.size);
+        assert_true((const uint8_t *)bufs[i] >= f.base &&
+                    (const uint8_t *)bufs[i] < f.base + f.size);
         assert_int_equal((uintptr_t)bufs[i] % RW_ALIGN, 0);
     }
     uint8_t *sea = malloc((size_t)w * h);
@@ -709,36 +713,38 @@ static void test_structures_not_coast(void **state)
     static uint8_t sea3[w * h], coast[w * h];
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
-            int land = y >= h - 12 ||                          /* beach */
-                       (x >= 30 && x < 33 && y >= 20) ||       /* jetty */
-                       (x >= 70 && x < 100 && y >= 45) ||      /* headland */
-                       (x >= 40 && x < 60 && y >= 8 && y < 12) || /* breakwater */
+            int land = y >= h - 12 ||                              /* beach */
+                       (x >= 30 && x < 33 && y >= 20) ||           /* jetty */
+                       (x >= 70 && x < 100 && y >= 45) ||          /* headland */
+                       (x >= 40 && x < 60 && y >= 8 && y < 12) ||  /* breakwater */
                        (x >= 10 && x < 13 && y >= 30 && y < 33) || /* boat */
-                       (x >= 40 && x < 65 && y >= 18 && y < 39);  /* missed water */
+                       (x >= 40 && x < 65 && y >= 18 && y < 39);   /* missed water */
             sea3[y * w + x] = x >= w - 6 ? 2 : land ? 0 : 1;
         }
     long removed = -1;
     assert_int_equal(rw_shore_coast(&f.s, sea3, 2, coast, &removed), RW_OK);
-    assert_int_equal(coast[(h - 1) * w + 5], 0);    /* beach */
-    assert_int_equal(coast[(h - 12) * w + 110], 0); /* beach beside the unseen strip */
-    assert_int_equal(coast[50 * w + 85], 0);         /* headland */
-    assert_int_equal(coast[40 * w + 31], 1);         /* jetty: not coast */
-    assert_int_equal(coast[10 * w + 50], 1);         /* breakwater */
-    assert_int_equal(coast[31 * w + 11], 1);         /* boat */
-    assert_int_equal(coast[28 * w + 52], 1);         /* missed water, a third of the beach */
-    assert_int_equal(coast[5 * w + 117], 1);         /* unseen: sea for the direction */
+    assert_int_equal(coast[(h - 1) * w + 5], 0);            /* beach */
+    assert_int_equal(coast[(h - 12) * w + 110], 0);         /* beach beside the unseen strip */
+    assert_int_equal(coast[50 * w + 85], 0);                /* headland */
+    assert_int_equal(coast[40 * w + 31], 1);                /* jetty: not coast */
+    assert_int_equal(coast[10 * w + 50], 1);                /* breakwater */
+    assert_int_equal(coast[31 * w + 11], 1);                /* boat */
+    assert_int_equal(coast[28 * w + 52], 1);                /* missed water, a third of the beach */
+    assert_int_equal(coast[5 * w + 117], 1);                /* unseen: sea for the direction */
     long expect = 3 * (h - 12 - 20) + 4 * 20 + 9 + 25 * 21; /* jetty, breakwater, boat, water */
     assert_true(removed >= expect && removed <= expect + 6); /* + the jetty's foot */
     /* the direction beside the jetty, with and without the structure step */
     rw_shore_params sp = {100, 300, RW_SIDE_AUTO};
     assert_int_equal(rw_shore_update(&f.s, coast, &sp), RW_OK);
     int i = 40 * w + 36;
-    printf("  beside the jetty: offshore (%d, %d) without structures\n", f.s.off_x[i], f.s.off_y[i]);
+    printf("  beside the jetty: offshore (%d, %d) without structures\n", f.s.off_x[i],
+           f.s.off_y[i]);
     assert_true(f.s.off_y[i] < -15000); /* up, away from the beach */
     for (size_t k = 0; k < (size_t)w * h; k++)
         coast[k] = sea3[k] != 0;
     assert_int_equal(rw_shore_update(&f.s, coast, &sp), RW_OK);
-    printf("  beside the jetty: offshore (%d, %d) with the jetty as coast\n", f.s.off_x[i], f.s.off_y[i]);
+    printf("  beside the jetty: offshore (%d, %d) with the jetty as coast\n", f.s.off_x[i],
+           f.s.off_y[i]);
     assert_true(f.s.off_x[i] > 15000); /* away from the jetty: sideways */
     /* r = 0 keeps every land edge */
     assert_int_equal(rw_shore_coast(&f.s, sea3, 0, coast, &removed), RW_OK);
@@ -752,13 +758,21 @@ static void test_structures_not_coast(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_edt_bruteforce),  cmocka_unit_test(test_edt_no_seeds),
-        cmocka_unit_test(test_edt_far),         cmocka_unit_test(test_blur_reference),
-        cmocka_unit_test(test_horizontal_shore), cmocka_unit_test(test_diagonal_shore),
-        cmocka_unit_test(test_curved_shore),    cmocka_unit_test(test_all_sea_fallback),
-        cmocka_unit_test(test_side_detection),  cmocka_unit_test(test_canny_hysteresis),  cmocka_unit_test(test_corner_land),
-        cmocka_unit_test(test_tiny_sizes),      cmocka_unit_test(test_arena_exact),
-        cmocka_unit_test(test_bad_params),      cmocka_unit_test(test_structures_not_coast),
+        cmocka_unit_test(test_edt_bruteforce),
+        cmocka_unit_test(test_edt_no_seeds),
+        cmocka_unit_test(test_edt_far),
+        cmocka_unit_test(test_blur_reference),
+        cmocka_unit_test(test_horizontal_shore),
+        cmocka_unit_test(test_diagonal_shore),
+        cmocka_unit_test(test_curved_shore),
+        cmocka_unit_test(test_all_sea_fallback),
+        cmocka_unit_test(test_side_detection),
+        cmocka_unit_test(test_canny_hysteresis),
+        cmocka_unit_test(test_corner_land),
+        cmocka_unit_test(test_tiny_sizes),
+        cmocka_unit_test(test_arena_exact),
+        cmocka_unit_test(test_bad_params),
+        cmocka_unit_test(test_structures_not_coast),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

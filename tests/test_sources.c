@@ -75,11 +75,11 @@ static int file_exists(const char *path)
     return stat(path, &st) == 0;
 }
 
-#define assert_contains(hay, needle)                                                      \
-    do {                                                                                  \
-        const char *h_ = (hay), *n_ = (needle);                                           \
-        if (!strstr(h_, n_))                                                              \
-            fail_msg("message \"%s\" does not contain \"%s\"", h_, n_);                   \
+#define assert_contains(hay, needle)                                                               \
+    do {                                                                                           \
+        const char *h_ = (hay), *n_ = (needle);                                                    \
+        if (!strstr(h_, n_))                                                                       \
+            fail_msg("message \"%s\" does not contain \"%s\"", h_, n_);                            \
     } while (0)
 
 /* Known plane bytes: plane p, column x, row y, frame f. */
@@ -321,10 +321,8 @@ static void test_y4m_writer_refuses(void **state)
     assert_int_equal(rw_y4m_writer_open(&wr, tpath("x.y4m"), 0, 4, 25, 1, RW_PIX_YUV420),
                      RW_EINVAL);
     assert_null(wr);
-    assert_int_equal(rw_y4m_writer_open(&wr, tpath("x.y4m"), 4, 4, 25, 1, RW_PIX_BGR24),
-                     RW_EUNSUP);
-    assert_int_equal(rw_y4m_writer_open(&wr, tpath("no/such/dir/x.y4m"), 4, 4, 25, 1,
-                                        RW_PIX_GRAY8),
+    assert_int_equal(rw_y4m_writer_open(&wr, tpath("x.y4m"), 4, 4, 25, 1, RW_PIX_BGR24), RW_EUNSUP);
+    assert_int_equal(rw_y4m_writer_open(&wr, tpath("no/such/dir/x.y4m"), 4, 4, 25, 1, RW_PIX_GRAY8),
                      RW_ERRNO(ENOENT));
 
     assert_int_equal(rw_y4m_writer_open(&wr, tpath("ab.y4m"), 4, 4, 25, 1, RW_PIX_GRAY8), RW_OK);
@@ -390,8 +388,7 @@ static void test_y4m_hand_mono_and_420_variants(void **state)
 {
     (void)state;
     const char *p = tpath("hmono.y4m");
-    write_y4m(p, "YUV4MPEG2 W5 H4 F25:1 Cmono XCOLORRANGE=LIMITED\n", "", RW_PIX_GRAY8, 5, 4, 2,
-              0);
+    write_y4m(p, "YUV4MPEG2 W5 H4 F25:1 Cmono XCOLORRANGE=LIMITED\n", "", RW_PIX_GRAY8, 5, 4, 2, 0);
     read_all_expect(p, RW_PIX_GRAY8, 5, 4, 2, 25.0, 0);
     const char *cs[] = {"C420", "C420jpeg", "C420paldv", "C420mpeg2"};
     for (size_t i = 0; i < 4; i++) {
@@ -844,9 +841,10 @@ static void test_cv_ffmpeg_log_routed(void **state)
     (void)state;
     /* an MP4 without its index: FFmpeg's demuxer says "moov atom not found" */
     const char *p = tpath("nomoov.mp4");
-    static const uint8_t mp4[] = {0, 0, 0, 24, 'f', 't', 'y', 'p', 'i', 's', 'o', 'm', 0, 0, 2, 0,
-                                  'i', 's', 'o', 'm', 'm', 'p', '4', '1', 0, 0, 0, 8, 'f', 'r',
-                                  'e', 'e', 0, 0, 0, 16, 'm', 'd', 'a', 't', 1, 2, 3, 4, 5, 6, 7, 8};
+    static const uint8_t mp4[] = {0,   0,   0,   24,  'f', 't', 'y', 'p', 'i', 's', 'o', 'm',
+                                  0,   0,   2,   0,   'i', 's', 'o', 'm', 'm', 'p', '4', '1',
+                                  0,   0,   0,   8,   'f', 'r', 'e', 'e', 0,   0,   0,   16,
+                                  'm', 'd', 'a', 't', 1,   2,   3,   4,   5,   6,   7,   8};
     write_file(p, mp4, sizeof mp4);
     const char *logp = tpath("log.txt");
     FILE *log = fopen(logp, "w+");
@@ -947,8 +945,8 @@ static void test_cv_image_sequence(void **state)
                 const uint8_t *b = fr.plane[0] + (size_t)y * fr.stride[0] + (size_t)x * 3;
                 const uint8_t *r = rgb + ((size_t)y * w + x) * 3;
                 if (b[0] != r[2] || b[1] != r[1] || b[2] != r[0])
-                    fail_msg("frame %d (%d,%d): BGR %u %u %u, want %u %u %u", got + 1, x, y,
-                             b[0], b[1], b[2], r[2], r[1], r[0]);
+                    fail_msg("frame %d (%d,%d): BGR %u %u %u, want %u %u %u", got + 1, x, y, b[0],
+                             b[1], b[2], r[2], r[1], r[0]);
             }
         got++;
     }

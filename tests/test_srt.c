@@ -46,11 +46,11 @@ static void load_sample(const char *name, rw_srt *s)
         fail_msg("%s: rc %d: %s", name, rc, err);
 }
 
-#define assert_near(a, b, tol)                                                                           \
-    do {                                                                                                 \
-        double a_ = (a), b_ = (b);                                                                       \
-        if (!(fabs(a_ - b_) <= (tol)))                                                                   \
-            fail_msg("%s = %.12g, want %.12g (+-%g)", #a, a_, b_, (double)(tol));                       \
+#define assert_near(a, b, tol)                                                                     \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(fabs(a_ - b_) <= (tol)))                                                             \
+            fail_msg("%s = %.12g, want %.12g (+-%g)", #a, a_, b_, (double)(tol));                  \
     } while (0)
 
 #define EPS 1e-9
@@ -203,7 +203,7 @@ static void test_mavic2_style_untimed(void **state)
     assert_near(a->lon_deg, 149.0251, EPS);
     assert_false(a->has_rel_alt || a->has_abs_alt || a->has_alt || a->has_gimbal);
     assert_near(a->clock_s, 1501942311.393525, 1e-6); /* 2017.08.05 14:11:51,393,525(,393,525) */
-    assert_near(a->fnum, 2.2, EPS);                     /* "[fnum : 220]" */
+    assert_near(a->fnum, 2.2, EPS);                   /* "[fnum : 220]" */
     assert_int_equal(z->index, 468);
     assert_int_equal(z->line, 1869);
     assert_near(z->lat_deg, -20.2532, EPS);
@@ -337,7 +337,7 @@ static void test_matrice_300(void **state)
     assert_near(a->rel_alt_m, 0.3, EPS); /* BAROMETER:0.3M on the ground */
     assert_false(a->has_abs_alt || a->has_alt || a->has_gimbal);
     assert_near(a->clock_s, 1655827577.0, 1e-6); /* 2022.06.21 16:06:17 */
-    assert_int_equal(m->index, 59);              /* line 294: GPS(36.6153,-6.1130,0.0M) BAROMETER:83.3M */
+    assert_int_equal(m->index, 59); /* line 294: GPS(36.6153,-6.1130,0.0M) BAROMETER:83.3M */
     assert_near(m->lat_deg, 36.6153, EPS);
     assert_near(m->lon_deg, -6.1130, EPS);
     assert_near(m->rel_alt_m, 83.3, EPS);
@@ -360,8 +360,8 @@ static int ends_with_srt(const char *n)
     if (k < 4)
         return 0;
     const char *e = n + k - 4;
-    return e[0] == '.' && tolower((unsigned char)e[1]) == 's' && tolower((unsigned char)e[2]) == 'r' &&
-           tolower((unsigned char)e[3]) == 't';
+    return e[0] == '.' && tolower((unsigned char)e[1]) == 's' &&
+           tolower((unsigned char)e[2]) == 'r' && tolower((unsigned char)e[3]) == 't';
 }
 
 /* Every sample in the directory: the good ones parse with a position in
@@ -424,9 +424,11 @@ static void test_broken_samples(void **state)
     } cases[] = {
         {"broken_empty.SRT", RW_EFORMAT, 1, "no SRT blocks (empty file)"},
         /* "1\n": a block number and nothing else */
-        {"broken_empty2.SRT", RW_ETRUNC, 1, "file ends inside block 1 (line 1), before its GPS position"},
+        {"broken_empty2.SRT", RW_ETRUNC, 1,
+         "file ends inside block 1 (line 1), before its GPS position"},
         /* 19 whole blocks, then block 20 (line 115) stops after its HOME line */
-        {"broken_incomplete.SRT", RW_ETRUNC, 117, "file ends inside block 20 (line 115), before its GPS position"},
+        {"broken_incomplete.SRT", RW_ETRUNC, 117,
+         "file ends inside block 20 (line 115), before its GPS position"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
         rw_srt s;
@@ -461,18 +463,19 @@ static void test_load_missing_file(void **state)
 static void test_bom_crlf_html(void **state)
 {
     (void)state;
-    static const char text[] = "\xEF\xBB\xBF"
-                               "1\r\n"
-                               "00:00:00,000 --> 00:00:00,033\r\n"
-                               "<font size=\"28\">FrameCnt:7, DiffTime:33ms</font>\r\n"
-                               "<b>[rel_alt:12.5 abs_alt:30.25]</b> [longitude:-80.0316] [latitude:26.7934]\r\n"
-                               "[gb_yaw:190.0 gb_pitch:-35.5 gb_roll:-0.5]</font>\r\n"
-                               "\r\n"
-                               "2\r\n"
-                               "00:00:00,033 --> 00:00:00,066\r\n"
-                               "<font size=\"28\">FrameCnt : 8</font>\r\n"
-                               "[latitude : 26.7935] [longitude : -80.0317] [rel_alt : 12.6 abs_alt : 30.35]\r\n"
-                               "[gb_yaw : -10 gb_pitch : -36 gb_roll : 0]\r\n";
+    static const char text[] =
+        "\xEF\xBB\xBF"
+        "1\r\n"
+        "00:00:00,000 --> 00:00:00,033\r\n"
+        "<font size=\"28\">FrameCnt:7, DiffTime:33ms</font>\r\n"
+        "<b>[rel_alt:12.5 abs_alt:30.25]</b> [longitude:-80.0316] [latitude:26.7934]\r\n"
+        "[gb_yaw:190.0 gb_pitch:-35.5 gb_roll:-0.5]</font>\r\n"
+        "\r\n"
+        "2\r\n"
+        "00:00:00,033 --> 00:00:00,066\r\n"
+        "<font size=\"28\">FrameCnt : 8</font>\r\n"
+        "[latitude : 26.7935] [longitude : -80.0317] [rel_alt : 12.6 abs_alt : 30.35]\r\n"
+        "[gb_yaw : -10 gb_pitch : -36 gb_roll : 0]\r\n";
     rw_srt s;
     parse_ok(text, &s);
     assert_int_equal(s.n, 2);
@@ -501,9 +504,10 @@ static void test_bom_crlf_html(void **state)
 static void test_cr_and_missing_blank(void **state)
 {
     (void)state;
-    static const char text[] = "1\r00:00:01,000 --> 00:00:02,000\rHOME(149.0251,-20.2532) 2017.8.5 14:11:51\r"
-                               "GPS(149.0251,-20.2533,16) Hb:1.9 Hs:1.9\rISO:100 TV:60 EV: 0 IR:F2.8\r"
-                               "2\r00:00:02,000 --> 00:00:03,000\rGPS(149.0252,-20.2534,16) Hb:2.4 Hs:2.0\r";
+    static const char text[] =
+        "1\r00:00:01,000 --> 00:00:02,000\rHOME(149.0251,-20.2532) 2017.8.5 14:11:51\r"
+        "GPS(149.0251,-20.2533,16) Hb:1.9 Hs:1.9\rISO:100 TV:60 EV: 0 IR:F2.8\r"
+        "2\r00:00:02,000 --> 00:00:03,000\rGPS(149.0252,-20.2534,16) Hb:2.4 Hs:2.0\r";
     rw_srt s;
     parse_ok(text, &s);
     assert_int_equal(s.n, 2);
@@ -524,8 +528,9 @@ static void test_cr_and_missing_blank(void **state)
 static void test_lat_first_dialect(void **state)
 {
     (void)state;
-    static const char text[] = "1\n00:00:00,000 --> 00:00:00,033\n"
-                               "GPS(39.906217,116.391305,69.800) BAROMETER(91.2) HOME(39.906206,116.391400)\n";
+    static const char text[] =
+        "1\n00:00:00,000 --> 00:00:00,033\n"
+        "GPS(39.906217,116.391305,69.800) BAROMETER(91.2) HOME(39.906206,116.391400)\n";
     rw_srt s;
     parse_ok(text, &s);
     assert_near(s.v[0].lat_deg, 39.906217, EPS);
@@ -541,10 +546,11 @@ static void test_lat_first_dialect(void **state)
 static void test_no_fix_block(void **state)
 {
     (void)state;
-    static const char text[] = "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 0.000000] [longitude: 0.000000] "
-                               "[altitude: 0.000000]\n\n"
-                               "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 41.5] [longitude: 2.25] "
-                               "[altitude: 20.0]\n";
+    static const char text[] =
+        "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 0.000000] [longitude: 0.000000] "
+        "[altitude: 0.000000]\n\n"
+        "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 41.5] [longitude: 2.25] "
+        "[altitude: 20.0]\n";
     rw_srt s;
     parse_ok(text, &s);
     assert_int_equal(s.n, 2);
@@ -552,10 +558,13 @@ static void test_no_fix_block(void **state)
     assert_false(s.v[0].has_pos);
     assert_true(s.v[1].has_pos);
     rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5}, p;
-    assert_int_equal(rw_srt_pose_at(&s, 0, 30.0, 0.0, NAN, &def, &p), RW_OK); /* t = 0.017 s: block 1 */
-    assert_true(isnan(p.lat_deg) && isnan(p.lon_deg)); /* before the first fix: no position, not the config's */
+    assert_int_equal(rw_srt_pose_at(&s, 0, 30.0, 0.0, NAN, &def, &p),
+                     RW_OK); /* t = 0.017 s: block 1 */
+    assert_true(isnan(p.lat_deg) &&
+                isnan(p.lon_deg));      /* before the first fix: no position, not the config's */
     assert_near(p.height_m, 33.0, EPS); /* "[altitude]" is never a height */
-    assert_int_equal(rw_srt_pose_at(&s, 30, 30.0, 0.0, NAN, &def, &p), RW_OK); /* t = 1.017 s: block 2 */
+    assert_int_equal(rw_srt_pose_at(&s, 30, 30.0, 0.0, NAN, &def, &p),
+                     RW_OK); /* t = 1.017 s: block 2 */
     assert_near(p.lat_deg, 41.5, EPS);
     assert_near(p.lon_deg, 2.25, EPS);
     rw_srt_free(&s);
@@ -563,7 +572,9 @@ static void test_no_fix_block(void **state)
 
 /* ---- hand-made texts: refused --------------------------------------------- */
 
-#define B1 "1\n00:00:00,000 --> 00:00:00,033\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 40.0 abs_alt: 45.0]\n\n"
+#define B1                                                                                         \
+    "1\n00:00:00,000 --> 00:00:00,033\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 40.0 "      \
+    "abs_alt: 45.0]\n\n"
 #define T(s) s, sizeof(s) - 1
 
 static void test_refused_truncated(void **state)
@@ -573,10 +584,11 @@ static void test_refused_truncated(void **state)
     refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n"), RW_ETRUNC, 6,
             "file ends inside block 2 (line 5), before its GPS position");
     /* cut in the middle of a bracket, no final newline */
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_al"), RW_ETRUNC, 7,
-            "file ends inside block 2, in the middle of a '[...]' field");
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_al"),
+            RW_ETRUNC, 7, "file ends inside block 2, in the middle of a '[...]' field");
     /* cut after the position, before the altitudes block 1 had */
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03]\n"), RW_ETRUNC, 7,
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03]\n"),
+            RW_ETRUNC, 7,
             "file ends inside block 2 (line 5), before its altitude relative to take-off");
     /* cut inside GPS(...) */
     refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(149.0251,-20.25"), RW_ETRUNC, 3,
@@ -588,47 +600,56 @@ static void test_refused_truncated(void **state)
 static void test_refused_values(void **state)
 {
     (void)state;
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 4x.5] [longitude: 2.0]\n"), RW_EFORMAT, 3,
-            "block 1: latitude '4x.5' is not a number");
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 95.0] [longitude: 2.0] [rel_alt: 1 abs_alt: 2]\n"),
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 4x.5] [longitude: 2.0]\n"), RW_EFORMAT,
+            3, "block 1: latitude '4x.5' is not a number");
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 95.0] [longitude: 2.0] [rel_alt: 1 "
+                 "abs_alt: 2]\n"),
             RW_ERANGE, 7, "block 2: latitude 95 is outside -90..90");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: -90.5] [longitude: 2.0]\n"), RW_ERANGE, 3,
-            "latitude -90.5 is outside -90..90");
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: -90.5] [longitude: 2.0]\n"), RW_ERANGE,
+            3, "latitude -90.5 is outside -90..90");
     /* legacy order: GPS(lon, lat, sats) with lon 200 */
     refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(200.0,10.0,12) BAROMETER:1.0\n"), RW_ERANGE, 3,
             "longitude 200 is outside -180..180");
     /* lat-first dialect: GPS(91, 10, 0.0M) is a latitude of 91, never swapped */
     refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(91.0,10.0,0.0M)\n"), RW_ERANGE, 3,
             "latitude 91 is outside -90..90");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: nan] [longitude: 2.0]\n"), RW_EFORMAT, 3,
-            "latitude 'nan' is not a number");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1e5] [longitude: 2.0]\n"), RW_EFORMAT, 3,
-            "latitude '1e5' is not a number");
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: nan] [longitude: 2.0]\n"), RW_EFORMAT,
+            3, "latitude 'nan' is not a number");
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1e5] [longitude: 2.0]\n"), RW_EFORMAT,
+            3, "latitude '1e5' is not a number");
     refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: ] [longitude: 2.0]\n"), RW_EFORMAT, 3,
             "latitude has no value");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [rel_alt: 12.0x]\n"),
-            RW_EFORMAT, 3, "relative altitude '12.0x' is not a number");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [rel_alt: 200000]\n"),
-            RW_ERANGE, 3, "relative altitude 200000 m is beyond");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [gb_yaw: 400 gb_pitch: 0 "
+    refused(
+        T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [rel_alt: 12.0x]\n"),
+        RW_EFORMAT, 3, "relative altitude '12.0x' is not a number");
+    refused(
+        T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [rel_alt: 200000]\n"),
+        RW_ERANGE, 3, "relative altitude 200000 m is beyond");
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0] [gb_yaw: 400 "
+              "gb_pitch: 0 "
               "gb_roll: 0]\n"),
             RW_ERANGE, 3, "gb_yaw 400 deg is beyond +-360");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0]\n[gb_yaw: 10 gb_pitch: -20]\n"),
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0]\n[gb_yaw: 10 "
+              "gb_pitch: -20]\n"),
             RW_ETRUNC, 4, "gimbal angles incomplete");
-    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(149.0251)\n"), RW_EFORMAT, 3, "GPS(...) has 1 values");
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(149.0251)\n"), RW_EFORMAT, 3,
+            "GPS(...) has 1 values");
     refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(149.0251,abc,16)\n"), RW_EFORMAT, 3,
             "GPS(...) value 'abc' is not a number");
-    refused(T("1\n00:00:00,000 --> 00:00:01,000\nF/5.6, GPS (-58.85, -34.23, 15), F.PRY (2.7°, -7.0°)\n"),
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\nF/5.6, GPS (-58.85, -34.23, 15), F.PRY (2.7°, "
+              "-7.0°)\n"),
             RW_EFORMAT, 3, "F.PRY(...) has 2 values");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[FrameCnt: 1.5] [latitude: 1.0] [longitude: 2.0]\n"), RW_EFORMAT,
-            3, "FrameCnt '1.5' is not a number");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0]\n\n2\n00:00:00,033 --> 00:00:00,066\n"
-              "[latitude: 1.0] [longitude: 2.0]\n"),
-            RW_EFORMAT, 3, "block 1 has a latitude but no longitude");
+    refused(
+        T("1\n00:00:00,000 --> 00:00:00,033\n[FrameCnt: 1.5] [latitude: 1.0] [longitude: 2.0]\n"),
+        RW_EFORMAT, 3, "FrameCnt '1.5' is not a number");
+    refused(
+        T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0]\n\n2\n00:00:00,033 --> 00:00:00,066\n"
+          "[latitude: 1.0] [longitude: 2.0]\n"),
+        RW_EFORMAT, 3, "block 1 has a latitude but no longitude");
     refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0]\n"), RW_ETRUNC, 3,
             "file ends inside block 1 (line 1), before its longitude");
-    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0\n\n"), RW_EFORMAT, 3,
-            "block 1: '[' is not closed on its line");
+    refused(T("1\n00:00:00,000 --> 00:00:00,033\n[latitude: 1.0] [longitude: 2.0\n\n"), RW_EFORMAT,
+            3, "block 1: '[' is not closed on its line");
 }
 
 static void test_refused_structure(void **state)
@@ -641,28 +662,38 @@ static void test_refused_structure(void **state)
     refused(T(B1 "[latitude: 1.0] [longitude: 2.0]\n"), RW_EFORMAT, 5, "expected a block number");
     /* a block in the middle without a position */
     refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[rel_alt: 40.0 abs_alt: 45.0]\n\n"
-                 "3\n00:00:00,066 --> 00:00:00,100\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 4 abs_alt: 5]\n"),
+                 "3\n00:00:00,066 --> 00:00:00,100\n[latitude: 26.79] [longitude: -80.03] "
+                 "[rel_alt: 4 abs_alt: 5]\n"),
             RW_EFORMAT, 5, "block 2 (lines 5-7) has no GPS position");
     /* a block in the middle without the altitudes the others have */
     refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03]\n\n"
-                 "3\n00:00:00,066 --> 00:00:00,100\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 4 abs_alt: 5]\n"),
-            RW_EFORMAT, 5, "block 2 has no altitude relative to take-off (the blocks before it have)");
-    refused(T(B1 "2\n00:00:00,033 -> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 1 abs_alt: 2]\n"),
-            RW_EFORMAT, 5, "block 2 has no time line"); /* "->" is not a time line: the block lacks one */
-    refused(T(B1 "2\n00:00:0x,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03]\n"), RW_EFORMAT, 6,
-            "block 2: bad time line");
-    refused(T("1\n00:00:02,000 --> 00:00:01,000\n[latitude: 1.0] [longitude: 2.0]\n"), RW_EFORMAT, 2,
-            "block 1 ends (1.000 s) before it starts (2.000 s)");
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 1 abs_alt: 2]\n"
-                 "\n3\n00:00:00,010 --> 00:00:00,020\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 1 abs_alt: 2]\n"),
+                 "3\n00:00:00,066 --> 00:00:00,100\n[latitude: 26.79] [longitude: -80.03] "
+                 "[rel_alt: 4 abs_alt: 5]\n"),
+            RW_EFORMAT, 5,
+            "block 2 has no altitude relative to take-off (the blocks before it have)");
+    refused(T(B1 "2\n00:00:00,033 -> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_alt: "
+                 "1 abs_alt: 2]\n"),
+            RW_EFORMAT, 5,
+            "block 2 has no time line"); /* "->" is not a time line: the block lacks one */
+    refused(T(B1 "2\n00:00:0x,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03]\n"),
+            RW_EFORMAT, 6, "block 2: bad time line");
+    refused(T("1\n00:00:02,000 --> 00:00:01,000\n[latitude: 1.0] [longitude: 2.0]\n"), RW_EFORMAT,
+            2, "block 1 ends (1.000 s) before it starts (2.000 s)");
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] "
+                 "[rel_alt: 1 abs_alt: 2]\n"
+                 "\n3\n00:00:00,010 --> 00:00:00,020\n[latitude: 26.79] [longitude: -80.03] "
+                 "[rel_alt: 1 abs_alt: 2]\n"),
             RW_EFORMAT, 10, "block 3 starts at 0.010 s, before block 2 (0.033 s)");
-    refused(T("1\n[latitude: 1.0] [longitude: 2.0]\n\n2\n00:00:01,000 --> 00:00:02,000\n[latitude: 1.0] "
+    refused(T("1\n[latitude: 1.0] [longitude: 2.0]\n\n2\n00:00:01,000 --> 00:00:02,000\n[latitude: "
+              "1.0] "
               "[longitude: 2.0]\n"),
             RW_EFORMAT, 5, "block 2 has a time line but block 1 has none");
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] [rel_alt: 1 abs_alt: 2]\n"
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79] [longitude: -80.03] "
+                 "[rel_alt: 1 abs_alt: 2]\n"
                  "00:00:00,050 --> 00:00:00,060\n"),
             RW_EFORMAT, 8, "block 2: time line in the middle of the block");
-    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: 0.0] [longitude: 0.0]\n\n2\n00:00:01,000 --> "
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: 0.0] [longitude: "
+              "0.0]\n\n2\n00:00:01,000 --> "
               "00:00:02,000\n[latitude: 0.0] [longitude: 0.0]\n"),
             RW_EUNSUP, 1, "no block has a GPS fix (every position is 0, 0 or N/A)");
 }
@@ -679,13 +710,16 @@ static void test_refused_binary(void **state)
     }
     rw_srt s;
     char err[512];
-    assert_int_equal(rw_srt_parse((const char *)junk, sizeof junk, "junk.bin", &s, err, sizeof err), RW_EFORMAT);
+    assert_int_equal(rw_srt_parse((const char *)junk, sizeof junk, "junk.bin", &s, err, sizeof err),
+                     RW_EFORMAT);
     assert_true(strncmp(err, "junk.bin:", 9) == 0 && isdigit((unsigned char)err[9]));
     assert_null(s.v);
-    static const char nul[] = B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79]\0[longitude: -80.03]\n";
+    static const char nul[] =
+        B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79]\0[longitude: -80.03]\n";
     refused(nul, sizeof nul - 1, RW_EFORMAT, 7, "not a text file (byte 0x00 in column 18)");
     /* a PNG header: its first line is not a block number (bytes shown as '?') */
-    refused(T("\x89PNG\r\n\x1a\n\0\0\0\rIHDR"), RW_EFORMAT, 1, "expected a block number, found '?PNG'");
+    refused(T("\x89PNG\r\n\x1a\n\0\0\0\rIHDR"), RW_EFORMAT, 1,
+            "expected a block number, found '?PNG'");
     refused(T("1\n\x1a\n"), RW_EFORMAT, 2, "not a text file (byte 0x1A in column 1)");
 }
 
@@ -786,11 +820,13 @@ static void test_pose_real_logs(void **state)
     assert_near(p.yaw_deg, 197.2, 1e-9); /* gb_yaw -162.8 */
     assert_near(p.pitch_deg, 0.0, EPS);
     assert_near(p.roll_deg, 0.0, EPS);
-    assert_int_equal(rw_srt_pose_at(&s, 5, 24.0, 1.5, NAN, &def, &p), RW_ERANGE); /* 0.229 s > 0.207 */
+    assert_int_equal(rw_srt_pose_at(&s, 5, 24.0, 1.5, NAN, &def, &p),
+                     RW_ERANGE); /* 0.229 s > 0.207 */
     rw_srt_free(&s);
 
     load_sample("air2s.srt", &s);
-    assert_int_equal(rw_srt_pose_at(&s, 16, 30.0, 0.0, 0.0, &def, &p), RW_OK); /* 0.55 s: block 17 */
+    assert_int_equal(rw_srt_pose_at(&s, 16, 30.0, 0.0, 0.0, &def, &p),
+                     RW_OK); /* 0.55 s: block 17 */
     assert_near(p.lat_deg, 41.424730, EPS);
     assert_near(p.lon_deg, 2.234102, EPS);
     assert_near(p.height_m, 33.0, EPS); /* "[altitude: 117.1]" has no stated datum */
@@ -799,7 +835,8 @@ static void test_pose_real_logs(void **state)
     rw_srt_free(&s);
 
     load_sample("p4_rtk.SRT", &s);
-    assert_int_equal(rw_srt_pose_at(&s, 30 * 54 + 10, 30.0, 4.0, NAN, &def, &p), RW_OK); /* block 55 */
+    assert_int_equal(rw_srt_pose_at(&s, 30 * 54 + 10, 30.0, 4.0, NAN, &def, &p),
+                     RW_OK); /* block 55 */
     assert_near(p.lat_deg, -34.232349, EPS);
     assert_near(p.height_m, 85.80 + 4.0, EPS);
     assert_near(p.yaw_deg, 111.9, EPS);
@@ -840,12 +877,13 @@ static void test_many_blocks(void **state)
     size_t len = 0;
     for (int k = 0; k < n; k++) {
         long ms0 = (long)k * 1000 / 30, ms1 = (long)(k + 1) * 1000 / 30;
-        len += (size_t)snprintf(t + len, cap - len,
-                                "%d\n%02ld:%02ld:%02ld,%03ld --> %02ld:%02ld:%02ld,%03ld\n[latitude: %.6f] "
-                                "[longitude: 2.5] [rel_alt: %.1f abs_alt: 1.0]\n\n",
-                                k + 1, ms0 / 3600000, ms0 / 60000 % 60, ms0 / 1000 % 60, ms0 % 1000, ms1 / 3600000,
-                                ms1 / 60000 % 60, ms1 / 1000 % 60, ms1 % 1000, 40.0 + 1e-6 * (k % 1000),
-                                (double)(k % 100));
+        len += (size_t)snprintf(
+            t + len, cap - len,
+            "%d\n%02ld:%02ld:%02ld,%03ld --> %02ld:%02ld:%02ld,%03ld\n[latitude: %.6f] "
+            "[longitude: 2.5] [rel_alt: %.1f abs_alt: 1.0]\n\n",
+            k + 1, ms0 / 3600000, ms0 / 60000 % 60, ms0 / 1000 % 60, ms0 % 1000, ms1 / 3600000,
+            ms1 / 60000 % 60, ms1 / 1000 % 60, ms1 % 1000, 40.0 + 1e-6 * (k % 1000),
+            (double)(k % 100));
     }
     rw_srt s;
     char err[256];
@@ -896,7 +934,8 @@ static int check_notes(const rw_srt *s, const char *name)
     return lines;
 }
 
-static void assert_position(const rw_srt *s, long frame, double fps, int kind, double lat, double lon)
+static void assert_position(const rw_srt *s, long frame, double fps, int kind, double lat,
+                            double lon)
 {
     double la = -1, lo = -1;
     int k = -1;
@@ -945,8 +984,10 @@ static void test_variant_gps_gaps(void **state)
         assert_int_equal(s.v[i].fix_after, 24);
     }
     assert_int_equal(check_notes(&s, variant_path("mavic_pro_gps_gaps.SRT")), 1);
-    assert_contains(s.notes, "no GPS fix in 6 of 40 blocks, 2 gaps: block 10 (1.0 s, interpolated), blocks 20-24 "
-                             "(5.0 s, no position); gaps up to 1 s are interpolated");
+    assert_contains(
+        s.notes,
+        "no GPS fix in 6 of 40 blocks, 2 gaps: block 10 (1.0 s, interpolated), blocks 20-24 "
+        "(5.0 s, no position); gaps up to 1 s are interpolated");
 
     /* The 1 s gap: block 9 (149.0237, -20.2529) ends at 10 s, block 11
      * (149.0236, -20.2531) starts at 11 s; the line between them at the
@@ -954,15 +995,16 @@ static void test_variant_gps_gaps(void **state)
      * lat -20.2529 - 0.25 * 0.0002, lon 149.0237 - 0.25 * 0.0001. */
     assert_position(&s, 20, 2.0, RW_SRT_INTERP, -20.25295, 149.023675);
     assert_position(&s, 21, 2.0, RW_SRT_INTERP, -20.25305, 149.023625); /* t = 10.75 s: 3/4 */
-    assert_position(&s, 300, 30.0, RW_SRT_INTERP, -20.2529 - 0.0002 / 60, 149.0237 - 0.0001 / 60); /* 10.0167 s */
-    assert_position(&s, 19, 2.0, RW_SRT_FIX, -20.2529, 149.0237);  /* 9.75 s: block 9 */
-    assert_position(&s, 22, 2.0, RW_SRT_FIX, -20.2531, 149.0236);  /* 11.25 s: block 11 */
+    assert_position(&s, 300, 30.0, RW_SRT_INTERP, -20.2529 - 0.0002 / 60,
+                    149.0237 - 0.0001 / 60);                      /* 10.0167 s */
+    assert_position(&s, 19, 2.0, RW_SRT_FIX, -20.2529, 149.0237); /* 9.75 s: block 9 */
+    assert_position(&s, 22, 2.0, RW_SRT_FIX, -20.2531, 149.0236); /* 11.25 s: block 11 */
     /* The 5 s gap (blocks 20-24, 20-25 s): no position, on either side the fixes */
-    assert_position(&s, 39, 2.0, RW_SRT_FIX, -20.2543, 149.0230);  /* 19.75 s: block 19 */
-    assert_position(&s, 40, 2.0, RW_SRT_NOPOS, 0, 0);               /* 20.25 s */
-    assert_position(&s, 45, 2.0, RW_SRT_NOPOS, 0, 0);               /* 22.75 s */
-    assert_position(&s, 49, 2.0, RW_SRT_NOPOS, 0, 0);               /* 24.75 s */
-    assert_position(&s, 50, 2.0, RW_SRT_FIX, -20.2546, 149.0228);  /* 25.25 s: block 25 */
+    assert_position(&s, 39, 2.0, RW_SRT_FIX, -20.2543, 149.0230); /* 19.75 s: block 19 */
+    assert_position(&s, 40, 2.0, RW_SRT_NOPOS, 0, 0);             /* 20.25 s */
+    assert_position(&s, 45, 2.0, RW_SRT_NOPOS, 0, 0);             /* 22.75 s */
+    assert_position(&s, 49, 2.0, RW_SRT_NOPOS, 0, 0);             /* 24.75 s */
+    assert_position(&s, 50, 2.0, RW_SRT_FIX, -20.2546, 149.0228); /* 25.25 s: block 25 */
     /* the pose of a frame without a position: NAN, never the configured one;
      * its height and the configured angles as in any frame */
     const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
@@ -984,9 +1026,11 @@ static void test_variant_gps_gaps(void **state)
 static void gap_text(char *buf, size_t cap, const char *t3, const char *nofix)
 {
     snprintf(buf, cap,
-             "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 10.0] [longitude: 20.0] [rel_alt: 30.0 abs_alt: 40.0]\n\n"
+             "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 10.0] [longitude: 20.0] [rel_alt: 30.0 "
+             "abs_alt: 40.0]\n\n"
              "2\n00:00:01,000 --> %s\n%s [rel_alt: 31.0 abs_alt: 41.0]\n\n"
-             "3\n%s --> 00:00:04,000\n[latitude: 10.4] [longitude: 19.0] [rel_alt: 32.0 abs_alt: 42.0]\n",
+             "3\n%s --> 00:00:04,000\n[latitude: 10.4] [longitude: 19.0] [rel_alt: 32.0 abs_alt: "
+             "42.0]\n",
              t3, nofix, t3);
 }
 
@@ -1003,7 +1047,8 @@ static void test_gap_limit(void **state)
     assert_position(&s, 12, 10.0, RW_SRT_INTERP, 10.1, 19.75);
     assert_position(&s, 17, 10.0, RW_SRT_INTERP, 10.3, 19.25); /* 1.75 s */
     assert_position(&s, 9, 10.0, RW_SRT_FIX, 10.0, 20.0);      /* 0.95 s: block 1 */
-    assert_contains(s.notes, "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (1.0 s, interpolated)");
+    assert_contains(s.notes,
+                    "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (1.0 s, interpolated)");
     rw_srt_free(&s);
     /* N/A in the bracket style is the same */
     gap_text(text, sizeof text, "00:00:02,000", "[latitude: N/A] [longitude: N/A]");
@@ -1032,9 +1077,10 @@ static void test_gap_limit(void **state)
 static void test_gap_edges(void **state)
 {
     (void)state;
-    static const char anti[] = "1\n00:00:00,000 --> 00:00:01,000\n[latitude: -16.0] [longitude: 179.9]\n\n"
-                               "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 0] [longitude: 0]\n\n"
-                               "3\n00:00:02,000 --> 00:00:03,000\n[latitude: -16.4] [longitude: -179.9]\n";
+    static const char anti[] =
+        "1\n00:00:00,000 --> 00:00:01,000\n[latitude: -16.0] [longitude: 179.9]\n\n"
+        "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 0] [longitude: 0]\n\n"
+        "3\n00:00:02,000 --> 00:00:03,000\n[latitude: -16.4] [longitude: -179.9]\n";
     rw_srt s;
     parse_ok(anti, &s);
     /* t = 1.75 s, f = 0.75: 179.9 + 0.75 * 0.2 = 180.05 = -179.95 */
@@ -1042,20 +1088,23 @@ static void test_gap_edges(void **state)
     assert_position(&s, 12, 10.0, RW_SRT_INTERP, -16.1, 179.95);
     rw_srt_free(&s);
 
-    static const char ends[] = "1\n00:00:00,000 --> 00:00:00,500\nGPS(N/A,N/A,0) BAROMETER:1.0\n\n"
-                               "2\n00:00:00,500 --> 00:00:01,000\nGPS(149.0251,-20.2533,16) BAROMETER:1.2\n\n"
-                               "3\n00:00:01,000 --> 00:00:01,500\nGPS(N/A,N/A,2) BAROMETER:1.4\n";
+    static const char ends[] =
+        "1\n00:00:00,000 --> 00:00:00,500\nGPS(N/A,N/A,0) BAROMETER:1.0\n\n"
+        "2\n00:00:00,500 --> 00:00:01,000\nGPS(149.0251,-20.2533,16) BAROMETER:1.2\n\n"
+        "3\n00:00:01,000 --> 00:00:01,500\nGPS(N/A,N/A,2) BAROMETER:1.4\n";
     parse_ok(ends, &s);
     assert_int_equal(s.n_fix, 1);
     assert_int_equal(s.n_gaps, 2);
     assert_int_equal(s.v[0].fix_before, RW_SRT_NONE);
     assert_int_equal(s.v[0].fix_after, 1);
     assert_int_equal(s.v[2].fix_after, RW_SRT_NONE);
-    assert_position(&s, 2, 10.0, RW_SRT_NOPOS, 0, 0);  /* 0.25 s */
+    assert_position(&s, 2, 10.0, RW_SRT_NOPOS, 0, 0); /* 0.25 s */
     assert_position(&s, 7, 10.0, RW_SRT_FIX, -20.2533, 149.0251);
     assert_position(&s, 12, 10.0, RW_SRT_NOPOS, 0, 0); /* 1.25 s */
-    assert_contains(s.notes, "block 1 (0.5 s, before the first fix, no position), block 3 (0.5 s, after the last "
-                             "fix, no position)");
+    assert_contains(
+        s.notes,
+        "block 1 (0.5 s, before the first fix, no position), block 3 (0.5 s, after the last "
+        "fix, no position)");
     rw_srt_free(&s);
 
     static const char untimed[] = "1\n[FrameCnt: 1] [latitude: 10.0] [longitude: 20.0]\n\n"
@@ -1066,8 +1115,10 @@ static void test_gap_edges(void **state)
     assert_position(&s, 0, 0.0, RW_SRT_FIX, 10.0, 20.0);
     assert_position(&s, 1, 0.0, RW_SRT_NOPOS, 0, 0);
     assert_position(&s, 2, 0.0, RW_SRT_FIX, 10.5, 20.5);
-    assert_contains(s.notes, "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (no position); without time "
-                             "lines nothing is interpolated");
+    assert_contains(
+        s.notes,
+        "hand.srt: no GPS fix in 1 of 3 blocks, 1 gap: block 2 (no position); without time "
+        "lines nothing is interpolated");
     rw_srt_free(&s);
     /* more than three gaps: the first three and how many more */
     static const char many[] = "1\n00:00:00,000 --> 00:00:01,000\n[latitude: 1] [longitude: 1]\n\n"
@@ -1083,8 +1134,10 @@ static void test_gap_edges(void **state)
     parse_ok(many, &s);
     assert_int_equal(s.n_gaps, 4);
     assert_int_equal(check_notes(&s, "hand.srt"), 1);
-    assert_contains(s.notes, "no GPS fix in 5 of 10 blocks, 4 gaps: block 2 (1.0 s, interpolated), block 4 (1.0 s, "
-                             "interpolated), block 6 (1.0 s, interpolated) and 1 more;");
+    assert_contains(
+        s.notes,
+        "no GPS fix in 5 of 10 blocks, 4 gaps: block 2 (1.0 s, interpolated), block 4 (1.0 s, "
+        "interpolated), block 6 (1.0 s, interpolated) and 1 more;");
     assert_position(&s, 75, 10.0, RW_SRT_NOPOS, 0, 0); /* 7.55 s: blocks 8-9, a 2 s gap */
     rw_srt_free(&s);
 }
@@ -1094,10 +1147,11 @@ static void test_gap_edges(void **state)
 static void test_na_forms(void **state)
 {
     (void)state;
-    static const char legacy[] = "1\n00:00:01,000 --> 00:00:02,000\nHOME(N/A,N/A) 2017.08.05 14:11:51\n"
-                                 "GPS(N/A,N/A,3) BAROMETER:20.3\nISO:100 Shutter:60 EV: Fnum:2.2\n\n"
-                                 "2\n00:00:02,000 --> 00:00:03,000\nHOME(149.0251,-20.2532) 2017.08.05 14:11:52\n"
-                                 "GPS(149.0251,-20.2533,7) BAROMETER:20.4\nISO:100 Shutter:60 EV: Fnum:2.2\n";
+    static const char legacy[] =
+        "1\n00:00:01,000 --> 00:00:02,000\nHOME(N/A,N/A) 2017.08.05 14:11:51\n"
+        "GPS(N/A,N/A,3) BAROMETER:20.3\nISO:100 Shutter:60 EV: Fnum:2.2\n\n"
+        "2\n00:00:02,000 --> 00:00:03,000\nHOME(149.0251,-20.2532) 2017.08.05 14:11:52\n"
+        "GPS(149.0251,-20.2533,7) BAROMETER:20.4\nISO:100 Shutter:60 EV: Fnum:2.2\n";
     rw_srt s;
     parse_ok(legacy, &s);
     assert_false(s.v[0].has_pos);
@@ -1106,8 +1160,10 @@ static void test_na_forms(void **state)
     assert_true(s.v[1].has_pos && s.v[1].has_home);
     rw_srt_free(&s);
     /* the comma style and the lat-first dialect with N/A */
-    parse_ok("1\n00:00:00,000 --> 00:00:01,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (N/A, N/A, 0), D 0.00m, H 2.00m\n\n"
-             "2\n00:00:01,000 --> 00:00:02,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (-121.7458, 48.0771, 9), D 1.00m, "
+    parse_ok("1\n00:00:00,000 --> 00:00:01,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (N/A, N/A, 0), D "
+             "0.00m, H 2.00m\n\n"
+             "2\n00:00:01,000 --> 00:00:02,000\nF/2.8, SS 30, ISO 100, EV 0, GPS (-121.7458, "
+             "48.0771, 9), D 1.00m, "
              "H 2.10m\n\n"
              "3\n00:00:02,000 --> 00:00:03,000\nGPS(N/A,N/A,0.0M) BAROMETER:0.3M\n",
              &s);
@@ -1117,18 +1173,20 @@ static void test_na_forms(void **state)
     assert_false(s.v[2].has_pos);
     rw_srt_free(&s);
 
-    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(N/A,-20.2533,16) BAROMETER:1.0\n"), RW_EFORMAT, 3,
-            "block 1: GPS(...) is N/A for only one coordinate");
-    refused(T("1\n00:00:01,000 --> 00:00:02,000\nHOME(149.0251,n/a) GPS(149.0251,-20.2533,16)\n"), RW_EFORMAT, 3,
-            "block 1: HOME(...) is N/A for only one coordinate");
-    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A] [longitude: 2.0]\n"), RW_EFORMAT, 3,
-            "block 1: latitude is N/A but the longitude is not");
-    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79]\n[longitude: N/A] [rel_alt: 1 abs_alt: 2]\n"),
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(N/A,-20.2533,16) BAROMETER:1.0\n"), RW_EFORMAT,
+            3, "block 1: GPS(...) is N/A for only one coordinate");
+    refused(T("1\n00:00:01,000 --> 00:00:02,000\nHOME(149.0251,n/a) GPS(149.0251,-20.2533,16)\n"),
+            RW_EFORMAT, 3, "block 1: HOME(...) is N/A for only one coordinate");
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A] [longitude: 2.0]\n"), RW_EFORMAT,
+            3, "block 1: latitude is N/A but the longitude is not");
+    refused(T(B1 "2\n00:00:00,033 --> 00:00:00,066\n[latitude: 26.79]\n[longitude: N/A] [rel_alt: "
+                 "1 abs_alt: 2]\n"),
             RW_EFORMAT, 8, "block 2: longitude is N/A but the latitude is not");
-    refused(T("1\n00:00:00,000 --> 00:00:01,000\nF/5.6, GPS (-58.85, -34.23, 15), G.PRY (N/A, 0.0°, 110.4°)\n"),
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\nF/5.6, GPS (-58.85, -34.23, 15), G.PRY (N/A, "
+              "0.0°, 110.4°)\n"),
             RW_EFORMAT, 3, "block 1: G.PRY(...) value 'N/A' is not a number");
-    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A/B] [longitude: 2.0]\n"), RW_EFORMAT, 3,
-            "latitude 'N/A/B' is not a number");
+    refused(T("1\n00:00:00,000 --> 00:00:01,000\n[latitude: N/A/B] [longitude: 2.0]\n"), RW_EFORMAT,
+            3, "latitude 'N/A/B' is not a number");
     /* nothing but N/A: the file has no position (RW_EUNSUP, naming file and line) */
     refused(T("1\n00:00:01,000 --> 00:00:02,000\nGPS(N/A,N/A,3) BAROMETER:1.0\n\n"
               "2\n00:00:02,000 --> 00:00:03,000\nGPS(N/A,N/A,3) BAROMETER:1.1\n"),
@@ -1152,8 +1210,10 @@ static void test_variant_joined(void **state)
     assert_near(s.v[5].t_start_s, 0.208, EPS);
     assert_near(s.v[9].t_end_s, 0.415, EPS);
     assert_int_equal(check_notes(&s, variant_path("avata360_joined.SRT")), 1);
-    assert_contains(s.notes, "FrameCnt 1 follows FrameCnt 5 at block 6 (line 31), as in recordings joined into one "
-                             "file: frames are matched to blocks by the subtitle times, not by FrameCnt");
+    assert_contains(
+        s.notes,
+        "FrameCnt 1 follows FrameCnt 5 at block 6 (line 31), as in recordings joined into one "
+        "file: frames are matched to blocks by the subtitle times, not by FrameCnt");
     const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
     rw_pose p0, p;
     size_t i;
@@ -1166,7 +1226,8 @@ static void test_variant_joined(void **state)
     }
     assert_int_equal(rw_srt_pose_at(&s, 5, 24.0, 0.0, NAN, &def, &p), RW_OK);
     assert_near(p.lat_deg, 53.365790, EPS);
-    double d = (p.lat_deg - p0.lat_deg) * 3.14159265358979323846 / 180.0 * 6371000.0; /* metres north */
+    double d =
+        (p.lat_deg - p0.lat_deg) * 3.14159265358979323846 / 180.0 * 6371000.0; /* metres north */
     assert_near(d, 79.0, 0.1);
     assert_int_equal(rw_srt_find(&s, 10, 24.0, &i), RW_ERANGE); /* 0.4375 s: after 0.415 */
     rw_srt_free(&s);
@@ -1177,8 +1238,10 @@ static void test_variant_joined(void **state)
                                   "3\n[FrameCnt: 1] [latitude: 11.0] [longitude: 20.0]\n";
     parse_ok(untimed, &s);
     assert_false(s.frames_increasing);
-    assert_contains(s.notes, "hand.srt: FrameCnt 1 follows FrameCnt 2 at block 3 (line 7); without time lines a "
-                             "frame takes the first block with its FrameCnt");
+    assert_contains(
+        s.notes,
+        "hand.srt: FrameCnt 1 follows FrameCnt 2 at block 3 (line 7); without time lines a "
+        "frame takes the first block with its FrameCnt");
     assert_int_equal(rw_srt_find(&s, 0, 0.0, &i), RW_OK);
     assert_int_equal(i, 0);
     rw_srt_free(&s);
@@ -1209,36 +1272,49 @@ static void test_variant_mixed_styles(void **state)
     assert_false(b->has_aircraft);
     assert_near(b->gimbal_yaw_deg, -162.8, EPS);
     assert_int_equal(check_notes(&s, variant_path("p4_rtk_then_bracket.SRT")), 1);
-    assert_contains(s.notes, "block 11 (line 41) is in the bracket style ([latitude: ...]), the blocks before it in "
-                             "the comma style (F/2.8, SS ..., GPS (...)): each block is read in its own style");
+    assert_contains(
+        s.notes,
+        "block 11 (line 41) is in the bracket style ([latitude: ...]), the blocks before it in "
+        "the comma style (F/2.8, SS ..., GPS (...)): each block is read in its own style");
     const rw_pose def = {1.0, 2.0, 33.0, 10.0, -30.0, 0.5};
     rw_pose p;
-    assert_int_equal(rw_srt_pose_at(&s, 299, 30.0, 0.0, NAN, &def, &p), RW_OK); /* 9.983 s: block 10 */
+    assert_int_equal(rw_srt_pose_at(&s, 299, 30.0, 0.0, NAN, &def, &p),
+                     RW_OK); /* 9.983 s: block 10 */
     assert_near(p.lat_deg, -34.237280, EPS);
     assert_near(p.yaw_deg, 111.6, EPS);
     assert_near(p.pitch_deg, -24.4, EPS);
-    assert_int_equal(rw_srt_pose_at(&s, 300, 30.0, 0.0, NAN, &def, &p), RW_OK); /* 10.017 s: block 11 */
+    assert_int_equal(rw_srt_pose_at(&s, 300, 30.0, 0.0, NAN, &def, &p),
+                     RW_OK); /* 10.017 s: block 11 */
     assert_near(p.lat_deg, 53.365080, EPS);
     assert_near(p.yaw_deg, 197.2, 1e-9);
     assert_near(p.height_m, 5.4, EPS);
     rw_srt_free(&s);
 
     /* a damaged block is still found within its style */
-#define COMMA(n, t0, t1)                                                                                      \
-    #n "\n00:00:0" #t0 ",000 --> 00:00:0" #t1 ",000\nF/5.6, SS 400, ISO 100, EV 0, GPS (-58.851745, -34.237922, " \
+#define COMMA(n, t0, t1)                                                                           \
+#n "\n00:00:0" #t0 ",000 --> 00:00:0" #t1                                                      \
+       ",000\nF/5.6, SS 400, ISO 100, EV 0, GPS (-58.851745, -34.237922, "                         \
        "15), D 698.70m, H 85.80m, F.PRY (2.7°, -7.0°, 110.1°), G.PRY (-24.4°, 0.0°, 110.4°)\n\n"
-    refused(T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46] "
-                             "[rel_alt: 5.4 abs_alt: 1.0] [gb_yaw: 1 gb_pitch: 2 gb_roll: 3]\n\n"
-                             "3\n00:00:02,000 --> 00:00:03,000\n[latitude: 53.36] [longitude: 6.46] "
-                             "[rel_alt: 5.4 abs_alt: 1.0]\n\n"),
-            RW_EFORMAT, 9, "block 3 has no gimbal angles (the blocks before it have)");
-    refused(T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n"
-                             "3\n00:00:02,000 --> 00:00:03,000\nF/5.6, SS 400, ISO 100, EV 0, GPS (-58.85, -34.23, "
-                             "15), H 85.80m, G.PRY (-24.4°, 0.0°, 110.4°)\n\n"),
-            RW_EFORMAT, 9, "block 3 has no aircraft angles (F.PRY) (the blocks before it have)");
+    refused(
+        T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46] "
+                         "[rel_alt: 5.4 abs_alt: 1.0] [gb_yaw: 1 gb_pitch: 2 gb_roll: 3]\n\n"
+                         "3\n00:00:02,000 --> 00:00:03,000\n[latitude: 53.36] [longitude: 6.46] "
+                         "[rel_alt: 5.4 abs_alt: 1.0]\n\n"),
+        RW_EFORMAT, 9, "block 3 has no gimbal angles (the blocks before it have)");
+    refused(
+        T(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n"
+                         "3\n00:00:02,000 --> 00:00:03,000\nF/5.6, SS 400, ISO 100, EV 0, GPS "
+                         "(-58.85, -34.23, "
+                         "15), H 85.80m, G.PRY (-24.4°, 0.0°, 110.4°)\n\n"),
+        RW_EFORMAT, 9, "block 3 has no aircraft angles (F.PRY) (the blocks before it have)");
     /* comma, bracket, comma again: accepted, the first change noted */
-    parse_ok(COMMA(1, 0, 1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n" COMMA(3, 2, 3),
-             &s);
+    parse_ok(
+        COMMA(
+            1, 0,
+            1) "2\n00:00:01,000 --> 00:00:02,000\n[latitude: 53.36] [longitude: 6.46]\n\n" COMMA(3,
+                                                                                                 2,
+                                                                                                 3),
+        &s);
     assert_int_equal(s.n, 3);
     assert_int_equal(check_notes(&s, "hand.srt"), 1);
     assert_contains(s.notes, "block 2 (line 5) is in the bracket style");

@@ -121,8 +121,8 @@ static void render(const texture *t, double ox, double oy, uint8_t *img)
 /* Mean flow (px per frame) over the inner pixels and the scatter over time
  * of a 4x4 cell's mean (px per step), for a motion of d px per frame along
  * (cos a, sin a), over `frames` frames. */
-static void measure(const texture *real, double d, double a, int frames, double *gain,
-                    double *mean, double *cell_sd)
+static void measure(const texture *real, double d, double a, int frames, double *gain, double *mean,
+                    double *cell_sd)
 {
     rw_config cfg;
     rw_config_defaults(&cfg);

@@ -20,7 +20,10 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-static int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+static int clampi(int v, int lo, int hi)
+{
+    return v < lo ? lo : v > hi ? hi : v;
+}
 
 /* double reference: 128 + gain (g - box mean), edges replicated */
 static double ref_px(const uint8_t *g, int w, int h, int r, double gain, int x, int y)
@@ -106,8 +109,8 @@ static void test_exact_integers(void **state)
             int n = 2 * r + 1, area = n * n;
             const int32_t ks[] = {(16 * 65536 + area / 2) / area + 1, 65536 / area, 1, 0, -700};
             for (int kk = 0; kk < 5; kk++) {
-                uint64_t s0 = rw_texture_kernel_simd(g, w, h, r, ks[kk], b.t.hsum, b.t.col,
-                                                     b.t.out, 0); /* baseline build */
+                uint64_t s0 = rw_texture_kernel_simd(g, w, h, r, ks[kk], b.t.hsum, b.t.col, b.t.out,
+                                                     0); /* baseline build */
                 uint8_t *base_out = malloc((size_t)w * h);
                 memcpy(base_out, b.t.out, (size_t)w * h);
                 uint64_t s = rw_texture_kernel(g, w, h, r, ks[kk], b.t.hsum, b.t.col, b.t.out);
@@ -174,7 +177,8 @@ static void test_shading_removed_contrast_steady(void **state)
         double rp = sp / sqrt(spp * stt);
         double left = ss / sss / b.t.gain; /* share of the shading's amplitude left */
         printf("  pattern contrast %.0f: gain %.2f, corr with pattern %.3f, shading left %.4f, "
-               "mean |texture| %.2f\n", contrasts[c], b.t.gain, rp, left, st / n);
+               "mean |texture| %.2f\n",
+               contrasts[c], b.t.gain, rp, left, st / n);
         assert_true(rp > 0.9);
         assert_true(fabs(left) < 0.03);
         assert_true(fabs(st / n - 5.0) < 1.0);

@@ -88,9 +88,9 @@ static void test_resize_and_colormap(void **state)
     /* A constant image stays constant; a 2x2 upscale interpolates. */
     uint8_t src[4] = {0, 100, 200, 255}, dst[16];
     rw_resize_bilinear_u8(src, 2, 2, dst, 4, 4);
-    assert_int_equal(dst[0], 0);        /* corner keeps its value */
+    assert_int_equal(dst[0], 0); /* corner keeps its value */
     assert_int_equal(dst[15], 255);
-    assert_int_equal(dst[1], 25);       /* x = 0.25 of the way from 0 to 100 */
+    assert_int_equal(dst[1], 25); /* x = 0.25 of the way from 0 to 100 */
     uint8_t c[12];
     memset(c, 77, 12);
     rw_resize_bilinear_u8(c, 4, 3, dst, 4, 4);
@@ -107,7 +107,8 @@ static void test_resize_and_colormap(void **state)
     }
     /* Rendering: likelihood 0 leaves the background, 255 is the map. */
     int w = 64, h = 20;
-    uint8_t *lik = calloc((size_t)w * h, 1), *bg = malloc((size_t)w * h * 3), *out = malloc((size_t)w * h * 3);
+    uint8_t *lik = calloc((size_t)w * h, 1), *bg = malloc((size_t)w * h * 3),
+            *out = malloc((size_t)w * h * 3);
     memset(bg, 100, (size_t)w * h * 3);
     lik[0] = 255;
     rw_heatmap_render(lik, bg, w, h, 1.0, out);
@@ -165,10 +166,8 @@ static void test_pnm_and_atomic(void **state)
         size_t n;
         int rc;
     } hd[] = {
-        {"P5 3 2 255\0abcdef", 17, RW_EFORMAT},
-        {"P53 2 255\nabcdef", 16, RW_EFORMAT},
-        {"P5 3 2 255xabcdef", 17, RW_EFORMAT},
-        {"P5#c\n3 2#d\n255\nabcdef", 21, RW_OK},
+        {"P5 3 2 255\0abcdef", 17, RW_EFORMAT}, {"P53 2 255\nabcdef", 16, RW_EFORMAT},
+        {"P5 3 2 255xabcdef", 17, RW_EFORMAT},  {"P5#c\n3 2#d\n255\nabcdef", 21, RW_OK},
         {"P5 3 2 255\rabcdef", 17, RW_OK},
     };
     for (size_t k = 0; k < sizeof hd / sizeof hd[0]; k++) {
@@ -182,8 +181,9 @@ static void test_pnm_and_atomic(void **state)
             assert_memory_equal(back, "abcdef", 6);
         } else {
             assert_null(back);
-            assert_string_equal(why, k == 0 || k == 2 ? "malformed header (no white space after maxval)"
-                                                      : "malformed header");
+            assert_string_equal(why, k == 0 || k == 2
+                                         ? "malformed header (no white space after maxval)"
+                                         : "malformed header");
         }
         free(back);
     }
@@ -305,12 +305,9 @@ static void test_errf(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_arena),
-        cmocka_unit_test(test_recip_and_isqrt),
-        cmocka_unit_test(test_strerror),
-        cmocka_unit_test(test_resize_and_colormap),
-        cmocka_unit_test(test_pnm_and_atomic),
-        cmocka_unit_test(test_plane),
+        cmocka_unit_test(test_arena),          cmocka_unit_test(test_recip_and_isqrt),
+        cmocka_unit_test(test_strerror),       cmocka_unit_test(test_resize_and_colormap),
+        cmocka_unit_test(test_pnm_and_atomic), cmocka_unit_test(test_plane),
         cmocka_unit_test(test_errf),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -43,7 +43,7 @@
 #if RW_HAVE_CXX
 /* indented on purpose: the Makefile's cross-test filter skips tests that
  * include host-only headers at the line start */
-#  include "rw_live.h"
+#include "rw_live.h"
 #endif
 
 /* ---- the simulated device ------------------------------------------------ */
@@ -52,16 +52,16 @@
 #define SIM_MAXBUF 8
 
 typedef struct {
-    int present;          /* the device node exists */
-    int open_fails;       /* this many more opens fail with ENOENT */
+    int present;    /* the device node exists */
+    int open_fails; /* this many more opens fail with ENOENT */
     int is_open, opens, closes;
     uint32_t formats[8];
     int nformats;
-    int max_w, max_h;     /* sizes are clamped to this */
+    int max_w, max_h; /* sizes are clamped to this */
     uint32_t fmt;
     int w, h;
-    int pad;              /* extra bytes per line */
-    int grant;            /* buffers granted (at most) */
+    int pad;   /* extra bytes per line */
+    int grant; /* buffers granted (at most) */
     int nbuf;
     size_t len;
     uint8_t *mem[SIM_MAXBUF];
@@ -69,9 +69,9 @@ typedef struct {
     uint32_t seq_of[SIM_MAXBUF];
     int maps, unmaps, streaming, streamoffs;
     uint32_t seq;
-    int burst;            /* frames produced per poll */
-    int stall;            /* poll returns 0 */
-    int gone_after;       /* after this many delivered frames the device vanishes (0 = never) */
+    int burst;      /* frames produced per poll */
+    int stall;      /* poll returns 0 */
+    int gone_after; /* after this many delivered frames the device vanishes (0 = never) */
     int delivered;
     int eintr_polls, eintr_dqbuf, spurious;
     int poll_sleep_us;
@@ -114,7 +114,10 @@ static uint32_t sim_size(void)
 /* The picture of frame seq: luma (seq + x + 2y); YUYV chroma U = 64 + y
  * (so row pairs average to 64 + 2k + 1), V = 128 + pair; NV12 U = 30 +
  * pair + seq, V = 90 + row. */
-static uint8_t luma(uint32_t seq, int x, int y) { return (uint8_t)(seq + (uint32_t)x + 2u * y); }
+static uint8_t luma(uint32_t seq, int x, int y)
+{
+    return (uint8_t)(seq + (uint32_t)x + 2u * y);
+}
 
 static void sim_fill(int i, uint32_t seq)
 {
@@ -659,7 +662,10 @@ static void test_source_names(void **st)
 /* ---- log rate limiting ------------------------------------------------------ */
 
 static double fake_now;
-static double fake_clock(void) { return fake_now; }
+static double fake_clock(void)
+{
+    return fake_now;
+}
 
 static int count_lines(FILE *f, const char *needle)
 {
@@ -745,9 +751,9 @@ static void test_sd_notify(void **st)
     char name[64];
     int nl = snprintf(name, sizeof name, "rw-sdn-abstract-%d", (int)getpid());
     memcpy(sa.sun_path + 1, name, (size_t)nl);
-    assert_int_equal(
-        bind(s, (struct sockaddr *)&sa, (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + nl)),
-        0);
+    assert_int_equal(bind(s, (struct sockaddr *)&sa,
+                          (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + nl)),
+                     0);
     char env[80];
     snprintf(env, sizeof env, "@%s", name);
     setenv("NOTIFY_SOCKET", env, 1);
@@ -785,14 +791,20 @@ static void test_live_reconnect(void **st)
     snprintf(dir, sizeof dir, "/tmp/rw-live-%d", (int)getpid());
     S.max_w = 96;
     S.max_h = 64;
-    S.gone_after = 40;   /* unplugged after 40 frames ... */
-    S.open_fails = 1;    /* ... the first reopen fails, the next (after back-off) works */
+    S.gone_after = 40; /* unplugged after 40 frames ... */
+    S.open_fails = 1;  /* ... the first reopen fails, the next (after back-off) works */
     S.poll_sleep_us = 4000;
-    char *argv[] = {"--source", "v4l2:/dev/sim0", "--out", dir, "--duration", "2.5",
-                    "--set", "v4l2.width=96", "--set", "v4l2.height=64",
-                    "--set", "v4l2.format=yuyv", "--set", "live.snapshot_s=0.3",
-                    "--set", "fusion.window_s=2", "--set", "input.fps=25",
-                    "--set", "live.reconnect_max_s=0.5", NULL};
+    char *argv[] = {"--source",   "v4l2:/dev/sim0",
+                    "--out",      dir,
+                    "--duration", "2.5",
+                    "--set",      "v4l2.width=96",
+                    "--set",      "v4l2.height=64",
+                    "--set",      "v4l2.format=yuyv",
+                    "--set",      "live.snapshot_s=0.3",
+                    "--set",      "fusion.window_s=2",
+                    "--set",      "input.fps=25",
+                    "--set",      "live.reconnect_max_s=0.5",
+                    NULL};
     int rc = rw_cmd_run(20, argv);
     assert_int_equal(rc, 0);
     char path[128];
@@ -814,7 +826,8 @@ static void test_live_reconnect(void **st)
     assert_non_null(q);
     wf = strtol(q + 17, NULL, 10);
     printf("    live on the simulated camera: %ld frames, %ld reconnects, window %ld frames, "
-           "opens %d\n", frames, reconnects, wf, S.opens);
+           "opens %d\n",
+           frames, reconnects, wf, S.opens);
     assert_int_equal(reconnects, 1);
     assert_true(frames > 40 + 10); /* it went on capturing after the replug */
     assert_int_equal(wf, 50);

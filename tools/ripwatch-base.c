@@ -100,12 +100,12 @@ typedef struct {
     char host[256];
     int tcp_port;
     modbus_t *ctx;
-    int up;              /* talking to ripwatch */
+    int up; /* talking to ripwatch */
     int ever_up;
     double down_since;
     int fails;
     char last_msg[512];
-    rw_regmap_snapshot st;   /* last status */
+    rw_regmap_snapshot st; /* last status */
     int have_status;
     uint16_t seq_done, heat_done;
     int have_alerts, have_heat;
@@ -134,8 +134,12 @@ static void link_say(station *s, const char *fmt, ...)
 
 static const char *state_name(int st)
 {
-    static const char *names[] = {"starting", "running", "no camera", "running without a pose",
-                                  "input error (final state held)", "finished (final state held)"};
+    static const char *names[] = {"starting",
+                                  "running",
+                                  "no camera",
+                                  "running without a pose",
+                                  "input error (final state held)",
+                                  "finished (final state held)"};
     return st >= 0 && st <= 5 ? names[st] : "unknown";
 }
 
@@ -156,7 +160,8 @@ static int open_link(station *s)
         snprintf(port, sizeof port, "%d", s->tcp_port);
         s->ctx = modbus_new_tcp_pi(s->host, port);
     } else {
-        char par = c->mb_parity == RW_PARITY_EVEN ? 'E' : (c->mb_parity == RW_PARITY_ODD ? 'O' : 'N');
+        char par =
+            c->mb_parity == RW_PARITY_EVEN ? 'E' : (c->mb_parity == RW_PARITY_ODD ? 'O' : 'N');
         s->ctx = modbus_new_rtu(s->o.port, c->mb_baud, par, c->mb_data_bits, c->mb_stop_bits);
     }
     if (!s->ctx) {
@@ -228,7 +233,8 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
     printf("  likelihood mean %.2f peak %.2f  confidence %u %%  seen %.1f-%.1f s%s\n",
            a->mean_pm / 1000.0, a->peak_pm / 1000.0, a->conf_pct, a->first_ds / 10.0,
            a->last_ds / 10.0,
-           (a->flags & RW_AL_FLAG_SEEN) || !strcmp(what, "CLEARED") ? "" : " (not in the last update)");
+           (a->flags & RW_AL_FLAG_SEEN) || !strcmp(what, "CLEARED") ? ""
+                                                                    : " (not in the last update)");
     fflush(stdout);
     s->events++;
     char lats[32] = "", lons[32] = "";
@@ -239,10 +245,9 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
     if (s->csv) {
         fprintf(s->csv, "%s,%s,%u,%s,%s,%u,%s,%.3f,%.3f,%.2f,%.1f,%.1f,%.1f,%u,%d,%u,%.2f,%.2f\n",
                 ts, what, a->id, lats, lons, a->area, unit, a->peak_pm / 1000.0,
-                a->mean_pm / 1000.0, a->speed_cms / 100.0, a->heading_dd / 10.0,
-                a->first_ds / 10.0, a->last_ds / 10.0, a->conf_pct,
-                (a->flags & RW_AL_FLAG_SEEN) ? 1 : 0, a->rev, a->evidence_c / 100.0,
-                a->speed_sd_cms / 100.0);
+                a->mean_pm / 1000.0, a->speed_cms / 100.0, a->heading_dd / 10.0, a->first_ds / 10.0,
+                a->last_ds / 10.0, a->conf_pct, (a->flags & RW_AL_FLAG_SEEN) ? 1 : 0, a->rev,
+                a->evidence_c / 100.0, a->speed_sd_cms / 100.0);
         fflush(s->csv);
     }
     if (s->jsonl) {
@@ -306,7 +311,8 @@ static int read_status(station *s, rw_regmap_snapshot *st, rw_regmap_link *lk)
     }
     rw_regmap_decode_status(r, st, lk);
     if (st->max_alerts > RW_REGMAP_MAX_ALERTS || st->n_alerts > st->max_alerts ||
-        (long)st->heat_w * st->heat_h > RW_REGMAP_MAX_CELLS || r[RW_IR_ALERT_STRIDE_REG] != RW_ALERT_STRIDE) {
+        (long)st->heat_w * st->heat_h > RW_REGMAP_MAX_CELLS ||
+        r[RW_IR_ALERT_STRIDE_REG] != RW_ALERT_STRIDE) {
         link_say(s, "status block does not make sense (slots %d, listed %d, grid %dx%d)",
                  st->max_alerts, st->n_alerts, st->heat_w, st->heat_h);
         return -2;
@@ -418,14 +424,17 @@ static void poll_once(station *s)
     }
     if (!s->up) {
         if (s->ever_up)
-            link_say(s, "link restored after %.1f s: ripwatch %s, uptime %u s, %u frames, %u active "
-                        "alert%s", mono_s() - s->down_since, state_name(st.state), st.uptime_s,
-                     st.frames, st.active, st.active == 1 ? "" : "s");
+            link_say(s,
+                     "link restored after %.1f s: ripwatch %s, uptime %u s, %u frames, %u active "
+                     "alert%s",
+                     mono_s() - s->down_since, state_name(st.state), st.uptime_s, st.frames,
+                     st.active, st.active == 1 ? "" : "s");
         else
-            link_say(s, "connected: ripwatch %s, register map v%d, uptime %u s, %u frames, %u "
-                        "active alert%s, heatmap %dx%d", state_name(st.state), RW_REGMAP_VERSION,
-                     st.uptime_s, st.frames, st.active, st.active == 1 ? "" : "s", st.heat_w,
-                     st.heat_h);
+            link_say(s,
+                     "connected: ripwatch %s, register map v%d, uptime %u s, %u frames, %u "
+                     "active alert%s, heatmap %dx%d",
+                     state_name(st.state), RW_REGMAP_VERSION, st.uptime_s, st.frames, st.active,
+                     st.active == 1 ? "" : "s", st.heat_w, st.heat_h);
         s->up = s->ever_up = 1;
     }
     if (s->have_status && st.state != s->st.state)
@@ -467,7 +476,8 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--set") && hv) {
             i++; /* rw_config_load */
         } else if ((!strcmp(a, "--interval") || !strcmp(a, "--timeout") ||
-                    !strcmp(a, "--duration")) && hv) {
+                    !strcmp(a, "--duration")) &&
+                   hv) {
             double v;
             if (parse_double(argv[++i], !strcmp(a, "--duration") ? 0 : 0.01, &v) != 0) {
                 fprintf(stderr, "ripwatch-base: %s needs seconds, got '%s'\n", a, argv[i]);
@@ -487,7 +497,8 @@ int main(int argc, char **argv)
         }
     }
     if (!s.o.port) {
-        fprintf(stderr, "ripwatch-base: --port DEVICE or --port tcp:HOST:PORT is required (see --help)\n");
+        fprintf(stderr,
+                "ripwatch-base: --port DEVICE or --port tcp:HOST:PORT is required (see --help)\n");
         return 2;
     }
     char err[768];
@@ -540,8 +551,8 @@ int main(int argc, char **argv)
     if (!s.o.quiet) {
         char ts[32];
         utc_now(ts, sizeof ts);
-        fprintf(stderr, "%s ripwatch-base: stopped; %ld event%s, %d alert%s active\n", ts,
-                s.events, s.events == 1 ? "" : "s", s.n_known, s.n_known == 1 ? "" : "s");
+        fprintf(stderr, "%s ripwatch-base: stopped; %ld event%s, %d alert%s active\n", ts, s.events,
+                s.events == 1 ? "" : "s", s.n_known, s.n_known == 1 ? "" : "s");
     }
     return 0;
 }

@@ -114,7 +114,8 @@ static double epe_known(const float *uv, int w, int h, int step)
 
 typedef struct {
     int w, h;
-    double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion, push, loop_fps;
+    double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion,
+        push, loop_fps;
     double hs, farneback, dis[3], speedup;
     double hs_def, speedup_def; /* the configuration's iterations (SOR by default) */
     int def_iterations;
@@ -132,8 +133,8 @@ static void set_c2f(rw_flow_params *p)
     p->warps = 2;
     p->iterations = 5; /* red-black SOR: as accurate as 20 Jacobi iterations here, faster */
     p->omega = 1.9;
-    p->robust = 0.01;  /* edge-stopping smoothness: the sand's zero flow stays out of */
-    p->alpha = 30;     /* the water, so alpha can smooth the water's noise (docs/flow.md) */
+    p->robust = 0.01; /* edge-stopping smoothness: the sand's zero flow stays out of */
+    p->alpha = 30;    /* the water, so alpha can smooth the water's noise (docs/flow.md) */
     p->median = 1;
     p->presmooth = 0;
     p->warm = 0;
@@ -171,8 +172,8 @@ static int bench_size(int w, int h, int nframes, result *r)
     }
     double *t = malloc(sizeof(double) * (size_t)nframes * 11);
     double *tc = t + nframes, *tm = tc + nframes, *tfl = tm + nframes, *ts = tfl + nframes;
-    double *tf = ts + nframes, *th = tf + nframes, *tx = th + nframes, *tmo = tx + nframes, *ttx = tmo + nframes,
-           *tcu = ttx + nframes;
+    double *tf = ts + nframes, *th = tf + nframes, *tx = th + nframes, *tmo = tx + nframes,
+           *ttx = tmo + nframes, *tcu = ttx + nframes;
     /* 1. The whole push, warm: the loop rate (decode excluded). */
     for (int k = 0; k <= step; k++)
         rw_pipeline_push(p, &fr[k]);
@@ -206,7 +207,8 @@ static int bench_size(int w, int h, int nframes, result *r)
         double t2m = now_ms();
         if (k >= 1 && q->cfg.motion_compensate)
             rw_motion_estimate(&q->motion, q->flow.S[((k - 1) % q->ring_len) * q->flow.nlev],
-                               q->flow.S[(k % q->ring_len) * q->flow.nlev], q->mask.sea, &q->motion_p);
+                               q->flow.S[(k % q->ring_len) * q->flow.nlev], q->mask.sea,
+                               &q->motion_p);
         double t2n = now_ms();
         if (q->cfg.water_cue != RW_CUE_COLOUR) { /* the pipeline's schedule: a split per interval */
             if (k % 2 == 0)
@@ -365,7 +367,9 @@ static int loop_only(int nframes)
     for (int k = 0; k < nframes; k++) {
         uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
         make_frame(base, base + n, base + n + nc, w, h, k);
-        fr[k] = (rw_frame){.fmt = RW_PIX_YUV420, .width = w, .height = h,
+        fr[k] = (rw_frame){.fmt = RW_PIX_YUV420,
+                           .width = w,
+                           .height = h,
                            .plane = {base, base + n, base + n + nc},
                            .stride = {w, (w + 1) / 2, (w + 1) / 2}};
     }
@@ -442,17 +446,18 @@ int main(int argc, char **argv)
             cg[0] = argv[++i];
             cg[1] = argv[++i];
         } else {
-            printf("usage: ripwatch-bench [--frames N] [--out FILE.json]\n"
-                   "       ripwatch-bench --kernel ITERATIONS | --loop FRAMES\n"
-                   "       ripwatch-bench --callgrind A.out B.out [--out FILE.json]\n"
-                   "Per-stage ms per frame (median) at 480x270 and 960x540 in the loop's order and\n"
-                   "their shares; Horn-Schunck (30 iterations, warm start, derivatives included)\n"
-                   "against OpenCV Farneback and DIS on the same frames in the same run, single-\n"
-                   "threaded; coarse-to-fine on a cold pair against DIS MEDIUM with both end-point\n"
-                   "errors on the frames' known motion. --kernel runs only the iterations (for\n"
-                   "callgrind), --loop only the whole push at 480x270 for N frames (for perf);\n"
-                   "--callgrind adds the instructions per pixel-iteration of two --kernel runs\n"
-                   "(2 and 32 iterations) to the JSON file.\n");
+            printf(
+                "usage: ripwatch-bench [--frames N] [--out FILE.json]\n"
+                "       ripwatch-bench --kernel ITERATIONS | --loop FRAMES\n"
+                "       ripwatch-bench --callgrind A.out B.out [--out FILE.json]\n"
+                "Per-stage ms per frame (median) at 480x270 and 960x540 in the loop's order and\n"
+                "their shares; Horn-Schunck (30 iterations, warm start, derivatives included)\n"
+                "against OpenCV Farneback and DIS on the same frames in the same run, single-\n"
+                "threaded; coarse-to-fine on a cold pair against DIS MEDIUM with both end-point\n"
+                "errors on the frames' known motion. --kernel runs only the iterations (for\n"
+                "callgrind), --loop only the whole push at 480x270 for N frames (for perf);\n"
+                "--callgrind adds the instructions per pixel-iteration of two --kernel runs\n"
+                "(2 and 32 iterations) to the JSON file.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
@@ -507,8 +512,8 @@ int main(int argc, char **argv)
     ROW("  camera motion (global shift)", motion);
     ROW("  water without colour (activity)", cue);
     char flowlabel[64];
-    snprintf(flowlabel, sizeof flowlabel, "  flow (prepare, HS %d %s it, conf.)", r[0].def_iterations,
-             r[0].def_omega > 0 ? "SOR" : "Jacobi");
+    snprintf(flowlabel, sizeof flowlabel, "  flow (prepare, HS %d %s it, conf.)",
+             r[0].def_iterations, r[0].def_omega > 0 ? "SOR" : "Jacobi");
     ROW(flowlabel, flow);
     ROW("  shoreline (per update)", shore_per_update);
     ROW("  shoreline (amortised)", shore_amortised);
@@ -518,11 +523,12 @@ int main(int argc, char **argv)
     for (int s = 0; s < 2; s++) {
         double tot = r[s].convert + r[s].mask + r[s].texture + r[s].motion + r[s].cue + r[s].flow +
                      r[s].shore_amortised + r[s].fusion;
-        printf("share at %dx%d: convert %.0f%%, masks %.0f%%, texture %.0f%%, camera motion %.0f%%, "
-               "water cue %.0f%%, flow %.0f%%, shoreline %.0f%%, fusion %.0f%%\n",
-               r[s].w, r[s].h, 100 * r[s].convert / tot, 100 * r[s].mask / tot,
-               100 * r[s].texture / tot, 100 * r[s].motion / tot, 100 * r[s].cue / tot,
-               100 * r[s].flow / tot, 100 * r[s].shore_amortised / tot, 100 * r[s].fusion / tot);
+        printf(
+            "share at %dx%d: convert %.0f%%, masks %.0f%%, texture %.0f%%, camera motion %.0f%%, "
+            "water cue %.0f%%, flow %.0f%%, shoreline %.0f%%, fusion %.0f%%\n",
+            r[s].w, r[s].h, 100 * r[s].convert / tot, 100 * r[s].mask / tot,
+            100 * r[s].texture / tot, 100 * r[s].motion / tot, 100 * r[s].cue / tot,
+            100 * r[s].flow / tot, 100 * r[s].shore_amortised / tot, 100 * r[s].fusion / tot);
     }
     printf("side by side (same frames, one thread):\n");
     ROW("  Horn-Schunck 30 Jacobi it, warm", hs);
@@ -533,8 +539,7 @@ int main(int argc, char **argv)
     ROW("  OpenCV DIS ULTRAFAST", dis[0]);
     ROW("  OpenCV DIS FAST", dis[1]);
     ROW("  OpenCV DIS MEDIUM", dis[2]);
-    printf("%-34s %8.2fx  %8.2fx\n", "Horn-Schunck speed vs Farneback", r[0].speedup,
-           r[1].speedup);
+    printf("%-34s %8.2fx  %8.2fx\n", "Horn-Schunck speed vs Farneback", r[0].speedup, r[1].speedup);
     printf("%-34s %8.2fx  %8.2fx\n", "  the default's vs Farneback", r[0].speedup_def,
            r[1].speedup_def);
     printf("cold pair, coarse to fine (%d levels, %d warps, %d SOR it) vs DIS MEDIUM:\n",
@@ -559,7 +564,8 @@ int main(int argc, char **argv)
             ", \"hs_ms_%d\": %.4f, \"farneback_ms_%d\": %.4f, \"speedup_vs_farneback_%d\": %.3f, "
             "\"dis_ultrafast_ms_%d\": %.4f, \"dis_fast_ms_%d\": %.4f, \"dis_medium_ms_%d\": %.4f, "
             "\"loop_fps_%d\": %.1f, \"push_ms_%d\": %.4f, \"convert_ms_%d\": %.4f, "
-            "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": %.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
+            "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": "
+            "%.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
             "\"c2f_speedup_vs_dis_medium_%d\": %.3f, \"hs_default_ms_%d\": %.4f, "
@@ -567,9 +573,9 @@ int main(int argc, char **argv)
             "\"c2f_quadratic_epe_%d\": %.4f",
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
-            r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
-            r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k,
-            r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
+            r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k,
+            r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k, r[s].dis_epe[2], k, r[s].fb_epe, k,
+            r[s].c2f_vs_dis, k, r[s].hs_def, k, r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");
     int rc = rw_file_write_atomic(out, json, (size_t)n);

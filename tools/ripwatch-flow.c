@@ -155,11 +155,10 @@ int main(int argc, char **argv)
     int nsets = 0;
     rw_flow_params p;
     /* shorthand options, applied after the configuration (if any) */
-    static const char *const shortopts[] = {"--alpha",     "--beta",      "--iterations",
-                                            "--levels",    "--warps",     "--median",
-                                            "--presmooth", "--lk-radius", "--lk-min-eig",
-                                            "--omega",     "--robust",    "--gradient",
-                                            "--brightness", "--zeta"};
+    static const char *const shortopts[] = {
+        "--alpha",  "--beta",      "--iterations", "--levels",     "--warps",
+        "--median", "--presmooth", "--lk-radius",  "--lk-min-eig", "--omega",
+        "--robust", "--gradient",  "--brightness", "--zeta"};
     enum { NSHORT = (int)(sizeof shortopts / sizeof shortopts[0]) };
     const char *shortval[NSHORT] = {NULL};
     for (int i = 1; i < argc; i++) {
@@ -244,20 +243,48 @@ int main(int argc, char **argv)
             return 2;
         }
         switch (k) {
-        case 0: p.alpha = v; break;
-        case 1: p.beta = v; break;
-        case 2: p.iterations = (int)v; break;
-        case 3: p.levels = (int)v; break;
-        case 4: p.warps = (int)v; break;
-        case 5: p.median = (int)v; break;
-        case 6: p.presmooth = (int)v; break;
-        case 7: p.lk_radius = (int)v; break;
-        case 8: p.lk_min_eig = v; break;
-        case 9: p.omega = v; break;
-        case 10: p.robust = v; break;
-        case 11: p.gradient = v; break;
-        case 12: p.brightness = v; break;
-        default: p.gradient_zeta = v; break;
+        case 0:
+            p.alpha = v;
+            break;
+        case 1:
+            p.beta = v;
+            break;
+        case 2:
+            p.iterations = (int)v;
+            break;
+        case 3:
+            p.levels = (int)v;
+            break;
+        case 4:
+            p.warps = (int)v;
+            break;
+        case 5:
+            p.median = (int)v;
+            break;
+        case 6:
+            p.presmooth = (int)v;
+            break;
+        case 7:
+            p.lk_radius = (int)v;
+            break;
+        case 8:
+            p.lk_min_eig = v;
+            break;
+        case 9:
+            p.omega = v;
+            break;
+        case 10:
+            p.robust = v;
+            break;
+        case 11:
+            p.gradient = v;
+            break;
+        case 12:
+            p.brightness = v;
+            break;
+        default:
+            p.gradient_zeta = v;
+            break;
         }
     }
     if (cvm < 0 && rw_flow_params_check(&p, err, sizeof err) != RW_OK) {
@@ -349,7 +376,8 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    printf("{\"method\": \"%s\", \"width\": %d, \"height\": %d, \"ms\": %.3f", method ? method : rw_flow_method_name(p.method), W, H, best);
+    printf("{\"method\": \"%s\", \"width\": %d, \"height\": %d, \"ms\": %.3f",
+           method ? method : rw_flow_method_name(p.method), W, H, best);
     if (gt) {
         double sum = 0;
         long cnt = 0;

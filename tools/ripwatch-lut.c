@@ -67,13 +67,12 @@ static int info(const char *path)
     free(data);
     if (rc != RW_OK)
         return fail(1, "%s: %s", path, err);
-    printf("version %d; frame %dx%d, working %dx%d, raster %dx%d of %.3f m\n", in.version,
-           in.in_w, in.in_h, in.w, in.h, in.gw, in.gh, in.cell_m);
+    printf("version %d; frame %dx%d, working %dx%d, raster %dx%d of %.3f m\n", in.version, in.in_w,
+           in.in_h, in.w, in.h, in.gw, in.gh, in.cell_m);
     printf("camera fx %.3f fy %.3f cx %.3f cy %.3f k1 %g k2 %g p1 %g p2 %g k3 %g\n", in.in.fx,
            in.in.fy, in.in.cx, in.in.cy, in.in.k1, in.in.k2, in.in.p1, in.in.p2, in.in.k3);
-    printf("pose lat %.7f lon %.7f height %.2f m yaw %.2f pitch %.2f roll %.2f\n",
-           in.pose.lat_deg, in.pose.lon_deg, in.pose.height_m, in.pose.yaw_deg,
-           in.pose.pitch_deg, in.pose.roll_deg);
+    printf("pose lat %.7f lon %.7f height %.2f m yaw %.2f pitch %.2f roll %.2f\n", in.pose.lat_deg,
+           in.pose.lon_deg, in.pose.height_m, in.pose.yaw_deg, in.pose.pitch_deg, in.pose.roll_deg);
     printf("q0 lat %.7f lon %.7f\n", in.q0_lat, in.q0_lon);
     return 0;
 }
@@ -104,8 +103,10 @@ int main(int argc, char **argv)
             want_pixel = 1;
             i += 2;
         } else if (!strcmp(a, "--geo") && i + 3 < argc) {
-            if (!num(argv[i + 1], &geo[0]) || !num(argv[i + 2], &geo[1]) || !num(argv[i + 3], &geo[2]))
-                return fail(2, "--geo needs LAT LON HEIGHT, got '%s %s ...'", argv[i + 1], argv[i + 2]);
+            if (!num(argv[i + 1], &geo[0]) || !num(argv[i + 2], &geo[1]) ||
+                !num(argv[i + 3], &geo[2]))
+                return fail(2, "--geo needs LAT LON HEIGHT, got '%s %s ...'", argv[i + 1],
+                            argv[i + 2]);
             want_geo = 1;
             i += 3;
         } else {
@@ -193,8 +194,9 @@ int main(int argc, char **argv)
             free(mem);
             return fail(1, "%s: %s", out, rw_strerror(rc));
         }
-        fprintf(stderr, "ripwatch-lut: %s: %dx%d working pixels (%ld see the ground) of a %dx%d "
-                        "frame, raster %dx%d of %.3f m, q0 %.7f %.7f, %zu bytes\n",
+        fprintf(stderr,
+                "ripwatch-lut: %s: %dx%d working pixels (%ld see the ground) of a %dx%d "
+                "frame, raster %dx%d of %.3f m, q0 %.7f %.7f, %zu bytes\n",
                 out, w, h, l.n_ground, W, H, l.gw, l.gh, l.cell_m, l.q0_lat, l.q0_lon, n);
         free(mem);
     }

@@ -105,12 +105,14 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--set") && i + 1 < argc)
             i++;
         else {
-            printf("usage: ripwatch-pictures --image FRAME [--image FRAME2] --out DIR [--config FILE]\n"
-                   "                         [--set S.K=V]...\n"
-                   "Writes water.png, foam.png and shoreline.png at the working resolution, over the\n"
-                   "frame. One frame: its HSV masks and shoreline. Two frames of one scene: the\n"
-                   "pipeline runs on them alternately (camera motion, the colour-free water cue, as\n"
-                   "in a replay) and the pictures show the water cue that decided.\n");
+            printf(
+                "usage: ripwatch-pictures --image FRAME [--image FRAME2] --out DIR [--config "
+                "FILE]\n"
+                "                         [--set S.K=V]...\n"
+                "Writes water.png, foam.png and shoreline.png at the working resolution, over the\n"
+                "frame. One frame: its HSV masks and shoreline. Two frames of one scene: the\n"
+                "pipeline runs on them alternately (camera motion, the colour-free water cue, as\n"
+                "in a replay) and the pictures show the water cue that decided.\n");
             return strcmp(argv[i], "--help") ? 2 : 0;
         }
     }
@@ -224,8 +226,8 @@ int main(int argc, char **argv)
         }
     status |= write_png(out, "shoreline.png", img, w, h);
     printf("%s: %dx%d working, water %.1f %%, foam %.1f %%, sea %.1f %%, %d shoreline points%s",
-           image, w, h, 100.0 * nw / n, 100.0 * nf / n, 100.0 * p->mask.n_sea / n,
-           p->shore.n_canny, p->shore.used_fallback ? " (land-side edge used)" : "");
+           image, w, h, 100.0 * nw / n, 100.0 * nf / n, 100.0 * p->mask.n_sea / n, p->shore.n_canny,
+           p->shore.used_fallback ? " (land-side edge used)" : "");
     if (image2)
         printf("; water decided by the %s cue (agreement with colour %.2f, its water in "
                "colour's %.2f, motion-cue separation %.2f), camera moved %.2f px between the "

@@ -70,15 +70,29 @@ extern void *__libc_malloc(size_t);
 extern void *__libc_calloc(size_t, size_t);
 extern void *__libc_realloc(void *, size_t);
 
-enum { C_READ, C_WRITE, C_OPEN, C_FSYNC, C_RENAME, C_UNLINK, C_MKDIR, C_CLOSE, C_IOCTL,
-       C_MALLOC, C_CALLOC, C_REALLOC, C_N };
-static const char *const call_names[C_N] = {"read",  "write", "open",  "fsync",  "rename", "unlink",
-                                            "mkdir", "close", "ioctl", "malloc", "calloc", "realloc"};
+enum {
+    C_READ,
+    C_WRITE,
+    C_OPEN,
+    C_FSYNC,
+    C_RENAME,
+    C_UNLINK,
+    C_MKDIR,
+    C_CLOSE,
+    C_IOCTL,
+    C_MALLOC,
+    C_CALLOC,
+    C_REALLOC,
+    C_N
+};
+static const char *const call_names[C_N] = {"read",   "write",  "open",   "fsync",
+                                            "rename", "unlink", "mkdir",  "close",
+                                            "ioctl",  "malloc", "calloc", "realloc"};
 
 /* The real function, found once. */
-#define REAL(name)                                                                          \
-    static __typeof__(&name) real_##name;                                                   \
-    if (!real_##name)                                                                       \
+#define REAL(name)                                                                                 \
+    static __typeof__(&name) real_##name;                                                          \
+    if (!real_##name)                                                                              \
         real_##name = (__typeof__(&name))dlsym(RTLD_NEXT, #name);
 
 #define MAX_RULES 8
@@ -106,11 +120,11 @@ static char fd_path[FD_MAX][FD_PATH];
 static const struct {
     const char *name;
     int value;
-} errnos[] = {{"EPERM", EPERM},   {"ENOENT", ENOENT},   {"EINTR", EINTR},   {"EIO", EIO},
-              {"ENXIO", ENXIO},   {"EBADF", EBADF},     {"EAGAIN", EAGAIN}, {"ENOMEM", ENOMEM},
-              {"EACCES", EACCES}, {"EBUSY", EBUSY},     {"EEXIST", EEXIST}, {"EXDEV", EXDEV},
-              {"ENODEV", ENODEV}, {"ENOTDIR", ENOTDIR}, {"EISDIR", EISDIR}, {"EINVAL", EINVAL},
-              {"EMFILE", EMFILE}, {"EFBIG", EFBIG},     {"ENOSPC", ENOSPC}, {"EROFS", EROFS},
+} errnos[] = {{"EPERM", EPERM},   {"ENOENT", ENOENT},   {"EINTR", EINTR},        {"EIO", EIO},
+              {"ENXIO", ENXIO},   {"EBADF", EBADF},     {"EAGAIN", EAGAIN},      {"ENOMEM", ENOMEM},
+              {"EACCES", EACCES}, {"EBUSY", EBUSY},     {"EEXIST", EEXIST},      {"EXDEV", EXDEV},
+              {"ENODEV", ENODEV}, {"ENOTDIR", ENOTDIR}, {"EISDIR", EISDIR},      {"EINVAL", EINVAL},
+              {"EMFILE", EMFILE}, {"EFBIG", EFBIG},     {"ENOSPC", ENOSPC},      {"EROFS", EROFS},
               {"EPIPE", EPIPE},   {"EDQUOT", EDQUOT},   {"ETIMEDOUT", ETIMEDOUT}};
 
 static const char *errno_name(int e)
@@ -281,8 +295,8 @@ __attribute__((destructor)) static void report(void)
 }
 
 /* Should this call fail? Returns the rule (to fail with) or NULL. */
-static rule *decide(int call, const char *path, const char *path2, size_t bytes,
-                    uintptr_t caller, int has_req, unsigned long req)
+static rule *decide(int call, const char *path, const char *path2, size_t bytes, uintptr_t caller,
+                    int has_req, unsigned long req)
 {
     if (!parsed)
         parse();

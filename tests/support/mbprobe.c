@@ -154,10 +154,12 @@ static void bad_traffic(void)
 
     /* illegal functions */
     uint8_t b[8];
-    check(modbus_read_bits(ctx, 0, 8, b) < 0 && errno == EMBXILFUN, "read coils -> ILLEGAL FUNCTION");
+    check(modbus_read_bits(ctx, 0, 8, b) < 0 && errno == EMBXILFUN,
+          "read coils -> ILLEGAL FUNCTION");
     check(modbus_write_bit(ctx, 0, 1) < 0 && errno == EMBXILFUN, "write coil -> ILLEGAL FUNCTION");
     uint8_t f41[] = {0x41};
-    check(raw_exception(f41, 1, MODBUS_EXCEPTION_ILLEGAL_FUNCTION), "function 0x41 -> ILLEGAL FUNCTION");
+    check(raw_exception(f41, 1, MODBUS_EXCEPTION_ILLEGAL_FUNCTION),
+          "function 0x41 -> ILLEGAL FUNCTION");
     uint8_t f83[] = {0x83}; /* an exception answer's code: its exception answer would not fit */
     check(raw_no_answer(f83, 1), "function 0x83 -> no answer");
     check(status_ok(NULL), "good request answered after function 0x83");
@@ -165,33 +167,45 @@ static void bad_traffic(void)
     check(modbus_write_and_read_registers(ctx, 0, 1, w, 0, 2, r) < 0 && errno == EMBXILFUN,
           "write-and-read (0x17) -> ILLEGAL FUNCTION");
     /* illegal and overlapping addresses, quantities */
-    check(modbus_read_input_registers(ctx, 50, 1, r) < 0 && errno == EMBXILADD, "read in the gap after status -> ILLEGAL ADDRESS");
-    check(modbus_read_input_registers(ctx, 30, 4, r) < 0 && errno == EMBXILADD, "read overlapping the end of status -> ILLEGAL ADDRESS");
-    check(modbus_read_input_registers(ctx, 60000, 10, r) < 0 && errno == EMBXILADD, "read at 60000 -> ILLEGAL ADDRESS");
-    check(modbus_read_registers(ctx, 0, RW_HR_COUNT + 1, r) < 0 && errno == EMBXILADD, "read past the settings -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, 50, 1, r) < 0 && errno == EMBXILADD,
+          "read in the gap after status -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, 30, 4, r) < 0 && errno == EMBXILADD,
+          "read overlapping the end of status -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, 60000, 10, r) < 0 && errno == EMBXILADD,
+          "read at 60000 -> ILLEGAL ADDRESS");
+    check(modbus_read_registers(ctx, 0, RW_HR_COUNT + 1, r) < 0 && errno == EMBXILADD,
+          "read past the settings -> ILLEGAL ADDRESS");
     uint8_t q126[] = {0x04, 0x00, 0x00, 0x00, 126};
-    check(raw_exception(q126, 5, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE), "read of 126 registers -> ILLEGAL DATA VALUE");
+    check(raw_exception(q126, 5, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE),
+          "read of 126 registers -> ILLEGAL DATA VALUE");
     uint8_t q0[] = {0x04, 0x00, 0x00, 0x00, 0};
-    check(raw_exception(q0, 5, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE), "read of 0 registers -> ILLEGAL DATA VALUE");
+    check(raw_exception(q0, 5, MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE),
+          "read of 0 registers -> ILLEGAL DATA VALUE");
     /* out-of-range writes change nothing */
-    check(modbus_write_register(ctx, RW_HR_THRESHOLD, 1001) < 0 && errno == EMBXILVAL, "threshold 1001 -> ILLEGAL DATA VALUE");
-    check(modbus_write_register(ctx, RW_HR_MIN_AREA, 0) < 0 && errno == EMBXILVAL, "minimum area 0 -> ILLEGAL DATA VALUE");
-    check(modbus_write_register(ctx, RW_HR_WINDOW, (uint16_t)(hr[RW_HR_WINDOW] + 10)) < 0 && errno == EMBXILVAL,
+    check(modbus_write_register(ctx, RW_HR_THRESHOLD, 1001) < 0 && errno == EMBXILVAL,
+          "threshold 1001 -> ILLEGAL DATA VALUE");
+    check(modbus_write_register(ctx, RW_HR_MIN_AREA, 0) < 0 && errno == EMBXILVAL,
+          "minimum area 0 -> ILLEGAL DATA VALUE");
+    check(modbus_write_register(ctx, RW_HR_WINDOW, (uint16_t)(hr[RW_HR_WINDOW] + 10)) < 0 &&
+              errno == EMBXILVAL,
           "another window length -> ILLEGAL DATA VALUE");
     uint16_t multi[RW_HR_COUNT];
     memcpy(multi, hr, sizeof multi);
-    multi[RW_HR_THRESHOLD] = 700;      /* valid ... */
-    multi[RW_HR_PERSIST] = 60001;      /* ... but this one is not */
+    multi[RW_HR_THRESHOLD] = 700; /* valid ... */
+    multi[RW_HR_PERSIST] = 60001; /* ... but this one is not */
     check(modbus_write_registers(ctx, 0, RW_HR_COUNT, multi) < 0 && errno == EMBXILVAL,
           "multiple write with one bad value -> ILLEGAL DATA VALUE");
-    check(modbus_write_register(ctx, RW_HR_COUNT + 3, 1) < 0 && errno == EMBXILADD, "write past the settings -> ILLEGAL ADDRESS");
+    check(modbus_write_register(ctx, RW_HR_COUNT + 3, 1) < 0 && errno == EMBXILADD,
+          "write past the settings -> ILLEGAL ADDRESS");
     check(modbus_read_registers(ctx, 0, RW_HR_COUNT, hr2) == RW_HR_COUNT &&
-              memcmp(hr, hr2, sizeof hr) == 0, "settings unchanged after the refused writes");
+              memcmp(hr, hr2, sizeof hr) == 0,
+          "settings unchanged after the refused writes");
 
     if (!is_tcp) {
         /* wrong slave id: no answer at all */
         modbus_set_slave(ctx, slave == 7 ? 8 : 7);
-        check(modbus_read_input_registers(ctx, 0, 2, r) < 0 && errno == ETIMEDOUT, "wrong slave id: ignored (timeout)");
+        check(modbus_read_input_registers(ctx, 0, 2, r) < 0 && errno == ETIMEDOUT,
+              "wrong slave id: ignored (timeout)");
         modbus_set_slave(ctx, slave);
         check(status_ok(NULL), "good request answered after the wrong slave id");
         /* broadcast (slave 0): never answered; an out-of-range value changes nothing */
@@ -201,7 +215,8 @@ static void bad_traffic(void)
         bc[7] = (uint8_t)(bcc >> 8);
         check(raw_silence(bc, 8), "broadcast write: not answered");
         check(modbus_read_registers(ctx, 0, RW_HR_COUNT, hr2) == RW_HR_COUNT &&
-                  memcmp(hr, hr2, sizeof hr) == 0, "broadcast out-of-range write changed nothing");
+                  memcmp(hr, hr2, sizeof hr) == 0,
+              "broadcast out-of-range write changed nothing");
         /* bad CRC */
         uint8_t fr[8] = {(uint8_t)slave, 0x04, 0x00, 0x00, 0x00, 0x02};
         uint16_t c = crc16(fr, 6);
@@ -234,7 +249,8 @@ static void bad_traffic(void)
         modbus_t *c2 = open_ctx();
         int fd = c2 ? modbus_get_socket(c2) : -1;
         uint8_t half[] = {0x00, 0x01, 0x00, 0x00, 0x00, 0x06, 0x01, 0x04};
-        check(fd >= 0 && write(fd, half, sizeof half) == (ssize_t)sizeof half, "truncated TCP frame sent");
+        check(fd >= 0 && write(fd, half, sizeof half) == (ssize_t)sizeof half,
+              "truncated TCP frame sent");
         msleep(200);
         if (c2) {
             modbus_close(c2);
@@ -246,7 +262,8 @@ static void bad_traffic(void)
         srand(43);
         for (size_t i = 0; i < sizeof junk; i++)
             junk[i] = (uint8_t)rand();
-        check(fd >= 0 && write(fd, junk, sizeof junk) == (ssize_t)sizeof junk, "random bytes on a TCP connection");
+        check(fd >= 0 && write(fd, junk, sizeof junk) == (ssize_t)sizeof junk,
+              "random bytes on a TCP connection");
         msleep(700);
         if (c3) {
             modbus_close(c3);
@@ -335,7 +352,8 @@ static int poll_loop(const char *log_path)
             if (t - last_ok > gap)
                 gap = t - last_ok;
             last_ok = t;
-            unsigned fr = rw_regmap_u32(st + RW_IR_FRAMES), ac = st[RW_IR_ACTIVE], sta = st[RW_IR_STATE];
+            unsigned fr = rw_regmap_u32(st + RW_IR_FRAMES), ac = st[RW_IR_ACTIVE],
+                     sta = st[RW_IR_STATE];
             if (fr / 1000 != last_frames / 1000 || ac != last_active || sta != last_state) {
                 fprintf(log, "%.3f %u %u %u\n", t - t0, fr, ac, sta);
                 fflush(log);
@@ -381,7 +399,8 @@ int main(int argc, char **argv)
     }
     char err[256];
     if (!port || !mode) {
-        fprintf(stderr, "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | --poll LOG\n");
+        fprintf(stderr,
+                "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | --poll LOG\n");
         return 2;
     }
     int t = rw_modbus_parse_spec(port, host, sizeof host, &tcp_port, err, sizeof err);

@@ -112,7 +112,8 @@ int main(int argc, char **argv)
         return 0;
     for (int s = 0; s < nseg; s++) {
         for (long k = 0; k < frames[s]; k++) {
-            const char *f = c[s].data + c[s].head_len + (size_t)(k % (long)c[s].nframes) * c[s].frame_len;
+            const char *f =
+                c[s].data + c[s].head_len + (size_t)(k % (long)c[s].nframes) * c[s].frame_len;
             if (put(f, c[s].frame_len))
                 return 0;
         }

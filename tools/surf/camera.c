@@ -5,8 +5,8 @@
 
 #include "common.h"
 
-void sf_cam_init(sf_cam *c, int w, int h, double hfov_deg, double alt, double yaw_rel_deg, double pitch_deg,
-                 double roll_deg, double px, double py)
+void sf_cam_init(sf_cam *c, int w, int h, double hfov_deg, double alt, double yaw_rel_deg,
+                 double pitch_deg, double roll_deg, double px, double py)
 {
     double Y = yaw_rel_deg * SF_DEG, P = pitch_deg * SF_DEG, R = roll_deg * SF_DEG;
     double r0[3] = {cos(Y), -sin(Y), 0.0};

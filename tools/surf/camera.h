@@ -27,8 +27,8 @@ typedef struct {
     double f[3], right[3], up[3];
 } sf_cam;
 
-void sf_cam_init(sf_cam *c, int w, int h, double hfov_deg, double alt, double yaw_rel_deg, double pitch_deg,
-                 double roll_deg, double px, double py);
+void sf_cam_init(sf_cam *c, int w, int h, double hfov_deg, double alt, double yaw_rel_deg,
+                 double pitch_deg, double roll_deg, double px, double py);
 /* The ray of pixel (u, v), not normalised (its forward component is 1). */
 void sf_cam_ray(const sf_cam *c, double u, double v, double d[3]);
 /* Where pixel (u, v) meets z = 0: 1 and the ground point and the distance

@@ -7,12 +7,12 @@
 
 #include "common.h"
 
-#define KD_ATTEN 0.35   /* diffuse attenuation of the water, 1/m */
-#define ROLLER_LEN 0.6  /* roller decay behind the front, rad */
+#define KD_ATTEN 0.35  /* diffuse attenuation of the water, 1/m */
+#define ROLLER_LEN 0.6 /* roller decay behind the front, rad */
 #define ROLLER_RISE 0.05
-#define FOAM_RATE 0.9   /* 1/s at whitewater 1 */
-#define SED_GAIN 2.5    /* steady turbidity in a fully breaking cell */
-#define TEX_PERIOD 3.0  /* s */
+#define FOAM_RATE 0.9  /* 1/s at whitewater 1 */
+#define SED_GAIN 2.5   /* steady turbidity in a fully breaking cell */
+#define TEX_PERIOD 3.0 /* s */
 
 static void footprint(const sf_cam *cam, double margin, double R, double bb[4])
 {
@@ -53,8 +53,8 @@ static void footprint(const sf_cam *cam, double margin, double R, double bb[4])
 
 /* smooth anisotropic noise: sum of sinusoids, alongshore wavelengths
  * [lx0, lx1], cross-shore [ly0, ly1], unit RMS */
-static void ragged(void *out, size_t stride, int nx, int ny, double x0, double y0, double d, sf_rng *g,
-                   double lx0, double lx1, double ly0, double ly1, int off)
+static void ragged(void *out, size_t stride, int nx, int ny, double x0, double y0, double d,
+                   sf_rng *g, double lx0, double lx1, double ly0, double ly1, int off)
 {
     enum { NC = 16 };
     double *cx = sf_alloc(sizeof(double) * nx * 2), *cy = sf_alloc(sizeof(double) * ny * 2);
@@ -83,7 +83,8 @@ static void ragged(void *out, size_t stride, int nx, int ny, double x0, double y
 
 /* the render's wave fields of a cell for the crest of height H and
  * whitewater W now passing, with the ragged-front term rho */
-static inline void set_wave(sf_cellA *a, const sf_statA *s, float rho, float dummy, float H, float W)
+static inline void set_wave(sf_cellA *a, const sf_statA *s, float rho, float dummy, float H,
+                            float W)
 {
     (void)dummy;
     a->pp = s->phi - rho;
@@ -95,8 +96,8 @@ static inline void set_wave(sf_cellA *a, const sf_statA *s, float rho, float dum
     a->w = W;
 }
 
-void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double margin_px, double view_x,
-                    double view_y)
+void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double margin_px,
+                    double view_x, double view_y)
 {
     const sf_scene *s = w->s;
     memset(f, 0, sizeof *f);
@@ -162,7 +163,8 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
                 for (int jj = j - 80; jj <= j + 80; jj++) { /* +-40 m in y too */
                     if (jj < 0 || jj >= nd)
                         continue;
-                    int i0 = (int)floor((x - 40.0 - f->ax0) / f->da), i1 = (int)ceil((x + 40.0 - f->ax0) / f->da);
+                    int i0 = (int)floor((x - 40.0 - f->ax0) / f->da),
+                        i1 = (int)ceil((x + 40.0 - f->ax0) / f->da);
                     if (i0 < f->ai0[jj])
                         f->ai0[jj] = i0;
                     if (i1 > f->ai1[jj])
@@ -238,7 +240,8 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     ragged(f->sa, sizeof(sf_statA), nx, ny, f->ax0, f->ay0, f->da, &g, 4.0, 18.0, 1e12, 1e12, 2);
     for (int j = 0; j < ny; j++) {
         double y = f->ay0 + j * f->da;
-        float a = (float)(1.0 * (1.0 - 0.9 * sf_smooth(s->bar_y + 1.5 * s->bar_sigma, s->y_off, y)));
+        float a =
+            (float)(1.0 * (1.0 - 0.9 * sf_smooth(s->bar_y + 1.5 * s->bar_sigma, s->y_off, y)));
         for (int i = 0; i < nx; i++) {
             sf_statA *st = &f->sa[(size_t)j * nx + i];
             double hh = st->h < 0.02 ? 0.02 : st->h;
@@ -451,7 +454,8 @@ static void step_A(sf_fields *f, double t, double dt)
                 u += amp[r] * f->Ua[r][2 * k];
                 v += amp[r] * f->Ua[r][2 * k + 1];
             }
-            float xd = sf_clampf((float)i - u * sc, 0.0f, xmax), yd = sf_clampf((float)j - v * sc, 0.0f, ymax);
+            float xd = sf_clampf((float)i - u * sc, 0.0f, xmax),
+                  yd = sf_clampf((float)j - v * sc, 0.0f, ymax);
             int ix = (int)xd, iy = (int)yd;
             float ax = xd - (float)ix, ay = yd - (float)iy;
             const float *p = F + (size_t)iy * nx + ix;
@@ -465,7 +469,8 @@ static void step_A(sf_fields *f, double t, double dt)
                 float pass = wdt > 0.1f ? (float)(rcum(f, phf) - rcum(f, phf - wdt))
                                         : sf_roller(f, phf - 0.5f * wdt) * wdt;
                 float x = rate * ww * f->smod[k] * pass;
-                float gain = x < 0.1f ? x * (1.0f - x * (0.5f - x * (1.0f / 6.0f))) : 1.0f - expf(-x);
+                float gain =
+                    x < 0.1f ? x * (1.0f - x * (0.5f - x * (1.0f / 6.0f))) : 1.0f - expf(-x);
                 val += (1.0f - val) * gain;
             }
             f->Fn[k] = val;
@@ -491,7 +496,8 @@ static void step_B(sf_fields *f, double t, double dt)
         reset[p] = cyc != f->cycle[p];
         if (reset[p]) {
             f->cycle[p] = cyc;
-            sf_rng g = sf_rng_for(s->seed, sf_hash_str(s->name), 0x100000000ull + (uint64_t)(cyc * 2 + p + (1l << 40)));
+            sf_rng g = sf_rng_for(s->seed, sf_hash_str(s->name),
+                                  0x100000000ull + (uint64_t)(cyc * 2 + p + (1l << 40)));
             f->off[p][0] = sf_range(&g, 0.0, 1000.0);
             f->off[p][1] = sf_range(&g, 0.0, 1000.0);
         }
@@ -510,10 +516,13 @@ static void step_B(sf_fields *f, double t, double dt)
             yd = sf_clampf(yd, 0.0f, (float)(ny - 1) - 1e-3f);
             int ix = (int)xd, iy = (int)yd;
             float ax = xd - ix, ay = yd - iy;
-            const sf_cellB *p00 = &f->b[(size_t)iy * nx + ix], *p10 = p00 + 1, *p01 = p00 + nx, *p11 = p01 + 1;
-            float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay, w11 = ax * ay;
+            const sf_cellB *p00 = &f->b[(size_t)iy * nx + ix], *p10 = p00 + 1, *p01 = p00 + nx,
+                           *p11 = p01 + 1;
+            float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay,
+                  w11 = ax * ay;
             sf_cellB *o = &f->bn[k];
-            o->c = (w00 * p00->c + w10 * p10->c + w01 * p01->c + w11 * p11->c) * decay + f->src[k] * fdt;
+            o->c = (w00 * p00->c + w10 * p10->c + w01 * p01->c + w11 * p11->c) * decay +
+                   f->src[k] * fdt;
             o->d0x = w00 * p00->d0x + w10 * p10->d0x + w01 * p01->d0x + w11 * p11->d0x - u * fdt;
             o->d0y = w00 * p00->d0y + w10 * p10->d0y + w01 * p01->d0y + w11 * p11->d0y - v * fdt;
             o->d1x = w00 * p00->d1x + w10 * p10->d1x + w01 * p01->d1x + w11 * p11->d1x - u * fdt;

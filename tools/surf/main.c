@@ -25,50 +25,51 @@
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: ripwatch-surf --scene NAME --seed N --out DIR [options]\n"
-            "\n"
-            "An independent, physically motivated renderer of drone clips of rip currents, the\n"
-            "tests' oracle (docs/surf.md). It writes\n"
-            "  DIR/video.y4m        YUV4MPEG2 4:2:0 (C420jpeg: each chroma sample the mean of a 2x2\n"
-            "                       block), BT.601 studio range; every frame through an 8x8 DCT\n"
-            "                       quantiser like a drone's encoder (or standard output: --video -)\n"
-            "  DIR/truth_rip.pgm    255 = water where a rip's offshore current (along the shore\n"
-            "                       normal) is >= max(0.15 m/s, 35 %% of its peak): neck and head\n"
-            "  DIR/truth_water.pgm  255 = the sea (foam included), 0 = beach\n"
-            "  DIR/pose.ini         ripwatch configuration: [camera] width, height, hfov_deg; [pose]\n"
-            "                       lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg,\n"
-            "                       takeoff_height_m = 0\n"
-            "  DIR/scene.json       every parameter: camera, ENU mapping of the ground frame, waves,\n"
-            "                       currents, per rip its speed, width, onset, positions (m, lat/lon,\n"
-            "                       pixels), truth centroid and mean offshore speed, the camera\n"
-            "                       offsets of every frame, the truth's definitions\n"
-            "The masks, pose.ini and scene.json are written before the first frame. Truth is in\n"
-            "frame 0's pixels. Same arguments give the same bytes.\n"
-            "\n"
-            "%s"
-            "\n"
-            "options:\n"
-            "  --scene NAME     scene (required)\n"
-            "  --seed N         0..2^64-1 (default 1)\n"
-            "  --out DIR        output directory, created if missing (required)\n"
-            "  --video PATH     where the video goes: a file, '-' for standard output, or 'none'\n"
-            "                   (default DIR/video.y4m)\n"
-            "  --frames N       1..100000 (default: the scene's length, 30 s; onset 35 s)\n"
-            "  --width W        even, 64..7680 (default 960)\n"
-            "  --height H       even, 64..4320 (default 540)\n"
-            "  --fps F          1..240, e.g. 30, 29.97 or 30000/1001 (default 30)\n"
-            "  --altitude M     camera height above the sea, 20..500 m (default: the scene's)\n"
-            "  --pitch DEG      optical axis above the horizon, -90..-10 (default: the scene's)\n"
-            "  --rip-scale F    every rip's current times F, 0..3 (default 1); 0 keeps the\n"
-            "                   channels cut through the bar but no rip flows (a control: the\n"
-            "                   truth then has no rip pixel)\n"
-            "  --help           this text\n"
-            "\n"
-            "Example: ripwatch-surf --scene straight --seed 1 --out c --video - |\n"
-            "         ripwatch replay - --config c/pose.ini --out o\n"
-            "Exit: 0 done, 1 write error, 2 bad arguments.\n",
-            sf_scene_help());
+    fprintf(
+        f,
+        "usage: ripwatch-surf --scene NAME --seed N --out DIR [options]\n"
+        "\n"
+        "An independent, physically motivated renderer of drone clips of rip currents, the\n"
+        "tests' oracle (docs/surf.md). It writes\n"
+        "  DIR/video.y4m        YUV4MPEG2 4:2:0 (C420jpeg: each chroma sample the mean of a 2x2\n"
+        "                       block), BT.601 studio range; every frame through an 8x8 DCT\n"
+        "                       quantiser like a drone's encoder (or standard output: --video -)\n"
+        "  DIR/truth_rip.pgm    255 = water where a rip's offshore current (along the shore\n"
+        "                       normal) is >= max(0.15 m/s, 35 %% of its peak): neck and head\n"
+        "  DIR/truth_water.pgm  255 = the sea (foam included), 0 = beach\n"
+        "  DIR/pose.ini         ripwatch configuration: [camera] width, height, hfov_deg; [pose]\n"
+        "                       lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg,\n"
+        "                       takeoff_height_m = 0\n"
+        "  DIR/scene.json       every parameter: camera, ENU mapping of the ground frame, waves,\n"
+        "                       currents, per rip its speed, width, onset, positions (m, lat/lon,\n"
+        "                       pixels), truth centroid and mean offshore speed, the camera\n"
+        "                       offsets of every frame, the truth's definitions\n"
+        "The masks, pose.ini and scene.json are written before the first frame. Truth is in\n"
+        "frame 0's pixels. Same arguments give the same bytes.\n"
+        "\n"
+        "%s"
+        "\n"
+        "options:\n"
+        "  --scene NAME     scene (required)\n"
+        "  --seed N         0..2^64-1 (default 1)\n"
+        "  --out DIR        output directory, created if missing (required)\n"
+        "  --video PATH     where the video goes: a file, '-' for standard output, or 'none'\n"
+        "                   (default DIR/video.y4m)\n"
+        "  --frames N       1..100000 (default: the scene's length, 30 s; onset 35 s)\n"
+        "  --width W        even, 64..7680 (default 960)\n"
+        "  --height H       even, 64..4320 (default 540)\n"
+        "  --fps F          1..240, e.g. 30, 29.97 or 30000/1001 (default 30)\n"
+        "  --altitude M     camera height above the sea, 20..500 m (default: the scene's)\n"
+        "  --pitch DEG      optical axis above the horizon, -90..-10 (default: the scene's)\n"
+        "  --rip-scale F    every rip's current times F, 0..3 (default 1); 0 keeps the\n"
+        "                   channels cut through the bar but no rip flows (a control: the\n"
+        "                   truth then has no rip pixel)\n"
+        "  --help           this text\n"
+        "\n"
+        "Example: ripwatch-surf --scene straight --seed 1 --out c --video - |\n"
+        "         ripwatch replay - --config c/pose.ini --out o\n"
+        "Exit: 0 done, 1 write error, 2 bad arguments.\n",
+        sf_scene_help());
 }
 
 static int parse_long(const char *s, long lo, long hi, long *out)
@@ -217,7 +218,9 @@ int main(int argc, char **argv)
         bad_arg("%s", "--out DIR is required");
     sf_scene s;
     if (sf_scene_make(scene, seed, &s) != 0)
-        bad_arg("unknown scene '%s' (straight two oblique weak onset nadir glint overcast calm longshore)", scene);
+        bad_arg("unknown scene '%s' (straight two oblique weak onset nadir glint overcast calm "
+                "longshore)",
+                scene);
     if (frames > 0)
         s.frames = (int)frames;
     if (width > 0)
@@ -247,14 +250,17 @@ int main(int argc, char **argv)
 
     /* camera: place it so the anchor pixel sees the anchor ground point */
     sf_cam cam;
-    sf_cam_init(&cam, s.width, s.height, s.hfov_deg, s.alt, s.yaw_rel_deg, s.pitch_deg, s.roll_deg, 0.0, 0.0);
+    sf_cam_init(&cam, s.width, s.height, s.hfov_deg, s.alt, s.yaw_rel_deg, s.pitch_deg, s.roll_deg,
+                0.0, 0.0);
     double gx, gy;
-    if (!sf_cam_ground(&cam, s.anchor_u * (s.width - 1), s.anchor_v * (s.height - 1), &gx, &gy, NULL))
-        sf_die(2, "scene %s: at pitch %.1f the camera sees no ground at its anchor pixel", s.name, s.pitch_deg);
+    if (!sf_cam_ground(&cam, s.anchor_u * (s.width - 1), s.anchor_v * (s.height - 1), &gx, &gy,
+                       NULL))
+        sf_die(2, "scene %s: at pitch %.1f the camera sees no ground at its anchor pixel", s.name,
+               s.pitch_deg);
     s.aim_x = s.anchor_x - gx;
     s.aim_y = s.anchor_y - gy;
-    sf_cam_init(&cam, s.width, s.height, s.hfov_deg, s.alt, s.yaw_rel_deg, s.pitch_deg, s.roll_deg, s.aim_x,
-                s.aim_y);
+    sf_cam_init(&cam, s.width, s.height, s.hfov_deg, s.alt, s.yaw_rel_deg, s.pitch_deg, s.roll_deg,
+                s.aim_x, s.aim_y);
 
     sf_world w;
     sf_world_init(&w, &s);
@@ -328,7 +334,8 @@ int main(int argc, char **argv)
         sf_fields_spinup(&fl, -s.spinup_s, 1.0);
     double t2 = now_s();
     clock_t c2 = clock();
-    uint8_t *Y = sf_alloc((size_t)s.width * s.height), *Cb = sf_alloc((size_t)(s.width / 2) * (s.height / 2)),
+    uint8_t *Y = sf_alloc((size_t)s.width * s.height),
+            *Cb = sf_alloc((size_t)(s.width / 2) * (s.height / 2)),
             *Cr = sf_alloc((size_t)(s.width / 2) * (s.height / 2));
     double fps = (double)s.fps_num / s.fps_den;
     if (vf) {
@@ -349,10 +356,11 @@ int main(int argc, char **argv)
     double cpu = (double)(clock() - c2) / CLOCKS_PER_SEC;
     int nf = vf ? s.frames : 0;
     fprintf(stderr,
-            "ripwatch-surf: scene %s seed %llu: %d frames %dx%d at %d/%d fps -> %s (set-up %.2f s, spin-up %.2f s, "
+            "ripwatch-surf: scene %s seed %llu: %d frames %dx%d at %d/%d fps -> %s (set-up %.2f s, "
+            "spin-up %.2f s, "
             "%.1f ms a frame, %.1f ms of CPU)\n",
-            s.name, (unsigned long long)s.seed, nf, s.width, s.height, s.fps_num, s.fps_den, outdir, t1 - t0,
-            t2 - t1, nf ? 1000.0 * (t3 - t2) / nf : 0.0, nf ? 1000.0 * cpu / nf : 0.0);
+            s.name, (unsigned long long)s.seed, nf, s.width, s.height, s.fps_num, s.fps_den, outdir,
+            t1 - t0, t2 - t1, nf ? 1000.0 * (t3 - t2) / nf : 0.0, nf ? 1000.0 * cpu / nf : 0.0);
     sf_render_free(&rd);
     sf_fields_free(&fl);
     sf_truth_free(&truth);

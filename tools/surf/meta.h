@@ -13,14 +13,16 @@
 typedef struct {
     int pixels;
     double area_m2;
-    double cu, cv;          /* centroid, pixels */
-    double cx, cy;          /* ground centroid (area weighted), m */
-    double mean_v, mean_u;  /* mean offshore / alongshore current over the mask (area weighted), m/s */
-    double px_frame_mean, px_frame_median, px_frame_max; /* mask pixels' motion, px per frame at the output width */
+    double cu, cv; /* centroid, pixels */
+    double cx, cy; /* ground centroid (area weighted), m */
+    double mean_v,
+        mean_u; /* mean offshore / alongshore current over the mask (area weighted), m/s */
+    double px_frame_mean, px_frame_median,
+        px_frame_max; /* mask pixels' motion, px per frame at the output width */
 } sf_ripstat;
 
 typedef struct {
-    uint8_t *rip, *water;   /* 255 / 0, W x H */
+    uint8_t *rip, *water; /* 255 / 0, W x H */
     int nwater, nrip;
     sf_ripstat st[SF_MAX_RIPS];
 } sf_truth;
@@ -35,7 +37,8 @@ void sf_ground_enu(const sf_scene *s, double x, double y, double *east, double *
 
 /* scene.json and pose.ini text */
 void sf_scene_json(char **out, size_t *n, const sf_scene *s, const sf_world *w, const sf_cam *cam,
-                   const sf_fields *f, const sf_truth *t, const double *jx, const double *jy, const double chop_c[2]);
+                   const sf_fields *f, const sf_truth *t, const double *jx, const double *jy,
+                   const double chop_c[2]);
 void sf_pose_ini(char **out, size_t *n, const sf_scene *s, const sf_cam *cam);
 
 #endif

@@ -96,7 +96,8 @@ int sf_write_pgm(const char *path, const uint8_t *pix, int w, int h)
 
 int sf_y4m_header(FILE *f, int w, int h, int fps_num, int fps_den)
 {
-    return fprintf(f, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C420jpeg XCOLORRANGE=LIMITED\n", w, h, fps_num, fps_den) < 0
+    return fprintf(f, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C420jpeg XCOLORRANGE=LIMITED\n", w, h,
+                   fps_num, fps_den) < 0
                ? -1
                : 0;
 }
@@ -104,8 +105,8 @@ int sf_y4m_header(FILE *f, int w, int h, int fps_num, int fps_den)
 int sf_y4m_frame(FILE *f, const uint8_t *y, const uint8_t *cb, const uint8_t *cr, int w, int h)
 {
     size_t ny = (size_t)w * h, nc = (size_t)(w / 2) * (h / 2);
-    if (fwrite("FRAME\n", 1, 6, f) != 6 || fwrite(y, 1, ny, f) != ny || fwrite(cb, 1, nc, f) != nc ||
-        fwrite(cr, 1, nc, f) != nc)
+    if (fwrite("FRAME\n", 1, 6, f) != 6 || fwrite(y, 1, ny, f) != ny ||
+        fwrite(cb, 1, nc, f) != nc || fwrite(cr, 1, nc, f) != nc)
         return -1;
     return 0;
 }

@@ -33,6 +33,7 @@ int sf_y4m_frame(FILE *f, const uint8_t *y, const uint8_t *cb, const uint8_t *cr
 /* latitude/longitude of a point east/north metres from (lat0, lon0): the
  * local tangent plane with the WGS84 meridian and prime-vertical radii of
  * curvature at lat0 (within 1 cm over a kilometre) */
-void sf_enu_to_latlon(double lat0, double lon0, double east, double north, double *lat, double *lon);
+void sf_enu_to_latlon(double lat0, double lon0, double east, double north, double *lat,
+                      double *lon);
 
 #endif

@@ -7,10 +7,10 @@
 
 #include "common.h"
 
-#define TEXEL_M 0.08        /* surface texture: 8 cm texels */
-#define CHOP_SLOPE 0.08     /* RMS slope of the resolved wind chop at chop_gain 1 */
-#define EVOLVE_PERIOD 1.7   /* s: the evolving noise turns through a full cycle */
-#define SPARKLE_E 2.5       /* mean sparkle energy, radiance x pixels */
+#define TEXEL_M 0.08      /* surface texture: 8 cm texels */
+#define CHOP_SLOPE 0.08   /* RMS slope of the resolved wind chop at chop_gain 1 */
+#define EVOLVE_PERIOD 1.7 /* s: the evolving noise turns through a full cycle */
+#define SPARKLE_E 2.5     /* mean sparkle energy, radiance x pixels */
 #define NOISE_N (1 << 20)
 
 typedef struct {
@@ -29,7 +29,10 @@ static void set3(float *d, double a, double b, double c)
 }
 
 /* display-referred sRGB-like value 0..255 -> linear */
-static double lin(double v) { return pow(v / 255.0, 2.2); }
+static double lin(double v)
+{
+    return pow(v / 255.0, 2.2);
+}
 
 static void make_palette(const sf_scene *s, palette *p)
 {
@@ -91,7 +94,8 @@ static double fresnel(double cosi)
 
 /* reflected sky luminance for view ray d (unit, downward) off a facet of
  * slope s along the horizontal direction (ax, ay) */
-static double refl_lum(const sf_scene *s, const palette *p, const double d[3], double sl, double ax, double ay)
+static double refl_lum(const sf_scene *s, const palette *p, const double d[3], double sl, double ax,
+                       double ay)
 {
     double n[3] = {-sl * ax, -sl * ay, 1.0};
     double nn = sqrt(n[0] * n[0] + n[1] * n[1] + 1.0);
@@ -129,16 +133,18 @@ void sf_render_offsets(const sf_scene *s, int frames, double *jx, double *jy)
     }
 }
 
-static const int JPEG_LUMA[64] = {16, 11, 10, 16, 24,  40,  51,  61,  12, 12, 14, 19, 26,  58,  60,  55,
-                                  14, 13, 16, 24, 40,  57,  69,  56,  14, 17, 22, 29, 51,  87,  80,  62,
-                                  18, 22, 37, 56, 68,  109, 103, 77,  24, 35, 55, 64, 81,  104, 113, 92,
-                                  49, 64, 78, 87, 103, 121, 120, 101, 72, 92, 95, 98, 112, 100, 103, 99};
+static const int JPEG_LUMA[64] = {16,  11,  10,  16,  24, 40, 51,  61,  12,  12,  14,  19,  26,
+                                  58,  60,  55,  14,  13, 16, 24,  40,  57,  69,  56,  14,  17,
+                                  22,  29,  51,  87,  80, 62, 18,  22,  37,  56,  68,  109, 103,
+                                  77,  24,  35,  55,  64, 81, 104, 113, 92,  49,  64,  78,  87,
+                                  103, 121, 120, 101, 72, 92, 95,  98,  112, 100, 103, 99};
 static const int JPEG_CHROMA[64] = {17, 18, 24, 47, 99, 99, 99, 99, 18, 21, 26, 66, 99, 99, 99, 99,
                                     24, 26, 56, 99, 99, 99, 99, 99, 47, 66, 99, 99, 99, 99, 99, 99,
                                     99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99,
                                     99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99, 99};
 
-void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf_cam *cam, sf_fields *f)
+void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf_cam *cam,
+                    sf_fields *f)
 {
     memset(r, 0, sizeof *r);
     r->s = s;
@@ -161,8 +167,8 @@ void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf
     double ca = s->chop_dir_deg * SF_DEG;
     r->chop_x = -sin(ca);
     r->chop_y = -cos(ca);
-    sf_tex_make(&r->tex, s->texsize_log2, TEXEL_M, s->seed ^ sf_hash_str(s->name), r->chop_x, r->chop_y, r->view_x,
-                r->view_y);
+    sf_tex_make(&r->tex, s->texsize_log2, TEXEL_M, s->seed ^ sf_hash_str(s->name), r->chop_x,
+                r->chop_y, r->view_x, r->view_y);
     sf_sand_make(&r->sand, s->texsize_log2, TEXEL_M, s->seed ^ sf_hash_str(s->name));
     /* the chop bands travel at their deep-water phase speed sqrt(g / k) */
     for (int b = 0; b < 2; b++) {
@@ -234,7 +240,8 @@ void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf
             if (!s->overcast && nf[2] > 1e-6) {
                 double t2 = (nf[0] * nf[0] + nf[1] * nf[1]) / (nf[2] * nf[2]);
                 double nn = sqrt(nf[0] * nf[0] + nf[1] * nf[1] + nf[2] * nf[2]);
-                double cosb = nf[2] / nn, cosw = (nf[0] * sun[0] + nf[1] * sun[1] + nf[2] * sun[2]) / nn;
+                double cosb = nf[2] / nn,
+                       cosw = (nf[0] * sun[0] + nf[1] * sun[1] + nf[2] * sun[2]) / nn;
                 double pdf = exp(-t2 / sig2) / (SF_PI * sig2);
                 double cb4 = cosb * cosb * cosb * cosb;
                 g = SF_PI * fresnel(cosw) * pdf / (4.0 * cosi * cb4) / (sin(se) + esky);
@@ -248,8 +255,10 @@ void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf
             r->cdf[(size_t)v * W + u] = gsum;
             /* texture level from the pixel's ground footprint */
             double x1, y1, x2, y2, x3, y3, x4, y4;
-            int ok = sf_cam_ground(cam, u - 0.5, v, &x1, &y1, NULL) && sf_cam_ground(cam, u + 0.5, v, &x2, &y2, NULL) &&
-                     sf_cam_ground(cam, u, v - 0.5, &x3, &y3, NULL) && sf_cam_ground(cam, u, v + 0.5, &x4, &y4, NULL);
+            int ok = sf_cam_ground(cam, u - 0.5, v, &x1, &y1, NULL) &&
+                     sf_cam_ground(cam, u + 0.5, v, &x2, &y2, NULL) &&
+                     sf_cam_ground(cam, u, v - 0.5, &x3, &y3, NULL) &&
+                     sf_cam_ground(cam, u, v + 0.5, &x4, &y4, NULL);
             double fp = 100.0;
             if (ok) {
                 double a = hypot(x2 - x1, y2 - y1), b = hypot(x4 - x3, y4 - y3);
@@ -327,7 +336,8 @@ void sf_render_init(sf_render *r, const sf_scene *s, const sf_world *w, const sf
     }
     for (int k = 0; k < 8; k++)
         for (int n = 0; n < 8; n++)
-            r->dct[k * 8 + n] = (float)((k == 0 ? sqrt(0.125) : 0.5) * cos((2 * n + 1) * k * SF_PI / 16.0));
+            r->dct[k * 8 + n] =
+                (float)((k == 0 ? sqrt(0.125) : 0.5) * cos((2 * n + 1) * k * SF_PI / 16.0));
 
     r->frame_seed = s->seed ^ sf_hash_str(s->name);
 }
@@ -444,8 +454,10 @@ static inline void dct_cols(const float *restrict C, const float *restrict X, fl
     for (int k = 0; k < 4; k++) {
         const float *ce = C + (2 * k) * 8, *co = C + (2 * k + 1) * 8;
         for (int j = 0; j < 8; j++) {
-            O[(2 * k) * 8 + j] = ce[0] * s[0][j] + ce[1] * s[1][j] + ce[2] * s[2][j] + ce[3] * s[3][j];
-            O[(2 * k + 1) * 8 + j] = co[0] * d[0][j] + co[1] * d[1][j] + co[2] * d[2][j] + co[3] * d[3][j];
+            O[(2 * k) * 8 + j] =
+                ce[0] * s[0][j] + ce[1] * s[1][j] + ce[2] * s[2][j] + ce[3] * s[3][j];
+            O[(2 * k + 1) * 8 + j] =
+                co[0] * d[0][j] + co[1] * d[1][j] + co[2] * d[2][j] + co[3] * d[3][j];
         }
     }
 }
@@ -456,10 +468,10 @@ static inline void idct_cols(const float *restrict C, const float *restrict X, f
     for (int i = 0; i < 4; i++) {
         float e[8], o[8];
         for (int j = 0; j < 8; j++) {
-            e[j] = C[0 * 8 + i] * X[0 * 8 + j] + C[2 * 8 + i] * X[2 * 8 + j] + C[4 * 8 + i] * X[4 * 8 + j] +
-                   C[6 * 8 + i] * X[6 * 8 + j];
-            o[j] = C[1 * 8 + i] * X[1 * 8 + j] + C[3 * 8 + i] * X[3 * 8 + j] + C[5 * 8 + i] * X[5 * 8 + j] +
-                   C[7 * 8 + i] * X[7 * 8 + j];
+            e[j] = C[0 * 8 + i] * X[0 * 8 + j] + C[2 * 8 + i] * X[2 * 8 + j] +
+                   C[4 * 8 + i] * X[4 * 8 + j] + C[6 * 8 + i] * X[6 * 8 + j];
+            o[j] = C[1 * 8 + i] * X[1 * 8 + j] + C[3 * 8 + i] * X[3 * 8 + j] +
+                   C[5 * 8 + i] * X[5 * 8 + j] + C[7 * 8 + i] * X[7 * 8 + j];
         }
         for (int j = 0; j < 8; j++) {
             O[i * 8 + j] = e[j] + o[j];
@@ -478,7 +490,8 @@ static inline void transpose8(const float *restrict X, float *restrict O)
 /* each 8x8 block (edge blocks padded by repeating the last row/column):
  * F = C X C^T quantised with steps q (rounded to nearest), X' = C^T F C.
  * Computed as columns, transpose, columns (F^T, so q is transposed too). */
-static void dct_quant(const sf_render *r, float *p, int w, int h, const float *q, uint8_t *out, float lo, float hi)
+static void dct_quant(const sf_render *r, float *p, int w, int h, const float *q, uint8_t *out,
+                      float lo, float hi)
 {
     const float *C = r->dct;
     float X[64], T[64], F[64];
@@ -500,9 +513,9 @@ static void dct_quant(const sf_render *r, float *p, int w, int h, const float *q
                     for (int n = 0; n < 8; n++)
                         X[m * 8 + n] = row[bx + n < w ? bx + n : w - 1] - 128.0f;
             }
-            dct_cols(C, X, T);  /* C X */
-            transpose8(T, X);   /* X^T C^T */
-            dct_cols(C, X, F);  /* C X^T C^T = F^T */
+            dct_cols(C, X, T); /* C X */
+            transpose8(T, X);  /* X^T C^T */
+            dct_cols(C, X, F); /* C X^T C^T = F^T */
             for (int i = 0; i < 64; i++) {
                 float v = F[i] * iqt[i];
                 /* round half away from zero, without a branch */
@@ -538,7 +551,7 @@ static inline float tone(const sf_render *r, float x)
 /* per-frame constants of the shading */
 typedef struct {
     float wt, cv, sv, nrm;
-    uint64_t wb;              /* phase 1's share of the blend, 1/256 */
+    uint64_t wb; /* phase 1's share of the blend, 1/256 */
     float o0x, o0y, o1x, o1y;
     float c1a, s1a, c2a, s2a; /* chop bands' rotations cos/sin(w_b t) */
     float ce, se;             /* evolving noise rotation */
@@ -562,7 +575,8 @@ SF_INLINE void water_q(const sf_render *r, const frame_k *K, float gx, float gy,
     float fx = (gx - K->ax0) * K->ida, fy = (gy - K->ay0) * K->ida;
     int ix = (int)fx, iy = (int)fy;
     float ax = fx - (float)ix, ay = fy - (float)iy;
-    const sf_cellA *c00 = &f->a[(size_t)iy * anx + ix], *c10 = c00 + 1, *c01 = c00 + anx, *c11 = c01 + 1;
+    const sf_cellA *c00 = &f->a[(size_t)iy * anx + ix], *c10 = c00 + 1, *c01 = c00 + anx,
+                   *c11 = c01 + 1;
     float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay, w11 = ax * ay;
 #define IA(fld) (w00 * c00->fld + w10 * c10->fld + w01 * c01->fld + w11 * c11->fld)
     float pp = IA(pp), eax = IA(ex), eay = IA(ey);
@@ -595,7 +609,8 @@ SF_INLINE void water_q(const sf_render *r, const frame_k *K, float gx, float gy,
         float gfy = sf_clampf((wy - K->by0) * K->idb, 0.0f, K->bnym);
         int jx0 = (int)gfx, jy0 = (int)gfy;
         float bx = gfx - (float)jx0, by = gfy - (float)jy0;
-        const sf_cellB *p00 = &f->b[(size_t)jy0 * bnx + jx0], *p10 = p00 + 1, *p01 = p00 + bnx, *p11 = p01 + 1;
+        const sf_cellB *p00 = &f->b[(size_t)jy0 * bnx + jx0], *p10 = p00 + 1, *p01 = p00 + bnx,
+                       *p11 = p01 + 1;
         float v00 = (1 - bx) * (1 - by), v10 = bx * (1 - by), v01 = (1 - bx) * by, v11 = bx * by;
 #define IB(fld) (v00 * p00->fld + v10 * p10->fld + v01 * p01->fld + v11 * p11->fld)
         q[Q_C] = IB(c);
@@ -607,8 +622,8 @@ SF_INLINE void water_q(const sf_render *r, const frame_k *K, float gx, float gy,
     }
 }
 
-static inline void far_shade(const sf_render *r, const frame_k *K, const sf_pix *px, float gl_add, float gx, float gy,
-                             float *L)
+static inline void far_shade(const sf_render *r, const frame_k *K, const sf_pix *px, float gl_add,
+                             float gx, float gy, float *L)
 {
     const palette *P = &PAL;
     uint64_t t0 = sf_tex_tri(&r->tex, gx + K->o0x, gy + K->o0y, px->l0, px->lf, r->inv_texel);
@@ -623,16 +638,20 @@ static inline void far_shade(const sf_render *r, const frame_k *K, const sf_pix 
 
 /* the shading of a run [a0, a1) of lattice-covered water pixels of a row:
  * plain arithmetic over arrays (it vectorises) */
-static void shade_run(const sf_render *r, const palette *P, const frame_k *K, size_t row0, int a0, int a1,
-                      float *const *Q, const float *restrict chop, const float *restrict pfa,
-                      const float *restrict eva, const float *restrict t7a, const float *restrict ssw,
-                      const float *restrict rra, float *restrict Lr, float *restrict Lg, float *restrict Lb)
+static void shade_run(const sf_render *r, const palette *P, const frame_k *K, size_t row0, int a0,
+                      int a1, float *const *Q, const float *restrict chop,
+                      const float *restrict pfa, const float *restrict eva,
+                      const float *restrict t7a, const float *restrict ssw,
+                      const float *restrict rra, float *restrict Lr, float *restrict Lg,
+                      float *restrict Lb)
 {
-    const float *restrict sgp = r->s_gpar + row0, *restrict stb = r->s_tb + row0, *restrict slr0 = r->s_lr[0] + row0,
-                          *restrict slr1 = r->s_lr[1] + row0, *restrict slr2 = r->s_lr[2] + row0,
-                          *restrict sgl = r->s_glint + row0, *restrict slam = r->s_lam + row0,
-                          *restrict sth = r->s_th + row0, *restrict gad = r->gadd + row0;
-    const float *restrict QW = Q[Q_W], *restrict QF = Q[Q_F], *restrict QC = Q[Q_C], *restrict QBD = Q[Q_BD];
+    const float *restrict sgp = r->s_gpar + row0, *restrict stb = r->s_tb + row0,
+                          *restrict slr0 = r->s_lr[0] + row0, *restrict slr1 = r->s_lr[1] + row0,
+                          *restrict slr2 = r->s_lr[2] + row0, *restrict sgl = r->s_glint + row0,
+                          *restrict slam = r->s_lam + row0, *restrict sth = r->s_th + row0,
+                          *restrict gad = r->gadd + row0;
+    const float *restrict QW = Q[Q_W], *restrict QF = Q[Q_F], *restrict QC = Q[Q_C],
+                          *restrict QBD = Q[Q_BD];
     const float nrm = K->nrm, chopk = K->chopk * 0.7071f * nrm, body_slope = r->body_slope;
     const float kpf = nrm / 255.0f, kev = nrm / 40.0f, kgl = 0.03f * nrm * 0.7071f;
     const float d0 = P->deep[0], d1 = P->deep[1], d2 = P->deep[2];
@@ -684,12 +703,12 @@ static void shade_run(const sf_render *r, const palette *P, const frame_k *K, si
 /* the beach along a run [a0, a1) of a row: the sand tile, then plain
  * arithmetic (wet and dry sand, dune, vegetation, the swash film and its
  * foamy edge) */
-static void beach_run(const sf_render *r, const palette *P, const frame_k *K, size_t row0, int a0, int a1,
-                      const float *restrict gxr, const float *restrict gyr, float *restrict Lr, float *restrict Lg,
-                      float *restrict Lb)
+static void beach_run(const sf_render *r, const palette *P, const frame_k *K, size_t row0, int a0,
+                      int a1, const float *restrict gxr, const float *restrict gyr,
+                      float *restrict Lr, float *restrict Lg, float *restrict Lb)
 {
-    float *restrict gr = r->rb[3], *restrict pa = r->rb[4], *restrict ri = r->rb[5], *restrict mo = r->rb[6],
-                    *restrict upa = r->rb[7];
+    float *restrict gr = r->rb[3], *restrict pa = r->rb[4], *restrict ri = r->rb[5],
+                    *restrict mo = r->rb[6], *restrict upa = r->rb[7];
     float runup = (float)r->s->runup, kxw = (float)r->w->kx;
     for (int u = a0; u < a1; u++) {
         const sf_pix *px = &r->px[row0 + u];
@@ -701,15 +720,17 @@ static void beach_run(const sf_render *r, const palette *P, const frame_k *K, si
         /* the mottling: the blotch channel at an eighth of the scale */
         float tm[8];
         int lm = px->l0 > 3 ? px->l0 - 3 : 0;
-        sf_tex_one(&r->sand, gxr[u] * 0.125f + TEX_OFF, gyr[u] * 0.125f + TEX_OFF, lm, 0u, r->inv_texel, tm);
+        sf_tex_one(&r->sand, gxr[u] * 0.125f + TEX_OFF, gyr[u] * 0.125f + TEX_OFF, lm, 0u,
+                   r->inv_texel, tm);
         mo[u] = (tm[3] - 128.0f) * (1.0f / 40.0f);
         /* the swash: up the beach after each bore reaches the shoreline */
         float pp = (K->wt - kxw * gxr[u]) * (float)(1.0 / (2.0 * SF_PI));
         pp -= floorf(pp);
         upa[u] = pp < 0.75f ? r->sinlut[(int)(pp * (2048.0f / 0.75f)) & 4095] : 0.0f;
     }
-    const float *restrict sth = r->s_th + row0, *restrict stb = r->s_tb + row0, *restrict slr0 = r->s_lr[0] + row0,
-                          *restrict slr1 = r->s_lr[1] + row0, *restrict slr2 = r->s_lr[2] + row0;
+    const float *restrict sth = r->s_th + row0, *restrict stb = r->s_tb + row0,
+                          *restrict slr0 = r->s_lr[0] + row0, *restrict slr1 = r->s_lr[1] + row0,
+                          *restrict slr2 = r->s_lr[2] + row0;
     const float iw_wet = 1.0f / (4.0f + 0.3f * runup), iw8 = 1.0f / 8.0f, iw15 = 1.0f / 15.0f;
     for (int u = a0; u < a1; u++) {
         float gy = gyr[u], mott = mo[u], up = upa[u];
@@ -777,8 +798,9 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
     int W = r->W, H = r->H, W2 = W / 2;
     double fps = (double)s->fps_num / s->fps_den, t = k / fps;
     float jx = (float)r->jx[k], jy = (float)r->jy[k];
-    double gain = s->exposure * (1.0 + s->ae_amp * (0.6 * sin(2.0 * SF_PI * t / 7.3 + r->ae_ph[0]) +
-                                                    0.4 * sin(2.0 * SF_PI * t / 3.1 + r->ae_ph[1])));
+    double gain =
+        s->exposure * (1.0 + s->ae_amp * (0.6 * sin(2.0 * SF_PI * t / 7.3 + r->ae_ph[0]) +
+                                          0.4 * sin(2.0 * SF_PI * t / 3.1 + r->ae_ph[1])));
     sparkles(r, k);
     for (int i = 0; i < r->nsp; i++)
         splat(r, &r->sp[i], 1.0f);
@@ -842,7 +864,8 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
 
     float q[Q_N];
     float *Lr = r->rb[0], *Lg = r->rb[1], *Lb = r->rb[2];
-    float *chop = r->rb[3], *pfa = r->rb[4], *eva = r->rb[5], *t7a = r->rb[6], *ssw = r->rb[7], *rra = r->rb[8];
+    float *chop = r->rb[3], *pfa = r->rb[4], *eva = r->rb[5], *t7a = r->rb[6], *ssw = r->rb[7],
+          *rra = r->rb[8];
     float *Q[Q_N];
     for (int c = 0; c < Q_N; c++)
         Q[c] = r->rq + (size_t)c * W;
@@ -857,7 +880,8 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
             float drx = (float)cam->f[0] - (float)cam->up[0] * bb;
             float dry = (float)cam->f[1] - (float)cam->up[1] * bb;
             float drz = (float)cam->f[2] - (float)cam->up[2] * bb;
-            float rx = (float)cam->right[0] * invF, ry = (float)cam->right[1] * invF, rz = (float)cam->right[2] * invF;
+            float rx = (float)cam->right[0] * invF, ry = (float)cam->right[1] * invF,
+                  rz = (float)cam->right[2] * invF;
             for (int u = 0; u < W; u++) {
                 float a = (float)u + jx - (float)cam->cx;
                 float dz = drz + rz * a;
@@ -947,10 +971,10 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
             for (int u = a0; u < a1; u++) {
                 const sf_pix *px = &r->px[row0 + u];
                 float tc[8];
-                sf_tex_pair(&r->tex, Q[Q_X0][u], Q[Q_Y0][u], Q[Q_X1][u], Q[Q_Y1][u], px->l0, px->lf, (uint32_t)K.wb,
-                            r->inv_texel, tc);
-                chop[u] = (tc[0] - 128.0f) * K.c1a + (tc[1] - 128.0f) * K.s1a + (tc[2] - 128.0f) * K.c2a +
-                          (tc[3] - 128.0f) * K.s2a;
+                sf_tex_pair(&r->tex, Q[Q_X0][u], Q[Q_Y0][u], Q[Q_X1][u], Q[Q_Y1][u], px->l0, px->lf,
+                            (uint32_t)K.wb, r->inv_texel, tc);
+                chop[u] = (tc[0] - 128.0f) * K.c1a + (tc[1] - 128.0f) * K.s1a +
+                          (tc[2] - 128.0f) * K.c2a + (tc[3] - 128.0f) * K.s2a;
                 pfa[u] = tc[4] - 127.5f;
                 eva[u] = (tc[5] - 128.0f) * K.ce + (tc[6] - 128.0f) * K.se;
                 t7a[u] = tc[7] - 127.5f;
@@ -982,7 +1006,8 @@ void sf_render_frame(sf_render *r, int k, uint8_t *yout, uint8_t *cbout, uint8_t
             Yrow[u] = 16.0f + 65.481f * Lr[u] + 128.553f * Lg[u] + 24.966f * Lb[u];
         float *cbr = r->Cbp + (size_t)(v >> 1) * W2, *crr = r->Crp + (size_t)(v >> 1) * W2;
         for (int u = 0; u < W2; u++) {
-            float R = Lr[2 * u] + Lr[2 * u + 1], G = Lg[2 * u] + Lg[2 * u + 1], B = Lb[2 * u] + Lb[2 * u + 1];
+            float R = Lr[2 * u] + Lr[2 * u + 1], G = Lg[2 * u] + Lg[2 * u + 1],
+                  B = Lb[2 * u] + Lb[2 * u + 1];
             cbr[u] += 0.25f * (256.0f - 37.797f * R - 74.203f * G + 112.0f * B);
             crr[u] += 0.25f * (256.0f + 112.0f * R - 93.786f * G - 18.214f * B);
         }

@@ -13,8 +13,9 @@
 
 #include "common.h"
 
-const char *const sf_scene_names[] = {"straight", "two",      "oblique", "weak",     "onset", "nadir",
-                                      "glint",    "overcast", "calm",    "longshore", NULL};
+const char *const sf_scene_names[] = {"straight", "two",       "oblique", "weak",
+                                      "onset",    "nadir",     "glint",   "overcast",
+                                      "calm",     "longshore", NULL};
 
 const char *sf_scene_help(void)
 {
@@ -45,7 +46,8 @@ const char *sf_scene_help(void)
            "             alongshore current, sun ahead (glint); 30 s\n";
 }
 
-static void set_rip(sf_rip *r, sf_rng *g, double x0, double vmin, double vmax, double wmin, double wmax)
+static void set_rip(sf_rip *r, sf_rng *g, double x0, double vmin, double vmax, double wmin,
+                    double wmax)
 {
     memset(r, 0, sizeof *r);
     r->x0 = x0;
@@ -174,8 +176,10 @@ int sf_scene_make(const char *name, uint64_t seed, sf_scene *s)
         double sep = sf_range(&g, 70.0, 100.0), c = sf_range(&g, -8.0, 8.0);
         s->nrips = 2;
         int first = sf_unif(&g) < 0.5; /* which side the faster one is on */
-        set_rip(&s->rip[0], &g, c - 0.5 * sep, first ? 0.45 : 0.65, first ? 0.55 : 0.75, 11.0, 16.0);
-        set_rip(&s->rip[1], &g, c + 0.5 * sep, first ? 0.65 : 0.45, first ? 0.75 : 0.55, 13.0, 20.0);
+        set_rip(&s->rip[0], &g, c - 0.5 * sep, first ? 0.45 : 0.65, first ? 0.55 : 0.75, 11.0,
+                16.0);
+        set_rip(&s->rip[1], &g, c + 0.5 * sep, first ? 0.65 : 0.45, first ? 0.75 : 0.55, 13.0,
+                20.0);
     } else if (strcmp(name, "oblique") == 0) {
         place(s, "Torrey Pines, California (west-facing)", 32.9300, -117.2600, 265.0);
         double sg = sf_unif(&g) < 0.5 ? -1.0 : 1.0;
@@ -248,7 +252,8 @@ int sf_scene_make(const char *name, uint64_t seed, sf_scene *s)
         double v = sf_range(&g, 0.05, 0.10);
         s->ls_v = s->wave_dir_deg < 0 ? -v : v;
     } else if (strcmp(name, "longshore") == 0) {
-        place(s, "Cape Hatteras, North Carolina (east-south-east-facing)", 35.2500, -75.5200, 110.0);
+        place(s, "Cape Hatteras, North Carolina (east-south-east-facing)", 35.2500, -75.5200,
+              110.0);
         double sg = sf_unif(&g) < 0.5 ? -1.0 : 1.0;
         s->wave_dir_deg = sg * sf_range(&g, 15.0, 20.0);
         s->ls_v = sg * sf_range(&g, 0.55, 0.65);

@@ -20,7 +20,8 @@ typedef struct {
 /* out[y*n + x] += sum_m gain_m * sin(2 pi (i x + j y)/n + phase) for the given waves */
 static void add_waves(float *out, int n, const wave *w, const double *gain, int m)
 {
-    float *cx = sf_alloc(sizeof(float) * (size_t)n * 2), *cy = sf_alloc(sizeof(float) * (size_t)n * 2);
+    float *cx = sf_alloc(sizeof(float) * (size_t)n * 2),
+          *cy = sf_alloc(sizeof(float) * (size_t)n * 2);
     for (int k = 0; k < m; k++) {
         for (int x = 0; x < n; x++) {
             double a = 2.0 * SF_PI * (double)w[k].i * x / n;
@@ -65,8 +66,8 @@ static uint8_t to_byte(double v)
 
 /* Random waves with wavelengths in [lmin, lmax] metres, directions around
  * (dx, dy) with a cos^2s spread (isotropic when spread == 0). */
-static int make_waves(wave *w, int m, sf_rng *g, int n, double texel, double lmin, double lmax, double dx,
-                      double dy, int spread)
+static int make_waves(wave *w, int m, sf_rng *g, int n, double texel, double lmin, double lmax,
+                      double dx, double dy, int spread)
 {
     double L = n * texel;
     int got = 0, tries = 0;
@@ -98,10 +99,11 @@ static int make_waves(wave *w, int m, sf_rng *g, int n, double texel, double lmi
 
 /* periodic Worley noise: distances to the nearest and second nearest of
  * jittered points, one per cell of a c x c lattice over the tile */
-static void worley(float *f1, float *f2, int n, int cells, sf_rng *g, const float *wx, const float *wy,
-                   double warp)
+static void worley(float *f1, float *f2, int n, int cells, sf_rng *g, const float *wx,
+                   const float *wy, double warp)
 {
-    double *px = sf_alloc(sizeof(double) * (size_t)cells * cells), *py = sf_alloc(sizeof(double) * (size_t)cells * cells);
+    double *px = sf_alloc(sizeof(double) * (size_t)cells * cells),
+           *py = sf_alloc(sizeof(double) * (size_t)cells * cells);
     for (int k = 0; k < cells * cells; k++) {
         px[k] = sf_unif(g);
         py[k] = sf_unif(g);
@@ -109,7 +111,8 @@ static void worley(float *f1, float *f2, int n, int cells, sf_rng *g, const floa
     double cs = (double)n / cells;
     for (int y = 0; y < n; y++)
         for (int x = 0; x < n; x++) {
-            double u = (x + 0.5 + warp * wx[y * n + x]) / cs, v = (y + 0.5 + warp * wy[y * n + x]) / cs;
+            double u = (x + 0.5 + warp * wx[y * n + x]) / cs,
+                   v = (y + 0.5 + warp * wy[y * n + x]) / cs;
             int cu = (int)floor(u), cv = (int)floor(v);
             double d1 = 1e9, d2 = 1e9;
             for (int dj = -2; dj <= 2; dj++)
@@ -170,8 +173,8 @@ static void mips(sf_tex *t)
         const uint64_t *p = t->lev[l - 1];
         for (int y = 0; y < nl; y++)
             for (int x = 0; x < nl; x++) {
-                uint64_t q[4] = {p[(2 * y) * np + 2 * x], p[(2 * y) * np + 2 * x + 1], p[(2 * y + 1) * np + 2 * x],
-                                 p[(2 * y + 1) * np + 2 * x + 1]};
+                uint64_t q[4] = {p[(2 * y) * np + 2 * x], p[(2 * y) * np + 2 * x + 1],
+                                 p[(2 * y + 1) * np + 2 * x], p[(2 * y + 1) * np + 2 * x + 1]};
                 uint64_t o = 0;
                 for (int c = 0; c < 8; c++) {
                     uint64_t s = 2;
@@ -201,8 +204,8 @@ static void mips(sf_tex *t)
  * of (dx, dy); the slope along (vx, vy) of sum A cos(k.x + p) into a and of
  * sum A sin(k.x + p) into b, both normalised by a's RMS; returns the
  * amplitude-weighted mean wavenumber */
-static double chop_band(float *a, float *b, int n, double texel, sf_rng *g, double l0, double l1, double dx,
-                        double dy, double vx, double vy)
+static double chop_band(float *a, float *b, int n, double texel, sf_rng *g, double l0, double l1,
+                        double dx, double dy, double vx, double vy)
 {
     enum { NW = 90 };
     wave w[NW];
@@ -240,8 +243,8 @@ static double chop_band(float *a, float *b, int n, double texel, sf_rng *g, doub
     return kw > 0 ? ks / kw : 2.0 * SF_PI / l0;
 }
 
-void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double chop_dx, double chop_dy,
-                 double view_x, double view_y)
+void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double chop_dx,
+                 double chop_dy, double view_x, double view_y)
 {
     memset(t, 0, sizeof *t);
     int n = 1 << log2n;
@@ -256,12 +259,14 @@ void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double cho
         ch[c] = sf_alloc(nn);
 
     /* 0-3: the chop's two bands, each a quadrature pair */
-    t->chop_k[0] = (float)chop_band(a, b, n, texel_m, &g, 0.35, 0.9, chop_dx, chop_dy, view_x, view_y);
+    t->chop_k[0] =
+        (float)chop_band(a, b, n, texel_m, &g, 0.35, 0.9, chop_dx, chop_dy, view_x, view_y);
     for (size_t i = 0; i < nn; i++) {
         ch[0][i] = to_byte(a[i]);
         ch[1][i] = to_byte(b[i]);
     }
-    t->chop_k[1] = (float)chop_band(a, b, n, texel_m, &g, 0.9, 2.5, chop_dx, chop_dy, view_x, view_y);
+    t->chop_k[1] =
+        (float)chop_band(a, b, n, texel_m, &g, 0.9, 2.5, chop_dx, chop_dy, view_x, view_y);
     for (size_t i = 0; i < nn; i++) {
         ch[2][i] = to_byte(a[i]);
         ch[3][i] = to_byte(b[i]);
@@ -381,7 +386,8 @@ void sf_sand_make(sf_tex *t, int log2n, double texel_m, uint64_t seed)
     for (int c = 0; c < 4; c++) {
         wave wn[80];
         double gn[80] = {0};
-        int mn = make_waves(wn, 80, &g, n, texel_m, specs[c][0], specs[c][1], 0.6, 0.8, (int)specs[c][2]);
+        int mn = make_waves(wn, 80, &g, n, texel_m, specs[c][0], specs[c][1], 0.6, 0.8,
+                            (int)specs[c][2]);
         for (int k = 0; k < mn; k++)
             gn[k] = 1.0;
         memset(a, 0, sizeof(float) * nn);

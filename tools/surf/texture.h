@@ -28,17 +28,18 @@ typedef struct {
     int log2n, levels;
     double texel_m;
     uint64_t *lev[SF_TEX_LEVELS_MAX];
-    uint64_t *lvp[SF_TEX_LEVELS_MAX]; /* the same with each row followed by a copy of its first texel (stride n + 1) */
+    uint64_t *lvp
+        [SF_TEX_LEVELS_MAX]; /* the same with each row followed by a copy of its first texel (stride n + 1) */
     uint32_t *rowoff[SF_TEX_LEVELS_MAX]; /* row j's offset in lvp, j (n + 1) */
     uint32_t mask[SF_TEX_LEVELS_MAX];    /* n - 1 */
-    float foam_sd[SF_TEX_LEVELS_MAX]; /* standard deviation of channel 4 (0..1) per level */
-    float chop_k[2];                  /* mean wavenumber of each chop band, rad/m */
+    float foam_sd[SF_TEX_LEVELS_MAX];    /* standard deviation of channel 4 (0..1) per level */
+    float chop_k[2];                     /* mean wavenumber of each chop band, rad/m */
 } sf_tex;
 
 /* chop_dir: unit vector (ground x, y) the chop travels along; view: unit
  * horizontal viewing direction of the camera. */
-void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double chop_dx, double chop_dy,
-                 double view_x, double view_y);
+void sf_tex_make(sf_tex *t, int log2n, double texel_m, uint64_t seed, double chop_dx,
+                 double chop_dy, double view_x, double view_y);
 /* The beach's tile: 0 grain (0.1-0.5 m), 1 patches (1.5-5 m), 2 ripples
  * (0.5-1.5 m, one direction), 3 blotches (0.8-3 m; looked up again at an
  * eighth of the scale, 6-24 m, for the large mottling), 4-7 unused. */
@@ -76,7 +77,8 @@ SF_INLINE uint64_t sf_tex_bilin(const sf_tex *t, int l, float u, float v)
 
 /* Trilinear: ground coordinates (metres, kept positive), level l0 and the
  * fraction lf (1/256) toward level l0 + 1. */
-SF_INLINE uint64_t sf_tex_tri(const sf_tex *t, float x, float y, int l0, uint64_t lf, const float *inv_texel)
+SF_INLINE uint64_t sf_tex_tri(const sf_tex *t, float x, float y, int l0, uint64_t lf,
+                              const float *inv_texel)
 {
     float s0 = inv_texel[l0];
     uint64_t a = sf_tex_bilin(t, l0, x * s0, y * s0);
@@ -96,7 +98,8 @@ SF_INLINE uint64_t sf_tex_tri(const sf_tex *t, float x, float y, int l0, uint64_
 #if defined(__SSE2__)
 #include <emmintrin.h>
 
-SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel);
+SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t lf,
+                           const float *inv_texel);
 
 SF_INLINE __m128i sf_bil16(const sf_tex *t, int l, float u, float v)
 {
@@ -104,14 +107,17 @@ SF_INLINE __m128i sf_bil16(const sf_tex *t, int l, float u, float v)
     uint32_t U = (uint32_t)(u * 256.0f), V = (uint32_t)(v * 256.0f);
     uint32_t iu = U >> 8, iv = V >> 8;
     const uint64_t *base = t->lvp[l] + (iu & mask);
-    const uint64_t *p0 = base + t->rowoff[l][iv & mask], *p1 = base + t->rowoff[l][(iv + 1u) & mask];
+    const uint64_t *p0 = base + t->rowoff[l][iv & mask],
+                   *p1 = base + t->rowoff[l][(iv + 1u) & mask];
     const __m128i z = _mm_setzero_si128(), c256 = _mm_set1_epi16(256);
     __m128i ab = _mm_loadu_si128((const __m128i *)p0), cd = _mm_loadu_si128((const __m128i *)p1);
     __m128i wx = _mm_set1_epi16((short)(U & 255u)), gx = _mm_sub_epi16(c256, wx);
-    __m128i top = _mm_srli_epi16(
-        _mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(ab, z), gx), _mm_mullo_epi16(_mm_unpackhi_epi8(ab, z), wx)), 8);
-    __m128i bot = _mm_srli_epi16(
-        _mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(cd, z), gx), _mm_mullo_epi16(_mm_unpackhi_epi8(cd, z), wx)), 8);
+    __m128i top = _mm_srli_epi16(_mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(ab, z), gx),
+                                               _mm_mullo_epi16(_mm_unpackhi_epi8(ab, z), wx)),
+                                 8);
+    __m128i bot = _mm_srli_epi16(_mm_add_epi16(_mm_mullo_epi16(_mm_unpacklo_epi8(cd, z), gx),
+                                               _mm_mullo_epi16(_mm_unpackhi_epi8(cd, z), wx)),
+                                 8);
     __m128i wy = _mm_set1_epi16((short)(V & 255u)), gy = _mm_sub_epi16(c256, wy);
     return _mm_srli_epi16(_mm_add_epi16(_mm_mullo_epi16(top, gy), _mm_mullo_epi16(bot, wy)), 8);
 }
@@ -123,7 +129,8 @@ SF_INLINE __m128i sf_lerp16(__m128i a, __m128i b, uint32_t f)
                           8);
 }
 
-SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel)
+SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t lf,
+                           const float *inv_texel)
 {
     float s0 = inv_texel[l0];
     __m128i a = sf_bil16(t, l0, x * s0, y * s0);
@@ -133,34 +140,38 @@ SF_INLINE __m128i sf_tri16(const sf_tex *t, float x, float y, int l0, uint32_t l
     return sf_lerp16(a, sf_bil16(t, l0 + 1, x * s1, y * s1), lf);
 }
 
-SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float y1, int l0, uint32_t lf, uint32_t wb,
-                           const float *inv_texel, float *out)
+SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float y1, int l0,
+                           uint32_t lf, uint32_t wb, const float *inv_texel, float *out)
 {
-    __m128i v = sf_lerp16(sf_tri16(t, x0, y0, l0, lf, inv_texel), sf_tri16(t, x1, y1, l0, lf, inv_texel), wb);
+    __m128i v = sf_lerp16(sf_tri16(t, x0, y0, l0, lf, inv_texel),
+                          sf_tri16(t, x1, y1, l0, lf, inv_texel), wb);
     __m128i z = _mm_setzero_si128();
     _mm_storeu_ps(out, _mm_cvtepi32_ps(_mm_unpacklo_epi16(v, z)));
     _mm_storeu_ps(out + 4, _mm_cvtepi32_ps(_mm_unpackhi_epi16(v, z)));
 }
 
 /* one trilinear lookup as eight floats 0..255 */
-SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel, float *out)
+SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf,
+                          const float *inv_texel, float *out)
 {
     __m128i v = sf_tri16(t, x, y, l0, lf, inv_texel), z = _mm_setzero_si128();
     _mm_storeu_ps(out, _mm_cvtepi32_ps(_mm_unpacklo_epi16(v, z)));
     _mm_storeu_ps(out + 4, _mm_cvtepi32_ps(_mm_unpackhi_epi16(v, z)));
 }
 #else
-SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf, const float *inv_texel, float *out)
+SF_INLINE void sf_tex_one(const sf_tex *t, float x, float y, int l0, uint32_t lf,
+                          const float *inv_texel, float *out)
 {
     uint64_t v = sf_tex_tri(t, x, y, l0, lf, inv_texel);
     for (int c = 0; c < 8; c++)
         out[c] = SF_CH(v, c);
 }
 
-SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float y1, int l0, uint32_t lf, uint32_t wb,
-                           const float *inv_texel, float *out)
+SF_INLINE void sf_tex_pair(const sf_tex *t, float x0, float y0, float x1, float y1, int l0,
+                           uint32_t lf, uint32_t wb, const float *inv_texel, float *out)
 {
-    uint64_t v = sf_lerp8(sf_tex_tri(t, x0, y0, l0, lf, inv_texel), sf_tex_tri(t, x1, y1, l0, lf, inv_texel), wb);
+    uint64_t v = sf_lerp8(sf_tex_tri(t, x0, y0, l0, lf, inv_texel),
+                          sf_tex_tri(t, x1, y1, l0, lf, inv_texel), wb);
     for (int c = 0; c < 8; c++)
         out[c] = SF_CH(v, c);
 }

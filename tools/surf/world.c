@@ -135,7 +135,8 @@ double sf_crest_mult(const sf_world *w, long n)
     double e = 2.0 * sf_unif(&g) - 1.0;
     sf_rng gp = sf_rng_for(s->seed, sf_hash_str(s->name), 17);
     double ph = 2.0 * SF_PI * sf_unif(&gp);
-    double m = 1.0 + s->group_amp * sin(2.0 * SF_PI * (double)n / s->group_waves + ph) + s->wave_rand * e;
+    double m =
+        1.0 + s->group_amp * sin(2.0 * SF_PI * (double)n / s->group_waves + ph) + s->wave_rand * e;
     return sf_clamp(m, 0.6, 1.4);
 }
 

@@ -6,23 +6,24 @@
 
 #include "scene.h"
 
-#define SF_NCLASS 5 /* wave-height classes m = 0.6, 0.8, ..., 1.4 of the nominal height */
+#define SF_NCLASS 5         /* wave-height classes m = 0.6, 0.8, ..., 1.4 of the nominal height */
 #define SF_RETURN_RATIO 5.0 /* return-flow width / rip width (sigma) */
 #define SF_KTAB_DH 0.005    /* depth step of the wavenumber table, m */
 #define SF_KTAB_N 8000      /* ... up to 40 m; deeper uses the solver */
 
 typedef struct {
     const sf_scene *s;
-    double omega;      /* 2 pi / T */
-    double kx;         /* alongshore wavenumber (Snell's constant), rad/m */
+    double omega;                         /* 2 pi / T */
+    double kx;                            /* alongshore wavenumber (Snell's constant), rad/m */
     double h_off, k_off, cg_off, cos_off; /* depth, wavenumber, group speed, cos(angle) at y_off */
-    double sigma_c[SF_MAX_RIPS];  /* bar-gap Gaussian sigma */
-    double sigma0[SF_MAX_RIPS];   /* neck Gaussian sigma */
+    double sigma_c[SF_MAX_RIPS];          /* bar-gap Gaussian sigma */
+    double sigma0[SF_MAX_RIPS];           /* neck Gaussian sigma */
     double y_peak;     /* cross-shore position of the rips' peak speed (the bar crest) */
     double surf_w;     /* surf-zone width X_s = bar_y + bar_sigma */
     double head_len;   /* decay length of the rip head beyond the peak */
     double spread_len; /* length over which the head's width grows by one neck width */
-    double ktab[SF_KTAB_N + 1]; /* wavenumber at depth i * SF_KTAB_DH (linear dispersion, exact at the nodes) */
+    double ktab[SF_KTAB_N +
+                1]; /* wavenumber at depth i * SF_KTAB_DH (linear dispersion, exact at the nodes) */
 } sf_world;
 
 void sf_world_init(sf_world *w, const sf_scene *s);

@@ -65,7 +65,8 @@ int ground_to_pixel(const sy_camera *c, double x, double y, double *u, double *v
 double image_speed(const sy_camera *c, double x, double y, double gu, double gv, double dt)
 {
     double u0, v0, u1, v1;
-    if (ground_to_pixel(c, x, y, &u0, &v0) || ground_to_pixel(c, x + gu * dt, y + gv * dt, &u1, &v1))
+    if (ground_to_pixel(c, x, y, &u0, &v0) ||
+        ground_to_pixel(c, x + gu * dt, y + gv * dt, &u1, &v1))
         return 0.0;
     return hypot(u1 - u0, v1 - v0);
 }
@@ -114,7 +115,7 @@ void drift_offset(const sy_scene *s, double t, double *dx, double *dy)
  * translation of the image this is exact at the image centre only: a real
  * yaw of a tilted camera also turns the image a little about its centre. */
 void gimbal_for_offset(const sy_scene *s, const sy_camera *c, double dx, double dy, double *yaw,
-                              double *pitch)
+                       double *pitch)
 {
     double d[3];
     for (int i = 0; i < 3; i++)

@@ -20,17 +20,23 @@ static void hsv_to_rgb(double h, double s, double v, float out[3])
     double x = c * (1.0 - fabs(fmod(hp, 2.0) - 1.0));
     double r = 0, g = 0, b = 0;
     if (hp < 1) {
-        r = c; g = x;
+        r = c;
+        g = x;
     } else if (hp < 2) {
-        r = x; g = c;
+        r = x;
+        g = c;
     } else if (hp < 3) {
-        g = c; b = x;
+        g = c;
+        b = x;
     } else if (hp < 4) {
-        g = x; b = c;
+        g = x;
+        b = c;
     } else if (hp < 5) {
-        r = x; b = c;
+        r = x;
+        b = c;
     } else {
-        r = c; b = x;
+        r = c;
+        b = x;
     }
     double m = v - c;
     out[0] = (float)(r + m);
@@ -41,19 +47,21 @@ static void hsv_to_rgb(double h, double s, double v, float out[3])
 /* The colours of a clear and of an overcast day (sy_palette in synth.h says
  * where the overcast one comes from). */
 static const sy_palette palette_clear = {
-    208.0, 0.10, 0.06, 0.86, 208.0, 0.12, 0.86, 2500.0,
-    40.0, 0.36, 0.08, 0.83, 0.035, 0.32,
-    176.0, 16.0, 0.50, 0.14, 0.53, -0.12,
-    192.0, 0.64, 0.41, 0.12,
-    {0.92f, 0.94f, 0.93f}, TEX_GAIN,
+    208.0,    0.10, 0.06,   0.86, 208.0,
+    0.12,     0.86, 2500.0, 40.0, 0.36,
+    0.08,     0.83, 0.035,  0.32, 176.0,
+    16.0,     0.50, 0.14,   0.53, -0.12,
+    192.0,    0.64, 0.41,   0.12, {0.92f, 0.94f, 0.93f},
+    TEX_GAIN,
 };
 
 static const sy_palette palette_overcast = {
-    210.0, 0.03, 0.01, 0.80, 210.0, 0.03, 0.78, 900.0,
-    36.0, 0.175, 0.01, 0.63, 0.03, 0.14,
-    150.0, 28.0, 0.095, 0.01, 0.47, 0.03,
-    195.0, 0.10, 0.55, 0.06,
-    {0.80f, 0.82f, 0.85f}, 0.06f,
+    210.0, 0.03,  0.01,  0.80, 210.0,
+    0.03,  0.78,  900.0, 36.0, 0.175,
+    0.01,  0.63,  0.03,  0.14, 150.0,
+    28.0,  0.095, 0.01,  0.47, 0.03,
+    195.0, 0.10,  0.55,  0.06, {0.80f, 0.82f, 0.85f},
+    0.06f,
 };
 
 /* ---- per-pixel precomputation ------------------------------------------ */
@@ -96,9 +104,24 @@ int field_alloc(sy_field *F, int w, int h)
 
 void field_free(sy_field *F)
 {
-    free(F->kind); free(F->gx); free(F->gy); free(F->cu); free(F->cv); for (int k = 0; k < 4; k++) free(F->ofade[k]);
-    free(F->base); free(F->foam_a); free(F->streak); free(F->swash); free(F->wphase); free(F->front_w);
-    free(F->truth_rip); free(F->truth_water); free(F->truth_struct); free(F->sid); free(F->rip_frac);
+    free(F->kind);
+    free(F->gx);
+    free(F->gy);
+    free(F->cu);
+    free(F->cv);
+    for (int k = 0; k < 4; k++)
+        free(F->ofade[k]);
+    free(F->base);
+    free(F->foam_a);
+    free(F->streak);
+    free(F->swash);
+    free(F->wphase);
+    free(F->front_w);
+    free(F->truth_rip);
+    free(F->truth_water);
+    free(F->truth_struct);
+    free(F->sid);
+    free(F->rip_frac);
 }
 
 /* Noise octave spacings (m) of the water texture; the sand uses its own. */
@@ -118,18 +141,20 @@ const sy_palette *scene_palette(const sy_scene *s)
 /* Colour of structure k at ground (x, y): a concrete jetty (light grey,
  * slab joints across it every 3 m, darker weathered edges) or a rubble-mound
  * breakwater (grey-brown armour stones of 1-2.5 m, darker wet toe). */
-static void struct_colour(const sy_scene *s, const sy_struct *t, const sy_noise *nz, double x, double y,
-                          float foot, float out[3])
+static void struct_colour(const sy_scene *s, const sy_struct *t, const sy_noise *nz, double x,
+                          double y, float foot, float out[3])
 {
     float fx = (float)x + NOISE_BIAS, fy = (float)y + NOISE_BIAS;
     double edge = fmin(fmin(x - t->x0, t->x1 - x), fmin(y - t->y0, t->y1 - y)); /* m inside */
     double dim = s->overcast ? 0.93 : 1.0;
     if (t->type == ST_JETTY) {
-        float n = 0.5f * noise2(nz, fx / 0.9f + 301.0f, fy / 0.9f + 17.0f) * octave_fade(0.9f, foot) +
-                  0.5f * noise2(nz, fx / 4.0f + 83.0f, fy / 4.0f + 211.0f);
+        float n =
+            0.5f * noise2(nz, fx / 0.9f + 301.0f, fy / 0.9f + 17.0f) * octave_fade(0.9f, foot) +
+            0.5f * noise2(nz, fx / 4.0f + 83.0f, fy / 4.0f + 211.0f);
         double j = fmod(y - t->y0, 3.0);
         double joint = (j < 0.12 || j > 2.88) ? 0.88 : 1.0;
-        double v = (0.66 + 0.05 * n / NOISE_STD) * joint * (1.0 - 0.18 * (1.0 - smoothd(0.0, 0.5, edge)));
+        double v =
+            (0.66 + 0.05 * n / NOISE_STD) * joint * (1.0 - 0.18 * (1.0 - smoothd(0.0, 0.5, edge)));
         hsv_to_rgb(35.0, 0.05, v * dim, out);
     } else {
         float n = 0.6f * noise2(nz, fx / 2.5f + 57.0f, fy / 2.5f + 401.0f) +
@@ -152,7 +177,8 @@ void field_build(sy_field *F, const sy_scene *s, const sy_camera *c, const sy_no
             double x, y, rg;
             if (pixel_to_ground(c, cu_, cv_, &x, &y, &rg)) {
                 F->kind[i] = PX_SKY;
-                hsv_to_rgb(P->sky_h, P->sky_s + P->sky_ds * (v + F->oy) / (double)s->height, P->sky_v, sky);
+                hsv_to_rgb(P->sky_h, P->sky_s + P->sky_ds * (v + F->oy) / (double)s->height,
+                           P->sky_v, sky);
                 memcpy(F->base + 3 * i, sky, sizeof sky);
                 continue;
             }
@@ -160,7 +186,8 @@ void field_build(sy_field *F, const sy_scene *s, const sy_camera *c, const sy_no
             double xa, ya, xb, yb;
             int du = u + 1 < F->w ? 1 : -1, dv = v + 1 < F->h ? 1 : -1;
             double foot = 1e3;
-            if (!pixel_to_ground(c, cu_ + du, cv_, &xa, &ya, NULL) && !pixel_to_ground(c, cu_, cv_ + dv, &xb, &yb, NULL))
+            if (!pixel_to_ground(c, cu_ + du, cv_, &xa, &ya, NULL) &&
+                !pixel_to_ground(c, cu_, cv_ + dv, &xb, &yb, NULL))
                 foot = fmax(hypot(xa - x, ya - y), hypot(xb - x, yb - y));
             F->gx[i] = (float)x;
             F->gy[i] = (float)y;
@@ -187,14 +214,19 @@ void field_build(sy_field *F, const sy_scene *s, const sy_camera *c, const sy_no
                 F->kind[i] = PX_SAND;
                 float t = 0.0f;
                 t += 0.50f * noise2(nz, fx / 5.0f + 11.0f, fy / 5.0f + 3.0f);
-                t += 0.50f * noise2(nz, fx / 1.2f + 37.0f, fy / 1.2f + 71.0f) * octave_fade(1.2f, (float)foot);
-                t += 0.45f * noise2(nz, fx / 0.6f + 5.0f, fy / 0.6f + 91.0f) * octave_fade(0.6f, (float)foot);
-                t += 0.35f * noise2(nz, fx / 0.3f + 53.0f, fy / 0.3f + 13.0f) * octave_fade(0.3f, (float)foot);
+                t += 0.50f * noise2(nz, fx / 1.2f + 37.0f, fy / 1.2f + 71.0f) *
+                     octave_fade(1.2f, (float)foot);
+                t += 0.45f * noise2(nz, fx / 0.6f + 5.0f, fy / 0.6f + 91.0f) *
+                     octave_fade(0.6f, (float)foot);
+                t += 0.35f * noise2(nz, fx / 0.3f + 53.0f, fy / 0.3f + 13.0f) *
+                     octave_fade(0.3f, (float)foot);
                 t /= 0.9f * NOISE_STD * 1.8f;
                 /* wet band: darkest at the water, a fairly sharp edge ~3.5 m up
                  * the beach where the last swash reached */
-                double wet = (1.0 - smoothd(3.0, 3.8, -sy)) * (0.75 + 0.25 * (1.0 - smoothd(0.0, 3.5, -sy)));
-                double hue = P->sand_h + 3.0 * noise2(nz, fx / 23.0f + 7.0f, fy / 23.0f + 7.0f) / NOISE_STD * 0.3;
+                double wet =
+                    (1.0 - smoothd(3.0, 3.8, -sy)) * (0.75 + 0.25 * (1.0 - smoothd(0.0, 3.5, -sy)));
+                double hue = P->sand_h + 3.0 * noise2(nz, fx / 23.0f + 7.0f, fy / 23.0f + 7.0f) /
+                                             NOISE_STD * 0.3;
                 double sat = P->sand_s + P->sand_wet_s * wet;
                 double val = (P->sand_v + P->sand_tex * t) * (1.0 - P->sand_wet_dark * wet);
                 hsv_to_rgb(hue, sat, val, b);
@@ -217,21 +249,25 @@ void field_build(sy_field *F, const sy_scene *s, const sy_camera *c, const sy_no
                 double hue = P->water_h + P->water_dh * deep;
                 double sat = P->water_s + P->water_ds * deep;
                 double val = P->water_v + P->water_dv * deep;
-                val *= 1.0 - P->channel_dark * rf * (1.0 - smoothd(s->y_break, s->y_break + 15.0, sy)); /* channel */
+                val *= 1.0 - P->channel_dark * rf *
+                                 (1.0 - smoothd(s->y_break, s->y_break + 15.0, sy)); /* channel */
                 hsv_to_rgb(hue, sat, val, b);
                 /* swell phase: crests move along (dx, dy); on a curved shore
                  * they follow the shoreline (refracted: shore-normal everywhere) */
                 /* crests wander a little alongshore and lag over the rip (wave-current
                  * interaction), so bores are not ruler-straight */
                 double lin = s->shore_r > 0.0 ? -sy : dx * x + dy * y;
-                F->wphase[i] = (float)(-(lin) / s->wave_len + s->wave_phase +
-                                       0.035 * noise2(nz, fx / 45.0f + 61.0f, fy / 45.0f + 5.0f) / NOISE_STD +
-                                       0.04 * rf);
+                F->wphase[i] =
+                    (float)(-(lin) / s->wave_len + s->wave_phase +
+                            0.035 * noise2(nz, fx / 45.0f + 61.0f, fy / 45.0f + 5.0f) / NOISE_STD +
+                            0.04 * rf);
                 /* breaking: inside the (wiggly) breaker line, less in rip channels */
-                double yb = s->y_break + s->break_wiggle * noise2(nz, fsx / 40.0f + 3.0f, 19.5f) / (2.0 * NOISE_STD);
+                double yb = s->y_break + s->break_wiggle * noise2(nz, fsx / 40.0f + 3.0f, 19.5f) /
+                                             (2.0 * NOISE_STD);
                 double brk = smoothd(yb + 1.0, yb - 6.0, sy);
                 brk *= 0.70 + 0.30 * smoothd(0.0, yb, sy);
-                brk *= 0.75 + 0.25 * (0.5 + noise2(nz, fx / 15.0f + 29.0f, fy / 15.0f + 31.0f) / (2.0 * NOISE_STD));
+                brk *= 0.75 + 0.25 * (0.5 + noise2(nz, fx / 15.0f + 29.0f, fy / 15.0f + 31.0f) /
+                                                (2.0 * NOISE_STD));
                 brk *= 1.0 - 0.85 * gap;
                 F->foam_a[i] = (float)fmax(0.0, brk);
                 /* foam streaks drifting out with the jet, from the breakers to the head */

@@ -42,7 +42,8 @@ void shift_image(const float *in, float *out, int w, int h, double dx, double dy
 /* The window of a larger rendered image: out(u, v) = in(u + m + dx, v + m + dy),
  * bilinear; the caller makes the margin m > |dx| + 1, |dy| + 1, so every
  * sample is inside (no clamped border: the camera really moved). */
-void crop_image(const float *in, int bw, int bh, int m, float *out, int w, int h, double dx, double dy)
+void crop_image(const float *in, int bw, int bh, int m, float *out, int w, int h, double dx,
+                double dy)
 {
     (void)bh;
     double sv0 = m + dy, su0 = m + dx;
@@ -83,8 +84,10 @@ void rgb_to_yuv420(const float *rgb, int w, int h, uint8_t *y, uint8_t *cb, uint
             for (int k = 0; k < 3; k++)
                 m[k] = 0.25f * (rgb[3 * (v0 * w + u0) + k] + rgb[3 * (v0 * w + u1) + k] +
                                 rgb[3 * (v1 * w + u0) + k] + rgb[3 * (v1 * w + u1) + k]);
-            cb[j * cw + i] = clamp_u8(128.0f - 37.797f * m[0] - 74.203f * m[1] + 112.0f * m[2], 16, 240);
-            cr[j * cw + i] = clamp_u8(128.0f + 112.0f * m[0] - 93.786f * m[1] - 18.214f * m[2], 16, 240);
+            cb[j * cw + i] =
+                clamp_u8(128.0f - 37.797f * m[0] - 74.203f * m[1] + 112.0f * m[2], 16, 240);
+            cr[j * cw + i] =
+                clamp_u8(128.0f + 112.0f * m[0] - 93.786f * m[1] - 18.214f * m[2], 16, 240);
         }
     }
 }

@@ -31,79 +31,83 @@
 const char *const sy_prog = "ripwatch-synth";
 static void usage(FILE *to)
 {
-    fprintf(to,
-            "usage: %s --scene NAME --seed N --out DIR [options]\n"
-            "\n"
-            "Renders a synthetic drone clip of a beach with known rip currents and writes\n"
-            "  DIR/video.y4m        YUV 4:2:0, BT.601 studio range (C420mpeg2)\n"
-            "  DIR/truth_rip.pgm    255 = rip (jet offshore speed >= %.0f %% of its peak), 0 elsewhere\n"
-            "  DIR/truth_water.pgm  255 = water incl. foam, 0 = land (and sky)\n"
-            "  DIR/pose.ini         ripwatch config: [camera] width, height, hfov_deg; [pose] lat_deg,\n"
-            "                       lon_deg, height_m, yaw_deg, pitch_deg (-90 = straight down),\n"
-            "                       roll_deg, takeoff_height_m = 0\n"
-            "  DIR/video.srt        DJI-style flight log (bracket style, one block per frame,\n"
-            "                       FrameCnt, rel_alt = height, abs_alt = height + 10, gb_yaw/\n"
-            "                       gb_pitch/gb_roll): the camera hovering at the pose\n"
-            "  DIR/scene.json       scene parameters: rips in ground metres and pixels, speeds in\n"
-            "                       m/s and px/frame, GSD, jitter offsets; per rip the truth mask's\n"
-            "                       ground centroid east/north of the camera nadir, its mean offshore\n"
-            "                       speed and heading; drift: per-frame camera offsets and gimbal\n"
-            "                       angles; jetty: the structures; curved: the shoreline circle\n"
-            "  DIR/truth_structure.pgm  (jetty only) 255 = jetty or breakwater, 0 elsewhere\n"
-            "Same arguments give the same bytes.\n"
-            "\n"
-            "scenes:\n"
-            "  one-rip   one rip current (jet core 19-23 m wide, 0.8-1.0 m/s) with feeders\n"
-            "  two-rips  two rips ~45 m apart\n"
-            "  no-rip    same beach, weak drift (< 0.1 m/s) and waves only\n"
-            "  jitter    one rip, camera jitter of 1.5 px\n"
-            "  oblique   no rip: oblique waves (20-30 deg off shore-normal) driving a strong\n"
-            "            0.55-0.75 m/s longshore current (a hard negative)\n"
-            "  nadir     one rip seen straight down from 90 m\n"
-            "  drift     one rip; the gimbal drifts: a global image motion of 1.1-1.7 px/s\n"
-            "            sideways and 0.15-0.35 px/s up or down (the rate varying 20-30 %% over\n"
-            "            6-9 s), 10-20 px over the default 10 s clip, plus 0.5 px jitter; a real\n"
-            "            camera move (rendered with a margin and cropped, no smeared border);\n"
-            "            truth in frame 0's pixels; video.srt logs gb_yaw/gb_pitch per frame;\n"
-            "            at most 1000 px of drift (about 9000 frames at 15 fps)\n"
-            "  high      one rip seen from 100 m at 30 fps (GSD 0.38 m/px; the rip's peak\n"
-            "            moves 0.06-0.075 px/frame), shoreline as in one-rip\n"
-            "  overcast  one rip under an overcast sky: grey-green water (HSV saturation ~0.09),\n"
-            "            grey-beige sand (~0.16, a little brighter than the water), dimmer foam,\n"
-            "            softer texture and swell, after the real overcast Duck frame\n"
-            "  jetty     camera 50 m up, pitch -42: a concrete jetty 4-6 m wide, 50-70 m long\n"
-            "            from the beach near the image centre with one rip along one side (axis\n"
-            "            one sigma off its edge) running ~13 m past its tip, and a detached\n"
-            "            breakwater 20-30 m x 4-6 m, 61-74 m offshore, 30-40 m alongshore on\n"
-            "            the jetty's other side; no flow through either\n"
-            "  curved    a curved shore (a headland, radius 70-90 m) whose normal turns 22-28\n"
-            "            deg where the shoreline leaves the frame; one rip where the shore\n"
-            "            normal is 6-14 deg off the image vertical, surf zone and currents\n"
-            "            following the local shore\n"
-            "\n"
-            "options:\n"
-            "  --scene NAME     scene (default one-rip)\n"
-            "  --seed N         seed, 0..2^64-1 (default 1)\n"
-            "  --out DIR        output directory, created if missing (required)\n"
-            "  --width W        frame width, 16..7680 (default 480)\n"
-            "  --height H       frame height, 16..4320 (default 270)\n"
-            "  --frames N       number of frames, 1..100000 (default 150)\n"
-            "  --fps F          frame rate, e.g. 15, 29.97 or 30000/1001 (default 15; 30 for 'high')\n"
-            "  --jitter PX      camera jitter amplitude in px, 0..20 (default 0; 1.5 for 'jitter',\n"
-            "                   0.5 for 'drift')\n"
-            "  --avi            also write DIR/video.avi (Motion-JPEG through OpenCV), the same\n"
-            "                   frames as an encoded video\n"
-            "  --altitude M     camera height above the sea, 5..1000 m (default 45; 90 for 'nadir',\n"
-            "                   100 for 'high', 50 for 'jetty')\n"
-            "  --pitch DEG      optical axis above the horizon, -90..-5 (default -50; -90 for 'nadir',\n"
-            "                   -42 for 'jetty')\n"
-            "  --hfov DEG       horizontal field of view, 20..120 (default 70)\n"
-            "  --help           this text\n"
-            "\n"
-            "Defaults: 480x270, 15 fps, camera 45 m up, pitch -50, hfov 70 (GSD 0.17 m/px at the\n"
-            "image centre; a rip moves ~0.23-0.27 px/frame at its peak). Exit: 0 done, 1 write error,\n"
-            "2 bad arguments.\n",
-            sy_prog, 100.0 * RIP_TRUTH_FRACTION);
+    fprintf(
+        to,
+        "usage: %s --scene NAME --seed N --out DIR [options]\n"
+        "\n"
+        "Renders a synthetic drone clip of a beach with known rip currents and writes\n"
+        "  DIR/video.y4m        YUV 4:2:0, BT.601 studio range (C420mpeg2)\n"
+        "  DIR/truth_rip.pgm    255 = rip (jet offshore speed >= %.0f %% of its peak), 0 "
+        "elsewhere\n"
+        "  DIR/truth_water.pgm  255 = water incl. foam, 0 = land (and sky)\n"
+        "  DIR/pose.ini         ripwatch config: [camera] width, height, hfov_deg; [pose] "
+        "lat_deg,\n"
+        "                       lon_deg, height_m, yaw_deg, pitch_deg (-90 = straight down),\n"
+        "                       roll_deg, takeoff_height_m = 0\n"
+        "  DIR/video.srt        DJI-style flight log (bracket style, one block per frame,\n"
+        "                       FrameCnt, rel_alt = height, abs_alt = height + 10, gb_yaw/\n"
+        "                       gb_pitch/gb_roll): the camera hovering at the pose\n"
+        "  DIR/scene.json       scene parameters: rips in ground metres and pixels, speeds in\n"
+        "                       m/s and px/frame, GSD, jitter offsets; per rip the truth mask's\n"
+        "                       ground centroid east/north of the camera nadir, its mean offshore\n"
+        "                       speed and heading; drift: per-frame camera offsets and gimbal\n"
+        "                       angles; jetty: the structures; curved: the shoreline circle\n"
+        "  DIR/truth_structure.pgm  (jetty only) 255 = jetty or breakwater, 0 elsewhere\n"
+        "Same arguments give the same bytes.\n"
+        "\n"
+        "scenes:\n"
+        "  one-rip   one rip current (jet core 19-23 m wide, 0.8-1.0 m/s) with feeders\n"
+        "  two-rips  two rips ~45 m apart\n"
+        "  no-rip    same beach, weak drift (< 0.1 m/s) and waves only\n"
+        "  jitter    one rip, camera jitter of 1.5 px\n"
+        "  oblique   no rip: oblique waves (20-30 deg off shore-normal) driving a strong\n"
+        "            0.55-0.75 m/s longshore current (a hard negative)\n"
+        "  nadir     one rip seen straight down from 90 m\n"
+        "  drift     one rip; the gimbal drifts: a global image motion of 1.1-1.7 px/s\n"
+        "            sideways and 0.15-0.35 px/s up or down (the rate varying 20-30 %% over\n"
+        "            6-9 s), 10-20 px over the default 10 s clip, plus 0.5 px jitter; a real\n"
+        "            camera move (rendered with a margin and cropped, no smeared border);\n"
+        "            truth in frame 0's pixels; video.srt logs gb_yaw/gb_pitch per frame;\n"
+        "            at most 1000 px of drift (about 9000 frames at 15 fps)\n"
+        "  high      one rip seen from 100 m at 30 fps (GSD 0.38 m/px; the rip's peak\n"
+        "            moves 0.06-0.075 px/frame), shoreline as in one-rip\n"
+        "  overcast  one rip under an overcast sky: grey-green water (HSV saturation ~0.09),\n"
+        "            grey-beige sand (~0.16, a little brighter than the water), dimmer foam,\n"
+        "            softer texture and swell, after the real overcast Duck frame\n"
+        "  jetty     camera 50 m up, pitch -42: a concrete jetty 4-6 m wide, 50-70 m long\n"
+        "            from the beach near the image centre with one rip along one side (axis\n"
+        "            one sigma off its edge) running ~13 m past its tip, and a detached\n"
+        "            breakwater 20-30 m x 4-6 m, 61-74 m offshore, 30-40 m alongshore on\n"
+        "            the jetty's other side; no flow through either\n"
+        "  curved    a curved shore (a headland, radius 70-90 m) whose normal turns 22-28\n"
+        "            deg where the shoreline leaves the frame; one rip where the shore\n"
+        "            normal is 6-14 deg off the image vertical, surf zone and currents\n"
+        "            following the local shore\n"
+        "\n"
+        "options:\n"
+        "  --scene NAME     scene (default one-rip)\n"
+        "  --seed N         seed, 0..2^64-1 (default 1)\n"
+        "  --out DIR        output directory, created if missing (required)\n"
+        "  --width W        frame width, 16..7680 (default 480)\n"
+        "  --height H       frame height, 16..4320 (default 270)\n"
+        "  --frames N       number of frames, 1..100000 (default 150)\n"
+        "  --fps F          frame rate, e.g. 15, 29.97 or 30000/1001 (default 15; 30 for 'high')\n"
+        "  --jitter PX      camera jitter amplitude in px, 0..20 (default 0; 1.5 for 'jitter',\n"
+        "                   0.5 for 'drift')\n"
+        "  --avi            also write DIR/video.avi (Motion-JPEG through OpenCV), the same\n"
+        "                   frames as an encoded video\n"
+        "  --altitude M     camera height above the sea, 5..1000 m (default 45; 90 for 'nadir',\n"
+        "                   100 for 'high', 50 for 'jetty')\n"
+        "  --pitch DEG      optical axis above the horizon, -90..-5 (default -50; -90 for "
+        "'nadir',\n"
+        "                   -42 for 'jetty')\n"
+        "  --hfov DEG       horizontal field of view, 20..120 (default 70)\n"
+        "  --help           this text\n"
+        "\n"
+        "Defaults: 480x270, 15 fps, camera 45 m up, pitch -50, hfov 70 (GSD 0.17 m/px at the\n"
+        "image centre; a rip moves ~0.23-0.27 px/frame at its peak). Exit: 0 done, 1 write error,\n"
+        "2 bad arguments.\n",
+        sy_prog, 100.0 * RIP_TRUTH_FRACTION);
 }
 
 static int bad_arg(const char *fmt, ...)
@@ -219,8 +223,9 @@ static int parse_args(int argc, char **argv, sy_scene *s, const char **out, int 
             *want_avi = 1;
             continue;
         }
-        static const char *const known[] = {"--scene", "--seed", "--out", "--width", "--height", "--frames",
-                                            "--fps", "--jitter", "--altitude", "--pitch", "--hfov"};
+        static const char *const known[] = {"--scene",    "--seed",   "--out", "--width",
+                                            "--height",   "--frames", "--fps", "--jitter",
+                                            "--altitude", "--pitch",  "--hfov"};
         int k = -1;
         for (int j = 0; j < (int)(sizeof known / sizeof known[0]); j++)
             if (!strcmp(a, known[j]))
@@ -237,7 +242,8 @@ static int parse_args(int argc, char **argv, sy_scene *s, const char **out, int 
             if (!scene_find(v)) {
                 char list[256] = "";
                 for (int q = 0; q < sy_n_scenes; q++)
-                    snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", q ? ", " : "", sy_scenes[q].name);
+                    snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", q ? ", " : "",
+                             sy_scenes[q].name);
                 return bad_arg("--scene: unknown scene '%s' (%s)", v, list);
             }
             s->def = scene_find(v);
@@ -274,7 +280,9 @@ static int parse_args(int argc, char **argv, sy_scene *s, const char **out, int 
             break;
         case 6:
             if (parse_fps(v, &s->fps_num, &s->fps_den))
-                return bad_arg("--fps: expected a rate 0.1..1000 such as 15, 29.97 or 30000/1001, got '%s'", v);
+                return bad_arg(
+                    "--fps: expected a rate 0.1..1000 such as 15, 29.97 or 30000/1001, got '%s'",
+                    v);
             s->fps_set = 1;
             break;
         case 7:
@@ -323,7 +331,8 @@ int main(int argc, char **argv)
         double ex, ey;
         drift_offset(&s, (double)(s.frames - 1) * s.fps_den / s.fps_num, &ex, &ey);
         if (fmax(fabs(ex), fabs(ey)) > 1000.0)
-            return bad_arg("--frames: the drift scene's camera would drift %.0f px over %d frames; at most 1000 px",
+            return bad_arg("--frames: the drift scene's camera would drift %.0f px over %d frames; "
+                           "at most 1000 px",
                            hypot(ex, ey), s.frames);
     }
     sy_camera cam;
@@ -347,10 +356,16 @@ int main(int argc, char **argv)
     double *jit = calloc(2 * (size_t)s.frames, sizeof(double));
     double *off = calloc(2 * (size_t)s.frames, sizeof(double));
     double *gimbal = drifting ? calloc(2 * (size_t)s.frames, sizeof(double)) : NULL;
-    if (field_alloc(&F, s.width, s.height) || !rgb || !rgb2 || !yuv || !jit || !off || (drifting && !gimbal)) {
+    if (field_alloc(&F, s.width, s.height) || !rgb || !rgb2 || !yuv || !jit || !off ||
+        (drifting && !gimbal)) {
         fprintf(stderr, "%s: out of memory for a %dx%d clip\n", sy_prog, s.width, s.height);
         field_free(&F);
-        free(rgb); free(rgb2); free(yuv); free(jit); free(off); free(gimbal);
+        free(rgb);
+        free(rgb2);
+        free(yuv);
+        free(jit);
+        free(off);
+        free(gimbal);
         return 1;
     }
     field_build(&F, &s, &cam, &nz);
@@ -371,7 +386,13 @@ int main(int argc, char **argv)
             fprintf(stderr, "%s: out of memory for a %dx%d clip\n", sy_prog, s.width, s.height);
             field_free(&F);
             field_free(&FB);
-            free(rgb); free(rgb2); free(yuv); free(jit); free(off); free(gimbal); free(rgbb);
+            free(rgb);
+            free(rgb2);
+            free(yuv);
+            free(jit);
+            free(off);
+            free(gimbal);
+            free(rgbb);
             return 1;
         }
         FB.ox = FB.oy = -margin;
@@ -386,7 +407,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s: cannot create: %s\n", sy_prog, path, rw_strerror(rc));
         field_free(&F);
         field_free(&FB);
-        free(rgb); free(rgb2); free(yuv); free(jit); free(off); free(gimbal); free(rgbb);
+        free(rgb);
+        free(rgb2);
+        free(yuv);
+        free(jit);
+        free(off);
+        free(gimbal);
+        free(rgbb);
         return 1;
     }
     rw_cv_writer *aw = NULL;
@@ -402,7 +429,14 @@ int main(int argc, char **argv)
             rw_y4m_writer_abort(yw);
             field_free(&F);
             field_free(&FB);
-            free(rgb); free(rgb2); free(yuv); free(jit); free(off); free(gimbal); free(rgbb); free(bgr);
+            free(rgb);
+            free(rgb2);
+            free(yuv);
+            free(jit);
+            free(off);
+            free(gimbal);
+            free(rgbb);
+            free(bgr);
             return 1;
         }
     }
@@ -421,7 +455,8 @@ int main(int argc, char **argv)
         const float *img = rgb;
         if (drifting) {
             render_frame(&FB, &s, &nz, f, rgbb);
-            crop_image(rgbb, FB.w, FB.h, margin, rgb, s.width, s.height, off[2 * f], off[2 * f + 1]);
+            crop_image(rgbb, FB.w, FB.h, margin, rgb, s.width, s.height, off[2 * f],
+                       off[2 * f + 1]);
         } else {
             render_frame(&F, &s, &nz, f, rgb);
             if (jit[2 * f] != 0.0 || jit[2 * f + 1] != 0.0) {
@@ -487,9 +522,10 @@ int main(int argc, char **argv)
         free(sb.d);
     }
     if (!status)
-        printf("%s: scene %s seed %llu: %d frames %dx%d at %d/%d fps, GSD %.3f m/px -> %s (%.2f s)\n", sy_prog,
-               s.name, (unsigned long long)s.seed, s.frames, s.width, s.height, s.fps_num, s.fps_den,
-               st.gsd_across, out, st.render_s);
+        printf(
+            "%s: scene %s seed %llu: %d frames %dx%d at %d/%d fps, GSD %.3f m/px -> %s (%.2f s)\n",
+            sy_prog, s.name, (unsigned long long)s.seed, s.frames, s.width, s.height, s.fps_num,
+            s.fps_den, st.gsd_across, out, st.render_s);
     field_free(&F);
     field_free(&FB);
     free(rgb);

@@ -111,7 +111,7 @@ int struct_at(const sy_scene *s, double x, double y)
  * down smoothly to 0 at its edge (a wall), and on the far side of a jetty
  * from the rip the jet and its feeders are blocked until past its tip. */
 void current_at(const sy_scene *s, double x, double y, double *u, double *v, double *rip_frac,
-                       double *gap)
+                double *gap)
 {
     double uu = s->drift_u, vv = s->drift_v, rf = 0.0, gp = 0.0;
     double th, yy; /* shore normal angle and distance offshore (straight: 0, y) */
@@ -140,7 +140,9 @@ void current_at(const sy_scene *s, double x, double y, double *u, double *v, dou
         /* feeders: alongshore toward the jet in the inner surf zone */
         double xi = (xr - r->x0) / (2.6 * r->sigma);
         double fx = xi * exp(0.5 * (1.0 - xi * xi)) * block;
-        double hy = yy < -1.0 ? 0.0 : exp(-((yy - 0.2 * s->y_break) / (0.18 * s->y_break)) * ((yy - 0.2 * s->y_break) / (0.18 * s->y_break)));
+        double hy = yy < -1.0 ? 0.0
+                              : exp(-((yy - 0.2 * s->y_break) / (0.18 * s->y_break)) *
+                                    ((yy - 0.2 * s->y_break) / (0.18 * s->y_break)));
         uu -= s->feeder_frac * r->peak * fx * hy;
         /* breaking gap over the channel, in the surf zone */
         double xg = (xr - jet_axis(s, r, yy, NULL)) / (1.3 * r->sigma);
@@ -150,7 +152,8 @@ void current_at(const sy_scene *s, double x, double y, double *u, double *v, dou
     }
     if (s->longshore != 0.0) {
         double yb = s->y_break;
-        double prof = smoothd(-1.0, 5.0, yy) * exp(-((yy - 0.55 * yb) / (0.35 * yb)) * ((yy - 0.55 * yb) / (0.35 * yb)));
+        double prof = smoothd(-1.0, 5.0, yy) *
+                      exp(-((yy - 0.55 * yb) / (0.35 * yb)) * ((yy - 0.55 * yb) / (0.35 * yb)));
         uu += s->longshore * prof;
     }
     if (s->shore_r > 0.0) {

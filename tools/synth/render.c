@@ -6,10 +6,10 @@
 #include "synth.h"
 
 typedef struct {
-    float w[2];      /* crossfade weights */
-    float tau[2];    /* advection time of each copy, s */
+    float w[2];         /* crossfade weights */
+    float tau[2];       /* advection time of each copy, s */
     float ox[2], oy[2]; /* noise offsets of each copy's current period, m */
-    float norm;      /* 1 / sqrt(w0^2 + w1^2) */
+    float norm;         /* 1 / sqrt(w0^2 + w1^2) */
 } sy_adv;
 
 static void advection_phase(sy_adv *a, double t, uint64_t seed)
@@ -28,8 +28,8 @@ static void advection_phase(sy_adv *a, double t, uint64_t seed)
 }
 
 /* Texture T (std ~1) and coarse foam patchiness C (std ~1) at pixel i. */
-static inline void water_texture(const sy_field *F, int i, const sy_adv *a, const sy_noise *nz, float *T,
-                                 float *C)
+static inline void water_texture(const sy_field *F, int i, const sy_adv *a, const sy_noise *nz,
+                                 float *T, float *C)
 {
     float t = 0.0f, cc = 0.0f;
     float w0 = F->ofade[0][i], w1 = F->ofade[1][i], w2 = F->ofade[2][i], w3 = F->ofade[3][i];
@@ -76,8 +76,10 @@ void render_frame(const sy_field *F, const sy_scene *s, const sy_noise *nz, int 
         uint64_t r = (F->ox | F->oy) ? hash3(ns, (uint64_t)(int64_t)(i % F->w + F->ox),
                                              (uint64_t)(int64_t)(i / F->w + F->oy))
                                      : splitmix64(&ns);
-        float e = ((float)(r & 0xffff) + (float)((r >> 16) & 0xffff) + (float)((r >> 32) & 0xffff)) *
-                      (1.0f / 65536.0f) - 1.5f;
+        float e =
+            ((float)(r & 0xffff) + (float)((r >> 16) & 0xffff) + (float)((r >> 32) & 0xffff)) *
+                (1.0f / 65536.0f) -
+            1.5f;
         e *= SENSOR_NOISE * 2.0f; /* std of the sum is 0.5 */
         if (F->kind[i] != PX_WATER) {
             o[0] = b[0] + e;

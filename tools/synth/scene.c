@@ -10,17 +10,17 @@
  * currents (and camera); the later ones are one rip under a field condition. */
 const sy_scene_def sy_scenes[] = {
     /* name      height  pitch fps shore_row rips          overcast jitter cond */
-    {"one-rip",   45.0, -50.0, 0,  0.30, SY_RIPS_ONE,     0, 0.0, SY_COND_NONE},
-    {"two-rips",  45.0, -50.0, 0,  0.30, SY_RIPS_TWO,     0, 0.0, SY_COND_NONE},
-    {"no-rip",    45.0, -50.0, 0,  0.30, SY_RIPS_NONE,    0, 0.0, SY_COND_NONE},
-    {"jitter",    45.0, -50.0, 0,  0.30, SY_RIPS_ONE,     0, 1.5, SY_COND_NONE},
-    {"oblique",   45.0, -50.0, 0,  0.30, SY_RIPS_OBLIQUE, 0, 0.0, SY_COND_NONE},
-    {"nadir",     90.0, -90.0, 0,  0.30, SY_RIPS_ONE,     0, 0.0, SY_COND_NONE},
-    {"drift",     45.0, -50.0, 0,  0.30, SY_RIPS_ONE,     0, 0.5, SY_COND_DRIFT},
-    {"high",     100.0, -50.0, 30, 0.30, SY_RIPS_ONE,     0, 0.0, SY_COND_NONE},
-    {"overcast",  45.0, -50.0, 0,  0.30, SY_RIPS_ONE,     1, 0.0, SY_COND_NONE},
-    {"jetty",     50.0, -42.0, 0,  0.30, SY_RIPS_ONE,     0, 0.0, SY_COND_JETTY},
-    {"curved",    45.0, -50.0, 0,  0.20, SY_RIPS_ONE,     0, 0.0, SY_COND_CURVED},
+    {"one-rip", 45.0, -50.0, 0, 0.30, SY_RIPS_ONE, 0, 0.0, SY_COND_NONE},
+    {"two-rips", 45.0, -50.0, 0, 0.30, SY_RIPS_TWO, 0, 0.0, SY_COND_NONE},
+    {"no-rip", 45.0, -50.0, 0, 0.30, SY_RIPS_NONE, 0, 0.0, SY_COND_NONE},
+    {"jitter", 45.0, -50.0, 0, 0.30, SY_RIPS_ONE, 0, 1.5, SY_COND_NONE},
+    {"oblique", 45.0, -50.0, 0, 0.30, SY_RIPS_OBLIQUE, 0, 0.0, SY_COND_NONE},
+    {"nadir", 90.0, -90.0, 0, 0.30, SY_RIPS_ONE, 0, 0.0, SY_COND_NONE},
+    {"drift", 45.0, -50.0, 0, 0.30, SY_RIPS_ONE, 0, 0.5, SY_COND_DRIFT},
+    {"high", 100.0, -50.0, 30, 0.30, SY_RIPS_ONE, 0, 0.0, SY_COND_NONE},
+    {"overcast", 45.0, -50.0, 0, 0.30, SY_RIPS_ONE, 1, 0.0, SY_COND_NONE},
+    {"jetty", 50.0, -42.0, 0, 0.30, SY_RIPS_ONE, 0, 0.0, SY_COND_JETTY},
+    {"curved", 45.0, -50.0, 0, 0.20, SY_RIPS_ONE, 0, 0.0, SY_COND_CURVED},
 };
 const int sy_n_scenes = (int)(sizeof sy_scenes / sizeof sy_scenes[0]);
 
@@ -40,8 +40,8 @@ static double shore_exit_deg(const sy_camera *c, int w, int h, double R)
     double lo = 0.0, hi = -1.0;
     for (double d = 0.05; d < 90.0; d += 0.05) {
         double th = d * SY_PI / 180.0, u, v;
-        int out = ground_to_pixel(c, R * sin(th), R * cos(th) - R, &u, &v) || u > w - 1 || v > h - 1 ||
-                  u < 0 || v < 0;
+        int out = ground_to_pixel(c, R * sin(th), R * cos(th) - R, &u, &v) || u > w - 1 ||
+                  v > h - 1 || u < 0 || v < 0;
         if (out) {
             hi = d;
             break;
@@ -52,8 +52,8 @@ static double shore_exit_deg(const sy_camera *c, int w, int h, double R)
         return 90.0;
     for (int it = 0; it < 40; it++) {
         double d = 0.5 * (lo + hi), th = d * SY_PI / 180.0, u, v;
-        int out = ground_to_pixel(c, R * sin(th), R * cos(th) - R, &u, &v) || u > w - 1 || v > h - 1 ||
-                  u < 0 || v < 0;
+        int out = ground_to_pixel(c, R * sin(th), R * cos(th) - R, &u, &v) || u > w - 1 ||
+                  v > h - 1 || u < 0 || v < 0;
         if (out)
             hi = d;
         else

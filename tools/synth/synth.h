@@ -171,32 +171,32 @@ typedef struct {
 
 /* How a scene lays out its currents (drawn from the beach's stream). */
 enum {
-    SY_RIPS_NONE = 0,  /* the beach's weak drift and waves only */
-    SY_RIPS_ONE,       /* one rip */
-    SY_RIPS_TWO,       /* two rips ~45 m apart */
-    SY_RIPS_OBLIQUE,   /* no rip: oblique waves and a strong longshore current */
+    SY_RIPS_NONE = 0, /* the beach's weak drift and waves only */
+    SY_RIPS_ONE,      /* one rip */
+    SY_RIPS_TWO,      /* two rips ~45 m apart */
+    SY_RIPS_OBLIQUE,  /* no rip: oblique waves and a strong longshore current */
 };
 
 /* A scene's own condition, its parameters drawn from a second stream. */
 enum {
     SY_COND_NONE = 0,
-    SY_COND_DRIFT,     /* the gimbal drifts (a global image motion) */
-    SY_COND_JETTY,     /* a jetty with the rip along it and a detached breakwater */
-    SY_COND_CURVED,    /* a curved shore (a headland) */
+    SY_COND_DRIFT,  /* the gimbal drifts (a global image motion) */
+    SY_COND_JETTY,  /* a jetty with the rip along it and a detached breakwater */
+    SY_COND_CURVED, /* a curved shore (a headland) */
 };
 
 /* One entry of the scene table (scene.c): what a scene is, its defaults. */
 typedef struct {
     const char *name;
-    double cam_h;       /* default camera height, m (--altitude) */
-    double pitch_deg;   /* default pitch, deg (--pitch) */
-    int fps;            /* default frame rate when --fps is not given; 0: the common 15 fps */
-    double shore_row;   /* the shoreline (curved: the headland's apex) this fraction of the
+    double cam_h;     /* default camera height, m (--altitude) */
+    double pitch_deg; /* default pitch, deg (--pitch) */
+    int fps;          /* default frame rate when --fps is not given; 0: the common 15 fps */
+    double shore_row; /* the shoreline (curved: the headland's apex) this fraction of the
                          * height below the frame's centre, when the camera is placed */
-    int rips;           /* SY_RIPS_* */
-    int overcast;       /* overcast palette and flatter swell */
-    double jitter_px;   /* default camera jitter, px (--jitter) */
-    int cond;           /* SY_COND_* */
+    int rips;         /* SY_RIPS_* */
+    int overcast;     /* overcast palette and flatter swell */
+    double jitter_px; /* default camera jitter, px (--jitter) */
+    int cond;         /* SY_COND_* */
 } sy_scene_def;
 
 extern const sy_scene_def sy_scenes[];
@@ -208,37 +208,39 @@ typedef struct {
     uint64_t seed;
     int width, height, frames, fps_num, fps_den;
     /* camera */
-    double cam_h, pitch_deg, yaw_deg, roll_deg, hfov_deg, cam_back; /* cam at (0, -cam_back, cam_h) */
+    double cam_h, pitch_deg, yaw_deg, roll_deg, hfov_deg,
+        cam_back; /* cam at (0, -cam_back, cam_h) */
     double lat_deg, lon_deg;
     /* beach */
-    double y_break;       /* outer edge of the surf zone, m offshore (mean) */
-    double break_wiggle;  /* alongshore variation of the breaker line, m */
+    double y_break;      /* outer edge of the surf zone, m offshore (mean) */
+    double break_wiggle; /* alongshore variation of the breaker line, m */
     /* waves */
     double wave_c, wave_len, wave_dir_deg, wave_phase, swell_amp;
     /* currents */
     int n_rips;
     sy_rip rip[SY_MAX_RIPS];
-    double feeder_frac;  /* feeder peak speed as a fraction of the rip peak */
+    double feeder_frac; /* feeder peak speed as a fraction of the rip peak */
     double drift_u, drift_v;
-    double longshore;    /* peak longshore current in the surf zone, m/s (signed) */
+    double longshore; /* peak longshore current in the surf zone, m/s (signed) */
     /* jitter */
     double jitter_px;
     /* the conditions of the later scenes; all 0 for the first six */
-    int overcast;          /* overcast palette (sy_palette) */
-    double shore_r;        /* curved: radius of the circular shoreline (a headland), m; 0 = straight */
+    int overcast;   /* overcast palette (sy_palette) */
+    double shore_r; /* curved: radius of the circular shoreline (a headland), m; 0 = straight */
     double shore_edge_deg; /* curved: shore-normal angle where the shoreline leaves the frame */
     double drift_rate[2];  /* drift: mean image drift, px/s (x right, y down) */
-    double drift_var, drift_period, drift_phase; /* drift: relative rate variation, its period s, phase */
+    double drift_var, drift_period,
+        drift_phase; /* drift: relative rate variation, its period s, phase */
     int n_struct;
     sy_struct st[SY_MAX_STRUCT];
-    int jetty_side;        /* jetty: the rip is on the +x (1) or -x (-1) side of the jetty */
-    int fps_set;           /* --fps given */
+    int jetty_side; /* jetty: the rip is on the +x (1) or -x (-1) side of the jetty */
+    int fps_set;    /* --fps given */
 } sy_scene;
 
 typedef struct {
-    double c[3];                       /* camera centre, world */
-    double fwd[3], right[3], down[3];  /* unit vectors, world */
-    double f, cx, cy;                  /* focal length and principal point, px */
+    double c[3];                      /* camera centre, world */
+    double fwd[3], right[3], down[3]; /* unit vectors, world */
+    double f, cx, cy;                 /* focal length and principal point, px */
 } sy_camera;
 
 /* The colours of a scene. Clear: a sunny day, blue-green water, warm beige
@@ -254,14 +256,17 @@ typedef struct {
  * water S ~0.08-0.09, V ~0.48-0.53, sand S ~0.16, V ~0.61 (tests/e2e/synth.sh
  * bounds them). The two palettes are in field.c. */
 typedef struct {
-    double sky_h, sky_s, sky_ds, sky_v;           /* sky: hue, saturation at the top (+ ds at the bottom), value */
-    double haze_h, haze_s, haze_v, haze_range;    /* what distance fades to, and the e-folding range, m */
+    double sky_h, sky_s, sky_ds,
+        sky_v; /* sky: hue, saturation at the top (+ ds at the bottom), value */
+    double haze_h, haze_s, haze_v,
+        haze_range; /* what distance fades to, and the e-folding range, m */
     double sand_h, sand_s, sand_wet_s, sand_v, sand_tex, sand_wet_dark;
-    double water_h, water_dh, water_s, water_ds, water_v, water_dv; /* shallow value, + d* * depth proxy */
-    double far_h, far_s, far_v;                   /* far water, drawn flat */
-    double channel_dark;                          /* darkening over a rip channel */
-    float foam[3];                                /* foam colour, RGB */
-    float tex_gain;                               /* water brightness per unit texture std */
+    double water_h, water_dh, water_s, water_ds, water_v,
+        water_dv;               /* shallow value, + d* * depth proxy */
+    double far_h, far_s, far_v; /* far water, drawn flat */
+    double channel_dark;        /* darkening over a rip channel */
+    float foam[3];              /* foam colour, RGB */
+    float tex_gain;             /* water brightness per unit texture std */
 } sy_palette;
 
 /* ---- per-pixel field (field.c) ----------------------------------------- */
@@ -271,19 +276,19 @@ enum { PX_SKY = 0, PX_SAND = 1, PX_WATER = 2, PX_FAR = 3, PX_STRUCT = 4 };
 
 typedef struct {
     int w, h, n;
-    int ox, oy;            /* field pixel (u, v) is camera pixel (u + ox, v + oy) */
+    int ox, oy; /* field pixel (u, v) is camera pixel (u + ox, v + oy) */
     uint8_t *kind;
-    float *gx, *gy;        /* ground point, m */
-    float *cu, *cv;        /* current, m/s */
-    float *ofade[4];       /* fade of each noise octave with the footprint (anti-aliasing) */
-    float *base;           /* 3 per pixel: water colour before modulation, or final land/sky colour */
-    float *foam_a;         /* breaking-foam amplitude */
-    float *streak;         /* foam streaks carried by the rip */
-    float *swash;          /* foam line at the water's edge */
-    float *wphase;         /* swell phase at t = 0, cycles */
-    float *front_w;        /* width of the bore front in time, s */
+    float *gx, *gy;  /* ground point, m */
+    float *cu, *cv;  /* current, m/s */
+    float *ofade[4]; /* fade of each noise octave with the footprint (anti-aliasing) */
+    float *base;     /* 3 per pixel: water colour before modulation, or final land/sky colour */
+    float *foam_a;   /* breaking-foam amplitude */
+    float *streak;   /* foam streaks carried by the rip */
+    float *swash;    /* foam line at the water's edge */
+    float *wphase;   /* swell phase at t = 0, cycles */
+    float *front_w;  /* width of the bore front in time, s */
     uint8_t *truth_rip, *truth_water, *truth_struct;
-    uint8_t *sid;          /* structure index + 1 on structure pixels, else 0 */
+    uint8_t *sid; /* structure index + 1 on structure pixels, else 0 */
     float *rip_frac;
 } sy_field;
 
@@ -296,8 +301,8 @@ typedef struct {
 } sy_buf;
 
 typedef struct {
-    double gsd_across, gsd_along;   /* m/px at the image centre */
-    double centre_x, centre_y;      /* ground point at the image centre */
+    double gsd_across, gsd_along; /* m/px at the image centre */
+    double centre_x, centre_y;    /* ground point at the image centre */
     double render_s;
 } sy_stats;
 
@@ -322,7 +327,8 @@ double rip_x(const sy_scene *s, const sy_rip *r, double x, double th, double n);
 void rip_to_ground(const sy_scene *s, const sy_rip *r, double xr, double n, double *x, double *y);
 double struct_dist(const sy_struct *t, double x, double y);
 int struct_at(const sy_scene *s, double x, double y);
-void current_at(const sy_scene *s, double x, double y, double *u, double *v, double *rip_frac, double *gap);
+void current_at(const sy_scene *s, double x, double y, double *u, double *v, double *rip_frac,
+                double *gap);
 
 /* camera.c: the pinhole camera and its motion */
 void camera_setup(sy_camera *c, const sy_scene *s);
@@ -332,7 +338,8 @@ double image_speed(const sy_camera *c, double x, double y, double gu, double gv,
 double pixel_area(const sy_camera *c, int u, int v);
 void ground_vec_to_en(const sy_scene *s, double dx, double dy, double *east, double *north);
 void drift_offset(const sy_scene *s, double t, double *dx, double *dy);
-void gimbal_for_offset(const sy_scene *s, const sy_camera *c, double dx, double dy, double *yaw, double *pitch);
+void gimbal_for_offset(const sy_scene *s, const sy_camera *c, double dx, double dy, double *yaw,
+                       double *pitch);
 void jitter_offsets(const sy_scene *s, double *jit);
 int drift_offsets(const sy_scene *s, const sy_camera *c, double *jit, double *off, double *gimbal);
 
@@ -347,7 +354,8 @@ void render_frame(const sy_field *F, const sy_scene *s, const sy_noise *nz, int 
 
 /* image.c */
 void shift_image(const float *in, float *out, int w, int h, double dx, double dy);
-void crop_image(const float *in, int bw, int bh, int m, float *out, int w, int h, double dx, double dy);
+void crop_image(const float *in, int bw, int bh, int m, float *out, int w, int h, double dx,
+                double dy);
 void rgb_to_yuv420(const float *rgb, int w, int h, uint8_t *y, uint8_t *cb, uint8_t *cr);
 void rgb_to_bgr8(const float *rgb, size_t n, uint8_t *bgr);
 
@@ -355,8 +363,8 @@ void rgb_to_bgr8(const float *rgb, size_t n, uint8_t *bgr);
 extern const char *const sy_prog;
 
 /* out.c */
-void write_scene_json(sy_buf *b, const sy_scene *s, const sy_camera *c, const sy_field *F, const sy_motion *mo,
-                      const sy_stats *st);
+void write_scene_json(sy_buf *b, const sy_scene *s, const sy_camera *c, const sy_field *F,
+                      const sy_motion *mo, const sy_stats *st);
 void write_pose_ini(sy_buf *b, const sy_scene *s);
 void write_srt(sy_buf *b, const sy_scene *s, const double *gimbal);
 int write_text(const char *dir, const char *name, const sy_buf *b);
