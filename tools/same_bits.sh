@@ -4,14 +4,16 @@
 #   sh tools/same_bits.sh REF_BUILD NEW_BUILD [WORK_DIR]
 #
 # Runs both builds over the same inputs and compares every file they write
-# with cmp (scene.json without its render time): the .flo files of ripwatch-flow on the Middlebury pairs for each
-# flow method, ripwatch-synth's clips and truth, and replays (heatmap,
-# likelihood, rips.json and .geojson, the current, drifter and timex
-# pictures) of a ripwatch-synth clip, an independent ripwatch-surf clip in
-# both fusion modes and other flow methods, and the real frames. A refactoring
-# that changes no behaviour leaves every one the same. Make a reference build
-# with, for example:
-#   git worktree add /tmp/ref main && make -C /tmp/ref -j2 all
+# with cmp (scene.json without its render time): the .flo files of
+# ripwatch-flow on the Middlebury pairs for each flow method,
+# ripwatch-synth's clips and truth, replays (heatmap, likelihood, rips.json
+# and .geojson, the current, drifter and timex pictures) of a ripwatch-synth
+# clip, an independent ripwatch-surf clip in both fusion modes and other
+# flow methods, and the real frames; and the Modbus registers a replay
+# serves at its end, alerts included (tests/support/mbprobe --dump).
+# A refactoring that changes no behaviour leaves every one the same. Make a
+# reference build (and its Modbus client) with, for example:
+#   git worktree add /tmp/ref main && make -C /tmp/ref -j2 all build/support/mbprobe
 #   sh tools/same_bits.sh /tmp/ref/build build
 # Exit status 0 when all are the same, 1 when any differs (each named).
 set -eu
@@ -27,12 +29,18 @@ for b in "$A" "$N"; do
     done
 done
 
+# the Modbus client that reads the registers (either build's)
+PROBE=$N/support/mbprobe
+[ -x "$PROBE" ] || PROBE=$A/support/mbprobe
+[ -x "$PROBE" ] || { echo "same_bits: $N/support/mbprobe: not built (make $N/support/mbprobe)" >&2; exit 2; }
+
 # inputs both builds read: a ripwatch-surf clip (the renderer is not part of
 # either build's product) and a ripwatch-synth clip from the reference
 SURF=$A/ripwatch-surf
 [ -x "$SURF" ] || SURF=$N/ripwatch-surf
 "$SURF" --scene straight --seed 1 --width 480 --height 270 --frames 450 --fps 30 --out "$W/in/surf" >/dev/null
 "$A/ripwatch-synth" --scene one-rip --seed 1 --frames 150 --out "$W/in/synth" >/dev/null
+"$A/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$W/in/synth30" >/dev/null
 
 run() { # side build: the same commands into $W/side
     side=$1
@@ -64,6 +72,14 @@ run() { # side build: the same commands into $W/side
     "$b/ripwatch" replay "$W/in/surf/video.y4m" --config "$W/in/surf/pose.ini" --set flow.omega=0 \
         --set flow.iterations=30 --set fusion.relative=1 --out "$o/replay-surf-jacobi" --quiet
     "$b/ripwatch" replay "$D/real/cinderpe1t-nadir/gimbal0_%04d.jpg" --fps 10 --out "$o/replay-real" --quiet
+    # the Modbus registers a replay serves at its end (TCP on the loopback)
+    port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+    "$b/ripwatch" replay "$W/in/synth30/video.y4m" --config "$W/in/synth30/pose.ini" --out "$o/replay-modbus" \
+        --modbus "tcp:127.0.0.1:$port" --hold 60 --quiet 2>/dev/null &
+    rp=$!
+    "$PROBE" --port "tcp:127.0.0.1:$port" --dump >"$o/modbus-registers.txt"
+    kill "$rp" 2>/dev/null
+    wait "$rp" 2>/dev/null || true
     "$b/ripwatch" replay "$D/real/cinderpe1t-nadir/gimbal0_%04d.jpg" --fps 10 --set fusion.mode=share \
         --out "$o/replay-real-share" --quiet
 }

@@ -10,6 +10,13 @@
  *       one accepted write, then wait until the status reports it applied.
  *   mbprobe --port SPEC --status
  *       print the status block as "key value" lines.
+ *   mbprobe --port SPEC --dump
+ *       wait (up to 120 s) until a replay reports it has finished, then print
+ *       every register of the map as "address value" lines: the status block
+ *       without what depends on the clock or on this client (uptime, rate,
+ *       start time, link counters), every alert slot, the heatmap's header
+ *       and grid. Two builds that serve the same state print the same lines
+ *       (tools/same_bits.sh).
  *   mbprobe --port SPEC --poll LOG
  *       read the status block every 20 ms until SIGTERM/SIGINT (the soak
  *       test's client); LOG gets "t_s frames active state" whenever frames
@@ -377,6 +384,51 @@ static int poll_loop(const char *log_path)
     return unanswered ? 1 : 0;
 }
 
+/* Registers first .. first + n - 1 into out, in reads of at most
+ * RW_MB_MAX_READ. */
+static int read_span(int first, int n, uint16_t *out)
+{
+    for (int k = 0; k < n; k += RW_MB_MAX_READ) {
+        int m = n - k < RW_MB_MAX_READ ? n - k : RW_MB_MAX_READ;
+        if (modbus_read_input_registers(ctx, first + k, m, out + k) != m)
+            return 0;
+    }
+    return 1;
+}
+
+static void dump(void)
+{
+    uint16_t st[RW_IR_STATUS_LEN];
+    for (int i = 0; i < 1200; i++) {
+        if (status_ok(st) && st[RW_IR_STATE] == RW_STATE_FINISHED)
+            break;
+        msleep(100);
+    }
+    check(st[RW_IR_STATE] == RW_STATE_FINISHED, "the replay finished");
+    if (fails)
+        return;
+    for (int a = 0; a < RW_IR_STATUS_LEN; a++) {
+        int clock = a == RW_IR_UPTIME || a == RW_IR_UPTIME + 1 || a == RW_IR_FPS ||
+                    a == RW_IR_START_UNIX || a == RW_IR_START_UNIX + 1 ||
+                    (a >= RW_IR_LINK_STATE && a <= RW_IR_REQUESTS);
+        if (!clock)
+            printf("%d %u\n", a, st[a]);
+    }
+    static uint16_t r[RW_REGMAP_MAX_ALERTS * RW_ALERT_STRIDE + RW_HT_HEADER + RW_REGMAP_MAX_CELLS];
+    int na = st[RW_IR_ALERT_SLOTS] * st[RW_IR_ALERT_STRIDE_REG];
+    check(na <= RW_REGMAP_MAX_ALERTS * RW_ALERT_STRIDE &&
+              read_span(st[RW_IR_ALERT_BASE_REG], na, r),
+          "alert slots read");
+    for (int k = 0; k < na && !fails; k++)
+        printf("%d %u\n", st[RW_IR_ALERT_BASE_REG] + k, r[k]);
+    int nh = RW_HT_HEADER +
+             (st[RW_IR_HEAT_W_MIRROR] * st[RW_IR_HEAT_H_MIRROR] + 1) / 2; /* 2 cells a register */
+    check(nh <= RW_HT_HEADER + RW_REGMAP_MAX_CELLS && read_span(st[RW_IR_HEAT_BASE_REG], nh, r),
+          "heatmap read");
+    for (int k = 0; k < nh && !fails; k++)
+        printf("%d %u\n", st[RW_IR_HEAT_BASE_REG] + k, r[k]);
+}
+
 int main(int argc, char **argv)
 {
     const char *poll_log = NULL;
@@ -390,7 +442,8 @@ int main(int argc, char **argv)
             mode = "write", wr = argv[++i];
         else if (!strcmp(argv[i], "--poll") && i + 1 < argc)
             mode = "poll", poll_log = argv[++i];
-        else if (!strcmp(argv[i], "--bad-traffic") || !strcmp(argv[i], "--status"))
+        else if (!strcmp(argv[i], "--bad-traffic") || !strcmp(argv[i], "--status") ||
+                 !strcmp(argv[i], "--dump"))
             mode = argv[i] + 2;
         else {
             fprintf(stderr, "mbprobe: bad argument '%s'\n", argv[i]);
@@ -399,8 +452,8 @@ int main(int argc, char **argv)
     }
     char err[256];
     if (!port || !mode) {
-        fprintf(stderr,
-                "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | --poll LOG\n");
+        fprintf(stderr, "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | "
+                        "--dump | --poll LOG\n");
         return 2;
     }
     int t = rw_modbus_parse_spec(port, host, sizeof host, &tcp_port, err, sizeof err);
@@ -424,6 +477,8 @@ int main(int argc, char **argv)
         bad_traffic();
     else if (!strcmp(mode, "write"))
         write_one(wr);
+    else if (!strcmp(mode, "dump"))
+        dump();
     else
         print_status();
     modbus_close(ctx);
