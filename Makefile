@@ -101,7 +101,7 @@ SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
 PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-synth $(B)/ripwatch-surf
 
-.PHONY: all deps deps-cross test unit unit-san e2e demo bench evaluate clean docs-check format format-check install cross cross-test
+.PHONY: all deps deps-cross test unit unit-san unit-lanes e2e demo bench evaluate clean docs-check format format-check install cross cross-test
 .DEFAULT_GOAL := all
 # Keep the tools' and tests' objects (make would delete them as intermediates
 # and rebuild every tool on the next run).
@@ -214,6 +214,17 @@ unit-san: $(SUNITS)
 	@set -e; for t in $(SUNITS); do echo "== $$t (ASan+UBSan)"; \
 	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $$t; done
 
+# make test's unit tests: the plain and the sanitised builds side by side (2
+# cores), each lane's log printed when both are done; either failing fails.
+unit-lanes: $(UNITS) $(SUNITS)
+	@( set -e; for t in $(UNITS); do echo "== $$t"; $$t; done ) > $(B)/unit.log 2>&1 & a=$$!; \
+	( set -e; for t in $(SUNITS); do echo "== $$t (ASan+UBSan)"; \
+	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $$t; done ) > $(B)/unit-san.log 2>&1 & b=$$!; \
+	wait $$a; ra=$$?; wait $$b; rb=$$?; \
+	cat $(B)/unit.log $(B)/unit-san.log; \
+	echo "unit: $$([ $$ra -eq 0 ] && echo passed || echo FAILED), unit-san: $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
+	[ $$ra -eq 0 ] && [ $$rb -eq 0 ]
+
 # Two lanes side by side (2 cores): the scripts that time a link, a stream or
 # a process in one, the rest (renders, replays) in the other; each lane's log
 # is printed when both are done, and any failure fails the target.
@@ -233,9 +244,8 @@ e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
 
 # The README's test command. deps first so a fresh machine works.
 test: deps
-	$(MAKE) all
-	$(MAKE) unit
-	$(MAKE) unit-san
+	$(MAKE) -j2 all
+	$(MAKE) -j2 unit-lanes
 	$(MAKE) e2e
 	$(MAKE) fuzz-regress
 	$(MAKE) fuzz-ci
@@ -350,7 +360,7 @@ cross-test: $(XUNITS)
 	@set -e; [ "$$(od -An -tx1 -j18 -N2 $(firstword $(XUNITS)) | tr -d ' ')" = b700 ] || \
 	  { echo "cross-test: $(firstword $(XUNITS)) is not an aarch64 ELF"; exit 1; }; \
 	for t in $(XUNITS); do echo "== $$t (aarch64, qemu)"; \
-	  qemu-aarch64 -L /usr/aarch64-linux-gnu $$t; done
+	  RW_TEST_QUICK=1 qemu-aarch64 -L /usr/aarch64-linux-gnu $$t; done
 
 # ---- faults, valgrind, soak (docs/reliability.md) ----
 # fault_inject.so: LD_PRELOAD fault injector for tests/e2e/faults.sh.

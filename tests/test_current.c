@@ -220,9 +220,24 @@ static void cells_z(const rw_current *c, double *mean, double *sd, double *above
  * kind stays at chance: z has mean ~0 and standard deviation ~1 over the
  * cells (the standard error accounts for the correlation), so z > 3 is
  * rare, and it does not grow. */
+/* The statistics of long records (thousands of frames through the
+ * estimator) take minutes under an emulator; with RW_TEST_QUICK set
+ * (make cross-test, under qemu) they are skipped there and run natively in
+ * make unit and unit-san. The fixed-point kernel itself is checked against
+ * its reference on every target (test_matches_reference). */
+static int long_records_skipped(void)
+{
+    if (!getenv("RW_TEST_QUICK"))
+        return 0;
+    print_message("  skipped with RW_TEST_QUICK (long records; run natively by make unit)\n");
+    return 1;
+}
+
 static void test_evidence_grows_only_with_a_current(void **state)
 {
     (void)state;
+    if (long_records_skipped())
+        skip();
     int w = 96, h = 64, cell = 4;
     for (int withc = 0; withc < 2; withc++) {
         rng_state = 77 + withc;
@@ -272,6 +287,8 @@ static void test_evidence_grows_only_with_a_current(void **state)
 static void test_swell(void **state)
 {
     (void)state;
+    if (long_records_skipped())
+        skip();
     int w = 96, h = 64, cell = 4, corrs[2] = {64, 600};
     double zm[2][2] = {{0}}, frac3[2][2] = {{0}};
     for (int withc = 0; withc < 2; withc++)
@@ -307,6 +324,8 @@ static void test_swell(void **state)
 static void test_time_scale(void **state)
 {
     (void)state;
+    if (long_records_skipped())
+        skip();
     double rhos[] = {0.0, 0.9};
     for (int r = 0; r < 2; r++) {
         rng_state = 5 + r;
