@@ -346,8 +346,15 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    sy_field F;
+    /* everything below is released at done: (status 1 until the clip is written) */
+    int status = 1;
+    sy_field F, FB;
     memset(&F, 0, sizeof F);
+    memset(&FB, 0, sizeof FB);
+    float *rgbb = NULL;
+    uint8_t *bgr = NULL;
+    rw_y4m_writer *yw = NULL;
+    rw_cv_writer *aw = NULL;
     size_t n = (size_t)s.width * (size_t)s.height;
     int cw = (s.width + 1) / 2, chh = (s.height + 1) / 2;
     float *rgb = malloc(3 * n * sizeof(float));
@@ -359,14 +366,7 @@ int main(int argc, char **argv)
     if (field_alloc(&F, s.width, s.height) || !rgb || !rgb2 || !yuv || !jit || !off ||
         (drifting && !gimbal)) {
         fprintf(stderr, "%s: out of memory for a %dx%d clip\n", sy_prog, s.width, s.height);
-        field_free(&F);
-        free(rgb);
-        free(rgb2);
-        free(yuv);
-        free(jit);
-        free(off);
-        free(gimbal);
-        return 1;
+        goto done;
     }
     field_build(&F, &s, &cam, &nz);
 
@@ -374,9 +374,6 @@ int main(int argc, char **argv)
     memcpy(off, jit, 2 * (size_t)s.frames * sizeof(double));
     /* drift: the offsets relative to frame 0 (which shows the reference
      * view) with the drift added, and a field rendered with a margin to crop from */
-    sy_field FB;
-    memset(&FB, 0, sizeof FB);
-    float *rgbb = NULL;
     int margin = 0;
     if (drifting) {
         margin = drift_offsets(&s, &cam, jit, off, gimbal);
@@ -384,16 +381,7 @@ int main(int argc, char **argv)
         rgbb = malloc(3 * nb * sizeof(float));
         if (!rgbb || field_alloc(&FB, s.width + 2 * margin, s.height + 2 * margin)) {
             fprintf(stderr, "%s: out of memory for a %dx%d clip\n", sy_prog, s.width, s.height);
-            field_free(&F);
-            field_free(&FB);
-            free(rgb);
-            free(rgb2);
-            free(yuv);
-            free(jit);
-            free(off);
-            free(gimbal);
-            free(rgbb);
-            return 1;
+            goto done;
         }
         FB.ox = FB.oy = -margin;
         field_build(&FB, &s, &cam, &nz);
@@ -401,23 +389,11 @@ int main(int argc, char **argv)
 
     char path[4200];
     snprintf(path, sizeof path, "%s/video.y4m", out);
-    rw_y4m_writer *yw = NULL;
     rc = rw_y4m_writer_open(&yw, path, s.width, s.height, s.fps_num, s.fps_den, RW_PIX_YUV420);
     if (rc) {
         fprintf(stderr, "%s: %s: cannot create: %s\n", sy_prog, path, rw_strerror(rc));
-        field_free(&F);
-        field_free(&FB);
-        free(rgb);
-        free(rgb2);
-        free(yuv);
-        free(jit);
-        free(off);
-        free(gimbal);
-        free(rgbb);
-        return 1;
+        goto done;
     }
-    rw_cv_writer *aw = NULL;
-    uint8_t *bgr = NULL;
     if (want_avi) {
         char apath[4200];
         snprintf(apath, sizeof apath, "%s/video.avi", out);
@@ -427,17 +403,7 @@ int main(int argc, char **argv)
         if (rc) {
             fprintf(stderr, "%s: %s: cannot create: %s\n", sy_prog, apath, rw_cv_last_error());
             rw_y4m_writer_abort(yw);
-            field_free(&F);
-            field_free(&FB);
-            free(rgb);
-            free(rgb2);
-            free(yuv);
-            free(jit);
-            free(off);
-            free(gimbal);
-            free(rgbb);
-            free(bgr);
-            return 1;
+            goto done;
         }
     }
     rw_frame fr;
@@ -475,14 +441,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s: %s\n", sy_prog, rw_cv_last_error());
         rc = RW_EIO;
     }
-    free(bgr);
     if (rc) {
         rw_y4m_writer_abort(yw);
         fprintf(stderr, "%s: %s: write failed: %s\n", sy_prog, path, rw_strerror(rc));
     } else if ((rc = rw_y4m_writer_close(yw)) != RW_OK) {
         fprintf(stderr, "%s: %s: write failed: %s\n", sy_prog, path, rw_strerror(rc));
     }
-    int status = rc ? 1 : 0;
+    status = rc ? 1 : 0;
 
     if (!status) {
         const char *names[3] = {"truth_rip.pgm", "truth_water.pgm", "truth_structure.pgm"};
@@ -526,6 +491,7 @@ int main(int argc, char **argv)
             "%s: scene %s seed %llu: %d frames %dx%d at %d/%d fps, GSD %.3f m/px -> %s (%.2f s)\n",
             sy_prog, s.name, (unsigned long long)s.seed, s.frames, s.width, s.height, s.fps_num,
             s.fps_den, st.gsd_across, out, st.render_s);
+done:
     field_free(&F);
     field_free(&FB);
     free(rgb);
@@ -535,5 +501,6 @@ int main(int argc, char **argv)
     free(off);
     free(gimbal);
     free(rgbb);
+    free(bgr);
     return status;
 }
