@@ -217,9 +217,8 @@ unit-san: $(SUNITS)
 # make test's unit tests: the plain and the sanitised builds side by side (2
 # cores), each lane's log printed when both are done; either failing fails.
 unit-lanes: $(UNITS) $(SUNITS)
-	@( set -e; for t in $(UNITS); do echo "== $$t"; $$t; done ) > $(B)/unit.log 2>&1 & a=$$!; \
-	( set -e; for t in $(SUNITS); do echo "== $$t (ASan+UBSan)"; \
-	  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 $$t; done ) > $(B)/unit-san.log 2>&1 & b=$$!; \
+	@$(MAKE) --no-print-directory unit > $(B)/unit.log 2>&1 & a=$$!; \
+	$(MAKE) --no-print-directory unit-san > $(B)/unit-san.log 2>&1 & b=$$!; \
 	wait $$a; ra=$$?; wait $$b; rb=$$?; \
 	cat $(B)/unit.log $(B)/unit-san.log; \
 	echo "unit: $$([ $$ra -eq 0 ] && echo passed || echo FAILED), unit-san: $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \

@@ -42,14 +42,22 @@ check "build/ripwatch imports none of them (nm -D)" [ -z "$syms" ]
 # The Makefile's own command for a core object, on a probe that includes a
 # platform header: it must not compile; with a core header it must.
 cc_core=$(make -s -n -B B="$T/lay" "$T/lay/obj/src/rw_error.o" 2>/dev/null | grep -E -- '-c src/rw_error.c' | head -1)
-check "the Makefile compiles src/ with -Iinclude and no -Iplatform" \
-    bash -c "[ -n \"\$1\" ] && ! printf '%s' \"\$1\" | grep -q -- -Iplatform && printf '%s' \"\$1\" | grep -q -- -Iinclude" _ "$cc_core"
+case " $cc_core " in
+*" -Iinclude "*) case " $cc_core " in *" -Iplatform "*) flags=bad ;; *) flags=ok ;; esac ;;
+*) flags=bad ;;
+esac
+check "the Makefile compiles src/ with -Iinclude and no -Iplatform" [ "$flags" = ok ]
 mkdir -p "$T/lay"
 printf '#include "rw_log.h"\nint rw_probe;\n' >"$T/lay/plat.c"
 printf '#include "rw_error.h"\nint rw_probe;\n' >"$T/lay/core.c"
+# the same command on a probe file (no dependency files)
 probe() { eval "$(printf '%s' "$cc_core" | sed "s# -c src/rw_error.c -o [^ ]*# -c $1 -o $T/lay/probe.o#; s# -MMD -MP##")"; }
-check "a platform header in the core fails to compile" bash -c "! { $(declare -f probe); T='$T'; cc_core='$cc_core'; probe '$T/lay/plat.c'; } 2>/dev/null"
-check "... and a core header compiles (so the check above can pass)" bash -c "$(declare -f probe); T='$T'; cc_core='$cc_core'; probe '$T/lay/core.c'"
+probe "$T/lay/plat.c" 2>/dev/null
+plat=$?
+probe "$T/lay/core.c"
+core=$?
+check "a platform header in the core fails to compile" [ "$plat" -ne 0 ]
+check "... and a core header compiles (so the check above can pass)" [ "$core" -eq 0 ]
 
 # ---- 2. writes only inside --out (strace) --------------------------------
 "$B/ripwatch-synth" --scene one-rip --seed 3 --frames 30 --out "$T/c" >/dev/null
