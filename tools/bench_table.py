@@ -76,7 +76,7 @@ def main(argv):
         text = open(readme).read()
         i, j = block(text, readme)
         got = text[i:j].splitlines()
-        want = [label for label, _, _ in rows(dict.fromkeys(KEYS, 1.0))]
+        want = [label for label, _, _ in rows(AnyFigure())]
         bad = []
         if got[:2] != HEAD.splitlines():
             bad.append("the header is not %r" % HEAD.splitlines()[0])
@@ -97,9 +97,12 @@ def main(argv):
     return 2
 
 
-KEYS = ["%s_%d" % (k, s) for s in (480, 960) for k in (
-    "loop_fps", "hs_ms", "speedup_vs_farneback", "hs_default_ms", "speedup_default_vs_farneback",
-    "c2f_ms", "c2f_speedup_vs_dis_medium", "c2f_epe", "dis_medium_epe", "shore_ms")]
+class AnyFigure(dict):
+    """A bench.json whose every figure is 1: the rows' labels without a run."""
+
+    def __missing__(self, key):
+        return 1.0
+
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv))
