@@ -64,11 +64,22 @@ SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-fram
 # (cmocka), fuzzing (clang, libFuzzer).
 DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
-	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 \
+	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 python3-venv \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
 	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
+
+# MAVLink (platform/rw_mavlink.c): the C headers of the `common` dialect,
+# MAVLink 2, generated at build time by pymavlink's mavgen as PX4 and
+# ArduPilot do; pymavlink comes from PyPI into a virtual environment under
+# build/ (never the system's), and the e2e tests use it as the autopilot.
+# Nothing generated is committed (docs/mavlink.md).
+PYMAVLINK := pymavlink==2.4.50
+VENV      := $(B)/venv
+VENV_OK   := $(VENV)/.pymavlink-2.4.50
+MAVGEN    := $(B)/mavlink
+MAVLINK_H := $(MAVGEN)/common/mavlink.h
 
 CORE_SRC := $(wildcard src/*.c)
 PLAT_C   := $(filter-out platform/ripwatch_main.c,$(wildcard platform/*.c))
@@ -119,6 +130,27 @@ deps:
 	  $$SUDO apt-get update -q && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q --no-install-recommends $$missing; \
 	fi
 	@$(MAKE) --no-print-directory deps-cross || echo "make deps: arm64 cmocka not installed: make cross-test will be skipped"
+	@$(MAKE) --no-print-directory $(VENV_OK)
+
+# pymavlink (PyPI) in build/venv, and the headers mavgen generates from its
+# copy of the message definitions.
+$(VENV_OK):
+	@echo "make: pymavlink into $(VENV) (PyPI)"
+	rm -rf $(VENV) && python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q --disable-pip-version-check $(PYMAVLINK)
+	touch $@
+
+$(MAVLINK_H): $(VENV_OK)
+	rm -rf $(MAVGEN)
+	$(VENV)/bin/python -m pymavlink.tools.mavgen --lang=C --wire-protocol=2.0 --output=$(MAVGEN) \
+	  "$$($(VENV)/bin/python -c 'import os, pymavlink; print(os.path.dirname(pymavlink.__file__))')/dialects/v20/common.xml"
+	@test -f $@
+
+# Only the MAVLink files see the generated headers (as system headers: their
+# own warnings are not ours).
+MAV_USERS := platform/rw_mavlink
+$(foreach u,$(MAV_USERS),$(B)/obj/$(u).o $(B)/san/$(u).o): CFLAGS_ += -isystem $(MAVGEN)
+$(foreach u,$(MAV_USERS),$(B)/obj/$(u).o $(B)/san/$(u).o): $(MAVLINK_H)
 
 # arm64 cmocka for the cross tests (multiarch; about 15 s on a fresh machine).
 deps-cross:

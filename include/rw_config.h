@@ -117,6 +117,12 @@ typedef struct {
     int mb_rs485;             /* 1 = RS-485 half-duplex mode (RTS driven) */
     int mb_heat_w, mb_heat_h; /* heatmap grid served */
     double mb_retry_s;        /* re-open a missing or failed device after this */
+    /* [mavlink] the link to the autopilot (platform/rw_mavlink.c, docs/mavlink.md) */
+    char mav_link[256]; /* serial:DEV:BAUD, udp:HOST:PORT, udpout:HOST:PORT; "" = none */
+    int mav_sysid, mav_compid;
+    double mav_rate_hz, mav_stale_s, mav_frame_latency_s;
+    int mav_gimbal; /* RW_MAV_GIMBAL_* (platform/rw_mavlink.h) */
+    double mav_setpoint_sigma_deg, mav_text_gap_s, mav_repeat_s, mav_wait_s;
     /* [alerts] */
     int alert_max;            /* alert slots in the register map */
     int alert_update_frames;  /* frames between region updates during a run */

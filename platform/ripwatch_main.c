@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -28,6 +29,7 @@
 #include "rw_pnm.h"
 #include "rw_source.h"
 #include "rw_srt.h"
+#include "rw_tlog.h"
 
 
 static volatile sig_atomic_t g_stop;
@@ -62,7 +64,7 @@ static void usage(FILE *f)
         f,
         "usage: ripwatch replay INPUT [options]   detect rips in a recorded clip\n"
         "       ripwatch config [--config FILE] [--set S.K=V]... [--markdown]\n"
-        "       ripwatch pose FLIGHT.SRT [--config FILE]\n"
+        "       ripwatch pose FLIGHT.SRT|FLIGHT.tlog [--config FILE] [--tlog-offset S]\n"
         "       ripwatch run [--config FILE] [--source NAME] [--out DIR]   live mode (run --help)\n"
         "       ripwatch --help | --version\n"
         "\n"
@@ -104,6 +106,13 @@ static void usage(FILE *f)
         "  --srt FILE        the DJI flight log (default: INPUT's name with .SRT or .srt,\n"
         "                    when it exists): the pose per frame\n"
         "  --no-srt          do not look for a flight log\n"
+        "  --tlog FILE       a MAVLink telemetry log (.tlog of QGroundControl, Mission\n"
+        "                    Planner, MAVProxy) instead: the pose per frame from its\n"
+        "                    GLOBAL_POSITION_INT, ATTITUDE and gimbal attitude\n"
+        "                    (docs/mavlink.md)\n"
+        "  --tlog-offset S   the video's first frame is S seconds after the log's first\n"
+        "                    record (default: the log's first CAMERA_IMAGE_CAPTURED or\n"
+        "                    CAMERA_TRIGGER, else its first record)\n"
         "  --quiet           no progress on stderr (the summary line stays)\n"
         "  -v, --verbose     debug lines too, FFmpeg's own among them (hidden otherwise:\n"
         "                    a problem is one line of ripwatch's)\n"
@@ -127,6 +136,9 @@ static void usage(FILE *f)
         "One line per block, at the frame its time falls on ([input] fps, default 30);\n"
         "lat_deg and lon_deg are empty where the log has no GPS position (a gap in the\n"
         "fix longer than 1 s); a log without any position is refused (exit status 1).\n"
+        "For a telemetry log (.tlog) one line per frame from the video's start (as for\n"
+        "replay --tlog) to the log's end; lat_deg and lon_deg are empty where the\n"
+        "position is older than [mavlink] stale_s.\n"
         "\n"
         "exit status: 0 ok, 1 bad input file or device, 2 bad usage or configuration\n"
         "(an output directory that cannot be created or written is found before the\n"
@@ -135,7 +147,8 @@ static void usage(FILE *f)
 }
 
 typedef struct {
-    const char *input, *config_path, *out_dir, *lut_path, *srt_path;
+    const char *input, *config_path, *out_dir, *lut_path, *srt_path, *tlog_path;
+    double tlog_offset_s; /* --tlog-offset S, NAN = from the log's camera messages */
     long max_frames;
     long start_number; /* --start-number N, -1 = find it */
     int quiet, markdown, no_srt;
@@ -172,6 +185,7 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
     o->max_frames = -1;
     o->start_number = -1;
     o->hold_s = -1;
+    o->tlog_offset_s = NAN;
     int has_hold = 0;
     for (int i = 0; i < argc; i++) {
         const char *a = argv[i];
@@ -186,7 +200,14 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
             o->srt_path = argv[++i];
         else if (strcmp(a, "--no-srt") == 0)
             o->no_srt = 1;
-        else if (strcmp(a, "--modbus") == 0 && has_val)
+        else if (strcmp(a, "--tlog") == 0 && has_val)
+            o->tlog_path = argv[++i];
+        else if (strcmp(a, "--tlog-offset") == 0 && has_val) {
+            char *end;
+            o->tlog_offset_s = strtod(argv[++i], &end);
+            if (*end || end == argv[i] || !isfinite(o->tlog_offset_s))
+                return fail(2, "--tlog-offset needs seconds, got '%s'", argv[i]);
+        } else if (strcmp(a, "--modbus") == 0 && has_val)
             o->modbus = argv[++i];
         else if (strcmp(a, "--hold") == 0 && has_val) {
             char *end;
@@ -223,7 +244,8 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
                  (!strcmp(a, "--config") || !strcmp(a, "--out") || !strcmp(a, "--set") ||
                   !strcmp(a, "--lut") || !strcmp(a, "--srt") || !strcmp(a, "--modbus") ||
                   !strcmp(a, "--hold") || !strcmp(a, "--fps") || !strcmp(a, "--start-number") ||
-                  !strcmp(a, "--step") || !strcmp(a, "--window") || !strcmp(a, "--max-frames")))
+                  !strcmp(a, "--step") || !strcmp(a, "--window") || !strcmp(a, "--max-frames") ||
+                  !strcmp(a, "--tlog") || !strcmp(a, "--tlog-offset")))
             return fail(2, "%s needs a value (see ripwatch --help)", a);
         else
             return fail(2, "unknown argument '%s' (see ripwatch --help)", a);
@@ -232,6 +254,10 @@ static int parse_args(options *o, int argc, char **argv, int need_input)
         return fail(2, "replay needs an INPUT (see ripwatch --help)");
     if (has_hold && !o->modbus)
         return fail(2, "--hold needs --modbus (see ripwatch --help)");
+    if (o->tlog_path && o->srt_path)
+        return fail(2, "--tlog and --srt are two flight logs: give one (see ripwatch --help)");
+    if (!isnan(o->tlog_offset_s) && !o->tlog_path)
+        return fail(2, "--tlog-offset needs --tlog (see ripwatch --help)");
     return 0;
 }
 
@@ -299,8 +325,10 @@ static int cmd_replay(int argc, char **argv)
     rw_app_params par = {.name = o.input,
                          .lut_path = o.lut_path,
                          .modbus = o.modbus,
-                         .flight_log = !o.no_srt,
+                         .flight_log = !o.no_srt && !o.tlog_path,
                          .srt_path = o.srt_path,
+                         .tlog_path = o.tlog_path,
+                         .tlog_offset_s = o.tlog_offset_s,
                          .config_name = o.config_path ? o.config_path : "configuration",
                          .report = 1};
     if (!status)
@@ -418,10 +446,54 @@ static int cmd_replay(int argc, char **argv)
 }
 
 /* ripwatch pose FILE.SRT: the pose per logged frame as CSV. */
+static void print_pose(long frame, double t, const rw_pose *ps)
+{
+    double vals[6] = {ps->lat_deg, ps->lon_deg,   ps->height_m,
+                      ps->yaw_deg, ps->pitch_deg, ps->roll_deg};
+    printf("%ld,%.3f", frame, t);
+    for (int i = 0; i < 6; i++) {
+        if (isnan(vals[i]))
+            printf(",");
+        else
+            printf(i < 2 ? ",%.7f" : ",%.2f", vals[i] == 0 ? 0.0 : vals[i]); /* no "-0.00" */
+    }
+    printf("\n");
+}
+
+/* ripwatch pose FLIGHT.tlog: one line per frame from the video's start to the log's end. */
+static int pose_tlog(const char *path, const options *o, const rw_config *cfg)
+{
+    char err[1024];
+    rw_tlog tl;
+    if (rw_tlog_load(path, o->tlog_offset_s, cfg->mav_sysid, cfg->mav_gimbal, &tl, err,
+                     sizeof err) != RW_OK)
+        return fail(1, "%s", err);
+    rw_app_notes(tl.notes);
+    double fps = cfg->fps > 0 ? cfg->fps : cfg->fps_default;
+    rw_pose def = {cfg->lat_deg, cfg->lon_deg,   cfg->height_m,
+                   cfg->yaw_deg, cfg->pitch_deg, cfg->roll_deg};
+    printf("frame,time_s,lat_deg,lon_deg,height_m,yaw_deg,pitch_deg,roll_deg\n");
+    for (long k = 0;; k++) {
+        rw_pose ps;
+        rw_mav_pose_info info;
+        int rc = rw_tlog_pose_at(&tl, k, fps, cfg->mav_stale_s, cfg->takeoff_height_m,
+                                 cfg->water_level_m, &def, &ps, &info);
+        if (rc == RW_ERANGE)
+            break;
+        if (rc != RW_OK)
+            continue;
+        if (!info.has_pos)
+            ps.lat_deg = ps.lon_deg = NAN;
+        print_pose(k, k / fps, &ps);
+    }
+    rw_tlog_free(&tl);
+    return 0;
+}
+
 static int cmd_pose(int argc, char **argv)
 {
     if (argc < 1 || argv[0][0] == '-')
-        return fail(2, "pose needs a flight log (.SRT) (see ripwatch --help)");
+        return fail(2, "pose needs a flight log (.SRT or .tlog) (see ripwatch --help)");
     const char *path = argv[0];
     options o;
     int rc = parse_args(&o, argc - 1, argv + 1, 0);
@@ -431,6 +503,9 @@ static int cmd_pose(int argc, char **argv)
     if ((rc = load_config(&cfg, &o, argc - 1, argv + 1)))
         return rc;
     char err[1024];
+    size_t pl = strlen(path);
+    if (pl > 5 && !strcasecmp(path + pl - 5, ".tlog"))
+        return pose_tlog(path, &o, &cfg);
     rw_srt srt;
     if (rw_srt_load(path, &srt, err, sizeof err) != RW_OK)
         return fail(1, "%s", err);
@@ -447,16 +522,7 @@ static int cmd_pose(int argc, char **argv)
         if (rw_srt_pose_at(&srt, frame, fps, cfg.takeoff_height_m, cfg.water_level_m, &def, &ps) !=
             RW_OK)
             continue;
-        double vals[6] = {ps.lat_deg, ps.lon_deg,   ps.height_m,
-                          ps.yaw_deg, ps.pitch_deg, ps.roll_deg};
-        printf("%ld,%.3f", frame, sm->has_time ? sm->t_start_s : frame / fps);
-        for (int i = 0; i < 6; i++) {
-            if (isnan(vals[i]))
-                printf(",");
-            else
-                printf(i < 2 ? ",%.7f" : ",%.2f", vals[i]);
-        }
-        printf("\n");
+        print_pose(frame, sm->has_time ? sm->t_start_s : frame / fps, &ps);
     }
     rw_srt_free(&srt);
     return 0;

@@ -19,12 +19,35 @@ double rw_app_fps(const rw_config *cfg, const rw_source *src)
 
 void rw_app_srt_notes(const rw_srt *s)
 {
-    for (const char *p = s->notes; *p;) {
+    rw_app_notes(s->notes);
+}
+
+void rw_app_notes(const char *notes)
+{
+    for (const char *p = notes; *p;) {
         const char *e = strchr(p, '\n');
         int n = e ? (int)(e - p) : (int)strlen(p);
         fprintf(stderr, "ripwatch: %.*s\n", n, p);
         p += n + (e != NULL);
     }
+}
+
+/* A pose that follows a log or a link. */
+static int have_track(const rw_app *a)
+{
+    return a->have_srt || a->have_tlog || a->par.mav;
+}
+
+/* The pose of frame `frame` from the telemetry log or the link, with its
+ * info; RW_OK or an RW_E* code (no pose). */
+static int track_pose(rw_app *a, const rw_config *cfg, long frame, double fps, const rw_pose *def,
+                      rw_pose *out)
+{
+    if (a->have_tlog)
+        return rw_tlog_pose_at(&a->tlog, frame, fps, cfg->mav_stale_s, cfg->takeoff_height_m,
+                               cfg->water_level_m, def, out, &a->last_info);
+    return rw_mav_link_pose(a->par.mav, rw_mav_now() - cfg->mav_frame_latency_s, cfg->mav_stale_s,
+                            cfg->takeoff_height_m, cfg->water_level_m, def, out, &a->last_info);
 }
 
 /* The flight log beside a video: same name with .SRT or .srt. */
@@ -47,6 +70,18 @@ static int find_srt(const char *video, char *out, size_t len)
 static int load_flight_log(rw_app *a, const rw_config *cfg, char *err, size_t errlen)
 {
     const rw_app_params *ap = &a->par;
+    if (ap->tlog_path) {
+        char e[1024];
+        int lrc = rw_tlog_load(ap->tlog_path, ap->tlog_offset_s, cfg->mav_sysid, cfg->mav_gimbal,
+                               &a->tlog, e, sizeof e);
+        if (lrc != RW_OK) {
+            rw_errf(err, errlen, "%s", e);
+            return 1;
+        }
+        a->have_tlog = 1;
+        rw_app_notes(a->tlog.notes);
+        return 0;
+    }
     if (!ap->flight_log)
         return 0;
     const char *srt = ap->srt_path;
@@ -92,11 +127,11 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
         snprintf(g->pose_source, sizeof g->pose_source, "lookup table %s", ap->lut_path);
         return 0;
     }
-    if (!rw_config_has_pose(cfg) && !a->have_srt)
+    if (!rw_config_has_pose(cfg) && !have_track(a))
         return 0; /* image plane */
     /* A pose from the config; the flight log's first frame overrides it. */
     rw_config c2 = *cfg;
-    if (a->have_srt && !rw_config_has_pose(&c2)) {
+    if (have_track(a) && !rw_config_has_pose(&c2)) {
         /* the log must supply position and height; angles may come from it */
         c2.lat_deg = c2.lon_deg = 0;
         c2.height_m = 1;
@@ -143,6 +178,22 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
             }
         g->pose = first;
         snprintf(g->pose_source, sizeof g->pose_source, "flight log %s", a->srt_name);
+    } else if (a->have_tlog || ap->mav) {
+        rw_pose def = g->pose, first;
+        double fps = a->src && a->src->fps > 0 ? a->src->fps : cfg->fps_default;
+        if (track_pose(a, cfg, 0, fps, &def, &first) != RW_OK || !a->last_info.has_pos) {
+            if (a->have_tlog || !rw_config_has_pose(cfg)) {
+                rw_errf(err, errlen, "%s: no position for the first frame",
+                        a->have_tlog ? ap->tlog_path : ap->mav_name);
+                return 1;
+            }
+            first = def; /* the link has no pose yet: the configuration's until it has */
+        }
+        g->pose = first;
+        a->setpoint = a->last_info.setpoint || cfg->mav_gimbal == RW_MAV_GIMBAL_SETPOINT;
+        snprintf(g->pose_source, sizeof g->pose_source, "%s %s",
+                 a->have_tlog ? "telemetry log" : "MAVLink",
+                 a->have_tlog ? ap->tlog_path : ap->mav_name);
     } else {
         snprintf(g->pose_source, sizeof g->pose_source, "config");
     }
@@ -165,6 +216,10 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
         return status;
     rw_config cfg = *cfg0;
     cfg.ground_mode = g.ground;
+    if (a->setpoint) { /* a gimbal that reports what it was asked for */
+        cfg.pitch_sigma_deg = fmax(cfg.pitch_sigma_deg, cfg.mav_setpoint_sigma_deg);
+        cfg.yaw_sigma_deg = fmax(cfg.yaw_sigma_deg, cfg.mav_setpoint_sigma_deg);
+    }
     a->step_auto = cfg.step == 0;
     a->gsd_m = 0;
     if (g.ground && ap->lut_path)
@@ -200,8 +255,8 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
         }
     } else if (g.ground) {
         /* with a flight log the builder is kept for the rebuilds as the pose moves */
-        if (rw_lut_setup_build(p, &g.in, &g.pose, a->have_srt ? &a->builder : NULL, e, sizeof e) !=
-            RW_OK) {
+        if (rw_lut_setup_build(p, &g.in, &g.pose, have_track(a) ? &a->builder : NULL, e,
+                               sizeof e) != RW_OK) {
             rw_errf(err, errlen, "cannot build the lookup table: %s", e);
             status = 2;
         }
@@ -232,7 +287,7 @@ int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, doub
     status = build(a, cfg, src->width, src->height, fps, &a->block, &a->p, err, errlen);
     if (status)
         return status;
-    a->follow_pose = a->have_srt && a->builder && !par->lut_path;
+    a->follow_pose = have_track(a) && a->builder && !par->lut_path;
     if (par->on_pipeline)
         par->on_pipeline(par->ctx, a);
     if (rw_alertfeed_start(&a->af, a->p) != RW_OK) {
@@ -274,9 +329,16 @@ void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps,
     /* The flight log's pose for this frame: when it has moved, build a new
      * table into the other slot a few rows per frame, then swap. */
     rw_pose want;
-    if (rw_srt_pose_at(&a->srt, frame, fps, cfg->takeoff_height_m, cfg->water_level_m, &a->pose,
-                       &want) != RW_OK)
-        return;
+    if (a->have_srt) {
+        if (rw_srt_pose_at(&a->srt, frame, fps, cfg->takeoff_height_m, cfg->water_level_m, &a->pose,
+                           &want) != RW_OK)
+            return;
+    } else if (track_pose(a, cfg, frame, fps, &a->pose, &want) != RW_OK) {
+        want = p->lut->pose; /* nothing from the link yet, or after the log's end: held */
+        want.lat_deg = NAN;
+    } else if (!a->last_info.has_pos) {
+        want.lat_deg = NAN; /* a stale position: held below */
+    }
     /* no position (a gap in the fix longer than RW_SRT_INTERP_MAX_S): the
      * table keeps its position and follows the log's angles and height;
      * such frames are counted and reported */
@@ -335,12 +397,14 @@ void rw_app_close(rw_app *a)
     rw_source_close(a->src);
     rw_lutbuild_free(a->builder);
     rw_srt_free(&a->srt);
+    if (a->have_tlog)
+        rw_tlog_free(&a->tlog);
     free(a->block);
     a->mb = NULL;
     a->af = NULL;
     a->src = NULL;
     a->builder = NULL;
-    a->have_srt = a->follow_pose = a->building = 0;
+    a->have_srt = a->have_tlog = a->follow_pose = a->building = 0;
     a->block = NULL;
     a->p = NULL;
 }

@@ -18,11 +18,13 @@
 #include "rw_alertfeed.h"
 #include "rw_config.h"
 #include "rw_lutbuild.h"
+#include "rw_mavlink.h"
 #include "rw_modbus.h"
 #include "rw_output.h"
 #include "rw_pipeline.h"
 #include "rw_source.h"
 #include "rw_srt.h"
+#include "rw_tlog.h"
 
 typedef struct rw_app rw_app;
 
@@ -36,6 +38,14 @@ typedef struct {
      * rw_app_follow_pose. 0: none (run). */
     int flight_log;
     const char *srt_path;
+    /* A telemetry log (replay --tlog) instead of the .SRT, and where the video
+     * starts in it (NAN: found from its camera messages). NULL: none. */
+    const char *tlog_path;
+    double tlog_offset_s;
+    /* A live MAVLink link (run --mavlink), started by the caller, which keeps
+     * it; the pose follows it at each frame's arrival. NULL: none. */
+    rw_mav_link *mav;
+    const char *mav_name;
     /* Camera errors start with "config_name: " (replay: the file, or
      * "configuration"); NULL: the reason alone (run). */
     const char *config_name;
@@ -59,7 +69,11 @@ struct rw_app {
     rw_srt srt;
     int have_srt;
     char srt_name[4096];
-    char pose_source[4200]; /* "lookup table FILE", "flight log FILE" or "config" */
+    rw_tlog tlog;
+    int have_tlog;
+    int setpoint;               /* the gimbal reports set-points: angle uncertainty widened */
+    rw_mav_pose_info last_info; /* of the last pose taken from the link or the log */
+    char pose_source[4200];     /* "lookup table FILE", "flight log FILE" or "config" */
     /* the step (set by each build, a rebuild that fails included) */
     int step_auto; /* [flow] step was 0: chosen from gsd_m */
     double gsd_m;  /* metres per working pixel at the image centre, 0 = unknown */
@@ -94,10 +108,11 @@ int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, doub
 int rw_app_rebuild(rw_app *a, const rw_config *cfg, int w, int h, double fps, char *err,
                    size_t errlen);
 
-/* Frame `frame` (0-based) of a replay with a flight log: follow the log's
- * pose (a new table built into the other slot when it moved, then used),
- * counting frames without a position and rebuilds in *ri. Nothing without
- * a flight log. */
+/* Frame `frame` (0-based): follow the pose of the flight log, the telemetry
+ * log or the MAVLink link (a new table built into the other slot when it
+ * moved, then used), counting frames without a position and rebuilds in
+ * *ri. The link's pose is taken at the frame's arrival, now, less [mavlink]
+ * frame_latency_s. Nothing without one of them. */
 void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps, rw_run_info *ri);
 
 /* One frame through the pipeline, with the Modbus link's settings before it
@@ -111,6 +126,8 @@ void rw_app_run_info(const rw_app *a, const rw_config *cfg, rw_run_info *ri);
 /* A flight log's notes (gaps in the fix, FrameCnt restarts, style changes),
  * one "ripwatch: " line each on stderr. */
 void rw_app_srt_notes(const rw_srt *s);
+/* Lines "NAME: ...\n", each printed as a "ripwatch: " line on stderr. */
+void rw_app_notes(const char *notes);
 
 /* Stop the links, close the source, free everything; *a can be set up
  * again. Safe on a failed or partial set-up. */

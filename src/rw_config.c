@@ -363,6 +363,40 @@ static const rw_key keys[] = {
     {"modbus", "retry_s", K_DBL, OFF(mb_retry_s), 1, 0.1, 60, "s", NULL,
      "A serial device that is missing, unplugged or fails is re-opened after this; detection "
      "goes on meanwhile."},
+    {"mavlink", "link", K_STR, OFF(mav_link), 0, 1, sizeof(((rw_config *)0)->mav_link) - 1, "", "",
+     "MAVLink to the autopilot for ripwatch run when its command line gives no --mavlink: "
+     "serial:DEVICE:BAUD (e.g. serial:/dev/ttyAMA0:921600), udp:HOST:PORT (listen, e.g. "
+     "udp:0.0.0.0:14540) or udpout:HOST:PORT. The camera pose then comes from the autopilot and "
+     "the alerts go to the ground station as STATUSTEXT (docs/mavlink.md). Unset: no link."},
+    {"mavlink", "sysid", K_INT, OFF(mav_sysid), 0, 0, 255, "", NULL,
+     "The vehicle's MAVLink system id; ripwatch uses it as its own. 0 = the first autopilot "
+     "heard."},
+    {"mavlink", "compid", K_INT, OFF(mav_compid), 191, 1, 255, "", NULL,
+     "ripwatch's component id (191 = MAV_COMP_ID_ONBOARD_COMPUTER)."},
+    {"mavlink", "rate_hz", K_DBL, OFF(mav_rate_hz), 10, 1, 100, "Hz", NULL,
+     "Rate asked of the autopilot (SET_MESSAGE_INTERVAL) for GLOBAL_POSITION_INT, ATTITUDE and "
+     "the gimbal's attitude."},
+    {"mavlink", "stale_s", K_DBL, OFF(mav_stale_s), 2, 0.1, 600, "s", NULL,
+     "A pose older than this is stale: the lookup table keeps its position, status.json, the "
+     "Modbus status and the link say so, and alerts carry no position until it is fresh."},
+    {"mavlink", "frame_latency_s", K_DBL, OFF(mav_frame_latency_s), 0, 0, 10, "s", NULL,
+     "Time from a frame's exposure to its arrival in ripwatch (camera, encoder, pipe): the "
+     "pose is taken at the arrival time minus this."},
+    {"mavlink", "gimbal", K_ENUM, OFF(mav_gimbal), 0, 0, 0, "", "auto|measured|setpoint|none",
+     "The gimbal's attitude: auto = measured when it comes from a gimbal component (154, "
+     "171-175), a set-point when the autopilot reports it for a gimbal without feedback; "
+     "setpoint widens [pose] pitch_sigma_deg and yaw_sigma_deg to at least setpoint_sigma_deg; "
+     "none = the camera is fixed to the vehicle ([pose] yaw_deg and pitch_deg its mount)."},
+    {"mavlink", "setpoint_sigma_deg", K_DBL, OFF(mav_setpoint_sigma_deg), 3, 0, 45, "degrees", NULL,
+     "The angle uncertainty of a gimbal that reports its set-point."},
+    {"mavlink", "text_gap_s", K_DBL, OFF(mav_text_gap_s), 1, 0, 3600, "s", NULL,
+     "Least time between two STATUSTEXT alerts (a queue of 16 holds the rest)."},
+    {"mavlink", "repeat_s", K_DBL, OFF(mav_repeat_s), 60, 0, 86400, "s", NULL,
+     "The same STATUSTEXT is not sent again within this."},
+    {"mavlink", "wait_s", K_DBL, OFF(mav_wait_s), 0, 0, 86400, "s", NULL,
+     "Without a [pose] in the configuration, ripwatch run waits for the autopilot's first "
+     "pose before it starts; after this many seconds (0 = no limit) it starts in the image "
+     "plane."},
     {"alerts", "max", K_INT, OFF(alert_max), 8, 1, 32, "alerts", NULL,
      "Alert slots in the register map; at most this many rips are reported (strongest kept)."},
     {"alerts", "update_frames", K_INT, OFF(alert_update_frames), 15, 1, 100000, "frames", NULL,
