@@ -70,6 +70,8 @@ enum {
     RW_IR_HEAT_W_MIRROR = 26,
     RW_IR_HEAT_H_MIRROR = 27,
     RW_IR_LISTED = 28, /* u16 slots in use (ids in slots 0 .. listed-1) */
+    RW_IR_POSE = 29,     /* u16 RW_POSE_*: where the camera pose comes from, and whether it is fresh */
+    RW_IR_POSE_AGE = 30, /* u16 age of a live pose, 0.1 s (saturated; 0 without a live pose) */
     RW_IR_STATUS_LEN = 32,
 };
 
@@ -133,6 +135,12 @@ enum {
 };
 
 enum {
+    RW_POSE_FIXED = 0, /* configuration, lookup table, flight log, or none (RW_IR_COORDS) */
+    RW_POSE_LIVE = 1,  /* from the autopilot (MAVLink), fresh */
+    RW_POSE_STALE = 2, /* from the autopilot, older than [mavlink] stale_s: alerts carry no position */
+};
+
+enum {
     RW_LINK_OK = 0,
     RW_LINK_DOWN = 1,  /* device missing or failed; being re-opened */
     RW_LINK_NOISY = 2, /* bad frames in the last few seconds */
@@ -157,6 +165,7 @@ typedef struct {
     uint32_t stream_ds, start_unix;
     uint16_t coords;
     uint16_t settings_gen;
+    uint16_t pose, pose_age_ds; /* RW_POSE_*, age of a live pose in 0.1 s */
     int max_alerts; /* slots, 1..RW_REGMAP_MAX_ALERTS */
     int n_alerts;   /* listed */
     rw_regmap_alert alert[RW_REGMAP_MAX_ALERTS];

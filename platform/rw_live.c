@@ -72,6 +72,7 @@ typedef struct {
     /* command line */
     const char *config_path, *source_opt, *out_opt, *lut_path;
     const char *modbus; /* --modbus DEVICE | tcp:HOST:PORT */
+    const char *mavlink; /* --mavlink SPEC */
     double duration_s;
     long max_frames;
     int argc;
@@ -95,6 +96,12 @@ typedef struct {
     /* processing time per frame since the last snapshot (status.json) */
     double proc_wall_s, proc_cpu_s;
     long proc_frames;
+    /* the MAVLink link (NULL: none), the pose it gave (rebuilds, frames
+     * without a position) and the alerts announced on it */
+    rw_mav_link *mav;
+    rw_run_info pose_ri;
+    int pose_stale; /* the last frame's pose was stale */
+    unsigned char told_raised[RW_ALERT_HISTORY], told_cleared[RW_ALERT_HISTORY];
 } live;
 
 static double thread_cpu(void)
@@ -135,6 +142,10 @@ static void usage(FILE *f)
            "  --modbus DEV      serve alerts, the heatmap and settings over Modbus RTU on\n"
            "                    serial device DEV, or Modbus TCP with tcp:HOST:PORT\n"
            "                    (docs/modbus.md)\n"
+           "  --mavlink SPEC    the pose from the autopilot and the alerts to the ground\n"
+           "                    station over MAVLink: serial:DEVICE:BAUD, udp:HOST:PORT\n"
+           "                    (listen) or udpout:HOST:PORT ([mavlink] link;\n"
+           "                    docs/mavlink.md)\n"
            "  --fps F           frame rate (same as --set input.fps=F) for sources that\n"
            "                    state none (image sequences; [input] fps_default otherwise)\n"
            "  --duration S      stop after S seconds\n"
@@ -166,6 +177,8 @@ static int parse_args(live *L, int argc, char **argv)
             L->lut_path = argv[++i];
         else if (!strcmp(a, "--modbus") && hv)
             L->modbus = argv[++i];
+        else if (!strcmp(a, "--mavlink") && hv)
+            L->mavlink = argv[++i];
         else if (!strcmp(a, "--duration") && hv) {
             char *end;
             L->duration_s = strtod(argv[++i], &end);
@@ -291,22 +304,43 @@ static void json_text(char *out, size_t len, const char *s)
 
 static int write_status(const live *L, double uptime)
 {
-    char path[600], buf[3072];
+    char path[600], buf[4608];
     snprintf(path, sizeof path, "%s/status.json", L->out_dir);
     char esc[900], why[900];
     json_text(esc, sizeof esc, L->src_error);
     json_text(why, sizeof why, L->end_state ? L->end_reason : "");
+    char mav[1400] = "";
+    if (L->mav) {
+        rw_mav_link_status st;
+        rw_mav_link_status_get(L->mav, &st);
+        char me[700], age[32], rtt[32];
+        json_text(me, sizeof me, st.error);
+        snprintf(age, sizeof age, isnan(st.pos_age_s) ? "null" : "%.2f", st.pos_age_s);
+        snprintf(rtt, sizeof rtt, isnan(st.rtt_s) ? "null" : "%.4f", st.rtt_s);
+        snprintf(mav, sizeof mav,
+                 ", \"mavlink\": {\"link\": \"%s\", \"open\": %s, \"connected\": %s, "
+                 "\"sysid\": %d, \"pose\": \"%s\", \"pose_age_s\": %s, \"clock\": \"%s\", "
+                 "\"rtt_s\": %s, \"gimbal\": \"%s\", \"gimbal_setpoint\": %s, \"messages\": %ld, "
+                 "\"bad_crc\": %ld, \"bad_bytes\": %ld, \"lost\": %ld, \"reboots\": %ld, "
+                 "\"reopens\": %ld, \"texts_sent\": %ld, \"texts_dropped\": %ld, "
+                 "\"lut_rebuilds\": %ld, \"frames_without_position\": %ld, \"error\": %s}",
+                 L->mavlink, st.open ? "true" : "false", st.connected ? "true" : "false", st.sysid,
+                 L->pose_stale ? "stale" : "ok", age, st.clock, rtt, st.gimbal,
+                 st.gimbal_setpoint ? "true" : "false", st.msgs, st.bad_crc, st.bad_bytes, st.lost,
+                 st.reboots, st.reopens, st.texts_sent, st.texts_dropped, L->pose_ri.lut_rebuilds,
+                 L->pose_ri.frames_without_position, me);
+    }
     int n = snprintf(buf, sizeof buf,
                      "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
                      "\"error\": %s, "
                      "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
                      "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
-                     "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f}\n",
+                     "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f%s}\n",
                      RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames,
                      L->dropped_total, L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s,
                      L->app.p->window_frames, L->app.p->regions.n,
                      L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
-                     L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0);
+                     L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0, mav);
     return rw_file_write_atomic(path, buf, (size_t)n);
 }
 
@@ -319,6 +353,9 @@ static int snapshot(live *L, double t0)
                       .error = L->src_error[0] ? L->src_error : NULL,
                       .seconds = mono() - t0};
     rw_app_run_info(&L->app, &L->cfg, &ri);
+    ri.lut_rebuilds = L->pose_ri.lut_rebuilds;
+    ri.frames_without_position = L->pose_ri.frames_without_position;
+    ri.last_without_position = L->pose_ri.last_without_position;
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];

@@ -199,6 +199,8 @@ void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, ui
     put32(st + RW_IR_START_UNIX, s->start_unix);
     st[RW_IR_COORDS] = s->coords;
     st[RW_IR_SETTINGS_GEN] = s->settings_gen;
+    st[RW_IR_POSE] = s->pose;
+    st[RW_IR_POSE_AGE] = s->pose_age_ds;
     if (link) {
         st[RW_IR_LINK_STATE] = link->state;
         st[RW_IR_LINK_BAD] = link->bad;
@@ -348,6 +350,8 @@ void rw_regmap_decode_status(const uint16_t *st, rw_regmap_snapshot *s, rw_regma
     s->start_unix = rw_regmap_u32(st + RW_IR_START_UNIX);
     s->coords = st[RW_IR_COORDS];
     s->settings_gen = st[RW_IR_SETTINGS_GEN];
+    s->pose = st[RW_IR_POSE];
+    s->pose_age_ds = st[RW_IR_POSE_AGE];
     s->max_alerts = st[RW_IR_ALERT_SLOTS];
     s->n_alerts = st[RW_IR_LISTED];
     s->heat_w = st[RW_IR_HEAT_W_MIRROR];

@@ -143,6 +143,8 @@ static void test_image_roundtrip(void **state)
     s.stream_ds = 99999;
     s.start_unix = 1780000000u;
     s.coords = 1;
+    s.pose = RW_POSE_STALE;
+    s.pose_age_ds = 123;
     s.settings_gen = 4;
     rw_alert a[2] = {sample_alert(1, -33.8567844, 151.2152967), sample_alert(2, 26.79, -80.03)};
     const rw_alert *l[2] = {&a[0], &a[1]};
@@ -174,6 +176,8 @@ static void test_image_roundtrip(void **state)
     assert_int_equal(d.stream_ds, 99999);
     assert_int_equal(d.start_unix, 1780000000u);
     assert_int_equal(d.coords, 1);
+    assert_int_equal(d.pose, RW_POSE_STALE);
+    assert_int_equal(d.pose_age_ds, 123);
     assert_int_equal(d.settings_gen, 4);
     assert_int_equal(d.heat_w, 5);
     assert_int_equal(d.heat_h, 3);
