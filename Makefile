@@ -75,9 +75,9 @@ CROSS_DEB_PKGS := libcmocka-dev:arm64
 # ArduPilot do; pymavlink comes from PyPI into a virtual environment under
 # build/ (never the system's), and the e2e tests use it as the autopilot.
 # Nothing generated is committed (docs/mavlink.md).
-PYMAVLINK := pymavlink==2.4.50
+PYMAVLINK := pymavlink==2.4.50 pyserial==3.5
 VENV      := $(B)/venv
-VENV_OK   := $(VENV)/.pymavlink-2.4.50
+VENV_OK   := $(VENV)/.pymavlink-2.4.50-pyserial-3.5
 MAVGEN    := $(B)/mavlink
 MAVLINK_H := $(MAVGEN)/common/mavlink.h
 
@@ -148,7 +148,7 @@ $(MAVLINK_H): $(VENV_OK)
 
 # Only the MAVLink files see the generated headers (as system headers: their
 # own warnings are not ours).
-MAV_USERS := platform/rw_mavlink
+MAV_USERS := platform/rw_mavlink tests/test_mavlink
 $(foreach u,$(MAV_USERS),$(B)/obj/$(u).o $(B)/san/$(u).o): CFLAGS_ += -isystem $(MAVGEN)
 $(foreach u,$(MAV_USERS),$(B)/obj/$(u).o $(B)/san/$(u).o): $(MAVLINK_H)
 
@@ -259,7 +259,7 @@ unit-lanes: $(UNITS) $(SUNITS)
 # Two lanes side by side (2 cores): the scripts that time a link, a stream or
 # a process in one, the rest (renders, replays) in the other; each lane's log
 # is printed when both are done, and any failure fails the target.
-E2E_TIMED = tests/e2e/modbus.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh \
+E2E_TIMED = tests/e2e/modbus.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh tests/e2e/mavlink.sh \
             tests/e2e/security.sh tests/e2e/no_alloc.sh
 E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
@@ -369,7 +369,7 @@ XPLAT_C  := platform/rw_y4m.c platform/rw_source.c platform/rw_v4l2.c platform/r
 	platform/rw_pnm.c platform/rw_cfgfile.c platform/rw_log.c platform/rw_sdnotify.c platform/rw_srt.c
 # (a test that includes one of those headers at the start of a line is left
 # out; tests/test_v4l2.c indents its host-only include on purpose)
-XTESTS   := $(filter-out $(foreach t,$(UNIT_SRC),$(if $(shell grep -lE '^#include "rw_(cv|geo|lutbuild|modbus|georip|output|live|libcamera)\.h"' $(t)),$(t))),$(UNIT_SRC))
+XTESTS   := $(filter-out $(foreach t,$(UNIT_SRC),$(if $(shell grep -lE '^#include "rw_(cv|geo|lutbuild|modbus|georip|output|live|libcamera|mavlink|tlog)\.h"' $(t)),$(t))),$(UNIT_SRC))
 XCFLAGS  = -std=c11 -O2 -g $(WARN) -Iinclude $(PLAT_INC) -D_POSIX_C_SOURCE=200809L -DRW_HAVE_CXX=0
 XOBJ     := $(patsubst %.c,$(XB)/obj/%.o,$(CORE_SRC) $(XPLAT_C) $(TEST_HELPERS))
 XUNITS   := $(patsubst tests/%.c,$(XB)/tests/%,$(XTESTS))

@@ -70,7 +70,7 @@ enum {
     RW_IR_HEAT_W_MIRROR = 26,
     RW_IR_HEAT_H_MIRROR = 27,
     RW_IR_LISTED = 28, /* u16 slots in use (ids in slots 0 .. listed-1) */
-    RW_IR_POSE = 29,     /* u16 RW_POSE_*: where the camera pose comes from, and whether it is fresh */
+    RW_IR_POSE = 29, /* u16 RW_POSE_*: where the camera pose comes from, and whether it is fresh */
     RW_IR_POSE_AGE = 30, /* u16 age of a live pose, 0.1 s (saturated; 0 without a live pose) */
     RW_IR_STATUS_LEN = 32,
 };
@@ -137,7 +137,8 @@ enum {
 enum {
     RW_POSE_FIXED = 0, /* configuration, lookup table, flight log, or none (RW_IR_COORDS) */
     RW_POSE_LIVE = 1,  /* from the autopilot (MAVLink), fresh */
-    RW_POSE_STALE = 2, /* from the autopilot, older than [mavlink] stale_s: alerts carry no position */
+    RW_POSE_STALE =
+        2, /* from the autopilot, older than [mavlink] stale_s: alerts carry no position */
 };
 
 enum {
@@ -166,8 +167,8 @@ typedef struct {
     uint16_t coords;
     uint16_t settings_gen;
     uint16_t pose, pose_age_ds; /* RW_POSE_*, age of a live pose in 0.1 s */
-    int max_alerts; /* slots, 1..RW_REGMAP_MAX_ALERTS */
-    int n_alerts;   /* listed */
+    int max_alerts;             /* slots, 1..RW_REGMAP_MAX_ALERTS */
+    int n_alerts;               /* listed */
     rw_regmap_alert alert[RW_REGMAP_MAX_ALERTS];
     int heat_w, heat_h;
     uint32_t heat_ds;

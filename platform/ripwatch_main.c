@@ -478,8 +478,8 @@ static int pose_tlog(const char *path, const options *o, const rw_config *cfg)
         rw_mav_pose_info info;
         int rc = rw_tlog_pose_at(&tl, k, fps, cfg->mav_stale_s, cfg->takeoff_height_m,
                                  cfg->water_level_m, &def, &ps, &info);
-        if (rc == RW_ERANGE)
-            break;
+        if (rc == RW_ERANGE || rw_tlog_frame_time(&tl, k, fps) > tl.last_t - tl.first_t)
+            break; /* the log's end */
         if (rc != RW_OK)
             continue;
         if (!info.has_pos)

@@ -19,6 +19,7 @@
 #include "rw_file.h"
 #include "rw_libcamera.h"
 #include "rw_log.h"
+#include "rw_mavlink.h"
 #include "rw_modbus.h"
 #include "rw_output.h"
 #include "rw_pipeline.h"
@@ -71,7 +72,7 @@ typedef enum { SRC_CAMERA, SRC_STDIN, SRC_FILE } src_kind;
 typedef struct {
     /* command line */
     const char *config_path, *source_opt, *out_opt, *lut_path;
-    const char *modbus; /* --modbus DEVICE | tcp:HOST:PORT */
+    const char *modbus;  /* --modbus DEVICE | tcp:HOST:PORT */
     const char *mavlink; /* --mavlink SPEC */
     double duration_s;
     long max_frames;
@@ -509,6 +510,128 @@ static int stdin_ready(int ms)
 }
 
 /* The start line, once the pipeline is set up (before the Modbus link's lines). */
+/* The alerts raised and cleared since the last call, as STATUSTEXT on the
+ * link: a new rip CRITICAL (QGroundControl pops it up and speaks it), a
+ * cleared one INFO; the link de-duplicates and paces them. */
+static void announce(live *L)
+{
+    if (!L->mav || !L->app.af)
+        return;
+    const rw_alert_record *h;
+    long dropped;
+    int n = rw_alertfeed_history(L->app.af, &h, &dropped);
+    for (int i = 0; i < n && i < RW_ALERT_HISTORY; i++) {
+        const rw_alert_record *r = &h[i];
+        char t[64];
+        if (!L->told_raised[i]) {
+            const rw_alert_obs *o = &r->at_raise;
+            if (o->has_geo && !o->stale)
+                snprintf(t, sizeof t, "RIP%u %.5f %.5f %.1fm/s", r->id, o->lat_deg, o->lon_deg,
+                         o->speed_m_s);
+            else if (o->has_geo)
+                snprintf(t, sizeof t, "RIP%u no position (pose stale) %.1fm/s", r->id,
+                         o->speed_m_s);
+            else
+                snprintf(t, sizeof t, "RIP%u at image x%.0f y%.0f", r->id, o->px, o->py);
+            rw_mav_link_text(L->mav, RW_MAV_CRITICAL, t);
+            rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT CRITICAL \"%s\"", t);
+            L->told_raised[i] = 1;
+        }
+        if (!isnan(r->cleared_s) && !L->told_cleared[i]) {
+            snprintf(t, sizeof t, "RIP%u cleared", r->id);
+            rw_mav_link_text(L->mav, RW_MAV_INFO, t);
+            rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT INFO \"%s\"", t);
+            L->told_cleared[i] = 1;
+        }
+    }
+}
+
+/* The link's pose for this frame (the table follows it); a pose that goes
+ * stale or comes back is logged once, and published over Modbus. */
+static void follow_link(live *L)
+{
+    if (!L->mav)
+        return;
+    if (L->app.follow_pose)
+        rw_app_follow_pose(&L->app, &L->cfg, L->frames, L->fps, &L->pose_ri);
+    rw_mav_link_status st;
+    rw_mav_link_status_get(L->mav, &st);
+    int stale = L->app.follow_pose ? L->pose_ri.last_without_position
+                                   : !(st.pos_age_s <= L->cfg.mav_stale_s);
+    if (stale && !L->pose_stale)
+        rw_log_limited(RW_LOG_WARN, "mavpose",
+                       "mavlink: %s: no position from the autopilot for %s s: the table keeps "
+                       "its position and alerts carry none",
+                       L->mavlink, isnan(st.pos_age_s) ? "?" : "more than the stale_s");
+    else if (!stale && L->pose_stale)
+        rw_log_resolved("mavpose", "mavlink: %s: the autopilot's position is fresh again",
+                        L->mavlink);
+    L->pose_stale = stale;
+    rw_modbus_feed_set_pose(L->app.mb, stale ? RW_POSE_STALE : RW_POSE_LIVE, st.pos_age_s);
+}
+
+/* Start the link; without a [pose] in the configuration wait for the
+ * autopilot's first pose ([mavlink] wait_s, 0 = as long as it takes).
+ * Returns 0, 2 (a bad link), or 1 (stopped while waiting). *have_pose says
+ * whether the link gave a pose to start from. */
+static int start_link(live *L, int *have_pose, double t0)
+{
+    *have_pose = 0;
+    char err[800];
+    rw_mav_spec spec;
+    if (rw_mav_spec_parse(L->mavlink, &spec, err, sizeof err) != RW_OK) {
+        rw_log(RW_LOG_ERROR, "--mavlink %s", err);
+        return 2;
+    }
+    rw_mav_link_params mp;
+    rw_mav_link_params_from_config(&L->cfg, &mp);
+    if (rw_mav_link_start(&L->mav, &spec, &mp, L->cfg.mav_sysid, L->cfg.mav_gimbal, err,
+                          sizeof err) != RW_OK) {
+        rw_log(RW_LOG_ERROR, "mavlink: %s", err);
+        return 2;
+    }
+    rw_log(RW_LOG_INFO, "mavlink: %s: component %d of the vehicle, HEARTBEAT at 1 Hz", L->mavlink,
+           L->cfg.mav_compid);
+    double start = mono(), next_note = start + 1;
+    for (;;) {
+        rw_pose def = {0, 0, 1, 0, -90, 0}, ps;
+        rw_mav_pose_info info;
+        if (rw_mav_link_pose(L->mav, rw_mav_now(), L->cfg.mav_stale_s, L->cfg.takeoff_height_m,
+                             L->cfg.water_level_m, &def, &ps, &info) == RW_OK &&
+            info.has_pos && (info.has_gimbal || info.has_att)) {
+            *have_pose = 1;
+            rw_log(RW_LOG_INFO,
+                   "mavlink: %s: pose from the autopilot: %.6f %.6f, %.1f m above the water, "
+                   "yaw %.1f pitch %.1f%s",
+                   L->mavlink, ps.lat_deg, ps.lon_deg, ps.height_m, ps.yaw_deg, ps.pitch_deg,
+                   info.has_gimbal ? (info.setpoint ? " (gimbal set-point)" : " (gimbal)")
+                                   : " (camera fixed to the vehicle)");
+            return 0;
+        }
+        if (rw_config_has_pose(&L->cfg))
+            return 0; /* the configuration's pose until the link has one */
+        if (g_stop || (L->duration_s > 0 && mono() - t0 >= L->duration_s))
+            return 1;
+        if (L->cfg.mav_wait_s > 0 && mono() - start >= L->cfg.mav_wait_s) {
+            rw_log(RW_LOG_WARN,
+                   "mavlink: %s: no pose from the autopilot in %.4g s ([mavlink] wait_s): "
+                   "starting in the image plane",
+                   L->mavlink, L->cfg.mav_wait_s);
+            return 0;
+        }
+        if (mono() >= next_note) {
+            rw_mav_link_status st;
+            rw_mav_link_status_get(L->mav, &st);
+            rw_log(RW_LOG_INFO,
+                   "mavlink: %s: waiting for the autopilot's pose (%s; %ld messages)%s%s",
+                   L->mavlink, st.connected ? "autopilot heard" : "no autopilot yet", st.msgs,
+                   st.error[0] ? "; " : "", st.error);
+            next_note = mono() + 5;
+        }
+        sleep_s(0.05);
+    }
+}
+
 static void log_start(void *ctx, const rw_app *a)
 {
     const live *L = ctx;
@@ -594,14 +717,37 @@ int rw_cmd_run(int argc, char **argv)
     L.fps = rw_app_fps(&L.cfg, L.app.src);
     if (!L.modbus && L.cfg.mb_device[0])
         L.modbus = L.cfg.mb_device;
-    rw_app_params par = {.name = L.source,
-                         .lut_path = L.lut_path,
-                         .modbus = L.modbus,
-                         .on_pipeline = log_start,
-                         .ctx = &L};
+    if (!L.mavlink && L.cfg.mav_link[0])
+        L.mavlink = L.cfg.mav_link;
+    int link_pose = 0;
+    if (L.mavlink && !L.lut_path) {
+        int lrc = start_link(&L, &link_pose, t0);
+        if (lrc) {
+            rw_mav_link_stop(L.mav);
+            rw_app_close(&L.app);
+            return lrc == 1 ? 0 : lrc;
+        }
+    } else if (L.mavlink) { /* a saved table has its own pose: the link only carries the alerts */
+        int dummy;
+        L.cfg.mav_wait_s = 0.001;
+        if (start_link(&L, &dummy, t0) == 2) {
+            rw_app_close(&L.app);
+            return 2;
+        }
+    }
+    rw_app_params par = {
+        .name = L.source,
+        .lut_path = L.lut_path,
+        .modbus = L.modbus,
+        .mav = L.mav && !L.lut_path && (link_pose || rw_config_has_pose(&L.cfg)) ? L.mav : NULL,
+        .mav_name = L.mavlink,
+        .tlog_offset_s = NAN,
+        .on_pipeline = log_start,
+        .ctx = &L};
     if (rw_app_setup(&L.app, &par, &L.cfg, L.fps, err, sizeof err)) {
         rw_log(RW_LOG_ERROR, "%s", err);
         rw_app_close(&L.app);
+        rw_mav_link_stop(L.mav);
         return 2;
     }
     rw_modbus_feed *mb = L.app.mb;
@@ -693,6 +839,7 @@ int rw_cmd_run(int argc, char **argv)
                            L.source, f.width, f.height, L.in_w, L.in_h);
             continue;
         }
+        follow_link(&L);
         double tw0 = mono(), tc0 = thread_cpu();
         rc = rw_app_push(&L.app, &f);
         if (rc != RW_OK) {
@@ -701,6 +848,7 @@ int rw_cmd_run(int argc, char **argv)
             continue;
         }
         L.frames++;
+        announce(&L);
         L.proc_wall_s += mono() - tw0;
         L.proc_cpu_s += thread_cpu() - tc0;
         L.proc_frames++;
@@ -725,6 +873,7 @@ int rw_cmd_run(int argc, char **argv)
     }
     if (L.frames > 0)
         rw_alertfeed_update(L.app.af, L.app.p);
+    announce(&L);
     int last_ok = L.frames == 0 || snapshot(&L, t0) == 0;
     if (!last_ok)
         status = 4;
@@ -737,5 +886,16 @@ int rw_cmd_run(int argc, char **argv)
     if (mb)
         rw_modbus_feed_final(mb, L.app.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
     rw_app_close(&L.app);
+    if (L.mav) { /* the texts still queued leave before the link closes (at most 2 s) */
+        double until = mono() + 2;
+        rw_mav_link_status st;
+        do {
+            rw_mav_link_status_get(L.mav, &st);
+            if (!st.texts_queued)
+                break;
+            sleep_s(0.05);
+        } while (mono() < until);
+        rw_mav_link_stop(L.mav);
+    }
     return status;
 }

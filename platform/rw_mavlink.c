@@ -571,21 +571,38 @@ void rw_mav_feed(rw_mav_track *tr, int chan, const uint8_t *buf, size_t n, doubl
 {
     mavlink_message_t m;
     mavlink_status_t st;
+    const mavlink_status_t *cs = mavlink_get_channel_status((uint8_t)chan);
+    tr->bytes += (long)n;
     for (size_t i = 0; i < n; i++) {
+        int prev = cs->parse_state;
         uint8_t r = mavlink_parse_char((uint8_t)chan, buf[i], &m, &st);
         if (r == MAVLINK_FRAMING_OK) {
             tr->msgs++;
-            if (m.sysid == tr->sysid && m.compid == tr->autopilot_comp) {
+            tr->good_bytes +=
+                MAVLINK_NUM_NON_PAYLOAD_BYTES + m.len +
+                ((m.incompat_flags & MAVLINK_IFLAG_SIGNED) ? MAVLINK_SIGNATURE_BLOCK_LEN : 0);
+            if (m.magic == MAVLINK_STX_MAVLINK1)
+                tr->good_bytes -= 4; /* a 1.0 header is 4 bytes shorter */
+            long reboots = tr->reboots;
+            int counted = m.sysid == tr->sysid && m.compid == tr->autopilot_comp;
+            on_message(tr, &m, t);
+            if (counted && reboots == tr->reboots) { /* sequence gaps: packets lost */
                 if (tr->last_seq >= 0)
                     tr->lost += (m.seq - tr->last_seq - 1) & 0xff;
                 tr->last_seq = m.seq;
+            } else if (counted) {
+                tr->last_seq = m.seq;
             }
-            on_message(tr, &m, t);
-        } else if (r == MAVLINK_FRAMING_BAD_CRC || r == MAVLINK_FRAMING_BAD_SIGNATURE) {
-            tr->bad_crc++;
+        } else if ((prev == MAVLINK_PARSE_STATE_GOT_CRC1 ||
+                    prev == MAVLINK_PARSE_STATE_GOT_BAD_CRC1 ||
+                    prev == MAVLINK_PARSE_STATE_SIGNATURE_WAIT ||
+                    prev == MAVLINK_PARSE_STATE_SIGNATURE_WAIT_BAD_CRC) &&
+                   (cs->parse_state == MAVLINK_PARSE_STATE_IDLE ||
+                    cs->parse_state == MAVLINK_PARSE_STATE_GOT_STX)) {
+            tr->bad_crc++; /* a whole frame whose CRC (or signature) did not match */
         }
     }
-    tr->bad_bytes = mavlink_get_channel_status((uint8_t)chan)->parse_error;
+    tr->bad_bytes = tr->bytes - tr->good_bytes;
 }
 
 /* ---- the link ---- */
@@ -1026,6 +1043,7 @@ void rw_mav_link_status_get(rw_mav_link *l, rw_mav_link_status *s)
     s->reopens = l->reopens;
     s->texts_sent = l->texts_sent;
     s->texts_dropped = l->texts_dropped;
+    s->texts_queued = l->qn;
     s->pos_age_s = NAN;
     if (tr->pos.n && tr->have_offset)
         s->pos_age_s = now - tr->offset_s - series_t(&tr->pos, tr->pos.n - 1);

@@ -116,6 +116,8 @@ typedef struct {
     int ack_pending; /* the stream whose rate request awaits its ACK, -1 none */
     /* counters */
     long msgs, bad_crc, bad_bytes, reboots, lost, ignored;
+    long bytes,
+        good_bytes; /* fed; in good frames (bad_bytes = the rest, a frame in progress included) */
     long n_pos, n_att, n_gim, n_timesync;
     int last_seq;            /* the autopilot's last sequence number, -1 none */
     double last_heartbeat_t; /* local time of the autopilot's last HEARTBEAT; NAN */
@@ -214,6 +216,7 @@ typedef struct {
     int sysid;     /* the vehicle's, 0 = none yet */
     long msgs, bad_crc, bad_bytes, reboots, lost, reopens;
     long texts_sent, texts_dropped;
+    int texts_queued;
     double pos_age_s;  /* now - the newest position sample; NAN = none */
     const char *clock; /* "timesync", "arrival" or "none" */
     double offset_s, rtt_s;

@@ -90,6 +90,9 @@ void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p, int updated);
 /* After the alert feed's last update and rw_pipeline_finish: the final
  * alerts and heatmap; state is RW_STATE_FINISHED or RW_STATE_ERROR. */
 void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state);
+/* The pose's state (RW_POSE_*) and, for a live pose, its age in seconds
+ * (NAN: none), published with the next status. Nothing when f is NULL. */
+void rw_modbus_feed_set_pose(rw_modbus_feed *f, int pose, double age_s);
 /* Keep serving the final state for hold_s seconds (< 0: until *stop);
  * settings written meanwhile are applied to p's configuration and counted. */
 void rw_modbus_feed_hold(rw_modbus_feed *f, rw_pipeline *p, double hold_s,

@@ -4,6 +4,7 @@
  * after each frame. Uses the server (rw_modbus.c) through rw_modbus.h only. */
 #include "rw_modbus.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -170,6 +171,14 @@ void rw_modbus_feed_after_frame(rw_modbus_feed *f, rw_pipeline *p, int updated)
     if (updated)
         publish_alerts(f, p);
     publish_status(f, p, p->lut ? RW_STATE_RUNNING : RW_STATE_NO_POSE);
+}
+
+void rw_modbus_feed_set_pose(rw_modbus_feed *f, int pose, double age_s)
+{
+    if (!f)
+        return;
+    f->snap->pose = (uint16_t)pose;
+    f->snap->pose_age_ds = isnan(age_s) || age_s <= 0 ? 0 : clamp_u16(age_s * 10 + 0.5);
 }
 
 void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state)

@@ -5,7 +5,8 @@ It flies the pose of a DJI-style SRT (one block per video frame, as ripwatch-syn
 sysid 1 (--sysid), MAVLink 2, dialect common, and logs what the companion sends it.
 
 CLI:
-  mav_autopilot.py --srt FILE.srt --fps F --connect udpout:127.0.0.1:PORT | udpin:0.0.0.0:PORT
+  mav_autopilot.py --srt FILE.srt --fps F --connect udpout:127.0.0.1:PORT | udpin:0.0.0.0:PORT |
+                   serial:DEVICE:BAUD
                    [--duration S] [--yaw-turn-at S --yaw-turn-deg D] [--gimbal-frame vehicle|earth]
                    [--garbage] [--drop-at S --drop-for S] [--reboot-at S] [--stop-pose-at S]
                    [--log FILE.jsonl] [--sysid 1] [--boot-ms B] [--seed N]
@@ -155,8 +156,12 @@ class Autopilot:
         self.args = args
         self.blocks = parse_srt(args.srt)
         self.rng = random.Random(args.seed)
-        self.conn = mavutil.mavlink_connection(args.connect, source_system=args.sysid,
-                                               source_component=COMP_AUTOPILOT, dialect='common')
+        target, kw = args.connect, {}
+        if target.startswith('serial:'):  # serial:DEVICE:BAUD, e.g. one end of a pty pair
+            dev, _, baud = target[len('serial:'):].rpartition(':')
+            target, kw = dev, {'baud': int(baud)}
+        self.conn = mavutil.mavlink_connection(target, source_system=args.sysid,
+                                               source_component=COMP_AUTOPILOT, dialect='common', **kw)
         self.conn.mav.robust_parsing = True
         self.gimbal = mavlink.MAVLink(self.conn, srcSystem=args.sysid, srcComponent=COMP_GIMBAL)
         self.log_f = open(args.log, 'w', encoding='utf-8') if args.log else None
@@ -371,7 +376,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description='Simulated MAVLink 2 autopilot flying the pose of an SRT.')
     p.add_argument('--srt', required=True, help='DJI-style SRT, one block per frame')
     p.add_argument('--fps', type=float, required=True, help='frame rate of the SRT blocks')
-    p.add_argument('--connect', required=True, help='udpout:HOST:PORT (we send first) or udpin:ADDR:PORT')
+    p.add_argument('--connect', required=True, help='udpout:HOST:PORT (we send first), udpin:ADDR:PORT or serial:DEVICE:BAUD')
     p.add_argument('--duration', type=float, default=30.0, help='seconds to run (default 30)')
     p.add_argument('--yaw-turn-at', type=float, help='seconds after start of the gimbal yaw step')
     p.add_argument('--yaw-turn-deg', type=float, default=0.0, help='size of the yaw step, deg')
