@@ -23,7 +23,7 @@ FZ_CFLAGS := -std=c11 -O1 -g $(WARN) -Iinclude -Iplatform -Ifuzz -D_POSIX_C_SOUR
 	-DRW_HAVE_CXX=0 $(FZ_SAN) -fsanitize=fuzzer-no-link
 FZ_CXXFLAGS := -std=c++17 -O1 -g $(WARN) -Iinclude -Iplatform $(FZ_SAN) -fsanitize=fuzzer-no-link
 
-FUZZ_TARGETS := config srt y4m lut modbus pnm
+FUZZ_TARGETS := config srt y4m lut modbus pnm mavlink
 FUZZ_SECONDS ?= 120
 FUZZ_CI_SECONDS ?= 20
 FUZZ_RSS_MB ?= 2048
@@ -38,7 +38,9 @@ FZ_NEED_lut    := platform/rw_lutsetup platform/rw_lutbuild platform/rw_georip p
 	platform/rw_geo
 FZ_NEED_modbus := platform/rw_mbserve
 FZ_NEED_pnm    := platform/rw_pnm platform/rw_file
+FZ_NEED_mavlink := platform/rw_mavlink platform/rw_tlog platform/rw_file
 FZ_LIBS_lut    := -lGeographicLib
+FZ_LIBS_mavlink := -lpthread
 FZ_LIBS_modbus := -lmodbus
 
 FZ_BINS  := $(patsubst %,$(FB)/fuzz_%,$(FUZZ_TARGETS))
@@ -51,6 +53,10 @@ FZ_CORE  := $(patsubst %.c,$(FB)/obj/%.o,$(CORE_SRC))
 $(FB)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(FZ_CC) $(FZ_CFLAGS) -MMD -MP -c $< -o $@
+
+# the MAVLink decoder sees the headers mavgen generates (Makefile: MAVLINK_H)
+$(FB)/obj/platform/rw_mavlink.o: FZ_CFLAGS += -isystem $(MAVGEN)
+$(FB)/obj/platform/rw_mavlink.o: $(MAVLINK_H)
 
 $(FB)/obj/%.o: %.cpp
 	@mkdir -p $(dir $@)

@@ -12,7 +12,7 @@ set -eu
 B=$1 FB=$2 DATA=$3
 S="$FB/seeds"
 rm -rf "$S"
-mkdir -p "$S"/{config,srt,y4m,lut,modbus,pnm}
+mkdir -p "$S"/{config,srt,y4m,lut,modbus,pnm,mavlink}
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 
@@ -100,5 +100,36 @@ cp "$T/c/truth_rip.pgm" "$S/pnm/truth_rip.pgm"
 cp "$T/c/truth_water.pgm" "$S/pnm/truth_water.pgm"
 { printf 'P6\n# a comment\n2 1\n255\n'; printf 'rgbRGB'; } >"$S/pnm/tiny.ppm"
 { printf 'P5 3 2 255 '; printf 'abcdef'; } >"$S/pnm/one-line.pgm"
+
+# ---- mavlink: a telemetry log of the clip's flight log, written by
+# pymavlink (tools/srt2tlog.py, build/venv), with the mode byte of
+# fuzz_mavlink.c first: 0x00 = as a .tlog, 0x21 = its packets as a stream in
+# 17-byte chunks (the timestamps stripped), cut and damaged copies ----------
+if [ -x "$B/venv/bin/python" ]; then
+    "$B/venv/bin/python" tools/srt2tlog.py "$T/c/video.srt" --fps 15 --out "$T/c.tlog" --camera-captured >/dev/null
+    { printf '\x00'; cat "$T/c.tlog"; } >"$S/mavlink/synth.tlog"
+    { printf '\x00'; head -c 700 "$T/c.tlog"; } >"$S/mavlink/cut.tlog"
+    python3 - "$T/c.tlog" "$S/mavlink" <<'PY'
+import sys
+data = open(sys.argv[1], "rb").read()
+out = sys.argv[2]
+# the packets alone: a live stream
+pk, i = bytearray(), 0
+while i + 9 <= len(data):
+    n = 12 + data[i + 9] + (13 if data[i + 10] & 1 else 0) if data[i + 8] == 0xFD else 8 + data[i + 9]
+    pk += data[i + 8:i + 8 + n]
+    i += 8 + n
+open(out + "/stream.bin", "wb").write(b"\x21" + bytes(pk))
+bad = bytearray(pk)
+for k in range(40, len(bad), 97):
+    bad[k] ^= 0x5A
+open(out + "/stream-damaged.bin", "wb").write(b"\x03" + bytes(bad))
+dam = bytearray(data)
+dam[300:340] = b"\xAA" * 40
+open(out + "/damaged.tlog", "wb").write(b"\x00" + bytes(dam))
+PY
+else
+    echo "fuzz seeds: no $B/venv (make deps): the mavlink harness starts from fuzz/regress only"
+fi
 
 echo "fuzz seeds: $(find "$S" -type f | wc -l) files, $(du -sk "$S" | cut -f1) KB in $S"

@@ -42,4 +42,21 @@ echo "  with pose and Modbus: $m10 for 10 frames, $m80 for 80 frames"
 # few of the server thread's start-up that may fall either side of the mark.
 flat() { [ -n "$1" ] && [ -n "$2" ] && [ "$2" -le $(($1 + 10)) ] && [ "$1" -le $(($2 + 10)) ]; }
 check "ground plane + Modbus: allocations do not grow with frames" flat "$m10" "$m80"
+# the pose of every frame from a telemetry log (written by pymavlink's
+# tools/srt2tlog.py from the clip's flight log)
+if [ -x "$B/venv/bin/python" ]; then
+    "$B/venv/bin/python" tools/srt2tlog.py "$T/clip/video.srt" --fps 15 --out "$T/clip.tlog" >/dev/null
+    counttl() {
+        RW_MALLOC_COUNT_OUT="$T/tl.$1" LD_PRELOAD="$PWD/$B/malloc_count.so" \
+            "$B/ripwatch" replay "$T/clip/video.y4m" --config "$T/clip/pose.ini" --tlog "$T/clip.tlog" \
+            --max-frames "$1" --out "$T/tl$1" --quiet 2>/dev/null
+        awk '/^loop/ {print $2}' "$T/tl.$1"
+    }
+    t10=$(counttl 10)
+    t80=$(counttl 80)
+    echo "  with the pose from a telemetry log: $t10 for 10 frames, $t80 for 80 frames"
+    check "telemetry-log pose: the frame loop allocates nothing" [ "$t10" = 0 -a "$t80" = 0 ]
+else
+    bad "pymavlink in $B/venv for the telemetry-log case (make deps)"
+fi
 finish
