@@ -439,6 +439,11 @@ static void poll_once(station *s)
     }
     if (s->have_status && st.state != s->st.state)
         link_say(s, "ripwatch is %s", state_name(st.state));
+    if (s->have_status && st.pose != s->st.pose && st.pose == RW_POSE_STALE)
+        link_say(s, "the drone's pose is stale (%.1f s old): alerts carry no position",
+                 st.pose_age_ds / 10.0);
+    else if (s->have_status && st.pose != s->st.pose && s->st.pose == RW_POSE_STALE)
+        link_say(s, "the drone's pose is fresh again");
     s->st = st;
     s->have_status = 1;
     if ((!s->have_alerts || st.seq != s->seq_done) && poll_alerts(s) != 0)
