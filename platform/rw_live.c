@@ -558,14 +558,17 @@ static void follow_link(live *L)
     rw_mav_link_status_get(L->mav, &st);
     int stale = L->app.follow_pose ? L->pose_ri.last_without_position
                                    : !(st.pos_age_s <= L->cfg.mav_stale_s);
-    if (stale && !L->pose_stale)
+    if (stale && !L->pose_stale) {
         rw_log_limited(RW_LOG_WARN, "mavpose",
-                       "mavlink: %s: no position from the autopilot for %s s: the table keeps "
-                       "its position and alerts carry none",
-                       L->mavlink, isnan(st.pos_age_s) ? "?" : "more than the stale_s");
-    else if (!stale && L->pose_stale)
+                       "mavlink: %s: no position from the autopilot for more than %.4g s "
+                       "([mavlink] stale_s): the table keeps its position and alerts carry none",
+                       L->mavlink, L->cfg.mav_stale_s);
+        rw_mav_link_text(L->mav, RW_MAV_WARNING, "ripwatch: pose stale, rips without position");
+    } else if (!stale && L->pose_stale) {
         rw_log_resolved("mavpose", "mavlink: %s: the autopilot's position is fresh again",
                         L->mavlink);
+        rw_mav_link_text(L->mav, RW_MAV_INFO, "ripwatch: pose fresh again");
+    }
     L->pose_stale = stale;
     rw_modbus_feed_set_pose(L->app.mb, stale ? RW_POSE_STALE : RW_POSE_LIVE, st.pos_age_s);
 }

@@ -84,6 +84,7 @@ run udp --connect "udpout:127.0.0.1:$P" --duration 20 --yaw-turn-at 3.5 --yaw-tu
 check "udp: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "udp: the pose came from the autopilot" grep -q "mavlink: udp:127.0.0.1:$P: pose from the autopilot: 26.79343[0-9] -80.03163[0-9], 45.0 m above the water, yaw 90.0 pitch -50.0 (gimbal)" "$T/udp.log"
 D=$(region_dist "$T/udp/rips.json")
+DUDP=$D
 echo "  pose from MAVLink: centroid $D m from the true rip"
 check "udp: the rip's centroid within 10 m of the truth" le "$D" 10
 check "udp: status.json: connected, TIMESYNC clock, the table rebuilt after the turn" python3 - "$T/udp/status.json" "$T/udp/rips.json" <<'PY'
@@ -126,16 +127,22 @@ assert c and max(c.values()) == 1, c"
 
 # 2. The pose stops 1.5 s in: stale after [mavlink] stale_s, alerts without a position.
 P=$(port)
+MP=$(python3 -c "import socket; s=socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
+(sleep 5; "$B/support/mbprobe" --port "tcp:127.0.0.1:$MP" --status >"$T/stale.mb" 2>&1) &
+PIDS="$PIDS $!"
 run stale --connect "udpout:127.0.0.1:$P" --duration 20 --stop-pose-at 1.5 -- \
-    --mavlink "udp:127.0.0.1:$P" --set mavlink.stale_s=0.5
+    --mavlink "udp:127.0.0.1:$P" --set mavlink.stale_s=0.5 --modbus "tcp:127.0.0.1:$MP"
 check "stale: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "stale: logged once, status.json says stale" bash -c "[ \$(grep -c 'no position from the autopilot' '$T/stale.log') -eq 1 ] && python3 -c \"import json; m=json.load(open('$T/stale/status.json'))['mavlink']; assert m['pose']=='stale' and m['frames_without_position']>0, m\""
-check "stale: alerts carry no position (rips.json and STATUSTEXT)" python3 - "$T/stale/rips.json" "$T/stale.jsonl" <<'PY'
+check "stale: the Modbus status says stale (pose 2, its age)" bash -c "grep -qx 'pose 2' '$T/stale.mb' && [ \$(sed -n 's/^pose_age_ds //p' '$T/stale.mb') -ge 5 ]"
+check "stale: alerts carry no position (rips.json and STATUSTEXT), the pilot told" python3 - "$T/stale/rips.json" "$T/stale.jsonl" <<'PY'
 import json, sys
 a = json.load(open(sys.argv[1]))["alerts"]["list"]
 assert a and all(r["at_raise"]["lat"] is None and r["at_raise"].get("position_stale") for r in a), a
-t = [json.loads(l)["text"] for l in open(sys.argv[2]) if json.loads(l)["event"] == "statustext"]
-assert t and all("no position" in x for x in t), t
+t = [(e["severity"], e["text"]) for e in map(json.loads, open(sys.argv[2])) if e["event"] == "statustext"]
+assert (4, "ripwatch: pose stale, rips without position") in t, t
+rips = [x for s, x in t if x.startswith("RIP")]
+assert rips and all("no position" in x for x in rips), t
 PY
 
 # 3. Garbage every 0.5 s, the link dropped for 1.5 s, the vehicle rebooted.
@@ -195,6 +202,9 @@ assert a and len(a) == len(b), (a, b)
 for x, y in zip(a, b):
     assert abs(x["centroid_lat"] - y["centroid_lat"]) < 1e-6 and abs(x["centroid_lon"] - y["centroid_lon"]) < 1e-6, (x, y)
 PY
+DSRT=$(region_dist "$T/r_srt/rips.json")
+echo "  replay with the .SRT: centroid $DSRT m from the true rip (live over MAVLink: $DUDP m)"
+check "udp: live over MAVLink as close to the truth as the .SRT replay (+2 m)" le "$DUDP" "$(python3 -c "print($DSRT + 2)")"
 "$B/ripwatch" pose "$T/c.tlog" --config "$T/cam.ini" --fps 15 >"$T/pose.csv" 2>"$T/pose.err"
 check "tlog: ripwatch pose, one line per frame, the SRT's pose" python3 - "$T/pose.csv" <<'PY'
 import csv, sys

@@ -315,8 +315,9 @@ static void print_status(void)
     rw_regmap_link l;
     rw_regmap_decode_status(st, &s, &l);
     printf("state %u\nframes %u\nactive %u\nseq %u\nheat_seq %u\nsettings_gen %u\nlink_bad %u\n"
-           "requests %u\n",
-           s.state, s.frames, s.active, s.seq, s.heat_seq, s.settings_gen, l.bad, l.requests);
+           "requests %u\npose %u\npose_age_ds %u\n",
+           s.state, s.frames, s.active, s.seq, s.heat_seq, s.settings_gen, l.bad, l.requests,
+           s.pose, s.pose_age_ds);
 }
 
 static volatile sig_atomic_t poll_stop;
