@@ -333,7 +333,7 @@ void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps,
         if (rw_srt_pose_at(&a->srt, frame, fps, cfg->takeoff_height_m, cfg->water_level_m, &a->pose,
                            &want) != RW_OK)
             return;
-    } else if (track_pose(a, cfg, frame, fps, &a->pose, &want) != RW_OK) {
+    } else if (track_pose(a, cfg, frame, fps, &p->lut->pose, &want) != RW_OK) {
         want = p->lut->pose; /* nothing from the link yet, or after the log's end: held */
         want.lat_deg = NAN;
     } else if (!a->last_info.has_pos) {
