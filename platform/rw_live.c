@@ -573,11 +573,12 @@ static void follow_link(live *L)
     rw_modbus_feed_set_pose(L->app.mb, stale ? RW_POSE_STALE : RW_POSE_LIVE, st.pos_age_s);
 }
 
-/* Start the link; without a [pose] in the configuration wait for the
- * autopilot's first pose ([mavlink] wait_s, 0 = as long as it takes).
+/* Start the link; with `wait` and without a [pose] in the configuration,
+ * wait for the autopilot's first pose ([mavlink] wait_s, 0 = as long as it
+ * takes).
  * Returns 0, 2 (a bad link), or 1 (stopped while waiting). *have_pose says
  * whether the link gave a pose to start from. */
-static int start_link(live *L, int *have_pose, double t0)
+static int start_link(live *L, int *have_pose, int wait, double t0)
 {
     *have_pose = 0;
     char err[800];
@@ -596,7 +597,7 @@ static int start_link(live *L, int *have_pose, double t0)
     rw_log(RW_LOG_INFO, "mavlink: %s: component %d of the vehicle, HEARTBEAT at 1 Hz", L->mavlink,
            L->cfg.mav_compid);
     double start = mono(), next_note = start + 1;
-    for (;;) {
+    while (wait) {
         rw_pose def = {0, 0, 1, 0, -90, 0}, ps;
         rw_mav_pose_info info;
         if (rw_mav_link_pose(L->mav, rw_mav_now(), L->cfg.mav_stale_s, L->cfg.takeoff_height_m,
@@ -633,6 +634,7 @@ static int start_link(live *L, int *have_pose, double t0)
         }
         sleep_s(0.05);
     }
+    return 0;
 }
 
 static void log_start(void *ctx, const rw_app *a)
@@ -723,19 +725,12 @@ int rw_cmd_run(int argc, char **argv)
     if (!L.mavlink && L.cfg.mav_link[0])
         L.mavlink = L.cfg.mav_link;
     int link_pose = 0;
-    if (L.mavlink && !L.lut_path) {
-        int lrc = start_link(&L, &link_pose, t0);
+    if (L.mavlink) { /* a saved table has its own pose: the link then only carries the alerts */
+        int lrc = start_link(&L, &link_pose, !L.lut_path, t0);
         if (lrc) {
             rw_mav_link_stop(L.mav);
             rw_app_close(&L.app);
             return lrc == 1 ? 0 : lrc;
-        }
-    } else if (L.mavlink) { /* a saved table has its own pose: the link only carries the alerts */
-        int dummy;
-        L.cfg.mav_wait_s = 0.001;
-        if (start_link(&L, &dummy, t0) == 2) {
-            rw_app_close(&L.app);
-            return 2;
         }
     }
     rw_app_params par = {

@@ -145,10 +145,11 @@ rips = [x for s, x in t if x.startswith("RIP")]
 assert rips and all("no position" in x for x in rips), t
 PY
 
-# 3. Garbage every 0.5 s, the link dropped for 1.5 s, the vehicle rebooted.
+# 3. Garbage every 0.5 s, the link dropped for 1.5 s, the vehicle rebooted;
+#    this time ripwatch sends first (udpout) and the peer listens.
 P=$(port)
-run faults --connect "udpout:127.0.0.1:$P" --duration 20 --garbage --drop-at 1.5 --drop-for 1.5 \
-    --reboot-at 4 -- --mavlink "udp:127.0.0.1:$P"
+run faults --connect "udpin:127.0.0.1:$P" --duration 20 --garbage --drop-at 1.5 --drop-for 1.5 \
+    --reboot-at 4 -- --mavlink "udpout:127.0.0.1:$P"
 check "faults: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "faults: bad frames counted, the reboot followed, the pose fresh at the end" python3 - "$T/faults/status.json" <<'PY'
 import json, sys
