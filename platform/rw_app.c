@@ -181,7 +181,25 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
     } else if (a->have_tlog || ap->mav) {
         rw_pose def = g->pose, first;
         double fps = a->src && a->src->fps > 0 ? a->src->fps : cfg->fps_default;
-        if (track_pose(a, cfg, 0, fps, &def, &first) != RW_OK || !a->last_info.has_pos) {
+        int trc = track_pose(a, cfg, 0, fps, &def, &first);
+        if (a->have_tlog && (trc != RW_OK || !a->last_info.has_pos)) {
+            /* no position at the start (before the GPS fix): the table starts
+             * at the log's first one, the frames before it have none */
+            for (size_t k = 0; k < a->tlog.tr.pos.n; k++) {
+                const rw_mav_pos *q = rw_mav_series_at(&a->tlog.tr.pos, k);
+                if (!isnan(q->lat_deg)) {
+                    first.lat_deg = q->lat_deg;
+                    first.lon_deg = q->lon_deg;
+                    first.height_m = isnan(cfg->water_level_m)
+                                         ? q->rel_alt_m + cfg->takeoff_height_m
+                                         : q->msl_m - cfg->water_level_m;
+                    a->last_info.has_pos = 1;
+                    trc = RW_OK;
+                    break;
+                }
+            }
+        }
+        if (trc != RW_OK || !a->last_info.has_pos) {
             if (a->have_tlog || !rw_config_has_pose(cfg)) {
                 rw_errf(err, errlen, "%s: no position for the first frame",
                         a->have_tlog ? ap->tlog_path : ap->mav_name);
@@ -304,9 +322,18 @@ int rw_app_rebuild(rw_app *a, const rw_config *cfg, int w, int h, double fps, ch
 {
     void *block;
     rw_pipeline *p;
+    /* a new pipeline gets a new table builder; the old one stays until the
+     * new pipeline is there (a failed rebuild keeps the old run going) */
+    rw_lutbuild *old_builder = a->builder;
+    a->builder = NULL;
     int status = build(a, cfg, w, h, fps, &block, &p, err, errlen);
-    if (status)
+    if (status) {
+        rw_lutbuild_free(a->builder);
+        a->builder = old_builder;
         return status;
+    }
+    rw_lutbuild_free(old_builder);
+    a->building = a->slot = 0; /* the new table is in slot 0, nothing is being built */
     free(a->block);
     a->block = block;
     a->p = p;
@@ -329,11 +356,18 @@ void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps,
     /* The flight log's pose for this frame: when it has moved, build a new
      * table into the other slot a few rows per frame, then swap. */
     rw_pose want;
+    /* for the link and the telemetry log: the position and height held from
+     * the table in use, the angles of the camera's mount from the
+     * configuration (added to the vehicle's when there is no gimbal) */
+    rw_pose held = p->lut->pose;
+    held.yaw_deg = isnan(cfg->yaw_deg) ? 0 : cfg->yaw_deg;
+    held.pitch_deg = isnan(cfg->pitch_deg) ? -90 : cfg->pitch_deg;
+    held.roll_deg = cfg->roll_deg;
     if (a->have_srt) {
         if (rw_srt_pose_at(&a->srt, frame, fps, cfg->takeoff_height_m, cfg->water_level_m, &a->pose,
                            &want) != RW_OK)
             return;
-    } else if (track_pose(a, cfg, frame, fps, &p->lut->pose, &want) != RW_OK) {
+    } else if (track_pose(a, cfg, frame, fps, &held, &want) != RW_OK) {
         want = p->lut->pose; /* nothing from the link yet, or after the log's end: held */
         want.lat_deg = NAN;
     } else if (!a->last_info.has_pos) {

@@ -69,6 +69,10 @@ double rw_live_backoff(int attempt, double max_s)
 
 typedef enum { SRC_CAMERA, SRC_STDIN, SRC_FILE } src_kind;
 
+/* Raised alerts whose clearing the link is yet to announce (the tracker holds
+ * fewer: [alerts] max plus the observations of an update). */
+#define RW_TOLD_MAX 512
+
 typedef struct {
     /* command line */
     const char *config_path, *source_opt, *out_opt, *lut_path;
@@ -101,8 +105,10 @@ typedef struct {
      * without a position) and the alerts announced on it */
     rw_mav_link *mav;
     rw_run_info pose_ri;
-    int pose_stale; /* the last frame's pose was stale */
-    unsigned char told_raised[RW_ALERT_HISTORY], told_cleared[RW_ALERT_HISTORY];
+    int pose_stale;             /* the last frame's pose was stale */
+    uint16_t told[RW_TOLD_MAX]; /* ids of the raised alerts announced and not yet cleared */
+    int n_told;
+    char link_error[512]; /* the link's last fault as logged, "" none */
 } live;
 
 static double thread_cpu(void)
@@ -512,37 +518,50 @@ static int stdin_ready(int ms)
 /* The start line, once the pipeline is set up (before the Modbus link's lines). */
 /* The alerts raised and cleared since the last call, as STATUSTEXT on the
  * link: a new rip CRITICAL (QGroundControl pops it up and speaks it), a
- * cleared one INFO; the link de-duplicates and paces them. */
+ * cleared one INFO; the link de-duplicates and paces them. From the
+ * tracker itself, so a run of any length announces every alert. */
 static void announce(live *L)
 {
     if (!L->mav || !L->app.af)
         return;
-    const rw_alert_record *h;
-    long dropped;
-    int n = rw_alertfeed_history(L->app.af, &h, &dropped);
-    for (int i = 0; i < n && i < RW_ALERT_HISTORY; i++) {
-        const rw_alert_record *r = &h[i];
+    const rw_alerts *al = rw_alertfeed_alerts(L->app.af);
+    /* cleared: announced, and no longer a raised track */
+    for (int k = 0; k < L->n_told;) {
+        int still = 0;
+        for (int i = 0; i < al->n && !still; i++)
+            still = al->trk[i].raised && al->trk[i].id == L->told[k];
+        if (still) {
+            k++;
+            continue;
+        }
         char t[64];
-        if (!L->told_raised[i]) {
-            const rw_alert_obs *o = &r->at_raise;
-            if (o->has_geo && !o->stale)
-                snprintf(t, sizeof t, "RIP%u %.5f %.5f %.1fm/s", r->id, o->lat_deg, o->lon_deg,
-                         o->speed_m_s);
-            else if (o->has_geo)
-                snprintf(t, sizeof t, "RIP%u no position (pose stale) %.1fm/s", r->id,
-                         o->speed_m_s);
-            else
-                snprintf(t, sizeof t, "RIP%u at image x%.0f y%.0f", r->id, o->px, o->py);
-            rw_mav_link_text(L->mav, RW_MAV_CRITICAL, t);
-            rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT CRITICAL \"%s\"", t);
-            L->told_raised[i] = 1;
-        }
-        if (!isnan(r->cleared_s) && !L->told_cleared[i]) {
-            snprintf(t, sizeof t, "RIP%u cleared", r->id);
-            rw_mav_link_text(L->mav, RW_MAV_INFO, t);
-            rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT INFO \"%s\"", t);
-            L->told_cleared[i] = 1;
-        }
+        snprintf(t, sizeof t, "RIP%u cleared", L->told[k]);
+        rw_mav_link_text(L->mav, RW_MAV_INFO, t);
+        rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT INFO \"%s\"", t);
+        L->told[k] = L->told[--L->n_told];
+    }
+    /* raised: a raised track not announced yet */
+    for (int i = 0; i < al->n; i++) {
+        const rw_alert *r = &al->trk[i];
+        if (!r->raised)
+            continue;
+        int known = 0;
+        for (int k = 0; k < L->n_told && !known; k++)
+            known = L->told[k] == r->id;
+        if (known || L->n_told == RW_TOLD_MAX)
+            continue;
+        const rw_alert_obs *o = &r->obs;
+        char t[64];
+        if (o->has_geo && !o->stale)
+            snprintf(t, sizeof t, "RIP%u %.5f %.5f %.1fm/s", r->id, o->lat_deg, o->lon_deg,
+                     o->speed_m_s);
+        else if (o->has_geo)
+            snprintf(t, sizeof t, "RIP%u no position (pose stale) %.1fm/s", r->id, o->speed_m_s);
+        else
+            snprintf(t, sizeof t, "RIP%u at image x%.0f y%.0f", r->id, o->px, o->py);
+        rw_mav_link_text(L->mav, RW_MAV_CRITICAL, t);
+        rw_log(RW_LOG_INFO, "mavlink: STATUSTEXT CRITICAL \"%s\"", t);
+        L->told[L->n_told++] = r->id;
     }
 }
 
@@ -556,6 +575,11 @@ static void follow_link(live *L)
         rw_app_follow_pose(&L->app, &L->cfg, L->frames, L->fps, &L->pose_ri);
     rw_mav_link_status st;
     rw_mav_link_status_get(L->mav, &st);
+    if (st.error[0] && strcmp(st.error, L->link_error)) /* a fault of the link, once */
+        rw_log_limited(RW_LOG_WARN, "mavlink", "mavlink: %s", st.error);
+    else if (!st.error[0] && L->link_error[0] && st.open)
+        rw_log_resolved("mavlink", "mavlink: %s: open again", L->mavlink);
+    snprintf(L->link_error, sizeof L->link_error, "%s", st.error);
     int stale = L->app.follow_pose ? L->pose_ri.last_without_position
                                    : !(st.pos_age_s <= L->cfg.mav_stale_s);
     if (stale && !L->pose_stale) {
@@ -884,8 +908,10 @@ int rw_cmd_run(int argc, char **argv)
     if (mb)
         rw_modbus_feed_final(mb, L.app.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
     rw_app_close(&L.app);
-    if (L.mav) { /* the texts still queued leave before the link closes (at most 2 s) */
-        double until = mono() + 2;
+    if (L.mav) { /* the texts still queued leave before the link closes (at most 20 s) */
+        rw_mav_link_status q;
+        rw_mav_link_status_get(L.mav, &q);
+        double until = mono() + fmin(20, 0.5 + q.texts_queued * L.cfg.mav_text_gap_s);
         rw_mav_link_status st;
         do {
             rw_mav_link_status_get(L.mav, &st);

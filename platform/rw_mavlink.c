@@ -12,6 +12,7 @@
 #include <netdb.h>
 #include <poll.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -148,6 +149,11 @@ static void *series_at(const rw_mav_series *s, size_t i)
     return (char *)s->v + ((s->head + i) % s->cap) * s->size;
 }
 
+const void *rw_mav_series_at(const rw_mav_series *s, size_t i)
+{
+    return series_at(s, i);
+}
+
 static double series_t(const rw_mav_series *s, size_t i)
 {
     return *(const double *)series_at(s, i); /* every sample starts with its time */
@@ -226,6 +232,22 @@ static double wrap360(double a)
 
 /* ---- the track ---- */
 
+/* The clock starts again (at the start, and when the vehicle reboots); the
+ * samples, in the local clock, stay. */
+static void clock_reset(rw_mav_track *tr)
+{
+    tr->have_offset = tr->offset_timesync = 0;
+    tr->offset_s = 0;
+    tr->min_arrival_s = INFINITY;
+    for (int i = 0; i < RW_MAV_RTT_N; i++)
+        tr->rtt[i] = INFINITY;
+    tr->rtt_i = 0;
+    tr->best_rtt_s = INFINITY;
+    tr->last_boot_s = -1;
+    tr->unix_minus_boot_s = NAN;
+    memset(tr->ack, 0, sizeof tr->ack);
+}
+
 int rw_mav_track_init(rw_mav_track *tr, size_t cap, int grow, int want_sysid, int gimbal_mode)
 {
     memset(tr, 0, sizeof *tr);
@@ -237,8 +259,10 @@ int rw_mav_track_init(rw_mav_track *tr, size_t cap, int grow, int want_sysid, in
     }
     tr->want_sysid = want_sysid;
     tr->gimbal_mode = gimbal_mode;
-    rw_mav_track_reset(tr);
+    clock_reset(tr);
+    tr->captured_t = tr->trigger_t = NAN;
     tr->last_heartbeat_t = NAN;
+    tr->last_seq = -1;
     return RW_OK;
 }
 
@@ -251,21 +275,6 @@ void rw_mav_track_free(rw_mav_track *tr)
     tr->pos.n = tr->att.n = tr->gim.n = 0;
 }
 
-void rw_mav_track_reset(rw_mav_track *tr)
-{
-    tr->pos.n = tr->att.n = tr->gim.n = 0;
-    tr->pos.head = tr->att.head = tr->gim.head = 0;
-    tr->have_offset = tr->offset_timesync = 0;
-    tr->offset_s = 0;
-    tr->min_arrival_s = INFINITY;
-    tr->best_rtt_s = INFINITY;
-    tr->rtt_n = 0;
-    tr->last_boot_s = -1;
-    tr->captured_t = tr->trigger_t = NAN;
-    tr->unix_minus_boot_s = NAN;
-    tr->last_seq = -1;
-    memset(tr->ack, 0, sizeof tr->ack);
-}
 
 int rw_mav_track_pose(const rw_mav_track *tr, double t, double stale_s, double takeoff_height_m,
                       double water_level_m, const rw_pose *def, rw_pose *out,
@@ -274,18 +283,26 @@ int rw_mav_track_pose(const rw_mav_track *tr, double t, double stale_s, double t
     memset(info, 0, sizeof *info);
     info->pos_age_s = NAN;
     *out = *def;
-    if (!tr->have_offset || (!tr->pos.n && !tr->att.n && !tr->gim.n))
+    if (!tr->pos.n && !tr->att.n && !tr->gim.n)
         return RW_ENODEV;
-    double tb = t - tr->offset_s; /* the autopilot's boot clock */
+    double tb = t; /* the samples are in the local clock */
     const void *a, *b;
     double w;
     out->lat_deg = out->lon_deg = NAN;
     if (series_bracket(&tr->pos, tb, &a, &b, &w)) {
         const rw_mav_pos *pa = a, *pb = b;
-        double newest = series_t(&tr->pos, tr->pos.n - 1), oldest = series_t(&tr->pos, 0);
-        info->pos_age_s = tb - newest;
-        if (tb - newest <= stale_s && oldest - tb <= stale_s && !isnan(pa->lat_deg) &&
-            !isnan(pb->lat_deg)) {
+        /* the samples either side: a gap longer than stale_s is not
+         * interpolated; the nearer one is used when it is within stale_s */
+        double age_a = tb - pa->t, age_b = pb->t - tb;
+        info->pos_age_s = age_a;
+        if (pa != pb && pb->t - pa->t > stale_s) {
+            if (age_a <= age_b)
+                pb = pa, w = 0;
+            else
+                pa = pb, w = 0, age_a = age_b;
+        }
+        int fresh = pa == pb ? fabs(tb - pa->t) <= stale_s : 1;
+        if (fresh && !isnan(pa->lat_deg) && !isnan(pb->lat_deg)) {
             info->has_pos = 1;
             out->lat_deg = pa->lat_deg + w * (pb->lat_deg - pa->lat_deg);
             out->lon_deg = lerp_angle(pa->lon_deg, pb->lon_deg, w);
@@ -376,13 +393,19 @@ static int is_gimbal_comp(int c)
     return c == MAV_COMP_ID_GIMBAL || (c >= MAV_COMP_ID_GIMBAL2 && c <= MAV_COMP_ID_GIMBAL6);
 }
 
-/* A new time_boot_ms: the arrival clock and the reboot check. */
-static void boot_time(rw_mav_track *tr, uint32_t ms, double t)
+/* The local time of a sample that arrived at t. The autopilot's own
+ * messages carry its boot clock: they drive the reboot check and the
+ * arrival offset, and are placed at time_boot_ms + offset. Other components
+ * (a gimbal, a camera) run clocks of their own: their samples are placed at
+ * their arrival (within the link's jitter of the same clock). */
+static double sample_time(rw_mav_track *tr, const mavlink_message_t *m, uint32_t ms, double t)
 {
+    if (m->compid != tr->autopilot_comp)
+        return t;
     double bt = ms / 1000.0;
     if (tr->last_boot_s >= 0 && bt < tr->last_boot_s - 2.0) {
         tr->reboots++;
-        rw_mav_track_reset(tr);
+        clock_reset(tr);
     }
     if (bt > tr->last_boot_s)
         tr->last_boot_s = bt;
@@ -393,6 +416,7 @@ static void boot_time(rw_mav_track *tr, uint32_t ms, double t)
         tr->offset_s = tr->min_arrival_s;
         tr->have_offset = 1;
     }
+    return bt + tr->offset_s;
 }
 
 static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
@@ -400,8 +424,9 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
     if (m->msgid == MAVLINK_MSG_ID_HEARTBEAT) {
         mavlink_heartbeat_t h;
         mavlink_msg_heartbeat_decode(m, &h);
-        if (h.autopilot == MAV_AUTOPILOT_INVALID || h.type == MAV_TYPE_GCS)
-            return; /* a ground station, a camera, another companion: not the vehicle */
+        if (h.autopilot == MAV_AUTOPILOT_INVALID || h.type == MAV_TYPE_GCS ||
+            m->compid != MAV_COMP_ID_AUTOPILOT1)
+            return; /* a ground station, a gimbal, a camera, a companion: not the vehicle */
         if (!tr->sysid && (!tr->want_sysid || tr->want_sysid == m->sysid)) {
             tr->sysid = m->sysid;
             tr->autopilot_comp = m->compid;
@@ -417,9 +442,10 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
     switch (m->msgid) {
     case MAVLINK_MSG_ID_GLOBAL_POSITION_INT: {
         mavlink_global_position_int_t g;
+        if (m->compid != tr->autopilot_comp)
+            break; /* only the autopilot's estimate */
         mavlink_msg_global_position_int_decode(m, &g);
-        boot_time(tr, g.time_boot_ms, t);
-        rw_mav_pos p = {.t = g.time_boot_ms / 1000.0,
+        rw_mav_pos p = {.t = sample_time(tr, m, g.time_boot_ms, t),
                         .lat_deg = g.lat / 1e7,
                         .lon_deg = g.lon / 1e7,
                         .rel_alt_m = g.relative_alt / 1000.0,
@@ -433,10 +459,10 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
     case MAVLINK_MSG_ID_ATTITUDE: {
         mavlink_attitude_t a;
         mavlink_msg_attitude_decode(m, &a);
-        if (!isfinite(a.yaw) || !isfinite(a.pitch) || !isfinite(a.roll))
+        if (m->compid != tr->autopilot_comp || !isfinite(a.yaw) || !isfinite(a.pitch) ||
+            !isfinite(a.roll))
             break;
-        boot_time(tr, a.time_boot_ms, t);
-        rw_mav_att s = {.t = a.time_boot_ms / 1000.0,
+        rw_mav_att s = {.t = sample_time(tr, m, a.time_boot_ms, t),
                         .yaw_deg = rad2deg(a.yaw),
                         .pitch_deg = rad2deg(a.pitch),
                         .roll_deg = rad2deg(a.roll)};
@@ -447,15 +473,18 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
     case MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: {
         mavlink_gimbal_device_attitude_status_t g;
         mavlink_msg_gimbal_device_attitude_status_decode(m, &g);
-        rw_mav_gim s = {.t = g.time_boot_ms / 1000.0};
+        rw_mav_gim s = {0};
         if (!quat_euler(g.q, &s.yaw_deg, &s.pitch_deg, &s.roll_deg))
             break;
-        boot_time(tr, g.time_boot_ms, t);
+        s.t = sample_time(tr, m, g.time_boot_ms, t);
         int earth = (g.flags & GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME) ||
                     (!(g.flags & GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME) &&
                      (g.flags & GIMBAL_DEVICE_FLAGS_YAW_LOCK));
-        if (!earth && (g.flags & GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME) && isfinite(g.delta_yaw))
-            s.yaw_deg += rad2deg(g.delta_yaw); /* the gimbal says the vehicle's yaw itself */
+        /* the vehicle's yaw as the gimbal saw it; 0 is also what a sender
+         * without the extension fields gives: then ATTITUDE's */
+        if (!earth && (g.flags & GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME) &&
+            isfinite(g.delta_yaw) && g.delta_yaw != 0)
+            s.yaw_deg += rad2deg(g.delta_yaw);
         else
             s.yaw_vehicle = !earth;
         /* a gimbal component measures; the autopilot reporting for a gimbal it
@@ -476,9 +505,10 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
         mavlink_msg_mount_orientation_decode(m, &o);
         if (!isfinite(o.pitch) || !isfinite(o.roll) || !isfinite(o.yaw))
             break;
-        boot_time(tr, o.time_boot_ms, t);
-        rw_mav_gim s = {
-            .t = o.time_boot_ms / 1000.0, .pitch_deg = o.pitch, .roll_deg = o.roll, .setpoint = 1};
+        rw_mav_gim s = {.t = sample_time(tr, m, o.time_boot_ms, t),
+                        .pitch_deg = o.pitch,
+                        .roll_deg = o.roll,
+                        .setpoint = 1};
         if (isfinite(o.yaw_absolute) && o.yaw_absolute != 0)
             s.yaw_deg = o.yaw_absolute;
         else {
@@ -494,9 +524,11 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
     case MAVLINK_MSG_ID_SYSTEM_TIME: {
         mavlink_system_time_t s;
         mavlink_msg_system_time_decode(m, &s);
+        if (m->compid != tr->autopilot_comp)
+            break;
+        sample_time(tr, m, s.time_boot_ms, t);
         if (s.time_unix_usec > 0)
             tr->unix_minus_boot_s = s.time_unix_usec / 1e6 - s.time_boot_ms / 1000.0;
-        boot_time(tr, s.time_boot_ms, t);
         break;
     }
     case MAVLINK_MSG_ID_TIMESYNC: {
@@ -516,23 +548,26 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
         if (rtt < 0 || rtt > 5 || !tr->timesync_ours)
             break;
         tr->n_timesync++;
-        if (tr->rtt_n >= 16) { /* forget the best of long ago: clocks drift */
-            tr->best_rtt_s = INFINITY;
-            tr->rtt_n = 0;
-        }
-        tr->rtt_n++;
-        if (rtt <= tr->best_rtt_s) {
-            tr->best_rtt_s = rtt;
-            tr->offset_s = (sent + t) / 2 - s.tc1 / 1e9;
-            tr->offset_timesync = tr->have_offset = 1;
-        }
+        /* the last RW_MAV_RTT_N exchanges: the one of least round trip sets
+         * the offset (older ones are forgotten: clocks drift) */
+        int k = tr->rtt_i;
+        tr->rtt[k] = rtt;
+        tr->rtt_off[k] = (sent + t) / 2 - s.tc1 / 1e9;
+        tr->rtt_i = (k + 1) % RW_MAV_RTT_N;
+        int best = 0;
+        for (int i = 1; i < RW_MAV_RTT_N; i++)
+            if (tr->rtt[i] < tr->rtt[best])
+                best = i;
+        tr->best_rtt_s = tr->rtt[best];
+        tr->offset_s = tr->rtt_off[best];
+        tr->offset_timesync = tr->have_offset = 1;
         break;
     }
     case MAVLINK_MSG_ID_COMMAND_ACK: {
         mavlink_command_ack_t a;
         mavlink_msg_command_ack_decode(m, &a);
         if (a.command == MAV_CMD_SET_MESSAGE_INTERVAL && tr->ack_pending >= 0 &&
-            tr->ack_pending < 4) {
+            tr->ack_pending < 4 && m->compid == tr->autopilot_comp) {
             tr->ack[tr->ack_pending] = a.result == MAV_RESULT_ACCEPTED ? 1 : -1;
             tr->ack_pending = -1;
         }
@@ -542,7 +577,7 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
         mavlink_camera_image_captured_t c;
         mavlink_msg_camera_image_captured_decode(m, &c);
         if (isnan(tr->captured_t))
-            tr->captured_t = c.time_boot_ms / 1000.0;
+            tr->captured_t = sample_time(tr, m, c.time_boot_ms, t);
         break;
     }
     case MAVLINK_MSG_ID_CAMERA_TRIGGER: {
@@ -552,7 +587,10 @@ static void on_message(rw_mav_track *tr, const mavlink_message_t *m, double t)
             double ts = c.time_usec / 1e6;
             if (ts > 1e9) /* UNIX time: through SYSTEM_TIME */
                 ts = isnan(tr->unix_minus_boot_s) ? NAN : ts - tr->unix_minus_boot_s;
-            tr->trigger_t = ts;
+            if (m->compid != tr->autopilot_comp || !tr->have_offset)
+                tr->trigger_t = t;
+            else if (!isnan(ts))
+                tr->trigger_t = ts + tr->offset_s;
         }
         break;
     }
@@ -587,8 +625,9 @@ void rw_mav_feed(rw_mav_track *tr, int chan, const uint8_t *buf, size_t n, doubl
             int counted = m.sysid == tr->sysid && m.compid == tr->autopilot_comp;
             on_message(tr, &m, t);
             if (counted && reboots == tr->reboots) { /* sequence gaps: packets lost */
-                if (tr->last_seq >= 0)
-                    tr->lost += (m.seq - tr->last_seq - 1) & 0xff;
+                int gap = (m.seq - tr->last_seq - 1) & 0xff;
+                if (tr->last_seq >= 0 && gap < 128) /* more: a duplicate or reordered */
+                    tr->lost += gap;
                 tr->last_seq = m.seq;
             } else if (counted) {
                 tr->last_seq = m.seq;
@@ -626,7 +665,8 @@ struct rw_mav_link {
     rw_mav_link_params par;
     pthread_t thread;
     pthread_mutex_t mu;
-    volatile int stop;
+    atomic_int stop;
+    atomic_int is_open; /* fd >= 0, for the other threads */
     int fd;
     struct sockaddr_storage peer;
     socklen_t peer_len;
@@ -654,7 +694,7 @@ struct rw_mav_link {
 static void set_error(rw_mav_link *l, const char *fmt, const char *a, int e)
 {
     pthread_mutex_lock(&l->mu);
-    rw_errf(l->error, sizeof l->error, fmt, a, strerror(e));
+    rw_errf(l->error, sizeof l->error, fmt, a, e ? strerror(e) : "the device hung up");
     pthread_mutex_unlock(&l->mu);
 }
 
@@ -704,6 +744,11 @@ static int resolve(const char *host, int port, int passive, struct sockaddr_stor
     return RW_OK;
 }
 
+static const char *kind_name(const rw_mav_spec *sp)
+{
+    return sp->kind == RW_MAV_UDP ? "udp" : "udpout";
+}
+
 static int open_udp(rw_mav_link *l, char *err, size_t errlen)
 {
     struct sockaddr_storage sa;
@@ -713,8 +758,8 @@ static int open_udp(rw_mav_link *l, char *err, size_t errlen)
         return -1;
     int fd = socket(sa.ss_family, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (fd < 0) {
-        rw_errf(err, errlen, "udp:%s:%d: cannot open a socket: %s", l->spec.host, l->spec.port,
-                strerror(errno));
+        rw_errf(err, errlen, "%s:%s:%d: cannot open a socket: %s", kind_name(&l->spec),
+                l->spec.host, l->spec.port, strerror(errno));
         return -1;
     }
     if (passive) {
@@ -722,7 +767,7 @@ static int open_udp(rw_mav_link *l, char *err, size_t errlen)
         setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
         if (bind(fd, (struct sockaddr *)&sa, len) != 0) {
             rw_errf(err, errlen, "udp:%s:%d: cannot listen: %s", l->spec.host, l->spec.port,
-                    strerror(errno));
+                    strerror(errno)); /* (only udp: listens) */
             close(fd);
             return -1;
         }
@@ -735,29 +780,53 @@ static int open_udp(rw_mav_link *l, char *err, size_t errlen)
 
 static void link_close(rw_mav_link *l)
 {
+    atomic_store(&l->is_open, 0);
     if (l->fd >= 0)
         close(l->fd);
     l->fd = -1;
 }
 
-static void send_msg(rw_mav_link *l, const mavlink_message_t *m)
+static void link_opened(rw_mav_link *l, int fd)
 {
-    if (l->fd < 0)
-        return;
+    l->fd = fd;
+    atomic_store(&l->is_open, 1);
+}
+
+/* Somewhere to send: an open device, or a UDP peer that is known. */
+static int can_send(const rw_mav_link *l)
+{
+    return l->fd >= 0 && (l->spec.kind == RW_MAV_SERIAL || l->peer_len);
+}
+
+/* One frame out; 1 when it left whole. A serial port whose buffer is full
+ * drops the frame (never half of it: a partial write is completed); a
+ * serial write error closes the port for a re-open. */
+static int send_msg(rw_mav_link *l, const mavlink_message_t *m)
+{
+    if (!can_send(l))
+        return 0; /* udp: nobody has spoken yet */
     uint8_t buf[MAVLINK_MAX_PACKET_LEN];
     uint16_t n = mavlink_msg_to_send_buffer(buf, m);
-    ssize_t w;
-    if (l->spec.kind == RW_MAV_SERIAL)
-        w = write(l->fd, buf, n);
-    else if (l->peer_len)
-        w = sendto(l->fd, buf, n, 0, (struct sockaddr *)&l->peer, l->peer_len);
-    else
-        return; /* udp: nobody has spoken yet */
-    if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != ECONNREFUSED &&
-        l->spec.kind == RW_MAV_SERIAL) {
-        set_error(l, "%s: write failed: %s", l->spec.path, errno);
-        link_close(l);
+    if (l->spec.kind != RW_MAV_SERIAL)
+        return sendto(l->fd, buf, n, 0, (struct sockaddr *)&l->peer, l->peer_len) == (ssize_t)n;
+    size_t done = 0;
+    for (int tries = 0; done < n && tries < 50; tries++) {
+        ssize_t w = write(l->fd, buf + done, n - done);
+        if (w > 0) {
+            done += (size_t)w;
+        } else if (w < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
+            set_error(l, "%s: write failed: %s; re-opening", l->spec.path, errno);
+            link_close(l);
+            l->next_open = rw_mav_now() + 0.5;
+            return 0;
+        } else if (done == 0) {
+            return 0; /* full: this frame is dropped whole */
+        } else {
+            struct pollfd pf = {.fd = l->fd, .events = POLLOUT};
+            poll(&pf, 1, 2);
+        }
     }
+    return done == n;
 }
 
 /* Our system id: the vehicle's once heard, else the configured one, else 1. */
@@ -811,6 +880,9 @@ static void periodic(rw_mav_link *l, double now)
     int answered = l->req_k >= 0 && l->tr.ack_pending < 0;
     pthread_mutex_unlock(&l->mu);
     if (l->req_k >= 0 && (answered || now - l->req_sent > 0.5)) {
+        pthread_mutex_lock(&l->mu);
+        l->tr.ack_pending = -1; /* a late ACK is not the next stream's */
+        pthread_mutex_unlock(&l->mu);
         l->req_k++;
         if (l->req_k == 4) {
             l->req_k = -1;
@@ -846,8 +918,9 @@ static void periodic(rw_mav_link *l, double now)
         l->req_sent = now;
         break;
     }
-    /* STATUSTEXT, one per text_gap_s */
-    if (now >= l->next_text) {
+    /* STATUSTEXT, one per text_gap_s; a text waits in the queue while there
+     * is nowhere to send it (a closed port, no UDP peer yet) */
+    if (now >= l->next_text && can_send(l)) {
         pthread_mutex_lock(&l->mu);
         int have = l->qn > 0;
         int sev = 0;
@@ -855,9 +928,6 @@ static void periodic(rw_mav_link *l, double now)
         if (have) {
             sev = l->q[l->qh].sev;
             memcpy(text, l->q[l->qh].text, sizeof text);
-            l->qh = (l->qh + 1) % TEXTQ;
-            l->qn--;
-            l->texts_sent++;
         }
         pthread_mutex_unlock(&l->mu);
         if (have) {
@@ -865,8 +935,15 @@ static void periodic(rw_mav_link *l, double now)
             memset(field, 0, sizeof field);
             memcpy(field, text, strnlen(text, sizeof field)); /* not NUL-terminated at 50 */
             mavlink_msg_statustext_pack(sys, comp, &m, (uint8_t)sev, field, 0, 0);
-            send_msg(l, &m);
-            l->next_text = now + l->par.text_gap_s;
+            int sent = send_msg(l, &m);
+            pthread_mutex_lock(&l->mu);
+            if (sent && l->qn > 0 && !memcmp(l->q[l->qh].text, text, sizeof text)) {
+                l->qh = (l->qh + 1) % TEXTQ;
+                l->qn--;
+                l->texts_sent++;
+            }
+            pthread_mutex_unlock(&l->mu);
+            l->next_text = now + (sent ? l->par.text_gap_s : 0.1);
         }
     }
 }
@@ -874,7 +951,7 @@ static void periodic(rw_mav_link *l, double now)
 static void *link_thread(void *arg)
 {
     rw_mav_link *l = arg;
-    while (!l->stop) {
+    while (!atomic_load(&l->stop)) {
         double now = rw_mav_now();
         if (l->fd < 0) {
             if (now < l->next_open) {
@@ -896,7 +973,7 @@ static void *link_thread(void *arg)
                 l->next_open = now + wait;
                 continue;
             }
-            l->fd = fd;
+            link_opened(l, fd);
             l->open_attempt = 0;
             pthread_mutex_lock(&l->mu);
             l->reopens++;
@@ -923,7 +1000,10 @@ static void *link_thread(void *arg)
             } else if (l->spec.kind == RW_MAV_SERIAL &&
                        (r == 0 || (errno != EAGAIN && errno != EINTR))) {
                 /* an unplugged adapter: EIO, or end of file on a hung-up tty */
-                set_error(l, "%s: %s; re-opening", l->spec.path, r == 0 ? EPIPE : errno);
+                if (r == 0)
+                    set_error(l, "%s: %s; re-opening", l->spec.path, 0);
+                else
+                    set_error(l, "%s: read failed: %s; re-opening", l->spec.path, errno);
                 link_close(l);
                 l->next_open = now + 0.5;
                 continue;
@@ -958,7 +1038,7 @@ int rw_mav_link_start(rw_mav_link **out, const rw_mav_spec *spec, const rw_mav_l
             free(l);
             return RW_EIO;
         }
-        l->fd = fd;
+        link_opened(l, fd);
         l->reopens = 1;
     }
     pthread_mutex_init(&l->mu, NULL);
@@ -978,7 +1058,7 @@ void rw_mav_link_stop(rw_mav_link *l)
 {
     if (!l)
         return;
-    l->stop = 1;
+    atomic_store(&l->stop, 1);
     pthread_join(l->thread, NULL);
     link_close(l);
     pthread_mutex_destroy(&l->mu);
@@ -1032,7 +1112,7 @@ void rw_mav_link_status_get(rw_mav_link *l, rw_mav_link_status *s)
     double now = rw_mav_now();
     pthread_mutex_lock(&l->mu);
     const rw_mav_track *tr = &l->tr;
-    s->open = l->fd >= 0;
+    s->open = atomic_load(&l->is_open);
     s->connected = !isnan(tr->last_heartbeat_t) && now - tr->last_heartbeat_t < 3.0;
     s->sysid = tr->sysid;
     s->msgs = tr->msgs;
@@ -1045,8 +1125,8 @@ void rw_mav_link_status_get(rw_mav_link *l, rw_mav_link_status *s)
     s->texts_dropped = l->texts_dropped;
     s->texts_queued = l->qn;
     s->pos_age_s = NAN;
-    if (tr->pos.n && tr->have_offset)
-        s->pos_age_s = now - tr->offset_s - series_t(&tr->pos, tr->pos.n - 1);
+    if (tr->pos.n)
+        s->pos_age_s = now - series_t(&tr->pos, tr->pos.n - 1);
     s->clock = !tr->have_offset ? "none" : tr->offset_timesync ? "timesync" : "arrival";
     s->offset_s = tr->offset_s;
     s->rtt_s = isfinite(tr->best_rtt_s) ? tr->best_rtt_s : NAN;

@@ -90,8 +90,10 @@ typedef struct {
 /* How the gimbal's angles are taken ([mavlink] gimbal). */
 enum { RW_MAV_GIMBAL_AUTO = 0, RW_MAV_GIMBAL_MEASURED, RW_MAV_GIMBAL_SETPOINT, RW_MAV_GIMBAL_NONE };
 
+#define RW_MAV_RTT_N 16 /* TIMESYNC exchanges the offset is chosen from */
+
 typedef struct {
-    rw_mav_series pos, att, gim;
+    rw_mav_series pos, att, gim; /* in the local clock */
     /* the vehicle */
     int sysid;              /* 0 until an autopilot's HEARTBEAT (or the configured one) */
     int autopilot_comp;     /* the component that sent it */
@@ -104,11 +106,12 @@ typedef struct {
     double offset_s;      /* local - boot */
     double min_arrival_s; /* least arrival - boot seen */
     double best_rtt_s;    /* TIMESYNC: least round trip of the recent exchanges */
-    int rtt_n;
+    double rtt[RW_MAV_RTT_N], rtt_off[RW_MAV_RTT_N]; /* the last exchanges: round trip, offset */
+    int rtt_i;
     double last_boot_s; /* the latest time_boot_ms seen, s; -1 none */
     /* telemetry-log start markers (local clock) */
-    double captured_t,
-        trigger_t;            /* the first CAMERA_IMAGE_CAPTURED / CAMERA_TRIGGER, boot s; NAN */
+    /* the first CAMERA_IMAGE_CAPTURED / CAMERA_TRIGGER, local clock; NAN */
+    double captured_t, trigger_t;
     double unix_minus_boot_s; /* from SYSTEM_TIME; NAN */
     /* the link's exchanges */
     int64_t timesync_req; /* an autopilot's TIMESYNC request to answer (its ts1) */
@@ -125,11 +128,12 @@ typedef struct {
     int ack[4];
 } rw_mav_track;
 
+/* Sample i (0 = the oldest) of a series. */
+const void *rw_mav_series_at(const rw_mav_series *s, size_t i);
+
 /* cap samples per series; grow = 1 for a log. RW_ENOMEM. */
 int rw_mav_track_init(rw_mav_track *tr, size_t cap, int grow, int want_sysid, int gimbal_mode);
 void rw_mav_track_free(rw_mav_track *tr);
-/* Forget the samples and the clock (a reboot of the vehicle). */
-void rw_mav_track_reset(rw_mav_track *tr);
 
 /* What rw_mav_track_pose found. */
 typedef struct {

@@ -85,6 +85,7 @@ int rw_tlog_parse(const unsigned char *buf, size_t len, const char *name, double
         if (isnan(t->first_t))
             t->first_t = tt;
         t->last_t = tt > t->last_t ? tt : t->last_t;
+        rw_mav_feed_reset(1); /* a record is one packet: nothing carries over */
         rw_mav_feed(&t->tr, 1, buf + i + 8, r - 8, tt);
         t->records++;
         i += r;
@@ -117,17 +118,16 @@ int rw_tlog_parse(const unsigned char *buf, size_t len, const char *name, double
         NOTE("%s: %ld packets not decoded (bad CRC, or not in the common dialect)\n", name,
              t->tr.bad_crc);
     if (t->tr.reboots)
-        NOTE("%s: the vehicle rebooted %ld time%s in the log: the pose after it is on the new "
-             "boot clock\n",
-             name, t->tr.reboots, t->tr.reboots == 1 ? "" : "s");
+        NOTE("%s: the vehicle rebooted %ld time%s in the log (its clock followed)\n", name,
+             t->tr.reboots, t->tr.reboots == 1 ? "" : "s");
     if (!isnan(offset_s)) {
         t->start_t = t->first_t + offset_s;
         t->start_from = "--tlog-offset";
-    } else if (!isnan(t->tr.captured_t) && t->tr.have_offset) {
-        t->start_t = t->tr.captured_t + t->tr.offset_s;
+    } else if (!isnan(t->tr.captured_t)) {
+        t->start_t = t->tr.captured_t;
         t->start_from = "CAMERA_IMAGE_CAPTURED";
-    } else if (!isnan(t->tr.trigger_t) && t->tr.have_offset) {
-        t->start_t = t->tr.trigger_t + t->tr.offset_s;
+    } else if (!isnan(t->tr.trigger_t)) {
+        t->start_t = t->tr.trigger_t;
         t->start_from = "CAMERA_TRIGGER";
     } else {
         t->start_t = t->first_t;

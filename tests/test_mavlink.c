@@ -291,16 +291,60 @@ static void test_reboot_timesync_and_damage(void **state)
     assert_true(tr.bad_bytes >= (long)(n + sizeof junk) - 2);
     assert_int_equal(tr.msgs, msgs + 1);
     assert_int_equal(tr.n_pos, 3);
-    /* the vehicle reboots: time_boot_ms back to 0.5 s; the track and the clock start again */
+    /* the vehicle reboots: time_boot_ms back to 0.5 s; the clock starts
+     * again, the samples (in the local clock) stay */
     gpi(&tr, 1, 500, 5, 6, 10, 10, 1010.0);
     assert_int_equal(tr.reboots, 1);
-    assert_int_equal(tr.pos.n, 1);
+    assert_int_equal(tr.pos.n, 4);
     assert_false(tr.offset_timesync);
     assert_near(tr.offset_s, 1009.5, 1e-9);
     rw_pose ps;
     rw_mav_pose_info info;
     rw_mav_track_pose(&tr, 1010.0, 2, 0, NAN, &DEF, &ps, &info);
     assert_near(ps.lat_deg, 5, 1e-7);
+    rw_mav_track_pose(&tr, 1000.08, 2, 0, NAN, &DEF, &ps, &info);
+    assert_true(info.has_pos);
+    assert_near(ps.lat_deg, 1, 1e-7); /* before the reboot: the samples of then */
+    rw_mav_track_free(&tr);
+}
+
+static void test_own_clocks_and_gaps(void **state)
+{
+    (void)state;
+    rw_mav_track tr;
+    assert_int_equal(rw_mav_track_init(&tr, 64, 1, 0, RW_MAV_GIMBAL_AUTO), RW_OK);
+    heartbeat(&tr, 1, 1, MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4, 0);
+    /* a gimbal that booted 15 s after the autopilot: its time_boot_ms is its
+     * own; no reboot, its samples at their arrival */
+    for (int k = 0; k < 30; k++) {
+        double t = 100 + 0.1 * k;
+        gpi(&tr, 1, 40000 + 100 * k, 10 + 1e-5 * k, 20, 30, 30, t + 0.01);
+        gimbal(&tr, 1, MAV_COMP_ID_GIMBAL, 25000 + 100 * k, GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME,
+               10 + k, -60, 0, NAN, t + 0.02);
+        if (k % 10 == 5) /* and one from 10 s back in its own clock: not a reboot either */
+            gimbal(&tr, 1, MAV_COMP_ID_GIMBAL, 15000, GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME, 0,
+                   -60, 0, NAN, t + 0.03);
+    }
+    assert_int_equal(tr.reboots, 0);
+    assert_int_equal(tr.pos.n, 30);
+    rw_pose ps;
+    rw_mav_pose_info info;
+    rw_mav_track_pose(&tr, 101.02, 2, 0, NAN, &DEF, &ps, &info);
+    assert_true(info.has_pos && info.has_gimbal);
+    assert_near(ps.yaw_deg, 20, 1e-3);
+    assert_near(ps.lat_deg, 10 + 1.01e-4, 1e-9); /* a tenth of the way to the next */
+    /* a 60 s gap in the positions: stale inside it, fresh near its ends */
+    gpi(&tr, 1, 103000, 11, 21, 30, 30, 163.01);
+    rw_mav_track_pose(&tr, 130, 2, 0, NAN, &DEF, &ps, &info);
+    assert_false(info.has_pos);
+    assert_true(isnan(ps.lat_deg));
+    assert_near(info.pos_age_s, 130 - 102.91, 1e-6);
+    rw_mav_track_pose(&tr, 103.5, 2, 0, NAN, &DEF, &ps, &info);
+    assert_true(info.has_pos); /* 0.6 s after the last before the gap: held, not interpolated */
+    assert_near(ps.lat_deg, 10 + 29e-5, 1e-9);
+    rw_mav_track_pose(&tr, 162.0, 2, 0, NAN, &DEF, &ps, &info);
+    assert_true(info.has_pos);
+    assert_near(ps.lat_deg, 11, 1e-9);
     rw_mav_track_free(&tr);
 }
 
@@ -531,6 +575,7 @@ int main(void)
         cmocka_unit_test(test_pose_earth_frame_and_setpoint),
         cmocka_unit_test(test_mount_orientation),
         cmocka_unit_test(test_reboot_timesync_and_damage),
+        cmocka_unit_test(test_own_clocks_and_gaps),
         cmocka_unit_test(test_tlog),
         cmocka_unit_test(test_link_udp),
     };

@@ -3,7 +3,7 @@
 
 CLI:
   srt2tlog.py FILE.srt --fps F --out FILE.tlog [--start-unix T] [--boot-ms B] [--latency-ms L]
-              [--camera-captured] [--gimbal-frame vehicle|earth] [--sysid 1] [--seed N]
+              [--camera-captured] [--gimbal-frame vehicle|earth|none] [--sysid 1] [--seed N]
   srt2tlog.py --check FILE.tlog
 
 The tlog framing is the one MAVProxy, QGroundControl, Mission Planner and pymavlink's own logfile writer
@@ -159,6 +159,8 @@ def build(args):
         hdg = int(round(math.degrees(vyaw) * 100.0)) % 36000
         w.add(COMP_AUTOPILOT, ap.global_position_int_encode(tb, lat, lon, alt, rel, 0, 0, 0, hdg), rx(t))
         w.add(COMP_AUTOPILOT, ap.attitude_encode(tb, 0.0, 0.0, vyaw, 0.0, 0.0, 0.0), rx(t))
+        if args.gimbal_frame == 'none':  # a camera fixed to the vehicle: no gimbal messages
+            continue
         flags = mavlink.GIMBAL_DEVICE_FLAGS_ROLL_LOCK | mavlink.GIMBAL_DEVICE_FLAGS_PITCH_LOCK
         if args.gimbal_frame == 'earth':
             flags |= mavlink.GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME
@@ -215,8 +217,9 @@ def main(argv=None):
     p.add_argument('--boot-ms', type=int, default=60000, help='vehicle boot clock at block 0, ms (default 60000)')
     p.add_argument('--latency-ms', type=float, default=30.0, help='mean link latency, ms (default 30)')
     p.add_argument('--camera-captured', action='store_true', help='a CAMERA_IMAGE_CAPTURED at block 0')
-    p.add_argument('--gimbal-frame', choices=('vehicle', 'earth'), default='vehicle',
-                   help='yaw frame of GIMBAL_DEVICE_ATTITUDE_STATUS (default vehicle)')
+    p.add_argument('--gimbal-frame', choices=('vehicle', 'earth', 'none'), default='vehicle',
+                   help='yaw frame of GIMBAL_DEVICE_ATTITUDE_STATUS (default vehicle); none: no gimbal '
+                        'messages (the camera fixed to the vehicle, 30 degrees right of its nose)')
     p.add_argument('--sysid', type=int, default=1, help='vehicle system id (default 1)')
     p.add_argument('--seed', type=int, default=1, help='seed of the latency jitter (default 1)')
     args = p.parse_args(argv)

@@ -203,6 +203,19 @@ assert a and len(a) == len(b), (a, b)
 for x, y in zip(a, b):
     assert abs(x["centroid_lat"] - y["centroid_lat"]) < 1e-6 and abs(x["centroid_lon"] - y["centroid_lon"]) < 1e-6, (x, y)
 PY
+# the same flight with the camera fixed to the vehicle (no gimbal messages;
+# [pose] yaw_deg and pitch_deg are the mount: 30 degrees right of the nose, 50 down)
+"$PY" "$(dirname "$0")/../../tools/srt2tlog.py" "$T/c/video.srt" --fps 15 --out "$T/fixed.tlog" --gimbal-frame none >/dev/null
+printf '[pose]\nyaw_deg = 30\npitch_deg = -50\n' | cat "$T/cam.ini" - >"$T/mount.ini"
+"$B/ripwatch" replay "$T/c/video.y4m" --config "$T/mount.ini" --tlog "$T/fixed.tlog" --out "$T/r_fixed" --quiet 2>/dev/null
+check "tlog: a camera fixed to the vehicle: the .SRT's rip positions, no table rebuilt" python3 - "$T/r_srt/rips.json" "$T/r_fixed/rips.json" <<'PY'
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:3])
+assert b["pose"]["lut_rebuilds"] == 0 and abs(b["pose"]["yaw_deg"] - 90) < 1e-6, b["pose"]
+assert a["regions"] and len(a["regions"]) == len(b["regions"]), (a["regions"], b["regions"])
+for x, y in zip(a["regions"], b["regions"]):
+    assert abs(x["centroid_lat"] - y["centroid_lat"]) < 1e-6 and abs(x["centroid_lon"] - y["centroid_lon"]) < 1e-6, (x, y)
+PY
 DSRT=$(region_dist "$T/r_srt/rips.json")
 echo "  replay with the .SRT: centroid $DSRT m from the true rip (live over MAVLink: $DUDP m)"
 check "udp: live over MAVLink as close to the truth as the .SRT replay (+2 m)" le "$DUDP" "$(python3 -c "print($DSRT + 2)")"
