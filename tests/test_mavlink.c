@@ -32,18 +32,12 @@
 #include <common/mavlink.h>
 
 #include "rw_error.h"
+#include "test_assert.h"
 #include "rw_mavlink.h"
 #include "rw_tlog.h"
 
 /* ---- helpers ------------------------------------------------------------ */
 
-/* In double precision (cmocka's assert_float_equal compares floats). */
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(fabs(a_ - b_) <= (tol)))                                                             \
-            fail_msg("%s = %.12g, want %.12g (+-%g)", #a, a_, b_, (double)(tol));                  \
-    } while (0)
 
 static size_t frame(uint8_t *buf, const mavlink_message_t *m)
 {

@@ -24,6 +24,7 @@
 
 #include "rw_camera.h"
 #include "rw_error.h"
+#include "test_assert.h"
 #include "rw_srt.h"
 #include "test_data.h"
 
@@ -46,12 +47,6 @@ static void load_sample(const char *name, rw_srt *s)
         fail_msg("%s: rc %d: %s", name, rc, err);
 }
 
-#define assert_near(a, b, tol)                                                                     \
-    do {                                                                                           \
-        double a_ = (a), b_ = (b);                                                                 \
-        if (!(fabs(a_ - b_) <= (tol)))                                                             \
-            fail_msg("%s = %.12g, want %.12g (+-%g)", #a, a_, b_, (double)(tol));                  \
-    } while (0)
 
 #define EPS 1e-9
 

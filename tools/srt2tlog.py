@@ -51,7 +51,7 @@ JITTER_MS = 10.0
 
 
 def parse_srt(path):
-    """The SRT's blocks as a list of dicts (lat, lon, rel_alt, abs_alt, yaw, pitch, roll), in file order."""
+    """The SRT's blocks as a list of dicts (t, lat, lon, rel_alt, abs_alt, yaw, pitch, roll), in file order."""
     with open(path, encoding='utf-8', errors='replace') as f:
         text = f.read()
     time_re = re.compile(r'(\d+):(\d+):(\d+)[,.](\d+)\s*-->')
@@ -66,6 +66,8 @@ def parse_srt(path):
             fields.setdefault('longitude', fields['longtitude'])
         try:
             blocks.append({
+                't': int(tm.group(1)) * 3600 + int(tm.group(2)) * 60 + int(tm.group(3))
+                + int(tm.group(4)) / 1000.0,
                 'lat': fields['latitude'], 'lon': fields['longitude'],
                 'rel_alt': fields['rel_alt'], 'abs_alt': fields['abs_alt'],
                 'yaw': fields['gb_yaw'], 'pitch': fields['gb_pitch'], 'roll': fields.get('gb_roll', 0.0),

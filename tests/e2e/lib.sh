@@ -13,3 +13,13 @@ finish() {
     echo "$PASS passed, $FAIL failed"
     [ "$FAIL" -eq 0 ]
 }
+# rip_truth SCENE_JSON: "LAT LON" of the first rip's true centroid, from the
+# clip maker's east/north offset from the nadir through GeodSolve (direct
+# problem).
+rip_truth() {
+    local lat0 lon0 e n az s
+    read -r lat0 lon0 e n <<<"$(python3 -c "import json,sys; d=json.load(open(sys.argv[1])); r=d['rips'][0]; print(d['camera']['lat_deg'], d['camera']['lon_deg'], r['truth_centroid_enu_m'][0], r['truth_centroid_enu_m'][1])" "$1")"
+    az=$(python3 -c "import math; print(math.degrees(math.atan2($e, $n)))")
+    s=$(python3 -c "import math; print(math.hypot($e, $n))")
+    echo "$lat0 $lon0 $az $s" | GeodSolve -p 9 | awk '{print $1, $2}'
+}

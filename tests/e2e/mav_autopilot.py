@@ -47,7 +47,6 @@ import json
 import math
 import os
 import random
-import re
 import signal
 import struct
 import sys
@@ -56,6 +55,10 @@ import time
 os.environ['MAVLINK20'] = '1'
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+# the SRT reader and the quaternions are the tlog writer's (tools/srt2tlog.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'tools'))
+from srt2tlog import parse_srt, quat_zyx, wrap_pi  # noqa: E402
 
 COMP_AUTOPILOT = mavlink.MAV_COMP_ID_AUTOPILOT1
 COMP_GIMBAL = mavlink.MAV_COMP_ID_GIMBAL
@@ -69,57 +72,6 @@ STREAM_DEFAULTS = {
     mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: 0.1,
     mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
 }
-
-
-def parse_srt(path):
-    """The SRT's blocks as a list of dicts (t, lat, lon, rel_alt, abs_alt, yaw, pitch, roll), in file order."""
-    with open(path, encoding='utf-8', errors='replace') as f:
-        text = f.read()
-    time_re = re.compile(r'(\d+):(\d+):(\d+)[,.](\d+)\s*-->')
-    field_re = re.compile(r'(\w+)\s*:\s*(-?\d+(?:\.\d*)?)')
-    blocks = []
-    for chunk in re.split(r'\n\s*\n', text.replace('\r', '')):
-        tm = time_re.search(chunk)
-        if not tm:
-            continue
-        fields = {k.lower(): float(v) for k, v in field_re.findall(chunk[tm.end():])}
-        if 'longtitude' in fields:           # a spelling some DJI firmware writes
-            fields.setdefault('longitude', fields['longtitude'])
-        try:
-            blocks.append({
-                't': int(tm.group(1)) * 3600 + int(tm.group(2)) * 60 + int(tm.group(3))
-                + int(tm.group(4)) / 1000.0,
-                'lat': fields['latitude'], 'lon': fields['longitude'],
-                'rel_alt': fields['rel_alt'], 'abs_alt': fields['abs_alt'],
-                'yaw': fields['gb_yaw'], 'pitch': fields['gb_pitch'], 'roll': fields.get('gb_roll', 0.0),
-            })
-        except KeyError as e:
-            raise SystemExit('%s: block at %s has no %s' % (path, tm.group(0), e))
-    if not blocks:
-        raise SystemExit('%s: no pose blocks' % path)
-    return blocks
-
-
-def wrap_pi(a):
-    """a (rad) wrapped to -pi..pi."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-def quat_mul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def quat_zyx(yaw, pitch, roll):
-    """q = qz(yaw) * qy(pitch) * qx(roll), angles in rad, (w, x, y, z)."""
-    qz = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-    qy = (math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0)
-    qx = (math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0)
-    return quat_mul(quat_mul(qz, qy), qx)
 
 
 def pose_at(blocks, fps, elapsed, yaw_turn_at, yaw_turn_deg):

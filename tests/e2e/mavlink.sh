@@ -33,16 +33,7 @@ fi
 # the camera only: the pose comes from the link
 grep -vE '^(lat_deg|lon_deg|height_m|yaw_deg|pitch_deg|roll_deg) ' "$T/c/pose.ini" >"$T/cam.ini"
 
-read -r LAT0 LON0 E N <<<"$(python3 - "$T/c/scene.json" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-r = d["rips"][0]
-print(d["camera"]["lat_deg"], d["camera"]["lon_deg"], r["truth_centroid_enu_m"][0], r["truth_centroid_enu_m"][1])
-PY
-)"
-AZ=$(python3 -c "import math; print(math.degrees(math.atan2($E, $N)))")
-S=$(python3 -c "import math; print(math.hypot($E, $N))")
-read -r TLAT TLON _ <<<"$(echo "$LAT0 $LON0 $AZ $S" | GeodSolve -p 9)"
+read -r TLAT TLON <<<"$(rip_truth "$T/c/scene.json")"
 echo "  true rip centroid $TLAT $TLON"
 dist() { # LAT LON -> metres from the true centroid (GeodSolve)
     echo "$TLAT $TLON $1 $2" | GeodSolve -i -p 6 | awk '{print $3}'

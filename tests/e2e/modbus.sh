@@ -33,16 +33,7 @@ command -v socat >/dev/null || { echo "  FAIL: socat is missing (make deps insta
 # 30 s (450 frames): the mean current's evidence (fusion.mode = current, the
 # default) needs fusion.min_watch_s (10 s) and a few seconds more
 "$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c" >/dev/null
-read -r LAT0 LON0 E N <<<"$(python3 - "$T/c/scene.json" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-r = d["rips"][0]
-print(d["camera"]["lat_deg"], d["camera"]["lon_deg"], r["truth_centroid_enu_m"][0], r["truth_centroid_enu_m"][1])
-PY
-)"
-AZ=$(python3 -c "import math; print(math.degrees(math.atan2($E, $N)))")
-S=$(python3 -c "import math; print(math.hypot($E, $N))")
-read -r TLAT TLON _ <<<"$(echo "$LAT0 $LON0 $AZ $S" | GeodSolve -p 9)"
+read -r TLAT TLON <<<"$(rip_truth "$T/c/scene.json")"
 echo "  true rip centroid $TLAT $TLON"
 
 # socat: two linked pseudo-terminals, $T/ttyA (ripwatch) and $T/ttyB (base)
