@@ -937,7 +937,7 @@ static void periodic(rw_mav_link *l, double now)
             mavlink_msg_statustext_pack(sys, comp, &m, (uint8_t)sev, field, 0, 0);
             int sent = send_msg(l, &m);
             pthread_mutex_lock(&l->mu);
-            if (sent && l->qn > 0 && !memcmp(l->q[l->qh].text, text, sizeof text)) {
+            if (sent && l->qn > 0 && !strcmp(l->q[l->qh].text, text)) {
                 l->qh = (l->qh + 1) % TEXTQ;
                 l->qn--;
                 l->texts_sent++;
@@ -1080,7 +1080,7 @@ int rw_mav_link_pose(rw_mav_link *l, double t, double stale_s, double takeoff_he
 int rw_mav_link_text(rw_mav_link *l, int severity, const char *text)
 {
     double now = rw_mav_now();
-    char t[51];
+    char t[51] = "";
     snprintf(t, sizeof t, "%s", text);
     pthread_mutex_lock(&l->mu);
     for (int i = 0; i < TEXTQ; i++)
