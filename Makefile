@@ -50,6 +50,9 @@ CV_LIBS := -lopencv_videoio -lopencv_imgcodecs -lopencv_imgproc -lopencv_core \
 CV_TOOL_LIBS = -lopencv_video $(CV_LIBS)
 GEO_LIBS := -lGeographicLib
 MB_LIBS := -lmodbus -lpthread
+# SQLite (platform/rw_gpkg.c, the base station's GeoPackage history): linked into
+# ripwatch-base and the tests only; the program does not use it.
+SQL_LIBS := -lsqlite3
 # libcamera (platform/rw_libcamera.cpp): used when pkg-config finds it, unless LIBCAMERA=0.
 LIBCAMERA ?= $(shell pkg-config --exists libcamera 2>/dev/null && echo 1 || echo 0)
 ifeq ($(LIBCAMERA),1)
@@ -66,7 +69,7 @@ DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
 	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 python3-venv \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
-	libcamera-dev gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
+	libcamera-dev libsqlite3-dev gdal-bin gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
 
@@ -213,6 +216,8 @@ TOOL_LIBS := $(B)/libripwatch_tools.a $(LIBS)
 $(B)/%: $(B)/obj/tools/%.o $(TOOL_LIBS)
 	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
+$(B)/ripwatch-base: MB_LIBS += $(SQL_LIBS)
+
 $(B)/ripwatch-synth: $(SYNTH_OBJ) $(TOOL_LIBS)
 	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
@@ -225,11 +230,11 @@ $(B)/ripwatch-surf: $(SURF_OBJ)
 
 $(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(TOOL_LIBS)
 	@mkdir -p $(dir $@)
-	$(CXX) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+	$(CXX) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) -lm
 
 $(B)/san-tests/%: $(B)/san/tests/%.o $(SHELP_OBJ) $(SPLAT_OBJ) $(patsubst %.cpp,$(B)/san/%.o,$(TOOL_CXX)) $(SCORE_OBJ)
 	@mkdir -p $(dir $@)
-	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
+	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) -lm
 
 $(B)/support/%: $(B)/obj/tests/support/%.o $(LIBS)
 	@mkdir -p $(dir $@)
@@ -259,7 +264,7 @@ unit-lanes: $(UNITS) $(SUNITS)
 # Two lanes side by side (2 cores): the scripts that time a link, a stream or
 # a process in one, the rest (renders, replays) in the other; each lane's log
 # is printed when both are done, and any failure fails the target.
-E2E_TIMED = tests/e2e/modbus.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh tests/e2e/mavlink.sh \
+E2E_TIMED = tests/e2e/modbus.sh tests/e2e/base_history.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh tests/e2e/mavlink.sh \
             tests/e2e/security.sh tests/e2e/no_alloc.sh
 E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)

@@ -1,8 +1,10 @@
 /* ripwatch-base - the base station: a Modbus client (RTU or TCP, libmodbus)
  * that polls ripwatch, prints each new, changed and cleared rip alert as a
  * line a person can read, appends them to DIR/alerts.csv and
- * DIR/alerts.jsonl, and writes the latest heatmap to DIR/heatmap.png. It
- * survives timeouts, link loss and ripwatch restarts: it reconnects and says
+ * DIR/alerts.jsonl, records them in a GeoPackage history (rw_gpkg, by
+ * default DIR/history.gpkg), and writes the latest heatmap to
+ * DIR/heatmap.png. It exports the history as GeoJSON and writes the daily
+ * report from it as one-shot modes. It survives timeouts, link loss and ripwatch restarts: it reconnects and says
  * so. The register map is docs/modbus.md (decoded by rw_regmap). */
 #define _DEFAULT_SOURCE
 #include <errno.h>
@@ -23,6 +25,7 @@
 #include "rw_cv.h"
 #include "rw_error.h"
 #include "rw_file.h"
+#include "rw_gpkg.h"
 #include "rw_modbus.h"
 #include "rw_regmap.h"
 
@@ -37,6 +40,8 @@ static void usage(FILE *f)
 {
     fprintf(f,
             "usage: ripwatch-base --port DEVICE | tcp:HOST:PORT [--out DIR] [options]\n"
+            "       ripwatch-base --export FROM TO --history FILE.gpkg --out-geojson PATH\n"
+            "       ripwatch-base --daily-report YYYY-MM-DD --history FILE.gpkg [--out-csv PATH]\n"
             "\n"
             "The base station of ripwatch: polls it over Modbus RTU (a serial device, e.g.\n"
             "/dev/ttyUSB0 on a radio modem) or Modbus TCP, and reports every rip alert that\n"
@@ -46,6 +51,10 @@ static void usage(FILE *f)
             "then one line per event) and DIR/alerts.jsonl (one JSON object per event), and\n"
             "writes the latest likelihood grid to DIR/heatmap.png (8-bit grey, one pixel a\n"
             "grid cell, 255 = likelihood 1), atomically.\n"
+            "Every event also goes into the history, an OGC GeoPackage (--history, by\n"
+            "default DIR/history.gpkg with --out): layer rip_events, one point per event in\n"
+            "WGS 84, that GDAL and QGIS open as it is. A history that cannot be written\n"
+            "gets one warning line; the station and the CSV/JSONL files go on.\n"
             "Link problems (timeouts, a device that disappears, ripwatch restarting) are\n"
             "reported on standard error; the station keeps retrying and resynchronises.\n"
             "\n"
@@ -59,8 +68,22 @@ static void usage(FILE *f)
             "  --timeout S       response timeout, seconds (default 1)\n"
             "  --duration S      stop after S seconds (default: run until interrupted)\n"
             "  --quiet           no link messages (events are still printed)\n"
+            "  --history FILE    the GeoPackage history (default DIR/history.gpkg with --out)\n"
+            "  --unit NAME       this unit's name in the history (default ripwatch)\n"
             "\n"
-            "exit status: 0 stopped, 1 output directory unusable, 2 bad usage.\n");
+            "one-shot modes (no polling, no --port):\n"
+            "  --export FROM TO --out-geojson PATH\n"
+            "                    the events with FROM <= time < TO (ISO 8601 UTC, e.g.\n"
+            "                    2026-12-24T00:00:00Z) as a GeoJSON FeatureCollection\n"
+            "  --daily-report YYYY-MM-DD [--out-csv PATH]\n"
+            "                    that day's summary per unit as CSV (standard output without\n"
+            "                    --out-csv): date, unit, rips_seen, max_speed_m_s,\n"
+            "                    first_raised_utc, last_cleared_utc, total_minutes_active, and\n"
+            "                    empty rescues, surf_height, water_attendance, comments,\n"
+            "                    reported_by for the lifeguard to fill in\n"
+            "\n"
+            "exit status: 0 stopped (or the one-shot output written), 1 output directory\n"
+            "unusable or the one-shot mode failed, 2 bad usage.\n");
 }
 
 static double mono_s(void)
@@ -89,6 +112,8 @@ static void utc_now(char *buf, size_t len)
 
 typedef struct {
     const char *port, *out, *config;
+    const char *history, *unit;
+    const char *export_from, *export_to, *out_geojson, *report_date, *out_csv;
     double interval, timeout, duration;
     int quiet;
 } opts;
@@ -112,6 +137,9 @@ typedef struct {
     rw_regmap_alert known[RW_REGMAP_MAX_ALERTS];
     int n_known;
     FILE *csv, *jsonl;
+    char history[4096]; /* "" without a history */
+    rw_gpkg *gpkg;
+    char hist_msg[1024]; /* the last warning about it */
     long events;
 } station;
 
@@ -212,6 +240,55 @@ static void open_outputs(station *s)
     s->jsonl = fopen(path, "a");
 }
 
+static void history_warn(station *s, const char *msg)
+{
+    if (strcmp(msg, s->hist_msg) == 0)
+        return;
+    snprintf(s->hist_msg, sizeof s->hist_msg, "%s", msg);
+    char ts[32];
+    utc_now(ts, sizeof ts);
+    fprintf(stderr, "%s ripwatch-base: warning: history not written: %s\n", ts, msg);
+}
+
+/* The event in the history; a history that cannot be opened is tried again
+ * at the next event. */
+static void history_event(station *s, const char *ts, const char *what, const rw_regmap_alert *a)
+{
+    if (!s->history[0])
+        return;
+    char err[1024];
+    if (!s->gpkg && rw_gpkg_open(s->history, &s->gpkg, err, sizeof err) != RW_OK) {
+        history_warn(s, err);
+        return;
+    }
+    int geo = (a->flags & RW_AL_FLAG_GEO) != 0;
+    rw_gpkg_event e = {
+        .time_utc = ts,
+        .event = !strcmp(what, "NEW")       ? "raised"
+                 : !strcmp(what, "CHANGED") ? "changed"
+                                            : "cleared",
+        .unit = s->o.unit,
+        .alert_id = a->id,
+        .has_pos = geo,
+        .lat = a->lat_e7 * 1e-7,
+        .lon = a->lon_e7 * 1e-7,
+        .area_m2 = a->area,
+        .speed_m_s = a->speed_cms / 100.0,
+        .speed_sigma_m_s = a->speed_sd_cms / 100.0,
+        .heading_deg = a->heading_dd / 10.0,
+        .likelihood_peak = a->peak_pm / 1000.0,
+        .likelihood_mean = a->mean_pm / 1000.0,
+        .confidence = a->conf_pct / 100.0,
+        .evidence = a->evidence_c / 100.0,
+        .first_seen_s = a->first_ds / 10.0,
+        .last_seen_s = a->last_ds / 10.0,
+    };
+    if (rw_gpkg_append(s->gpkg, &e, err, sizeof err) != RW_OK)
+        history_warn(s, err);
+    else
+        s->hist_msg[0] = 0;
+}
+
 static void event(station *s, const char *what, const rw_regmap_alert *a)
 {
     char ts[32];
@@ -264,6 +341,7 @@ static void event(station *s, const char *what, const rw_regmap_alert *a)
                 a->speed_sd_cms / 100.0);
         fflush(s->jsonl);
     }
+    history_event(s, ts, what, a);
 }
 
 /* Compare the alerts just read with the known ones. */
@@ -496,10 +574,49 @@ int main(int argc, char **argv)
                 s.o.duration = v;
         } else if (!strcmp(a, "--quiet")) {
             s.o.quiet = 1;
+        } else if (!strcmp(a, "--history") && hv) {
+            s.o.history = argv[++i];
+        } else if (!strcmp(a, "--unit") && hv) {
+            s.o.unit = argv[++i];
+        } else if (!strcmp(a, "--export") && i + 2 < argc) {
+            s.o.export_from = argv[++i];
+            s.o.export_to = argv[++i];
+        } else if (!strcmp(a, "--out-geojson") && hv) {
+            s.o.out_geojson = argv[++i];
+        } else if (!strcmp(a, "--daily-report") && hv) {
+            s.o.report_date = argv[++i];
+        } else if (!strcmp(a, "--out-csv") && hv) {
+            s.o.out_csv = argv[++i];
         } else {
             fprintf(stderr, "ripwatch-base: unknown or incomplete argument '%s' (see --help)\n", a);
             return 2;
         }
+    }
+    if (!s.o.unit)
+        s.o.unit = "ripwatch";
+    if (s.o.history)
+        snprintf(s.history, sizeof s.history, "%s", s.o.history);
+    else if (s.o.out)
+        snprintf(s.history, sizeof s.history, "%s/history.gpkg", s.o.out);
+    if (s.o.export_from || s.o.report_date) {
+        char err[1024];
+        if (!s.history[0] || (s.o.export_from && s.o.report_date) ||
+            (s.o.export_from && !s.o.out_geojson)) {
+            fprintf(stderr,
+                    "ripwatch-base: --export FROM TO needs --history FILE and --out-geojson "
+                    "PATH, --daily-report DATE needs --history FILE; one at a time (see "
+                    "--help)\n");
+            return 2;
+        }
+        int rc = s.o.export_from ? rw_gpkg_export_geojson(s.history, s.o.export_from, s.o.export_to,
+                                                          s.o.out_geojson, err, sizeof err)
+                                 : rw_gpkg_daily_report(s.history, s.o.report_date, s.o.out_csv,
+                                                        err, sizeof err);
+        if (rc != RW_OK) {
+            fprintf(stderr, "ripwatch-base: %s\n", err);
+            return rc == RW_EINVAL ? 2 : 1;
+        }
+        return 0;
     }
     if (!s.o.port) {
         fprintf(stderr,
@@ -527,6 +644,11 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    if (s.history[0]) { /* said now; tried again at each event */
+        char herr[1024];
+        if (rw_gpkg_open(s.history, &s.gpkg, herr, sizeof herr) != RW_OK)
+            history_warn(&s, herr);
+    }
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
@@ -549,6 +671,7 @@ int main(int argc, char **argv)
             nap(left);
     }
     close_link(&s);
+    rw_gpkg_close(s.gpkg);
     if (s.csv)
         fclose(s.csv);
     if (s.jsonl)
