@@ -13,6 +13,11 @@
 #      PRAGMA integrity_check is ok.
 #   2. A power cut: ripwatch-base killed with SIGKILL right after its first
 #      event: the file still opens in ogrinfo and its integrity is ok.
+#      Then tests/support/gpkg_writer appends events as fast as it can and is
+#      killed with SIGKILL mid-write, three times on one file: each time the
+#      file opens in ogrinfo, its integrity is ok, validate_gpkg finds
+#      nothing, and it holds every event the writer reported committed (at
+#      most one more).
 #   3. A history that cannot be written (a text file): one warning line, the
 #      station goes on and alerts.csv still gets its events.
 #   4. --export and --daily-report: their GeoJSON and CSV parse (python3) and
@@ -93,6 +98,24 @@ check "power cut: ogrinfo opens it (rip_events, at least one feature)" \
     grep -qE "^Feature Count: [1-9]" "$T/cut.so.txt"
 check "power cut: integrity ok" integrity_ok "$T/cut/history.gpkg"
 check "power cut: validate_gpkg finds nothing" validate "$T/cut/history.gpkg"
+
+W="$T/stress.gpkg"
+PREV=0 # the rows before the round: the writer counts its own events
+for round in 1 2 3; do
+    "$B/support/gpkg_writer" "$W" >"$T/w$round.log" 2>"$T/w$round.err" &
+    WP=$!; PIDS="$PIDS $WP"
+    sleep "0.$((3 + RANDOM % 7))"
+    kill -KILL "$WP"; wait "$WP" 2>/dev/null
+    DONE=$(tail -n 1 "$T/w$round.log"); DONE=${DONE:-0}
+    ROWS=$(python3 -c "import sqlite3, sys; print(sqlite3.connect(sys.argv[1]).execute('SELECT count(*) FROM rip_events').fetchone()[0])" "$W")
+    echo "  kill -9 mid-write, round $round: $DONE events committed after $PREV, $ROWS in the file"
+    ogrinfo -ro -al -so "$W" >"$T/w$round.so" 2>&1
+    check "kill -9 mid-write $round: ogrinfo opens it with all its features" grep -q "^Feature Count: $ROWS\$" "$T/w$round.so"
+    check "kill -9 mid-write $round: integrity ok, validate_gpkg finds nothing" bash -c "$(declare -f integrity_ok validate); VALIDATE='$VALIDATE'; integrity_ok '$W' && validate '$W' >/dev/null"
+    check "kill -9 mid-write $round: every committed event kept (at most one more)" \
+        bash -c "[ $ROWS -ge $((PREV + DONE)) ] && [ $ROWS -le $((PREV + DONE + 1)) ] && [ $DONE -gt 0 ]"
+    PREV=$ROWS
+done
 
 # ---- 3. A history that cannot be written -----------------------------------
 mkdir -p "$T/bad"
