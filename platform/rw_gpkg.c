@@ -26,7 +26,7 @@
 
 #define GPKG_APP_ID 0x47504B47
 #define GPKG_USER_VERSION 10300
-#define BUSY_MS 2000 /* sqlite3_busy_timeout per attempt */
+#define BUSY_MS 500 /* sqlite3_busy_timeout per attempt: at most 1.5 s in all */
 #define BUSY_TRIES 3
 
 struct rw_gpkg {

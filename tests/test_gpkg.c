@@ -3,7 +3,8 @@
  * 10300), the three required spatial reference systems, the layer's row in
  * gpkg_contents and gpkg_geometry_columns with its bounds, the geometry
  * blob of a known point byte by byte, NULL geometry without a position,
- * reopening and appending, refusing a SQLite file that is not a GeoPackage,
+ * reopening and appending, a file locked by another writer (retried, then
+ * one line naming it, then written once free), refusing a SQLite file that is not a GeoPackage,
  * a GeoPackage of another schema and a text file with one line naming the
  * file, and the GeoJSON export and daily report of known events, text for
  * text. */
@@ -11,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <stdarg.h>
@@ -217,6 +219,34 @@ static void test_reopen_append(void **state)
     sqlite3_close(db);
 }
 
+static void test_locked(void **state)
+{
+    (void)state;
+    const char *p = tmp("locked.gpkg");
+    rw_gpkg *g;
+    char err[512] = "";
+    assert_int_equal(rw_gpkg_open(p, &g, err, sizeof err), RW_OK);
+    sqlite3 *other;
+    assert_int_equal(sqlite3_open(p, &other), SQLITE_OK);
+    assert_int_equal(sqlite3_exec(other, "BEGIN EXCLUSIVE", NULL, NULL, NULL), SQLITE_OK);
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    assert_int_equal(rw_gpkg_append(g, &EV[0], err, sizeof err), RW_EIO);
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    double waited = (double)(t1.tv_sec - t0.tv_sec) + (t1.tv_nsec - t0.tv_nsec) * 1e-9;
+    assert_true(waited >= 1.0 && waited < 5.0); /* retried, bounded */
+    assert_non_null(strstr(err, p));
+    assert_non_null(strstr(err, "locked"));
+    assert_null(strchr(err, '\n'));
+    assert_int_equal(sqlite3_exec(other, "COMMIT", NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(other);
+    assert_int_equal(rw_gpkg_append(g, &EV[0], err, sizeof err), RW_OK);
+    rw_gpkg_close(g);
+    sqlite3 *db = ro(p);
+    assert_int_equal(q_int(db, "SELECT count(*) FROM rip_events"), 1);
+    sqlite3_close(db);
+}
+
 /* rw_gpkg_open must refuse path with RW_EFORMAT and one line that names it
  * and contains want. */
 static void refused(const char *path, const char *want)
@@ -372,8 +402,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_schema),        cmocka_unit_test(test_geometry),
-        cmocka_unit_test(test_reopen_append), cmocka_unit_test(test_refuse),
-        cmocka_unit_test(test_export),        cmocka_unit_test(test_daily_report),
+        cmocka_unit_test(test_reopen_append), cmocka_unit_test(test_locked),
+        cmocka_unit_test(test_refuse),        cmocka_unit_test(test_export),
+        cmocka_unit_test(test_daily_report),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
