@@ -131,14 +131,14 @@ wait "$RW"
 check "ripwatch exits 0" [ $? -eq 0 ]
 
 # ---- 4. One-shot export and daily report -------------------------------------
-DAY=$(date -u +%Y-%m-%d)
+# the day of the first raised event (a run across midnight UTC is still one day's test)
+DAY=$(python3 -c "import sqlite3, sys; print(sqlite3.connect(sys.argv[1]).execute(\"SELECT substr(time_utc, 1, 10) FROM rip_events WHERE event = 'raised' ORDER BY fid LIMIT 1\").fetchone()[0])" "$G")
 FROM="${DAY}T00:00:00Z"
 TO=$(date -u -d "$DAY + 1 day" +%Y-%m-%dT00:00:00Z)
 "$B/ripwatch-base" --export "$FROM" "$TO" --history "$G" --out-geojson "$T/export.geojson"
 check "--export: exit 0" [ $? -eq 0 ]
 "$B/ripwatch-base" --daily-report "$DAY" --history "$G" --out-csv "$T/report.csv"
 check "--daily-report: exit 0" [ $? -eq 0 ]
-# (a run across midnight UTC splits the events between two days)
 check "--export: GeoJSON parses, the day's events with points" python3 - "$T/export.geojson" "$N" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
