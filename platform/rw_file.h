@@ -7,6 +7,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 /* Read a whole file (at most max_bytes) into a malloc'd, NUL-terminated
  * buffer. Returns RW_ERANGE when the file is larger. */
@@ -30,5 +31,9 @@ int rw_mkdir_p(const char *path);
  * what is wrong ("DIR: cannot create output directory: ...", "DIR: cannot
  * write in the output directory: ..."). */
 int rw_dir_check_writable(const char *dir, char *err, size_t errlen);
+
+/* s as a JSON string (quotes, backslash and control bytes escaped; NULL as
+ * ""), for the JSON files the platform writes. */
+void rw_json_string(FILE *f, const char *s);
 
 #endif

@@ -393,21 +393,6 @@ static int open_history(const char *path, sqlite3 **db, char *err, size_t errlen
     return r;
 }
 
-static void json_str(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; s && *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
 static void json_col(FILE *f, sqlite3_stmt *st, int i)
 {
     switch (sqlite3_column_type(st, i)) {
@@ -421,7 +406,7 @@ static void json_col(FILE *f, sqlite3_stmt *st, int i)
         fprintf(f, "%.10g", sqlite3_column_double(st, i));
         break;
     default:
-        json_str(f, (const char *)sqlite3_column_text(st, i));
+        rw_json_string(f, (const char *)sqlite3_column_text(st, i));
     }
 }
 
@@ -441,6 +426,34 @@ static int write_stream(FILE *f, char **buf, size_t *len, const char *out_path, 
     return r;
 }
 
+/* The history at path opened read-only, sql prepared on it, and a memory
+ * stream for the output (named out_name in messages); on failure nothing is
+ * left open. */
+static int open_query(const char *path, const char *sql, const char *out_name, sqlite3 **db,
+                      sqlite3_stmt **st, FILE **f, char **buf, size_t *len, char *err,
+                      size_t errlen)
+{
+    int r = open_history(path, db, err, errlen);
+    if (r != RW_OK)
+        return r;
+    int rc = sqlite3_prepare_v2(*db, sql, -1, st, NULL);
+    if (rc != SQLITE_OK) {
+        r = db_fail(path, *db, rc, "cannot read", err, errlen);
+        sqlite3_close(*db);
+        return r;
+    }
+    *buf = NULL;
+    *len = 0;
+    *f = open_memstream(buf, len);
+    if (!*f) {
+        sqlite3_finalize(*st);
+        sqlite3_close(*db);
+        rw_errf(err, errlen, "%s: out of memory", out_name);
+        return RW_ENOMEM;
+    }
+    return RW_OK;
+}
+
 int rw_gpkg_export_geojson(const char *path_gpkg, const char *from_utc, const char *to_utc,
                            const char *out_path, char *err, size_t errlen)
 {
@@ -452,33 +465,22 @@ int rw_gpkg_export_geojson(const char *path_gpkg, const char *from_utc, const ch
         return RW_EINVAL;
     }
     sqlite3 *db;
-    int r = open_history(path_gpkg, &db, err, errlen);
+    sqlite3_stmt *st;
+    char *buf;
+    size_t len;
+    FILE *f;
+    int r = open_query(path_gpkg,
+                       "SELECT fid, lat, lon, time_utc, event, unit, alert_id, area_m2,"
+                       " speed_m_s, speed_sigma_m_s, heading_deg, likelihood_peak,"
+                       " likelihood_mean, confidence, evidence, first_seen_s,"
+                       " last_seen_s FROM rip_events WHERE time_utc >= ?1 AND"
+                       " time_utc < ?2 ORDER BY time_utc, fid",
+                       out_path, &db, &st, &f, &buf, &len, err, errlen);
     if (r != RW_OK)
         return r;
-    sqlite3_stmt *st;
-    int rc = sqlite3_prepare_v2(db,
-                                "SELECT fid, lat, lon, time_utc, event, unit, alert_id, area_m2,"
-                                " speed_m_s, speed_sigma_m_s, heading_deg, likelihood_peak,"
-                                " likelihood_mean, confidence, evidence, first_seen_s,"
-                                " last_seen_s FROM rip_events WHERE time_utc >= ?1 AND"
-                                " time_utc < ?2 ORDER BY time_utc, fid",
-                                -1, &st, NULL);
-    if (rc != SQLITE_OK) {
-        r = db_fail(path_gpkg, db, rc, "cannot read", err, errlen);
-        sqlite3_close(db);
-        return r;
-    }
     sqlite3_bind_text(st, 1, from_utc, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 2, to_utc, -1, SQLITE_STATIC);
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
-    if (!f) {
-        sqlite3_finalize(st);
-        sqlite3_close(db);
-        rw_errf(err, errlen, "%s: out of memory", out_path);
-        return RW_ENOMEM;
-    }
+    int rc;
     fputs("{\"type\": \"FeatureCollection\",\n \"features\": [", f);
     int n = 0;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
@@ -532,15 +534,15 @@ int rw_gpkg_daily_report(const char *path_gpkg, const char *date, const char *ou
         rw_errf(err, errlen, "daily report: the date is YYYY-MM-DD (UTC), got '%s'", date);
         return RW_EINVAL;
     }
-    sqlite3 *db;
-    int r = open_history(path_gpkg, &db, err, errlen);
-    if (r != RW_OK)
-        return r;
     /* per alert: raised, cleared, first and last event of the day; an alert
      * still active at its last event counts until then */
+    sqlite3 *db;
     sqlite3_stmt *st;
-    int rc = sqlite3_prepare_v2(
-        db,
+    char *buf;
+    size_t len;
+    FILE *f;
+    int r = open_query(
+        path_gpkg,
         "SELECT unit, sum(r IS NOT NULL), max(vmax), min(r), max(c),"
         " sum((julianday(coalesce(c, last)) - julianday(coalesce(r, first))) * 1440.0)"
         " FROM (SELECT unit, alert_id, min(CASE WHEN event = 'raised' THEN time_utc END) AS r,"
@@ -548,22 +550,11 @@ int rw_gpkg_daily_report(const char *path_gpkg, const char *date, const char *ou
         " max(time_utc) AS last, max(speed_m_s) AS vmax FROM rip_events"
         " WHERE substr(time_utc, 1, 10) = ?1 GROUP BY unit, alert_id)"
         " GROUP BY unit ORDER BY unit",
-        -1, &st, NULL);
-    if (rc != SQLITE_OK) {
-        r = db_fail(path_gpkg, db, rc, "cannot read", err, errlen);
-        sqlite3_close(db);
+        out_csv ? out_csv : "report", &db, &st, &f, &buf, &len, err, errlen);
+    if (r != RW_OK)
         return r;
-    }
     sqlite3_bind_text(st, 1, date, -1, SQLITE_STATIC);
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f = open_memstream(&buf, &len);
-    if (!f) {
-        sqlite3_finalize(st);
-        sqlite3_close(db);
-        rw_errf(err, errlen, "%s: out of memory", out_csv ? out_csv : "report");
-        return RW_ENOMEM;
-    }
+    int rc;
     fputs("date,unit,rips_seen,max_speed_m_s,first_raised_utc,last_cleared_utc,"
           "total_minutes_active,rescues,surf_height,water_attendance,comments,reported_by\n",
           f);

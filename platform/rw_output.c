@@ -17,22 +17,6 @@
 #include "rw_picture.h"
 #include "rw_pnm.h"
 
-/* JSON string with escapes. */
-static void json_str(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
 static const char *side_name(int s)
 {
     static const char *names[] = {"auto", "bottom", "top", "left", "right"};
@@ -158,14 +142,14 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
     if (!f)
         return RW_ERRNO(errno);
     fprintf(f, "{\n  \"ripwatch_version\": \"%s\",\n  \"input\": {\"path\": ", RW_VERSION);
-    json_str(f, ri->input);
+    rw_json_string(f, ri->input);
     fprintf(f,
             ", \"width\": %d, \"height\": %d, \"fps\": %.6g, \"fps_source\": \"%s\", "
             "\"frames\": %ld, \"frames_with_flow\": %ld, \"complete\": %s, \"error\": ",
             p->in_w, p->in_h, p->fps, ri->fps_source ? ri->fps_source : "input", p->st.frames,
             p->st.flow_frames, ri->complete ? "true" : "false");
     if (ri->error)
-        json_str(f, ri->error);
+        rw_json_string(f, ri->error);
     else
         fprintf(f, "null");
     if (ri->sequence)
@@ -179,7 +163,7 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
                    "latitude/longitude (polygon vertices as [lat, lon]), areas in m^2, speeds "
                    "in m/s, headings in degrees clockwise from true north\",\n");
         fprintf(f, "  \"pose\": {\"source\": ");
-        json_str(f, ri->pose_source ? ri->pose_source : "config");
+        rw_json_string(f, ri->pose_source ? ri->pose_source : "config");
         fprintf(f,
                 ", \"lat_deg\": %.7f, \"lon_deg\": %.7f, \"height_m\": %.2f, \"yaw_deg\": "
                 "%.2f, \"pitch_deg\": %.2f, \"roll_deg\": %.2f, \"lut_rebuilds\": %ld, "
