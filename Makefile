@@ -53,6 +53,11 @@ MB_LIBS := -lmodbus -lpthread
 # SQLite (platform/rw_gpkg.c, the base station's GeoPackage history): linked into
 # ripwatch-base and the tests only; the program does not use it.
 SQL_LIBS := -lsqlite3
+# libmosquitto (platform/rw_mqtt.c, the base station's MQTT publisher): linked where it is
+# used (ripwatch-base, tests/support/mqtt_pub) and into the sanitised tests, which link every
+# platform object.
+MQTT_LIBS := -lmosquitto
+$(B)/ripwatch-base: MB_LIBS += $(MQTT_LIBS)
 # libcamera (platform/rw_libcamera.cpp): used when pkg-config finds it, unless LIBCAMERA=0.
 LIBCAMERA ?= $(shell pkg-config --exists libcamera 2>/dev/null && echo 1 || echo 0)
 ifeq ($(LIBCAMERA),1)
@@ -72,6 +77,8 @@ DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libcamera-dev libsqlite3-dev gdal-bin gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
+# The MQTT publisher (libmosquitto), its test's broker and reader (tests/e2e/mqtt.sh).
+DEB_PKGS += libmosquitto-dev mosquitto mosquitto-clients
 
 # MAVLink (platform/rw_mavlink.c): the C headers of the `common` dialect,
 # MAVLink 2, generated at build time by pymavlink's mavgen as PX4 and
@@ -234,11 +241,11 @@ $(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(TOOL_LIBS)
 
 $(B)/san-tests/%: $(B)/san/tests/%.o $(SHELP_OBJ) $(SPLAT_OBJ) $(patsubst %.cpp,$(B)/san/%.o,$(TOOL_CXX)) $(SCORE_OBJ)
 	@mkdir -p $(dir $@)
-	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) -lm
+	$(CXX) $(SAN) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) $(MQTT_LIBS) -lm
 
 $(B)/support/%: $(B)/obj/tests/support/%.o $(LIBS)
 	@mkdir -p $(dir $@)
-	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) -lm
+	$(CXX) -o $@ $^ $(CV_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) $(MQTT_LIBS) -lm
 
 $(B)/malloc_count.so: tests/support/malloc_count.c
 	@mkdir -p $(dir $@)
@@ -265,7 +272,7 @@ unit-lanes: $(UNITS) $(SUNITS)
 # a process in one, the rest (renders, replays) in the other; each lane's log
 # is printed when both are done, and any failure fails the target.
 E2E_TIMED = tests/e2e/modbus.sh tests/e2e/base_history.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh tests/e2e/mavlink.sh \
-            tests/e2e/security.sh tests/e2e/no_alloc.sh
+            tests/e2e/security.sh tests/e2e/no_alloc.sh tests/e2e/mqtt.sh
 E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
 	@mkdir -p $(B)/e2e
