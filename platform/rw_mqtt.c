@@ -14,7 +14,7 @@
 #include "rw_error.h"
 
 #define LOOP_MS 50           /* the thread sees new messages and close this often */
-#define KEEPALIVE_S 30       /* MQTT keep-alive; a silent broker is dropped after 1.5 x */
+#define KEEPALIVE_S 30       /* MQTT keep-alive: a broker silent for about twice this is dropped */
 #define CONNECT_TIMEOUT_S 10 /* a connection with no CONNACK by then is abandoned */
 #define BACKOFF_MIN_S 1.0
 #define BACKOFF_MAX_S 30.0

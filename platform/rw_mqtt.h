@@ -6,12 +6,13 @@
  * hands messages over and reconnects with back-off (1 s, 2 s, 4 s ... 30 s;
  * 1 s again after a connection that worked). rw_mqtt_publish() copies the
  * message and appends it to a bounded queue (RW_MQTT_QUEUE_MAX messages)
- * under a mutex held for a few pointer moves, and returns. While the broker is down the queue
- * fills; when it is full the oldest message not yet handed to the broker is
- * dropped and counted. A message leaves the queue only when the broker has
+ * under a mutex held for a few pointer moves, and returns. While the broker
+ * is down the queue fills; when it is full the oldest message not yet
+ * handed to the broker is dropped and counted. A message leaves the queue only when the broker has
  * acknowledged it (PUBACK): one sent on a connection that is lost before its
- * PUBACK is sent again on the next one (at least once: the subscriber may
- * see it twice, never not at all, unless it is dropped).
+ * PUBACK is sent again on the next one (at least once: a subscriber may see
+ * it twice). After its PUBACK a message is the broker's (its persistence);
+ * what is still queued at rw_mqtt_close's timeout is counted and freed.
  *
  * libmosquitto 2.0 does not queue a QoS 1 message published while it has no
  * connection (mosquitto_publish returns MOSQ_ERR_NO_CONN), and when
