@@ -54,10 +54,11 @@ MB_LIBS := -lmodbus -lpthread
 # ripwatch-base and the tests only; the program does not use it.
 SQL_LIBS := -lsqlite3
 # libmosquitto (platform/rw_mqtt.c, the base station's MQTT publisher): linked where it is
-# used (ripwatch-base, tests/support/mqtt_pub) and into the sanitised tests, which link every
-# platform object.
+# used (ripwatch-base, tests/support/mqtt_pub, the hub's unit test) and into the sanitised
+# tests, which link every platform object.
 MQTT_LIBS := -lmosquitto
-$(B)/ripwatch-base: MB_LIBS += $(MQTT_LIBS)
+# The base station's map page server (tools/base/http.c): libmicrohttpd.
+HTTP_LIBS := -lmicrohttpd
 # libcamera (platform/rw_libcamera.cpp): used when pkg-config finds it, unless LIBCAMERA=0.
 LIBCAMERA ?= $(shell pkg-config --exists libcamera 2>/dev/null && echo 1 || echo 0)
 ifeq ($(LIBCAMERA),1)
@@ -74,7 +75,8 @@ DEB_PKGS := gcc g++ make pkg-config libcmocka-dev \
 	libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
 	libopencv-videoio-dev libopencv-video-dev libavutil-dev python3 python3-venv \
 	libgeographiclib-dev geographiclib-tools libmodbus-dev socat \
-	libcamera-dev libsqlite3-dev gdal-bin gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
+	libcamera-dev libsqlite3-dev gdal-bin libmicrohttpd-dev libjs-leaflet \
+	chromium chromium-driver python3-selenium gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user clang libclang-rt-14-dev clang-format
 # Cross tests (make cross-test): cmocka for arm64 through Debian multiarch.
 CROSS_DEB_PKGS := libcmocka-dev:arm64
 # The MQTT publisher (libmosquitto), its test's broker and reader (tests/e2e/mqtt.sh).
@@ -105,6 +107,10 @@ SURF_OPT ?= -O3
 # are its own, its I/O goes through platform/ (files, PGM, Y4M, OpenCV's AVI).
 SYNTH_SRC := $(wildcard tools/synth/*.c)
 SYNTH_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(SYNTH_SRC))
+# ripwatch-base (tools/base/): the base station; its page's files are tools/base/web.
+BASE_SRC := $(wildcard tools/base/*.c)
+BASE_OBJ := $(patsubst %.c,$(B)/obj/%.o,$(BASE_SRC))
+WEB_FILES := $(wildcard tools/base/web/*)
 UNIT_SRC := $(wildcard tests/test_*.c)
 TEST_HELPERS := $(filter-out $(UNIT_SRC),$(wildcard tests/*.c))
 # Standalone helper programs for the e2e tests (not linked into unit tests).
@@ -120,7 +126,7 @@ SPLAT_OBJ := $(patsubst %.c,$(B)/san/%.o,$(PLAT_C)) $(patsubst %.cpp,$(B)/san/%.
 SHELP_OBJ := $(patsubst %.c,$(B)/san/%.o,$(TEST_HELPERS))
 SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
-PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-synth $(B)/ripwatch-surf
+PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-base $(B)/ripwatch-synth $(B)/ripwatch-surf
 
 .PHONY: all deps deps-cross test unit unit-san unit-lanes e2e demo bench evaluate clean docs-check format format-check install cross cross-test
 .DEFAULT_GOAL := all
@@ -223,7 +229,8 @@ TOOL_LIBS := $(B)/libripwatch_tools.a $(LIBS)
 $(B)/%: $(B)/obj/tools/%.o $(TOOL_LIBS)
 	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
 
-$(B)/ripwatch-base: MB_LIBS += $(SQL_LIBS)
+$(B)/ripwatch-base: $(BASE_OBJ) $(TOOL_LIBS)
+	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) $(HTTP_LIBS) $(MQTT_LIBS) -lm
 
 $(B)/ripwatch-synth: $(SYNTH_OBJ) $(TOOL_LIBS)
 	$(CXX) -o $@ $^ $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) -lm
@@ -237,7 +244,12 @@ $(B)/ripwatch-surf: $(SURF_OBJ)
 
 $(B)/tests/%: $(B)/obj/tests/%.o $(HELP_OBJ) $(TOOL_LIBS)
 	@mkdir -p $(dir $@)
-	$(CXX) -o $@ $^ $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) -lm
+	$(CXX) -o $@ $^ $(TOOL_LIBS) $(CMOCKA) $(CV_TOOL_LIBS) $(GEO_LIBS) $(MB_LIBS) $(SQL_LIBS) $(MQTT_LIBS) -lm
+
+# the base station's hub, unit-tested (tests/test_basehub.c)
+$(B)/obj/tests/test_basehub.o $(B)/san/tests/test_basehub.o: CFLAGS_ += -Itools/base
+$(B)/tests/test_basehub: $(B)/obj/tools/base/hub.o
+$(B)/san-tests/test_basehub: $(B)/san/tools/base/hub.o
 
 $(B)/san-tests/%: $(B)/san/tests/%.o $(SHELP_OBJ) $(SPLAT_OBJ) $(patsubst %.cpp,$(B)/san/%.o,$(TOOL_CXX)) $(SCORE_OBJ)
 	@mkdir -p $(dir $@)
@@ -361,6 +373,8 @@ BINDIR     ?= $(PREFIX)/bin
 SYSCONFDIR ?= $(if $(filter /usr,$(PREFIX)),/etc,$(PREFIX)/etc)
 UNITDIR    ?= $(PREFIX)/lib/systemd/system
 DOCDIR     ?= $(PREFIX)/share/doc/ripwatch
+# the map page's files, where ripwatch-base looks for them beside itself (BINDIR/../share/ripwatch/web)
+WEBDIR     ?= $(PREFIX)/share/ripwatch/web
 install: $(PROGS)
 	install -d $(DESTDIR)$(BINDIR) $(DESTDIR)$(UNITDIR) $(DESTDIR)$(DOCDIR) $(DESTDIR)$(SYSCONFDIR)
 	install -m 0755 $(PROGS) $(DESTDIR)$(BINDIR)/
@@ -371,6 +385,8 @@ install: $(PROGS)
 	  echo "install: keeping the existing $(DESTDIR)$(SYSCONFDIR)/ripwatch.conf (example in $(DOCDIR))"; \
 	else install -m 0644 deploy/ripwatch.conf $(DESTDIR)$(SYSCONFDIR)/ripwatch.conf; fi
 	install -m 0644 README.md docs/*.md $(DESTDIR)$(DOCDIR)/
+	install -d $(DESTDIR)$(WEBDIR)
+	install -m 0644 $(WEB_FILES) $(DESTDIR)$(WEBDIR)/
 
 # ---- 64-bit ARM: C-only build and tests under qemu (docs/deploy.md) ----
 # The unit tests that need only the core and the C platform files; the

@@ -52,7 +52,9 @@ static const char *const COLUMNS[] = {"fid",
                                       "confidence",
                                       "evidence",
                                       "first_seen_s",
-                                      "last_seen_s"};
+                                      "last_seen_s",
+                                      "rip",
+                                      "acknowledged_by"};
 #define NCOL (int)(sizeof COLUMNS / sizeof COLUMNS[0])
 
 static const char WGS84_WKT[] =
@@ -80,7 +82,7 @@ static const char SCHEMA[] =
     " time_utc TEXT NOT NULL, event TEXT NOT NULL, unit TEXT, alert_id INTEGER, lat REAL,"
     " lon REAL, area_m2 REAL, speed_m_s REAL, speed_sigma_m_s REAL, heading_deg REAL,"
     " likelihood_peak REAL, likelihood_mean REAL, confidence REAL, evidence REAL,"
-    " first_seen_s REAL, last_seen_s REAL);"
+    " first_seen_s REAL, last_seen_s REAL, rip TEXT, acknowledged_by TEXT);"
     "INSERT INTO gpkg_spatial_ref_sys VALUES ('Undefined cartesian SRS', -1, 'NONE', -1,"
     " 'undefined', 'undefined cartesian coordinate reference system');"
     "INSERT INTO gpkg_spatial_ref_sys VALUES ('Undefined geographic SRS', 0, 'NONE', 0,"
@@ -157,6 +159,16 @@ static int check_schema(const char *path, sqlite3 *db, char *err, size_t errlen)
                                " 'rip_events' AND column_name = 'geom' AND geometry_type_name ="
                                " 'POINT' AND srs_id = 4326",
                                &rc);
+    if (same && n == NCOL - 2 && rc == SQLITE_OK && geo == 1) {
+        /* a history from before the merged rips and acknowledgements: the
+         * two columns are added, its rows keep NULL in them */
+        rc = exec_retry(db, "ALTER TABLE rip_events ADD COLUMN rip TEXT;"
+                            " ALTER TABLE rip_events ADD COLUMN acknowledged_by TEXT;");
+        if (rc != SQLITE_OK)
+            return db_fail(path, db, rc, "cannot add the rip and acknowledged_by columns", err,
+                           errlen);
+        return RW_OK;
+    }
     if (!same || n != NCOL || rc != SQLITE_OK || geo != 1) {
         rw_errf(err, errlen,
                 "%s: a GeoPackage, but not a ripwatch history (no rip_events table of %d columns"
@@ -250,8 +262,8 @@ int rw_gpkg_open(const char *path, rw_gpkg **out, char *err, size_t errlen)
                             "INSERT INTO rip_events (geom, time_utc, event, unit, alert_id, lat,"
                             " lon, area_m2, speed_m_s, speed_sigma_m_s, heading_deg,"
                             " likelihood_peak, likelihood_mean, confidence, evidence,"
-                            " first_seen_s, last_seen_s) VALUES"
-                            " (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                            " first_seen_s, last_seen_s, rip, acknowledged_by) VALUES"
+                            " (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                             -1, &g->ins, NULL);
     if (rc == SQLITE_OK)
         rc = sqlite3_prepare_v2(
@@ -339,6 +351,10 @@ int rw_gpkg_append(rw_gpkg *g, const rw_gpkg_event *e, char *err, size_t errlen)
                         e->evidence,        e->first_seen_s,    e->last_seen_s};
     for (int i = 0; i < (int)(sizeof v / sizeof v[0]); i++)
         bind_opt(st, 9 + i, 1, v[i]);
+    if (e->rip)
+        sqlite3_bind_text(st, 18, e->rip, -1, SQLITE_TRANSIENT);
+    if (e->acknowledged_by)
+        sqlite3_bind_text(st, 19, e->acknowledged_by, -1, SQLITE_TRANSIENT);
     rc = sqlite3_step(st);
     if (rc == SQLITE_DONE && pos) {
         sqlite3_reset(g->bounds);
@@ -473,7 +489,7 @@ int rw_gpkg_export_geojson(const char *path_gpkg, const char *from_utc, const ch
                        "SELECT fid, lat, lon, time_utc, event, unit, alert_id, area_m2,"
                        " speed_m_s, speed_sigma_m_s, heading_deg, likelihood_peak,"
                        " likelihood_mean, confidence, evidence, first_seen_s,"
-                       " last_seen_s FROM rip_events WHERE time_utc >= ?1 AND"
+                       " last_seen_s, rip, acknowledged_by FROM rip_events WHERE time_utc >= ?1 AND"
                        " time_utc < ?2 ORDER BY time_utc, fid",
                        out_path, &db, &st, &f, &buf, &len, err, errlen);
     if (r != RW_OK)

@@ -27,10 +27,13 @@ typedef struct {
     double area_m2, speed_m_s, speed_sigma_m_s, heading_deg;
     double likelihood_peak, likelihood_mean, confidence, evidence;
     double first_seen_s, last_seen_s;
+    const char *rip;             /* the station's rip ("R12"; units' alerts of one rip share it), or NULL */
+    const char *acknowledged_by; /* who acknowledged it ("acknowledged" events), or NULL */
 } rw_gpkg_event;
 
 /* Open path for appending, creating the GeoPackage when the file is missing
- * or empty. A file that is not a GeoPackage (application_id), or one whose
+ * or empty. A history without the last two columns (rip, acknowledged_by)
+ * gets them added. A file that is not a GeoPackage (application_id), or one whose
  * rip_events table has other columns, is refused (RW_EFORMAT). */
 int rw_gpkg_open(const char *path, rw_gpkg **out, char *err, size_t errlen);
 

@@ -57,15 +57,15 @@ static int teardown(void **state)
  * without a position, alert 3 raised the next day. */
 static const rw_gpkg_event EV[] = {
     {"2026-12-24T10:00:00Z", "raised", "tower3", 1, 1, 26.7934512, -80.0312345, 706, 0.45, 0.05,
-     92.5, 0.9, 0.6, 0.8, 2.5, 10, 20},
+     92.5, 0.9, 0.6, 0.8, 2.5, 10, 20, "R1", NULL},
     {"2026-12-24T10:05:00Z", "changed", "tower3", 1, 1, 26.7935, -80.0311, 812, 0.6, 0.04, 95, 0.95,
-     0.65, 0.85, 3, 10, 320},
+     0.65, 0.85, 3, 10, 320, "R1", NULL},
     {"2026-12-24T10:07:30Z", "raised", "tower3", 2, 0, 0, 0, 0, 0.3, 0, 180, 0.7, 0.5, 0.6, 1.25,
-     400, 410},
+     400, 410, "R2", NULL},
     {"2026-12-24T10:20:00Z", "cleared", "tower3", 1, 1, 26.7935, -80.0311, 812, 0.6, 0.04, 95, 0.95,
-     0.65, 0.85, 3, 10, 1190},
+     0.65, 0.85, 3, 10, 1190, "R1", NULL},
     {"2026-12-25T08:00:00Z", "raised", "tower3", 3, 1, 26.79, -80.03, 500, 0.5, 0.1, 90, 0.8, 0.55,
-     0.7, 2, 5, 15},
+     0.7, 2, 5, 15, "R3", NULL},
 };
 
 static void write_events(const char *path, int from, int to)
@@ -327,24 +327,28 @@ static void test_export(void **state)
         " \"event\": \"raised\", \"unit\": \"tower3\", \"alert_id\": 1, \"area_m2\": 706,"
         " \"speed_m_s\": 0.45, \"speed_sigma_m_s\": 0.05, \"heading_deg\": 92.5,"
         " \"likelihood_peak\": 0.9, \"likelihood_mean\": 0.6, \"confidence\": 0.8,"
-        " \"evidence\": 2.5, \"first_seen_s\": 10, \"last_seen_s\": 20}},\n"
+        " \"evidence\": 2.5, \"first_seen_s\": 10, \"last_seen_s\": 20,"
+        " \"rip\": \"R1\", \"acknowledged_by\": null}},\n"
         "  {\"type\": \"Feature\", \"id\": 2, \"geometry\": {\"type\": \"Point\", \"coordinates\":"
         " [-80.0311000, 26.7935000]}, \"properties\": {\"time_utc\": \"2026-12-24T10:05:00Z\","
         " \"event\": \"changed\", \"unit\": \"tower3\", \"alert_id\": 1, \"area_m2\": 812,"
         " \"speed_m_s\": 0.6, \"speed_sigma_m_s\": 0.04, \"heading_deg\": 95,"
         " \"likelihood_peak\": 0.95, \"likelihood_mean\": 0.65, \"confidence\": 0.85,"
-        " \"evidence\": 3, \"first_seen_s\": 10, \"last_seen_s\": 320}},\n"
+        " \"evidence\": 3, \"first_seen_s\": 10, \"last_seen_s\": 320,"
+        " \"rip\": \"R1\", \"acknowledged_by\": null}},\n"
         "  {\"type\": \"Feature\", \"id\": 3, \"geometry\": null, \"properties\": {\"time_utc\":"
         " \"2026-12-24T10:07:30Z\", \"event\": \"raised\", \"unit\": \"tower3\", \"alert_id\": 2,"
         " \"area_m2\": null, \"speed_m_s\": 0.3, \"speed_sigma_m_s\": 0, \"heading_deg\": 180,"
         " \"likelihood_peak\": 0.7, \"likelihood_mean\": 0.5, \"confidence\": 0.6,"
-        " \"evidence\": 1.25, \"first_seen_s\": 400, \"last_seen_s\": 410}},\n"
+        " \"evidence\": 1.25, \"first_seen_s\": 400, \"last_seen_s\": 410,"
+        " \"rip\": \"R2\", \"acknowledged_by\": null}},\n"
         "  {\"type\": \"Feature\", \"id\": 4, \"geometry\": {\"type\": \"Point\", \"coordinates\":"
         " [-80.0311000, 26.7935000]}, \"properties\": {\"time_utc\": \"2026-12-24T10:20:00Z\","
         " \"event\": \"cleared\", \"unit\": \"tower3\", \"alert_id\": 1, \"area_m2\": 812,"
         " \"speed_m_s\": 0.6, \"speed_sigma_m_s\": 0.04, \"heading_deg\": 95,"
         " \"likelihood_peak\": 0.95, \"likelihood_mean\": 0.65, \"confidence\": 0.85,"
-        " \"evidence\": 3, \"first_seen_s\": 10, \"last_seen_s\": 1190}}\n"
+        " \"evidence\": 3, \"first_seen_s\": 10, \"last_seen_s\": 1190,"
+        " \"rip\": \"R1\", \"acknowledged_by\": null}}\n"
         " ]}\n";
     assert_string_equal(s, want);
     free(s);

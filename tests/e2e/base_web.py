@@ -1,0 +1,180 @@
+"""The base station's page in headless Chromium (Selenium), against a real
+ripwatch replay serving Modbus TCP and a real ripwatch-base --http.
+Called by base_web.sh: BUILD TMP TRUTH_LAT TRUTH_LON SCREENSHOT. Prints one
+"ok:" or "FAIL:" line a check and "N passed, M failed" (tests/e2e/lib.sh's
+shape); exits 1 on any failure."""
+import json, math, os, signal, socket, sqlite3, subprocess, sys, time
+
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+
+B, T, TLAT, TLON, SHOT = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
+PASS = FAIL = 0
+
+
+def check(name, cond, detail=""):
+    global PASS, FAIL
+    if cond:
+        PASS += 1
+        print("  ok: " + name + (" (" + detail + ")" if detail else ""))
+    else:
+        FAIL += 1
+        print("  FAIL: " + name + (" (" + detail + ")" if detail else ""))
+    sys.stdout.flush()
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def dist_m(lat1, lon1, lat2, lon2):
+    dn = (lat2 - lat1) * 111320.0
+    de = (lon2 - lon1) * 111320.0 * math.cos(math.radians(lat1))
+    return math.hypot(dn, de)
+
+
+def wait(what, fn, seconds):
+    end = time.time() + seconds
+    while time.time() < end:
+        try:
+            v = fn()
+            if v:
+                return v
+        except Exception:
+            pass
+        time.sleep(0.2)
+    return None
+
+
+MB, HP = free_port(), free_port()
+procs = []
+
+
+def replay(tag):
+    p = subprocess.Popen([B + "/ripwatch", "replay", T + "/c/video.y4m", "--config", T + "/c/pose.ini",
+                          "--no-srt", "--quiet", "--out", T + "/out" + tag, "--modbus", "tcp:127.0.0.1:%d" % MB,
+                          "--hold", "60"], stdout=subprocess.DEVNULL, stderr=open(T + "/rw" + tag + ".log", "w"))
+    procs.append(p)
+    return p
+
+
+rw = replay("1")
+base = subprocess.Popen([B + "/ripwatch-base", "--port", "tcp:127.0.0.1:%d" % MB, "--unit", "tower3",
+                         "--out", T + "/base", "--http", "127.0.0.1:%d" % HP, "--interval", "0.25"],
+                        stdout=open(T + "/base.log", "w"), stderr=open(T + "/base.err", "w"))
+procs.append(base)
+URL = "http://127.0.0.1:%d/" % HP
+
+opts = webdriver.ChromeOptions()
+opts.binary_location = "/usr/bin/chromium"
+for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+          "--autoplay-policy=no-user-gesture-required", "--window-size=1280,860", "--hide-scrollbars"):
+    opts.add_argument(a)
+drv = None
+try:
+    drv = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+    drv.set_page_load_timeout(20)
+    ok = wait("page", lambda: drv.get(URL) or True, 10)
+    check("the page loads from ripwatch-base --http", ok and "ripwatch" in drv.title, drv.title)
+    js = drv.execute_script
+    check("Leaflet is served locally and the map is up",
+          wait("leaflet", lambda: js("return !!(window.L && document.querySelector('.leaflet-container'))"), 10))
+    check("the page gets pushed updates (Server-Sent Events)",
+          wait("sse", lambda: js("return window.ripwatch.sse === 'open' && window.ripwatch.updates > 1"), 15))
+
+    # the alert: on the map within a few seconds of the station's NEW line
+    def new_line():
+        return [l for l in open(T + "/base.log") if " NEW " in l]
+    got = wait("alert", new_line, 60)
+    t_alert = time.time()
+    check("the station prints the rip's NEW line", got, got[0].strip()[:60] if got else "")
+    markers = wait("marker", lambda: js("var m = window.ripwatch.markers; return Object.keys(m).length ? m : null"), 10)
+    lag = time.time() - t_alert
+    check("one rip marker on the map within 3 s of the alert", markers and len(markers) == 1 and lag <= 3,
+          "%.1f s, %s" % (lag, list(markers) if markers else None))
+    if markers:
+        key, m = list(markers.items())[0]
+        jl = [json.loads(l) for l in open(T + "/base/alerts.jsonl")]
+        last = [e for e in jl if e["event"] in ("NEW", "CHANGED")][-1]
+        d_alert = dist_m(m["lat"], m["lon"], last["lat_deg"], last["lon_deg"])
+        d_truth = dist_m(m["lat"], m["lon"], TLAT, TLON)
+        check("the marker is at the alert's position (alerts.jsonl, 1 m)", d_alert <= 1.0, "%.2f m" % d_alert)
+        check("the marker is within 15 m of the clip's true rip", d_truth <= 15.0, "%.1f m" % d_truth)
+        label = wait("label", lambda: js("var t = document.querySelector('.rip-label'); return t ? t.textContent : ''"), 5)
+        check("the rip's label gives its key and speed in m/s", label and key in label and "m/s" in label, label)
+    drone = js("return window.ripwatch.drones['tower3'] || null")
+    st = js("return window.ripwatch.state")
+    u = st["units"][0]
+    check("the drone is on the map at the unit's position", drone and u["drone"] and
+          dist_m(drone["lat"], drone["lon"], u["drone"]["lat"], u["drone"]["lon"]) < 0.5, str(drone))
+    check("the footprint and the grid are placed on the map", u["footprint"] and
+          wait("grid", lambda: js("return window.ripwatch.gridCells"), 10), "cells %s" % js("return window.ripwatch.gridCells"))
+    check("the panel shows the unit, its link and frames",
+          "tower3" in drv.find_element(By.ID, "unit-list").text and "OK" in drv.find_element(By.ID, "unit-list").text)
+
+    # the alarm: visible and audible
+    check("the alarm banner shows", drv.find_element(By.ID, "alarm").is_displayed())
+    check("the alarm tone plays (Web Audio)", wait("tone", lambda: js("return window.ripwatch.alarm.tones >= 1"), 5),
+          "tones %s" % js("return window.ripwatch.alarm.tones"))
+    time.sleep(0.5)
+    drv.save_screenshot(SHOT)
+    check("screenshot saved", os.path.getsize(SHOT) > 10000, SHOT)
+
+    # acknowledge with one click
+    box = drv.find_element(By.ID, "ack-by")
+    box.clear()
+    box.send_keys("J. Rivera")
+    drv.find_element(By.ID, "ack").click()
+    acked = wait("ack", lambda: js("return !window.ripwatch.alarm.active && window.ripwatch.state.rips.length && "
+                                   "window.ripwatch.state.rips[0].acknowledged"), 5)
+    check("acknowledge clears the alarm", acked and not drv.find_element(By.ID, "alarm").is_displayed(), str(acked))
+    tones = js("return window.ripwatch.alarm.tones")
+    time.sleep(3)
+    check("no more tones once acknowledged", js("return window.ripwatch.alarm.tones") == tones)
+    rows = sqlite3.connect(T + "/base/history.gpkg").execute(
+        "SELECT unit, acknowledged_by, rip FROM rip_events WHERE event = 'acknowledged'").fetchall()
+    check("the history has who acknowledged it", rows and rows[0][0] == "tower3" and rows[0][1] == "J. Rivera",
+          str(rows))
+
+    # a reload keeps the state
+    drv.refresh()
+    back = wait("reload", lambda: js("return window.ripwatch.updates >= 1 && Object.keys(window.ripwatch.markers).length"), 10)
+    check("after a reload the rip is still on the map", back == 1)
+    check("after a reload it is still acknowledged and the alarm silent",
+          js("return !window.ripwatch.alarm.active && window.ripwatch.state.rips[0].acknowledged.by") == "J. Rivera")
+    check("after a reload the name is remembered", drv.find_element(By.ID, "ack-by").get_attribute("value") == "J. Rivera")
+
+    # link down when ripwatch is killed, cleared when it is back
+    rw.send_signal(signal.SIGKILL)
+    rw.wait()
+    t0 = time.time()
+    down = wait("down", lambda: js("var u = window.ripwatch.state.units[0]; return u.link === 'down' && "
+                                   "!document.getElementById('stale').hidden"), 10)
+    check("killing ripwatch shows the link down and the stale banner", down, "%.1f s" % (time.time() - t0))
+    check("the banner names the unit", "tower3" in drv.find_element(By.ID, "stale").text, drv.find_element(By.ID, "stale").text)
+    rw = replay("2")
+    t0 = time.time()
+    up = wait("up", lambda: js("var u = window.ripwatch.state.units[0]; return u.link === 'ok' && !u.stale && "
+                               "document.getElementById('stale').hidden"), 20)
+    check("ripwatch back: link ok and the banner gone", up, "%.1f s" % (time.time() - t0))
+    check("the restart cleared the old rip visibly (notice, cleared list)",
+          wait("cleared", lambda: js("return window.ripwatch.state.cleared.length >= 1 && "
+                                     "!document.getElementById('notice').hidden"), 10))
+finally:
+    if drv:
+        drv.quit()
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+print("%d passed, %d failed" % (PASS, FAIL))
+sys.exit(1 if FAIL else 0)
