@@ -10,6 +10,8 @@
  *
  * Input registers (function 04, read only):
  *   status      RW_IR_STATUS .. +RW_IR_STATUS_LEN
+ *   ground      RW_IR_GROUND .. +RW_IR_GROUND_LEN: the drone's position, the
+ *               camera's angles and four ground points of the heatmap grid
  *   alerts      RW_IR_ALERTS + slot * RW_ALERT_STRIDE, slot < max alerts
  *   heatmap     RW_IR_HEAT header, data from RW_IR_HEAT_DATA, two cells a
  *               register (even cell in the high byte), row-major
@@ -72,8 +74,32 @@ enum {
     RW_IR_LISTED = 28, /* u16 slots in use (ids in slots 0 .. listed-1) */
     RW_IR_POSE = 29, /* u16 RW_POSE_*: where the camera pose comes from, and whether it is fresh */
     RW_IR_POSE_AGE = 30, /* u16 age of a live pose, 0.1 s (saturated; 0 without a live pose) */
+    RW_IR_GROUND_BASE_REG = 31, /* u16 address of the ground block (0: a server without one) */
     RW_IR_STATUS_LEN = 32,
 };
+
+/* Ground block: where the drone is and where the heatmap grid lies on the
+ * ground (docs/modbus.md). Point k (0 top-left, 1 top-right, 2
+ * bottom-right, 3 bottom-left) starts at RW_GR_POINTS + k * RW_GR_PT_STRIDE. */
+enum {
+    RW_IR_GROUND = 40,
+    RW_GR_SEQ = 0,     /* u16 changes whenever any other register of the block changes */
+    RW_GR_FLAGS = 1,   /* RW_GR_FLAG_* */
+    RW_GR_LAT = 2,     /* i32 drone latitude, 1e-7 degree */
+    RW_GR_LON = 4,     /* i32 drone longitude, 1e-7 degree */
+    RW_GR_HEIGHT = 6,  /* u16 camera height above the water, 0.1 m */
+    RW_GR_HEADING = 7, /* u16 optical axis, 0.1 degree clockwise from true north (0..3599) */
+    RW_GR_PITCH = 8,   /* i16 optical axis above the horizon, 0.1 degree (-900 = nadir) */
+    RW_GR_POINTS = 10,
+    RW_GR_PT_U = 0,   /* u16 grid column x 100 (0..W x 100) */
+    RW_GR_PT_V = 1,   /* u16 grid row x 100 (0..H x 100) */
+    RW_GR_PT_LAT = 2, /* i32 1e-7 degree */
+    RW_GR_PT_LON = 4, /* i32 1e-7 degree */
+    RW_GR_PT_STRIDE = 6,
+    RW_IR_GROUND_LEN = RW_GR_POINTS + 4 * RW_GR_PT_STRIDE, /* 34: addresses 40..73 */
+};
+#define RW_GR_FLAG_DRONE 1     /* the drone's position and the camera's angles are valid */
+#define RW_GR_FLAG_FOOTPRINT 2 /* the four points are valid */
 
 /* One alert slot (offsets from its base). */
 enum {
@@ -157,6 +183,23 @@ typedef struct {
     uint16_t evidence_c, speed_sd_cms;
 } rw_regmap_alert;
 
+/* One ground point of the heatmap grid. */
+typedef struct {
+    double u, v;             /* grid units: column 0..W, row 0..H (the grid's corners) */
+    double lat_deg, lon_deg; /* WGS84, on the water */
+} rw_regmap_gpoint;
+
+/* The ground block in client units. What a flag does not cover is 0. */
+typedef struct {
+    uint16_t seq;   /* RW_GR_SEQ (kept by rw_regmap_set_ground; ignored there) */
+    uint16_t flags; /* RW_GR_FLAG_* */
+    double lat_deg, lon_deg;
+    double height_m;        /* camera above the water */
+    double heading_deg;     /* optical axis, clockwise from true north, 0..360 */
+    double pitch_deg;       /* optical axis above the horizon, -90 = nadir */
+    rw_regmap_gpoint pt[4]; /* top-left, top-right, bottom-right, bottom-left */
+} rw_regmap_ground;
+
 typedef struct {
     uint16_t state;
     uint32_t uptime_s, frames, dropped;
@@ -170,6 +213,7 @@ typedef struct {
     int max_alerts;             /* slots, 1..RW_REGMAP_MAX_ALERTS */
     int n_alerts;               /* listed */
     rw_regmap_alert alert[RW_REGMAP_MAX_ALERTS];
+    rw_regmap_ground ground; /* as quantised into the registers */
     int heat_w, heat_h;
     uint32_t heat_ds;
     uint16_t heat_frames;
@@ -209,6 +253,33 @@ void rw_regmap_set_alerts(rw_regmap_snapshot *s, const rw_alert *const *list, in
 void rw_regmap_set_heatmap(rw_regmap_snapshot *s, const uint8_t *grid, uint32_t stream_ds,
                            long frames);
 
+/* The ground block's content (g->seq is ignored): quantised, rounded and
+ * saturated as the registers hold it (the parts its flags do not cover
+ * zeroed); bumps s->ground.seq when a register changes. */
+void rw_regmap_set_ground(rw_regmap_snapshot *s, const rw_regmap_ground *g);
+
+/* Grid coordinates (u, v) of a gw x gh grid over a w x h working plane ->
+ * working-pixel coordinates (x, y) = (u w / gw, v h / gh), the mapping
+ * rw_regmap_downsample uses: pixel edges, (0, 0) the top-left corner of
+ * pixel (0, 0), (w, h) the bottom-right corner of the last; cell (i, j)
+ * covers [i, i+1) x [j, j+1) in grid units. */
+void rw_regmap_grid_to_work(int w, int h, int gw, int gh, double u, double v, double *x, double *y);
+
+/* Ground position of working-pixel coordinates (x, y) (as
+ * rw_regmap_grid_to_work gives them): 1 and lat/lon when the point is on
+ * the ground, 0 when it is not (sky, beyond the table's range). */
+typedef int (*rw_regmap_ground_fn)(void *ctx, double x, double y, double *lat_deg, double *lon_deg);
+
+/* The four footprint points of a gw x gh grid over a w x h working plane
+ * (docs/modbus.md): of the grid lines v = j (j = 0..gh) whose both ends (u
+ * = 0 and u = gw) are on the ground, the top points are the ends of the
+ * first (smallest j), the bottom points those of the last: the grid's
+ * corners when all four are on the ground. Returns 1 and pt[0..3]
+ * (top-left, top-right, bottom-right, bottom-left), or 0 when fewer than
+ * two lines qualify. */
+int rw_regmap_footprint(int w, int h, int gw, int gh, rw_regmap_ground_fn ground, void *ctx,
+                        rw_regmap_gpoint pt[4]);
+
 /* Area average of a w x h 8-bit plane onto gw x gh cells: cell (i, j) is the
  * exact mean over the source area [i w/gw, (i+1) w/gw) x [j h/gh, (j+1) h/gh)
  * (partial pixels weighted by their overlap), rounded half up; integer
@@ -245,6 +316,9 @@ void rw_regmap_decode_alert(const uint16_t *regs, rw_regmap_alert *out);
  * (including max_alerts, n_alerts, heat_w/h) and link (may be NULL). */
 void rw_regmap_decode_status(const uint16_t *regs, rw_regmap_snapshot *out, rw_regmap_link *link);
 void rw_regmap_unpack_heat(const uint16_t *regs, int cells, uint8_t *out);
+/* Ground block (RW_IR_GROUND_LEN registers from RW_IR_GROUND) into g, in
+ * degrees, metres and grid units. */
+void rw_regmap_decode_ground(const uint16_t *regs, rw_regmap_ground *g);
 
 static inline uint32_t rw_regmap_u32(const uint16_t *r)
 {

@@ -337,6 +337,7 @@ int rw_app_rebuild(rw_app *a, const rw_config *cfg, int w, int h, double fps, ch
     free(a->block);
     a->block = block;
     a->p = p;
+    rw_modbus_feed_set_ground(a->mb, p);
     return 0;
 }
 
@@ -380,6 +381,7 @@ void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps,
     ri->frames_without_position += ri->last_without_position;
     /* alerts from a held position carry none (never a wrong one) */
     rw_alertfeed_set_position_known(a->af, !ri->last_without_position);
+    rw_modbus_feed_set_position_known(a->mb, !ri->last_without_position);
     if (ri->last_without_position) {
         want.lat_deg = p->lut->pose.lat_deg;
         want.lon_deg = p->lut->pose.lon_deg;
@@ -397,6 +399,7 @@ void rw_app_follow_pose(rw_app *a, const rw_config *cfg, long frame, double fps,
             if (s2 == 1 && rw_pipeline_use_lut(p, 1 - a->slot) == RW_OK) {
                 a->slot = 1 - a->slot;
                 ri->lut_rebuilds++;
+                rw_modbus_feed_set_ground(a->mb, p);
             }
         }
     }

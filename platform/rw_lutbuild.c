@@ -79,11 +79,20 @@ void rw_lutbuild_free(rw_lutbuild *b)
     free(b);
 }
 
+/* Working-pixel coordinates (x, y) (pixel edges: (0, 0) the top-left
+ * corner of working pixel (0, 0)) -> input-pixel coordinates (pixel
+ * centres: (0, 0) the centre of input pixel (0, 0)). */
+static void edge_to_input(int w, int h, int in_w, int in_h, double x, double y, double *u,
+                          double *v)
+{
+    *u = x * in_w / w - 0.5;
+    *v = y * in_h / h - 0.5;
+}
+
 /* Input-pixel coordinates of the centre of working pixel (i, j). */
 static void work_to_input(const rw_lutbuild *b, int i, int j, double *u, double *v)
 {
-    *u = (i + 0.5) * b->in_w / b->w - 0.5;
-    *v = (j + 0.5) * b->in_h / b->h - 0.5;
+    edge_to_input(b->w, b->h, b->in_w, b->in_h, i + 0.5, j + 0.5, u, v);
 }
 
 int rw_lutbuild_start(rw_lutbuild *b, rw_lut *l, const rw_intrinsics *in, const rw_pose *pose)
@@ -465,4 +474,17 @@ int rw_geo_to_pixel(const rw_camera *c, double lat, double lon, double hp, doubl
     if (*u < -0.5 || *v < -0.5 || *u > c->in.width - 0.5 || *v > c->in.height - 0.5)
         return RW_ERANGE;
     return RW_OK;
+}
+
+int rw_lut_work_to_geo(const rw_lut *l, const rw_camera *cam, double x, double y, double *lat,
+                       double *lon)
+{
+    if (!(x >= 0 && y >= 0 && x <= l->w && y <= l->h))
+        return RW_ERANGE;
+    int i = (int)x < l->w ? (int)x : l->w - 1, j = (int)y < l->h ? (int)y : l->h - 1;
+    if (l->cell[(size_t)j * l->w + i] < 0)
+        return RW_ERANGE;
+    double u, v, s;
+    edge_to_input(l->w, l->h, l->in_w, l->in_h, x, y, &u, &v);
+    return rw_pixel_to_geo(cam, u, v, 0, lat, lon, &s);
 }

@@ -51,6 +51,16 @@ double rw_lutbuild_distortion(rw_lutbuild *b, double lat, double lon);
  * the nadir, for the tools. RW_ERANGE for sky. */
 int rw_pixel_to_geo(const rw_camera *c, double u, double v, double hp, double *lat, double *lon,
                     double *dist_m);
+/* Working-pixel coordinates (x, y) of table l (pixel edges: (0, 0) the
+ * top-left corner of working pixel (0, 0), (w, h) the bottom-right corner
+ * of the last; input pixel u = x in_w / w - 0.5) -> latitude and longitude
+ * on the water, by the camera model the table was built from (cam:
+ * rw_camera_init of l->in and l->pose). RW_ERANGE when the working pixel
+ * the point lies in (the last row or column for x = w, y = h) is not
+ * ground in the table (sky, beyond [ground] max_range_m) or the point's
+ * ray misses the water. */
+int rw_lut_work_to_geo(const rw_lut *l, const rw_camera *cam, double x, double y, double *lat,
+                       double *lon);
 /* Latitude, longitude, height above the water -> pixel (input
  * coordinates). RW_ERANGE when behind the camera, beyond the horizon or
  * outside the frame. */

@@ -73,7 +73,8 @@ void rw_modbus_stop(rw_modbus *m);
  * a client wrote (to the pipeline and the run's alert feed); after each
  * frame publish the status and, when the alert feed updated (every
  * [alerts] update_frames frames: rw_alertfeed.h), its alerts and the
- * likelihood downsampled; at the end publish the final state and keep
+ * likelihood downsampled; when a lookup table comes into use, the ground
+ * block; at the end publish the final state and keep
  * serving it. */
 typedef struct rw_modbus_feed rw_modbus_feed;
 struct rw_alertfeed;
@@ -93,6 +94,16 @@ void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state);
 /* The pose's state (RW_POSE_*) and, for a live pose, its age in seconds
  * (NAN: none), published with the next status. Nothing when f is NULL. */
 void rw_modbus_feed_set_pose(rw_modbus_feed *f, int pose, double age_s);
+/* The ground block (docs/modbus.md) from p's lookup table in use: the
+ * drone's position and the camera's angles from the table's pose, the
+ * heatmap grid's footprint grounded by the table's camera
+ * (rw_regmap_footprint, rw_lut_work_to_geo); all 0 without a table.
+ * rw_modbus_feed_start calls it; call it again whenever another table
+ * comes into use. Published with the next status. Nothing when f is NULL. */
+void rw_modbus_feed_set_ground(rw_modbus_feed *f, const rw_pipeline *p);
+/* known = 0: the table's position is held (a flight log or link without
+ * a fix); the ground block is then all 0 until it is known again. */
+void rw_modbus_feed_set_position_known(rw_modbus_feed *f, int known);
 /* Keep serving the final state for hold_s seconds (< 0: until *stop);
  * settings written meanwhile are applied to p's configuration and counted. */
 void rw_modbus_feed_hold(rw_modbus_feed *f, rw_pipeline *p, double hold_s,

@@ -1,7 +1,8 @@
 /* rw_modbus_feed.c - the Modbus feed (see rw_modbus.h): the server started
  * from a run's configuration, settings written by a client applied to the
  * pipeline and the alert feed, the status, alerts and heatmap published
- * after each frame. Uses the server (rw_modbus.c) through rw_modbus.h only. */
+ * after each frame, the ground block from the lookup table in use. Uses
+ * the server (rw_modbus.c) through rw_modbus.h only. */
 #include "rw_modbus.h"
 
 #include <math.h>
@@ -11,6 +12,7 @@
 
 #include "rw_alertfeed.h"
 #include "rw_error.h"
+#include "rw_lutbuild.h"
 
 static double mono_s(void)
 {
@@ -30,6 +32,8 @@ struct rw_modbus_feed {
     double fps_est;
     uint16_t applied_gen;
     int state;
+    rw_regmap_ground table_ground; /* the ground block of the table in use */
+    int position_known;            /* 0: the table's position is held (no fix) */
 };
 
 static uint16_t clamp_u16(double v)
@@ -66,6 +70,8 @@ int rw_modbus_feed_start(rw_modbus_feed **out, const char *spec, const rw_pipeli
     f->snap->start_unix = (uint32_t)time(NULL);
     f->snap->state = RW_STATE_STARTING;
     f->snap->coords = p->lut != NULL;
+    f->position_known = 1;
+    rw_modbus_feed_set_ground(f, p);
 
     rw_modbus_params mp;
     memset(&mp, 0, sizeof mp);
@@ -179,6 +185,57 @@ void rw_modbus_feed_set_pose(rw_modbus_feed *f, int pose, double age_s)
         return;
     f->snap->pose = (uint16_t)pose;
     f->snap->pose_age_ds = isnan(age_s) || age_s <= 0 ? 0 : clamp_u16(age_s * 10 + 0.5);
+}
+
+/* The table's ground block while its position is known; all 0 while it is
+ * held. */
+static void apply_ground(rw_modbus_feed *f)
+{
+    rw_regmap_ground none;
+    memset(&none, 0, sizeof none);
+    rw_regmap_set_ground(f->snap, f->position_known ? &f->table_ground : &none);
+}
+
+typedef struct {
+    const rw_lut *l;
+    rw_camera cam;
+} ground_ctx;
+
+static int ground_at(void *ctx, double x, double y, double *lat, double *lon)
+{
+    ground_ctx *c = ctx;
+    return rw_lut_work_to_geo(c->l, &c->cam, x, y, lat, lon) == RW_OK;
+}
+
+void rw_modbus_feed_set_ground(rw_modbus_feed *f, const rw_pipeline *p)
+{
+    if (!f)
+        return;
+    rw_regmap_ground *g = &f->table_ground;
+    memset(g, 0, sizeof *g);
+    ground_ctx c;
+    c.l = p->lut;
+    if (c.l && rw_camera_init(&c.cam, &c.l->in, &c.l->pose) == RW_OK) {
+        const rw_pose *ps = &c.l->pose;
+        g->flags = RW_GR_FLAG_DRONE;
+        g->lat_deg = ps->lat_deg;
+        g->lon_deg = ps->lon_deg;
+        g->height_m = ps->height_m;
+        g->heading_deg = ps->yaw_deg;
+        g->pitch_deg = ps->pitch_deg;
+        if (rw_regmap_footprint(c.l->w, c.l->h, f->snap->heat_w, f->snap->heat_h, ground_at, &c,
+                                g->pt))
+            g->flags |= RW_GR_FLAG_FOOTPRINT;
+    }
+    apply_ground(f);
+}
+
+void rw_modbus_feed_set_position_known(rw_modbus_feed *f, int known)
+{
+    if (!f || f->position_known == (known != 0))
+        return;
+    f->position_known = known != 0;
+    apply_ground(f);
 }
 
 void rw_modbus_feed_final(rw_modbus_feed *f, const rw_pipeline *p, int state)

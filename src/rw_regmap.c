@@ -50,6 +50,30 @@ static int32_t deg_e7(double d)
     return (int32_t)v;
 }
 
+static void put32(uint16_t *r, uint32_t v)
+{
+    r[0] = (uint16_t)(v >> 16);
+    r[1] = (uint16_t)(v & 0xFFFF);
+}
+
+static int16_t sat_i16(double v)
+{
+    double r = floor(v + 0.5);
+    if (!(r > -32768.0))
+        return isnan(v) ? 0 : -32768;
+    return r >= 32767.0 ? 32767 : (int16_t)r;
+}
+
+/* 0.1 degree, 0..3599 (359.97 rounds to 0) */
+static uint16_t heading_dd(double deg)
+{
+    double h = fmod(deg, 360.0); /* NaN stays NaN: 0 */
+    if (h < 0)
+        h += 360;
+    uint16_t hd = sat_u16(h * 10);
+    return hd >= 3600 ? 0 : hd;
+}
+
 void rw_regmap_alert_from(const rw_alert *a, rw_regmap_alert *o)
 {
     memset(o, 0, sizeof *o);
@@ -64,11 +88,7 @@ void rw_regmap_alert_from(const rw_alert *a, rw_regmap_alert *o)
     o->peak_pm = sat_u16(a->obs.peak_l * 1000);
     o->mean_pm = sat_u16(a->obs.mean_l * 1000);
     o->speed_cms = sat_u16(a->obs.speed_m_s * 100);
-    double h = fmod(a->obs.heading_deg, 360.0);
-    if (h < 0)
-        h += 360;
-    uint16_t hd = sat_u16(h * 10);
-    o->heading_dd = hd >= 3600 ? 0 : hd;
+    o->heading_dd = heading_dd(a->obs.heading_deg);
     o->first_ds = sat_u32(a->first_seen_s * 10);
     o->last_ds = sat_u32(a->last_seen_s * 10);
     o->conf_pct = sat_u16(a->confidence * 100);
@@ -107,6 +127,99 @@ void rw_regmap_set_heatmap(rw_regmap_snapshot *s, const uint8_t *grid, uint32_t 
     }
     s->heat_ds = stream_ds;
     s->heat_frames = sat_u16((double)frames);
+}
+
+/* The ground block's registers r[0..RW_IR_GROUND_LEN) (seq excluded) of g. */
+static void encode_ground(const rw_regmap_ground *g, uint16_t *r)
+{
+    memset(r, 0, sizeof *r * RW_IR_GROUND_LEN);
+    uint16_t fl = g->flags & (RW_GR_FLAG_DRONE | RW_GR_FLAG_FOOTPRINT);
+    r[RW_GR_FLAGS] = fl;
+    if (fl & RW_GR_FLAG_DRONE) {
+        put32(r + RW_GR_LAT, (uint32_t)deg_e7(g->lat_deg));
+        put32(r + RW_GR_LON, (uint32_t)deg_e7(g->lon_deg));
+        r[RW_GR_HEIGHT] = sat_u16(g->height_m * 10);
+        r[RW_GR_HEADING] = heading_dd(g->heading_deg);
+        r[RW_GR_PITCH] = (uint16_t)sat_i16(g->pitch_deg * 10);
+    }
+    if (fl & RW_GR_FLAG_FOOTPRINT)
+        for (int k = 0; k < 4; k++) {
+            uint16_t *q = r + RW_GR_POINTS + k * RW_GR_PT_STRIDE;
+            q[RW_GR_PT_U] = sat_u16(g->pt[k].u * 100);
+            q[RW_GR_PT_V] = sat_u16(g->pt[k].v * 100);
+            put32(q + RW_GR_PT_LAT, (uint32_t)deg_e7(g->pt[k].lat_deg));
+            put32(q + RW_GR_PT_LON, (uint32_t)deg_e7(g->pt[k].lon_deg));
+        }
+}
+
+void rw_regmap_decode_ground(const uint16_t *r, rw_regmap_ground *g)
+{
+    memset(g, 0, sizeof *g);
+    g->seq = r[RW_GR_SEQ];
+    g->flags = r[RW_GR_FLAGS];
+    g->lat_deg = (int32_t)rw_regmap_u32(r + RW_GR_LAT) / 1e7;
+    g->lon_deg = (int32_t)rw_regmap_u32(r + RW_GR_LON) / 1e7;
+    g->height_m = r[RW_GR_HEIGHT] / 10.0;
+    g->heading_deg = r[RW_GR_HEADING] / 10.0;
+    g->pitch_deg = (int16_t)r[RW_GR_PITCH] / 10.0;
+    for (int k = 0; k < 4; k++) {
+        const uint16_t *q = r + RW_GR_POINTS + k * RW_GR_PT_STRIDE;
+        g->pt[k].u = q[RW_GR_PT_U] / 100.0;
+        g->pt[k].v = q[RW_GR_PT_V] / 100.0;
+        g->pt[k].lat_deg = (int32_t)rw_regmap_u32(q + RW_GR_PT_LAT) / 1e7;
+        g->pt[k].lon_deg = (int32_t)rw_regmap_u32(q + RW_GR_PT_LON) / 1e7;
+    }
+}
+
+void rw_regmap_set_ground(rw_regmap_snapshot *s, const rw_regmap_ground *g)
+{
+    uint16_t now[RW_IR_GROUND_LEN], was[RW_IR_GROUND_LEN];
+    encode_ground(g, now);
+    encode_ground(&s->ground, was);
+    uint16_t seq = s->ground.seq;
+    if (memcmp(now, was, sizeof now) != 0)
+        seq++;
+    /* held as the registers say, so that the image encodes it unchanged */
+    rw_regmap_decode_ground(now, &s->ground);
+    s->ground.seq = seq;
+}
+
+void rw_regmap_grid_to_work(int w, int h, int gw, int gh, double u, double v, double *x, double *y)
+{
+    /* rw_regmap_downsample: cell c covers source [c w / gw, (c+1) w / gw) */
+    *x = u * w / gw;
+    *y = v * h / gh;
+}
+
+/* Both ends of grid line v = j on the ground: their points into a, b. */
+static int line_on_ground(int w, int h, int gw, int gh, int j, rw_regmap_ground_fn ground,
+                          void *ctx, rw_regmap_gpoint *a, rw_regmap_gpoint *b)
+{
+    rw_regmap_gpoint *end[2] = {a, b};
+    for (int k = 0; k < 2; k++) {
+        double x, y;
+        end[k]->u = k ? gw : 0;
+        end[k]->v = j;
+        rw_regmap_grid_to_work(w, h, gw, gh, end[k]->u, end[k]->v, &x, &y);
+        if (!ground(ctx, x, y, &end[k]->lat_deg, &end[k]->lon_deg))
+            return 0;
+    }
+    return 1;
+}
+
+int rw_regmap_footprint(int w, int h, int gw, int gh, rw_regmap_ground_fn ground, void *ctx,
+                        rw_regmap_gpoint pt[4])
+{
+    int top = -1;
+    for (int j = 0; j < gh && top < 0; j++)
+        if (line_on_ground(w, h, gw, gh, j, ground, ctx, &pt[0], &pt[1]))
+            top = j;
+    if (top < 0)
+        return 0;
+    for (int j = gh; j > top; j--)
+        if (line_on_ground(w, h, gw, gh, j, ground, ctx, &pt[3], &pt[2]))
+            return 1;
+    return 0;
 }
 
 void rw_regmap_downsample(const uint8_t *src, int w, int h, uint8_t *grid, int gw, int gh)
@@ -151,12 +264,6 @@ int rw_regmap_ir_count(int max_alerts, int gw, int gh)
 {
     (void)max_alerts;
     return RW_IR_HEAT_DATA + heat_regs(gw, gh);
-}
-
-static void put32(uint16_t *r, uint32_t v)
-{
-    r[0] = (uint16_t)(v >> 16);
-    r[1] = (uint16_t)(v & 0xFFFF);
 }
 
 static void encode_alert(const rw_regmap_alert *a, uint16_t *r)
@@ -214,6 +321,9 @@ void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, ui
     st[RW_IR_HEAT_W_MIRROR] = (uint16_t)s->heat_w;
     st[RW_IR_HEAT_H_MIRROR] = (uint16_t)s->heat_h;
     st[RW_IR_LISTED] = (uint16_t)s->n_alerts;
+    st[RW_IR_GROUND_BASE_REG] = RW_IR_GROUND;
+    encode_ground(&s->ground, ir + RW_IR_GROUND);
+    ir[RW_IR_GROUND + RW_GR_SEQ] = s->ground.seq;
     for (int i = 0; i < s->max_alerts; i++) {
         uint16_t *r = ir + RW_IR_ALERTS + i * RW_ALERT_STRIDE;
         if (i < s->n_alerts)
@@ -238,6 +348,8 @@ static int input_block_ok(int addr, int nb, int max_alerts, int gw, int gh)
 {
     long end = (long)addr + nb;
     if (addr >= RW_IR_STATUS && end <= RW_IR_STATUS + RW_IR_STATUS_LEN)
+        return 1;
+    if (addr >= RW_IR_GROUND && end <= RW_IR_GROUND + RW_IR_GROUND_LEN)
         return 1;
     if (addr >= RW_IR_ALERTS && end <= RW_IR_ALERTS + (long)max_alerts * RW_ALERT_STRIDE)
         return 1;

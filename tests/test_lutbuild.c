@@ -1,6 +1,7 @@
 /* test_lutbuild.c - the lookup table built for a 100 m camera against
  * GeographicLib's own command-line tools (GeodesicProj, run as separate
- * processes), the choice of q0, the raster, and the step-wise build. */
+ * processes), the choice of q0, the raster, the step-wise build, and
+ * grounding points of the picture by a table's camera. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -124,6 +125,46 @@ static void test_against_geodesicproj(void **state)
 
 /* q0 minimises W(q): moving it 5 m in any direction does not lower W; it
  * beats the nadir and the camera's look point at the image centre. */
+/* rw_lut_work_to_geo: at the pixels' centres the table's own positions (1
+ * cm), at the picture's edges its camera's (input pixel u = x - 0.5 here),
+ * and nothing where the table sees no ground (sky, beyond max_range_m) or
+ * off the picture. */
+static void test_work_to_geo(void **state)
+{
+    (void)state;
+    fixture f;
+    build(&f, -8); /* the top rows are sky or beyond 1500 m */
+    int ground = 0, off = 0;
+    for (int j = 0; j < H; j += 7)
+        for (int i = 0; i < W; i += 13) {
+            double lat, lon, x, y;
+            int rc = rw_lut_work_to_geo(&f.l, &f.cam, i + 0.5, j + 0.5, &lat, &lon);
+            if (f.l.cell[j * W + i] < 0) {
+                assert_int_equal(rc, RW_ERANGE);
+                off++;
+                continue;
+            }
+            assert_int_equal(rc, RW_OK);
+            assert_int_equal(rw_geo_aeqd_forward(f.l.q0_lat, f.l.q0_lon, lat, lon, &x, &y), RW_OK);
+            double d = hypot(x - f.l.pos_x[j * W + i] / 256.0, y - f.l.pos_y[j * W + i] / 256.0);
+            assert_true(d < 0.01);
+            ground++;
+        }
+    assert_true(ground > 100 && off > 20);
+    double lat, lon, lat2, lon2, dist;
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, W, H, &lat, &lon), RW_OK); /* last pixel */
+    assert_int_equal(rw_pixel_to_geo(&f.cam, W - 0.5, H - 0.5, 0, &lat2, &lon2, &dist), RW_OK);
+    assert_true(lat == lat2 && lon == lon2);
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, 0, H, &lat, &lon), RW_OK);
+    assert_int_equal(rw_pixel_to_geo(&f.cam, -0.5, H - 0.5, 0, &lat2, &lon2, &dist), RW_OK);
+    assert_true(lat == lat2 && lon == lon2);
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, 0, 0, &lat, &lon), RW_ERANGE); /* sky */
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, -0.01, H, &lat, &lon), RW_ERANGE);
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, W + 0.01, H, &lat, &lon), RW_ERANGE);
+    assert_int_equal(rw_lut_work_to_geo(&f.l, &f.cam, 5, NAN, &lat, &lon), RW_ERANGE);
+    done(&f);
+}
+
 static void test_q0_minimises_distortion(void **state)
 {
     (void)state;
@@ -280,11 +321,9 @@ static void test_setup_file_raster_too_long(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_against_geodesicproj),
-        cmocka_unit_test(test_q0_minimises_distortion),
-        cmocka_unit_test(test_raster_links),
-        cmocka_unit_test(test_stepwise_equals_oneshot),
-        cmocka_unit_test(test_no_ground),
+        cmocka_unit_test(test_against_geodesicproj),       cmocka_unit_test(test_work_to_geo),
+        cmocka_unit_test(test_q0_minimises_distortion),    cmocka_unit_test(test_raster_links),
+        cmocka_unit_test(test_stepwise_equals_oneshot),    cmocka_unit_test(test_no_ground),
         cmocka_unit_test(test_setup_file_raster_too_long),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -253,6 +253,204 @@ static void test_sequence_numbers(void **state)
     assert_int_equal(s.seq, (uint16_t)(seq + 5));
 }
 
+static rw_regmap_ground sample_ground(void)
+{
+    rw_regmap_ground g;
+    memset(&g, 0, sizeof g);
+    g.flags = RW_GR_FLAG_DRONE | RW_GR_FLAG_FOOTPRINT;
+    g.lat_deg = -33.85678444;
+    g.lon_deg = 151.21529666;
+    g.height_m = 45.26;
+    g.heading_deg = -90.04; /* 269.96 */
+    g.pitch_deg = -50.06;
+    double u[4] = {0, 64, 64, 0}, v[4] = {3, 3, 36, 36};
+    for (int k = 0; k < 4; k++) {
+        g.pt[k].u = u[k];
+        g.pt[k].v = v[k];
+        g.pt[k].lat_deg = -33.8567 - 0.0001 * k;
+        g.pt[k].lon_deg = 151.2153 + 0.00012345678 * k;
+    }
+    return g;
+}
+
+/* The ground block: registers where the map says, the decoder's units,
+ * rounding and saturation, flags that zero what they do not cover, and its
+ * own sequence number. */
+static void test_ground_block(void **state)
+{
+    (void)state;
+    static rw_regmap_snapshot s, d;
+    assert_int_equal(rw_regmap_init(&s, 4, 64, 36), RW_OK);
+    int n = rw_regmap_ir_count(4, 64, 36);
+    uint16_t *ir = calloc((size_t)n, 2);
+    rw_regmap_build(&s, NULL, ir, n);
+    assert_int_equal(ir[RW_IR_GROUND_BASE_REG], RW_IR_GROUND);
+    for (int k = 0; k < RW_IR_GROUND_LEN; k++) /* no pose: all 0 */
+        assert_int_equal(ir[RW_IR_GROUND + k], 0);
+    rw_regmap_ground g = sample_ground(), b;
+    uint16_t seq = s.ground.seq;
+    rw_regmap_set_ground(&s, &g);
+    assert_int_equal(s.ground.seq, (uint16_t)(seq + 1));
+    rw_regmap_build(&s, NULL, ir, n);
+    const uint16_t *r = ir + RW_IR_GROUND;
+    assert_int_equal(r[RW_GR_SEQ], s.ground.seq);
+    assert_int_equal(r[RW_GR_FLAGS], 3);
+    assert_int_equal((int32_t)rw_regmap_u32(r + RW_GR_LAT), -338567844);
+    assert_int_equal(r[RW_GR_LAT], (uint16_t)((uint32_t)-338567844 >> 16)); /* high word first */
+    assert_int_equal((int32_t)rw_regmap_u32(r + RW_GR_LON), 1512152967);
+    assert_int_equal(r[RW_GR_HEIGHT], 453);
+    assert_int_equal(r[RW_GR_HEADING], 2700);
+    assert_int_equal(r[RW_GR_PITCH], (uint16_t)-501); /* i16, two's complement */
+    assert_int_equal(r[RW_GR_POINTS + RW_GR_PT_STRIDE + RW_GR_PT_U], 6400);
+    assert_int_equal(r[RW_GR_POINTS + RW_GR_PT_STRIDE + RW_GR_PT_V], 300);
+    assert_int_equal((int32_t)rw_regmap_u32(r + RW_GR_POINTS + 3 * RW_GR_PT_STRIDE + RW_GR_PT_LON),
+                     1512156704);
+    rw_regmap_decode_ground(r, &b);
+    assert_int_equal(b.seq, s.ground.seq);
+    assert_int_equal(b.flags, g.flags);
+    assert_true(fabs(b.lat_deg - g.lat_deg) <= 0.5e-7 && fabs(b.lon_deg - g.lon_deg) <= 0.5e-7);
+    assert_true(fabs(b.height_m - 45.3) < 1e-9);
+    assert_true(fabs(b.heading_deg - 270.0) < 1e-9);
+    assert_true(fabs(b.pitch_deg - -50.1) < 1e-9);
+    for (int k = 0; k < 4; k++) {
+        assert_true(fabs(b.pt[k].u - g.pt[k].u) < 1e-9 && fabs(b.pt[k].v - g.pt[k].v) < 1e-9);
+        assert_true(fabs(b.pt[k].lat_deg - g.pt[k].lat_deg) <= 0.5e-7);
+        assert_true(fabs(b.pt[k].lon_deg - g.pt[k].lon_deg) <= 0.5e-7);
+    }
+    /* the snapshot holds what the registers say; copying keeps it */
+    assert_memory_equal(&s.ground, &b, sizeof b);
+    rw_regmap_copy(&d, &s);
+    uint16_t *ir2 = calloc((size_t)n, 2);
+    rw_regmap_build(&d, NULL, ir2, n);
+    assert_memory_equal(ir + RW_IR_GROUND, ir2 + RW_IR_GROUND, RW_IR_GROUND_LEN * 2);
+    /* the same again, or a change below the registers' resolution: no change */
+    seq = s.ground.seq;
+    rw_regmap_set_ground(&s, &g);
+    g.lat_deg += 1e-9;
+    g.pt[2].u += 0.001;
+    rw_regmap_set_ground(&s, &b);
+    rw_regmap_set_ground(&s, &g);
+    assert_int_equal(s.ground.seq, seq);
+    g.pt[2].lon_deg += 1e-7; /* one register */
+    rw_regmap_set_ground(&s, &g);
+    assert_int_equal(s.ground.seq, (uint16_t)(seq + 1));
+    /* no footprint: the points are 0; nothing valid: everything is 0 */
+    g.flags = RW_GR_FLAG_DRONE;
+    rw_regmap_set_ground(&s, &g);
+    assert_int_equal(s.ground.seq, (uint16_t)(seq + 2));
+    rw_regmap_build(&s, NULL, ir, n);
+    for (int k = RW_GR_POINTS; k < RW_IR_GROUND_LEN; k++)
+        assert_int_equal(r[k], 0);
+    assert_int_equal(r[RW_GR_HEIGHT], 453);
+    g.flags = 0;
+    rw_regmap_set_ground(&s, &g);
+    rw_regmap_build(&s, NULL, ir, n);
+    assert_int_equal(r[RW_GR_SEQ], (uint16_t)(seq + 3));
+    for (int k = 1; k < RW_IR_GROUND_LEN; k++)
+        assert_int_equal(r[k], 0);
+    /* saturation: heights, pitches and grid positions out of range */
+    g = sample_ground();
+    g.height_m = 1e6;
+    g.pitch_deg = -4000;
+    g.pt[1].u = 1000;
+    g.pt[0].v = -3;
+    g.heading_deg = 359.97; /* rounds to 360.0 = 0 */
+    rw_regmap_set_ground(&s, &g);
+    rw_regmap_build(&s, NULL, ir, n);
+    assert_int_equal(r[RW_GR_HEIGHT], 65535);
+    assert_int_equal(r[RW_GR_PITCH], (uint16_t)INT16_MIN);
+    assert_int_equal(r[RW_GR_POINTS + RW_GR_PT_STRIDE + RW_GR_PT_U], 65535);
+    assert_int_equal(r[RW_GR_POINTS + RW_GR_PT_V], 0);
+    assert_int_equal(r[RW_GR_HEADING], 0);
+    free(ir);
+    free(ir2);
+}
+
+/* rw_regmap_grid_to_work is the mapping of rw_regmap_downsample: a single
+ * bright pixel lights exactly the cells whose mapped rectangle overlaps it. */
+static void test_grid_to_work(void **state)
+{
+    (void)state;
+    int sizes[][4] = {{480, 270, 64, 36}, {7, 5, 3, 2}, {3, 2, 7, 5}, {1920, 1080, 64, 36}};
+    for (size_t k = 0; k < sizeof sizes / sizeof sizes[0]; k++) {
+        int w = sizes[k][0], h = sizes[k][1], gw = sizes[k][2], gh = sizes[k][3];
+        uint8_t *src = calloc((size_t)w * h, 1), *g = malloc((size_t)gw * gh);
+        for (int t = 0; t < 20; t++) {
+            int px = (int)(rnd() % (uint32_t)w), py = (int)(rnd() % (uint32_t)h);
+            src[(size_t)py * w + px] = 255;
+            rw_regmap_downsample(src, w, h, g, gw, gh);
+            src[(size_t)py * w + px] = 0;
+            for (int j = 0; j < gh; j++)
+                for (int i = 0; i < gw; i++) {
+                    double x0, y0, x1, y1;
+                    rw_regmap_grid_to_work(w, h, gw, gh, i, j, &x0, &y0);
+                    rw_regmap_grid_to_work(w, h, gw, gh, i + 1, j + 1, &x1, &y1);
+                    double ox = fmin(x1, px + 1) - fmax(x0, px),
+                           oy = fmin(y1, py + 1) - fmax(y0, py);
+                    /* the cell's share of the pixel, as a mean of 255 over its area */
+                    double want = ox > 0 && oy > 0 ? 255 * ox * oy / ((x1 - x0) * (y1 - y0)) : 0;
+                    assert_true(fabs(g[j * gw + i] - want) <= 0.5 + 1e-9);
+                }
+        }
+        double x, y;
+        rw_regmap_grid_to_work(w, h, gw, gh, gw, gh, &x, &y);
+        assert_true(x == w && y == h);
+        free(src);
+        free(g);
+    }
+}
+
+/* A ground for the footprint tests: working plane w x h with the ground
+ * where lo <= y - slope x <= hi; lat = y, lon = x. */
+typedef struct {
+    double lo, hi, slope;
+    int calls;
+} fake_ground;
+
+static int fake_at(void *ctx, double x, double y, double *lat, double *lon)
+{
+    fake_ground *f = ctx;
+    f->calls++;
+    double t = y - f->slope * x;
+    if (t < f->lo || t > f->hi)
+        return 0;
+    *lat = y;
+    *lon = x;
+    return 1;
+}
+
+static void test_footprint(void **state)
+{
+    (void)state;
+    rw_regmap_gpoint pt[4];
+    /* all of it on the ground: the grid's corners */
+    fake_ground all = {-1e9, 1e9, 0, 0};
+    assert_int_equal(rw_regmap_footprint(100, 50, 10, 5, fake_at, &all, pt), 1);
+    double cu[4] = {0, 10, 10, 0}, cv[4] = {0, 0, 5, 5}, cx[4] = {0, 100, 100, 0},
+           cy[4] = {0, 0, 50, 50};
+    for (int k = 0; k < 4; k++) {
+        assert_true(pt[k].u == cu[k] && pt[k].v == cv[k]);
+        assert_true(pt[k].lon_deg == cx[k] && pt[k].lat_deg == cy[k]);
+    }
+    /* a tilted horizon (roll): ground from y = 12 at the left edge, y = 22
+     * at the right; grid lines at y = 0, 10, ..., 50: line 2 (y = 20) has
+     * its right end in the sky, line 3 is the first with both ends down */
+    fake_ground tilt = {12, 1e9, 0.1, 0};
+    assert_int_equal(rw_regmap_footprint(100, 50, 10, 5, fake_at, &tilt, pt), 1);
+    assert_true(pt[0].u == 0 && pt[0].v == 3 && pt[1].u == 10 && pt[1].v == 3);
+    assert_true(pt[2].u == 10 && pt[2].v == 5 && pt[3].u == 0 && pt[3].v == 5);
+    assert_true(pt[0].lat_deg == 30 && pt[1].lon_deg == 100 && pt[2].lat_deg == 50);
+    /* ground in a band (the bottom rows beyond it too): lines 1 and 3 */
+    fake_ground band = {5, 35, 0, 0};
+    assert_int_equal(rw_regmap_footprint(100, 50, 10, 5, fake_at, &band, pt), 1);
+    assert_true(pt[0].v == 1 && pt[1].v == 1 && pt[2].v == 3 && pt[3].v == 3);
+    /* a single line on the ground, or none: no footprint */
+    fake_ground one = {45, 1e9, 0, 0}, none = {1e9, 1e9, 0, 0};
+    assert_int_equal(rw_regmap_footprint(100, 50, 10, 5, fake_at, &one, pt), 0);
+    assert_int_equal(rw_regmap_footprint(100, 50, 10, 5, fake_at, &none, pt), 0);
+    assert_true(none.calls <= 2 * 6);
+}
+
 static rw_regmap_limits limits(void)
 {
     rw_regmap_limits l;
@@ -284,8 +482,19 @@ static void test_reads(void **state)
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN), RW_MB_EX_NONE);
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN + 1), RW_MB_EX_ILLEGAL_ADDRESS); /* past status */
     assert_int_equal(rd(4, 31, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* overlaps the gap */
-    assert_int_equal(rd(4, 50, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
+    assert_int_equal(rd(4, 35, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
+    assert_int_equal(rd(4, 80, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
     assert_int_equal(rd(4, 99, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* gap into alerts */
+    /* the ground block, 40..73 */
+    assert_int_equal(rd(4, RW_IR_GROUND, RW_IR_GROUND_LEN), RW_MB_EX_NONE);
+    assert_int_equal(rd(4, 50, 1), RW_MB_EX_NONE);
+    assert_int_equal(rd(4, 73, 1), RW_MB_EX_NONE);
+    assert_int_equal(rd(4, RW_IR_GROUND, RW_IR_GROUND_LEN + 1), RW_MB_EX_ILLEGAL_ADDRESS);
+    assert_int_equal(rd(4, 74, 1), RW_MB_EX_ILLEGAL_ADDRESS);
+    assert_int_equal(rd(4, 39, 2), RW_MB_EX_ILLEGAL_ADDRESS);           /* gap into it */
+    assert_int_equal(rd(4, 0, 74), RW_MB_EX_ILLEGAL_ADDRESS);           /* status + ground */
+    assert_int_equal(rd(4, 72, 30), RW_MB_EX_ILLEGAL_ADDRESS);          /* into the alerts */
+    assert_int_equal(rd(3, RW_IR_GROUND, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* input only */
     assert_int_equal(rd(4, RW_IR_ALERTS, 120), RW_MB_EX_NONE);
     assert_int_equal(rd(4, RW_IR_ALERTS + 8 * RW_ALERT_STRIDE - 1, 1), RW_MB_EX_NONE);
     assert_int_equal(rd(4, RW_IR_ALERTS + 8 * RW_ALERT_STRIDE - 1, 2), RW_MB_EX_ILLEGAL_ADDRESS);
@@ -441,7 +650,8 @@ int main(void)
         cmocka_unit_test(test_image_roundtrip), cmocka_unit_test(test_sequence_numbers),
         cmocka_unit_test(test_reads),           cmocka_unit_test(test_functions),
         cmocka_unit_test(test_writes),          cmocka_unit_test(test_random_pdus),
-        cmocka_unit_test(test_tcp_frames),
+        cmocka_unit_test(test_tcp_frames),      cmocka_unit_test(test_ground_block),
+        cmocka_unit_test(test_grid_to_work),    cmocka_unit_test(test_footprint),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -7,7 +7,12 @@
 #      the clip's true rip (GeodSolve), the received heatmap equals
 #      ripwatch's likelihood.pgm area-averaged to the 64x36 grid.
 #   2. The same over Modbus TCP on 127.0.0.1, a setting written and applied,
-#      then ripwatch restarted under the running base station.
+#      the ground block read (mbprobe --ground): the configured drone
+#      position, the footprint's points on the lookup table's ground
+#      positions (the table ripwatch-lut saves for the same configuration),
+#      the grid placed by their homography, the alert inside; an oblique
+#      view whose footprint starts below the grid's top; then ripwatch
+#      restarted under the running base station.
 #   3. Bad traffic during a run (mbprobe): exceptions or silence as the
 #      protocol says; ripwatch keeps running and rips.json / likelihood.pgm
 #      are byte-identical to the run without it.
@@ -130,6 +135,111 @@ print("  heatmap %dx%d from %dx%d likelihood: largest cell difference %d" % (gw,
 sys.exit(0 if worst == 0 else 1)
 PY
 }
+# The ground block mbprobe --ground printed (LOG) against the lookup table
+# TABLE that ripwatch-lut saved for the run's configuration INI (pose
+# overrides KEY=VALUE after "oblique" or "level"): the drone at the
+# configured pose; each footprint point on the table's ground position there
+# (pixel centre + Jacobian, in the table's AEQD plane, GeographicLib's
+# GeodesicProj); the top line the first whose both ends are on the table's
+# ground; the homography of the four points at the table's pixels between
+# the lines; the alerts' centroids inside the polygon.
+ground_matches() { # LOG TABLE INI oblique|level [KEY=VALUE]...
+    python3 - "$@" <<'PY'
+import struct, subprocess, sys, configparser
+log, lut, ini = sys.argv[1:4]
+want_oblique = len(sys.argv) > 4 and sys.argv[4] == "oblique"
+over = dict(a.split("=") for a in sys.argv[5:])
+kv, pts, alerts = {}, [], []
+for line in open(log):
+    f = line.split()
+    if not f or f[0] in ("ok:", "FAIL:"):
+        continue
+    if f[0] == "point":
+        pts.append(tuple(map(float, f[2:6])))
+    elif f[0] == "alert":
+        alerts.append((float(f[2]), float(f[3])))
+    else:
+        kv[f[0]] = f[1:]
+c = configparser.ConfigParser(); c.read(ini)
+pose = {k: float(over.get(k, c["pose"][k])) for k in ("lat_deg", "lon_deg", "height_m", "yaw_deg", "pitch_deg")}
+assert kv["flags"] == ["3"], kv["flags"]
+# the drone: the configured pose, to the registers' resolution
+assert round(float(kv["lat"][0]) * 1e7) == round(pose["lat_deg"] * 1e7), (kv["lat"], pose)
+assert round(float(kv["lon"][0]) * 1e7) == round(pose["lon_deg"] * 1e7), (kv["lon"], pose)
+assert abs(float(kv["height_m"][0]) - pose["height_m"]) <= 0.05
+assert abs(float(kv["heading_deg"][0]) - pose["yaw_deg"] % 360) <= 0.05
+assert abs(float(kv["pitch_deg"][0]) - pose["pitch_deg"]) <= 0.05
+W, H = map(int, kv["grid"])
+# the table ripwatch-lut saved for the same configuration (src/rw_lut.c's layout)
+b = open(lut, "rb").read()
+w, h = struct.unpack_from("<2i", b, 16)
+q0lat, q0lon = struct.unpack_from("<2d", b, 200)
+n = w * h
+px = struct.unpack_from("<%di" % n, b, 256); py = struct.unpack_from("<%di" % n, b, 256 + 4 * n)
+jac = struct.unpack_from("<%di" % (4 * n), b, 256 + 8 * n); cell = struct.unpack_from("<%di" % n, b, 256 + 24 * n)
+def aeqd(lat_lon):
+    out = subprocess.run(["GeodesicProj", "-z", repr(q0lat), repr(q0lon), "-p", "6"], capture_output=True, text=True,
+                         input="".join("%r %r\n" % p for p in lat_lon)).stdout.split("\n")
+    return [tuple(map(float, l.split()[:2])) for l in out if l.strip()]
+def pix(x, y):
+    return min(int(x), w - 1), min(int(y), h - 1)
+def table_at(x, y):  # the table's position at working-pixel coordinates (x, y): centre + Jacobian
+    i, j = pix(x, y); k = j * w + i
+    dx, dy = x - (i + 0.5), y - (j + 0.5)
+    J = jac[4 * k:4 * k + 4]
+    return (px[k] / 256 + (J[0] * dx + J[1] * dy) / 65536, py[k] / 256 + (J[2] * dx + J[3] * dy) / 65536)
+assert len(pts) == 4
+g = aeqd([(p[2], p[3]) for p in pts])
+worst = 0
+for (u, v, _, _), e in zip(pts, g):
+    x, y = u * w / W, v * h / H
+    i, j = pix(x, y)
+    assert cell[j * w + i] >= 0, ("not ground in the table", u, v)
+    t = table_at(x, y)
+    worst = max(worst, ((t[0] - e[0]) ** 2 + (t[1] - e[1]) ** 2) ** 0.5)
+assert [p[0] for p in pts] == [0, W, W, 0] and pts[0][1] == pts[1][1] and pts[2][1] == pts[3][1]
+vt, vb = pts[0][1], pts[2][1]
+assert vt == int(vt) and vb == int(vb) and vt < vb
+if vt > 0:  # the line above the top has an end off the table's ground
+    y = (vt - 1) * h / H
+    assert cell[pix(0, y)[1] * w + 0] < 0 or cell[pix(w, y)[1] * w + w - 1] < 0, "a higher line was on the ground"
+assert (vt > 0) == want_oblique, vt
+# the grid -> ground homography from the four points, at the table's pixels between the lines
+A, rhs = [], []
+for (u, v, _, _), (X, Y) in zip(pts, g):
+    A.append([u, v, 1, 0, 0, 0, -u * X, -v * X]); rhs.append(X)
+    A.append([0, 0, 0, u, v, 1, -u * Y, -v * Y]); rhs.append(Y)
+M = [r + [q] for r, q in zip(A, rhs)]
+for col in range(8):
+    piv = max(range(col, 8), key=lambda r: abs(M[r][col])); M[col], M[piv] = M[piv], M[col]
+    for r in range(8):
+        if r != col:
+            f = M[r][col] / M[col][col]; M[r] = [a - f * bb for a, bb in zip(M[r], M[col])]
+hh = [M[r][8] / M[r][r] for r in range(8)]
+hworst, hrel, samples = 0, 0, 0
+for j in range(0, h, 9):
+    for i in range(0, w, 16):
+        yc = j + 0.5
+        if cell[j * w + i] < 0 or yc < vt * h / H or yc > vb * h / H:
+            continue
+        u, v = (i + 0.5) * W / w, yc * H / h
+        d = hh[6] * u + hh[7] * v + 1
+        X, Y = (hh[0] * u + hh[1] * v + hh[2]) / d, (hh[3] * u + hh[4] * v + hh[5]) / d
+        k = j * w + i; J = jac[4 * k:4 * k + 4]
+        gsd = max((J[0] ** 2 + J[2] ** 2) ** 0.5, (J[1] ** 2 + J[3] ** 2) ** 0.5) / 65536
+        err = ((X - px[k] / 256) ** 2 + (Y - py[k] / 256) ** 2) ** 0.5
+        hworst, hrel = max(hworst, err), max(hrel, err / gsd); samples += 1
+# the alerts' centroids inside the footprint polygon
+inside = 0
+for a in aeqd(alerts) if alerts else []:
+    cr = [(g[(k + 1) % 4][0] - g[k][0]) * (a[1] - g[k][1]) - (g[(k + 1) % 4][1] - g[k][1]) * (a[0] - g[k][0]) for k in range(4)]
+    inside += all(z > 0 for z in cr) or all(z < 0 for z in cr)
+print("  footprint rows %g..%g of %d: corners %.3f m from the table's positions; homography within %.3f m (%.2f of a working pixel) at %d of its pixels; %d of %d alerts inside"
+      % (vt, vb, H, worst, hworst, hrel, samples, inside, len(alerts)))
+assert worst <= 0.05 and samples > 20 and hrel <= 0.1
+assert inside == len(alerts) and (want_oblique or alerts)
+PY
+}
 # rips.json without the input's path (stdin runs read '-').
 same_detection() {
     python3 - "$1/rips.json" "$2/rips.json" <<'PY' && cmp -s "$1/likelihood.pgm" "$2/likelihood.pgm"
@@ -189,8 +299,27 @@ RW=$!
 wait_for "$T/tcp.rw.log" "serving the final state" 30
 timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$PORT" --write 3=25 >"$T/tcp.write.log" 2>&1
 check "TCP: alert persistence 2.5 s accepted, read back, applied" bash -c "[ \$(grep -c '  ok:' '$T/tcp.write.log') -eq 4 ]"
+timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$PORT" --ground >"$T/tcp.ground.log" 2>&1
+GRC=$?
 wait "$RW"
 check "TCP: ripwatch exits 0" [ $? -eq 0 ]
+check "TCP: ground block read whole, reads over its ends refused" [ "$GRC" -eq 0 ]
+"$B/ripwatch-lut" --config "$T/c/pose.ini" --out "$T/c/table.lut" >/dev/null 2>&1
+check "TCP: ground block: the configured drone, the footprint on the table's ground, the alert inside" \
+    ground_matches "$T/tcp.ground.log" "$T/c/table.lut" "$T/c/pose.ini" level
+# an oblique view (pitch -12 degrees): the grid's top rows are beyond
+# [ground] max_range_m, the footprint starts lower
+OPORT=$(free_port)
+rw "$T/c/video.y4m" --set pose.pitch_deg=-12 --max-frames 20 --out "$T/obl/out" \
+    --modbus "tcp:127.0.0.1:$OPORT" --hold 2 2>"$T/obl.rw.log" &
+RW=$!
+timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$OPORT" --ground >"$T/obl.ground.log" 2>&1
+GRC=$?
+wait "$RW"
+check "oblique: ripwatch exits 0, ground block read" [ $? -eq 0 -a "$GRC" -eq 0 ]
+"$B/ripwatch-lut" --config "$T/c/pose.ini" --set pose.pitch_deg=-12 --out "$T/obl.lut" >/dev/null 2>&1
+check "oblique: the footprint starts below the grid's top, on the table's ground" \
+    ground_matches "$T/obl.ground.log" "$T/obl.lut" "$T/c/pose.ini" oblique pitch_deg=-12
 D=$(alert_distance "$T/tcp/base/alerts.jsonl")
 echo "  TCP: alert $D m from the true rip"
 check "TCP: alert within 10 m of the true rip" python3 -c "import sys; sys.exit(0 if $D <= 10 else 1)"

@@ -14,9 +14,14 @@
  *       wait (up to 120 s) until a replay reports it has finished, then print
  *       every register of the map as "address value" lines: the status block
  *       without what depends on the clock or on this client (uptime, rate,
- *       start time, link counters), every alert slot, the heatmap's header
- *       and grid. Two builds that serve the same state print the same lines
- *       (tools/same_bits.sh).
+ *       start time, link counters), the ground block, every alert slot, the
+ *       heatmap's header and grid. Two builds that serve the same state
+ *       print the same lines (tools/same_bits.sh).
+ *   mbprobe --port SPEC --ground
+ *       wait (up to 120 s) until a replay reports it has finished; reads
+ *       around the ground block must be exceptions; then print the ground
+ *       block decoded (rw_regmap_decode_ground) and the listed alerts'
+ *       positions as "key value..." lines.
  *   mbprobe --port SPEC --poll LOG
  *       read the status block every 20 ms until SIGTERM/SIGINT (the soak
  *       test's client); LOG gets "t_s frames active state" whenever frames
@@ -174,10 +179,13 @@ static void bad_traffic(void)
     check(modbus_write_and_read_registers(ctx, 0, 1, w, 0, 2, r) < 0 && errno == EMBXILFUN,
           "write-and-read (0x17) -> ILLEGAL FUNCTION");
     /* illegal and overlapping addresses, quantities */
-    check(modbus_read_input_registers(ctx, 50, 1, r) < 0 && errno == EMBXILADD,
-          "read in the gap after status -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, 80, 1, r) < 0 && errno == EMBXILADD,
+          "read in the gap after the ground block -> ILLEGAL ADDRESS");
     check(modbus_read_input_registers(ctx, 30, 4, r) < 0 && errno == EMBXILADD,
           "read overlapping the end of status -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, RW_IR_GROUND + RW_IR_GROUND_LEN - 2, 4, r) < 0 &&
+              errno == EMBXILADD,
+          "read overlapping the end of the ground block -> ILLEGAL ADDRESS");
     check(modbus_read_input_registers(ctx, 60000, 10, r) < 0 && errno == EMBXILADD,
           "read at 60000 -> ILLEGAL ADDRESS");
     check(modbus_read_registers(ctx, 0, RW_HR_COUNT + 1, r) < 0 && errno == EMBXILADD,
@@ -397,16 +405,65 @@ static int read_span(int first, int n, uint16_t *out)
     return 1;
 }
 
-static void dump(void)
+/* Wait (up to 120 s) for the replay's final state into st. */
+static int wait_finished(uint16_t *st)
 {
-    uint16_t st[RW_IR_STATUS_LEN];
     for (int i = 0; i < 1200; i++) {
         if (status_ok(st) && st[RW_IR_STATE] == RW_STATE_FINISHED)
             break;
         msleep(100);
     }
     check(st[RW_IR_STATE] == RW_STATE_FINISHED, "the replay finished");
-    if (fails)
+    return !fails;
+}
+
+static void ground(void)
+{
+    uint16_t st[RW_IR_STATUS_LEN], r[RW_IR_GROUND_LEN + 2];
+    if (!wait_finished(st))
+        return;
+    check(st[RW_IR_GROUND_BASE_REG] == RW_IR_GROUND, "status says where the ground block is");
+    check(modbus_read_input_registers(ctx, RW_IR_GROUND - 1, 2, r) < 0 && errno == EMBXILADD,
+          "read from the gap into the ground block -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, RW_IR_GROUND, RW_IR_GROUND_LEN + 1, r) < 0 &&
+              errno == EMBXILADD,
+          "read past the ground block -> ILLEGAL ADDRESS");
+    check(modbus_read_input_registers(ctx, RW_IR_GROUND + RW_GR_POINTS, 1, r) == 1,
+          "one register inside the ground block");
+    if (!(modbus_read_input_registers(ctx, RW_IR_GROUND, RW_IR_GROUND_LEN, r) ==
+          RW_IR_GROUND_LEN)) {
+        check(0, "ground block read in one request");
+        return;
+    }
+    rw_regmap_ground g;
+    rw_regmap_decode_ground(r, &g);
+    printf(
+        "grid %u %u\nground_seq %u\nflags %u\nlat %.7f\nlon %.7f\nheight_m %.1f\nheading_deg %.1f\n"
+        "pitch_deg %.1f\n",
+        st[RW_IR_HEAT_W_MIRROR], st[RW_IR_HEAT_H_MIRROR], g.seq, g.flags, g.lat_deg, g.lon_deg,
+        g.height_m, g.heading_deg, g.pitch_deg);
+    for (int k = 0; k < 4; k++)
+        printf("point %d %.2f %.2f %.7f %.7f\n", k, g.pt[k].u, g.pt[k].v, g.pt[k].lat_deg,
+               g.pt[k].lon_deg);
+    int n = st[RW_IR_LISTED];
+    for (int i = 0; i < n; i++) {
+        uint16_t a[RW_ALERT_STRIDE];
+        rw_regmap_alert al;
+        if (modbus_read_input_registers(ctx, st[RW_IR_ALERT_BASE_REG] + i * RW_ALERT_STRIDE,
+                                        RW_ALERT_STRIDE, a) != RW_ALERT_STRIDE) {
+            check(0, "alert slot read");
+            return;
+        }
+        rw_regmap_decode_alert(a, &al);
+        if (al.flags & RW_AL_FLAG_GEO)
+            printf("alert %u %.7f %.7f\n", al.id, al.lat_e7 / 1e7, al.lon_e7 / 1e7);
+    }
+}
+
+static void dump(void)
+{
+    uint16_t st[RW_IR_STATUS_LEN];
+    if (!wait_finished(st))
         return;
     for (int a = 0; a < RW_IR_STATUS_LEN; a++) {
         int clock = a == RW_IR_UPTIME || a == RW_IR_UPTIME + 1 || a == RW_IR_FPS ||
@@ -416,6 +473,9 @@ static void dump(void)
             printf("%d %u\n", a, st[a]);
     }
     static uint16_t r[RW_REGMAP_MAX_ALERTS * RW_ALERT_STRIDE + RW_HT_HEADER + RW_REGMAP_MAX_CELLS];
+    check(read_span(RW_IR_GROUND, RW_IR_GROUND_LEN, r), "ground block read");
+    for (int k = 0; k < RW_IR_GROUND_LEN && !fails; k++)
+        printf("%d %u\n", RW_IR_GROUND + k, r[k]);
     int na = st[RW_IR_ALERT_SLOTS] * st[RW_IR_ALERT_STRIDE_REG];
     check(na <= RW_REGMAP_MAX_ALERTS * RW_ALERT_STRIDE &&
               read_span(st[RW_IR_ALERT_BASE_REG], na, r),
@@ -444,7 +504,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--poll") && i + 1 < argc)
             mode = "poll", poll_log = argv[++i];
         else if (!strcmp(argv[i], "--bad-traffic") || !strcmp(argv[i], "--status") ||
-                 !strcmp(argv[i], "--dump"))
+                 !strcmp(argv[i], "--dump") || !strcmp(argv[i], "--ground"))
             mode = argv[i] + 2;
         else {
             fprintf(stderr, "mbprobe: bad argument '%s'\n", argv[i]);
@@ -454,7 +514,7 @@ int main(int argc, char **argv)
     char err[256];
     if (!port || !mode) {
         fprintf(stderr, "usage: mbprobe --port SPEC --bad-traffic | --write A=V | --status | "
-                        "--dump | --poll LOG\n");
+                        "--dump | --ground | --poll LOG\n");
         return 2;
     }
     int t = rw_modbus_parse_spec(port, host, sizeof host, &tcp_port, err, sizeof err);
@@ -480,6 +540,8 @@ int main(int argc, char **argv)
         write_one(wr);
     else if (!strcmp(mode, "dump"))
         dump();
+    else if (!strcmp(mode, "ground"))
+        ground();
     else
         print_status();
     modbus_close(ctx);
