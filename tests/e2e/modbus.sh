@@ -11,8 +11,10 @@
 #      position, the footprint's points on the lookup table's ground
 #      positions (the table ripwatch-lut saves for the same configuration),
 #      the grid placed by their homography, the alert inside; an oblique
-#      view whose footprint starts below the grid's top; then ripwatch
-#      restarted under the running base station.
+#      view whose footprint starts below the grid's top; a flight log that
+#      moves the drone (the block follows the rebuilt table) and one that
+#      loses the fix (the block all 0); then ripwatch restarted under the
+#      running base station.
 #   3. Bad traffic during a run (mbprobe): exceptions or silence as the
 #      protocol says; ripwatch keeps running and rips.json / likelihood.pgm
 #      are byte-identical to the run without it.
@@ -137,17 +139,19 @@ PY
 }
 # The ground block mbprobe --ground printed (LOG) against the lookup table
 # TABLE that ripwatch-lut saved for the run's configuration INI (pose
-# overrides KEY=VALUE after "oblique" or "level"): the drone at the
+# overrides KEY=VALUE after the mode: level, with an alert; oblique; moved,
+# level without one): the drone at the
 # configured pose; each footprint point on the table's ground position there
 # (pixel centre + Jacobian, in the table's AEQD plane, GeographicLib's
 # GeodesicProj); the top line the first whose both ends are on the table's
 # ground; the homography of the four points at the table's pixels between
 # the lines; the alerts' centroids inside the polygon.
-ground_matches() { # LOG TABLE INI oblique|level [KEY=VALUE]...
+ground_matches() { # LOG TABLE INI level|oblique|moved [KEY=VALUE]...
     python3 - "$@" <<'PY'
 import struct, subprocess, sys, configparser
 log, lut, ini = sys.argv[1:4]
-want_oblique = len(sys.argv) > 4 and sys.argv[4] == "oblique"
+mode = sys.argv[4]
+want_oblique = mode == "oblique"
 over = dict(a.split("=") for a in sys.argv[5:])
 kv, pts, alerts = {}, [], []
 for line in open(log):
@@ -237,7 +241,7 @@ for a in aeqd(alerts) if alerts else []:
 print("  footprint rows %g..%g of %d: corners %.3f m from the table's positions; homography within %.3f m (%.2f of a working pixel) at %d of its pixels; %d of %d alerts inside"
       % (vt, vb, H, worst, hworst, hrel, samples, inside, len(alerts)))
 assert worst <= 0.05 and samples > 20 and hrel <= 0.1
-assert inside == len(alerts) and (want_oblique or alerts)
+assert inside == len(alerts) and (mode != "level" or alerts)
 PY
 }
 # rips.json without the input's path (stdin runs read '-').
@@ -310,16 +314,65 @@ check "TCP: ground block: the configured drone, the footprint on the table's gro
 # an oblique view (pitch -12 degrees): the grid's top rows are beyond
 # [ground] max_range_m, the footprint starts lower
 OPORT=$(free_port)
-rw "$T/c/video.y4m" --set pose.pitch_deg=-12 --max-frames 20 --out "$T/obl/out" \
-    --modbus "tcp:127.0.0.1:$OPORT" --hold 2 2>"$T/obl.rw.log" &
-RW=$!
-timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$OPORT" --ground >"$T/obl.ground.log" 2>&1
-GRC=$?
-wait "$RW"
-check "oblique: ripwatch exits 0, ground block read" [ $? -eq 0 -a "$GRC" -eq 0 ]
+# (ripwatch holds its final state until mbprobe has read it, then SIGTERM)
+held_ground() { # NAME PORT ARGS...: ripwatch replay ARGS, the ground block into $T/NAME.ground.log
+    local name=$1 port=$2
+    shift 2
+    timeout 60 "$B/ripwatch" replay "$@" --quiet --out "$T/$name/out" \
+        --modbus "tcp:127.0.0.1:$port" --hold 30 2>"$T/$name.rw.log" &
+    local pid=$!
+    timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$port" --ground >"$T/$name.ground.log" 2>&1
+    local rc=$?
+    kill -TERM "$pid" 2>/dev/null
+    wait "$pid" && [ "$rc" -eq 0 ]
+}
+check "oblique: ripwatch exits 0, ground block read" held_ground obl "$OPORT" "$T/c/video.y4m" \
+    --config "$T/c/pose.ini" --no-srt --set pose.pitch_deg=-12 --max-frames 20
 "$B/ripwatch-lut" --config "$T/c/pose.ini" --set pose.pitch_deg=-12 --out "$T/obl.lut" >/dev/null 2>&1
 check "oblique: the footprint starts below the grid's top, on the table's ground" \
     ground_matches "$T/obl.ground.log" "$T/obl.lut" "$T/c/pose.ini" oblique pitch_deg=-12
+# a flight log that moves the drone 11 m north and turns the gimbal 2 degrees
+# from block 5 on (tables built in one frame a phase): the block follows the
+# rebuilt table; one without a fix from block 5 on: the position is held,
+# the block is all 0
+srt_edit() { # IN OUT move|nofix
+    python3 - "$@" <<'PY'
+import re, sys
+blocks = open(sys.argv[1]).read().strip("\n").split("\n\n")
+for k in range(4, len(blocks)):
+    b = blocks[k]
+    if sys.argv[3] == "move":
+        b = re.sub(r"\[latitude: ([-0-9.]+)\]", lambda m: "[latitude: %.8f]" % (float(m.group(1)) + 1e-4), b)
+        b = re.sub(r"gb_yaw: ([-0-9.]+)", lambda m: "gb_yaw: %.6f" % (float(m.group(1)) + 2), b)
+    else:
+        b = re.sub(r"\[(latitude|longitude): [-0-9.]+\]", r"[\1: 0.000000]", b)
+    blocks[k] = b
+open(sys.argv[2], "w").write("\n\n".join(blocks) + "\n")
+PY
+}
+srt_run() { # NAME: the clip with the flight log $T/NAME.srt
+    held_ground "$1" "$(free_port)" "$T/c/video.y4m" --config "$T/c/pose.ini" --srt "$T/$1.srt" \
+        --max-frames 30 --set ground.lut_rows_per_frame=100000
+}
+srt_edit "$T/c/video.srt" "$T/move.srt" move
+check "flight log: replay exits 0, ground block read" srt_run move
+MLAT=$(python3 -c "import configparser; c = configparser.ConfigParser(); c.read('$T/c/pose.ini'); print('%.8f' % (float(c['pose']['lat_deg']) + 1e-4))")
+check "flight log: the table was rebuilt" python3 -c "import json, sys; sys.exit(0 if json.load(open('$T/move/out/rips.json'))['pose']['lut_rebuilds'] >= 1 else 1)"
+"$B/ripwatch-lut" --config "$T/c/pose.ini" --set pose.lat_deg="$MLAT" --set pose.yaw_deg=92 \
+    --out "$T/move.lut" >/dev/null 2>&1
+check "flight log: the block follows the rebuilt table (the moved drone, its footprint)" \
+    ground_matches "$T/move.ground.log" "$T/move.lut" "$T/c/pose.ini" moved lat_deg="$MLAT" yaw_deg=92
+srt_edit "$T/c/video.srt" "$T/nofix.srt" nofix
+check "no fix: replay exits 0, ground block read" srt_run nofix
+check "no fix: the position is held, the block is all 0" python3 - "$T/nofix.ground.log" <<'PY'
+import sys
+v = []
+for l in open(sys.argv[1]):
+    f = l.split()
+    if f[0] not in ("ok:", "FAIL:", "grid", "ground_seq"):
+        v += [float(x) for x in f[2 if f[0] == "point" else 1:]]
+assert len(v) == 6 + 4 * 4 and all(x == 0 for x in v), v
+PY
 D=$(alert_distance "$T/tcp/base/alerts.jsonl")
 echo "  TCP: alert $D m from the true rip"
 check "TCP: alert within 10 m of the true rip" python3 -c "import sys; sys.exit(0 if $D <= 10 else 1)"
