@@ -9,11 +9,13 @@
 #   - the pose from the link: the rip's centroid within 10 m of the truth (as
 #     with the flight log), the lookup table rebuilt after a yaw turn, the
 #     STATUSTEXT alert decoded by pymavlink with a position within 10 m;
-#   - a pose that stops: status.json says stale, alerts carry no position;
+#   - a pose that stops: status.json says stale, alerts carry no position,
+#     the Modbus ground block none either;
 #   - garbage, a dropped link, a vehicle reboot: survived, counted, pose back;
 #   - a serial port that appears late: retried until it is there;
 #   - a .tlog written by pymavlink from the clip's .SRT: replay --tlog gives
-#     the same rip positions as the .SRT; ripwatch pose reads it.
+#     the same rip positions as the .SRT and serves the log's pose in the
+#     Modbus ground block; ripwatch pose reads it.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -126,6 +128,8 @@ run stale --connect "udpout:127.0.0.1:$P" --duration 20 --stop-pose-at 1.5 -- \
 check "stale: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "stale: logged once, status.json says stale" bash -c "[ \$(grep -c 'no position from the autopilot' '$T/stale.log') -eq 1 ] && python3 -c \"import json; m=json.load(open('$T/stale/status.json'))['mavlink']; assert m['pose']=='stale' and m['frames_without_position']>0, m\""
 check "stale: the Modbus status says stale (pose 2, its age)" bash -c "grep -qx 'pose 2' '$T/stale.mb' && [ \$(sed -n 's/^pose_age_ds //p' '$T/stale.mb') -ge 5 ]"
+check "stale: the Modbus ground block has no position (flags 0, all 0)" bash -c \
+    "grep -qx 'ground_flags 0' '$T/stale.mb' && grep -qx 'ground_lat 0.0000000' '$T/stale.mb'"
 check "stale: alerts carry no position (rips.json and STATUSTEXT), the pilot told" python3 - "$T/stale/rips.json" "$T/stale.jsonl" <<'PY'
 import json, sys
 a = json.load(open(sys.argv[1]))["alerts"]["list"]
@@ -185,8 +189,17 @@ fi
 #    positions as the .SRT itself.
 "$PY" "$(dirname "$0")/../../tools/srt2tlog.py" "$T/c/video.srt" --fps 15 --out "$T/c.tlog" --camera-captured >/dev/null
 "$B/ripwatch" replay "$T/c/video.y4m" --config "$T/c/pose.ini" --out "$T/r_srt" --quiet 2>/dev/null
-"$B/ripwatch" replay "$T/c/video.y4m" --config "$T/cam.ini" --tlog "$T/c.tlog" --out "$T/r_tlog" --quiet 2>"$T/r_tlog.log"
+# (serving Modbus until mbprobe has read the ground block)
+MP=$(python3 -c "import socket; s=socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
+timeout 60 "$B/ripwatch" replay "$T/c/video.y4m" --config "$T/cam.ini" --tlog "$T/c.tlog" --out "$T/r_tlog" \
+    --quiet --modbus "tcp:127.0.0.1:$MP" --hold 30 2>"$T/r_tlog.log" &
+RP=$!
+timeout 30 "$B/support/mbprobe" --port "tcp:127.0.0.1:$MP" --ground >"$T/r_tlog.mb" 2>&1
+kill -TERM "$RP" 2>/dev/null
+wait "$RP"
 check "tlog: replay --tlog exits 0 and names the log" bash -c "[ $? -eq 0 ] && grep -q 'pose from telemetry log .*c.tlog' '$T/r_tlog.log'"
+check "tlog: the Modbus ground block: the log's position and angles, a footprint" bash -c \
+    "grep -qx 'flags 3' '$T/r_tlog.mb' && grep -qx 'lat 26.7934360' '$T/r_tlog.mb' && grep -qx 'lon -80.0316380' '$T/r_tlog.mb' && grep -qx 'heading_deg 90.0' '$T/r_tlog.mb' && grep -qx 'pitch_deg -50.0' '$T/r_tlog.mb' && [ \$(grep -c '^point ' '$T/r_tlog.mb') -eq 4 ]"
 check "tlog: the same rip positions as the .SRT (1e-6 degree)" python3 - "$T/r_srt/rips.json" "$T/r_tlog/rips.json" <<'PY'
 import json, sys
 a, b = (json.load(open(f))["regions"] for f in sys.argv[1:3])

@@ -9,7 +9,8 @@
  *   mbprobe --port SPEC --write ADDR=VALUE
  *       one accepted write, then wait until the status reports it applied.
  *   mbprobe --port SPEC --status
- *       print the status block as "key value" lines.
+ *       print the status block and the ground block's flags and drone
+ *       position as "key value" lines.
  *   mbprobe --port SPEC --dump
  *       wait (up to 120 s) until a replay reports it has finished, then print
  *       every register of the map as "address value" lines: the status block
@@ -326,6 +327,14 @@ static void print_status(void)
            "requests %u\npose %u\npose_age_ds %u\n",
            s.state, s.frames, s.active, s.seq, s.heat_seq, s.settings_gen, l.bad, l.requests,
            s.pose, s.pose_age_ds);
+    uint16_t r[RW_IR_GROUND_LEN];
+    if (modbus_read_input_registers(ctx, RW_IR_GROUND, RW_IR_GROUND_LEN, r) != RW_IR_GROUND_LEN) {
+        check(0, "ground block readable");
+        return;
+    }
+    rw_regmap_ground g;
+    rw_regmap_decode_ground(r, &g);
+    printf("ground_flags %u\nground_lat %.7f\nground_lon %.7f\n", g.flags, g.lat_deg, g.lon_deg);
 }
 
 static volatile sig_atomic_t poll_stop;
