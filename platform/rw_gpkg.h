@@ -27,7 +27,7 @@ typedef struct {
     double area_m2, speed_m_s, speed_sigma_m_s, heading_deg;
     double likelihood_peak, likelihood_mean, confidence, evidence;
     double first_seen_s, last_seen_s;
-    const char *rip;             /* the station's rip ("R12"; units' alerts of one rip share it), or NULL */
+    const char *rip; /* the station's rip ("R12"; units' alerts of one rip share it), or NULL */
     const char *acknowledged_by; /* who acknowledged it ("acknowledged" events), or NULL */
 } rw_gpkg_event;
 

@@ -1,6 +1,6 @@
 /* test_basehub.c - the base station's hub (tools/base/hub.c): alerts of two
- * units on one rip merge into one (their circles within merge_m), alerts
- * far apart stay two; a rip lives while any unit still sees it and then
+ * units on one rip merge into one (their circles within merge_m), and so
+ * does a second region of one unit over it; rips 45 m apart stay two; a rip lives while any unit still sees it and then
  * moves to the cleared list; acknowledge (once, unknown keys refused) goes
  * into the state and the history with who; the history's rows of both units
  * share the rip's key; the page's lists stay bounded after thousands of
@@ -59,7 +59,7 @@ static void start(bs_hub *h, const char *history)
     memset(h, 0, sizeof *h);
     bs_hub_add_unit(h, "north", "tcp:127.0.0.1:1");
     bs_hub_add_unit(h, "south", "tcp:127.0.0.1:2");
-    bs_hub_opts o = {.history = history, .merge_m = 20, .poll_s = 0.5, .stale_s = 3, .quiet = 1};
+    bs_hub_opts o = {.history = history, .merge_m = 5, .poll_s = 0.5, .stale_s = 3, .quiet = 1};
     char err[256];
     assert_int_equal(bs_hub_init(h, &o, err, sizeof err), RW_OK);
 }
@@ -84,10 +84,15 @@ static void test_merge_rule(void **st)
 {
     (void)st;
     /* 400 m^2: radius 11.3 m each; centres 40 m apart: 40 - 22.6 = 17.4 <= 20 */
-    rw_regmap_alert a = alert(1, north(0), -80.0, 400, 300), b = alert(1, north(40), -80.0, 400, 300);
+    rw_regmap_alert a = alert(1, north(0), -80.0, 400, 300),
+                    b = alert(1, north(40), -80.0, 400, 300);
     assert_true(bs_units_merge(&a, &b, 20));
     b = alert(1, north(45), -80.0, 400, 300); /* 22.4 > 20 */
     assert_false(bs_units_merge(&a, &b, 20));
+    /* two rips 45 m apart, 700 m^2 each (radius 14.9 m): 15 m between their circles */
+    a = alert(1, north(0), -80.0, 700, 300);
+    b = alert(2, north(45), -80.0, 700, 300);
+    assert_false(bs_units_merge(&a, &b, 5));
     b.flags &= ~RW_AL_FLAG_GEO; /* no position: never merged */
     b.lat_e7 = a.lat_e7;
     assert_false(bs_units_merge(&a, &b, 20));
@@ -117,6 +122,15 @@ static void test_merge_and_clear(void **st)
     assert_int_equal(r->sum.evidence_c, 500);
     assert_int_equal(h->rip[1].nmem, 1);
     long key = r->key;
+    /* a second region of south's overlapping the rip joins it too */
+    rw_regmap_alert s3 = alert(4, north(-12), -80.0, 100, 100);
+    rw_regmap_alert sc[3] = {s1, s2, s3};
+    bs_hub_alerts(h, 1, sc, 3);
+    assert_int_equal(h->n_rips, 2);
+    assert_int_equal(h->rip[0].nmem, 3);
+    assert_string_equal(h->rip[0].units, "north,south");
+    bs_hub_alerts(h, 1, sb, 2); /* and leaves it */
+    assert_int_equal(h->rip[0].nmem, 2);
     /* north clears: the rip lives on with south */
     bs_hub_alerts(h, 0, NULL, 0);
     assert_int_equal(h->n_rips, 2);
@@ -138,7 +152,7 @@ static void test_merge_and_clear(void **st)
                                         -1, &q, NULL),
                      SQLITE_OK);
     assert_int_equal(sqlite3_step(q), SQLITE_ROW);
-    assert_int_equal(sqlite3_column_int(q, 0), 4); /* raised x2, cleared x2 */
+    assert_int_equal(sqlite3_column_int(q, 0), 6); /* raised x3, cleared x3 */
     assert_int_equal(sqlite3_column_int(q, 1), 2);
     sqlite3_finalize(q);
     sqlite3_close(db);
@@ -235,7 +249,8 @@ static void test_state_json(void **st)
     bs_hub_status(h, 0, &s, &lk);
     bs_hub_link(h, 1, BS_LINK_DOWN, "link lost (Connection refused); reconnecting");
     js = bs_hub_state_json(h, &len);
-    assert_non_null(strstr(js, "\"name\": \"north\", \"port\": \"tcp:127.0.0.1:1\", \"link\": \"ok\""));
+    assert_non_null(
+        strstr(js, "\"name\": \"north\", \"port\": \"tcp:127.0.0.1:1\", \"link\": \"ok\""));
     assert_non_null(strstr(js, "\"link\": \"down\""));
     assert_non_null(strstr(js, "\"frames\": 10"));
     assert_non_null(strstr(js, "\"stale\": false"));

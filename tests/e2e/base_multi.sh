@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # base_multi.sh - one base station, two ripwatch units, one MQTT broker:
-# two `ripwatch replay --modbus tcp:...` of one synthetic rip clip (two
-# drones over the same rip) polled by one `ripwatch-base --port ... --unit
-# north --port ... --unit south --mqtt ...`, with a real mosquitto broker
-# started here and mosquitto_sub as the independent reader:
-#   1. both units' alerts of the rip are merged into one rip (the same R key
-#      on both lines), and the history keeps both sources (two units' rows
-#      under one rip);
+# three `ripwatch replay --modbus tcp:...` polled by one `ripwatch-base
+# --port ... --unit north --port ... --unit south --port ... --unit far
+# --mqtt ...`, with a real mosquitto broker
+# started here and mosquitto_sub as the independent reader. North and
+# south watch the same rip (two clips of it, south's with camera jitter),
+# far a rip 111 m further north (the same clip, its pose moved):
+#   1. north's and south's alerts are merged into one rip (the same R key on
+#      both lines), far's is another; the history keeps both sources (two
+#      units' rows under one rip);
 #   2. the broker receives every event on ripwatch/<unit>/alerts as a GeoJSON
-#      Feature whose point is within 10 m of the clip's true rip;
+#      Feature; each raised one carries the rip key and the point the station
+#      printed, and north's is within 10 m of the clip's true rip;
 #   3. a broker that is down holds nothing up: the station prints its events
 #      and stops within 3 s of SIGTERM.
 set -u
@@ -22,7 +25,7 @@ cleanup() {
     rm -rf "$T"
 }
 trap cleanup EXIT
-echo "two units, one base station, an MQTT broker, in $T"
+echo "three units, one base station, an MQTT broker, in $T"
 command -v mosquitto >/dev/null || command -v /usr/sbin/mosquitto >/dev/null ||
     { echo "  FAIL: mosquitto is missing (make deps installs mosquitto mosquitto-clients)"; exit 1; }
 MOSQ=$(command -v mosquitto || echo /usr/sbin/mosquitto)
@@ -32,7 +35,11 @@ wait_for() { # FILE PATTERN SECONDS
     return 1
 }
 "$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c" >/dev/null
+"$B/ripwatch-synth" --scene jitter --seed 11 --frames 450 --out "$T/j" >/dev/null
 read -r TLAT TLON <<<"$(rip_truth "$T/c/scene.json")"
+# a third drone 111 m further north: its rip is another one
+sed 's/^lat_deg = .*/lat_deg = 26.794436/' "$T/c/pose.ini" >"$T/far.ini"
+grep -q "lat_deg = 26.794436" "$T/far.ini" || { echo "  FAIL: pose.ini has no lat_deg line to move"; exit 1; }
 MQ=$(free_port)
 printf 'listener %s 127.0.0.1\nallow_anonymous true\npersistence false\n' "$MQ" >"$T/mosq.conf"
 "$MOSQ" -c "$T/mosq.conf" >"$T/mosq.log" 2>&1 &
@@ -40,54 +47,73 @@ PIDS="$PIDS $!"
 for _ in $(seq 50); do mosquitto_sub -h 127.0.0.1 -p "$MQ" -t x -W 1 -C 1 2>&1 | grep -q refused || break; sleep 0.1; done
 mosquitto_sub -h 127.0.0.1 -p "$MQ" -t 'ripwatch/+/alerts' -v >"$T/sub.log" 2>"$T/sub.err" &
 SUB=$!; PIDS="$PIDS $SUB"
-P1=$(free_port); P2=$(free_port)
-for p in $P1 $P2; do
-    timeout 90 "$B/ripwatch" replay "$T/c/video.y4m" --config "$T/c/pose.ini" --no-srt --quiet \
-        --out "$T/out$p" --modbus "tcp:127.0.0.1:$p" --hold 20 2>"$T/rw$p.log" &
+P1=$(free_port); P2=$(free_port); P3=$(free_port)
+replay() { # CLIP CONFIG PORT
+    timeout 120 "$B/ripwatch" replay "$1/video.y4m" --config "$2" --no-srt --quiet \
+        --out "$T/out$3" --modbus "tcp:127.0.0.1:$3" --hold 25 2>"$T/rw$3.log" &
     PIDS="$PIDS $!"
-done
-timeout 80 "$B/ripwatch-base" --port "tcp:127.0.0.1:$P1" --unit north --port "tcp:127.0.0.1:$P2" \
-    --unit south --out "$T/base" --mqtt "127.0.0.1:$MQ" >"$T/base.log" 2>"$T/base.err" &
+}
+replay "$T/c" "$T/c/pose.ini" "$P1"
+replay "$T/j" "$T/j/pose.ini" "$P2"
+replay "$T/c" "$T/far.ini" "$P3"
+timeout 110 "$B/ripwatch-base" --port "tcp:127.0.0.1:$P1" --unit north --port "tcp:127.0.0.1:$P2" \
+    --unit south --port "tcp:127.0.0.1:$P3" --unit far --out "$T/base" --mqtt "127.0.0.1:$MQ" \
+    >"$T/base.log" 2>"$T/base.err" &
 BASE=$!; PIDS="$PIDS $BASE"
-check "both units serve their final state" bash -c "$(declare -f wait_for); wait_for '$T/rw$P1.log' 'serving the final state' 70 && wait_for '$T/rw$P2.log' 'serving the final state' 70"
+check "the three units serve their final state" bash -c "$(declare -f wait_for); wait_for '$T/rw$P1.log' 'serving the final state' 100 && wait_for '$T/rw$P2.log' 'serving the final state' 100 && wait_for '$T/rw$P3.log' 'serving the final state' 100"
 sleep 2
 kill -TERM "$BASE"; wait "$BASE" 2>/dev/null
 sleep 0.5
 kill "$SUB" 2>/dev/null
 grep " NEW " "$T/base.log" | sed 's/^/  /' | cut -c1-110
 check "north raised the rip" grep -q "\[north\] NEW" "$T/base.log"
-check "south raised it too" grep -q "\[south\] NEW" "$T/base.log"
-check "both are one rip (the same R key)" bash -c \
-    "[ \$(grep ' NEW ' '$T/base.log' | grep -o '(R[0-9]*)' | sort -u | wc -l) -eq 1 ]"
-check "the history keeps both sources under one rip" python3 - "$T/base/history.gpkg" <<'PY'
+check "south (another clip of it, with camera jitter) raised it too" grep -q "\[south\] NEW" "$T/base.log"
+KN=$(grep '\[north\] NEW' "$T/base.log" | head -1 | grep -o '(R[0-9]*)')
+check "north's and south's alerts are one rip ($KN)" bash -c \
+    "[ -n '$KN' ] && grep '\[south\] NEW' '$T/base.log' | head -1 | grep -qF '$KN'"
+check "far's rip, 111 m away, is another" bash -c \
+    "grep '\[far\] NEW' '$T/base.log' | head -1 | grep -q '(R' && ! grep '\[far\] NEW' '$T/base.log' | grep -qF '$KN'"
+check "the history keeps both sources under one rip, far's under its own" python3 - "$T/base/history.gpkg" <<'PY'
 import sqlite3, sys
 rows = sqlite3.connect(sys.argv[1]).execute(
-    "SELECT rip, count(DISTINCT unit) FROM rip_events WHERE event = 'raised' GROUP BY rip").fetchall()
+    "SELECT rip, group_concat(DISTINCT unit) FROM rip_events WHERE event = 'raised' GROUP BY rip ORDER BY rip").fetchall()
 print("  raised rows by rip:", rows)
-assert len(rows) == 1 and rows[0][1] == 2, rows
+units = sorted(sorted(u.split(",")) for _, u in rows)
+assert units == [["far"], ["north", "south"]], rows
 PY
 check "alerts.csv names the unit of each line" bash -c \
     "head -1 '$T/base/alerts.csv' | grep -q ',unit\$' && grep -q ',north\$' '$T/base/alerts.csv' && grep -q ',south\$' '$T/base/alerts.csv'"
 N=$(($(wc -l <"$T/base/alerts.csv") - 1))
 check "the broker got every event as a GeoJSON Feature near the true rip ($N events)" \
-    python3 - "$T/sub.log" "$N" "$TLAT" "$TLON" <<'PY'
-import json, math, sys
+    python3 - "$T/sub.log" "$N" "$TLAT" "$TLON" "$T/base.log" <<'PY'
+import json, math, re, sys
 msgs = [l.rstrip("\n").split(" ", 1) for l in open(sys.argv[1]) if l.strip()]
 n, tlat, tlon = int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
 topics = {t for t, _ in msgs}
 feats = [json.loads(p) for _, p in msgs]
 print("  %d messages on %s" % (len(feats), sorted(topics)))
-assert topics == {"ripwatch/north/alerts", "ripwatch/south/alerts"}, topics
+assert topics == {"ripwatch/north/alerts", "ripwatch/south/alerts", "ripwatch/far/alerts"}, topics
 assert len(feats) >= n, (len(feats), n)
 for f in feats:
     assert f["type"] == "Feature" and f["properties"]["event"] in ("raised", "changed", "cleared")
+# each raised event's point is the one the station printed for that unit's alert
+printed = {}
+for l in open(sys.argv[5]):
+    m = re.match(r"\S+ \[(\w+)\] NEW +rip #(\d+) \((R\d+)\) at ([-0-9.]+), ([-0-9.]+)", l)
+    if m:
+        printed[(m.group(1), int(m.group(2)))] = (m.group(3), float(m.group(4)), float(m.group(5)))
 raised = [f for f in feats if f["properties"]["event"] == "raised"]
+assert len(raised) == len(printed), (len(raised), printed)
 for f in raised:
+    p = f["properties"]
     lon, lat = f["geometry"]["coordinates"]
-    d = math.hypot((lat - tlat) * 111320, (lon - tlon) * 111320 * math.cos(math.radians(lat)))
-    print("  %s raised %s %.1f m from the truth" % (f["properties"]["unit"], f["properties"]["rip"], d))
-    assert d <= 10, d
-assert len({f["properties"]["rip"] for f in raised}) == 1
+    rip, plat, plon = printed[(p["unit"], p["alert_id"])]
+    assert rip == p["rip"] and abs(lat - plat) < 2e-7 and abs(lon - plon) < 2e-7, (p, printed)
+north = [f for f in raised if f["properties"]["unit"] == "north"][0]
+lon, lat = north["geometry"]["coordinates"]
+d = math.hypot((lat - tlat) * 111320, (lon - tlon) * 111320 * math.cos(math.radians(lat)))
+print("  %d raised events as printed; north's rip %.1f m from the truth" % (len(raised), d))
+assert d <= 10, d
 PY
 
 # a broker that is down: nothing waits for it

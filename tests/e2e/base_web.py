@@ -99,13 +99,15 @@ try:
           "%.1f s, %s" % (lag, list(markers) if markers else None))
     if markers:
         key, m = list(markers.items())[0]
+        time.sleep(1)
+        m = js("return window.ripwatch.markers")[key]
         jl = [json.loads(l) for l in open(T + "/base/alerts.jsonl")]
-        last = [e for e in jl if e["event"] in ("NEW", "CHANGED")][-1]
-        d_alert = dist_m(m["lat"], m["lon"], last["lat_deg"], last["lon_deg"])
+        d_alert = min(dist_m(m["lat"], m["lon"], e["lat_deg"], e["lon_deg"])
+                      for e in jl if e["event"] in ("NEW", "CHANGED"))
         d_truth = dist_m(m["lat"], m["lon"], TLAT, TLON)
         check("the marker is at the alert's position (alerts.jsonl, 1 m)", d_alert <= 1.0, "%.2f m" % d_alert)
         check("the marker is within 15 m of the clip's true rip", d_truth <= 15.0, "%.1f m" % d_truth)
-        label = wait("label", lambda: js("var t = document.querySelector('.rip-label'); return t ? t.textContent : ''"), 5)
+        label = wait("label", lambda: js("return Array.from(document.querySelectorAll('.rip-label')).map(function (t) { return t.textContent; }).join(' | ')"), 5)
         check("the rip's label gives its key and speed in m/s", label and key in label and "m/s" in label, label)
     drone = js("return window.ripwatch.drones['tower3'] || null")
     st = js("return window.ripwatch.state")

@@ -22,10 +22,11 @@
 #include "rw_regmap.h"
 
 #define BS_MAX_UNITS 8
-#define BS_MAX_RIPS 64      /* active merged rips */
-#define BS_MAX_CLEARED 100  /* cleared rips kept for the page (24 h) */
-#define BS_MAX_EVENTS 300   /* events kept for the page (24 h) */
-#define BS_KEEP_S 86400.0   /* how long the page's lists reach back */
+#define BS_MAX_RIPS 64     /* active merged rips */
+#define BS_MAX_MEMBERS 8   /* alerts merged into one rip */
+#define BS_MAX_CLEARED 100 /* cleared rips kept for the page (24 h) */
+#define BS_MAX_EVENTS 300  /* events kept for the page (24 h) */
+#define BS_KEEP_S 86400.0  /* how long the page's lists reach back */
 #define BS_NAME_LEN 64
 
 enum { BS_LINK_CONNECTING = 0, BS_LINK_OK, BS_LINK_NOISY, BS_LINK_DOWN };
@@ -42,9 +43,9 @@ typedef struct {
 typedef struct {
     char name[BS_NAME_LEN];
     char port[256];
-    int link;               /* BS_LINK_* */
-    double link_since;      /* when link took its value */
-    char link_msg[256];     /* the last thing said about it */
+    int link;           /* BS_LINK_* */
+    double link_since;  /* when link took its value */
+    char link_msg[256]; /* the last thing said about it */
     int have_status;
     rw_regmap_snapshot st;  /* last status (alerts and grid not used) */
     uint16_t link_bad_prev; /* the server's bad-frame count at the last poll */
@@ -69,7 +70,7 @@ typedef struct {
 typedef struct {
     long key; /* station-wide number, R<key> */
     int nmem;
-    bs_member mem[BS_MAX_UNITS];
+    bs_member mem[BS_MAX_MEMBERS];
     double raised, updated, cleared; /* cleared 0 while active */
     int acked;
     double ack_at;

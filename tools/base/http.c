@@ -413,8 +413,7 @@ static enum MHD_Result do_ack(bs_http *s, struct MHD_Connection *c, request *rq)
     if (rc == RW_EINVAL)
         return send_text(c, MHD_HTTP_NOT_FOUND, "no such active rip\n");
     const char *msg = rc == 1 ? "{\"ok\": true, \"already\": true}" : "{\"ok\": true}";
-    return send_buf(c, MHD_HTTP_OK, "application/json", msg, strlen(msg), MHD_RESPMEM_MUST_COPY,
-                    0);
+    return send_buf(c, MHD_HTTP_OK, "application/json", msg, strlen(msg), MHD_RESPMEM_MUST_COPY, 0);
 }
 
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url,
@@ -469,8 +468,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
         return send_sse(s, c);
     if (!strcmp(url, "/api/config")) {
         static const char none[] = "{\"tiles\": null}";
-        return send_buf(c, MHD_HTTP_OK, "application/json",
-                        s->config_json ? s->config_json : none,
+        return send_buf(c, MHD_HTTP_OK, "application/json", s->config_json ? s->config_json : none,
                         s->config_json ? s->config_len : sizeof none - 1, MHD_RESPMEM_PERSISTENT,
                         0);
     }
@@ -585,13 +583,12 @@ int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, si
     }
     unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
                      MHD_USE_ERROR_LOG | (ss.ss_family == AF_INET6 ? MHD_USE_IPv6 : 0);
-    s->d = MHD_start_daemon(flags, 0, NULL, NULL, handle, s, MHD_OPTION_SOCK_ADDR,
-                            (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_LIMIT,
-                            (unsigned)HTTP_CONNECTIONS, MHD_OPTION_PER_IP_CONNECTION_LIMIT,
-                            (unsigned)HTTP_PER_IP, MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
-                            MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)65536,
-                            MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_EXTERNAL_LOGGER,
-                            log_cb, s, MHD_OPTION_END);
+    s->d = MHD_start_daemon(
+        flags, 0, NULL, NULL, handle, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss,
+        MHD_OPTION_CONNECTION_LIMIT, (unsigned)HTTP_CONNECTIONS, MHD_OPTION_PER_IP_CONNECTION_LIMIT,
+        (unsigned)HTTP_PER_IP, MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
+        MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)65536, MHD_OPTION_NOTIFY_COMPLETED, completed,
+        s, MHD_OPTION_EXTERNAL_LOGGER, log_cb, s, MHD_OPTION_END);
     if (!s->d) {
         rw_errf(err, errlen, "--http %s: cannot listen (address in use or not this machine's?)",
                 o->listen);

@@ -51,13 +51,14 @@ double bs_distance_m(double lat1, double lon1, double lat2, double lon2)
     return 2 * R * asin(sqrt(a < 1 ? a : 1));
 }
 
-/* Two units' alerts are one rip when their equivalent-area circles come
- * within merge_m of each other. */
+/* Two alerts (of two units, or two regions of one) are one rip when their
+ * equivalent-area circles come within merge_m of each other. */
 int bs_units_merge(const rw_regmap_alert *a, const rw_regmap_alert *b, double merge_m)
 {
     if (!(a->flags & RW_AL_FLAG_GEO) || !(b->flags & RW_AL_FLAG_GEO))
         return 0;
-    double d = bs_distance_m(a->lat_e7 * 1e-7, a->lon_e7 * 1e-7, b->lat_e7 * 1e-7, b->lon_e7 * 1e-7);
+    double d =
+        bs_distance_m(a->lat_e7 * 1e-7, a->lon_e7 * 1e-7, b->lat_e7 * 1e-7, b->lon_e7 * 1e-7);
     double ra = sqrt(a->area / M_PI), rb = sqrt(b->area / M_PI);
     return d <= ra + rb + merge_m;
 }
@@ -72,9 +73,10 @@ static void open_outputs(bs_hub *h)
     int fresh = stat(path, &sb) != 0 || sb.st_size == 0;
     h->csv = fopen(path, "a");
     if (h->csv && fresh)
-        fprintf(h->csv, "time_utc,event,id,lat_deg,lon_deg,area,area_unit,peak_likelihood,"
-                        "mean_likelihood,speed_m_s,heading_deg,first_seen_s,last_seen_s,"
-                        "confidence_pct,seen,revision,evidence,speed_sigma_m_s%s\n",
+        fprintf(h->csv,
+                "time_utc,event,id,lat_deg,lon_deg,area,area_unit,peak_likelihood,"
+                "mean_likelihood,speed_m_s,heading_deg,first_seen_s,last_seen_s,"
+                "confidence_pct,seen,revision,evidence,speed_sigma_m_s%s\n",
                 h->n_units > 1 ? ",unit" : "");
     snprintf(path, sizeof path, "%s/alerts.jsonl", h->o.out);
     h->jsonl = fopen(path, "a");
@@ -300,8 +302,13 @@ static void sum_rip(bs_hub *h, bs_rip *r)
         uint32_t seen = a->last_ds - a->first_ds;
         if (seen > s.last_ds)
             s.last_ds = seen;
+        int dup = 0;
+        for (int j = 0; j < i; j++)
+            dup |= r->mem[j].unit == r->mem[i].unit;
         size_t l = strlen(r->units);
-        snprintf(r->units + l, sizeof r->units - l, "%s%s", l ? "," : "", h->unit[r->mem[i].unit].name);
+        if (!dup)
+            snprintf(r->units + l, sizeof r->units - l, "%s%s", l ? "," : "",
+                     h->unit[r->mem[i].unit].name);
     }
     if (best >= 0) {
         const rw_regmap_alert *b = &r->mem[best].a;
@@ -349,11 +356,10 @@ static void raise_alert(bs_hub *h, int u, const rw_regmap_alert *a)
     int best = -1;
     double bd = 0;
     for (int r = 0; r < h->n_rips; r++) {
-        int mine = 0, close = 0;
+        int close = 0;
         double d = INFINITY;
         for (int i = 0; i < h->rip[r].nmem; i++) {
             const bs_member *m = &h->rip[r].mem[i];
-            mine |= m->unit == u;
             if (bs_units_merge(a, &m->a, h->o.merge_m)) {
                 close = 1;
                 double di = bs_distance_m(a->lat_e7 * 1e-7, a->lon_e7 * 1e-7, m->a.lat_e7 * 1e-7,
@@ -361,7 +367,7 @@ static void raise_alert(bs_hub *h, int u, const rw_regmap_alert *a)
                 d = di < d ? di : d;
             }
         }
-        if (!mine && close && (best < 0 || d < bd)) {
+        if (close && h->rip[r].nmem < BS_MAX_MEMBERS && (best < 0 || d < bd)) {
             best = r;
             bd = d;
         }
@@ -607,8 +613,8 @@ static void json_alert_fields(FILE *f, const rw_regmap_alert *a, int geo)
             "\"heading_deg\": %.1f, \"likelihood_peak\": %.3f, \"likelihood_mean\": %.3f, "
             "\"confidence\": %.2f, \"evidence\": %.2f",
             geo ? a->area : 0, geo ? sqrt(a->area / M_PI) : 0.0, a->speed_cms / 100.0,
-            a->speed_sd_cms / 100.0, a->heading_dd / 10.0, a->peak_pm / 1000.0,
-            a->mean_pm / 1000.0, a->conf_pct / 100.0, a->evidence_c / 100.0);
+            a->speed_sd_cms / 100.0, a->heading_dd / 10.0, a->peak_pm / 1000.0, a->mean_pm / 1000.0,
+            a->conf_pct / 100.0, a->evidence_c / 100.0);
 }
 
 static void json_rip(FILE *f, const bs_hub *h, const bs_rip *r)
@@ -671,7 +677,9 @@ static void json_unit(FILE *f, const bs_hub *h, const bs_unit *u, double now)
                 "\"last_progress\": %.1f",
                 state_name(s->state), s->state, s->frames, s->dropped, s->fps_x100 / 100.0,
                 s->uptime_s, s->active, s->coords ? "true" : "false",
-                s->pose == RW_POSE_LIVE ? "live" : s->pose == RW_POSE_STALE ? "stale" : "fixed",
+                s->pose == RW_POSE_LIVE    ? "live"
+                : s->pose == RW_POSE_STALE ? "stale"
+                                           : "fixed",
                 s->pose_age_ds / 10.0, u->last_update, u->last_progress);
     } else {
         fprintf(f, ", \"state\": null");
@@ -749,8 +757,10 @@ char *bs_hub_state_json(bs_hub *h, size_t *len)
             break;
         char ts[32];
         bs_utc(e->at, ts, sizeof ts);
-        fprintf(f, "%s{\"at\": %.1f, \"time\": \"%s\", \"event\": \"%s\", \"key\": \"R%ld\", \"unit\": ",
-                first ? "" : ", ", e->at, ts, e->kind, e->key);
+        fprintf(
+            f,
+            "%s{\"at\": %.1f, \"time\": \"%s\", \"event\": \"%s\", \"key\": \"R%ld\", \"unit\": ",
+            first ? "" : ", ", e->at, ts, e->kind, e->key);
         rw_json_string(f, e->unit);
         fprintf(f, ", \"id\": %u, ", e->id);
         if (e->geo)

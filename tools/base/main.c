@@ -33,73 +33,75 @@ static void on_signal(int s)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: ripwatch-base --port DEVICE | tcp:HOST:PORT [--unit NAME] [--port ... --unit ...]\n"
-            "                     [--out DIR] [--http HOST:PORT] [options]\n"
-            "       ripwatch-base --export FROM TO --history FILE.gpkg --out-geojson PATH\n"
-            "       ripwatch-base --daily-report YYYY-MM-DD --history FILE.gpkg [--out-csv PATH]\n"
-            "\n"
-            "The base station of ripwatch: polls one or several ripwatch units over Modbus RTU\n"
-            "(a serial device, e.g. /dev/ttyUSB0 on a radio modem) or Modbus TCP, and reports\n"
-            "every rip alert that appears, changes or is cleared, as one line on standard\n"
-            "output:\n"
-            "  2026-06-01T10:15:04Z NEW     rip #1 at 26.7934512, -80.0312345  area 706 m^2 ...\n"
-            "(with several units: 2026-06-01T10:15:04Z [north] NEW     rip #1 (R1) at ...).\n"
-            "With --out DIR it also appends each event to DIR/alerts.csv (a header line,\n"
-            "then one line per event) and DIR/alerts.jsonl (one JSON object per event), and\n"
-            "writes the latest likelihood grid to DIR/heatmap.png (8-bit grey, one pixel a\n"
-            "grid cell, 255 = likelihood 1), atomically; with several units the files get a\n"
-            "last column (field) unit, and the grids go to DIR/heatmap-UNIT.png.\n"
-            "Every event also goes into the history, an OGC GeoPackage (--history, by\n"
-            "default DIR/history.gpkg with --out): layer rip_events, one point per event in\n"
-            "WGS 84, that GDAL and QGIS open as it is. A history that cannot be written\n"
-            "gets one warning line; the station and the CSV/JSONL files go on.\n"
-            "Alerts of two units whose equivalent-area circles come within --merge-m of each\n"
-            "other are one rip (R1, R2, ... on the page and in the history's column rip).\n"
-            "Link problems (timeouts, a device that disappears, ripwatch restarting) are\n"
-            "reported on standard error; the station keeps retrying and resynchronises.\n"
-            "\n"
-            "options:\n"
-            "  --port SPEC       serial device, or tcp:HOST:PORT (required; repeat for several\n"
-            "                    units, at most %d)\n"
-            "  --unit NAME       the name of the unit of the --port before it (letters, digits,\n"
-            "                    '.', '_', '-'; default ripwatch, or unit1, unit2, ... for several)\n"
-            "  --out DIR         output directory (created if missing)\n"
-            "  --config FILE     ripwatch configuration: [modbus] baud, parity, data_bits,\n"
-            "                    stop_bits, slave_id, rs485 (the same file as ripwatch's)\n"
-            "  --set S.K=V       override one key, e.g. --set modbus.baud=57600\n"
-            "  --interval S      poll period, seconds (default 0.5)\n"
-            "  --timeout S       response timeout, seconds (default 1)\n"
-            "  --duration S      stop after S seconds (default: run until interrupted)\n"
-            "  --quiet           no link messages (events are still printed)\n"
-            "  --history FILE    the GeoPackage history (default DIR/history.gpkg with --out)\n"
-            "  --merge-m M       two units' alerts this close (m, between their circles) are\n"
-            "                    one rip (default 20)\n"
-            "  --http HOST:PORT  serve the live map page (e.g. 127.0.0.1:8080; a public address\n"
-            "                    such as 0.0.0.0:8080 shows it to the whole network)\n"
-            "  --web DIR         the page's files (default: installed beside the program)\n"
-            "  --leaflet DIR     Leaflet (default /usr/share/javascript/leaflet, libjs-leaflet)\n"
-            "  --tiles FILE      base map tiles from a local MBTiles file (png, jpg or webp)\n"
-            "  --stale S         the page calls a unit stale after S s without an update or\n"
-            "                    without new frames (default 4 poll periods, at least 3 s)\n"
-            "  --mqtt HOST:PORT  publish each event to an MQTT broker, topic\n"
-            "                    ripwatch/UNIT/alerts, a GeoJSON Feature (QoS 1); a broker\n"
-            "                    that is down is retried and never holds up the station\n"
-            "\n"
-            "one-shot modes (no polling, no --port):\n"
-            "  --export FROM TO --out-geojson PATH\n"
-            "                    the events with FROM <= time < TO (ISO 8601 UTC, e.g.\n"
-            "                    2026-12-24T00:00:00Z) as a GeoJSON FeatureCollection\n"
-            "  --daily-report YYYY-MM-DD [--out-csv PATH]\n"
-            "                    that day's summary per unit as CSV (standard output without\n"
-            "                    --out-csv): date, unit, rips_seen, max_speed_m_s,\n"
-            "                    first_raised_utc, last_cleared_utc, total_minutes_active, and\n"
-            "                    empty rescues, surf_height, water_attendance, comments,\n"
-            "                    reported_by for the lifeguard to fill in\n"
-            "\n"
-            "exit status: 0 stopped (or the one-shot output written), 1 output directory,\n"
-            "page server or broker unusable, or the one-shot mode failed, 2 bad usage.\n",
-            BS_MAX_UNITS);
+    fprintf(
+        f,
+        "usage: ripwatch-base --port DEVICE | tcp:HOST:PORT [--unit NAME] [--port ... --unit ...]\n"
+        "                     [--out DIR] [--http HOST:PORT] [options]\n"
+        "       ripwatch-base --export FROM TO --history FILE.gpkg --out-geojson PATH\n"
+        "       ripwatch-base --daily-report YYYY-MM-DD --history FILE.gpkg [--out-csv PATH]\n"
+        "\n"
+        "The base station of ripwatch: polls one or several ripwatch units over Modbus RTU\n"
+        "(a serial device, e.g. /dev/ttyUSB0 on a radio modem) or Modbus TCP, and reports\n"
+        "every rip alert that appears, changes or is cleared, as one line on standard\n"
+        "output:\n"
+        "  2026-06-01T10:15:04Z NEW     rip #1 at 26.7934512, -80.0312345  area 706 m^2 ...\n"
+        "(with several units: 2026-06-01T10:15:04Z [north] NEW     rip #1 (R1) at ...).\n"
+        "With --out DIR it also appends each event to DIR/alerts.csv (a header line,\n"
+        "then one line per event) and DIR/alerts.jsonl (one JSON object per event), and\n"
+        "writes the latest likelihood grid to DIR/heatmap.png (8-bit grey, one pixel a\n"
+        "grid cell, 255 = likelihood 1), atomically; with several units the files get a\n"
+        "last column (field) unit, and the grids go to DIR/heatmap-UNIT.png.\n"
+        "Every event also goes into the history, an OGC GeoPackage (--history, by\n"
+        "default DIR/history.gpkg with --out): layer rip_events, one point per event in\n"
+        "WGS 84, that GDAL and QGIS open as it is. A history that cannot be written\n"
+        "gets one warning line; the station and the CSV/JSONL files go on.\n"
+        "Alerts whose equivalent-area circles come within --merge-m of each other (two\n"
+        "units over one rip, or two regions of one) are one rip (R1, R2, ... on the page\n"
+        "and in the history's column rip).\n"
+        "Link problems (timeouts, a device that disappears, ripwatch restarting) are\n"
+        "reported on standard error; the station keeps retrying and resynchronises.\n"
+        "\n"
+        "options:\n"
+        "  --port SPEC       serial device, or tcp:HOST:PORT (required; repeat for several\n"
+        "                    units, at most %d)\n"
+        "  --unit NAME       the name of the unit of the --port before it (letters, digits,\n"
+        "                    '.', '_', '-'; default ripwatch, or unit1, unit2, ... for several)\n"
+        "  --out DIR         output directory (created if missing)\n"
+        "  --config FILE     ripwatch configuration: [modbus] baud, parity, data_bits,\n"
+        "                    stop_bits, slave_id, rs485 (the same file as ripwatch's)\n"
+        "  --set S.K=V       override one key, e.g. --set modbus.baud=57600\n"
+        "  --interval S      poll period, seconds (default 0.5)\n"
+        "  --timeout S       response timeout, seconds (default 1)\n"
+        "  --duration S      stop after S seconds (default: run until interrupted)\n"
+        "  --quiet           no link messages (events are still printed)\n"
+        "  --history FILE    the GeoPackage history (default DIR/history.gpkg with --out)\n"
+        "  --merge-m M       alerts whose equivalent-area circles come this close (m) are\n"
+        "                    one rip (default 5: overlapping, or nearly)\n"
+        "  --http HOST:PORT  serve the live map page (e.g. 127.0.0.1:8080; a public address\n"
+        "                    such as 0.0.0.0:8080 shows it to the whole network)\n"
+        "  --web DIR         the page's files (default: installed beside the program)\n"
+        "  --leaflet DIR     Leaflet (default /usr/share/javascript/leaflet, libjs-leaflet)\n"
+        "  --tiles FILE      base map tiles from a local MBTiles file (png, jpg or webp)\n"
+        "  --stale S         the page calls a unit stale after S s without an update or\n"
+        "                    without new frames (default 4 poll periods, at least 3 s)\n"
+        "  --mqtt HOST:PORT  publish each event to an MQTT broker, topic\n"
+        "                    ripwatch/UNIT/alerts, a GeoJSON Feature (QoS 1); a broker\n"
+        "                    that is down is retried and never holds up the station\n"
+        "\n"
+        "one-shot modes (no polling, no --port):\n"
+        "  --export FROM TO --out-geojson PATH\n"
+        "                    the events with FROM <= time < TO (ISO 8601 UTC, e.g.\n"
+        "                    2026-12-24T00:00:00Z) as a GeoJSON FeatureCollection\n"
+        "  --daily-report YYYY-MM-DD [--out-csv PATH]\n"
+        "                    that day's summary per unit as CSV (standard output without\n"
+        "                    --out-csv): date, unit, rips_seen, max_speed_m_s,\n"
+        "                    first_raised_utc, last_cleared_utc, total_minutes_active, and\n"
+        "                    empty rescues, surf_height, water_attendance, comments,\n"
+        "                    reported_by for the lifeguard to fill in\n"
+        "\n"
+        "exit status: 0 stopped (or the one-shot output written), 1 output directory,\n"
+        "page server or broker unusable, or the one-shot mode failed, 2 bad usage.\n",
+        BS_MAX_UNITS);
 }
 
 static int parse_double(const char *v, double lo, double *out)
@@ -157,7 +159,7 @@ int main(int argc, char **argv)
     const char *leaflet = "/usr/share/javascript/leaflet", *tiles = NULL, *mqtt = NULL;
     const char *export_from = NULL, *export_to = NULL, *out_geojson = NULL, *report_date = NULL;
     const char *out_csv = NULL, *pending_name = NULL;
-    double interval = 0.5, timeout = 1.0, duration = -1, merge_m = 20, stale = -1;
+    double interval = 0.5, timeout = 1.0, duration = -1, merge_m = 5, stale = -1;
     int quiet = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -193,8 +195,7 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--set") && hv) {
             i++; /* rw_config_load */
         } else if ((!strcmp(a, "--interval") || !strcmp(a, "--timeout") ||
-                    !strcmp(a, "--duration") || !strcmp(a, "--merge-m") ||
-                    !strcmp(a, "--stale")) &&
+                    !strcmp(a, "--duration") || !strcmp(a, "--merge-m") || !strcmp(a, "--stale")) &&
                    hv) {
             double v;
             int zero_ok = !strcmp(a, "--duration") || !strcmp(a, "--merge-m");
@@ -255,10 +256,9 @@ int main(int argc, char **argv)
                     "--help)\n");
             return 2;
         }
-        int rc = export_from
-                     ? rw_gpkg_export_geojson(hist, export_from, export_to, out_geojson, err,
-                                              sizeof err)
-                     : rw_gpkg_daily_report(hist, report_date, out_csv, err, sizeof err);
+        int rc = export_from ? rw_gpkg_export_geojson(hist, export_from, export_to, out_geojson,
+                                                      err, sizeof err)
+                             : rw_gpkg_daily_report(hist, report_date, out_csv, err, sizeof err);
         if (rc != RW_OK) {
             fprintf(stderr, "ripwatch-base: %s\n", err);
             return rc == RW_EINVAL ? 2 : 1;

@@ -35,8 +35,9 @@ typedef struct {
     char last_msg[512];
     rw_regmap_snapshot st;
     int have_status;
-    uint16_t seq_done, heat_done;
-    int have_alerts, have_heat;
+    uint16_t seq_done, heat_done, ground_seq;
+    int have_alerts, have_heat, have_ground;
+    int ground_base; /* the status block's ground_base: 0 for a server without one */
     uint16_t regs[RW_HT_HEADER + RW_REGMAP_MAX_CELLS / 2];
     uint8_t cells[RW_REGMAP_MAX_CELLS];
     uint16_t aregs[RW_REGMAP_MAX_ALERTS * RW_ALERT_STRIDE];
@@ -136,13 +137,44 @@ static int read_status(link_t *l, rw_regmap_snapshot *st, rw_regmap_link *lk)
         return -2;
     }
     rw_regmap_decode_status(r, st, lk);
+    l->ground_base = r[RW_IR_GROUND_BASE_REG];
     if (st->max_alerts > RW_REGMAP_MAX_ALERTS || st->n_alerts > st->max_alerts ||
         (long)st->heat_w * st->heat_h > RW_REGMAP_MAX_CELLS ||
         r[RW_IR_ALERT_STRIDE_REG] != RW_ALERT_STRIDE) {
-        link_say(l, BS_LINK_DOWN, "status block does not make sense (slots %d, listed %d, grid %dx%d)",
+        link_say(l, BS_LINK_DOWN,
+                 "status block does not make sense (slots %d, listed %d, grid %dx%d)",
                  st->max_alerts, st->n_alerts, st->heat_w, st->heat_h);
         return -2;
     }
+    return 0;
+}
+
+/* The ground block (docs/modbus.md), when the server has one: one request. */
+static int poll_ground(link_t *l)
+{
+    uint16_t r[RW_IR_GROUND_LEN];
+    if (read_input(l, RW_IR_GROUND, RW_IR_GROUND_LEN, r) != 0)
+        return -1;
+    if (l->have_ground && r[RW_GR_SEQ] == l->ground_seq)
+        return 0;
+    rw_regmap_ground g;
+    rw_regmap_decode_ground(r, &g);
+    bs_ground bg = {.drone_ok = (g.flags & RW_GR_FLAG_DRONE) != 0,
+                    .footprint_ok = (g.flags & RW_GR_FLAG_FOOTPRINT) != 0,
+                    .lat = g.lat_deg,
+                    .lon = g.lon_deg,
+                    .height_m = g.height_m,
+                    .heading_deg = g.heading_deg,
+                    .pitch_deg = g.pitch_deg};
+    for (int k = 0; k < 4; k++) {
+        bg.u[k] = g.pt[k].u;
+        bg.v[k] = g.pt[k].v;
+        bg.plat[k] = g.pt[k].lat_deg;
+        bg.plon[k] = g.pt[k].lon_deg;
+    }
+    bs_hub_ground(l->p->hub, l->p->u, &bg);
+    l->ground_seq = r[RW_GR_SEQ];
+    l->have_ground = 1;
     return 0;
 }
 
@@ -244,7 +276,7 @@ static void poll_once(link_t *l)
             else
                 link_say(l, BS_LINK_DOWN, "no answer from ripwatch (%s); retrying",
                          modbus_strerror(e));
-            l->have_alerts = l->have_heat = 0; /* read everything again once it is back */
+            l->have_alerts = l->have_heat = l->have_ground = 0; /* read it all again once back */
             close_link(l);
         } else if (rc == -1 && l->up) {
             bs_hub_link(l->p->hub, l->p->u, BS_LINK_NOISY, NULL);
@@ -255,7 +287,7 @@ static void poll_once(link_t *l)
     if (l->have_status && (st.start_unix != l->st.start_unix || st.uptime_s + 2 < l->st.uptime_s)) {
         link_say(l, -1, "ripwatch restarted (uptime %u s); resynchronising", st.uptime_s);
         bs_hub_clear_unit(l->p->hub, l->p->u);
-        l->have_alerts = l->have_heat = 0;
+        l->have_alerts = l->have_heat = l->have_ground = 0;
     }
     if (!l->up) {
         if (l->ever_up)
@@ -282,6 +314,8 @@ static void poll_once(link_t *l)
     l->st = st;
     l->have_status = 1;
     bs_hub_status(l->p->hub, l->p->u, &st, &lk);
+    if (l->ground_base == RW_IR_GROUND && poll_ground(l) != 0)
+        return;
     if ((!l->have_alerts || st.seq != l->seq_done) && poll_alerts(l) != 0)
         return;
     if ((!l->have_heat || st.heat_seq != l->heat_done))

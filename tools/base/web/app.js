@@ -192,7 +192,6 @@
     });
   }
 
-  function ripColour(r) { return css(colour(0.35 + 0.65 * r.likelihood_peak)); }
 
   function drawRips(st) {
     ripLayer.clearLayers();
@@ -201,7 +200,7 @@
       if (r.lat === null) return;
       seen[r.key] = true;
       var ll = [r.lat, r.lon], rad = Math.max(r.radius_m, 3);
-      L.circle(ll, { radius: rad, color: '#000', weight: 4, fillColor: ripColour(r), fillOpacity: 0.6 }).addTo(ripLayer);
+      L.circle(ll, { radius: rad, color: '#000', weight: 4, fillColor: '#ff1a00', fillOpacity: 0.25 + 0.45 * r.likelihood_peak }).addTo(ripLayer);
       L.circle(ll, { radius: rad, color: r.acknowledged ? '#000' : '#d00000', weight: 2, fill: false, dashArray: r.acknowledged ? '6 6' : null }).addTo(ripLayer);
       var len = Math.max(rad * 1.8, 25), tip = offset(r.lat, r.lon, len, r.heading_deg);
       var l1 = offset(tip[0], tip[1], len * 0.3, r.heading_deg + 150), l2 = offset(tip[0], tip[1], len * 0.3, r.heading_deg - 150);
