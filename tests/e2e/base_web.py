@@ -4,6 +4,7 @@ Called by base_web.sh: BUILD TMP TRUTH_LAT TRUTH_LON SCREENSHOT. Prints one
 "ok:" or "FAIL:" line a check and "N passed, M failed" (tests/e2e/lib.sh's
 shape); exits 1 on any failure."""
 import json, math, os, signal, socket, sqlite3, subprocess, sys, time
+import urllib.error, urllib.parse, urllib.request
 
 from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
@@ -64,8 +65,12 @@ def replay(tag):
 
 
 rw = replay("1")
+TOKEN = "lifeguard-tower-3-token"
+with open(T + "/token", "w") as f:
+    f.write(TOKEN + "\n")
 base = subprocess.Popen([B + "/ripwatch-base", "--port", "tcp:127.0.0.1:%d" % MB, "--unit", "tower3",
-                         "--out", T + "/base", "--http", "127.0.0.1:%d" % HP, "--interval", "0.25"],
+                         "--out", T + "/base", "--http", "127.0.0.1:%d" % HP, "--interval", "0.25",
+                         "--settings-token-file", T + "/token"],
                         stdout=open(T + "/base.log", "w"), stderr=open(T + "/base.err", "w"))
 procs.append(base)
 URL = "http://127.0.0.1:%d/" % HP
@@ -142,6 +147,40 @@ try:
         "SELECT unit, acknowledged_by, rip FROM rip_events WHERE event = 'acknowledged'").fetchall()
     check("the history has who acknowledged it", rows and rows[0][0] == "tower3" and rows[0][1] == "J. Rivera",
           str(rows))
+
+    # the settings, behind the token
+    def post(path, fields, header=True):
+        body = urllib.parse.urlencode(fields).encode()
+        req = urllib.request.Request("http://127.0.0.1:%d%s" % (HP, path), data=body, method="POST")
+        if header:
+            req.add_header("X-Ripwatch", "1")
+        try:
+            with urllib.request.urlopen(req, timeout=10) as r:
+                return r.status, r.read().decode()
+        except urllib.error.HTTPError as e:
+            return e.code, e.read().decode()
+    check("settings: the page shows them with the unit's values",
+          wait("settings", lambda: drv.find_element(By.ID, "settings").is_displayed() and
+               drv.find_element(By.NAME, "persist_s").get_attribute("value") != "", 10),
+          "persistence %s s" % drv.find_element(By.NAME, "persist_s").get_attribute("value"))
+    code, txt = post("/api/settings", {"unit": "tower3", "token": TOKEN, "persist_s": "2.5"}, header=False)
+    check("settings: a POST without X-Ripwatch is refused (403)", code == 403, "%d" % code)
+    code, txt = post("/api/settings", {"unit": "tower3", "token": "x" * 23, "persist_s": "2.5"})
+    check("settings: a wrong token is refused (403)", code == 403, "%d %s" % (code, txt.strip()))
+    code, txt = post("/api/settings", {"unit": "tower3", "token": TOKEN, "threshold": "2"})
+    check("settings: a value ripwatch refuses is said (400)", code == 400 and "refused by ripwatch" in txt,
+          "%d %s" % (code, txt.strip()))
+    box = drv.find_element(By.NAME, "persist_s")
+    box.clear()
+    box.send_keys("2.5")
+    drv.find_element(By.NAME, "token").send_keys(TOKEN)
+    drv.find_element(By.ID, "set-apply").click()
+    res = wait("applied", lambda: js("return window.ripwatch.settingsResult"), 10)
+    got = wait("read back", lambda: js("var s = window.ripwatch.state.units[0].settings; return s && s.persist_s === 2.5"), 5)
+    check("settings: Apply on the page writes ripwatch's persistence (read back 2.5 s)", res == "applied" and got,
+          str(res))
+    code, txt = post("/api/ack", {"key": "R999", "by": "x"})
+    check("acknowledging an unknown rip: 404", code == 404, "%d" % code)
 
     # a reload keeps the state
     drv.refresh()

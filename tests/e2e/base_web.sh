@@ -6,7 +6,8 @@
 # base_web.py: the rip's marker on the map within seconds of the alert, at
 # the alert's position and near the clip's truth; the drone and its
 # footprint; the alarm (banner and tones); acknowledge (and its row in the
-# history); a reload keeps the state; the link-down banner when ripwatch is
+# history); the settings written from the page with the token (refused
+# without it); a reload keeps the state; the link-down banner when ripwatch is
 # killed, gone when it is back. The screenshot is build/e2e/base-page.png.
 set -u
 B=${1:-build}

@@ -38,6 +38,19 @@ typedef struct {
     double u[4], v[4], plat[4], plon[4]; /* grid points and their ground positions */
 } bs_ground;
 
+/* A unit's settings (holding registers RW_HR_*, docs/modbus.md): as last
+ * read, and a write the page asked for (--settings-token-file), done by the
+ * unit's poller. */
+typedef struct {
+    int have;
+    uint16_t reg[RW_HR_COUNT];
+    int want;
+    uint16_t want_reg[RW_HR_COUNT];
+    long want_id, done_id;
+    int done_rc;
+    char done_msg[256];
+} bs_settings;
+
 /* One ripwatch unit as the station sees it. Written by its unit thread,
  * read by the server, all under the hub's lock. */
 typedef struct {
@@ -57,6 +70,7 @@ typedef struct {
     uint16_t grid_seq;
     double grid_time;
     uint8_t grid[RW_REGMAP_MAX_CELLS];
+    bs_settings set;
     rw_regmap_alert known[RW_REGMAP_MAX_ALERTS]; /* the unit's alerts at the last poll */
     int n_known;
 } bs_unit;
@@ -99,6 +113,7 @@ typedef struct {
     double poll_s;       /* the units' poll period */
     double stale_s;      /* no update this long: stale */
     int quiet;
+    int settings_write; /* the page may write the settings (with the token) */
 } bs_hub_opts;
 
 typedef struct bs_hub {
@@ -113,7 +128,7 @@ typedef struct bs_hub {
     int cleared_head, n_cleared;
     bs_event ev[BS_MAX_EVENTS]; /* ring */
     int ev_head, n_ev;
-    long next_key;
+    long next_key, next_write;
     uint64_t rev; /* changes with anything the page shows */
     int stopping;
     long events; /* unit events since start */
@@ -141,6 +156,16 @@ void bs_hub_clear_unit(bs_hub *h, int u); /* ripwatch restarted: its alerts are 
 void bs_hub_grid(bs_hub *h, int u, int w, int hh, uint16_t seq, const uint8_t *cells);
 /* 0, RW_EINVAL (no such rip), or 1 when it was acknowledged already. */
 int bs_hub_ack(bs_hub *h, long key, const char *by);
+/* Settings: the poller reports what it read; the server asks for a write and
+ * waits at most timeout_s for the poller's answer (0 applied, else a
+ * negative code with msg); the poller takes a pending write (1) and reports
+ * it done. */
+void bs_hub_settings_read(bs_hub *h, int u, const uint16_t *reg);
+int bs_hub_settings_get(bs_hub *h, const char *unit, int *u, uint16_t *reg);
+int bs_hub_settings_write(bs_hub *h, int u, const uint16_t *reg, double timeout_s, char *msg,
+                          size_t len);
+int bs_hub_settings_take(bs_hub *h, int u, uint16_t *reg, long *id);
+void bs_hub_settings_done(bs_hub *h, int u, long id, int rc, const char *msg);
 /* The page's state (docs/base-station.md) as JSON, malloc'd; NULL out of memory. */
 char *bs_hub_state_json(bs_hub *h, size_t *len);
 /* One unit's latest grid as JSON, malloc'd; NULL if none. */
@@ -172,6 +197,7 @@ typedef struct {
     const char *web;    /* the page's files */
     const char *leaflet;
     const char *tiles; /* MBTiles, or NULL */
+    const char *token; /* the settings' token, or NULL: read-only */
 } bs_http_opts;
 int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, size_t errlen);
 void bs_http_stop(bs_http *s);

@@ -8,6 +8,8 @@
  *   GET  /api/config                   the tiles' extent, the settings' availability
  *   GET  /tiles/Z/X/Y                  a tile of the MBTiles file (--tiles)
  *   POST /api/ack                      key=R12&by=NAME: acknowledge a rip
+ *   POST /api/settings                 unit=NAME&token=T&threshold=..: write a unit's
+ *                                      settings (only with --settings-token-file)
  * Nothing else: every other path is 404, every other method 405. A request
  * reaches no shell and no file path (the files are a fixed table read at
  * start-up); the tiles' numbers are parsed whole and bound as SQL
@@ -65,6 +67,7 @@ struct bs_http {
     char tiles_type[32];
     char *config_json;
     size_t config_len;
+    char token[128]; /* "" : the settings are read-only */
 };
 
 /* One request's state between the handler's calls. */
@@ -73,9 +76,18 @@ typedef struct {
     struct MHD_PostProcessor *pp;
     size_t body;
     int too_big;
-    char key[32], by[BS_NAME_LEN];
+    char key[32], by[BS_NAME_LEN], unit[BS_NAME_LEN], token[128];
+    char val[RW_HR_COUNT][24];
     int have_key, have_by, bad_field;
 } request;
+
+/* The settings' form fields, in holding-register order, and their scale
+ * to register units. */
+static const struct {
+    const char *name;
+    double scale;
+} SETTINGS[RW_HR_COUNT] = {{"threshold", 1000}, {"window_s", 10}, {"min_area_px", 1},
+                           {"persist_s", 10},   {"clear_s", 10},  {"alert_min_area_m2", 1}};
 
 typedef struct {
     bs_http *s;
@@ -359,8 +371,16 @@ static enum MHD_Result post_field(void *cls, enum MHD_ValueKind kind, const char
     } else if (!strcmp(key, "by")) {
         dst = rq->by, cap = sizeof rq->by;
         rq->have_by = 1;
+    } else if (!strcmp(key, "unit")) {
+        dst = rq->unit, cap = sizeof rq->unit;
+    } else if (!strcmp(key, "token")) {
+        dst = rq->token, cap = sizeof rq->token;
     } else {
-        return MHD_YES; /* other fields are ignored */
+        for (int i = 0; i < RW_HR_COUNT; i++)
+            if (!strcmp(key, SETTINGS[i].name))
+                dst = rq->val[i], cap = sizeof rq->val[i];
+        if (!dst)
+            return MHD_YES; /* other fields are ignored */
     }
     if (off + size >= cap) {
         rq->bad_field = 1;
@@ -416,6 +436,59 @@ static enum MHD_Result do_ack(bs_http *s, struct MHD_Connection *c, request *rq)
     return send_buf(c, MHD_HTTP_OK, "application/json", msg, strlen(msg), MHD_RESPMEM_MUST_COPY, 0);
 }
 
+/* Equal strings, in a time that does not depend on where they differ. */
+static int same_secret(const char *a, const char *b)
+{
+    size_t la = strlen(a), lb = strlen(b);
+    unsigned char d = la != lb;
+    for (size_t i = 0; i < la; i++)
+        d |= (unsigned char)(a[i] ^ b[i < lb ? i : 0]);
+    return lb > 0 && d == 0;
+}
+
+static enum MHD_Result do_settings(bs_http *s, struct MHD_Connection *c, request *rq)
+{
+    if (!s->token[0])
+        return send_text(c, MHD_HTTP_NOT_FOUND,
+                         "the settings are read-only here (ripwatch-base --settings-token-file)\n");
+    if (rq->too_big)
+        return send_text(c, MHD_HTTP_CONTENT_TOO_LARGE, "request body too large\n");
+    if (!same_secret(rq->token, s->token))
+        return send_text(c, MHD_HTTP_FORBIDDEN, "wrong token\n");
+    int u;
+    uint16_t reg[RW_HR_COUNT];
+    int rc = rq->bad_field ? RW_EINVAL : bs_hub_settings_get(s->hub, rq->unit, &u, reg);
+    if (rc == RW_EINVAL)
+        return send_text(c, MHD_HTTP_BAD_REQUEST, "settings need unit=<a unit's name>\n");
+    if (rc != RW_OK)
+        return send_text(c, MHD_HTTP_SERVICE_UNAVAILABLE,
+                         "the unit's settings are not known yet (link down?)\n");
+    int any = 0;
+    for (int i = 0; i < RW_HR_COUNT; i++) {
+        if (!rq->val[i][0])
+            continue;
+        char *end;
+        double v = strtod(rq->val[i], &end) * SETTINGS[i].scale;
+        if (*end || end == rq->val[i] || !(v >= 0 && v <= 65535)) {
+            char msg[128];
+            snprintf(msg, sizeof msg, "%s: not a number in range\n", SETTINGS[i].name);
+            return send_text(c, MHD_HTTP_BAD_REQUEST, msg);
+        }
+        reg[i] = (uint16_t)(v + 0.5);
+        any = 1;
+    }
+    if (!any)
+        return send_text(c, MHD_HTTP_BAD_REQUEST, "no setting given\n");
+    char msg[256];
+    rc = bs_hub_settings_write(s->hub, u, reg, 5.0, msg, sizeof msg);
+    if (rc == RW_OK)
+        return send_buf(c, MHD_HTTP_OK, "application/json", "{\"ok\": true}", 12,
+                        MHD_RESPMEM_PERSISTENT, 0);
+    char line[300];
+    snprintf(line, sizeof line, "%s\n", msg);
+    return send_text(c, rc == RW_ERANGE ? MHD_HTTP_BAD_REQUEST : MHD_HTTP_BAD_GATEWAY, line);
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url,
                               const char *method, const char *version, const char *upload,
                               size_t *upload_size, void **con_cls)
@@ -430,14 +503,14 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return MHD_NO;
         rq->post = post;
         *con_cls = rq;
-        if (post && !strcmp(url, "/api/ack")) {
+        if (post && (!strcmp(url, "/api/ack") || !strcmp(url, "/api/settings"))) {
             const char *xr = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ripwatch");
             if (!xr || strcmp(xr, "1"))
                 return send_text(c, MHD_HTTP_FORBIDDEN, "POST needs the header X-Ripwatch: 1\n");
             rq->pp = MHD_create_post_processor(c, 1024, post_field, rq);
             if (!rq->pp)
                 return send_text(c, MHD_HTTP_UNSUPPORTED_MEDIA_TYPE,
-                                 "acknowledge takes application/x-www-form-urlencoded\n");
+                                 "POST takes application/x-www-form-urlencoded\n");
         }
         return MHD_YES;
     }
@@ -453,10 +526,13 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
     }
     if (post && !strcmp(url, "/api/ack"))
         return do_ack(s, c, rq);
+    if (post && !strcmp(url, "/api/settings"))
+        return do_settings(s, c, rq);
     if (!get && !post)
         return send_text(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed\n");
     if (post)
-        return send_text(c, MHD_HTTP_METHOD_NOT_ALLOWED, "only /api/ack takes POST\n");
+        return send_text(c, MHD_HTTP_METHOD_NOT_ALLOWED,
+                         "only /api/ack and /api/settings take POST\n");
     for (int i = 0; i < NFILES; i++)
         if (!strcmp(url, FILES[i].url) || (i == 0 && !strcmp(url, "/index.html")))
             return send_buf(c, MHD_HTTP_OK, FILES[i].type, FILES[i].data, FILES[i].len,
@@ -575,6 +651,8 @@ int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, si
         return RW_ENOMEM;
     }
     s->hub = h;
+    if (o->token)
+        snprintf(s->token, sizeof s->token, "%s", o->token);
     if (o->tiles && (rc = open_tiles(s, o->tiles, err, errlen)) != RW_OK) {
         sqlite3_close(s->tiles);
         free(s->config_json);

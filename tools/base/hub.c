@@ -564,6 +564,94 @@ void bs_hub_grid(bs_hub *h, int u, int w, int hh, uint16_t seq, const uint8_t *c
     pthread_mutex_unlock(&h->lock);
 }
 
+/* ---- settings ---------------------------------------------------------------- */
+
+void bs_hub_settings_read(bs_hub *h, int u, const uint16_t *reg)
+{
+    pthread_mutex_lock(&h->lock);
+    bs_settings *st = &h->unit[u].set;
+    if (!st->have || memcmp(st->reg, reg, sizeof st->reg))
+        h->rev++;
+    memcpy(st->reg, reg, sizeof st->reg);
+    st->have = 1;
+    pthread_mutex_unlock(&h->lock);
+}
+
+int bs_hub_settings_get(bs_hub *h, const char *unit, int *u, uint16_t *reg)
+{
+    pthread_mutex_lock(&h->lock);
+    int rc = RW_EINVAL;
+    for (int i = 0; i < h->n_units; i++)
+        if (!strcmp(h->unit[i].name, unit)) {
+            *u = i;
+            rc = h->unit[i].set.have ? RW_OK : RW_ENODEV;
+            memcpy(reg, h->unit[i].set.reg, sizeof h->unit[i].set.reg);
+        }
+    pthread_mutex_unlock(&h->lock);
+    return rc;
+}
+
+int bs_hub_settings_write(bs_hub *h, int u, const uint16_t *reg, double timeout_s, char *msg,
+                          size_t len)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    double t = ts.tv_sec + ts.tv_nsec * 1e-9 + timeout_s;
+    ts.tv_sec = (time_t)t;
+    ts.tv_nsec = (long)((t - ts.tv_sec) * 1e9);
+    pthread_mutex_lock(&h->lock);
+    bs_settings *st = &h->unit[u].set;
+    long id = ++h->next_write;
+    memcpy(st->want_reg, reg, sizeof st->want_reg);
+    st->want = 1;
+    st->want_id = id;
+    int rc = RW_ERRNO(ETIMEDOUT);
+    snprintf(msg, len, "no answer from the unit within %.0f s", timeout_s);
+    while (!h->stopping && st->done_id < id)
+        if (pthread_cond_timedwait(&h->changed, &h->lock, &ts) == ETIMEDOUT)
+            break;
+    if (st->done_id == id) {
+        rc = st->done_rc;
+        snprintf(msg, len, "%s", st->done_msg);
+    } else if (st->want && st->want_id == id) {
+        st->want = 0; /* too late: not written */
+    }
+    pthread_mutex_unlock(&h->lock);
+    return rc;
+}
+
+int bs_hub_settings_take(bs_hub *h, int u, uint16_t *reg, long *id)
+{
+    pthread_mutex_lock(&h->lock);
+    bs_settings *st = &h->unit[u].set;
+    int k = st->want;
+    if (k) {
+        memcpy(reg, st->want_reg, sizeof st->want_reg);
+        *id = st->want_id;
+        st->want = 0;
+    }
+    pthread_mutex_unlock(&h->lock);
+    return k;
+}
+
+void bs_hub_settings_done(bs_hub *h, int u, long id, int rc, const char *msg)
+{
+    pthread_mutex_lock(&h->lock);
+    bs_settings *st = &h->unit[u].set;
+    st->done_id = id;
+    st->done_rc = rc;
+    snprintf(st->done_msg, sizeof st->done_msg, "%s", msg);
+    h->rev++;
+    pthread_cond_broadcast(&h->changed);
+    pthread_mutex_unlock(&h->lock);
+    if (!h->o.quiet) {
+        char ts[32];
+        bs_utc(bs_now(), ts, sizeof ts);
+        fprintf(stderr, "%s ripwatch-base: %s: settings from the page: %s\n", ts, h->unit[u].name,
+                msg);
+    }
+}
+
 /* ---- the page's state ------------------------------------------------------ */
 
 static const char *link_name(int l)
@@ -703,6 +791,15 @@ static void json_unit(FILE *f, const bs_hub *h, const bs_unit *u, double now)
     } else {
         fprintf(f, ", \"footprint\": null");
     }
+    if (u->set.have)
+        fprintf(f,
+                ", \"settings\": {\"threshold\": %.3f, \"window_s\": %.1f, \"min_area_px\": %u, "
+                "\"persist_s\": %.1f, \"clear_s\": %.1f, \"alert_min_area_m2\": %u}",
+                u->set.reg[RW_HR_THRESHOLD] / 1000.0, u->set.reg[RW_HR_WINDOW] / 10.0,
+                u->set.reg[RW_HR_MIN_AREA], u->set.reg[RW_HR_PERSIST] / 10.0,
+                u->set.reg[RW_HR_CLEAR] / 10.0, u->set.reg[RW_HR_ALERT_AREA]);
+    else
+        fprintf(f, ", \"settings\": null");
     fprintf(f, ", \"grid\": ");
     if (u->grid_w > 0)
         fprintf(f, "{\"w\": %d, \"h\": %d, \"seq\": %u, \"time\": %.1f}", u->grid_w, u->grid_h,
@@ -725,9 +822,11 @@ char *bs_hub_state_json(bs_hub *h, size_t *len)
         alarm |= !h->rip[i].acked;
     fprintf(f,
             "{\"version\": 1, \"now\": %.1f, \"rev\": %llu, \"poll_s\": %.2f, \"stale_s\": %.1f, "
-            "\"started\": %.1f, \"alarm\": %s, \"history\": %s, \"mqtt\": ",
+            "\"started\": %.1f, \"alarm\": %s, \"history\": %s, \"settings_write\": %s, "
+            "\"mqtt\": ",
             now, (unsigned long long)h->rev, h->o.poll_s, h->o.stale_s, h->started,
-            alarm ? "true" : "false", h->o.history ? "true" : "false");
+            alarm ? "true" : "false", h->o.history ? "true" : "false",
+            h->o.settings_write ? "true" : "false");
     rw_json_string(f, h->mqtt_msg);
     fprintf(f, ", \"units\": [");
     for (int i = 0; i < h->n_units; i++) {

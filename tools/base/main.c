@@ -84,6 +84,12 @@ static void usage(FILE *f)
         "  --tiles FILE      base map tiles from a local MBTiles file (png, jpg or webp)\n"
         "  --stale S         the page calls a unit stale after S s without an update or\n"
         "                    without new frames (default 4 poll periods, at least 3 s)\n"
+        "  --settings-token-file FILE\n"
+        "                    let the page write the units' settings (threshold, window,\n"
+        "                    smallest region, persistence, clear time, smallest alert\n"
+        "                    area) to whoever gives the token in FILE's first line (at\n"
+        "                    least 12 characters); without it the page is read-only but\n"
+        "                    for acknowledging rips\n"
         "  --mqtt HOST:PORT  publish each event to an MQTT broker, topic\n"
         "                    ripwatch/UNIT/alerts, a GeoJSON Feature (QoS 1); a broker\n"
         "                    that is down is retried and never holds up the station\n"
@@ -158,7 +164,7 @@ int main(int argc, char **argv)
     const char *out = NULL, *config = NULL, *history = NULL, *http = NULL, *web = NULL;
     const char *leaflet = "/usr/share/javascript/leaflet", *tiles = NULL, *mqtt = NULL;
     const char *export_from = NULL, *export_to = NULL, *out_geojson = NULL, *report_date = NULL;
-    const char *out_csv = NULL, *pending_name = NULL;
+    const char *out_csv = NULL, *pending_name = NULL, *token_file = NULL;
     double interval = 0.5, timeout = 1.0, duration = -1, merge_m = 5, stale = -1;
     int quiet = 0;
     for (int i = 1; i < argc; i++) {
@@ -226,6 +232,8 @@ int main(int argc, char **argv)
             leaflet = argv[++i];
         } else if (!strcmp(a, "--tiles") && hv) {
             tiles = argv[++i];
+        } else if (!strcmp(a, "--settings-token-file") && hv) {
+            token_file = argv[++i];
         } else if (!strcmp(a, "--mqtt") && hv) {
             mqtt = argv[++i];
         } else if (!strcmp(a, "--export") && i + 2 < argc) {
@@ -306,6 +314,28 @@ int main(int argc, char **argv)
                         "program; give --web DIR\n");
         return 1;
     }
+    char token[128] = "";
+    if (token_file) {
+        FILE *tf = fopen(token_file, "r");
+        if (!tf || !fgets(token, sizeof token, tf)) {
+            fprintf(stderr, "ripwatch-base: %s: cannot read the token: %s\n", token_file,
+                    tf ? "empty file" : strerror(errno));
+            if (tf)
+                fclose(tf);
+            return 2;
+        }
+        fclose(tf);
+        token[strcspn(token, "\r\n")] = 0;
+        if (strlen(token) < 12) {
+            fprintf(stderr, "ripwatch-base: %s: the token must be at least 12 characters\n",
+                    token_file);
+            return 2;
+        }
+        if (!http) {
+            fprintf(stderr, "ripwatch-base: --settings-token-file needs --http\n");
+            return 2;
+        }
+    }
     bs_hub_opts ho = {
         .out = out,
         .history = hist[0] ? hist : NULL,
@@ -314,6 +344,7 @@ int main(int argc, char **argv)
         .poll_s = interval,
         .stale_s = stale > 0 ? stale : (4 * interval > 3 ? 4 * interval : 3),
         .quiet = quiet,
+        .settings_write = token[0] != 0,
     };
     int rc = bs_hub_init(h, &ho, err, sizeof err);
     if (rc != RW_OK) {
@@ -323,7 +354,11 @@ int main(int argc, char **argv)
     }
     bs_http *srv = NULL;
     if (http) {
-        bs_http_opts hto = {.listen = http, .web = webdir, .leaflet = leaflet, .tiles = tiles};
+        bs_http_opts hto = {.listen = http,
+                            .web = webdir,
+                            .leaflet = leaflet,
+                            .tiles = tiles,
+                            .token = token[0] ? token : NULL};
         rc = bs_http_start(h, &hto, &srv, err, sizeof err);
         if (rc != RW_OK) {
             fprintf(stderr, "ripwatch-base: %s\n", err);

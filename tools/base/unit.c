@@ -36,7 +36,7 @@ typedef struct {
     rw_regmap_snapshot st;
     int have_status;
     uint16_t seq_done, heat_done, ground_seq;
-    int have_alerts, have_heat, have_ground;
+    int have_alerts, have_heat, have_ground, have_settings;
     int ground_base; /* the status block's ground_base: 0 for a server without one */
     uint16_t regs[RW_HT_HEADER + RW_REGMAP_MAX_CELLS / 2];
     uint8_t cells[RW_REGMAP_MAX_CELLS];
@@ -178,6 +178,35 @@ static int poll_ground(link_t *l)
     return 0;
 }
 
+/* The settings: read once a connection (and after a write); a write the
+ * page asked for is done here, as one request, validated whole by ripwatch. */
+static int poll_settings(link_t *l)
+{
+    bs_hub *h = l->p->hub;
+    uint16_t reg[RW_HR_COUNT];
+    long id;
+    if (bs_hub_settings_take(h, l->p->u, reg, &id)) {
+        if (modbus_write_registers(l->ctx, RW_HR_THRESHOLD, RW_HR_COUNT, reg) == RW_HR_COUNT) {
+            bs_hub_settings_done(h, l->p->u, id, RW_OK, "applied");
+        } else {
+            int e = errno;
+            bs_hub_settings_done(h, l->p->u, id, e == EMBXILVAL ? RW_ERANGE : RW_EIO,
+                                 e == EMBXILVAL ? "refused by ripwatch: a value is out of its range"
+                                                : modbus_strerror(e));
+            if (e != EMBXILVAL)
+                return -1;
+        }
+        l->have_settings = 0;
+    }
+    if (l->have_settings)
+        return 0;
+    if (modbus_read_registers(l->ctx, RW_HR_THRESHOLD, RW_HR_COUNT, reg) != RW_HR_COUNT)
+        return -1;
+    bs_hub_settings_read(h, l->p->u, reg);
+    l->have_settings = 1;
+    return 0;
+}
+
 static int poll_alerts(link_t *l)
 {
     for (int attempt = 0; attempt < 4; attempt++) {
@@ -276,7 +305,8 @@ static void poll_once(link_t *l)
             else
                 link_say(l, BS_LINK_DOWN, "no answer from ripwatch (%s); retrying",
                          modbus_strerror(e));
-            l->have_alerts = l->have_heat = l->have_ground = 0; /* read it all again once back */
+            /* read it all again once back */
+            l->have_alerts = l->have_heat = l->have_ground = l->have_settings = 0;
             close_link(l);
         } else if (rc == -1 && l->up) {
             bs_hub_link(l->p->hub, l->p->u, BS_LINK_NOISY, NULL);
@@ -287,7 +317,7 @@ static void poll_once(link_t *l)
     if (l->have_status && (st.start_unix != l->st.start_unix || st.uptime_s + 2 < l->st.uptime_s)) {
         link_say(l, -1, "ripwatch restarted (uptime %u s); resynchronising", st.uptime_s);
         bs_hub_clear_unit(l->p->hub, l->p->u);
-        l->have_alerts = l->have_heat = l->have_ground = 0;
+        l->have_alerts = l->have_heat = l->have_ground = l->have_settings = 0;
     }
     if (!l->up) {
         if (l->ever_up)
@@ -311,10 +341,14 @@ static void poll_once(link_t *l)
                  st.pose_age_ds / 10.0);
     else if (l->have_status && st.pose != l->st.pose && l->st.pose == RW_POSE_STALE)
         link_say(l, -1, "the drone's pose is fresh again");
+    if (l->have_status && st.settings_gen != l->st.settings_gen)
+        l->have_settings = 0; /* written by someone: read them again */
     l->st = st;
     l->have_status = 1;
     bs_hub_status(l->p->hub, l->p->u, &st, &lk);
     if (l->ground_base == RW_IR_GROUND && poll_ground(l) != 0)
+        return;
+    if (poll_settings(l) != 0)
         return;
     if ((!l->have_alerts || st.seq != l->seq_done) && poll_alerts(l) != 0)
         return;

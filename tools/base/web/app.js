@@ -273,6 +273,7 @@
     if (r.lat !== null) {
       s += '<div class="small">' + r.area_m2 + ' m² at ' + r.lat.toFixed(6) + ', ' + r.lon.toFixed(6);
       if (r.from_drone_m !== undefined) s += '; ' + r.from_drone_m + ' m ' + compass(r.from_drone_bearing_deg) + ' of the drone';
+      s += '; the beach is ' + compass((r.heading_deg + 180) % 360) + ' of it';
       s += '</div>';
     } else s += '<div class="small">no position (the unit has no camera pose)</div>';
     if (r.acknowledged) s += '<div class="small">acknowledged by ' + esc(r.acknowledged.by) + ' at ' + hhmm(r.acknowledged.at) + '</div>';
@@ -312,9 +313,35 @@
     rw.stale = stale.map(function (u) { return u.name; });
     var worst = st.units.some(function (u) { return u.link === 'down' || u.link === 'connecting'; }) ? 'down' : st.units.some(function (u) { return u.link === 'noisy'; }) ? 'noisy' : 'ok';
     $('conn').className = 'badge ' + worst; $('conn').textContent = 'link ' + worst;
+    fillSettings(st);
     drawDrones(st); drawRips(st); fit(st); fetchGrids(st);
     if (st.units[0]) drawGridPicture(st.units[0]);
   }
+
+  /* ---- settings (only with ripwatch-base --settings-token-file) ---- */
+  var setDirty = false, SET = ['threshold', 'window_s', 'min_area_px', 'persist_s', 'clear_s', 'alert_min_area_m2'];
+  var form = $('settings-form');
+  form.addEventListener('input', function () { setDirty = true; });
+  $('set-unit').addEventListener('change', function () { setDirty = false; fillSettings(rw.state); });
+  function fillSettings(st) {
+    $('settings').hidden = !st.settings_write;
+    if (!st.settings_write) return;
+    var sel = $('set-unit'), names = st.units.map(function (u) { return u.name; });
+    if (sel.options.length !== names.length) sel.innerHTML = names.map(function (n) { return '<option>' + esc(n) + '</option>'; }).join('');
+    var u = st.units.filter(function (x) { return x.name === sel.value; })[0];
+    if (setDirty || !u || !u.settings) return;
+    SET.forEach(function (k) { form.elements[k].value = u.settings[k]; });
+  }
+  form.addEventListener('submit', function (ev) {
+    ev.preventDefault();
+    var body = new URLSearchParams({ unit: $('set-unit').value, token: form.elements.token.value });
+    SET.forEach(function (k) { body.append(k, form.elements[k].value); });
+    $('set-status').textContent = 'writing…';
+    fetch('/api/settings', { method: 'POST', headers: { 'X-Ripwatch': '1' }, body: body })
+      .then(function (r) { return r.text().then(function (t) { return [r.ok, t]; }); })
+      .then(function (a) { $('set-status').textContent = a[0] ? 'applied' : a[1]; if (a[0]) setDirty = false; rw.settingsResult = a[0] ? 'applied' : a[1]; })
+      .catch(function () { $('set-status').textContent = 'the station did not answer'; });
+  });
 
   function tick() { $('clock').textContent = hhmm(now()); }
   setInterval(tick, 1000); tick();
