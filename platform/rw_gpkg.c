@@ -130,7 +130,8 @@ static long long pragma_int(sqlite3 *db, const char *sql, int *rc)
 
 /* The existing file's schema: the GeoPackage's ids, rip_events' columns in
  * order and its geometry column. */
-static int check_schema(const char *path, sqlite3 *db, char *err, size_t errlen)
+static int check_schema(const char *path, sqlite3 *db, int writable, int *old, char *err,
+                        size_t errlen)
 {
     int rc;
     long long app = pragma_int(db, "PRAGMA application_id", &rc);
@@ -159,14 +160,23 @@ static int check_schema(const char *path, sqlite3 *db, char *err, size_t errlen)
                                " 'rip_events' AND column_name = 'geom' AND geometry_type_name ="
                                " 'POINT' AND srs_id = 4326",
                                &rc);
+    *old = 0;
     if (same && n == NCOL - 2 && rc == SQLITE_OK && geo == 1) {
-        /* a history from before the merged rips and acknowledgements: the
-         * two columns are added, its rows keep NULL in them */
-        rc = exec_retry(db, "ALTER TABLE rip_events ADD COLUMN rip TEXT;"
-                            " ALTER TABLE rip_events ADD COLUMN acknowledged_by TEXT;");
-        if (rc != SQLITE_OK)
-            return db_fail(path, db, rc, "cannot add the rip and acknowledged_by columns", err,
-                           errlen);
+        /* a history from before the merged rips and acknowledgements: a
+         * writer adds the two columns (its rows keep NULL in them) in one
+         * transaction; a reader sees them as NULL (open_history) */
+        *old = 1;
+        if (!writable)
+            return RW_OK;
+        rc = exec_retry(db, "BEGIN IMMEDIATE; ALTER TABLE rip_events ADD COLUMN rip TEXT;"
+                            " ALTER TABLE rip_events ADD COLUMN acknowledged_by TEXT; COMMIT;");
+        if (rc != SQLITE_OK) {
+            int r = db_fail(path, db, rc, "cannot add the rip and acknowledged_by columns", err,
+                            errlen);
+            sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
+            return r;
+        }
+        *old = 0;
         return RW_OK;
     }
     if (!same || n != NCOL || rc != SQLITE_OK || geo != 1) {
@@ -214,6 +224,16 @@ static int open_db(const char *path, int flags, sqlite3 **db, char *err, size_t 
     return RW_OK;
 }
 
+long rw_gpkg_max_rip(rw_gpkg *g)
+{
+    int rc;
+    long long v = pragma_int(g->db,
+                             "SELECT coalesce(max(CAST(substr(rip, 2) AS INTEGER)), 0) FROM"
+                             " rip_events WHERE rip GLOB 'R[0-9]*'",
+                             &rc);
+    return rc == SQLITE_OK && v > 0 ? (long)v : 0;
+}
+
 void rw_gpkg_close(rw_gpkg *g)
 {
     if (!g)
@@ -253,7 +273,9 @@ int rw_gpkg_open(const char *path, rw_gpkg **out, char *err, size_t errlen)
         long long ntab = pragma_int(g->db, "SELECT count(*) FROM sqlite_master", &rc);
         fresh = rc == SQLITE_OK && ntab == 0;
     }
-    r = fresh ? create_schema(path, g->db, err, errlen) : check_schema(path, g->db, err, errlen);
+    int old = 0;
+    r = fresh ? create_schema(path, g->db, err, errlen)
+              : check_schema(path, g->db, 1, &old, err, errlen);
     if (r != RW_OK) {
         rw_gpkg_close(g);
         return r;
@@ -401,8 +423,22 @@ static int open_history(const char *path, sqlite3 **db, char *err, size_t errlen
         rw_errf(err, errlen, "%s: %s", path, strerror(errno));
         return RW_ERRNO(errno);
     }
-    int r = open_db(path, SQLITE_OPEN_READONLY, db, err, errlen);
-    if (r == RW_OK && (r = check_schema(path, *db, err, errlen)) != RW_OK) {
+    int r = open_db(path, SQLITE_OPEN_READONLY, db, err, errlen), old = 0;
+    if (r == RW_OK)
+        r = check_schema(path, *db, 0, &old, err, errlen);
+    /* the readers' view: an older history's rows with NULL rip and
+     * acknowledged_by (a TEMP view: the file itself is not written) */
+    if (r == RW_OK) {
+        int rc =
+            sqlite3_exec(*db,
+                         old ? "CREATE TEMP VIEW rip_events_v AS SELECT *, NULL AS rip,"
+                               " NULL AS acknowledged_by FROM main.rip_events"
+                             : "CREATE TEMP VIEW rip_events_v AS SELECT * FROM main.rip_events",
+                         NULL, NULL, NULL);
+        if (rc != SQLITE_OK)
+            r = db_fail(path, *db, rc, "cannot read", err, errlen);
+    }
+    if (r != RW_OK) {
         sqlite3_close(*db);
         *db = NULL;
     }
@@ -485,13 +521,14 @@ int rw_gpkg_export_geojson(const char *path_gpkg, const char *from_utc, const ch
     char *buf;
     size_t len;
     FILE *f;
-    int r = open_query(path_gpkg,
-                       "SELECT fid, lat, lon, time_utc, event, unit, alert_id, area_m2,"
-                       " speed_m_s, speed_sigma_m_s, heading_deg, likelihood_peak,"
-                       " likelihood_mean, confidence, evidence, first_seen_s,"
-                       " last_seen_s, rip, acknowledged_by FROM rip_events WHERE time_utc >= ?1 AND"
-                       " time_utc < ?2 ORDER BY time_utc, fid",
-                       out_path, &db, &st, &f, &buf, &len, err, errlen);
+    int r =
+        open_query(path_gpkg,
+                   "SELECT fid, lat, lon, time_utc, event, unit, alert_id, area_m2,"
+                   " speed_m_s, speed_sigma_m_s, heading_deg, likelihood_peak,"
+                   " likelihood_mean, confidence, evidence, first_seen_s,"
+                   " last_seen_s, rip, acknowledged_by FROM rip_events_v WHERE time_utc >= ?1 AND"
+                   " time_utc < ?2 ORDER BY time_utc, fid",
+                   out_path, &db, &st, &f, &buf, &len, err, errlen);
     if (r != RW_OK)
         return r;
     sqlite3_bind_text(st, 1, from_utc, -1, SQLITE_STATIC);
@@ -561,10 +598,10 @@ int rw_gpkg_daily_report(const char *path_gpkg, const char *date, const char *ou
         path_gpkg,
         "SELECT unit, sum(r IS NOT NULL), max(vmax), min(r), max(c),"
         " sum((julianday(coalesce(c, last)) - julianday(coalesce(r, first))) * 1440.0)"
-        " FROM (SELECT unit, alert_id, min(CASE WHEN event = 'raised' THEN time_utc END) AS r,"
+        " FROM (SELECT unit, min(CASE WHEN event = 'raised' THEN time_utc END) AS r,"
         " max(CASE WHEN event = 'cleared' THEN time_utc END) AS c, min(time_utc) AS first,"
-        " max(time_utc) AS last, max(speed_m_s) AS vmax FROM rip_events"
-        " WHERE substr(time_utc, 1, 10) = ?1 GROUP BY unit, alert_id)"
+        " max(time_utc) AS last, max(speed_m_s) AS vmax FROM rip_events_v"
+        " WHERE substr(time_utc, 1, 10) = ?1 GROUP BY unit, coalesce(rip, alert_id))"
         " GROUP BY unit ORDER BY unit",
         out_csv ? out_csv : "report", &db, &st, &f, &buf, &len, err, errlen);
     if (r != RW_OK)

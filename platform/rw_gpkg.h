@@ -40,6 +40,10 @@ int rw_gpkg_open(const char *path, rw_gpkg **out, char *err, size_t errlen);
 /* Append one event (one transaction) and widen gpkg_contents' bounds. */
 int rw_gpkg_append(rw_gpkg *g, const rw_gpkg_event *e, char *err, size_t errlen);
 
+/* The largest rip number in the history ("R12" -> 12), 0 without one: a
+ * station that restarts numbers its rips on from it. */
+long rw_gpkg_max_rip(rw_gpkg *g);
+
 void rw_gpkg_close(rw_gpkg *g);
 
 /* The GeoPackage binary geometry of the point (lon, lat) in srs 4326:

@@ -179,7 +179,10 @@ static void test_ack(void **st)
     js = bs_hub_state_json(h, &len);
     assert_non_null(strstr(js, "\"alarm\": false"));
     assert_non_null(strstr(js, "\"acknowledged\": {\"by\": \"J. \\\"Rivera\\\"\""));
+    free(js);
+    js = bs_hub_lists_json(h, &len);
     assert_non_null(strstr(js, "\"event\": \"acknowledged\""));
+    assert_non_null(strstr(js, "\"event\": \"raised\""));
     free(js);
     bs_hub_close(h);
     sqlite3 *db;
@@ -209,25 +212,27 @@ static void test_bounded(void **st)
         rw_regmap_alert a = alert((uint16_t)(1 + i % 60000), north(i % 7 * 300), -80.0, 400, 300);
         bs_hub_alerts(h, i % 2, &a, 1);
         bs_hub_alerts(h, i % 2, NULL, 0);
-        if (i == 400) {
-            char *js = bs_hub_state_json(h, &first);
+        if (i == 600) {
+            char *js = bs_hub_lists_json(h, &first);
             free(js);
         }
     }
-    assert_int_equal(h->n_ev, BS_MAX_EVENTS);
+    assert_int_equal(h->n_ev, BS_MAX_EVENTS); /* raised and cleared: changes are not listed */
     assert_int_equal(h->n_cleared, BS_MAX_CLEARED);
     assert_int_equal(h->n_rips, 0);
-    char *js = bs_hub_state_json(h, &len);
+    char *js = bs_hub_lists_json(h, &len);
     free(js);
-    /* the state is as long after 6000 events as after 800 (within digits) */
+    /* the lists are as long after 6000 events as after 800 (within digits) */
     assert_true(len < first + first / 20 && len > first - first / 20);
-    /* more active rips than slots: the oldest makes room */
-    for (int i = 0; i < BS_MAX_RIPS + 5; i++) {
-        rw_regmap_alert a = alert((uint16_t)(i + 1), north(i * 1000), -80.0, 400, 300);
-        h->unit[0].n_known = 0;
-        bs_hub_alerts(h, 0, &a, 1);
+    /* every slot of both units, far apart: as many rips, none lost */
+    rw_regmap_alert full[RW_REGMAP_MAX_ALERTS];
+    for (int u = 0; u < 2; u++) {
+        for (int i = 0; i < RW_REGMAP_MAX_ALERTS; i++)
+            full[i] = alert((uint16_t)(i + 1), north((u * 40 + i) * 1000.0), -80.0, 400, 300);
+        bs_hub_alerts(h, u, full, RW_REGMAP_MAX_ALERTS);
     }
-    assert_int_equal(h->n_rips, BS_MAX_RIPS);
+    assert_int_equal(h->n_rips, 2 * RW_REGMAP_MAX_ALERTS);
+    assert_true(BS_MAX_RIPS >= BS_MAX_UNITS * RW_REGMAP_MAX_ALERTS);
     bs_hub_close(h);
 }
 

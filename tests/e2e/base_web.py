@@ -4,7 +4,7 @@ Called by base_web.sh: BUILD TMP TRUTH_LAT TRUTH_LON SCREENSHOT. Prints one
 "ok:" or "FAIL:" line a check and "N passed, M failed" (tests/e2e/lib.sh's
 shape); exits 1 on any failure."""
 import json, math, os, signal, socket, sqlite3, subprocess, sys, time
-import urllib.error, urllib.parse, urllib.request
+import http.client, urllib.error, urllib.parse, urllib.request
 
 from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
@@ -148,6 +148,19 @@ try:
     check("the history has who acknowledged it", rows and rows[0][0] == "tower3" and rows[0][1] == "J. Rivera",
           str(rows))
 
+    # the API itself, and a foreign Host (DNS rebinding) refused
+    with urllib.request.urlopen("http://127.0.0.1:%d/api/state" % HP, timeout=5) as r:
+        st2 = json.loads(r.read().decode())
+    check("GET /api/state answers the state as JSON", st2["version"] == 1 and st2["units"][0]["name"] == "tower3"
+          and st2["rips"][0]["key"] == key, "%d rips" % len(st2["rips"]))
+    conn = http.client.HTTPConnection("127.0.0.1", HP, timeout=5)
+    conn.request("POST", "/api/ack", body="key=%s&by=evil" % key,
+                 headers={"Host": "rebound.example:%d" % HP, "X-Ripwatch": "1",
+                          "Content-Type": "application/x-www-form-urlencoded"})
+    resp = conn.getresponse()
+    check("a request naming another Host is refused (421)", resp.status == 421, "%d" % resp.status)
+    conn.close()
+
     # the settings, behind the token
     def post(path, fields, header=True):
         body = urllib.parse.urlencode(fields).encode()
@@ -203,9 +216,13 @@ try:
     up = wait("up", lambda: js("var u = window.ripwatch.state.units[0]; return u.link === 'ok' && !u.stale && "
                                "document.getElementById('stale').hidden"), 20)
     check("ripwatch back: link ok and the banner gone", up, "%.1f s" % (time.time() - t0))
-    check("the restart cleared the old rip visibly (notice, cleared list)",
-          wait("cleared", lambda: js("return window.ripwatch.state.cleared.length >= 1 && "
-                                     "!document.getElementById('notice').hidden"), 10))
+    check("the restart cleared the old rip visibly and audibly (notice, cleared list, low tone)",
+          wait("cleared", lambda: js("return window.ripwatch.lists && window.ripwatch.lists.cleared.length >= 1 && "
+                                     "!document.getElementById('notice').hidden && window.ripwatch.alarm.clearTones >= 1"), 10))
+    check("the grid is drawn on one canvas (no canvas left behind per update)",
+          js("return document.querySelectorAll('.leaflet-grid-pane canvas').length") == 1,
+          "%s canvases after %s updates" % (js("return document.querySelectorAll('.leaflet-grid-pane canvas').length"),
+                                            js("return window.ripwatch.updates")))
 finally:
     if drv:
         drv.quit()

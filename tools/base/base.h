@@ -16,16 +16,17 @@
 #define BASE_H
 
 #include <pthread.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 
 #include "rw_regmap.h"
 
 #define BS_MAX_UNITS 8
-#define BS_MAX_RIPS 64     /* active merged rips */
-#define BS_MAX_MEMBERS 8   /* alerts merged into one rip */
+#define BS_MAX_RIPS (BS_MAX_UNITS * RW_REGMAP_MAX_ALERTS) /* active rips: never full */
+#define BS_MAX_MEMBERS 8                                  /* alerts merged into one rip */
 #define BS_MAX_CLEARED 100 /* cleared rips kept for the page (24 h) */
-#define BS_MAX_EVENTS 300  /* events kept for the page (24 h) */
+#define BS_MAX_EVENTS 1000 /* raised, cleared, acknowledged kept for the page (24 h) */
 #define BS_KEEP_S 86400.0  /* how long the page's lists reach back */
 #define BS_NAME_LEN 64
 
@@ -117,7 +118,8 @@ typedef struct {
 } bs_hub_opts;
 
 typedef struct bs_hub {
-    pthread_mutex_t lock;
+    pthread_mutex_t lock;     /* the state */
+    pthread_mutex_t out_lock; /* the outputs (emit), never taken with lock held */
     pthread_cond_t changed;
     bs_hub_opts o;
     int n_units;
@@ -129,11 +131,13 @@ typedef struct bs_hub {
     bs_event ev[BS_MAX_EVENTS]; /* ring */
     int ev_head, n_ev;
     long next_key, next_write;
-    uint64_t rev; /* changes with anything the page shows */
+    uint64_t rev;       /* changes with anything the page shows */
+    uint64_t major_rev; /* ... but a unit's counters (frames, uptime, fps) */
+    uint64_t lists_rev; /* changes with the cleared rips and the events */
     int stopping;
-    long events; /* unit events since start */
-    FILE *csv, *jsonl;
-    void *gpkg; /* rw_gpkg */
+    long events;       /* unit events since start (out_lock) */
+    FILE *csv, *jsonl; /* out_lock */
+    void *gpkg;        /* rw_gpkg, out_lock */
     char hist_msg[1024];
     void *mqtt; /* rw_mqtt */
     char mqtt_msg[512];
@@ -170,9 +174,16 @@ void bs_hub_settings_done(bs_hub *h, int u, long id, int rc, const char *msg);
 char *bs_hub_state_json(bs_hub *h, size_t *len);
 /* One unit's latest grid as JSON, malloc'd; NULL if none. */
 char *bs_hub_grid_json(bs_hub *h, const char *unit, size_t *len);
-/* Wait until rev differs from *rev or timeout_s passes; *rev gets the
- * current one. Returns 1 on change, 0 on time-out, -1 when stopping. */
-int bs_hub_wait(bs_hub *h, uint64_t *rev, double timeout_s);
+/* The cleared rips and the events of the last 24 hours, newest first, as
+ * JSON, malloc'd (the state says their lists_rev). */
+char *bs_hub_lists_json(bs_hub *h, size_t *len);
+/* Wait until rev differs from *rev or timeout_s passes; *rev and *major get
+ * the current ones. Returns 2 on a major change, 1 when only a unit's
+ * counters changed, 0 on time-out, -1 when stopping. */
+int bs_hub_wait(bs_hub *h, uint64_t *rev, uint64_t *major, double timeout_s);
+/* Sleep s seconds, or less when stopping (then -1). */
+int bs_hub_sleep(bs_hub *h, double s);
+void bs_hub_set_mqtt(bs_hub *h, const char *line);
 void bs_hub_stop(bs_hub *h);
 int bs_units_merge(const rw_regmap_alert *a, const rw_regmap_alert *b, double merge_m);
 double bs_distance_m(double lat1, double lon1, double lat2, double lon2);
@@ -184,7 +195,7 @@ typedef struct {
     const char *port;
     void *cfg; /* rw_config */
     double interval, timeout;
-    volatile int *stop;
+    volatile sig_atomic_t *stop;
     pthread_t th;
 } bs_poller;
 int bs_poller_start(bs_poller *p);

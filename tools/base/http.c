@@ -3,6 +3,7 @@
  *   GET  /  /app.js  /style.css        the page (tools/base/web), read at start-up
  *   GET  /leaflet/...                  Leaflet from Debian's libjs-leaflet, read at start-up
  *   GET  /api/state                    the station's state (docs/base-station.md)
+ *   GET  /api/lists                    the cleared rips and the events of 24 hours
  *   GET  /api/events                   the same, pushed as Server-Sent Events
  *   GET  /api/grid?unit=NAME           a unit's latest likelihood grid
  *   GET  /api/config                   the tiles' extent, the settings' availability
@@ -10,7 +11,8 @@
  *   POST /api/ack                      key=R12&by=NAME: acknowledge a rip
  *   POST /api/settings                 unit=NAME&token=T&threshold=..: write a unit's
  *                                      settings (only with --settings-token-file)
- * Nothing else: every other path is 404, every other method 405. A request
+ * Nothing else: every other path is 404, every other method 405; a Host
+ * that is not an address or this machine's name is 421 (host_ok). A request
  * reaches no shell and no file path (the files are a fixed table read at
  * start-up); the tiles' numbers are parsed whole and bound as SQL
  * parameters. POST needs the header X-Ripwatch: 1, which a page of another
@@ -23,11 +25,13 @@
 #include <netdb.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <microhttpd.h>
+#include <mosquitto.h>
 #include <sqlite3.h>
 
 #include "base.h"
@@ -38,6 +42,7 @@
 #define HTTP_BODY_MAX 1024
 #define HTTP_FILE_MAX (4 << 20)
 #define SSE_KEEPALIVE_S 15.0
+#define SSE_MINOR_S 5.0
 
 typedef struct {
     const char *url, *rel, *type;
@@ -68,6 +73,8 @@ struct bs_http {
     char *config_json;
     size_t config_len;
     char token[128]; /* "" : the settings are read-only */
+    int port;
+    char hostname[256]; /* this machine's name, for host_ok */
 };
 
 /* One request's state between the handler's calls. */
@@ -91,7 +98,8 @@ static const struct {
 
 typedef struct {
     bs_http *s;
-    uint64_t rev;
+    uint64_t rev, major;
+    int minor; /* a unit's counters changed since the last state */
     double last_sent;
     char *pending;
     size_t len, off;
@@ -115,7 +123,8 @@ static int read_file(const char *path, char **data, size_t *len)
         free(buf);
         return RW_EIO;
     }
-    *data = buf;
+    char *fit = realloc(buf, n ? n : 1);
+    *data = fit ? fit : buf;
     *len = n;
     return RW_OK;
 }
@@ -166,25 +175,39 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
         free(e->pending);
         e->pending = NULL;
         e->len = e->off = 0;
-        int changed = 1;
-        if (!e->first) {
-            /* at most one state a poll period; a comment line keeps the
-             * connection (and proxies) alive when nothing changes */
-            double wait = e->last_sent + h->o.poll_s - bs_mono();
-            if (wait > 0) {
-                struct timespec ts = {(time_t)wait, (long)((wait - (time_t)wait) * 1e9)};
-                nanosleep(&ts, NULL);
-            }
-            changed = bs_hub_wait(h, &e->rev, SSE_KEEPALIVE_S);
-            if (changed < 0)
-                return MHD_CONTENT_READER_END_OF_STREAM;
-        }
+        /* a change the page shows goes out at once, but at most once a poll
+         * period; a unit's counters alone at most every SSE_MINOR_S; a
+         * comment line keeps the connection (and proxies) alive */
+        int state = e->first, keepalive = 0;
         e->first = 0;
-        if (!changed) {
+        while (!state && !keepalive) {
+            double since = bs_mono() - e->last_sent;
+            double limit = e->minor ? SSE_MINOR_S : SSE_KEEPALIVE_S;
+            if (since >= limit) {
+                state = e->minor;
+                keepalive = !e->minor;
+                break;
+            }
+            int rc = bs_hub_wait(h, &e->rev, &e->major, limit - since);
+            if (rc < 0)
+                return MHD_CONTENT_READER_END_OF_STREAM;
+            if (rc == 2) {
+                double gap = h->o.poll_s - (bs_mono() - e->last_sent);
+                if (gap > 0 && bs_hub_sleep(h, gap) < 0)
+                    return MHD_CONTENT_READER_END_OF_STREAM;
+                state = 1;
+            } else if (rc == 1) {
+                e->minor = 1;
+            }
+        }
+        e->last_sent = bs_mono();
+        if (keepalive) {
             e->pending = strdup(": keep-alive\n\n");
             e->len = e->pending ? strlen(e->pending) : 0;
             continue;
         }
+        bs_hub_wait(h, &e->rev, &e->major, 0); /* what this state shows */
+        e->minor = 0;
         size_t jl;
         char *js = bs_hub_state_json(h, &jl);
         if (!js)
@@ -200,7 +223,6 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
         memcpy(e->pending + sizeof head - 1 + jl, "\n\n", 2);
         e->len = sizeof head - 1 + jl + 2;
         free(js);
-        e->last_sent = bs_mono();
     }
     size_t n = e->len - e->off < max ? e->len - e->off : max;
     memcpy(buf, e->pending + e->off, n);
@@ -403,10 +425,12 @@ static int parse_key(const char *s, long *key)
     return 0;
 }
 
-/* A name: 1..63 bytes of printable text (UTF-8 allowed), no control
- * characters, trimmed of spaces. */
+/* A name: 1..63 bytes of valid UTF-8 (libmosquitto's check, as the name goes
+ * into MQTT payloads), no control characters, trimmed of spaces. */
 static int clean_name(char *s)
 {
+    if (mosquitto_validate_utf8(s, (int)strlen(s)) != MOSQ_ERR_SUCCESS)
+        return -1;
     for (const unsigned char *p = (const unsigned char *)s; *p; p++)
         if (*p < 0x20 || *p == 0x7f)
             return -1;
@@ -489,6 +513,47 @@ static enum MHD_Result do_settings(bs_http *s, struct MHD_Connection *c, request
     return send_text(c, rc == RW_ERANGE ? MHD_HTTP_BAD_REQUEST : MHD_HTTP_BAD_GATEWAY, line);
 }
 
+/* The Host a request names: this server's port and a name that cannot be
+ * someone else's (an IP address, localhost, this machine's name), so a page
+ * whose own name was re-pointed at this address (DNS rebinding) is refused.
+ * A request without Host (HTTP/1.0) is taken. */
+static int host_ok(const bs_http *s, const char *host)
+{
+    if (!host)
+        return 1;
+    char name[256];
+    const char *port = NULL;
+    size_t n;
+    if (host[0] == '[') {
+        const char *end = strchr(host, ']');
+        if (!end)
+            return 0;
+        n = (size_t)(end - host - 1);
+        if (n >= sizeof name)
+            return 0;
+        memcpy(name, host + 1, n);
+        port = end[1] == ':' ? end + 2 : (end[1] ? "" : NULL);
+    } else {
+        const char *colon = strrchr(host, ':');
+        n = colon ? (size_t)(colon - host) : strlen(host);
+        if (n >= sizeof name)
+            return 0;
+        memcpy(name, host, n);
+        port = colon ? colon + 1 : NULL;
+    }
+    name[n] = 0;
+    if (port ? atoi(port) != s->port || strspn(port, "0123456789") != strlen(port) : s->port != 80)
+        return 0;
+    unsigned char addr[16];
+    if (inet_pton(AF_INET, name, addr) == 1 || inet_pton(AF_INET6, name, addr) == 1)
+        return 1;
+    if (!strcasecmp(name, "localhost") || (s->hostname[0] && !strcasecmp(name, s->hostname)))
+        return 1;
+    char local[300];
+    snprintf(local, sizeof local, "%s.local", s->hostname);
+    return s->hostname[0] && !strcasecmp(name, local);
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url,
                               const char *method, const char *version, const char *upload,
                               size_t *upload_size, void **con_cls)
@@ -503,6 +568,9 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return MHD_NO;
         rq->post = post;
         *con_cls = rq;
+        if (!host_ok(s, MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host")))
+            return send_text(c, MHD_HTTP_MISDIRECTED_REQUEST,
+                             "unknown Host: use this station's address or name\n");
         if (post && (!strcmp(url, "/api/ack") || !strcmp(url, "/api/settings"))) {
             const char *xr = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ripwatch");
             if (!xr || strcmp(xr, "1"))
@@ -517,6 +585,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
     request *rq = *con_cls;
     if (*upload_size) {
         rq->body += *upload_size;
+        if (rq->body > 64 * HTTP_BODY_MAX)
+            return MHD_NO; /* far too large: the connection is closed */
         if (rq->body > HTTP_BODY_MAX)
             rq->too_big = 1;
         else if (rq->pp && MHD_post_process(rq->pp, upload, *upload_size) != MHD_YES)
@@ -538,8 +608,14 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return send_buf(c, MHD_HTTP_OK, FILES[i].type, FILES[i].data, FILES[i].len,
                             MHD_RESPMEM_PERSISTENT, FILES[i].leaflet);
     size_t len = 0;
-    if (!strcmp(url, "/api/state"))
-        return send_json(c, bs_hub_state_json(s->hub, &len), len);
+    if (!strcmp(url, "/api/state")) {
+        char *js = bs_hub_state_json(s->hub, &len);
+        return send_json(c, js, len);
+    }
+    if (!strcmp(url, "/api/lists")) {
+        char *js = bs_hub_lists_json(s->hub, &len);
+        return send_json(c, js, len);
+    }
     if (!strcmp(url, "/api/events"))
         return send_sse(s, c);
     if (!strcmp(url, "/api/config")) {
@@ -639,6 +715,10 @@ int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, si
         snprintf(path, sizeof path, "%s/%s", FILES[i].leaflet ? o->leaflet : o->web, FILES[i].rel);
         rc = read_file(path, &FILES[i].data, &FILES[i].len);
         if (rc != RW_OK) {
+            for (int j = 0; j < i; j++) {
+                free(FILES[j].data);
+                FILES[j].data = NULL;
+            }
             rw_errf(err, errlen, "%s: %s%s", path, rw_strerror(rc),
                     FILES[i].leaflet ? " (Leaflet: apt-get install libjs-leaflet, or --leaflet DIR)"
                                      : " (the page's files: --web DIR)");
@@ -651,6 +731,10 @@ int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, si
         return RW_ENOMEM;
     }
     s->hub = h;
+    s->port = ss.ss_family == AF_INET6 ? ntohs(((struct sockaddr_in6 *)&ss)->sin6_port)
+                                       : ntohs(((struct sockaddr_in *)&ss)->sin_port);
+    if (gethostname(s->hostname, sizeof s->hostname - 1) != 0)
+        s->hostname[0] = 0;
     if (o->token)
         snprintf(s->token, sizeof s->token, "%s", o->token);
     if (o->tiles && (rc = open_tiles(s, o->tiles, err, errlen)) != RW_OK) {

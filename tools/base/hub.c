@@ -63,23 +63,58 @@ int bs_units_merge(const rw_regmap_alert *a, const rw_regmap_alert *b, double me
     return d <= ra + rb + merge_m;
 }
 
+static struct timespec deadline(double timeout_s);
+
+/* Something the page shows changed (major: more than a unit's counters). */
+static void bump(bs_hub *h, int major)
+{
+    h->rev++;
+    if (major)
+        h->major_rev++;
+    pthread_cond_broadcast(&h->changed);
+}
+
 /* ---- outputs of one unit event -------------------------------------------- */
 
-static void open_outputs(bs_hub *h)
+/* DIR/alerts.csv and DIR/alerts.jsonl for appending. An alerts.csv of the
+ * other column set (one unit against several) is refused: its rows would
+ * not match its header. */
+static int open_outputs(bs_hub *h, char *err, size_t errlen)
 {
-    char path[4096];
+    char path[4096], header[512], first[512] = "";
     struct stat sb;
+    snprintf(header, sizeof header,
+             "time_utc,event,id,lat_deg,lon_deg,area,area_unit,peak_likelihood,"
+             "mean_likelihood,speed_m_s,heading_deg,first_seen_s,last_seen_s,"
+             "confidence_pct,seen,revision,evidence,speed_sigma_m_s%s\n",
+             h->n_units > 1 ? ",unit" : "");
     snprintf(path, sizeof path, "%s/alerts.csv", h->o.out);
     int fresh = stat(path, &sb) != 0 || sb.st_size == 0;
+    if (!fresh) {
+        FILE *f = fopen(path, "r");
+        if (f) {
+            if (!fgets(first, sizeof first, f))
+                first[0] = 0;
+            fclose(f);
+        }
+        if (strcmp(first, header)) {
+            rw_errf(err, errlen,
+                    "%s: its columns are not those of a station of %s; use another --out or "
+                    "move the file",
+                    path, h->n_units > 1 ? "several units (a last column unit)" : "one unit");
+            return RW_EFORMAT;
+        }
+    }
     h->csv = fopen(path, "a");
     if (h->csv && fresh)
-        fprintf(h->csv,
-                "time_utc,event,id,lat_deg,lon_deg,area,area_unit,peak_likelihood,"
-                "mean_likelihood,speed_m_s,heading_deg,first_seen_s,last_seen_s,"
-                "confidence_pct,seen,revision,evidence,speed_sigma_m_s%s\n",
-                h->n_units > 1 ? ",unit" : "");
+        fputs(header, h->csv);
     snprintf(path, sizeof path, "%s/alerts.jsonl", h->o.out);
     h->jsonl = fopen(path, "a");
+    if (!h->csv || !h->jsonl) {
+        rw_errf(err, errlen, "%s: cannot write the outputs: %s", h->o.out, strerror(errno));
+        return RW_EIO;
+    }
+    return RW_OK;
 }
 
 static void history_warn(bs_hub *h, const char *msg)
@@ -141,7 +176,7 @@ static void event_ring(bs_hub *h, double t, const char *kind, long key, const ch
     e->at = t;
     snprintf(e->kind, sizeof e->kind, "%s", kind);
     e->key = key;
-    snprintf(e->unit, sizeof e->unit, "%s", unit);
+    snprintf(e->unit, sizeof e->unit, "%s", unit ? unit : "");
     e->id = a->id;
     e->geo = (a->flags & RW_AL_FLAG_GEO) != 0;
     e->lat = a->lat_e7 * 1e-7;
@@ -151,6 +186,7 @@ static void event_ring(bs_hub *h, double t, const char *kind, long key, const ch
     h->ev_head = (h->ev_head + 1) % BS_MAX_EVENTS;
     if (h->n_ev < BS_MAX_EVENTS)
         h->n_ev++;
+    h->lists_rev++;
 }
 
 /* The GeoJSON Feature of one event (MQTT's payload). */
@@ -193,15 +229,59 @@ static char *feature_json(const char *ts, const char *kind, const char *unit,
 static void mqtt_event(bs_hub *h, const char *ts, const char *kind, const char *unit,
                        const rw_regmap_alert *a, long key, const char *by);
 
-/* One unit's event: "NEW", "CHANGED", "CLEARED" on the unit's own outputs
- * (as they were with one unit), and in the history, on MQTT and in the
- * page's list as raised, changed, cleared. */
-static void unit_event(bs_hub *h, int u, const char *what, const rw_regmap_alert *a, long key)
+/* The events of one change, written out once the hub's lock is released
+ * (emit): standard output, the files, SQLite and MQTT may block, and the
+ * page's server must not wait for them. */
+typedef struct {
+    char what[8]; /* NEW, CHANGED, CLEARED, ACK */
+    double t;
+    int u;
+    rw_regmap_alert a;
+    long key;
+    char by[BS_NAME_LEN];
+} bs_out;
+
+typedef struct {
+    int n;
+    bs_out o[3 * RW_REGMAP_MAX_ALERTS];
+} outbox;
+
+/* Under the lock: the event in the page's list (raised, cleared,
+ * acknowledged; not every change) and in the outbox. */
+static void queue_event(bs_hub *h, outbox *box, int u, const char *what, const rw_regmap_alert *a,
+                        long key, const char *by)
 {
     double now = bs_now();
+    if (!strcmp(what, "NEW") || !strcmp(what, "CLEARED"))
+        event_ring(h, now, !strcmp(what, "NEW") ? "raised" : "cleared", key, h->unit[u].name, a,
+                   NULL);
+    if (box->n == (int)(sizeof box->o / sizeof box->o[0]))
+        return; /* cannot happen: at most 2 x 32 alerts and 8 members a change */
+    bs_out *o = &box->o[box->n++];
+    snprintf(o->what, sizeof o->what, "%s", what);
+    o->t = now;
+    o->u = u;
+    o->a = *a;
+    o->key = key;
+    snprintf(o->by, sizeof o->by, "%s", by ? by : "");
+}
+
+/* One unit's event: "NEW", "CHANGED", "CLEARED" on the unit's own outputs
+ * (as they were with one unit), and in the history and on MQTT as raised,
+ * changed, cleared; "ACK" in the history and on MQTT as acknowledged.
+ * Called with out_lock held, not the hub's lock. */
+static void emit_one(bs_hub *h, const bs_out *o)
+{
     char ts[32];
-    bs_utc(now, ts, sizeof ts);
-    const char *unit = h->unit[u].name;
+    bs_utc(o->t, ts, sizeof ts);
+    const char *unit = h->unit[o->u].name, *what = o->what;
+    const rw_regmap_alert *a = &o->a;
+    long key = o->key;
+    if (!strcmp(what, "ACK")) {
+        history_event(h, ts, "acknowledged", unit, a, key, o->by);
+        mqtt_event(h, ts, "acknowledged", unit, a, key, o->by);
+        return;
+    }
     int several = h->n_units > 1;
     int geo = (a->flags & RW_AL_FLAG_GEO) != 0;
     double lat = a->lat_e7 * 1e-7, lon = a->lon_e7 * 1e-7;
@@ -269,7 +349,16 @@ static void unit_event(bs_hub *h, int u, const char *what, const rw_regmap_alert
                                                   : "cleared";
     history_event(h, ts, kind, unit, a, key, NULL);
     mqtt_event(h, ts, kind, unit, a, key, NULL);
-    event_ring(h, now, kind, key, unit, a, NULL);
+}
+
+static void emit(bs_hub *h, const outbox *box)
+{
+    if (!box->n)
+        return;
+    pthread_mutex_lock(&h->out_lock);
+    for (int i = 0; i < box->n; i++)
+        emit_one(h, &box->o[i]);
+    pthread_mutex_unlock(&h->out_lock);
 }
 
 /* ---- merged rips ----------------------------------------------------------- */
@@ -347,10 +436,11 @@ static void retire_rip(bs_hub *h, int r, double now)
     h->cleared_head = (h->cleared_head + 1) % BS_MAX_CLEARED;
     if (h->n_cleared < BS_MAX_CLEARED)
         h->n_cleared++;
+    h->lists_rev++;
     h->rip[r] = h->rip[--h->n_rips];
 }
 
-static void raise_alert(bs_hub *h, int u, const rw_regmap_alert *a)
+static void raise_alert(bs_hub *h, outbox *box, int u, const rw_regmap_alert *a)
 {
     double now = bs_now();
     int best = -1;
@@ -376,8 +466,8 @@ static void raise_alert(bs_hub *h, int u, const rw_regmap_alert *a)
     if (best >= 0) {
         rp = &h->rip[best];
     } else {
-        if (h->n_rips == BS_MAX_RIPS) /* full: the oldest active rip makes room */
-            retire_rip(h, 0, now);
+        /* never full: each unit alert is in one rip, and there are at most
+         * BS_MAX_UNITS x RW_REGMAP_MAX_ALERTS of them */
         rp = &h->rip[h->n_rips++];
         memset(rp, 0, sizeof *rp);
         rp->key = ++h->next_key;
@@ -388,11 +478,13 @@ static void raise_alert(bs_hub *h, int u, const rw_regmap_alert *a)
     rp->nmem++;
     rp->updated = now;
     sum_rip(h, rp);
-    unit_event(h, u, "NEW", a, rp->key);
+    queue_event(h, box, u, "NEW", a, rp->key, NULL);
 }
 
 void bs_hub_alerts(bs_hub *h, int u, const rw_regmap_alert *now, int n)
 {
+    static _Thread_local outbox box; /* 16 KiB a poller thread, not on its stack */
+    box.n = 0;
     pthread_mutex_lock(&h->lock);
     bs_unit *un = &h->unit[u];
     for (int i = 0; i < n; i++) {
@@ -400,18 +492,14 @@ void bs_hub_alerts(bs_hub *h, int u, const rw_regmap_alert *now, int n)
         for (int j = 0; j < un->n_known; j++)
             if (un->known[j].id == now[i].id)
                 k = j;
-        if (k < 0) {
-            raise_alert(h, u, &now[i]);
+        int mi, r = k < 0 ? -1 : find_member(h, u, now[i].id, &mi);
+        if (r < 0) {
+            raise_alert(h, &box, u, &now[i]);
         } else if (un->known[k].rev != now[i].rev) {
-            int mi, r = find_member(h, u, now[i].id, &mi);
-            long key = 0;
-            if (r >= 0) {
-                h->rip[r].mem[mi].a = now[i];
-                h->rip[r].updated = bs_now();
-                sum_rip(h, &h->rip[r]);
-                key = h->rip[r].key;
-            }
-            unit_event(h, u, "CHANGED", &now[i], key);
+            h->rip[r].mem[mi].a = now[i];
+            h->rip[r].updated = bs_now();
+            sum_rip(h, &h->rip[r]);
+            queue_event(h, &box, u, "CHANGED", &now[i], h->rip[r].key, NULL);
         }
     }
     for (int j = 0; j < un->n_known; j++) {
@@ -421,9 +509,10 @@ void bs_hub_alerts(bs_hub *h, int u, const rw_regmap_alert *now, int n)
         if (found)
             continue;
         int mi, r = find_member(h, u, un->known[j].id, &mi);
-        long key = r >= 0 ? h->rip[r].key : 0;
-        unit_event(h, u, "CLEARED", &un->known[j], key);
-        if (r >= 0) {
+        if (r < 0)
+            continue; /* not in a rip: never raised here */
+        queue_event(h, &box, u, "CLEARED", &un->known[j], h->rip[r].key, NULL);
+        {
             bs_rip *rp = &h->rip[r];
             rp->mem[mi] = rp->mem[--rp->nmem];
             rp->updated = bs_now();
@@ -433,11 +522,13 @@ void bs_hub_alerts(bs_hub *h, int u, const rw_regmap_alert *now, int n)
                 sum_rip(h, rp);
         }
     }
-    memcpy(un->known, now, sizeof *now * (size_t)n);
+    if (n)
+        memcpy(un->known, now, sizeof *now * (size_t)n);
     un->n_known = n;
-    h->rev++;
+    bump(h, 1);
     pthread_cond_broadcast(&h->changed);
     pthread_mutex_unlock(&h->lock);
+    emit(h, &box);
 }
 
 void bs_hub_clear_unit(bs_hub *h, int u)
@@ -464,19 +555,24 @@ int bs_hub_ack(bs_hub *h, long key, const char *by)
     rp->acked = 1;
     rp->ack_at = bs_now();
     snprintf(rp->ack_by, sizeof rp->ack_by, "%s", by);
-    char ts[32];
-    bs_utc(rp->ack_at, ts, sizeof ts);
-    for (int i = 0; i < rp->nmem; i++) {
-        const char *unit = h->unit[rp->mem[i].unit].name;
-        history_event(h, ts, "acknowledged", unit, &rp->mem[i].a, key, rp->ack_by);
-        mqtt_event(h, ts, "acknowledged", unit, &rp->mem[i].a, key, rp->ack_by);
+    outbox *box = malloc(sizeof *box);
+    if (box) {
+        box->n = 0;
+        for (int i = 0; i < rp->nmem; i++)
+            queue_event(h, box, rp->mem[i].unit, "ACK", &rp->mem[i].a, key, rp->ack_by);
     }
     event_ring(h, rp->ack_at, "acknowledged", key, rp->units, &rp->sum, rp->ack_by);
-    if (!h->o.quiet)
-        fprintf(stderr, "%s ripwatch-base: rip R%ld acknowledged by %s\n", ts, key, rp->ack_by);
-    h->rev++;
+    char ts[32], who[BS_NAME_LEN];
+    bs_utc(rp->ack_at, ts, sizeof ts);
+    snprintf(who, sizeof who, "%s", rp->ack_by);
+    bump(h, 1);
     pthread_cond_broadcast(&h->changed);
     pthread_mutex_unlock(&h->lock);
+    if (box)
+        emit(h, box);
+    free(box);
+    if (!h->o.quiet)
+        fprintf(stderr, "%s ripwatch-base: rip R%ld acknowledged by %s\n", ts, key, who);
     return 0;
 }
 
@@ -502,11 +598,11 @@ void bs_hub_link(bs_hub *h, int u, int link, const char *msg)
     if (link >= 0 && un->link != link) {
         un->link = link;
         un->link_since = bs_now();
-        h->rev++;
+        bump(h, 1);
     }
     if (msg && strcmp(msg, un->link_msg)) {
         snprintf(un->link_msg, sizeof un->link_msg, "%s", msg);
-        h->rev++;
+        bump(h, 1);
     }
     pthread_cond_broadcast(&h->changed);
     pthread_mutex_unlock(&h->lock);
@@ -525,6 +621,8 @@ void bs_hub_status(bs_hub *h, int u, const rw_regmap_snapshot *st, const rw_regm
     if (lk)
         un->link_bad_prev = lk->bad;
     int link = un->bad_at > 0 && now - un->bad_at < 10 ? BS_LINK_NOISY : BS_LINK_OK;
+    int major = !un->have_status || st->state != un->st.state || st->pose != un->st.pose ||
+                st->coords != un->st.coords || st->active != un->st.active || link != un->link;
     if (link != un->link) {
         un->link = link;
         un->link_since = now;
@@ -537,8 +635,7 @@ void bs_hub_status(bs_hub *h, int u, const rw_regmap_snapshot *st, const rw_regm
     un->st.heat_h = st->heat_h;
     un->have_status = 1;
     un->last_update = now;
-    h->rev++;
-    pthread_cond_broadcast(&h->changed);
+    bump(h, major);
     pthread_mutex_unlock(&h->lock);
 }
 
@@ -546,7 +643,7 @@ void bs_hub_ground(bs_hub *h, int u, const bs_ground *g)
 {
     pthread_mutex_lock(&h->lock);
     h->unit[u].ground = *g;
-    h->rev++;
+    bump(h, 1);
     pthread_mutex_unlock(&h->lock);
 }
 
@@ -559,7 +656,7 @@ void bs_hub_grid(bs_hub *h, int u, int w, int hh, uint16_t seq, const uint8_t *c
     un->grid_seq = seq;
     un->grid_time = bs_now();
     memcpy(un->grid, cells, (size_t)w * hh);
-    h->rev++;
+    bump(h, 1);
     pthread_cond_broadcast(&h->changed);
     pthread_mutex_unlock(&h->lock);
 }
@@ -571,7 +668,7 @@ void bs_hub_settings_read(bs_hub *h, int u, const uint16_t *reg)
     pthread_mutex_lock(&h->lock);
     bs_settings *st = &h->unit[u].set;
     if (!st->have || memcmp(st->reg, reg, sizeof st->reg))
-        h->rev++;
+        bump(h, 1);
     memcpy(st->reg, reg, sizeof st->reg);
     st->have = 1;
     pthread_mutex_unlock(&h->lock);
@@ -594,11 +691,7 @@ int bs_hub_settings_get(bs_hub *h, const char *unit, int *u, uint16_t *reg)
 int bs_hub_settings_write(bs_hub *h, int u, const uint16_t *reg, double timeout_s, char *msg,
                           size_t len)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    double t = ts.tv_sec + ts.tv_nsec * 1e-9 + timeout_s;
-    ts.tv_sec = (time_t)t;
-    ts.tv_nsec = (long)((t - ts.tv_sec) * 1e9);
+    struct timespec ts = deadline(timeout_s);
     pthread_mutex_lock(&h->lock);
     bs_settings *st = &h->unit[u].set;
     long id = ++h->next_write;
@@ -614,7 +707,10 @@ int bs_hub_settings_write(bs_hub *h, int u, const uint16_t *reg, double timeout_
         rc = st->done_rc;
         snprintf(msg, len, "%s", st->done_msg);
     } else if (st->want && st->want_id == id) {
-        st->want = 0; /* too late: not written */
+        st->want = 0; /* not taken in time: not written */
+    } else {
+        snprintf(msg, len, "sent to the unit, no answer within %.0f s: it may still apply",
+                 timeout_s);
     }
     pthread_mutex_unlock(&h->lock);
     return rc;
@@ -641,7 +737,7 @@ void bs_hub_settings_done(bs_hub *h, int u, long id, int rc, const char *msg)
     st->done_id = id;
     st->done_rc = rc;
     snprintf(st->done_msg, sizeof st->done_msg, "%s", msg);
-    h->rev++;
+    bump(h, 1);
     pthread_cond_broadcast(&h->changed);
     pthread_mutex_unlock(&h->lock);
     if (!h->o.quiet) {
@@ -838,7 +934,26 @@ char *bs_hub_state_json(bs_hub *h, size_t *len)
         fprintf(f, "%s", i ? ", " : "");
         json_rip(f, h, &h->rip[i]);
     }
-    fprintf(f, "], \"cleared\": [");
+    fprintf(f, "], \"lists_rev\": %llu", (unsigned long long)h->lists_rev);
+    fprintf(f, ", \"counts\": {\"cleared\": %d, \"events\": %d", h->n_cleared, h->n_ev);
+    fprintf(f, "}}");
+    pthread_mutex_unlock(&h->lock);
+    if (fclose(f) != 0) {
+        free(buf);
+        return NULL;
+    }
+    return buf;
+}
+
+char *bs_hub_lists_json(bs_hub *h, size_t *len)
+{
+    char *buf = NULL;
+    FILE *f = open_memstream(&buf, len);
+    if (!f)
+        return NULL;
+    pthread_mutex_lock(&h->lock);
+    double now = bs_now();
+    fprintf(f, "{\"lists_rev\": %llu, \"cleared\": [", (unsigned long long)h->lists_rev);
     int first = 1;
     for (int k = 1; k <= h->n_cleared; k++) { /* newest first */
         const bs_rip *r = &h->cleared[(h->cleared_head - k + BS_MAX_CLEARED) % BS_MAX_CLEARED];
@@ -912,13 +1027,19 @@ char *bs_hub_grid_json(bs_hub *h, const char *unit, size_t *len)
     return buf;
 }
 
-int bs_hub_wait(bs_hub *h, uint64_t *rev, double timeout_s)
+static struct timespec deadline(double timeout_s)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    double t = ts.tv_sec + ts.tv_nsec * 1e-9 + timeout_s;
+    clock_gettime(CLOCK_MONOTONIC, &ts); /* the condition variable's clock (bs_hub_init) */
+    double t = ts.tv_sec + ts.tv_nsec * 1e-9 + (timeout_s > 0 ? timeout_s : 0);
     ts.tv_sec = (time_t)t;
-    ts.tv_nsec = (long)((t - ts.tv_sec) * 1e9);
+    ts.tv_nsec = (long)((t - (double)ts.tv_sec) * 1e9);
+    return ts;
+}
+
+int bs_hub_wait(bs_hub *h, uint64_t *rev, uint64_t *major, double timeout_s)
+{
+    struct timespec ts = deadline(timeout_s);
     pthread_mutex_lock(&h->lock);
     int rc = 0;
     while (!h->stopping && h->rev == *rev)
@@ -926,11 +1047,34 @@ int bs_hub_wait(bs_hub *h, uint64_t *rev, double timeout_s)
             break;
     if (h->stopping)
         rc = -1;
+    else if (h->major_rev != *major)
+        rc = 2;
     else if (h->rev != *rev)
         rc = 1;
     *rev = h->rev;
+    *major = h->major_rev;
     pthread_mutex_unlock(&h->lock);
     return rc;
+}
+
+int bs_hub_sleep(bs_hub *h, double s)
+{
+    struct timespec ts = deadline(s);
+    pthread_mutex_lock(&h->lock);
+    while (!h->stopping)
+        if (pthread_cond_timedwait(&h->changed, &h->lock, &ts) == ETIMEDOUT)
+            break;
+    int rc = h->stopping ? -1 : 0;
+    pthread_mutex_unlock(&h->lock);
+    return rc;
+}
+
+void bs_hub_set_mqtt(bs_hub *h, const char *line)
+{
+    pthread_mutex_lock(&h->lock);
+    snprintf(h->mqtt_msg, sizeof h->mqtt_msg, "%s", line);
+    bump(h, 1);
+    pthread_mutex_unlock(&h->lock);
 }
 
 void bs_hub_stop(bs_hub *h)
@@ -966,24 +1110,27 @@ int bs_hub_init(bs_hub *h, const bs_hub_opts *o, char *err, size_t errlen)
     h->o = *o;
     h->started = bs_now();
     pthread_mutex_init(&h->lock, NULL);
+    pthread_mutex_init(&h->out_lock, NULL);
     pthread_condattr_t ca;
     pthread_condattr_init(&ca);
+    pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
     pthread_cond_init(&h->changed, &ca);
     pthread_condattr_destroy(&ca);
     if (o->out) {
         int rc = rw_mkdir_p(o->out);
-        if (rc == RW_OK)
-            open_outputs(h);
-        if (rc != RW_OK || !h->csv || !h->jsonl) {
-            rw_errf(err, errlen, "%s: cannot write the outputs: %s", o->out,
-                    rc != RW_OK ? rw_strerror(rc) : strerror(errno));
+        if (rc != RW_OK) {
+            rw_errf(err, errlen, "%s: cannot write the outputs: %s", o->out, rw_strerror(rc));
             return RW_EIO;
         }
+        if ((rc = open_outputs(h, err, errlen)) != RW_OK)
+            return rc;
     }
     if (o->history) { /* said now; tried again at each event */
         char herr[1024];
         if (rw_gpkg_open(o->history, (rw_gpkg **)&h->gpkg, herr, sizeof herr) != RW_OK)
             history_warn(h, herr);
+        else /* the rips' numbers go on from the history's */
+            h->next_key = rw_gpkg_max_rip((rw_gpkg *)h->gpkg);
     }
     if (o->mqtt) {
         char id[96], host[64] = "";

@@ -24,7 +24,7 @@
 #include "rw_modbus.h"
 #include "rw_mqtt.h"
 
-static volatile int g_stop;
+static volatile sig_atomic_t g_stop;
 static void on_signal(int s)
 {
     (void)s;
@@ -408,10 +408,7 @@ int main(int argc, char **argv)
             int k = rw_mqtt_status((rw_mqtt *)h->mqtt, line, sizeof line);
             if (k != mqtt_seen) {
                 mqtt_seen = k;
-                pthread_mutex_lock(&h->lock);
-                snprintf(h->mqtt_msg, sizeof h->mqtt_msg, "%s", line);
-                h->rev++;
-                pthread_mutex_unlock(&h->lock);
+                bs_hub_set_mqtt(h, line);
                 if (!quiet && line[0]) {
                     char t[32];
                     bs_utc(bs_now(), t, sizeof t);

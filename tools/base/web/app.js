@@ -5,7 +5,7 @@
 (function () {
   'use strict';
   var rw = window.ripwatch = {
-    state: null, markers: {}, faded: {}, alarm: { active: false, tones: 0, keys: [] },
+    state: null, lists: null, markers: {}, faded: {}, alarm: { active: false, tones: 0, clearTones: 0, keys: [] },
     sse: 'connecting', updates: 0, drones: {}, gridCells: 0
   };
   var $ = function (id) { return document.getElementById(id); };
@@ -16,7 +16,7 @@
   map.createPane('grid'); map.getPane('grid').style.zIndex = 350;
   var gridLayer = L.layerGroup().addTo(map), graticule = L.layerGroup().addTo(map);
   var footLayer = L.layerGroup().addTo(map), ripLayer = L.layerGroup().addTo(map);
-  var fitted = false, grids = {}, gridSeq = {};
+  var fitted = false, grids = {}, gridSeq = {}, renderers = {}, listsRev = -1;
 
   /* ---- colours: one map for the grid, its bar and the rips ---- */
   var STOPS = [[0, [0, 0, 4]], [0.25, [87, 16, 110]], [0.5, [188, 55, 84]], [0.75, [249, 142, 9]], [1, [252, 255, 164]]];
@@ -91,36 +91,43 @@
     var on = a && a.state === 'running';
     b.textContent = on ? 'Sound: on' : 'Sound: tap to enable';
     rw.alarm.sound = on;
+    $('alarm-sound').hidden = on;
   }
   $('sound').addEventListener('click', function () { var a = audioCtx(); if (a) a.resume().then(soundButton); });
   document.addEventListener('pointerdown', function () { var a = audioCtx(); if (a && a.state !== 'running') a.resume().then(soundButton); }, { once: true });
-  function tone() {
+  /* two beeps (880 and 660 Hz) for a new rip, one low one (440 Hz) for a clear */
+  function tone(clear) {
     var a = audioCtx();
     if (!a) return;
-    if (a.state !== 'running') a.resume().then(soundButton);
+    if (a.state !== 'running') { a.resume().then(soundButton); soundButton(); return; }
     var t0 = a.currentTime;
-    [0, 0.35].forEach(function (dt, i) {
+    (clear ? [0] : [0, 0.35]).forEach(function (dt, i) {
       var o = a.createOscillator(), g = a.createGain();
-      o.type = 'square'; o.frequency.value = i ? 660 : 880;
+      o.type = 'square'; o.frequency.value = clear ? 440 : (i ? 660 : 880);
       g.gain.setValueAtTime(0.0001, t0 + dt);
       g.gain.exponentialRampToValueAtTime(0.3, t0 + dt + 0.02);
       g.gain.exponentialRampToValueAtTime(0.0001, t0 + dt + 0.3);
       o.connect(g); g.connect(a.destination); o.start(t0 + dt); o.stop(t0 + dt + 0.32);
     });
-    rw.alarm.tones++;
+    if (clear) rw.alarm.clearTones++; else rw.alarm.tones++;
     soundButton();
   }
-  setInterval(function () { if (rw.alarm.active) tone(); }, 2500);
+  setInterval(function () { if (rw.alarm.active) tone(false); }, 2500);
+  $('alarm-sound').addEventListener('click', function () { var a = audioCtx(); if (a) a.resume().then(soundButton); });
   $('ack-by').value = localStorage.getItem('ripwatch.ackBy') || '';
   $('ack').addEventListener('click', function () {
     var by = $('ack-by').value.trim();
     if (!by) { $('ack-by').focus(); $('ack-by').placeholder = 'your name first'; return; }
+    if (new TextEncoder().encode(by).length > 63) { $('ack-status').textContent = 'name too long (63 bytes at most)'; return; }
     localStorage.setItem('ripwatch.ackBy', by);
+    $('ack-status').textContent = 'acknowledging…';
     rw.alarm.keys.forEach(function (key) {
       var body = new URLSearchParams({ key: key, by: by });
       fetch('/api/ack', { method: 'POST', headers: { 'X-Ripwatch': '1' }, body: body })
-        .then(function () { return fetch('/api/state'); }).then(function (r) { return r.json(); }).then(render)
-        .catch(function () {});
+        .then(function (r) { return r.text().then(function (t) { if (!r.ok) throw new Error(key + ': ' + t); }); })
+        .then(function () { $('ack-status').textContent = ''; return fetch('/api/state'); })
+        .then(function (r) { return r.json(); }).then(render)
+        .catch(function (e) { $('ack-status').textContent = 'not acknowledged: ' + (e.message || 'the station did not answer'); });
     });
   });
 
@@ -151,7 +158,7 @@
       var H = homography(fp.map(function (p) { return [p.u, p.v]; }), fp.map(function (p) { return toXY(o, p.lat, p.lon); }));
       if (!H) return;
       var v0 = Math.floor(Math.min(fp[0].v, fp[1].v)), v1 = Math.ceil(Math.max(fp[2].v, fp[3].v));
-      var rend = L.canvas({ pane: 'grid' });
+      var rend = renderers[u.name] || (renderers[u.name] = L.canvas({ pane: 'grid' }));
       for (var j = Math.max(0, v0); j < Math.min(g.h, v1); j++) {
         for (var i = 0; i < g.w; i++) {
           var val = g.cells[j * g.w + i] / 255;
@@ -165,9 +172,18 @@
     rw.gridCells = n;
   }
 
+  function gridCanvas(name) {
+    var id = 'grid-' + name, cv = document.getElementById(id);
+    if (!cv) {
+      cv = document.createElement('canvas'); cv.id = id; cv.className = 'grid-canvas'; cv.title = name;
+      $('grid-canvases').appendChild(cv);
+    }
+    return cv;
+  }
   function drawGridPicture(u) {
-    var g = grids[u.name], cv = $('grid-canvas');
+    var g = grids[u.name];
     if (!g) return;
+    var cv = gridCanvas(u.name);
     cv.width = g.w; cv.height = g.h;
     var ctx = cv.getContext('2d'), img = ctx.createImageData(g.w, g.h);
     for (var k = 0; k < g.w * g.h; k++) {
@@ -175,7 +191,7 @@
       img.data[4 * k] = c[0]; img.data[4 * k + 1] = c[1]; img.data[4 * k + 2] = c[2]; img.data[4 * k + 3] = 255;
     }
     ctx.putImageData(img, 0, 0);
-    $('grid-caption').textContent = u.name + ': ' + g.w + ' x ' + g.h + ' cells, updated ' + ago(g.time) + ' ago (camera view; the map shows it on the ground)';
+    $('grid-caption').textContent = g.w + ' x ' + g.h + ' cells a unit, as the camera sees it (the map shows it on the ground); ' + rw.state.units.map(function (x) { return x.name; }).join(', ');
   }
 
   function fetchGrids(st) {
@@ -186,7 +202,7 @@
         .then(function (g) {
           if (!g) return;
           grids[u.name] = g;
-          if (rw.state && rw.state.units[0] && rw.state.units[0].name === u.name) drawGridPicture(u);
+          drawGridPicture(u);
           drawGridOnMap();
         }).catch(function () { gridSeq[u.name] = -1; });
     });
@@ -197,8 +213,8 @@
     ripLayer.clearLayers();
     var seen = {};
     st.rips.forEach(function (r) {
-      if (r.lat === null) return;
       seen[r.key] = true;
+      if (r.lat === null) return;
       var ll = [r.lat, r.lon], rad = Math.max(r.radius_m, 3);
       L.circle(ll, { radius: rad, color: '#000', weight: 4, fillColor: '#ff1a00', fillOpacity: 0.25 + 0.45 * r.likelihood_peak }).addTo(ripLayer);
       L.circle(ll, { radius: rad, color: r.acknowledged ? '#000' : '#d00000', weight: 2, fill: false, dashArray: r.acknowledged ? '6 6' : null }).addTo(ripLayer);
@@ -216,6 +232,7 @@
       delete rw.markers[k];
       var c = L.circle([m.lat, m.lon], { radius: m.radius_m, color: '#555', weight: 2, fillOpacity: 0.3, dashArray: '4 6' }).addTo(map);
       rw.faded[k] = { lat: m.lat, lon: m.lon, at: Date.now() };
+      Object.keys(rw.faded).forEach(function (f) { if (Date.now() - rw.faded[f].at > 60000) delete rw.faded[f]; });
       var t0 = Date.now(), iv = setInterval(function () {
         var f = 1 - (Date.now() - t0) / 10000;
         if (f <= 0) { map.removeLayer(c); clearInterval(iv); return; }
@@ -233,7 +250,7 @@
       if (u.drone) {
         var d = u.drone;
         L.circleMarker([d.lat, d.lon], { radius: 9, color: '#fff', weight: 3, fillColor: '#003a8c', fillOpacity: 1 })
-          .bindTooltip(u.name + ' ' + d.height_m.toFixed(0) + ' m', { permanent: true, direction: 'left', className: 'rip-label' }).addTo(footLayer);
+          .bindTooltip(esc(u.name) + ' ' + d.height_m.toFixed(0) + ' m', { permanent: true, direction: 'left', className: 'rip-label' }).addTo(footLayer);
         var tip = offset(d.lat, d.lon, Math.max(15, d.height_m * 0.4), d.heading_deg);
         L.polyline([[d.lat, d.lon], tip], { color: '#003a8c', weight: 3 }).addTo(footLayer);
         rw.drones[u.name] = { lat: d.lat, lon: d.lon };
@@ -280,17 +297,34 @@
     return s + '</div>';
   }
 
-  var lastCleared = null;
+  /* The cleared rips and the events: fetched when their revision changes. A
+   * clear is never silent: each new one is said in a banner with a low tone. */
+  var knownCleared = null;
+  function fetchLists() {
+    fetch('/api/lists').then(function (r) { return r.json(); }).then(function (l) {
+      rw.lists = l;
+      $('cleared-list').innerHTML = l.cleared.length ? l.cleared.map(function (r) { return ripHtml(r, true); }).join('') : '<p class="none">none</p>';
+      $('event-list').innerHTML = l.events.map(function (e) {
+        return '<li>' + hhmm(e.at) + ' ' + e.key + ' <b>' + e.event + '</b> ' + esc(e.unit) + (e.event === 'acknowledged' ? ' by ' + esc(e.by) : (e.lat !== null ? ' ' + e.speed_m_s.toFixed(2) + ' m/s' : '')) + '</li>';
+      }).join('');
+      var now = {}, fresh = [];
+      l.cleared.forEach(function (c) { var id = c.key + '@' + c.cleared; now[id] = true; if (knownCleared && !knownCleared[id]) fresh.push(c); });
+      if (fresh.length) {
+        $('notice').textContent = fresh.map(function (c) { return c.key + ' cleared at ' + hhmm(c.cleared) + ' (seen by ' + c.unit_names + ')'; }).join(' · ');
+        $('notice').hidden = false;
+        tone(true);
+      }
+      knownCleared = now;
+    }).catch(function () { listsRev = -1; });
+  }
+
   function render(st) {
     if (!st || st.version !== 1) return;
     skew = st.now - Date.now() / 1000;
     rw.state = st; rw.updates++;
     $('unit-list').innerHTML = st.units.map(unitHtml).join('');
     $('rip-list').innerHTML = st.rips.length ? st.rips.map(function (r) { return ripHtml(r, false); }).join('') : '<p class="none">none</p>';
-    $('cleared-list').innerHTML = st.cleared.length ? st.cleared.map(function (r) { return ripHtml(r, true); }).join('') : '<p class="none">none</p>';
-    $('event-list').innerHTML = st.events.map(function (e) {
-      return '<li>' + hhmm(e.at) + ' ' + e.key + ' <b>' + e.event + '</b> ' + esc(e.unit) + (e.event === 'acknowledged' ? ' by ' + esc(e.by) : (e.lat !== null ? ' ' + e.speed_m_s.toFixed(2) + ' m/s' : '')) + '</li>';
-    }).join('');
+    if (st.lists_rev !== listsRev) { listsRev = st.lists_rev; fetchLists(); }
     var unacked = st.rips.filter(function (r) { return !r.acknowledged; });
     var was = rw.alarm.active;
     rw.alarm.active = unacked.length > 0;
@@ -298,15 +332,8 @@
     $('alarm').hidden = !rw.alarm.active;
     $('alarm').classList.toggle('blink', rw.alarm.active);
     $('alarm-text').textContent = rw.alarm.active ? 'NEW RIP ' + rw.alarm.keys.join(', ') + ' — ' + unacked[0].speed_m_s.toFixed(2) + ' m/s' : '';
-    if (rw.alarm.active && !was) tone();
-    /* a clear is never silent: it is said in a banner */
-    if (st.cleared.length && lastCleared !== null && st.cleared[0].key + st.cleared[0].cleared !== lastCleared) {
-      var c = st.cleared[0];
-      $('notice').textContent = c.key + ' cleared at ' + hhmm(c.cleared) + ' (seen by ' + c.unit_names + ')';
-      $('notice').hidden = false;
-    }
-    if (st.cleared.length) lastCleared = st.cleared[0].key + st.cleared[0].cleared;
-    else if (lastCleared === null) lastCleared = '';
+    if (rw.alarm.active && !was) tone(false);
+
     var stale = st.units.filter(function (u) { return u.stale || u.link === 'down'; });
     $('stale').hidden = !stale.length;
     $('stale').textContent = stale.map(function (u) { return 'STALE ' + u.name + ': ' + (u.link === 'down' ? 'link down since ' + hhmm(u.link_since) : u.stale_reason); }).join(' · ');
@@ -315,7 +342,7 @@
     $('conn').className = 'badge ' + worst; $('conn').textContent = 'link ' + worst;
     fillSettings(st);
     drawDrones(st); drawRips(st); fit(st); fetchGrids(st);
-    if (st.units[0]) drawGridPicture(st.units[0]);
+    st.units.forEach(drawGridPicture);
   }
 
   /* ---- settings (only with ripwatch-base --settings-token-file) ---- */
