@@ -385,6 +385,8 @@ install: $(PROGS)
 	  echo "install: keeping the existing $(DESTDIR)$(SYSCONFDIR)/ripwatch.conf (example in $(DOCDIR))"; \
 	else install -m 0644 deploy/ripwatch.conf $(DESTDIR)$(SYSCONFDIR)/ripwatch.conf; fi
 	install -m 0644 README.md docs/*.md $(DESTDIR)$(DOCDIR)/
+	install -d $(DESTDIR)$(DOCDIR)/img
+	install -m 0644 docs/img/*.png $(DESTDIR)$(DOCDIR)/img/
 	install -d $(DESTDIR)$(WEBDIR)
 	install -m 0644 $(WEB_FILES) $(DESTDIR)$(WEBDIR)/
 

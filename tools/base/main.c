@@ -64,8 +64,9 @@ static void usage(FILE *f)
         "options:\n"
         "  --port SPEC       serial device, or tcp:HOST:PORT (required; repeat for several\n"
         "                    units, at most %d)\n"
-        "  --unit NAME       the name of the unit of the --port before it (letters, digits,\n"
-        "                    '.', '_', '-'; default ripwatch, or unit1, unit2, ... for several)\n"
+        "  --unit NAME       the name of the unit of the --port before it (before any --port:\n"
+        "                    the first one's); letters, digits, '.', '_', '-'; default\n"
+        "                    ripwatch, or unit1, unit2, ... for several\n"
         "  --out DIR         output directory (created if missing)\n"
         "  --config FILE     ripwatch configuration: [modbus] baud, parity, data_bits,\n"
         "                    stop_bits, slave_id, rs485 (the same file as ripwatch's)\n"
@@ -77,8 +78,9 @@ static void usage(FILE *f)
         "  --history FILE    the GeoPackage history (default DIR/history.gpkg with --out)\n"
         "  --merge-m M       alerts whose equivalent-area circles come this close (m) are\n"
         "                    one rip (default 5: overlapping, or nearly)\n"
-        "  --http HOST:PORT  serve the live map page (e.g. 127.0.0.1:8080; a public address\n"
-        "                    such as 0.0.0.0:8080 shows it to the whole network)\n"
+        "  --http HOST:PORT  serve the live map page (e.g. 127.0.0.1:8080, or :8080 for\n"
+        "                    loopback; a public address such as 0.0.0.0:8080 shows it to\n"
+        "                    the whole network)\n"
         "  --web DIR         the page's files (default: installed beside the program)\n"
         "  --leaflet DIR     Leaflet (default /usr/share/javascript/leaflet, libjs-leaflet)\n"
         "  --tiles FILE      base map tiles from a local MBTiles file (png, jpg or webp)\n"
@@ -188,6 +190,10 @@ int main(int argc, char **argv)
             if (!valid_unit(n)) {
                 fprintf(stderr,
                         "ripwatch-base: --unit '%s': 1-63 letters, digits, '.', '_' or '-'\n", n);
+                return 2;
+            }
+            if ((nports ? names[nports - 1] : pending_name) != NULL) {
+                fprintf(stderr, "ripwatch-base: --unit '%s': that unit is named already\n", n);
                 return 2;
             }
             if (nports)
@@ -368,7 +374,8 @@ int main(int argc, char **argv)
         if (!quiet) {
             char ts[32];
             bs_utc(bs_now(), ts, sizeof ts);
-            fprintf(stderr, "%s ripwatch-base: the map page is at http://%s/\n", ts, http);
+            fprintf(stderr, "%s ripwatch-base: the map page is at http://%s%s/\n", ts,
+                    http[0] == ':' ? "127.0.0.1" : "", http);
         }
     }
     struct sigaction sa;
