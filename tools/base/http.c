@@ -43,6 +43,7 @@
 #define HTTP_FILE_MAX (4 << 20)
 #define SSE_KEEPALIVE_S 15.0
 #define SSE_MINOR_S 5.0
+#define SSE_CHECK_S 1.0 /* how often a waiting stream looks for its client gone */
 
 typedef struct {
     const char *url, *rel, *type;
@@ -98,6 +99,7 @@ static const struct {
 
 typedef struct {
     bs_http *s;
+    int fd; /* the connection's socket, -1 if unknown */
     uint64_t rev, major;
     int minor; /* a unit's counters changed since the last state */
     double last_sent;
@@ -166,6 +168,19 @@ static enum MHD_Result send_json(struct MHD_Connection *c, char *js, size_t len)
 
 /* ---- Server-Sent Events ---------------------------------------------------- */
 
+/* 1 when the client has closed its end or reset the connection. An event
+ * stream's client only listens, so the stream's thread would otherwise learn
+ * it at its next write, up to SSE_KEEPALIVE_S later, holding its thread and
+ * its place in the connection limits until then. */
+static int peer_gone(int fd)
+{
+    char b;
+    if (fd < 0)
+        return 0;
+    ssize_t n = recv(fd, &b, 1, MSG_PEEK | MSG_DONTWAIT);
+    return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+}
+
 static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 {
     (void)pos;
@@ -188,7 +203,10 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
                 keepalive = !e->minor;
                 break;
             }
-            int rc = bs_hub_wait(h, &e->rev, &e->major, limit - since);
+            if (peer_gone(e->fd))
+                return MHD_CONTENT_READER_END_WITH_ERROR;
+            double left = limit - since;
+            int rc = bs_hub_wait(h, &e->rev, &e->major, left < SSE_CHECK_S ? left : SSE_CHECK_S);
             if (rc < 0)
                 return MHD_CONTENT_READER_END_OF_STREAM;
             if (rc == 2) {
@@ -244,6 +262,9 @@ static enum MHD_Result send_sse(bs_http *s, struct MHD_Connection *c)
         return send_text(c, MHD_HTTP_SERVICE_UNAVAILABLE, "out of memory\n");
     e->s = s;
     e->first = 1;
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+    e->fd = ci ? ci->connect_fd : -1;
     struct MHD_Response *r =
         MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 16384, sse_read, e, sse_free);
     if (!r) {
