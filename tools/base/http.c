@@ -20,6 +20,7 @@
  * at most 1 KiB. */
 #define _DEFAULT_SOURCE
 #include <arpa/inet.h>
+#include <ctype.h>
 #include <errno.h>
 #include <limits.h>
 #include <netdb.h>
@@ -425,7 +426,7 @@ static enum MHD_Result post_field(void *cls, enum MHD_ValueKind kind, const char
         if (!dst)
             return MHD_YES; /* other fields are ignored */
     }
-    if (off + size >= cap) {
+    if (off + size >= cap || memchr(data, 0, size)) { /* too long, or a NUL (%00) in it */
         rq->bad_field = 1;
         return MHD_YES;
     }
@@ -683,6 +684,31 @@ static void log_cb(void *cls, const char *fmt, va_list ap)
     fprintf(stderr, "%s ripwatch-base: http: %s\n", ts, msg);
 }
 
+static int hexval(char ch)
+{
+    return ch <= '9' ? ch - '0' : (ch | 0x20) - 'a' + 10;
+}
+
+/* The URL's and the arguments' %XX decoding (MHD's own, in place), except
+ * that %00 stays as it is: a NUL would cut them short and
+ * "/index.html%00.php" would be served as "/index.html". */
+static size_t unescape(void *cls, struct MHD_Connection *c, char *val)
+{
+    (void)cls, (void)c;
+    char *w = val;
+    for (const char *r = val; *r;) {
+        if (r[0] == '%' && isxdigit((unsigned char)r[1]) && isxdigit((unsigned char)r[2]) &&
+            !(r[1] == '0' && r[2] == '0')) {
+            *w++ = (char)(hexval(r[1]) << 4 | hexval(r[2]));
+            r += 3;
+        } else {
+            *w++ = *r++;
+        }
+    }
+    *w = 0;
+    return (size_t)(w - val);
+}
+
 /* HOST:PORT, [V6]:PORT or :PORT (loopback). */
 static int parse_listen(const char *spec, struct sockaddr_storage *ss, char *err, size_t errlen)
 {
@@ -771,7 +797,8 @@ int bs_http_start(bs_hub *h, const bs_http_opts *o, bs_http **out, char *err, si
         MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_LIMIT,
         (unsigned)HTTP_CONNECTIONS, MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)HTTP_PER_IP,
         MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
-        (size_t)65536, MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_END);
+        (size_t)65536, MHD_OPTION_NOTIFY_COMPLETED, completed, s, MHD_OPTION_UNESCAPE_CALLBACK,
+        unescape, s, MHD_OPTION_END);
     if (!s->d) {
         rw_errf(err, errlen, "--http %s: cannot listen (address in use or not this machine's?)",
                 o->listen);
