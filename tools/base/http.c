@@ -409,6 +409,10 @@ static enum MHD_Result post_field(void *cls, enum MHD_ValueKind kind, const char
     request *rq = cls;
     char *dst = NULL;
     size_t cap = 0;
+    if (!key) { /* a multipart part without a name */
+        rq->bad_field = 1;
+        return MHD_YES;
+    }
     if (!strcmp(key, "key")) {
         dst = rq->key, cap = sizeof rq->key;
         rq->have_key = 1;
