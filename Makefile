@@ -284,7 +284,7 @@ unit-lanes: $(UNITS) $(SUNITS)
 # a process in one, the rest (renders, replays) in the other; each lane's log
 # is printed when both are done, and any failure fails the target.
 E2E_TIMED = tests/e2e/modbus.sh tests/e2e/base_history.sh tests/e2e/live.sh tests/e2e/faults.sh tests/e2e/soak_short.sh tests/e2e/mavlink.sh \
-            tests/e2e/security.sh tests/e2e/no_alloc.sh tests/e2e/mqtt.sh
+            tests/e2e/security.sh tests/e2e/no_alloc.sh tests/e2e/mqtt.sh tests/e2e/base_storm.sh
 E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
 	@mkdir -p $(B)/e2e
