@@ -6,6 +6,7 @@ STORM_S seconds several threads send random bytes, broken request lines,
 bad methods and versions, huge and countless headers, long URLs, path
 traversal (plain, encoded, NUL), bad tiles and grids, bad acknowledges
 (no header, bad fields, big, chunked, lying Content-Length, multipart),
+settings writes (no header, wrong or long token, bad values),
 pipelined requests, slowloris connections, event streams opened and dropped,
 and connections closed mid-response. Checks: the server lives throughout;
 every answer to a bad request is a 4xx (505 for an HTTP version it does not
@@ -71,21 +72,27 @@ for d, names in ((WEB, ("index.html", "app.js", "style.css")),
         with open(os.path.join(d, n), "rb") as f:
             KNOWN.add(f.read())
 
+TOKEN = b"storm-token-0123456789"
+with open(T + "/token", "wb") as f:
+    f.write(TOKEN + b"\n")
 err = open(T + "/base.err", "w")
 base = subprocess.Popen([BIN, "--port", "tcp:127.0.0.1:%d" % UNIT_PORT, "--http", "127.0.0.1:%d" % HP,
-                         "--web", WEB, "--tiles", TILES], stdout=open(T + "/base.out", "w"), stderr=err)
+                         "--web", WEB, "--tiles", TILES, "--settings-token-file", T + "/token"], stdout=open(T + "/base.out", "w"), stderr=err)
 PID = base.pid
 
 
 def status():
     """(VmRSS kB, threads) of the server."""
     rss = th = -1
-    with open("/proc/%d/status" % PID) as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                rss = int(line.split()[1])
-            elif line.startswith("Threads:"):
-                th = int(line.split()[1])
+    try:
+        with open("/proc/%d/status" % PID) as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    rss = int(line.split()[1])
+                elif line.startswith("Threads:"):
+                    th = int(line.split()[1])
+    except OSError:  # gone
+        pass
     return rss, th
 
 
@@ -189,8 +196,9 @@ def req(path, method=b"GET", version=b"HTTP/1.1", headers=b"", body=b""):
     return method + b" " + path + b" " + version + b"\r\n" + H + headers + b"\r\n" + body
 
 
-def form(body, extra=b"", ctype=b"application/x-www-form-urlencoded", header=b"X-Ripwatch: 1\r\n"):
-    return req("/api/ack", b"POST", headers=header + b"Content-Type: " + ctype + b"\r\n" +
+def form(body, extra=b"", ctype=b"application/x-www-form-urlencoded", header=b"X-Ripwatch: 1\r\n",
+         path="/api/ack"):
+    return req(path, b"POST", headers=header + b"Content-Type: " + ctype + b"\r\n" +
                b"Content-Length: %d\r\n" % len(body) + extra, body=body)
 
 
@@ -290,6 +298,22 @@ def cases():
                                    ctype=random.choice([b"multipart/form-data; boundary=stormXYZ", b"multipart/form-data",
                                                         b"multipart/form-data; boundary="])), (), False),
         ("ack other type", form(OK_BODY, ctype=random.choice([b"text/plain", b"application/json", b""])), (), False),
+        ("settings without header", form(b"unit=ripwatch&token=" + TOKEN + b"&threshold=0.5", header=b"",
+                                         path="/api/settings"), (), False),
+        ("settings bad", form(random.choice([b"", b"unit=ripwatch", b"unit=ripwatch&token=wrong&threshold=0.5",
+                                             b"unit=ripwatch&token=" + TOKEN[:-1] + b"&threshold=0.5",
+                                             b"unit=ripwatch&token=" + TOKEN + b"x&threshold=0.5",
+                                             b"unit=ripwatch&token=" + b"t" * 500 + b"&threshold=0.5",
+                                             b"unit=ripwatch&token=%00&threshold=0.5", b"token=&unit=",
+                                             b"unit=nosuch&token=" + TOKEN + b"&threshold=0.5",
+                                             b"unit=" + b"u" * 100 + b"&token=" + TOKEN,
+                                             b"unit=ripwatch&token=" + TOKEN + b"&threshold=" + b"9" * 400,
+                                             b"unit=ripwatch&token=" + TOKEN + b"&threshold=nan",
+                                             b"unit=ripwatch&token=" + TOKEN + b"&threshold=-1",
+                                             b"unit=ripwatch&token=" + TOKEN + b"&threshold=1e308",
+                                             b"unit=ripwatch&token=" + TOKEN + b"&window=0x10",
+                                             b"unit=ripwatch&token=" + TOKEN + b"&threshold=0.5" + b"&x=y" * 300]),
+                              path="/api/settings"), (), False),
         ("post elsewhere", req(random.choice(["/", "/api/state", "/tiles/0/0/0", "/api/events"]), b"POST",
                                headers=b"X-Ripwatch: 1\r\nContent-Length: 3\r\n", body=b"a=b"), (), False),
         ("get with a body", req("/nothing", headers=b"Content-Length: 2000\r\n", body=b"x" * 2000), (), False),
@@ -499,6 +523,17 @@ try:
          chunked(OK_BODY, [3, 5, 7]), 404),
         ("ack multipart", form(multipart([(b"key", b"R1"), (b"by", b"storm")]),
                                ctype=b"multipart/form-data; boundary=stormXYZ"), 404),
+        ("settings without X-Ripwatch", form(b"unit=ripwatch&token=" + TOKEN + b"&threshold=0.5", header=b"",
+                                             path="/api/settings"), 403),
+        ("settings with a wrong token", form(b"unit=ripwatch&token=" + TOKEN[:-1] + b"&threshold=0.5",
+                                             path="/api/settings"), 403),
+        ("settings with a token too long", form(b"unit=ripwatch&token=" + TOKEN + b"t" * 200 + b"&threshold=0.5",
+                                                path="/api/settings"), 403),
+        ("settings of no unit", form(b"unit=nosuch&token=" + TOKEN + b"&threshold=0.5", path="/api/settings"), 400),
+        ("settings of a unit whose link is down", form(b"unit=ripwatch&token=" + TOKEN + b"&threshold=0.5",
+                                                       path="/api/settings"), 503),
+        ("settings multipart, a part without a name", form(b"--stormXYZ\r\n\r\n\r\n", path="/api/settings",
+                                                           ctype=b"multipart/form-data; boundary=stormXYZ"), 403),
         ("ack multipart, a part without a name", form(b"--stormXYZ\r\n\r\n\r\n",
                                                       ctype=b"multipart/form-data; boundary=stormXYZ"), 400),
     ]
@@ -507,7 +542,7 @@ try:
         sts = statuses(exchange(data, timeout=2.0))
         if sts[:1] != [want]:
             wrong.append("%s: %s, not %d" % (name, sts or "closed", want))
-    check("exact answers to %d bad requests (404, 405, 505, 400, 431, 414, 403, 415, 413)" % len(EXACT),
+    check("exact answers to %d bad requests (404, 405, 505, 400, 431, 414, 403, 415, 413, 503)" % len(EXACT),
           not wrong and base.poll() is None, "; ".join(wrong))
 
     time.sleep(1.2)
@@ -532,7 +567,7 @@ try:
     check("the server lived through the storm", not alive_fail and base.poll() is None,
           "exit status %s" % base.poll())
     check("every kind of bad request was sent", len(seen) >= 30, "%d kinds" % len(seen))
-    check("every answer to a bad request was a 4xx (505 for a version, 503 when full) or the connection closed;"
+    check("every answer to a bad request was a 4xx (505 for a version, 503 when full or the unit is down) or the connection closed;"
           " no /etc/passwd, no file outside the fixed table", not bad, "; ".join("%s %r: %s" % b for b in bad[:5]))
     check("pipelined requests all answered, in order", piped[1] >= 1 and piped[1] >= piped[0] * 0.8,
           "%d of %d pipelines" % (piped[1], piped[0]))
@@ -587,13 +622,16 @@ try:
     rss1, th1 = status()
     print("  after: VmRSS %d kB (warm-up %d kB, %+d kB), %d threads (warm-up %d) %.1f s after the storm"
           % (rss1, rss0, rss1 - rss0, th1, th0, time.monotonic() - t0 + 0.5))
-    check("threads back near the warm-up's within a few seconds", th1 <= th0 + 1, "%d, warm-up %d" % (th1, th0))
-    with open("/proc/%d/maps" % PID) as f:
-        asan = "libasan" in f.read()
+    check("threads back near the warm-up's within a few seconds", 0 < th1 <= th0 + 1, "%d, warm-up %d" % (th1, th0))
+    try:
+        with open("/proc/%d/maps" % PID) as f:
+            asan = "libasan" in f.read()
+    except OSError:
+        asan = False
     if asan:  # its quarantine keeps freed memory (up to 256 MB); LeakSanitizer checks at exit
         print("  resident memory not compared: AddressSanitizer's quarantine holds freed memory")
     else:
-        check("resident memory within %d MB of the warm-up's" % (RSS_SLACK_KB // 1024), rss1 - rss0 <= RSS_SLACK_KB,
+        check("resident memory within %d MB of the warm-up's" % (RSS_SLACK_KB // 1024), rss1 > 0 and rss1 - rss0 <= RSS_SLACK_KB,
               "%+d kB" % (rss1 - rss0))
 
     # ---- SIGTERM with event streams open (some read, some never) -------------------------------
@@ -615,6 +653,8 @@ try:
     for s in streams:
         s.close()
     print("  %d requests in all, %.1f s" % (SENT[0], time.monotonic() - t_start))
+except OSError as e:  # the server went away under the checks
+    check("the checks ran to their end", False, repr(e))
 finally:
     if base.poll() is None:
         base.kill()

@@ -4,9 +4,11 @@
 # request lines, bad methods and versions, huge and countless headers, long
 # URLs, path traversal (plain, encoded, NUL), bad tiles and grids, bad
 # acknowledges (no header, bad fields, big, chunked, lying Content-Length,
-# multipart), pipelining, slowloris, event streams opened and dropped,
+# multipart), settings writes (no header, wrong or long token, bad values),
+# pipelining, slowloris, event streams opened and dropped,
 # connections closed mid-response. A real `ripwatch-base --http` with a small
-# MBTiles file (--tiles) and a unit port nobody listens on. The checks are in
+# MBTiles file (--tiles), a settings token (--settings-token-file) and a unit
+# port nobody listens on. The checks are in
 # base_storm.py: no crash, no hang, only 4xx answers to bad requests and no
 # file outside the fixed table, threads and memory back to the warm-up's,
 # the per-address limit, SIGTERM within 3 s with event streams open.
