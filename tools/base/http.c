@@ -580,6 +580,15 @@ static int host_ok(const bs_http *s, const char *host)
     return s->hostname[0] && !strcasecmp(name, local);
 }
 
+static enum MHD_Result count_host(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value)
+{
+    (void)kind, (void)value;
+    if (!strcasecmp(key, "Host"))
+        ++*(int *)cls;
+    return MHD_YES;
+}
+
 static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *url,
                               const char *method, const char *version, const char *upload,
                               size_t *upload_size, void **con_cls)
@@ -594,6 +603,10 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
             return MHD_NO;
         rq->post = post;
         *con_cls = rq;
+        int hosts = 0; /* host_ok sees the first; a second could name another */
+        MHD_get_connection_values(c, MHD_HEADER_KIND, count_host, &hosts);
+        if (hosts > 1)
+            return send_text(c, MHD_HTTP_BAD_REQUEST, "more than one Host\n");
         if (!host_ok(s, MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host")))
             return send_text(c, MHD_HTTP_MISDIRECTED_REQUEST,
                              "unknown Host: use this station's address or name\n");
