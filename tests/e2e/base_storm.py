@@ -187,7 +187,8 @@ def table_body(b):
 
 
 # ---- what the storm sends ---------------------------------------------------------
-H = b"Host: 127.0.0.1\r\nConnection: close\r\n"
+HOST = b"Host: 127.0.0.1:%d" % HP  # the station answers 421 to a Host not its own
+H = HOST + b"\r\nConnection: close\r\n"
 
 
 def req(path, method=b"GET", version=b"HTTP/1.1", headers=b"", body=b""):
@@ -265,7 +266,12 @@ def cases():
         ("long url (under the limit)", req("/nothing/" + "b" * 8000), (), False),
         ("header without colon", req("/api/state", headers=b"NoColonHere\r\n"), (), False),
         ("header folding", req("/api/state", headers=b"X-A: a\r\n  folded\r\n"), (200,), False),
-        ("bare LF", b"GET /api/state HTTP/1.1\nHost: a\nConnection: close\n\n", (200,), False),
+        ("bare LF", b"GET /api/state HTTP/1.1\n" + HOST + b"\nConnection: close\n\n", (200,), False),
+        ("bad Host", b"GET /api/state HTTP/1.1\r\nConnection: close\r\n" + random.choice(
+            [b"Host: evil.example:%d" % HP, b"Host: 127.0.0.1:1", b"Host: 127.0.0.1", b"Host: [::1", b"Host: [",
+             b"Host: []:%d" % HP, b"Host: " + b"h" * 300, b"Host: 127.0.0.1:99999999999999999999", b"Host: :",
+             b"Host: ", b"Host: 127.0.0.1:%d" % HP + b"\r\nHost: evil", b"Host: 127.0.0.1:+%d" % HP,
+             b"Host: 127.0.0.1:%d " % HP + b"x", b"Host: localhost.:%d" % HP]) + b"\r\n\r\n", (), False),
         ("traversal", req(random.choice(TRAVERSAL)), (), True),
         ("traversal (raw NUL)", req(random.choice(RAW_NUL)), (), True),
         ("bad tile", req(random.choice(TILE_BAD)), (), True),
@@ -358,7 +364,7 @@ def worker(src):
 def pipeliner():
     while not stop.is_set():
         n = random.randint(2, 12)
-        one = b"GET /api/state HTTP/1.1\r\nHost: a\r\n\r\n"
+        one = b"GET /api/state HTTP/1.1\r\n" + HOST + b"\r\n\r\n"
         data = one * n + b"GET /tiles/0/0/0.png HTTP/1.1\r\n" + H + b"\r\n"
         out = exchange(data, timeout=2.0)
         sts = statuses(out)
@@ -378,7 +384,7 @@ def slowloris(src):
         try:
             s = connect(src)
             count()
-            s.sendall(b"GET /api/state HTTP/1.1\r\nHost: a\r\n")
+            s.sendall(b"GET /api/state HTTP/1.1\r\n" + HOST + b"\r\n")
             socks.append(s)
         except OSError:
             pass
@@ -398,7 +404,7 @@ def sse_churn(src):
         try:
             s = connect(src, 2.0)
             count()
-            s.sendall(b"GET /api/events HTTP/1.1\r\nHost: a\r\n\r\n")
+            s.sendall(b"GET /api/events HTTP/1.1\r\n" + HOST + b"\r\n\r\n")
             k = n % 3
             if k == 0:  # reads the first event, then drops
                 got = b""
@@ -424,7 +430,7 @@ def mid_response():
         try:
             s = connect("127.0.0.1", 2.0)
             count()
-            s.sendall(b"GET /leaflet/leaflet.js HTTP/1.1\r\nHost: a\r\n\r\nGET /api/state HTTP/1.1\r\nHost: a\r\n\r\n")
+            s.sendall(b"GET /leaflet/leaflet.js HTTP/1.1\r\n" + HOST + b"\r\n\r\nGET /api/state HTTP/1.1\r\n" + HOST + b"\r\n\r\n")
             s.recv(random.choice([1, 100, 5000]))
             if random.random() < 0.5:
                 s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\x00\x00\x00\x00\x00\x00\x00")
@@ -479,7 +485,7 @@ try:
     [w.start() for w in ws]
     sse_warm = [connect("127.0.0.1") for _ in range(3)]
     for s in sse_warm:
-        s.sendall(b"GET /api/events HTTP/1.1\r\nHost: a\r\n\r\n")
+        s.sendall(b"GET /api/events HTTP/1.1\r\n" + HOST + b"\r\n\r\n")
     [w.join() for w in ws]
     for s in sse_warm:
         s.close()
@@ -494,6 +500,8 @@ try:
     # ---- exact answers to a few bad requests, one of each ------------------------------
     EXACT = [
         ("unknown path", req("/nothing"), 404),
+        ("a foreign Host", b"GET /api/state HTTP/1.1\r\nHost: evil.example:%d\r\nConnection: close\r\n\r\n" % HP, 421),
+        ("a second Host", b"GET /api/state HTTP/1.1\r\n" + HOST + b"\r\nHost: evil.example\r\nConnection: close\r\n\r\n", 400),
         ("bad method", req("/", b"DELETE"), 405),
         ("POST elsewhere", req("/api/state", b"POST", headers=b"Content-Length: 0\r\n"), 405),
         ("HTTP/9.9", req("/api/state", version=b"HTTP/9.9"), 505),
@@ -542,7 +550,7 @@ try:
         sts = statuses(exchange(data, timeout=2.0))
         if sts[:1] != [want]:
             wrong.append("%s: %s, not %d" % (name, sts or "closed", want))
-    check("exact answers to %d bad requests (404, 405, 505, 400, 431, 414, 403, 415, 413, 503)" % len(EXACT),
+    check("exact answers to %d bad requests (404, 405, 421, 505, 400, 431, 414, 403, 415, 413, 503)" % len(EXACT),
           not wrong and base.poll() is None, "; ".join(wrong))
 
     time.sleep(1.2)
@@ -589,7 +597,7 @@ try:
     for _ in range(40):
         try:
             s = connect("127.0.0.5", 1.0)
-            s.sendall(b"GET /api/state HTTP/1.1\r\nHost: a\r\n")
+            s.sendall(b"GET /api/state HTTP/1.1\r\n" + HOST + b"\r\n")
             held.append(s)
         except OSError:
             pass
@@ -637,7 +645,7 @@ try:
     # ---- SIGTERM with event streams open (some read, some never) -------------------------------
     streams = [connect("127.0.0.1") for _ in range(6)]
     for s in streams:
-        s.sendall(b"GET /api/events HTTP/1.1\r\nHost: a\r\n\r\n")
+        s.sendall(b"GET /api/events HTTP/1.1\r\n" + HOST + b"\r\n\r\n")
     for s in streams[:3]:
         s.recv(4096)
     time.sleep(0.3)
