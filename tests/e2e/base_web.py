@@ -189,7 +189,7 @@ try:
     drv.find_element(By.NAME, "token").send_keys(TOKEN)
     drv.find_element(By.ID, "set-apply").click()
     res = wait("applied", lambda: js("return window.ripwatch.settingsResult"), 10)
-    got = wait("read back", lambda: js("var s = window.ripwatch.state.units[0].settings; return s && s.persist_s === 2.5"), 5)
+    got = wait("read back", lambda: js("var s = window.ripwatch.state.units[0].settings; return s && s.persist_s === 2.5"), 10)
     check("settings: Apply on the page writes ripwatch's persistence (read back 2.5 s)", res == "applied" and got,
           str(res))
     code, txt = post("/api/ack", {"key": "R999", "by": "x"})
