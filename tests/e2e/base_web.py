@@ -203,6 +203,20 @@ try:
           js("return !window.ripwatch.alarm.active && window.ripwatch.state.rips[0].acknowledged.by") == "J. Rivera")
     check("after a reload the name is remembered", drv.find_element(By.ID, "ack-by").get_attribute("value") == "J. Rivera")
 
+    # a phone: narrow, touch-sized controls, nothing off the side
+    drv.set_window_size(390, 844)
+    time.sleep(0.5)
+    phone = js("var m = document.getElementById('map').getBoundingClientRect(), "
+               "a = document.getElementById('sound').getBoundingClientRect(); "
+               "return {map_w: m.width, map_h: m.height, ack_h: a.height, "
+               "scroll_w: document.documentElement.scrollWidth, side_top: "
+               "document.getElementById('side').getBoundingClientRect().top, map_bottom: m.bottom}")
+    check("on a phone (390 px): the map fills the width, the panel below it, no sideways scroll",
+          phone["map_w"] <= 390 and phone["map_w"] >= 370 and phone["side_top"] >= phone["map_bottom"] - 1
+          and phone["scroll_w"] <= 391, str(phone))
+    check("on a phone: the buttons are touch-sized (44 px or more)", phone["ack_h"] >= 44, str(phone["ack_h"]))
+    drv.set_window_size(1280, 860)
+
     # link down when ripwatch is killed, cleared when it is back
     rw.send_signal(signal.SIGKILL)
     rw.wait()
