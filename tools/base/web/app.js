@@ -31,6 +31,16 @@
     return STOPS[STOPS.length - 1][1];
   }
   function css(c) { return 'rgb(' + c[0] + ',' + c[1] + ',' + c[2] + ')'; }
+  /* a rip's fill by its strength (the offshore current), its opacity by its likelihood */
+  var STRENGTH = [[0.3, '#ff9f1a', 'under 0.3 m/s'], [0.6, '#ff1a00', '0.3-0.6 m/s'], [1e9, '#a0005a', 'over 0.6 m/s']];
+  function strength(v) { for (var i = 0; i < STRENGTH.length; i++) if (v < STRENGTH[i][0]) return STRENGTH[i][1]; return STRENGTH[2][1]; }
+  var legend = L.control({ position: 'bottomright' });
+  legend.onAdd = function () {
+    var d = L.DomUtil.create('div', 'legend');
+    d.innerHTML = '<b>current</b>' + STRENGTH.map(function (s) { return '<div><span style="background:' + s[1] + '"></span>' + s[2] + '</div>'; }).join('');
+    return d;
+  };
+  legend.addTo(map);
   (function drawBar() {
     var cv = $('cbar'), g = cv.getContext('2d');
     for (var y = 0; y < cv.height; y++) { g.fillStyle = css(colour(1 - y / (cv.height - 1))); g.fillRect(0, y, cv.width, 1); }
@@ -216,7 +226,7 @@
       seen[r.key] = true;
       if (r.lat === null) return;
       var ll = [r.lat, r.lon], rad = Math.max(r.radius_m, 3);
-      L.circle(ll, { radius: rad, color: '#000', weight: 4, fillColor: '#ff1a00', fillOpacity: 0.25 + 0.45 * r.likelihood_peak }).addTo(ripLayer);
+      L.circle(ll, { radius: rad, color: '#000', weight: 4, fillColor: strength(r.speed_m_s), fillOpacity: 0.25 + 0.45 * r.likelihood_peak }).addTo(ripLayer);
       L.circle(ll, { radius: rad, color: r.acknowledged ? '#000' : '#d00000', weight: 2, fill: false, dashArray: r.acknowledged ? '6 6' : null }).addTo(ripLayer);
       var len = Math.max(rad * 1.8, 25), tip = offset(r.lat, r.lon, len, r.heading_deg);
       var l1 = offset(tip[0], tip[1], len * 0.3, r.heading_deg + 150), l2 = offset(tip[0], tip[1], len * 0.3, r.heading_deg - 150);
