@@ -42,7 +42,9 @@ int main(int argc, char **argv)
                            0.8,
                            3,
                            1,
-                           (double)i};
+                           (double)i,
+                           "R1",
+                           NULL};
         if (rw_gpkg_append(g, &e, err, sizeof err) != RW_OK) {
             fprintf(stderr, "gpkg_writer: %s\n", err);
             rw_gpkg_close(g);
