@@ -120,7 +120,8 @@ typedef struct {
     int have_prev;
     int prev_levels, prev_warps, prev_method;
     rw_hs_solver sol;
-    int simd; /* use the AVX2 kernels (default: if present) */
+    int simd; /* use the vector kernels (default rw_simd_have(): AVX2 if the CPU has it; on
+                 AArch64 the Horn-Schunck solver's NEON set, the rest being plain C) */
     /* Camera-motion pre-shift (set by the caller before rw_flow_compute;
      * 0 = none): on the classic single-level path, frame 1 is read at
      * (x + shift_x, y + shift_y), integer px, and the shift is added to the

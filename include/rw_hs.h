@@ -106,9 +106,10 @@
  * a 13-point stencil solved by damped Jacobi; formats in rw_hs_iter.c.
  *
  * SIMD: on x86-64 with GCC or Clang the kernels have AVX2 versions
- * (src/rw_hs*_avx2.c) chosen at run time (rw_simd_have_avx2); they give the
- * same bits as the plain C, which is the definition (tests/test_hs.c checks
- * the equality). Elsewhere plain C.
+ * (src/rw_hs*_avx2.c) chosen at run time (rw_simd_have_avx2), on AArch64
+ * NEON versions (src/rw_hs*_neon.c; rw_simd_have_neon); they give the same
+ * bits as the plain C, which is the definition (tests/test_hs.c and
+ * tests/test_hs_simd.c check the equality). Elsewhere plain C.
  *
  * Memory (from the arena, for the largest w x h it will see):
  *   state: 2 copies x 4 bytes per pixel (+ padding: rows of 2 half + 3 RW_HS_PAD
@@ -175,7 +176,7 @@ typedef struct {
      * Horn-Schunck one with alpha^2 W/4 and the weighted neighbour mean.
      * NULL = uniform weights (plain Horn-Schunck). rw_flow_robust_weights
      * makes them from a base flow; lu, lv must then be its weighted pull.
-     * The AVX2 kernel reads each row's weights in blocks of 16 pixels: wts
+     * The AVX2 and NEON kernels read each row's weights in blocks of 16 pixels: wts
      * must be readable for 15 pixels (120 bytes) past the last row's end. */
     const int16_t *wts;
     const uint16_t *fw;
@@ -206,7 +207,7 @@ typedef struct {
                           for odd x */
     rw_hs_blk *coef;   /* the level's coefficient rows, cpitch blocks each */
     int crows;         /* rows of it computed for the current level */
-    int csimd;         /* ... for these kernels (SOR's AVX2 rows are packed) */
+    int csimd;         /* ... for these kernels (SOR's AVX2 and NEON rows are packed) */
     int16_t *band;     /* (RW_HS_TMAX - 1) * 5 rows of stride */
     int32_t *rows;     /* scratch: padded copies of 4 input rows */
     int32_t *t32;      /* scratch: 7 rows of int32 */
@@ -219,7 +220,7 @@ typedef struct {
     uint32_t *a2row;                /* scratch: a row of per-pixel alpha^2 (robust weights) */
     int sor;                        /* 1: red-black SOR instead of Jacobi */
     int32_t sor_w1;                 /* its omega - 1, Q15 (0 .. 32767) */
-    int simd;                       /* 1: AVX2 kernels when the CPU has them (default) */
+    int simd;                       /* 1: the vector kernels (default rw_simd_have()) */
     int gc;                         /* 1: gradient constancy (lv.grad > 0) */
     int32_t gc_wb, gc_wg;           /* its bright and grad, Q12 */
     int64_t gc_z2;                  /* its zeta^2, Q22 */

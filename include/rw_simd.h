@@ -5,6 +5,10 @@
  * from rw_simd_have_avx2(), which asks the CPU; tests set it to 0 to check
  * the baseline gives the same bits). Define RW_NO_SIMD to build the
  * baseline only.
+ * On AArch64 (RW_SIMD_NEON) the Horn-Schunck solver has hand-written NEON
+ * kernels (rw_hs*_neon.c) beside its plain C ones: its flag (and rw_flow's,
+ * which it copies) is set from rw_simd_have(), 1 with AVX2 on x86-64 or on
+ * any AArch64 build (NEON is part of the base architecture).
  *
  *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
  *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and
@@ -12,7 +16,8 @@
  *   (which only rw_simd_have_avx2() may set: the CPU has AVX2), the baseline
  *   otherwise.
  * rw_hs*_avx2.c, rw_fixed_avx2.c and rw_flow*.c use RW_SIMD_X86 and
- * RW_AVX2_FN for their hand-written AVX2 kernels. */
+ * RW_AVX2_FN for their hand-written AVX2 kernels, rw_hs*_neon.c
+ * RW_SIMD_NEON for the NEON ones. */
 #ifndef RW_SIMD_H
 #define RW_SIMD_H
 
@@ -51,8 +56,24 @@
     } while (0)
 #endif
 
+#if defined(__aarch64__) && !defined(RW_NO_SIMD)
+#define RW_SIMD_NEON 1
+#else
+#define RW_SIMD_NEON 0
+#endif
+
 /* 1 if the AVX2 kernels can run here: built with them (RW_SIMD_X86) and
  * the CPU has AVX2 (CPUID); 0 otherwise. */
 int rw_simd_have_avx2(void);
+
+/* 1 if the NEON kernels are built (RW_SIMD_NEON: every AArch64 CPU has
+ * them), 0 otherwise. */
+int rw_simd_have_neon(void);
+
+/* 1 if the Horn-Schunck solver has a vector kernel set for this CPU
+ * (rw_simd_have_avx2() or rw_simd_have_neon()); rw_simd_name() names it:
+ * "AVX2", "NEON" or "none". */
+int rw_simd_have(void);
+const char *rw_simd_name(void);
 
 #endif

@@ -8,7 +8,7 @@
 
 #include "rw_config.h"
 #include "rw_error.h"
-#include "rw_simd.h" /* rw_simd_have_avx2 */
+#include "rw_simd.h" /* rw_simd_have */
 
 static const char *const method_names[] = {"hs", "lk", "hor-hs", "hor-lk"};
 
@@ -206,7 +206,7 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     if (f->rlut)
         rw_flow_robust_table(f->rlut, RW_FLOW_ROBUST_WMIN);
     rw_hs_solver_layout(&f->sol, a, w, h);
-    f->simd = rw_simd_have_avx2();
+    f->simd = rw_simd_have(); /* the AVX2 kernels on x86-64, the solver's NEON set on AArch64 */
     f->sol.simd = f->simd;
 }
 

@@ -5,7 +5,8 @@
  * rw_hs_iter.c (rw_hs_internal.h lists the files).
  *
  * Each kernel exists as plain C (the definition) and, on x86-64 with GCC or
- * Clang, as an AVX2 version chosen at run time that gives the same bits.
+ * Clang, as an AVX2 version chosen at run time that gives the same bits (on
+ * AArch64 a NEON set, rw_hs*_neon.c, in the same way).
  * Simple loops are written once as an always-inline body and compiled twice
  * (baseline and target("avx2")), so the compiler vectorises the same source
  * for both; the coefficient and iteration kernels and the state read-out
@@ -18,7 +19,7 @@
 
 #include "rw_error.h"
 #include "rw_fixed.h"
-#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN, RW_SIMD_NEON */
 
 static int blocks_of(int w)
 {
@@ -61,7 +62,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     /* per-row intermediates of the three-pass AVX2 coefficient kernel */
     s->t32 = rw_arena_array(a, 7 * (size_t)blocks_of(w) * 8, sizeof(int32_t));
     s->a2row = rw_arena_array(a, (size_t)blocks_of(w) * 8, sizeof(uint32_t));
-    s->simd = rw_simd_have_avx2();
+    s->simd = rw_simd_have();
     /* SOR's pairs of blocks read the pad block of an odd-width row (their
      * lanes past w are discarded): defined, for the checkers */
     if (s->coef)
@@ -288,16 +289,18 @@ int rw_hs_set_level(rw_hs_solver *s, const rw_hs_level *lv)
     return RW_OK;
 }
 
-/* ---- the kernel table: the choice between C and AVX2 ---------------------
+/* ---- the kernel table: the choice between C, AVX2 and NEON --------------
  * The one place that picks a stage's kernels for the instruction set. The
  * plain C set is the definition; the AVX2 set (rw_hs_avx2.c,
  * rw_hs_coef_avx2.c, rw_hs_iter_avx2.c, and the plain C bodies compiled
- * for AVX2 in rw_hs.c, rw_hs_coef.c, rw_hs_iter.c) gives the same bits.
- * An AArch64 NEON set goes here beside it: its kernels in rw_hs_neon.c,
- * rw_hs_coef_neon.c and rw_hs_iter_neon.c (the pass bodies instantiated
- * with their own RW_HS_ISA_ constant or, for SOR, row kernel), a
- * kernels_neon table under its own RW_SIMD_ flag in rw_simd.h, and a CPU
- * check beside rw_simd_have_avx2. */
+ * for AVX2 in rw_hs.c, rw_hs_coef.c, rw_hs_iter.c) and, on AArch64
+ * (RW_SIMD_NEON), the NEON set (rw_hs_neon.c, rw_hs_coef_neon.c,
+ * rw_hs_iter_neon.c, the Jacobi pass body instantiated with
+ * RW_HS_ISA_NEON, SOR's with its NEON row kernel) give the same bits. The
+ * NEON set takes the plain C kernels of the windowed tensor and HOR (their
+ * AVX2 ones are the same plain C compiled for AVX2; the baseline build is
+ * already compiled for NEON). The flag is the solver's simd
+ * (rw_simd_have()). */
 
 static const rw_hs_kernels kernels_c = {
     .state_get = state_get_c,
@@ -323,11 +326,28 @@ static const rw_hs_kernels kernels_avx2 = {
 };
 #endif
 
+#if RW_SIMD_NEON
+static const rw_hs_kernels kernels_neon = {
+    .state_get = rw_hs_state_get_neon,
+    .smooth = rw_hs_smooth_neon,
+    .coef_row = rw_hs_coef_row_neon,
+    .tensor_row = rw_hs_tensor_row_c,
+    .gc_row = rw_hs_gc_row_neon,
+    .jacobi_pass = rw_hs_jacobi_pass_neon,
+    .hor_pass = rw_hs_hor_pass_c,
+    .sor_pass = rw_hs_sor_pass_neon,
+};
+#endif
+
 const rw_hs_kernels *rw_hs_kernels_of(int simd)
 {
 #if RW_SIMD_X86
     if (simd)
         return &kernels_avx2;
+#endif
+#if RW_SIMD_NEON
+    if (simd)
+        return &kernels_neon;
 #endif
     (void)simd;
     return &kernels_c;

@@ -8,9 +8,12 @@
  *                  wavefront over row bands
  *   rw_hs_avx2.c, rw_hs_coef_avx2.c, rw_hs_iter_avx2.c
  *                  the hand-written AVX2 kernels of each (x86-64, GCC or clang)
+ *   rw_hs_neon.c, rw_hs_coef_neon.c, rw_hs_iter_neon.c
+ *                  the hand-written NEON kernels of each (AArch64)
  * What they share: the small helpers the kernels inline, the coefficient
  * kernel's inputs, the SOR pass body (instantiated in rw_hs_iter.c and, with
- * its AVX2 row kernel inlined, in rw_hs_iter_avx2.c), and each file's entry
+ * its AVX2 or NEON row kernel inlined, in rw_hs_iter_avx2.c and
+ * rw_hs_iter_neon.c), and each file's entry
  * points for the others. Formats and bounds are in rw_hs.h. */
 #ifndef RW_HS_INTERNAL_H
 #define RW_HS_INTERNAL_H
@@ -25,7 +28,7 @@
 /* The instruction set an always-inline body (written once, in plain C) is
  * instantiated for: a constant per instance, so each instance calls its own
  * row kernels. */
-enum { RW_HS_ISA_C = 0, RW_HS_ISA_AVX2 = 1 };
+enum { RW_HS_ISA_C = 0, RW_HS_ISA_AVX2 = 1, RW_HS_ISA_NEON = 2 };
 
 static inline int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
 {
@@ -99,7 +102,8 @@ typedef struct {
 /* ---- the kernel table (rw_hs.c) ----
  * One set of kernels per instruction set; rw_hs_kernels_of picks the set
  * for the solver's simd flag (rw_hs_solver.simd: 1 only where
- * rw_simd_have_avx2()). Every set gives the same bits as the plain C. */
+ * rw_simd_have(): the AVX2 set on x86-64, the NEON set on AArch64). Every
+ * set gives the same bits as the plain C. */
 typedef struct {
     /* u = sat16(u0 + du), v likewise, from the state in either layout */
     void (*state_get)(const int16_t *st, int stride, int ob, int w, int h, const rw_qf_t *u0,
@@ -211,6 +215,26 @@ RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16
 RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 /* rw_hs_iter_avx2.c: SOR's pass, beside the row kernel it inlines */
 RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T);
+#endif
+
+#if RW_SIMD_NEON
+/* ---- the NEON kernels (AArch64) ---- */
+/* rw_hs_neon.c */
+void rw_hs_state_get_neon(const int16_t *st, int stride, int ob, int w, int h, const rw_qf_t *u0,
+                          const rw_qf_t *v0, rw_qf_t *u, rw_qf_t *v);
+void rw_hs_smooth_neon(const uint8_t *src, uint16_t *dst, uint16_t *tmp, int w, int h,
+                       int presmooth);
+/* rw_hs_coef_neon.c */
+void rw_hs_coef_row_neon(const coef_rows *r, int w, int bw, const coef_consts *c, rw_hs_blk *blk,
+                         int32_t *t);
+void rw_hs_gc_row_neon(const rw_hs_solver *s, int y, rw_hs_blk *blk);
+/* rw_hs_iter_neon.c: the row kernels, and SOR's pass beside the row kernel it inlines */
+void rw_hs_iter_row_neon(const int16_t *up, const int16_t *mid, const int16_t *dn,
+                         const rw_hs_blk *cb, int16_t *out, int bw, int y, int32_t q);
+void rw_hs_sor_pack_row_neon(rw_hs_blk *cb, int bw);
+void rw_hs_sor_pass_neon(rw_hs_solver *s, int T);
+/* rw_hs_iter.c (the Jacobi wavefront instantiated for the NEON row kernel) */
+void rw_hs_jacobi_pass_neon(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 #endif
 
 #endif

@@ -2,9 +2,9 @@
  * red-black SOR and HOR's damped Jacobi, fused over row bands as a
  * wavefront that makes each coefficient row as the first pass reaches it.
  * The per-row kernels are plain C (the definition) and, in
- * rw_hs_iter_avx2.c, hand-written AVX2 (the same bits); each pass is
- * written once and instantiated for both, and rw_hs_kernels_of (rw_hs.c)
- * chooses the instance. */
+ * rw_hs_iter_avx2.c and rw_hs_iter_neon.c, hand-written AVX2 and NEON (the
+ * same bits); each pass is written once and instantiated per instruction
+ * set, and rw_hs_kernels_of (rw_hs.c) chooses the instance. */
 #include "rw_hs_internal.h"
 
 #include "rw_fixed.h"
@@ -173,8 +173,8 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
 
 /* Coefficient row y of the level, computed the first time a pass reaches
  * it (rows in order: y <= s->crows) and kept until rw_hs_set_level: the
- * later passes and calls on the level read it. SOR's AVX2 kernel wants the
- * row packed (sor_pack); the kept rows are for s->csimd's kernels. */
+ * later passes and calls on the level read it. SOR's AVX2 and NEON kernels
+ * want the row packed (sor_pack); the kept rows are for s->csimd's kernels. */
 void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
 {
     if (y < s->crows)
@@ -184,6 +184,9 @@ void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
 #if RW_SIMD_X86
     if (sor_pack)
         rw_hs_sor_pack_row_avx2(row, s->bw);
+#elif RW_SIMD_NEON
+    if (sor_pack)
+        rw_hs_sor_pack_row_neon(row, s->bw);
 #else
     (void)sor_pack;
 #endif
@@ -205,7 +208,7 @@ void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
 static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
                                                int T, int R, int isa)
 {
-    (void)isa; /* used only where the AVX2 kernels exist */
+    (void)isa; /* used only where the AVX2 or NEON kernels exist */
     int w = s->w, h = s->h, bw = s->bw;
     /* a constant modulus: nslot <= 5 band slots */
     const int P = R == 1 ? 2 : 1, nslot = P + 2 * R;
@@ -245,6 +248,10 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                 else if (isa == RW_HS_ISA_AVX2)
                     rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, bw, r, dith[k - 1]);
 #endif
+#if RW_SIMD_NEON
+                else if (isa == RW_HS_ISA_NEON)
+                    rw_hs_iter_row_neon(rows[0], rows[1], rows[2], cb, dst, bw, r, dith[k - 1]);
+#endif
                 else
                     iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
                 halo(dst, w);
@@ -272,6 +279,15 @@ RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16
 RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
     iterate_pass_body(s, in, out, T, 2, RW_HS_ISA_AVX2);
+}
+#endif
+
+#if RW_SIMD_NEON
+/* The NEON Jacobi pass (HOR's is the plain C one: the NEON set uses
+ * rw_hs_hor_pass_c, which the baseline build already compiles for NEON). */
+void rw_hs_jacobi_pass_neon(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
+{
+    iterate_pass_body(s, in, out, T, 1, RW_HS_ISA_NEON);
 }
 #endif
 

@@ -10,3 +10,20 @@ int rw_simd_have_avx2(void)
     return 0;
 #endif
 }
+
+int rw_simd_have_neon(void)
+{
+    return RW_SIMD_NEON;
+}
+
+int rw_simd_have(void)
+{
+    return rw_simd_have_avx2() || rw_simd_have_neon();
+}
+
+const char *rw_simd_name(void)
+{
+    if (rw_simd_have_avx2())
+        return "AVX2";
+    return rw_simd_have_neon() ? "NEON" : "none";
+}
