@@ -1,6 +1,6 @@
 /* test_hs.c - fixed-point Horn-Schunck against its double reference (on
  * real Middlebury frames and on synthetic motion with a known answer), the
- * AVX2 kernels against the plain C bit for bit, the temporal blocking
+ * vector kernels (AVX2 or NEON) against the plain C bit for bit, the temporal blocking
  * against single sweeps, the reciprocal, and saturation at the extremes. */
 #include <stdarg.h>
 #include <stddef.h>
@@ -199,7 +199,7 @@ static void test_extremes_saturate(void **state)
         for (int simd = 0; simd < 2; simd++) {
             hs_box b;
             hs_make(&b, w, h);
-            b.hs.sol.simd = simd && rw_simd_have_avx2();
+            b.hs.sol.simd = simd && rw_simd_have();
             rw_qf_t *iu = malloc(sizeof *iu * w * h), *iv = malloc(sizeof *iv * w * h);
             double *du = malloc(sizeof *du * w * h), *dv = malloc(sizeof *dv * w * h);
             for (int i = 0; i < w * h; i++) {
@@ -369,8 +369,8 @@ static void compare_paths(int w, int h, const uint16_t *s0, const uint16_t *s1, 
 static void test_simd_equals_plain_c(void **state)
 {
     (void)state;
-    if (!rw_simd_have_avx2()) {
-        printf("no AVX2 on this CPU: plain C only, nothing to compare\n");
+    if (!rw_simd_have()) {
+        printf("no vector kernel set on this CPU: plain C only, nothing to compare\n");
         skip();
     }
     /* Real frames, smoothed both ways (the smoothing kernels too). */
@@ -448,8 +448,8 @@ static void test_simd_equals_plain_c(void **state)
 static void test_gc_rows_simd(void **state)
 {
     (void)state;
-    if (!rw_simd_have_avx2()) {
-        printf("no AVX2 on this CPU: plain C only, nothing to compare\n");
+    if (!rw_simd_have()) {
+        printf("no vector kernel set on this CPU: plain C only, nothing to compare\n");
         skip();
     }
     const int sizes[][2] = {{1, 3}, {8, 2}, {9, 3}, {17, 4}, {23, 2}, {64, 3}, {123, 5}};
@@ -596,7 +596,7 @@ static void blocking_case(int w, int h)
             sol_box a, b;
             sol_make(&a, w, h);
             sol_make(&b, w, h);
-            a.s.simd = b.s.simd = simd && rw_simd_have_avx2();
+            a.s.simd = b.s.simd = simd && rw_simd_have();
             rw_hs_level lv = {.s0 = s0, .s1 = s1, .alpha = 2.0, .beta = k % 2 ? 3.0 : 0};
             assert_int_equal(rw_hs_set_level(&a.s, &lv), 0);
             assert_int_equal(rw_hs_set_level(&b.s, &lv), 0);
@@ -653,7 +653,7 @@ static void test_coef_rows_kept(void **state)
         assert_int_equal(rw_hs_set_level(&x.s, &lb), 0);
         rw_hs_state_zero(&x.s);
         rw_hs_iterate(&x.s, 7);
-        x.s.simd = !x.s.simd && rw_simd_have_avx2();
+        x.s.simd = !x.s.simd && rw_simd_have();
         rw_hs_iterate(&x.s, RW_HS_JPASS + 4);
         /* y: level b only, in one call */
         assert_int_equal(rw_hs_set_level(&y.s, &lb), 0);
@@ -730,7 +730,7 @@ static void sor_simd_case(int w, int h)
     rw_qf_t *au = malloc(n * 2), *av = malloc(n * 2), *bu = malloc(n * 2), *bv = malloc(n * 2);
     const int counts[] = {1, RW_HS_TMAX - 2, RW_HS_TMAX - 1, RW_HS_TMAX, 2 * RW_HS_TMAX + 5};
     const double omegas[] = {1.0, 1.9};
-    int have = rw_simd_have_avx2();
+    int have = rw_simd_have();
     for (int k = 0; k < 5; k++)
         for (int o = 0; o < 2; o++) {
             const int16_t *pl = k % 2 ? lu : NULL, *pv = k % 2 ? lv : NULL;
@@ -745,7 +745,7 @@ static void sor_simd_case(int w, int h)
             }
         }
     if (!have)
-        printf("no AVX2 on this CPU: plain C only (fused = single sweeps checked)\n");
+        printf("no vector kernel set on this CPU: plain C only (fused = single sweeps checked)\n");
     free(au), free(av), free(bu), free(bv);
     free(s0), free(s1), free(lu), free(lv), free(su), free(sv);
 }
@@ -803,17 +803,17 @@ static void sor_weighted_case(int w, int h)
         sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 0, au, av);
         sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 0, 1, bu, bv);
         assert_same(au, av, bu, bv, n);
-        if (rw_simd_have_avx2()) {
+        if (rw_simd_have()) {
             sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], 1, 0, bu, bv);
             assert_same(au, av, bu, bv, n);
         }
         /* uniform weights = no weights */
         g_wts = k1;
         g_fw = fw1;
-        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_simd_have_avx2(), 0, au, av);
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_simd_have(), 0, au, av);
         g_wts = NULL;
         g_fw = NULL;
-        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_simd_have_avx2(), 0, bu, bv);
+        sor_run(w, h, s0, s1, lu, lv, su, sv, 3.0, 1.9, counts[c], rw_simd_have(), 0, bu, bv);
         assert_same(au, av, bu, bv, n);
     }
     /* refused: weights without SOR, or one of the two arrays only */
@@ -880,7 +880,7 @@ static void test_sor_weighted(void **state)
     double *ru = calloc(n, sizeof *ru), *rv = calloc(n, sizeof *rv);
     g_wts = kr;
     g_fw = fwr;
-    sor_run(w, h, a0, a1, NULL, NULL, NULL, NULL, 6.0, 1.9, 40, rw_simd_have_avx2(), 0, u, v);
+    sor_run(w, h, a0, a1, NULL, NULL, NULL, NULL, 6.0, 1.9, 40, rw_simd_have(), 0, u, v);
     g_wts = NULL;
     g_fw = NULL;
     ref_hs_level_sor_w(da, db, NULL, NULL, w, h, 6.0, 1.9, dk, dfw, 40, ru, rv);
@@ -913,7 +913,7 @@ static void test_sor_reference_and_convergence(void **state)
     rw_qf_t *u = malloc(n * 2), *v = malloc(n * 2);
     double *ru = calloc(n, sizeof *ru), *rv = calloc(n, sizeof *rv);
     /* fixed vs float, 40 iterations */
-    sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, 40, rw_simd_have_avx2(), 0, u, v);
+    sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, 40, rw_simd_have(), 0, u, v);
     ref_hs_level_sor_w(a, b, NULL, NULL, w, h, alpha, 1.9, NULL, NULL, 40, ru, rv);
     double mx, e = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
     printf("RubberWhale SOR 40 it: mean |fixed - float| = %.5f px (max %.4f)\n", e, mx);
@@ -932,8 +932,7 @@ static void test_sor_reference_and_convergence(void **state)
     double es[3];
     const int sit[3] = {10, 20, 40};
     for (int k = 0; k < 3; k++) {
-        sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, sit[k], rw_simd_have_avx2(), 0, u,
-                v);
+        sor_run(w, h, s0, s1, NULL, NULL, NULL, NULL, alpha, 1.9, sit[k], rw_simd_have(), 0, u, v);
         es[k] = ref_flow_diff(u, v, ru, rv, (int)n, &mx);
     }
     printf("distance to the converged solution: Jacobi 80 it %.4f px, SOR 10 / 20 / 40 it "
@@ -987,7 +986,7 @@ static void test_state_layouts(void **state)
             assert_int_equal(rw_hs_set_level(&b.s, step % 2 ? &jac : &sor), 0);
             assert_int_equal(b.s.split, step % 2 ? 0 : 1);
             for (int simd = 0; simd < 2; simd++) {
-                b.s.simd = simd && rw_simd_have_avx2();
+                b.s.simd = simd && rw_simd_have();
                 rw_hs_state_get(&b.s, NULL, NULL, gu, gv);
                 assert_memory_equal(gu, u[j], n * 2);
                 assert_memory_equal(gv, v[j], n * 2);
@@ -1054,7 +1053,7 @@ static void test_layout_sequences(void **state)
         for (int j = 0; j < 4; j++) {
             u[j] = malloc(n * 2);
             v[j] = malloc(n * 2);
-            layout_run(w, h, s0, s1, su, sv, j % 2, j >= 2 && rw_simd_have_avx2(), u[j], v[j]);
+            layout_run(w, h, s0, s1, su, sv, j % 2, j >= 2 && rw_simd_have(), u[j], v[j]);
         }
         for (int j = 1; j < 4; j++)
             assert_same(u[0], v[0], u[j], v[j], n);
@@ -1078,8 +1077,8 @@ static void test_layout_sequences(void **state)
 static void test_state_get_simd(void **state)
 {
     (void)state;
-    if (!rw_simd_have_avx2()) {
-        printf("no AVX2 on this CPU: plain C only\n");
+    if (!rw_simd_have()) {
+        printf("no vector kernel set on this CPU: plain C only\n");
         skip();
     }
     const int sizes[4][2] = {{1, 1}, {15, 3}, {16, 2}, {77, 9}};
