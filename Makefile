@@ -399,7 +399,7 @@ XPLAT_C  := platform/rw_y4m.c platform/rw_source.c platform/rw_v4l2.c platform/r
 	platform/rw_pnm.c platform/rw_cfgfile.c platform/rw_log.c platform/rw_sdnotify.c platform/rw_srt.c
 # (a test that includes one of those headers at the start of a line is left
 # out; tests/test_v4l2.c indents its host-only include on purpose)
-XTESTS   := $(filter-out $(foreach t,$(UNIT_SRC),$(if $(shell grep -lE '^#include "rw_(cv|geo|lutbuild|modbus|georip|output|live|libcamera|mavlink|tlog|gpkg)\.h"' $(t)),$(t))),$(UNIT_SRC))
+XTESTS   := $(filter-out $(foreach t,$(UNIT_SRC),$(if $(shell grep -lE '^#include "rw_(cv|geo|lutbuild|modbus|georip|output|live|libcamera|mavlink|tlog|gpkg|pool)\.h"' $(t)),$(t))),$(UNIT_SRC))
 XCFLAGS  = -std=c11 -O2 -g $(WARN) -Iinclude $(PLAT_INC) -D_POSIX_C_SOURCE=200809L -DRW_HAVE_CXX=0
 XOBJ     := $(patsubst %.c,$(XB)/obj/%.o,$(CORE_SRC) $(XPLAT_C) $(TEST_HELPERS))
 XUNITS   := $(patsubst tests/%.c,$(XB)/tests/%,$(XTESTS))

@@ -143,6 +143,8 @@ typedef struct {
     int cap_format;            /* RW_CAPFMT_* */
     int cap_buffers;
     double cap_timeout_s; /* no frame for this long = stalled */
+    /* [run] how the frame loop runs (not in rips.json: no output depends on it) */
+    int threads; /* worker threads of the frame loop, 0 = the processors online */
     /* not keys: set by the program */
     int ground_mode; /* 1 = a lookup table will be used */
 } rw_config;

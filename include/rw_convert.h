@@ -32,12 +32,13 @@ typedef struct {
     /* luma-resolution tables and chroma-resolution (4:2:0) tables */
     rw_taps *tx, *ty, *tcx, *tcy;
     uint32_t *wx, *wy, *wcx, *wcy;
-    uint32_t *row;         /* one input row after the horizontal pass, Q8, w entries */
-    uint64_t *acc;         /* vertical accumulator, Q24, w entries */
+    int nbands;            /* sets of row scratch (rw_convert_rows' bands) */
+    uint32_t *row;         /* one input row after the horizontal pass, Q8, w per band */
+    uint64_t *acc;         /* vertical accumulator, Q24, w per band */
     uint8_t *p0, *p1, *p2; /* resampled planes at working resolution */
     uint32_t recip[256];   /* Q16 reciprocal of 1..255 (recip[0] = 0) */
-    uint8_t *rr, *gg, *bb; /* one row of RGB, w entries (the HSV pass's scratch) */
-    int16_t *num;          /* one row of hue numerators, w entries */
+    uint8_t *rr, *gg, *bb; /* one row of RGB, w per band (the HSV pass's scratch) */
+    int16_t *num;          /* one row of hue numerators, w per band */
     int simd;              /* 1: the AVX2 build of the HSV rows (rw_convert_init sets it
                               when the CPU has AVX2; 0 = the baseline build, same bits) */
     /* outputs, w*h each */
@@ -49,10 +50,19 @@ typedef struct {
 void rw_work_size(int in_w, int in_h, int max_side, int *w, int *h);
 
 void rw_convert_layout(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, int h);
+/* The same with row scratch for nbands bands (rw_convert_rows). */
+void rw_convert_layout_bands(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, int h,
+                             int nbands);
 /* Build the weight tables (once, after layout on real memory). */
 void rw_convert_init(rw_convert *c);
 /* Returns RW_ESIZE when f is not in_w x in_h, RW_EINVAL for a bad format. */
 int rw_convert_frame(rw_convert *c, const rw_frame *f);
+/* rw_convert_frame in two parts, for row bands: the check (its codes),
+ * then output rows y0 .. y1 - 1 with band `band`'s scratch (< nbands). The
+ * rows read only the frame and the tables, so bands may run at the same
+ * time; every band's rows together are rw_convert_frame's, bit for bit. */
+int rw_convert_check(const rw_convert *c, const rw_frame *f);
+void rw_convert_rows(rw_convert *c, const rw_frame *f, int y0, int y1, int band);
 /* One pixel's RGB -> HSV as rw_convert_frame computes it (hue in degrees/2,
  * 0..179; s, v 0..255), with c->recip. Exposed for tests. */
 void rw_rgb_to_hsv(const uint32_t recip[256], int r, int g, int b, uint8_t *h2, uint8_t *s,

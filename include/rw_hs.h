@@ -129,6 +129,7 @@
 
 #include "rw_arena.h"
 #include "rw_fixed.h"
+#include "rw_runner.h"
 
 #define RW_HS_TMAX 32         /* iterations fused per pass (HOR; SOR RW_HS_TMAX - 1) */
 #define RW_HS_JPASS 15        /* Jacobi iterations fused per pass */
@@ -223,10 +224,29 @@ typedef struct {
     int gc;                         /* 1: gradient constancy (lv.grad > 0) */
     int32_t gc_wb, gc_wg;           /* its bright and grad, Q12 */
     int64_t gc_z2;                  /* its zeta^2, Q22 */
+    /* Row bands (rw_hs_solver_bands; rw_runner.h): with nbands > 1,
+     * rw_hs_iterate makes the level's coefficient rows band by band and
+     * runs each SOR pass of T iterations per band on a copy of the band's
+     * rows and 2T + 1 rows either side (the rows a fused pass of T
+     * iterations reaches: the rows kept are exactly the serial pass's),
+     * copied back in a second run; each Jacobi (HOR) pass per band from
+     * the band's rows and T + 1 (2T + 1) rows either side, with the band's
+     * own intermediate rows, writing only its rows. */
+    const rw_runner *runner; /* NULL: serial */
+    int nbands;              /* 1: no banding */
+    int band_rows;           /* rows of each band's state copy */
+    int16_t *bstate;         /* nbands copies of band_rows state rows */
+    int32_t *brows, *bt32;   /* per band: the coefficient kernel's scratch (rows, t32) */
+    uint32_t *ba2row;        /* per band: a2row */
+    int16_t *bband;          /* per band: a band of intermediate rows (as band) */
 } rw_hs_solver;
 
 
 void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h);
+/* After the layout: memory for nbands row bands (1 = none, the default),
+ * run with s->runner (set it; NULL runs the bands serially). The flow is
+ * the same bits for any nbands. */
+void rw_hs_solver_bands(rw_hs_solver *s, rw_arena *a, int nbands);
 /* Work on a w x h level (w <= cap_w, h <= cap_h); keeps no state. */
 void rw_hs_solver_resize(rw_hs_solver *s, int w, int h);
 /* State := 0 (with the halo); with SOR set (rw_hs_set_level first) only the

@@ -49,5 +49,12 @@ void rw_mask_params_from(rw_mask_params *p, double hue_min_deg, double hue_max_d
                          double fps);
 void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
                     const rw_mask_params *p);
+/* rw_mask_update in two parts, for row bands: rows y0 .. y1 - 1 (every
+ * pixel reads and writes only itself, so bands may run at the same time),
+ * their sea, foam and valid counts into cnt; then, once, the frame's
+ * counts (the bands' sums). */
+void rw_mask_rows(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
+                  const rw_mask_params *p, int y0, int y1, long cnt[3]);
+void rw_mask_done(rw_mask *m, long n_sea, long n_foam, long n_valid);
 
 #endif

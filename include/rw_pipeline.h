@@ -28,6 +28,7 @@
 #include "rw_mask.h"
 #include "rw_motion.h"
 #include "rw_regions.h"
+#include "rw_runner.h"
 #include "rw_shore.h"
 #include "rw_texture.h"
 #include "rw_timex.h"
@@ -123,6 +124,13 @@ typedef struct rw_pipeline {
     int64_t floor2_px; /* image-plane noise floor, Q20 px^2 per step */
     rw_pipeline_stats st;
     size_t block_size;
+    /* threads (rw_runner.h): the banded stages run over nbands row bands
+     * ([run] threads, laid out for it) with the runner the platform set
+     * (rw_pipeline_set_runner; the serial one by default) */
+    rw_runner runner;
+    int nbands;
+    const rw_frame *band_frame;     /* the frame of the run in progress */
+    long band_cnt[RW_MAX_BANDS][3]; /* per band: the masks' sea, foam, valid counts */
 } rw_pipeline;
 
 /* The relative uncertainty of a ground speed from the pose's: height_sigma /
@@ -146,6 +154,11 @@ size_t rw_pipeline_need(const rw_config *c, int in_w, int in_h, double fps);
 /* Build the pipeline inside mem (size bytes, any alignment). */
 int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config *c, int in_w,
                      int in_h, double fps);
+
+/* The runner of the banded stages (copied; NULL: the serial runner). Its
+ * threads may be any number: the bands are p->nbands whatever it is, and
+ * the outputs are the same bits for any runner. */
+void rw_pipeline_set_runner(rw_pipeline *p, const rw_runner *r);
 
 /* One frame. RW_ESIZE if it is not in_w x in_h. */
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f);

@@ -248,6 +248,7 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
         cfg.step = rw_config_auto_step(&cfg, 0, fps);
         cfg.flow_memory_s = rw_config_auto_memory(&cfg, 0, fps);
     }
+    cfg.threads = rw_pool_size(a->pool); /* a band per thread */
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     if (ap->report)
         rw_log(RW_LOG_DEBUG, "%s: one block of %.1f MB for %dx%d input", ap->name, need / 1e6, w,
@@ -265,6 +266,9 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
         free(block);
         return 2;
     }
+    rw_runner runner;
+    rw_pool_runner(a->pool, &runner);
+    rw_pipeline_set_runner(p, &runner);
     char e[1024] = "";
     if (g.ground && ap->lut_path) {
         if (rw_lut_setup_file(p, ap->lut_path, e, sizeof e) != RW_OK) {
@@ -302,6 +306,15 @@ int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, doub
     int status = load_flight_log(a, cfg, err, errlen);
     if (status)
         return status;
+    int threads = rw_pool_threads_for(cfg->threads);
+    char e[256] = "";
+    if (rw_pool_start(&a->pool, threads, e, sizeof e) != RW_OK) {
+        rw_errf(err, errlen, "%s: %s", par->name, e);
+        return 2;
+    }
+    if (par->report)
+        rw_log(RW_LOG_DEBUG, "%s: %d thread%s in the frame loop", par->name, threads,
+               threads == 1 ? "" : "s");
     status = build(a, cfg, src->width, src->height, fps, &a->block, &a->p, err, errlen);
     if (status)
         return status;
@@ -437,6 +450,8 @@ void rw_app_close(rw_app *a)
     if (a->have_tlog)
         rw_tlog_free(&a->tlog);
     free(a->block);
+    rw_pool_stop(a->pool);
+    a->pool = NULL;
     a->mb = NULL;
     a->af = NULL;
     a->src = NULL;

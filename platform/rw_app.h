@@ -22,6 +22,7 @@
 #include "rw_modbus.h"
 #include "rw_output.h"
 #include "rw_pipeline.h"
+#include "rw_pool.h"
 #include "rw_source.h"
 #include "rw_srt.h"
 #include "rw_tlog.h"
@@ -80,6 +81,9 @@ struct rw_app {
     /* the pipeline and its block */
     void *block;
     rw_pipeline *p;
+    /* the frame loop's threads ([run] threads), started once in rw_app_setup
+     * (a rebuild keeps them: the new pipeline's bands are the pool's size) */
+    rw_pool *pool;
     /* flight log poses: the table is rebuilt into the other slot a few rows per frame */
     rw_lutbuild *builder;
     int follow_pose, building, slot;

@@ -11,6 +11,7 @@
 
 #include "rw_error.h"
 #include "rw_camera.h"
+#include "rw_runner.h"
 #include "rw_shore.h"
 
 typedef enum { K_INT, K_DBL, K_ENUM, K_STR } ktype;
@@ -446,6 +447,13 @@ static const rw_key keys[] = {
      "an error)."},
     {"v4l2", "timeout_s", K_DBL, OFF(cap_timeout_s), 2, 0.05, 600, "s", NULL,
      "No frame for this long is a stalled device: it is reported and reopened."},
+    {"run", "threads", K_INT, OFF(threads), 0, 0, RW_MAX_BANDS, "", NULL,
+     "Threads of the frame loop (ripwatch replay and run): its row-independent stages (frame "
+     "conversion and masks, the Horn-Schunck coefficient rows and iterations) run as row bands on "
+     "a pool of "
+     "this many threads started once; 0 = the processors online. Every output is the same, bit "
+     "for bit, for any count (docs/architecture.md, \"Threads\"), so rips.json does not list "
+     "it."},
 };
 
 #define NKEYS (sizeof keys / sizeof keys[0])
@@ -860,6 +868,8 @@ size_t rw_config_json(const rw_config *c, char *buf, size_t len)
     for (size_t i = 0; i < NKEYS; i++) {
         const rw_key *k = &keys[i];
         const char *p = (const char *)c + k->off;
+        if (strcmp(k->section, "run") == 0)
+            continue; /* how it ran, not what it computed */
         if (strcmp(cur, k->section) != 0) {
             if (!first_sec)
                 sb_printf(&b, "}");

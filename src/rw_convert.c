@@ -33,6 +33,15 @@ static int max_taps(int n_in, int n_out)
 
 void rw_convert_layout(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, int h)
 {
+    rw_convert_layout_bands(c, a, in_w, in_h, w, h, 1);
+}
+
+void rw_convert_layout_bands(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, int h,
+                             int nbands)
+{
+    if (nbands < 1)
+        nbands = 1;
+    c->nbands = nbands;
     c->in_w = in_w;
     c->in_h = in_h;
     c->w = w;
@@ -48,12 +57,14 @@ void rw_convert_layout(rw_convert *c, rw_arena *a, int in_w, int in_h, int w, in
     c->wy = rw_arena_array(a, (size_t)h * c->max_taps_y, sizeof *c->wy);
     c->wcx = rw_arena_array(a, (size_t)w * max_taps(cw, w < cw ? w : cw), sizeof *c->wcx);
     c->wcy = rw_arena_array(a, (size_t)h * max_taps(ch, h < ch ? h : ch), sizeof *c->wcy);
-    c->row = rw_arena_array(a, (size_t)w, sizeof *c->row);
-    c->acc = rw_arena_array(a, (size_t)w, sizeof *c->acc);
-    c->rr = rw_arena_alloc(a, (size_t)w);
-    c->gg = rw_arena_alloc(a, (size_t)w);
-    c->bb = rw_arena_alloc(a, (size_t)w);
-    c->num = rw_arena_array(a, (size_t)w, sizeof *c->num);
+    /* the row scratch, one set per band */
+    size_t nw = (size_t)w * nbands;
+    c->row = rw_arena_array(a, nw, sizeof *c->row);
+    c->acc = rw_arena_array(a, nw, sizeof *c->acc);
+    c->rr = rw_arena_alloc(a, nw);
+    c->gg = rw_arena_alloc(a, nw);
+    c->bb = rw_arena_alloc(a, nw);
+    c->num = rw_arena_array(a, nw, sizeof *c->num);
     size_t n = (size_t)w * h;
     c->p0 = rw_arena_alloc(a, n);
     c->p1 = rw_arena_alloc(a, n);
@@ -137,15 +148,19 @@ static void dup_run(int w, const uint8_t *restrict r, uint8_t *restrict o)
         o[2 * k] = r[k];
 }
 
+/* Output rows y0 .. y1 - 1, with band `band`'s scratch. */
 static void resample(const rw_convert *c, const uint8_t *src, int stride, int pitch,
                      const rw_taps *tx, const uint32_t *wx, const rw_taps *ty, const uint32_t *wy,
-                     uint8_t *out)
+                     uint8_t *out, int y0, int y1, int band)
 {
     int w = c->w;
+    uint32_t *row = c->row + (size_t)band * w;
+    uint64_t *acc = c->acc + (size_t)band * w;
     if (single_taps(tx, wx, w) && single_taps(ty, wy, c->h)) {
         /* Same result as the weighted sums below (weights 65536), by copy:
          * a row that takes the same input row as the one above is that row
-         * (4:2:0 chroma at the luma's size: every other row), and the
+         * (4:2:0 chroma at the luma's size: every other row; the band's
+         * first row is made, the row above is another band's), and the
          * common column patterns (identity, every input column twice) are
          * loops without the tap table. */
         int ident = pitch == 1, twice = pitch == 1;
@@ -153,10 +168,10 @@ static void resample(const rw_convert *c, const uint8_t *src, int stride, int pi
             ident &= tx[x].start == x;
             twice &= tx[x].start == x / 2;
         }
-        for (int y = 0; y < c->h; y++) {
+        for (int y = y0; y < y1; y++) {
             const uint8_t *r = src + (size_t)ty[y].start * stride;
             uint8_t *o = out + (size_t)y * w;
-            if (y > 0 && ty[y].start == ty[y - 1].start)
+            if (y > y0 && ty[y].start == ty[y - 1].start)
                 memcpy(o, o - w, (size_t)w);
             else if (ident)
                 memcpy(o, r, (size_t)w);
@@ -168,8 +183,8 @@ static void resample(const rw_convert *c, const uint8_t *src, int stride, int pi
         }
         return;
     }
-    for (int y = 0; y < c->h; y++) {
-        memset(c->acc, 0, (size_t)w * sizeof *c->acc);
+    for (int y = y0; y < y1; y++) {
+        memset(acc, 0, (size_t)w * sizeof *acc);
         const rw_taps *vt = &ty[y];
         for (int k = 0; k < vt->n; k++) {
             const uint8_t *r = src + (size_t)(vt->start + k) * stride;
@@ -181,13 +196,13 @@ static void resample(const rw_convert *c, const uint8_t *src, int stride, int pi
                 uint32_t s = 0; /* Q16 * 8 bit: at most 255 * 65536 */
                 for (int j = 0; j < ht->n; j++)
                     s += ww[j] * p[j * pitch];
-                c->row[x] = (s + 128) >> 8;  /* Q8 */
-                c->acc[x] += wv * c->row[x]; /* Q24 */
+                row[x] = (s + 128) >> 8; /* Q8 */
+                acc[x] += wv * row[x];   /* Q24 */
             }
         }
         uint8_t *o = out + (size_t)y * w;
         for (int x = 0; x < w; x++)
-            o[x] = (uint8_t)((c->acc[x] + (1u << 23)) >> 24);
+            o[x] = (uint8_t)((acc[x] + (1u << 23)) >> 24);
     }
 }
 
@@ -287,79 +302,108 @@ static RW_ALWAYS_INLINE void ycc_rows(int n, const uint8_t *restrict Y, const ui
     }
 }
 
-/* The HSV of output row o (offset) from RGB rows r, g, b. */
+/* The HSV of output row o (offset) from RGB rows r, g, b (num: the band's). */
 static RW_ALWAYS_INLINE void hsv_row(rw_convert *c, size_t o, const uint8_t *r, const uint8_t *g,
-                                     const uint8_t *b)
+                                     const uint8_t *b, int16_t *num)
 {
-    hsv_pass1(c->w, r, g, b, c->hue2 + o, c->sat + o, c->val + o, c->num);
-    hsv_pass2(c->w, c->recip, c->num, c->val + o, c->hue2 + o, c->sat + o);
+    hsv_pass1(c->w, r, g, b, c->hue2 + o, c->sat + o, c->val + o, num);
+    hsv_pass2(c->w, c->recip, num, c->val + o, c->hue2 + o, c->sat + o);
 }
 
-static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full)
+static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full, int y0, int y1, int band)
 {
     int w = c->w;
-    for (int y = 0; y < c->h; y++) {
+    size_t bo = (size_t)band * w;
+    uint8_t *rr = c->rr + bo, *gg = c->gg + bo, *bb = c->bb + bo;
+    for (int y = y0; y < y1; y++) {
         size_t o = (size_t)y * w;
         if (full)
-            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 1, c->rr, c->gg, c->bb);
+            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 1, rr, gg, bb);
         else
-            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 0, c->rr, c->gg, c->bb);
-        hsv_row(c, o, c->rr, c->gg, c->bb);
+            ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 0, rr, gg, bb);
+        hsv_row(c, o, rr, gg, bb, c->num + bo);
     }
 }
 
-static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c)
+static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c, int y0, int y1, int band)
 {
-    for (int y = 0; y < c->h; y++) {
+    for (int y = y0; y < y1; y++) {
         size_t o = (size_t)y * c->w;
-        hsv_row(c, o, c->p2 + o, c->p1 + o, c->p0 + o); /* p0 = B, p1 = G, p2 = R */
+        /* p0 = B, p1 = G, p2 = R */
+        hsv_row(c, o, c->p2 + o, c->p1 + o, c->p0 + o, c->num + (size_t)band * c->w);
     }
 }
 
 /* The HSV rows compiled twice (rw_simd.h): AVX2's gathers vectorise pass
  * 2's table lookups too; c->simd picks (the same bits: test_convert). */
-RW_SIMD_PAIR(hsv_rows, (rw_convert * c, int full), (c, full))
-RW_SIMD_PAIR(bgr_rows, (rw_convert * c), (c))
+RW_SIMD_PAIR(hsv_rows, (rw_convert * c, int full, int y0, int y1, int band),
+             (c, full, y0, y1, band))
+RW_SIMD_PAIR(bgr_rows, (rw_convert * c, int y0, int y1, int band), (c, y0, y1, band))
 
-int rw_convert_frame(rw_convert *c, const rw_frame *f)
+int rw_convert_check(const rw_convert *c, const rw_frame *f)
 {
     if (f->width != c->in_w || f->height != c->in_h)
         return RW_ESIZE;
-    size_t n = (size_t)c->w * c->h;
-    int full = f->full_range;
     switch (f->fmt) {
     case RW_PIX_GRAY8:
-        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->gray);
-        memset(c->p1, 128, n);
-        memset(c->p2, 128, n);
-        memcpy(c->p0, c->gray, n);
-        break;
     case RW_PIX_YUV420:
-        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->p0);
-        resample(c, f->plane[1], f->stride[1], 1, c->tcx, c->wcx, c->tcy, c->wcy, c->p1);
-        resample(c, f->plane[2], f->stride[2], 1, c->tcx, c->wcx, c->tcy, c->wcy, c->p2);
-        memcpy(c->gray, c->p0, n);
-        break;
     case RW_PIX_YUV444:
-        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->p0);
-        resample(c, f->plane[1], f->stride[1], 1, c->tx, c->wx, c->ty, c->wy, c->p1);
-        resample(c, f->plane[2], f->stride[2], 1, c->tx, c->wx, c->ty, c->wy, c->p2);
-        memcpy(c->gray, c->p0, n);
-        break;
     case RW_PIX_BGR24:
-        /* p0 = B, p1 = G, p2 = R */
-        resample(c, f->plane[0], f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p0);
-        resample(c, f->plane[0] + 1, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p1);
-        resample(c, f->plane[0] + 2, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p2);
-        for (size_t i = 0; i < n; i++)
-            c->gray[i] = (uint8_t)((77 * c->p2[i] + 150 * c->p1[i] + 29 * c->p0[i] + 128) >> 8);
-        RW_SIMD_CALL(c->simd, bgr_rows, (c));
         return RW_OK;
     default:
         return RW_EINVAL;
     }
-    RW_SIMD_CALL(c->simd, hsv_rows, (c, full));
-    return RW_OK;
+}
+
+void rw_convert_rows(rw_convert *c, const rw_frame *f, int y0, int y1, int band)
+{
+    size_t o = (size_t)y0 * c->w, n = (size_t)(y1 - y0) * c->w;
+    int full = f->full_range;
+    switch (f->fmt) {
+    case RW_PIX_GRAY8:
+        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->gray, y0, y1,
+                 band);
+        memset(c->p1 + o, 128, n);
+        memset(c->p2 + o, 128, n);
+        memcpy(c->p0 + o, c->gray + o, n);
+        break;
+    case RW_PIX_YUV420:
+        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->p0, y0, y1, band);
+        resample(c, f->plane[1], f->stride[1], 1, c->tcx, c->wcx, c->tcy, c->wcy, c->p1, y0, y1,
+                 band);
+        resample(c, f->plane[2], f->stride[2], 1, c->tcx, c->wcx, c->tcy, c->wcy, c->p2, y0, y1,
+                 band);
+        memcpy(c->gray + o, c->p0 + o, n);
+        break;
+    case RW_PIX_YUV444:
+        resample(c, f->plane[0], f->stride[0], 1, c->tx, c->wx, c->ty, c->wy, c->p0, y0, y1, band);
+        resample(c, f->plane[1], f->stride[1], 1, c->tx, c->wx, c->ty, c->wy, c->p1, y0, y1, band);
+        resample(c, f->plane[2], f->stride[2], 1, c->tx, c->wx, c->ty, c->wy, c->p2, y0, y1, band);
+        memcpy(c->gray + o, c->p0 + o, n);
+        break;
+    case RW_PIX_BGR24:
+        /* p0 = B, p1 = G, p2 = R */
+        resample(c, f->plane[0], f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p0, y0, y1, band);
+        resample(c, f->plane[0] + 1, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p1, y0, y1,
+                 band);
+        resample(c, f->plane[0] + 2, f->stride[0], 3, c->tx, c->wx, c->ty, c->wy, c->p2, y0, y1,
+                 band);
+        for (size_t i = o; i < o + n; i++)
+            c->gray[i] = (uint8_t)((77 * c->p2[i] + 150 * c->p1[i] + 29 * c->p0[i] + 128) >> 8);
+        RW_SIMD_CALL(c->simd, bgr_rows, (c, y0, y1, band));
+        return;
+    default:
+        return;
+    }
+    RW_SIMD_CALL(c->simd, hsv_rows, (c, full, y0, y1, band));
+}
+
+int rw_convert_frame(rw_convert *c, const rw_frame *f)
+{
+    int rc = rw_convert_check(c, f);
+    if (rc == RW_OK)
+        rw_convert_rows(c, f, 0, c->h, 0);
+    return rc;
 }
 
 int rw_frame_to_rgb(const rw_frame *f, uint8_t *rgb)

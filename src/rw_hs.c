@@ -50,6 +50,7 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     s->cap_w = w;
     s->cap_h = h;
     s->cap_stride = stride_of(w);
+    s->nbands = 1; /* rw_hs_solver_bands for more */
     size_t cells = (size_t)h * (size_t)s->cap_stride;
     s->st = rw_arena_array(a, cells, sizeof(int16_t));
     s->st2 = rw_arena_array(a, cells, sizeof(int16_t));
@@ -67,6 +68,27 @@ void rw_hs_solver_layout(rw_hs_solver *s, rw_arena *a, int w, int h)
     if (s->coef)
         memset(s->coef, 0, (size_t)h * (size_t)cpitch_of(w) * sizeof *s->coef);
     rw_hs_solver_resize(s, w, h);
+}
+
+void rw_hs_solver_bands(rw_hs_solver *s, rw_arena *a, int nbands)
+{
+    s->nbands = 1;
+    s->band_rows = 0;
+    if (nbands <= 1 || s->cap_h < 2)
+        return;
+    int nb = nbands < s->cap_h ? nbands : s->cap_h;
+    int w = s->cap_w;
+    size_t pw = (size_t)(blocks_of(w) * 8 + 2 * RW_HS_PAD), bw8 = (size_t)blocks_of(w) * 8;
+    /* a band's rows and those a pass of RW_HS_TMAX - 1 iterations reaches */
+    s->band_rows = (s->cap_h + nb - 1) / nb + 2 * (2 * (RW_HS_TMAX - 1) + 1);
+    s->bstate =
+        rw_arena_array(a, (size_t)nb * s->band_rows * (size_t)s->cap_stride, sizeof(int16_t));
+    s->brows = rw_arena_array(a, (size_t)nb * 2 * pw, sizeof(int32_t));
+    s->bt32 = rw_arena_array(a, (size_t)nb * 7 * bw8, sizeof(int32_t));
+    s->ba2row = rw_arena_array(a, (size_t)nb * bw8, sizeof(uint32_t));
+    s->bband = rw_arena_array(a, (size_t)nb * (RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride,
+                              sizeof(int16_t));
+    s->nbands = nb;
 }
 
 void rw_hs_solver_resize(rw_hs_solver *s, int w, int h)
@@ -95,6 +117,10 @@ void rw_hs_state_zero(rw_hs_solver *s)
      * pixel w), so the flow does not depend on it; zeroed here, the read is
      * of defined memory (valgrind). */
     memset(s->band, 0, (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->stride * sizeof *s->band);
+    if (s->bband) /* the bands' own (rw_hs_solver_bands), likewise */
+        for (int b = 0; b < s->nbands; b++)
+            memset(s->bband + (size_t)b * (RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride, 0,
+                   (size_t)(RW_HS_TMAX - 1) * 5 * (size_t)s->stride * sizeof *s->bband);
 }
 
 void rw_hs_state_set(rw_hs_solver *s, const rw_qf_t *u, const rw_qf_t *v)

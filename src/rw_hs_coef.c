@@ -315,6 +315,12 @@ RW_AVX2_FN void rw_hs_tensor_row_avx2(const rw_hs_solver *s, int y, rw_hs_blk *b
 
 void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
 {
+    rw_hs_coef_row_with(s, y, blk, s->rows, s->t32, s->a2row);
+}
+
+void rw_hs_coef_row_with(const rw_hs_solver *s, int y, rw_hs_blk *blk, int32_t *rows, int32_t *t32,
+                         uint32_t *a2row)
+{
     const rw_hs_level *lv = &s->lv;
     const rw_hs_kernels *k = rw_hs_kernels_of(s->simd);
     if (s->gc) {
@@ -328,7 +334,7 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
     coef_consts c = {s->a2, s->sh};
     int w = s->w, h = s->h, bw = s->bw;
     int pw = bw * 8 + 2 * RW_HS_PAD; /* padded row length */
-    uint16_t *p0 = (uint16_t *)s->rows + RW_HS_PAD;
+    uint16_t *p0 = (uint16_t *)rows + RW_HS_PAD;
     uint16_t *p1 = p0 + 2 * pw;
     int yu = y > 0 ? y - 1 : 0, yd = y < h - 1 ? y + 1 : h - 1;
     coef_rows r;
@@ -351,8 +357,8 @@ void rw_hs_coef_row(rw_hs_solver *s, int y, rw_hs_blk *blk)
         /* alpha^2 W/4 (Q16 after the shift, times Q15, rounded): <= a2 */
         const uint16_t *fw = lv->fw + (size_t)y * w;
         for (int x = 0; x < w; x++)
-            s->a2row[x] = (uint32_t)(((uint64_t)s->a2 * fw[x] + 16384) >> 15);
-        r.a2 = s->a2row;
+            a2row[x] = (uint32_t)(((uint64_t)s->a2 * fw[x] + 16384) >> 15);
+        r.a2 = a2row;
     }
-    k->coef_row(&r, w, bw, &c, blk, s->t32);
+    k->coef_row(&r, w, bw, &c, blk, t32);
 }

@@ -139,6 +139,12 @@ extern const uint8_t rw_hs_bayer8[8][8];
 void rw_hs_jacobi_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 void rw_hs_hor_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 void rw_hs_sor_pass_c(rw_hs_solver *s, int T);
+/* rw_hs_sor_rows_body's plain C instance (a band's copy; rw_hs_iterate). */
+void rw_hs_sor_rows_c(rw_hs_solver *s, int T, int16_t *base, int g0, int h);
+/* Coefficient row y into blk with the given scratch (rows, t32, a2row as
+ * s->rows, s->t32, s->a2row): bands make rows at the same time. */
+void rw_hs_coef_row_with(const rw_hs_solver *s, int y, rw_hs_blk *blk, int32_t *rows, int32_t *t32,
+                         uint32_t *a2row);
 /* Coefficient row y of the level, made when first needed (sor_pack: then
  * re-ordered for the AVX2 SOR kernel). */
 void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack);
@@ -158,19 +164,26 @@ typedef void rw_hs_sor_row_fn(const int16_t *up, int16_t *mid, const int16_t *dn
  * of row r - 1 needs red of rows r - 2 .. r from iteration k. The lowest row
  * in use is step - 2 T + 1 (the coefficient rows are the level's, rw_hs_coef_need;
  * pack: re-ordered for the AVX2 kernel). Written once: row is the
- * instruction set's row kernel, a constant per instance (inlined). */
-static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pack,
-                                                 rw_hs_sor_row_fn *row)
+ * instruction set's row kernel, a constant per instance (inlined).
+ * Here on h rows of state at base (pixel 0 of its first row),
+ * which are the level's rows g0 .. g0 + h - 1 (the coefficients, weights,
+ * colours and dither are those rows'); the rows above and below them are
+ * taken as replicated. On the whole level (g0 = 0, the level's h) it is
+ * the pass; on a band's copy its rows 2T + 1 and more from an end that is
+ * not the level's are the pass's too (each half sweep reaches one row
+ * further). Its coefficient rows must be made already unless g0 = 0. */
+static RW_ALWAYS_INLINE void rw_hs_sor_rows_body(rw_hs_solver *s, int T, int pack,
+                                                 rw_hs_sor_row_fn *row, int16_t *base, int g0,
+                                                 int h)
 {
-    int w = s->w, h = s->h, bw = s->bw, cp = s->cpitch, ob = s->obase;
+    int w = s->w, bw = s->bw, cp = s->cpitch, ob = s->obase;
     size_t st = (size_t)s->stride;
-    int16_t *base = s->st + 2 * RW_HS_PAD; /* in the SOR layout (s->split) */
     int32_t dith[RW_HS_TMAX];
     for (int k = 1; k <= T; k++)
         dith[k - 1] = dither_of(s->phase + (uint32_t)(k - 1));
     for (int step = 0; step < h + 2 * T - 1; step++) {
         if (step < h)
-            rw_hs_coef_need(s, step, pack);
+            rw_hs_coef_need(s, g0 + step, pack);
         for (int k = 1; k <= T; k++) {
             int r = step - 2 * (k - 1);
             if (r < 0)
@@ -182,13 +195,22 @@ static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pac
                 int16_t *mid = base + (size_t)rr * st;
                 const int16_t *up = base + (size_t)clampr(rr - 1, h) * st;
                 const int16_t *dn = base + (size_t)clampr(rr + 1, h) * st;
-                const rw_hs_blk *cb = s->coef + (size_t)rr * cp;
-                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)rr * w * 4 : NULL;
-                row(up, mid, dn, cb, wt, w, bw, ob, rr, c, dith[k - 1], s->sor_w1);
+                int gr = g0 + rr; /* the level's row */
+                const rw_hs_blk *cb = s->coef + (size_t)gr * cp;
+                const int16_t *wt = s->lv.wts ? s->lv.wts + (size_t)gr * w * 4 : NULL;
+                row(up, mid, dn, cb, wt, w, bw, ob, gr, c, dith[k - 1], s->sor_w1);
                 halo_split(mid, w, ob);
             }
         }
     }
+}
+
+/* The pass on the whole level. */
+static RW_ALWAYS_INLINE void rw_hs_sor_pass_body(rw_hs_solver *s, int T, int pack,
+                                                 rw_hs_sor_row_fn *row)
+{
+    /* in the SOR layout (s->split) */
+    rw_hs_sor_rows_body(s, T, pack, row, s->st + 2 * RW_HS_PAD, 0, s->h);
 }
 
 #if RW_SIMD_X86
@@ -211,6 +233,7 @@ RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16
 RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T);
 /* rw_hs_iter_avx2.c: SOR's pass, beside the row kernel it inlines */
 RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T);
+RW_AVX2_FN void rw_hs_sor_rows_avx2(rw_hs_solver *s, int T, int16_t *base, int g0, int h);
 #endif
 
 #endif

@@ -7,7 +7,10 @@
  * chooses the instance. */
 #include "rw_hs_internal.h"
 
+#include <string.h>
+
 #include "rw_fixed.h"
+#include "rw_runner.h"
 #include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
 
 /* ---- iterations --------------------------------------------------------- */
@@ -123,11 +126,13 @@ static RW_ALWAYS_INLINE void sor_row_c(const int16_t *up, int16_t *mid, const in
  * 2^35; u' = (u 2^35 + uJ + o 2^19) >> 36, saturated to +-RW_HS_STATE_MAX.
  * Written in plain C and compiled twice (baseline, target avx2): same bits. */
 
-/* rows[j] = state row clamp(r - 2 + j), pointer at pixel 0. */
+/* rows[j] = state row clamp(r - 2 + j), pointer at pixel 0; r of h rows
+ * (a band's: the level's row gr). */
 static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *const *rows,
-                                          const rw_hs_blk *cb, int16_t *out, int r, int32_t q)
+                                          const rw_hs_blk *cb, int16_t *out, int r, int h, int gr,
+                                          int32_t q)
 {
-    int w = s->w, h = s->h;
+    int w = s->w;
     const int64_t a1 = s->hor_a1, a2 = s->hor_a2, a0 = s->hor_a0;
     /* m rows r-1, r, r+1 (clamped); each from u rows around it (clamped) */
     int mr[3];
@@ -157,7 +162,7 @@ static RW_ALWAYS_INLINE void hor_row_body(const rw_hs_solver *s, const int16_t *
                      (int64_t)b->ku[j] * 262144; /* 2^17 -> 2^35 per Q10 unit */
         int64_t vj = -(int64_t)b->cv[2 * j] * ut - (int64_t)b->cv[2 * j + 1] * vt +
                      (int64_t)b->kv[j] * 262144;
-        int64_t dith = (int64_t)dither_at(x, r, q) << 19;
+        int64_t dith = (int64_t)dither_at(x, gr, q) << 19;
         int64_t nu = ((int64_t)rc[2 * x] * ((int64_t)1 << 35) + uj + dith) >> 36;
         int64_t nv = ((int64_t)rc[2 * x + 1] * ((int64_t)1 << 35) + vj + dith) >> 36;
         out[2 * x] =
@@ -202,11 +207,20 @@ void rw_hs_coef_need(rw_hs_solver *s, int y, int sor_pack)
  * by the later ones). Each level makes its lower row first, which is the
  * row the level before made last: its coefficient row is still in L1.
  * Written once, instantiated per instruction set (isa: RW_HS_ISA_*) and R. */
+/* Here on h rows from `in` to `out` (each at the start of its local row 0)
+ * with the intermediate levels in `band`: the level's rows g0 .. g0 + h - 1
+ * (coefficients, dither), the rows beyond them taken as replicated, and
+ * only local rows o0 .. o1 - 1 written to out. On the whole level (g0 = 0,
+ * the level's h, s->band) it is the pass; on a band, the rows R T and more
+ * from an end that is not the level's are the pass's too (each iteration
+ * reaches R rows further). The coefficient rows must be made already unless
+ * g0 = 0. */
 static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *in, int16_t *out,
-                                               int T, int R, int isa)
+                                               int16_t *band, int T, int R, int isa, int g0, int h,
+                                               int o0, int o1)
 {
     (void)isa; /* used only where the AVX2 kernels exist */
-    int w = s->w, h = s->h, bw = s->bw;
+    int w = s->w, bw = s->bw;
     /* a constant modulus: nslot <= 5 band slots */
     const int P = R == 1 ? 2 : 1, nslot = P + 2 * R;
     size_t st = (size_t)s->stride;
@@ -217,7 +231,7 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
     for (int step = 0; P * step - R * (T - 1) < h; step++) {
         for (int j = 0; j < P; j++)
             if (P * step + j < h)
-                rw_hs_coef_need(s, P * step + j, 0);
+                rw_hs_coef_need(s, g0 + P * step + j, 0);
         for (int k = 1; k <= T; k++) {
             int r0 = P * step - R * (k - 1);
             if (r0 + P - 1 < 0)
@@ -231,22 +245,25 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
                     /* unsigned moduli: a mask for Jacobi's 4 slots, a multiply else */
                     rows[j] =
                         (k == 1 ? in + (size_t)q * st
-                                : s->band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
+                                : band + ((size_t)(k - 2) * nslot + (unsigned)q % nslot) * st) +
                         off;
                 }
+                if (k == T && (r < o0 || r >= o1))
+                    continue; /* another band's row */
                 int16_t *dst =
                     (k == T ? out + (size_t)r * st
-                            : s->band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
+                            : band + ((size_t)(k - 1) * nslot + (unsigned)r % nslot) * st) +
                     off;
-                const rw_hs_blk *cb = s->coef + (size_t)r * s->cpitch;
+                int gr = g0 + r; /* the level's row */
+                const rw_hs_blk *cb = s->coef + (size_t)gr * s->cpitch;
                 if (R == 2)
-                    hor_row_body(s, rows, cb, dst, r, dith[k - 1]);
+                    hor_row_body(s, rows, cb, dst, r, h, gr, dith[k - 1]);
 #if RW_SIMD_X86
                 else if (isa == RW_HS_ISA_AVX2)
-                    rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, bw, r, dith[k - 1]);
+                    rw_hs_iter_row_avx2(rows[0], rows[1], rows[2], cb, dst, bw, gr, dith[k - 1]);
 #endif
                 else
-                    iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, r, dith[k - 1]);
+                    iter_row_c(rows[0], rows[1], rows[2], cb, dst, w, bw, gr, dith[k - 1]);
                 halo(dst, w);
             }
         }
@@ -255,23 +272,44 @@ static RW_ALWAYS_INLINE void iterate_pass_body(rw_hs_solver *s, const int16_t *i
 
 void rw_hs_jacobi_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
-    iterate_pass_body(s, in, out, T, 1, RW_HS_ISA_C);
+    iterate_pass_body(s, in, out, s->band, T, 1, RW_HS_ISA_C, 0, s->h, 0, s->h);
 }
 
 void rw_hs_hor_pass_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
-    iterate_pass_body(s, in, out, T, 2, RW_HS_ISA_C);
+    iterate_pass_body(s, in, out, s->band, T, 2, RW_HS_ISA_C, 0, s->h, 0, s->h);
 }
 
 #if RW_SIMD_X86
 RW_AVX2_FN void rw_hs_jacobi_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
-    iterate_pass_body(s, in, out, T, 1, RW_HS_ISA_AVX2);
+    iterate_pass_body(s, in, out, s->band, T, 1, RW_HS_ISA_AVX2, 0, s->h, 0, s->h);
 }
 
 RW_AVX2_FN void rw_hs_hor_pass_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out, int T)
 {
-    iterate_pass_body(s, in, out, T, 2, RW_HS_ISA_AVX2);
+    iterate_pass_body(s, in, out, s->band, T, 2, RW_HS_ISA_AVX2, 0, s->h, 0, s->h);
+}
+#endif
+
+/* The passes on a band (rw_hs_iterate): R = 1 Jacobi, 2 HOR. */
+static void pass_rows_c(rw_hs_solver *s, const int16_t *in, int16_t *out, int16_t *band, int T,
+                        int R, int g0, int h, int o0, int o1)
+{
+    if (R == 2)
+        iterate_pass_body(s, in, out, band, T, 2, RW_HS_ISA_C, g0, h, o0, o1);
+    else
+        iterate_pass_body(s, in, out, band, T, 1, RW_HS_ISA_C, g0, h, o0, o1);
+}
+
+#if RW_SIMD_X86
+RW_AVX2_FN static void pass_rows_avx2(rw_hs_solver *s, const int16_t *in, int16_t *out,
+                                      int16_t *band, int T, int R, int g0, int h, int o0, int o1)
+{
+    if (R == 2)
+        iterate_pass_body(s, in, out, band, T, 2, RW_HS_ISA_AVX2, g0, h, o0, o1);
+    else
+        iterate_pass_body(s, in, out, band, T, 1, RW_HS_ISA_AVX2, g0, h, o0, o1);
 }
 #endif
 
@@ -282,6 +320,117 @@ void rw_hs_sor_pass_c(rw_hs_solver *s, int T)
     rw_hs_sor_pass_body(s, T, 0, sor_row_c);
 }
 
+void rw_hs_sor_rows_c(rw_hs_solver *s, int T, int16_t *base, int g0, int h)
+{
+    rw_hs_sor_rows_body(s, T, 0, sor_row_c, base, g0, h);
+}
+
+/* ---- row bands (rw_hs_solver_bands) ------------------------------------- */
+
+/* Band b's coefficient rows of the rows not made yet (crows .. h - 1),
+ * with its own scratch. */
+static void coef_band(void *arg, int b, int nb)
+{
+    rw_hs_solver *s = arg;
+    int c0 = s->crows, n = s->h - c0;
+    int y0 = c0 + rw_band_lo(n, b, nb), y1 = c0 + rw_band_lo(n, b + 1, nb);
+    size_t pw = (size_t)(s->bw * 8 + 2 * RW_HS_PAD), bw8 = (size_t)s->bw * 8;
+    int32_t *rows = s->brows + (size_t)b * 2 * pw, *t32 = s->bt32 + (size_t)b * 7 * bw8;
+    uint32_t *a2row = s->ba2row + (size_t)b * bw8;
+    for (int y = y0; y < y1; y++) {
+        rw_hs_blk *row = s->coef + (size_t)y * s->cpitch;
+        rw_hs_coef_row_with(s, y, row, rows, t32, a2row);
+#if RW_SIMD_X86
+        if (s->sor && s->simd) /* as the AVX2 SOR pass's rw_hs_coef_need packs them */
+            rw_hs_sor_pack_row_avx2(row, s->bw);
+#endif
+    }
+}
+
+/* The rows of band b (of the level's h) and those its copy holds: 2T + 1
+ * more either side, within the level. */
+typedef struct {
+    rw_hs_solver *s;
+    int T;
+} sor_job;
+
+static void band_span(const rw_hs_solver *s, int T, int b, int nb, int *y0, int *y1, int *a0,
+                      int *a1)
+{
+    *y0 = rw_band_lo(s->h, b, nb);
+    *y1 = rw_band_lo(s->h, b + 1, nb);
+    int H = 2 * T + 1;
+    *a0 = *y0 - H < 0 ? 0 : *y0 - H;
+    *a1 = *y1 + H > s->h ? s->h : *y1 + H;
+}
+
+/* Run 1: band b's copy of the state, T iterations on it. Reads s->st,
+ * writes only the band's copy. */
+static void sor_band(void *arg, int b, int nb)
+{
+    const sor_job *j = arg;
+    rw_hs_solver *s = j->s;
+    int y0, y1, a0, a1;
+    band_span(s, j->T, b, nb, &y0, &y1, &a0, &a1);
+    size_t st = (size_t)s->stride;
+    int16_t *copy = s->bstate + (size_t)b * s->band_rows * st;
+    memcpy(copy, s->st + (size_t)a0 * st, (size_t)(a1 - a0) * st * sizeof *copy);
+#if RW_SIMD_X86
+    if (s->simd) {
+        rw_hs_sor_rows_avx2(s, j->T, copy + 2 * RW_HS_PAD, a0, a1 - a0);
+        return;
+    }
+#endif
+    rw_hs_sor_rows_c(s, j->T, copy + 2 * RW_HS_PAD, a0, a1 - a0);
+}
+
+/* Run 2: band b's own rows back from its copy. */
+static void sor_back(void *arg, int b, int nb)
+{
+    const sor_job *j = arg;
+    rw_hs_solver *s = j->s;
+    int y0, y1, a0, a1;
+    band_span(s, j->T, b, nb, &y0, &y1, &a0, &a1);
+    size_t st = (size_t)s->stride;
+    const int16_t *copy = s->bstate + (size_t)b * s->band_rows * st;
+    memcpy(s->st + (size_t)y0 * st, copy + (size_t)(y0 - a0) * st,
+           (size_t)(y1 - y0) * st * sizeof *copy);
+}
+
+/* Band b of a Jacobi or HOR pass of T iterations: its rows of s->st2 from
+ * s->st, through the levels of the rows R T + 1 either side (in its own
+ * intermediate rows); one run, as no band writes what another reads. */
+static void jacobi_band(void *arg, int b, int nb)
+{
+    const sor_job *j = arg;
+    rw_hs_solver *s = j->s;
+    int R = s->radius == 2 ? 2 : 1;
+    int y0 = rw_band_lo(s->h, b, nb), y1 = rw_band_lo(s->h, b + 1, nb), H = R * j->T + 1;
+    int a0 = y0 - H < 0 ? 0 : y0 - H, a1 = y1 + H > s->h ? s->h : y1 + H;
+    size_t st = (size_t)s->stride;
+    int16_t *band = s->bband + (size_t)b * (RW_HS_TMAX - 1) * 5 * (size_t)s->cap_stride;
+    const int16_t *in = s->st + (size_t)a0 * st;
+    int16_t *out = s->st2 + (size_t)a0 * st;
+#if RW_SIMD_X86
+    if (s->simd) {
+        pass_rows_avx2(s, in, out, band, j->T, R, a0, a1 - a0, y0 - a0, y1 - a0);
+        return;
+    }
+#endif
+    pass_rows_c(s, in, out, band, j->T, R, a0, a1 - a0, y0 - a0, y1 - a0);
+}
+
+/* Bands in use for the level: s->nbands, fewer when the level has fewer
+ * rows, or when a band's copy would not fit (a level taller than the
+ * layout's, which rw_hs_solver_resize does not allow). */
+static int bands_for(const rw_hs_solver *s)
+{
+    int nb = s->nbands < s->h ? s->nbands : s->h;
+    if (nb > 1 && (s->h + nb - 1) / nb + 2 * (2 * (RW_HS_TMAX - 1) + 1) > s->band_rows)
+        return 1;
+    return nb;
+}
+
 void rw_hs_iterate(rw_hs_solver *s, int iterations)
 {
     if (s->csimd != s->simd) { /* kept rows were made for the other kernels */
@@ -289,9 +438,20 @@ void rw_hs_iterate(rw_hs_solver *s, int iterations)
         s->csimd = s->simd;
     }
     const rw_hs_kernels *kn = rw_hs_kernels_of(s->simd);
+    int nb = bands_for(s);
+    if (nb > 1 && s->crows < s->h) { /* every coefficient row first, band by band */
+        rw_run_bands(s->runner, nb, coef_band, s);
+        s->crows = s->h;
+    }
     while (s->sor && iterations > 0) {
         int T = iterations < RW_HS_TMAX - 1 ? iterations : RW_HS_TMAX - 1;
-        kn->sor_pass(s, T);
+        if (nb > 1) {
+            sor_job j = {s, T};
+            rw_run_bands(s->runner, nb, sor_band, &j);
+            rw_run_bands(s->runner, nb, sor_back, &j);
+        } else {
+            kn->sor_pass(s, T);
+        }
         s->phase += (uint32_t)T;
         iterations -= T;
     }
@@ -300,7 +460,10 @@ void rw_hs_iterate(rw_hs_solver *s, int iterations)
          * in use stay in L2), HOR of RW_HS_TMAX */
         int tmax = s->radius == 2 ? RW_HS_TMAX : RW_HS_JPASS;
         int T = iterations < tmax ? iterations : tmax;
-        if (s->radius == 2)
+        if (nb > 1) {
+            sor_job j = {s, T};
+            rw_run_bands(s->runner, nb, jacobi_band, &j);
+        } else if (s->radius == 2)
             kn->hor_pass(s, s->st, s->st2, T);
         else
             kn->jacobi_pass(s, s->st, s->st2, T);

@@ -170,4 +170,10 @@ RW_AVX2_FN void rw_hs_sor_pass_avx2(rw_hs_solver *s, int T)
 {
     rw_hs_sor_pass_body(s, T, 1, sor_row_avx2);
 }
+
+/* The same on a band's copy (rw_hs_iterate). */
+RW_AVX2_FN void rw_hs_sor_rows_avx2(rw_hs_solver *s, int T, int16_t *base, int g0, int h)
+{
+    rw_hs_sor_rows_body(s, T, 1, sor_row_avx2, base, g0, h);
+}
 #endif

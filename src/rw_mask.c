@@ -96,11 +96,11 @@ static RW_ALWAYS_INLINE void mask_row(int n, const uint8_t *restrict hr, const u
 
 static RW_ALWAYS_INLINE void mask_rows_body(rw_mask *m, const uint8_t *hue2, const uint8_t *sat,
                                             const uint8_t *val, const rw_mask_params *p,
-                                            int32_t gain, int wrap)
+                                            int32_t gain, int wrap, int y0, int y1, long cnt[3])
 {
-    const int w = m->w, h = m->h;
+    const int w = m->w;
     long ns = 0, nf = 0, nv = 0;
-    for (int y = 0; y < h; y++) {
+    for (int y = y0; y < y1; y++) {
         size_t o = (size_t)y * w;
         uint32_t c[3];
         if (wrap)
@@ -113,21 +113,37 @@ static RW_ALWAYS_INLINE void mask_rows_body(rw_mask *m, const uint8_t *hue2, con
         nf += c[1];
         nv += c[2];
     }
-    m->n_sea = ns;
-    m->n_foam = nf;
-    m->n_valid = nv;
+    cnt[0] = ns;
+    cnt[1] = nf;
+    cnt[2] = nv;
 }
 
 /* baseline and AVX2 builds (rw_simd.h); m->simd picks, the same bits */
 RW_SIMD_PAIR(mask_rows,
              (rw_mask * m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
-              const rw_mask_params *p, int32_t gain, int wrap),
-             (m, hue2, sat, val, p, gain, wrap))
+              const rw_mask_params *p, int32_t gain, int wrap, int y0, int y1, long cnt[3]),
+             (m, hue2, sat, val, p, gain, wrap, y0, y1, cnt))
+
+void rw_mask_rows(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
+                  const rw_mask_params *p, int y0, int y1, long cnt[3])
+{
+    int32_t gain = m->started ? p->gain_q8 : 256;
+    RW_SIMD_CALL(m->simd, mask_rows,
+                 (m, hue2, sat, val, p, gain, p->hue2_min > p->hue2_max, y0, y1, cnt));
+}
+
+void rw_mask_done(rw_mask *m, long n_sea, long n_foam, long n_valid)
+{
+    m->n_sea = n_sea;
+    m->n_foam = n_foam;
+    m->n_valid = n_valid;
+    m->started = 1;
+}
 
 void rw_mask_update(rw_mask *m, const uint8_t *hue2, const uint8_t *sat, const uint8_t *val,
                     const rw_mask_params *p)
 {
-    int32_t gain = m->started ? p->gain_q8 : 256;
-    RW_SIMD_CALL(m->simd, mask_rows, (m, hue2, sat, val, p, gain, p->hue2_min > p->hue2_max));
-    m->started = 1;
+    long c[3];
+    rw_mask_rows(m, hue2, sat, val, p, 0, m->h, c);
+    rw_mask_done(m, c[0], c[1], c[2]);
 }

@@ -58,7 +58,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
 {
     int w = p->w, h = p->h;
     size_t n = (size_t)w * h, nin = (size_t)p->in_w * p->in_h;
-    rw_convert_layout(&p->conv, a, p->in_w, p->in_h, w, h);
+    rw_convert_layout_bands(&p->conv, a, p->in_w, p->in_h, w, h, p->nbands);
     rw_mask_layout(&p->mask, a, w, h);
     if (p->cfg.texture_px > 0)
         rw_texture_layout(&p->tex, a, w, h);
@@ -67,6 +67,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
         p->cue_sea = rw_arena_alloc(a, n);
     }
     rw_flow_layout(&p->flow, a, w, h, p->cfg.levels, p->cfg.step + 1);
+    rw_hs_solver_bands(&p->flow.sol, a, p->nbands);
     rw_shore_layout(&p->shore, a, w, h);
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
@@ -143,6 +144,20 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
     rw_work_size(in_w, in_h, c->max_side, &p->w, &p->h);
     p->window_frames = rw_pipeline_window_frames(c, fps);
     p->cap_cells = c->max_cells > 0 ? c->max_cells : 2L * p->w * p->h;
+    /* row bands: one per thread (the platform resolves threads = 0), at
+     * most one per row */
+    int nb = c->threads < 1 ? 1 : (c->threads > RW_MAX_BANDS ? RW_MAX_BANDS : c->threads);
+    p->nbands = nb > p->h ? p->h : nb;
+    rw_runner_serial(&p->runner);
+}
+
+void rw_pipeline_set_runner(rw_pipeline *p, const rw_runner *r)
+{
+    if (r)
+        p->runner = *r;
+    else
+        rw_runner_serial(&p->runner);
+    p->flow.sol.runner = &p->runner;
 }
 
 size_t rw_pipeline_need(const rw_config *c, int in_w, int in_h, double fps)
@@ -178,6 +193,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     rw_mask_params_from(&p->mask_p, c->water_hue_min, c->water_hue_max, c->water_sat_min,
                         c->water_val_min, c->foam_sat_max, c->foam_val_min, c->sea_memory_s, fps);
     rw_flow_reset(&p->flow);
+    p->flow.sol.runner = &p->runner;
     rw_flow_params_from_config(c, &p->flow_p);
     if (c->texture_px > 0)
         rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);
@@ -590,13 +606,31 @@ static void water_cue(rw_pipeline *p, long t)
     p->st.cue_motion_frames++;
 }
 
+/* Band b of the frame's first stages: conversion and the masks, rows of
+ * one band (both per pixel: a band reads only its own rows). */
+static void convert_mask_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    int y0 = rw_band_lo(p->h, b, nb), y1 = rw_band_lo(p->h, b + 1, nb);
+    rw_convert_rows(&p->conv, p->band_frame, y0, y1, b);
+    rw_mask_rows(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p, y0, y1,
+                 p->band_cnt[b]);
+}
+
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
 {
-    int rc = rw_convert_frame(&p->conv, f);
+    int rc = rw_convert_check(&p->conv, f);
     if (rc != RW_OK)
         return rc;
     size_t n = (size_t)p->w * p->h;
-    rw_mask_update(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p);
+    p->band_frame = f;
+    rw_run_bands(&p->runner, p->nbands, convert_mask_band, p);
+    p->band_frame = NULL;
+    long cnt[3] = {0, 0, 0};
+    for (int b = 0; b < p->nbands; b++) /* in band order; integers: exact */
+        for (int k = 0; k < 3; k++)
+            cnt[k] += p->band_cnt[b][k];
+    rw_mask_done(&p->mask, cnt[0], cnt[1], cnt[2]);
     p->st.sea_fraction = (double)p->mask.n_sea / n;
     p->st.foam_fraction = (double)p->mask.n_foam / n;
 

@@ -2,7 +2,8 @@
 # no_alloc.sh - the frame loop allocates nothing: count every malloc, calloc,
 # realloc and free of a real `ripwatch replay` (LD_PRELOAD probe
 # build/malloc_count.so) inside the frame loop, for a short and a long run
-# of the same clip. The count must not grow with the number of frames.
+# of the same clip (and with the loop on 4 threads). The count must not grow
+# with the number of frames.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -24,6 +25,19 @@ check "probe ran" [ -n "$c10" -a -n "$c80" ]
 check "probe sees the allocations after the loop" [ "$(after 80)" -gt 0 ]
 check "allocations do not grow with frames" [ "$c10" = "$c80" ]
 check "the Y4M frame loop allocates nothing" [ "$c80" = 0 ]
+# The same with the frame loop on 4 threads: the pool is started before the
+# loop, and a run hands out bands and waits without allocating.
+count4() {
+    RW_MALLOC_COUNT_OUT="$T/count4.$1" LD_PRELOAD="$PWD/$B/malloc_count.so" \
+        "$B/ripwatch" replay "$T/clip/video.y4m" --set run.threads=4 --max-frames "$1" \
+        --out "$T/out4.$1" --quiet 2>/dev/null
+    awk '/^loop/ {print $2}' "$T/count4.$1"
+}
+d10=$(count4 10)
+d80=$(count4 80)
+echo "  with run.threads=4: $d10 for 10 frames, $d80 for 80 frames"
+check "4 threads: probe ran" [ -n "$d10" -a -n "$d80" ]
+check "4 threads: the Y4M frame loop allocates nothing" [ "$d10" = 0 -a "$d80" = 0 ]
 # The same with a camera pose (ground plane, lookup table) and the Modbus
 # server running in its thread: the count must not grow with the frames
 # (the server thread's own start-up may land in the loop phase, so the
