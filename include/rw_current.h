@@ -132,6 +132,13 @@ void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
  * pixels valid (of those inside the frame) gives no sample this frame. */
 void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
                     const rw_q14_t *oy, const uint8_t *valid);
+/* rw_current_add in two parts, for row bands: the cell sums of cell rows
+ * cy0 .. cy1 - 1 from their pixels (bands of cell rows may run at the same
+ * time: each writes only its cells' sums), then, once, the samples and
+ * statistics from them. */
+void rw_current_gather(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
+                       const rw_q14_t *oy, const uint8_t *valid, int cy0, int cy1);
+void rw_current_fold(rw_current *c);
 /* Statistics of cell k (0 .. cw*ch-1): m_min the minimum current and rel
  * the relative scale error (see above); min_weight: fewer samples (n/256)
  * give weight 0 and z 0. */

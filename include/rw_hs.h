@@ -229,7 +229,7 @@ typedef struct {
      * runs each SOR pass of T iterations per band on a copy of the band's
      * rows and 2T + 1 rows either side (the rows a fused pass of T
      * iterations reaches: the rows kept are exactly the serial pass's),
-     * copied back in a second run; each Jacobi (HOR) pass per band from
+     * its own rows into st2 (then swapped with st); each Jacobi (HOR) pass per band from
      * the band's rows and T + 1 (2T + 1) rows either side, with the band's
      * own intermediate rows, writing only its rows. */
     const rw_runner *runner; /* NULL: serial */

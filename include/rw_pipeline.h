@@ -129,7 +129,14 @@ typedef struct rw_pipeline {
      * (rw_pipeline_set_runner; the serial one by default) */
     rw_runner runner;
     int nbands;
-    const rw_frame *band_frame;     /* the frame of the run in progress */
+    const rw_frame *band_frame; /* the frame of the run in progress */
+    struct {                    /* the inputs of the run in progress (after the flow) */
+        const rw_qf_t *u, *v;
+        const rw_q14_t *ox, *oy;
+        const uint8_t *valid;
+        int32_t qx, qy; /* the camera's part of the flow, Q10 */
+        int cmin;       /* the confidence's minimum (0: none) */
+    } band_in;
     long band_cnt[RW_MAX_BANDS][3]; /* per band: the masks' sea, foam, valid counts */
 } rw_pipeline;
 

@@ -1,10 +1,14 @@
 /* rw_pool.c - the worker pool (rw_pool.h): pthreads, one mutex and two
  * condition variables; a run is a generation number the workers wait for,
  * the bands are taken one by one under the mutex, and the caller waits
- * until the count of finished bands reaches nb. */
+ * until the count of finished bands reaches nb. A worker that has just
+ * finished spins for a few microseconds before it sleeps on the condition:
+ * the flow solver's runs follow each other that closely, and a wake-up
+ * through the kernel costs about as long as a small band. */
 #include "rw_pool.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -18,8 +22,8 @@ struct rw_pool {
     int threads;         /* the caller's included */
     int nworkers;        /* started */
     pthread_t th[RW_MAX_BANDS];
-    unsigned long gen; /* runs so far */
-    int stop;
+    atomic_ulong gen; /* runs so far (written under mu) */
+    atomic_int stop;
     /* the run in progress */
     rw_band_fn *band;
     void *arg;
@@ -51,21 +55,35 @@ static void work(rw_pool *p)
     }
 }
 
+#define SPIN 20000 /* polls of the generation before sleeping (about 20-100 us) */
+
+static inline void cpu_relax(void)
+{
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    __asm__ __volatile__("yield");
+#endif
+}
+
 static void *worker(void *ctx)
 {
     rw_pool *p = ctx;
-    pthread_mutex_lock(&p->mu);
-    unsigned long seen = p->gen;
+    unsigned long seen = 0; /* a run already under way is joined */
     for (;;) {
-        while (p->gen == seen && !p->stop)
+        for (int i = 0; i < SPIN && atomic_load(&p->gen) == seen && !atomic_load(&p->stop); i++)
+            cpu_relax();
+        pthread_mutex_lock(&p->mu);
+        while (atomic_load(&p->gen) == seen && !atomic_load(&p->stop))
             pthread_cond_wait(&p->go, &p->mu);
-        if (p->stop)
-            break;
-        seen = p->gen;
+        if (atomic_load(&p->stop)) {
+            pthread_mutex_unlock(&p->mu);
+            return NULL;
+        }
+        seen = atomic_load(&p->gen);
         work(p);
+        pthread_mutex_unlock(&p->mu);
     }
-    pthread_mutex_unlock(&p->mu);
-    return NULL;
 }
 
 int rw_pool_start(rw_pool **out, int threads, char *err, size_t errlen)
@@ -81,6 +99,8 @@ int rw_pool_start(rw_pool **out, int threads, char *err, size_t errlen)
         return RW_ENOMEM;
     }
     p->threads = threads;
+    atomic_init(&p->gen, 0);
+    atomic_init(&p->stop, 0);
     if (pthread_mutex_init(&p->mu, NULL) != 0 || pthread_cond_init(&p->go, NULL) != 0 ||
         pthread_cond_init(&p->done, NULL) != 0) {
         free(p);
@@ -104,7 +124,7 @@ void rw_pool_stop(rw_pool *p)
     if (!p)
         return;
     pthread_mutex_lock(&p->mu);
-    p->stop = 1;
+    atomic_store(&p->stop, 1);
     pthread_cond_broadcast(&p->go);
     pthread_mutex_unlock(&p->mu);
     for (int i = 0; i < p->nworkers; i++)
@@ -136,7 +156,7 @@ void rw_pool_run(void *ctx, int nb, rw_band_fn *band, void *arg)
     p->nb = nb;
     p->next = 0;
     p->finished = 0;
-    p->gen++;
+    atomic_fetch_add(&p->gen, 1);
     pthread_cond_broadcast(&p->go);
     work(p);
     while (p->finished < p->nb)

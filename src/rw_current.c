@@ -165,17 +165,21 @@ void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty,
     c->relative = 1;
 }
 
-void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
-                    const rw_q14_t *oy, const uint8_t *valid)
+void rw_current_gather(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
+                       const rw_q14_t *oy, const uint8_t *valid, int cy0, int cy1)
 {
-    size_t nc = (size_t)c->cw * c->ch;
-    memset(c->acc_w, 0, nc * sizeof *c->acc_w);
-    memset(c->acc_x, 0, nc * sizeof *c->acc_x);
-    memset(c->acc_y, 0, nc * sizeof *c->acc_y);
-    memset(c->acc_n, 0, nc * sizeof *c->acc_n);
+    size_t k0 = (size_t)cy0 * c->cw, nk = (size_t)(cy1 - cy0) * c->cw;
+    memset(c->acc_w + k0, 0, nk * sizeof *c->acc_w);
+    memset(c->acc_x + k0, 0, nk * sizeof *c->acc_x);
+    memset(c->acc_y + k0, 0, nk * sizeof *c->acc_y);
+    memset(c->acc_n + k0, 0, nk * sizeof *c->acc_n);
+    /* the pixel rows of cell rows cy0 .. cy1 - 1 (cell_of_y = (y + off_y) / cell) */
+    int ya = cy0 * c->cell - c->off_y, yb = cy1 * c->cell - c->off_y;
+    ya = ya < 0 ? 0 : ya;
+    yb = yb > c->h ? c->h : yb;
     /* Per pixel: w = f . o (Q10 x Q14 = Q24, to Q10 rounded half up); the
      * cell sums of w, fx, fy and the count. */
-    for (int y = 0; y < c->h; y++) {
+    for (int y = ya; y < yb; y++) {
         size_t row = (size_t)c->cell_of_y[y] * c->cw;
         const size_t o = (size_t)y * c->w;
         for (int x = 0; x < c->w; x++) {
@@ -190,6 +194,18 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
             c->acc_n[k]++;
         }
     }
+}
+
+void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
+                    const rw_q14_t *oy, const uint8_t *valid)
+{
+    rw_current_gather(c, u, v, ox, oy, valid, 0, c->ch);
+    rw_current_fold(c);
+}
+
+void rw_current_fold(rw_current *c)
+{
+    size_t nc = (size_t)c->cw * c->ch;
     /* Pixels of each cell inside the frame: a cell needs half of them. The
      * count of a cell is the product of its columns and rows in the frame.
      * First pass: decay, and the cell's own mean flow and offshore part. */

@@ -108,7 +108,8 @@ void rw_hs_state_zero(rw_hs_solver *s)
     memset(s->st, 0, cells * sizeof *s->st);
     s->phase = 0;
     if (s->sor)
-        return; /* SOR works in place on st: neither st2 nor the band is read */
+        return; /* SOR reads only st (in bands it writes every row of st2, then
+                   swaps them): neither st2 nor the band is read before written */
     memset(s->st2, 0, cells * sizeof *s->st2);
     /* The band too: its rows are written from pixel -1 to the end of the
      * last 8-pixel block, but the vector kernel's right-neighbour load of

@@ -364,8 +364,10 @@ static void band_span(const rw_hs_solver *s, int T, int b, int nb, int *y0, int 
     *a1 = *y1 + H > s->h ? s->h : *y1 + H;
 }
 
-/* Run 1: band b's copy of the state, T iterations on it. Reads s->st,
- * writes only the band's copy. */
+/* Band b of an SOR pass: a copy of its rows of s->st and of those the pass
+ * reaches, T iterations on the copy, and its own rows of the result into
+ * s->st2 (which SOR does not otherwise use): no band writes what another
+ * reads, so the pass is one run, and st2 then holds every row. */
 static void sor_band(void *arg, int b, int nb)
 {
     const sor_job *j = arg;
@@ -376,24 +378,12 @@ static void sor_band(void *arg, int b, int nb)
     int16_t *copy = s->bstate + (size_t)b * s->band_rows * st;
     memcpy(copy, s->st + (size_t)a0 * st, (size_t)(a1 - a0) * st * sizeof *copy);
 #if RW_SIMD_X86
-    if (s->simd) {
+    if (s->simd)
         rw_hs_sor_rows_avx2(s, j->T, copy + 2 * RW_HS_PAD, a0, a1 - a0);
-        return;
-    }
+    else
 #endif
-    rw_hs_sor_rows_c(s, j->T, copy + 2 * RW_HS_PAD, a0, a1 - a0);
-}
-
-/* Run 2: band b's own rows back from its copy. */
-static void sor_back(void *arg, int b, int nb)
-{
-    const sor_job *j = arg;
-    rw_hs_solver *s = j->s;
-    int y0, y1, a0, a1;
-    band_span(s, j->T, b, nb, &y0, &y1, &a0, &a1);
-    size_t st = (size_t)s->stride;
-    const int16_t *copy = s->bstate + (size_t)b * s->band_rows * st;
-    memcpy(s->st + (size_t)y0 * st, copy + (size_t)(y0 - a0) * st,
+        rw_hs_sor_rows_c(s, j->T, copy + 2 * RW_HS_PAD, a0, a1 - a0);
+    memcpy(s->st2 + (size_t)y0 * st, copy + (size_t)(y0 - a0) * st,
            (size_t)(y1 - y0) * st * sizeof *copy);
 }
 
@@ -448,7 +438,9 @@ void rw_hs_iterate(rw_hs_solver *s, int iterations)
         if (nb > 1) {
             sor_job j = {s, T};
             rw_run_bands(s->runner, nb, sor_band, &j);
-            rw_run_bands(s->runner, nb, sor_back, &j);
+            int16_t *t = s->st; /* the new state is in st2 */
+            s->st = s->st2;
+            s->st2 = t;
         } else {
             kn->sor_pass(s, T);
         }

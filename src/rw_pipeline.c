@@ -617,6 +617,38 @@ static void convert_mask_band(void *arg, int b, int nb)
                  p->band_cnt[b]);
 }
 
+/* Band b of the per-pixel steps after the flow: the camera's part out of
+ * the flow, foam as a tracer, the confidence's minimum. */
+static void after_flow_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    size_t o = (size_t)rw_band_lo(p->h, b, nb) * p->w;
+    size_t m = (size_t)rw_band_lo(p->h, b + 1, nb) * p->w - o;
+    if (p->cfg.motion_compensate) { /* what is left is the scene's own motion */
+        sub_sat16(p->flow.u + o, m, p->band_in.qx);
+        sub_sat16(p->flow.v + o, m, p->band_in.qy);
+    }
+    /* Mode current with fusion.foam: foam is a tracer the current carries
+     * (streaks through the rip neck), so persistent sea that is foam now
+     * counts too. */
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT && p->cfg.current_foam)
+        for (size_t i = o; i < o + m; i++)
+            p->mask.valid[i] |= (uint8_t)(p->mask.sea[i] & p->mask.foam[i]);
+    /* Where the flow is meaningless (flat water, glare, unexplained
+     * brightness change) the fusion does not count the pixel. */
+    if (p->band_in.cmin > 0)
+        clear_below(p->mask.valid + o, p->flow.conf + o, m, (uint8_t)p->band_in.cmin);
+}
+
+/* Band b of mode current's cell sums: bands of cell rows. */
+static void current_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_current_gather(&p->cur, p->band_in.u, p->band_in.v, p->band_in.ox, p->band_in.oy,
+                      p->band_in.valid, rw_band_lo(p->cur.ch, b, nb),
+                      rw_band_lo(p->cur.ch, b + 1, nb));
+}
+
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
 {
     int rc = rw_convert_check(&p->conv, f);
@@ -669,23 +701,11 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     if (rc != RW_OK)
         return rc;
     p->st.flow_frames++;
-    if (comp) { /* what is left is the scene's own motion */
-        int32_t qx = (int32_t)lround(cx * RW_QF_ONE), qy = (int32_t)lround(cy * RW_QF_ONE);
-        sub_sat16(p->flow.u, n, qx);
-        sub_sat16(p->flow.v, n, qy);
-    }
-    /* Mode current with fusion.foam: foam is a tracer the current carries
-     * (streaks through the rip neck), so persistent sea that is foam now
-     * counts too. */
-    if (p->cfg.fusion_mode == RW_FUSION_CURRENT && p->cfg.current_foam)
-        for (size_t i = 0; i < n; i++)
-            p->mask.valid[i] |= (uint8_t)(p->mask.sea[i] & p->mask.foam[i]);
-    /* Where the flow is meaningless (flat water, glare, unexplained
-     * brightness change) the fusion does not count the pixel. */
-    if (p->cfg.conf_min > 0) {
-        int cmin = (int)(p->cfg.conf_min * 255.0 + 0.5);
-        clear_below(p->mask.valid, p->flow.conf, n, cmin > 255 ? 255 : (uint8_t)cmin);
-    }
+    p->band_in.qx = comp ? (int32_t)lround(cx * RW_QF_ONE) : 0;
+    p->band_in.qy = comp ? (int32_t)lround(cy * RW_QF_ONE) : 0;
+    int cmin = p->cfg.conf_min > 0 ? (int)(p->cfg.conf_min * 255.0 + 0.5) : 0;
+    p->band_in.cmin = cmin > 255 ? 255 : cmin;
+    rw_run_bands(&p->runner, p->nbands, after_flow_band, p);
 
     const rw_qf_t *fu, *fv;
     const rw_q14_t *ox, *oy;
@@ -759,7 +779,14 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
             current_shore(p, ox, oy);
             p->cur_geom_at = geom;
         }
-        rw_current_add(&p->cur, fu, fv, ox, oy, valid);
+        p->band_in.u = fu;
+        p->band_in.v = fv;
+        p->band_in.ox = ox;
+        p->band_in.oy = oy;
+        p->band_in.valid = valid;
+        int nb = p->nbands < p->cur.ch ? p->nbands : p->cur.ch;
+        rw_run_bands(&p->runner, nb, current_band, p);
+        rw_current_fold(&p->cur);
         return RW_OK;
     }
     /* Exponential flow average, Q10, gain Q8, round half up; the first
