@@ -136,6 +136,8 @@ typedef struct rw_pipeline {
         const uint8_t *valid;
         int32_t qx, qy; /* the camera's part of the flow, Q10 */
         int cmin;       /* the confidence's minimum (0: none) */
+        int reach;      /* the timex gap's reach, px */
+        int min_frames; /* the timex fraction's minimum of frames seen */
     } band_in;
     long band_cnt[RW_MAX_BANDS][3]; /* per band: the masks' sea, foam, valid counts */
 } rw_pipeline;

@@ -46,11 +46,17 @@ void rw_timex_shift(rw_timex *t, int sx, int sy);
 /* F per pixel into t->frac (pixels seen in fewer than min_frames frames:
  * not seen). */
 void rw_timex_fraction(rw_timex *t, int min_frames);
+/* The same for rows y0 .. y1 - 1 only (row bands: a pixel's fraction is its own). */
+void rw_timex_fraction_rows(rw_timex *t, int min_frames, int y0, int y1);
 /* Gap score G (Q8, 0..256) per pixel from t->frac (rw_timex_fraction
  * first) and the shore's direction in the image at each pixel (tx, ty: Q14
  * unit vectors; (0, 0): no direction, G 0), reaching `reach` pixels each
  * side. */
 void rw_timex_gap(const rw_timex *t, const rw_q14_t *tx, const rw_q14_t *ty, int reach,
                   uint16_t *gap);
+/* The same for rows y0 .. y1 - 1 of gap only (row bands: each reads only
+ * t->frac, which no band writes). */
+void rw_timex_gap_rows(const rw_timex *t, const rw_q14_t *shx, const rw_q14_t *shy, int reach,
+                       uint16_t *gap, int y0, int y1);
 
 #endif

@@ -969,19 +969,15 @@ static void current_region_stats(rw_pipeline *p)
     }
 }
 
-/* The timex gap score per pixel, reaching timex.reach_m (ground: over the
- * raster's cell size) or timex.reach_px each side. */
-static void timex_gap(rw_pipeline *p)
+/* Band b of the shore's direction per pixel and the foam's share. */
+static void timex_dir_band(void *arg, int b, int nb)
 {
-    if (!p->fused_ox)
-        return;
-    double reach = p->lut && p->lut->cell_m > 0 ? p->cfg.timex_reach_m / p->lut->cell_m
-                                                : p->cfg.timex_reach_px;
-    int r = reach < 1 ? 1 : (reach > 4096 ? 4096 : (int)(reach + 0.5));
+    rw_pipeline *p = arg;
+    int y0 = rw_band_lo(p->h, b, nb), y1 = rw_band_lo(p->h, b + 1, nb);
     /* the shore's direction in the image: the offshore vector turned by 90
      * degrees; on the ground (east, north) it is turned there and taken into
      * the image through the inverse of the table's Jacobian */
-    for (int y = 0; y < p->h; y++)
+    for (int y = y0; y < y1; y++)
         for (int x = 0; x < p->w; x++) {
             size_t i = (size_t)y * p->w + x;
             double tx = -p->fused_oy[i], ty = p->fused_ox[i];
@@ -990,9 +986,9 @@ static void timex_gap(rw_pipeline *p)
                 double u = 0, v = 0;
                 if (ic >= 0 && p->lut->cell[ic] >= 0) {
                     const int32_t *J = p->lut->jac + 4 * ic;
-                    double a = J[0], b = J[1], c = J[2], d = J[3], det = a * d - b * c;
+                    double a = J[0], bb = J[1], c = J[2], d = J[3], det = a * d - bb * c;
                     if (det != 0) {
-                        u = (d * tx - b * ty) / det;
+                        u = (d * tx - bb * ty) / det;
                         v = (-c * tx + a * ty) / det;
                     }
                 }
@@ -1003,8 +999,30 @@ static void timex_gap(rw_pipeline *p)
             p->shore_tx[i] = (rw_q14_t)(len > 0 ? lround(tx / len * 16384) : 0);
             p->shore_ty[i] = (rw_q14_t)(len > 0 ? lround(ty / len * 16384) : 0);
         }
-    rw_timex_fraction(&p->timex, (int)(p->fps + 0.5));
-    rw_timex_gap(&p->timex, p->shore_tx, p->shore_ty, r, p->gap);
+    rw_timex_fraction_rows(&p->timex, p->band_in.min_frames, y0, y1);
+}
+
+/* Band b of the gap score (reads the fractions of every row: a run after
+ * timex_dir_band's). */
+static void timex_gap_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_timex_gap_rows(&p->timex, p->shore_tx, p->shore_ty, p->band_in.reach, p->gap,
+                      rw_band_lo(p->h, b, nb), rw_band_lo(p->h, b + 1, nb));
+}
+
+/* The timex gap score per pixel, reaching timex.reach_m (ground: over the
+ * raster's cell size) or timex.reach_px each side. */
+static void timex_gap(rw_pipeline *p)
+{
+    if (!p->fused_ox)
+        return;
+    double reach = p->lut && p->lut->cell_m > 0 ? p->cfg.timex_reach_m / p->lut->cell_m
+                                                : p->cfg.timex_reach_px;
+    p->band_in.reach = reach < 1 ? 1 : (reach > 4096 ? 4096 : (int)(reach + 0.5));
+    p->band_in.min_frames = (int)(p->fps + 0.5);
+    rw_run_bands(&p->runner, p->nbands, timex_dir_band, p);
+    rw_run_bands(&p->runner, p->nbands, timex_gap_band, p);
 }
 
 int rw_pipeline_update_regions(rw_pipeline *p)

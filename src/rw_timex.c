@@ -69,9 +69,14 @@ void rw_timex_shift(rw_timex *t, int sx, int sy)
 
 void rw_timex_fraction(rw_timex *t, int min_frames)
 {
-    size_t n = (size_t)t->w * t->h;
+    rw_timex_fraction_rows(t, min_frames, 0, t->h);
+}
+
+void rw_timex_fraction_rows(rw_timex *t, int min_frames, int y0, int y1)
+{
+    size_t i0 = (size_t)y0 * t->w, i1 = (size_t)y1 * t->w;
     uint32_t need = min_frames < 1 ? 256u : (uint32_t)min_frames * 256u;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = i0; i < i1; i++) {
         uint32_t s = t->ns[i];
         if (s < need || s == 0) {
             t->frac[i] = 0xFFFF;
@@ -90,8 +95,14 @@ void rw_timex_fraction(rw_timex *t, int min_frames)
 void rw_timex_gap(const rw_timex *t, const rw_q14_t *shx, const rw_q14_t *shy, int reach,
                   uint16_t *gap)
 {
+    rw_timex_gap_rows(t, shx, shy, reach, gap, 0, t->h);
+}
+
+void rw_timex_gap_rows(const rw_timex *t, const rw_q14_t *shx, const rw_q14_t *shy, int reach,
+                       uint16_t *gap, int y0, int y1)
+{
     int w = t->w, h = t->h;
-    for (int y = 0; y < h; y++)
+    for (int y = y0; y < y1; y++)
         for (int x = 0; x < w; x++) {
             size_t i = (size_t)y * w + x;
             uint16_t f0 = t->frac[i];
