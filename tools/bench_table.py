@@ -31,6 +31,9 @@ def rows(b):
     ipi_txt = " (%.2f instructions per pixel-iteration, callgrind)" % ipi if ipi else ""
     r = [
         ("whole loop, decode excluded, frames/s",) + both("%.0f", "loop_fps"),
+        ("... on 2 threads, frames/s (speed-up over 1 thread, same run)",) + tuple(
+            "%.0f (%.2fx)" % (b["loop_fps_2threads_%d" % k], b["thread_speedup_2_%d" % k])
+            for k in (480, 960)),
         ("Horn-Schunck 30 Jacobi iterations, warm, derivatives included, ms",
          "%.2f%s" % (b["hs_ms_480"], ipi_txt), "%.2f" % b["hs_ms_960"]),
         ("... against OpenCV Farneback, same frames, one thread",) + both("%.1fx faster", "speedup_vs_farneback"),

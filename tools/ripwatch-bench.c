@@ -2,6 +2,8 @@
  * stage side by side with OpenCV's Farneback and DIS flows on the same
  * frames in the same run (all single-threaded), and the coarse-to-fine
  * cold pair against DIS MEDIUM at their end-point errors on a known motion.
+ * The whole loop on 1 and 2 threads (run.threads, the platform's pool)
+ * at both sizes, alternating runs in the same process, with the ratio.
  * Prints a table and writes bench.json.
  *
  * usage: ripwatch-bench [--frames N] [--out FILE.json]
@@ -32,6 +34,7 @@
 #include "rw_flow.h"
 #include "rw_hs.h"
 #include "rw_pipeline.h"
+#include "rw_pool.h"
 
 static double now_ms(void)
 {
@@ -344,6 +347,67 @@ static int bench_size(int w, int h, int nframes, result *r)
     return 0;
 }
 
+/* The whole loop's frames per second on 1 and on 2 threads at w x h:
+ * `rounds` runs of nframes each, alternating 1 and 2 threads, the median
+ * of each (the machine's other load falls on both alike). */
+static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, double *fps2)
+{
+    rw_config cfg;
+    rw_config_defaults(&cfg);
+    cfg.max_side = w > h ? w : h;
+    double fps = 15;
+    rw_pool *pool;
+    char err[256];
+    if (rw_pool_start(&pool, 2, err, sizeof err) != RW_OK) {
+        fprintf(stderr, "ripwatch-bench: %s\n", err);
+        return 1;
+    }
+    rw_pipeline *p[2];
+    void *block[2];
+    for (int t = 0; t < 2; t++) {
+        cfg.threads = t + 1;
+        size_t need = rw_pipeline_need(&cfg, w, h, fps);
+        block[t] = malloc(need);
+        if (!block[t] || rw_pipeline_init(&p[t], block[t], need, &cfg, w, h, fps) != RW_OK) {
+            fprintf(stderr, "ripwatch-bench: cannot set up %dx%d on %d threads\n", w, h, t + 1);
+            return 1;
+        }
+        rw_runner r;
+        rw_pool_runner(t ? pool : NULL, &r);
+        rw_pipeline_set_runner(p[t], &r);
+    }
+    int nf = nframes + 3;
+    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
+    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nf);
+    rw_frame *fr = calloc((size_t)nf, sizeof *fr);
+    double *ts = malloc(sizeof(double) * 2 * (size_t)rounds);
+    for (int k = 0; k < nf; k++) {
+        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
+        make_frame(base, base + n, base + n + nc, w, h, k);
+        fr[k] = (rw_frame){
+            RW_PIX_YUV420, w, h, {base, base + n, base + n + nc}, {w, (w + 1) / 2, (w + 1) / 2}, 0};
+    }
+    for (int t = 0; t < 2; t++) /* the first frames: the ring fills, the flow starts */
+        for (int k = 0; k < 3; k++)
+            rw_pipeline_push(p[t], &fr[k]);
+    for (int r = 0; r < rounds; r++)
+        for (int t = 0; t < 2; t++) {
+            double t0 = now_ms();
+            for (int k = 0; k < nframes; k++)
+                rw_pipeline_push(p[t], &fr[3 + k]);
+            ts[t * rounds + r] = nframes / ((now_ms() - t0) / 1e3);
+        }
+    *fps1 = median(ts, rounds);
+    *fps2 = median(ts + rounds, rounds);
+    rw_pool_stop(pool);
+    free(ts);
+    free(fr);
+    free(yuv);
+    free(block[0]);
+    free(block[1]);
+    return 0;
+}
+
 /* --loop N: only the whole push at 480x270 for N frames (for perf or
  * callgrind on the loop itself). */
 static int loop_only(int nframes)
@@ -520,6 +584,15 @@ int main(int argc, char **argv)
     ROW("  fusion", fusion);
     ROW("whole push (decode excluded)", push);
     printf("%-34s %8.1f   %8.1f\n", "loop frames per second", r[0].loop_fps, r[1].loop_fps);
+    double tf[2][2]; /* [size][threads - 1] */
+    for (int s = 0; s < 2; s++)
+        if (bench_threads(sizes[s][0], sizes[s][1], frames, 7, &tf[s][0], &tf[s][1]))
+            return 1;
+    printf("threads (whole loop, frames/s, median of 7 alternating runs of %d frames):\n", frames);
+    printf("%-34s %8.1f   %8.1f\n", "  1 thread", tf[0][0], tf[1][0]);
+    printf("%-34s %8.1f   %8.1f\n", "  2 threads", tf[0][1], tf[1][1]);
+    printf("%-34s %8.2fx  %8.2fx\n", "  speed-up with 2 threads", tf[0][1] / tf[0][0],
+           tf[1][1] / tf[1][0]);
     for (int s = 0; s < 2; s++) {
         double tot = r[s].convert + r[s].mask + r[s].texture + r[s].motion + r[s].cue + r[s].flow +
                      r[s].shore_amortised + r[s].fusion;
@@ -576,6 +649,13 @@ int main(int argc, char **argv)
             r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k,
             r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k, r[s].dis_epe[2], k, r[s].fb_epe, k,
             r[s].c2f_vs_dis, k, r[s].hs_def, k, r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
+    }
+    for (int s = 0; s < 2; s++) {
+        int k = s ? 960 : 480;
+        n += snprintf(json + n, sizeof json - (size_t)n,
+                      ", \"loop_fps_1thread_%d\": %.1f, \"loop_fps_2threads_%d\": %.1f, "
+                      "\"thread_speedup_2_%d\": %.3f",
+                      k, tf[s][0], k, tf[s][1], k, tf[s][1] / tf[s][0]);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");
     int rc = rw_file_write_atomic(out, json, (size_t)n);
