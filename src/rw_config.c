@@ -452,7 +452,8 @@ static const rw_key keys[] = {
      "conversion and masks, the Horn-Schunck coefficient rows and iterations, the cell sums) run "
      "as row bands on "
      "a pool of "
-     "this many threads started once; 0 = the processors online. Every output is the same, bit "
+     "this many threads started once (at start-up: a reload of ripwatch run keeps them); 0 = the "
+     "processors online. Every output is the same, bit "
      "for bit, for any count (docs/architecture.md, \"Threads\"), so rips.json does not list "
      "it."},
 };
