@@ -28,28 +28,36 @@
 #include <stdint.h>
 
 #include "rw_arena.h"
+#include "rw_runner.h"
 
 #define RW_TEXTURE_MAX_R 16
 
 typedef struct {
     int w, h, r;
-    uint16_t *hsum;    /* horizontal box sums, w*h */
-    int32_t *col;      /* running column sums, w */
-    uint8_t *out;      /* texture frame, w*h */
-    double contrast;   /* target mean |texture| after the gain, grey levels */
-    double tau_frames; /* averaging of the contrast estimate, frames */
-    double mean_abs;   /* averaged mean |g - box mean| of the frames so far (0: none yet) */
-    double gain;       /* gain used for the last frame */
-    int simd;          /* 1: the AVX2 build of the kernel (set by the layout when the CPU
+    uint16_t *hsum;                  /* horizontal box sums, w*h */
+    int nbands;                      /* row bands of rw_texture_frame_run (its column sums each) */
+    int32_t *col;                    /* running column sums, w per band */
+    uint64_t band_abs[RW_MAX_BANDS]; /* per band: its sum of |texture| */
+    uint8_t *out;                    /* texture frame, w*h */
+    double contrast;                 /* target mean |texture| after the gain, grey levels */
+    double tau_frames;               /* averaging of the contrast estimate, frames */
+    double mean_abs; /* averaged mean |g - box mean| of the frames so far (0: none yet) */
+    double gain;     /* gain used for the last frame */
+    int simd;        /* 1: the AVX2 build of the kernel (set by the layout when the CPU
                            has it; 0 = the baseline build, same bits) */
 } rw_texture;
 
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h);
+/* The same with column sums for nbands row bands (rw_texture_frame_run). */
+void rw_texture_layout_bands(rw_texture *t, rw_arena *a, int w, int h, int nbands);
 /* r: box radius (1 .. RW_TEXTURE_MAX_R); contrast: target (0 = gain 1);
  * tau_frames >= 1. Forgets the contrast estimate. */
 void rw_texture_reset(rw_texture *t, int r, double contrast, double tau_frames);
 /* One frame: t->out = texture of g. */
 void rw_texture_frame(rw_texture *t, const uint8_t *g);
+/* The same in the layout's row bands with the runner run (NULL: serial):
+ * the same bits as rw_texture_frame. */
+void rw_texture_frame_run(rw_texture *t, const uint8_t *g, const rw_runner *run);
 /* The kernel (exposed for tests): out as above for the Q16 factor k
  * (clamped to |k| <= 16 * 65536 / (2r+1)^2 + 1, a gain of 16, so the
  * products fit int32); returns the sum of |t| / (2r+1)^2 over the frame

@@ -61,7 +61,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
     rw_convert_layout_bands(&p->conv, a, p->in_w, p->in_h, w, h, p->nbands);
     rw_mask_layout(&p->mask, a, w, h);
     if (p->cfg.texture_px > 0)
-        rw_texture_layout(&p->tex, a, w, h);
+        rw_texture_layout_bands(&p->tex, a, w, h, p->nbands);
     if (p->cfg.water_cue != RW_CUE_COLOUR) {
         rw_activity_layout(&p->act, a, w, h);
         p->cue_sea = rw_arena_alloc(a, n);
@@ -671,7 +671,7 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     long t = p->st.frames;
     const uint8_t *grey = p->conv.gray;
     if (p->cfg.texture_px > 0) {
-        rw_texture_frame(&p->tex, grey);
+        rw_texture_frame_run(&p->tex, grey, &p->runner);
         grey = p->tex.out;
     }
     rc = rw_flow_prepare(&p->flow, (int)(t % p->ring_len), grey, p->flow_p.levels,

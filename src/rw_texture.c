@@ -7,11 +7,17 @@
 
 void rw_texture_layout(rw_texture *t, rw_arena *a, int w, int h)
 {
+    rw_texture_layout_bands(t, a, w, h, 1);
+}
+
+void rw_texture_layout_bands(rw_texture *t, rw_arena *a, int w, int h, int nbands)
+{
     memset(t, 0, sizeof *t);
     t->w = w;
     t->h = h;
+    t->nbands = nbands < 1 ? 1 : (nbands > RW_MAX_BANDS ? RW_MAX_BANDS : nbands);
     t->hsum = rw_arena_array(a, (size_t)w * h, sizeof *t->hsum);
-    t->col = rw_arena_array(a, (size_t)w, sizeof *t->col);
+    t->col = rw_arena_array(a, (size_t)w * t->nbands, sizeof *t->col);
     t->out = rw_arena_alloc(a, (size_t)w * h);
     t->simd = rw_simd_have_avx2();
 }
@@ -80,32 +86,65 @@ static void col_update(int w, int32_t *restrict col, const uint16_t *restrict ad
         col[x] += (int32_t)add[x] - (int32_t)sub[x];
 }
 
-static RW_ALWAYS_INLINE void kernel_body(const uint8_t *g, int w, int h, int r, int32_t k_q16,
-                                         uint16_t *hsum, int32_t *col, uint8_t *out, uint64_t *res)
+/* The factor k clamped so that the output's arithmetic stays in 32 bits. */
+static int32_t clamp_k(int r, int32_t k_q16)
 {
     const int n = 2 * r + 1, area = n * n;
     const int32_t kmax = (16 * 65536 + area / 2) / area + 1; /* once per frame */
-    int32_t k = k_q16 > kmax ? kmax : k_q16 < -kmax ? -kmax : k_q16;
-    for (int y = 0; y < h; y++)
+    return k_q16 > kmax ? kmax : k_q16 < -kmax ? -kmax : k_q16;
+}
+
+/* Rows y0 .. y1 - 1 of the horizontal sums. */
+static RW_ALWAYS_INLINE void hsums_body(const uint8_t *g, int w, int r, uint16_t *hsum, int y0,
+                                        int y1)
+{
+    for (int y = y0; y < y1; y++)
         hsum_row(g + (size_t)y * w, w, r, hsum + (size_t)y * w);
-    /* vertical running sums per column */
+}
+
+/* Output rows y0 .. y1 - 1 from the horizontal sums of rows y0 - r .. y1 + r
+ * (clamped), with col (w) as the running column sums: at row y they are
+ * the sums of rows y - r .. y + r exactly, however they were reached. The
+ * sum of |tv| of the rows into *abs_sum (not yet divided by the area). */
+static RW_ALWAYS_INLINE void vert_body(const uint8_t *g, int w, int h, int r, int32_t k,
+                                       const uint16_t *hsum, int32_t *col, uint8_t *out, int y0,
+                                       int y1, uint64_t *abs_out)
+{
+    const int n = 2 * r + 1, area = n * n;
     for (int x = 0; x < w; x++)
         col[x] = 0;
     for (int d = -r; d <= r; d++) {
-        const uint16_t *hr = hsum + (size_t)clampi(d, 0, h - 1) * w;
+        const uint16_t *hr = hsum + (size_t)clampi(y0 + d, 0, h - 1) * w;
         for (int x = 0; x < w; x++)
             col[x] += hr[x];
     }
     uint64_t abs_sum = 0;
-    for (int y = 0; y < h; y++) {
+    for (int y = y0; y < y1; y++) {
         uint32_t a;
         out_row(w, g + (size_t)y * w, col, area, k, out + (size_t)y * w, &a);
         abs_sum += a;
         col_update(w, col, hsum + (size_t)clampi(y + r + 1, 0, h - 1) * w,
                    hsum + (size_t)clampi(y - r, 0, h - 1) * w);
     }
+    *abs_out = abs_sum;
+}
+
+static RW_ALWAYS_INLINE void kernel_body(const uint8_t *g, int w, int h, int r, int32_t k_q16,
+                                         uint16_t *hsum, int32_t *col, uint8_t *out, uint64_t *res)
+{
+    const int n = 2 * r + 1, area = n * n;
+    hsums_body(g, w, r, hsum, 0, h);
+    uint64_t abs_sum;
+    vert_body(g, w, h, r, clamp_k(r, k_q16), hsum, col, out, 0, h, &abs_sum);
     *res = abs_sum / (uint64_t)area;
 }
+
+RW_SIMD_PAIR(hsums, (const uint8_t *g, int w, int r, uint16_t *hsum, int y0, int y1),
+             (g, w, r, hsum, y0, y1))
+RW_SIMD_PAIR(vert,
+             (const uint8_t *g, int w, int h, int r, int32_t k, const uint16_t *hsum, int32_t *col,
+              uint8_t *out, int y0, int y1, uint64_t *abs_out),
+             (g, w, h, r, k, hsum, col, out, y0, y1, abs_out))
 
 /* baseline and AVX2 builds (rw_simd.h), the same bits (test_texture) */
 RW_SIMD_PAIR(kernel,
@@ -127,8 +166,56 @@ uint64_t rw_texture_kernel(const uint8_t *g, int w, int h, int r, int32_t k_q16,
     return rw_texture_kernel_simd(g, w, h, r, k_q16, hsum, col, out, rw_simd_have_avx2());
 }
 
+/* The kernel in row bands: the horizontal sums, then (a second run: a
+ * band's rows read the sums of the rows around it) the output rows, each
+ * band with its own column sums; the bands' sums of |tv| added in band
+ * order. The same bits as rw_texture_kernel_simd. */
+typedef struct {
+    rw_texture *t;
+    const uint8_t *g;
+    int32_t k;
+} tex_job;
+
+static void hsums_band(void *arg, int b, int nb)
+{
+    const tex_job *j = arg;
+    rw_texture *t = j->t;
+    RW_SIMD_CALL(t->simd, hsums,
+                 (j->g, t->w, t->r, t->hsum, rw_band_lo(t->h, b, nb), rw_band_lo(t->h, b + 1, nb)));
+}
+
+static void vert_band(void *arg, int b, int nb)
+{
+    const tex_job *j = arg;
+    rw_texture *t = j->t;
+    RW_SIMD_CALL(t->simd, vert,
+                 (j->g, t->w, t->h, t->r, j->k, t->hsum, t->col + (size_t)b * t->w, t->out,
+                  rw_band_lo(t->h, b, nb), rw_band_lo(t->h, b + 1, nb), &t->band_abs[b]));
+}
+
+static uint64_t kernel_run(rw_texture *t, const uint8_t *g, int32_t k_q16, const rw_runner *run,
+                           int nb)
+{
+    if (nb <= 1)
+        return rw_texture_kernel_simd(g, t->w, t->h, t->r, k_q16, t->hsum, t->col, t->out, t->simd);
+    tex_job j = {t, g, clamp_k(t->r, k_q16)};
+    rw_run_bands(run, nb, hsums_band, &j);
+    rw_run_bands(run, nb, vert_band, &j);
+    uint64_t s = 0;
+    for (int b = 0; b < nb; b++)
+        s += t->band_abs[b];
+    const int n = 2 * t->r + 1;
+    return s / (uint64_t)(n * n);
+}
+
 void rw_texture_frame(rw_texture *t, const uint8_t *g)
 {
+    rw_texture_frame_run(t, g, NULL);
+}
+
+void rw_texture_frame_run(rw_texture *t, const uint8_t *g, const rw_runner *run)
+{
+    int nb = t->nbands < t->h ? t->nbands : t->h;
     const int n = 2 * t->r + 1;
     double gain = 1;
     if (t->contrast > 0 && t->mean_abs > 0) {
@@ -136,7 +223,7 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g)
         gain = gain < 0.25 ? 0.25 : gain > 16 ? 16 : gain;
     }
     int32_t k = (int32_t)(gain * 65536.0 / (n * n) + 0.5);
-    uint64_t s = rw_texture_kernel_simd(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out, t->simd);
+    uint64_t s = kernel_run(t, g, k, run, nb);
     double m = (double)s / ((double)t->w * t->h);
     if (t->contrast > 0 && t->mean_abs <= 0) {
         /* the first frame: scale it by its own contrast, start the average */
@@ -144,7 +231,7 @@ void rw_texture_frame(rw_texture *t, const uint8_t *g)
         gain = t->contrast / t->mean_abs;
         gain = gain < 0.25 ? 0.25 : gain > 16 ? 16 : gain;
         k = (int32_t)(gain * 65536.0 / (n * n) + 0.5);
-        rw_texture_kernel_simd(g, t->w, t->h, t->r, k, t->hsum, t->col, t->out, t->simd);
+        kernel_run(t, g, k, run, nb);
     } else if (t->contrast > 0) {
         t->mean_abs += (m - t->mean_abs) / t->tau_frames;
         if (t->mean_abs < 0.05)

@@ -255,6 +255,9 @@ static void pipe_compare(int W, int H, int nb, int fmode)
         assert_memory_equal(s.p->conv.sat, b.p->conv.sat, n);
         assert_memory_equal(s.p->conv.val, b.p->conv.val, n);
         assert_memory_equal(s.p->conv.gray, b.p->conv.gray, n);
+        assert_true(s.p->cfg.texture_px > 0); /* the default: the texture frame is banded too */
+        assert_memory_equal(s.p->tex.out, b.p->tex.out, n);
+        assert_true(s.p->tex.gain == b.p->tex.gain);
         assert_memory_equal(s.p->mask.score, b.p->mask.score, n * sizeof *s.p->mask.score);
         assert_memory_equal(s.p->mask.valid, b.p->mask.valid, n);
         assert_int_equal(s.p->mask.n_sea, b.p->mask.n_sea);
