@@ -129,10 +129,18 @@ typedef struct {
     int shift_x, shift_y;
     uint16_t *s1shift; /* frame 1 shifted (finest level) */
     uint16_t *rlut;    /* robust smoothness: the weight table */
+    /* row bands (rw_flow_bands): the confidence's scratch per band */
+    int nbands;
+    int32_t *bcol; /* 3 w per band */
+    uint8_t *bts;  /* (w + 3) / 4 + w per band */
 } rw_flow;
 
 /* Lay out for w x h frames, up to `levels` pyramid levels, `slots` frames. */
 void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots);
+/* After the layout: memory for nbands row bands, of the solver
+ * (rw_hs_solver_bands) and of the residual and confidence after the
+ * flow, run with f->sol.runner; the same bits for any nbands. */
+void rw_flow_bands(rw_flow *f, rw_arena *a, int nbands);
 /* Forget the previous flow (cold start). */
 void rw_flow_reset(rw_flow *f);
 /* Smooth a grey frame into slot `slot` and build its pyramid (`levels`
@@ -194,6 +202,14 @@ void rw_flow_residual(const uint16_t *s0, const uint16_t *s1, const int16_t *u, 
 void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                         const uint8_t *oob, int w, int h, double texture, double residual,
                         uint8_t *conf, int32_t *col, uint8_t *ts, int simd);
+/* The two for rows y0 .. y1 - 1 only (row bands; for the confidence y0 a
+ * multiple of 4, and y1 too or h): the same bits as the whole frame's. */
+void rw_flow_residual_rows(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
+                           const int16_t *v, int w, int h, int linear, uint16_t *res, uint8_t *oob,
+                           int simd, int y0, int y1);
+void rw_flow_confidence_rows(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
+                             const uint8_t *oob, int w, int h, double texture, double residual,
+                             uint8_t *conf, int32_t *col, uint8_t *ts, int simd, int y0, int y1);
 /* simd: 1 = the AVX2 build of the same C when the CPU has it (same bits). */
 
 #endif

@@ -449,14 +449,11 @@ static const rw_key keys[] = {
      "No frame for this long is a stalled device: it is reported and reopened."},
     {"run", "threads", K_INT, OFF(threads), 0, 0, RW_MAX_BANDS, "", NULL,
      "Threads of the frame loop (ripwatch replay and run): its row-independent stages (frame "
-     "conversion and masks, the texture frame, the Horn-Schunck coefficient rows and iterations, "
-     "the cell sums) run "
-     "as row bands on "
-     "a pool of "
-     "this many threads started once (at start-up: a reload of ripwatch run keeps them); 0 = the "
-     "processors online. Every output is the same, bit "
-     "for bit, for any count (docs/architecture.md, \"Threads\"), so rips.json does not list "
-     "it."},
+     "conversion and masks, the texture frame, the Horn-Schunck coefficient rows and "
+     "iterations, the flow's confidence, the cell sums, the timex gap score) run as row bands "
+     "on a pool of this many threads, started once (a reload of ripwatch run keeps them); 0 = "
+     "the processors online. Every output is the same, bit for bit, for any count "
+     "(docs/architecture.md, \"Threads\"), so rips.json does not list it."},
 };
 
 #define NKEYS (sizeof keys / sizeof keys[0])

@@ -210,6 +210,16 @@ void rw_flow_layout(rw_flow *f, rw_arena *a, int w, int h, int levels, int slots
     f->sol.simd = f->simd;
 }
 
+void rw_flow_bands(rw_flow *f, rw_arena *a, int nbands)
+{
+    rw_hs_solver_bands(&f->sol, a, nbands);
+    f->nbands = f->sol.nbands;
+    if (f->nbands <= 1)
+        return;
+    f->bcol = rw_arena_array(a, (size_t)f->nbands * 3 * (size_t)f->w, sizeof(int32_t));
+    f->bts = rw_arena_alloc(a, (size_t)f->nbands * (size_t)((f->w + 3) / 4 + f->w));
+}
+
 void rw_flow_reset(rw_flow *f)
 {
     size_t n = (size_t)f->w * f->h;
@@ -399,6 +409,28 @@ static void add_shift(rw_flow *f, int sx, int sy)
         }
 }
 
+/* Band b of the residual and confidence: rows of whole 4-row blocks (the
+ * confidence's block rows read only their own rows of the residual). */
+typedef struct {
+    rw_flow *f;
+    const uint16_t *S0, *S1;
+    const rw_flow_params *p;
+    int linear;
+} finish_job;
+
+static void finish_band(void *arg, int b, int nb)
+{
+    const finish_job *j = arg;
+    rw_flow *f = j->f;
+    int nbr = (f->h + 3) / 4, y0 = 4 * rw_band_lo(nbr, b, nb), y1 = 4 * rw_band_lo(nbr, b + 1, nb);
+    y1 = y1 > f->h ? f->h : y1;
+    rw_flow_residual_rows(j->S0, j->S1, f->u, f->v, f->w, f->h, j->linear, f->s1w, f->oob, f->simd,
+                          y0, y1);
+    rw_flow_confidence_rows(j->S0, j->S1, f->s1w, f->oob, f->w, f->h, j->p->conf_texture,
+                            j->p->conf_residual, f->conf, f->bcol + (size_t)b * 3 * f->w,
+                            f->bts + (size_t)b * ((f->w + 3) / 4 + f->w), f->simd, y0, y1);
+}
+
 static void finish(rw_flow *f, const uint16_t *S0, const uint16_t *S1, const rw_flow_params *p,
                    int linear)
 {
@@ -410,6 +442,12 @@ static void finish(rw_flow *f, const uint16_t *S0, const uint16_t *S1, const rw_
     f->prev_warps = p->warps;
     f->prev_method = p->method;
     /* confidence: texture of frame 0, residual after the final flow */
+    int nbr = (f->h + 3) / 4, nb = f->nbands < nbr ? f->nbands : nbr;
+    if (nb > 1) {
+        finish_job j = {f, S0, S1, p, linear};
+        rw_run_bands(f->sol.runner, nb, finish_band, &j);
+        return;
+    }
     rw_flow_residual(S0, S1, f->u, f->v, f->w, f->h, linear, f->s1w, f->oob, f->simd);
     rw_flow_confidence(S0, S1, f->s1w, f->oob, f->w, f->h, p->conf_texture, p->conf_residual,
                        f->conf, f->jrow, f->grey, f->simd);

@@ -592,15 +592,18 @@ void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, 
  * plane |S1(x + u) - S0(x)| (rw_flow_residual) against rmax, with a
  * precomputed reciprocal; glare: either frame >= 250. */
 
+/* The block rows from row y0 to row y1 (y0 a multiple of 4; y1 too, or h):
+ * each reads the frames' rows around it and its own rows of res and oob,
+ * so row bands of whole block rows may run at the same time. */
 static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                                        const uint8_t *oob, int w, int h, uint64_t tau,
                                        uint32_t rmax, uint32_t rrec, uint8_t *conf, int32_t *col,
-                                       uint8_t *ts, int simd)
+                                       uint8_t *ts, int simd, int y0, int y1)
 {
     const uint16_t glare = 250 * 256;
     int nb = (w + 3) / 4;
     uint8_t *tsx = ts + nb; /* the block scores expanded to pixels */
-    for (int by = 0; by < h; by += 4) {
+    for (int by = y0; by < y1; by += 4) {
         int ye = by + 4 < h ? by + 4 : h;
         /* column sums over the block row of gx^2, gx gy, gy^2, gradients in
          * Q7 (central differences / 4 of Q8): |g|^2 < 2^28, 4 rows < 2^30 */
@@ -670,23 +673,31 @@ static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, c
 
 static void conf_c(const uint16_t *s0, const uint16_t *s1, const uint16_t *res, const uint8_t *oob,
                    int w, int h, uint64_t tau, uint32_t rmax, uint32_t rrec, uint8_t *conf,
-                   int32_t *col, uint8_t *ts)
+                   int32_t *col, uint8_t *ts, int y0, int y1)
 {
-    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 0);
+    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 0, y0, y1);
 }
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                                  const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax,
-                                 uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts)
+                                 uint32_t rrec, uint8_t *conf, int32_t *col, uint8_t *ts, int y0,
+                                 int y1)
 {
-    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 1);
+    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 1, y0, y1);
 }
 #endif
 
 void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                         const uint8_t *oob, int w, int h, double texture, double residual,
                         uint8_t *conf, int32_t *col, uint8_t *ts, int simd)
+{
+    rw_flow_confidence_rows(s0, s1, res, oob, w, h, texture, residual, conf, col, ts, simd, 0, h);
+}
+
+void rw_flow_confidence_rows(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
+                             const uint8_t *oob, int w, int h, double texture, double residual,
+                             uint8_t *conf, int32_t *col, uint8_t *ts, int simd, int y0, int y1)
 {
     /* the block tensor is the per-pixel mean in (grey/px)^2 2^14: Q8
      * gradients squared (2^16) summed over 16 pixels (2^4), >> 6 */
@@ -698,10 +709,10 @@ void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *
     uint32_t rrec = (uint32_t)((256.0 * 65536.0) / rmax + 0.5);
 #if RW_SIMD_X86
     if (simd && rw_simd_have_avx2()) {
-        conf_avx2(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
+        conf_avx2(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, y0, y1);
         return;
     }
 #endif
     (void)simd;
-    conf_c(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts);
+    conf_c(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, y0, y1);
 }

@@ -380,13 +380,15 @@ RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const u
 }
 #endif
 
+/* Rows y0 .. y1 - 1 (each reads its own row of u, v and the frames' rows
+ * around it: row bands may run at the same time). */
 static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                            const int16_t *v, int w, int h, int linear,
-                                           uint16_t *res, uint8_t *oob, int avx)
+                                           uint16_t *res, uint8_t *oob, int avx, int y0, int y1)
 {
     (void)avx;
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
-    for (int y = 0; y < h; y++) {
+    for (int y = y0; y < y1; y++) {
         const uint16_t *a = s0 + (size_t)y * w, *b = s1 + (size_t)y * w;
         const uint16_t *au = s0 + (size_t)(y > 0 ? y - 1 : 0) * w;
         const uint16_t *ad = s0 + (size_t)(y < h - 1 ? y + 1 : h - 1) * w;
@@ -438,17 +440,17 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
 }
 
 static void residual_c(const uint16_t *s0, const uint16_t *s1, const int16_t *u, const int16_t *v,
-                       int w, int h, int linear, uint16_t *res, uint8_t *oob)
+                       int w, int h, int linear, uint16_t *res, uint8_t *oob, int y0, int y1)
 {
-    residual_body(s0, s1, u, v, w, h, linear, res, oob, 0);
+    residual_body(s0, s1, u, v, w, h, linear, res, oob, 0, y0, y1);
 }
 
 #if RW_SIMD_X86
 RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                      const int16_t *v, int w, int h, int linear, uint16_t *res,
-                                     uint8_t *oob)
+                                     uint8_t *oob, int y0, int y1)
 {
-    residual_body(s0, s1, u, v, w, h, linear, res, oob, 1);
+    residual_body(s0, s1, u, v, w, h, linear, res, oob, 1, y0, y1);
 }
 #endif
 
@@ -507,14 +509,21 @@ static RW_ALWAYS_INLINE void upsample_row(const int16_t *ra, const int16_t *rb, 
 void rw_flow_residual(const uint16_t *s0, const uint16_t *s1, const int16_t *u, const int16_t *v,
                       int w, int h, int linear, uint16_t *res, uint8_t *oob, int simd)
 {
+    rw_flow_residual_rows(s0, s1, u, v, w, h, linear, res, oob, simd, 0, h);
+}
+
+void rw_flow_residual_rows(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
+                           const int16_t *v, int w, int h, int linear, uint16_t *res, uint8_t *oob,
+                           int simd, int y0, int y1)
+{
 #if RW_SIMD_X86
     if (simd && have_avx2()) {
-        residual_avx2(s0, s1, u, v, w, h, linear, res, oob);
+        residual_avx2(s0, s1, u, v, w, h, linear, res, oob, y0, y1);
         return;
     }
 #endif
     (void)simd;
-    residual_c(s0, s1, u, v, w, h, linear, res, oob);
+    residual_c(s0, s1, u, v, w, h, linear, res, oob, y0, y1);
 }
 
 static RW_ALWAYS_INLINE void upsample_body(const int16_t *u, int w, int h, int16_t *fu, int fw,

@@ -67,7 +67,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
         p->cue_sea = rw_arena_alloc(a, n);
     }
     rw_flow_layout(&p->flow, a, w, h, p->cfg.levels, p->cfg.step + 1);
-    rw_hs_solver_bands(&p->flow.sol, a, p->nbands);
+    rw_flow_bands(&p->flow, a, p->nbands);
     rw_shore_layout(&p->shore, a, w, h);
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);

@@ -101,11 +101,11 @@ static void flow_make(flow_box *b, int w, int h, int levels, int nbands)
     rw_arena a;
     rw_arena_measure(&a);
     rw_flow_layout(&b->f, &a, w, h, levels, 2);
-    rw_hs_solver_bands(&b->f.sol, &a, nbands);
+    rw_flow_bands(&b->f, &a, nbands);
     b->mem = malloc(a.used);
     rw_arena_init(&a, b->mem, a.used);
     rw_flow_layout(&b->f, &a, w, h, levels, 2);
-    rw_hs_solver_bands(&b->f.sol, &a, nbands);
+    rw_flow_bands(&b->f, &a, nbands);
     assert_false(a.failed);
     b->f.sol.runner = &reverse;
     rw_flow_reset(&b->f);
