@@ -139,6 +139,13 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
 void rw_current_gather(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_q14_t *ox,
                        const rw_q14_t *oy, const uint8_t *valid, int cy0, int cy1);
 void rw_current_fold(rw_current *c);
+/* rw_current_fold in parts, for bands of cell rows: pass 0 (each cell's
+ * decay and own sample) of cell rows cy0 .. cy1 - 1 for every band, then
+ * pass 1 (the sample relative to the cells along the shore, which pass 0
+ * made, and the statistics) likewise, then once the frame's end. Each pass
+ * writes only its cells. */
+void rw_current_fold_rows(rw_current *c, int pass, int cy0, int cy1);
+void rw_current_fold_done(rw_current *c);
 /* Statistics of cell k (0 .. cw*ch-1): m_min the minimum current and rel
  * the relative scale error (see above); min_weight: fewer samples (n/256)
  * give weight 0 and z 0. */

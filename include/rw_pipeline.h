@@ -138,6 +138,7 @@ typedef struct rw_pipeline {
         int cmin;       /* the confidence's minimum (0: none) */
         int reach;      /* the timex gap's reach, px */
         int min_frames; /* the timex fraction's minimum of frames seen */
+        int pass;       /* mode current: -1 the cell sums, 0 and 1 the passes over the cells */
     } band_in;
     long band_cnt[RW_MAX_BANDS][3]; /* per band: the masks' sea, foam, valid counts */
 } rw_pipeline;

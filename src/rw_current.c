@@ -203,7 +203,7 @@ void rw_current_add(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const rw_
     rw_current_fold(c);
 }
 
-void rw_current_fold(rw_current *c)
+void rw_current_fold_rows(rw_current *c, int pass, int cy0, int cy1)
 {
     size_t nc = (size_t)c->cw * c->ch;
     /* Pixels of each cell inside the frame: a cell needs half of them. The
@@ -217,7 +217,7 @@ void rw_current_fold(rw_current *c)
     int lagged = c->frames % RW_CUR_LAG_EVERY == 0;
     int dsl = ds > RW_CUR_LAG_SHIFT ? ds - RW_CUR_LAG_SHIFT : (ds ? 1 : 0);
     int32_t clip = c->clip_q10;
-    for (int cy = 0; cy < c->ch; cy++) {
+    for (int cy = cy0; cy < cy1 && pass == 0; cy++) {
         int y0 = cy * c->cell - c->off_y, y1 = y0 + c->cell;
         int rows = (y1 > c->h ? c->h : y1) - (y0 < 0 ? 0 : y0);
         for (int cx = 0; cx < c->cw; cx++) {
@@ -259,7 +259,7 @@ void rw_current_fold(rw_current *c)
     }
     /* Second pass: the sample (relative to the water along the shore when
      * rw_current_set_shore was given) and its statistics. */
-    for (int cy = 0; cy < c->ch; cy++)
+    for (int cy = cy0; cy < cy1 && pass == 1; cy++)
         for (int cx = 0; cx < c->cw; cx++) {
             size_t k = (size_t)cy * c->cw + cx;
             int32_t w = c->raw[k], ref;
@@ -290,8 +290,19 @@ void rw_current_fold(rw_current *c)
                 c->nl[j] = sat_add32(c->nl[j], 256);
             }
         }
-    c->ring_pos = pos;
+}
+
+void rw_current_fold_done(rw_current *c)
+{
+    c->ring_pos = c->ring_pos + 1 == c->ring_len ? 0 : c->ring_pos + 1;
     c->frames++;
+}
+
+void rw_current_fold(rw_current *c)
+{
+    rw_current_fold_rows(c, 0, 0, c->ch);
+    rw_current_fold_rows(c, 1, 0, c->ch);
+    rw_current_fold_done(c);
 }
 
 /* The Parzen kernel's weight at x = L / K in [0, 1]. */

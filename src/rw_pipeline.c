@@ -640,13 +640,17 @@ static void after_flow_band(void *arg, int b, int nb)
         clear_below(p->mask.valid + o, p->flow.conf + o, m, (uint8_t)p->band_in.cmin);
 }
 
-/* Band b of mode current's cell sums: bands of cell rows. */
+/* Band b of mode current's cell sums, or of a pass over the cells
+ * (band_in.pass): bands of cell rows. */
 static void current_band(void *arg, int b, int nb)
 {
     rw_pipeline *p = arg;
-    rw_current_gather(&p->cur, p->band_in.u, p->band_in.v, p->band_in.ox, p->band_in.oy,
-                      p->band_in.valid, rw_band_lo(p->cur.ch, b, nb),
-                      rw_band_lo(p->cur.ch, b + 1, nb));
+    int cy0 = rw_band_lo(p->cur.ch, b, nb), cy1 = rw_band_lo(p->cur.ch, b + 1, nb);
+    if (p->band_in.pass < 0)
+        rw_current_gather(&p->cur, p->band_in.u, p->band_in.v, p->band_in.ox, p->band_in.oy,
+                          p->band_in.valid, cy0, cy1);
+    else
+        rw_current_fold_rows(&p->cur, p->band_in.pass, cy0, cy1);
 }
 
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
@@ -785,8 +789,13 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         p->band_in.oy = oy;
         p->band_in.valid = valid;
         int nb = p->nbands < p->cur.ch ? p->nbands : p->cur.ch;
+        p->band_in.pass = -1; /* the cell sums */
         rw_run_bands(&p->runner, nb, current_band, p);
-        rw_current_fold(&p->cur);
+        p->band_in.pass = 0; /* then the two passes over the cells */
+        rw_run_bands(&p->runner, nb, current_band, p);
+        p->band_in.pass = 1;
+        rw_run_bands(&p->runner, nb, current_band, p);
+        rw_current_fold_done(&p->cur);
         return RW_OK;
     }
     /* Exponential flow average, Q10, gain Q8, round half up; the first

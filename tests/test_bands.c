@@ -266,6 +266,15 @@ static void pipe_compare(int W, int H, int nb, int fmode)
         assert_memory_equal(s.p->flow.u, b.p->flow.u, n * sizeof *s.p->flow.u);
         assert_memory_equal(s.p->flow.v, b.p->flow.v, n * sizeof *s.p->flow.v);
         assert_memory_equal(s.p->flow.conf, b.p->flow.conf, n);
+        if (fmode == RW_FUSION_CURRENT && s.p->cur.frames > 0) { /* the cells' sums, statistics */
+            size_t nc = (size_t)s.p->cur.cw * s.p->cur.ch;
+            assert_memory_equal(s.p->cur.n, b.p->cur.n, nc * sizeof *s.p->cur.n);
+            assert_memory_equal(s.p->cur.sw, b.p->cur.sw, nc * sizeof *s.p->cur.sw);
+            assert_memory_equal(s.p->cur.sww, b.p->cur.sww, nc * sizeof *s.p->cur.sww);
+            assert_memory_equal(s.p->cur.raw, b.p->cur.raw, nc * sizeof *s.p->cur.raw);
+            assert_int_equal(s.p->cur.frames, b.p->cur.frames);
+            assert_int_equal(s.p->cur.ring_pos, b.p->cur.ring_pos);
+        }
     }
     assert_true(s.p->mask.n_sea > 0);
     assert_int_equal(rw_pipeline_finish(s.p), RW_OK);
