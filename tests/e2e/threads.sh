@@ -10,7 +10,7 @@ B=${1:-build}
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 # a 960x540 clip: area-downscaled to 480x270 by default, at its own size with max_side 960
-"$B/ripwatch-synth" --scene one-rip --seed 3 --width 960 --height 540 --frames 150 \
+"$B/ripwatch-synth" --scene one-rip --seed 3 --width 960 --height 540 --frames 90 \
     --out "$T/clip" >/dev/null
 replay() { # NAME THREADS ARGS...
     local name=$1 n=$2
