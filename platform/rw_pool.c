@@ -2,9 +2,10 @@
  * condition variables; a run is a generation number the workers wait for,
  * the bands are taken one by one under the mutex, and the caller waits
  * until the count of finished bands reaches nb. A worker that has just
- * finished spins for a few microseconds before it sleeps on the condition:
- * the flow solver's runs follow each other that closely, and a wake-up
- * through the kernel costs about as long as a small band. */
+ * finished spins for a few microseconds before it sleeps on the condition
+ * (unless the pool has more threads than processors): the flow solver's
+ * runs follow each other that closely, and a wake-up through the kernel
+ * costs about as long as a small band. */
 #include "rw_pool.h"
 
 #include <pthread.h>
@@ -20,6 +21,7 @@ struct rw_pool {
     pthread_cond_t go;   /* a new run (gen changed) or stop */
     pthread_cond_t done; /* the last band of the run finished */
     int threads;         /* the caller's included */
+    int spin;            /* polls before sleeping (0: more threads than processors) */
     int nworkers;        /* started */
     pthread_t th[RW_MAX_BANDS];
     atomic_ulong gen; /* runs so far (written under mu) */
@@ -71,7 +73,7 @@ static void *worker(void *ctx)
     rw_pool *p = ctx;
     unsigned long seen = 0; /* a run already under way is joined */
     for (;;) {
-        for (int i = 0; i < SPIN && atomic_load(&p->gen) == seen && !atomic_load(&p->stop); i++)
+        for (int i = 0; i < p->spin && atomic_load(&p->gen) == seen && !atomic_load(&p->stop); i++)
             cpu_relax();
         pthread_mutex_lock(&p->mu);
         while (atomic_load(&p->gen) == seen && !atomic_load(&p->stop))
@@ -99,6 +101,8 @@ int rw_pool_start(rw_pool **out, int threads, char *err, size_t errlen)
         return RW_ENOMEM;
     }
     p->threads = threads;
+    /* a worker that polls takes a processor another thread of the run may need */
+    p->spin = threads <= rw_pool_threads_for(0) ? SPIN : 0;
     atomic_init(&p->gen, 0);
     atomic_init(&p->stop, 0);
     if (pthread_mutex_init(&p->mu, NULL) != 0 || pthread_cond_init(&p->go, NULL) != 0 ||
