@@ -192,4 +192,10 @@ void rw_hs_sor_pass_neon(rw_hs_solver *s, int T)
 {
     rw_hs_sor_pass_body(s, T, 1, sor_row_neon);
 }
+
+/* The same on a band's copy (rw_hs_iterate's bands). */
+void rw_hs_sor_rows_neon(rw_hs_solver *s, int T, int16_t *base, int g0, int h)
+{
+    rw_hs_sor_rows_body(s, T, 1, sor_row_neon, base, g0, h);
+}
 #endif

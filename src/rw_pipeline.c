@@ -58,15 +58,16 @@ static void layout(rw_pipeline *p, rw_arena *a)
 {
     int w = p->w, h = p->h;
     size_t n = (size_t)w * h, nin = (size_t)p->in_w * p->in_h;
-    rw_convert_layout(&p->conv, a, p->in_w, p->in_h, w, h);
+    rw_convert_layout_bands(&p->conv, a, p->in_w, p->in_h, w, h, p->nbands);
     rw_mask_layout(&p->mask, a, w, h);
     if (p->cfg.texture_px > 0)
-        rw_texture_layout(&p->tex, a, w, h);
+        rw_texture_layout_bands(&p->tex, a, w, h, p->nbands);
     if (p->cfg.water_cue != RW_CUE_COLOUR) {
         rw_activity_layout(&p->act, a, w, h);
         p->cue_sea = rw_arena_alloc(a, n);
     }
     rw_flow_layout(&p->flow, a, w, h, p->cfg.levels, p->cfg.step + 1);
+    rw_flow_bands(&p->flow, a, p->nbands);
     rw_shore_layout(&p->shore, a, w, h);
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         int corr = (int)(p->cfg.corr_max_s * p->fps + 0.5);
@@ -143,6 +144,20 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
     rw_work_size(in_w, in_h, c->max_side, &p->w, &p->h);
     p->window_frames = rw_pipeline_window_frames(c, fps);
     p->cap_cells = c->max_cells > 0 ? c->max_cells : 2L * p->w * p->h;
+    /* row bands: one per thread (the platform resolves threads = 0), at
+     * most one per row */
+    int nb = c->threads < 1 ? 1 : (c->threads > RW_MAX_BANDS ? RW_MAX_BANDS : c->threads);
+    p->nbands = nb > p->h ? p->h : nb;
+    rw_runner_serial(&p->runner);
+}
+
+void rw_pipeline_set_runner(rw_pipeline *p, const rw_runner *r)
+{
+    if (r)
+        p->runner = *r;
+    else
+        rw_runner_serial(&p->runner);
+    p->flow.sol.runner = &p->runner;
 }
 
 size_t rw_pipeline_need(const rw_config *c, int in_w, int in_h, double fps)
@@ -178,6 +193,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     rw_mask_params_from(&p->mask_p, c->water_hue_min, c->water_hue_max, c->water_sat_min,
                         c->water_val_min, c->foam_sat_max, c->foam_val_min, c->sea_memory_s, fps);
     rw_flow_reset(&p->flow);
+    p->flow.sol.runner = &p->runner;
     rw_flow_params_from_config(c, &p->flow_p);
     if (c->texture_px > 0)
         rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);
@@ -590,13 +606,67 @@ static void water_cue(rw_pipeline *p, long t)
     p->st.cue_motion_frames++;
 }
 
+/* Band b of the frame's first stages: conversion and the masks, rows of
+ * one band (both per pixel: a band reads only its own rows). */
+static void convert_mask_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    int y0 = rw_band_lo(p->h, b, nb), y1 = rw_band_lo(p->h, b + 1, nb);
+    rw_convert_rows(&p->conv, p->band_frame, y0, y1, b);
+    rw_mask_rows(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p, y0, y1,
+                 p->band_cnt[b]);
+}
+
+/* Band b of the per-pixel steps after the flow: the camera's part out of
+ * the flow, foam as a tracer, the confidence's minimum. */
+static void after_flow_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    size_t o = (size_t)rw_band_lo(p->h, b, nb) * p->w;
+    size_t m = (size_t)rw_band_lo(p->h, b + 1, nb) * p->w - o;
+    if (p->cfg.motion_compensate) { /* what is left is the scene's own motion */
+        sub_sat16(p->flow.u + o, m, p->band_in.qx);
+        sub_sat16(p->flow.v + o, m, p->band_in.qy);
+    }
+    /* Mode current with fusion.foam: foam is a tracer the current carries
+     * (streaks through the rip neck), so persistent sea that is foam now
+     * counts too. */
+    if (p->cfg.fusion_mode == RW_FUSION_CURRENT && p->cfg.current_foam)
+        for (size_t i = o; i < o + m; i++)
+            p->mask.valid[i] |= (uint8_t)(p->mask.sea[i] & p->mask.foam[i]);
+    /* Where the flow is meaningless (flat water, glare, unexplained
+     * brightness change) the fusion does not count the pixel. */
+    if (p->band_in.cmin > 0)
+        clear_below(p->mask.valid + o, p->flow.conf + o, m, (uint8_t)p->band_in.cmin);
+}
+
+/* Band b of mode current's cell sums, or of a pass over the cells
+ * (band_in.pass): bands of cell rows. */
+static void current_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    int cy0 = rw_band_lo(p->cur.ch, b, nb), cy1 = rw_band_lo(p->cur.ch, b + 1, nb);
+    if (p->band_in.pass < 0)
+        rw_current_gather(&p->cur, p->band_in.u, p->band_in.v, p->band_in.ox, p->band_in.oy,
+                          p->band_in.valid, cy0, cy1);
+    else
+        rw_current_fold_rows(&p->cur, p->band_in.pass, cy0, cy1);
+}
+
 int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
 {
-    int rc = rw_convert_frame(&p->conv, f);
+    int rc = rw_convert_check(&p->conv, f);
     if (rc != RW_OK)
         return rc;
     size_t n = (size_t)p->w * p->h;
-    rw_mask_update(&p->mask, p->conv.hue2, p->conv.sat, p->conv.val, &p->mask_p);
+    p->band_frame = f;
+    rw_run_bands(&p->runner, p->nbands, convert_mask_band, p);
+    p->band_frame = NULL;
+    long cnt[3] = {0, 0, 0};
+    for (int b = 0; b < p->nbands; b++) /* in band order; integers: exact */
+        for (int k = 0; k < 3; k++)
+            cnt[k] += p->band_cnt[b][k];
+    rw_mask_done(&p->mask, cnt[0], cnt[1], cnt[2]);
     p->st.sea_fraction = (double)p->mask.n_sea / n;
     p->st.foam_fraction = (double)p->mask.n_foam / n;
 
@@ -605,7 +675,7 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     long t = p->st.frames;
     const uint8_t *grey = p->conv.gray;
     if (p->cfg.texture_px > 0) {
-        rw_texture_frame(&p->tex, grey);
+        rw_texture_frame_run(&p->tex, grey, &p->runner);
         grey = p->tex.out;
     }
     rc = rw_flow_prepare(&p->flow, (int)(t % p->ring_len), grey, p->flow_p.levels,
@@ -635,23 +705,11 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     if (rc != RW_OK)
         return rc;
     p->st.flow_frames++;
-    if (comp) { /* what is left is the scene's own motion */
-        int32_t qx = (int32_t)lround(cx * RW_QF_ONE), qy = (int32_t)lround(cy * RW_QF_ONE);
-        sub_sat16(p->flow.u, n, qx);
-        sub_sat16(p->flow.v, n, qy);
-    }
-    /* Mode current with fusion.foam: foam is a tracer the current carries
-     * (streaks through the rip neck), so persistent sea that is foam now
-     * counts too. */
-    if (p->cfg.fusion_mode == RW_FUSION_CURRENT && p->cfg.current_foam)
-        for (size_t i = 0; i < n; i++)
-            p->mask.valid[i] |= (uint8_t)(p->mask.sea[i] & p->mask.foam[i]);
-    /* Where the flow is meaningless (flat water, glare, unexplained
-     * brightness change) the fusion does not count the pixel. */
-    if (p->cfg.conf_min > 0) {
-        int cmin = (int)(p->cfg.conf_min * 255.0 + 0.5);
-        clear_below(p->mask.valid, p->flow.conf, n, cmin > 255 ? 255 : (uint8_t)cmin);
-    }
+    p->band_in.qx = comp ? (int32_t)lround(cx * RW_QF_ONE) : 0;
+    p->band_in.qy = comp ? (int32_t)lround(cy * RW_QF_ONE) : 0;
+    int cmin = p->cfg.conf_min > 0 ? (int)(p->cfg.conf_min * 255.0 + 0.5) : 0;
+    p->band_in.cmin = cmin > 255 ? 255 : cmin;
+    rw_run_bands(&p->runner, p->nbands, after_flow_band, p);
 
     const rw_qf_t *fu, *fv;
     const rw_q14_t *ox, *oy;
@@ -725,7 +783,19 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
             current_shore(p, ox, oy);
             p->cur_geom_at = geom;
         }
-        rw_current_add(&p->cur, fu, fv, ox, oy, valid);
+        p->band_in.u = fu;
+        p->band_in.v = fv;
+        p->band_in.ox = ox;
+        p->band_in.oy = oy;
+        p->band_in.valid = valid;
+        int nb = p->nbands < p->cur.ch ? p->nbands : p->cur.ch;
+        p->band_in.pass = -1; /* the cell sums */
+        rw_run_bands(&p->runner, nb, current_band, p);
+        p->band_in.pass = 0; /* then the two passes over the cells */
+        rw_run_bands(&p->runner, nb, current_band, p);
+        p->band_in.pass = 1;
+        rw_run_bands(&p->runner, nb, current_band, p);
+        rw_current_fold_done(&p->cur);
         return RW_OK;
     }
     /* Exponential flow average, Q10, gain Q8, round half up; the first
@@ -908,19 +978,15 @@ static void current_region_stats(rw_pipeline *p)
     }
 }
 
-/* The timex gap score per pixel, reaching timex.reach_m (ground: over the
- * raster's cell size) or timex.reach_px each side. */
-static void timex_gap(rw_pipeline *p)
+/* Band b of the shore's direction per pixel and the foam's share. */
+static void timex_dir_band(void *arg, int b, int nb)
 {
-    if (!p->fused_ox)
-        return;
-    double reach = p->lut && p->lut->cell_m > 0 ? p->cfg.timex_reach_m / p->lut->cell_m
-                                                : p->cfg.timex_reach_px;
-    int r = reach < 1 ? 1 : (reach > 4096 ? 4096 : (int)(reach + 0.5));
+    rw_pipeline *p = arg;
+    int y0 = rw_band_lo(p->h, b, nb), y1 = rw_band_lo(p->h, b + 1, nb);
     /* the shore's direction in the image: the offshore vector turned by 90
      * degrees; on the ground (east, north) it is turned there and taken into
      * the image through the inverse of the table's Jacobian */
-    for (int y = 0; y < p->h; y++)
+    for (int y = y0; y < y1; y++)
         for (int x = 0; x < p->w; x++) {
             size_t i = (size_t)y * p->w + x;
             double tx = -p->fused_oy[i], ty = p->fused_ox[i];
@@ -929,9 +995,9 @@ static void timex_gap(rw_pipeline *p)
                 double u = 0, v = 0;
                 if (ic >= 0 && p->lut->cell[ic] >= 0) {
                     const int32_t *J = p->lut->jac + 4 * ic;
-                    double a = J[0], b = J[1], c = J[2], d = J[3], det = a * d - b * c;
+                    double a = J[0], bb = J[1], c = J[2], d = J[3], det = a * d - bb * c;
                     if (det != 0) {
-                        u = (d * tx - b * ty) / det;
+                        u = (d * tx - bb * ty) / det;
                         v = (-c * tx + a * ty) / det;
                     }
                 }
@@ -942,8 +1008,30 @@ static void timex_gap(rw_pipeline *p)
             p->shore_tx[i] = (rw_q14_t)(len > 0 ? lround(tx / len * 16384) : 0);
             p->shore_ty[i] = (rw_q14_t)(len > 0 ? lround(ty / len * 16384) : 0);
         }
-    rw_timex_fraction(&p->timex, (int)(p->fps + 0.5));
-    rw_timex_gap(&p->timex, p->shore_tx, p->shore_ty, r, p->gap);
+    rw_timex_fraction_rows(&p->timex, p->band_in.min_frames, y0, y1);
+}
+
+/* Band b of the gap score (reads the fractions of every row: a run after
+ * timex_dir_band's). */
+static void timex_gap_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_timex_gap_rows(&p->timex, p->shore_tx, p->shore_ty, p->band_in.reach, p->gap,
+                      rw_band_lo(p->h, b, nb), rw_band_lo(p->h, b + 1, nb));
+}
+
+/* The timex gap score per pixel, reaching timex.reach_m (ground: over the
+ * raster's cell size) or timex.reach_px each side. */
+static void timex_gap(rw_pipeline *p)
+{
+    if (!p->fused_ox)
+        return;
+    double reach = p->lut && p->lut->cell_m > 0 ? p->cfg.timex_reach_m / p->lut->cell_m
+                                                : p->cfg.timex_reach_px;
+    p->band_in.reach = reach < 1 ? 1 : (reach > 4096 ? 4096 : (int)(reach + 0.5));
+    p->band_in.min_frames = (int)(p->fps + 0.5);
+    rw_run_bands(&p->runner, p->nbands, timex_dir_band, p);
+    rw_run_bands(&p->runner, p->nbands, timex_gap_band, p);
 }
 
 int rw_pipeline_update_regions(rw_pipeline *p)
