@@ -35,11 +35,6 @@ cleanup() {
 trap cleanup EXIT
 echo "base station history end to end in $T"
 command -v ogrinfo >/dev/null || { echo "  FAIL: ogrinfo is missing (make deps installs gdal-bin)"; exit 1; }
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-wait_for() { # FILE PATTERN SECONDS
-    for _ in $(seq $(($3 * 10))); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
-    return 1
-}
 VALIDATE=$(ls /usr/lib/python3/dist-packages/osgeo_utils/samples/validate_gpkg.py \
     /usr/share/doc/python3-gdal/examples/validate_gpkg.py 2>/dev/null | head -1)
 validate() { [ -n "$VALIDATE" ] && python3 "$VALIDATE" "$1"; }

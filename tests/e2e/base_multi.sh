@@ -29,11 +29,6 @@ echo "three units, one base station, an MQTT broker, in $T"
 command -v mosquitto >/dev/null || command -v /usr/sbin/mosquitto >/dev/null ||
     { echo "  FAIL: mosquitto is missing (make deps installs mosquitto mosquitto-clients)"; exit 1; }
 MOSQ=$(command -v mosquitto || echo /usr/sbin/mosquitto)
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-wait_for() { # FILE PATTERN SECONDS
-    for _ in $(seq $(($3 * 10))); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
-    return 1
-}
 "$B/ripwatch-synth" --scene one-rip --seed 11 --frames 450 --out "$T/c" >/dev/null
 "$B/ripwatch-synth" --scene jitter --seed 11 --frames 450 --out "$T/j" >/dev/null
 read -r TLAT TLON <<<"$(rip_truth "$T/c/scene.json")"

@@ -9,6 +9,13 @@ check() {
     shift
     if "$@"; then ok "$name"; else bad "$name"; fi
 }
+# free_port: a TCP port on 127.0.0.1 nobody listens on now.
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+# wait_for FILE PATTERN SECONDS: 0 once FILE has a line matching PATTERN.
+wait_for() {
+    for _ in $(seq $(($3 * 20))); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
+    return 1
+}
 finish() {
     echo "$PASS passed, $FAIL failed"
     [ "$FAIL" -eq 0 ]

@@ -52,7 +52,6 @@ start_pty() {
     return 1
 }
 stop_pty() { kill "$SOCAT" 2>/dev/null; wait "$SOCAT" 2>/dev/null; rm -f "$T/ttyA" "$T/ttyB"; }
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 # The clip on standard input at ~40 frames/s, so that the run lasts a few
 # seconds and traffic or a link drop happens while frames are processed.
 throttled() {
@@ -68,10 +67,6 @@ while True:
         break
     out.write(line + f.read(size)); out.flush(); time.sleep(0.025)
 PY
-}
-wait_for() { # FILE PATTERN SECONDS
-    for _ in $(seq $(($3 * 10))); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
-    return 1
 }
 
 # The alert that arrived: distance (m) of the largest one to the truth.

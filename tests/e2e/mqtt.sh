@@ -44,11 +44,6 @@ if [ ! -x "$MOSQ" ] || ! command -v mosquitto_sub >/dev/null; then
     echo "  FAIL: mosquitto or mosquitto_sub is missing (make deps installs mosquitto, mosquitto-clients)"
     exit 1
 fi
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
-wait_for() { # FILE PATTERN SECONDS
-    for _ in $(seq $(($3 * 20))); do grep -q -- "$2" "$1" 2>/dev/null && return 0; sleep 0.05; done
-    return 1
-}
 PORT=$(free_port)
 mkdir "$T/db"
 # (user: the broker stays this script's user, so it can write $T/db; run as

@@ -189,6 +189,17 @@ static void event_ring(bs_hub *h, double t, const char *kind, long key, const ch
     h->lists_rev++;
 }
 
+/* The text an open_memstream FILE wrote, or NULL (and nothing) when it
+ * could not be completed. */
+static char *memstream_done(FILE *f, char **buf)
+{
+    if (fclose(f) != 0) {
+        free(*buf);
+        return NULL;
+    }
+    return *buf;
+}
+
 /* The GeoJSON Feature of one event (MQTT's payload). */
 static char *feature_json(const char *ts, const char *kind, const char *unit,
                           const rw_regmap_alert *a, long key, const char *by, size_t *len)
@@ -219,11 +230,7 @@ static char *feature_json(const char *ts, const char *kind, const char *unit,
         rw_json_string(f, by);
     }
     fprintf(f, "}}");
-    if (fclose(f) != 0) {
-        free(buf);
-        return NULL;
-    }
-    return buf;
+    return memstream_done(f, &buf);
 }
 
 static void mqtt_event(bs_hub *h, const char *ts, const char *kind, const char *unit,
@@ -938,11 +945,7 @@ char *bs_hub_state_json(bs_hub *h, size_t *len)
     fprintf(f, ", \"counts\": {\"cleared\": %d, \"events\": %d", h->n_cleared, h->n_ev);
     fprintf(f, "}}");
     pthread_mutex_unlock(&h->lock);
-    if (fclose(f) != 0) {
-        free(buf);
-        return NULL;
-    }
-    return buf;
+    return memstream_done(f, &buf);
 }
 
 char *bs_hub_lists_json(bs_hub *h, size_t *len)
@@ -988,11 +991,7 @@ char *bs_hub_lists_json(bs_hub *h, size_t *len)
     }
     fprintf(f, "]}");
     pthread_mutex_unlock(&h->lock);
-    if (fclose(f) != 0) {
-        free(buf);
-        return NULL;
-    }
-    return buf;
+    return memstream_done(f, &buf);
 }
 
 char *bs_hub_grid_json(bs_hub *h, const char *unit, size_t *len)
@@ -1020,11 +1019,7 @@ char *bs_hub_grid_json(bs_hub *h, const char *unit, size_t *len)
         fprintf(f, i ? ",%u" : "%u", u->grid[i]);
     fprintf(f, "]}");
     pthread_mutex_unlock(&h->lock);
-    if (fclose(f) != 0) {
-        free(buf);
-        return NULL;
-    }
-    return buf;
+    return memstream_done(f, &buf);
 }
 
 static struct timespec deadline(double timeout_s)
