@@ -17,6 +17,8 @@ within 3 s with event streams open. Prints one "ok:"/"FAIL:" line a check
 and "N passed, M failed" (tests/e2e/lib.sh's shape); exits 1 on failure."""
 import http.client, json, os, random, re, signal, socket, sqlite3, subprocess, sys, threading, time
 
+from checks import check, finish, free_port  # tests/e2e/checks.py
+
 B, T = sys.argv[1], sys.argv[2]
 BIN = os.environ.get("STORM_BASE", B + "/ripwatch-base")
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -24,27 +26,7 @@ WEB = os.path.join(ROOT, "tools/base/web")
 LEAFLET = "/usr/share/javascript/leaflet"
 STORM_S = float(os.environ.get("STORM_S", "8"))
 RSS_SLACK_KB = int(float(os.environ.get("STORM_RSS_MB", "4")) * 1024)
-PASS = FAIL = 0
 random.seed(int(os.environ.get("STORM_SEED", "7")))
-
-
-def check(name, cond, detail=""):
-    global PASS, FAIL
-    if cond:
-        PASS += 1
-        print("  ok: " + name + (" (" + detail + ")" if detail else ""))
-    else:
-        FAIL += 1
-        print("  FAIL: " + name + (" (" + detail + ")" if detail else ""))
-    sys.stdout.flush()
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 UNIT_PORT, HP = free_port(), free_port()  # nobody listens on UNIT_PORT: the link is down
@@ -673,5 +655,4 @@ with open(T + "/base.err", errors="replace") as f:
     log = f.read()
 san = [l for l in log.splitlines() if "Sanitizer" in l or "runtime error:" in l]
 check("no sanitizer report", not san, "; ".join(san[:3]))
-print("%d passed, %d failed" % (PASS, FAIL))
-sys.exit(1 if FAIL else 0)
+finish()

@@ -10,27 +10,9 @@ from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.by import By
 
+from checks import check, finish, free_port  # tests/e2e/checks.py
+
 B, T, TLAT, TLON, SHOT = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
-PASS = FAIL = 0
-
-
-def check(name, cond, detail=""):
-    global PASS, FAIL
-    if cond:
-        PASS += 1
-        print("  ok: " + name + (" (" + detail + ")" if detail else ""))
-    else:
-        FAIL += 1
-        print("  FAIL: " + name + (" (" + detail + ")" if detail else ""))
-    sys.stdout.flush()
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 def dist_m(lat1, lon1, lat2, lon2):
@@ -248,5 +230,4 @@ finally:
             p.wait(10)
         except subprocess.TimeoutExpired:
             p.kill()
-print("%d passed, %d failed" % (PASS, FAIL))
-sys.exit(1 if FAIL else 0)
+finish()
