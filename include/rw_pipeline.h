@@ -110,16 +110,21 @@ typedef struct rw_pipeline {
     uint8_t *pic_rgb;                    /* input-resolution picture (rw_picture.h) */
     float *vel;                          /* 2 planes: the mean current in px/s (rw_picture.h) */
     int have_bg, have_shore;
+    /* The shoreline's update, spread over frames (rw_shore_update_step):
+     * the phase to run next, -1 with none under way; the ground raster's
+     * fallback (no Canny point) of the update under way. */
+    int shore_phase, shore_fallback;
     /* ground plane (cfg.ground_mode): two lookup-table slots, the one in use */
     rw_lut lut_slot[2];
     rw_lut *lut; /* NULL until a table is set: image plane */
     long cap_cells;
-    rw_shore gshore;         /* shoreline on the ground raster */
-    uint8_t *gsea;           /* raster sea mask: 0 land, 1 sea, 2 not seen */
-    uint8_t *gcoast;         /* the same with structures taken out (rw_shore_coast) */
-    uint8_t *coast, *coast3; /* image plane: the same (cfg.structure_px > 0) */
-    rw_qf_t *gu, *gv;        /* ground flow, Q10 m per flow step */
-    rw_q14_t *gox, *goy;     /* offshore unit vector on the ground (east, north) */
+    rw_shore gshore;     /* shoreline on the ground raster */
+    uint8_t *gsea;       /* raster sea mask: 0 land, 1 sea, 2 not seen */
+    uint8_t *gcoast;     /* the same with structures taken out (rw_shore_coast) */
+    uint8_t *coast;      /* image plane: the sea mask the update reads (a copy) */
+    uint8_t *coast3;     /* ... before structures are taken out (cfg.structure_px > 0) */
+    rw_qf_t *gu, *gv;    /* ground flow, Q10 m per flow step */
+    rw_q14_t *gox, *goy; /* offshore unit vector on the ground (east, north) */
     uint8_t *gvalid;
     int64_t floor2_px; /* image-plane noise floor, Q20 px^2 per step */
     rw_pipeline_stats st;

@@ -94,6 +94,17 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
  * Returns 0, or RW_EINVAL for bad parameters. */
 int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p);
 
+/* rw_shore_update in RW_SHORE_STEPS steps of similar work, for a caller
+ * that spreads one update over frames: steps 0 .. RW_SHORE_STEPS - 1 in
+ * order with the same sea and parameters (the caller keeps sea unchanged
+ * in between) give exactly rw_shore_update's result. Step 0: blur and
+ * Sobel; 1: Canny's suppression and hysteresis, the seeds (n_canny,
+ * n_seeds, side_used, used_fallback, edge are final after it); 2 and 3: the
+ * distance's columns and rows (dist2); 4: the offshore vectors (off_x,
+ * off_y change only in this step). */
+#define RW_SHORE_STEPS 5
+int rw_shore_update_step(rw_shore *s, const uint8_t *sea, const rw_shore_params *p, int step);
+
 /* Building blocks, exposed for tests. */
 /* 5x5 binomial blur, clamp-to-edge, rounded half up; tmp holds w*h values;
  * dst may be src. */

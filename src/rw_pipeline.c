@@ -118,9 +118,10 @@ static void layout(rw_pipeline *p, rw_arena *a)
         p->goy = rw_arena_array(a, n, sizeof *p->goy);
         p->gvalid = rw_arena_alloc(a, n);
     }
-    if (!p->cfg.ground_mode && p->cfg.structure_px > 0) {
+    if (!p->cfg.ground_mode) {
         p->coast = rw_arena_alloc(a, n);
-        p->coast3 = rw_arena_alloc(a, n);
+        if (p->cfg.structure_px > 0)
+            p->coast3 = rw_arena_alloc(a, n);
     }
     p->lik = rw_arena_alloc(a, n);
     p->lik_full = rw_arena_alloc(a, nin);
@@ -271,11 +272,19 @@ int rw_pipeline_use_lut(rw_pipeline *p, int k)
         return RW_EINVAL;
     p->lut = l;
     p->have_shore = 0;
+    p->shore_phase = -1;
     return RW_OK;
 }
 
-/* Shoreline and offshore direction on the ground raster of the table. */
-static int ground_shore(rw_pipeline *p)
+/* The shoreline's update in phases, so that no frame waits for a whole one:
+ * phase 0 takes the sea mask (a copy: on the ground the raster's, in the
+ * image the working one) and takes structures out of it; phases 1 ..
+ * RW_SHORE_STEPS run rw_shore_update_step on that copy; the last also puts
+ * the new offshore direction in use. Until then the previous one stays. */
+#define SHORE_PHASES (RW_SHORE_STEPS + 1)
+
+/* Phase 0 on the ground raster of the table. */
+static int ground_shore_begin(rw_pipeline *p)
 {
     const rw_lut *l = p->lut;
     int rc = rw_shore_resize(&p->gshore, l->gw, l->gh);
@@ -292,18 +301,23 @@ static int ground_shore(rw_pipeline *p)
         double q = ceil((p->cfg.structure_m / l->cell_m - 1) / 2); /* clamped before the cast */
         r = q < 1 ? 1 : q > 16 ? 16 : (int)q;
     }
-    rc = rw_shore_coast(&p->gshore, p->gsea, r, p->gcoast, &p->st.structure_cells);
-    if (rc != RW_OK)
-        return rc;
+    p->shore_fallback = 0;
+    return rw_shore_coast(&p->gshore, p->gsea, r, p->gcoast, &p->st.structure_cells);
+}
+
+/* Phase ph >= 1 on the ground raster: step ph - 1. */
+static int ground_shore_step(rw_pipeline *p, int ph)
+{
+    const rw_lut *l = p->lut;
     rw_shore_params sp = p->shore_p;
     sp.land_side = RW_SIDE_AUTO;
-    rc = rw_shore_update(&p->gshore, p->gcoast, &sp);
+    int rc = rw_shore_update_step(&p->gshore, p->gcoast, &sp, ph - 1);
     if (rc != RW_OK)
         return rc;
-    int fallback = 0;
-    if (p->gshore.n_canny == 0) {
+    if (ph == 2 && p->gshore.n_canny == 0 && !p->shore_fallback) {
         /* The paper's fallback: the land-side image edge is the shoreline.
          * Mark the cells seen from that edge as land and run again. */
+        size_t nc = (size_t)l->gw * l->gh;
         int side = p->cfg.land_side == RW_SIDE_AUTO ? RW_SIDE_BOTTOM : p->cfg.land_side;
         int w = p->w, h = p->h;
         for (size_t c = 0; c < nc; c++) {
@@ -315,16 +329,82 @@ static int ground_shore(rw_pipeline *p)
                 (side == RW_SIDE_LEFT && x == 0) || (side == RW_SIDE_RIGHT && x == w - 1))
                 p->gcoast[c] = 0;
         }
-        rc = rw_shore_update(&p->gshore, p->gcoast, &sp);
+        p->shore_fallback = 1;
+        for (int k = 0; k < 2 && rc == RW_OK; k++)
+            rc = rw_shore_update_step(&p->gshore, p->gcoast, &sp, k);
         if (rc != RW_OK)
             return rc;
-        fallback = 1;
-        p->st.side_used = side;
-    } else {
-        p->st.side_used = p->gshore.side_used;
     }
+    if (ph < SHORE_PHASES - 1)
+        return RW_OK;
+    /* in use from now on */
+    p->st.side_used = p->shore_fallback
+                          ? (p->cfg.land_side == RW_SIDE_AUTO ? RW_SIDE_BOTTOM : p->cfg.land_side)
+                          : p->gshore.side_used;
     p->st.n_canny = p->gshore.n_canny;
-    p->st.used_fallback = fallback;
+    p->st.used_fallback = p->shore_fallback;
+    size_t n = (size_t)p->w * p->h;
+    for (size_t i = 0; i < n; i++) {
+        int32_t c = l->cell[i];
+        p->gox[i] = c < 0 ? 0 : p->gshore.off_x[c];
+        p->goy[i] = c < 0 ? 0 : (rw_q14_t)-p->gshore.off_y[c]; /* raster rows run south */
+    }
+    return RW_OK;
+}
+
+/* Phase ph in the image plane. */
+static int image_shore_phase(rw_pipeline *p, int ph)
+{
+    size_t n = (size_t)p->w * p->h;
+    if (ph == 0) {
+        if (p->coast3) { /* structures are not coast (0/1 masks are 0 land / 1 sea) */
+            int r = (p->cfg.structure_px + 1) / 2;
+            for (size_t i = 0; i < n; i++)
+                p->coast3[i] = p->mask.sea[i] != 0;
+            return rw_shore_coast(&p->shore, p->coast3, r > 16 ? 16 : r, p->coast,
+                                  &p->st.structure_cells);
+        }
+        memcpy(p->coast, p->mask.sea, n);
+        return RW_OK;
+    }
+    int rc = rw_shore_update_step(&p->shore, p->coast, &p->shore_p, ph - 1);
+    if (rc != RW_OK || ph < SHORE_PHASES - 1)
+        return rc;
+    p->st.n_canny = p->shore.n_canny;
+    p->st.used_fallback = p->shore.used_fallback;
+    p->st.side_used = p->shore.side_used;
+    return RW_OK;
+}
+
+/* The shoreline of flow frame flow_index: the first one whole, at once;
+ * then one begins every shore_interval flow frames and runs a phase a frame
+ * (more when the interval is shorter than the phases), so it is in use
+ * SHORE_PHASES - 1 frames after it began, whatever the thread count. */
+static int shore_schedule(rw_pipeline *p, long flow_index)
+{
+    int first = !p->have_shore;
+    if (first)
+        p->shore_phase = 0;
+    else if (flow_index % p->cfg.shore_interval == 0 && p->shore_phase < 0)
+        p->shore_phase = 0;
+    if (p->shore_phase < 0)
+        return RW_OK;
+    int interval = p->cfg.shore_interval;
+    int per = first ? SHORE_PHASES : (SHORE_PHASES + interval - 1) / interval;
+    for (int k = 0; k < per && p->shore_phase >= 0; k++) {
+        int ph = p->shore_phase;
+        int rc = p->lut ? (ph == 0 ? ground_shore_begin(p) : ground_shore_step(p, ph))
+                        : image_shore_phase(p, ph);
+        if (rc != RW_OK) {
+            p->shore_phase = -1;
+            return rc;
+        }
+        p->shore_phase = ph + 1 == SHORE_PHASES ? -1 : ph + 1;
+        if (p->shore_phase < 0) {
+            p->have_shore = 1;
+            p->st.shore_updates++;
+        }
+    }
     return RW_OK;
 }
 
@@ -359,18 +439,9 @@ static int ground_frame(rw_pipeline *p, long flow_index)
 {
     const rw_lut *l = p->lut;
     size_t n = (size_t)p->w * p->h;
-    if (!p->have_shore || flow_index % p->cfg.shore_interval == 0) {
-        int rc = ground_shore(p);
-        if (rc != RW_OK)
-            return rc;
-        p->have_shore = 1;
-        p->st.shore_updates++;
-        for (size_t i = 0; i < n; i++) {
-            int32_t c = l->cell[i];
-            p->gox[i] = c < 0 ? 0 : p->gshore.off_x[c];
-            p->goy[i] = c < 0 ? 0 : (rw_q14_t)-p->gshore.off_y[c]; /* raster rows run south */
-        }
-    }
+    int rc = shore_schedule(p, flow_index);
+    if (rc != RW_OK)
+        return rc;
     RW_SIMD_CALL(p->flow.simd, ground_rows,
                  (l->jac, p->flow.u, p->flow.v, p->mask.valid, l->cell, p->gu, p->gv, p->gvalid, n,
                   p->floor2_px));
@@ -724,27 +795,9 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
         oy = p->goy;
         valid = p->gvalid;
     } else {
-        if (!p->have_shore || (t - step) % p->cfg.shore_interval == 0) {
-            const uint8_t *coast = p->mask.sea;
-            if (p->coast) { /* structures are not coast (0/1 masks are 0 land / 1 sea) */
-                int r = (p->cfg.structure_px + 1) / 2;
-                for (size_t i = 0; i < n; i++)
-                    p->coast3[i] = p->mask.sea[i] != 0;
-                rc = rw_shore_coast(&p->shore, p->coast3, r > 16 ? 16 : r, p->coast,
-                                    &p->st.structure_cells);
-                if (rc != RW_OK)
-                    return rc;
-                coast = p->coast;
-            }
-            rc = rw_shore_update(&p->shore, coast, &p->shore_p);
-            if (rc != RW_OK)
-                return rc;
-            p->have_shore = 1;
-            p->st.shore_updates++;
-            p->st.n_canny = p->shore.n_canny;
-            p->st.used_fallback = p->shore.used_fallback;
-            p->st.side_used = p->shore.side_used;
-        }
+        rc = shore_schedule(p, t - step);
+        if (rc != RW_OK)
+            return rc;
         fu = p->flow.u;
         fv = p->flow.v;
         ox = p->shore.off_x;

@@ -194,7 +194,7 @@ static void shore_edt1d(const uint32_t *f, uint32_t *d, int n, int32_t *v, int64
  * (any value < RW_EDT_INF acts as an additive offset); with no seed at all
  * every value stays RW_EDT_INF. Scratch: env_*, line_f, line_d of s, laid
  * out for at least max(w, h). */
-void rw_edt2(uint32_t *d, int w, int h, rw_shore *s)
+static void edt_cols(uint32_t *d, int w, int h, rw_shore *s)
 {
     for (int x = 0; x < w; x++) {
         for (int y = 0; y < h; y++)
@@ -203,12 +203,22 @@ void rw_edt2(uint32_t *d, int w, int h, rw_shore *s)
         for (int y = 0; y < h; y++)
             d[(size_t)y * (size_t)w + (size_t)x] = s->line_d[y];
     }
+}
+
+static void edt_rows(uint32_t *d, int w, int h, rw_shore *s)
+{
     for (int y = 0; y < h; y++) {
         uint32_t *row = d + (size_t)y * (size_t)w;
         for (int x = 0; x < w; x++)
             s->line_f[x] = row[x];
         shore_edt1d(s->line_f, row, w, s->env_v, s->env_zn, s->env_zd);
     }
+}
+
+void rw_edt2(uint32_t *d, int w, int h, rw_shore *s)
+{
+    edt_cols(d, w, h, s);
+    edt_rows(d, w, h, s);
 }
 
 /* Sobel on the blurred mask, clamp-to-edge. gx, gy in [-1020, 1020];
@@ -468,30 +478,12 @@ static void shore_offshore(rw_shore *s, const uint8_t *sea)
     }
 }
 
-int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p)
+/* 3: land on the frame border is a seed; with no Canny point at all the
+ * whole land-side edge is seeded. Then the distance's input: 0 at seeds. */
+static void shore_seeds(rw_shore *s, const uint8_t *sea, const rw_shore_params *p)
 {
-    if (!s || !sea || !p || p->canny_low > p->canny_high)
-        return RW_EINVAL;
-    if (p->land_side < RW_SIDE_AUTO || p->land_side > RW_SIDE_RIGHT)
-        return RW_EINVAL;
-    /* not laid out, or laid out from an arena that was too small */
-    if (s->w < 1 || s->h < 1 || !s->off_x || !s->off_y || !s->edge || !s->dist2 || !s->blur ||
-        !s->gx || !s->gy || !s->mag || !s->stack || !s->env_v || !s->env_zn || !s->env_zd ||
-        !s->line_f || !s->line_d || !s->dq_rows)
-        return RW_EINVAL;
     int w = s->w, h = s->h;
     size_t n = (size_t)w * (size_t)h;
-
-    /* 1-2: blur of the 0/255 mask (mag serves as the blur's row buffer), Canny */
-    for (size_t i = 0; i < n; i++)
-        s->blur[i] = sea[i] ? 255 : 0;
-    rw_blur5_u8(s->blur, s->blur, s->mag, w, h); /* dst may alias src: pass 1 reads all first */
-    shore_sobel(s);
-    shore_nms(s, p->canny_low, p->canny_high);
-    s->n_canny = shore_hysteresis(s);
-
-    /* 3: land on the frame border is a seed; with no Canny point at all the
-     * whole land-side edge is seeded */
     for (int x = 0; x < w; x++) {
         if (!sea[x])
             s->edge[x] = 1;
@@ -521,17 +513,60 @@ int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p)
         }
     }
 
-    /* 4: exact squared distance to the seeds */
     int seeds = 0;
     for (size_t i = 0; i < n; i++) {
         seeds += s->edge[i];
         s->dist2[i] = s->edge[i] ? 0u : RW_EDT_INF;
     }
     s->n_seeds = seeds;
-    rw_edt2(s->dist2, w, h, s);
+}
 
-    /* 5: offshore unit vectors on sea pixels */
-    shore_offshore(s, sea);
+int rw_shore_update_step(rw_shore *s, const uint8_t *sea, const rw_shore_params *p, int step)
+{
+    if (!s || !sea || !p || p->canny_low > p->canny_high || step < 0 || step >= RW_SHORE_STEPS)
+        return RW_EINVAL;
+    if (p->land_side < RW_SIDE_AUTO || p->land_side > RW_SIDE_RIGHT)
+        return RW_EINVAL;
+    /* not laid out, or laid out from an arena that was too small */
+    if (s->w < 1 || s->h < 1 || !s->off_x || !s->off_y || !s->edge || !s->dist2 || !s->blur ||
+        !s->gx || !s->gy || !s->mag || !s->stack || !s->env_v || !s->env_zn || !s->env_zd ||
+        !s->line_f || !s->line_d || !s->dq_rows)
+        return RW_EINVAL;
+    int w = s->w, h = s->h;
+    size_t n = (size_t)w * (size_t)h;
+
+    switch (step) {
+    case 0: /* 1-2: blur of the 0/255 mask (mag serves as the blur's row buffer), Sobel */
+        for (size_t i = 0; i < n; i++)
+            s->blur[i] = sea[i] ? 255 : 0;
+        rw_blur5_u8(s->blur, s->blur, s->mag, w, h); /* dst may alias src: pass 1 reads all first */
+        shore_sobel(s);
+        break;
+    case 1: /* Canny's suppression and hysteresis, 3: the seeds */
+        shore_nms(s, p->canny_low, p->canny_high);
+        s->n_canny = shore_hysteresis(s);
+        shore_seeds(s, sea, p);
+        break;
+    case 2: /* 4: exact squared distance to the seeds, columns */
+        edt_cols(s->dist2, w, h, s);
+        break;
+    case 3: /* rows */
+        edt_rows(s->dist2, w, h, s);
+        break;
+    default: /* 5: offshore unit vectors on sea pixels */
+        shore_offshore(s, sea);
+        break;
+    }
+    return RW_OK;
+}
+
+int rw_shore_update(rw_shore *s, const uint8_t *sea, const rw_shore_params *p)
+{
+    for (int k = 0; k < RW_SHORE_STEPS; k++) {
+        int rc = rw_shore_update_step(s, sea, p, k);
+        if (rc != RW_OK)
+            return rc;
+    }
     return RW_OK;
 }
 

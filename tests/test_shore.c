@@ -755,6 +755,51 @@ static void test_structures_not_coast(void **state)
     fixture_free(&f);
 }
 
+/* The update in steps (rw_shore_update_step, as the pipeline spreads it
+ * over frames) gives exactly the whole update's outputs, and the offshore
+ * vectors change only in the last step. */
+static void test_steps_equal_update(void **state)
+{
+    (void)state;
+    enum { w = 97, h = 61 };
+    shore_fixture f;
+    fixture_init(&f, w, h);
+    static uint8_t sea[w * h], sea2[w * h];
+    static rw_q14_t ox[w * h], oy[w * h];
+    static uint8_t edge[w * h];
+    static uint32_t d2[w * h];
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            sea[y * w + x] = y < 40 + (int)(8 * sin(x * 0.11)) && !(x > 60 && x < 64 && y > 30);
+            sea2[y * w + x] = x > 20 + y / 3; /* a different coast for the steps to replace */
+        }
+    rw_shore_params sp = {100, 300, RW_SIDE_AUTO};
+    assert_int_equal(rw_shore_update(&f.s, sea, &sp), RW_OK);
+    memcpy(ox, f.s.off_x, sizeof ox);
+    memcpy(oy, f.s.off_y, sizeof oy);
+    memcpy(edge, f.s.edge, sizeof edge);
+    memcpy(d2, f.s.dist2, sizeof d2);
+    int n_canny = f.s.n_canny, n_seeds = f.s.n_seeds, side = f.s.side_used;
+    assert_true(n_canny > 50);
+    assert_int_equal(rw_shore_update(&f.s, sea2, &sp), RW_OK);
+    for (int k = 0; k < RW_SHORE_STEPS; k++) {
+        if (k < RW_SHORE_STEPS - 1) /* still the previous coast's vectors */
+            assert_true(memcmp(ox, f.s.off_x, sizeof ox) != 0);
+        assert_int_equal(rw_shore_update_step(&f.s, sea, &sp, k), RW_OK);
+    }
+    assert_memory_equal(ox, f.s.off_x, sizeof ox);
+    assert_memory_equal(oy, f.s.off_y, sizeof oy);
+    assert_memory_equal(edge, f.s.edge, sizeof edge);
+    assert_memory_equal(d2, f.s.dist2, sizeof d2);
+    assert_int_equal(f.s.n_canny, n_canny);
+    assert_int_equal(f.s.n_seeds, n_seeds);
+    assert_int_equal(f.s.side_used, side);
+    assert_int_equal(rw_shore_update_step(&f.s, sea, &sp, RW_SHORE_STEPS), RW_EINVAL);
+    assert_int_equal(rw_shore_update_step(&f.s, sea, &sp, -1), RW_EINVAL);
+    fixture_check_guard(&f);
+    fixture_free(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -773,6 +818,7 @@ int main(void)
         cmocka_unit_test(test_arena_exact),
         cmocka_unit_test(test_bad_params),
         cmocka_unit_test(test_structures_not_coast),
+        cmocka_unit_test(test_steps_equal_update),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

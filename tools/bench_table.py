@@ -45,7 +45,8 @@ def rows(b):
         ("... its end-point error / DIS MEDIUM's, px",
          "%.4f / %.4f" % (b["c2f_epe_480"], b["dis_medium_epe_480"]),
          "%.4f / %.4f" % (b["c2f_epe_960"], b["dis_medium_epe_960"])),
-        ("shoreline update (every 15 frames), ms",) + both("%.1f", "shore_ms"),
+        ("shoreline update every 15 frames, ms: its work / the longest of the 6 frames it is spread over",)
+        + tuple("%.1f / %.2f" % (b["shore_ms_%d" % k], b["shore_step_max_ms_%d" % k]) for k in (480, 960)),
     ]
     return r
 

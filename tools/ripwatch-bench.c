@@ -119,6 +119,7 @@ typedef struct {
     int w, h;
     double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion,
         push, loop_fps;
+    double shore_step_max; /* the longest of the update's steps (rw_shore_update_step) */
     double hs, farneback, dis[3], speedup;
     double hs_def, speedup_def; /* the configuration's iterations (SOR by default) */
     int def_iterations;
@@ -173,10 +174,13 @@ static int bench_size(int w, int h, int nframes, result *r)
         fr[k].stride[0] = w;
         fr[k].stride[1] = fr[k].stride[2] = (w + 1) / 2;
     }
-    double *t = malloc(sizeof(double) * (size_t)nframes * 11);
+    double *t = malloc(sizeof(double) * (size_t)nframes * (11 + RW_SHORE_STEPS));
     double *tc = t + nframes, *tm = tc + nframes, *tfl = tm + nframes, *ts = tfl + nframes;
     double *tf = ts + nframes, *th = tf + nframes, *tx = th + nframes, *tmo = tx + nframes,
            *ttx = tmo + nframes, *tcu = ttx + nframes;
+    double *tss[RW_SHORE_STEPS];
+    for (int j = 0; j < RW_SHORE_STEPS; j++)
+        tss[j] = tcu + nframes * (size_t)(j + 1);
     /* 1. The whole push, warm: the loop rate (decode excluded). */
     for (int k = 0; k <= step; k++)
         rw_pipeline_push(p, &fr[k]);
@@ -223,7 +227,13 @@ static int bench_size(int w, int h, int nframes, result *r)
         if (k >= step)
             rw_flow_compute(&q->flow, (k - step) % q->ring_len, k % q->ring_len, &q->flow_p);
         double t3 = now_ms();
-        rw_shore_update(&q->shore, q->mask.sea, &q->shore_p);
+        double tstep[RW_SHORE_STEPS], tq = t3;
+        for (int j = 0; j < RW_SHORE_STEPS; j++) {
+            rw_shore_update_step(&q->shore, q->mask.sea, &q->shore_p, j);
+            double tj = now_ms();
+            tstep[j] = tj - tq;
+            tq = tj;
+        }
         double t4 = now_ms();
         rw_fusion_add(&q->fusion, q->flow.u, q->flow.v, q->shore.off_x, q->shore.off_y,
                       q->mask.valid);
@@ -237,6 +247,8 @@ static int bench_size(int w, int h, int nframes, result *r)
             tfl[i] = (t3 - t2) - (t2c - t2m);
             tmo[i] = t2n - t2m;
             ts[i] = t4 - t3;
+            for (int j = 0; j < RW_SHORE_STEPS; j++)
+                tss[j][i] = tstep[j];
             tf[i] = t5 - t4;
         }
     }
@@ -248,6 +260,11 @@ static int bench_size(int w, int h, int nframes, result *r)
     r->cue = median_pairs(tcu, nframes); /* it runs every other frame */
     r->shore_per_update = median(ts, nframes);
     r->shore_amortised = r->shore_per_update / cfg.shore_interval;
+    r->shore_step_max = 0;
+    for (int j = 0; j < RW_SHORE_STEPS; j++) {
+        double m = median(tss[j], nframes);
+        r->shore_step_max = m > r->shore_step_max ? m : r->shore_step_max;
+    }
     r->fusion = median(tf, nframes);
     /* 3. Horn-Schunck (30 iterations, warm, derivatives included: both
      *    frames smoothed, coefficients, iterations, flow out), then OpenCV
@@ -581,6 +598,7 @@ int main(int argc, char **argv)
     ROW(flowlabel, flow);
     ROW("  shoreline (per update)", shore_per_update);
     ROW("  shoreline (amortised)", shore_amortised);
+    ROW("  shoreline (longest of its steps, one a frame)", shore_step_max);
     ROW("  fusion", fusion);
     ROW("whole push (decode excluded)", push);
     printf("%-34s %8.1f   %8.1f\n", "loop frames per second", r[0].loop_fps, r[1].loop_fps);
@@ -638,7 +656,8 @@ int main(int argc, char **argv)
             "\"dis_ultrafast_ms_%d\": %.4f, \"dis_fast_ms_%d\": %.4f, \"dis_medium_ms_%d\": %.4f, "
             "\"loop_fps_%d\": %.1f, \"push_ms_%d\": %.4f, \"convert_ms_%d\": %.4f, "
             "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": "
-            "%.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, "
+            "%.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, \"shore_step_max_ms_%d\": "
+            "%.4f, "
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
             "\"c2f_speedup_vs_dis_medium_%d\": %.3f, \"hs_default_ms_%d\": %.4f, "
@@ -647,8 +666,9 @@ int main(int argc, char **argv)
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
             r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k,
-            r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k, r[s].dis_epe[2], k, r[s].fb_epe, k,
-            r[s].c2f_vs_dis, k, r[s].hs_def, k, r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
+            r[s].shore_step_max, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k, r[s].dis_epe[2],
+            k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k, r[s].speedup_def, k, r[s].c2fq,
+            k, r[s].c2fq_epe);
     }
     for (int s = 0; s < 2; s++) {
         int k = s ? 960 : 480;
