@@ -187,7 +187,7 @@ $(B)/obj/%.o: %.c
 # motion, water cue, fusion, shoreline, the pipeline's own steps) are built at -O3: their plain-C loops are only
 # vectorised there. FLOW_OPT= keeps the global OPT for them.
 FLOW_OPT ?= -O3
-PIXEL_SRC := $(wildcard src/rw_hs*.c) src/rw_fixed.c src/rw_fixed_avx2.c src/rw_plane.c \
+PIXEL_SRC := $(wildcard src/rw_hs*.c) src/rw_fixed.c src/rw_fixed_avx2.c src/rw_fixed_neon.c src/rw_plane.c \
   $(wildcard src/rw_flow*.c) src/rw_convert.c src/rw_mask.c \
   src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_current.c src/rw_timex.c src/rw_picture.c src/rw_pipeline.c src/rw_shore.c
 $(patsubst %.c,$(B)/obj/%.o,$(PIXEL_SRC)): CFLAGS_ += $(FLOW_OPT)

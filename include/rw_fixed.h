@@ -170,11 +170,11 @@ static inline uint64_t rw_ratio64(uint64_t n, uint64_t d, int q, uint64_t lim, i
     return rw_ratio_of(&r, n, q, lim, mode);
 }
 
-/* y[i] = rw_recip_q30(m[i]) for n values, 8 at a time by AVX2 when simd
- * (and the CPU has it): the same bits. */
+/* y[i] = rw_recip_q30(m[i]) for n values, 8 at a time by AVX2 or NEON when
+ * simd (and the CPU has it): the same bits. */
 void rw_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd);
 /* out[i] = rw_ratio64(n[i], d[i], q, lim, mode) for cnt values (d > 0),
- * the reciprocals 8 at a time by AVX2 when simd: the same bits. */
+ * the reciprocals 8 at a time by AVX2 or NEON when simd: the same bits. */
 void rw_ratio64_batch(const uint64_t *n, const uint64_t *d, int cnt, int q, uint64_t lim, int mode,
                       uint64_t *out, int simd);
 

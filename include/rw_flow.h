@@ -182,8 +182,8 @@ void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_
  * Q10: edge weights eps / sqrt(d^2 + eps^2) (eps in Q10 px, d the flow
  * difference across the edge) from the table, at least its floor; per pixel its four
  * neighbours' weights normalised to 4.0 in Q12 and fw = (sum) / 4 in Q15.
- * raw: scratch of 2 w h uint16, scratch: 2 w uint32. simd: the AVX2 build
- * where the CPU has it (the same bits). */
+ * raw: scratch of 2 w h uint16, scratch: 2 w uint32. simd: the AVX2 kernels
+ * where the CPU has them, the NEON ones on AArch64 (the same bits). */
 #define RW_FLOW_ROBUST_WMIN 2048 /* 1/16 in Q15 */
 #define RW_FLOW_RLUT 4096        /* the weight table: t = i / 16, i = 0 .. 4096 */
 /* The table: 1 / sqrt(1 + i / 16) in Q15, rounded, at least wmin (4097 entries). */

@@ -5,10 +5,13 @@
  * from rw_simd_have_avx2(), which asks the CPU; tests set it to 0 to check
  * the baseline gives the same bits). Define RW_NO_SIMD to build the
  * baseline only.
- * On AArch64 (RW_SIMD_NEON) the Horn-Schunck solver has hand-written NEON
- * kernels (rw_hs*_neon.c) beside its plain C ones: its flag (and rw_flow's,
- * which it copies) is set from rw_simd_have(), 1 with AVX2 on x86-64 or on
- * any AArch64 build (NEON is part of the base architecture).
+ * On AArch64 (RW_SIMD_NEON) the Horn-Schunck solver (rw_hs*_neon.c), the
+ * flow's robust weights, pulls and residual (rw_flow_lk_neon.c,
+ * rw_flow_pyr_neon.c) and rw_recip_q30_row (rw_fixed_neon.c) have
+ * hand-written NEON kernels beside their plain C ones: the solver's flag
+ * (and rw_flow's, which it copies) is set from rw_simd_have(), 1 with AVX2
+ * on x86-64 or on any AArch64 build (NEON is part of the base
+ * architecture).
  *
  *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
  *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and
@@ -16,7 +19,7 @@
  *   (which only rw_simd_have_avx2() may set: the CPU has AVX2), the baseline
  *   otherwise.
  * rw_hs*_avx2.c, rw_fixed_avx2.c and rw_flow*.c use RW_SIMD_X86 and
- * RW_AVX2_FN for their hand-written AVX2 kernels, rw_hs*_neon.c
+ * RW_AVX2_FN for their hand-written AVX2 kernels, the *_neon.c files
  * RW_SIMD_NEON for the NEON ones. */
 #ifndef RW_SIMD_H
 #define RW_SIMD_H

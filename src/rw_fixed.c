@@ -1,10 +1,14 @@
 /* rw_fixed.c - division-free reciprocals, ratios and integer square root
- * (rw_fixed.h; the AVX2 kernel of rw_recip_q30_row is in rw_fixed_avx2.c). */
+ * (rw_fixed.h; the AVX2 and NEON kernels of rw_recip_q30_row are in
+ * rw_fixed_avx2.c and rw_fixed_neon.c). */
 #include "rw_fixed.h"
 
 #include "rw_simd.h"
 #if RW_SIMD_X86
 #include "rw_fixed_avx2.h"
+#endif
+#if RW_SIMD_NEON
+#include "rw_fixed_neon.h"
 #endif
 
 /* Seed table: round(2^15 / (1 + (i + 0.5) / 64)) for i = 0..63, i.e. 1/x in
@@ -62,6 +66,12 @@ void rw_recip_q30_row(const uint32_t *m, uint32_t *y, int n, int simd)
 #if RW_SIMD_X86
     if (simd && rw_simd_have_avx2()) {
         rw_recip_q30_row_avx2(m, y, n);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (simd && rw_simd_have_neon()) {
+        rw_recip_q30_row_neon(m, y, n);
         return;
     }
 #endif

@@ -2,8 +2,11 @@
  * flow's smoothness pull, the robust smoothness weights and the confidence
  * of rw_flow.h. Plain C, loops compiled for the baseline and (x86-64) for
  * AVX2 from the same source; the robust edge and normalised weights and the
- * weighted pull also have hand-written AVX2 rows giving the same bits
- * (tests/test_flow.c compares them).
+ * weighted pull also have hand-written AVX2 rows, and on AArch64 those and
+ * the plain pull have NEON rows (rw_flow_lk_neon.c), giving the same bits
+ * (tests/test_flow.c and tests/test_flow_simd.c compare them); the
+ * confidence's ratios take their reciprocals from rw_recip_q30_row's AVX2
+ * or NEON kernel.
  *
  * Formats: S Q8 (uint16); Ix, Iy, It as the coefficient kernel forms them
  * (rw_hs.h), Q8 grey/px and Q8 grey; products (x + 2) >> 2 in Q14
@@ -18,7 +21,8 @@
 
 #include <math.h>
 
-#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#include "rw_flow_neon.h" /* the NEON rows (AArch64) */
+#include "rw_simd.h"      /* RW_SIMD_X86, RW_AVX2_FN, RW_SIMD_NEON */
 #if RW_SIMD_X86
 #include <immintrin.h>
 #endif
@@ -182,21 +186,27 @@ static inline int16_t sat_q12(int64_t q)
     return (int16_t)(q > 32767 ? 32767 : (q < -32767 ? -32767 : q));
 }
 
+/* Row y of the plain pull: the interior from x0 (>= 1) and both ends. */
+static RW_ALWAYS_INLINE void pull_hs_row(const int16_t *u0, int w, int h, int16_t *lu, int y,
+                                         int x0)
+{
+    const int16_t *ru = u0 + (size_t)rw_clampi(y - 1, 0, h - 1) * w, *rc = u0 + (size_t)y * w;
+    const int16_t *rd = u0 + (size_t)rw_clampi(y + 1, 0, h - 1) * w;
+    int16_t *o = lu + (size_t)y * w;
+    if (w == 1) {
+        o[0] = sat_q12(ru[0] + rd[0] - 2 * rc[0]);
+        return;
+    }
+    o[0] = sat_q12(rc[1] + ru[0] + rd[0] - 3 * rc[0]);
+    for (int x = x0; x < w - 1; x++)
+        o[x] = sat_q12(rc[x - 1] + rc[x + 1] + ru[x] + rd[x] - 4 * rc[x]);
+    o[w - 1] = sat_q12(rc[w - 2] + ru[w - 1] + rd[w - 1] - 3 * rc[w - 1]);
+}
+
 static RW_ALWAYS_INLINE void pull_hs_body(const int16_t *u0, int w, int h, int16_t *lu)
 {
-    for (int y = 0; y < h; y++) {
-        const int16_t *ru = u0 + (size_t)rw_clampi(y - 1, 0, h - 1) * w, *rc = u0 + (size_t)y * w;
-        const int16_t *rd = u0 + (size_t)rw_clampi(y + 1, 0, h - 1) * w;
-        int16_t *o = lu + (size_t)y * w;
-        if (w == 1) {
-            o[0] = sat_q12(ru[0] + rd[0] - 2 * rc[0]);
-            continue;
-        }
-        o[0] = sat_q12(rc[1] + ru[0] + rd[0] - 3 * rc[0]);
-        for (int x = 1; x < w - 1; x++)
-            o[x] = sat_q12(rc[x - 1] + rc[x + 1] + ru[x] + rd[x] - 4 * rc[x]);
-        o[w - 1] = sat_q12(rc[w - 2] + ru[w - 1] + rd[w - 1] - 3 * rc[w - 1]);
-    }
+    for (int y = 0; y < h; y++)
+        pull_hs_row(u0, w, h, lu, y, 1);
 }
 
 static void pull_hs_c(const int16_t *u0, int w, int h, int16_t *lu)
@@ -208,6 +218,18 @@ static void pull_hs_c(const int16_t *u0, int w, int h, int16_t *lu)
 RW_AVX2_FN static void pull_hs_avx2(const int16_t *u0, int w, int h, int16_t *lu)
 {
     pull_hs_body(u0, w, h, lu);
+}
+#endif
+
+#if RW_SIMD_NEON
+static void pull_hs_neon(const int16_t *u0, int w, int h, int16_t *lu)
+{
+    for (int y = 0; y < h; y++) {
+        const int16_t *ru = u0 + (size_t)rw_clampi(y - 1, 0, h - 1) * w, *rc = u0 + (size_t)y * w;
+        const int16_t *rd = u0 + (size_t)rw_clampi(y + 1, 0, h - 1) * w;
+        int x = rw_flow_pull_hs_run_neon(rc, ru, rd, w, lu + (size_t)y * w);
+        pull_hs_row(u0, w, h, lu, y, x);
+    }
 }
 #endif
 
@@ -231,6 +253,12 @@ void rw_flow_pull(const int16_t *u0, int w, int h, const rw_hs_solver *s, int16_
 #if RW_SIMD_X86
     if (s->simd) {
         pull_hs_avx2(u0, w, h, lu);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (s->simd) {
+        pull_hs_neon(u0, w, h, lu);
         return;
     }
 #endif
@@ -463,6 +491,23 @@ RW_AVX2_FN static void wts_row_avx2(const uint16_t *raw, const uint16_t *up, int
 }
 #endif
 
+#if RW_SIMD_NEON
+static void mant_row_neon(const uint16_t *raw, const uint16_t *up, int w, uint32_t *m)
+{
+    int x = rw_flow_mant_run_neon(raw, up, w, m);
+    mant_row_body(raw, up, 0, 1, m);
+    mant_row_body(raw, up, x, w, m);
+}
+
+static void wts_row_neon(const uint16_t *raw, const uint16_t *up, int w, const uint32_t *r,
+                         int16_t *wts, uint16_t *fw)
+{
+    int x = rw_flow_wts_run_neon(raw, up, w, r, wts, fw);
+    wts_row_body(raw, up, 0, 1, r, wts, fw);
+    wts_row_body(raw, up, x, w, r, wts, fw);
+}
+#endif
+
 void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, int32_t eps,
                             const uint16_t *lut, uint16_t *raw, int16_t *wts, uint16_t *fw,
                             uint32_t *scratch, int simd)
@@ -470,21 +515,38 @@ void rw_flow_robust_weights(const int16_t *u0, const int16_t *v0, int w, int h, 
     uint64_t e = (uint64_t)(eps < 1 ? 1 : eps);
     uint64_t lim = 256 * e * e;                   /* t = 256 */
     uint64_t inv = ((uint64_t)1 << 36) / (e * e); /* 16 / eps^2 in Q32: once per call */
+#if RW_SIMD_NEON
+    int neon = simd && rw_simd_have_neon();
+#endif
     simd = simd && rw_simd_have_avx2();
     for (int y = 0; y < h; y++) {
         size_t o = (size_t)y * w;
+        int x0 = 0;
 #if RW_SIMD_X86
         if (simd && e >= 5 && e <= 255) {
             edge_row_avx2(u0 + o, v0 + o, w, y + 1 == h, (int32_t)e, lim, inv, lut, raw + 2 * o);
             continue;
         }
 #endif
-        edge_row_c(u0 + o, v0 + o, w, y + 1 == h, 0, lim, inv, lut, raw + 2 * o);
+#if RW_SIMD_NEON
+        if (neon && e >= 5 && e <= 255)
+            x0 = rw_flow_edge_run_neon(u0 + o, v0 + o, w, y + 1 == h, (int32_t)e, (uint32_t)lim,
+                                       (uint32_t)inv, lut, raw + 2 * o);
+#endif
+        edge_row_c(u0 + o, v0 + o, w, y + 1 == h, x0, lim, inv, lut, raw + 2 * o);
     }
     uint32_t *m = scratch, *r = scratch + w;
     for (int y = 0; y < h; y++) {
         size_t o = (size_t)y * w;
         const uint16_t *rw = raw + 2 * o, *up = y > 0 ? raw + 2 * (o - (size_t)w) : NULL;
+#if RW_SIMD_NEON
+        if (neon) {
+            mant_row_neon(rw, up, w, m);
+            rw_recip_q30_row(m, r, w, 1);
+            wts_row_neon(rw, up, w, r, wts + 4 * o, fw + o);
+            continue;
+        }
+#endif
         RW_SIMD_CALL(simd, mant_row, (rw, up, w, m));
         rw_recip_q30_row(m, r, w, simd);
         RW_SIMD_CALL(simd, wts_row, (rw, up, w, r, wts + 4 * o, fw + o));
@@ -572,12 +634,31 @@ RW_AVX2_FN static void pull_w_avx2(const int16_t *u0, int w, int h, const int16_
 }
 #endif
 
+#if RW_SIMD_NEON
+static void pull_w_neon(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu)
+{
+    for (int y = 0; y < h; y++) {
+        const int16_t *rc = u0 + (size_t)y * w;
+        const int16_t *ru = u0 + (size_t)(y > 0 ? y - 1 : 0) * w;
+        const int16_t *rd = u0 + (size_t)(y + 1 < h ? y + 1 : h - 1) * w;
+        int x = rw_flow_pull_w_run_neon(rc, ru, rd, wts + (size_t)y * w * 4, w, lu + (size_t)y * w);
+        pull_w_row(u0, w, h, wts, lu, y, x);
+    }
+}
+#endif
+
 void rw_flow_pull_weighted(const int16_t *u0, int w, int h, const int16_t *wts, int16_t *lu,
                            int simd)
 {
 #if RW_SIMD_X86
     if (simd) {
         pull_w_avx2(u0, w, h, wts, lu);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (simd) {
+        pull_w_neon(u0, w, h, wts, lu);
         return;
     }
 #endif
@@ -630,7 +711,8 @@ static RW_ALWAYS_INLINE void conf_body(const uint16_t *s0, const uint16_t *s1, c
             }
         }
         /* per block: t / (t + tau) = det / (det + tau tr), one ratio; the
-         * ratios of up to 64 blocks at a time (their reciprocals by AVX2) */
+         * ratios of up to 64 blocks at a time (their reciprocals by AVX2 or
+         * NEON) */
         for (int b0 = 0; b0 < nb; b0 += 64) {
             uint64_t num[64], den[64], q[64];
             int m = nb - b0 < 64 ? nb - b0 : 64;
@@ -688,6 +770,16 @@ RW_AVX2_FN static void conf_avx2(const uint16_t *s0, const uint16_t *s1, const u
 }
 #endif
 
+#if RW_SIMD_NEON
+/* the block ratios' reciprocals by rw_recip_q30_row's NEON kernel */
+static void conf_neon(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
+                      const uint8_t *oob, int w, int h, uint64_t tau, uint32_t rmax, uint32_t rrec,
+                      uint8_t *conf, int32_t *col, uint8_t *ts, int y0, int y1)
+{
+    conf_body(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, 1, y0, y1);
+}
+#endif
+
 void rw_flow_confidence(const uint16_t *s0, const uint16_t *s1, const uint16_t *res,
                         const uint8_t *oob, int w, int h, double texture, double residual,
                         uint8_t *conf, int32_t *col, uint8_t *ts, int simd)
@@ -710,6 +802,12 @@ void rw_flow_confidence_rows(const uint16_t *s0, const uint16_t *s1, const uint1
 #if RW_SIMD_X86
     if (simd && rw_simd_have_avx2()) {
         conf_avx2(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, y0, y1);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (simd && rw_simd_have_neon()) {
+        conf_neon(s0, s1, res, oob, w, h, tau, rmax, rrec, conf, col, ts, y0, y1);
         return;
     }
 #endif

@@ -2,14 +2,16 @@
  * median kernels of rw_flow.h. Plain C; the loops are written once and
  * compiled for the baseline and, on x86-64, also for AVX2 (same source, same
  * bits); the bicubic warp and the residual's bilinear and linearised rows
- * also have hand-written AVX2 blocks giving the same bits (tests/test_flow.c
- * compares them). */
+ * also have hand-written AVX2 blocks, and the residual's out-of-frame flags
+ * and linearised rows NEON ones on AArch64 (rw_flow_pyr_neon.c), giving the
+ * same bits (tests/test_flow.c and tests/test_flow_simd.c compare them). */
 #include <string.h>
 
 #include "rw_flow.h"
 #include "rw_fixed.h"
 
-#include "rw_simd.h" /* RW_SIMD_X86, RW_AVX2_FN */
+#include "rw_flow_neon.h" /* the NEON rows (AArch64) */
+#include "rw_simd.h"      /* RW_SIMD_X86, RW_AVX2_FN, RW_SIMD_NEON */
 #if RW_SIMD_X86
 #include <immintrin.h>
 #endif
@@ -381,12 +383,13 @@ RW_AVX2_FN static int lin_run_avx2(const uint16_t *a, const uint16_t *b, const u
 #endif
 
 /* Rows y0 .. y1 - 1 (each reads its own row of u, v and the frames' rows
- * around it: row bands may run at the same time). */
+ * around it: row bands may run at the same time); isa: 0 the plain C, 1
+ * with the AVX2 blocks, 2 with the NEON ones. */
 static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
                                            const int16_t *v, int w, int h, int linear,
-                                           uint16_t *res, uint8_t *oob, int avx, int y0, int y1)
+                                           uint16_t *res, uint8_t *oob, int isa, int y0, int y1)
 {
-    (void)avx;
+    (void)isa;
     const int32_t xmax = (int32_t)(w - 1) << 10, ymax = (int32_t)(h - 1) << 10;
     for (int y = y0; y < y1; y++) {
         const uint16_t *a = s0 + (size_t)y * w, *b = s1 + (size_t)y * w;
@@ -400,10 +403,17 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         int32_t sy0 = (int32_t)y << 10;
         int x0 = 0, lx = 1;
 #if RW_SIMD_X86
-        if (avx) {
+        if (isa == 1) {
             x0 = oob_run_avx2(ur, vr, w, y, xmax, ymax, ob);
             if (linear)
                 lx = lin_run_avx2(a, b, au, ad, bu, bd, ur, vr, w, o);
+        }
+#endif
+#if RW_SIMD_NEON
+        if (isa == 2) {
+            x0 = rw_flow_oob_run_neon(ur, vr, w, y, xmax, ymax, ob);
+            if (linear)
+                lx = rw_flow_lin_run_neon(a, b, au, ad, bu, bd, ur, vr, w, o);
         }
 #endif
         for (int x = x0; x < w; x++) {
@@ -413,7 +423,7 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         if (linear) {
             /* It + Ix u + Iy v, the derivatives of rw_hs.h (Q8); the
              * interior without clamps, so that it vectorises (from lx: the
-             * AVX2 blocks did the pixels before it) */
+             * AVX2 or NEON blocks did the pixels before it) */
             for (int x = 0; x < w; x++) {
                 if (x == 1 && w > 2) {
                     for (x = lx; x < w - 1; x++) {
@@ -431,7 +441,7 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         }
         int x = 0;
 #if RW_SIMD_X86
-        if (avx)
+        if (isa == 1)
             x = bilin_run_avx2(s1, a, ur, vr, ob, w, h, y, o);
 #endif
         for (; x < w; x++)
@@ -451,6 +461,15 @@ RW_AVX2_FN static void residual_avx2(const uint16_t *s0, const uint16_t *s1, con
                                      uint8_t *oob, int y0, int y1)
 {
     residual_body(s0, s1, u, v, w, h, linear, res, oob, 1, y0, y1);
+}
+#endif
+
+#if RW_SIMD_NEON
+static void residual_neon(const uint16_t *s0, const uint16_t *s1, const int16_t *u,
+                          const int16_t *v, int w, int h, int linear, uint16_t *res, uint8_t *oob,
+                          int y0, int y1)
+{
+    residual_body(s0, s1, u, v, w, h, linear, res, oob, 2, y0, y1);
 }
 #endif
 
@@ -519,6 +538,12 @@ void rw_flow_residual_rows(const uint16_t *s0, const uint16_t *s1, const int16_t
 #if RW_SIMD_X86
     if (simd && have_avx2()) {
         residual_avx2(s0, s1, u, v, w, h, linear, res, oob, y0, y1);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (simd && rw_simd_have_neon()) {
+        residual_neon(s0, s1, u, v, w, h, linear, res, oob, y0, y1);
         return;
     }
 #endif

@@ -10,37 +10,16 @@
  * (rw_hs_coef_avx2.c): 32 x 32 -> 64-bit products (smull / umull) where
  * both factors fit 32 bits, a 35 x 24-bit one from two of them, the
  * leading bit of an int64 from clz of its two halves, both branches of
- * ratio_of computed and selected. rw_hs_kernels_of (rw_hs.c) chooses them;
- * the windowed tensor's rows are the plain C in the NEON set. */
+ * ratio_of computed and selected; the reciprocals by rw_fixed_neon.h's
+ * rw_recip_q30_neon. rw_hs_kernels_of (rw_hs.c) chooses them; the windowed
+ * tensor's rows are the plain C in the NEON set. */
 #include "rw_hs_internal.h"
 
 #if RW_SIMD_NEON
 #include <arm_neon.h>
 
-/* (a * b) >> 32 per uint32 lane. */
-static inline uint32x4_t mulhi_u32(uint32x4_t a, uint32x4_t b)
-{
-    return vuzp2q_u32(vreinterpretq_u32_u64(vmull_u32(vget_low_u32(a), vget_low_u32(b))),
-                      vreinterpretq_u32_u64(vmull_high_u32(a, b)));
-}
+#include "rw_fixed_neon.h"
 
-/* (a * b) >> 30 per uint32 lane, the low 32 bits. */
-static inline uint32x4_t mul_shr30(uint32x4_t a, uint32x4_t b)
-{
-    return vshrn_high_n_u64(vshrn_n_u64(vmull_u32(vget_low_u32(a), vget_low_u32(b)), 30),
-                            vmull_high_u32(a, b), 30);
-}
-
-/* rw_recip_q30 of 4 lanes (rw_recip_q30_avx2's steps: 32-bit lanes). */
-static inline uint32x4_t recip_q30_neon(uint32x4_t m)
-{
-    uint32x4_t y =
-        vsubq_u32(vdupq_n_u32(RW_RECIP_Q30_C1), mulhi_u32(vdupq_n_u32(RW_RECIP_Q30_C2), m));
-    const uint32x4_t two31 = vdupq_n_u32(0x80000000u);
-    for (int k = 0; k < RW_RECIP_Q30_STEPS; k++)
-        y = mul_shr30(y, vsubq_u32(two31, mulhi_u32(m, y)));
-    return y;
-}
 
 /* (a * y + r) >> 47 per uint32 lane (64-bit products, result < 2^17). */
 static inline uint32x4_t gain_q15(uint32x4_t a, uint32x4_t y, uint64x2_t r)
@@ -77,7 +56,7 @@ static inline void coef4(int32x4_t ix, int32x4_t iy, int32x4_t p, int32x4_t lu, 
     int32x4_t ixy = vmulq_s32(ix, iy);
     uint32x4_t d = vaddq_u32(a2, vaddq_u32(ixx, iyy));
     int32x4_t n = vreinterpretq_s32_u32(vclzq_u32(d));
-    uint32x4_t y = recip_q30_neon(vshlq_u32(d, n));
+    uint32x4_t y = rw_recip_q30_neon(vshlq_u32(d, n));
     const uint64x2_t up47 = vdupq_n_u64(((uint64_t)1 << 47) - 1), r0 = vdupq_n_u64(0);
     const uint32x4_t g32767 = vdupq_n_u32(32767);
     uint32x4_t gxx = vminq_u32(gain_q15(vshlq_u32(ixx, n), y, up47), g32767);
@@ -96,8 +75,8 @@ static inline void coef4(int32x4_t ix, int32x4_t iy, int32x4_t p, int32x4_t lu, 
     uint32x4_t qx = vmulq_u32(vshlq_u32(vreinterpretq_u32_s32(vabsq_s32(ix)), nh), ap);
     uint32x4_t qy = vmulq_u32(vshlq_u32(vreinterpretq_u32_s32(vabsq_s32(iy)), nh), ap);
     int32x4_t nneg = vnegq_s32(eneg);
-    uint32x4_t hx = vshlq_u32(vaddq_u32(mulhi_u32(qx, y), rnd), nneg);
-    uint32x4_t hy = vshlq_u32(vaddq_u32(mulhi_u32(qy, y), rnd), nneg);
+    uint32x4_t hx = vshlq_u32(vaddq_u32(rw_mulhi_u32_neon(qx, y), rnd), nneg);
+    uint32x4_t hy = vshlq_u32(vaddq_u32(rw_mulhi_u32_neon(qy, y), rnd), nneg);
     int32x4_t cx = vreinterpretq_s32_u32(vshlq_u32(vminq_u32(hx, lim), epos));
     int32x4_t cy = vreinterpretq_s32_u32(vshlq_u32(vminq_u32(hy, lim), epos));
     cx = neg_if(cx, vcltzq_s32(veorq_s32(ix, p))); /* (ix < 0) != (p < 0) */
@@ -257,7 +236,8 @@ static inline void ratio_prep_v(v64 d, v64 *y, v64 *ed)
 {
     v64 md = mant32_v(d, ed);
     uint32x2_t m32 = vmovn_u64(vreinterpretq_u64_s64(md));
-    v64 r = vreinterpretq_s64_u64(vmovl_u32(vget_low_u32(recip_q30_neon(vcombine_u32(m32, m32)))));
+    v64 r =
+        vreinterpretq_s64_u64(vmovl_u32(vget_low_u32(rw_recip_q30_neon(vcombine_u32(m32, m32)))));
     v64 e1 =
         vsubq_s64(k64((int64_t)1 << 31),
                   vreinterpretq_s64_u64(vshrq_n_u64(vreinterpretq_u64_s64(mul_u32(md, r)), 32)));
