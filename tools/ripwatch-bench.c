@@ -35,6 +35,7 @@
 #include "rw_hs.h"
 #include "rw_pipeline.h"
 #include "rw_pool.h"
+#include "rw_simd.h"
 
 static double now_ms(void)
 {
@@ -471,7 +472,7 @@ static int kernel_only(int iterations)
         return 1;
     rw_hs_iterate(&hs.sol, iterations);
     printf("kernel: %d iterations at %dx%d (%s)\n", iterations, w, h,
-           hs.sol.simd ? "AVX2" : "plain C");
+           hs.sol.simd ? rw_simd_name() : "plain C");
     free(mem);
     free(y0);
     free(y1);
