@@ -39,8 +39,9 @@ typedef struct {
     uint32_t recip[256];   /* Q16 reciprocal of 1..255 (recip[0] = 0) */
     uint8_t *rr, *gg, *bb; /* one row of RGB, w per band (the HSV pass's scratch) */
     int16_t *num;          /* one row of hue numerators, w per band */
-    int simd;              /* 1: the AVX2 build of the HSV rows (rw_convert_init sets it
-                              when the CPU has AVX2; 0 = the baseline build, same bits) */
+    int simd;              /* 1: the AVX2 build of the HSV rows, or on AArch64 their NEON
+                              pass 2 (rw_convert_init sets it from rw_simd_have(); 0 = the
+                              baseline build, same bits) */
     /* outputs, w*h each */
     uint8_t *gray, *hue2, *sat, *val; /* hue2 = hue/2, 0..179 as OpenCV */
 } rw_convert;

@@ -7,11 +7,11 @@
  * baseline only.
  * On AArch64 (RW_SIMD_NEON) the Horn-Schunck solver (rw_hs*_neon.c), the
  * flow's robust weights, pulls and residual (rw_flow_lk_neon.c,
- * rw_flow_pyr_neon.c) and rw_recip_q30_row (rw_fixed_neon.c) have
- * hand-written NEON kernels beside their plain C ones: the solver's flag
- * (and rw_flow's, which it copies) is set from rw_simd_have(), 1 with AVX2
- * on x86-64 or on any AArch64 build (NEON is part of the base
- * architecture).
+ * rw_flow_pyr_neon.c), rw_recip_q30_row (rw_fixed_neon.c) and the HSV
+ * conversion's pass 2 (rw_convert_neon.c) have hand-written NEON kernels
+ * beside their plain C ones: the solver's flag (and rw_flow's, which it
+ * copies) and the conversion's are set from rw_simd_have(), 1 with AVX2 on
+ * x86-64 or on any AArch64 build (NEON is part of the base architecture).
  *
  *   static RW_ALWAYS_INLINE void k_body(...) { ...plain C... }
  *   RW_SIMD_PAIR(k, (args), (names))   defines k_c, k_avx2 and

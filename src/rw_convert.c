@@ -1,8 +1,10 @@
-/* rw_convert.c - area downscaling and colour conversion (see rw_convert.h). */
+/* rw_convert.c - area downscaling and colour conversion (see rw_convert.h;
+ * the HSV pass 2 has an AArch64 NEON kernel, rw_convert_neon.c). */
 #include "rw_convert.h"
 
 #include <string.h>
 
+#include "rw_convert_neon.h" /* the NEON pass 2 (AArch64) */
 #include "rw_error.h"
 #include "rw_fixed.h"
 #include "rw_simd.h"
@@ -118,7 +120,7 @@ void rw_convert_init(rw_convert *c)
     build_taps(c->ty, c->wy, c->h, c->in_h, c->in_h, 1);
     build_taps(c->tcx, c->wcx, c->w, c->in_w, cw, 2);
     build_taps(c->tcy, c->wcy, c->h, c->in_h, ch, 2);
-    c->simd = rw_simd_have_avx2();
+    c->simd = rw_simd_have(); /* AVX2 on x86-64, NEON on AArch64 */
     c->recip[0] = 0;
     for (int i = 1; i < 256; i++)
         c->recip[i] = (65536u + (uint32_t)i / 2) / (uint32_t)i;
@@ -235,7 +237,8 @@ static inline void ycc_to_rgb(int Y, int cb, int cr, int full, int *r, int *g, i
  * kept in h2) and numerator (num); the sector is a select, not a jump: on
  * real video which channel is largest changes from pixel to pixel, and a
  * branch there was mispredicted about half the time. Pass 2 (two lookups in
- * the reciprocal table: gathers in the AVX2 build, scalar in the baseline):
+ * the reciprocal table: lane inserts in the AVX2 build, lane loads in the
+ * NEON kernel, scalar in the baseline):
  * s = 255 d / max and the hue = sector + 30 num / d, each in Q16 rounded half
  * up (arithmetic shift, as every compiler ripwatch supports implements it for
  * negative values), in place. With d = 0 the table gives 0, the sector is
@@ -302,15 +305,23 @@ static RW_ALWAYS_INLINE void ycc_rows(int n, const uint8_t *restrict Y, const ui
     }
 }
 
-/* The HSV of output row o (offset) from RGB rows r, g, b (num: the band's). */
+/* The HSV of output row o (offset) from RGB rows r, g, b (num: the band's);
+ * neon: pass 2 by its NEON kernel first (AArch64). */
 static RW_ALWAYS_INLINE void hsv_row(rw_convert *c, size_t o, const uint8_t *r, const uint8_t *g,
-                                     const uint8_t *b, int16_t *num)
+                                     const uint8_t *b, int16_t *num, int neon)
 {
     hsv_pass1(c->w, r, g, b, c->hue2 + o, c->sat + o, c->val + o, num);
-    hsv_pass2(c->w, c->recip, num, c->val + o, c->hue2 + o, c->sat + o);
+    int i = 0;
+#if RW_SIMD_NEON
+    if (neon)
+        i = rw_hsv_pass2_neon(c->w, c->recip, num, c->val + o, c->hue2 + o, c->sat + o);
+#endif
+    (void)neon;
+    hsv_pass2(c->w - i, c->recip, num + i, c->val + o + i, c->hue2 + o + i, c->sat + o + i);
 }
 
-static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full, int y0, int y1, int band)
+static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full, int y0, int y1, int band,
+                                           int neon)
 {
     int w = c->w;
     size_t bo = (size_t)band * w;
@@ -321,24 +332,37 @@ static RW_ALWAYS_INLINE void hsv_rows_body(rw_convert *c, int full, int y0, int 
             ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 1, rr, gg, bb);
         else
             ycc_rows(w, c->p0 + o, c->p1 + o, c->p2 + o, 0, rr, gg, bb);
-        hsv_row(c, o, rr, gg, bb, c->num + bo);
+        hsv_row(c, o, rr, gg, bb, c->num + bo, neon);
     }
 }
 
-static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c, int y0, int y1, int band)
+static RW_ALWAYS_INLINE void bgr_rows_body(rw_convert *c, int y0, int y1, int band, int neon)
 {
     for (int y = y0; y < y1; y++) {
         size_t o = (size_t)y * c->w;
         /* p0 = B, p1 = G, p2 = R */
-        hsv_row(c, o, c->p2 + o, c->p1 + o, c->p0 + o, c->num + (size_t)band * c->w);
+        hsv_row(c, o, c->p2 + o, c->p1 + o, c->p0 + o, c->num + (size_t)band * c->w, neon);
     }
 }
 
-/* The HSV rows compiled twice (rw_simd.h): AVX2's gathers vectorise pass
- * 2's table lookups too; c->simd picks (the same bits: test_convert). */
+/* The HSV rows compiled twice (rw_simd.h): the AVX2 build vectorises pass
+ * 2 around its table lookups too; on AArch64 a third instance takes pass
+ * 2's NEON kernel (rw_convert_neon.c); c->simd picks (the same bits:
+ * test_convert). */
 RW_SIMD_PAIR(hsv_rows, (rw_convert * c, int full, int y0, int y1, int band),
-             (c, full, y0, y1, band))
-RW_SIMD_PAIR(bgr_rows, (rw_convert * c, int y0, int y1, int band), (c, y0, y1, band))
+             (c, full, y0, y1, band, 0))
+RW_SIMD_PAIR(bgr_rows, (rw_convert * c, int y0, int y1, int band), (c, y0, y1, band, 0))
+#if RW_SIMD_NEON
+static void hsv_rows_neon(rw_convert *c, int full, int y0, int y1, int band)
+{
+    hsv_rows_body(c, full, y0, y1, band, 1);
+}
+
+static void bgr_rows_neon(rw_convert *c, int y0, int y1, int band)
+{
+    bgr_rows_body(c, y0, y1, band, 1);
+}
+#endif
 
 int rw_convert_check(const rw_convert *c, const rw_frame *f)
 {
@@ -390,11 +414,23 @@ void rw_convert_rows(rw_convert *c, const rw_frame *f, int y0, int y1, int band)
                  band);
         for (size_t i = o; i < o + n; i++)
             c->gray[i] = (uint8_t)((77 * c->p2[i] + 150 * c->p1[i] + 29 * c->p0[i] + 128) >> 8);
+#if RW_SIMD_NEON
+        if (c->simd) {
+            bgr_rows_neon(c, y0, y1, band);
+            return;
+        }
+#endif
         RW_SIMD_CALL(c->simd, bgr_rows, (c, y0, y1, band));
         return;
     default:
         return;
     }
+#if RW_SIMD_NEON
+    if (c->simd) {
+        hsv_rows_neon(c, full, y0, y1, band);
+        return;
+    }
+#endif
     RW_SIMD_CALL(c->simd, hsv_rows, (c, full, y0, y1, band));
 }
 

@@ -7,12 +7,14 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "rw_arena.h"
 #include "rw_convert.h"
 #include "rw_error.h"
+#include "rw_simd.h"
 
 typedef struct {
     rw_convert c;
@@ -321,10 +323,54 @@ static void test_hsv_every_rgb(void **state)
     assert_int_equal(bad, 0);
 }
 
+/* The HSV rows of the vector set (AVX2 on x86-64, pass 2's NEON kernel on
+ * AArch64) against the baseline on BGR frames of every (R, G) pair, for
+ * several B planes (greys, every sector, d = 0 .. 255 at every max) and a
+ * mixed one: the same bits. */
+static void test_hsv_rows_simd(void **state)
+{
+    (void)state;
+#if defined(__aarch64__) && !defined(RW_NO_SIMD)
+    assert_string_equal(rw_simd_name(), "NEON");
+#endif
+    if (!rw_simd_have()) {
+        printf("no vector set on this CPU: the baseline only\n");
+        skip();
+    }
+    printf("comparing the %s HSV rows with the baseline\n", rw_simd_name());
+    enum { W = 256, H = 256 };
+    uint8_t *bgr = malloc((size_t)W * H * 3);
+    const int planes[8] = {0, 1, 37, 128, 200, 254, 255, -1};
+    box a, b;
+    make(&a, W, H, W, H);
+    make(&b, W, H, W, H);
+    a.c.simd = 0;
+    assert_int_equal(b.c.simd, 1);
+    for (int k = 0; k < 8; k++) {
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                uint8_t *p = bgr + 3 * ((size_t)y * W + x);
+                p[0] = (uint8_t)(planes[k] >= 0 ? planes[k] : (x * y + 7 * x) & 255);
+                p[1] = (uint8_t)y;
+                p[2] = (uint8_t)x;
+            }
+        rw_frame f = {RW_PIX_BGR24, W, H, {bgr, NULL, NULL}, {3 * W, 0, 0}, 0};
+        assert_int_equal(rw_convert_frame(&a.c, &f), RW_OK);
+        assert_int_equal(rw_convert_frame(&b.c, &f), RW_OK);
+        assert_memory_equal(a.c.hue2, b.c.hue2, (size_t)W * H);
+        assert_memory_equal(a.c.sat, b.c.sat, (size_t)W * H);
+        assert_memory_equal(a.c.val, b.c.val, (size_t)W * H);
+    }
+    free(a.mem);
+    free(b.mem);
+    free(bgr);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_builds_agree),
+        cmocka_unit_test(test_hsv_rows_simd),
         cmocka_unit_test(test_hsv_every_rgb),
         cmocka_unit_test(test_work_size),
         cmocka_unit_test(test_area_gray_matches_reference),
