@@ -1,9 +1,11 @@
 /* rw_flow_neon.h - private: the hand-written AArch64 NEON row kernels of
  * rw_flow_lk.c (rw_flow_lk_neon.c) and rw_flow_pyr.c (rw_flow_pyr_neon.c),
- * which choose them when simd is set on an AArch64 build. Each does the
- * pixels of a row in blocks of 8 and returns the first pixel it left (the
- * rest, and the ends a kernel does not do, are the caller's plain C); each
- * gives the plain C's bits. Declared only under RW_SIMD_NEON. */
+ * which choose them when simd is set on an AArch64 build. Each but the
+ * bilinear and bicubic ones does the pixels of a row in blocks of 8 and
+ * returns the first pixel it left (the rest, and the ends a kernel does not
+ * do, are the caller's plain C); those two do one block or tell the caller
+ * to.
+ * Each gives the plain C's bits. Declared only under RW_SIMD_NEON. */
 #ifndef RW_FLOW_NEON_H
 #define RW_FLOW_NEON_H
 
@@ -36,6 +38,17 @@ int rw_flow_oob_run_neon(const int16_t *ur, const int16_t *vr, int w, int y, int
 int rw_flow_lin_run_neon(const uint16_t *a, const uint16_t *b, const uint16_t *au,
                          const uint16_t *ad, const uint16_t *bu, const uint16_t *bd,
                          const int16_t *ur, const int16_t *vr, int w, uint16_t *o);
+/* The bilinear residual (bilin_px) of pixels x .. x + 7 of row y (a: frame
+ * 0's row, s1 frame 1) into o when all their taps are inside (0 <= xi <=
+ * w - 2, 0 <= yi <= h - 2): returns 1, or 0 (nothing written) when not. */
+int rw_flow_bilin8_neon(const uint16_t *s1, const uint16_t *a, const int16_t *ur, const int16_t *vr,
+                        int w, int h, int y, int x, uint16_t *o);
+/* The bicubic warp (warp_px) of pixels x .. x + 7 of row y (ur, vr: the
+ * row's flow) into o when all their taps are inside (1 <= xi <= w - 3,
+ * 1 <= yi <= h - 3) and the 8 share the integer parts of the flow (their
+ * taps consecutive): returns 1 (their oob is 0), or 0 (nothing written). */
+int rw_flow_warp8_neon(const uint16_t *s1, const int16_t *ur, const int16_t *vr, int w, int h,
+                       int y, int x, uint16_t *o);
 #endif
 
 #endif

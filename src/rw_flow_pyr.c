@@ -2,9 +2,11 @@
  * median kernels of rw_flow.h. Plain C; the loops are written once and
  * compiled for the baseline and, on x86-64, also for AVX2 (same source, same
  * bits); the bicubic warp and the residual's bilinear and linearised rows
- * also have hand-written AVX2 blocks, and the residual's out-of-frame flags
- * and linearised rows NEON ones on AArch64 (rw_flow_pyr_neon.c), giving the
- * same bits (tests/test_flow.c and tests/test_flow_simd.c compare them). */
+ * also have hand-written AVX2 blocks, and the warp's blocks that share their
+ * integer displacement and the residual's out-of-frame flags, linearised
+ * and bilinear rows NEON ones on AArch64 (rw_flow_pyr_neon.c),
+ * giving the same bits (tests/test_flow.c and tests/test_flow_simd.c
+ * compare them). */
 #include <string.h>
 
 #include "rw_flow.h"
@@ -444,6 +446,13 @@ static RW_ALWAYS_INLINE void residual_body(const uint16_t *s0, const uint16_t *s
         if (isa == 1)
             x = bilin_run_avx2(s1, a, ur, vr, ob, w, h, y, o);
 #endif
+#if RW_SIMD_NEON
+        if (isa == 2) /* blocks with a tap outside pixel by pixel */
+            for (; x + 8 <= w; x += 8)
+                if (!rw_flow_bilin8_neon(s1, a, ur, vr, w, h, y, x, o))
+                    for (int k = x; k < x + 8; k++)
+                        o[k] = ob[k] ? 0 : bilin_px(s1, a, ur, vr, w, h, k, sy0);
+#endif
         for (; x < w; x++)
             o[x] = ob[x] ? 0 : bilin_px(s1, a, ur, vr, w, h, x, sy0);
     }
@@ -480,12 +489,41 @@ static int have_avx2(void)
 }
 #endif
 
+#if RW_SIMD_NEON
+/* Blocks of 8 pixels by the NEON kernel where their taps are inside and
+ * consecutive, every other block (and the row's tail) pixel by pixel. */
+static void warp_neon(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, const int16_t *v0,
+                      int w, int h, uint16_t *s1w, uint8_t *oob)
+{
+    for (int y = 0; y < h; y++) {
+        size_t o = (size_t)y * w;
+        int x = 0;
+        for (; x + 8 <= w; x += 8) {
+            if (rw_flow_warp8_neon(s1, u0 + o, v0 + o, w, h, y, x, s1w + o + x)) {
+                memset(oob + o + x, 0, 8);
+                continue;
+            }
+            for (int k = 0; k < 8; k++)
+                warp_px(s0, s1, u0, v0, w, h, x + k, y, s1w, oob);
+        }
+        for (; x < w; x++)
+            warp_px(s0, s1, u0, v0, w, h, x, y, s1w, oob);
+    }
+}
+#endif
+
 void rw_flow_warp(const uint16_t *s0, const uint16_t *s1, const int16_t *u0, const int16_t *v0,
                   int w, int h, uint16_t *s1w, uint8_t *oob, int simd)
 {
 #if RW_SIMD_X86
     if (simd && have_avx2()) {
         warp_avx2(s0, s1, u0, v0, w, h, s1w, oob);
+        return;
+    }
+#endif
+#if RW_SIMD_NEON
+    if (simd && rw_simd_have_neon()) {
+        warp_neon(s0, s1, u0, v0, w, h, s1w, oob);
         return;
     }
 #endif

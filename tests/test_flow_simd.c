@@ -4,8 +4,8 @@
  * data files or OpenCV, so it also runs in the arm64 cross build under qemu
  * (make cross-test): the reciprocal row and the batched ratios, the robust
  * smoothness weights (edge weights, normalised weights), the weighted and
- * plain pulls, the residual (out-of-frame flags, linearised and bilinear)
- * and the confidence. On AArch64 it asserts that the NEON set is the one
+ * plain pulls, the residual (out-of-frame flags, linearised and bilinear),
+ * the confidence and the bicubic warp. On AArch64 it asserts that the NEON set is the one
  * compared. */
 #include <stdarg.h>
 #include <stddef.h>
@@ -210,6 +210,54 @@ static void test_residual_confidence(void **state)
     }
 }
 
+/* The bicubic warp: random frames up to 65535 (the output saturates),
+ * random flows from sub-pixel to beyond the frame, smooth ones whose
+ * blocks of 8 share the integer displacement (the vector blocks), ones
+ * whose blocks' halves differ in it, and ones that put a block's taps on
+ * the frame's last rows and columns; widths that leave a tail. */
+static void test_warp(void **state)
+{
+    (void)state;
+    need_simd();
+    uint32_t seed = 99;
+    const int sizes[3][2] = {{61, 23}, {64, 40}, {9, 5}};
+    for (int k = 0; k < 3; k++) {
+        int w = sizes[k][0], h = sizes[k][1];
+        size_t n = (size_t)w * h;
+        uint16_t *s0 = malloc(n * 2), *s1 = malloc(n * 2), *wa = malloc(n * 2), *wb = malloc(n * 2);
+        int16_t *u = malloc(n * 2), *v = malloc(n * 2);
+        uint8_t *oa = malloc(n), *ob = malloc(n);
+        for (int rep = 0; rep < 9; rep++) {
+            for (size_t i = 0; i < n; i++) {
+                int x = (int)(i % (size_t)w), y = (int)(i / (size_t)w);
+                s0[i] = r16(&seed);
+                s1[i] = (uint16_t)(rep == 2 ? ((r16(&seed) >> 15) ? 65535 : 0) : r16(&seed));
+                int range = rep == 0 ? 2048 : 12 * 1024; /* +-1 px, +-6 px */
+                u[i] = (int16_t)((int)(lcg(&seed) % (uint32_t)(2 * range + 1)) - range);
+                v[i] = (int16_t)((int)(lcg(&seed) % (uint32_t)(2 * range + 1)) - range);
+                if (rep >= 3) {
+                    int base = rep == 3 ? 1024 + 300 : (rep == 4 ? -2048 - 100 : 0);
+                    u[i] = (int16_t)(base + (x * 37 + y * 11) % 600);
+                    v[i] = (int16_t)(-base / 2 + (x * 13 + y * 29) % 500);
+                }
+                if (rep == 6) { /* lanes 4-7 one pixel further down or right */
+                    u[i] = (int16_t)(300 + ((x / 4) % 2) * 1024 * (y % 2));
+                    v[i] = (int16_t)(200 + ((x / 4) % 2) * 1024 * (1 - y % 2));
+                }
+                if (rep >= 7) { /* -1 + 0.1 px and +1 + 0.1 px: the edge blocks */
+                    u[i] = (int16_t)(rep == 7 ? -1024 + 100 : 1024 + 100);
+                    v[i] = (int16_t)(rep == 7 ? 1024 + 100 : -1024 + 100);
+                }
+            }
+            rw_flow_warp(s0, s1, u, v, w, h, wa, oa, 0);
+            rw_flow_warp(s0, s1, u, v, w, h, wb, ob, 1);
+            assert_memory_equal(wa, wb, n * 2);
+            assert_memory_equal(oa, ob, n);
+        }
+        free(s0), free(s1), free(wa), free(wb), free(u), free(v), free(oa), free(ob);
+    }
+}
+
 int main(void)
 {
     printf("test_flow_simd: the %s kernels against the plain C\n", rw_simd_name());
@@ -217,6 +265,7 @@ int main(void)
         cmocka_unit_test(test_recip_ratio),
         cmocka_unit_test(test_robust_pulls),
         cmocka_unit_test(test_residual_confidence),
+        cmocka_unit_test(test_warp),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
