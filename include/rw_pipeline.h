@@ -195,6 +195,11 @@ int rw_pipeline_use_lut(rw_pipeline *p, int k);
  * not change what later frames or rw_pipeline_finish compute. */
 int rw_pipeline_update_regions(rw_pipeline *p);
 
+/* The timex gap score per pixel (p->gap, in the anchor's pixels) from the
+ * time-averaged foam and the last fused frame's offshore direction, for
+ * timex.png (rw_picture_timex calls it); it changes nothing else. */
+void rw_pipeline_timex_gap(rw_pipeline *p);
+
 /* The time-mean current at anchor pixel (x, y) as image motion, working
  * px per second (on the ground: the mean ground current through the
  * inverse of the table's Jacobian at that pixel); *ok 0 where there is no

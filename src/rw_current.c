@@ -352,11 +352,13 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
         rb = rb > 1 ? 1 : (rb < -1 ? -1 : rb);
         int ex = ra > 0 && rb > 0 && rb < ra;
         double lr = ex ? log(rb / ra) / (Lb - La) : 0;
-        /* 16 trapezoids of the segment (up to K) */
+        /* 16 trapezoids of the segment (up to K); the exponential's points
+         * by their constant ratio (one exp a segment) */
         double top = Lb < K ? Lb : K, hseg = (top - La) / 16, prev = 0;
-        for (int q = 0; q <= 16; q++) {
+        double g = ex ? exp(lr * hseg) : 1, re = ra;
+        for (int q = 0; q <= 16; q++, re *= g) {
             double L = La + q * hseg;
-            double r = ex ? ra * exp(lr * (L - La)) : ra + (rb - ra) * (L - La) / (Lb - La);
+            double r = ex ? re : ra + (rb - ra) * (L - La) / (Lb - La);
             double v = parzen(L / K) * r;
             if (q > 0)
                 tau += 0.5 * (prev + v) * hseg;

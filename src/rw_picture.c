@@ -212,6 +212,7 @@ int rw_picture_drifters(rw_pipeline *p, double seconds)
 void rw_picture_timex(rw_pipeline *p)
 {
     background(p);
+    rw_pipeline_timex_gap(p);
     rw_timex_fraction(&p->timex, (int)(p->fps + 0.5));
     double ix = 1 / rw_pipeline_sx(p), iy = 1 / rw_pipeline_sy(p);
     for (int Y = 0; Y < p->in_h; Y++) {

@@ -434,17 +434,25 @@ RW_SIMD_PAIR(ground_rows,
               int16_t *restrict gv, uint8_t *restrict gvalid, size_t n, int64_t floor2),
              (jac, u, v, valid, cell, gu, gv, gvalid, n, floor2))
 
+/* Band b of the ground flow (rows; each pixel is its own). */
+static void ground_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    const rw_lut *l = p->lut;
+    size_t o = (size_t)rw_band_lo(p->h, b, nb) * p->w;
+    size_t e = (size_t)rw_band_lo(p->h, b + 1, nb) * p->w;
+    RW_SIMD_CALL(p->flow.simd, ground_rows,
+                 (l->jac + 4 * o, p->flow.u + o, p->flow.v + o, p->mask.valid + o, l->cell + o,
+                  p->gu + o, p->gv + o, p->gvalid + o, e - o, p->floor2_px));
+}
+
 /* Ground flow (J f), offshore vectors and validity per working pixel. */
 static int ground_frame(rw_pipeline *p, long flow_index)
 {
-    const rw_lut *l = p->lut;
-    size_t n = (size_t)p->w * p->h;
     int rc = shore_schedule(p, flow_index);
     if (rc != RW_OK)
         return rc;
-    RW_SIMD_CALL(p->flow.simd, ground_rows,
-                 (l->jac, p->flow.u, p->flow.v, p->mask.valid, l->cell, p->gu, p->gv, p->gvalid, n,
-                  p->floor2_px));
+    rw_run_bands(&p->runner, p->nbands, ground_band, p);
     return RW_OK;
 }
 
@@ -912,17 +920,28 @@ static void current_cell(const rw_pipeline *p, int k, rw_current_cell *st)
     st->sigma /= g;
 }
 
-static void current_likelihood(rw_pipeline *p)
+/* Band b of the cells' evidence (cell rows; each cell's statistics are its
+ * own). */
+static void current_z_band(void *arg, int b, int nb)
 {
+    rw_pipeline *p = arg;
     rw_current *c = &p->cur;
-    int nc = c->cw * c->ch;
-    for (int k = 0; k < nc; k++) {
+    int r0 = rw_band_lo(c->ch, b, nb), r1 = rw_band_lo(c->ch, b + 1, nb);
+    for (int k = r0 * c->cw; k < r1 * c->cw; k++) {
         rw_current_cell st;
         current_cell(p, k, &st);
         p->cur_z[k] = st.weight > 0 ? (float)st.z : NAN;
     }
+}
+
+/* Band b of the likelihood per pixel, bilinear between the cells' centres
+ * (reads the evidence of every cell: a run after current_z_band's). */
+static void current_lik_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_current *c = &p->cur;
     double z0 = p->cfg.evidence_z, inv = 1.0 / c->cell;
-    for (int y = 0; y < p->h; y++) {
+    for (int y = rw_band_lo(p->h, b, nb); y < rw_band_lo(p->h, b + 1, nb); y++) {
         double fy = (y + c->off_y + 0.5) * inv - 0.5;
         int y0 = (int)floor(fy);
         double ty = fy - y0;
@@ -946,6 +965,13 @@ static void current_likelihood(rw_pipeline *p)
             p->lik[(size_t)y * p->w + x] = (uint8_t)(l <= 0 ? 0 : (l >= 255 ? 255 : l + 0.5));
         }
     }
+}
+
+static void current_likelihood(rw_pipeline *p)
+{
+    int nb = p->nbands < p->cur.ch ? p->nbands : p->cur.ch;
+    rw_run_bands(&p->runner, nb, current_z_band, p);
+    rw_run_bands(&p->runner, p->nbands, current_lik_band, p);
 }
 
 /* Mode current: each region's evidence and mean current from the cells
@@ -1075,7 +1101,7 @@ static void timex_gap_band(void *arg, int b, int nb)
 
 /* The timex gap score per pixel, reaching timex.reach_m (ground: over the
  * raster's cell size) or timex.reach_px each side. */
-static void timex_gap(rw_pipeline *p)
+void rw_pipeline_timex_gap(rw_pipeline *p)
 {
     if (!p->fused_ox)
         return;
@@ -1090,7 +1116,6 @@ static void timex_gap(rw_pipeline *p)
 int rw_pipeline_update_regions(rw_pipeline *p)
 {
     int cur = p->cfg.fusion_mode == RW_FUSION_CURRENT;
-    timex_gap(p);
     if (cur)
         current_likelihood(p);
     else

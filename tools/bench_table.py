@@ -47,6 +47,8 @@ def rows(b):
          "%.4f / %.4f" % (b["c2f_epe_960"], b["dis_medium_epe_960"])),
         ("shoreline update every 15 frames, ms: its work / the longest of the 6 frames it is spread over",)
         + tuple("%.1f / %.2f" % (b["shore_ms_%d" % k], b["shore_step_max_ms_%d" % k]) for k in (480, 960)),
+        ("region update every 15 frames (the evidence per cell, the likelihood, the regions), ms",)
+        + both("%.1f", "regions_ms"),
     ]
     return r
 

@@ -44,6 +44,26 @@ static double now_ms(void)
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
+/* The loop's configuration: the defaults at a working size, with the
+ * evidence from the first frame on (no fusion.min_watch_s), so that the
+ * region updates below do their whole work in a short run. */
+static void loop_config(rw_config *cfg, int w, int h)
+{
+    rw_config_defaults(cfg);
+    cfg->max_side = w > h ? w : h;
+    cfg->min_watch_s = 0;
+}
+
+/* One frame of the loop as `ripwatch replay` and `run` drive it: the push,
+ * and every alerts.update_frames frames the region update (the evidence per
+ * cell, the likelihood, the regions). */
+static void loop_frame(rw_pipeline *p, const rw_frame *f)
+{
+    rw_pipeline_push(p, f);
+    if (p->st.frames % p->cfg.alert_update_frames == 0)
+        rw_pipeline_update_regions(p);
+}
+
 static int cmp_d(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -121,6 +141,7 @@ typedef struct {
     double convert, mask, texture, motion, cue, flow, shore_per_update, shore_amortised, fusion,
         push, loop_fps;
     double shore_step_max; /* the longest of the update's steps (rw_shore_update_step) */
+    double regions;        /* one region update (rw_pipeline_update_regions) */
     double hs, farneback, dis[3], speedup;
     double hs_def, speedup_def; /* the configuration's iterations (SOR by default) */
     int def_iterations;
@@ -148,8 +169,7 @@ static void set_c2f(rw_flow_params *p)
 static int bench_size(int w, int h, int nframes, result *r)
 {
     rw_config cfg;
-    rw_config_defaults(&cfg);
-    cfg.max_side = w > h ? w : h;
+    loop_config(&cfg, w, h);
     double fps = 15;
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     void *block = malloc(need);
@@ -184,16 +204,22 @@ static int bench_size(int w, int h, int nframes, result *r)
         tss[j] = tcu + nframes * (size_t)(j + 1);
     /* 1. The whole push, warm: the loop rate (decode excluded). */
     for (int k = 0; k <= step; k++)
-        rw_pipeline_push(p, &fr[k]);
+        loop_frame(p, &fr[k]);
     double t_all0 = now_ms();
     for (int k = 0; k < nframes; k++) {
         double t0 = now_ms();
-        rw_pipeline_push(p, &fr[step + 1 + k]);
+        loop_frame(p, &fr[step + 1 + k]);
         t[k] = now_ms() - t0;
     }
     double t_all = now_ms() - t_all0;
     r->push = median(t, nframes);
     r->loop_fps = nframes / (t_all / 1e3);
+    for (int k = 0; k < nframes; k++) { /* the region update alone, on the loop's state */
+        double t0 = now_ms();
+        rw_pipeline_update_regions(p);
+        t[k] = now_ms() - t0;
+    }
+    r->regions = median(t, nframes < 9 ? nframes : 9);
     /* 2. The same work stage by stage, in the loop's order (flow = prepare
      *    the new frame + the method from t - step + confidence). */
     rw_pipeline *q;
@@ -371,8 +397,7 @@ static int bench_size(int w, int h, int nframes, result *r)
 static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, double *fps2)
 {
     rw_config cfg;
-    rw_config_defaults(&cfg);
-    cfg.max_side = w > h ? w : h;
+    loop_config(&cfg, w, h);
     double fps = 15;
     rw_pool *pool;
     char err[256];
@@ -407,12 +432,12 @@ static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, do
     }
     for (int t = 0; t < 2; t++) /* the first frames: the ring fills, the flow starts */
         for (int k = 0; k < 3; k++)
-            rw_pipeline_push(p[t], &fr[k]);
+            loop_frame(p[t], &fr[k]);
     for (int r = 0; r < rounds; r++)
         for (int t = 0; t < 2; t++) {
             double t0 = now_ms();
             for (int k = 0; k < nframes; k++)
-                rw_pipeline_push(p[t], &fr[3 + k]);
+                loop_frame(p[t], &fr[3 + k]);
             ts[t * rounds + r] = nframes / ((now_ms() - t0) / 1e3);
         }
     *fps1 = median(ts, rounds);
@@ -432,8 +457,7 @@ static int loop_only(int nframes)
 {
     int w = 480, h = 270;
     rw_config cfg;
-    rw_config_defaults(&cfg);
-    cfg.max_side = w;
+    loop_config(&cfg, w, h);
     size_t need = rw_pipeline_need(&cfg, w, h, 15);
     void *block = malloc(need);
     rw_pipeline *p;
@@ -457,7 +481,7 @@ static int loop_only(int nframes)
     }
     double t0 = now_ms();
     for (int k = 0; k < nframes; k++)
-        rw_pipeline_push(p, &fr[k]);
+        loop_frame(p, &fr[k]);
     double t = now_ms() - t0;
     printf("loop: %d frames in %.1f ms, %.1f frames/s\n", nframes, t, nframes / (t / 1e3));
     free(fr);
@@ -601,6 +625,7 @@ int main(int argc, char **argv)
     ROW("  shoreline (amortised)", shore_amortised);
     ROW("  shoreline (longest of its steps, one a frame)", shore_step_max);
     ROW("  fusion", fusion);
+    ROW("  region update (every 15 frames)", regions);
     ROW("whole push (decode excluded)", push);
     printf("%-34s %8.1f   %8.1f\n", "loop frames per second", r[0].loop_fps, r[1].loop_fps);
     double tf[2][2]; /* [size][threads - 1] */
@@ -658,7 +683,7 @@ int main(int argc, char **argv)
             "\"loop_fps_%d\": %.1f, \"push_ms_%d\": %.4f, \"convert_ms_%d\": %.4f, "
             "\"mask_ms_%d\": %.4f, \"texture_ms_%d\": %.4f, \"motion_ms_%d\": %.4f, \"cue_ms_%d\": "
             "%.4f, \"flow_stage_ms_%d\": %.4f, \"shore_ms_%d\": %.4f, \"shore_step_max_ms_%d\": "
-            "%.4f, "
+            "%.4f, \"regions_ms_%d\": %.4f, "
             "\"fusion_ms_%d\": %.4f, \"c2f_ms_%d\": %.4f, \"c2f_epe_%d\": %.4f, "
             "\"dis_medium_epe_%d\": %.4f, \"farneback_epe_%d\": %.4f, "
             "\"c2f_speedup_vs_dis_medium_%d\": %.3f, \"hs_default_ms_%d\": %.4f, "
@@ -667,9 +692,9 @@ int main(int argc, char **argv)
             k, r[s].hs, k, r[s].farneback, k, r[s].speedup, k, r[s].dis[0], k, r[s].dis[1], k,
             r[s].dis[2], k, r[s].loop_fps, k, r[s].push, k, r[s].convert, k, r[s].mask, k,
             r[s].texture, k, r[s].motion, k, r[s].cue, k, r[s].flow, k, r[s].shore_per_update, k,
-            r[s].shore_step_max, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k, r[s].dis_epe[2],
-            k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k, r[s].speedup_def, k, r[s].c2fq,
-            k, r[s].c2fq_epe);
+            r[s].shore_step_max, k, r[s].regions, k, r[s].fusion, k, r[s].c2f, k, r[s].c2f_epe, k,
+            r[s].dis_epe[2], k, r[s].fb_epe, k, r[s].c2f_vs_dis, k, r[s].hs_def, k,
+            r[s].speedup_def, k, r[s].c2fq, k, r[s].c2fq_epe);
     }
     for (int s = 0; s < 2; s++) {
         int k = s ? 960 : 480;
