@@ -61,6 +61,7 @@
 #define RW_CUR_LAG_SHIFT 2
 #define RW_CUR_LAG_EVERY (1 << RW_CUR_LAG_SHIFT)
 #define RW_CUR_MAX_CELL 64
+#define RW_CUR_TRAP 16 /* trapezoids per lag segment of the long-run variance's integral */
 #define RW_CUR_NONE INT16_MIN
 
 typedef struct {
@@ -90,6 +91,10 @@ typedef struct {
     int32_t *acc_w, *acc_x, *acc_y, *acc_n;
     int16_t *cell_of_x, *cell_of_y; /* w and h entries */
     uint32_t recip_q16[RW_CUR_MAX_CELL * RW_CUR_MAX_CELL + 1];
+    /* the Parzen kernel at the integral's points of each lag segment for the
+     * longest lag as K (rw_current_stats; the cells with a record long
+     * enough for it all use these) */
+    double kw[RW_CUR_MAX_LAGS][RW_CUR_TRAP + 1];
 } rw_current;
 
 /* One cell's statistics (rw_current_stats). Units: those of the flow

@@ -90,7 +90,8 @@ static inline int64_t rw_rshr64(int64_t x, int s)
  * Relative error below 2^-27 (table seed + two Newton steps). */
 uint32_t rw_recip_u32(uint32_t d, int *shift);
 
-/* floor(sqrt(x)) for 64-bit x, bit by bit (no division). */
+/* floor(sqrt(x)) for 64-bit x, exactly: a double square root as the
+ * first guess, corrected by integer steps (no division). */
 uint32_t rw_isqrt64(uint64_t x);
 
 /* ---- division-free ratios (the flow solvers' coefficient kernels) ----

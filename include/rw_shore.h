@@ -18,7 +18,8 @@
  *
  * Memory: everything comes from the arena at layout time; rw_shore_update()
  * allocates nothing. It is meant to run every few frames, not per pixel per
- * frame, but it has no division and no floating point either.
+ * frame, but it has no division either, and its results are integers
+ * (rw_isqrt64 seeds its exact integer root with a double's).
  */
 #ifndef RW_SHORE_H
 #define RW_SHORE_H

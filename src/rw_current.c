@@ -13,6 +13,12 @@ static int pow2_floor_shift(int window)
     return window > 0 ? (k < 1 ? 1 : k) : 0;
 }
 
+static double parzen(double x)
+{
+    double y = 1 - x;
+    return x <= 0.5 ? 1 - 6 * x * x * y : 2 * y * y * y;
+}
+
 void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int window, int corr_max)
 {
     memset(c, 0, sizeof *c);
@@ -33,6 +39,13 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
     for (int L = d; L <= corr_max && c->nlag < RW_CUR_MAX_LAGS; L += d)
         c->lag[c->nlag++] = L;
     c->ring_len = c->lag[c->nlag - 1] + 1;
+    /* the kernel's points as rw_current_stats takes them, K the longest lag */
+    double K = c->lag[c->nlag - 1];
+    for (int l = 0; l < c->nlag; l++) {
+        double La = l ? c->lag[l - 1] : 0, hseg = (c->lag[l] - La) / RW_CUR_TRAP;
+        for (int q = 0; q <= RW_CUR_TRAP; q++)
+            c->kw[l][q] = parzen((La + q * hseg) / K);
+    }
     size_t nc = (size_t)c->cw * c->ch;
     c->n = rw_arena_array(a, nc, sizeof *c->n);
     c->n2 = rw_arena_array(a, nc, sizeof *c->n2);
@@ -306,12 +319,6 @@ void rw_current_fold(rw_current *c)
 }
 
 /* The Parzen kernel's weight at x = L / K in [0, 1]. */
-static double parzen(double x)
-{
-    double y = 1 - x;
-    return x <= 0.5 ? 1 - 6 * x * x * y : 2 * y * y * y;
-}
-
 void rw_current_stats(const rw_current *c, int k, double m_min, double rel, double min_weight,
                       rw_current_cell *out)
 {
@@ -340,6 +347,7 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
      * where it looks small: a small correlation that lasts (wave groups
      * under the flow's white noise) is most of the variance of a mean. */
     double K = c->lag[c->nlag - 1], rec = 0.25 * nw;
+    int full = K <= rec; /* K the longest lag: the kernel's points from c->kw */
     if (K > rec)
         K = rec;
     double tau = 0, La = 0, ra = 1;
@@ -352,14 +360,14 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
         rb = rb > 1 ? 1 : (rb < -1 ? -1 : rb);
         int ex = ra > 0 && rb > 0 && rb < ra;
         double lr = ex ? log(rb / ra) / (Lb - La) : 0;
-        /* 16 trapezoids of the segment (up to K); the exponential's points
-         * by their constant ratio (one exp a segment) */
-        double top = Lb < K ? Lb : K, hseg = (top - La) / 16, prev = 0;
+        /* RW_CUR_TRAP trapezoids of the segment (up to K); the exponential's
+         * points by their constant ratio (one exp a segment) */
+        double top = Lb < K ? Lb : K, hseg = (top - La) / RW_CUR_TRAP, prev = 0;
         double g = ex ? exp(lr * hseg) : 1, re = ra;
-        for (int q = 0; q <= 16; q++, re *= g) {
+        for (int q = 0; q <= RW_CUR_TRAP; q++, re *= g) {
             double L = La + q * hseg;
             double r = ex ? re : ra + (rb - ra) * (L - La) / (Lb - La);
-            double v = parzen(L / K) * r;
+            double v = (full ? c->kw[l][q] : parzen(L / K)) * r;
             if (q > 0)
                 tau += 0.5 * (prev + v) * hseg;
             prev = v;

@@ -3,6 +3,8 @@
  * rw_fixed_avx2.c and rw_fixed_neon.c). */
 #include "rw_fixed.h"
 
+#include <math.h>
+
 #include "rw_simd.h"
 #if RW_SIMD_X86
 #include "rw_fixed_avx2.h"
@@ -44,20 +46,15 @@ uint32_t rw_recip_u32(uint32_t d, int *shift)
 
 uint32_t rw_isqrt64(uint64_t x)
 {
-    if (x == 0)
-        return 0;
-    /* Start from the highest even bit at or below the top set bit. */
-    int top = 63 - rw_clz64(x);
-    uint64_t r = 0, bit = (uint64_t)1 << (top & ~1);
-    while (bit) {
-        if (x >= r + bit) {
-            x -= r + bit;
-            r = (r >> 1) + bit;
-        } else {
-            r >>= 1;
-        }
-        bit >>= 2;
-    }
+    /* A double's square root is within 1 of the answer (x rounds to 53
+     * bits, the root is correctly rounded); integer steps make it exact. */
+    uint64_t r = (uint64_t)sqrt((double)x);
+    if (r > 0xffffffffu)
+        r = 0xffffffffu;
+    while (r * r > x)
+        r--;
+    while (r < 0xffffffffu && (r + 1) * (r + 1) <= x)
+        r++;
     return (uint32_t)r;
 }
 

@@ -22,7 +22,7 @@
  *
  * Cost: one rw_isqrt64 per sea pixel for the distance and one isqrt plus one
  * rw_recip_u32 per sea pixel for the unit vector (both memoised against the
- * previous pixel); about half the run time goes to rw_isqrt64.
+ * previous pixel).
  */
 #include "rw_shore.h"
 

@@ -47,6 +47,24 @@ static void test_arena(void **state)
     free(mem);
 }
 
+/* floor(sqrt(x)) bit by bit: the reference for rw_isqrt64 */
+static uint32_t isqrt_bits(uint64_t x)
+{
+    uint64_t r = 0, bit = (uint64_t)1 << 62;
+    while (bit > x)
+        bit >>= 2;
+    while (bit) {
+        if (x >= r + bit) {
+            x -= r + bit;
+            r = (r >> 1) + bit;
+        } else {
+            r >>= 1;
+        }
+        bit >>= 2;
+    }
+    return (uint32_t)r;
+}
+
 static void test_recip_and_isqrt(void **state)
 {
     (void)state;
@@ -70,6 +88,23 @@ static void test_recip_and_isqrt(void **state)
         assert_true(r * r <= xs[k]);
         assert_true((r + 1) * (r + 1) > xs[k] || r == 0xffffffffu);
     }
+    /* against the bit-by-bit root: around every square (where a double's
+     * root can land on the wrong side) and on random values of every size */
+    uint64_t seed = 88172645463325252ull;
+    for (int k = 0; k < 200000; k++) {
+        seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
+        uint64_t x = seed >> (k % 64);
+        if (k % 3 == 0) { /* q^2 - 1, q^2, q^2 + 1 */
+            uint64_t q = x >> 32;
+            x = q * q + (uint64_t)(k % 9 / 3) - 1;
+        }
+        assert_int_equal(rw_isqrt64(x), isqrt_bits(x));
+    }
+    for (uint64_t x = 0; x < 70000; x++)
+        assert_int_equal(rw_isqrt64(x), isqrt_bits(x));
+    assert_int_equal(rw_isqrt64(UINT64_MAX), 0xffffffffu);
+    assert_int_equal(rw_isqrt64(0xfffffffe00000001ull), 0xffffffffu); /* (2^32 - 1)^2 */
+    assert_int_equal(rw_isqrt64(0xfffffffe00000000ull), 0xfffffffeu);
 }
 
 static void test_strerror(void **state)
