@@ -13,6 +13,8 @@
 
 #include "rw_camera.h"
 
+#define RW_CONFIG_KEYS_MAX 256 /* room in rw_config.explicit_keys */
+
 /* the [flow] method; the numbers are rw_flow.h's RW_FM_* */
 enum { RW_FLOW_HS = 0, RW_FLOW_LK = 1, RW_FLOW_HOR_HS = 2, RW_FLOW_HOR_LK = 3 };
 /* the [mask] cue */
@@ -144,9 +146,16 @@ typedef struct {
     int cap_buffers;
     double cap_timeout_s; /* no frame for this long = stalled */
     /* [run] how the frame loop runs (not in rips.json: no output depends on it) */
-    int threads; /* worker threads of the frame loop, 0 = the processors online */
+    int threads;            /* worker threads of the frame loop, 0 = the processors online */
+    int calibrate;          /* run: time candidate working sizes unless max_side is set */
+    int calibrate_max_side; /* ... the largest tried */
+    double calibrate_fps;   /* ... the frame rate to keep up with, 0 = the input's */
+    double calibrate_load;  /* ... the share of the frame interval a frame may take */
     /* not keys: set by the program */
     int ground_mode; /* 1 = a lookup table will be used */
+    /* a bit per key (the table's order): set by the text or --set, not by
+     * rw_config_defaults (rw_config_explicit reads it) */
+    unsigned char explicit_keys[(RW_CONFIG_KEYS_MAX + 7) / 8];
 } rw_config;
 
 /* Camera and pose from the configuration, for a frame of width x height
@@ -172,6 +181,10 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
 
 /* "section.key=value" (command line). */
 int rw_config_set_arg(rw_config *c, const char *arg, char *err, size_t errlen);
+
+/* 1 when the key was set in c by rw_config_set (the text, --set), 0 when it
+ * holds its default (or is no key). */
+int rw_config_explicit(const rw_config *c, const char *section, const char *key);
 
 /* Cross-key checks (e.g. canny_low <= canny_high). */
 int rw_config_validate(const rw_config *c, char *err, size_t errlen);

@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "rw_error.h"
@@ -259,6 +260,10 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
                 ap->report ? ap->name : "", ap->report ? ": " : "", need, w, h);
         return 1;
     }
+    /* every page touched now, once: the frame loop (and the calibration's
+     * timing) never waits for the kernel to supply one, and a block the
+     * machine cannot hold fails here rather than minutes into the window */
+    memset(block, 0, need);
     rw_pipeline *p;
     int rc = rw_pipeline_init(&p, block, need, &cfg, w, h, fps);
     if (rc != RW_OK) {
@@ -296,6 +301,52 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
     return 0;
 }
 
+static double mono_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* The calibration of rw_app_calib: each candidate's pipeline built (in its
+ * own block, freed after), fed the frames and timed. 0 or build's status. */
+static int calibrate(rw_app *a, const rw_config *cfg, int w, int h, double fps, rw_app_calib *c,
+                     char *err, size_t errlen)
+{
+    int cand[RW_CALIB_MAX];
+    int n = rw_calib_candidates(w, h, c->largest, cand, RW_CALIB_MAX);
+    c->n_tried = 0;
+    c->timed = c->n_frames < RW_APP_CALIB_TIMED ? c->n_frames : RW_APP_CALIB_TIMED;
+    for (int i = 0; i < n; i++) {
+        rw_config ci = *cfg;
+        ci.max_side = cand[i];
+        void *block;
+        rw_pipeline *p;
+        int status = build(a, &ci, w, h, fps, &block, &p, err, errlen);
+        rw_lutbuild_free(a->builder); /* the run's own build makes its own */
+        a->builder = NULL;
+        if (status)
+            return status;
+        double t = 0;
+        for (int k = 0; k < c->n_frames; k++) {
+            double t0 = mono_s();
+            rw_pipeline_push(p, &c->frames[k]);
+            if (k >= c->n_frames - c->timed)
+                t += mono_s() - t0;
+        }
+        rw_calib_try *tr = &c->tried[c->n_tried++];
+        tr->max_side = cand[i];
+        tr->w = p->w;
+        tr->h = p->h;
+        tr->ms = c->timed ? 1e3 * t / c->timed : 0;
+        free(block);
+        if (tr->ms <= c->budget_ms)
+            break; /* the largest that fits: the smaller ones are not needed */
+    }
+    c->chosen = rw_calib_choose(c->tried, c->n_tried, c->budget_ms, &c->fits);
+    return 0;
+}
+
 int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, double fps, char *err,
                  size_t errlen)
 {
@@ -315,7 +366,14 @@ int rw_app_setup(rw_app *a, const rw_app_params *par, const rw_config *cfg, doub
     if (par->report)
         rw_log(RW_LOG_DEBUG, "%s: %d thread%s in the frame loop", par->name, threads,
                threads == 1 ? "" : "s");
-    status = build(a, cfg, src->width, src->height, fps, &a->block, &a->p, err, errlen);
+    rw_config cfg_run = *cfg;
+    if (par->calib && par->calib->n_frames > 0) {
+        status = calibrate(a, cfg, src->width, src->height, fps, par->calib, err, errlen);
+        if (status)
+            return status;
+        cfg_run.max_side = par->calib->tried[par->calib->chosen].max_side;
+    }
+    status = build(a, &cfg_run, src->width, src->height, fps, &a->block, &a->p, err, errlen);
     if (status)
         return status;
     a->follow_pose = have_track(a) && a->builder && !par->lut_path;

@@ -16,6 +16,7 @@
 #include <stddef.h>
 
 #include "rw_alertfeed.h"
+#include "rw_calib.h"
 #include "rw_config.h"
 #include "rw_lutbuild.h"
 #include "rw_mavlink.h"
@@ -28,6 +29,25 @@
 #include "rw_tlog.h"
 
 typedef struct rw_app rw_app;
+
+/* ripwatch run's start-up calibration (rw_calib.h has the rule): frames
+ * in, the times and the choice out. rw_app_setup builds a pipeline at each
+ * candidate working size in turn (largest first, on the pool's threads, with
+ * the run's geometry), pushes the frames through it, times the last
+ * RW_APP_CALIB_TIMED of them, frees it, and stops at the first that fits
+ * the budget; the run's own pipeline is then built once, at the choice. */
+#define RW_APP_CALIB_FRAMES 10 /* frames captured for the calibration */
+#define RW_APP_CALIB_TIMED 6   /* of which the last this many are timed */
+typedef struct {
+    /* in */
+    const rw_frame *frames; /* n_frames of the input's size (the first captured) */
+    int n_frames;
+    double budget_ms; /* rw_calib_budget_ms */
+    int largest;      /* [run] calibrate_max_side */
+    /* out */
+    rw_calib_try tried[RW_CALIB_MAX]; /* in the order tried */
+    int n_tried, chosen, fits, timed;
+} rw_app_calib;
 
 /* What differs between the callers of rw_app_setup. */
 typedef struct {
@@ -59,6 +79,9 @@ typedef struct {
      * there, ahead of the link's own lines); NULL: none. */
     void (*on_pipeline)(void *ctx, const rw_app *a);
     void *ctx;
+    /* run: choose input.max_side by timing these frames first; NULL: the
+     * configuration's (replay, or max_side set) */
+    rw_app_calib *calib;
 } rw_app_params;
 
 struct rw_app {

@@ -13,6 +13,7 @@
 
 #include "rw_alertfeed.h"
 #include "rw_app.h"
+#include "rw_calib.h"
 #include "rw_cfgfile.h"
 #include "rw_config.h"
 #include "rw_error.h"
@@ -31,6 +32,17 @@
 #define LIVE_DEFAULT_WINDOW_S 60.0
 
 static volatile sig_atomic_t g_stop, g_reload;
+
+/* Allocation probe: defined only by tests/support/malloc_count.c
+ * (LD_PRELOAD, tests/e2e/no_alloc.sh), which counts the allocations made
+ * inside the frame loop; a no-op otherwise. */
+extern void rw_alloc_probe(int phase) __attribute__((weak));
+
+static void alloc_probe(int phase)
+{
+    if (rw_alloc_probe)
+        rw_alloc_probe(phase);
+}
 
 static void on_stop(int sig)
 {
@@ -109,6 +121,16 @@ typedef struct {
     uint16_t told[RW_TOLD_MAX]; /* ids of the raised alerts announced and not yet cleared */
     int n_told;
     char link_error[512]; /* the link's last fault as logged, "" none */
+    /* the start-up calibration: the first frames captured (copies, one
+     * block, fed to the run's pipeline too, ahead of the source's next),
+     * what was tried and chosen, and that as JSON (NULL: none was made) */
+    rw_app_calib calib;
+    rw_frame held[RW_APP_CALIB_FRAMES];
+    uint8_t *held_mem;
+    int n_held, next_held;
+    double calib_fps;
+    const char *calib_json;
+    char calib_text[1536];
 } live;
 
 static double thread_cpu(void)
@@ -158,6 +180,14 @@ static void usage(FILE *f)
            "  --duration S      stop after S seconds\n"
            "  --max-frames N    stop after N frames\n"
            "  -v, --verbose     debug lines too, FFmpeg's own among them\n"
+           "Working size: unless input.max_side is set (file or --set), the first 10 frames\n"
+           "are timed through the pipeline at max_side 960, 720, 480, 360, 240 ([run]\n"
+           "calibrate_max_side and below, never above the input's size), largest first,\n"
+           "and the largest whose time per frame is at most [run] calibrate_load (0.7) of\n"
+           "the frame interval is kept; one log line gives the times and the choice,\n"
+           "status.json and rips.json's \"working\" record them; those frames are then the\n"
+           "run's first. [run] calibrate = 0 turns it off. ripwatch replay never\n"
+           "calibrates: its outputs do not depend on the machine.\n"
            "Logs go to stderr, one line per event with its level (journald keeps them).\n"
            "status.json's state: capturing, reconnecting; at the end ended (the stream or\n"
            "file came to its end or failed) or stopped (signal, --duration, --max-frames),\n"
@@ -311,7 +341,7 @@ static void json_text(char *out, size_t len, const char *s)
 
 static int write_status(const live *L, double uptime)
 {
-    char path[600], buf[4608];
+    char path[600], buf[6656];
     snprintf(path, sizeof path, "%s/status.json", L->out_dir);
     char esc[900], why[900];
     json_text(esc, sizeof esc, L->src_error);
@@ -337,17 +367,21 @@ static int write_status(const live *L, double uptime)
                  st.reboots, st.reopens, st.texts_sent, st.texts_dropped, L->pose_ri.lut_rebuilds,
                  L->pose_ri.frames_without_position, me);
     }
-    int n = snprintf(buf, sizeof buf,
-                     "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
-                     "\"error\": %s, "
-                     "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
-                     "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
-                     "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f%s}\n",
-                     RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames,
-                     L->dropped_total, L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s,
-                     L->app.p->window_frames, L->app.p->regions.n,
-                     L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
-                     L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0, mav);
+    int n = snprintf(
+        buf, sizeof buf,
+        "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
+        "\"error\": %s, "
+        "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
+        "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
+        "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f, "
+        "\"working\": {\"width\": %d, \"height\": %d, \"max_side\": %d, "
+        "\"chosen\": \"%s\"%s%s}%s}\n",
+        RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames, L->dropped_total,
+        L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s, L->app.p->window_frames,
+        L->app.p->regions.n, L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
+        L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0, L->app.p->w, L->app.p->h,
+        L->app.p->cfg.max_side, L->calib_json ? "calibration" : "config",
+        L->calib_json ? ", \"calibration\": " : "", L->calib_json ? L->calib_json : "", mav);
     return rw_file_write_atomic(path, buf, (size_t)n);
 }
 
@@ -363,6 +397,7 @@ static int snapshot(live *L, double t0)
     ri.lut_rebuilds = L->pose_ri.lut_rebuilds;
     ri.frames_without_position = L->pose_ri.frames_without_position;
     ri.last_without_position = L->pose_ri.last_without_position;
+    ri.calibration = L->calib_json;
     /* One line per failure, and none more while the same fault repeats (a
      * full disk fails every snapshot). */
     char err[2048];
@@ -441,6 +476,8 @@ static void reload(live *L)
         rw_sd_notify("READY=1");
         return;
     }
+    if (L->calib_json && !rw_config_explicit(&nc, "input", "max_side"))
+        nc.max_side = L->cfg.max_side; /* the calibrated size stays */
     rw_config hot = L->cfg;
     copy_hot(&hot, &nc);
     int only_hot = same_config(&hot, &nc);
@@ -661,9 +698,120 @@ static int start_link(live *L, int *have_pose, int wait, double t0)
     return 0;
 }
 
+/* Bytes per row and rows of plane k of f (0 x 0: no such plane). */
+static void plane_dims(const rw_frame *f, int k, int *bytes, int *rows)
+{
+    int w = f->width, h = f->height;
+    *bytes = *rows = 0;
+    if (k == 0) {
+        *bytes = f->fmt == RW_PIX_BGR24 ? 3 * w : w;
+        *rows = h;
+    } else if (f->fmt == RW_PIX_YUV420 && k < 3) {
+        *bytes = (w + 1) / 2;
+        *rows = (h + 1) / 2;
+    } else if (f->fmt == RW_PIX_YUV444 && k < 3) {
+        *bytes = w;
+        *rows = h;
+    }
+}
+
+static size_t frame_bytes(const rw_frame *f)
+{
+    size_t n = 0;
+    for (int k = 0; k < 3; k++) {
+        int b, r;
+        plane_dims(f, k, &b, &r);
+        n += (size_t)b * (size_t)r;
+    }
+    return n;
+}
+
+/* f copied into mem (frame_bytes(f) bytes, planes packed) as *out. */
+static void frame_copy(const rw_frame *f, uint8_t *mem, rw_frame *out)
+{
+    *out = *f;
+    for (int k = 0; k < 3; k++) {
+        int b, r;
+        plane_dims(f, k, &b, &r);
+        if (!b) {
+            out->plane[k] = NULL;
+            out->stride[k] = 0;
+            continue;
+        }
+        for (int y = 0; y < r; y++)
+            memcpy(mem + (size_t)y * b, f->plane[k] + (size_t)y * f->stride[k], (size_t)b);
+        out->plane[k] = mem;
+        out->stride[k] = b;
+        mem += (size_t)b * r;
+    }
+}
+
+/* The first RW_APP_CALIB_FRAMES frames of the source (fewer at a stream's
+ * end or fault, or a stop), copied into one block: L->held, L->n_held. */
+static void collect_frames(live *L)
+{
+    size_t each = 0;
+    int quiet = 0;
+    while (L->n_held < RW_APP_CALIB_FRAMES && !g_stop) {
+        if (L->kind == SRC_STDIN && rw_y4m_buffered(L->app.src) == 0 && !stdin_ready(200)) {
+            if (++quiet == 25) /* 5 s without data: calibrate on what there is */
+                break;
+            continue;
+        }
+        rw_frame f;
+        if (rw_source_read(L->app.src, &f) != RW_OK)
+            break; /* the loop meets the end or the fault again */
+        if (f.width != L->in_w || f.height != L->in_h)
+            continue;
+        if (!L->held_mem) {
+            each = frame_bytes(&f);
+            L->held_mem = malloc(each * RW_APP_CALIB_FRAMES);
+            if (!L->held_mem)
+                return;
+        }
+        frame_copy(&f, L->held_mem + each * (size_t)L->n_held, &L->held[L->n_held]);
+        L->n_held++;
+    }
+}
+
+/* The calibration's line and its JSON (status.json, rips.json). */
+static void log_calibration(live *L, const rw_app *a)
+{
+    const rw_app_calib *c = &L->calib;
+    const rw_calib_try *ch = &c->tried[c->chosen];
+    int threads = rw_pool_size(a->pool);
+    char times[600] = "", tried[900] = "";
+    size_t o = 0, j = 0;
+    for (int i = 0; i < c->n_tried; i++) {
+        const rw_calib_try *t = &c->tried[i];
+        o += (size_t)snprintf(times + o, sizeof times - o, "%smax_side %d (%dx%d) %.2f ms",
+                              i ? ", " : "", t->max_side, t->w, t->h, t->ms);
+        j += (size_t)snprintf(tried + j, sizeof tried - j,
+                              "%s{\"max_side\": %d, \"width\": %d, \"height\": %d, \"ms\": %.3f}",
+                              i ? ", " : "", t->max_side, t->w, t->h, t->ms);
+        if (o >= sizeof times || j >= sizeof tried)
+            break;
+    }
+    rw_log(c->fits ? RW_LOG_INFO : RW_LOG_WARN,
+           "run: calibration (%d frames, the last %d timed, %d thread%s; budget %.2f ms = %.0f %% "
+           "of 1/%.4g s): %s; %s max_side %d (%dx%d)%s",
+           c->n_frames, c->timed, threads, threads == 1 ? "" : "s", c->budget_ms,
+           100 * L->cfg.calibrate_load, L->calib_fps, times,
+           c->fits ? "chose" : "none within the budget: chose the smallest,", ch->max_side, ch->w,
+           ch->h, c->fits ? "" : "; frames may be dropped");
+    snprintf(L->calib_text, sizeof L->calib_text,
+             "{\"fps\": %.4g, \"load\": %.4g, \"budget_ms\": %.3f, \"frames\": %d, "
+             "\"timed\": %d, \"threads\": %d, \"fits\": %s, \"tried\": [%s]}",
+             L->calib_fps, L->cfg.calibrate_load, c->budget_ms, c->n_frames, c->timed, threads,
+             c->fits ? "true" : "false", tried);
+    L->calib_json = L->calib_text;
+}
+
 static void log_start(void *ctx, const rw_app *a)
 {
-    const live *L = ctx;
+    live *L = ctx;
+    if (a->par.calib)
+        log_calibration(L, a);
     const rw_pipeline *p = a->p;
     const char *desc = rw_v4l2_describe(a->src);
     const char *fps_how = L->cfg.fps > 0 || a->src->fps > 0
@@ -757,6 +905,25 @@ int rw_cmd_run(int argc, char **argv)
             return lrc == 1 ? 0 : lrc;
         }
     }
+    /* the working size: configured, or from the first frames' timing */
+    rw_app_calib *calib = NULL;
+    if (L.cfg.calibrate && !rw_config_explicit(&L.cfg, "input", "max_side")) {
+        collect_frames(&L);
+        L.calib_fps = L.cfg.calibrate_fps > 0 ? L.cfg.calibrate_fps : L.fps;
+        if (L.n_held >= 4) {
+            L.calib =
+                (rw_app_calib){.frames = L.held,
+                               .n_frames = L.n_held,
+                               .budget_ms = rw_calib_budget_ms(L.calib_fps, L.cfg.calibrate_load),
+                               .largest = L.cfg.calibrate_max_side};
+            calib = &L.calib;
+        } else {
+            rw_log(RW_LOG_WARN,
+                   "run: calibration skipped: %d frame%s before the source stopped (at least 4 "
+                   "are timed); working size from input.max_side %d",
+                   L.n_held, L.n_held == 1 ? "" : "s", L.cfg.max_side);
+        }
+    }
     rw_app_params par = {
         .name = L.source,
         .lut_path = L.lut_path,
@@ -765,7 +932,8 @@ int rw_cmd_run(int argc, char **argv)
         .mav_name = L.mavlink,
         .tlog_offset_s = NAN,
         .on_pipeline = log_start,
-        .ctx = &L};
+        .ctx = &L,
+        .calib = calib};
     if (rw_app_setup(&L.app, &par, &L.cfg, L.fps, err, sizeof err)) {
         rw_log(RW_LOG_ERROR, "%s", err);
         rw_app_close(&L.app);
@@ -773,7 +941,12 @@ int rw_cmd_run(int argc, char **argv)
         return 2;
     }
     rw_modbus_feed *mb = L.app.mb;
+    if (calib) /* reloads and reopens keep the size chosen */
+        L.cfg.max_side = L.app.p->cfg.max_side;
+    /* frames the camera dropped while the calibration ran are not the loop's */
+    L.dropped_prev = L.app.src ? source_dropped(L.app.src) : 0;
     rw_sd_notify("READY=1");
+    alloc_probe(1);
 
     double next_snap = mono() + L.cfg.live_snapshot_s;
     int status = 0, need_bg = 1, stdin_quiet = 0;
@@ -817,14 +990,20 @@ int rw_cmd_run(int argc, char **argv)
                 sleep_s(0.1);
             continue;
         }
+        rw_frame f;
+        int held = L.next_held < L.n_held; /* the calibration's frames come first */
         /* frames already in the reader's buffer are not waited for */
-        if (L.kind == SRC_STDIN && rw_y4m_buffered(L.app.src) == 0 && !stdin_ready(200)) {
+        if (!held && L.kind == SRC_STDIN && rw_y4m_buffered(L.app.src) == 0 && !stdin_ready(200)) {
             if (++stdin_quiet == 25) /* 5 s */
                 rw_log_limited(RW_LOG_WARN, "stdin", "<stdin>: no data for 5 s (writer stalled?)");
             continue;
         }
-        rw_frame f;
-        rc = rw_source_read(L.app.src, &f);
+        if (held) {
+            f = L.held[L.next_held++];
+            rc = RW_OK;
+        } else {
+            rc = rw_source_read(L.app.src, &f);
+        }
         if (rc == RW_EEOF) {
             L.end_state = "ended";
             snprintf(L.end_reason, sizeof L.end_reason, "end of stream after %ld frames", L.frames);
@@ -888,6 +1067,7 @@ int rw_cmd_run(int argc, char **argv)
                            L.source, L.dropped_total);
         }
     }
+    alloc_probe(2);
     rw_sd_notify("STOPPING=1");
     if (L.app.src) {
         L.dropped_total += source_dropped(L.app.src) - L.dropped_prev;
@@ -908,6 +1088,7 @@ int rw_cmd_run(int argc, char **argv)
     if (mb)
         rw_modbus_feed_final(mb, L.app.p, status ? RW_STATE_ERROR : RW_STATE_FINISHED);
     rw_app_close(&L.app);
+    free(L.held_mem);
     if (L.mav) { /* the texts still queued leave before the link closes (at most 20 s) */
         rw_mav_link_status q;
         rw_mav_link_status_get(L.mav, &q);

@@ -156,7 +156,12 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
         fprintf(f, ", \"start_number\": %ld", ri->start_number);
     else
         fprintf(f, ", \"start_number\": null");
-    fprintf(f, "},\n  \"working\": {\"width\": %d, \"height\": %d},\n", p->w, p->h);
+    fprintf(f, "},\n  \"working\": {\"width\": %d, \"height\": %d, \"max_side\": %d, \"chosen\": ",
+            p->w, p->h, p->cfg.max_side);
+    if (ri->calibration)
+        fprintf(f, "\"calibration\", \"calibration\": %s},\n", ri->calibration);
+    else
+        fprintf(f, "\"config\"},\n");
     if (p->lut) {
         const rw_lut *l = p->lut;
         fprintf(f, "  \"coordinates\": \"ground\",\n  \"note\": \"positions in WGS84 "

@@ -24,6 +24,8 @@ typedef struct {
     const char *fps_source;            /* where the frame rate came from: "input" (the input
                                states it), "config" ([input] fps, --fps), "default"
                                ([input] fps_default: the input states none); NULL = "input" */
+    const char *calibration;           /* run's start-up calibration that chose input.max_side, as
+                                a JSON object ("working" in rips.json); NULL = none */
 } rw_run_info;
 
 /* Finish the pipeline's outputs and write them into dir (created if

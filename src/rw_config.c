@@ -454,7 +454,26 @@ static const rw_key keys[] = {
      "on a pool of this many threads, started once (a reload of ripwatch run keeps them); 0 = "
      "the processors online. Every output is the same, bit for bit, for any count "
      "(docs/architecture.md, \"Threads\"), so rips.json does not list it."},
+    {"run", "calibrate", K_INT, OFF(calibrate), 1, 0, 1, "0/1", NULL,
+     "ripwatch run: unless input.max_side is set (in the file or with --set), time the first "
+     "10 frames through the pipeline, on the threads of [run] threads, at the working sizes "
+     "calibrate_max_side, 720, 480, 360, 240 (those below it, never above the input's own), "
+     "largest first, and keep the largest whose mean time per frame is at most calibrate_load "
+     "of the frame interval (the smallest when none is); one log line gives each time and the "
+     "choice, status.json and rips.json's \"working\" record them. 0 = input.max_side as it "
+     "is. Replay is never calibrated (its outputs do not depend on the machine)."},
+    {"run", "calibrate_max_side", K_INT, OFF(calibrate_max_side), 960, 16, 4096, "px", NULL,
+     "calibrate = 1: the largest working size tried (input.max_side)."},
+    {"run", "calibrate_fps", K_DBL, OFF(calibrate_fps), 0, 0, 1000, "frames/s", NULL,
+     "calibrate = 1: the frame rate to keep up with; 0 = the input's (input.fps, the source's "
+     "own, or input.fps_default)."},
+    {"run", "calibrate_load", K_DBL, OFF(calibrate_load), 0.7, 0.05, 1, "0..1", NULL,
+     "calibrate = 1: the share of the frame interval a frame may take; the rest is headroom "
+     "for a shoreline update, a lookup-table step and the snapshots."},
 };
+
+_Static_assert(sizeof keys / sizeof keys[0] <= RW_CONFIG_KEYS_MAX,
+               "rw_config.explicit_keys has a bit per key: raise RW_CONFIG_KEYS_MAX");
 
 #define NKEYS (sizeof keys / sizeof keys[0])
 
@@ -538,6 +557,8 @@ static void range_text(const rw_key *k, char *out, size_t len)
     }
 }
 
+static int set_value(rw_config *c, const rw_key *k, const char *value, char *err, size_t errlen);
+
 int rw_config_set(rw_config *c, const char *section, const char *key, const char *value, char *err,
                   size_t errlen)
 {
@@ -550,6 +571,27 @@ int rw_config_set(rw_config *c, const char *section, const char *key, const char
             rw_errf(err, errlen, "unknown key '%s' in [%s]", key, section);
         return RW_EKEY;
     }
+    int rc = set_value(c, k, value, err, errlen);
+    if (rc == RW_OK) {
+        size_t i = (size_t)(k - keys);
+        c->explicit_keys[i / 8] |= (unsigned char)(1u << (i % 8));
+    }
+    return rc;
+}
+
+int rw_config_explicit(const rw_config *c, const char *section, const char *key)
+{
+    int sk;
+    const rw_key *k = find_key(section, key, &sk);
+    if (!k)
+        return 0;
+    size_t i = (size_t)(k - keys);
+    return (c->explicit_keys[i / 8] >> (i % 8)) & 1;
+}
+
+static int set_value(rw_config *c, const rw_key *k, const char *value, char *err, size_t errlen)
+{
+    const char *section = k->section, *key = k->key;
     char *p = (char *)c + k->off;
     char range[128];
     range_text(k, range, sizeof range);

@@ -161,6 +161,34 @@ static void test_set_arg(void **state)
     assert_true(c.threshold == 0.5);
 }
 
+/* Which keys the text or --set gave, as ripwatch run's calibration asks
+ * (input.max_side set = no calibration), whatever value they were given. */
+static void test_explicit(void **state)
+{
+    (void)state;
+    rw_config c;
+    char err[256];
+    rw_config_defaults(&c);
+    assert_int_equal(rw_config_explicit(&c, "input", "max_side"), 0);
+    assert_int_equal(rw_config_explicit(&c, "flow", "step"), 0);
+    const char *ini = "[input]\nmax_side = 480\n";
+    assert_int_equal(rw_config_parse(&c, ini, strlen(ini), "t.ini", err, sizeof err), RW_OK);
+    assert_int_equal(c.max_side, 480); /* the default's value, given */
+    assert_int_equal(rw_config_explicit(&c, "input", "max_side"), 1);
+    assert_int_equal(rw_config_explicit(&c, "flow", "step"), 0);
+    /* a refused value marks nothing */
+    assert_int_equal(rw_config_set_arg(&c, "flow.step=99", err, sizeof err), RW_ERANGE);
+    assert_int_equal(rw_config_explicit(&c, "flow", "step"), 0);
+    assert_int_equal(rw_config_set_arg(&c, "run.calibrate=0", err, sizeof err), RW_OK);
+    assert_int_equal(rw_config_explicit(&c, "run", "calibrate"), 1);
+    assert_int_equal(c.calibrate, 0);
+    assert_int_equal(rw_config_explicit(&c, "run", "nope"), 0);
+    rw_config_defaults(&c);
+    assert_int_equal(rw_config_explicit(&c, "input", "max_side"), 0);
+    assert_int_equal(c.calibrate, 1);
+    assert_int_equal(c.calibrate_max_side, 960);
+}
+
 static void test_markdown_and_json(void **state)
 {
     (void)state;
@@ -231,6 +259,7 @@ int main(void)
         cmocka_unit_test(test_errors_name_file_and_line),
         cmocka_unit_test(test_errors_stay_one_line),
         cmocka_unit_test(test_set_arg),
+        cmocka_unit_test(test_explicit),
         cmocka_unit_test(test_markdown_and_json),
         cmocka_unit_test(test_sections_once),
     };

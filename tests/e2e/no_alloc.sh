@@ -2,8 +2,9 @@
 # no_alloc.sh - the frame loop allocates nothing: count every malloc, calloc,
 # realloc and free of a real `ripwatch replay` (LD_PRELOAD probe
 # build/malloc_count.so) inside the frame loop, for a short and a long run
-# of the same clip (and with the loop on 4 threads). The count must not grow
-# with the number of frames.
+# of the same clip (and with the loop on 4 threads), and of `ripwatch run`
+# on it with its start-up calibration. The count must not grow with the
+# number of frames.
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -16,6 +17,7 @@ count() {
     awk '/^loop/ {print $2}' "$T/count.$1"
 }
 after() { awk '/^phase2/ {print $2}' "$T/count.$1"; }
+after_run() { awk '/^phase2/ {print $2}' "$T/run.$1"; }
 c10=$(count 10)
 c80=$(count 80)
 echo "  allocation calls inside the frame loop: $c10 for 10 frames, $c80 for 80 frames"
@@ -38,6 +40,23 @@ d80=$(count4 80)
 echo "  with run.threads=4: $d10 for 10 frames, $d80 for 80 frames"
 check "4 threads: probe ran" [ -n "$d10" -a -n "$d80" ]
 check "4 threads: the Y4M frame loop allocates nothing" [ "$d10" = 0 -a "$d80" = 0 ]
+# `ripwatch run` on the same clip as a file source, with its start-up
+# calibration of the working size (pipelines built, timed and freed before
+# the loop, the calibration's frames fed to the run's first): the loop from
+# the first frame to the last allocates nothing either (no snapshot falls
+# inside it: [live] snapshot_s 600; the last one is written after it).
+countrun() {
+    RW_MALLOC_COUNT_OUT="$T/run.$1" LD_PRELOAD="$PWD/$B/malloc_count.so" \
+        "$B/ripwatch" run --source "$T/clip/video.y4m" --max-frames "$1" --out "$T/run$1" \
+        --set live.snapshot_s=600 2>"$T/run$1.log"
+    awk '/^loop/ {print $2}' "$T/run.$1"
+}
+r10=$(countrun 10)
+r80=$(countrun 80)
+echo "  ripwatch run, calibrated: $r10 for 10 frames, $r80 for 80 frames"
+check "run: the calibration ran" grep -q "run: calibration (" "$T/run80.log"
+check "run: the probe sees the allocations after the loop" [ "$(after_run 80)" -gt 0 ]
+check "run: the frame loop allocates nothing" [ "$r10" = 0 -a "$r80" = 0 ]
 # The same with a camera pose (ground plane, lookup table) and the Modbus
 # server running in its thread: the count must not grow with the frames
 # (the server thread's own start-up may land in the loop phase, so the
