@@ -82,6 +82,8 @@ static void usage(FILE *f)
         "  rips.json       the rip regions (evidence, mean current), every alert\n"
         "                  of the run, and the parameters used\n"
         "  rips.geojson    the rip regions as polygons (with a camera pose)\n"
+        "The working size is [input] max_side (480) as configured: replay is never\n"
+        "calibrated like ripwatch run, so its outputs do not depend on the machine.\n"
         "Outputs are written atomically; after a read error the outputs so far are\n"
         "still written and the exit status is 3. A video ends where its decoder ends\n"
         "(the container's frame count is an estimate, shown in the progress only); it\n"

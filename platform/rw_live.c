@@ -186,8 +186,9 @@ static void usage(FILE *f)
            "and the largest whose time per frame is at most [run] calibrate_load (0.7) of\n"
            "the frame interval is kept; one log line gives the times and the choice,\n"
            "status.json and rips.json's \"working\" record them; those frames are then the\n"
-           "run's first. [run] calibrate = 0 turns it off. ripwatch replay never\n"
-           "calibrates: its outputs do not depend on the machine.\n"
+           "run's first. [run] calibrate = 0 turns it off; with --lut the table's size\n"
+           "holds. ripwatch replay never calibrates: its outputs do not depend on the\n"
+           "machine.\n"
            "Logs go to stderr, one line per event with its level (journald keeps them).\n"
            "status.json's state: capturing, reconnecting; at the end ended (the stream or\n"
            "file came to its end or failed) or stopped (signal, --duration, --max-frames),\n"
@@ -747,7 +748,8 @@ static void frame_copy(const rw_frame *f, uint8_t *mem, rw_frame *out)
 }
 
 /* The first RW_APP_CALIB_FRAMES frames of the source (fewer at a stream's
- * end or fault, or a stop), copied into one block: L->held, L->n_held. */
+ * end or fault, or a stop), copied into one block: L->held, L->n_held
+ * (-1: the block could not be had). */
 static void collect_frames(live *L)
 {
     size_t each = 0;
@@ -766,8 +768,11 @@ static void collect_frames(live *L)
         if (!L->held_mem) {
             each = frame_bytes(&f);
             L->held_mem = malloc(each * RW_APP_CALIB_FRAMES);
-            if (!L->held_mem)
+            if (!L->held_mem) {
+                L->n_held =
+                    -1; /* the frame read is lost: a camera's or stream's next one follows */
                 return;
+            }
         }
         frame_copy(&f, L->held_mem + each * (size_t)L->n_held, &L->held[L->n_held]);
         L->n_held++;
@@ -907,10 +912,17 @@ int rw_cmd_run(int argc, char **argv)
     }
     /* the working size: configured, or from the first frames' timing */
     rw_app_calib *calib = NULL;
-    if (L.cfg.calibrate && !rw_config_explicit(&L.cfg, "input", "max_side")) {
+    /* a saved table was made for input.max_side as configured */
+    if (L.cfg.calibrate && !L.lut_path && !rw_config_explicit(&L.cfg, "input", "max_side")) {
         collect_frames(&L);
         L.calib_fps = L.cfg.calibrate_fps > 0 ? L.cfg.calibrate_fps : L.fps;
-        if (L.n_held >= 4) {
+        if (L.n_held < 0) {
+            rw_log(RW_LOG_WARN,
+                   "run: calibration skipped: cannot allocate its %d frames of %dx%d; working "
+                   "size from input.max_side %d",
+                   RW_APP_CALIB_FRAMES, L.in_w, L.in_h, L.cfg.max_side);
+            L.n_held = 0;
+        } else if (L.n_held >= 4) {
             L.calib =
                 (rw_app_calib){.frames = L.held,
                                .n_frames = L.n_held,

@@ -461,7 +461,8 @@ static const rw_key keys[] = {
      "largest first, and keep the largest whose mean time per frame is at most calibrate_load "
      "of the frame interval (the smallest when none is); one log line gives each time and the "
      "choice, status.json and rips.json's \"working\" record them. 0 = input.max_side as it "
-     "is. Replay is never calibrated (its outputs do not depend on the machine)."},
+     "is, as with --lut (a saved table is for one working size). Replay is never calibrated "
+     "(its outputs do not depend on the machine)."},
     {"run", "calibrate_max_side", K_INT, OFF(calibrate_max_side), 960, 16, 4096, "px", NULL,
      "calibrate = 1: the largest working size tried (input.max_side)."},
     {"run", "calibrate_fps", K_DBL, OFF(calibrate_fps), 0, 0, 1000, "frames/s", NULL,
