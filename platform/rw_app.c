@@ -263,7 +263,8 @@ static int build(rw_app *a, const rw_config *cfg0, int w, int h, double fps, voi
     /* every page touched now, once: the frame loop (and the calibration's
      * timing) never waits for the kernel to supply one, and a block the
      * machine cannot hold fails here rather than minutes into the window */
-    memset(block, 0, need);
+    for (size_t o = 0; o < need; o += 4096) /* a write per page (not a memset: the */
+        ((volatile char *)block)[o] = 0;    /* compiler would make it a calloc) */
     rw_pipeline *p;
     int rc = rw_pipeline_init(&p, block, need, &cfg, w, h, fps);
     if (rc != RW_OK) {
