@@ -2,8 +2,9 @@
 """budget.py - the per-device speed budget of docs/deploy.md, from counts.
 
     python3 tools/budget.py arm  [--size W H] [--warm N] [--frames N] --out FILE.json
-        the frame loop's AArch64 instructions, counted: build-aarch64/ripwatch-loop
-        (tools/ripwatch-loop.c, static, make CROSS=aarch64-linux-gnu- first) under
+        the frame loop's AArch64 instructions, counted: build-aarch64-board/ripwatch-loop
+        (tools/ripwatch-loop.c linked statically against the core built as on the board,
+        the commands in docs/deploy.md; --exe another) under
         qemu-aarch64 with its execution log (-d in_asm,exec,nochain: every
         translated block's guest instructions, and every execution of a block),
         the blocks executed between the program's two marks summed per function
@@ -102,11 +103,10 @@ def per_stage(counts):
 
 
 def count_arm(args):
-    exe = "build-aarch64/ripwatch-loop"
+    exe = args.exe or "build-aarch64-board/ripwatch-loop"
     if not os.path.exists(exe):
-        sys.exit("budget.py: %s missing: make CROSS=aarch64-linux-gnu- "
-                 "build-aarch64/libripwatch_c.a, then aarch64-linux-gnu-gcc -static (see "
-                 "docs/deploy.md)" % exe)
+        sys.exit("budget.py: %s missing: build it as docs/deploy.md says (\"Speed budget "
+                 "per board\", recounting)" % exe)
     d = tempfile.mkdtemp()
     fifo = os.path.join(d, "log")
     os.mkfifo(fifo)
@@ -176,66 +176,74 @@ def count_x86(args):
             "functions": resolve(fns, files_of("nm", exe))}
 
 
+def serial_share(side):
+    return 2 / SPEEDUP_2[960 if side > 480 else 480] - 1
+
+
 def table(path):
     c = json.load(open(path))
     x = {s: per_stage(c["x86_%d" % s]) for s in SIZES}
     arm = per_stage(c["arm_480"])
-    px480 = 480 * 270
-    # AArch64 instructions per frame: per stage, the x86 count scaled by the
-    # stage's AArch64/x86 ratio measured at 480x270 (the same code at both
-    # sizes; per pixel the counts hardly change with the size)
-    ratio = {k: arm.get(k, 0) / x[480][k] for k in x[480] if x[480][k] > 0 and k in arm}
-    overall = sum(arm.values()) / sum(x[480][k] for k in arm)
-    lines = []
-    lines.append("| stage | x86-64 AVX2, instructions per pixel (480x270 / 960x540) "
-                 "| AArch64 NEON / x86-64, counted at 480x270 | AArch64, per pixel (480 / 960) |")
-    lines.append("| --- | --- | --- | --- |")
-    arm_pf = {}
-    for s in SIZES:
-        w, h = SIZES[s]
-        arm_pf[s] = sum(x[s][k] * ratio.get(k, overall) for k in x[s])
-    for k, _ in STAGES + [(OTHER, "")]:
+    px = {s: SIZES[s][0] * SIZES[s][1] for s in SIZES}
+    # the AArch64/x86-64 ratio of each stage counted in both; a stage the
+    # AArch64 frames did not run takes the whole loop's ratio
+    both = [k for k in arm if x[480].get(k, 0) > 0]
+    overall = sum(arm[k] for k in both) / sum(x[480][k] for k in both)
+    ratio = {k: (arm[k] / x[480][k] if k in arm and x[480][k] > 0 else overall) for k in x[480]}
+    arm_pp = {s: sum(x[s][k] * ratio.get(k, overall) for k in x[s]) / px[s] for s in SIZES}
+    out = []
+    out.append("| stage | x86-64 (AVX2), instructions per pixel, 480x270 / 960x540 | AArch64 / "
+               "x86-64, counted at 480x270 | AArch64, per pixel, 480x270 / 960x540 |")
+    out.append("| --- | --- | --- | --- |")
+    order = [k for k, _ in STAGES] + [OTHER]
+    for k in sorted(order, key=lambda k: -x[480].get(k, 0)):
         if k not in x[480]:
             continue
-        r = ratio.get(k, overall)
-        lines.append("| %s | %.1f / %.1f | %.2f%s | %.1f / %.1f |" % (
-            k, x[480][k] / px480, x[960].get(k, 0) / (960 * 540), r,
-            "" if k in ratio else " (the whole loop's)", x[480][k] * r / px480,
-            x[960].get(k, 0) * r / (960 * 540)))
-    lines.append("| **whole loop** | %.1f / %.1f | %.2f | %.1f / %.1f |" % (
-        sum(x[480].values()) / px480, sum(x[960].values()) / (960 * 540), overall,
-        arm_pf[480] / px480, arm_pf[960] / (960 * 540)))
-    lines.append("")
-    lines.append("| board | 480x270, frames/s, 1 core / all cores | 960x540, frames/s, 1 core / "
-                 "all cores | memory traffic at 30 frames/s, 960x540 / bandwidth | "
-                 "at 30 frames/s it sustains |")
-    lines.append("| --- | --- | --- | --- | --- |")
+        out.append("| %s | %.1f / %.1f | %.2f%s | %.1f / %.1f |" % (
+            k, x[480][k] / px[480], x[960].get(k, 0) / px[960], ratio[k],
+            "" if k in arm else " (the loop's)", x[480][k] * ratio[k] / px[480],
+            x[960].get(k, 0) * ratio[k] / px[960]))
+    out.append("| **the frame loop** | **%.1f / %.1f** | **%.2f** | **%.1f / %.1f** |" % (
+        sum(x[480].values()) / px[480], sum(x[960].values()) / px[960],
+        arm_pp[480] * px[480] / sum(x[480].values()), arm_pp[480], arm_pp[960]))
+    out.append("")
+    out.append("| board | 480x270, frames/s: one core / all cores | 960x540: one core / all "
+               "cores | memory at 30 frames/s, 960x540 / the board's | at 30 frames/s, all "
+               "cores: the calibration's choice (70 %) / the largest 16:9 size |")
+    out.append("| --- | --- | --- | --- | --- |")
     for name, cores, ghz, ipc, bw in BOARDS:
-        cells, best = [], None
+        cells = []
         for s in SIZES:
-            sp2 = SPEEDUP_2[s]
-            serial = 2 / sp2 - 1
-            scale = 1 / (serial + (1 - serial) / cores)
-            lo = ghz * 1e9 * ipc[0] / arm_pf[s]
-            hi = ghz * 1e9 * ipc[1] / arm_pf[s]
-            cells.append("%.0f-%.0f / %.0f-%.0f" % (lo, hi, lo * scale, hi * scale))
-            if lo * scale >= 30:
-                best = s
-        w, h = SIZES[960]
-        traffic = BYTES_PER_PIXEL * w * h * 30 / 1e9
-        sustain = ("960x540 (max_side 960)" if best == 960 else
-                   "480x270 (max_side 480); 960x540 at %.0f-%.0f frames/s" % (
-                       ghz * 1e9 * ipc[0] / arm_pf[960] / (2 / SPEEDUP_2[960] - 1 + (2 - 2 / SPEEDUP_2[960]) / cores),
-                       ghz * 1e9 * ipc[1] / arm_pf[960] / (2 / SPEEDUP_2[960] - 1 + (2 - 2 / SPEEDUP_2[960]) / cores))
-                   if best == 480 else "less than 480x270")
-        lines.append("| %s | %s | %s | %.1f GB/s / %.0f GB/s | %s |" % (
-            name, cells[0], cells[1], traffic, bw, sustain))
-    lines.append("")
-    lines.append("(serial share from this machine's 2-thread speed-ups: %s; all cores: "
-                 "1 / (s + (1 - s) / cores))" % ", ".join(
-                     "%.0f %% at %dx%d" % (100 * (2 / SPEEDUP_2[s] - 1), *SIZES[s])
-                     for s in SIZES))
-    return "\n".join(lines)
+            sc = 1 / (serial_share(s) + (1 - serial_share(s)) / cores)
+            f1 = [ghz * 1e9 * i / (arm_pp[s] * px[s]) for i in ipc]
+            cells.append("%.0f-%.0f / %.0f-%.0f" % (f1[0], f1[1], f1[0] * sc, f1[1] * sc))
+
+        def fps_at(side, i):
+            w, h = side, side * 9 // 16
+            pp = arm_pp[960 if side > 480 else 480]
+            sc = 1 / (serial_share(side) + (1 - serial_share(side)) / cores)
+            return ghz * 1e9 * i * sc / (pp * w * h)
+
+        choice = []
+        for i in ipc:
+            fit = [cand for cand in (960, 720, 480, 360, 240) if fps_at(cand, i) * 0.7 >= 30]
+            choice.append(str(fit[0]) if fit else "none (240 and frames dropped)")
+        largest = []
+        for i in ipc:
+            side = 16
+            while fps_at(side + 16, i) >= 30 and side < 4096:
+                side += 16
+            largest.append("%dx%d" % (side, side * 9 // 16))
+        traffic = BYTES_PER_PIXEL * px[960] * 30 / 1e9
+        out.append("| %s | %s | %s | %.1f / about %.0f GB/s | max_side %s / %s |" % (
+            name, cells[0], cells[1], traffic, bw,
+            choice[0] if choice[0] == choice[1] else "%s-%s" % (choice[0], choice[1]),
+            " to ".join(largest)))
+    out.append("")
+    out.append("(ranges: the low and high instructions per cycle assumed; all cores: "
+               "1 / (s + (1 - s) / cores) with the serial share s = %s)" % ", ".join(
+                   "%.0f %% at %dx%d" % (100 * serial_share(s), *SIZES[s]) for s in SIZES))
+    return "\n".join(out)
 
 
 def main():
@@ -246,6 +254,7 @@ def main():
     ap.add_argument("--warm", type=int, default=16)
     ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--out")
+    ap.add_argument("--exe", help="arm: the static AArch64 ripwatch-loop")
     a = ap.parse_args()
     if a.what == "table":
         print(table(a.counts or "tools/budget_counts.json"))
