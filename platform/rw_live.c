@@ -499,6 +499,8 @@ static void reload(live *L)
         else
             cap = 0; /* refused whole */
     }
+    if (L->calib_json && rw_config_explicit(&L->cfg, "input", "max_side"))
+        L->calib_json = NULL; /* the file gives the size now */
     apply_names(L);
     if (cap && L->kind == SRC_CAMERA) {
         rw_log(RW_LOG_INFO, "capture settings changed: reopening %s", L->source);

@@ -6,7 +6,8 @@
 # chosen one and fails for every larger one tried, the smallest when none
 # fits); status.json and rips.json record it; the calibration's frames are
 # the run's first (no frame lost); an explicit input.max_side, [run]
-# calibrate = 0 and replay calibrate nothing. No check depends on how fast
+# calibrate = 0 and replay calibrate nothing; a reload keeps the calibrated
+# size unless the file sets input.max_side. No check depends on how fast
 # this machine is.
 set -u
 B=${1:-build}
@@ -112,4 +113,47 @@ check "run.calibrate=0: no calibration line, working 480x270 (input.max_side's d
 "$B/ripwatch" replay "$T/clip/video.y4m" --no-srt --out "$T/r" 2>"$T/r.log"
 check "replay: no calibration, rips.json's working as configured" \
     bash -c "! grep -q calibration '$T/r.log' && [ \"\$(python3 -c \"import json; print(json.load(open('$T/r/rips.json'))['working'])\")\" = \"{'width': 480, 'height': 270, 'max_side': 480, 'chosen': 'config'}\" ]"
+# 7. A reload keeps the calibrated size; a file that sets input.max_side
+#    applies its size (and status.json no longer says calibration).
+cat > "$T/feed.py" <<'PY'
+import sys, time
+data = open(sys.argv[1], 'rb').read()
+head, body = data.split(b'\n', 1)
+n = 6 + 960 * 540 * 3 // 2
+frames = [body[i:i + n] for i in range(0, len(body), n)]
+out = sys.stdout.buffer
+try:
+    out.write(head + b'\n')
+    for k in range(int(sys.argv[2])):
+        out.write(frames[k % len(frames)])
+        out.flush()
+        time.sleep(1 / 30)
+except BrokenPipeError:
+    pass
+PY
+st() { python3 -c "import json,sys; w=json.load(open(sys.argv[1]))['working']; print(w['width'], w['chosen'])" "$T/h/status.json" 2>/dev/null; }
+printf '[fusion]\nwindow_s = 30\n' > "$T/h.ini"
+python3 "$T/feed.py" "$T/clip/video.y4m" 600 |
+    "$B/ripwatch" run --config "$T/h.ini" --source - --out "$T/h" --set live.snapshot_s=0.2 \
+        2>"$T/h.log" &
+RUN=$!
+trap 'kill $RUN 2>/dev/null; rm -rf "$T"' EXIT
+wait_for "$T/h.log" "run: calibration (" 20
+sleep 1
+before=$(st)
+printf '[fusion]\nwindow_s = 20\n' > "$T/h.ini"
+kill -HUP $RUN
+wait_for "$T/h.log" "pipeline rebuilt" 10
+sleep 1
+kept=$(st)
+printf '[fusion]\nwindow_s = 20\n[input]\nmax_side = 240\n' > "$T/h.ini"
+kill -HUP $RUN
+for _ in $(seq 50); do [ "$(st)" = "240 config" ] && break; sleep 0.1; done
+set_=$(st)
+kill -TERM $RUN
+wait $RUN
+echo "  reloads: working $before, after a window change $kept, after max_side = 240 $set_"
+reload_ok() { [ -n "$before" ] && [ "${before#* }" = calibration ] && [ "$kept" = "$before" ] &&
+    [ "$set_" = "240 config" ]; }
+check "reload: the calibrated size is kept, max_side in the file is applied" reload_ok
 finish
