@@ -70,12 +70,13 @@ typedef struct rw_pipeline {
     rw_flow_params flow_p;
     rw_shore shore;
     rw_shore_params shore_p;
-    rw_fusion fusion;          /* [fusion] mode share */
-    rw_current cur;            /* [fusion] mode current */
-    int32_t cur_clip_q10;      /* its sample bound, the flow's Q10 per step */
-    double cur_min_step;       /* its minimum current, the flow's units per step */
-    double cur_rel;            /* the ground scale's relative uncertainty */
-    float *cur_z;              /* its evidence per cell (update_regions) */
+    rw_fusion fusion;        /* [fusion] mode share */
+    rw_current cur;          /* [fusion] mode current */
+    int32_t cur_clip_q10;    /* its sample bound, the flow's Q10 per step */
+    double cur_min_step;     /* its minimum current, the flow's units per step */
+    double cur_rel;          /* the ground scale's relative uncertainty */
+    float *cur_z;            /* its evidence per cell (update_regions) */
+    rw_current_cell *cur_st; /* each cell's statistics at the last update (its regions read them) */
     rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
     uint8_t *cur_ex, *cur_reach;
     long cur_geom_at;              /* shore updates + re-anchors when it was last set */

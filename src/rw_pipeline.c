@@ -74,6 +74,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
         rw_current_layout(&p->cur, a, w, h, p->cfg.cell_px, p->window_frames, corr);
         size_t nc = (size_t)p->cur.cw * p->cur.ch;
         p->cur_z = rw_arena_array(a, nc, sizeof *p->cur_z);
+        p->cur_st = rw_arena_array(a, nc, sizeof *p->cur_st);
         p->cur_tx = rw_arena_array(a, nc, sizeof *p->cur_tx);
         p->cur_ty = rw_arena_array(a, nc, sizeof *p->cur_ty);
         p->cur_ex = rw_arena_alloc(a, nc);
@@ -920,18 +921,18 @@ static void current_cell(const rw_pipeline *p, int k, rw_current_cell *st)
     st->sigma /= g;
 }
 
-/* Band b of the cells' evidence (cell rows; each cell's statistics are its
- * own). */
+/* Band b of the cells' evidence: cell rows b, b + nb, b + 2 nb, ... (each
+ * cell's statistics are its own; interleaved, since the cells with
+ * statistics, the water, often fill one part of the frame). */
 static void current_z_band(void *arg, int b, int nb)
 {
     rw_pipeline *p = arg;
     rw_current *c = &p->cur;
-    int r0 = rw_band_lo(c->ch, b, nb), r1 = rw_band_lo(c->ch, b + 1, nb);
-    for (int k = r0 * c->cw; k < r1 * c->cw; k++) {
-        rw_current_cell st;
-        current_cell(p, k, &st);
-        p->cur_z[k] = st.weight > 0 ? (float)st.z : NAN;
-    }
+    for (int cy = b; cy < c->ch; cy += nb)
+        for (int k = cy * c->cw; k < (cy + 1) * c->cw; k++) {
+            current_cell(p, k, &p->cur_st[k]);
+            p->cur_z[k] = p->cur_st[k].weight > 0 ? (float)p->cur_st[k].z : NAN;
+        }
 }
 
 /* Band b of the likelihood per pixel, bilinear between the cells' centres
@@ -1009,19 +1010,19 @@ static void current_region_stats(rw_pipeline *p)
                     ox += p->fused_ox[i];
                     oy += p->fused_oy[i];
                 }
-                rw_current_cell st;
-                current_cell(p, rw_current_cell_index(c, x, y), &st);
-                if (st.weight <= 0)
+                /* the cells' statistics of this update (current_z_band) */
+                const rw_current_cell *st = &p->cur_st[rw_current_cell_index(c, x, y)];
+                if (st->weight <= 0)
                     continue;
                 n++;
-                zs += st.z;
-                ws += st.mean_w;
-                s2 += st.sigma * st.sigma;
-                xs += st.mean_x;
-                ys += st.mean_y;
-                if (st.z > zmax) {
-                    zmax = st.z;
-                    neff = st.n_eff;
+                zs += st->z;
+                ws += st->mean_w;
+                s2 += st->sigma * st->sigma;
+                xs += st->mean_x;
+                ys += st->mean_y;
+                if (st->z > zmax) {
+                    zmax = st->z;
+                    neff = st->n_eff;
                 }
             }
         rg->aspect = INFINITY;
