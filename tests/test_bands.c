@@ -280,6 +280,8 @@ static void pipe_compare(int W, int H, int nb, int fmode)
     assert_int_equal(rw_pipeline_finish(s.p), RW_OK);
     assert_int_equal(rw_pipeline_finish(b.p), RW_OK);
     assert_memory_equal(s.p->lik, b.p->lik, n);
+    rw_pipeline_timex_gap(s.p); /* as timex.png is drawn: the shore's direction, the gap */
+    rw_pipeline_timex_gap(b.p);
     assert_memory_equal(s.p->gap, b.p->gap, n * sizeof *s.p->gap);
     assert_memory_equal(s.p->shore_tx, b.p->shore_tx, n * sizeof *s.p->shore_tx);
     assert_memory_equal(s.p->timex.frac, b.p->timex.frac, n * sizeof *s.p->timex.frac);
