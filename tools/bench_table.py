@@ -30,7 +30,7 @@ def rows(b):
     ipi = b.get("hs_instructions_per_pixel_iteration")
     ipi_txt = " (%.2f instructions per pixel-iteration, callgrind)" % ipi if ipi else ""
     r = [
-        ("whole loop, decode excluded, frames/s",) + both("%.0f", "loop_fps"),
+        ("whole loop (the region update every 15 frames included), decode excluded, frames/s",) + both("%.0f", "loop_fps"),
         ("... on 2 threads, frames/s (speed-up over 1 thread, same run)",) + tuple(
             "%.0f (%.2fx)" % (b["loop_fps_2threads_%d" % k], b["thread_speedup_2_%d" % k])
             for k in (480, 960)),

@@ -56,9 +56,16 @@ BOARDS = [
     ("Jetson Orin Nano (6x Cortex-A78AE, 1.5 GHz)", 6, 1.5, (1.7, 2.3), 25.0),
 ]
 # The share of a frame that does not split over threads, from this
-# machine's make bench (2 threads: 1.41x at 480x270, 1.44x at 960x540,
-# README): Amdahl, s = 2 / speed-up - 1.
-SPEEDUP_2 = {480: 1.41, 960: 1.44}
+# machine's make bench (2 threads: 1.31x at 480x270, 1.36x at 960x540, the
+# region update every 15 frames included; README): Amdahl, s = 2 / speed-up - 1.
+SPEEDUP_2 = {480: 1.31, 960: 1.36}
+# The region update (every alerts.update_frames = 15 frames: the evidence per
+# cell, the likelihood, the regions) is not in the counts (they collect
+# inside rw_pipeline_push); it is added as make bench's time for it over
+# 15 frames of the push's (9.2 ms / 15 over 3.31 ms at 480x270, 35.7 ms / 15
+# over 14.65 ms at 960x540, on its all-water scene: the most it costs), as a
+# share of the instructions.
+REGION_SHARE = {480: 9.18 / 15 / 3.31, 960: 35.7 / 15 / 14.65}
 # Bytes moved to and from memory per working pixel and frame (the loop's
 # planes, the flow state, coefficient rows and the fusion state, each read
 # and written about once a frame when they do not fit the caches).
@@ -211,6 +218,7 @@ def table(path):
                "cores | memory at 30 frames/s, 960x540 / the board's | at 30 frames/s, all "
                "cores: the calibration's choice (70 %) / the largest 16:9 size |")
     out.append("| --- | --- | --- | --- | --- |")
+    arm_pp = {k: arm_pp[k] * (1 + REGION_SHARE[k]) for k in arm_pp}  # with the region update
     for name, cores, ghz, ipc, bw in BOARDS:
         cells = []
         for s in SIZES:
@@ -240,9 +248,11 @@ def table(path):
             choice[0] if choice[0] == choice[1] else "%s-%s" % (choice[0], choice[1]),
             " to ".join(largest)))
     out.append("")
-    out.append("(ranges: the low and high instructions per cycle assumed; all cores: "
-               "1 / (s + (1 - s) / cores) with the serial share s = %s)" % ", ".join(
-                   "%.0f %% at %dx%d" % (100 * serial_share(s), *SIZES[s]) for s in SIZES))
+    out.append("(ranges: the low and high instructions per cycle assumed; the frame loop's "
+               "instructions plus the region update's share, %s; all cores: "
+               "1 / (s + (1 - s) / cores) with the serial share s = %s)" % (
+                   ", ".join("%.0f %% at %dx%d" % (100 * REGION_SHARE[s], *SIZES[s]) for s in SIZES),
+                   ", ".join("%.0f %% at %dx%d" % (100 * serial_share(s), *SIZES[s]) for s in SIZES)))
     return "\n".join(out)
 
 
