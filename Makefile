@@ -325,7 +325,7 @@ docs-check: $(B)/ripwatch
 # Every C and C++ source in .clang-format's style (Debian 12's clang-format 14;
 # another version may lay out a few lines differently). make format rewrites them.
 FORMAT_SRC := $(wildcard src/*.c src/*.h include/*.h platform/*.c platform/*.h platform/*.cpp \
-  platform/*.hpp tools/*.c tools/*/*.c tools/*/*.h tests/*.c tests/*.h tests/support/*.c fuzz/*.c fuzz/*.h)
+  platform/*.hpp tools/*.c tools/*.h tools/*/*.c tools/*/*.h tests/*.c tests/*.h tests/support/*.c fuzz/*.c fuzz/*.h)
 format-check:
 	@clang-format --dry-run --Werror $(FORMAT_SRC) && \
 	  echo "format-check: $(words $(FORMAT_SRC)) files in the style of .clang-format"

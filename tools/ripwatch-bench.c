@@ -37,6 +37,8 @@
 #include "rw_pool.h"
 #include "rw_simd.h"
 
+#include "loop_frames.h"
+
 static double now_ms(void)
 {
     struct timespec ts;
@@ -84,36 +86,6 @@ static double median_pairs(double *v, int n)
     for (int i = 0; i < m; i++)
         v[i] = 0.5 * (v[2 * i] + v[2 * i + 1]);
     return m > 0 ? median(v, m) : 0;
-}
-
-static double tex(double x, double y)
-{
-    return 20 * sin(x * 0.37 + sin(y * 0.11)) * cos(y * 0.29) + 12 * sin(x * 0.093 - y * 0.071);
-}
-
-#define DRIFT_U 0.2
-#define DRIFT_V -0.3
-
-/* Frame k: sand in the bottom quarter, water above drifting by (0.2, -0.3) px/frame. */
-static void make_frame(uint8_t *y, uint8_t *cb, uint8_t *cr, int w, int h, int k)
-{
-    int shore = h * 3 / 4;
-    for (int j = 0; j < h; j++)
-        for (int i = 0; i < w; i++) {
-            double v;
-            if (j >= shore)
-                v = 170 + 0.5 * tex(i, j);
-            else
-                v = 90 + tex(i - DRIFT_U * k, j - DRIFT_V * k);
-            y[j * w + i] = (uint8_t)(v < 16 ? 16 : v > 235 ? 235 : v);
-        }
-    int cw = (w + 1) / 2, ch = (h + 1) / 2;
-    for (int j = 0; j < ch; j++)
-        for (int i = 0; i < cw; i++) {
-            int sand = 2 * j >= shore;
-            cb[j * cw + i] = sand ? 100 : 150;
-            cr[j * cw + i] = sand ? 140 : 100;
-        }
 }
 
 /* Mean end-point error against the known motion over `step` frames, away

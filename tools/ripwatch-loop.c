@@ -25,6 +25,8 @@
 #include "rw_error.h"
 #include "rw_pipeline.h"
 
+#include "loop_frames.h"
+
 /* The counters' markers: the pushes counted run between mark(1) and mark(2). */
 __attribute__((noinline)) void rw_loop_mark(int which);
 __attribute__((noinline)) void rw_loop_mark(int which)
@@ -37,28 +39,6 @@ static double now_ms(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static double tex(double x, double y)
-{
-    return 20 * sin(x * 0.37 + sin(y * 0.11)) * cos(y * 0.29) + 12 * sin(x * 0.093 - y * 0.071);
-}
-
-static void make_frame(uint8_t *y, uint8_t *cb, uint8_t *cr, int w, int h, int k)
-{
-    int shore = h * 3 / 4;
-    for (int j = 0; j < h; j++)
-        for (int i = 0; i < w; i++) {
-            double v = j >= shore ? 170 + 0.5 * tex(i, j) : 90 + tex(i - 0.2 * k, j + 0.3 * k);
-            y[j * w + i] = (uint8_t)(v < 16 ? 16 : v > 235 ? 235 : v);
-        }
-    int cw = (w + 1) / 2, ch = (h + 1) / 2;
-    for (int j = 0; j < ch; j++)
-        for (int i = 0; i < cw; i++) {
-            int sand = 2 * j >= shore;
-            cb[j * cw + i] = sand ? 100 : 150;
-            cr[j * cw + i] = sand ? 140 : 100;
-        }
 }
 
 static int arg_int(const char *s, int lo, int hi, int *out)
