@@ -33,7 +33,6 @@
 #include <stdint.h>
 
 #include "rw_arena.h"
-#include "rw_runner.h"
 
 #define RW_MOTION_MAX_LEVELS 4
 #define RW_MOTION_BLOCK 16
@@ -58,22 +57,9 @@ typedef struct {
     int used_land;    /* 1: only still blocks voted */
     double spread_px; /* median absolute deviation of the votes */
     int simd;         /* AVX2 build of the block sums (same bits); layout sets it */
-    /* the shifted rows and the blocks run in bands (rw_motion_set_runner);
-     * each block's vote goes to its own slot (bok: it voted), collected in
-     * block order afterwards, so the result does not depend on the bands */
-    const rw_runner *runner;
-    int nbands;
-    uint8_t *bok;
-    struct { /* the pass under way */
-        int l, land, B, nbx, nby, ya, yb;
-        double gx, gy;
-    } job;
 } rw_motion;
 
 void rw_motion_params_default(rw_motion_params *p);
-/* Run the shifted rows and the blocks over nbands bands with r (NULL or
- * nbands < 2: serially); the estimate is the same bits either way. */
-void rw_motion_set_runner(rw_motion *m, const rw_runner *r, int nbands);
 /* Lay out for w x h frames and a search range of radius_px. */
 void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px);
 /* Translation from f0 to f1 (w x h, Q8 grey as rw_flow's prepared frames).

@@ -48,13 +48,6 @@ void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
     m->bdx = rw_arena_array(a, nb, sizeof(double));
     m->bdy = rw_arena_array(a, nb, sizeof(double));
     m->scratch = rw_arena_array(a, nb, sizeof(double));
-    m->bok = rw_arena_alloc(a, nb);
-}
-
-void rw_motion_set_runner(rw_motion *m, const rw_runner *r, int nbands)
-{
-    m->runner = r;
-    m->nbands = nbands < 1 ? 1 : nbands;
 }
 
 /* 2x2 box average, rounded half up; odd last row/column dropped. */
@@ -300,28 +293,35 @@ RW_SIMD_PAIR(block_sums,
               int y1, int64_t *restrict sum),
              (a, s, w, x0, x1, y0, y1, sum))
 
-/* Band b of the pass's shifted rows (frame 1 shifted by the estimate, on
- * the rows the voting blocks read). */
-static void shift_band(void *arg, int b, int nb)
+/* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
+ * increments, their median added. Returns the number of blocks that voted. */
+static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
 {
-    rw_motion *m = arg;
-    int l = m->job.l, ya = m->job.ya, n = m->job.yb - ya;
-    shift_rows(m->p1[l], m->lw[l], m->lh[l], m->job.gx, m->job.gy, m->shifted,
-               ya + rw_band_lo(n, b, nb), ya + rw_band_lo(n, b + 1, nb), m->simd);
-}
-
-/* Band b of the pass's blocks (block rows): each block's vote, or none, into
- * its own slot. */
-static void blocks_band(void *arg, int b, int nb)
-{
-    rw_motion *m = arg;
-    int l = m->job.l, land = m->job.land, B = m->job.B, nbx = m->job.nbx;
     int w = m->lw[l], h = m->lh[l];
-    const uint16_t *a = m->p0[l], *s = m->shifted;
-    for (int by = rw_band_lo(m->job.nby, b, nb); by < rw_band_lo(m->job.nby, b + 1, nb); by++)
+    const uint16_t *a = m->p0[l];
+    uint16_t *s = m->shifted;
+    /* frame 1 shifted, on the rows the voting blocks read (the still rows
+     * and one on each side) */
+    int ya = 0, yb = h;
+    if (land) {
+        ya = h;
+        yb = 0;
+        for (int by = 0; by < m->bh; by++)
+            for (int bx = 0; bx < m->bw; bx++)
+                if (m->still[by * m->bw + bx]) {
+                    int r0 = ((by * RW_MOTION_BLOCK) >> l) - 1 - RW_MOTION_BLOCK;
+                    int r1 = (((by + 1) * RW_MOTION_BLOCK) >> l) + 1 + RW_MOTION_BLOCK;
+                    ya = r0 < ya ? r0 : ya;
+                    yb = r1 > yb ? r1 : yb;
+                    break;
+                }
+    }
+    shift_rows(m->p1[l], w, h, *gx, *gy, s, ya, yb, m->simd);
+    int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
+    int nbx = (w + B - 1) / B, nby = (h + B - 1) / B;
+    int n = 0;
+    for (int by = 0; by < nby; by++)
         for (int bx = 0; bx < nbx; bx++) {
-            int k = by * nbx + bx;
-            m->bok[k] = 0;
             /* the block, inside the 1-pixel border the differences need */
             int x0 = bx * B, y0 = by * B, x1 = x0 + B, y1 = y0 + B;
             if (land) { /* still: every full-frame block it covers is */
@@ -364,54 +364,8 @@ static void blocks_band(void *arg, int b, int nb)
             double ry = -4.0 * (A * syt - Bm * sxt) / det;
             if (fabs(rx) > 2.0 || fabs(ry) > 2.0)
                 continue;
-            m->bdx[k] = rx;
-            m->bdy[k] = ry;
-            m->bok[k] = 1;
-        }
-}
-
-/* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
- * increments, their median added. Returns the number of blocks that voted. */
-static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
-{
-    int w = m->lw[l], h = m->lh[l];
-    /* frame 1 shifted, on the rows the voting blocks read (the still rows
-     * and one on each side) */
-    int ya = 0, yb = h;
-    if (land) {
-        ya = h;
-        yb = 0;
-        for (int by = 0; by < m->bh; by++)
-            for (int bx = 0; bx < m->bw; bx++)
-                if (m->still[by * m->bw + bx]) {
-                    int r0 = ((by * RW_MOTION_BLOCK) >> l) - 1 - RW_MOTION_BLOCK;
-                    int r1 = (((by + 1) * RW_MOTION_BLOCK) >> l) + 1 + RW_MOTION_BLOCK;
-                    ya = r0 < ya ? r0 : ya;
-                    yb = r1 > yb ? r1 : yb;
-                    break;
-                }
-    }
-    int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
-    m->job.l = l;
-    m->job.land = land;
-    m->job.B = B;
-    m->job.nbx = (w + B - 1) / B;
-    m->job.nby = (h + B - 1) / B;
-    m->job.ya = ya < 0 ? 0 : ya;
-    m->job.yb = yb > h ? h : yb;
-    m->job.gx = *gx;
-    m->job.gy = *gy;
-    int nb = m->runner ? m->nbands : 1;
-    if (m->job.yb > m->job.ya)
-        rw_run_bands(m->runner, nb < m->job.yb - m->job.ya ? nb : m->job.yb - m->job.ya, shift_band,
-                     m);
-    rw_run_bands(m->runner, nb < m->job.nby ? nb : m->job.nby, blocks_band, m);
-    /* the votes in block order */
-    int n = 0, nblk = m->job.nbx * m->job.nby;
-    for (int k = 0; k < nblk; k++)
-        if (m->bok[k]) {
-            m->bdx[n] = m->bdx[k];
-            m->bdy[n] = m->bdy[k];
+            m->bdx[n] = rx;
+            m->bdy[n] = ry;
             n++;
         }
     if (n == 0)

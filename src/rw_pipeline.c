@@ -160,7 +160,6 @@ void rw_pipeline_set_runner(rw_pipeline *p, const rw_runner *r)
     else
         rw_runner_serial(&p->runner);
     p->flow.sol.runner = &p->runner;
-    rw_motion_set_runner(&p->motion, &p->runner, p->nbands);
 }
 
 size_t rw_pipeline_need(const rw_config *c, int in_w, int in_h, double fps)
@@ -197,7 +196,6 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
                         c->water_val_min, c->foam_sat_max, c->foam_val_min, c->sea_memory_s, fps);
     rw_flow_reset(&p->flow);
     p->flow.sol.runner = &p->runner;
-    rw_motion_set_runner(&p->motion, &p->runner, p->nbands);
     rw_flow_params_from_config(c, &p->flow_p);
     if (c->texture_px > 0)
         rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);

@@ -87,15 +87,6 @@ static void teardown_fx(fixture *fx)
 /* Camera shifts from sub-pixel jitter up to 20 px; the sea (top 75 % of
  * the frame, as in an oblique view) streams 1.3 px right and 0.8 px up by
  * itself. The estimate is within 0.05 px of the camera's shift. */
-/* A runner that runs the bands last to first. */
-static void run_reverse(void *ctx, int nb, rw_band_fn *band, void *arg)
-{
-    (void)ctx;
-    for (int b = nb - 1; b >= 0; b--)
-        band(arg, b, nb);
-}
-static const rw_runner reverse = {run_reverse, NULL, 2};
-
 static void test_recovers_camera_shift(void **state)
 {
     (void)state;
@@ -125,14 +116,6 @@ static void test_recovers_camera_shift(void **state)
         assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
         assert_int_equal(fx.m.blocks_used, used);
         fx.m.simd = simd;
-        /* in bands (run in reverse order, as threads may): the same bits */
-        for (int nb = 2; nb <= 7; nb += 5) {
-            rw_motion_set_runner(&fx.m, &reverse, nb);
-            assert_int_equal(rw_motion_estimate(&fx.m, fx.f0, fx.f1, fx.sea, &p), RW_OK);
-            assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
-            assert_int_equal(fx.m.blocks_used, used);
-            rw_motion_set_runner(&fx.m, NULL, 1);
-        }
     }
     teardown_fx(&fx);
 }
