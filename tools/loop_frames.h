@@ -8,6 +8,9 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
+
+#include "rw_frame.h"
 
 #define DRIFT_U 0.2
 #define DRIFT_V -0.3
@@ -37,6 +40,27 @@ static void make_frame(uint8_t *y, uint8_t *cb, uint8_t *cr, int w, int h, int k
             cb[j * cw + i] = sand ? 100 : 150;
             cr[j * cw + i] = sand ? 140 : 100;
         }
+}
+
+/* nf frames 0 .. nf - 1 of w x h, their planes in one block: *yuv (free it)
+ * and *fr (free it). Returns 0, or -1 when the memory cannot be had. */
+static int make_frames(int w, int h, int nf, uint8_t **yuv, rw_frame **fr)
+{
+    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
+    *yuv = malloc((n + 2 * nc) * (size_t)nf);
+    *fr = calloc((size_t)nf, sizeof **fr);
+    if (!*yuv || !*fr)
+        return -1;
+    for (int k = 0; k < nf; k++) {
+        uint8_t *base = *yuv + (n + 2 * nc) * (size_t)k;
+        make_frame(base, base + n, base + n + nc, w, h, k);
+        (*fr)[k] = (rw_frame){.fmt = RW_PIX_YUV420,
+                              .width = w,
+                              .height = h,
+                              .plane = {base, base + n, base + n + nc},
+                              .stride = {w, (w + 1) / 2, (w + 1) / 2}};
+    }
+    return 0;
 }
 
 #endif

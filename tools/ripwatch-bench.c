@@ -152,20 +152,12 @@ static int bench_size(int w, int h, int nframes, result *r)
     }
     int step = p->cfg.step; /* step 0 (auto) without a pose: 2 */
     int nf = nframes + step + 1;
-    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
-    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nf);
-    rw_frame *fr = calloc((size_t)nf, sizeof *fr);
-    for (int k = 0; k < nf; k++) {
-        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
-        make_frame(base, base + n, base + n + nc, w, h, k);
-        fr[k].fmt = RW_PIX_YUV420;
-        fr[k].width = w;
-        fr[k].height = h;
-        fr[k].plane[0] = base;
-        fr[k].plane[1] = base + n;
-        fr[k].plane[2] = base + n + nc;
-        fr[k].stride[0] = w;
-        fr[k].stride[1] = fr[k].stride[2] = (w + 1) / 2;
+    size_t n = (size_t)w * h; /* pixels of a frame's grey plane */
+    uint8_t *yuv;
+    rw_frame *fr;
+    if (make_frames(w, h, nf, &yuv, &fr)) {
+        fprintf(stderr, "ripwatch-bench: cannot allocate %d frames of %dx%d\n", nf, w, h);
+        return 1;
     }
     double *t = malloc(sizeof(double) * (size_t)nframes * (11 + RW_SHORE_STEPS));
     double *tc = t + nframes, *tm = tc + nframes, *tfl = tm + nframes, *ts = tfl + nframes;
@@ -392,15 +384,12 @@ static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, do
         rw_pipeline_set_runner(p[t], &r);
     }
     int nf = nframes + 3;
-    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
-    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nf);
-    rw_frame *fr = calloc((size_t)nf, sizeof *fr);
+    uint8_t *yuv;
+    rw_frame *fr;
     double *ts = malloc(sizeof(double) * 2 * (size_t)rounds);
-    for (int k = 0; k < nf; k++) {
-        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
-        make_frame(base, base + n, base + n + nc, w, h, k);
-        fr[k] = (rw_frame){
-            RW_PIX_YUV420, w, h, {base, base + n, base + n + nc}, {w, (w + 1) / 2, (w + 1) / 2}, 0};
+    if (make_frames(w, h, nf, &yuv, &fr) || !ts) {
+        fprintf(stderr, "ripwatch-bench: cannot allocate %d frames of %dx%d\n", nf, w, h);
+        return 1;
     }
     for (int t = 0; t < 2; t++) /* the first frames: the ring fills, the flow starts */
         for (int k = 0; k < 3; k++)
@@ -437,20 +426,10 @@ static int loop_only(int nframes)
         fprintf(stderr, "ripwatch-bench: cannot set up the loop\n");
         return 1;
     }
-    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
-    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nframes);
-    rw_frame *fr = calloc((size_t)nframes, sizeof *fr);
-    if (!yuv || !fr)
+    uint8_t *yuv;
+    rw_frame *fr;
+    if (make_frames(w, h, nframes, &yuv, &fr))
         return 1;
-    for (int k = 0; k < nframes; k++) {
-        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
-        make_frame(base, base + n, base + n + nc, w, h, k);
-        fr[k] = (rw_frame){.fmt = RW_PIX_YUV420,
-                           .width = w,
-                           .height = h,
-                           .plane = {base, base + n, base + n + nc},
-                           .stride = {w, (w + 1) / 2, (w + 1) / 2}};
-    }
     double t0 = now_ms();
     for (int k = 0; k < nframes; k++)
         loop_frame(p, &fr[k]);

@@ -77,12 +77,11 @@ int main(int argc, char **argv)
     cfg.max_side = w > h ? w : h;
     size_t need = rw_pipeline_need(&cfg, w, h, fps);
     int nf = warm + frames;
-    size_t n = (size_t)w * h, nc = (size_t)((w + 1) / 2) * ((h + 1) / 2);
     void *block = malloc(need);
-    uint8_t *yuv = malloc((n + 2 * nc) * (size_t)nf);
-    rw_frame *fr = calloc((size_t)nf, sizeof *fr);
+    uint8_t *yuv;
+    rw_frame *fr;
     rw_pipeline *p;
-    if (!block || !yuv || !fr) {
+    if (!block || make_frames(w, h, nf, &yuv, &fr)) {
         fprintf(stderr, "ripwatch-loop: cannot allocate for %dx%d\n", w, h);
         return 1;
     }
@@ -92,15 +91,6 @@ int main(int argc, char **argv)
     if (rc != RW_OK) {
         fprintf(stderr, "ripwatch-loop: cannot set up %dx%d: %s\n", w, h, rw_strerror(rc));
         return 1;
-    }
-    for (int k = 0; k < nf; k++) {
-        uint8_t *base = yuv + (n + 2 * nc) * (size_t)k;
-        make_frame(base, base + n, base + n + nc, w, h, k);
-        fr[k] = (rw_frame){.fmt = RW_PIX_YUV420,
-                           .width = w,
-                           .height = h,
-                           .plane = {base, base + n, base + n + nc},
-                           .stride = {w, (w + 1) / 2, (w + 1) / 2}};
     }
     for (int k = 0; k < warm; k++)
         rw_pipeline_push(p, &fr[k]);
