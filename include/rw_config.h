@@ -50,7 +50,7 @@ typedef struct {
     double gradient_zeta;               /* hs with gradient: its normalisation, grey/px^2 */
     int lk_radius;                      /* Lucas-Kanade window radius, px */
     double lk_min_eig;                  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
-    double conf_min;                    /* the fusion ignores flow with less confidence, 0..1 */
+    double conf_min;                    /* the fusion ignores flow with less confidence, 0..1; -1 = auto */
     double conf_texture, conf_residual; /* the confidence's scales */
     /* [mask] */
     double water_hue_min, water_hue_max; /* degrees */
@@ -83,6 +83,7 @@ typedef struct {
     double rel_exclude_m, rel_reach_m, rel_exclude_px, rel_reach_px;
     double corr_max_s;       /* mode current: longest autocorrelation lag */
     double clip_ms, clip_px; /* mode current: sample bound */
+    int margin_px;           /* mode current: no samples this near the frame's edge */
     /* [timex] */
     double timex_reach_m, timex_reach_px; /* gap search along the shore */
     /* [motion] */
@@ -94,6 +95,7 @@ typedef struct {
     double threshold;
     int min_area_px;    /* at working resolution */
     double min_aspect;  /* mode current: across-shore over alongshore extent */
+    int need_core;      /* mode current: a region must hold a cell at twice evidence_z */
     double min_area_m2; /* on the ground, with a camera pose */
     int max_regions;
     /* [output] */

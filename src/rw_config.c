@@ -117,9 +117,13 @@ static const rw_key keys[] = {
     {"flow", "lk_min_eig", K_DBL, OFF(lk_min_eig), 1, 0, 10000, "(grey/px)^2", NULL,
      "lk: the smaller eigenvalue of the window's structure tensor (per pixel) must reach this, "
      "else the flow there is 0 (the aperture problem: no texture, no flow)."},
-    {"flow", "conf_min", K_DBL, OFF(conf_min), 0.05, 0, 1, "0..1", NULL,
+    {"flow", "conf_min", K_DBL, OFF(conf_min), -1, -1, 1, "0..1", NULL,
      "The fusion ignores pixels whose flow confidence is below this (flat water, glare, "
-     "a brightness change the flow does not explain); 0 uses every pixel."},
+     "a brightness change the flow does not explain); 0 uses every pixel. -1 = auto: 0.05 "
+     "in fusion.mode share; 0 in mode current, whose mean needs the flow over smooth water "
+     "too (a rip's channel and head carry little foam; the smoothness carries the flow of "
+     "their edges and chop into them, and the mean over minutes, not one frame's flow, is "
+     "tested: docs/evidence.md)."},
     {"flow", "conf_texture", K_DBL, OFF(conf_texture), 4, 0, 10000, "(grey/px)^2", NULL,
      "Texture at which the confidence's texture factor is 1/2 (det/trace of the 5x5 "
      "structure tensor)."},
@@ -241,6 +245,11 @@ static const rw_key keys[] = {
      "clipped to +- this, so a passing bore or a glint does not outweigh many frames."},
     {"fusion", "clip_px", K_DBL, OFF(clip_px), 0.5, 0.001, 30, "px/frame", NULL,
      "mode current, without a camera pose: the same in working pixels per frame."},
+    {"fusion", "margin_px", K_INT, OFF(margin_px), 16, 0, 1024, "px (working)", NULL,
+     "mode current: pixels this near the frame's edge give no sample: there the flow's "
+     "smoothness, its texture filter and the shore's distance transform are cut by the "
+     "frame, and the mean current can read offshore where none flows (docs/evidence.md). "
+     "0 = every pixel."},
     {"timex", "reach_m", K_DBL, OFF(timex_reach_m), 25, 1, 1000, "m", NULL,
      "The time-averaged foam (Argus timex) shows a rip channel as a gap in the bright band "
      "of breaking: a pixel's gap score is how much brighter the band is within this distance "
@@ -271,6 +280,11 @@ static const rw_key keys[] = {
      "along it (the standard deviations of its pixels' positions, on the ground with a "
      "pose): a rip is a jet across the surf zone; a strip along the breaker line (the "
      "seaward edge of the breaking) is not. 0 = any shape."},
+    {"regions", "need_core", K_INT, OFF(need_core), 1, 0, 1, "0/1", NULL,
+     "mode current: 1 = a region must hold a core, a cell whose evidence reaches twice "
+     "fusion.evidence_z (the level at which a region with several cores is split): the "
+     "threshold gives a region's extent, the core its existence (hysteresis); chosen from "
+     "the clips without a rip (docs/evidence.md). 0 = every region above the threshold."},
     {"regions", "min_area_px", K_INT, OFF(min_area_px), 150, 1, 10000000, "px (working)", NULL,
      "Smallest region reported, in pixels of the working resolution."},
     {"regions", "min_area_m2", K_DBL, OFF(min_area_m2), 50, 0, 1e9, "m^2", NULL,

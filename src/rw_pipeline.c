@@ -718,6 +718,23 @@ static void after_flow_band(void *arg, int b, int nb)
      * brightness change) the fusion does not count the pixel. */
     if (p->band_in.cmin > 0)
         clear_below(p->mask.valid + o, p->flow.conf + o, m, (uint8_t)p->band_in.cmin);
+    /* Mode current: no samples near the frame's edge, where the flow's
+     * smoothness and texture filter and the shore's distance transform are
+     * cut by the frame. */
+    int mg = p->cfg.fusion_mode == RW_FUSION_CURRENT ? p->cfg.margin_px : 0;
+    if (mg > 0) {
+        int w = p->w, h = p->h, y0 = (int)(o / (size_t)w), y1 = (int)((o + m) / (size_t)w);
+        int side = 2 * mg < w ? mg : (w + 1) / 2;
+        for (int y = y0; y < y1; y++) {
+            uint8_t *row = p->mask.valid + (size_t)y * w;
+            if (y < mg || y >= h - mg) {
+                memset(row, 0, (size_t)w);
+            } else {
+                memset(row, 0, (size_t)side);
+                memset(row + w - side, 0, (size_t)side);
+            }
+        }
+    }
 }
 
 /* Band b of mode current's cell sums, or of a pass over the cells
@@ -787,7 +804,9 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     p->st.flow_frames++;
     p->band_in.qx = comp ? (int32_t)lround(cx * RW_QF_ONE) : 0;
     p->band_in.qy = comp ? (int32_t)lround(cy * RW_QF_ONE) : 0;
-    int cmin = p->cfg.conf_min > 0 ? (int)(p->cfg.conf_min * 255.0 + 0.5) : 0;
+    double conf_min = p->cfg.conf_min >= 0 ? p->cfg.conf_min
+                      : p->cfg.fusion_mode == RW_FUSION_CURRENT ? 0 : 0.05; /* -1: auto */
+    int cmin = conf_min > 0 ? (int)(conf_min * 255.0 + 0.5) : 0;
     p->band_in.cmin = cmin > 255 ? 255 : cmin;
     rw_run_bands(&p->runner, p->nbands, after_flow_band, p);
 
@@ -1134,8 +1153,12 @@ int rw_pipeline_update_regions(rw_pipeline *p)
         /* a rip is a jet across the shore: a strip along it (the seaward
          * edge of the breaking) is not one */
         int keep = 0;
+        /* and it holds a core: the threshold gives a region's extent, a
+         * cell at twice the evidence its existence */
+        double zcore = p->cfg.need_core ? 2 * p->cfg.evidence_z : -INFINITY;
         for (int r = 0; r < p->regions.n; r++)
-            if (p->regions.reg[r].aspect >= p->cfg.min_aspect)
+            if (p->regions.reg[r].aspect >= p->cfg.min_aspect &&
+                p->regions.reg[r].z_peak >= zcore)
                 p->regions.reg[keep++] = p->regions.reg[r];
         p->regions.n = keep;
     }

@@ -39,6 +39,7 @@ static void test_defaults_and_values(void **state)
     assert_int_equal(c.max_side, 480);
     assert_int_equal(c.step, 2);
     assert_true(c.flow_memory_s == -1); /* auto */
+    assert_true(c.conf_min == -1);      /* auto: 0 in mode current, 0.05 in mode share */
     assert_true(c.threshold == 0.5);
     /* the automatic flow memory: only when 0.5 m/s moves less than
      * speed_min (0.08) px per frame, then the time to cross one pixel */
@@ -248,7 +249,7 @@ static void test_sections_once(void **state)
     assert_int_equal(objects, seen);
     assert_non_null(strstr(js, "\"fusion\":{\"speed_min\":0.08,"));
     assert_non_null(strstr(js, "\"speed_min_ms\":0.08,"));
-    assert_non_null(strstr(js, "\"clip_px\":0.5}"));
+    assert_non_null(strstr(js, "\"clip_px\":0.5,\"margin_px\":16}"));
     free(md);
 }
 

@@ -234,6 +234,83 @@ static void test_offshore_band_current(void **state)
     free(mem);
 }
 
+/* The scene of test_offshore_band_current with configuration c: the
+ * pipeline after its finish (mem to free). */
+static rw_pipeline *band_run(const rw_config *c, int W, int H, void **mem)
+{
+    size_t need = rw_pipeline_need(c, W, H, 10);
+    *mem = malloc(need);
+    rw_pipeline *p;
+    assert_int_equal(rw_pipeline_init(&p, *mem, need, c, W, H, 10), RW_OK);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
+    rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
+    for (int k = 0; k < 150; k++) {
+        scene(Y, U, V, W, H, k, 0.35);
+        assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
+    }
+    assert_int_equal(rw_pipeline_finish(p), RW_OK);
+    free(Y);
+    free(U);
+    free(V);
+    return p;
+}
+
+static double cell_weight(const rw_pipeline *p, int x, int y)
+{
+    return p->cur_st[rw_current_cell_index(&p->cur, x, y)].weight;
+}
+
+/* fusion.margin_px: the cells within it of the frame's edge have no
+ * samples, those just inside do; regions.need_core: a region whose best
+ * cell stays under twice fusion.evidence_z is dropped, and kept without the
+ * rule. */
+static void test_current_margin_and_core(void **state)
+{
+    (void)state;
+    int W = 192, H = 128;
+    rw_config c;
+    rw_config_defaults(&c);
+    c.min_area_px = 50;
+    /* the margin is the frame's: without the camera's compensation the
+     * frame is the anchor's, in which the cells lie */
+    c.motion_compensate = 0;
+    assert_int_equal(c.margin_px, 16);
+    assert_int_equal(c.need_core, 1);
+    void *mem;
+    rw_pipeline *p = band_run(&c, W, H, &mem);
+    for (int x = 0; x < 12; x += 4) /* cells wholly in the margin: left, right, top */
+        for (int y = 20; y < 80; y += 4) {
+            assert_true(cell_weight(p, x, y) == 0);
+            assert_true(cell_weight(p, W - 1 - x, y) == 0);
+            assert_true(cell_weight(p, y + 20, x) == 0);
+        }
+    for (int y = 24; y < 80; y += 4) /* the water inside it */
+        assert_true(cell_weight(p, 20, y) > 0 && cell_weight(p, W - 21, y) > 0);
+    assert_true(p->regions.n >= 1);
+    double zpeak = p->regions.reg[0].z_peak;
+    free(mem);
+
+    c.margin_px = 0; /* every pixel gives samples */
+    p = band_run(&c, W, H, &mem);
+    assert_true(cell_weight(p, 0, 40) > 0 && cell_weight(p, W - 1, 40) > 0 &&
+                cell_weight(p, 60, 0) > 0);
+    free(mem);
+
+    c.margin_px = 16;
+    c.evidence_z = zpeak * 0.6; /* the region is above the threshold, no cell reaches 2x */
+    p = band_run(&c, W, H, &mem);
+    printf("best cell %.1f, evidence_z %.1f: %d regions with the core rule\n", zpeak,
+           c.evidence_z, p->regions.n);
+    assert_int_equal(p->regions.n, 0);
+    free(mem);
+    c.need_core = 0;
+    p = band_run(&c, W, H, &mem);
+    assert_true(p->regions.n >= 1);
+    assert_true(p->regions.reg[0].z_peak < 2 * c.evidence_z);
+    free(mem);
+}
+
 /* A lookup table whose ground raster is within the block's cells but longer
  * a side than the ground shoreline's buffers was used, and then every flow
  * frame failed with "value out of range" (found by fuzz/fuzz_lut.c): it is
@@ -297,6 +374,7 @@ int main(void)
         cmocka_unit_test(test_block_is_exact_and_guarded),
         cmocka_unit_test(test_offshore_band_is_found),
         cmocka_unit_test(test_offshore_band_current),
+        cmocka_unit_test(test_current_margin_and_core),
         cmocka_unit_test(test_ground_raster_must_fit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
