@@ -40,17 +40,17 @@ typedef struct {
     double texture_contrast; /* mean |texture| the gain aims at, 0 = gain 1 */
     int presmooth;           /* 5x5 binomial pre-smoothing of the grey frames */
     int warm_start;
-    double beta;                        /* second-order (HOR) smoothness weight, grey levels */
-    int levels, warps;                  /* pyramid levels, warps per level */
-    int median;                         /* 3x3 median of the flow after each warp */
-    double omega;                       /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
-    double robust;                      /* hs + SOR, warped levels: edge-stopping smoothness */
-    double gradient;                    /* hs: gradient constancy weight (0 = off) */
-    double brightness;                  /* hs with gradient: the brightness term's weight */
-    double gradient_zeta;               /* hs with gradient: its normalisation, grey/px^2 */
-    int lk_radius;                      /* Lucas-Kanade window radius, px */
-    double lk_min_eig;                  /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
-    double conf_min;                    /* the fusion ignores flow with less confidence, 0..1; -1 = auto */
+    double beta;          /* second-order (HOR) smoothness weight, grey levels */
+    int levels, warps;    /* pyramid levels, warps per level */
+    int median;           /* 3x3 median of the flow after each warp */
+    double omega;         /* hs: 0 = Jacobi, 1 .. 1.99 = red-black SOR */
+    double robust;        /* hs + SOR, warped levels: edge-stopping smoothness */
+    double gradient;      /* hs: gradient constancy weight (0 = off) */
+    double brightness;    /* hs with gradient: the brightness term's weight */
+    double gradient_zeta; /* hs with gradient: its normalisation, grey/px^2 */
+    int lk_radius;        /* Lucas-Kanade window radius, px */
+    double lk_min_eig;    /* Lucas-Kanade eigenvalue test, (grey/px)^2 */
+    double conf_min;      /* the fusion ignores flow with less confidence, 0..1; -1 = auto */
     double conf_texture, conf_residual; /* the confidence's scales */
     /* [mask] */
     double water_hue_min, water_hue_max; /* degrees */

@@ -804,8 +804,9 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     p->st.flow_frames++;
     p->band_in.qx = comp ? (int32_t)lround(cx * RW_QF_ONE) : 0;
     p->band_in.qy = comp ? (int32_t)lround(cy * RW_QF_ONE) : 0;
-    double conf_min = p->cfg.conf_min >= 0 ? p->cfg.conf_min
-                      : p->cfg.fusion_mode == RW_FUSION_CURRENT ? 0 : 0.05; /* -1: auto */
+    double conf_min = p->cfg.conf_min >= 0                      ? p->cfg.conf_min
+                      : p->cfg.fusion_mode == RW_FUSION_CURRENT ? 0
+                                                                : 0.05; /* -1: auto */
     int cmin = conf_min > 0 ? (int)(conf_min * 255.0 + 0.5) : 0;
     p->band_in.cmin = cmin > 255 ? 255 : cmin;
     rw_run_bands(&p->runner, p->nbands, after_flow_band, p);
@@ -1157,8 +1158,7 @@ int rw_pipeline_update_regions(rw_pipeline *p)
          * cell at twice the evidence its existence */
         double zcore = p->cfg.need_core ? 2 * p->cfg.evidence_z : -INFINITY;
         for (int r = 0; r < p->regions.n; r++)
-            if (p->regions.reg[r].aspect >= p->cfg.min_aspect &&
-                p->regions.reg[r].z_peak >= zcore)
+            if (p->regions.reg[r].aspect >= p->cfg.min_aspect && p->regions.reg[r].z_peak >= zcore)
                 p->regions.reg[keep++] = p->regions.reg[r];
         p->regions.n = keep;
     }

@@ -300,8 +300,8 @@ static void test_current_margin_and_core(void **state)
     c.margin_px = 16;
     c.evidence_z = zpeak * 0.6; /* the region is above the threshold, no cell reaches 2x */
     p = band_run(&c, W, H, &mem);
-    printf("best cell %.1f, evidence_z %.1f: %d regions with the core rule\n", zpeak,
-           c.evidence_z, p->regions.n);
+    printf("best cell %.1f, evidence_z %.1f: %d regions with the core rule\n", zpeak, c.evidence_z,
+           p->regions.n);
     assert_int_equal(p->regions.n, 0);
     free(mem);
     c.need_core = 0;

@@ -57,6 +57,13 @@ LONG_CONFIGS = ("share", "current")
 # Controls: scenes with renderer options (counted with the scenes without a
 # rip when their truth has no rip pixel): straight's channel without its rip
 CONTROLS = [("straight", 1, ["--rip-scale", "0"], "rip0")]
+# A held-out seed: the defaults were chosen on SCENES' seeds; these clips
+# were rendered after the choice, and nothing was tuned on them
+HELDOUT_SEED = 4
+HELDOUT = [(n, HELDOUT_SEED, [], "") for n in ("straight", "two", "oblique", "weak", "onset",
+                                             "nadir", "glint", "overcast", "calm", "longshore")] + \
+    [("straight", HELDOUT_SEED, ["--rip-scale", "0"], "rip0")]
+HELDOUT_CONFIGS = ("share", "current")
 PICTURE_SCENE = ("straight", 1, "current")
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
@@ -188,26 +195,21 @@ def pictures(work, img):
             pngscale.scale(src, os.path.join(img, "surf-%s-%s.png" % (name, f)), 2)
 
 
-def write_doc(path, results, long_results, configs, seconds, frames):
-    L = []
-    L.append("# Detection on scenes ripwatch did not make")
-    L.append("")
-    L.append(TEXT["intro"])
-    L.append("")
-    L.append("## Summary")
-    L.append("")
+def summary_rows(L, results, configs):
     L.append("| configuration | area under the PR curve (mean over rip scenes) | rip scenes with a "
              "region on the rip | ... with an alert on the rip | regions / alerts off the rip "
              "(all scenes) | regions / alerts on the scenes without a rip |")
     L.append("| --- | --- | --- | --- | --- | --- |")
     for key, label, _ in configs:
         m = summary(results, key)
+        if not m["n_rip"] and not m["n_neg"]:
+            continue
         L.append("| %s | %s | %d of %d | %d of %d | %d / %d | %d / %d (%.4f km^2 h of sea watched) |" % (
             label, fmt(m["auc_mean"]), m["found"], m["n_rip"], m["alerted"], m["n_rip"],
             m["false_regions"], m["false_alerts"], m["neg_regions"], m["neg_alerts"], m["km2h"]))
-    L.append("")
-    L.append("## Per scene")
-    L.append("")
+
+
+def scene_rows(L, results):
     L.append("| scene | configuration | AUC | regions on / off the rip | alerts on / off | first "
              "alert on the rip after its onset | mean offshore current of the region, m/s "
              "(truth) |")
@@ -221,6 +223,30 @@ def write_doc(path, results, long_results, configs, seconds, frames):
         L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s |" % (
             r["scene"], r["seed"], r["config"], fmt(r["auc"]), r["regions_on"], r["regions_off"],
             r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur))
+
+
+def write_doc(path, results, long_results, held_results, configs, seconds, frames):
+    L = []
+    L.append("# Detection on scenes ripwatch did not make")
+    L.append("")
+    L.append(TEXT["intro"])
+    L.append("")
+    L.append("## Summary")
+    L.append("")
+    summary_rows(L, results, configs)
+    L.append("")
+    L.append("## Per scene")
+    L.append("")
+    scene_rows(L, results)
+    if held_results:
+        L.append("")
+        L.append("## A held-out seed")
+        L.append("")
+        L.append(TEXT["held"])
+        L.append("")
+        summary_rows(L, held_results, configs)
+        L.append("")
+        scene_rows(L, held_results)
     if long_results:
         L.append("")
         L.append("## Time from a rip's onset to its first alert")
@@ -241,7 +267,7 @@ def write_doc(path, results, long_results, configs, seconds, frames):
     L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
              "docs`%s; %s on this 2-core machine)." % (
                  (", --frames %d" % frames) if frames else "",
-                 "about 40 minutes" if seconds is None else "%.0f s" % seconds))
+                 "about 55 minutes" if seconds is None else "%.0f s" % seconds))
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
 
@@ -267,6 +293,11 @@ TEXT = {
         "`ripwatch run` uses by default (`fusion.window_s` 60 s: an exponential window of 51 s, "
         "the power of two of flow frames below it), so that the record before the onset fades "
         "as it would on a drone that has been watching for a while. The issue's bound is 90 s."),
+    "held": (
+        "The defaults (the evidence's threshold and core, the frame's margin, the flow over "
+        "smooth water) were chosen on the seeds above. Seed %d of every scene (and of "
+        "straight's control) was rendered after that choice and nothing was tuned on it: "
+        "the paper's share of frames and the default only." % HELDOUT_SEED),
     # the prose after the tables: tools/detection_notes.md
 }
 
@@ -283,6 +314,7 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--no-doc", action="store_true", help="numbers only (JSON), no page")
     ap.add_argument("--no-long", action="store_true", help="without the LONG clips")
+    ap.add_argument("--no-heldout", action="store_true", help="without the held-out seed")
     ap.add_argument("--reuse", action="store_true",
                     help="keep clips, videos and replays already in --work (same binaries); "
                          "run only what is missing")
@@ -301,18 +333,23 @@ def main():
     results, long_results = [], []
     t0 = time.time()
     frames0 = a.frames or FRAMES
-    jobs = [(name, seed, frames0, [], None, [], "") for name, seed in scenes]
+    jobs = [(name, seed, frames0, [], None, [], "", "main") for name, seed in scenes]
     if not a.scenes and not a.seeds:
-        jobs += [(name, seed, frames0, [], None, sargs, suffix)
+        jobs += [(name, seed, frames0, [], None, sargs, suffix, "main")
                  for name, seed, sargs, suffix in CONTROLS]
     if not a.no_long and not a.scenes and not a.frames:
-        jobs += [j + ([], "") for j in LONG]
-    for name, seed, frames, extra, label, sargs, suffix in jobs:
+        jobs += [j + ([], "", "long") for j in LONG]
+    if not a.no_heldout and not a.scenes and not a.seeds:
+        jobs += [(name, seed, frames0, [], None, sargs, suffix, "held")
+                 for name, seed, sargs, suffix in HELDOUT]
+    held_results = []
+    for name, seed, frames, extra, label, sargs, suffix, group in jobs:
+        only = LONG_CONFIGS if group == "long" else HELDOUT_CONFIGS if group == "held" else None
         tag = "%s-%d" % (name, seed) + ("-%d" % frames if frames != FRAMES else "") + \
             ("-" + suffix if suffix else "")
         clip = os.path.join(work, tag)
         outs = [os.path.join(work, "%s-%s" % (tag, key)) for key, _, _ in configs
-                if not label or key in LONG_CONFIGS]
+                if not only or key in only]
         if not outs:
             continue
         video = os.path.join(clip, "video.y4m")
@@ -327,7 +364,7 @@ def main():
         todo = []
         for key, _, sets in configs:
             out = os.path.join(work, "%s-%s" % (tag, key))
-            if (label and key not in LONG_CONFIGS) or have_out[out]:
+            if (only and key not in only) or have_out[out]:
                 continue
             cmd = [os.path.join(a.build, "ripwatch"), "replay", video,
                    "--config", os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
@@ -338,7 +375,7 @@ def main():
         with concurrent.futures.ThreadPoolExecutor(max(1, min(len(todo), os.cpu_count() or 1))) as ex:
             list(ex.map(run, todo))
         for key, _, sets in configs:
-            if label and key not in LONG_CONFIGS:
+            if only and key not in only:
                 continue
             out = os.path.join(work, "%s-%s" % (tag, key))
             r = score(a.build, clip, out, scene)
@@ -349,6 +386,8 @@ def main():
                 r["label"] = label
                 r["onset_s"] = min(rp.get("onset_s", 0) for rp in scene["rips"])
                 long_results.append(r)
+            elif group == "held":
+                held_results.append(r)
             else:
                 results.append(r)
             print("%-10s %d %-8s auc %s regions on/off %d/%d alerts on/off %d/%d first %s s%s" %
@@ -359,13 +398,14 @@ def main():
             os.remove(video)
     if not a.no_doc:
         pictures(work, os.path.join(a.out, "img"))
-        write_doc(os.path.join(a.out, "detection.md"), results, long_results, configs,
-                  None if a.reuse else time.time() - t0, a.frames)
+        write_doc(os.path.join(a.out, "detection.md"), results, long_results, held_results,
+                  configs, None if a.reuse else time.time() - t0, a.frames)
     jpath = a.json or os.path.join(a.build, "detection.json")
     with open(jpath, "w") as f:
-        json.dump({"results": results, "long": long_results, "seconds": time.time() - t0}, f,
-                  indent=1)
-    print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results) + len(long_results),
+        json.dump({"results": results, "long": long_results, "heldout": held_results,
+                   "seconds": time.time() - t0}, f, indent=1)
+    print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results) + len(long_results) +
+                                                      len(held_results),
                                                       time.time() - t0, jpath))
     if not a.work:
         shutil.rmtree(work, ignore_errors=True)

@@ -50,7 +50,7 @@ sys.exit(0 if near else 1)
 PY
 check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 
-# 2. Two rips: both found (three regions), AUC >= 0.86 (measured 0.885).
+# 2. Two rips: both found (two regions), AUC >= 0.87 (measured 0.893).
 "$B/ripwatch-synth" --scene two-rips --seed 3 --frames 450 --out "$T/two" >/dev/null
 "$B/ripwatch" replay "$T/two/video.y4m" --out "$T/two/out" --quiet 2>/dev/null
 "$B/ripwatch-eval" --likelihood "$T/two/out/likelihood.pgm" --truth "$T/two/truth_rip.pgm" \
@@ -58,7 +58,7 @@ check "one-rip: largest region at the true rip" [ $? -eq 0 ]
 auc2=$(json "$T/two/eval.json" "d['auc_pr']")
 n2=$(json "$T/two/out/rips.json" "len(d['regions'])")
 echo "  two-rips: auc_pr $auc2, regions $n2"
-check "two-rips auc_pr >= 0.86" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.86 else 1)"
+check "two-rips auc_pr >= 0.87" python3 -c "import sys; sys.exit(0 if $auc2 >= 0.87 else 1)"
 check "two-rips: at least two regions" [ "$n2" -ge 2 ]
 
 # 3. No rip: no region.
