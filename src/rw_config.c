@@ -249,7 +249,7 @@ static const rw_key keys[] = {
      "mode current: pixels this near the frame's edge give no sample: there the flow's "
      "smoothness, its texture filter and the shore's distance transform are cut by the "
      "frame, and the mean current can read offshore where none flows (docs/evidence.md). "
-     "0 = every pixel."},
+     "At most an eighth of the working frame's shorter side. 0 = every pixel."},
     {"timex", "reach_m", K_DBL, OFF(timex_reach_m), 25, 1, 1000, "m", NULL,
      "The time-averaged foam (Argus timex) shows a rip channel as a gap in the bright band "
      "of breaking: a pixel's gap score is how much brighter the band is within this distance "

@@ -721,10 +721,11 @@ static void after_flow_band(void *arg, int b, int nb)
     /* Mode current: no samples near the frame's edge, where the flow's
      * smoothness and texture filter and the shore's distance transform are
      * cut by the frame. */
+    int w = p->w, h = p->h;
     int mg = p->cfg.fusion_mode == RW_FUSION_CURRENT ? p->cfg.margin_px : 0;
+    mg = rw_clampi(mg, 0, (w < h ? w : h) / 8); /* a small frame keeps its middle */
     if (mg > 0) {
-        int w = p->w, h = p->h, y0 = (int)(o / (size_t)w), y1 = (int)((o + m) / (size_t)w);
-        int side = 2 * mg < w ? mg : (w + 1) / 2;
+        int y0 = (int)(o / (size_t)w), y1 = (int)((o + m) / (size_t)w), side = mg;
         for (int y = y0; y < y1; y++) {
             uint8_t *row = p->mask.valid + (size_t)y * w;
             if (y < mg || y >= h - mg) {

@@ -21,7 +21,9 @@ with its camera pose under each configuration of CONFIGS. Per run:
 
 and over the scenes without a rip the false alarms: regions and alerts per
 km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
-from a rip's onset to its first alert at the live default window. With the
+from a rip's onset to its first alert at the live default window; HELDOUT a
+seed of every scene that nothing was tuned on; WATCH three 5-minute watches
+without a rip at the live window, the renderer piped into the replay. With the
 page, the straight scene's pictures go to OUT/img (halved, tools/pngscale.py).
 --reuse keeps the clips (their videos too) and the replays already in --work
 (same binaries only) and runs only what is missing.
@@ -64,6 +66,12 @@ HELDOUT = [(n, HELDOUT_SEED, [], "") for n in ("straight", "two", "oblique", "we
                                              "nadir", "glint", "overcast", "calm", "longshore")] + \
     [("straight", HELDOUT_SEED, ["--rip-scale", "0"], "rip0")]
 HELDOUT_CONFIGS = ("share", "current")
+# Long watches without a rip, for the false-alarm rate: 5 minutes each with
+# the live default window, the default only; rendered straight into the
+# replay (a pipe: 9000 frames at 960x540 would be 7 GB of Y4M)
+WATCH_FRAMES = 9000
+WATCH = [("calm", 5, [], ""), ("longshore", 5, [], ""), ("straight", 5, ["--rip-scale", "0"], "rip0")]
+WATCH_SETS = ["fusion.window_s=60"]
 PICTURE_SCENE = ("straight", 1, "current")
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
@@ -149,6 +157,34 @@ def score(build, clip, out, scene):
     return res
 
 
+def watch(build, work, name, seed, sargs, suffix, reuse):
+    """One long watch without a rip: the clip's files (its first frame
+    only), then the renderer's frames piped into the replay."""
+    tag = "%s-%d-%d" % (name, seed, WATCH_FRAMES) + ("-" + suffix if suffix else "")
+    clip, out = os.path.join(work, tag), os.path.join(work, tag + "-current")
+    surf = [os.path.join(build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
+            "--out", clip] + sargs
+    if not (reuse and os.path.exists(os.path.join(out, "rips.json"))):
+        run(surf + ["--frames", "1"])  # pose.ini, the masks, scene.json
+        cmd = [os.path.join(build, "ripwatch"), "replay", "-", "--config",
+               os.path.join(clip, "pose.ini"), "--out", out, "--quiet"]
+        for x in WATCH_SETS:
+            cmd += ["--set", x]
+        src = subprocess.Popen(surf + ["--frames", str(WATCH_FRAMES), "--video", "-"],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        r = subprocess.run(cmd, stdin=src.stdout, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+        src.stdout.close()
+        if src.wait() != 0 or r.returncode != 0:
+            sys.stderr.write("evaluate_rips: the watch %s failed (%d, %d): %s\n" % (
+                tag, src.returncode, r.returncode, r.stderr.strip()[-800:]))
+            sys.exit(1)
+    res = score(build, clip, out, json.load(open(os.path.join(clip, "scene.json"))))
+    res.update({"scene": name + (" " + " ".join(sargs) if sargs else ""), "seed": seed,
+                "config": "current", "rips": 0})
+    return res
+
+
 def clip_complete(clip):
     """Whether clip/video.y4m holds every frame scene.json states."""
     v = os.path.join(clip, "video.y4m")
@@ -195,6 +231,17 @@ def pictures(work, img):
             pngscale.scale(src, os.path.join(img, "surf-%s-%s.png" % (name, f)), 2)
 
 
+def poisson_upper(k):
+    """One-sided 95 % upper bound on a Poisson mean after k events (exact:
+    the mean whose P(X <= k) is 0.05; 3.0 for k = 0)."""
+    lo, hi = 0.0, 10.0 + 5 * k
+    for _ in range(100):
+        mid = (lo + hi) / 2
+        p = sum(math.exp(-mid) * mid ** i / math.factorial(i) for i in range(k + 1))
+        lo, hi = (mid, hi) if p > 0.05 else (lo, mid)
+    return hi
+
+
 def summary_rows(L, results, configs):
     L.append("| configuration | area under the PR curve (mean over rip scenes) | rip scenes with a "
              "region on the rip | ... with an alert on the rip | regions / alerts off the rip "
@@ -225,7 +272,8 @@ def scene_rows(L, results):
             r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur))
 
 
-def write_doc(path, results, long_results, held_results, configs, seconds, frames):
+def write_doc(path, results, long_results, held_results, watch_results, configs, seconds,
+              frames):
     L = []
     L.append("# Detection on scenes ripwatch did not make")
     L.append("")
@@ -260,6 +308,27 @@ def write_doc(path, results, long_results, held_results, configs, seconds, frame
             L.append("| %s (onset at %.0f s) | %s | %s | %d / %d | %d / %d |" % (
                 r["label"], r["onset_s"], r["config"], fmt(r["first_alert_after_onset_s"], "%.1f s"),
                 r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"]))
+    if watch_results:
+        L.append("")
+        L.append("## False alarms over longer watches")
+        L.append("")
+        L.append(TEXT["watch"])
+        L.append("")
+        L.append("| clip | watched | sea in view | regions at the end | alerts raised |")
+        L.append("| --- | --- | --- | --- | --- |")
+        for r in watch_results:
+            L.append("| %s %d | %.0f s | %.4f km^2 | %d | %d |" % (
+                r["scene"], r["seed"], r["seconds"], r["sea_km2"], r["regions_off"],
+                r["alerts_off"]))
+        km2h = sum(r["sea_km2"] * r["seconds"] / 3600 for r in watch_results)
+        alerts = sum(r["alerts_off"] for r in watch_results)
+        hours = sum(r["seconds"] for r in watch_results) / 3600
+        L.append("")
+        L.append("Together %.0f s, %.4f km^2 h of sea: %d alerts, %s per hour of watching "
+                 "(95 %% upper bound %.1f by %s)." % (
+                     hours * 3600, km2h, alerts, fmt(alerts / hours, "%.1f"),
+                     poisson_upper(alerts) / hours,
+                     "the rule of three" if alerts == 0 else "the Poisson bound"))
     L.append("")
     with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "detection_notes.md")) as f:
         L.append(f.read().rstrip("\n"))
@@ -267,7 +336,7 @@ def write_doc(path, results, long_results, held_results, configs, seconds, frame
     L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
              "docs`%s; %s on this 2-core machine)." % (
                  (", --frames %d" % frames) if frames else "",
-                 "about 55 minutes" if seconds is None else "%.0f s" % seconds))
+                 "about 75 minutes" if seconds is None else "%.0f s" % seconds))
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
 
@@ -298,6 +367,11 @@ TEXT = {
         "smooth water) were chosen on the seeds above. Seed %d of every scene (and of "
         "straight's control) was rendered after that choice and nothing was tuned on it: "
         "the paper's share of frames and the default only." % HELDOUT_SEED),
+    "watch": (
+        "The 60 s clips without a rip are little watching. These are watched for 5 minutes "
+        "each, with the live default window (`fusion.window_s` 60), as a drone hovering over "
+        "a beach would: calm and longshore seed 5 and straight's channel with its current "
+        "switched off (seed 5), the default only. Every region and alert is a false alarm."),
     # the prose after the tables: tools/detection_notes.md
 }
 
@@ -315,6 +389,7 @@ def main():
     ap.add_argument("--no-doc", action="store_true", help="numbers only (JSON), no page")
     ap.add_argument("--no-long", action="store_true", help="without the LONG clips")
     ap.add_argument("--no-heldout", action="store_true", help="without the held-out seed")
+    ap.add_argument("--no-watch", action="store_true", help="without the long watches")
     ap.add_argument("--reuse", action="store_true",
                     help="keep clips, videos and replays already in --work (same binaries); "
                          "run only what is missing")
@@ -396,14 +471,21 @@ def main():
                    " (%s)" % label if label else ""), flush=True)
         if not a.reuse and os.path.exists(video):
             os.remove(video)
+    watch_results = []
+    if not a.no_watch and not a.scenes and not a.seeds and not a.frames:
+        with concurrent.futures.ThreadPoolExecutor(max(1, min(len(WATCH), os.cpu_count() or 1))) as ex:
+            watch_results = list(ex.map(lambda w: watch(a.build, work, *w, a.reuse), WATCH))
+        for r in watch_results:
+            print("%-10s %d watch    regions %d alerts %d over %.0f s" % (
+                r["scene"], r["seed"], r["regions_off"], r["alerts_off"], r["seconds"]), flush=True)
     if not a.no_doc:
         pictures(work, os.path.join(a.out, "img"))
         write_doc(os.path.join(a.out, "detection.md"), results, long_results, held_results,
-                  configs, None if a.reuse else time.time() - t0, a.frames)
+                  watch_results, configs, None if a.reuse else time.time() - t0, a.frames)
     jpath = a.json or os.path.join(a.build, "detection.json")
     with open(jpath, "w") as f:
         json.dump({"results": results, "long": long_results, "heldout": held_results,
-                   "seconds": time.time() - t0}, f, indent=1)
+                   "watch": watch_results, "seconds": time.time() - t0}, f, indent=1)
     print("evaluate_rips: %d runs in %.0f s -> %s" % (len(results) + len(long_results) +
                                                       len(held_results),
                                                       time.time() - t0, jpath))
