@@ -231,6 +231,11 @@ def pictures(work, img):
             pngscale.scale(src, os.path.join(img, "surf-%s-%s.png" % (name, f)), 2)
 
 
+def section(L, title, text):
+    """A section of the page: its heading and the prose before its tables."""
+    L.extend(["", "## " + title, "", text, ""])
+
+
 def poisson_upper(k):
     """One-sided 95 % upper bound on a Poisson mean after k events (exact:
     the mean whose P(X <= k) is 0.05; 3.0 for k = 0)."""
@@ -287,20 +292,12 @@ def write_doc(path, results, long_results, held_results, watch_results, configs,
     L.append("")
     scene_rows(L, results)
     if held_results:
-        L.append("")
-        L.append("## A held-out seed")
-        L.append("")
-        L.append(TEXT["held"])
-        L.append("")
+        section(L, "A held-out seed", TEXT["held"])
         summary_rows(L, held_results, configs)
         L.append("")
         scene_rows(L, held_results)
     if long_results:
-        L.append("")
-        L.append("## Time from a rip's onset to its first alert")
-        L.append("")
-        L.append(TEXT["long"])
-        L.append("")
+        section(L, "Time from a rip's onset to its first alert", TEXT["long"])
         L.append("| clip | configuration | first alert on the rip after its onset | regions on / "
                  "off the rip at the end | alerts on / off |")
         L.append("| --- | --- | --- | --- | --- |")
@@ -309,11 +306,7 @@ def write_doc(path, results, long_results, held_results, watch_results, configs,
                 r["label"], r["onset_s"], r["config"], fmt(r["first_alert_after_onset_s"], "%.1f s"),
                 r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"]))
     if watch_results:
-        L.append("")
-        L.append("## False alarms over longer watches")
-        L.append("")
-        L.append(TEXT["watch"])
-        L.append("")
+        section(L, "False alarms over longer watches", TEXT["watch"])
         L.append("| clip | watched | sea in view | regions at the end | alerts raised |")
         L.append("| --- | --- | --- | --- | --- |")
         for r in watch_results:
