@@ -184,6 +184,36 @@ static void test_offshore_band_is_found(void **state)
 /* The same scene in mode current (the default): after fusion.min_watch_s
  * the middle band's mean current points offshore with evidence, the sides'
  * points onshore and has none; one region in the band. */
+/* The offshore band scene, 150 frames at 10 frames/s, with configuration
+ * c: the pipeline after its finish (mem to free). check_k >= 0: after that
+ * frame the regions are updated and there must be none, nor any
+ * likelihood. */
+static rw_pipeline *band_run(const rw_config *c, int W, int H, void **mem, int check_k)
+{
+    size_t need = rw_pipeline_need(c, W, H, 10);
+    *mem = malloc(need);
+    rw_pipeline *p;
+    assert_int_equal(rw_pipeline_init(&p, *mem, need, c, W, H, 10), RW_OK);
+    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
+            *V = malloc((size_t)W * H / 4);
+    rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
+    for (int k = 0; k < 150; k++) {
+        scene(Y, U, V, W, H, k, 0.35);
+        assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
+        if (k == check_k) {
+            assert_int_equal(rw_pipeline_update_regions(p), RW_OK);
+            assert_int_equal(p->regions.n, 0);
+            for (int i = 0; i < W * H; i++)
+                assert_int_equal(p->lik[i], 0);
+        }
+    }
+    assert_int_equal(rw_pipeline_finish(p), RW_OK);
+    free(Y);
+    free(U);
+    free(V);
+    return p;
+}
+
 static void test_offshore_band_current(void **state)
 {
     (void)state;
@@ -193,25 +223,10 @@ static void test_offshore_band_current(void **state)
     assert_int_equal(c.fusion_mode, RW_FUSION_CURRENT);
     c.min_area_px = 50;
     c.step = 5; /* flow.step: mode current keeps its own time base */
-    size_t need = rw_pipeline_need(&c, W, H, 10);
-    void *mem = malloc(need);
-    rw_pipeline *p;
-    assert_int_equal(rw_pipeline_init(&p, mem, need, &c, W, H, 10), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
-            *V = malloc((size_t)W * H / 4);
-    rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
-    for (int k = 0; k < 150; k++) {
-        scene(Y, U, V, W, H, k, 0.35);
-        assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
-        if (k == 80) { /* 8 s: not yet watched long enough, no evidence */
-            assert_int_equal(rw_pipeline_update_regions(p), RW_OK);
-            assert_int_equal(p->regions.n, 0);
-            for (int i = 0; i < W * H; i++)
-                assert_int_equal(p->lik[i], 0);
-        }
-    }
+    void *mem;
+    /* at 8 s: not yet watched long enough, no evidence */
+    rw_pipeline *p = band_run(&c, W, H, &mem, 80);
     assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s, not flow.step */
-    assert_int_equal(rw_pipeline_finish(p), RW_OK);
     double in, out;
     band_means(p, W, H, &in, &out);
     printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in,
@@ -228,32 +243,7 @@ static void test_offshore_band_current(void **state)
      * smoothing across the band's edges, under fusion.flow_gain) */
     assert_true(r->cur_w > 0.55 && r->cur_w < 0.75);
     assert_true(r->z_peak > 3 * c.evidence_z);
-    free(Y);
-    free(U);
-    free(V);
     free(mem);
-}
-
-/* The scene of test_offshore_band_current with configuration c: the
- * pipeline after its finish (mem to free). */
-static rw_pipeline *band_run(const rw_config *c, int W, int H, void **mem)
-{
-    size_t need = rw_pipeline_need(c, W, H, 10);
-    *mem = malloc(need);
-    rw_pipeline *p;
-    assert_int_equal(rw_pipeline_init(&p, *mem, need, c, W, H, 10), RW_OK);
-    uint8_t *Y = malloc((size_t)W * H), *U = malloc((size_t)W * H / 4),
-            *V = malloc((size_t)W * H / 4);
-    rw_frame f = {RW_PIX_YUV420, W, H, {Y, U, V}, {W, W / 2, W / 2}, 0};
-    for (int k = 0; k < 150; k++) {
-        scene(Y, U, V, W, H, k, 0.35);
-        assert_int_equal(rw_pipeline_push(p, &f), RW_OK);
-    }
-    assert_int_equal(rw_pipeline_finish(p), RW_OK);
-    free(Y);
-    free(U);
-    free(V);
-    return p;
 }
 
 static double cell_weight(const rw_pipeline *p, int x, int y)
@@ -278,7 +268,7 @@ static void test_current_margin_and_core(void **state)
     assert_int_equal(c.margin_px, 16);
     assert_int_equal(c.need_core, 1);
     void *mem;
-    rw_pipeline *p = band_run(&c, W, H, &mem);
+    rw_pipeline *p = band_run(&c, W, H, &mem, -1);
     for (int x = 0; x < 12; x += 4) /* cells wholly in the margin: left, right, top */
         for (int y = 20; y < 80; y += 4) {
             assert_true(cell_weight(p, x, y) == 0);
@@ -292,20 +282,20 @@ static void test_current_margin_and_core(void **state)
     free(mem);
 
     c.margin_px = 0; /* every pixel gives samples */
-    p = band_run(&c, W, H, &mem);
+    p = band_run(&c, W, H, &mem, -1);
     assert_true(cell_weight(p, 0, 40) > 0 && cell_weight(p, W - 1, 40) > 0 &&
                 cell_weight(p, 60, 0) > 0);
     free(mem);
 
     c.margin_px = 16;
     c.evidence_z = zpeak * 0.6; /* the region is above the threshold, no cell reaches 2x */
-    p = band_run(&c, W, H, &mem);
+    p = band_run(&c, W, H, &mem, -1);
     printf("best cell %.1f, evidence_z %.1f: %d regions with the core rule\n", zpeak, c.evidence_z,
            p->regions.n);
     assert_int_equal(p->regions.n, 0);
     free(mem);
     c.need_core = 0;
-    p = band_run(&c, W, H, &mem);
+    p = band_run(&c, W, H, &mem, -1);
     assert_true(p->regions.n >= 1);
     assert_true(p->regions.reg[0].z_peak < 2 * c.evidence_z);
     free(mem);
