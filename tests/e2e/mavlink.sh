@@ -48,6 +48,11 @@ region_dist() { # rips.json -> metres of the largest region's centroid from the 
 le() { python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) <= float(sys.argv[2]) else 1)" "$1" "$2"; }
 port() { python3 -c "import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])"; }
 
+# camera: the clip as a camera delivers it, one frame every 1/15 s on the
+# wall clock (the peer's events are timed in seconds; a file read as fast as
+# the machine allows would end before them).
+camera() { "$B/support/y4mloop" "$T/c/video.y4m:450" --fps 15; }
+
 # run NAME PEER_ARGS -- RIPWATCH_ARGS: the peer first (it sends first), then
 # ripwatch on the clip; the peer's JSON log in $T/NAME.jsonl.
 run() {
@@ -61,9 +66,9 @@ run() {
     local pp=$!
     PIDS="$PIDS $pp"
     sleep 0.5
-    "$B/ripwatch" run --config "$T/cam.ini" --source "$T/c/video.y4m" --out "$T/$name" \
+    camera | "$B/ripwatch" run --config "$T/cam.ini" --source - --out "$T/$name" \
         --set live.snapshot_s=1 "$@" >"$T/$name.log" 2>&1
-    RC=$?
+    RC=${PIPESTATUS[1]}
     kill "$pp" 2>/dev/null
     wait "$pp" 2>/dev/null
 }
@@ -72,7 +77,7 @@ js() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(s
 # 1. The pose from the link over UDP, a 1-degree yaw turn of the gimbal and
 #    the vehicle 3 s into the run.
 P=$(port)
-run udp --connect "udpout:127.0.0.1:$P" --duration 20 --yaw-turn-at 3.5 --yaw-turn-deg 1 -- \
+run udp --connect "udpout:127.0.0.1:$P" --duration 40 --yaw-turn-at 3.5 --yaw-turn-deg 1 -- \
     --mavlink "udp:127.0.0.1:$P"
 check "udp: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "udp: the pose came from the autopilot" grep -q "mavlink: udp:127.0.0.1:$P: pose from the autopilot: 26.79343[0-9] -80.03163[0-9], 45.0 m above the water, yaw 90.0 pitch -50.0 (gimbal)" "$T/udp.log"
@@ -123,7 +128,7 @@ P=$(port)
 MP=$(python3 -c "import socket; s=socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
 (sleep 5; "$B/support/mbprobe" --port "tcp:127.0.0.1:$MP" --status >"$T/stale.mb" 2>&1) &
 PIDS="$PIDS $!"
-run stale --connect "udpout:127.0.0.1:$P" --duration 20 --stop-pose-at 1.5 -- \
+run stale --connect "udpout:127.0.0.1:$P" --duration 40 --stop-pose-at 1.5 -- \
     --mavlink "udp:127.0.0.1:$P" --set mavlink.stale_s=0.5 --modbus "tcp:127.0.0.1:$MP"
 check "stale: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "stale: logged once, status.json says stale" bash -c "[ \$(grep -c 'no position from the autopilot' '$T/stale.log') -eq 1 ] && python3 -c \"import json; m=json.load(open('$T/stale/status.json'))['mavlink']; assert m['pose']=='stale' and m['frames_without_position']>0, m\""
@@ -143,7 +148,7 @@ PY
 # 3. Garbage every 0.5 s, the link dropped for 1.5 s, the vehicle rebooted;
 #    this time ripwatch sends first (udpout) and the peer listens.
 P=$(port)
-run faults --connect "udpin:127.0.0.1:$P" --duration 20 --garbage --drop-at 1.5 --drop-for 1.5 \
+run faults --connect "udpin:127.0.0.1:$P" --duration 40 --garbage --drop-at 1.5 --drop-for 1.5 \
     --reboot-at 4 -- --mavlink "udpout:127.0.0.1:$P"
 check "faults: ripwatch run exits 0" [ "$RC" -eq 0 ]
 check "faults: bad frames counted, the reboot followed, the pose fresh at the end" python3 - "$T/faults/status.json" <<'PY'
@@ -158,7 +163,8 @@ check "faults: the rip still within 10 m of the truth ($D m)" le "$D" 10
 # 4. Serial: a port that appears 2 s after ripwatch starts (a pseudo-terminal
 #    pair from socat; the peer on the other end at 921600 baud).
 if command -v socat >/dev/null; then
-    "$B/ripwatch" run --config "$T/cam.ini" --source "$T/c/video.y4m" --out "$T/ser" \
+    # (the camera's frames wait in the pipe until the pose has come)
+    camera | "$B/ripwatch" run --config "$T/cam.ini" --source - --out "$T/ser" \
         --set live.snapshot_s=1 --set live.reconnect_max_s=0.5 --mavlink "serial:$T/ttyA:921600" --duration 60 \
         >"$T/ser.log" 2>&1 &
     RP=$!
@@ -169,7 +175,7 @@ if command -v socat >/dev/null; then
     PIDS="$PIDS $SP"
     for _ in 1 2 3 4 5 6 7 8 9 10; do [ -e "$T/ttyB" ] && break; sleep 0.1; done
     "$PY" "$HERE/mav_autopilot.py" --srt "$T/c/video.srt" --fps 15 --log "$T/ser.jsonl" \
-        --connect "serial:$T/ttyB:921600" --duration 30 >"$T/ser.peer.log" 2>&1 &
+        --connect "serial:$T/ttyB:921600" --duration 45 >"$T/ser.peer.log" 2>&1 &
     PP=$!
     PIDS="$PIDS $PP"
     wait "$RP"

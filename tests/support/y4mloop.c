@@ -1,10 +1,15 @@
 /* y4mloop.c - a long Y4M stream made of looped clips, for the soak test
  * (tests/soak/soak.sh): ripwatch run reads it on standard input.
  *
- *   y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--hold]
+ *   y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]
  *
  * Writes the first clip's header, then for each argument FRAMES frames of
  * CLIP, looping over its frames (every clip must have the same header).
+ * With --fps, frame k is written no earlier than k / F seconds after the
+ * first (an absolute CLOCK_MONOTONIC schedule, so a slow reader does not
+ * make the stream drift): a camera delivering at its frame rate, for tests
+ * whose peers act on the wall clock (tests/e2e/mavlink.sh). Without it the
+ * frames go as fast as the reader takes them.
  * With --hold the stream stays open after the last frame until SIGTERM or
  * SIGINT (so the reader can be measured idle before it sees the end).
  * Clips are 4:2:0 Y4M files with plain "FRAME" markers, as ripwatch-synth
@@ -15,6 +20,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 typedef struct {
@@ -72,6 +78,21 @@ static int put(const char *p, size_t n)
     return 0;
 }
 
+/* Sleeps until T0 + K / FPS on CLOCK_MONOTONIC. */
+static void wait_frame(const struct timespec *t0, long k, double fps)
+{
+    double at = (double)t0->tv_sec + t0->tv_nsec * 1e-9 + (double)k / fps;
+    struct timespec ts;
+    ts.tv_sec = (time_t)at;
+    ts.tv_nsec = (long)((at - (double)ts.tv_sec) * 1e9);
+    if (ts.tv_nsec >= 1000000000L) {
+        ts.tv_sec++;
+        ts.tv_nsec -= 1000000000L;
+    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+    }
+}
+
 static void on_term(int sig)
 {
     (void)sig;
@@ -81,6 +102,7 @@ static void on_term(int sig)
 int main(int argc, char **argv)
 {
     int hold = 0, nseg = 0;
+    double fps = 0;
     clip c[16];
     long frames[16];
     signal(SIGPIPE, SIG_IGN);
@@ -89,9 +111,18 @@ int main(int argc, char **argv)
             hold = 1;
             continue;
         }
+        if (!strcmp(argv[i], "--fps") && i + 1 < argc) {
+            char *end;
+            fps = strtod(argv[++i], &end);
+            if (*end || !(fps > 0 && fps <= 1000)) {
+                fprintf(stderr, "y4mloop: --fps %s: not a frame rate in (0, 1000]\n", argv[i]);
+                return 2;
+            }
+            continue;
+        }
         char *colon = strrchr(argv[i], ':');
         if (!colon || nseg == 16) {
-            fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--hold]\n");
+            fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]\n");
             return 2;
         }
         *colon = '\0';
@@ -105,13 +136,18 @@ int main(int argc, char **argv)
         nseg++;
     }
     if (nseg == 0) {
-        fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--hold]\n");
+        fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]\n");
         return 2;
     }
     if (put(c[0].data, c[0].head_len))
         return 0;
+    struct timespec t0;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    long sent = 0;
     for (int s = 0; s < nseg; s++) {
-        for (long k = 0; k < frames[s]; k++) {
+        for (long k = 0; k < frames[s]; k++, sent++) {
+            if (fps > 0)
+                wait_frame(&t0, sent, fps);
             const char *f =
                 c[s].data + c[s].head_len + (size_t)(k % (long)c[s].nframes) * c[s].frame_len;
             if (put(f, c[s].frame_len))
