@@ -189,7 +189,7 @@ $(B)/obj/%.o: %.c
 FLOW_OPT ?= -O3
 PIXEL_SRC := $(wildcard src/rw_hs*.c) src/rw_fixed.c src/rw_fixed_avx2.c src/rw_fixed_neon.c src/rw_plane.c \
   $(wildcard src/rw_flow*.c) src/rw_convert.c src/rw_convert_neon.c src/rw_mask.c \
-  src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_current.c src/rw_timex.c src/rw_picture.c src/rw_pipeline.c src/rw_shore.c
+  src/rw_texture.c src/rw_motion.c src/rw_activity.c src/rw_fusion.c src/rw_current.c src/rw_timex.c src/rw_glare.c src/rw_picture.c src/rw_pipeline.c src/rw_shore.c
 $(patsubst %.c,$(B)/obj/%.o,$(PIXEL_SRC)): CFLAGS_ += $(FLOW_OPT)
 
 $(B)/obj/%.o: %.cpp

@@ -86,6 +86,11 @@ typedef struct {
     int margin_px;           /* mode current: no samples this near the frame's edge */
     /* [timex] */
     double timex_reach_m, timex_reach_px; /* gap search along the shore */
+    /* [glare] */
+    int glare_level;       /* V at which a flickering pixel is glitter */
+    double glare_rate_min; /* glint births per pixel per second of a block under glitter */
+    int glare_block_px;    /* the blocks' side, working px */
+    double glare_warn;     /* share of the sea under glitter that is reported */
     /* [motion] */
     int motion_compensate;    /* remove the camera's global image motion */
     int motion_radius_px;     /* search range between consecutive frames, working px */

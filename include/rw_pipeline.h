@@ -31,6 +31,7 @@
 #include "rw_runner.h"
 #include "rw_shore.h"
 #include "rw_texture.h"
+#include "rw_glare.h"
 #include "rw_timex.h"
 
 typedef struct {
@@ -54,6 +55,9 @@ typedef struct {
     double cue_agreement;   /* IoU of the colour and motion water masks, last split */
     double cue_cover;       /* share of the motion cue's water that colour calls water */
     double cue_separation;  /* the motion cue's Otsu separation, last split */
+    /* sun glitter ([glare]; rw_pipeline_glare) */
+    double glare_cover; /* share of the sea in view under glitter */
+    long glare_sea_px;  /* the sea pixels it is a share of */
 } rw_pipeline_stats;
 
 #define RW_PIPE_MAX_RING 64 /* flow slots: step + 1 (step <= 60) */
@@ -79,11 +83,14 @@ typedef struct rw_pipeline {
     rw_current_cell *cur_st; /* each cell's statistics at the last update (its regions read them) */
     rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
     uint8_t *cur_ex, *cur_reach;
-    long cur_geom_at;              /* shore updates + re-anchors when it was last set */
-    rw_timex timex;                /* the time-averaged foam (both modes) */
-    uint16_t *gap;                 /* its gap score per pixel (update_regions), Q8 */
-    rw_q14_t *shore_tx, *shore_ty; /* the shore's direction in the image (anchor), Q14 */
-    uint8_t *ones, *afoam, *aseen; /* scratch: the foam and the frame in anchor pixels */
+    long cur_geom_at;                  /* shore updates + re-anchors when it was last set */
+    rw_timex timex;                    /* the time-averaged foam (both modes) */
+    rw_timex glare;                    /* sun glitter's births (frame pixels, rw_glare.h) */
+    uint8_t *glare_prev, *glare_flick; /* the last frame's V; this frame's births */
+    uint8_t *glare_mask;               /* sea under glitter (rw_pipeline_glare), 0/255 */
+    uint16_t *gap;                     /* its gap score per pixel (update_regions), Q8 */
+    rw_q14_t *shore_tx, *shore_ty;     /* the shore's direction in the image (anchor), Q14 */
+    uint8_t *ones, *afoam, *aseen;     /* scratch: the foam and the frame in anchor pixels */
     rw_regions regions;
     rw_texture tex;   /* what the flow sees (cfg.texture_px > 0) */
     rw_activity act;  /* the colour-free water cue (cfg.water_cue != colour) */
@@ -141,6 +148,7 @@ typedef struct rw_pipeline {
         const rw_q14_t *ox, *oy;
         const uint8_t *valid;
         int32_t qx, qy; /* the camera's part of the flow, Q10 */
+        int gsx, gsy;   /* the glint test: the camera's motion since the last frame, px */
         int cmin;       /* the confidence's minimum (0: none) */
         int reach;      /* the timex gap's reach, px */
         int min_frames; /* the timex fraction's minimum of frames seen */
@@ -195,6 +203,10 @@ int rw_pipeline_use_lut(rw_pipeline *p, int k);
  * with p->cfg.threshold and p->cfg.min_area_px; no input-size images. Does
  * not change what later frames or rw_pipeline_finish compute. */
 int rw_pipeline_update_regions(rw_pipeline *p);
+
+/* The sea under sun glitter now: p->glare_mask and p->st.glare_cover
+ * from the flicker rates so far and the last frame's sea (rw_glare.h). */
+void rw_pipeline_glare(rw_pipeline *p);
 
 /* The timex gap score per pixel (p->gap, in the anchor's pixels) from the
  * time-averaged foam and the last fused frame's offshore direction, for

@@ -75,12 +75,15 @@ static void usage(FILE *f)
         "                  evidence that each cell's mean current flows offshore\n"
         "                  ([fusion] mode = current; mode = share: the paper's share\n"
         "                  of frames); none before fusion.min_watch_s (10 s)\n"
+        "  glare.pgm       255 on the sea under sun glitter, where a rip can go\n"
+        "                  unseen (a warning line when it is [glare] warn of the sea)\n"
         "  heatmap.png     the likelihood as a colour map over the first frame\n"
         "  current.png     the mean current as arrows, coloured by its evidence\n"
         "  drifters.png    virtual drifters carried 120 s by the mean current\n"
         "  timex.png       the time-averaged foam and its gaps along the shore\n"
         "  rips.json       the rip regions (evidence, mean current), every alert\n"
-        "                  of the run, and the parameters used\n"
+        "                  of the run, the sea's share under glitter, and the\n"
+        "                  parameters used\n"
         "  rips.geojson    the rip regions as polygons (with a camera pose)\n"
         "The working size is [input] max_side (480) as configured: replay is never\n"
         "calibrated like ripwatch run, so its outputs do not depend on the machine.\n"
@@ -426,6 +429,9 @@ static int cmd_replay(int argc, char **argv)
             rw_alertfeed_alerts(af)->raised_total == 1 ? "" : "s",
             p->st.used_fallback ? "not found, land-side image edge used" : "found", where,
             o.out_dir, wrc ? " (NOT all written)" : "");
+    char glare[300];
+    if (rw_output_glare_note(p, glare, sizeof glare))
+        fprintf(stderr, "ripwatch: %s: %s\n", o.input, glare);
     if (app.mb) {
         rw_modbus_feed_final(app.mb, p, status == 3 ? RW_STATE_ERROR : RW_STATE_FINISHED);
         long na = rw_alertfeed_alerts(af)->raised_total;

@@ -368,21 +368,23 @@ static int write_status(const live *L, double uptime)
                  st.reboots, st.reopens, st.texts_sent, st.texts_dropped, L->pose_ri.lut_rebuilds,
                  L->pose_ri.frames_without_position, me);
     }
-    int n = snprintf(
-        buf, sizeof buf,
-        "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
-        "\"error\": %s, "
-        "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
-        "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
-        "\"regions\": %d, \"frame_ms\": %.4f, \"frame_cpu_ms\": %.4f, "
-        "\"working\": {\"width\": %d, \"height\": %d, \"max_side\": %d, "
-        "\"chosen\": \"%s\"%s%s}%s}\n",
-        RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames, L->dropped_total,
-        L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s, L->app.p->window_frames,
-        L->app.p->regions.n, L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
-        L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0, L->app.p->w, L->app.p->h,
-        L->app.p->cfg.max_side, L->calib_json ? "calibration" : "config",
-        L->calib_json ? ", \"calibration\": " : "", L->calib_json ? L->calib_json : "", mav);
+    int n = snprintf(buf, sizeof buf,
+                     "{\"version\": \"%s\", \"source\": \"%s\", \"state\": \"%s\", \"reason\": %s, "
+                     "\"error\": %s, "
+                     "\"uptime_s\": %.1f, \"frames\": %ld, \"dropped\": %ld, \"reconnects\": %ld, "
+                     "\"snapshots\": %ld, \"window_s\": %.4g, \"window_frames\": %d, "
+                     "\"regions\": %d, \"glare_sea_fraction\": %.3f, \"frame_ms\": %.4f, "
+                     "\"frame_cpu_ms\": %.4f, "
+                     "\"working\": {\"width\": %d, \"height\": %d, \"max_side\": %d, "
+                     "\"chosen\": \"%s\"%s%s}%s}\n",
+                     RW_VERSION, L->source, state_text(L), why, esc, uptime, L->frames,
+                     L->dropped_total, L->reconnects, L->snapshots + 1, L->app.p->cfg.window_s,
+                     L->app.p->window_frames, L->app.p->regions.n, L->app.p->st.glare_cover,
+                     L->proc_frames ? 1e3 * L->proc_wall_s / L->proc_frames : 0.0,
+                     L->proc_frames ? 1e3 * L->proc_cpu_s / L->proc_frames : 0.0, L->app.p->w,
+                     L->app.p->h, L->app.p->cfg.max_side, L->calib_json ? "calibration" : "config",
+                     L->calib_json ? ", \"calibration\": " : "", L->calib_json ? L->calib_json : "",
+                     mav);
     return rw_file_write_atomic(path, buf, (size_t)n);
 }
 
@@ -413,6 +415,12 @@ static int snapshot(live *L, double t0)
         return rc;
     }
     rw_log_resolved("snapshot", "%s: snapshots written again", L->out_dir);
+    char glare[300];
+    if (rw_output_glare_note(L->app.p, glare, sizeof glare))
+        rw_log_limited(RW_LOG_WARN, "glare", "%s: %s", L->source, glare);
+    else if (L->app.p->st.glare_cover < 0.5 * L->app.p->cfg.glare_warn)
+        rw_log_resolved("glare", "%s: sun glitter now over %.0f %% of the sea in view", L->source,
+                        100 * L->app.p->st.glare_cover);
     L->snapshots++;
     L->proc_wall_s = L->proc_cpu_s = 0;
     L->proc_frames = 0;

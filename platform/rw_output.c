@@ -1,5 +1,6 @@
-/* rw_output.c - the output files of a run: likelihood.pgm, heatmap.png,
- * rips.json and (with a camera pose) rips.geojson, each written atomically. */
+/* rw_output.c - the output files of a run: likelihood.pgm, glare.pgm,
+ * heatmap.png, the pictures, rips.json and (with a camera pose)
+ * rips.geojson, each written atomically. */
 #include "rw_output.h"
 
 #include <errno.h>
@@ -14,6 +15,7 @@
 #include "rw_error.h"
 #include "rw_file.h"
 #include "rw_georip.h"
+#include "rw_heatmap.h"
 #include "rw_picture.h"
 #include "rw_pnm.h"
 
@@ -209,6 +211,9 @@ static int write_json(const char *path, const rw_pipeline *p, const rw_run_info 
             p->cfg.motion_compensate ? "true" : "false", p->st.motion_frames,
             p->st.motion_land_frames, p->st.cam_max_step, p->st.cam_path, p->anchor_sx,
             p->anchor_sy, p->st.reanchors);
+    fprintf(f, "  \"glare\": {\"sea_fraction\": %.3f, \"sea_px\": %ld, \"warned\": %s},\n",
+            p->st.glare_cover, p->st.glare_sea_px,
+            rw_output_glare_note(p, NULL, 0) ? "true" : "false");
     fprintf(f,
             "  \"shore\": {\"updates\": %ld, \"canny_points\": %d, \"fallback_edge\": %s, "
             "\"land_side\": \"%s\", \"structure_cells\": %ld",
@@ -323,6 +328,13 @@ int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char
     rc = rw_pnm_write(path, p->lik_full, p->in_w, p->in_h, 1);
     if (rc != RW_OK)
         out_fail(&e, "likelihood.pgm", "%s: %s", path, rw_strerror(rc));
+    /* the sea under sun glitter, at input size (the picture buffer is free
+     * until the pictures below) */
+    snprintf(path, sizeof path, "%s/glare.pgm", dir);
+    rw_resize_bilinear_u8(p->glare_mask, p->w, p->h, p->pic_rgb, p->in_w, p->in_h);
+    rc = rw_pnm_write(path, p->pic_rgb, p->in_w, p->in_h, 1);
+    if (rc != RW_OK)
+        out_fail(&e, "glare.pgm", "%s: %s", path, rw_strerror(rc));
     uint8_t *png;
     size_t png_len;
     snprintf(path, sizeof path, "%s/heatmap.png", dir);
@@ -384,4 +396,18 @@ int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char
     if (rc != RW_OK)
         out_fail(&e, "rips.json", "%s: %s", path, rw_strerror(rc));
     return e.n ? 4 : 0;
+}
+
+int rw_output_glare_note(const rw_pipeline *p, char *buf, size_t n)
+{
+    double warn = p->cfg.glare_warn;
+    if (!(warn > 0) || p->st.glare_cover < warn)
+        return 0;
+    if (buf && n)
+        snprintf(buf, n,
+                 "sun glitter over %.0f %% of the sea in view: a rip under it can go unseen "
+                 "(the glitter moves with the chop, not the water); turn the camera away "
+                 "from the sun",
+                 100 * p->st.glare_cover);
+    return 1;
 }

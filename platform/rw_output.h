@@ -36,4 +36,9 @@ typedef struct {
 int rw_output_write(const char *dir, rw_pipeline *p, const rw_run_info *ri, char *err,
                     size_t errlen);
 
+/* The warning when sun glitter covers at least [glare] warn of the sea in
+ * view (p->st.glare_cover, from the last rw_pipeline_update_regions): 1 and
+ * the text in buf, else 0 (warn 0: never). */
+int rw_output_glare_note(const rw_pipeline *p, char *buf, size_t n);
+
 #endif

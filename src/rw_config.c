@@ -256,6 +256,23 @@ static const rw_key keys[] = {
      "on both sides along the shore (with a camera pose; wider than half the widest channel)."},
     {"timex", "reach_px", K_DBL, OFF(timex_reach_px), 40, 1, 4096, "px (working)", NULL,
      "The same without a camera pose, in working pixels."},
+    {"glare", "level", K_INT, OFF(glare_level), 215, 31, 255, "V (0..255)", NULL,
+     "Sun glitter: a glint is born at a pixel when its brightness (V = max(R, G, B)) reaches "
+     "this from below level - 30 in the frame before (the camera's motion taken out); a glint "
+     "appears from dark water from one frame to the next, foam stays bright for seconds "
+     "(docs/evidence.md)."},
+    {"glare", "rate_min", K_DBL, OFF(glare_rate_min), 0.3, 0, 100, "per pixel per second", NULL,
+     "A block of the working frame is under glitter when glints are born on its sea pixels at "
+     "least this often (over the clip, or decayed over fusion.window_s). A breaking wave's "
+     "front lights a pixel up at most once a wave period (0.1-0.125 per second) and glitter "
+     "dozens of times more often. The glitter's texture moves with the chop, not the water: a "
+     "rip under it can go unseen, so glare.pgm, rips.json, status.json and the log report the "
+     "sea under glitter (docs/evidence.md)."},
+    {"glare", "block_px", K_INT, OFF(glare_block_px), 8, 1, 128, "px (working)", NULL,
+     "Side of the blocks the glitter rate is measured over."},
+    {"glare", "warn", K_DBL, OFF(glare_warn), 0.1, 0, 1, "share of the sea", NULL,
+     "A warning is logged when at least this share of the sea in view is under glitter (turn "
+     "the camera away from the sun); 0 = never."},
     {"motion", "compensate", K_INT, OFF(motion_compensate), 1, 0, 1, "0/1", NULL,
      "Remove the camera's own image motion (gimbal jitter, a hovering drone's drift or slow "
      "yaw): one global translation per frame, estimated on the land in view, is taken out of "

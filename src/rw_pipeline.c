@@ -84,6 +84,10 @@ static void layout(rw_pipeline *p, rw_arena *a)
     }
     rw_regions_layout(&p->regions, a, w, h, p->cfg.max_regions);
     rw_timex_layout(&p->timex, a, w, h, p->window_frames);
+    rw_timex_layout(&p->glare, a, w, h, p->window_frames);
+    p->glare_prev = rw_arena_alloc(a, n);
+    p->glare_flick = rw_arena_alloc(a, n);
+    p->glare_mask = rw_arena_alloc(a, n);
     p->gap = rw_arena_array(a, n, sizeof *p->gap);
     p->shore_tx = rw_arena_array(a, n, sizeof *p->shore_tx);
     p->shore_ty = rw_arena_array(a, n, sizeof *p->shore_ty);
@@ -234,6 +238,9 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
     rw_timex_reset(&p->timex);
+    rw_timex_reset(&p->glare);
+    memset(p->glare_prev, 0xFF, (size_t)p->w * p->h); /* the first frame: no flicker */
+    memset(p->glare_mask, 0, (size_t)p->w * p->h);
     memset(p->ones, 1, (size_t)p->w * p->h);
     memset(p->gap, 0, (size_t)p->w * p->h * sizeof *p->gap);
     memset(p->avg_u, 0, (size_t)p->w * p->h * sizeof *p->avg_u);
@@ -697,6 +704,16 @@ static void convert_mask_band(void *arg, int b, int nb)
                  p->band_cnt[b]);
 }
 
+/* Band b of the glint test against the last frame, followed by the
+ * camera's motion since it (band_in.gsx, gsy). */
+static void glare_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    int y0 = rw_band_lo(p->h, b, nb), y1 = rw_band_lo(p->h, b + 1, nb);
+    rw_glare_rows(p->conv.val, p->glare_prev, p->glare_flick, p->w, p->h, y0, y1, p->band_in.gsx,
+                  p->band_in.gsy, p->cfg.glare_level);
+}
+
 /* Band b of the per-pixel steps after the flow: the camera's part out of
  * the flow, foam as a tracer, the confidence's minimum. */
 static void after_flow_band(void *arg, int b, int nb)
@@ -787,6 +804,12 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
             return rc;
     }
     water_cue(p, t);
+    /* sun glitter: the pixels that light up from dark since the last frame */
+    p->band_in.gsx = comp && t > 0 ? (int)lround(p->st.cam_dx) : 0;
+    p->band_in.gsy = comp && t > 0 ? (int)lround(p->st.cam_dy) : 0;
+    rw_run_bands(&p->runner, p->nbands, glare_band, p);
+    rw_glare_keep(p->glare_prev, p->conv.val, n);
+    rw_timex_add(&p->glare, p->glare_flick, p->ones);
     p->st.frames++;
 
     int step = p->cfg.step;
@@ -1121,6 +1144,16 @@ static void timex_gap_band(void *arg, int b, int nb)
                       rw_band_lo(p->h, b, nb), rw_band_lo(p->h, b + 1, nb));
 }
 
+void rw_pipeline_glare(rw_pipeline *p)
+{
+    double per_frame = p->cfg.glare_rate_min / p->fps; /* births per pixel per frame */
+    uint32_t rate = (uint32_t)((per_frame < 1 ? per_frame : 1) * 65536.0 + 0.5);
+    long sea = 0, cover = rw_glare_cover(&p->glare, p->mask.sea, p->cfg.glare_block_px, rate,
+                                         p->glare_mask, &sea);
+    p->st.glare_sea_px = sea;
+    p->st.glare_cover = sea > 0 ? (double)cover / sea : 0;
+}
+
 /* The timex gap score per pixel, reaching timex.reach_m (ground: over the
  * raster's cell size) or timex.reach_px each side. */
 void rw_pipeline_timex_gap(rw_pipeline *p)
@@ -1137,6 +1170,7 @@ void rw_pipeline_timex_gap(rw_pipeline *p)
 
 int rw_pipeline_update_regions(rw_pipeline *p)
 {
+    rw_pipeline_glare(p);
     int cur = p->cfg.fusion_mode == RW_FUSION_CURRENT;
     if (cur)
         current_likelihood(p);

@@ -227,8 +227,8 @@ static void test_sections_once(void **state)
     char *md = malloc(n + 1);
     rw_config_markdown(md, n + 1);
     static const char *const sections[] = {
-        "input",  "flow", "mask",   "shore",  "fusion",  "timex",  "motion", "regions", "output",
-        "camera", "pose", "ground", "modbus", "mavlink", "alerts", "live",   "v4l2"};
+        "input",  "flow",   "mask", "shore",  "fusion", "timex",   "glare",  "motion", "regions",
+        "output", "camera", "pose", "ground", "modbus", "mavlink", "alerts", "live",   "v4l2"};
     int seen = 0;
     for (size_t k = 0; k < sizeof sections / sizeof sections[0]; k++) {
         char pat[64];

@@ -129,6 +129,15 @@ def score(build, clip, out, scene):
            "first_alert_after_onset_s": None, "current": None,
            "sea_km2": rips.get("shore", {}).get("sea_area_m2", 0) / 1e6,
            "seconds": rips["input"]["frames"] / rips["input"]["fps"]}
+    # sun glitter: the share of the sea, and of the true rip mask, under it
+    gl = rips.get("glare", {})
+    res["glare_sea"] = gl.get("sea_fraction")
+    res["glare_warned"] = bool(gl.get("warned"))
+    gp = os.path.join(out, "glare.pgm")
+    if has_rip and os.path.exists(gp):
+        gw, gh, gpix = read_pgm(gp)
+        if (gw, gh) == (w, h):
+            res["glare_rip"] = sum(1 for x, y in pts if gpix[y * w + x] >= 128) / len(pts)
     best = None
     for r in rips["regions"]:
         x, y = r["centroid_px"]
@@ -198,6 +207,10 @@ def fmt(v, f="%.2f"):
     return "-" if v is None else f % v
 
 
+def pct(v):
+    return "-" if v is None else "%.0f %%" % (100 * v)
+
+
 def summary(results, key):
     rs = [r for r in results if r["config"] == key]
     rip = [r for r in rs if r["rips"] > 0]
@@ -264,17 +277,20 @@ def summary_rows(L, results, configs):
 def scene_rows(L, results):
     L.append("| scene | configuration | AUC | regions on / off the rip | alerts on / off | first "
              "alert on the rip after its onset | mean offshore current of the region, m/s "
-             "(truth) |")
-    L.append("| --- | --- | --- | --- | --- | --- | --- |")
+             "(truth) | sun glitter over the sea / the rip |")
+    L.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         cur = "-"
         if r["current"]:
             c = r["current"]
             cur = "%.2f +- %.2f (%s)" % (c["measured_m_s"], c["sigma_m_s"] or 0,
                                          ", ".join("%.2f" % t for t in c["truth_m_s"]) or "-")
-        L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s |" % (
+        gl = "%s / %s%s" % (pct(r.get("glare_sea")), pct(r.get("glare_rip")),
+                            " (warned)" if r.get("glare_warned") else "")
+        L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s | %s |" % (
             r["scene"], r["seed"], r["config"], fmt(r["auc"]), r["regions_on"], r["regions_off"],
-            r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur))
+            r["alerts_on"], r["alerts_off"], fmt(r["first_alert_after_onset_s"], "%.1f s"), cur,
+            gl))
 
 
 def write_doc(path, results, long_results, held_results, watch_results, configs, seconds,

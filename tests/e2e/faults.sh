@@ -108,7 +108,7 @@ outputs_ok() { python3 "$T/outputs_ok.py" "$@"; }
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 # same_files A B: the output files of A and B byte for byte
 same_files() {
-    for f in likelihood.pgm heatmap.png current.png drifters.png timex.png rips.json rips.geojson; do
+    for f in likelihood.pgm glare.pgm heatmap.png current.png drifters.png timex.png rips.json rips.geojson; do
         [ -e "$1/$f" ] || [ -e "$2/$f" ] || continue
         cmp -s "$1/$f" "$2/$f" || { echo "    $f differs"; return 1; }
     done
@@ -249,7 +249,7 @@ fault_case() {
         bash -c "$(declare -f same_files); same_files '$T/d/out' '$T/d/run1' && ! ls '$T/d/out' | grep -q tmp"
 }
 fault_case "disk full" "write:ENOSPC:path=/d/out/" \
-    "^ripwatch: .*/d/out/likelihood.pgm: No space left on device; not written either: heatmap.png, current.png, drifters.png, timex.png, rips.geojson, rips.json$"
+    "^ripwatch: .*/d/out/likelihood.pgm: No space left on device; not written either: glare.pgm, heatmap.png, current.png, drifters.png, timex.png, rips.geojson, rips.json$"
 fault_case "disk full after a short write" "write:ENOSPC:path=/d/out/:short" \
     "/d/out/likelihood.pgm: No space left on device"
 fault_case "fsync fails (EIO)" "fsync:EIO:path=/d/out/" "/d/out/likelihood.pgm: Input/output error"

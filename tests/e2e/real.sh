@@ -9,6 +9,9 @@
 #  - 1.1 s of footage is far too short for a mean current (the evidence needs
 #    fusion.min_watch_s of watching): no rip region and no alert, where the
 #    paper's share of frames (fusion.mode = share) marks foam edges;
+#  - no sun glitter where the moving drone sees foam lace (the glint test
+#    compares each pixel with where it was a frame before; unshifted, 6 %
+#    of the sea would read as glitter);
 #  - the pictures are written.
 set -u
 B=${1:-build}
@@ -30,6 +33,16 @@ check "real frames: the drone's speed from the registration is 4-6.5 m/s" \
     python3 -c "import sys; sys.exit(0 if 4 <= $v <= 6.5 else 1)"
 check "real frames: no rip region and no alert from 1.1 s (mode current)" \
     [ "$(json "$T/cur/rips.json" "(len(d['regions']), d['alerts']['raised'])")" = "(0, 0)" ]
+# sun glitter: none here, but the drone moves 1.3 px a frame over foam lace;
+# compared with the last frame where it was, the lace is not glitter
+g=$(json "$T/cur/rips.json" "d['glare']['sea_fraction']")
+"$B/ripwatch" replay "$SEQ" --fps 10 --out "$T/still" --quiet --set motion.compensate=0 2>/dev/null
+g0=$(json "$T/still/rips.json" "d['glare']['sea_fraction']")
+echo "  sea under sun glitter: $g (the frames compared unshifted: $g0)"
+check "real frames: no sun glitter on the moving foam (under 0.03 of the sea), no warning" \
+    bash -c "python3 -c 'import sys; sys.exit(0 if $g < 0.03 else 1)' && ! grep -q 'sun glitter' '$T/cur.log'"
+check "real frames: ... which needs the camera's motion (unshifted: over 0.045)" \
+    python3 -c "import sys; sys.exit(0 if $g0 > 0.045 else 1)"
 for f in heatmap current drifters timex; do
     check "real frames: $f.png written" [ -s "$T/cur/$f.png" ]
 done
