@@ -75,7 +75,8 @@ enum {
     RW_IR_POSE = 29, /* u16 RW_POSE_*: where the camera pose comes from, and whether it is fresh */
     RW_IR_POSE_AGE = 30, /* u16 age of a live pose, 0.1 s (saturated; 0 without a live pose) */
     RW_IR_GROUND_BASE_REG = 31, /* u16 address of the ground block (0: a server without one) */
-    RW_IR_STATUS_LEN = 32,
+    RW_IR_GLARE = 32, /* u16 share of the sea in view under sun glitter, 0.1 % (0 .. 1000) */
+    RW_IR_STATUS_LEN = 33,
 };
 
 /* Ground block: where the drone is and where the heatmap grid lies on the
@@ -210,6 +211,7 @@ typedef struct {
     uint16_t coords;
     uint16_t settings_gen;
     uint16_t pose, pose_age_ds; /* RW_POSE_*, age of a live pose in 0.1 s */
+    uint16_t glare_pm;          /* the sea under sun glitter, 0.1 % */
     int max_alerts;             /* slots, 1..RW_REGMAP_MAX_ALERTS */
     int n_alerts;               /* listed */
     rw_regmap_alert alert[RW_REGMAP_MAX_ALERTS];

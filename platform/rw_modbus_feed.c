@@ -160,6 +160,7 @@ static void publish_status(rw_modbus_feed *f, const rw_pipeline *p, int state)
     s->frames = (uint32_t)p->st.frames;
     s->stream_ds = (uint32_t)(stream_s(p) * 10 + 0.5);
     s->coords = p->lut != NULL;
+    s->glare_pm = clamp_u16(p->st.glare_cover * 1000 + 0.5);
     if (t - f->fps_t >= 1.0) { /* processing rate over the last second or so */
         f->fps_est = (p->st.frames - f->fps_frames_at) / (t - f->fps_t);
         f->fps_t = t;

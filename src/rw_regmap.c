@@ -308,6 +308,7 @@ void rw_regmap_build(const rw_regmap_snapshot *s, const rw_regmap_link *link, ui
     st[RW_IR_SETTINGS_GEN] = s->settings_gen;
     st[RW_IR_POSE] = s->pose;
     st[RW_IR_POSE_AGE] = s->pose_age_ds;
+    st[RW_IR_GLARE] = s->glare_pm;
     if (link) {
         st[RW_IR_LINK_STATE] = link->state;
         st[RW_IR_LINK_BAD] = link->bad;
@@ -464,6 +465,7 @@ void rw_regmap_decode_status(const uint16_t *st, rw_regmap_snapshot *s, rw_regma
     s->settings_gen = st[RW_IR_SETTINGS_GEN];
     s->pose = st[RW_IR_POSE];
     s->pose_age_ds = st[RW_IR_POSE_AGE];
+    s->glare_pm = st[RW_IR_GLARE];
     s->max_alerts = st[RW_IR_ALERT_SLOTS];
     s->n_alerts = st[RW_IR_LISTED];
     s->heat_w = st[RW_IR_HEAT_W_MIRROR];

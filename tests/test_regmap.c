@@ -145,6 +145,7 @@ static void test_image_roundtrip(void **state)
     s.coords = 1;
     s.pose = RW_POSE_STALE;
     s.pose_age_ds = 123;
+    s.glare_pm = 351;
     s.settings_gen = 4;
     rw_alert a[2] = {sample_alert(1, -33.8567844, 151.2152967), sample_alert(2, 26.79, -80.03)};
     const rw_alert *l[2] = {&a[0], &a[1]};
@@ -178,6 +179,7 @@ static void test_image_roundtrip(void **state)
     assert_int_equal(d.coords, 1);
     assert_int_equal(d.pose, RW_POSE_STALE);
     assert_int_equal(d.pose_age_ds, 123);
+    assert_int_equal(d.glare_pm, 351);
     assert_int_equal(d.settings_gen, 4);
     assert_int_equal(d.heat_w, 5);
     assert_int_equal(d.heat_h, 3);
@@ -481,7 +483,8 @@ static void test_reads(void **state)
     int heat_end = RW_IR_HEAT_DATA + 64 * 36 / 2; /* 2160 */
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN), RW_MB_EX_NONE);
     assert_int_equal(rd(4, 0, RW_IR_STATUS_LEN + 1), RW_MB_EX_ILLEGAL_ADDRESS); /* past status */
-    assert_int_equal(rd(4, 31, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* overlaps the gap */
+    assert_int_equal(rd(4, 31, 2), RW_MB_EX_NONE);            /* 31 and 32, the glare */
+    assert_int_equal(rd(4, 32, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* overlaps the gap */
     assert_int_equal(rd(4, 35, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
     assert_int_equal(rd(4, 80, 1), RW_MB_EX_ILLEGAL_ADDRESS); /* in the gap */
     assert_int_equal(rd(4, 99, 2), RW_MB_EX_ILLEGAL_ADDRESS); /* gap into alerts */

@@ -11,8 +11,10 @@
 #     sea (measured 0.23), at most 5 % of the rip (measured 1 %);
 #   - straight seed 1 (no sun in view, foam on the bar and at the shore):
 #     no glitter and no warning.
+#   - the same over Modbus (the status block's glare register, read with
+#     libmodbus) and at the base station (its /api/state and one log line);
 # (The real nadir frames, foam lace under a moving drone, are in real.sh.)
-# About 40 s (three renders, four replays).
+# About 40 s (three renders, five replays).
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -68,6 +70,35 @@ S=$(json "$T/straight1/out/rips.json" "d['glare']['sea_fraction']")
 echo "  straight 1: $S of the sea under glitter"
 check "straight 1: no glitter on the foam, no warning" \
     bash -c "python3 -c 'import sys; sys.exit(0 if $S == 0 else 1)' && ! grep -q 'sun glitter' '$T/straight1.log'"
+
+# Modbus: the status block's glare register, read by mbprobe (libmodbus) and
+# by the base station, which says it on its page's state and in its log
+PORT=$(free_port)
+HTTP=$(free_port)
+timeout 60 "$B/ripwatch" replay "$T/glint4/video.y4m" --config "$T/glint4/pose.ini" --quiet \
+    --out "$T/mb" --modbus "tcp:127.0.0.1:$PORT" --hold 20 2>"$T/mb.log" &
+RW=$!
+timeout 40 "$B/ripwatch-base" --port "tcp:127.0.0.1:$PORT" --out "$T/base" --unit tower3 \
+    --http "127.0.0.1:$HTTP" >"$T/base.log" 2>"$T/base.err" &
+BASE=$!
+check "Modbus: ripwatch serves its final state" wait_for "$T/mb.log" "serving the final state" 40
+timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$PORT" --status >"$T/mb.txt" 2>&1
+G=$(sed -n 's/^glare_pm //p' "$T/mb.txt")
+echo "  Modbus glare register: ${G:-none} (0.1 %)"
+check "Modbus: the glare register is rips.json's share (+-0.1 %)" \
+    python3 -c "import json, sys; g = json.load(open('$T/mb/rips.json'))['glare']['sea_fraction']; sys.exit(0 if '$G' and abs(int('$G') - 1000 * g) <= 1 and g >= 0.30 else 1)"
+sleep 1.5 # a poll of the station after the last update
+python3 - "$HTTP" >"$T/state.txt" 2>&1 <<'PY'
+import json, sys, urllib.request
+s = json.load(urllib.request.urlopen("http://127.0.0.1:%s/api/state" % sys.argv[1], timeout=5))
+print(s["units"][0]["glare"])
+PY
+SG=$(cat "$T/state.txt")
+kill -TERM "$BASE" "$RW" 2>/dev/null
+wait "$BASE" "$RW" 2>/dev/null
+echo "  the base station's state: glare $SG"
+check "base station: /api/state gives the unit's glare, its log says it once" \
+    bash -c "python3 -c 'import sys; sys.exit(0 if abs(float(\"$SG\") * 1000 - $G) < 1 else 1)' && [ \$(grep -c 'sun glitter over [0-9]* % of the sea in view' '$T/base.log' '$T/base.err' | awk -F: '{s += \$NF} END {print s}') -eq 1 ]"
 
 # live: the same clip as a file source; the warning once, status.json's share
 "$B/ripwatch" run --config "$T/glint4/pose.ini" --source "$T/glint4/video.y4m" --out "$T/live" \

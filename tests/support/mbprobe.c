@@ -324,9 +324,9 @@ static void print_status(void)
     rw_regmap_link l;
     rw_regmap_decode_status(st, &s, &l);
     printf("state %u\nframes %u\nactive %u\nseq %u\nheat_seq %u\nsettings_gen %u\nlink_bad %u\n"
-           "requests %u\npose %u\npose_age_ds %u\n",
+           "requests %u\npose %u\npose_age_ds %u\nglare_pm %u\n",
            s.state, s.frames, s.active, s.seq, s.heat_seq, s.settings_gen, l.bad, l.requests,
-           s.pose, s.pose_age_ds);
+           s.pose, s.pose_age_ds, s.glare_pm);
     uint16_t r[RW_IR_GROUND_LEN];
     if (modbus_read_input_registers(ctx, RW_IR_GROUND, RW_IR_GROUND_LEN, r) != RW_IR_GROUND_LEN) {
         check(0, "ground block readable");

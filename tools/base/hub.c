@@ -864,14 +864,14 @@ static void json_unit(FILE *f, const bs_hub *h, const bs_unit *u, double now)
         fprintf(f,
                 ", \"state\": \"%s\", \"state_code\": %u, \"frames\": %u, \"dropped\": %u, "
                 "\"fps\": %.2f, \"uptime_s\": %u, \"active\": %u, \"coords\": %s, "
-                "\"pose\": \"%s\", \"pose_age_s\": %.1f, \"last_update\": %.1f, "
+                "\"pose\": \"%s\", \"pose_age_s\": %.1f, \"glare\": %.3f, \"last_update\": %.1f, "
                 "\"last_progress\": %.1f",
                 state_name(s->state), s->state, s->frames, s->dropped, s->fps_x100 / 100.0,
                 s->uptime_s, s->active, s->coords ? "true" : "false",
                 s->pose == RW_POSE_LIVE    ? "live"
                 : s->pose == RW_POSE_STALE ? "stale"
                                            : "fixed",
-                s->pose_age_ds / 10.0, u->last_update, u->last_progress);
+                s->pose_age_ds / 10.0, s->glare_pm / 1000.0, u->last_update, u->last_progress);
     } else {
         fprintf(f, ", \"state\": null");
     }

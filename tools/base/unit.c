@@ -35,6 +35,7 @@ typedef struct {
     char last_msg[512];
     rw_regmap_snapshot st;
     int have_status;
+    int glare_said; /* the station has said sun glitter covers the sea */
     uint16_t seq_done, heat_done, ground_seq;
     int have_alerts, have_heat, have_ground, have_settings;
     int ground_base; /* the status block's ground_base: 0 for a server without one */
@@ -341,6 +342,16 @@ static void poll_once(link_t *l)
                  st.pose_age_ds / 10.0);
     else if (l->have_status && st.pose != l->st.pose && l->st.pose == RW_POSE_STALE)
         link_say(l, -1, "the drone's pose is fresh again");
+    /* sun glitter: said when it reaches 10 % of the sea, and when it is
+     * under 5 % again (the unit's own warning starts at its [glare] warn) */
+    if (l->have_status && st.glare_pm >= 100 && !l->glare_said) {
+        link_say(l, -1, "sun glitter over %u %% of the sea in view: rips there can go unseen",
+                 (st.glare_pm + 5) / 10);
+        l->glare_said = 1;
+    } else if (l->have_status && st.glare_pm < 50 && l->glare_said) {
+        link_say(l, -1, "sun glitter under 5 %% of the sea again");
+        l->glare_said = 0;
+    }
     if (l->have_status && st.settings_gen != l->st.settings_gen)
         l->have_settings = 0; /* written by someone: read them again */
     l->st = st;

@@ -286,6 +286,7 @@
     var s = '<div class="unit" data-unit="' + esc(u.name) + '"><div><span class="name">' + esc(u.name) + '</span> ' + link + '</div>';
     if (u.state) {
       s += '<div>' + esc(u.state) + ', ' + u.frames + ' frames, ' + u.fps.toFixed(1) + ' fps, ' + u.dropped + ' dropped</div>';
+      if (u.glare >= 0.1) s += '<div class="glare">sun glitter over ' + Math.round(u.glare * 100) + ' % of the sea in view: rips there can go unseen</div>';
       s += '<div class="small">pose ' + u.pose + (u.drone ? ', drone ' + u.drone.height_m.toFixed(0) + ' m up, camera ' + u.drone.heading_deg.toFixed(0) + '°' : '') + '; last update ' + ago(u.last_update) + ' ago</div>';
     }
     if (u.link_message) s += '<div class="small">' + esc(u.link_message) + '</div>';
