@@ -85,7 +85,7 @@ typedef struct rw_pipeline {
     uint8_t *cur_ex, *cur_reach;
     long cur_geom_at;                  /* shore updates + re-anchors when it was last set */
     rw_timex timex;                    /* the time-averaged foam (both modes) */
-    rw_timex glare;                    /* sun glitter's births (frame pixels, rw_glare.h) */
+    rw_glare glare;                    /* sun glitter's births (frame pixels, rw_glare.h) */
     uint8_t *glare_prev, *glare_flick; /* the last frame's V; this frame's births */
     uint8_t *glare_mask;               /* sea under glitter (rw_pipeline_glare), 0/255 */
     uint16_t *gap;                     /* its gap score per pixel (update_regions), Q8 */

@@ -84,7 +84,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
     }
     rw_regions_layout(&p->regions, a, w, h, p->cfg.max_regions);
     rw_timex_layout(&p->timex, a, w, h, p->window_frames);
-    rw_timex_layout(&p->glare, a, w, h, p->window_frames);
+    rw_glare_layout(&p->glare, a, w, h, p->window_frames);
     p->glare_prev = rw_arena_alloc(a, n);
     p->glare_flick = rw_arena_alloc(a, n);
     p->glare_mask = rw_arena_alloc(a, n);
@@ -238,7 +238,7 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     p->floor2_px = (int64_t)(fl * fl + 0.5);
     memset(p->bg_rgb, 0, (size_t)in_w * in_h * 3);
     rw_timex_reset(&p->timex);
-    rw_timex_reset(&p->glare);
+    rw_glare_reset(&p->glare);
     memset(p->glare_prev, 0xFF, (size_t)p->w * p->h); /* the first frame: no flicker */
     memset(p->glare_mask, 0, (size_t)p->w * p->h);
     memset(p->ones, 1, (size_t)p->w * p->h);
@@ -809,7 +809,7 @@ int rw_pipeline_push(rw_pipeline *p, const rw_frame *f)
     p->band_in.gsy = comp && t > 0 ? (int)lround(p->st.cam_dy) : 0;
     rw_run_bands(&p->runner, p->nbands, glare_band, p);
     rw_glare_keep(p->glare_prev, p->conv.val, n);
-    rw_timex_add(&p->glare, p->glare_flick, p->ones);
+    rw_glare_add(&p->glare, p->glare_flick);
     p->st.frames++;
 
     int step = p->cfg.step;

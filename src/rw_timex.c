@@ -4,7 +4,7 @@
 
 #include <string.h>
 
-static int pow2_floor_shift(int window)
+int rw_timex_decay_shift(int window)
 {
     int k = 0;
     while (window > 0 && (1L << (k + 1)) <= window && k < 24)
@@ -18,7 +18,7 @@ void rw_timex_layout(rw_timex *t, rw_arena *a, int w, int h, int window)
     size_t n = (size_t)w * h;
     t->w = w;
     t->h = h;
-    t->decay_shift = pow2_floor_shift(window);
+    t->decay_shift = rw_timex_decay_shift(window);
     t->nf = rw_arena_array(a, n, sizeof *t->nf);
     t->ns = rw_arena_array(a, n, sizeof *t->ns);
     t->frac = rw_arena_array(a, n, sizeof *t->frac);
@@ -33,12 +33,6 @@ void rw_timex_reset(rw_timex *t)
     t->frames = 0;
 }
 
-/* v - v 2^-s rounded half up, s >= 1 (v < 2^31). */
-static RW_ALWAYS_INLINE uint32_t decayed(uint32_t v, int s)
-{
-    return v - (uint32_t)(((uint64_t)v + (1u << (s - 1))) >> s);
-}
-
 void rw_timex_add(rw_timex *t, const uint8_t *restrict foam, const uint8_t *restrict seen)
 {
     size_t n = (size_t)t->w * t->h;
@@ -46,8 +40,9 @@ void rw_timex_add(rw_timex *t, const uint8_t *restrict foam, const uint8_t *rest
     uint32_t *restrict nf = t->nf, *restrict ns = t->ns;
     if (ds)
         for (size_t i = 0; i < n; i++) {
-            nf[i] = decayed(nf[i], ds) + (uint32_t)((foam[i] != 0) & (seen[i] != 0)) * 256u;
-            ns[i] = decayed(ns[i], ds) + (uint32_t)(seen[i] != 0) * 256u;
+            nf[i] =
+                rw_timex_decayed(nf[i], ds) + (uint32_t)((foam[i] != 0) & (seen[i] != 0)) * 256u;
+            ns[i] = rw_timex_decayed(ns[i], ds) + (uint32_t)(seen[i] != 0) * 256u;
         }
     else
         for (size_t i = 0; i < n; i++) {

@@ -99,29 +99,28 @@ static void test_rows(void **state)
 
 /* rw_glare_cover against the same rule in double, on random counts with a
  * random sea, for several block sizes (including ones that do not divide
- * the frame) and rates. */
+ * the frame) and rates; then rw_glare_add's counts against their decay in
+ * double, and the whole-clip mode's saturation. */
 static void test_cover_matches_double(void **state)
 {
     (void)state;
     int w = 53, h = 37;
     size_t n = (size_t)w * h;
-    rw_timex t;
-    memset(&t, 0, sizeof t);
-    t.w = w;
-    t.h = h;
-    t.nf = malloc(n * sizeof *t.nf);
-    t.ns = malloc(n * sizeof *t.ns);
+    rw_glare g;
+    memset(&g, 0, sizeof g);
+    g.w = w;
+    g.h = h;
+    g.nf = malloc(n * sizeof *g.nf);
     uint8_t *sea = malloc(n), *mask = malloc(n);
     srand(7);
     const int blocks[] = {1, 4, 8, 16, 200};
     const double rates[] = {0.0, 0.004, 0.01, 0.05, 1.0};
     for (int trial = 0; trial < 20; trial++) {
+        g.ns = (uint32_t)(rand() % 4000 + 1) * 256u;
         for (size_t i = 0; i < n; i++) {
-            uint32_t s = (uint32_t)(rand() % 4000 + 1) * 256u;
-            t.ns[i] = s;
-            /* mostly rare flickers, some blocks dense */
+            /* mostly rare births, some blocks dense */
             double r = (rand() % 8 == 0) ? (rand() % 1000) / 10000.0 : (rand() % 100) / 20000.0;
-            t.nf[i] = (uint32_t)(r * s);
+            g.nf[i] = (uint32_t)(r * g.ns);
             sea[i] = rand() % 5 != 0;
         }
         for (int bi = 0; bi < 5; bi++)
@@ -129,7 +128,7 @@ static void test_cover_matches_double(void **state)
                 int b = blocks[bi];
                 uint32_t rq = (uint32_t)(rates[ri] * 65536.0 + 0.5);
                 long n_sea = -1;
-                long got = rw_glare_cover(&t, sea, b, rq, mask, &n_sea);
+                long got = rw_glare_cover(&g, sea, b, rq, mask, &n_sea);
                 int bb = b > 128 ? 128 : b;
                 long want = 0, want_sea = 0;
                 for (int by = 0; by < h; by += bb)
@@ -139,8 +138,8 @@ static void test_cover_matches_double(void **state)
                         for (int y = by; y < by + bb && y < h; y++)
                             for (int x = bx; x < bx + bb && x < w; x++)
                                 if (sea[y * w + x]) {
-                                    sf += t.nf[y * w + x];
-                                    ss += t.ns[y * w + x];
+                                    sf += g.nf[y * w + x];
+                                    ss += g.ns;
                                     ns++;
                                 }
                         int on = ss > 0 && sf / ss >= rq / 65536.0;
@@ -152,18 +151,55 @@ static void test_cover_matches_double(void **state)
                     }
                 assert_int_equal(got, want);
                 assert_int_equal(n_sea, want_sea);
-                assert_int_equal(rw_glare_cover(&t, sea, b, rq, NULL, NULL), want);
+                assert_int_equal(rw_glare_cover(&g, sea, b, rq, NULL, NULL), want);
             }
     }
     /* nothing seen yet: no block is under glitter, even at rate 0 */
-    memset(t.nf, 0, n * sizeof *t.nf);
-    memset(t.ns, 0, n * sizeof *t.ns);
+    memset(g.nf, 0, n * sizeof *g.nf);
+    g.ns = 0;
     memset(sea, 1, n);
     long n_sea;
-    assert_int_equal(rw_glare_cover(&t, sea, 8, 0, mask, &n_sea), 0);
+    assert_int_equal(rw_glare_cover(&g, sea, 8, 0, mask, &n_sea), 0);
     assert_int_equal(n_sea, (long)n);
-    free(t.nf);
-    free(t.ns);
+    free(g.nf);
+
+    /* the counts: decayed over a window of 64 frames (shift 6) as
+     * x <- x (1 - 2^-6) + 256 b, within a count of double's, and the rate
+     * nf / ns within 1 % of the exponentially weighted share of births */
+    rw_arena a;
+    rw_arena_measure(&a);
+    rw_glare_layout(&g, &a, w, h, 64);
+    void *mem = malloc(a.used);
+    rw_arena_init(&a, mem, a.used);
+    rw_glare_layout(&g, &a, w, h, 64);
+    rw_glare_reset(&g);
+    assert_int_equal(g.decay_shift, 6);
+    double *ref = calloc(n, sizeof *ref), refs = 0;
+    uint8_t *fl = malloc(n);
+    for (int k = 0; k < 500; k++) {
+        for (size_t i = 0; i < n; i++)
+            fl[i] = (uint8_t)(rand() % 100 < (int)(i % 7) * 3);
+        rw_glare_add(&g, fl);
+        for (size_t i = 0; i < n; i++)
+            ref[i] = ref[i] * (1 - 1.0 / 64) + 256.0 * fl[i];
+        refs = refs * (1 - 1.0 / 64) + 256.0;
+    }
+    assert_true(fabs(g.ns - refs) <= 64);
+    for (size_t i = 0; i < n; i++) {
+        assert_true(fabs(g.nf[i] - ref[i]) <= 64);
+        assert_true(fabs((double)g.nf[i] / g.ns - ref[i] / refs) <= 0.01);
+    }
+    /* the whole clip: counts that would pass 2^32 stay at it */
+    g.decay_shift = 0; /* as rw_glare_layout sets it for a window of 0 */
+    assert_int_equal(rw_timex_decay_shift(0), 0);
+    g.nf[0] = UINT32_MAX - 100;
+    g.ns = UINT32_MAX - 100;
+    memset(fl, 1, n);
+    rw_glare_add(&g, fl);
+    assert_true(g.nf[0] == UINT32_MAX && g.ns == UINT32_MAX);
+    free(ref);
+    free(fl);
+    free(mem);
     free(sea);
     free(mask);
 }
