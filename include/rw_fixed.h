@@ -39,6 +39,23 @@ typedef int32_t rw_q30_t;
 #define RW_NOINLINE
 #endif
 
+/* The exponential windows of the counters (rw_fusion, rw_current,
+ * rw_timex, rw_glare): the decay shift of a window of `window` frames, its
+ * length rounded down to a power of two (at least 1; 0 for a window of 0:
+ * no decay, the whole clip), and v - v 2^-s rounded half up (s >= 1,
+ * v < 2^31). */
+static inline int rw_window_shift(int window)
+{
+    int k = 0;
+    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
+        k++;
+    return window > 0 ? (k < 1 ? 1 : k) : 0;
+}
+static RW_ALWAYS_INLINE uint32_t rw_decayed_u32(uint32_t v, int s)
+{
+    return v - (uint32_t)(((uint64_t)v + (1u << (s - 1))) >> s);
+}
+
 static inline int rw_clampi(int x, int lo, int hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);

@@ -20,7 +20,7 @@
  * cover is the share of the sea in such blocks
  * (docs/evidence.md).
  * Fixed point: the counts are rw_timex's (Q8 per frame, uint32, decayed by
- * rw_timex_decayed or, over the whole clip, saturated), the frames one
+ * rw_decayed_u32 or, over the whole clip, saturated), the frames one
  * count for all pixels (every pixel is seen in every frame); the test is
  * sum_nf * 2^16 >= rate_q16 * frames * pixels in uint64 (no division).
  * Memory: rw_glare_layout() from an arena.

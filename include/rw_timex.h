@@ -37,15 +37,6 @@ typedef struct {
     long frames;
 } rw_timex;
 
-/* The decay shift of a window of `window` frames (rounded down to a power
- * of two, at least 1; 0 for 0: no decay), and v - v 2^-s rounded half up
- * (s >= 1, v < 2^31): what rw_timex and rw_glare decay their counts by. */
-int rw_timex_decay_shift(int window);
-static RW_ALWAYS_INLINE uint32_t rw_timex_decayed(uint32_t v, int s)
-{
-    return v - (uint32_t)(((uint64_t)v + (1u << (s - 1))) >> s);
-}
-
 void rw_timex_layout(rw_timex *t, rw_arena *a, int w, int h, int window);
 void rw_timex_reset(rw_timex *t);
 /* One frame: foam and seen (0/1 per pixel), anchor pixels. */

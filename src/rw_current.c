@@ -5,14 +5,6 @@
 #include <math.h>
 #include <string.h>
 
-static int pow2_floor_shift(int window)
-{
-    int k = 0;
-    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
-        k++;
-    return window > 0 ? (k < 1 ? 1 : k) : 0;
-}
-
 static double parzen(double x)
 {
     double y = 1 - x;
@@ -27,7 +19,7 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
     c->cell = cell < 1 ? 1 : (cell > RW_CUR_MAX_CELL ? RW_CUR_MAX_CELL : cell);
     c->cw = (w + 2 * c->cell - 2) / c->cell;
     c->ch = (h + 2 * c->cell - 2) / c->cell;
-    c->decay_shift = pow2_floor_shift(window);
+    c->decay_shift = rw_window_shift(window);
     if (corr_max < 1)
         corr_max = 1;
     /* log-spaced below the spacing d, then every d frames: the short
@@ -73,7 +65,7 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
 
 void rw_current_set_window(rw_current *c, int window)
 {
-    c->decay_shift = pow2_floor_shift(window < 1 ? 1 : window);
+    c->decay_shift = rw_window_shift(window < 1 ? 1 : window);
 }
 
 static void cell_tables(rw_current *c)

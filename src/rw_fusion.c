@@ -8,14 +8,6 @@
 #include <math.h>
 #include <string.h>
 
-static int window_shift(int window)
-{
-    int k = 0;
-    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
-        k++;
-    return window > 0 ? (k < 1 ? 1 : k) : 0;
-}
-
 void rw_fusion_layout(rw_fusion *f, rw_arena *a, int w, int h, int window_frames)
 {
     size_t n = (size_t)w * h;
@@ -54,7 +46,7 @@ void rw_fusion_reset(rw_fusion *f, double half_angle_deg, double floor_px)
     double fl = floor_px * RW_QF_ONE;
     f->floor2_q20 = (int64_t)(fl * fl + 0.5);
     f->window = f->cap;
-    f->decay_shift = window_shift(f->window);
+    f->decay_shift = rw_window_shift(f->window);
 }
 
 int rw_fusion_hit(int32_t fx, int32_t fy, int32_t ox, int32_t oy, uint32_t c2_q16,
@@ -254,7 +246,7 @@ int rw_fusion_set_window(rw_fusion *f, int frames)
     }
     f->window = frames;
     f->frames = use;
-    f->decay_shift = window_shift(frames);
+    f->decay_shift = rw_window_shift(frames);
     return RW_OK;
 }
 

@@ -8,7 +8,7 @@ void rw_glare_layout(rw_glare *g, rw_arena *a, int w, int h, int window)
     memset(g, 0, sizeof *g);
     g->w = w;
     g->h = h;
-    g->decay_shift = rw_timex_decay_shift(window);
+    g->decay_shift = rw_window_shift(window);
     g->nf = rw_arena_array(a, (size_t)w * h, sizeof *g->nf);
 }
 
@@ -25,8 +25,8 @@ void rw_glare_add(rw_glare *g, const uint8_t *restrict flick)
     uint32_t *restrict nf = g->nf;
     if (ds) {
         for (size_t i = 0; i < n; i++)
-            nf[i] = rw_timex_decayed(nf[i], ds) + (uint32_t)flick[i] * 256u;
-        g->ns = rw_timex_decayed(g->ns, ds) + 256u;
+            nf[i] = rw_decayed_u32(nf[i], ds) + (uint32_t)flick[i] * 256u;
+        g->ns = rw_decayed_u32(g->ns, ds) + 256u;
     } else { /* clip mode: saturate (after 2^24 frames) rather than wrap */
         for (size_t i = 0; i < n; i++) {
             uint32_t f = (uint32_t)flick[i] * 256u;

@@ -4,21 +4,13 @@
 
 #include <string.h>
 
-int rw_timex_decay_shift(int window)
-{
-    int k = 0;
-    while (window > 0 && (1L << (k + 1)) <= window && k < 24)
-        k++;
-    return window > 0 ? (k < 1 ? 1 : k) : 0;
-}
-
 void rw_timex_layout(rw_timex *t, rw_arena *a, int w, int h, int window)
 {
     memset(t, 0, sizeof *t);
     size_t n = (size_t)w * h;
     t->w = w;
     t->h = h;
-    t->decay_shift = rw_timex_decay_shift(window);
+    t->decay_shift = rw_window_shift(window);
     t->nf = rw_arena_array(a, n, sizeof *t->nf);
     t->ns = rw_arena_array(a, n, sizeof *t->ns);
     t->frac = rw_arena_array(a, n, sizeof *t->frac);
@@ -40,9 +32,8 @@ void rw_timex_add(rw_timex *t, const uint8_t *restrict foam, const uint8_t *rest
     uint32_t *restrict nf = t->nf, *restrict ns = t->ns;
     if (ds)
         for (size_t i = 0; i < n; i++) {
-            nf[i] =
-                rw_timex_decayed(nf[i], ds) + (uint32_t)((foam[i] != 0) & (seen[i] != 0)) * 256u;
-            ns[i] = rw_timex_decayed(ns[i], ds) + (uint32_t)(seen[i] != 0) * 256u;
+            nf[i] = rw_decayed_u32(nf[i], ds) + (uint32_t)((foam[i] != 0) & (seen[i] != 0)) * 256u;
+            ns[i] = rw_decayed_u32(ns[i], ds) + (uint32_t)(seen[i] != 0) * 256u;
         }
     else
         for (size_t i = 0; i < n; i++) {

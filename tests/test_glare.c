@@ -191,7 +191,7 @@ static void test_cover_matches_double(void **state)
     }
     /* the whole clip: counts that would pass 2^32 stay at it */
     g.decay_shift = 0; /* as rw_glare_layout sets it for a window of 0 */
-    assert_int_equal(rw_timex_decay_shift(0), 0);
+    assert_int_equal(rw_window_shift(0), 0);
     g.nf[0] = UINT32_MAX - 100;
     g.ns = UINT32_MAX - 100;
     memset(fl, 1, n);

@@ -23,16 +23,14 @@ trap 'rm -rf "$T"' EXIT
 echo "sun glitter on the independent renderer's clips in $T"
 json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 # rip_share CLIP OUT: the share of the true rip mask that glare.pgm marks
+# (read as tools/evaluate_rips.py reads the masks)
 rip_share() {
-    python3 - "$1/truth_rip.pgm" "$2/glare.pgm" <<'PY'
+    python3 - "$1/truth_rip.pgm" "$2/glare.pgm" "$(dirname "$0")/../../tools" <<'PY'
 import sys
-def pgm(p):
-    raw = open(p, "rb").read()
-    parts = raw.split(maxsplit=4)
-    w, h = int(parts[1]), int(parts[2])
-    return w, h, raw[len(raw) - w * h:]
-tw, th, t = pgm(sys.argv[1])
-gw, gh, g = pgm(sys.argv[2])
+sys.path.insert(0, sys.argv[3])
+from evaluate_rips import read_pgm
+tw, th, t = read_pgm(sys.argv[1])
+gw, gh, g = read_pgm(sys.argv[2])
 assert (tw, th) == (gw, gh), ((tw, th), (gw, gh))
 rip = [i for i in range(tw * th) if t[i] >= 128]
 print("%.3f" % (sum(1 for i in rip if g[i] >= 128) / len(rip)))
