@@ -4,11 +4,11 @@
 # scored against its true rip mask:
 #   - glint seed 4: the glitter path lies over the rip (docs/surf.md's own
 #     checks fail there): glare.pgm covers at least 85 % of the true rip
-#     (measured 93 %) and rips.json's glare at least 0.30 of the sea
-#     (measured 0.35), with the warning line in replay; ripwatch run on the
+#     (measured 94 %) and rips.json's glare at least 0.33 of the sea
+#     (measured 0.37), with the warning line in replay; ripwatch run on the
 #     same clip says it once in its log and status.json gives the share;
-#   - glint seed 1: the glitter path beside the rip: at least 0.18 of the
-#     sea (measured 0.23), at most 5 % of the rip (measured 1 %);
+#   - glint seed 1: the glitter path beside the rip: at least 0.22 of the
+#     sea (measured 0.25), at most 5 % of the rip (measured 0 %);
 #   - straight seed 1 (no sun in view, foam on the bar and at the shore):
 #     no glitter and no warning.
 #   - the same over Modbus (the status block's glare register, read with
@@ -52,17 +52,17 @@ set --
 S=$(json "$T/glint4/out/rips.json" "d['glare']['sea_fraction']")
 R=$(rip_share "$T/glint4" "$T/glint4/out")
 echo "  glint 4: $S of the sea under glitter, $R of the true rip"
-check "glint 4: the glitter covers the rip (>= 0.85 of its mask)" ge "$R" 0.85
-check "glint 4: >= 0.30 of the sea, rips.json says it was warned of" \
-    bash -c "python3 -c 'import sys; sys.exit(0 if $S >= 0.30 else 1)' && [ \"\$(python3 -c \"import json; print(json.load(open('$T/glint4/out/rips.json'))['glare']['warned'])\")\" = True ]"
+check "glint 4: the glitter covers the rip (>= 0.90 of its mask)" ge "$R" 0.90
+check "glint 4: >= 0.33 of the sea, rips.json says it was warned of" \
+    bash -c "python3 -c 'import sys; sys.exit(0 if $S >= 0.33 else 1)' && [ \"\$(python3 -c \"import json; print(json.load(open('$T/glint4/out/rips.json'))['glare']['warned'])\")\" = True ]"
 check "glint 4: replay's one warning line names the input and the share" \
     bash -c "[ \$(grep -c 'sun glitter over [0-9]* % of the sea in view' '$T/glint4.log') -eq 1 ] && grep -q '^ripwatch: .*glint4/video.y4m: sun glitter' '$T/glint4.log'"
 
 S=$(json "$T/glint1/out/rips.json" "d['glare']['sea_fraction']")
 R=$(rip_share "$T/glint1" "$T/glint1/out")
 echo "  glint 1: $S of the sea under glitter, $R of the true rip"
-check "glint 1: the glitter beside the rip: >= 0.18 of the sea, <= 0.05 of the rip" \
-    bash -c "python3 -c 'import sys; sys.exit(0 if $S >= 0.18 and $R <= 0.05 else 1)'"
+check "glint 1: the glitter beside the rip: >= 0.22 of the sea, <= 0.05 of the rip" \
+    bash -c "python3 -c 'import sys; sys.exit(0 if $S >= 0.22 and $R <= 0.05 else 1)'"
 
 S=$(json "$T/straight1/out/rips.json" "d['glare']['sea_fraction']")
 echo "  straight 1: $S of the sea under glitter"
@@ -84,7 +84,7 @@ timeout 20 "$B/support/mbprobe" --port "tcp:127.0.0.1:$PORT" --status >"$T/mb.tx
 G=$(sed -n 's/^glare_pm //p' "$T/mb.txt")
 echo "  Modbus glare register: ${G:-none} (0.1 %)"
 check "Modbus: the glare register is rips.json's share (+-0.1 %)" \
-    python3 -c "import json, sys; g = json.load(open('$T/mb/rips.json'))['glare']['sea_fraction']; sys.exit(0 if '$G' and abs(int('$G') - 1000 * g) <= 1 and g >= 0.30 else 1)"
+    python3 -c "import json, sys; g = json.load(open('$T/mb/rips.json'))['glare']['sea_fraction']; sys.exit(0 if '$G' and abs(int('$G') - 1000 * g) <= 1 and g >= 0.33 else 1)"
 sleep 1.5 # a poll of the station after the last update
 python3 - "$HTTP" >"$T/state.txt" 2>&1 <<'PY'
 import json, sys, urllib.request
@@ -104,6 +104,6 @@ check "base station: /api/state gives the unit's glare, its log says it once" \
 check "run: exits 0" [ $? -eq 0 ]
 L=$(json "$T/live/status.json" "d['glare_sea_fraction']")
 echo "  run on glint 4: status.json glare_sea_fraction $L"
-check "run: status.json gives the share (>= 0.30), the log warns once" \
-    bash -c "python3 -c 'import sys; sys.exit(0 if $L >= 0.30 else 1)' && [ \$(grep -c 'warning: .*sun glitter over' '$T/live.log') -eq 1 ]"
+check "run: status.json gives the share (>= 0.33), the log warns once" \
+    bash -c "python3 -c 'import sys; sys.exit(0 if $L >= 0.33 else 1)' && [ \$(grep -c 'warning: .*sun glitter over' '$T/live.log') -eq 1 ]"
 finish

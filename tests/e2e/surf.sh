@@ -9,7 +9,8 @@
 # the video on standard output equal to the file; the Y4M header and frames;
 # and the physics measured from the rendered frames by
 # tests/e2e/surf_measure.py (its own camera model; the breaking band's gap at
-# each rip, the drift in each rip's neck, the wave fronts' speed) on
+# each rip, the drift in each rip's neck against the same waves without the
+# current (--rip-scale 0), the wave fronts' speed) on
 # straight, two and nadir at 480x270, and the drift check's control: none in
 # the onset scene's neck before its rip starts.
 #   bash tests/e2e/surf.sh BUILD_DIR
@@ -176,11 +177,14 @@ for k in range(4):
     assert max(y) - min(y) > 100  # foam and water, not a flat frame
 PY
 
-# the physics, from the frames (one wave period and a little more)
+# the physics, from the frames (two wave periods; the drift against the same
+# waves without the current, --rip-scale 0: the Stokes drift cancels)
 for s in straight two nadir; do
-    "$SURF" --scene "$s" --seed 1 --out "$T/p_$s" --width 480 --height 270 --frames 330 2>"$T/p_$s.log"
+    "$SURF" --scene "$s" --seed 1 --out "$T/p_$s" --width 480 --height 270 --frames 600 2>"$T/p_$s.log"
     check "$s: rendered ($(grep -o '[0-9.]* ms a frame' "$T/p_$s.log"))" [ -s "$T/p_$s/video.y4m" ]
-    python3 "$MEASURE" "$T/p_$s" gap drift waves >"$T/p_$s.out"
+    "$SURF" --scene "$s" --seed 1 --out "$T/p0_$s" --width 480 --height 270 --frames 600 \
+        --rip-scale 0 2>/dev/null
+    python3 "$MEASURE" "$T/p_$s" gap drift waves --control="$T/p0_$s" >"$T/p_$s.out"
     rc=$?
     sed 's/^/  /' "$T/p_$s.out"
     check "$s: gap at each rip, offshore drift in each neck, fronts at the phase speed" [ "$rc" -eq 0 ]

@@ -3,7 +3,7 @@
 pixels: python3 standard library only, nothing shared with the renderer but
 the files it writes (video.y4m, pose.ini, scene.json).
 
-    python3 tests/e2e/surf_measure.py DIR CHECK...
+    python3 tests/e2e/surf_measure.py DIR CHECK... [--control=DIR0]
 
 CHECK is one of
   geometry  this script's own pinhole camera (pose.ini's conventions, the ENU
@@ -19,7 +19,12 @@ CHECK is one of
             so the waves' orbital back-and-forth cancels) against the current
             scene.json's parameters give there (its stream function,
             recomputed here, times its amplitude per frame), in pixels: the
-            median of the offshore components' ratios is 0.5-2.5
+            median of the offshore components' ratios is 0.5-2.5. With
+            --control=DIR0 (the same scene and seed with --rip-scale 0: the
+            same waves, no current) DIR0's displacement at the same patches
+            and frames is subtracted first: the waves' Stokes drift moves the
+            texture shoreward, and a patch's cross-correlation reads part of
+            it (docs/surf.md), the same in both clips
   still     the control for drift: before a rip's onset (scene onset) its neck
             drifts offshore by less than half of what the developed rip gives
             (the median over the same four points): no rip, no drift
@@ -236,17 +241,25 @@ def neck_drift(c, r, k0, nper, L, at, developed=False):
     # the rip's amplitude over those pairs (onset ramp and pulsation)
     amp = 1.0 if developed else sum(r["amplitude_per_frame"][k] for k in ks) / len(ks)
     u2, v2 = c.pixel(x + amp * V[0] * L / fps, y + amp * V[1] * L / fps)
-    off = c.s["camera_offsets_px"]
-    sx = sy = 0.0
-    for k in ks:
-        a = blurred(fr[k], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
-        b = blurred(fr[k + L], c.W, c.H, u0, v0, 2 * half, 2 * half, s)
-        di, dj, _ = xcorr_peak(a, b, 3)
-        # frame k shows the scene moved by minus its camera offset: add the
-        # offsets' change back, what is left is the water's motion
-        sx += di * s + off[k + L][0] - off[k][0]
-        sy += dj * s + off[k + L][1] - off[k][1]
-    return (u, v), (sx / len(ks), sy / len(ks)), (u2 - u, v2 - v), (amp * V[0], amp * V[1]), len(ks)
+    def mean_shift(cl):
+        fr, off = cl.frames(), cl.s["camera_offsets_px"]
+        sx = sy = 0.0
+        for k in ks:
+            a = blurred(fr[k], cl.W, cl.H, u0, v0, 2 * half, 2 * half, s)
+            b = blurred(fr[k + L], cl.W, cl.H, u0, v0, 2 * half, 2 * half, s)
+            di, dj, _ = xcorr_peak(a, b, 3)
+            # frame k shows the scene moved by minus its camera offset: add
+            # the offsets' change back, what is left is the water's motion
+            sx += di * s + off[k + L][0] - off[k][0]
+            sy += dj * s + off[k + L][1] - off[k][1]
+        return sx / len(ks), sy / len(ks)
+    mx, my = mean_shift(c)
+    if c.control is not None:
+        # the same waves without the current: their Stokes drift and the
+        # patch's bias with it cancel in the difference
+        cx, cy = mean_shift(c.control)
+        mx, my = mx - cx, my - cy
+    return (u, v), (mx, my), (u2 - u, v2 - v), (amp * V[0], amp * V[1]), len(ks)
 
 
 def check_drift(c):
@@ -430,8 +443,15 @@ def check_waves(c):
 def main():
     d = sys.argv[1]
     c = Clip(d)
+    c.control = None
+    checks = []
+    for a in sys.argv[2:]:
+        if a.startswith("--control="):
+            c.control = Clip(a[len("--control="):])
+        else:
+            checks.append(a)
     ok = True
-    for chk in sys.argv[2:]:
+    for chk in checks:
         ok = globals()["check_" + chk](c) and ok
     sys.exit(0 if ok else 1)
 

@@ -96,6 +96,35 @@ static inline void set_wave(sf_cellA *a, const sf_statA *s, float rho, float dum
     a->w = W;
 }
 
+/* The Stokes drift of the crest now passing, (du, dv) m/s along its
+ * propagation: what the tracers need besides the current for the surface
+ * the render draws to have the current as its Eulerian mean. The render
+ * shows the water at x displaced by xi = e sin(omega t - k x); a pattern
+ * F(x - xi - D t) seen at a fixed x moves at (e omega cos + D) / (1 + e k
+ * cos), whose mean over a period is (omega / k)(1 - 1/sqrt(1 - eps^2)) + D /
+ * sqrt(1 - eps^2), eps = e k. That is zero (the mean flow is the current
+ * alone) for D = (omega / k)(1 - sqrt(1 - eps^2)) = omega k e^2 / 2 (1 +
+ * eps^2 / 4 + ...), the horizontal excursion's share of the Stokes drift
+ * (docs/surf.md). Without it a fixed pixel would see a mean flow against
+ * the waves of that size: 0.1-0.2 m/s where unbroken swell runs into
+ * shallow water (a bar's gap, the trough behind it). */
+static inline void stokes_drift(const sf_cellA *a, const sf_statA *s, float omega, float *du,
+                                float *dv)
+{
+    float e2 = a->ex * a->ex + a->ey * a->ey;
+    if (!(e2 > 0.0f) || !(s->k > 0.0f)) {
+        *du = *dv = 0.0f;
+        return;
+    }
+    float eps2 = e2 * s->k * s->k;
+    if (eps2 > 0.99f)
+        eps2 = 0.99f;
+    float d = omega / s->k * eps2 / (1.0f + sqrtf(1.0f - eps2)); /* 1 - sqrt(1 - x), stably */
+    float g = d / sqrtf(e2);
+    *du = g * a->ex;
+    *dv = g * a->ey;
+}
+
 void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double margin_px,
                     double view_x, double view_y)
 {
@@ -194,6 +223,7 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
             c->ih = c->h > 0.05f ? 1.0f / c->h : 0.0f;
             double hh = h < 0.02 ? 0.02 : h;
             double k = sf_world_k(w, hh);
+            c->k = (float)k;
             double sn = sf_snell_sin(w, k), cs = sqrt(1.0 - sn * sn);
             ky[j] = k * cs;
             if (y > 0.0) {
@@ -308,6 +338,7 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
     f->bn = sf_alloc(sizeof(sf_cellB) * nb);
     f->src = sf_alloc(sizeof(float) * nb);
     f->ulsB = sf_alloc(sizeof(float) * f->bny);
+    f->bA = sf_alloc(sizeof(int) * nb);
     for (int r = 0; r < s->nrips; r++)
         f->Ub[r] = sf_alloc(sizeof(float) * 2 * nb);
     for (int j = 0; j < f->bny; j++) {
@@ -326,6 +357,7 @@ void sf_fields_init(sf_fields *f, const sf_world *w, const sf_cam *cam, double m
              * class near this point (grid A's dynamic rows), over the
              * turbidity's lifetime */
             int ia = (int)lround((x - f->ax0) / f->da), ja = (int)lround((y - f->ay0) / f->da);
+            f->bA[k] = ia >= 0 && ia < nx && ja >= 0 && ja < ny ? ja * nx + ia : -1;
             double wm = 0.0;
             if (ia >= 0 && ia < nx && ja >= 0 && ja < nd)
                 wm = f->Wk[2][(size_t)ja * nx + ia];
@@ -379,6 +411,7 @@ void sf_fields_free(sf_fields *f)
     free(f->bn);
     free(f->src);
     free(f->ulsB);
+    free(f->bA);
     free(f->mtab);
     memset(f, 0, sizeof *f);
 }
@@ -410,7 +443,7 @@ static void step_A(sf_fields *f, double t, double dt)
     float inv2pi = (float)(1.0 / (2.0 * SF_PI));
     float wtf = (float)wt;
     float cv = (float)cos(f->nu * t), sv = (float)sin(f->nu * t);
-    float decay = (float)exp(-dt / s->foam_tau);
+    float decay = (float)exp(-dt / s->foam_tau), omega = (float)f->w->omega;
     float rate = (float)(f->foam_rate / f->w->omega), wdt = (float)(f->w->omega * dt);
     float xmax = (float)(nx - 1) - 1e-3f, ymax = (float)(nd - 1) - 1e-3f;
     float amp[SF_MAX_RIPS];
@@ -449,7 +482,9 @@ static void step_A(sf_fields *f, double t, double dt)
             set_wave(&f->a[k], c, rho, 0.0f, hh, ww);
             /* foam: semi-Lagrangian backtrace (the departure point clamped
              * into the grid: what flows in is the edge's foam), decay, source */
-            float u = uls, v = 0.0f;
+            float u, v;
+            stokes_drift(&f->a[k], c, omega, &u, &v);
+            u += uls;
             for (int r = 0; r < s->nrips; r++) {
                 u += amp[r] * f->Ua[r][2 * k];
                 v += amp[r] * f->Ua[r][2 * k + 1];
@@ -485,7 +520,7 @@ static void step_B(sf_fields *f, double t, double dt)
 {
     const sf_scene *s = f->w->s;
     int nx = f->bnx, ny = f->bny;
-    float decay = (float)exp(-dt / s->sed_tau);
+    float decay = (float)exp(-dt / s->sed_tau), omega = (float)f->w->omega;
     float amp[SF_MAX_RIPS];
     for (int r = 0; r < s->nrips; r++)
         amp[r] = (float)f->amp[r];
@@ -506,7 +541,10 @@ static void step_B(sf_fields *f, double t, double dt)
         float uls = f->ulsB[j];
         for (int i = 0; i < nx; i++) {
             size_t k = (size_t)j * nx + i;
-            float u = uls, v = 0.0f;
+            float u = 0.0f, v = 0.0f;
+            if (f->bA[k] >= 0)
+                stokes_drift(&f->a[f->bA[k]], &f->sa[f->bA[k]], omega, &u, &v);
+            u += uls;
             for (int r = 0; r < s->nrips; r++) {
                 u += amp[r] * f->Ub[r][2 * k];
                 v += amp[r] * f->Ub[r][2 * k + 1];

@@ -39,6 +39,7 @@ typedef struct {
     float h;  /* still-water depth, m (negative on land) */
     float hn; /* nominal wave height (class 1.0), m */
     float ih; /* 1 / h in water deeper than 5 cm, else 0 */
+    float k;  /* wavenumber, rad/m */
 } sf_statA;
 
 typedef struct {
@@ -70,6 +71,7 @@ typedef struct {
     sf_cellB *b, *bn;
     float *Ub[SF_MAX_RIPS];
     float *ulsB;
+    int *bA;    /* per cell of grid B, the nearest cell of grid A (-1 outside it) */
     float *src; /* sediment source per cell, 1/s */
     /* Neyret's two phases */
     double tex_period; /* s */

@@ -370,7 +370,9 @@ void sf_scene_json(char **out, size_t *n, const sf_scene *s, const sf_world *w, 
                "wavenumber's deep-water phase speed sqrt(g / k), relative to the water\", "
                "\"orbital_motion\": \"water-borne fields are seen "
                "displaced by the linear orbital excursion xi = (H/2) coth(kh) sin(phase) along the "
-               "wave direction\"},\n",
+               "wave direction, and drift with the current plus that excursion's Stokes drift "
+               "(omega / k)(1 - sqrt(1 - (k |xi|)^2)) shoreward, so that a fixed point's mean "
+               "velocity is the current\"},\n",
                f->db, f->tex_period, 1 << s->texsize_log2, s->wind, s->chop_dir_deg, -sin(ca),
                -cos(ca), s->chop_gain, chop_c[0], chop_c[1]);
     sf_bprintf(&b,
