@@ -368,10 +368,14 @@ def check_waves(c):
     y0, y1 = 0.3 * b["bar_y_m"], 1.15 * b["bar_y_m"]
     xs = [r["neck_at_shore"]["ground_m"][0] + b["bar_y_m"] * math.tan(math.radians(r["skew_deg"]))
           for r in c.s["rips"]]
+    # in view in every frame (frame k samples at the pixel minus its camera
+    # offset: a drifting camera moves the line across the image)
+    oxs, oys = [o[0] for o in off[:len(fr)]], [o[1] for o in off[:len(fr)]]
     best = None
     for xi in range(-100, 101, 5):
         ends = [c.pixel(xi, y0), c.pixel(xi, y1)]
-        if all(4 <= u < c.W - 5 and 4 <= v < c.H - 5 for u, v in ends):
+        if all(4 <= u - max(oxs) and u - min(oxs) < c.W - 5 and 4 <= v - max(oys) and
+               v - min(oys) < c.H - 5 for u, v in ends):
             d = min([abs(xi - xr) for xr in xs] or [100.0])
             if best is None or d > best[1]:
                 best = (xi, d)

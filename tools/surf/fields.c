@@ -106,7 +106,7 @@ static inline void set_wave(sf_cellA *a, const sf_statA *s, float rho, float dum
  * alone) for D = (omega / k)(1 - sqrt(1 - eps^2)) = omega k e^2 / 2 (1 +
  * eps^2 / 4 + ...), the horizontal excursion's share of the Stokes drift
  * (docs/surf.md). Without it a fixed pixel would see a mean flow against
- * the waves of that size: 0.1-0.2 m/s where unbroken swell runs into
+ * the waves of that size: up to 0.2 m/s where unbroken swell runs into
  * shallow water (a bar's gap, the trough behind it). */
 static inline void stokes_drift(const sf_cellA *a, const sf_statA *s, float omega, float *du,
                                 float *dv)
