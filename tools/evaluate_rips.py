@@ -345,7 +345,7 @@ def write_doc(path, results, long_results, held_results, watch_results, configs,
     L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
              "docs`%s; %s on this 2-core machine)." % (
                  (", --frames %d" % frames) if frames else "",
-                 "about 75 minutes" if seconds is None else "%.0f s" % seconds))
+                 "about 80 minutes" if seconds is None else "%.0f s" % seconds))
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
 
