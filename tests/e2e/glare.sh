@@ -3,7 +3,7 @@
 # renderer's clips (ripwatch-surf, 480x270 at 30 frames/s, 10 s each), each
 # scored against its true rip mask:
 #   - glint seed 4: the glitter path lies over the rip (docs/surf.md's own
-#     checks fail there): glare.pgm covers at least 85 % of the true rip
+#     checks fail there): glare.pgm covers at least 90 % of the true rip
 #     (measured 94 %) and rips.json's glare at least 0.33 of the sea
 #     (measured 0.37), with the warning line in replay; ripwatch run on the
 #     same clip says it once in its log and status.json gives the share;
