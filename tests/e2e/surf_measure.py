@@ -43,6 +43,7 @@ import sys
 class Clip:
     def __init__(self, d):
         self.d = d
+        self.control = None  # the --rip-scale 0 twin (--control=DIR0), for drift
         self.s = json.load(open(d + "/scene.json"))
         ini = configparser.ConfigParser()
         ini.read(d + "/pose.ini")
@@ -447,7 +448,6 @@ def check_waves(c):
 def main():
     d = sys.argv[1]
     c = Clip(d)
-    c.control = None
     checks = []
     for a in sys.argv[2:]:
         if a.startswith("--control="):
