@@ -28,9 +28,10 @@
  *     not cut where it is small; at least half a frame,
  *   effective samples N = (n^2 / n2) / (2 tau), standard error
  *   se = s / sqrt(N), and the evidence
- *     z = (m - m_min) / sqrt(se^2 + (rel m)^2)
+ *     z = (m - m_min) / sqrt(se^2 + (rel m_min)^2)
  *   with m_min the minimum current and rel the relative error of the
- *   ground scale (the pose's height and pitch uncertainty).
+ *   ground scale (the pose's height and pitch uncertainty); the mean's own
+ *   uncertainty (sigma) is sqrt(se^2 + (rel m)^2).
  * z grows as sqrt(watching time) for a steady current above m_min and
  * stays at or below zero for zero-mean motion.
  *
@@ -82,7 +83,7 @@ typedef struct {
     int16_t *raw;                /* the newest own offshore parts (scratch) */
     rw_q14_t *tan_x, *tan_y;     /* the shore's direction, in cells (rw_current_set_shore) */
     uint8_t *rel_ex, *rel_reach; /* cells left out / reached along it */
-    int relative;                /* samples are relative to the water along the shore */
+    int relative;                /* rw_current_set_shore was given (rw_current_reference) */
     int64_t *sww;
     int64_t *sl;   /* nlag per cell */
     int32_t *nl;   /* nlag per cell */
@@ -120,16 +121,11 @@ void rw_current_layout(rw_current *c, rw_arena *a, int w, int h, int cell, int w
                        int corr_max);
 /* clip: the sample bound in the flow's Q10 units (0 = 32767). */
 void rw_current_reset(rw_current *c, int32_t clip_q10);
-/* Samples relative to the water along the shore: per cell, the shore's
- * direction in the cell grid (Q14 unit; (0, 0): the cell gives no sample)
- * and how many cells to leave out (ex) and to reach (reach) along it on
- * each side. From then on a cell's sample is its offshore part minus the
- * larger of the mean offshore parts of those cells on its two sides: what
- * the surf zone does together along the shore (the seaward edge of the
- * breaking, a uniform drift, what the camera compensation missed) cancels,
- * a rip narrower than 2 ex cells does not, and a side that runs onshore
- * (a bore, a glitter path) cannot lift it. Call again when the shoreline
- * changes. */
+/* The geometry of the reference along the shore (rw_current_reference):
+ * per cell, the shore's direction in the cell grid (Q14 unit; (0, 0): the
+ * cell has no reference) and how many cells to leave out (ex) and to reach
+ * (reach) along it on each side. The samples stay the cells' own; call
+ * again when the shoreline changes. */
 void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty, const uint8_t *ex,
                           const uint8_t *reach);
 /* One flow frame: u, v (Q10), ox, oy (Q14 unit), valid (0/1 per pixel),
@@ -146,9 +142,8 @@ void rw_current_gather(rw_current *c, const rw_qf_t *u, const rw_qf_t *v, const 
 void rw_current_fold(rw_current *c);
 /* rw_current_fold in parts, for bands of cell rows: pass 0 (each cell's
  * decay and own sample) of cell rows cy0 .. cy1 - 1 for every band, then
- * pass 1 (the sample relative to the cells along the shore, which pass 0
- * made, and the statistics) likewise, then once the frame's end. Each pass
- * writes only its cells. */
+ * pass 1 (the sample's sums and lagged products) likewise, then once the
+ * frame's end. Each pass writes only its cells. */
 void rw_current_fold_rows(rw_current *c, int pass, int cy0, int cy1);
 void rw_current_fold_done(rw_current *c);
 /* Statistics of cell k (0 .. cw*ch-1): m_min the minimum current and rel
@@ -156,6 +151,25 @@ void rw_current_fold_done(rw_current *c);
  * give weight 0 and z 0. */
 void rw_current_stats(const rw_current *c, int k, double m_min, double rel, double min_weight,
                       rw_current_cell *out);
+/* The time-mean offshore current of the water along the shore beside cell
+ * k, for evidence relative to it (fusion.relative): per side, the mean of
+ * st[].mean_w over the cells from ex + 1 to reach cells away along the
+ * shore's direction (rw_current_set_shore) that have statistics, and the
+ * mean of their standard errors st[].se (not divided down by their number:
+ * the flow is smooth, so neighbouring cells' errors are correlated). *ref
+ * and *ref_se are those of the side with the larger mean: a cell must flow
+ * offshore faster than the water on both of its sides. st holds every
+ * cell's statistics (rw_current_stats). glare (per cell, or NULL): cells
+ * under sun glitter, whose flow is the glitter's, are left out, and a side
+ * with more of them than cells left in is no reference. Returns 0, with
+ * nothing written, when a side has no reference or the cell no geometry. */
+int rw_current_reference(const rw_current *c, const rw_current_cell *st, const uint8_t *glare,
+                         int k, double *ref, double *ref_se);
+/* Cell statistics st made relative to a reference (rw_current_reference):
+ * mean_w becomes the excess mean_w - ref, se the two errors together
+ * (sqrt(se^2 + ref_se^2)), sigma and z as rw_current_stats gives them for
+ * that excess (m_min, rel in st's units). */
+void rw_current_excess(rw_current_cell *st, double ref, double ref_se, double m_min, double rel);
 /* A new decay time (flow frames, rounded down to a power of two, >= 1):
  * the sums carry on and forget at the new rate. */
 void rw_current_set_window(rw_current *c, int window);

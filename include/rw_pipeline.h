@@ -81,7 +81,9 @@ typedef struct rw_pipeline {
     double cur_rel;          /* the ground scale's relative uncertainty */
     float *cur_z;            /* its evidence per cell (update_regions) */
     rw_current_cell *cur_st; /* each cell's statistics at the last update (its regions read them) */
-    rw_q14_t *cur_tx, *cur_ty; /* per cell: the shore's direction (rw_current_set_shore) */
+    float *cur_ref, *cur_ref_se; /* fusion.relative: the reference along the shore per cell */
+    uint8_t *cur_glare;          /* fusion.relative: 1 = the cell is mostly under glitter */
+    rw_q14_t *cur_tx, *cur_ty;   /* per cell: the shore's direction (rw_current_set_shore) */
     uint8_t *cur_ex, *cur_reach;
     long cur_geom_at;                  /* shore updates + re-anchors when it was last set */
     rw_timex timex;                    /* the time-averaged foam (both modes) */

@@ -209,11 +209,13 @@ static const rw_key keys[] = {
      "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
      "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
      "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
-    {"fusion", "relative", K_INT, OFF(current_relative), 0, 0, 1, "0/1", NULL,
-     "mode current: 1 = each cell's offshore flow is measured against the water along the "
-     "shore on both its sides (between rel_exclude_m and rel_reach_m away; the larger of the "
-     "two sides' means is subtracted): what the surf zone does together along the shore "
-     "cancels and a rip, which is narrow, stands out (docs/evidence.md); 0 = absolute."},
+    {"fusion", "relative", K_INT, OFF(current_relative), 1, 0, 1, "0/1", NULL,
+     "mode current: 1 = each cell's time-mean offshore current is measured against that of "
+     "the water along the shore on both its sides (between rel_exclude_m and rel_reach_m "
+     "away, sun glitter left out; the larger of the two sides' means is subtracted): what the "
+     "water does together along the shore (wind chop running shoreward, the waves' drift, a "
+     "drift the camera compensation missed) cancels and a rip, which is narrow, stands out "
+     "(docs/evidence.md); 0 = absolute."},
     {"fusion", "rel_exclude_m", K_DBL, OFF(rel_exclude_m), 15, 0, 1000, "m", NULL,
      "fusion.relative: water nearer than this along the shore is not part of a cell's "
      "reference (more than half the widest rip neck)."},

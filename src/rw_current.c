@@ -124,39 +124,58 @@ static inline int32_t cell_mean(int32_t sum, uint32_t recip)
     return (int32_t)(((int64_t)sum * recip + 32768) >> 16);
 }
 
-/* The reference of cell (cx, cy): per side along its shore direction, the
- * mean of the raw offshore parts of the cells from ex + 1 to reach cells
- * away (nearest cell); the reference is the larger (more offshore) of the
- * two sides, so a cell must flow offshore more than the water on both of
- * its sides, and a side that runs onshore (a bore, a glitter path) cannot
- * lift it. 0 when a side has no sample. */
-static int relative_ref(const rw_current *c, int cx, int cy, int32_t *ref)
+/* The reference of cell k (rw_current.h): per side along the shore, the
+ * mean of the cells' time-mean offshore parts from ex + 1 to reach cells
+ * away (nearest cell) and the mean of their standard errors. */
+int rw_current_reference(const rw_current *c, const rw_current_cell *st, const uint8_t *glare,
+                         int k, double *ref, double *ref_se)
 {
-    size_t k = (size_t)cy * c->cw + cx;
+    int cx = k % c->cw, cy = k / c->cw;
     int32_t tx = c->tan_x[k], ty = c->tan_y[k];
     int ex = c->rel_ex[k], reach = c->rel_reach[k];
-    if ((tx == 0 && ty == 0) || reach <= ex)
+    if (!c->relative || (tx == 0 && ty == 0) || reach <= ex)
         return 0;
-    int32_t mean[2];
+    double mean[2], se[2];
     for (int s = 0; s < 2; s++) {
-        int32_t sum = 0, n = 0, sx = s ? -tx : tx, sy = s ? -ty : ty;
+        double sum = 0, sse = 0;
+        int n = 0, ng = 0;
+        int32_t sx = s ? -tx : tx, sy = s ? -ty : ty;
         for (int d = ex + 1; d <= reach; d++) {
             int qx = (int)(((cx << 14) + d * sx + 8192) >> 14);
             int qy = (int)(((cy << 14) + d * sy + 8192) >> 14);
             if (qx < 0 || qy < 0 || qx >= c->cw || qy >= c->ch)
                 break;
-            int16_t v = c->raw[(size_t)qy * c->cw + qx];
-            if (v == RW_CUR_NONE)
+            size_t kq = (size_t)qy * c->cw + qx;
+            const rw_current_cell *q = &st[kq];
+            if (!(q->weight > 0))
                 continue;
-            sum += v;
+            if (glare && glare[kq]) {
+                ng++;
+                continue;
+            }
+            sum += q->mean_w;
+            sse += q->se;
             n++;
         }
-        if (n == 0)
+        if (4 * n < reach - ex || ng > n)
             return 0;
-        mean[s] = cell_mean(sum, c->recip_q16[n]);
+        mean[s] = sum / n;
+        se[s] = sse / n;
     }
-    *ref = mean[0] > mean[1] ? mean[0] : mean[1];
+    int s = mean[1] > mean[0];
+    *ref = mean[s];
+    *ref_se = se[s];
     return 1;
+}
+
+void rw_current_excess(rw_current_cell *st, double ref, double ref_se, double m_min, double rel)
+{
+    double sys, sys0 = rel * m_min;
+    st->mean_w -= ref;
+    st->se = sqrt(st->se * st->se + ref_se * ref_se);
+    sys = rel * st->mean_w;
+    st->sigma = sqrt(st->se * st->se + sys * sys);
+    st->z = (st->mean_w - m_min) / sqrt(st->se * st->se + sys0 * sys0);
 }
 
 void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty, const uint8_t *ex,
@@ -262,20 +281,11 @@ void rw_current_fold_rows(rw_current *c, int pass, int cy0, int cy1)
             c->sy[k] = sat_add32(c->sy[k], fy);
         }
     }
-    /* Second pass: the sample (relative to the water along the shore when
-     * rw_current_set_shore was given) and its statistics. */
+    /* Second pass: the sample's sums and lagged products. */
     for (int cy = cy0; cy < cy1 && pass == 1; cy++)
         for (int cx = 0; cx < c->cw; cx++) {
             size_t k = (size_t)cy * c->cw + cx;
-            int32_t w = c->raw[k], ref;
-            if (w != RW_CUR_NONE && c->relative) {
-                if (relative_ref(c, cx, cy, &ref)) {
-                    w -= ref;
-                    w = w > clip ? clip : (w < -clip ? -clip : w);
-                } else {
-                    w = RW_CUR_NONE;
-                }
-            }
+            int32_t w = c->raw[k];
             cur[k] = (int16_t)w;
             if (w == RW_CUR_NONE)
                 continue;
@@ -381,9 +391,12 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
     out->mean_y = my / RW_QF_ONE;
     out->sd = sqrt(var) / RW_QF_ONE;
     out->se = out->sd / sqrt(neff);
-    double sys = rel * out->mean_w;
+    /* the mean's uncertainty takes the scale error of the mean itself; the
+     * evidence tests the mean against m_min, so its null distribution is the
+     * scale error of a current of m_min (docs/evidence.md) */
+    double sys = rel * out->mean_w, sys0 = rel * m_min;
     out->sigma = sqrt(out->se * out->se + sys * sys);
-    out->z = (out->mean_w - m_min) / out->sigma;
+    out->z = (out->mean_w - m_min) / sqrt(out->se * out->se + sys0 * sys0);
 }
 
 /* dst[y][x] = src[y + dy][x + dx] over a cw x ch grid, fill outside. */

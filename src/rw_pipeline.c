@@ -75,6 +75,11 @@ static void layout(rw_pipeline *p, rw_arena *a)
         size_t nc = (size_t)p->cur.cw * p->cur.ch;
         p->cur_z = rw_arena_array(a, nc, sizeof *p->cur_z);
         p->cur_st = rw_arena_array(a, nc, sizeof *p->cur_st);
+        if (p->cfg.current_relative) {
+            p->cur_ref = rw_arena_array(a, nc, sizeof *p->cur_ref);
+            p->cur_ref_se = rw_arena_array(a, nc, sizeof *p->cur_ref_se);
+            p->cur_glare = rw_arena_alloc(a, nc);
+        }
         p->cur_tx = rw_arena_array(a, nc, sizeof *p->cur_tx);
         p->cur_ty = rw_arena_array(a, nc, sizeof *p->cur_ty);
         p->cur_ex = rw_arena_alloc(a, nc);
@@ -1012,10 +1017,81 @@ static void current_lik_band(void *arg, int b, int nb)
     }
 }
 
+/* fusion.relative, band b (as current_z_band): which cells are mostly under
+ * sun glitter (p->glare_mask, in the frame's own pixels). */
+static void current_glare_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_current *c = &p->cur;
+    for (int cy = b; cy < c->ch; cy += nb)
+        for (int cx = 0; cx < c->cw; cx++) {
+            int n = 0, g = 0;
+            for (int y = cy * c->cell - c->off_y; y < (cy + 1) * c->cell - c->off_y; y++)
+                for (int x = cx * c->cell - c->off_x; x < (cx + 1) * c->cell - c->off_x; x++) {
+                    long i = rw_pipeline_cur_index(p, x, y);
+                    if (i < 0)
+                        continue;
+                    n++;
+                    g += p->glare_mask[i] != 0;
+                }
+            p->cur_glare[(size_t)cy * c->cw + cx] = 2 * g > n;
+        }
+}
+
+/* fusion.relative, band b (as current_z_band): each cell's reference along
+ * the shore from every cell's statistics (a run after current_z_band's and
+ * current_glare_band's). */
+static void current_ref_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_current *c = &p->cur;
+    for (int cy = b; cy < c->ch; cy += nb)
+        for (int k = cy * c->cw; k < (cy + 1) * c->cw; k++) {
+            double ref, se;
+            if (p->cur_st[k].weight > 0 &&
+                rw_current_reference(c, p->cur_st, p->cur_glare, k, &ref, &se)) {
+                p->cur_ref[k] = (float)ref;
+                p->cur_ref_se[k] = (float)se;
+            } else {
+                p->cur_ref[k] = NAN;
+            }
+        }
+}
+
+/* fusion.relative, band b: each cell's mean offshore current becomes its
+ * excess over the reference, its error the two errors together (and the
+ * scale error of the excess), its evidence that excess's over the minimum
+ * current; a cell without a reference has none (a run after
+ * current_ref_band's: it changes the statistics the references read). */
+static void current_rel_band(void *arg, int b, int nb)
+{
+    rw_pipeline *p = arg;
+    rw_current *c = &p->cur;
+    double rel = current_rel(p), m_min = p->cur_min_step;
+    for (int cy = b; cy < c->ch; cy += nb)
+        for (int k = cy * c->cw; k < (cy + 1) * c->cw; k++) {
+            rw_current_cell *st = &p->cur_st[k];
+            if (!(st->weight > 0))
+                continue;
+            if (isnan(p->cur_ref[k])) {
+                st->weight = 0;
+                p->cur_z[k] = NAN;
+                continue;
+            }
+            rw_current_excess(st, p->cur_ref[k], p->cur_ref_se[k], m_min, rel);
+            p->cur_z[k] = (float)st->z;
+        }
+}
+
 static void current_likelihood(rw_pipeline *p)
 {
     int nb = p->nbands < p->cur.ch ? p->nbands : p->cur.ch;
     rw_run_bands(&p->runner, nb, current_z_band, p);
+    if (p->cfg.current_relative) {
+        rw_run_bands(&p->runner, nb, current_glare_band, p);
+        rw_run_bands(&p->runner, nb, current_ref_band, p);
+        rw_run_bands(&p->runner, nb, current_rel_band, p);
+    }
     rw_run_bands(&p->runner, p->nbands, current_lik_band, p);
 }
 

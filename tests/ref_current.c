@@ -190,5 +190,5 @@ void ref_current_stats(const ref_current *r, int k, double m_min, double rel, do
     out[6] = tau;
     out[7] = se;
     out[8] = sigma;
-    out[9] = (mw - m_min) / sigma;
+    out[9] = (mw - m_min) / sqrt(se * se + rel * m_min * rel * m_min);
 }

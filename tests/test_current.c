@@ -3,7 +3,8 @@
  * for: the evidence of a weak steady current grows as the square root of
  * the watching time, zero-mean motion stays at chance (the standard error
  * accounts for the correlation time), samples are clipped, the half-valid
- * rule, and the shift that follows the camera keeps each cell's history. */
+ * rule, the shift that follows the camera keeps each cell's history, and
+ * the reference along the shore that fusion.relative subtracts. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -454,6 +455,100 @@ static void test_shift_keeps_history(void **state)
     }
 }
 
+/* The reference along the shore (fusion.relative): a shore along x, so a
+ * cell's sides are the cells left and right of it in its row, from ex + 1
+ * to reach cells away. The larger side's mean and mean standard error;
+ * glare cells left out, a side mostly under glare no reference; a side a
+ * quarter present still one, one cut shorter by the frame's edge not; no
+ * geometry, no reference; and the excess: a uniform onshore bias (what
+ * wind chop gives) cancels, a narrow offshore jet keeps its own current. */
+static void test_reference(void **state)
+{
+    (void)state;
+    cur_t t;
+    make(&t, 160, 16, 4, 0, 16, 32767);
+    rw_current *c = &t.c;
+    size_t nc = (size_t)c->cw * c->ch;
+    rw_q14_t *tx = calloc(nc, sizeof *tx), *ty = calloc(nc, sizeof *ty);
+    uint8_t *ex = calloc(nc, 1), *reach = calloc(nc, 1), *glare = calloc(nc, 1);
+    rw_current_cell *st = calloc(nc, sizeof *st);
+    assert_true(tx && ty && ex && reach && glare && st);
+    for (size_t k = 0; k < nc; k++) {
+        tx[k] = 16384;
+        ex[k] = 2;
+        reach[k] = 6;
+    }
+    double ref, se;
+    /* before rw_current_set_shore: no geometry */
+    assert_int_equal(rw_current_reference(c, st, NULL, 2 * c->cw + 20, &ref, &se), 0);
+    rw_current_set_shore(c, tx, ty, ex, reach);
+    int row = 2 * c->cw, k0 = row + 20;
+    for (int x = 0; x < c->cw; x++) {
+        rw_current_cell *q = &st[row + x];
+        q->weight = 100;
+        q->mean_w = x < 20 ? 0.10 : -0.20; /* left of cell 20: 0.1, right: -0.2 */
+        q->se = x < 20 ? 0.02 + 0.001 * x : 0.05;
+    }
+    assert_int_equal(rw_current_reference(c, st, NULL, k0, &ref, &se), 1);
+    assert_true(fabs(ref - 0.10) < 1e-12);
+    /* the left side: cells 14 .. 17, se 0.034 .. 0.037, their mean */
+    assert_true(fabs(se - 0.0355) < 1e-12);
+    /* a cell without statistics on the left is skipped */
+    st[row + 17].weight = 0;
+    assert_int_equal(rw_current_reference(c, st, NULL, k0, &ref, &se), 1);
+    assert_true(fabs(se - 0.035) < 1e-12);
+    st[row + 17].weight = 100;
+    /* glare: one of four left out; three of four: no reference */
+    st[row + 14].mean_w = 5;
+    glare[row + 14] = 1;
+    assert_int_equal(rw_current_reference(c, st, glare, k0, &ref, &se), 1);
+    assert_true(fabs(ref - 0.10) < 1e-12);
+    glare[row + 15] = glare[row + 16] = 1;
+    assert_int_equal(rw_current_reference(c, st, glare, k0, &ref, &se), 0);
+    memset(glare, 0, nc);
+    st[row + 14].mean_w = 0.10;
+    /* the frame's edge: cell 3 has cells 0 .. 0 on its left (1 of 4: a
+     * reference), cell 2 none */
+    assert_int_equal(rw_current_reference(c, st, NULL, row + 3, &ref, &se), 1);
+    assert_int_equal(rw_current_reference(c, st, NULL, row + 2, &ref, &se), 0);
+    /* the cell's own geometry missing */
+    tx[k0] = 0;
+    rw_current_set_shore(c, tx, ty, ex, reach);
+    assert_int_equal(rw_current_reference(c, st, NULL, k0, &ref, &se), 0);
+    tx[k0] = 16384;
+    rw_current_set_shore(c, tx, ty, ex, reach);
+    /* the excess: the whole row runs onshore at -0.4 (chop), a jet of two
+     * cells at -0.4 + 0.3; absolute evidence below zero, relative well
+     * above the minimum of 0.1 */
+    for (int x = 0; x < c->cw; x++) {
+        st[row + x].mean_w = x == 20 || x == 21 ? -0.1 : -0.4;
+        st[row + x].se = 0.03;
+        st[row + x].z = (st[row + x].mean_w - 0.1) / 0.03;
+    }
+    rw_current_cell jet = st[k0];
+    assert_true(jet.z < 0);
+    assert_int_equal(rw_current_reference(c, st, NULL, k0, &ref, &se), 1);
+    rw_current_excess(&jet, ref, se, 0.1, 0.07);
+    assert_true(fabs(jet.mean_w - 0.3) < 1e-12);
+    assert_true(fabs(jet.se - 0.03 * sqrt(2)) < 1e-12);
+    /* the test's null: a current of m_min, so the scale error of 0.1 */
+    double z = (0.3 - 0.1) / sqrt(2 * 0.03 * 0.03 + 0.007 * 0.007);
+    assert_true(fabs(jet.z - z) < 1e-9);
+    assert_true(fabs(jet.sigma - sqrt(2 * 0.03 * 0.03 + 0.021 * 0.021)) < 1e-12);
+    /* a cell of the uniform water: no excess, evidence below zero */
+    rw_current_cell flat = st[row + 30];
+    assert_int_equal(rw_current_reference(c, st, NULL, row + 30, &ref, &se), 1);
+    rw_current_excess(&flat, ref, se, 0.1, 0.07);
+    assert_true(fabs(flat.mean_w) < 1e-12 && flat.z < -2);
+    free(tx);
+    free(ty);
+    free(ex);
+    free(reach);
+    free(glare);
+    free(st);
+    free(t.mem);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -464,6 +559,7 @@ int main(void)
         cmocka_unit_test(test_clip),
         cmocka_unit_test(test_half_valid),
         cmocka_unit_test(test_shift_keeps_history),
+        cmocka_unit_test(test_reference),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

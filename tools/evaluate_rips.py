@@ -75,11 +75,12 @@ WATCH_SETS = ["fusion.window_s=60"]
 PICTURE_SCENE = ("straight", 1, "current")
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
-    ("current", "the mean current's evidence (fusion.mode = current, the default)",
-     ["fusion.mode=current"]),
-    ("relative", "the mean current relative to the water along the shore (fusion.relative = 1)",
+    ("current", "the mean current's evidence relative to the water along the shore "
+     "(fusion.mode = current, fusion.relative = 1: the default)",
      ["fusion.mode=current", "fusion.relative=1"]),
-    ("nofoam", "the mean current without foam as a tracer (fusion.foam = 0)",
+    ("absolute", "the mean current's own evidence (fusion.relative = 0)",
+     ["fusion.mode=current", "fusion.relative=0"]),
+    ("nofoam", "the default without foam as a tracer (fusion.foam = 0)",
      ["fusion.mode=current", "fusion.foam=0"]),
 ]
 
