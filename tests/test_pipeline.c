@@ -183,7 +183,10 @@ static void test_offshore_band_is_found(void **state)
 
 /* The same scene in mode current (the default): after fusion.min_watch_s
  * the middle band's mean current points offshore with evidence, the sides'
- * points onshore and has none; one region in the band. */
+ * points onshore and has none; one region in the band. Its current: the
+ * band's own with fusion.relative = 0; by default its excess over the water
+ * along the shore (the sides, which run onshore), so more than the band's
+ * own and less than the two speeds together. */
 /* The offshore band scene, 150 frames at 10 frames/s, with configuration
  * c: the pipeline after its finish (mem to free). check_k >= 0: after that
  * frame the regions are updated and there must be none, nor any
@@ -239,10 +242,27 @@ static void test_offshore_band_current(void **state)
     printf("region: centroid %.1f,%.1f direction %.1f deg z %.1f cur %.3f (%.3f,%.3f)\n", r->cx,
            r->cy, r->dir_deg, r->z_peak, r->cur_w, r->cur_x, r->cur_y);
     assert_true(r->dir_deg < 20 || r->dir_deg > 340);
+    assert_true(r->z_peak > 3 * c.evidence_z);
+    double rel_w = r->cur_w;
+    free(mem);
+    assert_int_equal(c.current_relative, 1);
+    c.current_relative = 0;
+    p = band_run(&c, W, H, &mem, 80);
+    band_means(p, W, H, &in, &out);
+    assert_true(in > 0.7);
+    assert_true(out < 0.05);
+    assert_true(p->regions.n >= 1);
+    r = &p->regions.reg[0];
+    printf("absolute: centroid %.1f,%.1f z %.1f cur %.3f; relative cur %.3f\n", r->cx, r->cy,
+           r->z_peak, r->cur_w, rel_w);
+    assert_true(r->cx > W / 3 && r->cx < 2 * W / 3);
     /* 0.35 px a frame, 0.70 a step of 2 frames; measured 0.59 (the flow's
      * smoothing across the band's edges, under fusion.flow_gain) */
     assert_true(r->cur_w > 0.55 && r->cur_w < 0.75);
     assert_true(r->z_peak > 3 * c.evidence_z);
+    /* relative: the band's 0.59 and part of the sides' -0.59 (their water
+     * near the band is slowed by the flow's smoothing); measured 0.84 */
+    assert_true(rel_w > r->cur_w + 0.15 && rel_w < 2 * 0.70);
     free(mem);
 }
 
@@ -265,6 +285,9 @@ static void test_current_margin_and_core(void **state)
     /* the margin is the frame's: without the camera's compensation the
      * frame is the anchor's, in which the cells lie */
     c.motion_compensate = 0;
+    /* the cells' own samples (relative, a cell near the margin has no
+     * reference on its side: test_current.c test_reference) */
+    c.current_relative = 0;
     assert_int_equal(c.margin_px, 16);
     assert_int_equal(c.need_core, 1);
     void *mem;
