@@ -219,7 +219,9 @@ void rw_pipeline_timex_gap(rw_pipeline *p);
  * px per second (on the ground: the mean ground current through the
  * inverse of the table's Jacobian at that pixel); *ok 0 where there is no
  * mean (no samples, off the ground raster). *ev gets the evidence there
- * (mode current; share: the likelihood 0..1). For the pictures. */
+ * (mode current, with fusion.relative that of the last region update, 0
+ * where the cell had no reference; share: the likelihood 0..1). For the
+ * pictures. */
 void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, double *vy,
                               double *ev, int *ok);
 

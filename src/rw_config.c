@@ -209,13 +209,15 @@ static const rw_key keys[] = {
      "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
      "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
      "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
-    {"fusion", "relative", K_INT, OFF(current_relative), 1, 0, 1, "0/1", NULL,
+    {"fusion", "relative", K_INT, OFF(current_relative), -1, -1, 1, "-1/0/1", NULL,
      "mode current: 1 = each cell's time-mean offshore current is measured against that of "
      "the water along the shore on both its sides (between rel_exclude_m and rel_reach_m "
      "away, sun glitter left out; the larger of the two sides' means is subtracted): what the "
      "water does together along the shore (wind chop running shoreward, the waves' drift, a "
      "drift the camera compensation missed) cancels and a rip, which is narrow, stands out "
-     "(docs/evidence.md); 0 = absolute."},
+     "(docs/evidence.md); 0 = absolute. -1 = auto: 1 with a camera pose, 0 in the image plane "
+     "(without a pose a rip's width in pixels is unknown, so no exclusion can be known to "
+     "keep the reference outside it)."},
     {"fusion", "rel_exclude_m", K_DBL, OFF(rel_exclude_m), 15, 0, 1000, "m", NULL,
      "fusion.relative: water nearer than this along the shore is not part of a cell's "
      "reference (more than half the widest rip neck)."},

@@ -149,6 +149,8 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
     /* the platform resolves step 0 and memory -1 with a pose; here: none */
     p->cfg.step = rw_config_auto_step(c, 0, fps);
     p->cfg.flow_memory_s = rw_config_auto_memory(c, 0, fps);
+    if (c->current_relative < 0)
+        p->cfg.current_relative = c->ground_mode;
     p->in_w = in_w;
     p->in_h = in_h;
     p->fps = fps;
@@ -1307,12 +1309,15 @@ void rw_pipeline_mean_current(const rw_pipeline *p, int x, int y, double *vx, do
     double mx, my;
     if (p->cfg.fusion_mode == RW_FUSION_CURRENT) {
         rw_current_cell st;
-        current_cell(p, rw_current_cell_index(&p->cur, x, y), &st);
+        int k = rw_current_cell_index(&p->cur, x, y);
+        current_cell(p, k, &st);
         if (st.weight <= 0)
             return;
         mx = st.mean_x;
         my = st.mean_y;
-        *ev = st.z;
+        /* fusion.relative: the evidence of the last region update (the
+         * excess over the water along the shore; none without a reference) */
+        *ev = !p->cfg.current_relative ? st.z : (p->cur_st[k].weight > 0 ? p->cur_st[k].z : 0);
     } else {
         size_t i = (size_t)y * p->w + x;
         if (!p->fusion.n_valid || p->fusion.n_valid[i] <= 0)

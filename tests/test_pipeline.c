@@ -184,9 +184,10 @@ static void test_offshore_band_is_found(void **state)
 /* The same scene in mode current (the default): after fusion.min_watch_s
  * the middle band's mean current points offshore with evidence, the sides'
  * points onshore and has none; one region in the band. Its current: the
- * band's own with fusion.relative = 0; by default its excess over the water
- * along the shore (the sides, which run onshore), so more than the band's
- * own and less than the two speeds together. */
+ * band's own with fusion.relative = 0 (the default's choice in the image
+ * plane); with 1 its excess over the water along the shore (the sides,
+ * which run onshore), so more than the band's own and less than the two
+ * speeds together. */
 /* The offshore band scene, 150 frames at 10 frames/s, with configuration
  * c: the pipeline after its finish (mem to free). check_k >= 0: after that
  * frame the regions are updated and there must be none, nor any
@@ -225,7 +226,9 @@ static void test_offshore_band_current(void **state)
     rw_config_defaults(&c);
     assert_int_equal(c.fusion_mode, RW_FUSION_CURRENT);
     c.min_area_px = 50;
-    c.step = 5; /* flow.step: mode current keeps its own time base */
+    c.step = 5;                               /* flow.step: mode current keeps its own time base */
+    assert_int_equal(c.current_relative, -1); /* auto: relative with a pose */
+    c.current_relative = 1;
     void *mem;
     /* at 8 s: not yet watched long enough, no evidence */
     rw_pipeline *p = band_run(&c, W, H, &mem, 80);
@@ -245,9 +248,9 @@ static void test_offshore_band_current(void **state)
     assert_true(r->z_peak > 3 * c.evidence_z);
     double rel_w = r->cur_w;
     free(mem);
-    assert_int_equal(c.current_relative, 1);
-    c.current_relative = 0;
+    c.current_relative = -1; /* auto in the image plane: absolute */
     p = band_run(&c, W, H, &mem, 80);
+    assert_int_equal(p->cfg.current_relative, 0);
     band_means(p, W, H, &in, &out);
     assert_true(in > 0.7);
     assert_true(out < 0.05);

@@ -4,24 +4,27 @@
 # make test, rendered at 480x270, the working size, to keep the time down):
 #   straight (ripwatch-surf, seed 1: 480x270 at 30 frames/s, 60 s, 60 m up,
 #   one rip of 0.63 m/s peak through a channel in the bar), replayed with its
-#   pose at the defaults (fusion.mode = current):
+#   pose at the defaults (fusion.mode = current, relative to the water
+#   along the shore):
 #     - a region on the rip (centroid within 20 px of the true mask, in the
-#       input's pixels scaled to 960 wide), none off it; no alert off it (no
-#       alert on it either within the 60 s: the region, 79 m^2, is under
-#       the alerts' 100 m^2, a miss that docs/detection.md counts);
-#     - its evidence at least 7.0 (measured 7.29) over 1400 effective
-#       samples at the best cell (measured 1501), its aspect across the
-#       shore above 1.6 (measured 1.74);
+#       input's pixels scaled to 960 wide), none off it; an alert on it
+#       within 50 s (measured 45 s), none off it;
+#     - its evidence at least 11.0 (measured 11.86) over 1700 effective
+#       samples at the best cell (measured 1794), its aspect across the
+#       shore above 2.0 (measured 2.23);
 #     - its mean offshore current between 0.8 of the true mask's mean (0.37
-#       m/s) and the rip's peak (0.63 m/s): measured 0.31 m/s (the flow
-#       reads a little under the current);
-#     - area under the PR curve at least 0.47 (measured 0.49);
+#       m/s) and the rip's peak (0.63 m/s): measured 0.51 m/s (the region
+#       is the rip's faster part);
+#     - area under the PR curve at least 0.74 (measured 0.78);
+#     - the absolute evidence (fusion.relative = 0) on the same clip: its
+#       best region's evidence under the default's (measured 10.52 against
+#       11.86, and no alert: the sea beside the rip reads onshore);
 #     - the paper's share of frames (fusion.mode = share) on the same clip
 #       finds no region (its likelihood stays near chance): the comparison
 #       the default rests on;
 #   the control: the same scene with --rip-scale 0 (the channel, no current):
 #     no region and no alert.
-# About 2 minutes (two renders of 1800 frames, three replays).
+# About 2 minutes (two renders of 1800 frames, four replays).
 set -u
 B=${1:-build}
 . "$(dirname "$0")/lib.sh"
@@ -55,15 +58,22 @@ read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC CUR SIG < "$T/on.txt"
 echo "  regions on/off the rip $RON/$ROFF, alerts on/off $AON/$AOFF, first alert at $FIRST s," \
      "evidence $EV, effective samples $NEFF, aspect $ASP, current $CUR +- $SIG m/s"
 check "a region on the rip; none off it" python3 -c "import sys; sys.exit(0 if $RON >= 1 and $ROFF == 0 else 1)"
-check "no alert off the rip" [ "$AOFF" -eq 0 ]
-check "the region's evidence >= 7.0, effective samples >= 1400, aspect >= 1.6" \
-    python3 -c "import sys; sys.exit(0 if $EV >= 7.0 and $NEFF >= 1400 and $ASP >= 1.6 else 1)"
+check "an alert on the rip within 50 s; none off it" \
+    python3 -c "import sys; sys.exit(0 if $AON >= 1 and 0 <= $FIRST <= 50 and $AOFF == 0 else 1)"
+check "the region's evidence >= 11.0, effective samples >= 1700, aspect >= 2.0" \
+    python3 -c "import sys; sys.exit(0 if $EV >= 11.0 and $NEFF >= 1700 and $ASP >= 2.0 else 1)"
 T_MEAN=$(json "$T/s/scene.json" "d['rips'][0]['truth_mean_offshore_m_s']")
 T_PEAK=$(json "$T/s/scene.json" "d['rips'][0]['peak_speed_m_s']")
 check "its mean offshore current between 0.8 of the truth's mean ($T_MEAN) and the peak ($T_PEAK) m/s" \
     python3 -c "import sys; sys.exit(0 if 0.8 * $T_MEAN <= $CUR <= $T_PEAK else 1)"
 echo "  area under the PR curve $AUC"
-check "area under the PR curve >= 0.47" python3 -c "import sys; sys.exit(0 if $AUC >= 0.47 else 1)"
+check "area under the PR curve >= 0.74" python3 -c "import sys; sys.exit(0 if $AUC >= 0.74 else 1)"
+"$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/abs" --quiet \
+    --set fusion.relative=0 2>/dev/null
+ABS=$(json "$T/abs/rips.json" "max([r['evidence_peak'] for r in d['regions']] + [0])")
+echo "  the absolute evidence (fusion.relative = 0): best region $ABS"
+check "the absolute evidence's best region is under the default's" \
+    python3 -c "import sys; sys.exit(0 if $ABS < $EV else 1)"
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/share" --quiet \
     --set fusion.mode=share 2>/dev/null
 check "the paper's share of frames on the same clip: no region" \
