@@ -161,8 +161,10 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
  * offshore faster than the water on both of its sides. st holds every
  * cell's statistics (rw_current_stats). glare (per cell, or NULL): cells
  * under sun glitter, whose flow is the glitter's, are left out, and a side
- * with more of them than cells left in is no reference. Returns 0, with
- * nothing written, when a side has no reference or the cell no geometry. */
+ * with more of them than cells left in is no reference; nor is a side with
+ * fewer than (reach - ex) / 4 cells left in (the frame's edge, land, the
+ * margin). Returns 0, with nothing written, when a side is no reference or
+ * the cell has no geometry. */
 int rw_current_reference(const rw_current *c, const rw_current_cell *st, const uint8_t *glare,
                          int k, double *ref, double *ref_se);
 /* Cell statistics st made relative to a reference (rw_current_reference):
