@@ -76,7 +76,7 @@ PICTURE_SCENE = ("straight", 1, "current")
 CONFIGS = [
     ("share", "the paper's share of frames (fusion.mode = share)", ["fusion.mode=share"]),
     ("current", "the mean current's evidence relative to the water along the shore "
-     "(fusion.mode = current, fusion.relative = 1: the default)",
+     "(fusion.mode = current, fusion.relative = 1: the default's choice with a pose)",
      ["fusion.mode=current", "fusion.relative=1"]),
     ("absolute", "the mean current's own evidence (fusion.relative = 0)",
      ["fusion.mode=current", "fusion.relative=0"]),
@@ -375,7 +375,8 @@ TEXT = {
         "as it would on a drone that has been watching for a while. The issue's bound is 90 s."),
     "held": (
         "The defaults (the evidence's threshold and core, the frame's margin, the flow over "
-        "smooth water) were chosen on the seeds above. Seed %d of every scene (and of "
+        "smooth water, the reference along the shore and its rules) were chosen on the seeds "
+        "above. Seed %d of every scene (and of "
         "straight's control) was rendered after that choice and nothing was tuned on it: "
         "the paper's share of frames and the default only." % HELDOUT_SEED),
     "watch": (
