@@ -168,14 +168,22 @@ int rw_current_reference(const rw_current *c, const rw_current_cell *st, const u
     return 1;
 }
 
-void rw_current_excess(rw_current_cell *st, double ref, double ref_se, double m_min, double rel)
+/* sigma and z from mean_w and se: the mean's uncertainty takes the scale
+ * error of the mean itself; the evidence tests the mean against m_min, so
+ * its null distribution is the scale error of a current of m_min
+ * (docs/evidence.md). */
+static void cell_evidence(rw_current_cell *st, double m_min, double rel)
 {
-    double sys, sys0 = rel * m_min;
-    st->mean_w -= ref;
-    st->se = sqrt(st->se * st->se + ref_se * ref_se);
-    sys = rel * st->mean_w;
+    double sys = rel * st->mean_w, sys0 = rel * m_min;
     st->sigma = sqrt(st->se * st->se + sys * sys);
     st->z = (st->mean_w - m_min) / sqrt(st->se * st->se + sys0 * sys0);
+}
+
+void rw_current_excess(rw_current_cell *st, double ref, double ref_se, double m_min, double rel)
+{
+    st->mean_w -= ref;
+    st->se = sqrt(st->se * st->se + ref_se * ref_se);
+    cell_evidence(st, m_min, rel);
 }
 
 void rw_current_set_shore(rw_current *c, const rw_q14_t *tx, const rw_q14_t *ty, const uint8_t *ex,
@@ -391,12 +399,7 @@ void rw_current_stats(const rw_current *c, int k, double m_min, double rel, doub
     out->mean_y = my / RW_QF_ONE;
     out->sd = sqrt(var) / RW_QF_ONE;
     out->se = out->sd / sqrt(neff);
-    /* the mean's uncertainty takes the scale error of the mean itself; the
-     * evidence tests the mean against m_min, so its null distribution is the
-     * scale error of a current of m_min (docs/evidence.md) */
-    double sys = rel * out->mean_w, sys0 = rel * m_min;
-    out->sigma = sqrt(out->se * out->se + sys * sys);
-    out->z = (out->mean_w - m_min) / sqrt(out->se * out->se + sys0 * sys0);
+    cell_evidence(out, m_min, rel);
 }
 
 /* dst[y][x] = src[y + dy][x + dx] over a cw x ch grid, fill outside. */
