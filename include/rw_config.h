@@ -36,7 +36,7 @@ typedef struct {
     int step;                             /* flow between frame t and t - step; 0 = auto */
     double step_speed_ms, step_target_px; /* auto step: current, its displacement */
     int step_max;
-    int texture_px;          /* structure-texture split: box radius, 0 = off */
+    int texture_px;          /* structure-texture split: box radius, 0 = off, -1 = auto */
     double texture_contrast; /* mean |texture| the gain aims at, 0 = gain 1 */
     int presmooth;           /* 5x5 binomial pre-smoothing of the grey frames */
     int warm_start;
@@ -100,7 +100,7 @@ typedef struct {
     double threshold;
     int min_area_px;    /* at working resolution */
     double min_aspect;  /* mode current: across-shore over alongshore extent */
-    int need_core;      /* mode current: a region must hold a cell at twice evidence_z */
+    int need_core;      /* mode current: a region must hold a cell at twice evidence_z (-1 auto) */
     double min_area_m2; /* on the ground, with a camera pose */
     int max_regions;
     /* [output] */
@@ -202,6 +202,15 @@ size_t rw_config_markdown(char *buf, size_t len);
 
 /* The effective values as a JSON object (no newline), for rips.json. */
 size_t rw_config_json(const rw_config *c, char *buf, size_t len);
+
+/* The texture frame's box radius (flow.texture_px; -1 = auto: 4 in fusion
+ * mode current with evidence relative to the water along the shore,
+ * `relative` being fusion.relative as resolved, else 2). */
+int rw_config_texture_px(const rw_config *c, int relative);
+
+/* The streaming flow's gain at sub-pixel motion (fusion.flow_gain; -1 =
+ * auto: measured for the texture frame's radius, texture_px as resolved). */
+double rw_config_flow_gain(const rw_config *c, int texture_px);
 
 /* The step of the flow. [fusion] mode current: step_s of frames (1 .. 60),
  * whatever [flow] step says. Mode share, the automatic [flow] step (step =

@@ -64,10 +64,13 @@ static const rw_key keys[] = {
      "step = 0: how far that current should move over one step."},
     {"flow", "step_max", K_INT, OFF(step_max), 30, 1, 60, "frames", NULL,
      "step = 0: the longest step chosen (memory: one prepared frame per step)."},
-    {"flow", "texture_px", K_INT, OFF(texture_px), 2, 0, 16, "px (working)", NULL,
+    {"flow", "texture_px", K_INT, OFF(texture_px), -1, -1, 16, "px (working)", NULL,
      "The flow is computed on the frame minus its mean over a (2r+1)^2 box of this radius r: "
      "the fine pattern that moves with the water stays, smooth shading (swell crests, clouds) "
-     "goes (docs/flow.md). 0 = on the grey frame itself."},
+     "goes (docs/flow.md). 0 = on the grey frame itself. -1 = auto: 4 in fusion.mode current "
+     "relative to the water along the shore (fusion.relative, the default with a camera "
+     "pose), whose reference cancels the onshore run of the longer chop the wider box keeps "
+     "and which needs the tracers' metre-scale patches; 2 otherwise (docs/evidence.md)."},
     {"flow", "texture_contrast", K_DBL, OFF(texture_contrast), 5, 0, 100, "grey levels", NULL,
      "texture_px > 0: the texture is scaled so its mean absolute value is this (followed over "
      "about a second), so alpha means the same in sun and overcast; 0 = no scaling."},
@@ -205,10 +208,12 @@ static const rw_key keys[] = {
      "mode current: a cell has evidence only after this much watching (in samples: its "
      "valid frames, decayed): a record shorter than a few wave periods shows too little of "
      "the waves' scatter, and its mean looks surer than it is."},
-    {"fusion", "flow_gain", K_DBL, OFF(flow_gain), 1.10, 0.5, 2, "", NULL,
+    {"fusion", "flow_gain", K_DBL, OFF(flow_gain), -1, -1, 2, "", NULL,
      "mode current: the streaming flow's gain at sub-pixel motion (measured flow / true "
-     "motion), divided out of the mean current in m/s; 1.09-1.11 on real water texture "
-     "(tests/test_subpixel.c), its spread of 0.05 is part of the speed's uncertainty."},
+     "motion), divided out of the mean current in m/s; its spread of 0.05 is part of the "
+     "speed's uncertainty. -1 = auto, as measured on real water texture for the texture "
+     "frame's radius in use (tests/test_subpixel.c): 1.10 at flow.texture_px 2 or less "
+     "(1.09-1.11), 1.06 above (1.05-1.08 at 4)."},
     {"fusion", "relative", K_INT, OFF(current_relative), -1, -1, 1, "-1/0/1", NULL,
      "mode current: 1 = each cell's time-mean offshore current is measured against that of "
      "the water along the shore on both its sides (between rel_exclude_m and rel_reach_m "
@@ -301,11 +306,14 @@ static const rw_key keys[] = {
      "along it (the standard deviations of its pixels' positions, on the ground with a "
      "pose): a rip is a jet across the surf zone; a strip along the breaker line (the "
      "seaward edge of the breaking) is not. 0 = any shape."},
-    {"regions", "need_core", K_INT, OFF(need_core), 1, 0, 1, "0/1", NULL,
+    {"regions", "need_core", K_INT, OFF(need_core), -1, -1, 1, "-1/0/1", NULL,
      "mode current: 1 = a region must hold a core, a cell whose evidence reaches twice "
      "fusion.evidence_z (the level at which a region with several cores is split): the "
      "threshold gives a region's extent, the core its existence (hysteresis); chosen from "
-     "the clips without a rip (docs/evidence.md). 0 = every region above the threshold."},
+     "the clips without a rip on the absolute evidence (docs/evidence.md). 0 = every region "
+     "above the threshold. -1 = auto: 1 with the absolute evidence, 0 with the evidence "
+     "relative to the water along the shore (fusion.relative), on which the clips without a "
+     "rip raise no region without it."},
     {"regions", "min_area_px", K_INT, OFF(min_area_px), 150, 1, 10000000, "px (working)", NULL,
      "Smallest region reported, in pixels of the working resolution."},
     {"regions", "min_area_m2", K_DBL, OFF(min_area_m2), 50, 0, 1e9, "m^2", NULL,
@@ -985,6 +993,20 @@ size_t rw_config_json(const rw_config *c, char *buf, size_t len)
     if (len)
         buf[b.n < len ? b.n : len - 1] = '\0';
     return b.n;
+}
+
+int rw_config_texture_px(const rw_config *c, int relative)
+{
+    if (c->texture_px >= 0)
+        return c->texture_px;
+    return c->fusion_mode == RW_FUSION_CURRENT && relative ? 4 : 2;
+}
+
+double rw_config_flow_gain(const rw_config *c, int texture_px)
+{
+    if (c->flow_gain > 0)
+        return c->flow_gain;
+    return texture_px > 2 ? 1.06 : 1.10;
 }
 
 int rw_config_auto_step(const rw_config *c, double gsd_m, double fps)

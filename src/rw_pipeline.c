@@ -151,6 +151,10 @@ static void setup(rw_pipeline *p, const rw_config *c, int in_w, int in_h, double
     p->cfg.flow_memory_s = rw_config_auto_memory(c, 0, fps);
     if (c->current_relative < 0)
         p->cfg.current_relative = c->ground_mode;
+    p->cfg.texture_px = rw_config_texture_px(c, p->cfg.current_relative);
+    p->cfg.flow_gain = rw_config_flow_gain(c, p->cfg.texture_px);
+    if (c->need_core < 0)
+        p->cfg.need_core = !p->cfg.current_relative;
     p->in_w = in_w;
     p->in_h = in_h;
     p->fps = fps;
@@ -208,8 +212,8 @@ int rw_pipeline_init(rw_pipeline **out, void *mem, size_t size, const rw_config 
     rw_flow_reset(&p->flow);
     p->flow.sol.runner = &p->runner;
     rw_flow_params_from_config(c, &p->flow_p);
-    if (c->texture_px > 0)
-        rw_texture_reset(&p->tex, c->texture_px, c->texture_contrast, fps);
+    if (p->cfg.texture_px > 0)
+        rw_texture_reset(&p->tex, p->cfg.texture_px, c->texture_contrast, fps);
     if (c->water_cue != RW_CUE_COLOUR)
         rw_activity_reset(&p->act, c->activity_s * fps / 2); /* updated every other frame */
     rw_motion_params_default(&p->motion_p);

@@ -233,6 +233,11 @@ static void test_offshore_band_current(void **state)
     /* at 8 s: not yet watched long enough, no evidence */
     rw_pipeline *p = band_run(&c, W, H, &mem, 80);
     assert_int_equal(p->cfg.step, 2); /* fusion.step_s 0.2 s at 10 frames/s, not flow.step */
+    /* the automatic choices that go with the relative evidence: the wider
+     * texture box, its flow gain, no core rule */
+    assert_int_equal(p->cfg.texture_px, 4);
+    assert_true(p->cfg.flow_gain == 1.06);
+    assert_int_equal(p->cfg.need_core, 0);
     double in, out;
     band_means(p, W, H, &in, &out);
     printf("mode current: likelihood in the offshore band %.2f, outside %.2f, regions %d\n", in,
@@ -251,6 +256,9 @@ static void test_offshore_band_current(void **state)
     c.current_relative = -1; /* auto in the image plane: absolute */
     p = band_run(&c, W, H, &mem, 80);
     assert_int_equal(p->cfg.current_relative, 0);
+    assert_int_equal(p->cfg.texture_px, 2);
+    assert_true(p->cfg.flow_gain == 1.10);
+    assert_int_equal(p->cfg.need_core, 1);
     band_means(p, W, H, &in, &out);
     assert_true(in > 0.7);
     assert_true(out < 0.05);
@@ -264,7 +272,7 @@ static void test_offshore_band_current(void **state)
     assert_true(r->cur_w > 0.55 && r->cur_w < 0.75);
     assert_true(r->z_peak > 3 * c.evidence_z);
     /* relative: the band's 0.59 and part of the sides' -0.59 (their water
-     * near the band is slowed by the flow's smoothing); measured 0.84 */
+     * near the band is slowed by the flow's smoothing); measured 0.88 */
     assert_true(rel_w > r->cur_w + 0.15 && rel_w < 2 * 0.70);
     free(mem);
 }
@@ -292,9 +300,10 @@ static void test_current_margin_and_core(void **state)
      * reference on its side: test_current.c test_reference) */
     c.current_relative = 0;
     assert_int_equal(c.margin_px, 16);
-    assert_int_equal(c.need_core, 1);
+    assert_int_equal(c.need_core, -1); /* auto: the rule, on the absolute evidence */
     void *mem;
     rw_pipeline *p = band_run(&c, W, H, &mem, -1);
+    assert_int_equal(p->cfg.need_core, 1);
     for (int x = 0; x < 12; x += 4) /* cells wholly in the margin: left, right, top */
         for (int y = 20; y < 80; y += 4) {
             assert_true(cell_weight(p, x, y) == 0);

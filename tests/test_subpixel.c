@@ -16,7 +16,10 @@
  *    the more the flow overshoots: 1.17-1.24 on this texture (wavelengths
  *    down to 3 px), 1.09-1.11 on real water (the second test), which is
  *    the gain fusion.flow_gain divides out (the test fails if it moves by
- *    more than 0.04);
+ *    more than 0.04). Both at the two radii the automatic flow.texture_px
+ *    chooses: at 4 (the relative evidence's) the wider box keeps coarser
+ *    texture, and the gain is 1.11-1.14 here and 1.05-1.08 on real water
+ *    (fusion.flow_gain's automatic 1.06 there);
  *  - the cell scatter stays under 0.05 px per step: below the waves' (the
  *    estimator is not what limits a mean current over water);
  *  - zero motion gives a mean below 0.002 px per frame. */
@@ -121,8 +124,8 @@ static void render(const texture *t, double ox, double oy, uint8_t *img)
 /* Mean flow (px per frame) over the inner pixels and the scatter over time
  * of a 4x4 cell's mean (px per step), for a motion of d px per frame along
  * (cos a, sin a), over `frames` frames. */
-static void measure(const texture *real, double d, double a, int frames, double *gain, double *mean,
-                    double *cell_sd)
+static void measure(const texture *real, int texture_px, double d, double a, int frames,
+                    double *gain, double *mean, double *cell_sd)
 {
     rw_config cfg;
     rw_config_defaults(&cfg);
@@ -141,7 +144,7 @@ static void measure(const texture *real, double d, double a, int frames, double 
     rw_flow_layout(&fl, &ar, W, H, fp.levels, step + 1);
     rw_texture_layout(&tx, &ar, W, H);
     rw_flow_reset(&fl);
-    rw_texture_reset(&tx, cfg.texture_px, cfg.texture_contrast, 30.0);
+    rw_texture_reset(&tx, texture_px, cfg.texture_contrast, 30.0);
     texture t;
     texture_init(&t);
     if (real)
@@ -185,23 +188,29 @@ static void measure(const texture *real, double d, double a, int frames, double 
 static void test_subpixel_gain(void **state)
 {
     (void)state;
+    rw_config cfg;
+    rw_config_defaults(&cfg);
     const double ds[] = {0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5};
-    printf("  d (px/frame)  gain   cell scatter (px/step)\n");
-    for (size_t i = 0; i < sizeof ds / sizeof ds[0]; i++) {
+    /* both radii the automatic flow.texture_px chooses */
+    for (int rel = 0; rel <= 1; rel++) {
+        int r = rw_config_texture_px(&cfg, rel);
+        printf("  texture_px %d: d (px/frame)  gain   cell scatter (px/step)\n", r);
+        for (size_t i = 0; i < sizeof ds / sizeof ds[0]; i++) {
+            double g, m, sd;
+            rng = 1000 + i;
+            measure(NULL, r, ds[i], 0.6, 150, &g, &m, &sd);
+            printf("  %10.3f   %5.3f  %.4f\n", ds[i], g, sd);
+            if (ds[i] >= 0.01 && !(g > 1.05 && g < 1.3))
+                fail_msg("texture_px %d, d %.3f: gain %.3f outside 1.05..1.3", r, ds[i], g);
+            if (!(sd < 0.05))
+                fail_msg("texture_px %d, d %.3f: cell scatter %.4f px per step", r, ds[i], sd);
+        }
         double g, m, sd;
-        rng = 1000 + i;
-        measure(NULL, ds[i], 0.6, 150, &g, &m, &sd);
-        printf("  %10.3f   %5.3f  %.4f\n", ds[i], g, sd);
-        if (ds[i] >= 0.01 && !(g > 1.05 && g < 1.3))
-            fail_msg("d %.3f: gain %.3f outside 1.05..1.3", ds[i], g);
-        if (!(sd < 0.05))
-            fail_msg("d %.3f: cell scatter %.4f px per step", ds[i], sd);
+        rng = 99;
+        measure(NULL, r, 0.0, 0.6, 150, &g, &m, &sd);
+        printf("  zero motion: mean %.5f px/frame, cell scatter %.4f\n", m, sd);
+        assert_true(fabs(m) < 0.002);
     }
-    double g, m, sd;
-    rng = 99;
-    measure(NULL, 0.0, 0.6, 150, &g, &m, &sd);
-    printf("  zero motion: mean %.5f px/frame, cell scatter %.4f\n", m, sd);
-    assert_true(fabs(m) < 0.002);
 }
 
 /* The same on real water: a crop of the real nadir drone frame (foam,
@@ -239,18 +248,23 @@ static void test_subpixel_gain_real(void **state)
     t.iw = cw;
     t.ih = chh;
     const double ds[] = {0.01, 0.02, 0.05, 0.1, 0.2};
-    printf("  real texture: d (px/frame)  gain   cell scatter (px/step)\n");
-    for (size_t i = 0; i < sizeof ds / sizeof ds[0]; i++) {
-        double g, m, sd;
-        rng = 2000 + i;
-        measure(&t, ds[i], 0.6, 150, &g, &m, &sd);
-        printf("  %10.3f   %5.3f  %.4f\n", ds[i], g, sd);
-        /* the gain the mean current is divided by (fusion.flow_gain) */
-        if (ds[i] <= 0.1 && fabs(g - cfg.flow_gain) > 0.04)
-            fail_msg("real texture, d %.3f: gain %.3f, fusion.flow_gain is %.3f", ds[i], g,
-                     cfg.flow_gain);
-        if (ds[i] <= 0.1 && !(sd < 0.05))
-            fail_msg("real texture, d %.3f: cell scatter %.4f px per step", ds[i], sd);
+    for (int rel = 0; rel <= 1; rel++) {
+        int r = rw_config_texture_px(&cfg, rel);
+        printf("  real texture, texture_px %d: d (px/frame)  gain   cell scatter (px/step)\n", r);
+        for (size_t i = 0; i < sizeof ds / sizeof ds[0]; i++) {
+            double g, m, sd;
+            rng = 2000 + i;
+            measure(&t, r, ds[i], 0.6, 150, &g, &m, &sd);
+            printf("  %10.3f   %5.3f  %.4f\n", ds[i], g, sd);
+            /* the gain the mean current is divided by (fusion.flow_gain) */
+            double want = rw_config_flow_gain(&cfg, r);
+            if (ds[i] <= 0.1 && fabs(g - want) > 0.04)
+                fail_msg("real texture, texture_px %d, d %.3f: gain %.3f, fusion.flow_gain is %.3f",
+                         r, ds[i], g, want);
+            if (ds[i] <= 0.1 && !(sd < 0.05))
+                fail_msg("real texture, texture_px %d, d %.3f: cell scatter %.4f px per step", r,
+                         ds[i], sd);
+        }
     }
     free(crop);
 }

@@ -374,8 +374,9 @@ TEXT = {
         "the power of two of flow frames below it), so that the record before the onset fades "
         "as it would on a drone that has been watching for a while. The issue's bound is 90 s."),
     "held": (
-        "The defaults (the evidence's threshold and core, the frame's margin, the flow over "
-        "smooth water, the reference along the shore and its rules) were chosen on the seeds "
+        "The defaults (the evidence's threshold and core rule, the frame's margin, the flow "
+        "over smooth water, the texture box, the reference along the shore and its rules) "
+        "were chosen on the seeds "
         "above. Seed %d of every scene (and of "
         "straight's control) was rendered after that choice and nothing was tuned on it: "
         "the paper's share of frames and the default only." % HELDOUT_SEED),

@@ -5,20 +5,20 @@
 #   straight (ripwatch-surf, seed 1: 480x270 at 30 frames/s, 60 s, 60 m up,
 #   one rip of 0.63 m/s peak through a channel in the bar), replayed with its
 #   pose at the defaults (fusion.mode = current, relative to the water
-#   along the shore):
+#   along the shore, the texture frame's box of radius 4 that goes with it):
 #     - a region on the rip (centroid within 20 px of the true mask, in the
 #       input's pixels scaled to 960 wide), none off it; an alert on it
-#       within 50 s (measured 45 s), none off it;
-#     - its evidence at least 11.0 (measured 11.86) over 1700 effective
-#       samples at the best cell (measured 1794), its aspect across the
-#       shore above 2.0 (measured 2.23);
+#       within 50 s (measured 43.5 s), none off it;
+#     - its evidence at least 11.5 (measured 12.34) over 900 effective
+#       samples at the best cell (measured 960), its aspect across the
+#       shore above 2.0 (measured 2.15);
 #     - its mean offshore current between 0.8 of the true mask's mean (0.37
-#       m/s) and the rip's peak (0.63 m/s): measured 0.51 m/s (the region
+#       m/s) and the rip's peak (0.63 m/s): measured 0.53 m/s (the region
 #       is the rip's faster part);
-#     - area under the PR curve at least 0.74 (measured 0.78);
+#     - area under the PR curve at least 0.69 (measured 0.72);
 #     - the absolute evidence (fusion.relative = 0) on the same clip: its
 #       best region's evidence under the default's (measured 10.52 against
-#       11.86, and no alert: the sea beside the rip reads onshore);
+#       12.34: the sea beside the rip reads onshore);
 #     - the paper's share of frames (fusion.mode = share) on the same clip
 #       finds no region (its likelihood stays near chance): the comparison
 #       the default rests on;
@@ -60,14 +60,14 @@ echo "  regions on/off the rip $RON/$ROFF, alerts on/off $AON/$AOFF, first alert
 check "a region on the rip; none off it" python3 -c "import sys; sys.exit(0 if $RON >= 1 and $ROFF == 0 else 1)"
 check "an alert on the rip within 50 s; none off it" \
     python3 -c "import sys; sys.exit(0 if $AON >= 1 and 0 <= $FIRST <= 50 and $AOFF == 0 else 1)"
-check "the region's evidence >= 11.0, effective samples >= 1700, aspect >= 2.0" \
-    python3 -c "import sys; sys.exit(0 if $EV >= 11.0 and $NEFF >= 1700 and $ASP >= 2.0 else 1)"
+check "the region's evidence >= 11.5, effective samples >= 900, aspect >= 2.0" \
+    python3 -c "import sys; sys.exit(0 if $EV >= 11.5 and $NEFF >= 900 and $ASP >= 2.0 else 1)"
 T_MEAN=$(json "$T/s/scene.json" "d['rips'][0]['truth_mean_offshore_m_s']")
 T_PEAK=$(json "$T/s/scene.json" "d['rips'][0]['peak_speed_m_s']")
 check "its mean offshore current between 0.8 of the truth's mean ($T_MEAN) and the peak ($T_PEAK) m/s" \
     python3 -c "import sys; sys.exit(0 if 0.8 * $T_MEAN <= $CUR <= $T_PEAK else 1)"
 echo "  area under the PR curve $AUC"
-check "area under the PR curve >= 0.74" python3 -c "import sys; sys.exit(0 if $AUC >= 0.74 else 1)"
+check "area under the PR curve >= 0.69" python3 -c "import sys; sys.exit(0 if $AUC >= 0.69 else 1)"
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/abs" --quiet \
     --set fusion.relative=0 2>/dev/null
 ABS=$(json "$T/abs/rips.json" "max([r['evidence_peak'] for r in d['regions']] + [0])")
