@@ -213,7 +213,7 @@ static const rw_key keys[] = {
      "motion), divided out of the mean current in m/s; its spread of 0.05 is part of the "
      "speed's uncertainty. -1 = auto, as measured on real water texture for the texture "
      "frame's radius in use (tests/test_subpixel.c): 1.10 at flow.texture_px 2 or less "
-     "(1.09-1.11), 1.06 above (1.05-1.08 at 4)."},
+     "(1.09-1.11), 1.06 above (1.05-1.08 at 4). Otherwise 0.5 .. 2."},
     {"fusion", "relative", K_INT, OFF(current_relative), -1, -1, 1, "-1/0/1", NULL,
      "mode current: 1 = each cell's time-mean offshore current is measured against that of "
      "the water along the shore on both its sides (between rel_exclude_m and rel_reach_m "
@@ -871,6 +871,10 @@ int rw_config_validate(const rw_config *c, char *err, size_t errlen)
     }
     if (c->omega != 0 && c->omega < 1) {
         rw_errf(err, errlen, "[flow] omega %g: 0 for Jacobi, or 1 .. 1.99 for SOR", c->omega);
+        return RW_ERANGE;
+    }
+    if (c->flow_gain != -1 && c->flow_gain < 0.5) {
+        rw_errf(err, errlen, "[fusion] flow_gain %g: -1 for auto, or 0.5 .. 2", c->flow_gain);
         return RW_ERANGE;
     }
     if (c->alpha * c->alpha + 1.25 * c->beta * c->beta > 500.0 * 500.0) {

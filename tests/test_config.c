@@ -99,6 +99,12 @@ static void test_errors_name_file_and_line(void **state)
     assert_int_equal(parse(&c, "[flow]\nomega = 0.5\n", err), RW_ERANGE);
     assert_string_equal(err, "t.conf: [flow] omega 0.5: 0 for Jacobi, or 1 .. 1.99 for SOR");
     assert_int_equal(parse(&c, "[flow]\nomega = 2\n", err), RW_ERANGE);
+    /* fusion.flow_gain: -1 (auto) or 0.5 .. 2 */
+    assert_int_equal(parse(&c, "[fusion]\nflow_gain = 0.2\n", err), RW_ERANGE);
+    assert_string_equal(err, "t.conf: [fusion] flow_gain 0.2: -1 for auto, or 0.5 .. 2");
+    assert_int_equal(parse(&c, "[fusion]\nflow_gain = 0\n", err), RW_ERANGE);
+    assert_int_equal(parse(&c, "[fusion]\nflow_gain = 1.2\n", err), RW_OK);
+    assert_int_equal(parse(&c, "[fusion]\nflow_gain = -1\n", err), RW_OK);
     /* [input] fps: 0 (the input's own rate) or 0.1 .. 1000 */
     assert_int_equal(parse(&c, "[input]\nfps = 0.01\n", err), RW_ERANGE);
     assert_string_equal(err,

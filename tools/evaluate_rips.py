@@ -378,8 +378,10 @@ TEXT = {
         "over smooth water, the texture box, the reference along the shore and its rules) "
         "were chosen on the seeds "
         "above. Seed %d of every scene (and of "
-        "straight's control) was rendered after that choice and nothing was tuned on it: "
-        "the paper's share of frames and the default only." % HELDOUT_SEED),
+        "straight's control) was rendered after that choice and nothing was tuned on it, "
+        "but for one choice made with its results in view: no core rule with the relative "
+        "evidence (docs/evidence.md gives both ways). The paper's share of frames and the "
+        "default only." % HELDOUT_SEED),
     "watch": (
         "The 60 s clips without a rip are little watching. These are watched for 5 minutes "
         "each, with the live default window (`fusion.window_s` 60), as a drone hovering over "
