@@ -88,8 +88,17 @@ int rw_shore_resize(rw_shore *s, int w, int h);
  * masks). Box counts exact in integers; the pieces by a breadth-first
  * search; scratch from s (mag, stack, blur), so call it before
  * rw_shore_update. *n_struct gets the land cells removed. r = 0 copies.
+ * sea3 may also hold 3: land on the land side's edge of the view (an
+ * anchor). When any cell is 3, a piece is coast only if it also holds an
+ * anchor: land that meets the view's edge only beside the sea (smooth
+ * water inside the surf zone that the masks missed, running out of the
+ * frame at its side) goes too. Without anchors, the edge alone decides.
  * coast must not be sea3. */
 int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long *n_struct);
+
+/* The side of the view with the most land on its edge (RW_SIDE_*), the
+ * rule rw_shore_update uses when land_side is RW_SIDE_AUTO. */
+int rw_shore_land_side(const uint8_t *sea, int w, int h);
 
 /* sea: w*h bytes, nonzero = sea (water or foam), 0 = land.
  * Returns 0, or RW_EINVAL for bad parameters. */

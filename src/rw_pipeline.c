@@ -314,6 +314,20 @@ static int ground_shore_begin(rw_pipeline *p)
      * the sea, and land next to them is land on the footprint's edge. */
     for (size_t c = 0; c < nc; c++)
         p->gsea[c] = l->cell_pix[c] < 0 ? 2 : p->mask.sea[l->cell_pix[c]] != 0;
+    /* Land seen within two pixels of the image's land side anchors the
+     * coast (rw_shore_coast): the beach lies behind the shoreline, on that
+     * side of the view. */
+    int side = p->cfg.land_side != RW_SIDE_AUTO ? p->cfg.land_side
+                                                : rw_shore_land_side(p->mask.sea, p->w, p->h);
+    for (size_t c = 0; c < nc; c++) {
+        int32_t pi = l->cell_pix[c];
+        if (pi < 0 || p->gsea[c] != 0)
+            continue;
+        int x = pi % p->w, y = pi / p->w;
+        if ((side == RW_SIDE_BOTTOM && y >= p->h - 2) || (side == RW_SIDE_TOP && y <= 1) ||
+            (side == RW_SIDE_LEFT && x <= 1) || (side == RW_SIDE_RIGHT && x >= p->w - 2))
+            p->gsea[c] = 3;
+    }
     /* structures narrower than structure_m are not coast */
     int r = 0;
     if (p->cfg.structure_m > 0 && l->cell_m > 0) {

@@ -367,6 +367,11 @@ static int shore_detect_side(const uint8_t *sea, int w, int h)
     return best;
 }
 
+int rw_shore_land_side(const uint8_t *sea, int w, int h)
+{
+    return sea && w > 0 && h > 0 ? shore_detect_side(sea, w, h) : RW_SIDE_BOTTOM;
+}
+
 /* Row r of the distance in Q8 px: dq = floor(sqrt(dist2 * 2^16)) =
  * floor(256 * dist), only on sea pixels (land is never read). */
 static void shore_dist_row(const rw_shore *s, const uint8_t *sea, int r, uint32_t *dq)
@@ -611,17 +616,20 @@ static void box_any_all(const uint8_t *on, int w, int h, int r, uint16_t *rows, 
 /* Breadth-first piece of `keep`-cells from i (mark 0 -> m), its size and
  * whether it touches the view's edge; cells stay in q[0..size). */
 static long piece(const uint8_t *land, const uint8_t *sea3, uint8_t *mark, int32_t *q, int w, int h,
-                  size_t i, uint8_t m, int *touch)
+                  size_t i, uint8_t m, int *touch, int *anchored)
 {
     long head = 0, tail = 0;
     q[tail++] = (int32_t)i;
     mark[i] = m;
     *touch = 0;
+    *anchored = 0;
     while (head < tail) {
         int32_t c = q[head++];
         int x = c % w, y = c / w;
         if (x == 0 || y == 0 || x == w - 1 || y == h - 1)
             *touch = 1;
+        if (sea3[c] == 3)
+            *anchored = 1;
         const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
         for (int k = 0; k < 4; k++) {
             if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h)
@@ -648,35 +656,41 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
     long removed = 0;
     if (r == 0) {
         for (size_t i = 0; i < n; i++)
-            coast[i] = sea3[i] != 0;
+            coast[i] = sea3[i] == 1 || sea3[i] == 2;
         if (n_struct)
             *n_struct = 0;
         return RW_OK;
     }
     /* opening of land-or-unseen: erode (all in the window), dilate (any) */
     uint8_t *a = s->blur, *b = s->edge; /* scratch, rewritten by rw_shore_update */
-    for (size_t i = 0; i < n; i++)
+    int anchors = 0;
+    for (size_t i = 0; i < n; i++) {
         a[i] = sea3[i] != 1;
+        anchors |= sea3[i] == 3;
+    }
     box_any_all(a, w, h, r, s->mag, b, 1);
     box_any_all(b, w, h, r, s->mag, a, 0);
     /* the opened land proper (seen cells only) */
     for (size_t i = 0; i < n; i++)
-        a[i] = (uint8_t)(a[i] && sea3[i] == 0);
+        a[i] = (uint8_t)(a[i] && (sea3[i] == 0 || sea3[i] == 3));
     /* pieces: those touching the view's edge are coast; one wholly inside
      * the view, surrounded by water, is not (a detached breakwater, a boat,
-     * or smooth water that neither cue took for sea) */
+     * or smooth water that neither cue took for sea); with anchors (3), a
+     * piece must also hold one: land that reaches the view's edge only
+     * beside the sea (a trough of smooth water inside the surf zone that
+     * runs out of the frame) is not the coast either */
     uint8_t *mark = coast; /* 0 unvisited, 1 in the piece, 2 kept, 3 dropped */
     memset(mark, 0, n);
-    int touch;
+    int touch, anchored;
     for (size_t i = 0; i < n; i++)
         if (a[i] && !mark[i]) {
-            long sz = piece(a, sea3, mark, s->stack, w, h, i, 1, &touch);
-            uint8_t m = touch ? 2 : 3;
+            long sz = piece(a, sea3, mark, s->stack, w, h, i, 1, &touch, &anchored);
+            uint8_t m = touch && (anchored || !anchors) ? 2 : 3;
             for (long k = 0; k < sz; k++)
                 mark[s->stack[k]] = m;
         }
     for (size_t i = 0; i < n; i++) {
-        int land = sea3[i] == 0, kept = mark[i] == 2;
+        int land = sea3[i] == 0 || sea3[i] == 3, kept = mark[i] == 2;
         removed += land && !kept;
         coast[i] = (uint8_t)!kept;
     }

@@ -755,6 +755,61 @@ static void test_structures_not_coast(void **state)
     fixture_free(&f);
 }
 
+/* Anchors (sea3 = 3: land on the land side's edge of the view): a beach
+ * along the bottom (10 rows, its bottom row the anchors), a trough of
+ * smooth water the masks missed inside the surf zone (rows 40-54) that runs
+ * out of the frame on the left, and a headland from the beach that reaches
+ * the right edge. With anchors the trough is not coast (it touches the
+ * view's edge, but only beside the sea) and the offshore direction above it
+ * points up, offshore from the beach; the headland (it holds anchors) stays.
+ * Without anchors the trough is coast, as before, and the direction above
+ * it points away from the trough. */
+static void test_coast_anchored(void **state)
+{
+    (void)state;
+    enum { w = 120, h = 80 };
+    shore_fixture f;
+    fixture_init(&f, w, h);
+    static uint8_t sea3[w * h], coast[w * h];
+    for (int anchored = 1; anchored >= 0; anchored--) {
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++) {
+                int beach = y >= h - 10, trough = x < 70 && y >= 40 && y < 55,
+                    headland = x >= 100 && y >= 50;
+                sea3[y * w + x] = beach || trough || headland ? 0 : 1;
+                if (anchored && !sea3[y * w + x] && y == h - 1)
+                    sea3[y * w + x] = 3;
+            }
+        long removed = -1;
+        assert_int_equal(rw_shore_coast(&f.s, sea3, 2, coast, &removed), RW_OK);
+        assert_int_equal(coast[(h - 1) * w + 5], 0);  /* beach */
+        assert_int_equal(coast[60 * w + 110], 0);     /* headland */
+        assert_int_equal(coast[47 * w + 30], !!anchored); /* trough: coast only without anchors */
+        assert_int_equal(coast[47 * w + 0], !!anchored);
+        assert_int_equal(removed, anchored ? 70 * 15 : 0);
+        rw_shore_params sp = {100, 300, RW_SIDE_AUTO};
+        assert_int_equal(rw_shore_update(&f.s, coast, &sp), RW_OK);
+        int i = 30 * w + 30; /* above the trough */
+        printf("  above the trough: offshore (%d, %d) %s anchors\n", f.s.off_x[i], f.s.off_y[i],
+               anchored ? "with" : "without");
+        assert_true(f.s.off_y[i] < -15000); /* up in both: the trough's edge lies below too */
+        i = 47 * w + 30; /* inside the trough: sea for the direction with anchors */
+        if (anchored)
+            assert_true(f.s.off_y[i] < -15000);
+        else
+            assert_int_equal(f.s.off_x[i] | f.s.off_y[i], 0); /* land: no direction */
+        i = 60 * w + 30; /* between the trough and the beach */
+        printf("  between the trough and the beach: offshore (%d, %d)\n", f.s.off_x[i],
+               f.s.off_y[i]);
+        if (anchored)
+            assert_true(f.s.off_y[i] < -15000); /* up, away from the beach */
+        else
+            assert_true(f.s.off_y[i] > 15000); /* down, away from the trough: onshore */
+    }
+    fixture_check_guard(&f);
+    fixture_free(&f);
+}
+
 /* The update in steps (rw_shore_update_step, as the pipeline spreads it
  * over frames) gives exactly the whole update's outputs, and the offshore
  * vectors change only in the last step. */
@@ -818,6 +873,7 @@ int main(void)
         cmocka_unit_test(test_arena_exact),
         cmocka_unit_test(test_bad_params),
         cmocka_unit_test(test_structures_not_coast),
+        cmocka_unit_test(test_coast_anchored),
         cmocka_unit_test(test_steps_equal_update),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

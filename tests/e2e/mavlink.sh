@@ -71,6 +71,12 @@ run() {
     RC=${PIPESTATUS[1]}
     kill "$pp" 2>/dev/null
     wait "$pp" 2>/dev/null
+    if [ "$RC" -ne 0 ]; then # the run's and the peer's last words, for the log of a failure
+        echo "  $name: ripwatch run exited $RC; its last lines:"
+        tail -n 8 "$T/$name.log" | sed 's/^/    | /'
+        echo "  $name: the autopilot peer's last lines:"
+        tail -n 4 "$T/$name.peer.log" | sed 's/^/    | /'
+    fi
 }
 js() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$@"; }
 
