@@ -782,8 +782,8 @@ static void test_coast_anchored(void **state)
             }
         long removed = -1;
         assert_int_equal(rw_shore_coast(&f.s, sea3, 2, coast, &removed), RW_OK);
-        assert_int_equal(coast[(h - 1) * w + 5], 0);  /* beach */
-        assert_int_equal(coast[60 * w + 110], 0);     /* headland */
+        assert_int_equal(coast[(h - 1) * w + 5], 0);      /* beach */
+        assert_int_equal(coast[60 * w + 110], 0);         /* headland */
         assert_int_equal(coast[47 * w + 30], !!anchored); /* trough: coast only without anchors */
         assert_int_equal(coast[47 * w + 0], !!anchored);
         assert_int_equal(removed, anchored ? 70 * 15 : 0);
@@ -798,7 +798,8 @@ static void test_coast_anchored(void **state)
             assert_true(f.s.off_y[i] < -15000);
         else
             assert_int_equal(f.s.off_x[i] | f.s.off_y[i], 0); /* land: no direction */
-        i = 60 * w + 30; /* between the trough and the beach */
+        /* between the trough and the beach */
+        i = 60 * w + 30;
         printf("  between the trough and the beach: offshore (%d, %d)\n", f.s.off_x[i],
                f.s.off_y[i]);
         if (anchored)
