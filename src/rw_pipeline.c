@@ -310,23 +310,23 @@ static int ground_shore_begin(rw_pipeline *p)
     if (rc != RW_OK)
         return rc;
     size_t nc = (size_t)l->gw * l->gh;
-    /* Cells no pixel sees count as sea: they add no false shoreline next to
-     * the sea, and land next to them is land on the footprint's edge. */
-    for (size_t c = 0; c < nc; c++)
-        p->gsea[c] = l->cell_pix[c] < 0 ? 2 : p->mask.sea[l->cell_pix[c]] != 0;
-    /* Land seen within two pixels of the image's land side anchors the
-     * coast (rw_shore_coast): the beach lies behind the shoreline, on that
-     * side of the view. */
+    /* Cells no pixel sees count as sea (2): they add no false shoreline
+     * next to the sea, and land next to them is land on the footprint's
+     * edge. Land seen within two pixels of the image's land side anchors
+     * the coast (3, rw_shore_coast): the beach lies behind the shoreline,
+     * on that side of the view. */
     int side = p->cfg.land_side != RW_SIDE_AUTO ? p->cfg.land_side
                                                 : rw_shore_land_side(p->mask.sea, p->w, p->h);
     for (size_t c = 0; c < nc; c++) {
         int32_t pi = l->cell_pix[c];
-        if (pi < 0 || p->gsea[c] != 0)
+        if (pi < 0 || p->mask.sea[pi]) {
+            p->gsea[c] = pi < 0 ? 2 : 1;
             continue;
+        }
         int x = pi % p->w, y = pi / p->w;
-        if ((side == RW_SIDE_BOTTOM && y >= p->h - 2) || (side == RW_SIDE_TOP && y <= 1) ||
-            (side == RW_SIDE_LEFT && x <= 1) || (side == RW_SIDE_RIGHT && x >= p->w - 2))
-            p->gsea[c] = 3;
+        int edge = (side == RW_SIDE_BOTTOM && y >= p->h - 2) || (side == RW_SIDE_TOP && y <= 1) ||
+                   (side == RW_SIDE_LEFT && x <= 1) || (side == RW_SIDE_RIGHT && x >= p->w - 2);
+        p->gsea[c] = edge ? 3 : 0;
     }
     /* structures narrower than structure_m are not coast */
     int r = 0;

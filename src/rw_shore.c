@@ -347,7 +347,7 @@ static int shore_hysteresis(rw_shore *s)
 
 /* Land side: the frame border with the most land pixels; ties go to the
  * first in the order bottom, top, left, right (so no land at all = bottom). */
-static int shore_detect_side(const uint8_t *sea, int w, int h)
+int rw_shore_land_side(const uint8_t *sea, int w, int h)
 {
     int cnt[5] = {0, 0, 0, 0, 0};
     const uint8_t *top = sea, *bot = sea + (size_t)(h - 1) * (size_t)w;
@@ -365,11 +365,6 @@ static int shore_detect_side(const uint8_t *sea, int w, int h)
         if (cnt[order[k]] > cnt[best])
             best = order[k];
     return best;
-}
-
-int rw_shore_land_side(const uint8_t *sea, int w, int h)
-{
-    return sea && w > 0 && h > 0 ? shore_detect_side(sea, w, h) : RW_SIDE_BOTTOM;
 }
 
 /* Row r of the distance in Q8 px: dq = floor(sqrt(dist2 * 2^16)) =
@@ -503,7 +498,7 @@ static void shore_seeds(rw_shore *s, const uint8_t *sea, const rw_shore_params *
         if (!sea[r])
             s->edge[r] = 1;
     }
-    s->side_used = p->land_side != RW_SIDE_AUTO ? p->land_side : shore_detect_side(sea, w, h);
+    s->side_used = p->land_side != RW_SIDE_AUTO ? p->land_side : rw_shore_land_side(sea, w, h);
     s->used_fallback = 0;
     if (s->n_canny == 0) {
         s->used_fallback = 1;
@@ -613,6 +608,12 @@ static void box_any_all(const uint8_t *on, int w, int h, int r, uint16_t *rows, 
     }
 }
 
+/* sea3's land: 0, or 3 (land on the land side's edge, an anchor) */
+static inline int land3(uint8_t v)
+{
+    return v == 0 || v == 3;
+}
+
 /* Breadth-first piece of `keep`-cells from i (mark 0 -> m), its size and
  * whether it touches the view's edge; cells stay in q[0..size). */
 static long piece(const uint8_t *land, const uint8_t *sea3, uint8_t *mark, int32_t *q, int w, int h,
@@ -656,7 +657,7 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
     long removed = 0;
     if (r == 0) {
         for (size_t i = 0; i < n; i++)
-            coast[i] = sea3[i] == 1 || sea3[i] == 2;
+            coast[i] = !land3(sea3[i]);
         if (n_struct)
             *n_struct = 0;
         return RW_OK;
@@ -672,7 +673,7 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
     box_any_all(b, w, h, r, s->mag, a, 0);
     /* the opened land proper (seen cells only) */
     for (size_t i = 0; i < n; i++)
-        a[i] = (uint8_t)(a[i] && (sea3[i] == 0 || sea3[i] == 3));
+        a[i] = (uint8_t)(a[i] && land3(sea3[i]));
     /* pieces: those touching the view's edge are coast; one wholly inside
      * the view, surrounded by water, is not (a detached breakwater, a boat,
      * or smooth water that neither cue took for sea); with anchors (3), a
@@ -690,7 +691,7 @@ int rw_shore_coast(rw_shore *s, const uint8_t *sea3, int r, uint8_t *coast, long
                 mark[s->stack[k]] = m;
         }
     for (size_t i = 0; i < n; i++) {
-        int land = sea3[i] == 0 || sea3[i] == 3, kept = mark[i] == 2;
+        int land = land3(sea3[i]), kept = mark[i] == 2;
         removed += land && !kept;
         coast[i] = (uint8_t)!kept;
     }
