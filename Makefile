@@ -288,8 +288,8 @@ E2E_TIMED = tests/e2e/modbus.sh tests/e2e/base_history.sh tests/e2e/live.sh test
 E2E_OTHER = $(filter-out $(E2E_TIMED) tests/e2e/lib.sh,$(sort $(wildcard tests/e2e/*.sh)))
 e2e: $(PROGS) $(B)/malloc_count.so $(SUPPORT)
 	@mkdir -p $(B)/e2e
-	@lane() { log=$$1; shift; rc=0; for t in "$$@"; do echo "== $$t"; bash $$t $(B) || rc=1; done \
-	    > $$log 2>&1; return $$rc; }; \
+	@lane() { log=$$1; shift; rc=0; for t in "$$@"; do echo "== $$t"; s=$$(date +%s); \
+	    bash $$t $(B) || rc=1; echo "== $$t: $$(( $$(date +%s) - s )) s"; done > $$log 2>&1; return $$rc; }; \
 	lane $(B)/e2e/timed.log $(E2E_TIMED) & a=$$!; \
 	lane $(B)/e2e/other.log $(E2E_OTHER) & b=$$!; \
 	wait $$a; ra=$$?; wait $$b; rb=$$?; \

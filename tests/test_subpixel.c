@@ -85,40 +85,84 @@ static double lanczos4(double x)
     return 4 * sin(px) * sin(px / 4) / (px * px);
 }
 
-/* The real texture at (x - ox, y - oy), separable Lanczos-4 (8 taps). */
-static double real_at(const texture *t, int x, int y, double ox, double oy)
+/* The real texture at (x - ox, y - oy), separable Lanczos-4 (8 taps). The
+ * shift is the same for every pixel of a frame, so are its taps' weights:
+ * per frame, the 8 weights along x and along y, normalised to sum 1 (the
+ * same as dividing the 64 products by their sum, which is separable). */
+typedef struct {
+    int dx0, dy0;        /* floor of the shifted position's offset */
+    double wx[8], wy[8]; /* the taps' weights, normalised */
+} lanczos_taps;
+
+static void taps_1d(double frac, double *w)
 {
-    double fx = x - ox + (t->iw - W) / 2.0, fy = y - oy + (t->ih - H) / 2.0;
-    int x0 = (int)floor(fx), y0 = (int)floor(fy);
-    /* the crop's margins hold the whole motion and the kernel's reach */
-    assert_true(x0 - 3 >= 0 && y0 - 3 >= 0 && x0 + 4 < t->iw && y0 + 4 < t->ih);
-    double v = 0, ws = 0;
-    for (int j = -3; j <= 4; j++) {
-        double wy = lanczos4(fy - (y0 + j));
-        for (int i = -3; i <= 4; i++) {
-            double wx = lanczos4(fx - (x0 + i)), w = wx * wy;
-            v += w * t->img[(size_t)(y0 + j) * t->iw + x0 + i];
-            ws += w;
-        }
-    }
-    return v / ws;
+    double ws = 0;
+    for (int i = -3; i <= 4; i++)
+        ws += w[i + 3] = lanczos4(frac - i);
+    for (int i = 0; i < 8; i++)
+        w[i] /= ws;
 }
 
-/* Frame at offset (ox, oy): I(x, y) = T(x - ox, y - oy), noise 1 grey, 8 bit. */
+static void real_taps(const texture *t, double ox, double oy, lanczos_taps *lt)
+{
+    double fx = -ox + (t->iw - W) / 2.0, fy = -oy + (t->ih - H) / 2.0;
+    lt->dx0 = (int)floor(fx);
+    lt->dy0 = (int)floor(fy);
+    taps_1d(fx - lt->dx0, lt->wx);
+    taps_1d(fy - lt->dy0, lt->wy);
+    /* the crop's margins hold the whole motion and the kernel's reach */
+    assert_true(lt->dx0 - 3 >= 0 && lt->dy0 - 3 >= 0 && W - 1 + lt->dx0 + 4 < t->iw &&
+                H - 1 + lt->dy0 + 4 < t->ih);
+}
+
+static double real_at(const texture *t, const lanczos_taps *lt, int x, int y)
+{
+    int x0 = x + lt->dx0, y0 = y + lt->dy0;
+    double v = 0;
+    for (int j = -3; j <= 4; j++) {
+        const float *row = t->img + (size_t)(y0 + j) * t->iw + x0;
+        double r = 0;
+        for (int i = -3; i <= 4; i++)
+            r += lt->wx[i + 3] * row[i];
+        v += lt->wy[j + 3] * r;
+    }
+    return v;
+}
+
+/* Frame at offset (ox, oy): I(x, y) = T(x - ox, y - oy), noise 1 grey, 8 bit.
+ * The synthetic texture's waves by the angle sum: cos(kx x + (ky y + ph'))
+ * from the cosines and sines of both parts (ph' = ph - kx ox - ky oy). */
 static void render(const texture *t, double ox, double oy, uint8_t *img)
 {
-    for (int y = 0; y < H; y++)
+    static double cx[NWAVE][W], sx[NWAVE][W], cy[NWAVE], sy[NWAVE];
+    lanczos_taps lt;
+    if (t->img)
+        real_taps(t, ox, oy, &lt);
+    else
+        for (int i = 0; i < NWAVE; i++)
+            for (int x = 0; x < W; x++) {
+                cx[i][x] = cos(t->kx[i] * x);
+                sx[i][x] = sin(t->kx[i] * x);
+            }
+    for (int y = 0; y < H; y++) {
+        if (!t->img)
+            for (int i = 0; i < NWAVE; i++) {
+                double b = t->ky[i] * y + t->ph[i] - t->kx[i] * ox - t->ky[i] * oy;
+                cy[i] = t->amp[i] * cos(b);
+                sy[i] = t->amp[i] * sin(b);
+            }
         for (int x = 0; x < W; x++) {
             double v = 128;
             if (t->img)
-                v = real_at(t, x, y, ox, oy);
+                v = real_at(t, &lt, x, y);
             else
                 for (int i = 0; i < NWAVE; i++)
-                    v += t->amp[i] * cos(t->kx[i] * (x - ox) + t->ky[i] * (y - oy) + t->ph[i]);
+                    v += cx[i][x] * cy[i] - sx[i][x] * sy[i];
             v += nrand();
             int q = (int)floor(v + 0.5);
             img[y * W + x] = (uint8_t)(q < 0 ? 0 : (q > 255 ? 255 : q));
         }
+    }
 }
 
 /* Mean flow (px per frame) over the inner pixels and the scatter over time
