@@ -128,7 +128,7 @@ SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
 PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-base $(B)/ripwatch-synth $(B)/ripwatch-surf
 
-.PHONY: all deps deps-cross test unit unit-san unit-lanes e2e demo bench evaluate clean docs-check format format-check install cross cross-test
+.PHONY: all deps deps-cross test unit unit-san unit-lanes check-lanes e2e demo bench evaluate clean docs-check format format-check install cross cross-test
 .DEFAULT_GOAL := all
 # Keep the tools' and tests' objects (make would delete them as intermediates
 # and rebuild every tool on the next run).
@@ -306,11 +306,22 @@ test: deps
 	$(MAKE) fuzz-ci
 	$(MAKE) docs-check
 	$(MAKE) format-check
-	$(MAKE) valgrind-fast
-	@if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
-	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) cross-test; \
-	  else echo "cross-test skipped: aarch64-linux-gnu-gcc, qemu-aarch64 or arm64 cmocka missing (make deps)"; fi
+	$(MAKE) check-lanes
 	@echo "make test: all suites passed"
+
+# make test's single-core checks side by side (2 cores): memcheck in one lane,
+# the aarch64 build and its tests under qemu in the other; each lane's log is
+# printed when both are done, and either failing fails.
+check-lanes: $(PROGS) $(UNITS)
+	@$(MAKE) --no-print-directory valgrind-fast > $(B)/valgrind-fast.log 2>&1 & a=$$!; \
+	{ if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
+	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) --no-print-directory cross-test; \
+	  else echo "cross-test skipped: aarch64-linux-gnu-gcc, qemu-aarch64 or arm64 cmocka missing (make deps)"; fi; \
+	} > $(B)/cross-test.log 2>&1 & b=$$!; \
+	wait $$a; ra=$$?; wait $$b; rb=$$?; \
+	cat $(B)/valgrind-fast.log $(B)/cross-test.log; \
+	echo "valgrind-fast: $$([ $$ra -eq 0 ] && echo passed || echo FAILED), cross-test: $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
+	[ $$ra -eq 0 ] && [ $$rb -eq 0 ]
 
 docs-check: $(B)/ripwatch
 	@$(B)/ripwatch config --markdown > $(B)/config.md.new
