@@ -200,7 +200,26 @@ static int get_geometry(rw_app *a, const rw_config *cfg, int w, int h, geometry 
                 }
             }
         }
-        if (trc != RW_OK || !a->last_info.has_pos) {
+        int have_pos = trc == RW_OK && a->last_info.has_pos;
+        if (!have_pos && !a->have_tlog) {
+            /* The link's position went stale before the first frame (the
+             * autopilot stopped sending it, or this start took longer than
+             * [mavlink] stale_s): the table starts at the newest position
+             * the link has had, and the frames say stale until a fresh one
+             * comes (a->last_info keeps has_pos 0 for them). */
+            rw_mav_pose_info held;
+            rw_pose last;
+            if (rw_mav_link_pose(ap->mav, rw_mav_now() - cfg->mav_frame_latency_s, INFINITY,
+                                 cfg->takeoff_height_m, cfg->water_level_m, &def, &last,
+                                 &held) == RW_OK &&
+                held.has_pos) {
+                rw_log(RW_LOG_DEBUG, "mavlink: %s: the position is %.1f s old at the first frame",
+                       ap->mav_name, held.pos_age_s);
+                first = last;
+                have_pos = 1;
+            }
+        }
+        if (!have_pos) {
             if (a->have_tlog || !rw_config_has_pose(cfg)) {
                 rw_errf(err, errlen, "%s: no position for the first frame",
                         a->have_tlog ? ap->tlog_path : ap->mav_name);

@@ -10,7 +10,8 @@
 #     with the flight log), the lookup table rebuilt after a yaw turn, the
 #     STATUSTEXT alert decoded by pymavlink with a position within 10 m;
 #   - a pose that stops: status.json says stale, alerts carry no position,
-#     the Modbus ground block none either;
+#     the Modbus ground block none either; a pose that stops before the
+#     camera's first frame: the run starts at the last position, stale;
 #   - garbage, a dropped link, a vehicle reboot: survived, counted, pose back;
 #   - a serial port that appears late: retried until it is there;
 #   - a .tlog written by pymavlink from the clip's .SRT: replay --tlog gives
@@ -51,7 +52,28 @@ port() { python3 -c "import socket; s=socket.socket(socket.AF_INET, socket.SOCK_
 # camera: the clip as a camera delivers it, one frame every 1/15 s on the
 # wall clock (the peer's events are timed in seconds; a file read as fast as
 # the machine allows would end before them).
-camera() { "$B/support/y4mloop" "$T/c/video.y4m:450" --fps 15; }
+# CAMERA_LATE=S N: the header at once (ripwatch opens the source, then the
+# link), the first of N frames S seconds later, the rest at 15 frames/s.
+camera() {
+    if [ -z "${CAMERA_LATE:-}" ]; then
+        "$B/support/y4mloop" "$T/c/video.y4m:450" --fps 15
+        return
+    fi
+    python3 - "$T/c/video.y4m" $CAMERA_LATE <<'PY'
+import sys, time
+f, out = open(sys.argv[1], "rb"), sys.stdout.buffer
+head = f.readline()
+w, h = (int(t[1:]) for t in head.split() if t[:1] in (b"W", b"H"))
+out.write(head)
+out.flush()
+t0 = time.monotonic() + float(sys.argv[2])
+for k in range(int(sys.argv[3])):
+    frame = f.readline() + f.read(w * h * 3 // 2)
+    time.sleep(max(0.0, t0 + k / 15 - time.monotonic()))
+    out.write(frame)
+    out.flush()
+PY
+}
 
 # run NAME PEER_ARGS -- RIPWATCH_ARGS: the peer first (it sends first), then
 # ripwatch on the clip; the peer's JSON log in $T/NAME.jsonl.
@@ -149,6 +171,27 @@ t = [(e["severity"], e["text"]) for e in map(json.loads, open(sys.argv[2])) if e
 assert (4, "ripwatch: pose stale, rips without position") in t, t
 rips = [x for s, x in t if x.startswith("RIP")]
 assert rips and all("no position" in x for x in rips), t
+PY
+
+# 2b. The pose stops before the camera's first frame (the pose stops 2.5 s
+#     after ripwatch starts, the first frame comes 2.5 s later): the table
+#     starts at the link's newest position, and the frames say stale from the
+#     first. (wait_s: a run that had no pose by then would not wait forever.)
+P=$(port)
+CAMERA_LATE="5 45" run stale0 --connect "udpout:127.0.0.1:$P" --duration 20 \
+    --stop-pose-at 3.0 -- --mavlink "udp:127.0.0.1:$P" --set mavlink.stale_s=0.5 \
+    --set mavlink.wait_s=10
+check "stale before the first frame: ripwatch run exits 0" [ "$RC" -eq 0 ]
+check "stale before the first frame: on the ground at the link's position, logged once, every frame stale" \
+    python3 - "$T/stale0.log" "$T/stale0/status.json" "$T/stale0/rips.json" <<'PY'
+import json, sys
+log = open(sys.argv[1]).read()
+assert log.count("no position from the autopilot") == 1, log
+m = json.load(open(sys.argv[2]))["mavlink"]
+assert m["pose"] == "stale" and m["frames_without_position"] >= 40, m
+r = json.load(open(sys.argv[3]))
+p = r["pose"]
+assert r["coordinates"] == "ground" and abs(p["lat_deg"] - 26.793436) < 1e-5 and abs(p["lon_deg"] + 80.031638) < 1e-5, (r["coordinates"], p)
 PY
 
 # 3. Garbage every 0.5 s, the link dropped for 1.5 s, the vehicle rebooted;
