@@ -128,7 +128,7 @@ SUNITS    := $(patsubst tests/%.c,$(B)/san-tests/%,$(UNIT_SRC))
 
 PROGS := $(B)/ripwatch $(TOOLS) $(B)/ripwatch-base $(B)/ripwatch-synth $(B)/ripwatch-surf
 
-.PHONY: all deps deps-cross test unit unit-san unit-lanes check-lanes e2e demo bench evaluate clean docs-check format format-check install cross cross-test
+.PHONY: all deps deps-cross test unit unit-san unit-lanes check-lanes cross-test-if-tools e2e demo bench evaluate clean docs-check format format-check install cross cross-test
 .DEFAULT_GOAL := all
 # Keep the tools' and tests' objects (make would delete them as intermediates
 # and rebuild every tool on the next run).
@@ -273,12 +273,19 @@ unit-san: $(SUNITS)
 # make test's unit tests: the plain and the sanitised builds side by side (2
 # cores), each lane's log printed when both are done; either failing fails.
 unit-lanes: $(UNITS) $(SUNITS)
-	@$(MAKE) --no-print-directory unit > $(B)/unit.log 2>&1 & a=$$!; \
-	$(MAKE) --no-print-directory unit-san > $(B)/unit-san.log 2>&1 & b=$$!; \
+	$(call two_lanes,unit,$(MAKE) --no-print-directory unit,unit-san,$(MAKE) --no-print-directory unit-san)
+
+# $(call two_lanes,A,CMD_A,B,CMD_B): the two commands side by side (2 cores),
+# each into $(B)/A.log and $(B)/B.log, both logs printed when both are done;
+# either failing fails.
+define two_lanes
+@{ $(2); } > $(B)/$(1).log 2>&1 & a=$$!; \
+	{ $(4); } > $(B)/$(3).log 2>&1 & b=$$!; \
 	wait $$a; ra=$$?; wait $$b; rb=$$?; \
-	cat $(B)/unit.log $(B)/unit-san.log; \
-	echo "unit: $$([ $$ra -eq 0 ] && echo passed || echo FAILED), unit-san: $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
+	cat $(B)/$(1).log $(B)/$(3).log; \
+	echo "$(1): $$([ $$ra -eq 0 ] && echo passed || echo FAILED), $(3): $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
 	[ $$ra -eq 0 ] && [ $$rb -eq 0 ]
+endef
 
 # Two lanes side by side (2 cores): the scripts that time a link, a stream or
 # a process in one, the rest (renders, replays) in the other; each lane's log
@@ -313,15 +320,12 @@ test: deps
 # the aarch64 build and its tests under qemu in the other; each lane's log is
 # printed when both are done, and either failing fails.
 check-lanes: $(PROGS) $(UNITS)
-	@$(MAKE) --no-print-directory valgrind-fast > $(B)/valgrind-fast.log 2>&1 & a=$$!; \
-	{ if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
+	$(call two_lanes,valgrind-fast,$(MAKE) --no-print-directory valgrind-fast,cross-test,$(MAKE) --no-print-directory cross-test-if-tools)
+
+cross-test-if-tools:
+	@if command -v aarch64-linux-gnu-gcc >/dev/null && command -v qemu-aarch64 >/dev/null && \
 	    [ -e /usr/lib/aarch64-linux-gnu/libcmocka.so ]; then $(MAKE) --no-print-directory cross-test; \
-	  else echo "cross-test skipped: aarch64-linux-gnu-gcc, qemu-aarch64 or arm64 cmocka missing (make deps)"; fi; \
-	} > $(B)/cross-test.log 2>&1 & b=$$!; \
-	wait $$a; ra=$$?; wait $$b; rb=$$?; \
-	cat $(B)/valgrind-fast.log $(B)/cross-test.log; \
-	echo "valgrind-fast: $$([ $$ra -eq 0 ] && echo passed || echo FAILED), cross-test: $$([ $$rb -eq 0 ] && echo passed || echo FAILED)"; \
-	[ $$ra -eq 0 ] && [ $$rb -eq 0 ]
+	  else echo "cross-test skipped: aarch64-linux-gnu-gcc, qemu-aarch64 or arm64 cmocka missing (make deps)"; fi
 
 docs-check: $(B)/ripwatch
 	@$(B)/ripwatch config --markdown > $(B)/config.md.new

@@ -59,6 +59,7 @@ static double nrand(void)
 
 typedef struct {
     double kx[NWAVE], ky[NWAVE], ph[NWAVE], amp[NWAVE];
+    double cx[NWAVE][W], sx[NWAVE][W]; /* cos and sin of kx x, per column */
     const float *img; /* a real texture instead (iw x ih, grey), shifted by Lanczos-4 */
     int iw, ih;
 } texture;
@@ -71,6 +72,10 @@ static void texture_init(texture *t)
         t->ky[i] = 6.283185307179586 / lam * sin(th);
         t->ph[i] = 6.283185307179586 * urand();
         t->amp[i] = 9.0 * sqrt(lam / 24.0); /* more contrast at the larger scales */
+        for (int x = 0; x < W; x++) {
+            t->cx[i][x] = cos(t->kx[i] * x);
+            t->sx[i][x] = sin(t->kx[i] * x);
+        }
     }
     t->img = NULL;
 }
@@ -134,16 +139,10 @@ static double real_at(const texture *t, const lanczos_taps *lt, int x, int y)
  * from the cosines and sines of both parts (ph' = ph - kx ox - ky oy). */
 static void render(const texture *t, double ox, double oy, uint8_t *img)
 {
-    static double cx[NWAVE][W], sx[NWAVE][W], cy[NWAVE], sy[NWAVE];
+    double cy[NWAVE], sy[NWAVE];
     lanczos_taps lt;
     if (t->img)
         real_taps(t, ox, oy, &lt);
-    else
-        for (int i = 0; i < NWAVE; i++)
-            for (int x = 0; x < W; x++) {
-                cx[i][x] = cos(t->kx[i] * x);
-                sx[i][x] = sin(t->kx[i] * x);
-            }
     for (int y = 0; y < H; y++) {
         if (!t->img)
             for (int i = 0; i < NWAVE; i++) {
@@ -157,7 +156,7 @@ static void render(const texture *t, double ox, double oy, uint8_t *img)
                 v = real_at(t, &lt, x, y);
             else
                 for (int i = 0; i < NWAVE; i++)
-                    v += cx[i][x] * cy[i] - sx[i][x] * sy[i];
+                    v += t->cx[i][x] * cy[i] - t->sx[i][x] * sy[i];
             v += nrand();
             int q = (int)floor(v + 0.5);
             img[y * W + x] = (uint8_t)(q < 0 ? 0 : (q > 255 ? 255 : q));

@@ -52,27 +52,11 @@ port() { python3 -c "import socket; s=socket.socket(socket.AF_INET, socket.SOCK_
 # camera: the clip as a camera delivers it, one frame every 1/15 s on the
 # wall clock (the peer's events are timed in seconds; a file read as fast as
 # the machine allows would end before them).
-# CAMERA_LATE=S N: the header at once (ripwatch opens the source, then the
-# link), the first of N frames S seconds later, the rest at 15 frames/s.
+# CAMERA_LATE="S N": the header at once (ripwatch opens the source, then the
+# link), the first of N frames S seconds later.
 camera() {
-    if [ -z "${CAMERA_LATE:-}" ]; then
-        "$B/support/y4mloop" "$T/c/video.y4m:450" --fps 15
-        return
-    fi
-    python3 - "$T/c/video.y4m" $CAMERA_LATE <<'PY'
-import sys, time
-f, out = open(sys.argv[1], "rb"), sys.stdout.buffer
-head = f.readline()
-w, h = (int(t[1:]) for t in head.split() if t[:1] in (b"W", b"H"))
-out.write(head)
-out.flush()
-t0 = time.monotonic() + float(sys.argv[2])
-for k in range(int(sys.argv[3])):
-    frame = f.readline() + f.read(w * h * 3 // 2)
-    time.sleep(max(0.0, t0 + k / 15 - time.monotonic()))
-    out.write(frame)
-    out.flush()
-PY
+    set -- ${CAMERA_LATE:-0 450}
+    "$B/support/y4mloop" "$T/c/video.y4m:$2" --fps 15 --first-after "$1"
 }
 
 # run NAME PEER_ARGS -- RIPWATCH_ARGS: the peer first (it sends first), then

@@ -1,7 +1,7 @@
 /* y4mloop.c - a long Y4M stream made of looped clips, for the soak test
  * (tests/soak/soak.sh): ripwatch run reads it on standard input.
  *
- *   y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]
+ *   y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--first-after S] [--hold]
  *
  * Writes the first clip's header, then for each argument FRAMES frames of
  * CLIP, looping over its frames (every clip must have the same header).
@@ -10,6 +10,9 @@
  * make the stream drift): a camera delivering at its frame rate, for tests
  * whose peers act on the wall clock (tests/e2e/mavlink.sh). Without it the
  * frames go as fast as the reader takes them.
+ * With --first-after, the header goes at once and the first frame no
+ * earlier than S seconds after it, the schedule of --fps following from
+ * there: a camera slow to deliver its first frame.
  * With --hold the stream stays open after the last frame until SIGTERM or
  * SIGINT (so the reader can be measured idle before it sees the end).
  * Clips are 4:2:0 Y4M files with plain "FRAME" markers, as ripwatch-synth
@@ -78,10 +81,10 @@ static int put(const char *p, size_t n)
     return 0;
 }
 
-/* Sleeps until T0 + K / FPS on CLOCK_MONOTONIC. */
-static void wait_frame(const struct timespec *t0, long k, double fps)
+/* Sleeps until T0 + DT seconds on CLOCK_MONOTONIC. */
+static void wait_until(const struct timespec *t0, double dt)
 {
-    double at = (double)t0->tv_sec + t0->tv_nsec * 1e-9 + (double)k / fps;
+    double at = (double)t0->tv_sec + t0->tv_nsec * 1e-9 + dt;
     struct timespec ts;
     ts.tv_sec = (time_t)at;
     ts.tv_nsec = (long)((at - (double)ts.tv_sec) * 1e9);
@@ -102,7 +105,7 @@ static void on_term(int sig)
 int main(int argc, char **argv)
 {
     int hold = 0, nseg = 0;
-    double fps = 0;
+    double fps = 0, after = 0;
     clip c[16];
     long frames[16];
     signal(SIGPIPE, SIG_IGN);
@@ -120,9 +123,19 @@ int main(int argc, char **argv)
             }
             continue;
         }
+        if (!strcmp(argv[i], "--first-after") && i + 1 < argc) {
+            char *end;
+            after = strtod(argv[++i], &end);
+            if (*end || !(after >= 0 && after <= 3600)) {
+                fprintf(stderr, "y4mloop: --first-after %s: not a time in [0, 3600] s\n", argv[i]);
+                return 2;
+            }
+            continue;
+        }
         char *colon = strrchr(argv[i], ':');
         if (!colon || nseg == 16) {
-            fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]\n");
+            fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--first-after "
+                            "S] [--hold]\n");
             return 2;
         }
         *colon = '\0';
@@ -136,7 +149,9 @@ int main(int argc, char **argv)
         nseg++;
     }
     if (nseg == 0) {
-        fprintf(stderr, "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--hold]\n");
+        fprintf(
+            stderr,
+            "usage: y4mloop CLIP:FRAMES [CLIP:FRAMES]... [--fps F] [--first-after S] [--hold]\n");
         return 2;
     }
     if (put(c[0].data, c[0].head_len))
@@ -146,8 +161,8 @@ int main(int argc, char **argv)
     long sent = 0;
     for (int s = 0; s < nseg; s++) {
         for (long k = 0; k < frames[s]; k++, sent++) {
-            if (fps > 0)
-                wait_frame(&t0, sent, fps);
+            if (fps > 0 || (after > 0 && sent == 0))
+                wait_until(&t0, after + (fps > 0 ? (double)sent / fps : 0));
             const char *f =
                 c[s].data + c[s].head_len + (size_t)(k % (long)c[s].nframes) * c[s].frame_len;
             if (put(f, c[s].frame_len))
