@@ -506,8 +506,11 @@ static const rw_key keys[] = {
      "choice, status.json and rips.json's \"working\" record them. 0 = input.max_side as it "
      "is, as with --lut (a saved table is for one working size). Replay is never calibrated "
      "(its outputs do not depend on the machine)."},
-    {"run", "calibrate_max_side", K_INT, OFF(calibrate_max_side), 960, 16, 4096, "px", NULL,
-     "calibrate = 1: the largest working size tried (input.max_side)."},
+    {"run", "calibrate_max_side", K_INT, OFF(calibrate_max_side), 480, 16, 4096, "px", NULL,
+     "calibrate = 1: the largest working size tried (input.max_side). 480: the size the "
+     "detection is evaluated at; at 960 the independent renderer's scenes find fewer rips and "
+     "raise alerts off them (docs/detection.md, \"The working size\"), so a faster board only "
+     "tries more with this raised (720, 960)."},
     {"run", "calibrate_fps", K_DBL, OFF(calibrate_fps), 0, 0, 1000, "frames/s", NULL,
      "calibrate = 1: the frame rate to keep up with; 0 = the input's (input.fps, the source's "
      "own, or input.fps_default)."},

@@ -193,7 +193,7 @@ static void test_explicit(void **state)
     rw_config_defaults(&c);
     assert_int_equal(rw_config_explicit(&c, "input", "max_side"), 0);
     assert_int_equal(c.calibrate, 1);
-    assert_int_equal(c.calibrate_max_side, 960);
+    assert_int_equal(c.calibrate_max_side, 480);
 }
 
 static void test_markdown_and_json(void **state)

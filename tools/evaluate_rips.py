@@ -17,7 +17,9 @@ with its camera pose under each configuration of CONFIGS. Per run:
   alerts     alerts raised during the clip (rips.json), on / off the rip, and
              the first on-rip alert's time after the rip's onset
   current    the on-rip region's mean offshore current and its uncertainty
-             against the truth mask's mean offshore speed
+             against the true current over the region's own pixels (the
+             clip's truth_current.pfm, ground-area weighted, times the rip's
+             mean amplitude over the clip) and the truth mask's mean
 
 and over the scenes without a rip the false alarms: regions and alerts per
 km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
@@ -65,7 +67,7 @@ HELDOUT_SEED = 4
 HELDOUT = [(n, HELDOUT_SEED, [], "") for n in ("straight", "two", "oblique", "weak", "onset",
                                              "nadir", "glint", "overcast", "calm", "longshore")] + \
     [("straight", HELDOUT_SEED, ["--rip-scale", "0"], "rip0")]
-HELDOUT_CONFIGS = ("share", "current")
+HELDOUT_CONFIGS = ("share", "current", "w960")
 # Long watches without a rip, for the false-alarm rate: 5 minutes each with
 # the live default window, the default only; rendered straight into the
 # replay (a pipe: 9000 frames at 960x540 would be 7 GB of Y4M)
@@ -82,6 +84,9 @@ CONFIGS = [
      ["fusion.mode=current", "fusion.relative=0"]),
     ("nofoam", "the default without foam as a tracer (fusion.foam = 0)",
      ["fusion.mode=current", "fusion.foam=0"]),
+    ("w960", "the default at a 960-pixel working size (input.max_side = 960: what "
+     "run.calibrate_max_side = 960 lets a fast board choose)",
+     ["fusion.mode=current", "fusion.relative=1", "input.max_side=960"]),
 ]
 
 
@@ -113,6 +118,110 @@ def near_truth(x, y, w, h, pix, pts, r):
         return True
     r2 = r * r
     return any((px - x) ** 2 + (py - y) ** 2 <= r2 for px, py in pts)
+
+
+def read_pfm3(path):
+    """A colour PFM (ripwatch-surf's truth_current.pfm): w, h and its floats,
+    top row first, 3 per pixel."""
+    import array
+    raw = open(path, "rb").read()
+    parts = raw.split(maxsplit=3)
+    if parts[0] != b"PF":
+        raise ValueError("%s: not a colour PFM" % path)
+    w, h, scale = int(parts[1]), int(parts[2]), float(parts[3].split(maxsplit=1)[0])
+    data = array.array("f")
+    data.frombytes(raw[len(raw) - 12 * w * h:])
+    if (scale < 0) != (sys.byteorder == "little"):
+        data.byteswap()
+    rows = [data[(h - 1 - y) * 3 * w:(h - y) * 3 * w] for y in range(h)]
+    return w, h, [v for row in rows for v in row]
+
+
+def region_pixels(lik, w, h, region, level):
+    """The pixels of a region: the 8-connected set of likelihood >= level
+    inside its bounding box that holds the most of them (the regions are
+    found at the working size; likelihood.pgm is the input's)."""
+    x0, y0, x1, y1 = region["bbox_px"]
+    seen, best = set(), []
+    for y in range(max(0, y0), min(h, y1 + 1)):
+        for x in range(max(0, x0), min(w, x1 + 1)):
+            if (x, y) in seen or lik[y * w + x] < level:
+                continue
+            comp, stack = [], [(x, y)]
+            seen.add((x, y))
+            while stack:
+                cx, cy = stack.pop()
+                comp.append((cx, cy))
+                for dy in (-1, 0, 1):
+                    for dx in (-1, 0, 1):
+                        nx, ny = cx + dx, cy + dy
+                        if (x0 <= nx <= x1 and y0 <= ny <= y1 and 0 <= nx < w and 0 <= ny < h
+                                and (nx, ny) not in seen and lik[ny * w + nx] >= level):
+                            seen.add((nx, ny))
+                            stack.append((nx, ny))
+            if len(comp) > len(best):
+                best = comp
+    return best
+
+
+def region_truth(clip, out, rips, region, scene):
+    """The true current under a region (truth_current.pfm, truth_ground.pfm;
+    None without them), each ground-area weighted and times the clip's mean
+    amplitude of the rip nearest to it (an onset or a pulsation):
+      m_s         the mean offshore current over the region's own pixels;
+      excess_m_s  that minus the truth's reference as fusion.relative takes
+                  it: the larger of the two mean offshore currents of the
+                  water rel_exclude_m to rel_reach_m along the shore from the
+                  region's centre on each side, over the region's span across
+                  the shore (its ground y from the 5th to the 95th percentile),
+                  the rip's return flow over the flanks included."""
+    cpath, gpath = (os.path.join(clip, f) for f in ("truth_current.pfm", "truth_ground.pfm"))
+    if not (os.path.exists(cpath) and os.path.exists(gpath)):
+        return None
+    w, h, cur = read_pfm3(cpath)
+    _, _, gnd = read_pfm3(gpath)
+    lw, lh, lik = read_pgm(os.path.join(out, "likelihood.pgm"))
+    if (lw, lh) != (w, h):
+        return None
+    level = int(math.ceil(255 * rips["parameters"]["regions"]["threshold"] - 1e-9))
+    pixels = region_pixels(lik, w, h, region, level)
+    sa = sv = sx = 0.0
+    ys = []
+    for x, y in pixels:
+        k = 3 * (y * w + x)
+        a = cur[k + 2]
+        sa += a
+        sv += a * cur[k]
+        sx += a * gnd[k]
+        ys.append(gnd[k + 1])
+    if sa <= 0:
+        return None
+    cx, cy = region["centroid_px"]
+    near = min(scene["rips"], key=lambda rp: (rp["peak"]["pixel"][0] - cx) ** 2 +
+               (rp["peak"]["pixel"][1] - cy) ** 2)
+    amp = near.get("amplitude_per_frame") or [1.0]
+    amp = amp[:rips["input"]["frames"]]
+    amp = sum(amp) / len(amp)
+    res = {"m_s": sv / sa * amp, "pixels": len(pixels)}
+    fu = rips["parameters"].get("fusion", {})
+    if fu.get("relative") == 1:
+        ys.sort()
+        y0, y1 = ys[int(0.05 * (len(ys) - 1))], ys[int(0.95 * (len(ys) - 1))]
+        x0, ex, reach = sx / sa, fu["rel_exclude_m"], fu["rel_reach_m"]
+        side = [[0.0, 0.0], [0.0, 0.0]]
+        for k in range(0, 3 * w * h, 3):
+            a = cur[k + 2]
+            if a <= 0 or not (y0 <= gnd[k + 1] <= y1):
+                continue
+            d = gnd[k] - x0
+            if ex <= abs(d) <= reach:
+                sd = side[d > 0]
+                sd[0] += a
+                sd[1] += a * cur[k]
+        means = [s1 / s0 for s0, s1 in side if s0 > 0]
+        if means:
+            res["excess_m_s"] = (sv / sa - max(means)) * amp
+    return res
 
 
 def score(build, clip, out, scene):
@@ -164,6 +273,12 @@ def score(build, clip, out, scene):
         res["current"] = {"measured_m_s": best["offshore_speed_m_s"],
                           "sigma_m_s": best.get("offshore_speed_sigma_m_s"),
                           "truth_m_s": [t for t in truth if t is not None]}
+        rt = region_truth(clip, out, rips, best, scene)
+        if rt is not None:
+            res["current"]["truth_region_m_s"] = rt["m_s"]
+            res["current"]["truth_excess_m_s"] = rt.get("excess_m_s")
+            res["current"]["region_pixels"] = rt["pixels"]
+            res["current"]["region_area_px"] = best.get("area_px")
     return res
 
 
@@ -278,14 +393,17 @@ def summary_rows(L, results, configs):
 def scene_rows(L, results):
     L.append("| scene | configuration | AUC | regions on / off the rip | alerts on / off | first "
              "alert on the rip after its onset | mean offshore current of the region, m/s "
-             "(truth) | sun glitter over the sea / the rip |")
+             "(truth: over its pixels, absolute / less the water along the shore; over the true "
+             "mask) | sun glitter over the sea / the rip |")
     L.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         cur = "-"
         if r["current"]:
             c = r["current"]
-            cur = "%.2f +- %.2f (%s)" % (c["measured_m_s"], c["sigma_m_s"] or 0,
-                                         ", ".join("%.2f" % t for t in c["truth_m_s"]) or "-")
+            cur = "%.2f +- %.2f (%s / %s; %s)" % (
+                c["measured_m_s"], c["sigma_m_s"] or 0, fmt(c.get("truth_region_m_s")),
+                fmt(c.get("truth_excess_m_s")),
+                ", ".join("%.2f" % t for t in c["truth_m_s"]) or "-")
         gl = "%s / %s%s" % (pct(r.get("glare_sea")), pct(r.get("glare_rip")),
                             " (warned)" if r.get("glare_warned") else "")
         L.append("| %s %d | %s | %s | %d / %d | %d / %d | %s | %s | %s |" % (
@@ -346,7 +464,7 @@ def write_doc(path, results, long_results, held_results, watch_results, configs,
     L.append("Regenerate with `make evaluate` (`python3 tools/evaluate_rips.py --build build --out "
              "docs`%s; %s on this 2-core machine)." % (
                  (", --frames %d" % frames) if frames else "",
-                 "about 80 minutes" if seconds is None else "%.0f s" % seconds))
+                 "about 100 minutes" if seconds is None else "%.0f s" % seconds))
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
 
@@ -380,8 +498,8 @@ TEXT = {
         "above. Seed %d of every scene (and of "
         "straight's control) was rendered after that choice and nothing was tuned on it, "
         "but for one choice made with its results in view: no core rule with the relative "
-        "evidence (docs/evidence.md gives both ways). The paper's share of frames and the "
-        "default only." % HELDOUT_SEED),
+        "evidence (docs/evidence.md gives both ways). The paper's share of frames, the "
+        "default, and the default at the 960-pixel working size." % HELDOUT_SEED),
     "watch": (
         "The 60 s clips without a rip are little watching. These are watched for 5 minutes "
         "each, with the live default window (`fusion.window_s` 60), as a drone hovering over "
@@ -446,10 +564,13 @@ def main():
         have_out = {o: a.reuse and os.path.exists(os.path.join(o, "rips.json")) for o in outs}
         have = a.reuse and os.path.exists(os.path.join(clip, "scene.json")) and (
             all(have_out.values()) or clip_complete(clip))
+        cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
+               "--out", clip, "--frames", str(frames)] + sargs
         if not have:
-            cmd = [os.path.join(a.build, "ripwatch-surf"), "--scene", name, "--seed", str(seed),
-                   "--out", clip]
-            run(cmd + ["--frames", str(frames)] + sargs)
+            run(cmd)
+        elif not all(os.path.exists(os.path.join(clip, f))
+                     for f in ("truth_current.pfm", "truth_ground.pfm")):
+            run(cmd + ["--video", "none"])  # a clip kept from before the file: its truth only
         scene = json.load(open(os.path.join(clip, "scene.json")))
         todo = []
         for key, _, sets in configs:

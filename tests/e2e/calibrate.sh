@@ -78,14 +78,22 @@ check "pipe: the calibration's frames are the run's first: all 24 processed" \
 check "pipe: the start line's working size is the chosen one" \
     grep -qE "working $(json "$T/p/status.json" "'%dx%d' % (d['working']['width'], d['working']['height'])")," "$T/p.log"
 
-# 2. A budget nothing meets (1000 frames/s, 70 %: 0.7 ms): every candidate is
-#    tried, the smallest is chosen, and the line says so as a warning.
+# 2. A budget nothing meets (1000 frames/s, 70 %: 0.7 ms): every candidate
+#    from the default's largest (480, the size the detection is evaluated at)
+#    down is tried, the smallest is chosen, and the line says so as a
+#    warning; with calibrate_max_side 960, every one from 960.
 "$B/ripwatch" run --source "$T/clip/video.y4m" --out "$T/f" --set run.calibrate_fps=1000 \
     2>"$T/f.log"
 check "file, 1000 fps: run ends with status 0" [ $? -eq 0 ]
 check "file, 1000 fps: consistent and recorded" python3 "$T/consistent.py" "$T/f.log" "$T/f"
-check "file, 1000 fps: every candidate tried, the smallest chosen, as a warning" \
-    grep -qE "warning: run: calibration .*max_side 960 .*max_side 720 .*max_side 480 .*max_side 360 .*max_side 240 .*none within the budget: chose the smallest, max_side 240 \(240x135\)" "$T/f.log"
+check "file, 1000 fps: 480 tried first (the default), then 360 and 240, the smallest chosen, as a warning" \
+    grep -qE "warning: run: calibration .*\): max_side 480 \(480x270\) [0-9.]+ ms, max_side 360 .*max_side 240 .*none within the budget: chose the smallest, max_side 240 \(240x135\)" "$T/f.log"
+"$B/ripwatch" run --source "$T/clip/video.y4m" --out "$T/g" --set run.calibrate_fps=1000 \
+    --set run.calibrate_max_side=960 2>"$T/g.log"
+check "file, 1000 fps, calibrate_max_side 960: consistent and recorded" \
+    python3 "$T/consistent.py" "$T/g.log" "$T/g"
+check "file, 1000 fps, calibrate_max_side 960: every candidate tried, the smallest chosen" \
+    grep -qE "warning: run: calibration .*max_side 960 .*max_side 720 .*max_side 480 .*max_side 360 .*max_side 240 .*none within the budget: chose the smallest, max_side 240 \(240x135\)" "$T/g.log"
 
 # 3. A bound: calibrate_max_side 500 tries 500 first, never 720 or 960.
 "$B/ripwatch" run --source "$T/clip/video.y4m" --out "$T/m" --set run.calibrate_max_side=500 \
@@ -113,8 +121,10 @@ check "run.calibrate=0: no calibration line, working 480x270 (input.max_side's d
 "$B/ripwatch" replay "$T/clip/video.y4m" --no-srt --out "$T/r" 2>"$T/r.log"
 check "replay: no calibration, rips.json's working as configured" \
     bash -c "! grep -q calibration '$T/r.log' && [ \"\$(python3 -c \"import json; print(json.load(open('$T/r/rips.json'))['working'])\")\" = \"{'width': 480, 'height': 270, 'max_side': 480, 'chosen': 'config'}\" ]"
-# 7. A reload keeps the calibrated size; a file that sets input.max_side
-#    applies its size (and status.json no longer says calibration).
+# 7. A reload keeps the calibrated size (720: calibrate_max_side 720 at a
+#    2 frames/s budget, which it meets, not the default 480); a file that
+#    sets input.max_side applies its size (and status.json no longer says
+#    calibration).
 cat > "$T/feed.py" <<'PY'
 import sys, time
 data = open(sys.argv[1], 'rb').read()
@@ -135,7 +145,7 @@ st() { python3 -c "import json,sys; w=json.load(open(sys.argv[1]))['working']; p
 printf '[fusion]\nwindow_s = 30\n' > "$T/h.ini"
 python3 "$T/feed.py" "$T/clip/video.y4m" 600 |
     "$B/ripwatch" run --config "$T/h.ini" --source - --out "$T/h" --set live.snapshot_s=0.2 \
-        2>"$T/h.log" &
+        --set run.calibrate_max_side=720 --set run.calibrate_fps=2 2>"$T/h.log" &
 RUN=$!
 trap 'kill $RUN 2>/dev/null; rm -rf "$T"' EXIT
 wait_for "$T/h.log" "run: calibration (" 20
@@ -153,7 +163,7 @@ set_=$(st)
 kill -TERM $RUN
 wait $RUN
 echo "  reloads: working $before, after a window change $kept, after max_side = 240 $set_"
-reload_ok() { [ -n "$before" ] && [ "${before#* }" = calibration ] && [ "$kept" = "$before" ] &&
+reload_ok() { [ "$before" = "720 calibration" ] && [ "$kept" = "$before" ] &&
     [ "$set_" = "240 config" ]; }
 check "reload: the calibrated size is kept, max_side in the file is applied" reload_ok
 finish

@@ -12,9 +12,11 @@
 #     - its evidence at least 11.5 (measured 12.34) over 900 effective
 #       samples at the best cell (measured 960), its aspect across the
 #       shore above 2.0 (measured 2.15);
-#     - its mean offshore current between 0.8 of the true mask's mean (0.37
-#       m/s) and the rip's peak (0.63 m/s): measured 0.53 m/s (the region
-#       is the rip's faster part);
+#     - its mean offshore current within 0.05 m/s of the truth over the
+#       region's own pixels less the water along the shore as the default
+#       takes it (the renderer's truth_current.pfm and truth_ground.pfm):
+#       measured 0.53 +- 0.09 m/s against 0.52 (0.43 over its pixels alone,
+#       the flanks' return flow reading 0.09 onshore);
 #     - area under the PR curve at least 0.69 (measured 0.72);
 #     - the absolute evidence (fusion.relative = 0) on the same clip: its
 #       best region's evidence under the default's (measured 10.52 against
@@ -49,23 +51,24 @@ r = evaluate_rips.score(sys.argv[1], sys.argv[2], sys.argv[3],
 b = r.get("best_region") or {}
 c = r.get("current") or {}
 first = r["first_alert_after_onset_s"]
+tr, te = c.get("truth_region_m_s"), c.get("truth_excess_m_s")
 print(r["regions_on"], r["regions_off"], r["alerts_on"], r["alerts_off"],
       first if first is not None else -1, b.get("evidence_peak", -1),
       b.get("effective_samples", -1), b.get("aspect", -1), r["auc"],
-      c.get("measured_m_s", -1), c.get("sigma_m_s", -1))
+      c.get("measured_m_s", -1), c.get("sigma_m_s", -1),
+      -9 if tr is None else round(tr, 3), -9 if te is None else round(te, 3))
 PY
-read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC CUR SIG < "$T/on.txt"
+read -r RON ROFF AON AOFF FIRST EV NEFF ASP AUC CUR SIG TREG TEXC < "$T/on.txt"
 echo "  regions on/off the rip $RON/$ROFF, alerts on/off $AON/$AOFF, first alert at $FIRST s," \
-     "evidence $EV, effective samples $NEFF, aspect $ASP, current $CUR +- $SIG m/s"
+     "evidence $EV, effective samples $NEFF, aspect $ASP, current $CUR +- $SIG m/s" \
+     "(the truth over its pixels $TREG m/s, less the water along the shore $TEXC)"
 check "a region on the rip; none off it" python3 -c "import sys; sys.exit(0 if $RON >= 1 and $ROFF == 0 else 1)"
 check "an alert on the rip within 50 s; none off it" \
     python3 -c "import sys; sys.exit(0 if $AON >= 1 and 0 <= $FIRST <= 50 and $AOFF == 0 else 1)"
 check "the region's evidence >= 11.5, effective samples >= 900, aspect >= 2.0" \
     python3 -c "import sys; sys.exit(0 if $EV >= 11.5 and $NEFF >= 900 and $ASP >= 2.0 else 1)"
-T_MEAN=$(json "$T/s/scene.json" "d['rips'][0]['truth_mean_offshore_m_s']")
-T_PEAK=$(json "$T/s/scene.json" "d['rips'][0]['peak_speed_m_s']")
-check "its mean offshore current between 0.8 of the truth's mean ($T_MEAN) and the peak ($T_PEAK) m/s" \
-    python3 -c "import sys; sys.exit(0 if 0.8 * $T_MEAN <= $CUR <= $T_PEAK else 1)"
+check "its mean offshore current within 0.05 m/s of the truth over its pixels less the water along the shore" \
+    python3 -c "import sys; sys.exit(0 if $TEXC > 0 and abs($CUR - $TEXC) <= 0.05 else 1)"
 echo "  area under the PR curve $AUC"
 check "area under the PR curve >= 0.69" python3 -c "import sys; sys.exit(0 if $AUC >= 0.69 else 1)"
 "$B/ripwatch" replay "$T/s/video.y4m" --config "$T/s/pose.ini" --out "$T/abs" --quiet \

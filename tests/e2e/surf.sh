@@ -55,9 +55,9 @@ bad_args "unwritable video path" 1 --scene straight --out "$T/x" --frames 1 --vi
 for s in $SCENES; do
     "$SURF" --scene "$s" --seed 3 --out "$T/m_$s" --width 480 --height 270 --video none 2>/dev/null
 done
-check "every scene's files, pose.ini and scene.json; truth on water, non-empty with a rip, empty without" \
+check "every scene's files, pose.ini and scene.json; truth on water, non-empty with a rip, empty without; the per-pixel current and ground agree with the masks and scene.json" \
     python3 - "$T" $SCENES <<'PY'
-import configparser, json, os, sys
+import array, configparser, json, math, os, sys
 T, scenes = sys.argv[1], sys.argv[2:]
 def fail(m):
     print("    " + m); sys.exit(1)
@@ -132,6 +132,47 @@ for s in scenes:
                                                                        thr, r["peak_speed_m_s"]))
     if s == "onset" and j["rips"][0]["onset_s"] != 10.0:
         fail("onset: the rip starts at %s s" % j["rips"][0]["onset_s"])
+    # the per-pixel truth: PFM, 3 floats a pixel, rows bottom to top
+    pfm = {}
+    for f in ("truth_current.pfm", "truth_ground.pfm"):
+        raw = open(os.path.join(d, f), "rb").read()
+        head = b"PF\n480 270\n-1.0\n"
+        if not raw.startswith(head) or len(raw) != len(head) + 12 * 480 * 270:
+            fail("%s/%s: header %r, %d bytes" % (s, f, raw[:16], len(raw)))
+        a = array.array("f")
+        a.frombytes(raw[len(head):])
+        if sys.byteorder != "little":
+            a.byteswap()
+        pfm[f] = [a[(269 - y) * 1440:(270 - y) * 1440] for y in range(270)]  # top row first
+    cur, gnd = pfm["truth_current.pfm"], pfm["truth_ground.pfm"]
+    sums = [[0.0, 0.0] for _ in j["rips"]]
+    for i in range(480 * 270):
+        u, w = i % 480, i // 480
+        c, g = cur[w][3 * u:3 * u + 3], gnd[w][3 * u:3 * u + 3]
+        if (c[2] > 0) != bool(water[i]) or (water[i] and not (g[2] == 1 and g[1] >= 0)) or \
+                (not water[i] and g[2] == 1 and g[1] >= 0) or (not water[i] and (c[0] or c[1])):
+            fail("%s: pixel (%d, %d): current %s, ground %s, water %d" % (s, u, w, list(c), list(g), water[i]))
+        if rip[i]:
+            k = min(range(len(j["rips"])), key=lambda n: (u - j["rips"][n]["truth_centroid_px"][0]) ** 2 +
+                    (w - j["rips"][n]["truth_centroid_px"][1]) ** 2)
+            sums[k][0] += c[2]
+            sums[k][1] += c[2] * c[0]
+    for r, (sa, sv) in zip(j["rips"], sums):
+        if abs(sa - r["truth_area_m2"]) > 1e-3 * sa or abs(sv / sa - r["truth_mean_offshore_m_s"]) > 1e-3:
+            fail("%s: rip %d over its mask: %.2f m^2, mean offshore %.4f m/s in the PFM; scene.json %.2f, %.4f"
+                 % (s, r["id"], sa, sv / sa, r["truth_area_m2"], r["truth_mean_offshore_m_s"]))
+        # the ground a pixel sees, at the pixels scene.json gives for the rip's points
+        for pt in ("neck_at_shore", "peak"):
+            (pu, pv), (gx, gy) = r[pt]["pixel"], r[pt]["ground_m"]
+            if not (0 <= pu < 479 and 0 <= pv < 269):
+                continue
+            u0, v0 = int(pu), int(pv)
+            tu, tv = pu - u0, pv - v0
+            bil = [sum(gnd[v0 + dv][3 * (u0 + du) + q] * (tu if du else 1 - tu) * (tv if dv else 1 - tv)
+                       for du in (0, 1) for dv in (0, 1)) for q in (0, 1)]
+            if math.hypot(bil[0] - gx, bil[1] - gy) > 0.05 * max(1.0, j["gsd_m_per_px"] * 10):
+                fail("%s: rip %d %s: pixel %s sees (%.2f, %.2f) in truth_ground.pfm, scene.json (%.2f, %.2f)"
+                     % (s, r["id"], pt, r[pt]["pixel"], bil[0], bil[1], gx, gy))
 PY
 check "every scene: this script's own camera puts the rips where scene.json says" \
     bash -c 'for s in '"$SCENES"'; do python3 "$1" "$2/m_$s" geometry >/dev/null || { echo "    $s"; exit 1; }; done' \
@@ -143,7 +184,7 @@ check "every scene: this script's own camera puts the rips where scene.json says
 "$SURF" --scene straight --seed 2 --out "$T/d3" --width 480 --height 270 --frames 4 2>/dev/null
 "$SURF" --scene straight --seed 1 --out "$T/d4" --width 480 --height 270 --frames 4 --video - 2>/dev/null >"$T/stdout.y4m"
 check "same arguments, same bytes (video, masks, pose.ini, scene.json)" bash -c \
-    'for f in video.y4m truth_rip.pgm truth_water.pgm pose.ini scene.json; do cmp -s "$1/d1/$f" "$1/d2/$f" || exit 1; done' _ "$T"
+    'for f in video.y4m truth_rip.pgm truth_water.pgm truth_current.pfm truth_ground.pfm pose.ini scene.json; do cmp -s "$1/d1/$f" "$1/d2/$f" || exit 1; done' _ "$T"
 check "another seed, other bytes" bash -c '! cmp -s "$1/d1/video.y4m" "$1/d3/video.y4m" && ! cmp -s "$1/d1/scene.json" "$1/d3/scene.json"' _ "$T"
 check "--video - writes the same stream to standard output" cmp -s "$T/d1/video.y4m" "$T/stdout.y4m"
 # --rip-scale: 1 is the default (same bytes); 0 keeps the channel, no rip flows, no truth

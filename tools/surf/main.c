@@ -37,6 +37,12 @@ static void usage(FILE *f)
         "  DIR/truth_rip.pgm    255 = water where a rip's offshore current (along the shore\n"
         "                       normal) is >= max(0.15 m/s, 35 %% of its peak): neck and head\n"
         "  DIR/truth_water.pgm  255 = the sea (foam included), 0 = beach\n"
+        "  DIR/truth_current.pfm  per pixel, 3 floats (PFM): the offshore and alongshore\n"
+        "                       current, m/s (every rip at full development and the\n"
+        "                       alongshore current), and its ground area, m^2; 0 off the sea\n"
+        "  DIR/truth_ground.pfm   per pixel, 3 floats: the ground point its centre sees (x\n"
+        "                       alongshore, y offshore from the still-water shoreline, m) and 1;\n"
+        "                       0 0 0 where its ray misses the ground\n"
         "  DIR/pose.ini         ripwatch configuration: [camera] width, height, hfov_deg; [pose]\n"
         "                       lat_deg, lon_deg, height_m, yaw_deg, pitch_deg, roll_deg,\n"
         "                       takeoff_height_m = 0\n"
@@ -287,6 +293,7 @@ int main(int argc, char **argv)
     /* pose.ini first, so a reader of the piped video can open it at once;
      * then the truth masks and the description */
     char *p_rip = join(outdir, "truth_rip.pgm"), *p_water = join(outdir, "truth_water.pgm");
+    char *p_cur = join(outdir, "truth_current.pfm"), *p_gnd = join(outdir, "truth_ground.pfm");
     char *p_ini = join(outdir, "pose.ini"), *p_json = join(outdir, "scene.json");
     char *txt;
     size_t n;
@@ -300,6 +307,10 @@ int main(int argc, char **argv)
         sf_die(1, "cannot write %s: %s", p_rip, strerror(errno));
     if (sf_write_pgm(p_water, truth.water, s.width, s.height) != 0)
         sf_die(1, "cannot write %s: %s", p_water, strerror(errno));
+    if (sf_write_pfm3(p_cur, truth.current, s.width, s.height) != 0)
+        sf_die(1, "cannot write %s: %s", p_cur, strerror(errno));
+    if (sf_write_pfm3(p_gnd, truth.ground, s.width, s.height) != 0)
+        sf_die(1, "cannot write %s: %s", p_gnd, strerror(errno));
     sf_render rd;
     sf_render_init(&rd, &s, &w, &cam, &fl);
     rd.jx = jx;
@@ -371,6 +382,8 @@ int main(int argc, char **argv)
     free(jy);
     free(p_rip);
     free(p_water);
+    free(p_cur);
+    free(p_gnd);
     free(p_ini);
     free(p_json);
     free(p_video);

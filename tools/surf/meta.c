@@ -48,6 +48,8 @@ void sf_truth_make(sf_truth *t, const sf_scene *s, const sf_world *w, const sf_c
     memset(t, 0, sizeof *t);
     t->rip = sf_alloc((size_t)W * H);
     t->water = sf_alloc((size_t)W * H);
+    t->current = sf_alloc(sizeof(float) * 3 * (size_t)W * H);
+    t->ground = sf_alloc(sizeof(float) * 3 * (size_t)W * H);
     double fps = (double)s->fps_num / s->fps_den;
     double sum[SF_MAX_RIPS][7];
     memset(sum, 0, sizeof sum);
@@ -58,10 +60,28 @@ void sf_truth_make(sf_truth *t, const sf_scene *s, const sf_world *w, const sf_c
         for (int u = 0; u < W; u++) {
             double x, y;
             size_t k = (size_t)v * W + u;
-            if (!sf_cam_ground(cam, u, v, &x, &y, NULL) || y < 0.0)
+            if (!sf_cam_ground(cam, u, v, &x, &y, NULL))
+                continue;
+            t->ground[3 * k] = (float)x;
+            t->ground[3 * k + 1] = (float)y;
+            t->ground[3 * k + 2] = 1.0f;
+            if (y < 0.0)
                 continue;
             t->water[k] = 255;
             t->nwater++;
+            {
+                double U = sf_longshore(w, y), V = 0.0;
+                for (int r = 0; r < s->nrips; r++) {
+                    double ur, vr;
+                    sf_rip_current(w, r, x, y, &ur, &vr);
+                    U += ur;
+                    V += vr;
+                }
+                float *c = &t->current[3 * k];
+                c[0] = (float)V;
+                c[1] = (float)U;
+                c[2] = (float)pixel_area(cam, u, v);
+            }
             int best = -1;
             double bestv = 0.0;
             for (int r = 0; r < s->nrips; r++) {
@@ -127,6 +147,8 @@ void sf_truth_free(sf_truth *t)
 {
     free(t->rip);
     free(t->water);
+    free(t->current);
+    free(t->ground);
 }
 
 static double norm360(double a)

@@ -23,6 +23,11 @@ typedef struct {
 
 typedef struct {
     uint8_t *rip, *water; /* 255 / 0, W x H */
+    float *current;       /* W x H x 3: offshore and alongshore current (every rip at full
+                             development and the alongshore current, m/s) and the pixel's
+                             ground area (m^2); 0 0 0 where the pixel sees no water */
+    float *ground;        /* W x H x 3: the ground point the pixel's centre sees (x, y, m),
+                             and 1 (0 0 0 where its ray misses the ground) */
     int nwater, nrip;
     sf_ripstat st[SF_MAX_RIPS];
 } sf_truth;

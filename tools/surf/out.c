@@ -94,6 +94,32 @@ int sf_write_pgm(const char *path, const uint8_t *pix, int w, int h)
     return r;
 }
 
+int sf_write_pfm3(const char *path, const float *pix, int w, int h)
+{
+    char head[64];
+    int hl = snprintf(head, sizeof head, "PF\n%d %d\n-1.0\n", w, h);
+    size_t row = (size_t)w * 3, n = (size_t)hl + 4 * row * h;
+    uint8_t *b = malloc(n);
+    if (!b) {
+        errno = ENOMEM;
+        return -1;
+    }
+    memcpy(b, head, (size_t)hl);
+    uint8_t *o = b + hl;
+    for (int y = h - 1; y >= 0; y--)
+        for (size_t i = 0; i < row; i++) {
+            uint32_t v;
+            memcpy(&v, &pix[(size_t)y * row + i], 4);
+            for (int k = 0; k < 4; k++)
+                *o++ = (uint8_t)(v >> (8 * k));
+        }
+    int r = sf_write_atomic(path, b, n);
+    int e = errno;
+    free(b);
+    errno = e;
+    return r;
+}
+
 int sf_y4m_header(FILE *f, int w, int h, int fps_num, int fps_den)
 {
     return fprintf(f, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C420jpeg XCOLORRANGE=LIMITED\n", w, h,

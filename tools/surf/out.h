@@ -24,6 +24,9 @@ void sf_bfree(sf_buf *b);
 int sf_write_atomic(const char *path, const void *data, size_t n);
 /* binary P5, maxval 255 */
 int sf_write_pgm(const char *path, const uint8_t *pix, int w, int h);
+/* A colour PFM (Portable Float Map: "PF", little-endian, rows bottom to top)
+ * of w x h pixels of 3 floats each, given top row first. */
+int sf_write_pfm3(const char *path, const float *pix, int w, int h);
 
 /* YUV4MPEG2 4:2:0 with C420jpeg chroma siting, progressive, square pixels,
  * studio range. 0 or -1 (errno). */
