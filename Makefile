@@ -372,7 +372,7 @@ bench: deps
 # The paper's comparison on the synthetic clips: docs/evaluation.md and the PR
 # curves in docs/img/pr-curves.png (a few minutes); detection on the
 # independent renderer's scenes, a held-out seed and three 5-minute watches:
-# docs/detection.md and its pictures (about 75 minutes); the real frames'
+# docs/detection.md and its pictures (about 100 minutes); the real frames'
 # pictures in docs/img/real.
 evaluate: deps
 	$(MAKE) all

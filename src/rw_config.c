@@ -500,8 +500,8 @@ static const rw_key keys[] = {
     {"run", "calibrate", K_INT, OFF(calibrate), 1, 0, 1, "0/1", NULL,
      "ripwatch run: unless input.max_side is set (in the file or with --set), time the first "
      "10 frames through the pipeline, on the threads of [run] threads, at the working sizes "
-     "calibrate_max_side, 720, 480, 360, 240 (those below it, never above the input's own), "
-     "largest first, and keep the largest whose mean time per frame is at most calibrate_load "
+     "calibrate_max_side (480) and those of 960, 720, 480, 360, 240 below it (never above the "
+     "input's own), largest first, and keep the largest whose mean time per frame is at most calibrate_load "
      "of the frame interval (the smallest when none is); one log line gives each time and the "
      "choice, status.json and rips.json's \"working\" record them. 0 = input.max_side as it "
      "is, as with --lut (a saved table is for one working size). Replay is never calibrated "

@@ -121,16 +121,27 @@ def near_truth(x, y, w, h, pix, pts, r):
 
 
 def read_pfm3(path):
-    """A colour PFM (ripwatch-surf's truth_current.pfm): w, h and its floats,
-    top row first, 3 per pixel."""
+    """A colour PFM (ripwatch-surf's truth files): w, h and its floats, top
+    row first, 3 per pixel; ValueError when it is not one or is cut short."""
     import array
     raw = open(path, "rb").read()
-    parts = raw.split(maxsplit=3)
-    if parts[0] != b"PF":
+    head, pos = [], 0
+    while len(head) < 4:  # "PF", width, height, scale: whitespace-separated
+        while pos < len(raw) and raw[pos:pos + 1].isspace():
+            pos += 1
+        end = pos
+        while end < len(raw) and not raw[end:end + 1].isspace():
+            end += 1
+        head.append(raw[pos:end])
+        pos = end
+    pos += 1  # the single whitespace after the scale
+    if head[0] != b"PF":
         raise ValueError("%s: not a colour PFM" % path)
-    w, h, scale = int(parts[1]), int(parts[2]), float(parts[3].split(maxsplit=1)[0])
+    w, h, scale = int(head[1]), int(head[2]), float(head[3])
+    if len(raw) - pos != 12 * w * h:
+        raise ValueError("%s: %d bytes of data for %dx%d" % (path, len(raw) - pos, w, h))
     data = array.array("f")
-    data.frombytes(raw[len(raw) - 12 * w * h:])
+    data.frombytes(raw[pos:])
     if (scale < 0) != (sys.byteorder == "little"):
         data.byteswap()
     rows = [data[(h - 1 - y) * 3 * w:(h - y) * 3 * w] for y in range(h)]
@@ -164,17 +175,38 @@ def region_pixels(lik, w, h, region, level):
     return best
 
 
+def clip_amplitude(scene, rips, rip):
+    """A rip's mean amplitude (its onset, its pulsation) over the record as
+    the replay weighs it: every frame alike, or decayed by fusion.window_s
+    (the weight of a frame `age` frames old (1 - 2^-s)^age, 2^s the power of
+    two at or below the window in frames, as rw_window_shift)."""
+    amp = (rip.get("amplitude_per_frame") or [1.0])[:max(1, rips["input"]["frames"])]
+    win = rips["parameters"].get("fusion", {}).get("window_s", 0) or 0
+    if win <= 0:
+        return sum(amp) / len(amp)
+    n = int(win * rips["input"]["fps"] + 0.5)
+    k = 0
+    while (1 << (k + 1)) <= n and k < 24:
+        k += 1
+    q = 1 - 2.0 ** -max(k, 1)
+    wts = [q ** (len(amp) - 1 - i) for i in range(len(amp))]
+    return sum(a * x for a, x in zip(amp, wts)) / sum(wts)
+
+
 def region_truth(clip, out, rips, region, scene):
-    """The true current under a region (truth_current.pfm, truth_ground.pfm;
-    None without them), each ground-area weighted and times the clip's mean
-    amplitude of the rip nearest to it (an onset or a pulsation):
-      m_s         the mean offshore current over the region's own pixels;
-      excess_m_s  that minus the truth's reference as fusion.relative takes
-                  it: the larger of the two mean offshore currents of the
-                  water rel_exclude_m to rel_reach_m along the shore from the
-                  region's centre on each side, over the region's span across
-                  the shore (its ground y from the 5th to the 95th percentile),
-                  the rip's return flow over the flanks included."""
+    """The true current under a region (truth_current.pfm, truth_ground.pfm),
+    weighted as the product weighs it (each of the region's pixels alike),
+    times the clip's amplitude of the rip nearest to it (clip_amplitude):
+      m_s         the mean offshore current over the region's pixels;
+      excess_m_s  the mean over them of each pixel's current less its
+                  reference as fusion.relative takes it: the water
+                  rel_exclude_m to rel_reach_m along the shore on each side
+                  at the pixel's own distance offshore (1 m rows of the
+                  ground), both sides needed, each a quarter covered, the
+                  larger side's mean subtracted (sun glitter not left out).
+    None without the files, or when the region's pixels rebuilt from
+    likelihood.pgm are not within 3 % of its area_px (a region split among
+    cores: the flood fill would take its neighbour's pixels too)."""
     cpath, gpath = (os.path.join(clip, f) for f in ("truth_current.pfm", "truth_ground.pfm"))
     if not (os.path.exists(cpath) and os.path.exists(gpath)):
         return None
@@ -185,42 +217,60 @@ def region_truth(clip, out, rips, region, scene):
         return None
     level = int(math.ceil(255 * rips["parameters"]["regions"]["threshold"] - 1e-9))
     pixels = region_pixels(lik, w, h, region, level)
-    sa = sv = sx = 0.0
-    ys = []
-    for x, y in pixels:
-        k = 3 * (y * w + x)
-        a = cur[k + 2]
-        sa += a
-        sv += a * cur[k]
-        sx += a * gnd[k]
-        ys.append(gnd[k + 1])
-    if sa <= 0:
+    n_px = region.get("area_px") or 0
+    if not pixels or abs(len(pixels) - n_px) > 0.03 * n_px:
         return None
     cx, cy = region["centroid_px"]
     near = min(scene["rips"], key=lambda rp: (rp["peak"]["pixel"][0] - cx) ** 2 +
                (rp["peak"]["pixel"][1] - cy) ** 2)
-    amp = near.get("amplitude_per_frame") or [1.0]
-    amp = amp[:rips["input"]["frames"]]
-    amp = sum(amp) / len(amp)
-    res = {"m_s": sv / sa * amp, "pixels": len(pixels)}
+    amp = clip_amplitude(scene, rips, near)
+    res = {"m_s": sum(cur[3 * (y * w + x)] for x, y in pixels) / len(pixels) * amp,
+           "pixels": len(pixels)}
     fu = rips["parameters"].get("fusion", {})
-    if fu.get("relative") == 1:
-        ys.sort()
-        y0, y1 = ys[int(0.05 * (len(ys) - 1))], ys[int(0.95 * (len(ys) - 1))]
-        x0, ex, reach = sx / sa, fu["rel_exclude_m"], fu["rel_reach_m"]
-        side = [[0.0, 0.0], [0.0, 0.0]]
-        for k in range(0, 3 * w * h, 3):
-            a = cur[k + 2]
-            if a <= 0 or not (y0 <= gnd[k + 1] <= y1):
-                continue
-            d = gnd[k] - x0
-            if ex <= abs(d) <= reach:
-                sd = side[d > 0]
-                sd[0] += a
-                sd[1] += a * cur[k]
-        means = [s1 / s0 for s0, s1 in side if s0 > 0]
-        if means:
-            res["excess_m_s"] = (sv / sa - max(means)) * amp
+    if fu.get("relative") != 1:
+        return res
+    ex, reach = fu["rel_exclude_m"], fu["rel_reach_m"]
+    # the sea binned on 1 m of ground: per row (y) the area and area x current
+    # per x, then running sums so a stretch along the shore is two lookups
+    bins = {}
+    for k in range(0, 3 * w * h, 3):
+        a = cur[k + 2]
+        if a > 0:
+            row = bins.setdefault(int(math.floor(gnd[k + 1])), {})
+            b = row.setdefault(int(math.floor(gnd[k])), [0.0, 0.0])
+            b[0] += a
+            b[1] += a * cur[k]
+    runs = {}
+    for ry, row in bins.items():
+        x0, x1 = min(row), max(row)
+        ca, cv = [0.0], [0.0]
+        for bx in range(x0, x1 + 1):
+            b = row.get(bx, (0.0, 0.0))
+            ca.append(ca[-1] + b[0])
+            cv.append(cv[-1] + b[1])
+        runs[ry] = (x0, x1, ca, cv)
+
+    def stretch(ry, lo, hi):  # area and area x current of bins [lo, hi)
+        x0, x1, ca, cv = runs[ry]
+        i, j = max(0, min(lo - x0, x1 - x0 + 1)), max(0, min(hi - x0, x1 - x0 + 1))
+        return ca[j] - ca[i], cv[j] - cv[i]
+
+    need = 0.25 * (reach - ex)  # m^2 of a 1 m row, a quarter covered
+    total, n = 0.0, 0
+    for x, y in pixels:
+        k = 3 * (y * w + x)
+        gx, ry = gnd[k], int(math.floor(gnd[k + 1]))
+        if ry not in runs:
+            continue
+        bx = int(math.floor(gx))
+        sides = [stretch(ry, bx - int(reach), bx - int(ex)),
+                 stretch(ry, bx + int(ex) + 1, bx + int(reach) + 1)]
+        if any(a < need for a, _ in sides):
+            continue
+        total += cur[k] - max(v / a for a, v in sides)
+        n += 1
+    if 2 * n >= len(pixels):
+        res["excess_m_s"] = total / n * amp
     return res
 
 

@@ -77,6 +77,12 @@ check "pipe: the calibration's frames are the run's first: all 24 processed" \
     [ "$(json "$T/p/rips.json" "d['input']['frames']")" = 24 ]
 check "pipe: the start line's working size is the chosen one" \
     grep -qE "working $(json "$T/p/status.json" "'%dx%d' % (d['working']['width'], d['working']['height'])")," "$T/p.log"
+#    and every size from 960 down on the pipe's frames (a budget none meets)
+cat "$T/clip/video.y4m" | "$B/ripwatch" run --source - --out "$T/q" --set run.calibrate_max_side=960 \
+    --set run.calibrate_fps=1000 2>"$T/q.log"
+check "pipe, calibrate_max_side 960, 1000 fps: consistent and recorded, five sizes tried, all 24 frames processed" \
+    bash -c 'python3 "$1" "$2/q.log" "$2/q" && grep -qE "max_side 960 .*max_side 720 .*max_side 480 .*max_side 360 .*max_side 240" "$2/q.log" &&
+             [ "$(python3 -c "import json; print(json.load(open(\"$2/q/rips.json\"))[\"input\"][\"frames\"])")" = 24 ]' _ "$T/consistent.py" "$T"
 
 # 2. A budget nothing meets (1000 frames/s, 70 %: 0.7 ms): every candidate
 #    from the default's largest (480, the size the detection is evaluated at)

@@ -15,8 +15,8 @@
 #     - its mean offshore current within 0.05 m/s of the truth over the
 #       region's own pixels less the water along the shore as the default
 #       takes it (the renderer's truth_current.pfm and truth_ground.pfm):
-#       measured 0.53 +- 0.09 m/s against 0.52 (0.43 over its pixels alone,
-#       the flanks' return flow reading 0.09 onshore);
+#       measured 0.53 +- 0.09 m/s against 0.51 (0.44 over its pixels alone,
+#       the flanks' return flow reading 0.08 onshore);
 #     - area under the PR curve at least 0.69 (measured 0.72);
 #     - the absolute evidence (fusion.relative = 0) on the same clip: its
 #       best region's evidence under the default's (measured 10.52 against

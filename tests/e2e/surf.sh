@@ -145,7 +145,7 @@ for s in scenes:
             a.byteswap()
         pfm[f] = [a[(269 - y) * 1440:(270 - y) * 1440] for y in range(270)]  # top row first
     cur, gnd = pfm["truth_current.pfm"], pfm["truth_ground.pfm"]
-    sums = [[0.0, 0.0] for _ in j["rips"]]
+    sums = [[0.0, 0.0, 0.0] for _ in j["rips"]]
     for i in range(480 * 270):
         u, w = i % 480, i // 480
         c, g = cur[w][3 * u:3 * u + 3], gnd[w][3 * u:3 * u + 3]
@@ -157,10 +157,15 @@ for s in scenes:
                     (w - j["rips"][n]["truth_centroid_px"][1]) ** 2)
             sums[k][0] += c[2]
             sums[k][1] += c[2] * c[0]
-    for r, (sa, sv) in zip(j["rips"], sums):
-        if abs(sa - r["truth_area_m2"]) > 1e-3 * sa or abs(sv / sa - r["truth_mean_offshore_m_s"]) > 1e-3:
-            fail("%s: rip %d over its mask: %.2f m^2, mean offshore %.4f m/s in the PFM; scene.json %.2f, %.4f"
-                 % (s, r["id"], sa, sv / sa, r["truth_area_m2"], r["truth_mean_offshore_m_s"]))
+            sums[k][2] += c[2] * c[1]
+    for r, (sa, sv, su) in zip(j["rips"], sums):
+        if not sa > 0:
+            fail("%s: rip %d: no ground area under its mask in the PFM" % (s, r["id"]))
+        mu, mv = r["truth_mean_current_m_s"]
+        if abs(sa - r["truth_area_m2"]) > 1e-3 * sa or abs(sv / sa - r["truth_mean_offshore_m_s"]) > 1e-3 or \
+                abs(sv / sa - mv) > 1e-3 or abs(su / sa - mu) > 1e-3:
+            fail("%s: rip %d over its mask: %.2f m^2, mean current (%.4f, %.4f) m/s in the PFM; scene.json "
+                 "%.2f, (%.4f, %.4f)" % (s, r["id"], sa, su / sa, sv / sa, r["truth_area_m2"], mu, mv))
         # the ground a pixel sees, at the pixels scene.json gives for the rip's points
         for pt in ("neck_at_shore", "peak"):
             (pu, pv), (gx, gy) = r[pt]["pixel"], r[pt]["ground_m"]

@@ -69,19 +69,19 @@ void sf_truth_make(sf_truth *t, const sf_scene *s, const sf_world *w, const sf_c
                 continue;
             t->water[k] = 255;
             t->nwater++;
-            {
-                double U = sf_longshore(w, y), V = 0.0;
-                for (int r = 0; r < s->nrips; r++) {
-                    double ur, vr;
-                    sf_rip_current(w, r, x, y, &ur, &vr);
-                    U += ur;
-                    V += vr;
-                }
-                float *c = &t->current[3 * k];
-                c[0] = (float)V;
-                c[1] = (float)U;
-                c[2] = (float)pixel_area(cam, u, v);
+            /* the total current at full development: every rip and the alongshore current */
+            double U = sf_longshore(w, y), V = 0.0;
+            for (int r = 0; r < s->nrips; r++) {
+                double ur, vr;
+                sf_rip_current(w, r, x, y, &ur, &vr);
+                U += ur;
+                V += vr;
             }
+            double a = pixel_area(cam, u, v);
+            float *c = &t->current[3 * k];
+            c[0] = (float)V;
+            c[1] = (float)U;
+            c[2] = (float)a;
             int best = -1;
             double bestv = 0.0;
             for (int r = 0; r < s->nrips; r++) {
@@ -96,15 +96,6 @@ void sf_truth_make(sf_truth *t, const sf_scene *s, const sf_world *w, const sf_c
                 continue;
             t->rip[k] = 255;
             t->nrip++;
-            /* the total current at full development: every rip and the alongshore current */
-            double U = sf_longshore(w, y), V = 0.0;
-            for (int r = 0; r < s->nrips; r++) {
-                double ur, vr;
-                sf_rip_current(w, r, x, y, &ur, &vr);
-                U += ur;
-                V += vr;
-            }
-            double a = pixel_area(cam, u, v);
             double *sm = sum[best];
             sm[0] += 1.0;
             sm[1] += a;
