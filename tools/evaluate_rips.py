@@ -17,9 +17,9 @@ with its camera pose under each configuration of CONFIGS. Per run:
   alerts     alerts raised during the clip (rips.json), on / off the rip, and
              the first on-rip alert's time after the rip's onset
   current    the on-rip region's mean offshore current and its uncertainty
-             against the true current over the region's own pixels (the
-             clip's truth_current.pfm, ground-area weighted, times the rip's
-             mean amplitude over the clip) and the truth mask's mean
+             against the true current over the region's own pixels, absolute
+             and less the water along the shore (region_truth), and the
+             truth mask's mean
 
 and over the scenes without a rip the false alarms: regions and alerts per
 km^2 of sea in view per hour. LONG adds clips rendered longer, for the time
@@ -37,6 +37,7 @@ Only the Python standard library. `make evaluate` runs it.
 """
 import argparse
 import concurrent.futures
+import functools
 import json
 import math
 import os
@@ -175,7 +176,7 @@ def region_pixels(lik, w, h, region, level):
     return best
 
 
-def clip_amplitude(scene, rips, rip):
+def clip_amplitude(rips, rip):
     """A rip's mean amplitude (its onset, its pulsation) over the record as
     the replay weighs it: every frame alike, or decayed by fusion.window_s
     (the weight of a frame `age` frames old (1 - 2^-s)^age, 2^s the power of
@@ -193,45 +194,18 @@ def clip_amplitude(scene, rips, rip):
     return sum(a * x for a, x in zip(amp, wts)) / sum(wts)
 
 
-def region_truth(clip, out, rips, region, scene):
-    """The true current under a region (truth_current.pfm, truth_ground.pfm),
-    weighted as the product weighs it (each of the region's pixels alike),
-    times the clip's amplitude of the rip nearest to it (clip_amplitude):
-      m_s         the mean offshore current over the region's pixels;
-      excess_m_s  the mean over them of each pixel's current less its
-                  reference as fusion.relative takes it: the water
-                  rel_exclude_m to rel_reach_m along the shore on each side
-                  at the pixel's own distance offshore (1 m rows of the
-                  ground), both sides needed, each a quarter covered, the
-                  larger side's mean subtracted (sun glitter not left out).
-    None without the files, or when the region's pixels rebuilt from
-    likelihood.pgm are not within 3 % of its area_px (a region split among
-    cores: the flood fill would take its neighbour's pixels too)."""
+@functools.lru_cache(maxsize=2)
+def clip_truth(clip):
+    """A clip's truth_current.pfm and truth_ground.pfm (w, h and their
+    floats) and the sea binned on 1 m of ground: per row (y) the running sums
+    of area and area x offshore current along x, so a stretch along the shore
+    is two lookups; read once for every replay of the clip. None without
+    the files."""
     cpath, gpath = (os.path.join(clip, f) for f in ("truth_current.pfm", "truth_ground.pfm"))
     if not (os.path.exists(cpath) and os.path.exists(gpath)):
         return None
     w, h, cur = read_pfm3(cpath)
     _, _, gnd = read_pfm3(gpath)
-    lw, lh, lik = read_pgm(os.path.join(out, "likelihood.pgm"))
-    if (lw, lh) != (w, h):
-        return None
-    level = int(math.ceil(255 * rips["parameters"]["regions"]["threshold"] - 1e-9))
-    pixels = region_pixels(lik, w, h, region, level)
-    n_px = region.get("area_px") or 0
-    if not pixels or abs(len(pixels) - n_px) > 0.03 * n_px:
-        return None
-    cx, cy = region["centroid_px"]
-    near = min(scene["rips"], key=lambda rp: (rp["peak"]["pixel"][0] - cx) ** 2 +
-               (rp["peak"]["pixel"][1] - cy) ** 2)
-    amp = clip_amplitude(scene, rips, near)
-    res = {"m_s": sum(cur[3 * (y * w + x)] for x, y in pixels) / len(pixels) * amp,
-           "pixels": len(pixels)}
-    fu = rips["parameters"].get("fusion", {})
-    if fu.get("relative") != 1:
-        return res
-    ex, reach = fu["rel_exclude_m"], fu["rel_reach_m"]
-    # the sea binned on 1 m of ground: per row (y) the area and area x current
-    # per x, then running sums so a stretch along the shore is two lookups
     bins = {}
     for k in range(0, 3 * w * h, 3):
         a = cur[k + 2]
@@ -249,6 +223,45 @@ def region_truth(clip, out, rips, region, scene):
             ca.append(ca[-1] + b[0])
             cv.append(cv[-1] + b[1])
         runs[ry] = (x0, x1, ca, cv)
+    return w, h, cur, gnd, runs
+
+
+def region_truth(clip, out, rips, region, scene):
+    """The true current under a region (truth_current.pfm, truth_ground.pfm),
+    weighted as the product weighs it (each of the region's pixels alike),
+    times the clip's amplitude of the rip nearest to it (clip_amplitude):
+      m_s         the mean offshore current over the region's pixels;
+      excess_m_s  the mean over them of each pixel's current less its
+                  reference as fusion.relative takes it: the water
+                  rel_exclude_m to rel_reach_m along the shore on each side
+                  at the pixel's own distance offshore (1 m rows of the
+                  ground), both sides needed, each a quarter covered, the
+                  larger side's mean subtracted (sun glitter not left out).
+    None without the files, or when the region's pixels rebuilt from
+    likelihood.pgm are not within 3 % of its area_px (a region split among
+    cores: the flood fill would take its neighbour's pixels too)."""
+    truth = clip_truth(clip)
+    if truth is None:
+        return None
+    w, h, cur, gnd, runs = truth
+    lw, lh, lik = read_pgm(os.path.join(out, "likelihood.pgm"))
+    if (lw, lh) != (w, h):
+        return None
+    level = int(math.ceil(255 * rips["parameters"]["regions"]["threshold"] - 1e-9))
+    pixels = region_pixels(lik, w, h, region, level)
+    n_px = region.get("area_px") or 0
+    if not pixels or abs(len(pixels) - n_px) > 0.03 * n_px:
+        return None
+    cx, cy = region["centroid_px"]
+    near = min(scene["rips"], key=lambda rp: (rp["peak"]["pixel"][0] - cx) ** 2 +
+               (rp["peak"]["pixel"][1] - cy) ** 2)
+    amp = clip_amplitude(rips, near)
+    res = {"m_s": sum(cur[3 * (y * w + x)] for x, y in pixels) / len(pixels) * amp,
+           "pixels": len(pixels)}
+    fu = rips["parameters"].get("fusion", {})
+    if fu.get("relative") != 1:
+        return res
+    ex, reach = fu["rel_exclude_m"], fu["rel_reach_m"]
 
     def stretch(ry, lo, hi):  # area and area x current of bins [lo, hi)
         x0, x1, ca, cv = runs[ry]

@@ -69,29 +69,26 @@ void sf_truth_make(sf_truth *t, const sf_scene *s, const sf_world *w, const sf_c
                 continue;
             t->water[k] = 255;
             t->nwater++;
-            /* the total current at full development: every rip and the alongshore current */
-            double U = sf_longshore(w, y), V = 0.0;
+            /* the total current at full development (every rip and the
+             * alongshore current), and the rip whose own offshore current
+             * passes its threshold the most */
+            double U = sf_longshore(w, y), V = 0.0, bestv = 0.0;
+            int best = -1;
             for (int r = 0; r < s->nrips; r++) {
                 double ur, vr;
                 sf_rip_current(w, r, x, y, &ur, &vr);
                 U += ur;
                 V += vr;
+                if (vr >= sf_truth_threshold(s, r) && vr > bestv) {
+                    best = r;
+                    bestv = vr;
+                }
             }
             double a = pixel_area(cam, u, v);
             float *c = &t->current[3 * k];
             c[0] = (float)V;
             c[1] = (float)U;
             c[2] = (float)a;
-            int best = -1;
-            double bestv = 0.0;
-            for (int r = 0; r < s->nrips; r++) {
-                double ur, vr;
-                sf_rip_current(w, r, x, y, &ur, &vr);
-                if (vr >= sf_truth_threshold(s, r) && vr > bestv) {
-                    best = r;
-                    bestv = vr;
-                }
-            }
             if (best < 0)
                 continue;
             t->rip[k] = 255;
