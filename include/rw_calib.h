@@ -20,11 +20,15 @@
 #define RW_CALIB_MAX 8 /* at most this many candidates */
 
 /* One candidate as tried: its input.max_side, the working size it gave and
- * the mean wall-clock time of a frame through the pipeline, ms. */
+ * the mean wall-clock time of a frame, ms: a frame through the pipeline
+ * (push_ms) and its share of the region update that runs every
+ * update_frames frames (region_ms / update_frames). */
 typedef struct {
     int max_side;
     int w, h;
     double ms;
+    double push_ms, region_ms;
+    int update_frames;
 } rw_calib_try;
 
 /* The candidates for a in_w x in_h input, largest first, into out (room for

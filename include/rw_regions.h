@@ -33,7 +33,7 @@ typedef struct {
 typedef struct {
     int w, h;
     int32_t *label; /* w*h, 0 = none */
-    int32_t *queue; /* w*h */
+    int32_t *queue; /* w*h: pixels as x | y << 16 (w, h below 32768) */
     int max_regions;
     rw_region *reg; /* max_regions */
     int n;

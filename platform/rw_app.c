@@ -340,6 +340,9 @@ static int calibrate(rw_app *a, const rw_config *cfg, int w, int h, double fps, 
     for (int i = 0; i < n; i++) {
         rw_config ci = *cfg;
         ci.max_side = cand[i];
+        /* the region update timed as it runs once cells have evidence: a
+         * run's first seconds skip most of its work */
+        ci.min_watch_s = 0;
         void *block;
         rw_pipeline *p;
         int status = build(a, &ci, w, h, fps, &block, &p, err, errlen);
@@ -354,11 +357,17 @@ static int calibrate(rw_app *a, const rw_config *cfg, int w, int h, double fps, 
             if (k >= c->n_frames - c->timed)
                 t += mono_s() - t0;
         }
+        double t0 = mono_s();
+        rw_pipeline_update_regions(p);
+        double tr_s = mono_s() - t0;
         rw_calib_try *tr = &c->tried[c->n_tried++];
         tr->max_side = cand[i];
         tr->w = p->w;
         tr->h = p->h;
-        tr->ms = c->timed ? 1e3 * t / c->timed : 0;
+        tr->push_ms = c->timed ? 1e3 * t / c->timed : 0;
+        tr->region_ms = 1e3 * tr_s;
+        tr->update_frames = ci.alert_update_frames > 0 ? ci.alert_update_frames : 1;
+        tr->ms = tr->push_ms + tr->region_ms / tr->update_frames;
         free(block);
         if (tr->ms <= c->budget_ms)
             break; /* the largest that fits: the smaller ones are not needed */

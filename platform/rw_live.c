@@ -185,7 +185,10 @@ static void usage(FILE *f)
            "calibrate_max_side, 480 by default, and the sizes of 960, 720, 480, 360, 240\n"
            "below it, never above the input's size), largest first,\n"
            "and the largest whose time per frame is at most [run] calibrate_load (0.7) of\n"
-           "the frame interval is kept; one log line gives the times and the choice,\n"
+           "the frame interval is kept (a frame's time: its own, the last 6 of them, plus\n"
+           "its share of one region update, which runs every alerts.update_frames frames,\n"
+           "timed with every cell's statistics as after fusion.min_watch_s: 'T ms (push +\n"
+           "region update / frames)'); one log line gives the times and the choice,\n"
            "status.json and rips.json's \"working\" record them; those frames are then the\n"
            "run's first. [run] calibrate = 0 turns it off; with --lut the table's size\n"
            "holds. ripwatch replay never calibrates: its outputs do not depend on the\n"
@@ -800,11 +803,15 @@ static void log_calibration(live *L, const rw_app *a)
     size_t o = 0, j = 0;
     for (int i = 0; i < c->n_tried; i++) {
         const rw_calib_try *t = &c->tried[i];
-        o += (size_t)snprintf(times + o, sizeof times - o, "%smax_side %d (%dx%d) %.2f ms",
-                              i ? ", " : "", t->max_side, t->w, t->h, t->ms);
+        o += (size_t)snprintf(times + o, sizeof times - o,
+                              "%smax_side %d (%dx%d) %.2f ms (%.2f + %.2f / %d)", i ? ", " : "",
+                              t->max_side, t->w, t->h, t->ms, t->push_ms, t->region_ms,
+                              t->update_frames);
         j += (size_t)snprintf(tried + j, sizeof tried - j,
-                              "%s{\"max_side\": %d, \"width\": %d, \"height\": %d, \"ms\": %.3f}",
-                              i ? ", " : "", t->max_side, t->w, t->h, t->ms);
+                              "%s{\"max_side\": %d, \"width\": %d, \"height\": %d, \"ms\": %.3f, "
+                              "\"push_ms\": %.3f, \"region_update_ms\": %.3f}",
+                              i ? ", " : "", t->max_side, t->w, t->h, t->ms, t->push_ms,
+                              t->region_ms);
         if (o >= sizeof times || j >= sizeof tried)
             break;
     }

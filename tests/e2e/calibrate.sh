@@ -32,13 +32,23 @@ if not m:
     sys.exit("unparsed: " + line)
 budget, tried_txt, fits = float(m.group(1)), m.group(4), m.group(5) == 'chose'
 chosen, cw, ch = int(m.group(6)), int(m.group(7)), int(m.group(8))
-tried = [(int(a), int(b), int(c), float(d)) for a, b, c, d in
-         re.findall(r'max_side (\d+) \((\d+)x(\d+)\) ([\d.]+) ms', tried_txt)]
+# each size: its time per frame, ms (the push + one region update over the
+# alerts.update_frames frames between updates)
+parts = re.findall(r'max_side (\d+) \((\d+)x(\d+)\) ([\d.]+) ms \(([\d.]+) \+ ([\d.]+) / (\d+)\)',
+                   tried_txt)
+tried = [(int(a), int(b), int(c), float(d)) for a, b, c, d, _, _, _ in parts]
 print("  budget %.2f ms; tried %s; chose %d (%dx%d)%s" %
       (budget, ", ".join("%d: %.2f ms" % (t[0], t[3]) for t in tried), chosen, cw, ch,
        "" if fits else " (none fits)"))
 sizes = [t[0] for t in tried]
 bad = []
+if len(parts) != tried_txt.count('max_side'):
+    bad.append("a size without its push and region update: " + tried_txt)
+for a, _, _, d, push, reg, frames in parts:
+    if int(frames) != 15 or not float(reg) > 0 or \
+            abs(float(push) + float(reg) / int(frames) - float(d)) > 0.011:
+        bad.append("max_side %s: %s ms is not %s + %s / %s (the default 15 frames, a region "
+                   "update that took time)" % (a, d, push, reg, frames))
 if not set(sizes) <= {960, 720, 480, 360, 240} or sizes != sorted(sizes, reverse=True):
     bad.append("tried sizes %s: not candidates, largest first" % sizes)
 if chosen not in sizes or chosen != sizes[-1]:
@@ -61,6 +71,10 @@ for name, d in (('status.json', st), ('rips.json', rj)):
     if [t['max_side'] for t in c.get('tried', [])] != sizes or c.get('fits') != fits or \
             abs(c.get('budget_ms', -1) - budget) > 0.01:
         bad.append("%s calibration %s" % (name, c))
+    for t, (_, _, _, d, push, reg, _) in zip(c.get('tried', []), parts):
+        if abs(t.get('ms', -1) - float(d)) > 0.006 or abs(t.get('push_ms', -1) - float(push)) > 0.006 \
+                or abs(t.get('region_update_ms', -1) - float(reg)) > 0.006:
+            bad.append("%s: try %s against the log's %s + %s" % (name, t, push, reg))
 if rj['parameters']['input']['max_side'] != chosen:
     bad.append("rips.json's parameters say max_side %s" % rj['parameters']['input']['max_side'])
 if bad:
@@ -93,7 +107,7 @@ check "pipe, calibrate_max_side 960, 1000 fps: consistent and recorded, five siz
 check "file, 1000 fps: run ends with status 0" [ $? -eq 0 ]
 check "file, 1000 fps: consistent and recorded" python3 "$T/consistent.py" "$T/f.log" "$T/f"
 check "file, 1000 fps: 480 tried first (the default), then 360 and 240, the smallest chosen, as a warning" \
-    grep -qE "warning: run: calibration .*\): max_side 480 \(480x270\) [0-9.]+ ms, max_side 360 .*max_side 240 .*none within the budget: chose the smallest, max_side 240 \(240x135\)" "$T/f.log"
+    grep -qE "warning: run: calibration .*\): max_side 480 \(480x270\) [0-9.]+ ms \([^)]*\), max_side 360 .*max_side 240 .*none within the budget: chose the smallest, max_side 240 \(240x135\)" "$T/f.log"
 "$B/ripwatch" run --source "$T/clip/video.y4m" --out "$T/g" --set run.calibrate_fps=1000 \
     --set run.calibrate_max_side=960 2>"$T/g.log"
 check "file, 1000 fps, calibrate_max_side 960: consistent and recorded" \
@@ -105,7 +119,7 @@ check "file, 1000 fps, calibrate_max_side 960: every candidate tried, the smalle
 "$B/ripwatch" run --source "$T/clip/video.y4m" --out "$T/m" --set run.calibrate_max_side=500 \
     --set run.calibrate_fps=1000 2>"$T/m.log"
 check "calibrate_max_side 500: 500 is the first tried, nothing larger" \
-    grep -qE "calibration .*\): max_side 500 \(500x281\) [0-9.]+ ms, max_side 480 " "$T/m.log"
+    grep -qE "calibration .*\): max_side 500 \(500x281\) [0-9.]+ ms \([^)]*\), max_side 480 " "$T/m.log"
 
 # 4. input.max_side set (on the command line, or in the file even at its
 #    default's value): no calibration, the size obeyed.
