@@ -33,9 +33,14 @@
 #include <stdint.h>
 
 #include "rw_arena.h"
+#include "rw_runner.h"
 
 #define RW_MOTION_MAX_LEVELS 4
 #define RW_MOTION_BLOCK 16
+/* A run over fewer pixels than this stays in one band: handing out bands
+ * costs more than it saves (about 10 us a run on 2 threads on the build
+ * machine, against 0.03 ms for a pyramid level of 240x135). */
+#define RW_MOTION_BAND_MIN_PX 65536
 
 typedef struct {
     int radius_px;       /* search range at full resolution, px (1 .. 64) */
@@ -57,11 +62,24 @@ typedef struct {
     int used_land;    /* 1: only still blocks voted */
     double spread_px; /* median absolute deviation of the votes */
     int simd;         /* AVX2 build of the block sums (same bits); layout sets it */
+    /* row bands: the pyramid, the still blocks, the shifted frame and the
+     * blocks' sums run as nbands bands through runner (NULL: serially);
+     * each block's result goes to its own slot and the votes are taken in
+     * block order, so the estimate has the same bits for any nbands */
+    const rw_runner *runner;
+    int nbands;
+    long band_min_px;        /* RW_MOTION_BAND_MIN_PX; tests lower it */
+    double *blk_dx, *blk_dy; /* per block of the level (at most bw * bh) */
+    uint8_t *blk_ok;
+    int band_still[RW_MAX_BANDS];
 } rw_motion;
 
 void rw_motion_params_default(rw_motion_params *p);
 /* Lay out for w x h frames and a search range of radius_px. */
 void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px);
+/* Run the estimate's pixel loops as nb row bands through r (after layout;
+ * NULL or nb <= 1: serially, the layout's default). */
+void rw_motion_set_bands(rw_motion *m, const rw_runner *r, int nb);
 /* Translation from f0 to f1 (w x h, Q8 grey as rw_flow's prepared frames).
  * sea (w x h, nonzero = water; NULL = none known) marks the pixels that may
  * move by themselves. Writes m->dx, m->dy and the quality fields. */

@@ -48,12 +48,35 @@ void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
     m->bdx = rw_arena_array(a, nb, sizeof(double));
     m->bdy = rw_arena_array(a, nb, sizeof(double));
     m->scratch = rw_arena_array(a, nb, sizeof(double));
+    /* a level's blocks: B = max(4, 16 >> l) on a frame halved l times, so
+     * no level has more blocks than the full frame's */
+    m->blk_dx = rw_arena_array(a, nb, sizeof(double));
+    m->blk_dy = rw_arena_array(a, nb, sizeof(double));
+    m->blk_ok = rw_arena_alloc(a, nb);
+    m->nbands = 1;
+    m->band_min_px = RW_MOTION_BAND_MIN_PX;
 }
 
-/* 2x2 box average, rounded half up; odd last row/column dropped. */
-static void reduce(const uint16_t *s, int w, uint16_t *d, int dw, int dh)
+void rw_motion_set_bands(rw_motion *m, const rw_runner *r, int nb)
 {
-    for (int y = 0; y < dh; y++) {
+    m->runner = r;
+    m->nbands = nb < 1 ? 1 : (nb > RW_MAX_BANDS ? RW_MAX_BANDS : nb);
+}
+
+/* The bands of a run over n rows (of pixels or of blocks) that covers px
+ * pixels: at most one a row, one below band_min_px. */
+static int bands_for(const rw_motion *m, int n, long px)
+{
+    if (px < m->band_min_px)
+        return 1;
+    return m->nbands < n ? m->nbands : (n < 1 ? 1 : n);
+}
+
+/* 2x2 box average, rounded half up; odd last row/column dropped; output
+ * rows y0 <= y < y1. */
+static void reduce(const uint16_t *s, int w, uint16_t *d, int dw, int y0, int y1)
+{
+    for (int y = y0; y < y1; y++) {
         const uint16_t *a = s + (size_t)(2 * y) * w, *b = a + w;
         uint16_t *o = d + (size_t)y * dw;
         for (int x = 0; x < dw; x++)
@@ -293,38 +316,40 @@ RW_SIMD_PAIR(block_sums,
               int y1, int64_t *restrict sum),
              (a, s, w, x0, x1, y0, y1, sum))
 
-/* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
- * increments, their median added. Returns the number of blocks that voted. */
-static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
+/* One Lucas-Kanade pass's work, shared by its bands. */
+typedef struct {
+    rw_motion *m;
+    int l, land, B, nbx, nby, ya, yb;
+    double gx, gy;
+} lk_job;
+
+/* Band b of nb of frame 1 shifted by (gx, gy), rows ya .. yb - 1. */
+static void lk_shift_band(void *arg, int b, int nb)
 {
-    int w = m->lw[l], h = m->lh[l];
+    const lk_job *j = arg;
+    rw_motion *m = j->m;
+    int n = j->yb - j->ya;
+    shift_rows(m->p1[j->l], m->lw[j->l], m->lh[j->l], j->gx, j->gy, m->shifted,
+               j->ya + rw_band_lo(n, b, nb), j->ya + rw_band_lo(n, b + 1, nb), m->simd);
+}
+
+/* Band b of nb of the block rows, every nb-th from row b (the still blocks
+ * crowd into the land's rows: interleaved rows share them out): each
+ * block's increment into its slot (blk_ok 0 where it does not vote). */
+static void lk_blocks_band(void *arg, int b, int nb)
+{
+    const lk_job *j = arg;
+    rw_motion *m = j->m;
+    int l = j->l, w = m->lw[l], h = m->lh[l], B = j->B;
     const uint16_t *a = m->p0[l];
-    uint16_t *s = m->shifted;
-    /* frame 1 shifted, on the rows the voting blocks read (the still rows
-     * and one on each side) */
-    int ya = 0, yb = h;
-    if (land) {
-        ya = h;
-        yb = 0;
-        for (int by = 0; by < m->bh; by++)
-            for (int bx = 0; bx < m->bw; bx++)
-                if (m->still[by * m->bw + bx]) {
-                    int r0 = ((by * RW_MOTION_BLOCK) >> l) - 1 - RW_MOTION_BLOCK;
-                    int r1 = (((by + 1) * RW_MOTION_BLOCK) >> l) + 1 + RW_MOTION_BLOCK;
-                    ya = r0 < ya ? r0 : ya;
-                    yb = r1 > yb ? r1 : yb;
-                    break;
-                }
-    }
-    shift_rows(m->p1[l], w, h, *gx, *gy, s, ya, yb, m->simd);
-    int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
-    int nbx = (w + B - 1) / B, nby = (h + B - 1) / B;
-    int n = 0;
-    for (int by = 0; by < nby; by++)
-        for (int bx = 0; bx < nbx; bx++) {
+    const uint16_t *s = m->shifted;
+    for (int by = b; by < j->nby; by += nb)
+        for (int bx = 0; bx < j->nbx; bx++) {
+            size_t k = (size_t)by * j->nbx + bx;
+            m->blk_ok[k] = 0;
             /* the block, inside the 1-pixel border the differences need */
             int x0 = bx * B, y0 = by * B, x1 = x0 + B, y1 = y0 + B;
-            if (land) { /* still: every full-frame block it covers is */
+            if (j->land) { /* still: every full-frame block it covers is */
                 int still = 1;
                 int fx0 = (x0 << l) / RW_MOTION_BLOCK, fx1 = ((x1 << l) - 1) / RW_MOTION_BLOCK;
                 int fy0 = (y0 << l) / RW_MOTION_BLOCK, fy1 = ((y1 << l) - 1) / RW_MOTION_BLOCK;
@@ -364,8 +389,46 @@ static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
             double ry = -4.0 * (A * syt - Bm * sxt) / det;
             if (fabs(rx) > 2.0 || fabs(ry) > 2.0)
                 continue;
-            m->bdx[n] = rx;
-            m->bdy[n] = ry;
+            m->blk_dx[k] = rx;
+            m->blk_dy[k] = ry;
+            m->blk_ok[k] = 1;
+        }
+}
+
+/* One Lucas-Kanade pass on level l about (gx, gy) (level pixels): per-block
+ * increments, their median added. Returns the number of blocks that voted. */
+static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
+{
+    int w = m->lw[l], h = m->lh[l];
+    /* frame 1 shifted, on the rows the voting blocks read (the still rows
+     * and one on each side) */
+    int ya = 0, yb = h;
+    if (land) {
+        ya = h;
+        yb = 0;
+        for (int by = 0; by < m->bh; by++)
+            for (int bx = 0; bx < m->bw; bx++)
+                if (m->still[by * m->bw + bx]) {
+                    int r0 = ((by * RW_MOTION_BLOCK) >> l) - 1 - RW_MOTION_BLOCK;
+                    int r1 = (((by + 1) * RW_MOTION_BLOCK) >> l) + 1 + RW_MOTION_BLOCK;
+                    ya = r0 < ya ? r0 : ya;
+                    yb = r1 > yb ? r1 : yb;
+                    break;
+                }
+    }
+    ya = ya < 0 ? 0 : ya;
+    yb = yb > h ? h : yb;
+    int B = (RW_MOTION_BLOCK >> l) < 4 ? 4 : RW_MOTION_BLOCK >> l;
+    lk_job j = {m, l, land, B, (w + B - 1) / B, (h + B - 1) / B, ya, yb, *gx, *gy};
+    if (yb > ya)
+        rw_run_bands(m->runner, bands_for(m, yb - ya, (long)(yb - ya) * w), lk_shift_band, &j);
+    rw_run_bands(m->runner, bands_for(m, j.nby, (long)w * h), lk_blocks_band, &j);
+    /* the votes in block order */
+    int n = 0;
+    for (int k = 0; k < j.nbx * j.nby; k++)
+        if (m->blk_ok[k]) {
+            m->bdx[n] = m->blk_dx[k];
+            m->bdy[n] = m->blk_dy[k];
             n++;
         }
     if (n == 0)
@@ -400,25 +463,32 @@ static int estimate(rw_motion *m, int land, const rw_motion_params *p, double *g
     return n;
 }
 
-int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, const uint8_t *sea,
-                       const rw_motion_params *p)
+typedef struct {
+    rw_motion *m;
+    const uint8_t *sea;
+    int l;
+} est_job;
+
+/* Band b of nb of pyramid level l (both frames) from level l - 1. */
+static void reduce_band(void *arg, int b, int nb)
 {
-    if (!m->shifted || m->bw < 1 || m->bh < 1)
-        return RW_EINVAL;
-    m->dx = m->dy = 0;
-    m->blocks_used = 0;
-    m->used_land = 0;
-    m->spread_px = 0;
-    m->p0[0] = (uint16_t *)f0;
-    m->p1[0] = (uint16_t *)f1;
-    for (int l = 1; l <= m->top; l++) {
-        reduce(m->p0[l - 1], m->lw[l - 1], m->p0[l], m->lw[l], m->lh[l]);
-        reduce(m->p1[l - 1], m->lw[l - 1], m->p1[l], m->lw[l], m->lh[l]);
-    }
-    /* still blocks: at most STILL_SEA_MAX of their pixels are sea (the
-     * last row and column of blocks may be partial) */
+    const est_job *j = arg;
+    rw_motion *m = j->m;
+    int l = j->l, y0 = rw_band_lo(m->lh[l], b, nb), y1 = rw_band_lo(m->lh[l], b + 1, nb);
+    reduce(m->p0[l - 1], m->lw[l - 1], m->p0[l], m->lw[l], y0, y1);
+    reduce(m->p1[l - 1], m->lw[l - 1], m->p1[l], m->lw[l], y0, y1);
+}
+
+/* Band b of nb of the block rows: still blocks, at most STILL_SEA_MAX of
+ * their pixels sea (the last row and column of blocks may be partial);
+ * their count into band_still[b]. */
+static void still_band(void *arg, int b, int nb)
+{
+    const est_job *j = arg;
+    rw_motion *m = j->m;
+    const uint8_t *sea = j->sea;
     int nstill = 0;
-    for (int by = 0; by < m->bh; by++)
+    for (int by = rw_band_lo(m->bh, b, nb); by < rw_band_lo(m->bh, b + 1, nb); by++)
         for (int bx = 0; bx < m->bw; bx++) {
             int cnt = 0;
             int x0 = bx * RW_MOTION_BLOCK, y0 = by * RW_MOTION_BLOCK;
@@ -434,6 +504,30 @@ int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, con
             m->still[by * m->bw + bx] = (uint8_t)st;
             nstill += st;
         }
+    m->band_still[b] = nstill;
+}
+
+int rw_motion_estimate(rw_motion *m, const uint16_t *f0, const uint16_t *f1, const uint8_t *sea,
+                       const rw_motion_params *p)
+{
+    if (!m->shifted || m->bw < 1 || m->bh < 1)
+        return RW_EINVAL;
+    m->dx = m->dy = 0;
+    m->blocks_used = 0;
+    m->used_land = 0;
+    m->spread_px = 0;
+    m->p0[0] = (uint16_t *)f0;
+    m->p1[0] = (uint16_t *)f1;
+    for (int l = 1; l <= m->top; l++) {
+        est_job j = {m, sea, l};
+        rw_run_bands(m->runner, bands_for(m, m->lh[l], 4L * m->lw[l] * m->lh[l]), reduce_band, &j);
+    }
+    est_job j = {m, sea, 0};
+    int nb = bands_for(m, m->bh, (long)m->w * m->h);
+    rw_run_bands(m->runner, nb, still_band, &j);
+    int nstill = 0;
+    for (int b = 0; b < nb; b++) /* in band order; integers: exact */
+        nstill += m->band_still[b];
     int land = sea && nstill >= p->min_land_blocks;
     double gx, gy;
     int n = estimate(m, land, p, &gx, &gy);

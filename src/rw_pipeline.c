@@ -101,6 +101,7 @@ static void layout(rw_pipeline *p, rw_arena *a)
     p->aseen = rw_arena_alloc(a, n);
     if (p->cfg.motion_compensate) {
         rw_motion_layout(&p->motion, a, w, h, p->cfg.motion_radius_px);
+        rw_motion_set_bands(&p->motion, &p->runner, p->nbands);
         p->au = rw_arena_array(a, n, sizeof *p->au);
         p->av = rw_arena_array(a, n, sizeof *p->av);
         p->aox = rw_arena_array(a, n, sizeof *p->aox);

@@ -87,6 +87,14 @@ static void teardown_fx(fixture *fx)
 /* Camera shifts from sub-pixel jitter up to 20 px; the sea (top 75 % of
  * the frame, as in an oblique view) streams 1.3 px right and 0.8 px up by
  * itself. The estimate is within 0.05 px of the camera's shift. */
+/* A runner that runs the bands last to first, in this thread. */
+static void reverse_run(void *ctx, int nb, rw_band_fn *band, void *arg)
+{
+    (void)ctx;
+    for (int b = nb - 1; b >= 0; b--)
+        band(arg, b, nb);
+}
+
 static void test_recovers_camera_shift(void **state)
 {
     (void)state;
@@ -116,6 +124,20 @@ static void test_recovers_camera_shift(void **state)
         assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
         assert_int_equal(fx.m.blocks_used, used);
         fx.m.simd = simd;
+        /* and so do row bands, 2, 3, 7 and more than the block rows, run
+         * in reverse order (each block's vote in its own slot, taken in
+         * block order), with every run banded however small, and with the
+         * default's small runs in one band */
+        const int nbs[] = {2, 3, 7, 64, 3};
+        for (size_t b = 0; b < sizeof nbs / sizeof nbs[0]; b++) {
+            rw_runner rev = {reverse_run, NULL, 1};
+            rw_motion_set_bands(&fx.m, &rev, nbs[b]);
+            fx.m.band_min_px = b + 1 < sizeof nbs / sizeof nbs[0] ? 0 : RW_MOTION_BAND_MIN_PX;
+            assert_int_equal(rw_motion_estimate(&fx.m, fx.f0, fx.f1, fx.sea, &p), RW_OK);
+            assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
+            assert_int_equal(fx.m.blocks_used, used);
+            rw_motion_set_bands(&fx.m, NULL, 1);
+        }
     }
     teardown_fx(&fx);
 }

@@ -3,7 +3,8 @@
  * frames in the same run (all single-threaded), and the coarse-to-fine
  * cold pair against DIS MEDIUM at their end-point errors on a known motion.
  * The whole loop on 1 and 2 threads (run.threads, the platform's pool)
- * at both sizes, alternating runs in the same process, with the ratio.
+ * at both sizes, alternating runs in the same process, with the ratio, and
+ * the camera motion alone the same way.
  * Prints a table and writes bench.json.
  *
  * usage: ripwatch-bench [--frames N] [--out FILE.json]
@@ -358,7 +359,8 @@ static int bench_size(int w, int h, int nframes, result *r)
 /* The whole loop's frames per second on 1 and on 2 threads at w x h:
  * `rounds` runs of nframes each, alternating 1 and 2 threads, the median
  * of each (the machine's other load falls on both alike). */
-static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, double *fps2)
+static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, double *fps2,
+                         double *motion_ms)
 {
     rw_config cfg;
     loop_config(&cfg, w, h);
@@ -403,6 +405,20 @@ static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, do
         }
     *fps1 = median(ts, rounds);
     *fps2 = median(ts + rounds, rounds);
+    /* the camera motion alone (its pyramid, still blocks, shifted frames
+     * and block sums are banded): 20 estimates on the last two frames of
+     * the ring, alternating 1 and 2 threads */
+    for (int r = 0; r < rounds; r++)
+        for (int t = 0; t < 2; t++) {
+            rw_pipeline *q = p[t];
+            const uint16_t *a = q->flow.S[0], *b = q->flow.S[q->flow.nlev];
+            double t0 = now_ms();
+            for (int k = 0; k < 20; k++)
+                rw_motion_estimate(&q->motion, a, b, q->mask.sea, &q->motion_p);
+            ts[t * rounds + r] = (now_ms() - t0) / 20;
+        }
+    motion_ms[0] = median(ts, rounds);
+    motion_ms[1] = median(ts + rounds, rounds);
     rw_pool_stop(pool);
     free(ts);
     free(fr);
@@ -579,15 +595,18 @@ int main(int argc, char **argv)
     ROW("  region update (every 15 frames)", regions);
     ROW("whole push (decode excluded)", push);
     printf("%-34s %8.1f   %8.1f\n", "loop frames per second", r[0].loop_fps, r[1].loop_fps);
-    double tf[2][2]; /* [size][threads - 1] */
+    double tf[2][2], tm[2][2]; /* [size][threads - 1] */
     for (int s = 0; s < 2; s++)
-        if (bench_threads(sizes[s][0], sizes[s][1], frames, 7, &tf[s][0], &tf[s][1]))
+        if (bench_threads(sizes[s][0], sizes[s][1], frames, 7, &tf[s][0], &tf[s][1], tm[s]))
             return 1;
     printf("threads (whole loop, frames/s, median of 7 alternating runs of %d frames):\n", frames);
     printf("%-34s %8.1f   %8.1f\n", "  1 thread", tf[0][0], tf[1][0]);
     printf("%-34s %8.1f   %8.1f\n", "  2 threads", tf[0][1], tf[1][1]);
     printf("%-34s %8.2fx  %8.2fx\n", "  speed-up with 2 threads", tf[0][1] / tf[0][0],
            tf[1][1] / tf[1][0]);
+    printf("%-34s %8.3f   %8.3f\n", "  camera motion alone, 1 thread, ms", tm[0][0], tm[1][0]);
+    printf("%-34s %8.3f   %8.3f\n", "  ... 2 threads, ms", tm[0][1], tm[1][1]);
+    printf("%-34s %8.2fx  %8.2fx\n", "  ... speed-up", tm[0][0] / tm[0][1], tm[1][0] / tm[1][1]);
     for (int s = 0; s < 2; s++) {
         double tot = r[s].convert + r[s].mask + r[s].texture + r[s].motion + r[s].cue + r[s].flow +
                      r[s].shore_amortised + r[s].fusion;
@@ -651,8 +670,9 @@ int main(int argc, char **argv)
         int k = s ? 960 : 480;
         n += snprintf(json + n, sizeof json - (size_t)n,
                       ", \"loop_fps_1thread_%d\": %.1f, \"loop_fps_2threads_%d\": %.1f, "
-                      "\"thread_speedup_2_%d\": %.3f",
-                      k, tf[s][0], k, tf[s][1], k, tf[s][1] / tf[s][0]);
+                      "\"thread_speedup_2_%d\": %.3f, \"motion_ms_1thread_%d\": %.4f, "
+                      "\"motion_ms_2threads_%d\": %.4f",
+                      k, tf[s][0], k, tf[s][1], k, tf[s][1] / tf[s][0], k, tm[s][0], k, tm[s][1]);
     }
     n += snprintf(json + n, sizeof json - (size_t)n, "}\n");
     int rc = rw_file_write_atomic(out, json, (size_t)n);
