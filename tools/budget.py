@@ -56,16 +56,16 @@ BOARDS = [
     ("Jetson Orin Nano (6x Cortex-A78AE, 1.5 GHz)", 6, 1.5, (1.7, 2.3), 25.0),
 ]
 # The share of a frame that does not split over threads, from this
-# machine's make bench (2 threads: 1.31x at 480x270, 1.36x at 960x540, the
+# machine's make bench (2 threads: 1.36x at 480x270, 1.40x at 960x540, the
 # region update every 15 frames included; README): Amdahl, s = 2 / speed-up - 1.
-SPEEDUP_2 = {480: 1.31, 960: 1.36}
+SPEEDUP_2 = {480: 1.36, 960: 1.40}
 # The region update (every alerts.update_frames = 15 frames: the evidence per
 # cell, the likelihood, the regions) is not in the counts (they collect
 # inside rw_pipeline_push); it is added as make bench's time for it over
-# 15 frames of the push's (9.2 ms / 15 over 3.31 ms at 480x270, 35.7 ms / 15
-# over 14.65 ms at 960x540, on its all-water scene: the most it costs), as a
+# 15 frames of the push's (7.18 ms / 15 over 3.60 ms at 480x270, 30.1 ms / 15
+# over 13.74 ms at 960x540, on its all-water scene: the most it costs), as a
 # share of the instructions.
-REGION_SHARE = {480: 9.18 / 15 / 3.31, 960: 35.7 / 15 / 14.65}
+REGION_SHARE = {480: 7.18 / 15 / 3.60, 960: 30.1 / 15 / 13.74}
 # Bytes moved to and from memory per working pixel and frame (the loop's
 # planes, the flow state, coefficient rows and the fusion state, each read
 # and written about once a frame when they do not fit the caches).
