@@ -37,9 +37,10 @@
 
 #define RW_MOTION_MAX_LEVELS 4
 #define RW_MOTION_BLOCK 16
-/* A run over fewer pixels than this stays in one band: handing out bands
- * costs more than it saves (about 10 us a run on 2 threads on the build
- * machine, against 0.03 ms for a pyramid level of 240x135). */
+/* A run over fewer pixels than this stays in one band: there, handing out
+ * bands costs more than it saves (with every run banded, the estimate at
+ * 480x270 took 0.45 ms on 2 threads of the build machine against 0.28 ms
+ * on one; a pyramid level of 240x135 is 0.03 ms of work). */
 #define RW_MOTION_BAND_MIN_PX 65536
 
 typedef struct {
