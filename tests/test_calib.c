@@ -60,7 +60,9 @@ static void test_choose(void **state)
     (void)state;
     int fits = -1;
     /* largest first, as run tries them: 960 too slow, 720 fits */
-    rw_calib_try t[] = {{960, 960, 540, 30.0}, {720, 720, 405, 18.0}, {480, 480, 270, 8.0}};
+    rw_calib_try t[] = {{.max_side = 960, .w = 960, .h = 540, .ms = 30.0},
+                        {.max_side = 720, .w = 720, .h = 405, .ms = 18.0},
+                        {.max_side = 480, .w = 480, .h = 270, .ms = 8.0}};
     assert_int_equal(rw_calib_choose(t, 3, 23.3, &fits), 1);
     assert_int_equal(fits, 1);
     /* exactly the budget fits */
@@ -70,7 +72,9 @@ static void test_choose(void **state)
     assert_int_equal(rw_calib_choose(t, 3, 5.0, &fits), 2);
     assert_int_equal(fits, 0);
     /* any order; a larger size that happens to be faster still wins */
-    rw_calib_try u[] = {{480, 480, 270, 4.0}, {960, 960, 540, 9.0}, {720, 720, 405, 11.0}};
+    rw_calib_try u[] = {{.max_side = 480, .w = 480, .h = 270, .ms = 4.0},
+                        {.max_side = 960, .w = 960, .h = 540, .ms = 9.0},
+                        {.max_side = 720, .w = 720, .h = 405, .ms = 11.0}};
     assert_int_equal(rw_calib_choose(u, 3, 10.0, &fits), 1);
     assert_int_equal(rw_calib_choose(u, 3, 5.0, &fits), 0);
     assert_int_equal(rw_calib_choose(u, 3, 3.0, &fits), 0);
