@@ -37,10 +37,9 @@
 
 #define RW_MOTION_MAX_LEVELS 4
 #define RW_MOTION_BLOCK 16
-/* A run over fewer pixels than this stays in one band: there, handing out
- * bands costs more than it saves (with every run banded, the estimate at
- * 480x270 took 0.45 ms on 2 threads of the build machine against 0.28 ms
- * on one; a pyramid level of 240x135 is 0.03 ms of work). */
+/* A run over fewer pixels than this stays in one band: below it, handing
+ * the bands out (waking a worker, its caches filling) costs more than the
+ * band saves (the measurement is in the commit that set it). */
 #define RW_MOTION_BAND_MIN_PX 65536
 
 typedef struct {

@@ -340,8 +340,14 @@ static int calibrate(rw_app *a, const rw_config *cfg, int w, int h, double fps, 
     for (int i = 0; i < n; i++) {
         rw_config ci = *cfg;
         ci.max_side = cand[i];
-        /* the region update timed as it runs once cells have evidence: a
-         * run's first seconds skip most of its work */
+        /* the flow between neighbouring frames, so that every frame after
+         * the first has flow (a frame costs the same at any step; with the
+         * run's step of fusion.step_s, at 50 frames/s and more no frame of
+         * the 10 would), and the region update timed with every cell that
+         * has samples computing its statistics: in a run's first seconds,
+         * before fusion.min_watch_s, most of that work is skipped */
+        ci.current_step_s = fps > 0 ? 1.0 / fps : ci.current_step_s;
+        ci.step = 1;
         ci.min_watch_s = 0;
         void *block;
         rw_pipeline *p;

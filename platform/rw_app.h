@@ -34,8 +34,9 @@ typedef struct rw_app rw_app;
  * in, the times and the choice out. rw_app_setup builds a pipeline at each
  * candidate working size in turn (largest first, on the pool's threads, with
  * the run's geometry), pushes the frames through it, times the last
- * RW_APP_CALIB_TIMED of them and one region update (with every cell's
- * statistics computed, as after fusion.min_watch_s), frees it, and stops at
+ * RW_APP_CALIB_TIMED of them (the flow between neighbouring frames, so
+ * that they all have flow) and one region update (every cell that has
+ * samples computing its statistics), frees it, and stops at
  * the first that fits the budget; the run's own pipeline is then built
  * once, at the choice. */
 #define RW_APP_CALIB_FRAMES 10 /* frames captured for the calibration */

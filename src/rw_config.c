@@ -501,8 +501,9 @@ static const rw_key keys[] = {
      "ripwatch run: unless input.max_side is set (in the file or with --set), time the first "
      "10 frames through the pipeline, on the threads of [run] threads, at the working sizes "
      "calibrate_max_side (480) and those of 960, 720, 480, 360, 240 below it (never above the "
-     "input's own), largest first, and keep the largest whose mean time per frame is at most "
-     "calibrate_load "
+     "input's own), largest first, and keep the largest whose time per frame (the mean push "
+     "of the last 6, with the flow between neighbouring frames, plus one region update over "
+     "alerts.update_frames) is at most calibrate_load "
      "of the frame interval (the smallest when none is); one log line gives each time and the "
      "choice, status.json and rips.json's \"working\" record them. 0 = input.max_side as it "
      "is, as with --lut (a saved table is for one working size). Replay is never calibrated "
@@ -517,7 +518,8 @@ static const rw_key keys[] = {
      "own, or input.fps_default)."},
     {"run", "calibrate_load", K_DBL, OFF(calibrate_load), 0.7, 0.05, 1, "0..1", NULL,
      "calibrate = 1: the share of the frame interval a frame may take; the rest is headroom "
-     "for a shoreline update, a lookup-table step and the snapshots."},
+     "for the frame that carries the region update, the shoreline update's steps, a "
+     "lookup-table step and the snapshots."},
 };
 
 _Static_assert(sizeof keys / sizeof keys[0] <= RW_CONFIG_KEYS_MAX,

@@ -87,10 +87,12 @@ static void teardown_fx(fixture *fx)
 /* Camera shifts from sub-pixel jitter up to 20 px; the sea (top 75 % of
  * the frame, as in an oblique view) streams 1.3 px right and 0.8 px up by
  * itself. The estimate is within 0.05 px of the camera's shift. */
-/* A runner that runs the bands last to first, in this thread. */
+/* A runner that runs the bands last to first, in this thread, counting its
+ * runs of more than one band in *ctx. */
 static void reverse_run(void *ctx, int nb, rw_band_fn *band, void *arg)
 {
-    (void)ctx;
+    if (nb > 1)
+        ++*(int *)ctx;
     for (int b = nb - 1; b >= 0; b--)
         band(arg, b, nb);
 }
@@ -130,12 +132,16 @@ static void test_recovers_camera_shift(void **state)
          * default's small runs in one band */
         const int nbs[] = {2, 3, 7, 64, 3};
         for (size_t b = 0; b < sizeof nbs / sizeof nbs[0]; b++) {
-            rw_runner rev = {reverse_run, NULL, 1};
+            int runs = 0;
+            rw_runner rev = {reverse_run, &runs, 2}; /* threads > 1: rw_run_bands uses it */
             rw_motion_set_bands(&fx.m, &rev, nbs[b]);
             fx.m.band_min_px = b + 1 < sizeof nbs / sizeof nbs[0] ? 0 : RW_MOTION_BAND_MIN_PX;
             assert_int_equal(rw_motion_estimate(&fx.m, fx.f0, fx.f1, fx.sea, &p), RW_OK);
             assert_true(fx.m.dx == dx && fx.m.dy == dy && fx.m.spread_px == sp);
             assert_int_equal(fx.m.blocks_used, used);
+            /* banded for real: every stage at every level with no floor,
+             * the full frame's at least with the default's */
+            assert_true(runs >= (fx.m.band_min_px == 0 ? 8 : 2));
             rw_motion_set_bands(&fx.m, NULL, 1);
         }
     }

@@ -406,15 +406,19 @@ static int bench_threads(int w, int h, int nframes, int rounds, double *fps1, do
     *fps1 = median(ts, rounds);
     *fps2 = median(ts + rounds, rounds);
     /* the camera motion alone (its pyramid, still blocks, shifted frames
-     * and block sums are banded): 20 estimates on the last two frames of
-     * the ring, alternating 1 and 2 threads */
+     * and block sums are banded): 20 estimates on the loop's last pair of
+     * frames with the land the loop used (as track_camera takes them),
+     * alternating 1 and 2 threads */
     for (int r = 0; r < rounds; r++)
         for (int t = 0; t < 2; t++) {
             rw_pipeline *q = p[t];
-            const uint16_t *a = q->flow.S[0], *b = q->flow.S[q->flow.nlev];
+            long last = q->st.frames - 1;
+            const uint16_t *a = q->flow.S[((last - 1) % q->ring_len) * q->flow.nlev];
+            const uint16_t *b = q->flow.S[(last % q->ring_len) * q->flow.nlev];
+            const uint8_t *land = q->st.cue_motion ? q->cue_sea : q->mask.sea;
             double t0 = now_ms();
             for (int k = 0; k < 20; k++)
-                rw_motion_estimate(&q->motion, a, b, q->mask.sea, &q->motion_p);
+                rw_motion_estimate(&q->motion, a, b, land, &q->motion_p);
             ts[t * rounds + r] = (now_ms() - t0) / 20;
         }
     motion_ms[0] = median(ts, rounds);
