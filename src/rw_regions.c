@@ -85,6 +85,25 @@ static void neighbour_offsets(int w, ptrdiff_t off[8], uint32_t qoff[8])
     }
 }
 
+/* Breadth-first growth from the queued pixels head .. tail - 1: every
+ * unlabelled neighbour at or above thr takes the label lab (0: the label of
+ * the pixel it is reached from) and is queued. Returns the new tail. */
+static size_t grow(rw_regions *r, const uint8_t *lik, int thr, int32_t lab, size_t head,
+                   size_t tail, const ptrdiff_t off[8], const uint32_t qoff[8])
+{
+    int w = r->w, h = r->h;
+    while (head < tail) {
+        int32_t q = r->queue[head++];
+        int32_t l = lab ? lab : r->label[(size_t)PY(q) * w + PX(q)];
+        FOR_NEIGHBOURS(
+            q, j, qj, if (!r->label[j] && lik[j] >= thr) {
+                r->label[j] = l;
+                r->queue[tail++] = qj;
+            });
+    }
+    return tail;
+}
+
 /* Labels, as negative numbers, of every pixel at or above threshold8.
  * Without cores: its 8-connected component. With core8: first the cores,
  * components at or above core8 of at least min_core pixels, then every
@@ -108,17 +127,10 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
                 if (r->label[s] || lik[s] < core8)
                     continue;
                 int32_t lab = -(++next);
-                size_t head = tail, t0 = tail;
+                size_t t0 = tail;
                 r->queue[tail++] = PACK(sx, sy);
                 r->label[s] = lab;
-                while (head < tail) {
-                    int32_t q = r->queue[head++];
-                    FOR_NEIGHBOURS(
-                        q, j, qj, if (!r->label[j] && lik[j] >= core8) {
-                            r->label[j] = lab;
-                            r->queue[tail++] = qj;
-                        });
-                }
+                tail = grow(r, lik, core8, lab, t0, tail, off, qoff);
                 if ((int)(tail - t0) < min_core) {
                     for (size_t k = t0; k < tail; k++)
                         r->label[(size_t)PY(r->queue[k]) * w + PX(r->queue[k])] = 0;
@@ -127,16 +139,7 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
                 }
             }
         /* growth from every core at once */
-        size_t head = 0;
-        while (head < tail) {
-            int32_t q = r->queue[head++];
-            int32_t lab = r->label[(size_t)PY(q) * w + PX(q)];
-            FOR_NEIGHBOURS(
-                q, j, qj, if (!r->label[j] && lik[j] >= threshold8) {
-                    r->label[j] = lab;
-                    r->queue[tail++] = qj;
-                });
-        }
+        grow(r, lik, threshold8, 0, 0, tail, off, qoff);
     }
     /* what no core reached: plain components */
     for (int sy = 0; sy < h; sy++)
@@ -145,18 +148,9 @@ static int32_t label_pixels(rw_regions *r, const uint8_t *lik, int threshold8, i
             if (r->label[s] || lik[s] < threshold8)
                 continue;
             int32_t lab = -(++next);
-            size_t head = 0;
-            tail = 0;
-            r->queue[tail++] = PACK(sx, sy);
+            r->queue[0] = PACK(sx, sy);
             r->label[s] = lab;
-            while (head < tail) {
-                int32_t q = r->queue[head++];
-                FOR_NEIGHBOURS(
-                    q, j, qj, if (!r->label[j] && lik[j] >= threshold8) {
-                        r->label[j] = lab;
-                        r->queue[tail++] = qj;
-                    });
-            }
+            grow(r, lik, threshold8, lab, 0, 1, off, qoff);
         }
     return next;
 }
