@@ -68,9 +68,8 @@ typedef struct {
      * block order, so the estimate has the same bits for any nbands */
     const rw_runner *runner;
     int nbands;
-    long band_min_px;        /* RW_MOTION_BAND_MIN_PX; tests lower it */
-    double *blk_dx, *blk_dy; /* per block of the level (at most bw * bh) */
-    uint8_t *blk_ok;
+    long band_min_px; /* RW_MOTION_BAND_MIN_PX; tests lower it */
+    uint8_t *blk_ok;  /* per block of the level: its vote is in bdx, bdy[block] */
     int band_still[RW_MAX_BANDS];
 } rw_motion;
 

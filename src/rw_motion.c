@@ -45,13 +45,11 @@ void rw_motion_layout(rw_motion *m, rw_arena *a, int w, int h, int radius_px)
     m->bh = (h + RW_MOTION_BLOCK - 1) / RW_MOTION_BLOCK;
     size_t nb = (size_t)(m->bw > 0 ? m->bw : 1) * (m->bh > 0 ? m->bh : 1);
     m->still = rw_arena_alloc(a, nb);
+    /* one slot per block of a level: B = max(4, 16 >> l) on a frame halved
+     * l times, so no level has more blocks than the full frame's */
     m->bdx = rw_arena_array(a, nb, sizeof(double));
     m->bdy = rw_arena_array(a, nb, sizeof(double));
     m->scratch = rw_arena_array(a, nb, sizeof(double));
-    /* a level's blocks: B = max(4, 16 >> l) on a frame halved l times, so
-     * no level has more blocks than the full frame's */
-    m->blk_dx = rw_arena_array(a, nb, sizeof(double));
-    m->blk_dy = rw_arena_array(a, nb, sizeof(double));
     m->blk_ok = rw_arena_alloc(a, nb);
     m->nbands = 1;
     m->band_min_px = RW_MOTION_BAND_MIN_PX;
@@ -389,8 +387,8 @@ static void lk_blocks_band(void *arg, int b, int nb)
             double ry = -4.0 * (A * syt - Bm * sxt) / det;
             if (fabs(rx) > 2.0 || fabs(ry) > 2.0)
                 continue;
-            m->blk_dx[k] = rx;
-            m->blk_dy[k] = ry;
+            m->bdx[k] = rx;
+            m->bdy[k] = ry;
             m->blk_ok[k] = 1;
         }
 }
@@ -423,12 +421,12 @@ static int lk_pass(rw_motion *m, int l, int land, double *gx, double *gy)
     if (yb > ya)
         rw_run_bands(m->runner, bands_for(m, yb - ya, (long)(yb - ya) * w), lk_shift_band, &j);
     rw_run_bands(m->runner, bands_for(m, j.nby, (long)w * h), lk_blocks_band, &j);
-    /* the votes in block order */
+    /* the votes in block order, packed in place (n <= k) */
     int n = 0;
     for (int k = 0; k < j.nbx * j.nby; k++)
         if (m->blk_ok[k]) {
-            m->bdx[n] = m->blk_dx[k];
-            m->bdy[n] = m->blk_dy[k];
+            m->bdx[n] = m->bdx[k];
+            m->bdy[n] = m->bdy[k];
             n++;
         }
     if (n == 0)
